@@ -1,0 +1,124 @@
+"""The functions the controller is built from: ``G(theta)`` of eq. (1) and ``H(theta)`` of eq. (3).
+
+Column ``i`` (``i = 1..N``) of the position basis is
+
+    G_i(theta) = R(theta)' [theta^(i+1) J_i(theta), -theta^(i+1) J_(i+1)(theta)]      eq. (1)
+
+and entry ``i`` of the velocity row is ``H_i(theta) = (2i+1) a J_i(theta) theta^(i+1)`` (eq. 3).
+With ``u1 = H(theta) C`` and ``u2 = a theta`` the unicycle of eq. (2) moves exactly along
+``X(theta) = G(theta) C``, because ``d/dt [t^n J_n(t)] = t^n J_(n-1)(t)`` and
+``J_(n-1) + J_(n+1) = (2n/t) J_n`` give ``dG_i/dtheta = (H_i / (a theta)) [cos, sin]``.
+
+Two bases share that structure and differ only in the function standing for ``J_n``:
+
+* :data:`BESSEL`, scipy's Bessel functions of the first kind (the exact controller);
+* :data:`SMALL_ANGLE`, Corollary 2's ``J_n(theta) ~ (theta/2)^n / n!``, used in both ``G`` and
+  ``H``. Its ``G`` is *not* the path its ``H`` drives, so only an engine that integrates eq. (2)
+  shows what that controller really does (``models_motion`` is False).
+
+The gain ``a`` is kept out of the basis: :meth:`BesselTypeBasis.velocity_row` returns ``H / a``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import factorial, jv
+
+FloatArray = NDArray[np.float64]
+
+
+@runtime_checkable
+class Basis(Protocol):
+    """What the controller and the engines need from a basis."""
+
+    name: str
+    #: True when ``X = G(theta) C`` is the path that ``u1 = H(theta) C`` drives (eqs. 1-3).
+    models_motion: bool
+
+    def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
+        """``G(theta)``, shape ``theta.shape + (2, terms)``, in metres per unit coefficient."""
+        ...
+
+    def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
+        """``H(theta) / a``, shape ``theta.shape + (terms,)``."""
+        ...
+
+    def slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
+        """Upper bound of ``|dX/dtheta|`` (m/rad) of the commanded motion over ``|theta| <= theta_max``.
+
+        Vectorised over ``theta_max``.  The hit detection relies on it being a true bound.
+        """
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class BesselTypeBasis:
+    """A basis of the form of eq. (1) built on some stand-in ``j_n`` for ``J_n``.
+
+    Parameters
+    ----------
+    name : str
+        ``"bessel"`` or ``"small-angle"``.
+    exact : bool
+        True for scipy's ``J_n``; False for Corollary 2's ``(theta/2)^n / n!``.
+    """
+
+    name: str
+    exact: bool
+
+    @property
+    def models_motion(self) -> bool:
+        # Only the true Bessel functions satisfy the recurrences that make G the integral of H.
+        return self.exact
+
+    def bessel(self, orders: NDArray[np.int_], theta: FloatArray) -> FloatArray:
+        """``j_n(theta)`` broadcast over ``orders`` (last axis) and ``theta``."""
+        if self.exact:
+            return np.asarray(jv(orders, theta), dtype=np.float64)
+        return np.asarray((0.5 * theta) ** orders / factorial(orders), dtype=np.float64)
+
+    def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
+        th = np.asarray(theta, dtype=np.float64)[..., None]
+        orders = np.arange(1, terms + 2)
+        j = self.bessel(orders, th)
+        power = th ** orders[:terms].astype(np.float64) * th  # theta^(i+1)
+        local_x = power * j[..., :terms]
+        local_y = -power * j[..., 1:]
+        cos, sin = np.cos(th), np.sin(th)
+        # R(theta)' = [[cos, -sin], [sin, cos]]: the transpose of the paper's R(theta).
+        return np.stack([cos * local_x - sin * local_y, sin * local_x + cos * local_y], axis=-2)
+
+    def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
+        th = np.asarray(theta, dtype=np.float64)[..., None]
+        orders = np.arange(1, terms + 1)
+        j = self.bessel(orders, th)
+        return np.asarray((2 * orders + 1) * j * th ** (orders + 1), dtype=np.float64)
+
+    def slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
+        # |dX/dtheta| = |sum (2i+1) C_i j_i(theta) theta^i|.  For real x and n >= 0,
+        # |J_n(x)| <= min(1, |x/2|^n / n!); the small-angle j_n is that monomial itself.
+        # Every term grows with |theta|, so evaluating at theta_max bounds the whole interval.
+        top = np.abs(np.asarray(theta_max, dtype=np.float64))[..., None]
+        orders = np.arange(1, coefficients.shape[-1] + 1)
+        monomial = (0.5 * top) ** orders / factorial(orders)
+        j_max = np.minimum(1.0, monomial) if self.exact else monomial
+        terms = (2 * orders + 1) * np.abs(coefficients) * top**orders * j_max
+        return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
+
+BESSEL = BesselTypeBasis("bessel", exact=True)
+SMALL_ANGLE = BesselTypeBasis("small-angle", exact=False)
+
+BASES: dict[str, Basis] = {basis.name: basis for basis in (BESSEL, SMALL_ANGLE)}
+
+
+def get_basis(name: str) -> Basis:
+    """Look a basis up by name (``"bessel"``, ``"small-angle"``)."""
+    try:
+        return BASES[name]
+    except KeyError:
+        known = ", ".join(repr(n) for n in BASES)
+        raise ValueError(f"basis: must be one of {known}, got {name!r}") from None

@@ -1,0 +1,85 @@
+"""Bessel's controller (eqs. 1, 3 and 5) with its gains, in the goal's frame.
+
+The controller knows nothing of the world: it works in a frame whose origin is the goal and whose
+x axis is the goal heading (see :mod:`besselnav.frames`).  Its whole state is the heading ``theta``
+and the coefficient vector ``C``; positions are never measured, they follow from
+``X(theta) = G(theta) C``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _validation as check
+from .basis import Basis, FloatArray, get_basis
+from .switching import Solution, fit_start, switch_law
+
+
+@dataclass(frozen=True, slots=True)
+class BesselController:
+    """Gains and basis of Bessel's controller.
+
+    Parameters
+    ----------
+    a : float
+        Heading gain, 1/s, ``a < 0``: ``u2 = a theta`` so ``theta(t) = theta0 exp(a t)``.
+    beta : float
+        Forward-speed factor applied at each boundary hit, ``beta < 0`` (Theorem 1).
+    terms : int
+        Number of coefficients ``N``: at least 2 to fit a start position, 3 to switch.
+    basis : str or Basis
+        ``"bessel"`` (eq. 1) or ``"small-angle"`` (Corollary 2), or a :class:`Basis` object.
+    """
+
+    a: float = -0.0001
+    beta: float = -5.0
+    terms: int = 3
+    basis: Basis = field(default="bessel")  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "a", check.negative("a", self.a))
+        object.__setattr__(self, "beta", check.negative("beta", self.beta))
+        object.__setattr__(self, "terms", check.integer_at_least("terms", self.terms, 2))
+        if isinstance(self.basis, str):
+            object.__setattr__(self, "basis", get_basis(self.basis))
+        elif not isinstance(self.basis, Basis):
+            raise ValueError(f"basis: must be a basis name or a Basis, got {self.basis!r}")
+
+    def fit(self, x: float, y: float, theta: float) -> FloatArray:
+        """``C(0)`` placing the closed-form path at the start pose (minimum norm when N > 2)."""
+        return self.fit_solution(x, y, theta).coefficients
+
+    def fit_solution(self, x: float, y: float, theta: float) -> Solution:
+        if theta == 0.0:
+            raise ValueError(
+                "theta: the heading relative to the goal must be non-zero: with theta = 0 the "
+                "controller cannot turn (u2 = a theta = 0, G(0) = 0); turn in place first"
+            )
+        return fit_start(self.basis, self.terms, theta, np.array([x, y], dtype=np.float64))
+
+    def position(self, theta: ArrayLike, coefficients: FloatArray) -> FloatArray:
+        """``X(theta) = G(theta) C`` (eq. 1), shape ``theta.shape + (2,)``, metres."""
+        return np.asarray(
+            self.basis.position_matrix(theta, self.terms) @ coefficients, dtype=np.float64
+        )
+
+    def forward_speed(self, theta: ArrayLike, coefficients: FloatArray) -> FloatArray:
+        """``u1 = H(theta) C`` (eq. 3), m/s, shape of ``theta``."""
+        row = self.basis.velocity_row(theta, self.terms)
+        return np.asarray(self.a * (row @ coefficients), dtype=np.float64)
+
+    def command(self, theta: float, coefficients: FloatArray) -> tuple[float, float]:
+        """``(u1, u2) = (H(theta) C, a theta)`` (eq. 3): forward speed m/s, turn rate rad/s."""
+        return float(self.forward_speed(theta, coefficients)), self.a * theta
+
+    def switch(self, theta: float, coefficients: FloatArray) -> FloatArray:
+        """``C(k+1)`` after a boundary hit at heading ``theta`` (eq. 6, Corollary 1)."""
+        return self.switch_solution(theta, coefficients).coefficients
+
+    def switch_solution(self, theta: float, coefficients: FloatArray) -> Solution:
+        if self.terms < 3:
+            raise ValueError("terms: the switching law (eq. 6) needs terms >= 3")
+        return switch_law(self.basis, self.terms, self.beta, theta, coefficients)
