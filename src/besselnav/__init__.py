@@ -1,0 +1,38 @@
+"""besselnav: Bessel's controller for unicycle-like robots with distance-only obstacle avoidance.
+
+Implements "Unicycle Robot's Navigation Control with Obstacle Avoidance and Asymptotic Stability"
+(Roteta Lannes and Garcia, 2024): the closed-form controller (eqs. 1-3), avoidance regions (eq. 4),
+the switching law (eq. 6, Theorem 1, Corollary 1) and the small-angle approximation (Corollary 2).
+
+The numerical core imports neither matplotlib nor anything else for plotting; see
+:mod:`besselnav.plotting` for figures.
+"""
+
+from ._version import __version__
+from .basis import BESSEL, SMALL_ANGLE, Basis, get_basis
+from .controller import BesselController
+from .engines import simulate
+from .frames import Goal, Pose
+from .obstacles import Circle, Region
+from .paper import paper_scenario
+from .result import SimulationResult, SwitchEvent
+from .scenario import Scenario, SimulationSettings
+
+__all__ = [
+    "BESSEL",
+    "SMALL_ANGLE",
+    "Basis",
+    "BesselController",
+    "Circle",
+    "Goal",
+    "Pose",
+    "Region",
+    "Scenario",
+    "SimulationResult",
+    "SimulationSettings",
+    "SwitchEvent",
+    "__version__",
+    "get_basis",
+    "paper_scenario",
+    "simulate",
+]

@@ -1,0 +1,35 @@
+"""Simulation engines: each traces trajectory pieces; the hybrid loop in :mod:`.hybrid` does the rest.
+
+* ``analytic`` (:mod:`.analytic`): the closed form ``X(theta) = G(theta) C``, no time stepping;
+  only for bases whose position model is their motion.
+* ``ode`` (:mod:`.ode`): integrates eq. (2) with scipy's ``solve_ivp``; any basis.
+"""
+
+from __future__ import annotations
+
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .analytic import trace_analytic
+from .hybrid import Tracer, run_hybrid
+from .ode import trace_ode
+
+TRACERS: dict[str, Tracer] = {"analytic": trace_analytic, "ode": trace_ode}
+
+
+def simulate(scenario: Scenario, engine: str | None = None) -> SimulationResult:
+    """Run ``scenario`` with its own engine, or with ``engine`` (``"analytic"`` or ``"ode"``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown engine, or the analytic engine with a basis that does not model its motion.
+    RuntimeError
+        When the ode integrator fails.
+    """
+    if engine is not None and engine != scenario.settings.engine:
+        scenario = scenario.replace_settings(engine=engine)  # validates the combination
+    name = scenario.settings.engine
+    return run_hybrid(scenario, name, TRACERS[name])
+
+
+__all__ = ["TRACERS", "simulate"]

@@ -1,0 +1,186 @@
+"""The hybrid loop shared by every engine: trace a segment, switch at its hit, repeat (Theorem 1).
+
+An engine only has to say how one trajectory piece is traced (:class:`Tracer`); fitting ``C(0)``,
+applying the switching law of eq. (6), stopping, sampling and summarising happen here, the same
+way for all engines, which is what lets the engines be compared one against another.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..basis import FloatArray
+from ..obstacles import Region, clearances
+from ..result import SimulationResult, SwitchEvent
+from ..scenario import Scenario
+
+
+@dataclass(frozen=True, slots=True)
+class LocalProblem:
+    """A scenario seen from the goal: the frame the controller works in."""
+
+    scenario: Scenario
+    start_position: FloatArray
+    start_theta: float
+    regions: tuple[Region, ...]  # goal frame
+    t_stop: float
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> LocalProblem:
+        goal = scenario.goal
+        theta0 = scenario.start.theta - goal.theta
+        # theta(t) = theta0 exp(a t) (eq. 3), so |theta| reaches theta_stop at a known time.
+        t_stop = math.log(scenario.settings.theta_stop / abs(theta0)) / scenario.controller.a
+        return cls(
+            scenario,
+            goal.to_goal_frame(scenario.start.position),
+            theta0,
+            tuple(region.in_goal_frame(goal) for region in scenario.regions),
+            t_stop,
+        )
+
+    def clearance(self, points: FloatArray) -> FloatArray:
+        """Smallest clearance to any region at goal-frame ``points (..., 2)``; +inf without regions."""
+        if not self.regions:
+            return np.full(np.shape(points)[:-1], np.inf)
+        return np.asarray(np.min(clearances(self.regions, points), axis=0))
+
+    def nearest_region(self, point: FloatArray) -> int:
+        return int(np.argmin(clearances(self.regions, point)))
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One trajectory piece with constant coefficients, from a start (or switch) to its end.
+
+    ``evaluate(t)`` gives goal-frame positions ``(n, 2)`` and headings ``(n,)`` at times in
+    ``[t_start, t_end]``.
+    """
+
+    coefficients: FloatArray
+    t_start: float
+    t_end: float
+    end_position: FloatArray
+    end_theta: float
+    hit: bool
+    path_length: float
+    min_clearance: float
+    evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray]]
+
+
+class Tracer(Protocol):
+    def __call__(
+        self,
+        problem: LocalProblem,
+        t_start: float,
+        theta_start: float,
+        position_start: FloatArray,
+        coefficients: FloatArray,
+    ) -> Segment:
+        """Trace from the given state until the first boundary hit or ``problem.t_stop``."""
+        ...
+
+
+def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResult:
+    """Simulate ``scenario`` with segments traced by ``trace``."""
+    problem = LocalProblem.from_scenario(scenario)
+    controller, goal, settings = scenario.controller, scenario.goal, scenario.settings
+
+    coefficients = controller.fit(*problem.start_position, problem.start_theta)
+    t, theta, position = 0.0, problem.start_theta, problem.start_position
+    segments: list[Segment] = []
+    events: list[SwitchEvent] = []
+    status = ""
+    while True:
+        segment = trace(problem, t, theta, position, coefficients)
+        segments.append(segment)
+        if not segment.hit:
+            break
+        if len(events) >= settings.max_switches:
+            status = "max_switches"
+            break
+        theta_hit = segment.end_theta
+        switched = controller.switch_solution(theta_hit, coefficients)  # eq. (6)
+        hit_world = goal.to_world(segment.end_position)
+        events.append(
+            SwitchEvent(
+                t=segment.t_end,
+                theta=theta_hit + goal.theta,
+                x=float(hit_world[0]),
+                y=float(hit_world[1]),
+                u1_before=float(controller.forward_speed(theta_hit, coefficients)),
+                u1_after=float(controller.forward_speed(theta_hit, switched.coefficients)),
+                obstacle=problem.nearest_region(segment.end_position),
+                condition=switched.condition,
+            )
+        )
+        t, theta, position = segment.t_end, theta_hit, segment.end_position
+        coefficients = switched.coefficients
+
+    final_distance = float(np.hypot(*segments[-1].end_position))
+    if not status:
+        status = "converged" if final_distance <= goal.tolerance else "stopped"
+    return _assemble(problem, engine, status, segments, events, final_distance)
+
+
+def _sample_counts(segments: list[Segment], total: int) -> list[int]:
+    # Samples follow time, which is uniform in log|theta|: where the heading decays.
+    durations = np.array([s.t_end - s.t_start for s in segments])
+    share = durations / durations.sum() if durations.sum() > 0 else np.ones(len(segments))
+    return [max(2, int(round(total * f))) for f in share]
+
+
+def _assemble(
+    problem: LocalProblem,
+    engine: str,
+    status: str,
+    segments: list[Segment],
+    events: list[SwitchEvent],
+    final_distance: float,
+) -> SimulationResult:
+    scenario = problem.scenario
+    controller, goal = scenario.controller, scenario.goal
+    pieces: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "d", "k")}
+    for index, (segment, count) in enumerate(
+        zip(segments, _sample_counts(segments, scenario.settings.samples), strict=True)
+    ):
+        times = np.linspace(segment.t_start, segment.t_end, count)
+        local, theta = segment.evaluate(times)
+        world = goal.to_world(local)
+        pieces["t"].append(times)
+        pieces["x"].append(world[:, 0])
+        pieces["y"].append(world[:, 1])
+        pieces["th"].append(theta + goal.theta)
+        pieces["u1"].append(controller.forward_speed(theta, segment.coefficients))
+        pieces["d"].append(problem.clearance(local))
+        pieces["k"].append(np.full(count, index))
+    theta_all = np.concatenate(pieces["th"])
+    last = segments[-1]
+    final_world = goal.to_world(last.end_position)
+    return SimulationResult(
+        scenario=scenario,
+        engine=engine,
+        status=status,
+        t=np.concatenate(pieces["t"]),
+        x=np.concatenate(pieces["x"]),
+        y=np.concatenate(pieces["y"]),
+        theta=theta_all,
+        u1=np.concatenate(pieces["u1"]),
+        u2=controller.a * (theta_all - goal.theta),
+        clearance=np.concatenate(pieces["d"]),
+        segment=np.concatenate(pieces["k"]).astype(np.int_),
+        events=tuple(events),
+        coefficients=tuple(s.coefficients for s in segments),
+        final_t=last.t_end,
+        final_x=float(final_world[0]),
+        final_y=float(final_world[1]),
+        final_theta=last.end_theta + goal.theta,
+        final_distance=final_distance,
+        min_clearance=min(s.min_clearance for s in segments),
+        path_length=float(sum(s.path_length for s in segments)),
+    )

@@ -1,0 +1,39 @@
+"""The example of the paper (Figs. 4 and 5), with the obstacle the paper does not state.
+
+``X(0) = [1.5, -5]``, ``theta(0) = 2``, ``a = -0.0001``, ``beta = -5``, ``N = 3``, goal at the
+origin with heading 0.  The paper draws one avoidance region but gives neither its centre nor its
+radius; this project uses a circle of radius 0.3 m centred at ``(0.3, -1.2)``, which lies across the
+exact controller's path.
+"""
+
+from __future__ import annotations
+
+from .controller import BesselController
+from .frames import Pose
+from .obstacles import Circle
+from .scenario import Scenario, SimulationSettings
+
+PAPER_START = Pose(1.5, -5.0, 2.0)
+PAPER_OBSTACLE = Circle(0.3, -1.2, 0.3)
+
+
+def paper_scenario(basis: str = "bessel", engine: str = "analytic") -> Scenario:
+    """The paper's example with the given basis and engine.
+
+    Fig. 5 ("exact") is ``paper_scenario("bessel", "analytic")``; Fig. 4 ("approx") is
+    ``paper_scenario("small-angle", "ode")``.
+    """
+    return Scenario(
+        start=PAPER_START,
+        controller=BesselController(a=-0.0001, beta=-5.0, terms=3, basis=basis),
+        regions=(PAPER_OBSTACLE,),
+        settings=SimulationSettings(engine=engine),
+        name=f"paper-{basis}",
+    )
+
+
+#: The two runs of ``besselnav paper``: summary key, figure file, basis, engine.
+PAPER_RUNS = (
+    ("exact", "fig5_exact", "bessel", "analytic"),
+    ("approx", "fig4_approx", "small-angle", "ode"),
+)

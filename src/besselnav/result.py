@@ -1,0 +1,139 @@
+"""The outcome of one simulation run: samples, switch events, coefficients and a summary.
+
+One frozen object per run, like scipy's ``OdeResult``.  Arrays are read-only.  Everything is in
+the world frame and SI units (m, s, rad) except the coefficient vectors, which belong to the
+controller and so to the goal's frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .basis import FloatArray
+from .scenario import Scenario
+
+STATUSES = ("converged", "stopped", "max_switches")
+
+
+@dataclass(frozen=True, slots=True)
+class SwitchEvent:
+    """A boundary hit and the switch of eq. (6) it triggered.
+
+    ``condition`` is the condition number of the row-equilibrated ``[G; H]`` system solved there.
+    """
+
+    t: float
+    theta: float
+    x: float
+    y: float
+    u1_before: float
+    u1_after: float
+    obstacle: int
+    condition: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "theta": self.theta,
+            "x": self.x,
+            "y": self.y,
+            "u1_before": self.u1_before,
+            "u1_after": self.u1_after,
+            "obstacle": self.obstacle,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationResult:
+    """One run of a scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was simulated.
+    engine : str
+        ``"analytic"`` or ``"ode"``.
+    status : str
+        ``"converged"`` (final distance to the goal at most the goal tolerance), ``"stopped"``
+        (``theta_stop`` reached farther away) or ``"max_switches"``.
+    t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)
+        Samples: time (s), position (m), heading (rad, not wrapped), forward speed (m/s), turn rate
+        (rad/s), smallest signed clearance to any region (m; +inf without regions).  At a switch the
+        time appears twice, once with ``u1`` before and once after.
+    segment : ndarray of int, shape (n,)
+        Index of the trajectory piece (between switches) each sample belongs to.
+    events : tuple of SwitchEvent
+    coefficients : tuple of ndarray
+        ``C(k)`` of each segment, goal frame.
+    final_t, final_x, final_y, final_theta : float
+        The last state.
+    final_distance : float
+        Distance from the last position to the goal, m.
+    min_clearance : float
+        Smallest clearance met along the path, m; negative where a region was entered.
+    path_length : float
+        Distance travelled, m.
+    """
+
+    scenario: Scenario
+    engine: str
+    status: str
+    t: FloatArray
+    x: FloatArray
+    y: FloatArray
+    theta: FloatArray
+    u1: FloatArray
+    u2: FloatArray
+    clearance: FloatArray
+    segment: np.ndarray[Any, np.dtype[np.int_]]
+    events: tuple[SwitchEvent, ...]
+    coefficients: tuple[FloatArray, ...]
+    final_t: float
+    final_x: float
+    final_y: float
+    final_theta: float
+    final_distance: float
+    min_clearance: float
+    path_length: float
+
+    def __post_init__(self) -> None:
+        for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment"):
+            getattr(self, name).flags.writeable = False
+        for c in self.coefficients:
+            c.flags.writeable = False
+
+    @property
+    def basis(self) -> str:
+        return self.scenario.controller.basis.name
+
+    @property
+    def switches(self) -> int:
+        return len(self.events)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON summary of the run (SI units, radians)."""
+        return {
+            "basis": self.basis,
+            "engine": self.engine,
+            "status": self.status,
+            "switches": self.switches,
+            "events": [event.to_dict() for event in self.events],
+            "final": {
+                "t": self.final_t,
+                "x": self.final_x,
+                "y": self.final_y,
+                "theta": self.final_theta,
+            },
+            "final_distance": self.final_distance,
+            "min_clearance": _json_number(self.min_clearance),
+            "path_length": self.path_length,
+            "coefficients": [c.tolist() for c in self.coefficients],
+        }
+
+
+def _json_number(value: float) -> float | None:
+    # JSON has no infinity: a run without regions has no clearance to report.
+    return value if np.isfinite(value) else None

@@ -1,0 +1,146 @@
+"""A complete problem: start pose, goal, controller, avoidance regions and simulation settings.
+
+Everything is validated here, once, so the engines can trust what they are given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import _validation as check
+from .controller import BesselController
+from .frames import Goal, Pose
+from .obstacles import Region
+
+ENGINES = ("analytic", "ode")
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationSettings:
+    """How a run is carried out and when it ends.
+
+    Parameters
+    ----------
+    engine : str
+        ``"analytic"`` (closed form, exact bases only) or ``"ode"`` (integrates eq. 2).
+    theta_stop : float
+        The run ends when ``|theta - theta_goal|`` has decayed to this, rad.
+    max_switches : int
+        The run ends at the boundary hit that would be switch number ``max_switches + 1``.
+    samples : int
+        Output samples over the whole run (at least 2 per segment).
+    depth_tolerance : float
+        Hits shallower than this (m) may go unseen; deeper ones never do.
+    rtol, atol : float
+        Tolerances of the ode engine's integrator (``atol`` in metres and radians).
+    """
+
+    engine: str = "analytic"
+    theta_stop: float = 1e-4
+    max_switches: int = 200
+    samples: int = 1000
+    depth_tolerance: float = 1e-9
+    rtol: float = 1e-11
+    atol: float = 1e-13
+
+    def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            known = ", ".join(repr(e) for e in ENGINES)
+            raise ValueError(f"engine: must be one of {known}, got {self.engine!r}")
+        object.__setattr__(self, "theta_stop", check.positive("theta_stop", self.theta_stop))
+        check.integer_at_least("max_switches", self.max_switches, 0)
+        check.integer_at_least("samples", self.samples, 2)
+        object.__setattr__(
+            self, "depth_tolerance", check.positive("depth_tolerance", self.depth_tolerance)
+        )
+        object.__setattr__(self, "rtol", check.positive("rtol", self.rtol))
+        object.__setattr__(self, "atol", check.positive("atol", self.atol))
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """One navigation problem.
+
+    Parameters
+    ----------
+    start : Pose
+        Start pose in the world frame.
+    controller : BesselController
+        Gains, number of terms and basis.
+    regions : tuple of Region
+        Avoidance regions (eq. 4), world frame.
+    goal : Goal
+        Goal pose and tolerance; the paper's is the origin with heading 0.
+    settings : SimulationSettings
+    name : str
+        Used for output file names.
+    """
+
+    start: Pose
+    controller: BesselController = field(default_factory=BesselController)
+    regions: tuple[Region, ...] = ()
+    goal: Goal = field(default_factory=Goal)
+    settings: SimulationSettings = field(default_factory=SimulationSettings)
+    name: str = "scenario"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "regions", tuple(self.regions))
+        relative_heading = self.start.theta - self.goal.theta
+        if relative_heading == 0.0:
+            raise ValueError(
+                "start.theta: must differ from goal.theta: with a zero relative heading the "
+                "controller cannot turn (u2 = a theta = 0); turn in place first"
+            )
+        if abs(relative_heading) <= self.settings.theta_stop:
+            raise ValueError(
+                f"start.theta: |start.theta - goal.theta| must be > theta_stop "
+                f"({self.settings.theta_stop}), got {abs(relative_heading)}"
+            )
+        if self.regions and self.controller.terms < 3:
+            raise ValueError(
+                "terms: must be >= 3 when there are avoidance regions (eq. 6 adds a third "
+                f"equation), got {self.controller.terms}"
+            )
+        for index, region in enumerate(self.regions):
+            clearance = float(region.clearance(self.start.position))
+            if not clearance > 0.0:
+                raise ValueError(
+                    f"start: must lie outside every avoidance region, but it is "
+                    f"{-clearance:.6g} m inside obstacles[{index}]"
+                )
+        if self.settings.engine == "analytic" and not self.controller.basis.models_motion:
+            raise ValueError(
+                f"engine: 'analytic' needs a basis whose G(theta) C is the path it drives; "
+                f"basis {self.controller.basis.name!r} is not (use engine 'ode')"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "start": {"x": self.start.x, "y": self.start.y, "theta": self.start.theta},
+            "goal": {
+                "x": self.goal.x,
+                "y": self.goal.y,
+                "theta": self.goal.theta,
+                "tolerance": self.goal.tolerance,
+            },
+            "controller": {
+                "a": self.controller.a,
+                "beta": self.controller.beta,
+                "terms": self.controller.terms,
+                "basis": self.controller.basis.name,
+            },
+            "obstacles": [region.to_dict() for region in self.regions],
+            "simulation": {
+                "engine": self.settings.engine,
+                "theta_stop": self.settings.theta_stop,
+                "max_switches": self.settings.max_switches,
+                "samples": self.settings.samples,
+            },
+        }
+
+    def replace_settings(self, **changes: Any) -> Scenario:
+        """A copy with some simulation settings changed (validated again)."""
+        return dataclasses.replace(self, settings=dataclasses.replace(self.settings, **changes))
