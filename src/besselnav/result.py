@@ -22,7 +22,7 @@ STATUSES = ("converged", "stopped", "max_switches")
 class SwitchEvent:
     """A boundary hit and the switch of eq. (6) it triggered.
 
-    ``condition`` is the condition number of the row-equilibrated ``[G; H]`` system solved there.
+    ``condition`` is the condition number of the (equilibrated) ``[G; H]`` system solved there.
     """
 
     t: float

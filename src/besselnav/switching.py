@@ -4,12 +4,10 @@ Both are underdetermined linear systems in ``C`` (2 equations for the fit, 3 for
 unknowns), solved as the paper does with the Moore-Penrose pseudo-inverse (Corollary 1), i.e. the
 minimum-norm solution.
 
-Why rows are equilibrated first: near the goal the rows of ``[G; H]`` differ in scale by powers of
-``theta`` (``G_x ~ theta^3``, ``G_y ~ theta^4``) and two of them become nearly parallel, so the raw
-matrix has a condition number of order ``theta^-4`` or worse.  Scaling each *row* changes neither
-the solution set nor which solution has minimum norm, but it keeps the SVD cut-off from discarding
-a direction the constraints need.  (Scaling columns would change the minimum-norm solution and is
-therefore not done.)
+Why this needs care: near the goal the columns of ``[G; H]`` scale like ``theta^3, theta^5,
+theta^7, ...`` and its rows like ``theta^3`` and ``theta^4``, so the raw matrix has a condition
+number of order ``theta^-(2N-2)``; a plain ``pinv`` silently truncates it.  See
+:func:`minimum_norm_solution`.
 """
 
 from __future__ import annotations
@@ -17,26 +15,50 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from .basis import Basis, FloatArray
 
 
 @dataclass(frozen=True, slots=True)
 class Solution:
-    """A coefficient vector and the condition number of the (row-equilibrated) system behind it."""
+    """A coefficient vector and the condition number of the system behind it.
+
+    The condition number is that of the matrix with rows and columns equilibrated, which measures
+    closeness to rank loss rather than the scale of the powers of ``theta``.
+    """
 
     coefficients: FloatArray
     condition: float
 
 
 def minimum_norm_solution(matrix: FloatArray, rhs: FloatArray) -> Solution:
-    """Minimum-norm ``C`` with ``matrix @ C = rhs`` (Moore-Penrose), rows equilibrated first."""
-    scale = np.linalg.norm(matrix, axis=1)
-    scale[scale == 0.0] = 1.0
-    scaled = matrix / scale[:, None]
-    coefficients, _, _, singular = np.linalg.lstsq(scaled, rhs / scale, rcond=None)
-    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
-    return Solution(np.asarray(coefficients, dtype=np.float64), condition)
+    """Minimum-norm ``C`` with ``matrix @ C = rhs`` (the Moore-Penrose solution), computed stably.
+
+    ``matrix`` (2 or 3 rows, ``N >= rows`` columns) must have full row rank.  The solution is
+    ``C = Q R^-T rhs`` from a Householder QR factorisation ``matrix' = Q R``, after equilibrating the
+    rows (which only rescales the unknowns of ``R^T w = rhs``).  It lies in the row space of
+    ``matrix``, hence has minimum norm.  Householder QR is accurate row by row when the rows of
+    ``matrix'`` (the columns of ``[G; H]``) come in decreasing size, as they do near the goal.  A
+    plain SVD-based ``pinv`` is not: it truncates the small singular values and, once ``|theta|``
+    falls below about 1e-3, returns coefficients that miss eq. (6) by tens of percent.
+    """
+    rows = np.linalg.norm(matrix, axis=1)
+    columns = np.linalg.norm(matrix, axis=0)
+    if not (rows.min() > 0.0 and columns.min() > 0.0):
+        raise RuntimeError("the system for C is singular: a row or column of [G; H] vanishes")
+    # Rank is judged on the matrix with rows and columns equilibrated: the raw and row-scaled
+    # matrices are ill-conditioned near the goal merely because of the powers of theta.
+    singular = np.linalg.svd(matrix / rows[:, None] / columns[None, :], compute_uv=False)
+    condition = float(singular[0] / singular[-1])
+    if not condition < 1e13:
+        raise RuntimeError(
+            f"the system for C is singular: [G; H] has lost rank at this heading "
+            f"(condition number {condition:.3g})"
+        )
+    q, r = np.linalg.qr((matrix / rows[:, None]).T)
+    weights = solve_triangular(r, rhs / rows, trans="T")
+    return Solution(np.asarray(q @ weights, dtype=np.float64), condition)
 
 
 def fit_start(basis: Basis, terms: int, theta0: float, position: FloatArray) -> Solution:
