@@ -37,6 +37,11 @@ SpeedBound = Callable[[FloatArray, FloatArray], FloatArray]
 _MAX_LEVELS = 200
 
 
+class ResolutionError(RuntimeError):
+    """The path moves farther than the depth tolerance within one floating-point step of its
+    parameter, so hits can no longer be resolved (coefficients grown huge after many switches)."""
+
+
 @dataclass(frozen=True, slots=True)
 class Hit:
     """The first entry into a region: where along the path (``parameter``) it happens."""
@@ -95,6 +100,11 @@ def first_hit(
         if first < len(lo) and not bracket_open:
             keep[first] = True
         middle = 0.5 * (lo[split] + hi[split])
+        if np.any((middle == lo[split]) | (middle == hi[split])):
+            raise ResolutionError(
+                "hit detection cannot resolve the path: it moves more than the depth tolerance "
+                "within one floating-point step"
+            )
         d_middle = clearance(middle)
         lo = np.concatenate([lo[keep], lo[split], middle])
         hi = np.concatenate([hi[keep], middle, hi[split]])
@@ -113,12 +123,17 @@ def first_hit(
     first = int(np.argmax(entering))
     a, b = float(lo[first]), float(hi[first])
     if d_lo[first] <= 0.0:
-        return Hit(a)  # the path starts on the boundary heading inwards
+        root = a
+    else:
 
-    def scalar_clearance(p: float) -> float:
-        return float(clearance(np.array([p]))[0])
+        def scalar_clearance(p: float) -> float:
+            return float(clearance(np.array([p]))[0])
 
-    root = brentq(scalar_clearance, a, b, xtol=root_tolerance, rtol=4 * np.finfo(float).eps)
+        root = brentq(scalar_clearance, a, b, xtol=root_tolerance, rtol=4 * np.finfo(float).eps)
+    if root == grid[0]:
+        # A segment starts where the last one switched, and leaves the boundary: a path that
+        # re-enters at once is rounding noise, not motion.
+        raise ResolutionError("the path re-enters the region at the very start of its segment")
     return Hit(float(root))
 
 

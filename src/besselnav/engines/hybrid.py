@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from ..basis import FloatArray
+from ..hits import ResolutionError
 from ..obstacles import Region, clearances
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
@@ -97,7 +98,14 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
     events: list[SwitchEvent] = []
     status = ""
     while True:
-        segment = trace(problem, t, theta, position, coefficients)
+        try:
+            segment = trace(problem, t, theta, position, coefficients)
+        except ResolutionError:
+            # Double precision is exhausted (see ResolutionError); what was traced stands.
+            if not segments:
+                raise
+            status = "precision_lost"
+            break
         segments.append(segment)
         if not segment.hit:
             break
@@ -123,6 +131,8 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
         coefficients = switched.coefficients
 
     final_distance = float(np.hypot(*segments[-1].end_position))
+    if status == "precision_lost":
+        events.pop()  # the switch into the segment that could not be traced never took effect
     if not status:
         status = "converged" if final_distance <= goal.tolerance else "stopped"
     return _assemble(problem, engine, status, segments, events, final_distance)
