@@ -46,12 +46,17 @@ def integrate_eq_2(controller: BesselController, coefficients, theta0, x0, t_end
     orders = np.arange(1, controller.terms + 1)
 
     def rhs(_t, state):
-        x, y, th = state
+        _x, _y, th = state
         u1 = np.sum((2 * orders + 1) * a * coefficients * jn(orders, th) * th ** (orders + 1))
         return [u1 * math.cos(th), u1 * math.sin(th), a * th]
 
     return solve_ivp(
-        rhs, (0.0, t_end), [*x0, theta0], method="DOP853", rtol=1e-12, atol=1e-14,
+        rhs,
+        (0.0, t_end),
+        [*x0, theta0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
         dense_output=True,
     )
 
@@ -93,10 +98,12 @@ def test_small_angle_basis_tends_to_bessel_basis() -> None:
     gaps = []
     thetas = [0.2, 0.1, 0.05, 0.025]
     for theta in thetas:
-        exact = np.concatenate([BESSEL.position_matrix(theta, 4).ravel(),
-                                BESSEL.velocity_row(theta, 4)])
-        approx = np.concatenate([SMALL_ANGLE.position_matrix(theta, 4).ravel(),
-                                 SMALL_ANGLE.velocity_row(theta, 4)])
+        exact = np.concatenate(
+            [BESSEL.position_matrix(theta, 4).ravel(), BESSEL.velocity_row(theta, 4)]
+        )
+        approx = np.concatenate(
+            [SMALL_ANGLE.position_matrix(theta, 4).ravel(), SMALL_ANGLE.velocity_row(theta, 4)]
+        )
         gaps.append(np.max(np.abs(approx - exact) / np.abs(exact)))
     ratios = np.array(gaps[:-1]) / np.array(gaps[1:])
     np.testing.assert_allclose(ratios, 4.0, rtol=0.05)

@@ -81,7 +81,10 @@ def test_switch_is_the_moore_penrose_solution_down_to_theta_stop(terms, theta) -
     # A segment arriving at theta from farther out, as after earlier switches near the goal.
     before = controller.fit(0.3 * theta**3, 0.1 * theta**3, 1.5 * theta)
     matrix = np.vstack(
-        [controller.basis.position_matrix(theta, terms), controller.basis.velocity_row(theta, terms)]
+        [
+            controller.basis.position_matrix(theta, terms),
+            controller.basis.velocity_row(theta, terms),
+        ]
     )
     rhs = np.concatenate([matrix[:2] @ before, [-5.0 * (matrix[2] @ before)]])
     expected = high_precision_minimum_norm(matrix, rhs)
@@ -109,7 +112,7 @@ def test_bad_controller_parameters_are_named(kwargs, message) -> None:
 
 
 def test_zero_heading_cannot_be_fitted_and_says_why() -> None:
-    with pytest.raises(ValueError, match="theta: .*cannot turn.*turn in place first"):
+    with pytest.raises(ValueError, match=r"theta: .*cannot turn.*turn in place first"):
         BesselController().fit(1.0, 1.0, 0.0)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -29,9 +30,7 @@ def test_engines_agree_on_the_paper_example(paper_runs) -> None:
     exact, integrated = paper_runs["analytic"], paper_runs["ode"]
     assert exact.switches == integrated.switches == 1
     assert abs(exact.events[0].theta - integrated.events[0].theta) < 1e-8
-    assert math.hypot(
-        exact.final_x - integrated.final_x, exact.final_y - integrated.final_y
-    ) < 1e-8
+    assert math.hypot(exact.final_x - integrated.final_x, exact.final_y - integrated.final_y) < 1e-8
     assert exact.path_length == pytest.approx(integrated.path_length, rel=1e-8)
     assert exact.status == integrated.status == "converged"
 
@@ -79,9 +78,7 @@ def test_time_follows_the_heading_law(paper_runs) -> None:
 def brute_force_first_entry(result, positions_of_theta, coefficients, theta_from, theta_to):
     thetas = np.geomspace(theta_from, theta_to, 2_000_001)
     points = positions_of_theta(thetas, coefficients)
-    inside = np.min(
-        [r.clearance(points) for r in result.scenario.regions], axis=0
-    ) <= 0
+    inside = np.min([r.clearance(points) for r in result.scenario.regions], axis=0) <= 0
     return thetas[np.argmax(inside)] if inside.any() else None
 
 
@@ -101,8 +98,9 @@ def small_region_on_the_path(depth: float) -> Circle:
 @pytest.mark.parametrize("depth", [1e-4, 1e-7])
 def test_a_small_region_crossed_inside_one_coarse_step_is_caught(engine, depth) -> None:
     region = small_region_on_the_path(depth)
-    scenario = Scenario(start=Pose(1.5, -5.0, 2.0), regions=(region,),
-                        settings=SimulationSettings(engine=engine))
+    scenario = Scenario(
+        start=Pose(1.5, -5.0, 2.0), regions=(region,), settings=SimulationSettings(engine=engine)
+    )
     # The region is crossed in a chord of 2 sqrt(2 r depth) <= 1.8 mm, while a step of either
     # engine covers centimetres: first show that sampling at the solver's own steps misses it.
     controller = scenario.controller
@@ -118,8 +116,9 @@ def test_a_small_region_crossed_inside_one_coarse_step_is_caught(engine, depth) 
             return float(region.clearance(s[:2]))
 
         event.terminal, event.direction = True, -1
-        plain = solve_ivp(rhs, (0, 1e5), [1.5, -5.0, 2.0], method="DOP853", rtol=1e-11,
-                          atol=1e-13, events=[event])
+        plain = solve_ivp(
+            rhs, (0, 1e5), [1.5, -5.0, 2.0], method="DOP853", rtol=1e-11, atol=1e-13, events=[event]
+        )
         assert plain.t_events[0].size == 0, "precondition: scipy's own event detection misses it"
     else:
         step = np.exp(np.arange(math.log(2.0), math.log(1.8), -0.02))
@@ -161,8 +160,13 @@ def test_goal_pose_away_from_the_origin_is_reached_in_world_coordinates(engine) 
 
 def test_negative_start_heading() -> None:
     result = simulate(Scenario(start=Pose(2.0, 3.0, -1.5), regions=(Circle(1.0, 1.5, 0.3),)))
-    other = simulate(Scenario(start=Pose(2.0, 3.0, -1.5), regions=(Circle(1.0, 1.5, 0.3),),
-                              settings=SimulationSettings(engine="ode")))
+    other = simulate(
+        Scenario(
+            start=Pose(2.0, 3.0, -1.5),
+            regions=(Circle(1.0, 1.5, 0.3),),
+            settings=SimulationSettings(engine="ode"),
+        )
+    )
     assert result.status == other.status == "converged"
     assert np.all(result.theta < 0)
     assert result.switches == other.switches
@@ -174,8 +178,11 @@ GOAL_INSIDE = Circle(0.0, 0.05, 0.2)  # the goal (origin) lies inside: infinite 
 
 
 def test_goal_inside_a_region_switches_until_max_switches_and_never_enters() -> None:
-    scenario = Scenario(start=Pose(1.5, -5.0, 2.0), regions=(GOAL_INSIDE,),
-                        settings=SimulationSettings(max_switches=20))
+    scenario = Scenario(
+        start=Pose(1.5, -5.0, 2.0),
+        regions=(GOAL_INSIDE,),
+        settings=SimulationSettings(max_switches=20),
+    )
     result = simulate(scenario)
     assert result.status == "max_switches"
     assert result.switches == 20
@@ -184,15 +191,20 @@ def test_goal_inside_a_region_switches_until_max_switches_and_never_enters() -> 
         assert abs(float(GOAL_INSIDE.clearance([event.x, event.y]))) < 1e-9
         assert event.u1_after / event.u1_before == pytest.approx(-5.0, rel=1e-9)
     thetas = [e.theta for e in result.events]
-    assert all(b < a for a, b in zip(thetas, thetas[1:], strict=False))
+    assert all(b < a for a, b in itertools.pairwise(thetas))
 
 
 @pytest.fixture(scope="module")
 def many_switches():
     """39 switches down to theta ~ 1e-6, where C has grown to ~1e30: the ill-conditioned regime."""
     return {
-        engine: simulate(Scenario(start=Pose(1.5, -5.0, 2.0), regions=(GOAL_INSIDE,),
-                                  settings=SimulationSettings(engine=engine, theta_stop=1e-6)))
+        engine: simulate(
+            Scenario(
+                start=Pose(1.5, -5.0, 2.0),
+                regions=(GOAL_INSIDE,),
+                settings=SimulationSettings(engine=engine, theta_stop=1e-6),
+            )
+        )
         for engine in ("analytic", "ode")
     }
 
@@ -225,14 +237,19 @@ def test_infinite_switching_excursions_grow_rather_than_settle(many_switches) ->
     distance = np.hypot(result.x, result.y)
     excursions = [distance[result.segment == k].max() for k in range(1, result.switches + 1)]
     assert max(excursions) > 100.0
-    growing = [b > a for a, b in zip(excursions, excursions[1:], strict=False)]
+    growing = [b > a for a, b in itertools.pairwise(excursions)]
     assert sum(growing) > 0.8 * len(growing)
 
 
 def test_precision_loss_ends_the_run_cleanly() -> None:
     """Switching on towards theta = 1e-12 exhausts double precision (C ~ 1e50); the run says so."""
-    result = simulate(Scenario(start=Pose(1.5, -5.0, 2.0), regions=(GOAL_INSIDE,),
-                               settings=SimulationSettings(theta_stop=1e-12)))
+    result = simulate(
+        Scenario(
+            start=Pose(1.5, -5.0, 2.0),
+            regions=(GOAL_INSIDE,),
+            settings=SimulationSettings(theta_stop=1e-12),
+        )
+    )
     assert result.status == "precision_lost"
     assert result.min_clearance > -1e-9
     assert abs(float(GOAL_INSIDE.clearance([result.final_x, result.final_y]))) < 1e-9
@@ -268,3 +285,34 @@ def test_small_angle_basis_is_refused_by_the_analytic_engine() -> None:
 def test_result_arrays_are_read_only(paper_runs) -> None:
     with pytest.raises(ValueError):
         paper_runs["analytic"].x[0] = 1.0
+
+
+def test_analytic_path_length_against_adaptive_quadrature(paper_runs) -> None:
+    """Path length = integral of |dX/ds| over each segment, by quad split at the cusps."""
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
+    result = paper_runs["analytic"]
+    controller = result.scenario.controller
+
+    def signed_speed(s: float, c: np.ndarray) -> float:
+        return float(controller.basis.velocity_row(math.exp(s), 3) @ c)
+
+    def length(c: np.ndarray, lo: float, hi: float) -> float:
+        s = np.linspace(lo, hi, 20001)
+        u = np.array([signed_speed(x, c) for x in s])
+        cusps = [
+            brentq(signed_speed, s[k], s[k + 1], args=(c,), xtol=1e-15)
+            for k in np.flatnonzero(np.sign(u[:-1]) * np.sign(u[1:]) < 0)
+        ]
+        edges = [lo, *cusps, hi]
+        return sum(
+            quad(lambda x: abs(signed_speed(x, c)), a, b, epsabs=1e-13, epsrel=1e-13)[0]
+            for a, b in itertools.pairwise(edges)
+        )
+
+    s_hit = math.log(result.events[0].theta)
+    expected = length(result.coefficients[0], s_hit, math.log(2.0)) + length(
+        result.coefficients[1], math.log(1e-4), s_hit
+    )
+    assert result.path_length == pytest.approx(expected, rel=1e-11)

@@ -35,9 +35,15 @@ FloatArray = NDArray[np.float64]
 class Basis(Protocol):
     """What the controller and the engines need from a basis."""
 
-    name: str
-    #: True when ``X = G(theta) C`` is the path that ``u1 = H(theta) C`` drives (eqs. 1-3).
-    models_motion: bool
+    @property
+    def name(self) -> str:
+        """The name scenarios use for the basis."""
+        ...
+
+    @property
+    def models_motion(self) -> bool:
+        """True when ``X = G(theta) C`` is the path that ``u1 = H(theta) C`` drives (eqs. 1-3)."""
+        ...
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
         """``G(theta)``, shape ``theta.shape + (2, terms)``, in metres per unit coefficient."""
@@ -48,7 +54,7 @@ class Basis(Protocol):
         ...
 
     def slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
-        """Upper bound of ``|dX/dtheta|`` (m/rad) of the commanded motion over ``|theta| <= theta_max``.
+        """Upper bound of ``|dX/dtheta|`` (m/rad) of the commanded motion, ``|theta| <= theta_max``.
 
         Vectorised over ``theta_max``.  The hit detection relies on it being a true bound.
         """
@@ -108,6 +114,7 @@ class BesselTypeBasis:
         j_max = np.minimum(1.0, monomial) if self.exact else monomial
         terms = (2 * orders + 1) * np.abs(coefficients) * top**orders * j_max
         return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
+
 
 BESSEL = BesselTypeBasis("bessel", exact=True)
 SMALL_ANGLE = BesselTypeBasis("small-angle", exact=False)

@@ -37,23 +37,46 @@ def _parser() -> argparse.ArgumentParser:
         description="Run the paper's example twice: exact (Bessel basis, analytic engine, Fig. 5) "
         "and approx (small-angle basis, ode engine, Fig. 4).",
     )
-    paper.add_argument("--out", type=Path, default=Path("paper-output"),
-                       help="output directory (default: ./paper-output)")
+    paper.add_argument(
+        "--out",
+        type=Path,
+        default=Path("paper-output"),
+        help="output directory (default: ./paper-output)",
+    )
     paper.set_defaults(handler=_run_paper)
     return parser
 
 
 def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
-    header = ("run", "basis", "engine", "status", "switches", "final dist [m]",
-              "min clearance [m]", "path [m]", "time [s]")
+    header = (
+        "run",
+        "basis",
+        "engine",
+        "status",
+        "switches",
+        "final dist [m]",
+        "min clearance [m]",
+        "path [m]",
+        "time [s]",
+    )
     lines = [header] + [
-        (name, r.basis, r.engine, r.status, str(r.switches), f"{r.final_distance:.3e}",
-         f"{r.min_clearance:.3e}", f"{r.path_length:.4f}", f"{seconds:.3f}")
+        (
+            name,
+            r.basis,
+            r.engine,
+            r.status,
+            str(r.switches),
+            f"{r.final_distance:.3e}",
+            f"{r.min_clearance:.3e}",
+            f"{r.path_length:.4f}",
+            f"{seconds:.3f}",
+        )
         for name, r, seconds in rows
     ]
     widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True))
-                     for line in lines)
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)) for line in lines
+    )
 
 
 def _run_paper(args: argparse.Namespace) -> int:
@@ -72,8 +95,10 @@ def _run_paper(args: argparse.Namespace) -> int:
             outputs.add(f"{figure_name}.png", run_figure(result, title).savefig)
         outputs.add_json("summary.json", summary)
     print(_table(rows))
-    print(f"wrote {args.out / 'fig5_exact.png'}, {args.out / 'fig4_approx.png'}, "
-          f"{args.out / 'summary.json'}")
+    print(
+        f"wrote {args.out / 'fig5_exact.png'}, {args.out / 'fig4_approx.png'}, "
+        f"{args.out / 'summary.json'}"
+    )
     return 0
 
 

@@ -8,7 +8,7 @@ and the coefficient vector ``C``; positions are never measured, they follow from
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,7 +18,7 @@ from .basis import Basis, FloatArray, get_basis
 from .switching import Solution, fit_start, switch_law
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class BesselController:
     """Gains and basis of Bessel's controller.
 
@@ -34,19 +34,22 @@ class BesselController:
         ``"bessel"`` (eq. 1) or ``"small-angle"`` (Corollary 2), or a :class:`Basis` object.
     """
 
-    a: float = -0.0001
-    beta: float = -5.0
-    terms: int = 3
-    basis: Basis = field(default="bessel")  # type: ignore[assignment]
+    a: float
+    beta: float
+    terms: int
+    basis: Basis
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "a", check.negative("a", self.a))
-        object.__setattr__(self, "beta", check.negative("beta", self.beta))
-        object.__setattr__(self, "terms", check.integer_at_least("terms", self.terms, 2))
-        if isinstance(self.basis, str):
-            object.__setattr__(self, "basis", get_basis(self.basis))
-        elif not isinstance(self.basis, Basis):
-            raise ValueError(f"basis: must be a basis name or a Basis, got {self.basis!r}")
+    def __init__(
+        self, a: float = -0.0001, beta: float = -5.0, terms: int = 3, basis: Basis | str = "bessel"
+    ) -> None:
+        object.__setattr__(self, "a", check.negative("a", a))
+        object.__setattr__(self, "beta", check.negative("beta", beta))
+        object.__setattr__(self, "terms", check.integer_at_least("terms", terms, 2))
+        if isinstance(basis, str):
+            basis = get_basis(basis)
+        elif not isinstance(basis, Basis):
+            raise ValueError(f"basis: must be a basis name or a Basis, got {basis!r}")
+        object.__setattr__(self, "basis", basis)
 
     def fit(self, x: float, y: float, theta: float) -> FloatArray:
         """``C(0)`` placing the closed-form path at the start pose (minimum norm when N > 2)."""

@@ -1,4 +1,4 @@
-"""Solving for the coefficient vector ``C``: the start-pose fit (eq. 1) and the switching law (eq. 6).
+"""Solving for the coefficients ``C``: the start-pose fit (eq. 1) and the switching law (eq. 6).
 
 Both are underdetermined linear systems in ``C`` (2 equations for the fit, 3 for a switch, ``N``
 unknowns), solved as the paper does with the Moore-Penrose pseudo-inverse (Corollary 1), i.e. the
@@ -36,8 +36,8 @@ def minimum_norm_solution(matrix: FloatArray, rhs: FloatArray) -> Solution:
     """Minimum-norm ``C`` with ``matrix @ C = rhs`` (the Moore-Penrose solution), computed stably.
 
     ``matrix`` (2 or 3 rows, ``N >= rows`` columns) must have full row rank.  The solution is
-    ``C = Q R^-T rhs`` from a Householder QR factorisation ``matrix' = Q R``, after equilibrating the
-    rows (which only rescales the unknowns of ``R^T w = rhs``).  It lies in the row space of
+    ``C = Q R^-T rhs`` from a Householder QR factorisation ``matrix' = Q R``, after equilibrating
+    the rows (which only rescales the unknowns of ``R^T w = rhs``).  It lies in the row space of
     ``matrix``, hence has minimum norm.  Householder QR is accurate row by row when the rows of
     ``matrix'`` (the columns of ``[G; H]``) come in decreasing size, as they do near the goal.  A
     plain SVD-based ``pinv`` is not: it truncates the small singular values and, once ``|theta|``
@@ -71,7 +71,8 @@ def switch_law(
 ) -> Solution:
     """``C(k+1)`` from ``C(k)`` at a boundary hit with heading ``theta`` (eq. 6, Corollary 1).
 
-    Continuity: ``G(theta) C(k+1) = G(theta) C(k)``; direction: ``H(theta) C(k+1) = beta H(theta) C(k)``.
+    Continuity: ``G(theta) C(k+1) = G(theta) C(k)``;
+    direction: ``H(theta) C(k+1) = beta H(theta) C(k)``.
     The gain ``a`` cancels from the direction equation, so ``H / a`` is used.
     """
     position = basis.position_matrix(theta, terms)

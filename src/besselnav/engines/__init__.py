@@ -1,4 +1,4 @@
-"""Simulation engines: each traces trajectory pieces; the hybrid loop in :mod:`.hybrid` does the rest.
+"""Simulation engines: each traces trajectory pieces, the hybrid loop (:mod:`.hybrid`) the rest.
 
 * ``analytic`` (:mod:`.analytic`): the closed form ``X(theta) = G(theta) C``, no time stepping;
   only for bases whose position model is their motion.

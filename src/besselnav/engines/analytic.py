@@ -43,7 +43,7 @@ def trace_analytic(
     """Trace one segment of the closed-form path from ``theta_start`` (see module docstring)."""
     controller = problem.scenario.controller
     settings = problem.scenario.settings
-    a, basis, terms = controller.a, controller.basis, controller.terms
+    a, basis, _terms = controller.a, controller.basis, controller.terms
     sign = math.copysign(1.0, theta_start)
     s_start = math.log(abs(theta_start))
     s_stop = math.log(settings.theta_stop)

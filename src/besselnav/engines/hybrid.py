@@ -46,7 +46,7 @@ class LocalProblem:
         )
 
     def clearance(self, points: FloatArray) -> FloatArray:
-        """Smallest clearance to any region at goal-frame ``points (..., 2)``; +inf without regions."""
+        """Smallest clearance to any region at goal-frame ``points (..., 2)`` (+inf if none)."""
         if not self.regions:
             return np.full(np.shape(points)[:-1], np.inf)
         return np.asarray(np.min(clearances(self.regions, points), axis=0))
@@ -92,7 +92,8 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
     problem = LocalProblem.from_scenario(scenario)
     controller, goal, settings = scenario.controller, scenario.goal, scenario.settings
 
-    coefficients = controller.fit(*problem.start_position, problem.start_theta)
+    x0, y0 = problem.start_position
+    coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
     t, theta, position = 0.0, problem.start_theta, problem.start_position
     segments: list[Segment] = []
     events: list[SwitchEvent] = []
@@ -142,7 +143,7 @@ def _sample_counts(segments: list[Segment], total: int) -> list[int]:
     # Samples follow time, which is uniform in log|theta|: where the heading decays.
     durations = np.array([s.t_end - s.t_start for s in segments])
     share = durations / durations.sum() if durations.sum() > 0 else np.ones(len(segments))
-    return [max(2, int(round(total * f))) for f in share]
+    return [max(2, round(total * f)) for f in share]
 
 
 def _assemble(

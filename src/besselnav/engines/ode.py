@@ -16,12 +16,14 @@ margin for the interpolant; the earlier of the two hits wins.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..basis import FloatArray
 from ..hits import first_hit, lowest_clearance
+from ..obstacles import Region
 from .hybrid import LocalProblem, Segment
 
 _SUBSTEPS = 4
@@ -100,7 +102,9 @@ def trace_ode(
     )
 
 
-def _boundary_event(region):  # type: ignore[no-untyped-def]
+def _boundary_event(region: Region) -> Callable[[float, FloatArray], float]:
+    """A terminal event for ``solve_ivp`` (read by duck typing) on entering ``region``."""
+
     def entering(_t: float, state: FloatArray) -> float:
         return float(region.clearance(state[:2]))
 

@@ -1,0 +1,140 @@
+"""The command line, end to end, in fresh processes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from besselnav import __version__
+
+RUN_KEYS = {
+    "basis",
+    "engine",
+    "status",
+    "switches",
+    "events",
+    "final",
+    "final_distance",
+    "min_clearance",
+    "path_length",
+    "coefficients",
+}
+EVENT_KEYS = {"t", "theta", "x", "y", "u1_before", "u1_after", "obstacle"}
+
+
+def besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "besselnav", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def paper_output(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess[str]]:
+    out = tmp_path_factory.mktemp("cli") / "paper-output"
+    return out, besselnav("paper", "--out", str(out))
+
+
+def test_paper_writes_figures_and_a_summary(paper_output) -> None:
+    out, completed = paper_output
+    assert completed.returncode == 0, completed.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "fig4_approx.png",
+        "fig5_exact.png",
+        "summary.json",
+    ]
+    for figure in ("fig4_approx.png", "fig5_exact.png"):
+        assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (out / figure).stat().st_size > 20_000
+    assert "exact" in completed.stdout and "approx" in completed.stdout
+
+
+def test_paper_summary_matches_the_schema(paper_output) -> None:
+    out, _ = paper_output
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == {"exact", "approx"}
+    for run in summary.values():
+        assert set(run) == RUN_KEYS
+        assert set(run["final"]) == {"t", "x", "y", "theta"}
+        assert run["status"] in {"converged", "stopped", "max_switches", "precision_lost"}
+        assert run["switches"] == len(run["events"]) == len(run["coefficients"]) - 1
+        for event in run["events"]:
+            assert set(event) == EVENT_KEYS
+            assert event["u1_after"] / event["u1_before"] == pytest.approx(-5.0)
+    assert summary["exact"]["basis"] == "bessel" and summary["exact"]["engine"] == "analytic"
+    assert summary["approx"]["basis"] == "small-angle" and summary["approx"]["engine"] == "ode"
+    assert summary["exact"]["status"] == "converged"
+
+
+def test_paper_default_output_directory(tmp_path) -> None:
+    completed = besselnav("paper", cwd=tmp_path)
+    assert completed.returncode == 0, completed.stderr
+    assert (tmp_path / "paper-output" / "summary.json").exists()
+
+
+def test_version() -> None:
+    completed = besselnav("--version")
+    assert completed.returncode == 0
+    assert completed.stdout.strip() == f"besselnav {__version__}"
+
+
+def test_output_path_that_is_a_file_is_bad_input(tmp_path) -> None:
+    target = tmp_path / "taken"
+    target.write_text("not a directory")
+    completed = besselnav("paper", "--out", str(target))
+    assert completed.returncode == 2
+    assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
+    assert "--out" in completed.stderr
+    assert target.read_text() == "not a directory"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_unknown_command_exits_2() -> None:
+    completed = besselnav("fly")
+    assert completed.returncode == 2
+    assert "Traceback" not in completed.stderr
+
+
+def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch) -> None:
+    """A failure while writing removes the staged files and the directory it created."""
+    from besselnav import cli, plotting
+
+    real_figure = plotting.run_figure
+    calls = []
+
+    def broken_figure(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:  # the first figure is already staged on disk by then
+            raise ValueError("figure: simulated failure")
+        return real_figure(*args, **kwargs)
+
+    monkeypatch.setattr(plotting, "run_figure", broken_figure)
+    out = tmp_path / "out"
+    assert cli.main(["paper", "--out", str(out)]) == 2
+    assert len(calls) == 2
+    assert not out.exists()
+
+
+def test_failed_write_into_an_existing_directory_keeps_it_as_it_was(tmp_path, monkeypatch):
+    from besselnav import cli, plotting
+
+    def broken_figure(*_args, **_kwargs):
+        raise ValueError("figure: simulated failure")
+
+    monkeypatch.setattr(plotting, "run_figure", broken_figure)
+    (tmp_path / "keep.txt").write_text("mine")
+    assert cli.main(["paper", "--out", str(tmp_path)]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_import_leaves_matplotlib_out() -> None:
+    code = "import sys, besselnav; sys.exit(3 if 'matplotlib' in sys.modules else 0)"
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
