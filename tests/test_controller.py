@@ -57,8 +57,10 @@ def test_switch_keeps_position_and_scales_speed_by_beta(terms, log_theta, negati
     rng = np.random.default_rng(seed)
     before = controller.fit(*rng.uniform(-5, 5, size=2), rng.uniform(0.5, 3.0))
     after = controller.switch(theta, before)
+    position = controller.position(theta, before)
+    # Error relative to the position's size: a small component is not held to its own scale.
     np.testing.assert_allclose(
-        controller.position(theta, after), controller.position(theta, before), rtol=1e-11
+        controller.position(theta, after), position, rtol=0, atol=1e-11 * np.linalg.norm(position)
     )
     u1_before, _ = controller.command(theta, before)
     u1_after, _ = controller.command(theta, after)

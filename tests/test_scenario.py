@@ -62,6 +62,6 @@ def test_bad_input_is_a_value_error_naming_the_parameter(build, message) -> None
 def test_scenario_round_trips_to_a_plain_dict() -> None:
     scenario = Scenario(start=Pose(1.5, -5.0, 2.0), regions=(Circle(0.3, -1.2, 0.3),))
     data = scenario.to_dict()
-    assert data["start"] == {"x": 1.5, "y": -5.0, "theta": 2.0}
+    assert data["robot"] == {"x": 1.5, "y": -5.0, "theta": 2.0}
     assert data["obstacles"] == [{"shape": "circle", "x": 0.3, "y": -1.2, "radius": 0.3}]
     assert data["controller"]["basis"] == "bessel"

@@ -28,6 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import factorial, jv
 
+from ._validation import ParameterError
+
 FloatArray = NDArray[np.float64]
 
 
@@ -128,4 +130,4 @@ def get_basis(name: str) -> Basis:
         return BASES[name]
     except KeyError:
         known = ", ".join(repr(n) for n in BASES)
-        raise ValueError(f"basis: must be one of {known}, got {name!r}") from None
+        raise ParameterError("basis", f"must be one of {known}, got {name!r}") from None

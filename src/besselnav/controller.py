@@ -48,7 +48,7 @@ class BesselController:
         if isinstance(basis, str):
             basis = get_basis(basis)
         elif not isinstance(basis, Basis):
-            raise ValueError(f"basis: must be a basis name or a Basis, got {basis!r}")
+            raise check.ParameterError("basis", f"must be a basis name or a Basis, got {basis!r}")
         object.__setattr__(self, "basis", basis)
 
     def fit(self, x: float, y: float, theta: float) -> FloatArray:
@@ -57,9 +57,10 @@ class BesselController:
 
     def fit_solution(self, x: float, y: float, theta: float) -> Solution:
         if theta == 0.0:
-            raise ValueError(
-                "theta: the heading relative to the goal must be non-zero: with theta = 0 the "
-                "controller cannot turn (u2 = a theta = 0, G(0) = 0); turn in place first"
+            raise check.ParameterError(
+                "theta",
+                "the heading relative to the goal must be non-zero: with theta = 0 the "
+                "controller cannot turn (u2 = a theta = 0, G(0) = 0); turn in place first",
             )
         return fit_start(self.basis, self.terms, theta, np.array([x, y], dtype=np.float64))
 
@@ -84,5 +85,5 @@ class BesselController:
 
     def switch_solution(self, theta: float, coefficients: FloatArray) -> Solution:
         if self.terms < 3:
-            raise ValueError("terms: the switching law (eq. 6) needs terms >= 3")
+            raise check.ParameterError("terms", "the switching law (eq. 6) needs terms >= 3")
         return switch_law(self.basis, self.terms, self.beta, theta, coefficients)

@@ -48,7 +48,7 @@ class SimulationSettings:
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
             known = ", ".join(repr(e) for e in ENGINES)
-            raise ValueError(f"engine: must be one of {known}, got {self.engine!r}")
+            raise check.ParameterError("engine", f"must be one of {known}, got {self.engine!r}")
         object.__setattr__(self, "theta_stop", check.positive("theta_stop", self.theta_stop))
         check.integer_at_least("max_switches", self.max_switches, 0)
         check.integer_at_least("samples", self.samples, 2)
@@ -89,37 +89,45 @@ class Scenario:
         object.__setattr__(self, "regions", tuple(self.regions))
         relative_heading = self.start.theta - self.goal.theta
         if relative_heading == 0.0:
-            raise ValueError(
-                "start.theta: must differ from goal.theta: with a zero relative heading the "
-                "controller cannot turn (u2 = a theta = 0); turn in place first"
+            raise check.ParameterError(
+                "start.theta",
+                "must differ from goal.theta: with a zero relative heading the controller "
+                "cannot turn (u2 = a theta = 0); turn in place first",
             )
         if abs(relative_heading) <= self.settings.theta_stop:
-            raise ValueError(
-                f"start.theta: |start.theta - goal.theta| must be > theta_stop "
-                f"({self.settings.theta_stop}), got {abs(relative_heading)}"
+            raise check.ParameterError(
+                "start.theta",
+                f"|start.theta - goal.theta| must be > theta_stop ({self.settings.theta_stop}), "
+                f"got {abs(relative_heading)}",
             )
         if self.regions and self.controller.terms < 3:
-            raise ValueError(
-                "terms: must be >= 3 when there are avoidance regions (eq. 6 adds a third "
-                f"equation), got {self.controller.terms}"
+            raise check.ParameterError(
+                "terms",
+                "must be >= 3 when there are avoidance regions (eq. 6 adds a third equation), "
+                f"got {self.controller.terms}",
             )
         for index, region in enumerate(self.regions):
             clearance = float(region.clearance(self.start.position))
             if not clearance > 0.0:
-                raise ValueError(
-                    f"start: must lie outside every avoidance region, but it is "
-                    f"{-clearance:.6g} m inside obstacles[{index}]"
+                raise check.ParameterError(
+                    "start",
+                    f"must lie outside every avoidance region, but it is {-clearance:.6g} m "
+                    f"inside obstacles[{index}]",
                 )
         if self.settings.engine == "analytic" and not self.controller.basis.models_motion:
-            raise ValueError(
-                f"engine: 'analytic' needs a basis whose G(theta) C is the path it drives; "
-                f"basis {self.controller.basis.name!r} is not (use engine 'ode')"
+            raise check.ParameterError(
+                "engine",
+                f"'analytic' needs a basis whose G(theta) C is the path it drives; basis "
+                f"{self.controller.basis.name!r} is not (use engine 'ode')",
             )
 
     def to_dict(self) -> dict[str, Any]:
+        """The scenario in the layout of a scenario file (``docs/scenarios.md``), defaults filled."""
+        settings = self.settings
         return {
+            "version": 1,
             "name": self.name,
-            "start": {"x": self.start.x, "y": self.start.y, "theta": self.start.theta},
+            "robot": {"x": self.start.x, "y": self.start.y, "theta": self.start.theta},
             "goal": {
                 "x": self.goal.x,
                 "y": self.goal.y,
@@ -134,10 +142,16 @@ class Scenario:
             },
             "obstacles": [region.to_dict() for region in self.regions],
             "simulation": {
-                "engine": self.settings.engine,
-                "theta_stop": self.settings.theta_stop,
-                "max_switches": self.settings.max_switches,
-                "samples": self.settings.samples,
+                name: getattr(settings, name)
+                for name in (
+                    "engine",
+                    "theta_stop",
+                    "max_switches",
+                    "samples",
+                    "depth_tolerance",
+                    "rtol",
+                    "atol",
+                )
             },
         }
 
