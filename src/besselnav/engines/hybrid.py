@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from ..basis import FloatArray
+from ..controller import BesselController
 from ..hits import ResolutionError
 from ..obstacles import Region, clearances
 from ..result import SimulationResult, SwitchEvent
@@ -99,6 +100,12 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
     events: list[SwitchEvent] = []
     status = ""
     while True:
+        if (
+            segments
+            and _position_rounding(controller, theta, coefficients) > settings.depth_tolerance / 4
+        ):
+            status = "precision_lost"
+            break
         try:
             segment = trace(problem, t, theta, position, coefficients)
         except ResolutionError:
@@ -131,12 +138,26 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
         t, theta, position = segment.t_end, theta_hit, segment.end_position
         coefficients = switched.coefficients
 
-    final_distance = float(np.hypot(*segments[-1].end_position))
-    if status == "precision_lost":
+    if status == "precision_lost" and events:
         events.pop()  # the switch into the segment that could not be traced never took effect
+    final_distance = float(np.hypot(*segments[-1].end_position))
     if not status:
         status = "converged" if final_distance <= goal.tolerance else "stopped"
     return _assemble(problem, engine, status, segments, events, final_distance)
+
+
+def _position_rounding(
+    controller: BesselController, theta: float, coefficients: FloatArray
+) -> float:
+    """Rounding error (m) to expect in ``X = G(theta) C`` where a segment starts.
+
+    After many switches near the goal the terms ``C_i G_i(theta)`` grow far beyond ``X`` and cancel;
+    double precision then resolves the path only to ``eps * sum |C_i G_i|`` (times a few ulps for
+    the Bessel functions).  Once that approaches the depth tolerance no hit can be certified, and
+    a hit found at that level would be noise.  It is largest at the segment's start.
+    """
+    terms = np.abs(controller.basis.position_matrix(theta, controller.terms)) @ np.abs(coefficients)
+    return float(8 * np.finfo(float).eps * np.max(terms))
 
 
 def _sample_counts(segments: list[Segment], total: int) -> list[int]:
