@@ -3,11 +3,16 @@
 Each region gives a *signed clearance*, the distance from a point to the region's boundary,
 positive outside and negative inside; the paper's constraint is ``phi = -clearance``.  The robot
 only ever needs this distance (the paper's point: a cheap range sensor suffices).
+
+The clearance must be a true signed distance, hence 1-Lipschitz in the position: the certified
+hit search (:mod:`besselnav.hits`) relies on ``|clearance(X1) - clearance(X2)| <= |X1 - X2|``.
+Circles, polygons grown by a margin and walls (half-planes) all are.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -67,6 +72,167 @@ class Circle:
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": "circle", "x": self.x, "y": self.y, "radius": self.radius}
+
+
+@dataclass(frozen=True, slots=True)
+class Polygon:
+    """A simple polygon (convex or not) grown by ``margin`` (m).
+
+    Parameters
+    ----------
+    vertices : sequence of (x, y)
+        At least 3 vertices, m, in either orientation; edges must not cross or touch except at
+        shared vertices of neighbouring edges.
+    margin : float
+        How far beyond the polygon the avoidance region extends, m, ``>= 0``.
+    """
+
+    vertices: FloatArray
+    margin: float = 0.0
+    _edges: FloatArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        vertices = _vertex_array(self.vertices)
+        object.__setattr__(self, "vertices", vertices)
+        object.__setattr__(self, "margin", check.non_negative("obstacle.margin", self.margin))
+        object.__setattr__(self, "_edges", np.stack([vertices, np.roll(vertices, -1, 0)], 1))
+
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        pts = np.asarray(points, dtype=np.float64)
+        start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
+        edge = end - start
+        offset = pts[..., None, :] - start  # (..., E, 2)
+        along = np.clip(
+            np.einsum("...ek,ek->...e", offset, edge) / np.einsum("ek,ek->e", edge, edge), 0, 1
+        )
+        nearest = offset - along[..., None] * edge
+        distance = np.sqrt(np.min(np.einsum("...ek,...ek->...e", nearest, nearest), axis=-1))
+        # Even-odd rule: count edges crossed by a ray towards +x.
+        y = pts[..., None, 1]
+        straddles = (start[:, 1] > y) != (end[:, 1] > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_cross = start[:, 0] + (y - start[:, 1]) * edge[:, 0] / edge[:, 1]
+        inside = np.count_nonzero(straddles & (pts[..., None, 0] < x_cross), axis=-1) % 2 == 1
+        return np.asarray(np.where(inside, -distance, distance) - self.margin)
+
+    def in_goal_frame(self, goal: Goal) -> Polygon:
+        return Polygon(goal.to_goal_frame(self.vertices), self.margin)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"shape": "polygon", "vertices": self.vertices.tolist(), "margin": self.margin}
+
+
+@dataclass(frozen=True, slots=True)
+class Wall:
+    """The half-plane behind a line, grown by ``margin``: a wall of infinite extent.
+
+    Parameters
+    ----------
+    point : (x, y)
+        A point on the wall's line, m.
+    normal : (x, y)
+        Direction pointing away from the wall, into free space (any length but zero).
+    margin : float
+        How far in front of the line the avoidance region extends, m, ``>= 0``.
+    """
+
+    point: tuple[float, float]
+    normal: tuple[float, float]
+    margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "point", check.finite_pair("obstacle.point", self.point))
+        nx, ny = check.finite_pair("obstacle.normal", self.normal)
+        length = float(np.hypot(nx, ny))
+        if length == 0.0:
+            raise check.ParameterError("obstacle.normal", "must be a non-zero vector")
+        object.__setattr__(self, "normal", (nx / length, ny / length))
+        object.__setattr__(self, "margin", check.non_negative("obstacle.margin", self.margin))
+
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        offset = np.asarray(points, dtype=np.float64) - np.asarray(self.point)
+        return np.asarray(offset @ np.asarray(self.normal) - self.margin)
+
+    def in_goal_frame(self, goal: Goal) -> Wall:
+        px, py = goal.to_goal_frame(np.asarray(self.point))
+        # A direction rotates like a point about the origin of the frame change.
+        nx, ny = goal.to_goal_frame(np.asarray(self.normal) + goal.position)
+        return Wall((float(px), float(py)), (float(nx), float(ny)), self.margin)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "shape": "wall",
+            "point": list(self.point),
+            "normal": list(self.normal),
+            "margin": self.margin,
+        }
+
+
+def _vertex_array(vertices: Sequence[Sequence[float]] | FloatArray) -> FloatArray:
+    try:
+        array = np.asarray(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise check.ParameterError("obstacle.vertices", "must be a list of [x, y] pairs") from None
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise check.ParameterError("obstacle.vertices", "must be a list of [x, y] pairs")
+    if len(array) < 3:
+        raise check.ParameterError(
+            "obstacle.vertices", f"a polygon needs at least 3 vertices, got {len(array)}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise check.ParameterError("obstacle.vertices", "must all be finite numbers")
+    if _crosses_itself(array):
+        raise check.ParameterError(
+            "obstacle.vertices", "the polygon crosses itself (or repeats a vertex)"
+        )
+    return array
+
+
+def _crosses_itself(vertices: FloatArray) -> bool:
+    """True if two edges meet anywhere but at the vertex that neighbouring edges share."""
+    n = len(vertices)
+    edges = [(vertices[k], vertices[(k + 1) % n]) for k in range(n)]
+    if any(np.array_equal(a, b) for a, b in edges):
+        return True
+    for i in range(n):
+        for j in range(i + 1, n):
+            neighbours = j == i + 1 or (i == 0 and j == n - 1)
+            if _segments_meet(*edges[i], *edges[j], allow_shared_end=neighbours):
+                return True
+    return abs(_signed_area(vertices)) == 0.0
+
+
+def _signed_area(vertices: FloatArray) -> float:
+    x, y = vertices[:, 0], vertices[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def _segments_meet(
+    p1: FloatArray, p2: FloatArray, q1: FloatArray, q2: FloatArray, allow_shared_end: bool
+) -> bool:
+    def cross(o: FloatArray, a: FloatArray, b: FloatArray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    d1, d2 = cross(q1, q2, p1), cross(q1, q2, p2)
+    d3, d4 = cross(p1, p2, q1), cross(p1, p2, q2)
+    if allow_shared_end:
+        # Neighbouring edges share one vertex; they only fail if they fold back over each other.
+        return d1 == d2 == d3 == d4 == 0.0 and float(np.dot(p2 - p1, q2 - q1)) < 0.0
+    if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and 0.0 not in (d1, d2, d3, d4):
+        return True
+
+    def on_segment(a: FloatArray, b: FloatArray, c: FloatArray) -> bool:
+        return bool(
+            min(a[0], b[0]) <= c[0] <= max(a[0], b[0])
+            and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+        )
+
+    return (
+        (d1 == 0 and on_segment(q1, q2, p1))
+        or (d2 == 0 and on_segment(q1, q2, p2))
+        or (d3 == 0 and on_segment(p1, p2, q1))
+        or (d4 == 0 and on_segment(p1, p2, q2))
+    )
 
 
 def clearances(regions: tuple[Region, ...], points: ArrayLike) -> FloatArray:

@@ -1,0 +1,242 @@
+"""Scenario files: TOML read with the standard library, checked key by key, never evaluated.
+
+The format is documented in ``docs/scenarios.md``.  Every problem is reported as a
+:class:`ScenarioError` whose message names the file and the key path, e.g.
+``paper.toml: obstacles[1].radius: must be > 0``; unknown keys get a "did you mean ...?".
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import tomllib
+
+from ._validation import ParameterError
+from .controller import BesselController
+from .frames import Goal, Pose
+from .obstacles import Circle, Polygon, Region, Wall
+from .scenario import Scenario, SimulationSettings
+
+FORMAT_VERSION = 1
+
+T = TypeVar("T")
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be read: ``"<file>: <key path>: <problem>"``."""
+
+
+_TABLES: dict[str, tuple[set[str], set[str]]] = {
+    # table: (required keys, optional keys)
+    "robot": ({"x", "y", "theta"}, set()),
+    "goal": (set(), {"x", "y", "theta", "tolerance"}),
+    "controller": (set(), {"a", "beta", "terms", "basis"}),
+    "simulation": (
+        set(),
+        {"engine", "theta_stop", "max_switches", "samples", "depth_tolerance", "rtol", "atol"},
+    ),
+}
+_TOP_LEVEL = ({"version", "robot"}, {"name", "goal", "controller", "obstacles", "simulation"})
+_SHAPES: dict[str, tuple[set[str], set[str]]] = {
+    "circle": ({"shape", "x", "y", "radius"}, set()),
+    "polygon": ({"shape", "vertices"}, {"margin"}),
+    "wall": ({"shape", "point", "normal"}, {"margin"}),
+}
+# Names the core uses in its errors, and the scenario keys they come from.
+_CORE_NAMES = {
+    "start": "robot",
+    "start.theta": "robot.theta",
+    "terms": "controller.terms",
+    "engine": "simulation.engine",
+    "theta": "robot.theta",
+}
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and the key path of the first problem found.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    return parse_scenario(data, source=str(path), default_name=path.stem)
+
+
+def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> Scenario:
+    """Build a :class:`Scenario` from the tables of a scenario file (see :func:`load_scenario`)."""
+    reader = _Reader(source)
+    reader.keys("", data, *_TOP_LEVEL)
+    version = reader.get(data, "version", int, "")
+    if version != FORMAT_VERSION:
+        raise reader.error("version", f"must be {FORMAT_VERSION}, got {version!r}")
+    tables = {
+        name: reader.table(data, name, required, optional)
+        for name, (required, optional) in _TABLES.items()
+    }
+    robot, goal, controller, simulation = (
+        tables["robot"],
+        tables["goal"],
+        tables["controller"],
+        tables["simulation"],
+    )
+    number = reader.number
+    start = reader.build(
+        lambda: Pose(*(number(robot, k, "robot") for k in ("x", "y", "theta"))), "robot"
+    )
+    goal_pose = reader.build(lambda: Goal(**{k: number(goal, k, "goal") for k in goal}), "goal")
+    controller_args: dict[str, Any] = {
+        k: number(controller, k, "controller") for k in ("a", "beta") if k in controller
+    }
+    if "terms" in controller:
+        controller_args["terms"] = reader.get(controller, "terms", int, "controller")
+    if "basis" in controller:
+        controller_args["basis"] = reader.get(controller, "basis", str, "controller")
+    bessel = reader.build(lambda: BesselController(**controller_args), "controller")
+    settings_args: dict[str, Any] = {}
+    for key in simulation:
+        kind: type = {"engine": str, "max_switches": int, "samples": int}.get(key, float)
+        settings_args[key] = (
+            number(simulation, key, "simulation")
+            if kind is float
+            else reader.get(simulation, key, kind, "simulation")
+        )
+    settings = reader.build(lambda: SimulationSettings(**settings_args), "simulation")
+    regions = tuple(reader.obstacles(data.get("obstacles", [])))
+    name = reader.get(data, "name", str, "") if "name" in data else default_name
+    return reader.build(lambda: Scenario(start, bessel, regions, goal_pose, settings, name), "")
+
+
+class _Reader:
+    """Type and key checks with errors that carry the file name and key path."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def error(self, key_path: str, problem: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {key_path}: {problem}")
+
+    def keys(
+        self, where: str, table: Mapping[str, Any], required: set[str], optional: set[str]
+    ) -> None:
+        allowed = required | optional
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(key, sorted(allowed), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                known = ", ".join(sorted(allowed))
+                raise self.error(_join(where, key), f"unknown key{hint}; known keys: {known}")
+        for key in sorted(required):
+            if key not in table:
+                raise self.error(_join(where, key), "missing (required)")
+
+    def table(
+        self, data: Mapping[str, Any], name: str, required: set[str], optional: set[str]
+    ) -> dict[str, Any]:
+        if name not in data:
+            if required:
+                raise self.error(name, "missing table (required)")
+            return {}
+        table = data[name]
+        if not isinstance(table, dict):
+            raise self.error(name, f"must be a table, got {_kind(table)}")
+        self.keys(name, table, required, optional)
+        return table
+
+    def get(self, table: Mapping[str, Any], key: str, kind: type[T], where: str) -> T:
+        value = table[key]
+        if (kind is int and isinstance(value, bool)) or not isinstance(value, kind):
+            raise self.error(_join(where, key), f"must be {_KIND_NAMES[kind]}, got {_kind(value)}")
+        return value
+
+    def number(self, table: Mapping[str, Any], key: str, where: str) -> float:
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(_join(where, key), f"must be a number, got {_kind(value)}")
+        return float(value)
+
+    def pair(self, value: Any, key_path: str) -> tuple[float, float]:
+        if (
+            not isinstance(value, list)
+            or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
+        ):
+            raise self.error(key_path, f"must be a pair [x, y] of numbers, got {value!r}")
+        return float(value[0]), float(value[1])
+
+    def build(self, make: Callable[[], T], where: str) -> T:
+        """Construct a core object, renaming its parameter errors to the file's key paths."""
+        try:
+            return make()
+        except ParameterError as error:
+            name = _CORE_NAMES.get(error.parameter, error.parameter)
+            if where and not name.startswith(where.split("[")[0]):
+                name = _join(where, name.split(".")[-1])
+            raise self.error(name, error.requirement) from None
+
+    def obstacles(self, entries: Any) -> list[Region]:
+        if not isinstance(entries, list):
+            raise self.error("obstacles", f"must be an array of tables, got {_kind(entries)}")
+        regions: list[Region] = []
+        for index, entry in enumerate(entries):
+            where = f"obstacles[{index}]"
+            if not isinstance(entry, dict):
+                raise self.error(where, f"must be a table, got {_kind(entry)}")
+            if "shape" not in entry:
+                raise self.error(f"{where}.shape", f"missing (one of {', '.join(_SHAPES)})")
+            shape = self.get(entry, "shape", str, where)
+            if shape not in _SHAPES:
+                close = difflib.get_close_matches(shape, list(_SHAPES), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise self.error(
+                    f"{where}.shape", f"unknown shape {shape!r}{hint}; known: {', '.join(_SHAPES)}"
+                )
+            self.keys(where, entry, *_SHAPES[shape])
+            regions.append(
+                self.build(lambda e=entry, s=shape, w=where: self._region(e, s, w), where)
+            )
+        return regions
+
+    def _region(self, entry: dict[str, Any], shape: str, where: str) -> Region:
+        margin = self.number(entry, "margin", where) if "margin" in entry else 0.0
+        if shape == "circle":
+            return Circle(*(self.number(entry, k, where) for k in ("x", "y", "radius")))
+        if shape == "polygon":
+            vertices = entry["vertices"]
+            if not isinstance(vertices, list):
+                raise self.error(f"{where}.vertices", "must be a list of [x, y] pairs")
+            points = [self.pair(v, f"{where}.vertices[{k}]") for k, v in enumerate(vertices)]
+            return Polygon(points, margin)
+        point = self.pair(entry["point"], f"{where}.point")
+        return Wall(point, self.pair(entry["normal"], f"{where}.normal"), margin)
+
+
+_KIND_NAMES: dict[type, str] = {int: "an integer", str: "a string", float: "a number"}
+
+
+def _kind(value: Any) -> str:
+    names = {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "an array",
+        dict: "a table",
+    }
+    return names.get(type(value), type(value).__name__)
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
