@@ -13,10 +13,11 @@ from .basis import BESSEL, SMALL_ANGLE, Basis, get_basis
 from .controller import BesselController
 from .engines import simulate
 from .frames import Goal, Pose
-from .obstacles import Circle, Region
+from .obstacles import Circle, Polygon, Region, Wall
 from .paper import paper_scenario
 from .result import SimulationResult, SwitchEvent
 from .scenario import Scenario, SimulationSettings
+from .scenario_file import ScenarioError, load_scenario
 
 __all__ = [
     "BESSEL",
@@ -25,14 +26,18 @@ __all__ = [
     "BesselController",
     "Circle",
     "Goal",
+    "Polygon",
     "Pose",
     "Region",
     "Scenario",
+    "ScenarioError",
     "SimulationResult",
     "SimulationSettings",
     "SwitchEvent",
+    "Wall",
     "__version__",
     "get_basis",
+    "load_scenario",
     "paper_scenario",
     "simulate",
 ]

@@ -1,7 +1,8 @@
 """The ``besselnav`` command: parses arguments, calls the library, writes files, maps errors.
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback, no output left behind),
-1 a failure of the computation itself.
+1 a failure of the computation itself.  Everything is computed before any output is written, and
+files are staged and renamed into place only once all of them exist (:mod:`besselnav.output`).
 """
 
 from __future__ import annotations
@@ -11,17 +12,42 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from ._version import __version__
 from .engines import simulate
+from .obstacles import Circle, Polygon, Wall
 from .output import staged_outputs
 from .paper import PAPER_RUNS, paper_scenario
 from .result import SimulationResult
+from .scenario import Scenario
+from .scenario_file import load_scenario
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
-class UsageError(Exception):
-    """Bad input found by the CLI itself."""
+class Progress:
+    """A one-line progress bar on a terminal; silent when quiet or not on a terminal."""
+
+    def __init__(self, stream: TextIO, quiet: bool) -> None:
+        self.stream = stream
+        self.enabled = not quiet and stream.isatty()
+        self.label = ""
+
+    def start(self, label: str) -> Progress:
+        self.label = label
+        self(0.0)
+        return self
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        filled = int(30 * min(max(fraction, 0.0), 1.0))
+        bar = "#" * filled + "-" * (30 - filled)
+        self.stream.write(f"\r{self.label:<12} [{bar}] {100 * fraction:5.1f}%")
+        if fraction >= 1.0:
+            self.stream.write("\n")
+        self.stream.flush()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,6 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"besselnav {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
     paper = commands.add_parser(
         "paper",
         help="run the paper's example (Figs. 4 and 5) and write figures and a summary",
@@ -44,6 +71,34 @@ def _parser() -> argparse.ArgumentParser:
         help="output directory (default: ./paper-output)",
     )
     paper.set_defaults(handler=_run_paper)
+
+    run = commands.add_parser(
+        "run",
+        help="simulate a scenario file and write summary, trajectory, figures (and animation)",
+        description="Simulate SCENARIO (a TOML file, see docs/scenarios.md) and write "
+        "summary.json, trajectory.csv, trajectory.FORMAT, timeseries.FORMAT and, with "
+        "--animate, trajectory.gif.",
+    )
+    run.add_argument("scenario", type=Path, metavar="SCENARIO")
+    run.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output directory (default: ./<scenario name>-output)",
+    )
+    run.add_argument("--animate", action="store_true", help="also write trajectory.gif")
+    run.add_argument(
+        "--format",
+        choices=FIGURE_FORMATS,
+        default="png",
+        help="format of the figures (default: png)",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_run_scenario)
+
+    check = commands.add_parser("check", help="validate a scenario file and describe it")
+    check.add_argument("scenario", type=Path, metavar="SCENARIO")
+    check.set_defaults(handler=_check_scenario)
     return parser
 
 
@@ -79,12 +134,14 @@ def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
     )
 
 
+def _timed(scenario: Scenario) -> tuple[SimulationResult, float]:
+    began = time.perf_counter()
+    result = simulate(scenario)
+    return result, time.perf_counter() - began
+
+
 def _run_paper(args: argparse.Namespace) -> int:
-    rows: list[tuple[str, SimulationResult, float]] = []
-    for key, _, basis, engine in PAPER_RUNS:
-        began = time.perf_counter()
-        result = simulate(paper_scenario(basis, engine))
-        rows.append((key, result, time.perf_counter() - began))
+    rows = [(key, *_timed(paper_scenario(basis, engine))) for key, _, basis, engine in PAPER_RUNS]
 
     from .plotting import run_figure  # matplotlib loads only when figures are asked for
 
@@ -102,17 +159,75 @@ def _run_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_scenario(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    progress = Progress(sys.stderr, args.quiet)
+    result, seconds = _timed(scenario)
+    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-output")
+
+    from . import plotting  # matplotlib loads only when figures are asked for
+
+    summary = {**result.to_dict(), "scenario": scenario.to_dict()}
+    with staged_outputs(out) as outputs:
+        outputs.add_json("summary.json", summary)
+        outputs.add_csv("trajectory.csv", result)
+        outputs.add(f"trajectory.{args.format}", plotting.trajectory_figure(result).savefig)
+        outputs.add(f"timeseries.{args.format}", plotting.timeseries_figure(result).savefig)
+        if args.animate:
+            from .animation import write_gif
+
+            bar = progress.start("animation")
+            outputs.add("trajectory.gif", lambda path: write_gif(result, path, progress=bar))
+    print(_table([(scenario.name, result, seconds)]))
+    print(f"wrote {len(outputs.written)} files to {out}")
+    return 0
+
+
+def _describe_region(region: object) -> str:
+    if isinstance(region, Circle):
+        return f"circle centre ({region.x:g}, {region.y:g}) radius {region.radius:g} m"
+    if isinstance(region, Polygon):
+        return f"polygon of {len(region.vertices)} vertices, margin {region.margin:g} m"
+    if isinstance(region, Wall):
+        return (
+            f"wall through ({region.point[0]:g}, {region.point[1]:g}) facing "
+            f"({region.normal[0]:.3g}, {region.normal[1]:.3g}), margin {region.margin:g} m"
+        )
+    return repr(region)
+
+
+def _check_scenario(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    c, g, s, start = scenario.controller, scenario.goal, scenario.settings, scenario.start
+    lines = [
+        f"{args.scenario}: valid scenario {scenario.name!r}",
+        f"  robot       start ({start.x:g}, {start.y:g}), heading {start.theta:g} rad",
+        f"  goal        ({g.x:g}, {g.y:g}), heading {g.theta:g} rad, tolerance {g.tolerance:g} m",
+        f"  controller  basis {c.basis.name}, a = {c.a:g} 1/s, beta = {c.beta:g}, N = {c.terms}",
+        f"  simulation  engine {s.engine}, theta_stop {s.theta_stop:g} rad, "
+        f"max_switches {s.max_switches}, samples {s.samples}",
+        f"  obstacles   {len(scenario.regions)}",
+    ]
+    lines += [f"    [{k}] {_describe_region(r)}" for k, r in enumerate(scenario.regions)]
+    print("\n".join(lines))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``besselnav`` console script."""
     args = _parser().parse_args(argv)
     try:
         return int(args.handler(args))
-    except (ValueError, UsageError) as error:
-        print(f"besselnav: error: {error}", file=sys.stderr)
+    except ValueError as error:
+        print(f"besselnav: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except RuntimeError as error:
-        print(f"besselnav: failed: {error}", file=sys.stderr)
+        print(f"besselnav: failed: {_one_line(error)}", file=sys.stderr)
         return 1
+
+
+def _one_line(error: Exception) -> str:
+    return " ".join(str(error).split())
 
 
 if __name__ == "__main__":  # pragma: no cover

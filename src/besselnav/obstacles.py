@@ -11,7 +11,6 @@ Circles, polygons grown by a margin and walls (half-planes) all are.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -74,13 +73,13 @@ class Circle:
         return {"shape": "circle", "x": self.x, "y": self.y, "radius": self.radius}
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class Polygon:
     """A simple polygon (convex or not) grown by ``margin`` (m).
 
     Parameters
     ----------
-    vertices : sequence of (x, y)
+    vertices : array_like, shape (n, 2)
         At least 3 vertices, m, in either orientation; edges must not cross or touch except at
         shared vertices of neighbouring edges.
     margin : float
@@ -88,14 +87,15 @@ class Polygon:
     """
 
     vertices: FloatArray
-    margin: float = 0.0
-    _edges: FloatArray = field(init=False, repr=False, compare=False)
+    margin: float
+    _edges: FloatArray = field(repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        vertices = _vertex_array(self.vertices)
-        object.__setattr__(self, "vertices", vertices)
-        object.__setattr__(self, "margin", check.non_negative("obstacle.margin", self.margin))
-        object.__setattr__(self, "_edges", np.stack([vertices, np.roll(vertices, -1, 0)], 1))
+    def __init__(self, vertices: ArrayLike, margin: float = 0.0) -> None:
+        array = _vertex_array(vertices)
+        array.flags.writeable = False
+        object.__setattr__(self, "vertices", array)
+        object.__setattr__(self, "margin", check.non_negative("obstacle.margin", margin))
+        object.__setattr__(self, "_edges", np.stack([array, np.roll(array, -1, 0)], 1))
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         pts = np.asarray(points, dtype=np.float64)
@@ -168,7 +168,7 @@ class Wall:
         }
 
 
-def _vertex_array(vertices: Sequence[Sequence[float]] | FloatArray) -> FloatArray:
+def _vertex_array(vertices: ArrayLike) -> FloatArray:
     try:
         array = np.asarray(vertices, dtype=np.float64)
     except (TypeError, ValueError):

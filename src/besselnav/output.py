@@ -7,6 +7,7 @@ and a directory this module created is removed again if it is left empty.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 from collections.abc import Callable, Iterator
@@ -14,7 +15,18 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from .result import SimulationResult
+
 Writer = Callable[[Path], None]
+
+TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment")
+
+
+def trajectory_rows(result: SimulationResult) -> Iterator[list[str]]:
+    """Rows of ``trajectory.csv``: full precision (``repr``), ``inf`` clearance without regions."""
+    columns = [getattr(result, name) for name in TRAJECTORY_COLUMNS]
+    for row in zip(*columns, strict=True):
+        yield [repr(float(v)) for v in row[:-1]] + [str(int(row[-1]))]
 
 
 class OutputSet:
@@ -23,6 +35,11 @@ class OutputSet:
     def __init__(self, directory: Path) -> None:
         self.directory = directory
         self._staged: list[tuple[Path, Path]] = []
+
+    @property
+    def written(self) -> list[Path]:
+        """Final paths of the files staged so far."""
+        return [final for _, final in self._staged]
 
     def add(self, name: str, write: Writer) -> Path:
         """Stage ``name``: ``write`` is called with the temporary path to fill."""
@@ -36,6 +53,17 @@ class OutputSet:
     def add_json(self, name: str, data: Any) -> Path:
         def write(path: Path) -> None:
             path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+        return self.add(name, write)
+
+    def add_csv(self, name: str, result: SimulationResult) -> Path:
+        """The samples of a run, one row each (see :func:`trajectory_rows`)."""
+
+        def write(path: Path) -> None:
+            with path.open("w", newline="") as stream:
+                writer = csv.writer(stream)
+                writer.writerow(TRAJECTORY_COLUMNS)
+                writer.writerows(trajectory_rows(result))
 
         return self.add(name, write)
 

@@ -122,7 +122,7 @@ class Scenario:
             )
 
     def to_dict(self) -> dict[str, Any]:
-        """The scenario in the layout of a scenario file (``docs/scenarios.md``), defaults filled."""
+        """The scenario in the layout of a scenario file (``docs/scenarios.md``), with defaults."""
         settings = self.settings
         return {
             "version": 1,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -204,9 +205,7 @@ class _Reader:
                     f"{where}.shape", f"unknown shape {shape!r}{hint}; known: {', '.join(_SHAPES)}"
                 )
             self.keys(where, entry, *_SHAPES[shape])
-            regions.append(
-                self.build(lambda e=entry, s=shape, w=where: self._region(e, s, w), where)
-            )
+            regions.append(self.build(partial(self._region, entry, shape, where), where))
         return regions
 
     def _region(self, entry: dict[str, Any], shape: str, where: str) -> Region:
