@@ -270,3 +270,30 @@ def test_every_example_runs_and_obeys_the_physics(example) -> None:
         assert result.status == "max_switches"
     if example.stem == "zeno-trap":
         assert result.status == "precision_lost"
+
+
+@pytest.mark.parametrize("engine", ["analytic", "ode"])
+def test_progress_is_reported_in_order_up_to_one(engine) -> None:
+    fractions: list[float] = []
+    simulate(load_scenario(EXAMPLES[0]), engine=engine, progress=fractions.append)
+    assert len(fractions) >= 2
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0 and fractions[0] >= 0.0
+
+
+def test_progress_bar_draws_on_a_terminal_only() -> None:
+    import io
+
+    from besselnav.cli import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    terminal, pipe = Terminal(), io.StringIO()
+    for stream, quiet in ((terminal, False), (pipe, False), (Terminal(), True)):
+        bar = Progress(stream, quiet).start("work")
+        for k in range(11):
+            bar(k / 10)
+        bar(1.0)
+    assert terminal.getvalue().count("\r") == 12 and terminal.getvalue().endswith("100.0%\n")
+    assert pipe.getvalue() == ""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -33,20 +33,23 @@ class Progress:
         self.stream = stream
         self.enabled = not quiet and stream.isatty()
         self.label = ""
+        self.finished = True
 
     def start(self, label: str) -> Progress:
-        self.label = label
+        self.label, self.finished = label, False
         self(0.0)
         return self
 
     def __call__(self, fraction: float) -> None:
-        if not self.enabled:
+        if not self.enabled or self.finished:
             return
-        filled = int(30 * min(max(fraction, 0.0), 1.0))
+        fraction = min(max(fraction, 0.0), 1.0)
+        filled = int(30 * fraction)
         bar = "#" * filled + "-" * (30 - filled)
         self.stream.write(f"\r{self.label:<12} [{bar}] {100 * fraction:5.1f}%")
         if fraction >= 1.0:
             self.stream.write("\n")
+            self.finished = True
         self.stream.flush()
 
 
@@ -134,9 +137,11 @@ def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
     )
 
 
-def _timed(scenario: Scenario) -> tuple[SimulationResult, float]:
+def _timed(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> tuple[SimulationResult, float]:
     began = time.perf_counter()
-    result = simulate(scenario)
+    result = simulate(scenario, progress=progress)
     return result, time.perf_counter() - began
 
 
@@ -162,7 +167,7 @@ def _run_paper(args: argparse.Namespace) -> int:
 def _run_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     progress = Progress(sys.stderr, args.quiet)
-    result, seconds = _timed(scenario)
+    result, seconds = _timed(scenario, progress.start(f"{scenario.settings.engine} run"))
     out: Path = args.out if args.out is not None else Path(f"{scenario.name}-output")
 
     from . import plotting  # matplotlib loads only when figures are asked for

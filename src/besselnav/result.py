@@ -59,8 +59,8 @@ class SimulationResult:
     status : str
         ``"converged"`` (final distance to the goal at most the goal tolerance), ``"stopped"``
         (``theta_stop`` reached farther away), ``"max_switches"``, or ``"precision_lost"`` (after
-        many switches near the goal the coefficients grew so large that a hit could no longer be
-        resolved in double precision; the run ends at the last switch it could resolve).
+        many switches the coefficients grew so large that the path, and so a hit, could no longer
+        be resolved to the depth tolerance; the run ends at the last switch it could resolve).
     t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)
         Samples: time (s), position (m), heading (rad, not wrapped), forward speed (m/s), turn rate
         (rad/s), smallest signed clearance to any region (m; +inf without regions).  At a switch the

@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .analytic import trace_analytic
@@ -16,8 +18,15 @@ from .ode import trace_ode
 TRACERS: dict[str, Tracer] = {"analytic": trace_analytic, "ode": trace_ode}
 
 
-def simulate(scenario: Scenario, engine: str | None = None) -> SimulationResult:
+def simulate(
+    scenario: Scenario,
+    engine: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationResult:
     """Run ``scenario`` with its own engine, or with ``engine`` (``"analytic"`` or ``"ode"``).
+
+    ``progress``, if given, is called with the fraction of the run done (0 to 1), after each
+    segment and, in the ode engine, after each integrator step.
 
     Raises
     ------
@@ -29,7 +38,7 @@ def simulate(scenario: Scenario, engine: str | None = None) -> SimulationResult:
     if engine is not None and engine != scenario.settings.engine:
         scenario = scenario.replace_settings(engine=engine)  # validates the combination
     name = scenario.settings.engine
-    return run_hybrid(scenario, name, TRACERS[name])
+    return run_hybrid(scenario, name, TRACERS[name], progress)
 
 
 __all__ = ["TRACERS", "simulate"]

@@ -31,9 +31,12 @@ class LocalProblem:
     start_theta: float
     regions: tuple[Region, ...]  # goal frame
     t_stop: float
+    progress: Callable[[float], None] | None = None
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario) -> LocalProblem:
+    def from_scenario(
+        cls, scenario: Scenario, progress: Callable[[float], None] | None = None
+    ) -> LocalProblem:
         goal = scenario.goal
         theta0 = scenario.start.theta - goal.theta
         # theta(t) = theta0 exp(a t) (eq. 3), so |theta| reaches theta_stop at a known time.
@@ -44,7 +47,13 @@ class LocalProblem:
             theta0,
             tuple(region.in_goal_frame(goal) for region in scenario.regions),
             t_stop,
+            progress,
         )
+
+    def report(self, t: float) -> None:
+        """Tell the progress callback, if any, how far the run has come (time to ``t_stop``)."""
+        if self.progress is not None:
+            self.progress(min(1.0, t / self.t_stop))
 
     def clearance(self, points: FloatArray) -> FloatArray:
         """Smallest clearance to any region at goal-frame ``points (..., 2)`` (+inf if none)."""
@@ -88,9 +97,14 @@ class Tracer(Protocol):
         ...
 
 
-def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResult:
-    """Simulate ``scenario`` with segments traced by ``trace``."""
-    problem = LocalProblem.from_scenario(scenario)
+def run_hybrid(
+    scenario: Scenario,
+    engine: str,
+    trace: Tracer,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationResult:
+    """Simulate ``scenario`` with segments traced by ``trace``; ``progress`` gets fractions done."""
+    problem = LocalProblem.from_scenario(scenario, None if progress is None else _Rising(progress))
     controller, goal, settings = scenario.controller, scenario.goal, scenario.settings
 
     x0, y0 = problem.start_position
@@ -115,6 +129,7 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
             status = "precision_lost"
             break
         segments.append(segment)
+        problem.report(segment.t_end)
         if not segment.hit:
             break
         if len(events) >= settings.max_switches:
@@ -141,9 +156,22 @@ def run_hybrid(scenario: Scenario, engine: str, trace: Tracer) -> SimulationResu
     if status == "precision_lost" and events:
         events.pop()  # the switch into the segment that could not be traced never took effect
     final_distance = float(np.hypot(*segments[-1].end_position))
+    problem.report(problem.t_stop)
     if not status:
         status = "converged" if final_distance <= goal.tolerance else "stopped"
     return _assemble(problem, engine, status, segments, events, final_distance)
+
+
+class _Rising:
+    """Passes on only new highs: an integrator's trial steps can run past a hit found later."""
+
+    def __init__(self, report: Callable[[float], None]) -> None:
+        self.report, self.best = report, -1.0
+
+    def __call__(self, fraction: float) -> None:
+        if fraction > self.best:
+            self.best = fraction
+            self.report(fraction)
 
 
 def _position_rounding(

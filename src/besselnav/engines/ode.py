@@ -48,6 +48,8 @@ def trace_ode(
         return [u1 * math.cos(theta), u1 * math.sin(theta), a * theta, abs(u1)]  # eq. (2)
 
     events = [_boundary_event(region) for region in problem.regions]
+    if problem.progress is not None:
+        events.append(_progress_event(problem))
     solution = solve_ivp(
         rhs,
         (t_start, problem.t_stop),
@@ -100,6 +102,16 @@ def trace_ode(
         min_clearance=lowest_clearance(clearance, travelled) if problem.regions else math.inf,
         evaluate=evaluate,
     )
+
+
+def _progress_event(problem: LocalProblem) -> Callable[[float, FloatArray], float]:
+    """A never-firing event: scipy evaluates events once per step, a cheap hook for progress."""
+
+    def report(t: float, _state: FloatArray) -> float:
+        problem.report(t)
+        return 1.0
+
+    return report
 
 
 def _boundary_event(region: Region) -> Callable[[float, FloatArray], float]:
