@@ -13,14 +13,15 @@ position, so ``|dd/dp| <= |dX/dp| <= L`` on an interval where the path's speed i
 and if that lower bound exceeds ``-depth`` no hit deeper than ``depth`` can hide in the interval.
 Intervals that cannot be cleared this way are bisected until they are (the bound tightens
 linearly with ``h``) or until they contain a sign change.  Only intervals before the first sign
-change matter, so everything after it is discarded.  The first bracket is bisected until it is
-short enough that no other crossing deeper than ``depth`` can precede its root, and the root is then
-polished with Brent's method.  The search therefore cannot miss a hit deeper than ``depth``, as long
+change matter, so everything after it is discarded.  The root of the first sign change is polished
+with Brent's method, and the stretch leading to it is certified in the same way, so that no other
+crossing deeper than ``depth`` can precede it.  The search therefore cannot miss a hit deeper than ``depth``, as long
 as ``L`` is a true bound: the bases provide one (:meth:`besselnav.basis.Basis.slope_bound`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -74,12 +75,28 @@ def first_hit(
     -------
     Hit or None
         None when the clearance provably stays above ``-depth`` over the whole grid.
+
+    Raises
+    ------
+    ResolutionError
+        When the parameter's floating-point resolution is too coarse to certify the path.
+
+    Notes
+    -----
+    Certifying the stretch just before a root, or just after a start on a boundary (as after
+    every switch), needs intervals of width ``~ depth / L`` there.  Bisection would reach them one
+    level at a time; instead such stretches get geometrically shrinking intervals in one go, so
+    the common case is decided by two vectorised evaluations and one root polish.
     """
     grid = np.asarray(grid, dtype=np.float64)
+    increasing = grid[-1] > grid[0]
+    # Closing in on the start from the second grid point, listed in travel order.
+    pieces = _pieces(speed_bound, float(grid[0]), float(grid[1]), depth)
+    grid = np.concatenate([[grid[0]], _towards(grid[1], grid[0], pieces)[::-1], grid[1:]])
     values = clearance(grid)
     lo, hi = grid[:-1], grid[1:]
     d_lo, d_hi = values[:-1], values[1:]
-    increasing = grid[-1] > grid[0]
+    root: float | None = None  # polished root of the first bracket, once it is known
 
     for _ in range(_MAX_LEVELS):
         slack = speed_bound(lo, hi) * np.abs(hi - lo)
@@ -87,18 +104,26 @@ def first_hit(
         # or when it ends deeper than `depth` (possible only where the path starts on a boundary).
         entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
         first = int(np.argmax(entering)) if entering.any() else len(lo)
-        # A bracket is final once no other crossing deeper than `depth` fits inside it.
-        bracket_open = first < len(lo) and slack[first] > 2.0 * depth
         uncertain = ~entering & (0.5 * (d_lo + d_hi - slack) <= -depth)
         uncertain[first:] = False
-        if not uncertain.any() and not bracket_open:
+        if first < len(lo) and root is None and d_lo[first] > 0.0:
+            a, b = float(lo[first]), float(hi[first])
+            root = _polish(clearance, a, b, root_tolerance)
+            # Certify the approach to the root: no earlier crossing may hide inside [a, root].
+            approach = _towards(a, root, _pieces(speed_bound, a, root, depth))
+            if approach.size:
+                points = np.concatenate([[a], approach, [root]])
+                d_points = clearance(points)
+                lo = np.concatenate([lo[:first], points[:-1]])
+                hi = np.concatenate([hi[:first], points[1:]])
+                d_lo = np.concatenate([d_lo[:first], d_points[:-1]])
+                d_hi = np.concatenate([d_hi[:first], d_points[1:]])  # d(root) <= 0: the bracket
+                continue
+        if not uncertain.any():
             break
         split = uncertain
-        if bracket_open:
-            split[first] = True
         keep = np.zeros(len(lo), dtype=bool)
-        if first < len(lo) and not bracket_open:
-            keep[first] = True
+        keep[~uncertain] = np.arange(len(lo))[~uncertain] <= first
         middle = 0.5 * (lo[split] + hi[split])
         if np.any((middle == lo[split]) | (middle == hi[split])):
             raise ResolutionError(
@@ -114,6 +139,12 @@ def first_hit(
         )
         order = np.argsort(lo if increasing else -lo, kind="stable")
         lo, hi, d_lo, d_hi = lo[order], hi[order], d_lo[order], d_hi[order]
+        new_entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
+        if root is not None and new_entering.any():
+            # A bisection found a sign change before the polished root: that root is not first.
+            earlier = lo[int(np.argmax(new_entering))]
+            if (earlier < root) if increasing else (earlier > root):
+                root = None
     else:  # pragma: no cover - needs a speed bound that does not shrink with the interval
         raise RuntimeError("hit detection did not settle: is the speed bound finite?")
 
@@ -121,20 +152,58 @@ def first_hit(
     if not entering.any():
         return None
     first = int(np.argmax(entering))
-    a, b = float(lo[first]), float(hi[first])
     if d_lo[first] <= 0.0:
-        root = a
-    else:
-
-        def scalar_clearance(p: float) -> float:
-            return float(clearance(np.array([p]))[0])
-
-        root = brentq(scalar_clearance, a, b, xtol=root_tolerance, rtol=4 * np.finfo(float).eps)
-    if root == grid[0]:
-        # A segment starts where the last one switched, and leaves the boundary: a path that
-        # re-enters at once is rounding noise, not motion.
+        # Every interval before this one is certified, so the path has stayed on the boundary
+        # since its start.  A segment starts where the last one switched and must leave the
+        # boundary: a path that sinks in at once is rounding noise, not motion.
         raise ResolutionError("the path re-enters the region at the very start of its segment")
-    return Hit(float(root))
+    if root is not None and float(hi[first]) == root:
+        found = root
+    else:
+        found = _polish(clearance, float(lo[first]), float(hi[first]), root_tolerance)
+    if found == grid[0]:
+        raise ResolutionError("the path re-enters the region at the very start of its segment")
+    return Hit(found)
+
+
+def _pieces(speed_bound: SpeedBound, start: float, end: float, depth: float) -> int:
+    """How many halvings bring an interval down to where its speed bound certifies it.
+
+    Closer than ``depth / L`` no certificate needs a point; rounding noise lives there.
+    """
+    reach = float(speed_bound(np.array([start]), np.array([end]))[0]) * abs(end - start)
+    return int(np.clip(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1, 60))
+
+
+def _towards(start: float, end: float, pieces: int) -> FloatArray:
+    """Points between ``start`` and ``end`` closing in on ``end`` geometrically (excluding both).
+
+    ``end + (start - end) 2^-k`` for k = 1..pieces, in that order (from ``start`` towards
+    ``end``), stopping where floating point runs out.
+    """
+    gaps = (start - end) * np.exp2(-np.arange(1, pieces + 1))
+    points = end + gaps
+    return points[(points != end) & (points != start)]
+
+
+def _polish(clearance: ClearanceFunction, a: float, b: float, tolerance: float) -> float:
+    """The root of the clearance in ``[a, b]`` (``d(a) > 0 >= d(b)``), on its inner side.
+
+    Brent's method gives the root to ``tolerance``; the point returned is then moved, by at most a
+    few tolerances, to where the clearance is ``<= 0``, so that it closes a bracket.
+    """
+
+    def scalar_clearance(p: float) -> float:
+        return float(clearance(np.array([p]))[0])
+
+    rtol = 4 * np.finfo(float).eps
+    root = float(brentq(scalar_clearance, a, b, xtol=tolerance, rtol=rtol))
+    step = math.copysign(max(tolerance, 2 * rtol * abs(root)), b - a)
+    for k in range(12):
+        if scalar_clearance(root) <= 0.0 or root == b:
+            return root
+        root = min(root + step * 2.0**k, b) if b > a else max(root + step * 2.0**k, b)
+    return b
 
 
 def lowest_clearance(clearance: ClearanceFunction, grid: FloatArray) -> float:

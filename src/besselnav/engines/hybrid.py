@@ -59,7 +59,10 @@ class LocalProblem:
         """Smallest clearance to any region at goal-frame ``points (..., 2)`` (+inf if none)."""
         if not self.regions:
             return np.full(np.shape(points)[:-1], np.inf)
-        return np.asarray(np.min(clearances(self.regions, points), axis=0))
+        nearest = self.regions[0].clearance(points)
+        for region in self.regions[1:]:
+            nearest = np.minimum(nearest, region.clearance(points))
+        return nearest
 
     def nearest_region(self, point: FloatArray) -> int:
         return int(np.argmin(clearances(self.regions, point)))
