@@ -10,23 +10,28 @@ The numerical core imports neither matplotlib nor anything else for plotting; se
 
 from ._version import __version__
 from .basis import BESSEL, SMALL_ANGLE, Basis, get_basis
+from .comparison import ComparisonResult, compare_controllers, comparison_table
 from .controller import BesselController
 from .engines import simulate
 from .frames import Goal, Pose
 from .obstacles import Circle, Polygon, Region, Wall
 from .paper import paper_scenario
+from .polynomial import POLYNOMIAL, PolynomialBasis
 from .result import SimulationResult, SwitchEvent
 from .scenario import Scenario, SimulationSettings
 from .scenario_file import ScenarioError, load_scenario
 
 __all__ = [
     "BESSEL",
+    "POLYNOMIAL",
     "SMALL_ANGLE",
     "Basis",
     "BesselController",
     "Circle",
+    "ComparisonResult",
     "Goal",
     "Polygon",
+    "PolynomialBasis",
     "Pose",
     "Region",
     "Scenario",
@@ -36,6 +41,8 @@ __all__ = [
     "SwitchEvent",
     "Wall",
     "__version__",
+    "compare_controllers",
+    "comparison_table",
     "get_basis",
     "load_scenario",
     "paper_scenario",

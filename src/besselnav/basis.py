@@ -21,16 +21,24 @@ The gain ``a`` is kept out of the basis: :meth:`BesselTypeBasis.velocity_row` re
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import factorial, jv
+from scipy.special import jv
 
 from ._validation import ParameterError
+from .polynomial import POLYNOMIAL
 
 FloatArray = NDArray[np.float64]
+
+# n! for the orders in use; scipy's factorial costs more than the rest of a basis evaluation.
+_FACTORIALS = np.array([float(math.factorial(n)) for n in range(64)])
+_ORDERS = np.arange(64)
+_ODD = 2.0 * _ORDERS + 1.0  # the (2i+1) of eq. (3)
+_HALF_POWER_OVER_FACTORIAL = 0.5**_ORDERS / _FACTORIALS  # 1 / (2^n n!)
 
 
 @runtime_checkable
@@ -58,7 +66,8 @@ class Basis(Protocol):
     def slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
         """Upper bound of ``|dX/dtheta|`` (m/rad) of the commanded motion, ``|theta| <= theta_max``.
 
-        Vectorised over ``theta_max``.  The hit detection relies on it being a true bound.
+        ``coefficients (..., N)`` and ``theta_max`` broadcast against each other (the last axis
+        of ``coefficients`` is the terms').  The hit detection relies on it being a true bound.
         """
         ...
 
@@ -87,45 +96,51 @@ class BesselTypeBasis:
         """``j_n(theta)`` broadcast over ``orders`` (last axis) and ``theta``."""
         if self.exact:
             return np.asarray(jv(orders, theta), dtype=np.float64)
-        return np.asarray((0.5 * theta) ** orders / factorial(orders), dtype=np.float64)
+        return np.asarray((0.5 * theta) ** orders / _FACTORIALS[orders], dtype=np.float64)
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
         th = np.asarray(theta, dtype=np.float64)[..., None]
-        orders = np.arange(1, terms + 2)
-        j = self.bessel(orders, th)
-        power = th ** orders[:terms].astype(np.float64) * th  # theta^(i+1)
+        j = self.bessel(_ORDERS[1 : terms + 2], th)
+        power = th ** _ORDERS[2 : terms + 2]  # theta^(i+1)
         local_x = power * j[..., :terms]
-        local_y = -power * j[..., 1:]
+        local_y = power * j[..., 1:]  # with the minus sign of eq. (1) folded in below
         cos, sin = np.cos(th), np.sin(th)
         # R(theta)' = [[cos, -sin], [sin, cos]]: the transpose of the paper's R(theta).
-        return np.stack([cos * local_x - sin * local_y, sin * local_x + cos * local_y], axis=-2)
+        out = np.empty((*th.shape[:-1], 2, terms))
+        out[..., 0, :] = cos * local_x + sin * local_y
+        out[..., 1, :] = sin * local_x - cos * local_y
+        return out
 
     def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
-        th = np.asarray(theta, dtype=np.float64)[..., None]
-        orders = np.arange(1, terms + 1)
-        j = self.bessel(orders, th)
-        return np.asarray((2 * orders + 1) * j * th ** (orders + 1), dtype=np.float64)
+        if isinstance(theta, float | int):  # the controller's per-sample call: keep it lean
+            th: Any = float(theta)
+        else:
+            th = np.asarray(theta, dtype=np.float64)[..., None]
+        j = self.bessel(_ORDERS[1 : terms + 1], th)
+        return np.asarray(_ODD[1 : terms + 1] * j * th ** _ORDERS[2 : terms + 2])
 
     def slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
         # |dX/dtheta| = |sum (2i+1) C_i j_i(theta) theta^i|.  For real x and n >= 0,
         # |J_n(x)| <= min(1, |x/2|^n / n!); the small-angle j_n is that monomial itself.
         # Every term grows with |theta|, so evaluating at theta_max bounds the whole interval.
+        terms = coefficients.shape[-1]
         top = np.abs(np.asarray(theta_max, dtype=np.float64))[..., None]
-        orders = np.arange(1, coefficients.shape[-1] + 1)
-        monomial = (0.5 * top) ** orders / factorial(orders)
+        power = top ** _ORDERS[1 : terms + 1]
+        monomial = power * _HALF_POWER_OVER_FACTORIAL[1 : terms + 1]
         j_max = np.minimum(1.0, monomial) if self.exact else monomial
-        terms = (2 * orders + 1) * np.abs(coefficients) * top**orders * j_max
-        return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
+        weights = _ODD[1 : terms + 1] * np.abs(coefficients)
+        return np.asarray(np.sum(power * j_max * weights, axis=-1))
 
 
 BESSEL = BesselTypeBasis("bessel", exact=True)
 SMALL_ANGLE = BesselTypeBasis("small-angle", exact=False)
 
-BASES: dict[str, Basis] = {basis.name: basis for basis in (BESSEL, SMALL_ANGLE)}
+# The polynomial basis (Corollary 2's speed with its exact position) lives in polynomial.py.
+BASES: dict[str, Basis] = {basis.name: basis for basis in (BESSEL, SMALL_ANGLE, POLYNOMIAL)}
 
 
 def get_basis(name: str) -> Basis:
-    """Look a basis up by name (``"bessel"``, ``"small-angle"``)."""
+    """Look a basis up by name (``"bessel"``, ``"small-angle"``, ``"polynomial"``)."""
     try:
         return BASES[name]
     except KeyError:
