@@ -77,7 +77,8 @@ class BesselController:
 
     def command(self, theta: float, coefficients: FloatArray) -> tuple[float, float]:
         """``(u1, u2) = (H(theta) C, a theta)`` (eq. 3): forward speed m/s, turn rate rad/s."""
-        return float(self.forward_speed(theta, coefficients)), self.a * theta
+        row = self.basis.velocity_row(float(theta), self.terms)
+        return self.a * float(row @ coefficients), self.a * theta
 
     def switch(self, theta: float, coefficients: FloatArray) -> FloatArray:
         """``C(k+1)`` after a boundary hit at heading ``theta`` (eq. 6, Corollary 1)."""
