@@ -15,8 +15,9 @@ Intervals that cannot be cleared this way are bisected until they are (the bound
 linearly with ``h``) or until they contain a sign change.  Only intervals before the first sign
 change matter, so everything after it is discarded.  The root of the first sign change is polished
 with Brent's method, and the stretch leading to it is certified in the same way, so that no other
-crossing deeper than ``depth`` can precede it.  The search therefore cannot miss a hit deeper than ``depth``, as long
-as ``L`` is a true bound: the bases provide one (:meth:`besselnav.basis.Basis.slope_bound`).
+crossing deeper than ``depth`` can precede it.  The search therefore cannot miss a hit deeper
+than ``depth``, as long as ``L`` is a true bound: the bases provide one
+(:meth:`besselnav.basis.Basis.slope_bound`).
 """
 
 from __future__ import annotations
@@ -183,7 +184,7 @@ def _towards(start: float, end: float, pieces: int) -> FloatArray:
     """
     gaps = (start - end) * np.exp2(-np.arange(1, pieces + 1))
     points = end + gaps
-    return points[(points != end) & (points != start)]
+    return np.asarray(points[(points != end) & (points != start)], dtype=np.float64)
 
 
 def _polish(clearance: ClearanceFunction, a: float, b: float, tolerance: float) -> float:

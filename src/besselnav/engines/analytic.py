@@ -28,8 +28,24 @@ from ..controller import BesselController
 from ..hits import first_hit, lowest_clearance
 from .hybrid import LocalProblem, Segment
 
-#: Initial spacing of the search grid in log|theta|.
+#: Spacing of the sample grid in log|theta|.
 GRID_SPACING = 0.02
+
+
+def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
+    """The multiples of :data:`GRID_SPACING` strictly between ``s_stop`` and ``s_top``, descending.
+
+    Every segment samples its closed form at these same points (plus its own ends), whatever
+    its start, so that the batch engine, which shares one grid among all cases, takes exactly
+    the samples the case-by-case engine takes: their lowest clearances and path lengths agree to
+    rounding.  The hit search does not depend on the grid, only its cost does.
+    """
+    top = math.floor(s_top / GRID_SPACING)
+    bottom = math.ceil(s_stop / GRID_SPACING)
+    multiples = np.arange(top, bottom - 1, -1) * GRID_SPACING
+    return np.asarray(multiples[(multiples < s_top) & (multiples > s_stop)], dtype=np.float64)
+
+
 _NODES, _WEIGHTS = leggauss(4)
 
 
@@ -61,8 +77,7 @@ def trace_analytic(
         top = np.exp(np.maximum(s_a, s_b))
         return np.asarray(top * basis.slope_bound(coefficients, top))
 
-    count = max(16, math.ceil((s_start - s_stop) / GRID_SPACING) + 1)
-    grid = np.linspace(s_start, s_stop, count)
+    grid = np.concatenate([[s_start], canonical_grid(s_start, s_stop), [s_stop]])
     hit = None
     if problem.regions:
         hit = first_hit(clearance, speed_bound, grid, settings.depth_tolerance)

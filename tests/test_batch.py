@@ -1,0 +1,116 @@
+"""The batch engine against the case-by-case analytic engine, field by field."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from besselnav import Circle, Pose, Scenario, SimulationSettings, paper_scenario, simulate
+from besselnav.batch import STATUS_NAMES, simulate_batch
+
+
+def case_by_case(scenario: Scenario, x, y, theta):
+    rows = []
+    for xk, yk, tk in zip(x, y, theta, strict=True):
+        try:
+            case = dataclasses.replace(scenario, start=Pose(xk, yk, tk))
+        except ValueError:
+            rows.append(None)
+            continue
+        rows.append(simulate(case))
+    return rows
+
+
+def assert_equal_to_case_by_case(scenario, x, y, theta, batch) -> None:
+    for k, result in enumerate(case_by_case(scenario, x, y, theta)):
+        if result is None:
+            assert STATUS_NAMES[batch.status[k]] == "rejected", k
+            continue
+        assert STATUS_NAMES[batch.status[k]] == result.status, k
+        assert batch.switches[k] == result.switches, k
+        assert batch.final_distance[k] == pytest.approx(result.final_distance, abs=1e-9), k
+        assert batch.path_length[k] == pytest.approx(result.path_length, abs=1e-9), k
+        if math.isfinite(result.min_clearance):
+            assert batch.min_clearance[k] == pytest.approx(result.min_clearance, abs=1e-9), k
+        if result.events:
+            first = result.events[0]
+            assert (
+                math.hypot(batch.first_switch[k, 0] - first.x, batch.first_switch[k, 1] - first.y)
+                < 1e-9
+            ), k
+        else:
+            assert np.all(np.isnan(batch.first_switch[k])), k
+
+
+@pytest.fixture(scope="module")
+def random_starts():
+    rng = np.random.default_rng(11)
+    n = 1500
+    return rng.uniform(-3, 3, n), rng.uniform(-6, 2, n), rng.uniform(-3.1, 3.1, n)
+
+
+def test_batch_equals_case_by_case_on_random_starts(random_starts) -> None:
+    scenario = paper_scenario()
+    x, y, theta = random_starts
+    batch = simulate_batch(scenario, x, y, theta)
+    assert (batch.switches >= 2).sum() > 30  # several switches are exercised
+    assert batch.counts()["rejected"] > 0  # and starts inside the region
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+
+
+def test_batch_equals_case_by_case_with_max_switches_and_two_regions() -> None:
+    scenario = Scenario(
+        start=Pose(1.5, -5.0, 2.0),
+        regions=(Circle(0.0, 0.05, 0.2), Circle(1.2, -2.0, 0.35)),
+        settings=SimulationSettings(max_switches=6),
+    )
+    rng = np.random.default_rng(12)
+    n = 300
+    x, y, theta = rng.uniform(-3, 3, n), rng.uniform(-5, 3, n), rng.uniform(-3.0, 3.0, n)
+    batch = simulate_batch(scenario, x, y, theta)
+    assert batch.counts()["max_switches"] > 20
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+
+
+def test_chunking_does_not_change_results(random_starts) -> None:
+    x, y, theta = (v[:400] for v in random_starts)
+    whole = simulate_batch(paper_scenario(), x, y, theta, chunk=400)
+    pieces = simulate_batch(paper_scenario(), x, y, theta, chunk=37)
+    for name in ("status", "switches"):
+        np.testing.assert_array_equal(getattr(whole, name), getattr(pieces, name))
+    for name in ("final_distance", "min_clearance", "path_length", "first_switch"):
+        np.testing.assert_allclose(
+            getattr(whole, name), getattr(pieces, name), rtol=1e-12, atol=1e-15
+        )
+
+
+def test_no_regions() -> None:
+    scenario = Scenario(start=Pose(1.0, 1.0, 1.0))
+    x, y, theta = np.array([1.5, -2.0]), np.array([-5.0, 1.0]), np.array([2.0, -1.0])
+    batch = simulate_batch(scenario, x, y, theta)
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+    assert np.all(batch.min_clearance == np.inf)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "message"),
+    [
+        (paper_scenario("bessel", "ode"), "engine: the batch engine is analytic"),
+        (paper_scenario("small-angle", "ode"), "engine: the batch engine is analytic"),
+    ],
+)
+def test_scenarios_the_batch_engine_cannot_take(scenario, message) -> None:
+    with pytest.raises(ValueError, match=message):
+        simulate_batch(scenario, np.array([1.0]), np.array([1.0]), np.array([1.0]))
+
+
+def test_bad_start_arrays() -> None:
+    with pytest.raises(ValueError, match="starts: x, y and theta must be non-empty"):
+        simulate_batch(paper_scenario(), np.array([]), np.array([]), np.array([]))
+    with pytest.raises(ValueError, match="starts: x, y and theta must be non-empty"):
+        simulate_batch(paper_scenario(), np.array([1.0]), np.array([1.0, 2.0]), np.array([1.0]))
+    with pytest.raises(ValueError, match="starts: must all be finite"):
+        simulate_batch(paper_scenario(), np.array([np.nan]), np.array([1.0]), np.array([1.0]))
