@@ -50,23 +50,26 @@ def plot_window(result: SimulationResult, pad: float = 0.08) -> Window:
 def draw_regions(ax: Axes, regions: Sequence[Region], window: Window) -> None:
     """Draw avoidance regions to scale: the shape itself, and its margin where it has one.
 
-    Margins are drawn as the set where the region's clearance is negative, evaluated on a grid
-    over ``window``, so every shape is shown exactly as the engines see it.
+    Circles are exact patches.  Other regions are drawn as the set where their clearance is
+    negative, evaluated on a grid over ``window``, so margins show exactly as the engines see them.
     """
     x_min, x_max, y_min, y_max = window
     grid_x, grid_y = np.meshgrid(np.linspace(x_min, x_max, 401), np.linspace(y_min, y_max, 401))
     points = np.stack([grid_x, grid_y], axis=-1)
     for region in regions:
-        inside = (region.clearance(points) < 0).astype(float)
-        ax.contourf(grid_x, grid_y, inside, levels=[0.5, 1.5], colors=[REGION_COLOUR], alpha=0.22)
-        ax.contour(grid_x, grid_y, inside, levels=[0.5], colors=[REGION_COLOUR], linewidths=0.8)
-        if isinstance(region, Circle):
+        if isinstance(region, Circle):  # exact as a patch: no grid needed
+            centre = (region.x, region.y)
+            ax.add_patch(CirclePatch(centre, region.radius, facecolor=REGION_COLOUR, alpha=0.22))
             ax.add_patch(
                 CirclePatch(
                     (region.x, region.y), region.radius, fill=False, edgecolor=REGION_COLOUR, lw=1.0
                 )
             )
-        elif isinstance(region, Polygon):
+            continue
+        inside = (region.clearance(points) < 0).astype(float)
+        ax.contourf(grid_x, grid_y, inside, levels=[0.5, 1.5], colors=[REGION_COLOUR], alpha=0.22)
+        ax.contour(grid_x, grid_y, inside, levels=[0.5], colors=[REGION_COLOUR], linewidths=0.8)
+        if isinstance(region, Polygon):
             ax.add_patch(
                 PolygonPatch(
                     region.vertices,
@@ -162,10 +165,18 @@ def trajectory_figure(result: SimulationResult) -> Figure:
 
 
 def timeseries_figure(result: SimulationResult) -> Figure:
-    fig = Figure(figsize=(9, 8), layout="constrained")
-    first = fig.add_subplot(4, 1, 1)
-    axes = [first, *(fig.add_subplot(4, 1, k, sharex=first) for k in range(2, 5))]
-    plot_timeseries(result, axes)
+    """``u1``, ``u2``, ``theta``, clearance and, with a drive, the wheel speeds against time."""
+    panels = 4 if result.scenario.drive is None else 5
+    fig = Figure(figsize=(9, 8 if panels == 4 else 9.5), layout="constrained")
+    first = fig.add_subplot(panels, 1, 1)
+    axes = [first, *(fig.add_subplot(panels, 1, k, sharex=first) for k in range(2, panels + 1))]
+    plot_timeseries(result, axes[:4])
+    if panels == 5:
+        from .hardware_plots import plot_wheel_speeds  # imports this module: load it late
+
+        plot_wheel_speeds(result, axes[4])
+        axes[3].set_xlabel("")
+        axes[4].set_xlabel("t [s]")
     fig.suptitle(_title(result), fontsize=10)
     return fig
 

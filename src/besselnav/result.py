@@ -15,7 +15,7 @@ import numpy as np
 from .basis import FloatArray
 from .scenario import Scenario
 
-STATUSES = ("converged", "stopped", "max_switches", "precision_lost")
+STATUSES = ("converged", "stopped", "max_switches", "precision_lost", "time_limit")
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,12 +55,14 @@ class SimulationResult:
     scenario : Scenario
         What was simulated.
     engine : str
-        ``"analytic"`` or ``"ode"``.
+        ``"analytic"``, ``"ode"`` or ``"sampled"``.
     status : str
         ``"converged"`` (final distance to the goal at most the goal tolerance), ``"stopped"``
         (``theta_stop`` reached farther away), ``"max_switches"``, or ``"precision_lost"`` (after
         many switches the coefficients grew so large that the path, and so a hit, could no longer
-        be resolved to the depth tolerance; the run ends at the last switch it could resolve).
+        be resolved to the depth tolerance; the run ends at the last switch it could resolve), or,
+        sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
+        ideal controller's time, e.g. because a biased heading sensor holds the heading off).
     t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)
         Samples: time (s), position (m), heading (rad, not wrapped), forward speed (m/s), turn rate
         (rad/s), smallest signed clearance to any region (m; +inf without regions).  At a switch the
@@ -78,6 +80,13 @@ class SimulationResult:
         Smallest clearance met along the path, m; negative where a region was entered.
     path_length : float
         Distance travelled, m.
+    saturated_fraction : float or None
+        Sampled engine with a drive: fraction of the controller steps in which a wheel limit
+        (speed or acceleration) was active; None otherwise.
+    wheel_left, wheel_right : ndarray, shape (n,), or None
+        Sampled engine with a drive: the wheel speeds applied from each sample on, rad/s.
+    steps : int or None
+        Sampled engine: the number of controller steps taken.
     """
 
     scenario: Scenario
@@ -100,10 +109,17 @@ class SimulationResult:
     final_distance: float
     min_clearance: float
     path_length: float
+    saturated_fraction: float | None = None
+    wheel_left: FloatArray | None = None
+    wheel_right: FloatArray | None = None
+    steps: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment"):
             getattr(self, name).flags.writeable = False
+        for wheel in (self.wheel_left, self.wheel_right):
+            if wheel is not None:
+                wheel.flags.writeable = False
         for c in self.coefficients:
             c.flags.writeable = False
 
@@ -114,6 +130,11 @@ class SimulationResult:
     @property
     def switches(self) -> int:
         return len(self.events)
+
+    @property
+    def penetration(self) -> float:
+        """Deepest entry into any region, m: ``max(0, -min_clearance)`` (0 without regions)."""
+        return max(0.0, -self.min_clearance) if np.isfinite(self.min_clearance) else 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON summary of the run (SI units, radians)."""
@@ -133,6 +154,22 @@ class SimulationResult:
             "min_clearance": _json_number(self.min_clearance),
             "path_length": self.path_length,
             "coefficients": [c.tolist() for c in self.coefficients],
+            **self._hardware_summary(),
+        }
+
+    def _hardware_summary(self) -> dict[str, Any]:
+        """The sampled engine's extra keys; the other engines' summaries keep their schema."""
+        if self.engine != "sampled":
+            return {}
+        scenario = self.scenario
+        return {
+            "penetration": self.penetration if scenario.regions else None,
+            "saturated_fraction": self.saturated_fraction,
+            "rate": scenario.settings.rate,
+            "steps": self.steps,
+            "seed": scenario.settings.seed,
+            "sensors": scenario.sensors.to_dict(),
+            "drive": None if scenario.drive is None else scenario.drive.to_dict(),
         }
 
 

@@ -11,10 +11,12 @@ from typing import Any
 
 from . import _validation as check
 from .controller import BesselController
+from .drive import DifferentialDrive
 from .frames import Goal, Pose
 from .obstacles import Region
+from .sensors import Sensors
 
-ENGINES = ("analytic", "ode")
+ENGINES = ("analytic", "ode", "sampled")
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,7 +26,8 @@ class SimulationSettings:
     Parameters
     ----------
     engine : str
-        ``"analytic"`` (closed form, exact bases only) or ``"ode"`` (integrates eq. 2).
+        ``"analytic"`` (closed form, exact bases only), ``"ode"`` (integrates eq. 2) or
+        ``"sampled"`` (the controller run at ``rate`` with zero-order hold, sensors and wheels).
     theta_stop : float
         The run ends when ``|theta - theta_goal|`` has decayed to this, rad.
     max_switches : int
@@ -35,6 +38,10 @@ class SimulationSettings:
         Hits shallower than this (m) may go unseen; deeper ones never do.
     rtol, atol : float
         Tolerances of the ode engine's integrator (``atol`` in metres and radians).
+    rate : float
+        Sampled engine: controller rate, Hz, > 0 (and above ``|a|``, see :class:`Scenario`).
+    seed : int
+        Sampled engine: seed of every random number the sensors draw, ``>= 0``.
     """
 
     engine: str = "analytic"
@@ -44,6 +51,8 @@ class SimulationSettings:
     depth_tolerance: float = 1e-9
     rtol: float = 1e-11
     atol: float = 1e-13
+    rate: float = 50.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
@@ -57,6 +66,8 @@ class SimulationSettings:
         )
         object.__setattr__(self, "rtol", check.positive("rtol", self.rtol))
         object.__setattr__(self, "atol", check.positive("atol", self.atol))
+        object.__setattr__(self, "rate", check.positive("rate", self.rate))
+        check.integer_at_least("seed", self.seed, 0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +87,11 @@ class Scenario:
     settings : SimulationSettings
     name : str
         Used for output file names.
+    drive : DifferentialDrive or None
+        The robot's wheels (``[robot.drive]``); the sampled engine applies their limits, the
+        others only report the wheel speeds they would need.
+    sensors : Sensors
+        Distance and heading sensors, read by the sampled engine; ideal by default.
     """
 
     start: Pose
@@ -84,9 +100,19 @@ class Scenario:
     goal: Goal = field(default_factory=Goal)
     settings: SimulationSettings = field(default_factory=SimulationSettings)
     name: str = "scenario"
+    drive: DifferentialDrive | None = None
+    sensors: Sensors = field(default_factory=Sensors)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
+        if self.settings.engine == "sampled" and not self.settings.rate > -self.controller.a:
+            # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
+            # turn rate overshoots theta = 0 within one period.
+            raise check.ParameterError(
+                "rate",
+                f"must be > |a| = {-self.controller.a:g} Hz (one sample period must not turn the "
+                f"robot past the goal heading), got {self.settings.rate}",
+            )
         relative_heading = self.start.theta - self.goal.theta
         if relative_heading == 0.0:
             raise check.ParameterError(
@@ -124,10 +150,16 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The scenario in the layout of a scenario file (``docs/scenarios.md``), with defaults."""
         settings = self.settings
+        robot: dict[str, Any] = {"x": self.start.x, "y": self.start.y, "theta": self.start.theta}
+        if self.drive is not None:
+            robot["drive"] = self.drive.to_dict()
+        # Sensors are shown where they matter: for the sampled engine, or when not ideal.
+        shown = settings.engine == "sampled" or not self.sensors.ideal
+        hardware = {"sensors": self.sensors.to_dict()} if shown else {}
         return {
             "version": 1,
             "name": self.name,
-            "robot": {"x": self.start.x, "y": self.start.y, "theta": self.start.theta},
+            "robot": robot,
             "goal": {
                 "x": self.goal.x,
                 "y": self.goal.y,
@@ -151,8 +183,11 @@ class Scenario:
                     "depth_tolerance",
                     "rtol",
                     "atol",
+                    "rate",
+                    "seed",
                 )
             },
+            **hardware,
         }
 
     def replace_settings(self, **changes: Any) -> Scenario:

@@ -17,9 +17,11 @@ import tomllib
 
 from ._validation import ParameterError
 from .controller import BesselController
+from .drive import DifferentialDrive
 from .frames import Goal, Pose
 from .obstacles import Circle, Polygon, Region, Wall
 from .scenario import Scenario, SimulationSettings
+from .sensors import DistanceSensor, HeadingSensor, Sensors
 
 FORMAT_VERSION = 1
 
@@ -32,15 +34,35 @@ class ScenarioError(ValueError):
 
 _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
-    "robot": ({"x", "y", "theta"}, set()),
+    "robot": ({"x", "y", "theta"}, {"drive"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (set(), {"a", "beta", "terms", "basis"}),
     "simulation": (
         set(),
-        {"engine", "theta_stop", "max_switches", "samples", "depth_tolerance", "rtol", "atol"},
+        {
+            "engine",
+            "theta_stop",
+            "max_switches",
+            "samples",
+            "depth_tolerance",
+            "rtol",
+            "atol",
+            "rate",
+            "seed",
+        },
     ),
+    "sensors": (set(), {"distance", "heading"}),
 }
-_TOP_LEVEL = ({"version", "robot"}, {"name", "goal", "controller", "obstacles", "simulation"})
+_TOP_LEVEL = (
+    {"version", "robot"},
+    {"name", "goal", "controller", "obstacles", "simulation", "sensors"},
+)
+# Sub-tables of the hardware (docs/hardware.md): (required keys, optional keys).
+_DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel_acceleration"})
+_SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
+    "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
+    "heading": (set(), {"noise", "bias"}),
+}
 _SHAPES: dict[str, tuple[set[str], set[str]]] = {
     "circle": ({"shape", "x", "y", "radius"}, set()),
     "polygon": ({"shape", "vertices"}, {"margin"}),
@@ -53,6 +75,7 @@ _CORE_NAMES = {
     "terms": "controller.terms",
     "engine": "simulation.engine",
     "theta": "robot.theta",
+    "rate": "simulation.rate",
 }
 
 
@@ -108,7 +131,9 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     bessel = reader.build(lambda: BesselController(**controller_args), "controller")
     settings_args: dict[str, Any] = {}
     for key in simulation:
-        kind: type = {"engine": str, "max_switches": int, "samples": int}.get(key, float)
+        kind: type = {"engine": str, "max_switches": int, "samples": int, "seed": int}.get(
+            key, float
+        )
         settings_args[key] = (
             number(simulation, key, "simulation")
             if kind is float
@@ -117,7 +142,49 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     settings = reader.build(lambda: SimulationSettings(**settings_args), "simulation")
     regions = tuple(reader.obstacles(data.get("obstacles", [])))
     name = reader.get(data, "name", str, "") if "name" in data else default_name
-    return reader.build(lambda: Scenario(start, bessel, regions, goal_pose, settings, name), "")
+    drive, sensors = _hardware(reader, robot, tables["sensors"])
+    return reader.build(
+        lambda: Scenario(start, bessel, regions, goal_pose, settings, name, drive, sensors), ""
+    )
+
+
+def _hardware(
+    reader: _Reader, robot: Mapping[str, Any], sensors: Mapping[str, Any]
+) -> tuple[DifferentialDrive | None, Sensors]:
+    """``[robot.drive]``, ``[sensors.distance]`` and ``[sensors.heading]``, each optional."""
+    drive = None
+    table = _subtable(reader, robot, "robot", "drive", *_DRIVE_KEYS)
+    if table is not None:
+        drive_args = {k: reader.number(table, k, "robot.drive") for k in table}
+        drive = reader.build(partial(DifferentialDrive, **drive_args), "robot.drive")
+    distance, heading = DistanceSensor(), HeadingSensor()
+    table = _subtable(reader, sensors, "sensors", "distance", *_SENSOR_KEYS["distance"])
+    if table is not None:
+        args = {k: reader.number(table, k, "sensors.distance") for k in table}
+        distance = reader.build(partial(DistanceSensor, **args), "sensors.distance")
+    table = _subtable(reader, sensors, "sensors", "heading", *_SENSOR_KEYS["heading"])
+    if table is not None:
+        args = {k: reader.number(table, k, "sensors.heading") for k in table}
+        heading = reader.build(partial(HeadingSensor, **args), "sensors.heading")
+    return drive, Sensors(distance, heading)
+
+
+def _subtable(
+    reader: _Reader,
+    parent: Mapping[str, Any],
+    where: str,
+    name: str,
+    required: set[str],
+    optional: set[str],
+) -> dict[str, Any] | None:
+    """The table ``where.name`` checked key by key, or None when it is absent."""
+    if name not in parent:
+        return None
+    table = parent[name]
+    if not isinstance(table, dict):
+        raise reader.error(_join(where, name), f"must be a table, got {_kind(table)}")
+    reader.keys(_join(where, name), table, required, optional)
+    return table
 
 
 class _Reader:

@@ -1,0 +1,127 @@
+"""Speed of the sampled engine: controller steps per second on the paper's example.
+
+Runs ``examples/paper-diffdrive.toml`` with the sampled engine (50 Hz by default: about 5 million
+controller steps for the paper's 99,000 s) several times and reports the median rate in steps per
+second, against a baseline measured in the same process: a plain per-step Python loop of the same
+model (measured heading, ``u1 = H(theta) C`` from scipy's Bessel functions, the region's clearance,
+the wheel limits, one exact arc per step), run over the first ``--baseline-steps`` samples.  The
+baseline's end state is checked against the engine's at the same sample, so the two compute the
+same thing.
+
+Usage::
+
+    python benchmarks/bench_sampled.py [--rate 50] [--repeats 5] [--baseline-steps 20000] [--check]
+
+``--check`` exits with status 1 when the median is below the target of 2 million steps per
+second.  The result is printed as one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import besselnav
+from besselnav import Scenario, load_scenario, simulate
+from besselnav.engines.hybrid import LocalProblem
+
+TARGET = 2_000_000.0
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "paper-diffdrive.toml"
+
+
+def baseline_loop(scenario: Scenario, steps: int) -> tuple[float, float, float]:
+    """A plain per-step loop of the sampled model over ``steps`` samples (ideal sensors, no
+    contact within them); returns the goal-frame state ``(x, y, theta)`` reached."""
+    problem = LocalProblem.from_scenario(scenario)
+    controller, drive = scenario.controller, scenario.drive
+    period = 1.0 / scenario.settings.rate
+    x, y = (float(c) for c in problem.start_position)
+    theta = problem.start_theta
+    coefficients = controller.fit(x, y, theta)
+    wheels = (0.0, 0.0)
+    for _ in range(steps):
+        if float(problem.clearance(np.array([x, y]))) <= 0.0:
+            raise RuntimeError("baseline: a contact within the measured steps; use fewer steps")
+        u1, omega = controller.command(theta, coefficients)  # eq. (3)
+        if drive is not None:
+            left, right = drive.wheel_speeds(u1, omega)
+            scale = float(drive.saturation_scale(left, right))
+            target = (float(left) * scale, float(right) * scale)
+            wheels, _ = drive.limit_change(wheels, target, period)
+            v_array, omega_array = drive.body_speeds(*wheels)
+            u1, omega = float(v_array), float(omega_array)
+        half = 0.5 * omega * period
+        chord = u1 * period * (math.sin(half) / half if half else 1.0)
+        x += chord * math.cos(theta + half)
+        y += chord * math.sin(theta + half)
+        theta += omega * period
+    return x, y, theta
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", type=Path, default=EXAMPLE)
+    parser.add_argument("--rate", type=float, default=50.0, help="controller rate, Hz")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--baseline-steps", type=int, default=20_000)
+    parser.add_argument("--check", action="store_true", help="exit 1 below the target")
+    args = parser.parse_args(argv)
+
+    scenario = load_scenario(args.scenario).replace_settings(engine="sampled", rate=args.rate)
+    rates, seconds = [], []
+    steps = 0
+    for _ in range(args.repeats):
+        began = time.perf_counter()
+        result = simulate(scenario)
+        elapsed = time.perf_counter() - began
+        steps = int(result.steps or 0)
+        seconds.append(elapsed)
+        rates.append(steps / elapsed)
+
+    began = time.perf_counter()
+    end = baseline_loop(scenario, args.baseline_steps)
+    baseline = args.baseline_steps / (time.perf_counter() - began)
+
+    # The same model: the engine's state at the baseline's last sample, from a run cut there.
+    short = scenario.replace_settings(samples=2)
+    from besselnav.engines import sampled
+
+    run = sampled._SampledRun(short, None)
+    while run.k < args.baseline_steps:
+        _, reason = run.chunk(args.baseline_steps - run.k)
+        if reason is not None and run.k < args.baseline_steps:
+            run.step()
+    difference = math.hypot(run.x - end[0], run.y - end[1])
+
+    median = statistics.median(rates)
+    report = {
+        "besselnav": besselnav.__version__,
+        "scenario": str(args.scenario),
+        "rate_hz": args.rate,
+        "steps_per_run": steps,
+        "repeats": args.repeats,
+        "seconds": seconds,
+        "median_steps_per_second": median,
+        "baseline_steps_per_second": baseline,
+        "ratio": median / baseline,
+        "baseline_steps": args.baseline_steps,
+        "baseline_position_difference_m": difference,
+        "target_steps_per_second": TARGET,
+        "meets_target": median >= TARGET,
+    }
+    print(json.dumps(report, indent=2))
+    if difference > 1e-9:
+        print("bench_sampled: the baseline and the engine disagree", file=sys.stderr)
+        return 1
+    return 1 if args.check and median < TARGET else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,707 @@
+"""The sampled engine: Bessel's controller as a robot's computer runs it.
+
+The controller runs at ``rate`` Hz with zero-order hold.  At sample ``k`` (time ``t_k = k T``,
+``T = 1 / rate``) it
+
+1. reads the heading sensor, ``theta_m = theta_k + bias + noise``, and the distance sensor (the
+   distance to the nearest region boundary, see :mod:`besselnav.sensors`);
+2. on a contact (below), applies the switching law of eq. (6) at the *measured* heading,
+   ``C <- controller.switch(theta_m, C)``;
+3. commands ``(u1, u2) = (H(theta_m) C, a theta_m)`` (eq. 3) and, with a drive, turns them into
+   wheel speeds, scales both wheels together to the speed limit (which keeps the curvature) and
+   limits their change to the acceleration limit (:class:`besselnav.drive.DifferentialDrive`);
+4. holds the applied ``(v, omega)`` for one period, over which the unicycle of eq. (2) moves
+   exactly on an arc (:func:`besselnav.drive.unicycle_arc`): no ODE solver.
+
+The run ends at the first sample where the true ``|theta - theta_goal| <= theta_stop``, at a hit
+after ``max_switches`` switches, when the switching law can no longer be resolved (as in the other
+engines, ``precision_lost``), or after ten times the ideal controller's time (``time_limit``).
+
+Contacts and hysteresis.  A sample is a *contact* when the distance reading is ``<= 0`` (the robot
+has reached a region's boundary) while the engine is *armed*.  It starts armed (the start lies
+outside every region, so the first contact is an approach) and disarms at each switch; it is
+armed again by the first reading above the sensor's ``hysteresis`` (an out-of-range reading
+counts: the robot is far).  So after a switch the robot must have moved away, by more than the
+hysteresis, before another contact can switch: a robot still inside the region one sample after
+reversing, or a noisy reading near the boundary, does not switch it back.  A missing reading
+(dropout) neither triggers nor re-arms.
+
+Speed.  A per-step Python loop manages a few 10^4 steps per second; the paper's example needs
+about 5 million at 50 Hz (``benchmarks/bench_sampled.py`` measures both).  Between contacts, with
+no wheel limit active, every step of the recurrence is known in closed form or as a linear filter,
+so whole stretches are computed as arrays:
+
+* headings: ``theta_(k+1) = theta_k + a theta_m,k T``; without heading noise
+  ``theta_k + b = (theta_j + b) (1 + a T)^(k - j)`` (a geometric sequence), with noise a
+  first-order linear recurrence (``scipy.signal.lfilter``);
+* forward speeds: ``u1 = a theta^3 sum_p c_p theta^(2p-2)``, the Bessel functions of eq. (3)
+  expanded once per segment into one power series in ``theta`` (:class:`ForwardSpeed`);
+* positions: cumulative sums of the arcs' chords.
+
+Each chunk is computed on the assumption that nothing happens in it; the first sample where a
+contact, a wheel limit or the end occurs is then located, everything after it discarded, and that
+sample is taken by a plain per-step update (:meth:`_SampledRun.step`) before chunks resume.  The
+random draws of sample ``k`` depend only on the seed and ``k``
+(:class:`besselnav.sensors.SampleNoise`), so the split into chunks does not change the result
+beyond rounding.
+
+Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
+known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
+clearances ``d_a, d_b`` stays above ``(d_a + d_b - |v| T) / 2``.  Arcs whose bound falls below the
+lowest sampled clearance are kept and, in batches, bisected until the minimum is known to
+``depth_tolerance`` (:func:`lowest_on_arcs`; certified while at most a few hundred sub-arcs per
+level remain in doubt, as near any isolated minimum).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..basis import FloatArray
+from ..controller import BesselController
+from ..drive import sinc, unicycle_arc
+from ..result import SimulationResult, SwitchEvent
+from ..scenario import Scenario
+from ..sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
+from .hybrid import LocalProblem, _position_rounding
+
+#: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
+TIME_LIMIT_FACTOR = 10.0
+#: Chunk sizes, in samples: chunks start small after an event and double up to the maximum.
+MIN_CHUNK = 64
+MAX_CHUNK = 1 << 16
+#: Largest ``|theta|`` at which the Bessel forward speed is summed as one power series; beyond it
+#: the alternating series cancels too much and scipy's Bessel functions are used instead.
+SERIES_LIMIT = 4.0
+#: Terms of the power series kept beyond the controller's N (far more than |theta| <= 4 needs).
+_SERIES_EXTRA = 40
+#: Top of the grid of ``|theta|`` bounds on which the series' term counts are tabulated.
+_GRID_TOP = SERIES_LIMIT
+#: Arcs in doubt about the lowest clearance are resolved once this many have accumulated.
+_DOUBT_BATCH = 4096
+#: At most this many sub-arcs per level are kept in the search for the lowest clearance.
+_ARC_BUDGET = 256
+_EPS = float(np.finfo(np.float64).eps)
+
+
+class ForwardSpeed:
+    """``u1 = H(theta) C`` of eq. (3) for arrays of headings, as one odd power series.
+
+    For the Bessel basis, ``J_i(theta) = sum_m (-1)^m (theta/2)^(2m+i) / (m! (m+i)!)`` turns
+    ``H(theta) C / a = sum_i (2i+1) C_i theta^(i+1) J_i(theta)`` into
+
+        u1 / a = sum_(p >= 1) c_p theta^(2p+1),
+        c_p = sum_(i=1..min(p, N)) (2i+1) C_i (-1)^(p-i) / (2^(2p-i) (p-i)! p!),
+
+    summed by Horner's rule in ``theta^2`` with as many terms as the largest ``|theta|`` needs for
+    the neglected tail to stay below ``eps/4`` of the sum of the terms' magnitudes (the rounding
+    level of the sum itself).  This costs about as much as two or three multiplications per term,
+    where scipy's ``jv`` costs some 170 ns per order and heading.  The small-angle and polynomial
+    bases share the velocity row ``(2i+1) theta^(2i+1) / (2^i i!)`` (Corollary 2), an odd
+    polynomial of the same form.  Any other basis is evaluated by its own ``velocity_row``.
+
+    Parameters
+    ----------
+    controller : BesselController
+    coefficients : ndarray, shape (N,)
+        ``C`` of the current segment, goal frame.
+    """
+
+    def __init__(self, controller: BesselController, coefficients: FloatArray) -> None:
+        self.controller, self.coefficients = controller, coefficients
+        self.a = controller.a
+        terms, name = controller.terms, controller.basis.name
+        self.series_limit = math.inf
+        if name == "bessel":
+            count = terms + _SERIES_EXTRA
+            series = np.zeros(count)
+            magnitude = np.zeros(count)
+            for p in range(1, count + 1):
+                for i in range(1, min(p, terms) + 1):
+                    weight = (2 * i + 1) / (
+                        2.0 ** (2 * p - i) * math.factorial(p - i) * math.factorial(p)
+                    )
+                    series[p - 1] += (-1) ** (p - i) * weight * coefficients[i - 1]
+                    magnitude[p - 1] += weight * abs(coefficients[i - 1])
+            self.series_limit = SERIES_LIMIT
+        elif name in ("small-angle", "polynomial"):
+            weights = np.array(
+                [(2 * i + 1) / (2.0**i * math.factorial(i)) for i in range(1, terms + 1)]
+            )
+            series = weights * coefficients
+            magnitude = np.abs(series)
+        else:
+            series = magnitude = np.zeros(0)
+        self.series: FloatArray = series
+        self.magnitude: FloatArray = magnitude
+        self._powers = 2.0 * np.arange(1, len(series) + 1) + 1.0
+        self._terms = [float(c) for c in series]
+        # Term counts for |theta| up to the bounds _GRID_TOP 2^(-i/4), i = 0, 1, ...: the count a
+        # heading needs is looked up at the next bound above it (counts grow with |theta|).
+        # Near theta = 0 the first term with a non-zero magnitude dominates: the least count.
+        nonzero = np.flatnonzero(magnitude)
+        self._least = int(nonzero[0]) + 1 if nonzero.size else 1
+        counts: list[int] = []
+        while len(series) and (not counts or counts[-1] > self._least) and len(counts) < 4096:
+            counts.append(self.term_count(_GRID_TOP * 2.0 ** (-len(counts) / 4)))
+        self._counts = counts
+
+    def term_count(self, theta_max: float) -> int:
+        """Terms of the series needed for ``|theta| <= theta_max`` (see the class docstring)."""
+        sizes = self.magnitude * theta_max**self._powers
+        total = float(sizes.sum())
+        if total == 0.0:
+            return 1
+        # after[P - 1]: the magnitudes of the terms beyond term P, summed from the smallest.
+        after = np.append(np.cumsum(sizes[::-1])[::-1][1:], 0.0)
+        return int(np.argmax(after <= 0.25 * _EPS * total)) + 1
+
+    def _count(self, theta_max: float) -> int:
+        if theta_max <= 0.0:
+            return self._least
+        index = max(0, math.floor(4.0 * math.log2(_GRID_TOP / theta_max)))
+        return self._counts[index] if index < len(self._counts) else self._least
+
+    def scalar(self, theta: float) -> float:
+        """``u1`` (m/s) at one heading (rad): the same sum as :meth:`__call__`, in plain floats."""
+        magnitude = abs(theta)
+        if not self._terms or magnitude > self.series_limit:
+            return float(self.controller.forward_speed(theta, self.coefficients))
+        terms = self._terms
+        z = theta * theta
+        total = 0.0
+        for p in range(self._count(magnitude) - 1, -1, -1):
+            total = total * z + terms[p]
+        return self.a * theta * z * total
+
+    def __call__(self, theta: FloatArray) -> FloatArray:
+        """``u1`` (m/s) at headings ``theta`` (rad, goal frame), shape of ``theta``."""
+        if not len(self.series):
+            return self.controller.forward_speed(theta, self.coefficients)
+        theta_max = float(np.max(np.abs(theta))) if theta.size else 0.0
+        if theta_max > self.series_limit:
+            return self.controller.forward_speed(theta, self.coefficients)
+        count = self._count(theta_max)
+        z = theta * theta
+        total = np.full_like(theta, self.series[count - 1])
+        for p in range(count - 2, -1, -1):
+            total *= z
+            total += self.series[p]
+        return np.asarray(self.a * theta * z * total, dtype=np.float64)
+
+
+def lowest_on_arcs(
+    clearance: Callable[[FloatArray], FloatArray],
+    start: tuple[FloatArray, FloatArray, FloatArray],
+    speeds: tuple[FloatArray, FloatArray],
+    period: float,
+    ends: tuple[FloatArray, FloatArray],
+    best: float,
+    tolerance: float,
+) -> float:
+    """Lowest clearance (m) along arcs, given at their ends, to within ``tolerance``.
+
+    Parameters
+    ----------
+    clearance : callable
+        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+    start : (x, y, theta) of ndarray, shape (n,)
+        The arcs' starting states.
+    speeds : (v, omega) of ndarray, shape (n,)
+        Inputs held over each arc.
+    period : float
+        Duration of every arc, s.
+    ends : (d_start, d_end) of ndarray, shape (n,)
+        Clearance at both ends of each arc.
+    best : float
+        Lowest clearance known so far.
+
+    Sub-arcs ``[f0, f1]`` (fractions of the period) are bisected while
+    ``(d(f0) + d(f1) - |v| (f1 - f0) T) / 2``, a lower bound of their clearance, is below
+    ``best - tolerance``; at most :data:`_ARC_BUDGET` of the lowest bounds are kept per level.
+    """
+    x0, y0, th0 = start
+    v, omega = speeds
+    d_lo, d_hi = ends
+    lo, hi = np.zeros_like(d_lo), np.ones_like(d_lo)
+    index = np.arange(len(d_lo))
+    for _ in range(64):
+        bound = 0.5 * (d_lo + d_hi - np.abs(v[index]) * (hi - lo) * period)
+        keep = np.flatnonzero(bound < best - tolerance)
+        if not keep.size:
+            break
+        if keep.size > _ARC_BUDGET:
+            keep = keep[np.argsort(bound[keep])[:_ARC_BUDGET]]
+        lo, hi, d_lo, d_hi, index = lo[keep], hi[keep], d_lo[keep], d_hi[keep], index[keep]
+        middle = 0.5 * (lo + hi)
+        xm, ym, _ = unicycle_arc(
+            x0[index], y0[index], th0[index], v[index], omega[index], middle * period
+        )
+        d_middle = clearance(np.stack([xm, ym], axis=-1))
+        best = min(best, float(d_middle.min()))
+        lo, hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
+        d_lo, d_hi = np.concatenate([d_lo, d_middle]), np.concatenate([d_middle, d_hi])
+        index = np.concatenate([index, index])
+    return best
+
+
+@dataclass
+class _Samples:
+    """Output rows gathered during a run (goal frame), concatenated at the end."""
+
+    t: list[FloatArray] = field(default_factory=list)
+    x: list[FloatArray] = field(default_factory=list)
+    y: list[FloatArray] = field(default_factory=list)
+    theta: list[FloatArray] = field(default_factory=list)
+    u1: list[FloatArray] = field(default_factory=list)
+    u2: list[FloatArray] = field(default_factory=list)
+    clearance: list[FloatArray] = field(default_factory=list)
+    segment: list[FloatArray] = field(default_factory=list)
+    left: list[FloatArray] = field(default_factory=list)
+    right: list[FloatArray] = field(default_factory=list)
+
+    def add(self, **columns: FloatArray | float) -> None:
+        for name, values in columns.items():
+            getattr(self, name).append(np.atleast_1d(np.asarray(values, dtype=np.float64)))
+
+    def column(self, name: str) -> FloatArray:
+        return np.concatenate(getattr(self, name))
+
+
+class _SampledRun:
+    """The state of one sampled run and the two ways of advancing it (chunks and single steps)."""
+
+    def __init__(self, scenario: Scenario, progress: Callable[[float], None] | None) -> None:
+        self.problem = problem = LocalProblem.from_scenario(scenario, progress)
+        self.scenario = scenario
+        self.controller = controller = scenario.controller
+        settings = scenario.settings
+        self.a = controller.a
+        self.period = 1.0 / settings.rate
+        self.theta_stop = settings.theta_stop
+        self.tolerance = settings.depth_tolerance
+        self.drive = scenario.drive
+        self.distance_sensor = scenario.sensors.distance
+        self.heading_sensor = scenario.sensors.heading
+        self.has_regions = bool(problem.regions)
+        nominal = max(1, math.ceil(problem.t_stop * settings.rate))
+        self.step_limit = math.ceil(TIME_LIMIT_FACTOR * nominal) + 1
+        self.stride = max(1, nominal // settings.samples)
+        seed = settings.seed
+        self.heading_noise = SampleNoise(seed, HEADING_STREAM)
+        self.distance_noise = SampleNoise(seed, DISTANCE_STREAM)
+        self.dropout_draws = SampleNoise(seed, DROPOUT_STREAM, uniform=True)
+
+        x0, y0 = problem.start_position
+        self.coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
+        self.speed = ForwardSpeed(controller, self.coefficients)
+        self.k = 0
+        self.theta = problem.start_theta
+        self.x, self.y = float(x0), float(y0)
+        self.armed = True
+        # Applied over the previous period: the robot starts at rest.
+        self.held = (0.0, 0.0)
+        self.wheels = (0.0, 0.0)
+        self.segment = 0
+        self.events: list[SwitchEvent] = []
+        self.all_coefficients = [self.coefficients]
+        self.sample_min = math.inf  # lowest clearance at the samples
+        self.resolved_min = math.inf  # lowest clearance found between samples
+        self.doubtful: list[tuple[FloatArray, ...]] = []  # arcs that may dip lower
+        self.doubtful_count = 0
+        self.path_length = 0.0
+        self.limited_steps = 0
+        self.rows = _Samples()
+
+    # -- pieces shared by both ways of stepping -------------------------------------------------
+
+    def _heading_draws(self, start: int, count: int) -> FloatArray:
+        sensor = self.heading_sensor
+        if not sensor.noise:
+            return np.zeros(count)
+        return sensor.noise * self.heading_noise.draws(start, count)
+
+    def _readings(self, start: int, distance: FloatArray) -> FloatArray:
+        sensor = self.distance_sensor
+        if sensor.ideal:
+            return distance
+        count = len(distance)
+        normal = self.distance_noise.draws(start, count) if sensor.noise else distance
+        uniform = self.dropout_draws.draws(start, count) if sensor.dropout else distance
+        return sensor.read(distance, normal, uniform)
+
+    def _lowest(
+        self,
+        start: tuple[FloatArray, FloatArray, FloatArray],
+        speeds: tuple[FloatArray, FloatArray],
+        d: FloatArray,
+    ) -> None:
+        """Note the clearance along the arcs starting at ``start`` (see the module docstring).
+
+        ``d`` holds the clearance at the arcs' ends, shape ``(n + 1,)`` for ``n`` arcs.  Arcs whose
+        lower bound is below the lowest sample (less the tolerance) are kept, and searched in
+        batches: the lowest sample only falls as the run goes on, so an arc dropped once is never
+        needed again.
+        """
+        self.sample_min = min(self.sample_min, float(d.min()))
+        bound = 0.5 * (d[:-1] + d[1:] - np.abs(speeds[0]) * self.period)
+        doubtful = np.flatnonzero(bound < self.sample_min - self.tolerance)
+        if doubtful.size:
+            self._doubt(*(a[doubtful] for a in (*start, *speeds, d[:-1], d[1:])))
+
+    def _doubt(self, *arc: FloatArray) -> None:
+        """Keep arcs ``(x, y, theta, v, omega, d_start, d_end)`` that may dip below the samples."""
+        self.doubtful.append(arc)
+        self.doubtful_count += len(arc[0])
+        if self.doubtful_count >= _DOUBT_BATCH:
+            self._resolve()
+
+    def _resolve(self) -> None:
+        """Search the arcs in doubt for the lowest clearance between samples."""
+        if not self.doubtful:
+            return
+        x, y, theta, v, omega, d0, d1 = (
+            np.concatenate(c) for c in zip(*self.doubtful, strict=True)
+        )
+        self.doubtful, self.doubtful_count = [], 0
+        best = min(self.sample_min, self.resolved_min)
+        self.resolved_min = lowest_on_arcs(
+            self.problem.clearance,
+            (x, y, theta),
+            (v, omega),
+            self.period,
+            (d0, d1),
+            best,
+            self.tolerance,
+        )
+
+    @property
+    def min_clearance(self) -> float:
+        return min(self.sample_min, self.resolved_min)
+
+    # -- many steps at once -------------------------------------------------------------------
+
+    def chunk(self, size: int) -> tuple[int, str | None]:
+        """Advance over up to ``size`` samples in which nothing happens (see module docstring).
+
+        Returns the number of samples advanced and why it stopped: ``"stop"`` (the next sample
+        has ``|theta| <= theta_stop``), ``"event"`` (the next sample has a contact or an active
+        wheel limit and must be taken by :meth:`step`), or None (the whole chunk was free).
+        """
+        j, a, period = self.k, self.a, self.period
+        n = min(size, self.step_limit - j)
+        heading = self.heading_sensor
+        noise = self._heading_draws(j, n)
+        theta = np.empty(n + 1)
+        theta[0] = self.theta
+        if heading.noise:
+            # theta_(k+1) = (1 + aT) theta_k + aT (bias + noise_k): a first-order linear filter.
+            q = 1.0 + a * period
+            forcing = a * period * (heading.bias + noise)
+            from scipy.signal import lfilter  # here: scipy.signal costs ~0.5 s to import
+
+            theta[1:] = lfilter([1.0], [1.0, -q], forcing, zi=[q * self.theta])[0]
+        else:
+            # theta_k + bias = (theta_j + bias) (1 + aT)^(k-j): a geometric sequence.
+            growth = np.exp(np.arange(n + 1) * math.log1p(a * period))
+            theta[:] = (self.theta + heading.bias) * growth - heading.bias
+        measured = theta[:-1] + heading.bias + noise
+        u1 = self.speed(measured)
+        omega = a * measured  # eq. (3)
+        stop_at = n  # first sample of the chunk that is not free
+        reason: str | None = None
+
+        drive = self.drive
+        left = right = u1
+        if drive is not None:
+            left, right = drive.wheel_speeds(u1, omega)
+            if math.isfinite(drive.max_wheel_speed):
+                over = np.maximum(np.abs(left), np.abs(right)) > drive.max_wheel_speed
+                if over.any():
+                    stop_at = min(stop_at, int(np.argmax(over)))
+            if math.isfinite(drive.max_wheel_acceleration):
+                step = drive.max_wheel_acceleration * period
+                jump = np.maximum(
+                    np.abs(np.diff(left, prepend=self.wheels[0])),
+                    np.abs(np.diff(right, prepend=self.wheels[1])),
+                )
+                fast = jump > step
+                if fast.any():
+                    stop_at = min(stop_at, int(np.argmax(fast)))
+
+        # Positions at samples j .. j+n: chords of the arcs (drive.unicycle_arc), summed.
+        half = omega * (0.5 * period)
+        chord = u1 * period * sinc(half)
+        middle = theta[:-1] + half
+        x = np.empty(n + 1)
+        y = np.empty(n + 1)
+        x[0], y[0] = 0.0, 0.0
+        np.cumsum(chord * np.cos(middle), out=x[1:])
+        np.cumsum(chord * np.sin(middle), out=y[1:])
+        x += self.x
+        y += self.y
+
+        rearm_at = -1 if self.armed else n
+        d = np.empty(0)
+        if self.has_regions:
+            d = self.problem.clearance(np.stack([x, y], axis=-1))
+            reading = self._readings(j, d[:-1])
+            with np.errstate(invalid="ignore"):
+                contact = reading <= 0.0  # nan (dropout) compares False
+                if not self.armed:
+                    far = reading > self.distance_sensor.hysteresis
+                    rearm_at = int(np.argmax(far)) if far.any() else n
+                    contact[: rearm_at + 1] = False
+            if contact.any():
+                stop_at = min(stop_at, int(np.argmax(contact)))
+
+        done = np.abs(theta[1:]) <= self.theta_stop
+        end = int(np.argmax(done)) + 1 if done.any() else n + 1
+        if end <= stop_at:
+            count, reason = end, "stop"
+        elif stop_at < n:
+            count, reason = stop_at, "event"
+        else:
+            count = n
+
+        if count:
+            self.path_length += period * float(np.sum(np.abs(u1[:count])))
+            if self.has_regions:
+                self._lowest(
+                    (x[:count], y[:count], theta[:count]),
+                    (u1[:count], omega[:count]),
+                    d[: count + 1],
+                )
+                if not self.armed and rearm_at < count:
+                    self.armed = True
+            kept = np.arange((-j) % self.stride, count, self.stride)
+            if kept.size:
+                columns: dict[str, FloatArray | float] = {
+                    "t": np.asarray((j + kept) * period, dtype=np.float64),
+                    "x": x[kept],
+                    "y": y[kept],
+                    "theta": theta[kept],
+                    "u1": u1[kept],
+                    "u2": omega[kept],
+                    "clearance": d[kept] if self.has_regions else np.full(kept.size, np.inf),
+                    "segment": np.full(kept.size, float(self.segment)),
+                }
+                if drive is not None:
+                    columns["left"], columns["right"] = left[kept], right[kept]
+                self.rows.add(**columns)
+            last = count - 1
+            self.held = (float(u1[last]), float(omega[last]))
+            if drive is not None:
+                self.wheels = (float(left[last]), float(right[last]))
+            self.theta, self.x, self.y = float(theta[count]), float(x[count]), float(y[count])
+            self.k += count
+        return count, reason
+
+    # -- one step --------------------------------------------------------------------------------
+
+    def step(self) -> tuple[bool, str | None]:
+        """Take sample ``k`` in full: sensors, a possible switch, wheel limits, one arc.
+
+        Returns whether anything happened at the sample (a switch or an active wheel limit) and,
+        if the run ends here, why (``"max_switches"`` or ``"precision_lost"``).
+        """
+        k, a, period = self.k, self.a, self.period
+        drive = self.drive
+        measured = self.theta + self.heading_sensor.bias + float(self._heading_draws(k, 1)[0])
+        point = np.array([self.x, self.y])
+        eventful = False
+        d_here = math.inf
+        if self.has_regions:
+            d_here = float(self.problem.clearance(point))
+            reading = float(self._readings(k, np.array([d_here]))[0])
+            if not self.armed and reading > self.distance_sensor.hysteresis:
+                self.armed = True
+            if self.armed and reading <= 0.0:
+                ended = self._switch(measured, point, d_here)
+                if ended:
+                    return True, ended
+                eventful = True
+
+        switched = eventful
+        u1 = self.speed.scalar(measured)
+        omega = a * measured  # eq. (3)
+        v, turn = u1, omega
+        left = right = 0.0
+        if drive is not None:
+            # DifferentialDrive.wheel_speeds, saturation_scale and body_speeds, in plain floats.
+            radius, half_track = drive.wheel_radius, 0.5 * drive.track_width
+            left, right = (u1 - omega * half_track) / radius, (u1 + omega * half_track) / radius
+            fastest = max(abs(left), abs(right))
+            saturated = fastest > drive.max_wheel_speed
+            if saturated:
+                scale = drive.max_wheel_speed / fastest
+                left, right = left * scale, right * scale
+            (left, right), accelerating = drive.limit_change(self.wheels, (left, right), period)
+            if saturated or accelerating:
+                eventful = True
+                self.limited_steps += 1
+            v = radius * 0.5 * (left + right)
+            turn = radius * (right - left) / drive.track_width
+
+        if self.k % self.stride == 0 or switched:
+            self._row(v, turn, left, right, d_here)
+        # drive.unicycle_arc, in plain floats.
+        half = 0.5 * turn * period
+        chord = v * period * (math.sin(half) / half if half else 1.0)
+        middle = self.theta + half
+        x1, y1 = self.x + chord * math.cos(middle), self.y + chord * math.sin(middle)
+        if self.has_regions:
+            d_next = float(self.problem.clearance(np.array([x1, y1])))
+            self.sample_min = min(self.sample_min, d_here, d_next)
+            if 0.5 * (d_here + d_next - abs(v) * period) < self.sample_min - self.tolerance:
+                self._doubt(
+                    *(np.array([c]) for c in (self.x, self.y, self.theta, v, turn)),
+                    np.array([d_here]),
+                    np.array([d_next]),
+                )
+        self.path_length += abs(v) * period
+        self.held, self.wheels = (v, turn), (left, right)
+        self.theta, self.x, self.y = self.theta + turn * period, x1, y1
+        self.k = k + 1
+        return eventful, None
+
+    def _switch(self, measured: float, point: FloatArray, d_here: float) -> str | None:
+        """Apply eq. (6) at the measured heading, or say why the run ends here instead."""
+        controller, settings = self.controller, self.scenario.settings
+        if len(self.events) >= settings.max_switches:
+            return "max_switches"
+        switched = controller.switch_solution(measured, self.coefficients)  # eq. (6)
+        if (
+            _position_rounding(controller, measured, switched.coefficients)
+            > settings.depth_tolerance / 4
+        ):
+            # As in the other engines: C(k+1) is beyond what double precision resolves.
+            return "precision_lost"
+        goal = self.scenario.goal
+        world = goal.to_world(point)
+        self.events.append(
+            SwitchEvent(
+                t=self.k * self.period,
+                theta=self.theta + goal.theta,
+                x=float(world[0]),
+                y=float(world[1]),
+                u1_before=float(controller.forward_speed(measured, self.coefficients)),
+                u1_after=float(controller.forward_speed(measured, switched.coefficients)),
+                obstacle=self.problem.nearest_region(point),
+                condition=switched.condition,
+            )
+        )
+        # The row just before the switch, with what was applied until now.
+        self._row(*self.held, *self.wheels, d_here)
+        self.coefficients = switched.coefficients
+        self.all_coefficients.append(self.coefficients)
+        self.speed = ForwardSpeed(controller, self.coefficients)
+        self.segment += 1
+        self.armed = False
+        return None
+
+    def _row(self, v: float, omega: float, left: float, right: float, d: float) -> None:
+        columns: dict[str, FloatArray | float] = {
+            "t": self.k * self.period,
+            "x": self.x,
+            "y": self.y,
+            "theta": self.theta,
+            "u1": v,
+            "u2": omega,
+            "clearance": d,
+            "segment": float(self.segment),
+        }
+        if self.drive is not None:
+            columns["left"], columns["right"] = left, right
+        self.rows.add(**columns)
+
+    # -- the whole run --------------------------------------------------------------------------
+
+    def run(self) -> SimulationResult:
+        size = MIN_CHUNK
+        ending = ""
+        while not ending:
+            if abs(self.theta) <= self.theta_stop:
+                ending = "stop"
+                break
+            if self.k >= self.step_limit:
+                ending = "time_limit"
+                break
+            _, reason = self.chunk(size)
+            self.problem.report(self.k * self.period)
+            if reason == "stop":
+                ending = "stop"
+            elif reason == "event":
+                while True:  # single steps until a sample in which nothing happens
+                    eventful, ended = self.step()
+                    if ended:
+                        ending = ended
+                        break
+                    if abs(self.theta) <= self.theta_stop:
+                        ending = "stop"
+                        break
+                    if not eventful or self.k >= self.step_limit:
+                        break
+                size = MIN_CHUNK
+            else:
+                size = min(2 * size, MAX_CHUNK)
+        return self._result(ending)
+
+    def _result(self, ending: str) -> SimulationResult:
+        scenario, goal, problem = self.scenario, self.scenario.goal, self.problem
+        d_final = float(problem.clearance(np.array([self.x, self.y]))) if self.has_regions else 0.0
+        if self.has_regions:
+            self.sample_min = min(self.sample_min, d_final)
+            self._resolve()
+        self._row(*self.held, *self.wheels, d_final if self.has_regions else math.inf)
+        rows = self.rows
+        local = np.stack([rows.column("x"), rows.column("y")], axis=-1)
+        world = goal.to_world(local)
+        final_distance = math.hypot(self.x, self.y)
+        if ending == "stop":
+            status = "converged" if final_distance <= goal.tolerance else "stopped"
+        else:
+            status = ending
+        problem.report(problem.t_stop)
+        final_world = goal.to_world(np.array([self.x, self.y]))
+        drive = self.drive
+        return SimulationResult(
+            scenario=scenario,
+            engine="sampled",
+            status=status,
+            t=rows.column("t"),
+            x=np.ascontiguousarray(world[:, 0]),
+            y=np.ascontiguousarray(world[:, 1]),
+            theta=rows.column("theta") + goal.theta,
+            u1=rows.column("u1"),
+            u2=rows.column("u2"),
+            clearance=rows.column("clearance"),
+            segment=rows.column("segment").astype(np.int_),
+            events=tuple(self.events),
+            coefficients=tuple(self.all_coefficients),
+            final_t=self.k * self.period,
+            final_x=float(final_world[0]),
+            final_y=float(final_world[1]),
+            final_theta=self.theta + goal.theta,
+            final_distance=final_distance,
+            min_clearance=self.min_clearance,
+            path_length=self.path_length,
+            saturated_fraction=(None if drive is None else self.limited_steps / max(1, self.k)),
+            wheel_left=None if drive is None else rows.column("left"),
+            wheel_right=None if drive is None else rows.column("right"),
+            steps=self.k,
+        )
+
+
+def simulate_sampled(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run ``scenario`` with the sampled engine (see the module docstring).
+
+    ``progress``, if given, is called with the fraction of the ideal controller's time covered.
+    """
+    return _SampledRun(scenario, progress).run()

@@ -1,0 +1,146 @@
+"""Figures for the hardware: wheel speeds over time, and the sample-rate study.
+
+Like :mod:`besselnav.plotting` (whose colours it shares) this module imports matplotlib and is
+loaded only when a figure is asked for.  Figures are built on :class:`matplotlib.figure.Figure`
+directly, without pyplot.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from .basis import FloatArray
+from .plotting import PATH_COLOUR, REGION_COLOUR, START_COLOUR
+from .rate_study import RateStudy
+from .result import SimulationResult
+
+LEFT_COLOUR = PATH_COLOUR
+RIGHT_COLOUR = "#ff7f0e"
+LIMIT_COLOUR = "black"
+
+
+def wheel_speeds(result: SimulationResult) -> tuple[FloatArray, FloatArray]:
+    """Wheel speeds (rad/s) at the result's samples.
+
+    The sampled engine records the speeds it applied; for the ideal engines they are the speeds
+    the drive would need for the commanded ``(u1, u2)`` (which may exceed its limits).
+
+    Raises
+    ------
+    ValueError
+        When the scenario has no drive.
+    """
+    drive = result.scenario.drive
+    if drive is None:
+        raise ValueError("wheel speeds: the scenario has no [robot.drive]")
+    if result.wheel_left is not None and result.wheel_right is not None:
+        return result.wheel_left, result.wheel_right
+    return drive.wheel_speeds(result.u1, result.u2)
+
+
+def plot_wheel_speeds(result: SimulationResult, ax: Axes) -> None:
+    """Both wheel speeds against time, with the drive's speed limit drawn and switches marked."""
+    drive = result.scenario.drive
+    if drive is None:
+        raise ValueError("wheel speeds: the scenario has no [robot.drive]")
+    left, right = wheel_speeds(result)
+    ax.plot(result.t, left, lw=1.2, color=LEFT_COLOUR, label="left")
+    ax.plot(result.t, right, lw=1.2, color=RIGHT_COLOUR, label="right")
+    limit = drive.max_wheel_speed
+    fastest = float(max(np.max(np.abs(left)), np.max(np.abs(right))))
+    if math.isfinite(limit) and limit <= 3.0 * fastest:
+        for sign in (1.0, -1.0):
+            ax.axhline(
+                sign * limit,
+                color=LIMIT_COLOUR,
+                ls=":",
+                lw=1.0,
+                label="limit" if sign > 0 else None,
+            )
+    elif math.isfinite(limit):
+        # Drawn to scale, a far-off limit would flatten the speeds into a line: say it instead.
+        ax.text(
+            0.01,
+            0.95,
+            f"limit \u00b1{limit:g} rad/s, off scale: the fastest wheel reaches "
+            f"{100 * fastest / limit:.2g} % of it",
+            transform=ax.transAxes,
+            va="top",
+            fontsize=8,
+        )
+    for event in result.events:
+        ax.axvline(event.t, color=REGION_COLOUR, ls="--", lw=0.8)
+    needed = "" if result.engine == "sampled" else " (needed)"
+    ax.set_ylabel(f"wheels{needed} [rad/s]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def rate_study_figure(study: RateStudy) -> Figure:
+    """Penetration and final error against the sample rate, log-log.
+
+    Left: the penetration depth with the distance travelled in one sample period next to each
+    switch (the bound it should respect, without sensor error).  Right: the final distance to
+    the goal and the deviation from the ideal controller's final position.
+    """
+    rates = study.rates
+    fig = Figure(figsize=(12, 5), layout="constrained")
+    depth_ax, error_ax = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+
+    penetration = study.column("penetration")
+    step = study.column("contact_step")
+    _loglog(depth_ax, rates, penetration, "o-", REGION_COLOUR, "penetration")
+    _loglog(depth_ax, rates, step, "s--", LIMIT_COLOUR, "travel in one period at the switch")
+    depth_ax.set_ylabel("depth into the region [m]")
+    depth_ax.set_title("penetration")
+
+    _loglog(error_ax, rates, study.column("final_distance"), "o-", PATH_COLOUR, "to the goal")
+    _loglog(
+        error_ax,
+        rates,
+        study.column("final_deviation"),
+        "^-",
+        START_COLOUR,
+        "from the ideal controller's end",
+    )
+    tolerance = study.scenario.goal.tolerance
+    error_ax.axhline(tolerance, color=LIMIT_COLOUR, ls=":", lw=1.0, label="goal tolerance")
+    # The ideal run's own final distance is usually far below the rest: named, not drawn.
+    error_ax.plot(
+        [],
+        [],
+        " ",
+        label=f"ideal ({study.reference.engine}): {study.reference.final_distance:.2g} m",
+    )
+    error_ax.set_ylabel("final distance [m]")
+    error_ax.set_title("final error")
+
+    for ax in (depth_ax, error_ax):
+        ax.set_xlabel("controller rate [Hz]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    fig.suptitle(
+        f"{study.scenario.name}: sampled engine against the sample rate "
+        f"({len(rates)} rates, {rates.min():g} to {rates.max():g} Hz)",
+        fontsize=10,
+    )
+    return fig
+
+
+def _loglog(ax: Axes, x: FloatArray, y: FloatArray, style: str, colour: str, label: str) -> None:
+    """Plot ``y`` against ``x`` on log axes; zeros, which have no place there, are counted in the
+    label (all zeros: a linear y axis)."""
+    positive = np.isfinite(y) & (y > 0.0)
+    zeros = int(np.count_nonzero(y == 0.0))
+    if zeros:
+        label = f"{label} (0 at {zeros} rate{'s' if zeros > 1 else ''})"
+    ax.set_xscale("log")
+    if positive.any():
+        ax.plot(x[positive], y[positive], style, color=colour, label=label, ms=4)
+        ax.set_yscale("log")
+    else:
+        ax.plot(x, y, style, color=colour, label=label, ms=4)

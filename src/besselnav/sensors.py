@@ -1,0 +1,223 @@
+"""The robot's sensors: a distance sensor and a heading sensor, and the noise they draw.
+
+The paper's point is that the avoidance law needs nothing but the distance to the obstacle (a
+cheap ultrasonic or optical sensor) and the heading, which the controller needs anyway.  These are
+the models the sampled engine reads at every sample:
+
+* :class:`DistanceSensor`: the distance from the robot to the nearest region boundary (the regions'
+  signed clearance, eq. 4 with ``phi = -clearance``), plus a bias and Gaussian noise; a reading
+  farther than ``max_range`` comes back as ``+inf`` ("nothing in range"); with probability
+  ``dropout`` there is no reading at all (``nan``).
+* :class:`HeadingSensor`: the heading plus a bias and Gaussian noise.
+
+Randomness.  Every random number comes from a :class:`numpy.random.Generator` seeded from the
+scenario's ``seed``.  The draws are organised by sample: :class:`SampleNoise` gives the value for
+sample ``k`` of a named stream from a generator dedicated to the block of samples ``k`` falls in
+(seeded by ``(seed, stream, block)``), so sample ``k``'s noise depends on nothing but the seed and
+``k``.  A run therefore repeats exactly, and it does not matter how an engine splits its work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _validation as check
+from .basis import FloatArray
+
+#: Samples per block of random numbers (a generator is created per block).
+NOISE_BLOCK = 1 << 15
+#: The hysteresis of a noisy distance sensor, in standard deviations, unless given.
+DEFAULT_HYSTERESIS_SIGMAS = 5.0
+
+
+def _probability(name: str, value: float) -> float:
+    number = check.finite(name, value)
+    if not 0.0 <= number <= 1.0:
+        raise check.ParameterError(name, f"must be in [0, 1], got {number}")
+    return number
+
+
+def _range(name: str, value: float) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise check.ParameterError(name, f"must be a number > 0, got {value!r}") from None
+    if not number > 0.0:
+        raise check.ParameterError(name, f"must be > 0, got {number}")
+    return number
+
+
+@dataclass(frozen=True, slots=True, init=False)
+class DistanceSensor:
+    """A range sensor returning the distance to the nearest avoidance region's boundary.
+
+    Parameters
+    ----------
+    noise : float
+        Standard deviation of the Gaussian error, m, ``>= 0``.
+    bias : float
+        Constant error added to every reading, m (positive: reads long, so contacts are seen late).
+    max_range : float
+        Readings beyond this, m, are reported as ``+inf``; ``math.inf`` (default) for no limit.
+    dropout : float
+        Probability in ``[0, 1]`` that a sample has no reading at all.
+    hysteresis : float or None
+        After a switch, the reading that must be exceeded before another contact can switch, m,
+        ``>= 0`` (see :mod:`besselnav.engines.sampled`).  Default: ``5 * noise`` (0 without noise).
+    """
+
+    noise: float
+    bias: float
+    max_range: float
+    dropout: float
+    hysteresis: float
+
+    def __init__(
+        self,
+        noise: float = 0.0,
+        bias: float = 0.0,
+        max_range: float = math.inf,
+        dropout: float = 0.0,
+        hysteresis: float | None = None,
+    ) -> None:
+        noise = check.non_negative("distance_sensor.noise", noise)
+        object.__setattr__(self, "noise", noise)
+        object.__setattr__(self, "bias", check.finite("distance_sensor.bias", bias))
+        object.__setattr__(self, "max_range", _range("distance_sensor.max_range", max_range))
+        object.__setattr__(self, "dropout", _probability("distance_sensor.dropout", dropout))
+        if hysteresis is None:
+            hysteresis = DEFAULT_HYSTERESIS_SIGMAS * noise
+        object.__setattr__(
+            self, "hysteresis", check.non_negative("distance_sensor.hysteresis", hysteresis)
+        )
+
+    @property
+    def ideal(self) -> bool:
+        """True when every reading is the true distance."""
+        return (
+            self.noise == 0.0
+            and self.bias == 0.0
+            and self.dropout == 0.0
+            and math.isinf(self.max_range)
+        )
+
+    def read(self, distance: FloatArray, normal: FloatArray, uniform: FloatArray) -> FloatArray:
+        """Readings (m) for true distances ``distance`` (m), shape ``(n,)``.
+
+        ``normal`` and ``uniform`` are the sample's standard normal and uniform ``[0, 1)`` draws
+        (same shape).  ``+inf`` means out of range, ``nan`` no reading (dropout).
+        """
+        reading = distance + self.bias
+        if self.noise:
+            reading = reading + self.noise * normal
+        reading = np.where(reading > self.max_range, np.inf, reading)
+        if self.dropout:
+            reading = np.where(uniform < self.dropout, np.nan, reading)
+        return np.asarray(reading, dtype=np.float64)
+
+    def to_dict(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"noise": self.noise, "bias": self.bias}
+        if math.isfinite(self.max_range):
+            data["max_range"] = self.max_range
+        data["dropout"] = self.dropout
+        data["hysteresis"] = self.hysteresis
+        return data
+
+
+@dataclass(frozen=True, slots=True)
+class HeadingSensor:
+    """The heading as measured: ``theta + bias + noise * N(0, 1)``.
+
+    Parameters
+    ----------
+    noise : float
+        Standard deviation, rad, ``>= 0``.
+    bias : float
+        Constant error, rad.
+    """
+
+    noise: float = 0.0
+    bias: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise", check.non_negative("heading_sensor.noise", self.noise))
+        object.__setattr__(self, "bias", check.finite("heading_sensor.bias", self.bias))
+
+    @property
+    def ideal(self) -> bool:
+        return self.noise == 0.0 and self.bias == 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"noise": self.noise, "bias": self.bias}
+
+
+@dataclass(frozen=True, slots=True)
+class Sensors:
+    """The sensors of a robot; the defaults are ideal (every reading exact)."""
+
+    distance: DistanceSensor = field(default_factory=DistanceSensor)
+    heading: HeadingSensor = field(default_factory=HeadingSensor)
+
+    @property
+    def ideal(self) -> bool:
+        return self.distance.ideal and self.heading.ideal
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sensors in the layout of a scenario file's ``[sensors]`` tables."""
+        return {"distance": self.distance.to_dict(), "heading": self.heading.to_dict()}
+
+
+#: Stream numbers of :class:`SampleNoise`: one per random quantity, so they never share draws.
+HEADING_STREAM, DISTANCE_STREAM, DROPOUT_STREAM = 0, 1, 2
+
+
+class SampleNoise:
+    """Standard normal or uniform draws indexed by sample number, from a seed.
+
+    The draw for sample ``k`` of stream ``s`` is element ``k mod NOISE_BLOCK`` of the block drawn by
+    ``Generator(PCG64(SeedSequence(seed, spawn_key=(s, k // NOISE_BLOCK))))``: it depends on
+    ``(seed, s, k)`` only.
+
+    Parameters
+    ----------
+    seed : int
+        The scenario's seed, ``>= 0``.
+    stream : int
+        Which quantity the draws are for.
+    uniform : bool
+        Uniform ``[0, 1)`` draws instead of standard normal ones.
+    """
+
+    def __init__(self, seed: int, stream: int, uniform: bool = False) -> None:
+        self.seed, self.stream, self.uniform = seed, stream, uniform
+        self._blocks: dict[int, FloatArray] = {}
+
+    def _block(self, index: int) -> FloatArray:
+        block = self._blocks.get(index)
+        if block is None:
+            sequence = np.random.SeedSequence(self.seed, spawn_key=(self.stream, index))
+            generator = np.random.Generator(np.random.PCG64(sequence))
+            block = (
+                generator.random(NOISE_BLOCK)
+                if self.uniform
+                else generator.standard_normal(NOISE_BLOCK)
+            )
+            if len(self._blocks) >= 4:  # samples are read in order: keep only the recent blocks
+                self._blocks.pop(min(self._blocks))
+            self._blocks[index] = block
+        return block
+
+    def draws(self, start: int, count: int) -> FloatArray:
+        """The draws of samples ``start .. start + count - 1``, shape ``(count,)``."""
+        if count <= 0:
+            return np.empty(0)
+        first, last = start // NOISE_BLOCK, (start + count - 1) // NOISE_BLOCK
+        offset = start - first * NOISE_BLOCK
+        if first == last:
+            return self._block(first)[offset : offset + count]
+        pieces = [self._block(b) for b in range(first, last + 1)]
+        return np.concatenate(pieces)[offset : offset + count]
