@@ -49,9 +49,10 @@ def test_paper_writes_figures_and_a_summary(paper_output) -> None:
     assert sorted(p.name for p in out.iterdir()) == [
         "fig4_approx.png",
         "fig5_exact.png",
+        "fig_polynomial.png",
         "summary.json",
     ]
-    for figure in ("fig4_approx.png", "fig5_exact.png"):
+    for figure in ("fig4_approx.png", "fig5_exact.png", "fig_polynomial.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (out / figure).stat().st_size > 20_000
     assert "exact" in completed.stdout and "approx" in completed.stdout
@@ -60,7 +61,7 @@ def test_paper_writes_figures_and_a_summary(paper_output) -> None:
 def test_paper_summary_matches_the_schema(paper_output) -> None:
     out, _ = paper_output
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary) == {"exact", "approx"}
+    assert set(summary) == {"exact", "approx", "polynomial"}
     for run in summary.values():
         assert set(run) == RUN_KEYS
         assert set(run["final"]) == {"t", "x", "y", "theta"}
@@ -72,6 +73,11 @@ def test_paper_summary_matches_the_schema(paper_output) -> None:
     assert summary["exact"]["basis"] == "bessel" and summary["exact"]["engine"] == "analytic"
     assert summary["approx"]["basis"] == "small-angle" and summary["approx"]["engine"] == "ode"
     assert summary["exact"]["status"] == "converged"
+    # Corollary 2's speed with its exact position model reaches the goal; its model-free twin
+    # (the small-angle run) does not.
+    assert summary["polynomial"]["basis"] == "polynomial"
+    assert summary["polynomial"]["status"] == "converged"
+    assert summary["polynomial"]["final_distance"] < 1e-9 < summary["approx"]["final_distance"]
 
 
 def test_paper_default_output_directory(tmp_path) -> None:
@@ -138,3 +144,13 @@ def test_failed_write_into_an_existing_directory_keeps_it_as_it_was(tmp_path, mo
 def test_import_leaves_matplotlib_out() -> None:
     code = "import sys, besselnav; sys.exit(3 if 'matplotlib' in sys.modules else 0)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def test_compare_writes_table_json_and_figure(tmp_path) -> None:
+    completed = besselnav("compare", "--out", str(tmp_path / "c"))
+    assert completed.returncode == 0, completed.stderr
+    out = tmp_path / "c"
+    assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.md", "compare.png"]
+    table = (out / "compare.md").read_text()
+    assert "small-angle" in table and "polynomial" in table and "bessel" in table
+    assert json.loads((out / "compare.json").read_text())

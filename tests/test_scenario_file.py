@@ -258,6 +258,13 @@ def test_every_example_runs_and_obeys_the_physics(example) -> None:
     scenario = load_scenario(example)
     result = simulate(scenario)
     beta = scenario.controller.beta
+    if scenario.settings.engine == "sampled":
+        # A sampled robot sees the boundary only at its samples: penetration is bounded by one
+        # period's travel (tests/test_sampled.py), not zero, and its switch points lie within it.
+        period_travel = float(np.max(np.abs(result.u1))) / scenario.settings.rate
+        assert result.penetration <= period_travel
+        assert result.status == "converged"
+        return
     assert result.min_clearance > -1e-9  # analytic engine: no penetration
     for event in result.events:
         region = scenario.regions[event.obstacle]

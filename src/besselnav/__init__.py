@@ -12,6 +12,7 @@ from ._version import __version__
 from .basis import BESSEL, SMALL_ANGLE, Basis, get_basis
 from .comparison import ComparisonResult, compare_controllers, comparison_table
 from .controller import BesselController
+from .drive import DifferentialDrive
 from .engines import simulate
 from .frames import Goal, Pose
 from .obstacles import Circle, Polygon, Region, Wall
@@ -20,6 +21,7 @@ from .polynomial import POLYNOMIAL, PolynomialBasis
 from .result import SimulationResult, SwitchEvent
 from .scenario import Scenario, SimulationSettings
 from .scenario_file import ScenarioError, load_scenario
+from .sensors import DistanceSensor, HeadingSensor, Sensors
 
 __all__ = [
     "BESSEL",
@@ -29,13 +31,17 @@ __all__ = [
     "BesselController",
     "Circle",
     "ComparisonResult",
+    "DifferentialDrive",
+    "DistanceSensor",
     "Goal",
+    "HeadingSensor",
     "Polygon",
     "PolynomialBasis",
     "Pose",
     "Region",
     "Scenario",
     "ScenarioError",
+    "Sensors",
     "SimulationResult",
     "SimulationSettings",
     "SwitchEvent",

@@ -8,6 +8,7 @@ files are staged and renamed into place only once all of them exist (:mod:`besse
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -64,8 +65,9 @@ def _parser() -> argparse.ArgumentParser:
     paper = commands.add_parser(
         "paper",
         help="run the paper's example (Figs. 4 and 5) and write figures and a summary",
-        description="Run the paper's example twice: exact (Bessel basis, analytic engine, Fig. 5) "
-        "and approx (small-angle basis, ode engine, Fig. 4).",
+        description="Run the paper's example three times: exact (Bessel basis, analytic engine, "
+        "Fig. 5), approx (small-angle basis, ode engine, Fig. 4) and polynomial (Corollary 2's "
+        "speed with its exact position model, analytic engine).",
     )
     paper.add_argument(
         "--out",
@@ -99,9 +101,83 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_run_scenario)
 
+    compare = commands.add_parser(
+        "compare",
+        help="compare the bessel, small-angle and polynomial controllers over start headings",
+        description="Run the bessel, small-angle and polynomial controllers over a grid of start "
+        "headings (0.1 to 3 rad) and distances, with and without a region in the way, and write "
+        "compare.json, compare.md (the table) and compare.png.",
+    )
+    compare.add_argument(
+        "--out",
+        type=Path,
+        default=Path("compare-output"),
+        help="output directory (default: ./compare-output)",
+    )
+    compare.set_defaults(handler=_run_compare)
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="run a scenario from many start poses with the batch engine",
+        description="Run SCENARIO from start positions on a grid over its plot window (with one "
+        "heading) or from random poses, with the vectorised batch engine, and write sweep.json "
+        "(settings, counts per status, wall time), sweep.npz (the arrays) and sweep.png.",
+    )
+    sweep.add_argument("scenario", type=Path, metavar="SCENARIO")
+    sweep.add_argument(
+        "--grid", type=int, nargs=2, metavar=("NX", "NY"), help="start positions on an NX x NY grid"
+    )
+    sweep.add_argument(
+        "--theta",
+        type=float,
+        default=None,
+        help="start heading on the grid, rad (default: the scenario's)",
+    )
+    sweep.add_argument(
+        "--random",
+        type=int,
+        default=None,
+        metavar="N",
+        help="N random start poses instead of a grid",
+    )
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the random poses")
+    sweep.add_argument(
+        "--out", type=Path, default=None, help="output directory (default: ./<scenario name>-sweep)"
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_run_sweep)
+
     check = commands.add_parser("check", help="validate a scenario file and describe it")
     check.add_argument("scenario", type=Path, metavar="SCENARIO")
     check.set_defaults(handler=_check_scenario)
+
+    study = commands.add_parser(
+        "study-rate",
+        help="penetration and final error of the sampled engine against the sample rate",
+        description="Run SCENARIO with the sampled engine at each rate (its drive and sensors "
+        "apply) and once with the ideal controller, and write rate-study.json, rate-study.csv "
+        "and rate-study.FORMAT (penetration depth and final error against the rate).",
+    )
+    study.add_argument("scenario", type=Path, metavar="SCENARIO")
+    study.add_argument(
+        "--rates",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="HZ",
+        help="controller rates, Hz (default: 1 2 5 10 20 50 100 200 500 1000)",
+    )
+    study.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output directory (default: ./<scenario name>-rate-study)",
+    )
+    study.add_argument(
+        "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
+    )
+    study.add_argument("--quiet", action="store_true", help="no progress bar")
+    study.set_defaults(handler=_study_rate)
     return parser
 
 
@@ -146,21 +222,34 @@ def _timed(
 
 
 def _run_paper(args: argparse.Namespace) -> int:
-    rows = [(key, *_timed(paper_scenario(basis, engine))) for key, _, basis, engine in PAPER_RUNS]
+    rows = [(run[0], *_timed(paper_scenario(run[2], run[3]))) for run in PAPER_RUNS]
 
     from .plotting import run_figure  # matplotlib loads only when figures are asked for
 
     summary: dict[str, Any] = {key: result.to_dict() for key, result, _ in rows}
     with staged_outputs(args.out) as outputs:
-        for (key, figure_name, _, _), (_, result, _) in zip(PAPER_RUNS, rows, strict=True):
-            title = "Fig. 5 (exact)" if key == "exact" else "Fig. 4 (approx)"
+        for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True):
             outputs.add(f"{figure_name}.png", run_figure(result, title).savefig)
         outputs.add_json("summary.json", summary)
     print(_table(rows))
-    print(
-        f"wrote {args.out / 'fig5_exact.png'}, {args.out / 'fig4_approx.png'}, "
-        f"{args.out / 'summary.json'}"
-    )
+    print(f"wrote {', '.join(str(p) for p in outputs.written)}")
+    return 0
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from .comparison import compare_controllers, comparison_table
+
+    result = compare_controllers()
+
+    from .comparison_plots import comparison_figure  # matplotlib only when figures are asked for
+
+    table = comparison_table(result, markdown=True)
+    with staged_outputs(args.out) as outputs:
+        outputs.add_json("compare.json", result.to_dict())
+        outputs.add_text("compare.md", table + "\n")
+        outputs.add("compare.png", comparison_figure(result).savefig)
+    print(comparison_table(result, markdown=False))
+    print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
 
 
@@ -186,6 +275,40 @@ def _run_scenario(args: argparse.Namespace) -> int:
     print(_table([(scenario.name, result, seconds)]))
     print(f"wrote {len(outputs.written)} files to {out}")
     return 0
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    scenario = load_scenario(args.scenario)
+    grid = tuple(args.grid) if args.grid is not None else None
+    progress = Progress(sys.stderr, args.quiet).start("sweep")
+    sweep = run_sweep(
+        scenario, grid=grid, theta=args.theta, random=args.random, seed=args.seed, progress=progress
+    )
+    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-sweep")
+
+    from .sweep_plots import sweep_figure  # matplotlib loads only when figures are asked for
+
+    summary = sweep.to_dict()
+    with staged_outputs(out) as outputs:
+        outputs.add_json("sweep.json", summary)
+        outputs.add("sweep.npz", lambda path: _save_npz(path, sweep.result.arrays()))
+        outputs.add("sweep.png", sweep_figure(sweep).savefig)
+    counts = ", ".join(f"{name} {n}" for name, n in summary["counts"].items() if n)
+    print(
+        f"{summary['cases']} cases in {sweep.seconds:.2f} s "
+        f"({summary['cases_per_second']:.0f} cases/s): {counts}"
+    )
+    print(f"wrote {out / 'sweep.json'}, {out / 'sweep.npz'}, {out / 'sweep.png'}")
+    return 0
+
+
+def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    import numpy as np
+
+    with path.open("wb") as stream:  # a stream: numpy would append .npz to a temporary name
+        np.savez(stream, **arrays)
 
 
 def _describe_region(region: object) -> str:
@@ -214,7 +337,67 @@ def _check_scenario(args: argparse.Namespace) -> int:
         f"  obstacles   {len(scenario.regions)}",
     ]
     lines += [f"    [{k}] {_describe_region(r)}" for k, r in enumerate(scenario.regions)]
+    if s.engine == "sampled":
+        lines.append(f"  sampling    {s.rate:g} Hz, seed {s.seed}")
+    if scenario.drive is not None:
+        d = scenario.drive
+        lines.append(
+            f"  drive       wheel diameter {d.wheel_diameter:g} m, track {d.track_width:g} m, "
+            f"max wheel speed {d.max_wheel_speed:g} rad/s, "
+            f"max wheel acceleration {d.max_wheel_acceleration:g} rad/s^2"
+        )
+    distance, heading = scenario.sensors.distance, scenario.sensors.heading
+    lines.append(
+        f"  sensors     distance: noise {distance.noise:g} m, bias {distance.bias:g} m, range "
+        f"{distance.max_range:g} m, dropout {distance.dropout:g}; heading: noise "
+        f"{heading.noise:g} rad, bias {heading.bias:g} rad"
+    )
     print("\n".join(lines))
+    return 0
+
+
+def _study_rate(args: argparse.Namespace) -> int:
+    from .rate_study import DEFAULT_RATES, study_rate
+
+    scenario = load_scenario(args.scenario)
+    rates = DEFAULT_RATES if args.rates is None else tuple(args.rates)
+    progress = Progress(sys.stderr, args.quiet)
+    began = time.perf_counter()
+    study = study_rate(scenario, rates, progress=progress.start("rate study"))
+    seconds = time.perf_counter() - began
+    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-rate-study")
+
+    from .hardware_plots import rate_study_figure  # matplotlib loads only for figures
+
+    def write_csv(path: Path) -> None:
+        with path.open("w", newline="") as stream:
+            csv.writer(stream).writerows(study.csv_rows())
+
+    summary = {**study.to_dict(), "scenario": scenario.to_dict()}
+    with staged_outputs(out) as outputs:
+        outputs.add_json("rate-study.json", summary)
+        outputs.add("rate-study.csv", write_csv)
+        outputs.add(f"rate-study.{args.format}", rate_study_figure(study).savefig)
+    header = ("rate [Hz]", "status", "steps", "switches", "penetration [m]", "final dist [m]")
+    lines = [header] + [
+        (
+            f"{p.rate:g}",
+            p.status,
+            str(p.steps),
+            str(p.switches),
+            f"{p.penetration:.3e}",
+            f"{p.final_distance:.3e}",
+        )
+        for p in study.points
+    ]
+    widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
+    for line in lines:
+        print("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)))
+    print(
+        f"ideal ({study.reference.engine}): final dist {study.reference.final_distance:.3e} m; "
+        f"{sum(p.steps for p in study.points)} sampled steps in {seconds:.1f} s"
+    )
+    print(f"wrote {len(outputs.written)} files to {out}")
     return 0
 
 

@@ -50,6 +50,12 @@ class OutputSet:
         write(temporary)
         return final
 
+    def add_text(self, name: str, text: str) -> Path:
+        def write(path: Path) -> None:
+            path.write_text(text)
+
+        return self.add(name, write)
+
     def add_json(self, name: str, data: Any) -> Path:
         def write(path: Path) -> None:
             path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")

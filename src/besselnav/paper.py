@@ -32,8 +32,10 @@ def paper_scenario(basis: str = "bessel", engine: str = "analytic") -> Scenario:
     )
 
 
-#: The two runs of ``besselnav paper``: summary key, figure file, basis, engine.
+#: The runs of ``besselnav paper``: summary key, figure file, basis, engine, figure title.
+#: The third is not the paper's: Corollary 2's polynomial speed with its exact position model.
 PAPER_RUNS = (
-    ("exact", "fig5_exact", "bessel", "analytic"),
-    ("approx", "fig4_approx", "small-angle", "ode"),
+    ("exact", "fig5_exact", "bessel", "analytic", "Fig. 5 (exact)"),
+    ("approx", "fig4_approx", "small-angle", "ode", "Fig. 4 (approx)"),
+    ("polynomial", "fig_polynomial", "polynomial", "analytic", "Polynomial, exact model"),
 )

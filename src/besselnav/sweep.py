@@ -1,0 +1,109 @@
+"""Sweeps: one scenario from many start poses, by the batch engine.
+
+The start positions cover the scenario's plot window (the start, the goal and every bounded
+region, with a margin), either on a regular grid with one heading or as random poses.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _validation as check
+from .basis import FloatArray
+from .batch import STATUS_NAMES, BatchResult, simulate_batch
+from .obstacles import Circle, Polygon
+from .scenario import Scenario
+
+Window = tuple[float, float, float, float]
+
+
+def scenario_window(scenario: Scenario, margin: float = 0.3) -> Window:
+    """``(x_min, x_max, y_min, y_max)`` around the start, the goal and the bounded regions."""
+    xs = [scenario.start.x, scenario.goal.x]
+    ys = [scenario.start.y, scenario.goal.y]
+    for region in scenario.regions:
+        if isinstance(region, Circle):
+            xs += [region.x - region.radius, region.x + region.radius]
+            ys += [region.y - region.radius, region.y + region.radius]
+        elif isinstance(region, Polygon):
+            xs += list(region.vertices[:, 0])
+            ys += list(region.vertices[:, 1])
+    x_mid, y_mid = 0.5 * (min(xs) + max(xs)), 0.5 * (min(ys) + max(ys))
+    half = max(0.5 * (max(xs) - min(xs)), 0.5 * (max(ys) - min(ys)), 1.0) * (1 + margin)
+    return (x_mid - half, x_mid + half, y_mid - half, y_mid + half)
+
+
+@dataclass(frozen=True, slots=True)
+class Sweep:
+    """A finished sweep: its settings, the batch result, and the wall time (s)."""
+
+    scenario: Scenario
+    settings: dict[str, Any]
+    result: BatchResult
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        counts = self.result.counts()
+        return {
+            "scenario": self.scenario.to_dict(),
+            "settings": self.settings,
+            "cases": len(self.result.x),
+            "counts": counts,
+            "fallback": int(np.count_nonzero(self.result.fallback)),
+            "wall_time": self.seconds,
+            "cases_per_second": len(self.result.x) / self.seconds if self.seconds > 0 else None,
+        }
+
+
+def grid_starts(window: Window, nx: int, ny: int, theta: float) -> tuple[FloatArray, ...]:
+    check.integer_at_least("--grid NX", nx, 1)
+    check.integer_at_least("--grid NY", ny, 1)
+    gx, gy = np.meshgrid(
+        np.linspace(window[0], window[1], nx), np.linspace(window[2], window[3], ny)
+    )
+    return gx.ravel(), gy.ravel(), np.full(nx * ny, check.finite("--theta", theta))
+
+
+def random_starts(window: Window, count: int, seed: int) -> tuple[FloatArray, ...]:
+    check.integer_at_least("--random", count, 1)
+    rng = np.random.default_rng(seed)
+    return (
+        rng.uniform(window[0], window[1], count),
+        rng.uniform(window[2], window[3], count),
+        rng.uniform(-np.pi, np.pi, count),
+    )
+
+
+def run_sweep(
+    scenario: Scenario,
+    grid: tuple[int, int] | None = None,
+    theta: float | None = None,
+    random: int | None = None,
+    seed: int = 0,
+    progress: Callable[[float], None] | None = None,
+) -> Sweep:
+    """Sweep ``scenario`` over a grid of start positions (``grid = (nx, ny)``, heading ``theta``,
+    default the scenario's) or over ``random`` random poses (uniform heading in [-pi, pi))."""
+    window = scenario_window(scenario)
+    if (grid is None) == (random is None):
+        raise check.ParameterError("sweep", "give either --grid NX NY or --random N")
+    heading = scenario.start.theta if theta is None else theta
+    if grid is not None:
+        xs, ys, ths = grid_starts(window, grid[0], grid[1], heading)
+        settings: dict[str, Any] = {"mode": "grid", "grid": list(grid), "theta": heading}
+    else:
+        assert random is not None
+        xs, ys, ths = random_starts(window, random, seed)
+        settings = {"mode": "random", "random": random, "seed": seed}
+    settings["window"] = list(window)
+    began = time.perf_counter()
+    result = simulate_batch(scenario, xs, ys, ths, progress=progress)
+    return Sweep(scenario, settings, result, time.perf_counter() - began)
+
+
+__all__ = ["STATUS_NAMES", "Sweep", "run_sweep", "scenario_window"]
