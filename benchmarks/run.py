@@ -1,0 +1,240 @@
+"""besselnav benchmarks: one entry point, a markdown table on stdout, the figures as JSON.
+
+    python benchmarks/run.py            # the standard set (a few minutes)
+    python benchmarks/run.py --quick    # smaller counts, for a smoke test
+    python benchmarks/run.py --full     # adds the 10^6-case batch run and its peak memory
+
+Every figure is a median over repeated runs; every comparison is a ratio of medians measured in
+this same process, so that a loaded machine slows both sides alike.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import besselnav as bn
+from besselnav.batch import simulate_batch
+
+HERE = Path(__file__).resolve().parent
+
+
+def median_seconds(run: Callable[[], object], repeats: int, inner: int = 1) -> float:
+    """Median wall time of one call, over ``repeats`` timings of ``inner`` calls each."""
+    run()  # warm caches and imports
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        for _ in range(inner):
+            run()
+        times.append((time.perf_counter() - began) / inner)
+    return statistics.median(times)
+
+
+def random_starts(count: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random start poses around the paper's example (the window of its sweep)."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-2.5, 4.0, count), rng.uniform(-5.8, 0.7, count), rng.uniform(-3, 3, count)
+
+
+def per_case(scenario: bn.Scenario, starts: tuple[np.ndarray, ...]) -> None:
+    for x, y, theta in zip(*starts, strict=True):
+        try:
+            case = dataclasses.replace(scenario, start=bn.Pose(x, y, theta))
+        except ValueError:
+            continue
+        bn.simulate(case)
+
+
+def paper_engines(repeats: int) -> dict[str, Any]:
+    exact, ode = bn.paper_scenario(), bn.paper_scenario(engine="ode")
+    analytic_time = median_seconds(lambda: bn.simulate(exact), repeats)
+    ode_time = median_seconds(lambda: bn.simulate(ode), max(3, repeats // 6))
+    a, o = bn.simulate(exact), bn.simulate(ode)
+    # Accuracy of each against the other and against the switch heading polished by bisection.
+    return {
+        "analytic_ms": 1e3 * analytic_time,
+        "ode_ms": 1e3 * ode_time,
+        "speedup": ode_time / analytic_time,
+        "switch_theta_difference_rad": abs(a.events[0].theta - o.events[0].theta),
+        "final_position_difference_m": math.hypot(a.final_x - o.final_x, a.final_y - o.final_y),
+        "ode_tolerances": {"rtol": ode.settings.rtol, "atol": ode.settings.atol},
+    }
+
+
+def controller_calls(repeats: int) -> dict[str, Any]:
+    controller = bn.BesselController()
+    c = controller.fit(1.5, -5.0, 2.0)
+    return {
+        "command_us": 1e6 * median_seconds(lambda: controller.command(1.3, c), repeats, 2000),
+        "fit_us": 1e6 * median_seconds(lambda: controller.fit(1.5, -5.0, 2.0), repeats, 500),
+        "switch_us": 1e6 * median_seconds(lambda: controller.switch(1.7, c), repeats, 500),
+    }
+
+
+def batch_throughput(cases: int, per_case_cases: int, ode_cases: int) -> dict[str, Any]:
+    scenario = bn.paper_scenario()
+    starts = random_starts(cases)
+    batch = median_seconds(lambda: simulate_batch(scenario, *starts), 3)
+    single_starts = tuple(v[:per_case_cases] for v in starts)
+    single = median_seconds(lambda: per_case(scenario, single_starts), 3)
+    ode_starts = tuple(v[:ode_cases] for v in starts)
+    ode = median_seconds(lambda: per_case(scenario.replace_settings(engine="ode"), ode_starts), 1)
+    rates = {
+        "batch_cases_per_s": cases / batch,
+        "analytic_cases_per_s": per_case_cases / single,
+        "ode_cases_per_s": ode_cases / ode,
+    }
+    rates["batch_over_analytic"] = rates["batch_cases_per_s"] / rates["analytic_cases_per_s"]
+    rates["batch_over_ode"] = rates["batch_cases_per_s"] / rates["ode_cases_per_s"]
+    return rates
+
+
+def scaling(repeats: int, case_counts: list[int]) -> dict[str, Any]:
+    base = bn.paper_scenario()
+    rng = np.random.default_rng(5)
+    regions = {}
+    for count in (1, 10, 100):
+        # The paper's region plus small circles scattered away from the start.
+        extra = [
+            bn.Circle(float(x), float(y), 0.05)
+            for x, y in zip(
+                rng.uniform(2.5, 6.0, count - 1), rng.uniform(-6.0, 3.0, count - 1), strict=True
+            )
+        ]
+        scenario = dataclasses.replace(base, regions=(*base.regions, *extra))
+        regions[str(count)] = 1e3 * median_seconds(lambda s=scenario: bn.simulate(s), repeats)
+    terms = {}
+    for n in (3, 4, 6, 8, 10, 12):
+        scenario = dataclasses.replace(base, controller=bn.BesselController(terms=n))
+        terms[str(n)] = 1e3 * median_seconds(lambda s=scenario: bn.simulate(s), repeats)
+    samples = {}
+    for n in (100, 1000, 10_000):
+        scenario = base.replace_settings(samples=n)
+        samples[str(n)] = 1e3 * median_seconds(lambda s=scenario: bn.simulate(s), repeats)
+    batch = {}
+    for n in case_counts:
+        starts = random_starts(n, seed=7)
+        seconds = median_seconds(lambda st=starts: simulate_batch(base, *st), 1 if n > 10**4 else 3)
+        batch[str(n)] = {"seconds": seconds, "cases_per_s": n / seconds}
+    return {"regions_ms": regions, "terms_ms": terms, "samples_ms": samples, "batch": batch}
+
+
+def peak_memory_mib(cases: int) -> float:
+    """Peak resident memory of a fresh process running ``cases`` batch cases, MiB."""
+    code = (
+        f"import resource, sys; sys.path.insert(0, {str(HERE)!r}); import run, besselnav as bn;"
+        "from besselnav.batch import simulate_batch;"
+        f"simulate_batch(bn.paper_scenario(), *run.random_starts({cases}));"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(done.stdout.strip())
+
+
+def paper_command_cold(repeats: int) -> float:
+    """``besselnav paper`` start to finish in a fresh process, median seconds."""
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as out:
+            began = time.perf_counter()
+            subprocess.run(
+                [sys.executable, "-m", "besselnav", "paper", "--out", out],
+                check=True,
+                capture_output=True,
+            )
+            times.append(time.perf_counter() - began)
+    return statistics.median(times)
+
+
+def table(results: dict[str, Any]) -> str:
+    p, c, b = results["paper"], results["controller"], results["batch"]
+    rows = [
+        ("paper example, analytic engine (exact run)", f"{p['analytic_ms']:.2f} ms", "< 5 ms"),
+        ("paper example, ode engine (rtol 1e-11)", f"{p['ode_ms']:.1f} ms", ""),
+        ("analytic / ode speed-up", f"{p['speedup']:.1f} x", ">= 20 x"),
+        (
+            "engines' agreement: switch heading, final position",
+            f"{p['switch_theta_difference_rad']:.1e} rad, {p['final_position_difference_m']:.1e} m",
+            "",
+        ),
+        ("`command(theta)` per call", f"{c['command_us']:.2f} us", "< 5 us"),
+        ("`fit` per call", f"{c['fit_us']:.1f} us", ""),
+        ("`switch` per call", f"{c['switch_us']:.1f} us", ""),
+        ("batch engine", f"{b['batch_cases_per_s']:,.0f} cases/s", ">= 100,000 cases/s"),
+        ("case-by-case analytic engine", f"{b['analytic_cases_per_s']:,.0f} cases/s", ""),
+        ("case-by-case ode engine", f"{b['ode_cases_per_s']:,.1f} cases/s", ""),
+        ("batch / case-by-case analytic", f"{b['batch_over_analytic']:.1f} x", ""),
+        ("batch / ode", f"{b['batch_over_ode']:.0f} x", ">= 1000 x"),
+        ("`besselnav paper`, cold", f"{results['paper_command_s']:.2f} s", "< 3 s"),
+    ]
+    s = results["scaling"]
+    rows += [(f"exact run, {k} regions", f"{v:.2f} ms", "") for k, v in s["regions_ms"].items()]
+    rows += [(f"exact run, N = {k}", f"{v:.2f} ms", "") for k, v in s["terms_ms"].items()]
+    rows += [(f"exact run, {k} samples", f"{v:.2f} ms", "") for k, v in s["samples_ms"].items()]
+    rows += [
+        (f"batch, {int(k):,} cases", f"{v['seconds']:.2f} s ({v['cases_per_s']:,.0f}/s)", "")
+        for k, v in s["batch"].items()
+    ]
+    if "peak_memory_mib" in results:
+        rows.append(
+            (
+                f"peak memory, {results['peak_memory_cases']:,} batch cases",
+                f"{results['peak_memory_mib']:.0f} MiB",
+                "< 2048 MiB",
+            )
+        )
+    lines = ["| measure | median | target |", "| --- | --- | --- |"]
+    lines += [f"| {a} | {b_} | {t} |" for a, b_, t in rows]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="smaller counts (a smoke test)")
+    parser.add_argument("--full", action="store_true", help="add 10^6 batch cases and memory")
+    parser.add_argument("--json", type=Path, default=HERE / "results.json")
+    args = parser.parse_args()
+    quick = args.quick
+    repeats = 5 if quick else 30
+    results: dict[str, Any] = {
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "numpy": np.__version__,
+            "besselnav": bn.__version__,
+        },
+        "paper": paper_engines(repeats),
+        "controller": controller_calls(5 if quick else 15),
+        "batch": batch_throughput(
+            2000 if quick else 20_000, 20 if quick else 200, 2 if quick else 10
+        ),
+        "scaling": scaling(
+            3 if quick else 10,
+            [1000] if quick else [1000, 10_000, 100_000] + ([1_000_000] if args.full else []),
+        ),
+        "paper_command_s": paper_command_cold(1 if quick else 3),
+    }
+    if args.full:
+        results["peak_memory_cases"] = 1_000_000
+        results["peak_memory_mib"] = peak_memory_mib(1_000_000)
+    args.json.write_text(json.dumps(results, indent=2) + "\n")
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()
