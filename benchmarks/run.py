@@ -33,9 +33,12 @@ from besselnav.batch import simulate_batch
 HERE = Path(__file__).resolve().parent
 
 
-def median_seconds(run: Callable[[], object], repeats: int, inner: int = 1) -> float:
+def median_seconds(
+    run: Callable[[], object], repeats: int, inner: int = 1, warm: bool = True
+) -> float:
     """Median wall time of one call, over ``repeats`` timings of ``inner`` calls each."""
-    run()  # warm caches and imports
+    if warm:
+        run()  # warm caches and imports
     times = []
     for _ in range(repeats):
         began = time.perf_counter()
@@ -129,7 +132,10 @@ def scaling(repeats: int, case_counts: list[int]) -> dict[str, Any]:
     batch = {}
     for n in case_counts:
         starts = random_starts(n, seed=7)
-        seconds = median_seconds(lambda st=starts: simulate_batch(base, *st), 1 if n > 10**4 else 3)
+        big = n > 10**4  # long enough to need no warm-up or repeats
+        seconds = median_seconds(
+            lambda st=starts: simulate_batch(base, *st), 1 if big else 3, warm=not big
+        )
         batch[str(n)] = {"seconds": seconds, "cases_per_s": n / seconds}
     return {"regions_ms": regions, "terms_ms": terms, "samples_ms": samples, "batch": batch}
 

@@ -173,19 +173,10 @@ class Scenario:
                 "basis": self.controller.basis.name,
             },
             "obstacles": [region.to_dict() for region in self.regions],
+            # Every setting is a key of the file's [simulation] table, under the same name.
             "simulation": {
-                name: getattr(settings, name)
-                for name in (
-                    "engine",
-                    "theta_stop",
-                    "max_switches",
-                    "samples",
-                    "depth_tolerance",
-                    "rtol",
-                    "atol",
-                    "rate",
-                    "seed",
-                )
+                setting.name: getattr(settings, setting.name)
+                for setting in dataclasses.fields(SimulationSettings)
             },
             **hardware,
         }

@@ -7,6 +7,7 @@ The format is documented in ``docs/scenarios.md``.  Every problem is reported as
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from collections.abc import Callable, Mapping
 from functools import partial
@@ -37,20 +38,7 @@ _TABLES: dict[str, tuple[set[str], set[str]]] = {
     "robot": ({"x", "y", "theta"}, {"drive"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (set(), {"a", "beta", "terms", "basis"}),
-    "simulation": (
-        set(),
-        {
-            "engine",
-            "theta_stop",
-            "max_switches",
-            "samples",
-            "depth_tolerance",
-            "rtol",
-            "atol",
-            "rate",
-            "seed",
-        },
-    ),
+    "simulation": (set(), {setting.name for setting in dataclasses.fields(SimulationSettings)}),
     "sensors": (set(), {"distance", "heading"}),
 }
 _TOP_LEVEL = (
