@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from besselnav import __version__
+from helpers import run_besselnav
 
 RUN_KEYS = {
     "basis",
@@ -26,21 +27,10 @@ RUN_KEYS = {
 EVENT_KEYS = {"t", "theta", "x", "y", "u1_before", "u1_after", "obstacle"}
 
 
-def besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "besselnav", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-        check=False,
-    )
-
-
 @pytest.fixture(scope="module")
 def paper_output(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess[str]]:
     out = tmp_path_factory.mktemp("cli") / "paper-output"
-    return out, besselnav("paper", "--out", str(out))
+    return out, run_besselnav("paper", "--out", str(out))
 
 
 def test_paper_writes_figures_and_a_summary(paper_output) -> None:
@@ -81,13 +71,13 @@ def test_paper_summary_matches_the_schema(paper_output) -> None:
 
 
 def test_paper_default_output_directory(tmp_path) -> None:
-    completed = besselnav("paper", cwd=tmp_path)
+    completed = run_besselnav("paper", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     assert (tmp_path / "paper-output" / "summary.json").exists()
 
 
 def test_version() -> None:
-    completed = besselnav("--version")
+    completed = run_besselnav("--version")
     assert completed.returncode == 0
     assert completed.stdout.strip() == f"besselnav {__version__}"
 
@@ -95,7 +85,7 @@ def test_version() -> None:
 def test_output_path_that_is_a_file_is_bad_input(tmp_path) -> None:
     target = tmp_path / "taken"
     target.write_text("not a directory")
-    completed = besselnav("paper", "--out", str(target))
+    completed = run_besselnav("paper", "--out", str(target))
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
     assert "--out" in completed.stderr
@@ -104,7 +94,7 @@ def test_output_path_that_is_a_file_is_bad_input(tmp_path) -> None:
 
 
 def test_unknown_command_exits_2() -> None:
-    completed = besselnav("fly")
+    completed = run_besselnav("fly")
     assert completed.returncode == 2
     assert "Traceback" not in completed.stderr
 
@@ -147,7 +137,7 @@ def test_import_leaves_matplotlib_out() -> None:
 
 
 def test_compare_writes_table_json_and_figure(tmp_path) -> None:
-    completed = besselnav("compare", "--out", str(tmp_path / "c"))
+    completed = run_besselnav("compare", "--out", str(tmp_path / "c"))
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "c"
     assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.md", "compare.png"]

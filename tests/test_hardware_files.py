@@ -6,8 +6,6 @@ import csv
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,6 +15,7 @@ from besselnav.drive import DifferentialDrive
 from besselnav.rate_study import CSV_COLUMNS, study_rate
 from besselnav.scenario_file import ScenarioError
 from besselnav.sensors import DistanceSensor, HeadingSensor, Sensors
+from helpers import run_besselnav, to_toml
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -89,37 +88,9 @@ def test_the_hardware_tables_are_optional_with_ideal_defaults(tmp_path) -> None:
     assert load_scenario(write(tmp_path, partial)).sensors.heading == HeadingSensor()
 
 
-def _to_toml(data: dict) -> str:
-    """A scenario summary written back as TOML, nested tables included."""
-
-    def value(v):
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(v)
-
-    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict | list)]
-
-    def table(name: str, content: dict) -> None:
-        lines.append(f"[{name}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in content.items() if not isinstance(v, dict))
-        for key, sub in content.items():
-            if isinstance(sub, dict):
-                table(f"{name}.{key}", sub)
-
-    for name in ("robot", "goal", "controller", "simulation", "sensors"):
-        if name in data:
-            table(name, data[name])
-    for obstacle in data["obstacles"]:
-        lines.append("[[obstacles]]")
-        lines += [f"{k} = {value(v)}" for k, v in obstacle.items()]
-    return "\n".join(lines) + "\n"
-
-
 def test_the_summary_scenario_reads_back_as_the_same_scenario(tmp_path) -> None:
     scenario = load_scenario(write(tmp_path, HARDWARE))
-    again = load_scenario(write(tmp_path, _to_toml(scenario.to_dict()), "again.toml"))
+    again = load_scenario(write(tmp_path, to_toml(scenario.to_dict()), "again.toml"))
     assert again == scenario and again.to_dict() == scenario.to_dict()
 
 
@@ -265,19 +236,8 @@ def test_bad_rates_are_refused_before_anything_runs(hardware_file, rates, messag
         study_rate(load_scenario(hardware_file), rates)
 
 
-def besselnav(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "besselnav", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=600,
-        check=False,
-    )
-
-
 def test_cli_study_rate_writes_the_figure_and_the_numbers(tmp_path, hardware_file) -> None:
-    completed = besselnav(
+    completed = run_besselnav(
         "study-rate", str(hardware_file), "--rates", "100", "300", "--quiet", cwd=tmp_path
     )
     assert completed.returncode == 0, completed.stderr
@@ -308,7 +268,7 @@ def test_cli_study_rate_writes_the_figure_and_the_numbers(tmp_path, hardware_fil
 def test_cli_study_rate_bad_input_is_one_line_exit_2_nothing_written(
     tmp_path, hardware_file, arguments, message
 ) -> None:
-    completed = besselnav("study-rate", str(hardware_file), *arguments, cwd=tmp_path)
+    completed = run_besselnav("study-rate", str(hardware_file), *arguments, cwd=tmp_path)
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
     assert message.split(":")[0] in completed.stderr
@@ -317,14 +277,14 @@ def test_cli_study_rate_bad_input_is_one_line_exit_2_nothing_written(
 
 def test_cli_study_rate_bad_scenario_names_the_key(tmp_path) -> None:
     path = write(tmp_path, HARDWARE.replace("dropout = 0.1", "dropout = 2"))
-    completed = besselnav("study-rate", str(path), "--rates", "10", cwd=tmp_path)
+    completed = run_besselnav("study-rate", str(path), "--rates", "10", cwd=tmp_path)
     assert completed.returncode == 2
     assert "sensors.distance.dropout: must be in [0, 1]" in completed.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]
 
 
 def test_cli_run_of_a_sampled_scenario_writes_the_hardware_summary(tmp_path, hardware_file) -> None:
-    completed = besselnav("run", str(hardware_file), "--out", "o", "--quiet", cwd=tmp_path)
+    completed = run_besselnav("run", str(hardware_file), "--out", "o", "--quiet", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["engine"] == "sampled"

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,7 @@ from PIL import Image
 
 from besselnav import Circle, Polygon, Wall, load_scenario, simulate
 from besselnav.scenario_file import ScenarioError
+from helpers import run_besselnav, to_toml
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
 
@@ -74,26 +73,8 @@ def test_the_default_name_is_the_file_stem(tmp_path) -> None:
 def test_summary_scenario_reads_back_as_the_same_scenario(tmp_path) -> None:
     """to_dict() is in the file's layout: writing it as TOML and reading it gives it back."""
     scenario = load_scenario(write(tmp_path, GOOD))
-    again = load_scenario(write(tmp_path, _to_toml(scenario.to_dict()), "again.toml"))
+    again = load_scenario(write(tmp_path, to_toml(scenario.to_dict()), "again.toml"))
     assert again.to_dict() == scenario.to_dict()
-
-
-def _to_toml(data: dict) -> str:
-    def value(v):
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(v)
-
-    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict | list)]
-    for table in ("robot", "goal", "controller", "simulation"):
-        lines.append(f"[{table}]")
-        lines += [f"{k} = {value(v)}" for k, v in data[table].items()]
-    for obstacle in data["obstacles"]:
-        lines.append("[[obstacles]]")
-        lines += [f"{k} = {value(v)}" for k, v in obstacle.items()]
-    return "\n".join(lines) + "\n"
 
 
 BAD_INPUTS = [
@@ -188,22 +169,11 @@ def test_nothing_in_a_scenario_is_evaluated(tmp_path) -> None:
     assert not marker.exists() and scenario.name.startswith("__import__")
 
 
-def besselnav(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "besselnav", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=600,
-        check=False,
-    )
-
-
 @pytest.mark.parametrize(("text", "message"), BAD_INPUTS[::3] + BAD_INPUTS[-6:])
 def test_cli_bad_scenario_one_line_exit_2_and_nothing_written(tmp_path, text, message) -> None:
     path = write(tmp_path, text)
     for command in ("run", "check"):
-        completed = besselnav(command, str(path), cwd=tmp_path)
+        completed = run_besselnav(command, str(path), cwd=tmp_path)
         assert completed.returncode == 2
         assert completed.stderr.count("\n") == 1, completed.stderr
         assert "Traceback" not in completed.stderr and str(path) in completed.stderr
@@ -212,7 +182,7 @@ def test_cli_bad_scenario_one_line_exit_2_and_nothing_written(tmp_path, text, me
 
 def test_cli_run_writes_everything(tmp_path) -> None:
     path = write(tmp_path, GOOD)
-    completed = besselnav("run", str(path), "--animate", "--quiet", cwd=tmp_path)
+    completed = run_besselnav("run", str(path), "--animate", "--quiet", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "t-output"
     assert sorted(p.name for p in out.iterdir()) == [
@@ -239,14 +209,14 @@ def test_cli_run_writes_everything(tmp_path) -> None:
 @pytest.mark.parametrize("fmt", ["svg", "pdf"])
 def test_cli_run_figure_formats(tmp_path, fmt) -> None:
     path = write(tmp_path, GOOD)
-    completed = besselnav("run", str(path), "--format", fmt, "--out", "o", cwd=tmp_path)
+    completed = run_besselnav("run", str(path), "--format", fmt, "--out", "o", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     assert (tmp_path / "o" / f"trajectory.{fmt}").stat().st_size > 1000
     assert (tmp_path / "o" / f"timeseries.{fmt}").exists()
 
 
 def test_cli_check_describes_the_scenario(tmp_path) -> None:
-    completed = besselnav("check", str(write(tmp_path, GOOD)), cwd=tmp_path)
+    completed = run_besselnav("check", str(write(tmp_path, GOOD)), cwd=tmp_path)
     assert completed.returncode == 0
     assert "valid scenario 't'" in completed.stdout
     assert "polygon of 3 vertices" in completed.stdout and "wall through (0, 5)" in completed.stdout

@@ -3,29 +3,18 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from helpers import run_besselnav
+
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
 
-def besselnav(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "besselnav", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=600,
-        check=False,
-    )
-
-
 def test_sweep_on_a_small_grid(tmp_path) -> None:
-    completed = besselnav(
+    completed = run_besselnav(
         "sweep", str(EXAMPLES / "paper.toml"), "--grid", "12", "9", "--quiet", cwd=tmp_path
     )
     assert completed.returncode == 0, completed.stderr
@@ -45,7 +34,7 @@ def test_sweep_on_a_small_grid(tmp_path) -> None:
 
 def test_sweep_random_poses_repeat_with_the_seed(tmp_path) -> None:
     for name in ("a", "b"):
-        completed = besselnav(
+        completed = run_besselnav(
             "sweep",
             str(EXAMPLES / "paper.toml"),
             "--random",
@@ -73,7 +62,7 @@ def test_sweep_random_poses_repeat_with_the_seed(tmp_path) -> None:
     ],
 )
 def test_sweep_bad_arguments(tmp_path, args, message) -> None:
-    completed = besselnav("sweep", str(EXAMPLES / "paper.toml"), *args, cwd=tmp_path)
+    completed = run_besselnav("sweep", str(EXAMPLES / "paper.toml"), *args, cwd=tmp_path)
     assert completed.returncode == 2
     assert message in completed.stderr and completed.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
@@ -83,7 +72,7 @@ def test_sweep_refuses_a_scenario_the_batch_engine_cannot_take(tmp_path) -> None
     text = (EXAMPLES / "paper.toml").read_text().replace('engine = "analytic"', 'engine = "ode"')
     scenario = tmp_path / "ode.toml"
     scenario.write_text(text)
-    completed = besselnav("sweep", str(scenario), "--grid", "3", "3", cwd=tmp_path)
+    completed = run_besselnav("sweep", str(scenario), "--grid", "3", "3", cwd=tmp_path)
     assert completed.returncode == 2
     assert "engine: the batch engine is analytic" in completed.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ode.toml"]

@@ -1,0 +1,49 @@
+"""Helpers shared by the test modules (pytest puts this directory on sys.path)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def run_besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """The command line in a fresh process, as a user runs it."""
+    return subprocess.run(
+        [sys.executable, "-m", "besselnav", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+        check=False,
+    )
+
+
+def to_toml(data: dict[str, Any]) -> str:
+    """A scenario summary (``Scenario.to_dict()``) written back as TOML, nested tables included."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict | list)]
+
+    def table(name: str, content: dict[str, Any]) -> None:
+        lines.append(f"[{name}]")
+        lines.extend(f"{k} = {value(v)}" for k, v in content.items() if not isinstance(v, dict))
+        for key, sub in content.items():
+            if isinstance(sub, dict):
+                table(f"{name}.{key}", sub)
+
+    for name in ("robot", "goal", "controller", "simulation", "sensors"):
+        if name in data:
+            table(name, data[name])
+    for obstacle in data["obstacles"]:
+        lines.append("[[obstacles]]")
+        lines += [f"{k} = {value(v)}" for k, v in obstacle.items()]
+    return "\n".join(lines) + "\n"
