@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 import pytest
@@ -137,7 +138,9 @@ def random_region(draw):
     return Polygon(vertices, draw(st.floats(0.0, 0.2)))
 
 
-@settings(max_examples=60, deadline=20_000, suppress_health_check=[HealthCheck.too_slow])
+# Time is bounded by an explicit generous limit, not hypothesis's deadline: on a shared machine a
+# deadline turns a slow moment into a flaky failure.
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     x=st.floats(-5, 5),
     y=st.floats(-5, 5),
@@ -151,7 +154,9 @@ def test_no_missed_hits_no_nan_on_random_scenarios(x, y, theta, regions) -> None
     scenario = Scenario(
         start=start, controller=BesselController(a=-0.01, terms=3), regions=tuple(regions)
     )
+    began = time.perf_counter()
     result = simulate(scenario.replace_settings(max_switches=20))
+    assert time.perf_counter() - began < 60.0
     assert all(np.all(np.isfinite(getattr(result, k))) for k in ("t", "x", "y", "theta", "u1"))
     assert result.status in ("converged", "stopped", "max_switches", "precision_lost")
     assert result.min_clearance > -1e-9
