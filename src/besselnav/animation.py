@@ -17,7 +17,14 @@ from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import Polygon as PolygonPatch
 from PIL import Image
 
-from .plotting import PATH_COLOUR, REGION_COLOUR, START_COLOUR, draw_regions, plot_window
+from .plotting import (
+    PATH_COLOUR,
+    REGION_COLOUR,
+    START_COLOUR,
+    draw_regions,
+    plane_axes,
+    plot_window,
+)
 from .result import SimulationResult
 
 #: How many frames after a switch its cue stays visible.
@@ -51,12 +58,7 @@ def write_gif(
     goal = result.scenario.goal
     ax.plot(goal.x, goal.y, "*", color="black", ms=12)
     ax.plot(result.x[0], result.y[0], "o", color=START_COLOUR)
-    ax.set_xlim(window[0], window[1])
-    ax.set_ylim(window[2], window[3])
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(True, alpha=0.3)
+    plane_axes(ax, window)
     # Moving artists are drawn over a cached background (blitting): the regions' contours are
     # the costly part of a frame and never change.
     (trail,) = ax.plot([], [], color=PATH_COLOUR, lw=1.5, animated=True)

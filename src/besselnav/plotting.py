@@ -91,6 +91,16 @@ def draw_regions(ax: Axes, regions: Sequence[Region], window: Window) -> None:
             )
 
 
+def plane_axes(ax: Axes, window: Window) -> None:
+    """Limits, equal scales, labels and grid of an axes showing the plane."""
+    ax.set_xlim(window[0], window[1])
+    ax.set_ylim(window[2], window[3])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+
+
 def pose_arrow(ax: Axes, x: float, y: float, theta: float, length: float, **style: Any) -> None:
     ax.annotate(
         "",
@@ -122,12 +132,7 @@ def plot_path(result: SimulationResult, ax: Axes) -> None:
             mew=2,
             label=f"switch ({result.switches})",
         )
-    ax.set_xlim(window[0], window[1])
-    ax.set_ylim(window[2], window[3])
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(True, alpha=0.3)
+    plane_axes(ax, window)
     ax.legend(loc="best", fontsize=8)
 
 
