@@ -1,0 +1,860 @@
+"""Compiled tracing of one segment per case, for the batch engine (numba, one thread per core).
+
+This is the case-by-case analytic engine's segment (:func:`besselnav.engines.analytic.
+trace_analytic` with :func:`besselnav.hits.first_hit` and :func:`besselnav.hits.lowest_clearance`)
+written as scalar loops that numba compiles, so that a case costs microseconds instead of the
+hundreds of numpy calls a vectorised search makes.  It is an independent implementation of the
+same rules, not a copy of the same calls: tests hold the two to 1e-9 on thousands of cases.
+
+What is shared by all cases comes in precomputed (by scipy) on the canonical grid of ``s =
+log|theta|``: ``G``, ``H / a`` and ``H / a`` at each panel's Gauss nodes, and the per-interval
+factors of the speed bounds.  Off the grid (a case's own start and end, bisection points, roots,
+minima) the closed form is evaluated here, with ``J_n`` from Miller's backward recurrence.
+
+The certified hit search is :mod:`besselnav.hits`'s argument with a tighter bound: along the path
+``dX/ds = w(s) [cos theta, sin theta]`` with ``w = (H/a)(theta) C``, so ``|dX/ds| = |w|``, and on an
+interval of width ``h`` ``max |w| <= (|w(a)| + |w(b)| + h max|w'|) / 2``, where ``max |w'|`` comes
+from ``|J_n(x)| <= min(1, |x/2|^n / n!)``; the smaller of that and the term-by-term bound is used.
+Uncertain intervals are bisected depth first in travel order, so the first entering interval found
+is the first hit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from .basis import FloatArray
+
+#: The regions, goal frame: circles ``(nc, 3)`` as x, y, r; walls ``(nw, 5)`` as a point, the unit
+#: normal and the margin; polygon vertices ``(nv, 2)``, each polygon's first vertex ``(np + 1,)``
+#: (the last entry closes the list) and margins ``(np,)``.
+Geometry = tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64], FloatArray]
+#: What all cases share: the grid (descending ``s``); on it, ``G``'s two rows and ``H / a``,
+#: ``(3, M, N)``; ``H / a`` at each panel's Gauss nodes; the panel integrals of ``H / a`` summed
+#: from each panel to the grid's end; per interval and term, the factors of the speed
+#: and acceleration bounds; ``s_stop``; the depth tolerance; the Gauss-Legendre nodes and weights.
+SharedGrid = tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float, float,
+    FloatArray, FloatArray,
+]  # fmt: skip
+#: Per case: its clearance, x, y and speed on the grid, then scratch: J_n values, the bisection
+#: stack, a bracket.
+Workspace = tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
+]
+
+#: Outcome flags of one segment.
+CLEAR, HIT, FALLBACK = 0, 1, 2
+
+_MAX_LEVELS = 200  # bisection depth before a case is handed to the case-by-case engine
+_PIECES = 60  # most geometric refinement points near a start or a root
+_RESCALE = 1e250
+_EPS = 2.220446049250313e-16
+
+
+@njit(cache=True)
+def _bessel_series(x: float, n: int) -> float:
+    """``J_n(x)`` by its power series, for ``0 < x <= 2``, where the terms only decrease."""
+    quarter = -0.25 * x * x
+    term = 1.0
+    total = 1.0
+    for k in range(1, 40):
+        term *= quarter / (k * (n + k))
+        total += term
+        if abs(term) < 1e-17 * abs(total):
+            break
+    leading = 1.0
+    for k in range(1, n + 1):
+        leading *= 0.5 * x / k
+    return leading * total
+
+
+@njit(cache=True)
+def bessel_orders(x: float, top: int, out: FloatArray) -> None:
+    """``J_0(x) .. J_top(x)`` into ``out[0 .. top]`` for ``x > 0``.
+
+    Downwards, ``J_n`` is the dominant solution of ``J_(n-1) = (2n/x) J_n - J_(n+1)``, so
+    rounding errors do not grow when the recurrence runs that way.  For ``x <= 2`` it starts
+    from the power series of the two highest orders (no cancellation there); above, from an
+    order far beyond both ``top`` and ``x`` (where ``J_n`` is negligible) with rescaling against
+    overflow, normalised by ``J_0 + 2 sum J_2k = 1`` (Miller's algorithm).
+    """
+    if x <= 2.0:
+        out[top] = _bessel_series(x, top)
+        out[top - 1] = _bessel_series(x, top - 1)
+        for n in range(top - 1, 0, -1):
+            out[n - 1] = 2.0 * n / x * out[n] - out[n + 1]
+        return
+    larger = max(float(top), x)
+    start = int(larger) + 16 + int(math.sqrt(40.0 * larger))
+    start += start % 2
+    two_over_x = 2.0 / x
+    above, current, norm = 0.0, 1e-300, 0.0  # J_(n+1), J_n (unnormalised), sum of even orders
+    for i in range(top + 1):
+        out[i] = 0.0
+    for n in range(start, 0, -1):
+        below = n * two_over_x * current - above  # J_(n-1)
+        above, current = current, below
+        if abs(current) > _RESCALE:
+            current /= _RESCALE
+            above /= _RESCALE
+            norm /= _RESCALE
+            for i in range(n - 1, top + 1):
+                out[i] /= _RESCALE
+        if n - 1 <= top:
+            out[n - 1] = current
+        if (n - 1) % 2 == 0 and n - 1 > 0:
+            norm += current
+    norm = 2.0 * norm + current
+    for i in range(top + 1):
+        out[i] /= norm
+
+
+@njit(cache=True, inline="always")
+def _evaluate(s: float, c: FloatArray, mirror: float, j: FloatArray) -> tuple[float, float, float]:
+    """Goal-frame position ``(x, y)`` and speed ``w = (H/a) C`` at ``s`` (eqs. 1 and 3)."""
+    theta = math.exp(s)
+    terms = c.shape[0]
+    bessel_orders(theta, terms + 1, j)
+    cos, sin = math.cos(theta), math.sin(theta)
+    x = y = w = 0.0
+    power = theta
+    for i in range(1, terms + 1):
+        power *= theta  # theta^(i+1)
+        along = power * j[i]
+        across = power * j[i + 1]
+        ci = c[i - 1]
+        x += ci * (cos * along + sin * across)
+        y += ci * (sin * along - cos * across)
+        w += ci * (2 * i + 1) * along
+    return mirror * x, y, w
+
+
+@njit(cache=True, inline="always")
+def clearance(x: float, y: float, geometry: Geometry) -> float:
+    """Smallest signed clearance over all regions (as :mod:`besselnav.obstacles` defines it)."""
+    circles, walls, vertices, polygon_start, polygon_margin = geometry
+    best = math.inf
+    for k in range(circles.shape[0]):
+        dx, dy = x - circles[k, 0], y - circles[k, 1]
+        d = math.sqrt(dx * dx + dy * dy) - circles[k, 2]  # hypot's care for overflow costs 10x
+        best = min(best, d)
+    for k in range(walls.shape[0]):
+        d = (x - walls[k, 0]) * walls[k, 2] + (y - walls[k, 1]) * walls[k, 3] - walls[k, 4]
+        best = min(best, d)
+    for p in range(polygon_margin.shape[0]):
+        first, last = polygon_start[p], polygon_start[p + 1]
+        nearest = math.inf
+        crossings = 0
+        for e in range(first, last):
+            f = e + 1 if e + 1 < last else first
+            sx, sy = vertices[e, 0], vertices[e, 1]
+            ex, ey = vertices[f, 0] - sx, vertices[f, 1] - sy
+            ox, oy = x - sx, y - sy
+            along = min(max((ox * ex + oy * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            nx, ny = ox - along * ex, oy - along * ey
+            nearest = min(nearest, nx * nx + ny * ny)
+            # Even-odd rule: edges crossed by a ray towards +x.
+            if (sy > y) != (vertices[f, 1] > y):
+                if x < sx + (y - sy) * ex / ey:
+                    crossings += 1
+        distance = math.sqrt(nearest)
+        d = (-distance if crossings % 2 == 1 else distance) - polygon_margin[p]
+        best = min(best, d)
+    return best
+
+
+@njit(cache=True)
+def _clearances(
+    x: FloatArray, y: FloatArray, first: int, geometry: Geometry, out: FloatArray
+) -> None:
+    """:func:`clearance` of the points ``first:`` into ``out``, region by region: taking the
+    region arrays out of their tuple once, not once per point, saves most of the cost."""
+    circles, walls, vertices, polygon_start, polygon_margin = geometry
+    out[first:] = math.inf
+    for k in range(circles.shape[0]):
+        cx, cy, r = circles[k, 0], circles[k, 1], circles[k, 2]
+        for g in range(first, x.shape[0]):
+            dx, dy = x[g] - cx, y[g] - cy
+            out[g] = min(out[g], math.sqrt(dx * dx + dy * dy) - r)
+    if walls.shape[0] or polygon_margin.shape[0]:
+        for g in range(first, x.shape[0]):
+            out[g] = min(
+                out[g],
+                clearance(
+                    x[g], y[g], (circles[:0], walls, vertices, polygon_start, polygon_margin)
+                ),
+            )
+
+
+@njit(cache=True, inline="always")
+def _bounds(top: float, c: FloatArray) -> tuple[float, float]:
+    """Bounds of ``|w|`` and ``|dw/ds|`` for ``|theta| <= top``, term by term.
+
+    ``w = sum (2i+1) C_i theta^(i+1) J_i`` and ``dw/ds = sum (2i+1) C_i (theta^(i+1) J_i +
+    theta^(i+2) J_(i-1))`` (from ``d/dx [x^n J_n] = x^n J_(n-1)``); every term grows with
+    ``|theta|`` once ``J_n`` is replaced by ``min(1, |x/2|^n / n!)``.
+    """
+    speed = acceleration = 0.0
+    power = top  # top^(i+1), from i = 1
+    below = 1.0  # bound of J_(i-1)
+    monomial = 1.0  # (top/2)^i / i!
+    for i in range(1, c.shape[0] + 1):
+        power *= top
+        monomial *= 0.5 * top / i
+        here = min(1.0, monomial)
+        weight = (2 * i + 1) * abs(c[i - 1])
+        speed += weight * power * here
+        acceleration += weight * (power * here + power * top * below)
+        below = here
+    return speed, acceleration
+
+
+@njit(cache=True, inline="always")
+def _clear_at(
+    s: float, c: FloatArray, mirror: float, j: FloatArray, geometry: Geometry
+) -> tuple[float, float]:
+    x, y, w = _evaluate(s, c, mirror, j)
+    return clearance(x, y, geometry), w
+
+
+@njit(cache=True, inline="always")
+def _entering(d_a: float, d_b: float, depth: float) -> bool:
+    # Ends on or inside a boundary having started outside, or ends deeper than `depth` (possible
+    # only where the path starts on a boundary).
+    return d_b <= 0.0 and (d_a > 0.0 or d_b <= -depth)
+
+
+@njit(cache=True)
+def _scan(
+    a: float,
+    b: float,
+    d_a: float,
+    d_b: float,
+    w_a: float,
+    w_b: float,
+    speed_cap: float,
+    acceleration: float,
+    c: FloatArray,
+    mirror: float,
+    depth: float,
+    j: FloatArray,
+    stack: FloatArray,
+    bracket: FloatArray,
+    geometry: Geometry,
+) -> int:
+    """Certify ``[a, b]`` (travel order) or find its first entering sub-interval.
+
+    ``speed_cap`` and ``acceleration`` bound ``|w|`` and ``|w'|`` on the whole interval (they stay
+    valid on its parts).  Returns CLEAR, HIT (``bracket`` = ``s_a, s_b, d_a, d_b``) or FALLBACK
+    (floating point cannot split an interval further, or too many levels).
+    """
+    top = 0
+    stack[0, 0], stack[0, 1], stack[0, 2] = a, b, d_a
+    stack[0, 3], stack[0, 4], stack[0, 5] = d_b, w_a, w_b
+    while top >= 0:
+        lo, hi, d_lo, d_hi, w_lo, w_hi = (
+            stack[top, 0],
+            stack[top, 1],
+            stack[top, 2],
+            stack[top, 3],
+            stack[top, 4],
+            stack[top, 5],
+        )
+        top -= 1
+        if _entering(d_lo, d_hi, depth):
+            bracket[0], bracket[1], bracket[2], bracket[3] = lo, hi, d_lo, d_hi
+            return HIT
+        width = abs(hi - lo)
+        speed = min(speed_cap, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration))
+        if 0.5 * (d_lo + d_hi - speed * width) > -depth:
+            continue  # no hit deeper than `depth` fits in this interval
+        middle = 0.5 * (lo + hi)
+        if middle == lo or middle == hi or top + 2 >= stack.shape[0]:
+            return FALLBACK
+        d_mid, w_mid = _clear_at(middle, c, mirror, j, geometry)
+        top += 1  # the later half below, the earlier one on top: depth first in travel order
+        stack[top, 0], stack[top, 1], stack[top, 2] = middle, hi, d_mid
+        stack[top, 3], stack[top, 4], stack[top, 5] = d_hi, w_mid, w_hi
+        top += 1
+        stack[top, 0], stack[top, 1], stack[top, 2] = lo, middle, d_lo
+        stack[top, 3], stack[top, 4], stack[top, 5] = d_mid, w_lo, w_mid
+    return CLEAR
+
+
+@njit(cache=True)
+def _scan_towards(
+    start: float,
+    d_start: float,
+    w_start: float,
+    end: float,
+    d_end: float,
+    w_end: float,
+    c: FloatArray,
+    mirror: float,
+    depth: float,
+    j: FloatArray,
+    stack: FloatArray,
+    bracket: FloatArray,
+    geometry: Geometry,
+    start_is_close: bool,
+) -> int:
+    """Scan ``[start, end]`` through points closing in geometrically on ``end`` (or, with
+    ``start_is_close``, on ``start``), as :func:`besselnav.hits._towards` lays them out.
+
+    Closer than ``depth / L`` to the point closed in on, no certificate needs a point (rounding
+    noise lives there); the number of points follows from the term-by-term bound.
+    """
+    speed_cap, acceleration = _bounds(math.exp(max(start, end)), c)
+    reach = speed_cap * abs(end - start)
+    pieces = int(min(max(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1), _PIECES))
+    lo, d_lo, w_lo = start, d_start, w_start
+    for step in range(pieces + 1):
+        if step == pieces:
+            hi, d_hi, w_hi = end, d_end, w_end
+        else:
+            if start_is_close:
+                hi = start + (end - start) * 2.0 ** (step - pieces)
+            else:
+                hi = end + (start - end) * 2.0 ** (-(step + 1))
+            if hi == lo or hi == end or hi == start:
+                continue
+            d_hi, w_hi = _clear_at(hi, c, mirror, j, geometry)
+        outcome = _scan(
+            lo,
+            hi,
+            d_lo,
+            d_hi,
+            w_lo,
+            w_hi,
+            speed_cap,
+            acceleration,
+            c,
+            mirror,
+            depth,
+            j,
+            stack,
+            bracket,
+            geometry,
+        )
+        if outcome != CLEAR:
+            return outcome
+        lo, d_lo, w_lo = hi, d_hi, w_hi
+    return CLEAR
+
+
+@njit(cache=True)
+def _root(
+    a: float,
+    b: float,
+    d_a: float,
+    d_b: float,
+    c: FloatArray,
+    mirror: float,
+    j: FloatArray,
+    geometry: Geometry,
+    speed_root: bool,
+) -> float:
+    """The zero in ``[a, b]`` of the clearance (or, with ``speed_root``, of ``w``), by Brent's
+    method as scipy's ``brentq`` (xtol 1e-15 or 1e-14, rtol 4 eps), given the end values."""
+    xtol = 1e-14 if speed_root else 1e-15
+    rtol = 4 * _EPS
+    x_pre, x_cur, f_pre, f_cur = a, b, d_a, d_b
+    x_blk = f_blk = s_pre = s_cur = 0.0
+    if f_pre == 0.0:
+        return x_pre
+    if f_cur == 0.0:
+        return x_cur
+    for _ in range(100):
+        if f_pre != 0.0 and f_cur != 0.0 and (f_pre < 0.0) != (f_cur < 0.0):
+            x_blk, f_blk = x_pre, f_pre
+            s_pre = s_cur = x_cur - x_pre
+        if abs(f_blk) < abs(f_cur):
+            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
+            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
+        delta = 0.5 * (xtol + rtol * abs(x_cur))
+        s_bis = 0.5 * (x_blk - x_cur)
+        if f_cur == 0.0 or abs(s_bis) < delta:
+            return x_cur
+        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
+            if x_pre == x_blk:
+                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
+            else:
+                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
+                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
+                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
+            if 2 * abs(s_try) < min(abs(s_pre), 3 * abs(s_bis) - delta):
+                s_pre, s_cur = s_cur, s_try
+            else:
+                s_pre = s_cur = s_bis
+        else:
+            s_pre = s_cur = s_bis
+        x_pre, f_pre = x_cur, f_cur
+        x_cur += s_cur if abs(s_cur) > delta else math.copysign(delta, s_bis)
+        d, w = _clear_at(x_cur, c, mirror, j, geometry)
+        f_cur = w if speed_root else d
+    return x_cur
+
+
+@njit(cache=True)
+def _inner_side(
+    root: float,
+    b: float,
+    c: FloatArray,
+    mirror: float,
+    j: FloatArray,
+    geometry: Geometry,
+) -> float:
+    """Move a root by a few tolerances towards ``b`` until the clearance there is ``<= 0``, so
+    that it closes a bracket (as :func:`besselnav.hits._polish`)."""
+    step = math.copysign(max(1e-15, 8 * _EPS * abs(root)), b - root)
+    for k in range(12):
+        if _clear_at(root, c, mirror, j, geometry)[0] <= 0.0 or root == b:
+            return root
+        root = min(root + step * 2.0**k, b) if b > root else max(root + step * 2.0**k, b)
+    return b
+
+
+@njit(cache=True)
+def _lowest_between(
+    x_a: float,
+    x_b: float,
+    x_c: float,
+    f_b: float,
+    c: FloatArray,
+    mirror: float,
+    j: FloatArray,
+    geometry: Geometry,
+) -> float:
+    """Least clearance near the lowest sample ``x_b`` (value ``f_b``) between its neighbours
+    ``x_a`` and ``x_c``: Brent's minimisation from that bracket, as scipy's
+    ``minimize_scalar(method="brent", bracket=...)`` runs it for
+    :func:`besselnav.hits.lowest_clearance` (relative tolerance 1.48e-8 in ``s``)."""
+    tol, mintol, cg = 1.48e-8, 1.0e-11, 0.3819660
+    x = w = v = x_b
+    fw = fv = fx = f_b
+    a, b = (x_a, x_c) if x_a < x_c else (x_c, x_a)
+    deltax = rat = 0.0
+    for _ in range(500):
+        tol1 = tol * abs(x) + mintol
+        tol2 = 2.0 * tol1
+        xmid = 0.5 * (a + b)
+        if abs(x - xmid) < tol2 - 0.5 * (b - a):
+            break
+        if abs(deltax) <= tol1:
+            deltax = (a - x) if x >= xmid else (b - x)  # a golden-section step
+            rat = cg * deltax
+        else:  # a parabolic step, if it is useful
+            tmp1 = (x - w) * (fx - fv)
+            tmp2 = (x - v) * (fx - fw)
+            p = (x - v) * tmp2 - (x - w) * tmp1
+            tmp2 = 2.0 * (tmp2 - tmp1)
+            if tmp2 > 0.0:
+                p = -p
+            tmp2 = abs(tmp2)
+            dx_temp = deltax
+            deltax = rat
+            if p > tmp2 * (a - x) and p < tmp2 * (b - x) and abs(p) < abs(0.5 * tmp2 * dx_temp):
+                rat = p / tmp2
+                u = x + rat
+                if (u - a) < tol2 or (b - u) < tol2:
+                    rat = tol1 if xmid - x >= 0 else -tol1
+            else:
+                deltax = (a - x) if x >= xmid else (b - x)
+                rat = cg * deltax
+        if abs(rat) < tol1:  # move by at least tol1
+            u = x + tol1 if rat >= 0 else x - tol1
+        else:
+            u = x + rat
+        fu = _clear_at(u, c, mirror, j, geometry)[0]
+        if fu > fx:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, w, fv, fw = w, u, fw, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+        else:
+            if u >= x:
+                a = x
+            else:
+                b = x
+            v, w, x = w, x, u
+            fv, fw, fx = fw, fx, fu
+    return fx
+
+
+@njit(cache=True)
+def _gauss(
+    a: float,
+    b: float,
+    c: FloatArray,
+    mirror: float,
+    j: FloatArray,
+    nodes: FloatArray,
+    weights: FloatArray,
+) -> float:
+    """``int |w| ds`` over ``[a, b]`` by the Gauss-Legendre rule ``nodes, weights``."""
+    half = 0.5 * (b - a)
+    middle = 0.5 * (a + b)
+    total = 0.0
+    for q in range(nodes.shape[0]):
+        total += weights[q] * abs(_evaluate(middle + half * nodes[q], c, mirror, j)[2])
+    return abs(half) * total
+
+
+@njit(cache=True, inline="always")
+def _flips(w_a: float, w_b: float) -> bool:
+    """``w`` changes sign between two samples (a zero sample is no change, as in the analytic
+    engine's test)."""
+    return w_a != 0.0 and w_b != 0.0 and (w_a < 0.0) != (w_b < 0.0)
+
+
+@njit(cache=True)
+def _panel(
+    a: float,
+    b: float,
+    w_a: float,
+    w_b: float,
+    whole: float,
+    c: FloatArray,
+    mirror: float,
+    j: FloatArray,
+    geometry: Geometry,
+    nodes: FloatArray,
+    weights: FloatArray,
+) -> float:
+    """A panel's length: ``whole`` (its rule), or split at the cusp where ``w`` changes sign
+    (``|w|`` has a kink there that would spoil the rule's order)."""
+    if not _flips(w_a, w_b):
+        return whole
+    cusp = _root(a, b, w_a, w_b, c, mirror, j, geometry, True)
+    return _gauss(a, cusp, c, mirror, j, nodes, weights) + _gauss(
+        cusp, b, c, mirror, j, nodes, weights
+    )
+
+
+@njit(cache=True)
+def _first_hit(
+    s0: float,
+    d0: float,
+    w0: float,
+    first: int,
+    on_boundary: bool,
+    shared: SharedGrid,
+    c: FloatArray,
+    mirror: float,
+    geometry: Geometry,
+    work: Workspace,
+) -> tuple[int, float]:
+    """:func:`besselnav.hits.first_hit` on ``[s0, grid below s0, s_stop]``: (outcome, root)."""
+    grid, _, _, _, interval_speed, interval_acceleration, s_stop, depth, _, _ = shared
+    d_grid, _, _, w_grid, j, stack, bracket = work
+    count, terms = grid.shape[0], c.shape[0]
+    # Bounds for every interval below grid[first] at once (they grow with |theta|); an interval
+    # they cannot certify gets its own.
+    cap_all, acceleration_all = _bounds(math.exp(grid[first]), c) if first < count else (0.0, 0.0)
+    d_stop, w_stop = _clear_at(s_stop, c, mirror, j, geometry)
+    # Intervals in travel order: [s0, grid[first]], the grid's, [grid[-1], s_stop].
+    if first == count:
+        hi, d_hi, w_hi = s_stop, d_stop, w_stop
+    else:
+        hi, d_hi, w_hi = grid[first], d_grid[first], w_grid[first]
+    if on_boundary:  # a start on a boundary, as after a switch: close in on it
+        outcome = _scan_towards(
+            s0, d0, w0, hi, d_hi, w_hi, c, mirror, depth, j, stack, bracket, geometry, True
+        )
+    else:
+        speed_cap, acceleration = _bounds(math.exp(s0), c)
+        outcome = _scan(
+            s0,
+            hi,
+            d0,
+            d_hi,
+            w0,
+            w_hi,
+            speed_cap,
+            acceleration,
+            c,
+            mirror,
+            depth,
+            j,
+            stack,
+            bracket,
+            geometry,
+        )
+    g = first
+    while outcome == CLEAR and g < count:
+        lo, d_lo, w_lo = grid[g], d_grid[g], w_grid[g]
+        if g + 1 < count:
+            hi, d_hi, w_hi = grid[g + 1], d_grid[g + 1], w_grid[g + 1]
+        else:
+            hi, d_hi, w_hi = s_stop, d_stop, w_stop
+        width = abs(hi - lo)
+        speed = min(cap_all, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration_all))
+        if not _entering(d_lo, d_hi, depth) and 0.5 * (d_lo + d_hi - speed * width) > -depth:
+            g += 1
+            continue  # _scan's first test, inline: most intervals end here
+        if g + 1 < count:
+            speed_cap = acceleration = 0.0
+            for i in range(terms):
+                speed_cap += interval_speed[g, i] * abs(c[i])
+                acceleration += interval_acceleration[g, i] * abs(c[i])
+        else:
+            speed_cap, acceleration = _bounds(math.exp(lo), c)
+        g += 1
+        outcome = _scan(
+            lo,
+            hi,
+            d_lo,
+            d_hi,
+            w_lo,
+            w_hi,
+            speed_cap,
+            acceleration,
+            c,
+            mirror,
+            depth,
+            j,
+            stack,
+            bracket,
+            geometry,
+        )
+    # Polish the first bracket's root, then certify the approach to it: a crossing found there
+    # is an earlier bracket, whose root comes next.
+    for _ in range(8):
+        if outcome != HIT:
+            return outcome, s_stop
+        a, b, d_a, d_b = bracket[0], bracket[1], bracket[2], bracket[3]
+        if d_a <= 0.0:
+            return FALLBACK, s0  # re-enters at the very start of its segment: rounding noise
+        root = _root(a, b, d_a, d_b, c, mirror, j, geometry, False)
+        root = _inner_side(root, b, c, mirror, j, geometry)
+        if root == s0:
+            return FALLBACK, s0
+        d_root, w_root = _clear_at(root, c, mirror, j, geometry)
+        w_a = _clear_at(a, c, mirror, j, geometry)[1]
+        outcome = _scan_towards(
+            a,
+            d_a,
+            w_a,
+            root,
+            d_root,
+            w_root,
+            c,
+            mirror,
+            depth,
+            j,
+            stack,
+            bracket,
+            geometry,
+            False,
+        )
+        if outcome == HIT and bracket[1] == root:
+            return HIT, root
+        if outcome == CLEAR:  # cannot happen: the last interval ends inside, at the root
+            return FALLBACK, s0
+    return FALLBACK, s0
+
+
+@njit(cache=True)
+def _path_length(
+    s0: float,
+    s_end: float,
+    w0: float,
+    w_end: float,
+    first: int,
+    last: int,
+    shared: SharedGrid,
+    c: FloatArray,
+    mirror: float,
+    geometry: Geometry,
+    work: Workspace,
+) -> float:
+    """The analytic engine's rule over ``[s0, grid[first:last], s_end]``: 4-point Gauss-Legendre
+    on each panel of ``|w|``, split at cusps.
+
+    On a panel where ``w`` provably keeps its sign (``|w_a| + |w_b| > h max|w'|``) the rule
+    applied to ``|w|`` is the sign times the rule applied to ``w``, which is linear in ``C``: a run
+    of such panels costs one difference of the precomputed tail sums.  Other panels get the
+    rule at their nodes, as the analytic engine computes it.
+    """
+    grid, _, h_nodes, tail_integrals, _, interval_acceleration, _, _, nodes, weights = shared
+    _, _, _, w_grid, j, _, _ = work
+    terms = c.shape[0]
+    if last == first:
+        whole = _gauss(s0, s_end, c, mirror, j, nodes, weights)
+        return _panel(s0, s_end, w0, w_end, whole, c, mirror, j, geometry, nodes, weights)
+    whole = _gauss(s0, grid[first], c, mirror, j, nodes, weights)
+    length = _panel(
+        s0, grid[first], w0, w_grid[first], whole, c, mirror, j, geometry, nodes, weights
+    )
+    acceleration_all = _bounds(math.exp(grid[first]), c)[1]
+    run_start, run_sign = first, 0.0
+    for g in range(first, last):
+        sign = 0.0
+        if g < last - 1:
+            w_a, w_b = w_grid[g], w_grid[g + 1]
+            room = abs(w_a) + abs(w_b)
+            width = grid[g] - grid[g + 1]
+            if room > width * acceleration_all:
+                sign = math.copysign(1.0, w_a)
+            else:
+                acceleration = 0.0
+                for i in range(terms):
+                    acceleration += interval_acceleration[g, i] * abs(c[i])
+                if room > width * acceleration:
+                    sign = math.copysign(1.0, w_a)
+        if sign != run_sign:  # close the run [run_start, g)
+            for i in range(terms):
+                length += run_sign * (tail_integrals[run_start, i] - tail_integrals[g, i]) * c[i]
+            run_start, run_sign = g, sign
+        if sign == 0.0 and g < last - 1:
+            total = 0.0
+            for q in range(nodes.shape[0]):
+                v = 0.0
+                for i in range(terms):
+                    v += h_nodes[g, q, i] * c[i]
+                total += weights[q] * abs(v)
+            length += _panel(
+                grid[g], grid[g + 1], w_grid[g], w_grid[g + 1],
+                total * 0.5 * (grid[g] - grid[g + 1]), c, mirror, j, geometry, nodes, weights,
+            )  # fmt: skip
+            run_start = g + 1
+    tail = grid[last - 1]
+    whole = _gauss(tail, s_end, c, mirror, j, nodes, weights)
+    return length + _panel(
+        tail, s_end, w_grid[last - 1], w_end, whole, c, mirror, j, geometry, nodes, weights
+    )
+
+
+@njit(cache=True)
+def _lowest(
+    s0: float,
+    s_end: float,
+    d_start: float,
+    first: int,
+    last: int,
+    shared: SharedGrid,
+    c: FloatArray,
+    mirror: float,
+    geometry: Geometry,
+    work: Workspace,
+) -> float:
+    """:func:`besselnav.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]``: the
+    lowest sample (the first among equals), polished between its neighbours."""
+    grid = shared[0]
+    d_grid, _, _, _, j, _, _ = work
+    count = grid.shape[0]
+    d_end = _clear_at(s_end, c, mirror, j, geometry)[0]
+    best, where = d_start, -1
+    for g in range(first, last):
+        if d_grid[g] < best:
+            best, where = d_grid[g], g
+    if d_end < best:
+        best, where = d_end, count
+    if not first <= where < last:
+        return best
+    before = s0 if where == first else grid[where - 1]
+    after = s_end if where == last - 1 else grid[where + 1]
+    return min(best, _lowest_between(before, grid[where], after, best, c, mirror, j, geometry))
+
+
+@njit(cache=True)
+def _trace_one(
+    s0: float,
+    c: FloatArray,
+    mirror: float,
+    start_x: float,
+    start_y: float,
+    on_boundary: bool,
+    shared: SharedGrid,
+    geometry: Geometry,
+    has_regions: bool,
+    work: Workspace,
+) -> tuple[int, float, float, float]:
+    """One segment from ``s0``: (outcome, ``s`` at its end, path length, lowest clearance)."""
+    grid, on_grid, s_stop = shared[0], shared[1], shared[6]
+    d_grid, x_grid, y_grid, w_grid, j, _, _ = work
+    count, terms = grid.shape[0], c.shape[0]
+    first = 0  # the first grid point strictly below s0 (the grid descends)
+    while first < count and grid[first] >= s0:
+        first += 1
+    # The closed form on the grid: this case's share of what G's columns give all cases.
+    for g in range(first, count):
+        x = y = w = 0.0
+        for i in range(terms):
+            x += on_grid[0, g, i] * c[i]
+            y += on_grid[1, g, i] * c[i]
+            w += on_grid[2, g, i] * c[i]
+        x_grid[g], y_grid[g], w_grid[g] = mirror * x, y, w
+    d0, w0 = _clear_at(s0, c, mirror, j, geometry)
+    outcome, s_end = CLEAR, s_stop
+    if has_regions:
+        _clearances(x_grid, y_grid, first, geometry, d_grid)
+        outcome, s_end = _first_hit(
+            s0, d0, w0, first, on_boundary, shared, c, mirror, geometry, work
+        )
+        if outcome == FALLBACK:
+            return FALLBACK, s0, 0.0, 0.0
+    last = first  # one past the last grid point travelled
+    while last < count and grid[last] > s_end:
+        last += 1
+    w_end = _clear_at(s_end, c, mirror, j, geometry)[1]
+    length = _path_length(s0, s_end, w0, w_end, first, last, shared, c, mirror, geometry, work)
+    lowest = math.inf
+    if has_regions:
+        d_start = clearance(start_x, start_y, geometry)
+        lowest = _lowest(s0, s_end, d_start, first, last, shared, c, mirror, geometry, work)
+    return outcome, s_end, length, lowest
+
+
+@njit(parallel=True, cache=True)
+def trace_segments(
+    s0: FloatArray,
+    coefficients: FloatArray,
+    mirror: FloatArray,
+    start: FloatArray,
+    on_boundary: bool,
+    shared: SharedGrid,
+    geometry: Geometry,
+    has_regions: bool,
+) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
+    """One segment for every case ``k``: from ``s0[k]`` with ``coefficients[k]``, mirrored by
+    ``mirror[k]``, starting at ``start[k]``.  Returns per case the outcome, ``s`` at the end, the
+    path length and the lowest clearance.  Cases run in parallel, independent of each other."""
+    count = s0.shape[0]
+    outcome = np.zeros(count, dtype=np.int64)
+    s_end = np.empty(count)
+    length = np.empty(count)
+    lowest = np.empty(count)
+    terms, points = coefficients.shape[1], shared[0].shape[0]
+    for k in prange(count):
+        work = (
+            np.empty(points),
+            np.empty(points),
+            np.empty(points),
+            np.empty(points),
+            np.empty(terms + 2),
+            np.empty((_MAX_LEVELS + 2, 6)),
+            np.empty(4),
+        )
+        outcome[k], s_end[k], length[k], lowest[k] = _trace_one(
+            s0[k],
+            coefficients[k],
+            mirror[k],
+            start[k, 0],
+            start[k, 1],
+            on_boundary,
+            shared,
+            geometry,
+            has_regions,
+            work,
+        )
+    return outcome, s_end, length, lowest
