@@ -37,7 +37,7 @@ from .engines.analytic import GRID_SPACING, canonical_grid
 from .frames import Pose
 from .obstacles import Circle, Polygon, Region, Wall
 from .scenario import Scenario
-from .segment_kernel import FALLBACK, HIT, Geometry, trace_segments
+from .segment_kernel import Geometry, trace_cases
 
 STATUS_NAMES = ("converged", "stopped", "max_switches", "precision_lost", "singular", "rejected")
 CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(6)
@@ -140,26 +140,6 @@ def simulate_batch(
     return BatchResult(x=xs, y=ys, theta=ths, **joined)
 
 
-def minimum_norm_batched(matrix: FloatArray, rhs: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """:func:`besselnav.switching.minimum_norm_solution` for stacks ``(K, R, N)``, ``(K, R)``.
-
-    Returns the solutions ``(K, N)`` and the equilibrated condition numbers ``(K,)``.
-    """
-    rows = np.linalg.norm(matrix, axis=2)
-    columns = np.linalg.norm(matrix, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scaled = matrix / rows[:, :, None] / columns[:, None, :]
-        singular = np.linalg.svd(np.nan_to_num(scaled), compute_uv=False)
-        condition = singular[:, 0] / singular[:, -1]
-    condition[~np.isfinite(condition)] = np.inf
-    q, r = np.linalg.qr(np.transpose(matrix / rows[:, :, None], (0, 2, 1)))
-    b = rhs / rows
-    weights = np.zeros_like(b)
-    for i in range(b.shape[1]):  # forward substitution with R' (lower triangular)
-        weights[:, i] = (b[:, i] - np.einsum("kj,kj->k", r[:, :i, i], weights[:, :i])) / r[:, i, i]
-    return np.einsum("kni,ki->kn", q, weights), condition
-
-
 def _geometry(regions: tuple[Region, ...]) -> Geometry:
     """The regions as the compiled kernel takes them (see :data:`segment_kernel.Geometry`)."""
     circles, walls, polygons = [], [], []
@@ -235,156 +215,33 @@ class _BatchEngine:
             _WEIGHTS,
         )
 
-    def positions(self, s: FloatArray, c: FloatArray, mirror: FloatArray) -> FloatArray:
-        """Goal-frame positions ``(K, P, 2)`` at ``s (K, P)`` for ``C (K, N)``."""
-        g = self.basis.position_matrix(np.exp(s), self.terms)
-        local = np.einsum("kpan,kn->kpa", g, c)
-        local[..., 0] *= mirror[:, None]
-        return np.asarray(local, dtype=np.float64)
-
-    def clearance(self, points: FloatArray) -> FloatArray:
-        nearest = self.regions[0].clearance(points)
-        for region in self.regions[1:]:
-            nearest = np.minimum(nearest, region.clearance(points))
-        return np.asarray(nearest)
-
     def run(
         self, xs: FloatArray, ys: FloatArray, ths: FloatArray
     ) -> dict[str, np.ndarray[Any, Any]]:
-        scenario, goal = self.scenario, self.scenario.goal
-        count = len(xs)
-        local = goal.to_goal_frame(np.stack([xs, ys], axis=-1))
-        relative = ths - goal.theta
-        out: dict[str, np.ndarray[Any, Any]] = {
-            "status": np.full(count, STOPPED),
-            "switches": np.zeros(count, dtype=np.int_),
-            "final_distance": np.full(count, np.nan),
-            "min_clearance": np.full(count, np.inf),
-            "path_length": np.zeros(count),
-            "first_switch": np.full((count, 2), np.nan),
-            "fallback": np.zeros(count, dtype=bool),
-        }
-        start_clearance = self.clearance(local) if self.regions else np.full(count, np.inf)
-        rejected = (np.abs(relative) <= scenario.settings.theta_stop) | ~(start_clearance > 0)
-        out["status"][rejected] = REJECTED
-        for name in ("min_clearance", "path_length"):
-            out[name][rejected] = np.nan
-        mirror = np.where(relative < 0, -1.0, 1.0)
-        s_start = np.log(np.where(rejected, 1.0, np.abs(relative)))
-        # Fit in the mirrored problem: G(|theta0|) C = diag(sign, 1) X0 (eq. 1).
-        target = local * np.stack([mirror, np.ones(count)], axis=-1)
-        coefficients, _ = minimum_norm_batched(
-            self.basis.position_matrix(np.exp(s_start), self.terms), target
-        )
-        position = local.copy()
-        active = np.flatnonzero(~rejected)
-        after_switch = False
-        while active.size:
-            hit, s_end, fallback = self._segment(
-                active, s_start, coefficients, mirror, position, out, after_switch
-            )
-            for k in active[fallback]:
-                self._fallback(int(k), xs, ys, ths, out)
-            active, hit, s_end = active[~fallback], hit[~fallback], s_end[~fallback]
-            self._finish(active[~hit], s_end[~hit], coefficients, mirror, out)
-            hitting, s_hit = active[hit], s_end[hit]
-            limit = out["switches"][hitting] >= scenario.settings.max_switches
-            self._finish(hitting[limit], s_hit[limit], coefficients, mirror, out, MAX_SWITCHES)
-            active = self._switch(
-                hitting[~limit], s_hit[~limit], s_start, coefficients, mirror, position, out
-            )
-            after_switch = True
-        return out
-
-    def _segment(
-        self,
-        active: IntArray,
-        s_start: FloatArray,
-        coefficients: FloatArray,
-        mirror: FloatArray,
-        position: FloatArray,
-        out: dict[str, np.ndarray[Any, Any]],
-        after_switch: bool,
-    ) -> tuple[BoolArray, FloatArray, BoolArray]:
-        """Trace one segment of each active case: (hit?, ``s`` at its end, needs fallback?)."""
-        outcome, s_end, length, lowest = trace_segments(
-            s_start[active],
-            coefficients[active],
-            mirror[active],
-            position[active],
-            after_switch,
+        goal, settings = self.scenario.goal, self.scenario.settings
+        local = np.ascontiguousarray(goal.to_goal_frame(np.stack([xs, ys], axis=-1)))
+        limits = (settings.theta_stop, self.beta, goal.tolerance, settings.max_switches)
+        status, switches, fallback, values = trace_cases(
+            local,
+            np.ascontiguousarray(ths - goal.theta),
             self.shared,
             self.geometry,
             bool(self.regions),
+            limits,
+            self.terms,
         )
-        fallback = outcome == FALLBACK
-        traced = active[~fallback]
-        out["path_length"][traced] += length[~fallback]
-        out["min_clearance"][traced] = np.minimum(out["min_clearance"][traced], lowest[~fallback])
-        return outcome == HIT, s_end, fallback
-
-    def _finish(
-        self,
-        cases: IntArray,
-        s_end: FloatArray,
-        coefficients: FloatArray,
-        mirror: FloatArray,
-        out: dict[str, np.ndarray[Any, Any]],
-        status: int | None = None,
-    ) -> None:
-        if not cases.size:
-            return
-        final = self.positions(s_end[:, None], coefficients[cases], mirror[cases])[:, 0]
-        out["final_distance"][cases] = np.hypot(final[:, 0], final[:, 1])
-        if status is None:
-            reached = out["final_distance"][cases] <= self.scenario.goal.tolerance
-            out["status"][cases] = np.where(reached, CONVERGED, STOPPED)
-        else:
-            out["status"][cases] = status
-
-    def _switch(
-        self,
-        cases: IntArray,
-        s_hit: FloatArray,
-        s_start: FloatArray,
-        coefficients: FloatArray,
-        mirror: FloatArray,
-        position: FloatArray,
-        out: dict[str, np.ndarray[Any, Any]],
-    ) -> IntArray:
-        """Eq. (6) at every hit, as the hybrid loop applies it; returns the cases that go on."""
-        if not cases.size:
-            return cases
-        theta = np.exp(s_hit)
-        before = coefficients[cases]
-        g = self.basis.position_matrix(theta, self.terms)  # (K, 2, N)
-        h = self.basis.velocity_row(theta, self.terms)  # (K, N)
-        matrix = np.concatenate([g, h[:, None, :]], axis=1)
-        rhs = np.concatenate(
-            [
-                np.einsum("kan,kn->ka", g, before),
-                self.beta * np.einsum("kn,kn->k", h, before)[:, None],
-            ],
-            axis=1,
-        )
-        after, condition = minimum_norm_batched(matrix, rhs)
-        hit_point = self.positions(s_hit[:, None], before, mirror[cases])[:, 0]
-        singular = ~(condition < 1e13)
-        rounding = 8 * _EPS * np.max(np.einsum("kan,kn->ka", np.abs(g), np.abs(after)), axis=1)
-        lost = ~singular & (rounding > self.depth / 4)
-        for group, status in ((singular, SINGULAR), (lost, PRECISION_LOST)):
-            self._finish(cases[group], s_hit[group], coefficients, mirror, out, status)
-        go = ~singular & ~lost
-        moving = cases[go]
-        first = moving[out["switches"][moving] == 0]
-        out["first_switch"][first] = self.scenario.goal.to_world(
-            hit_point[go][out["switches"][moving] == 0]
-        )
-        out["switches"][moving] += 1
-        coefficients[moving] = after[go]
-        s_start[moving] = s_hit[go]
-        position[moving] = hit_point[go]
-        return np.asarray(moving, dtype=np.int_)
+        out: dict[str, np.ndarray[Any, Any]] = {
+            "status": status.astype(np.int_),
+            "switches": switches.astype(np.int_),
+            "final_distance": values[:, 0].copy(),
+            "min_clearance": values[:, 1].copy(),
+            "path_length": values[:, 2].copy(),
+            "first_switch": goal.to_world(values[:, 3:5]),
+            "fallback": fallback,
+        }
+        for k in np.flatnonzero(fallback):
+            self._fallback(int(k), xs, ys, ths, out)
+        return out
 
     def _fallback(
         self,

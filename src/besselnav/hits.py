@@ -210,20 +210,24 @@ def _polish(clearance: ClearanceFunction, a: float, b: float, tolerance: float) 
 def lowest_clearance(clearance: ClearanceFunction, grid: FloatArray) -> float:
     """Minimum of the clearance over the grid's span, polished around the lowest sample.
 
-    The polish is a bounded scalar minimisation between the neighbours of the lowest sample,
-    so a minimum between two samples is found rather than the lower of the two.
+    The polish is Brent's minimisation started from the lowest sample and its two neighbours
+    (a bracket), so a minimum between two samples is found rather than the lower of the two.
     """
     grid = np.asarray(grid, dtype=np.float64)
     values = clearance(grid)
     k = int(np.argmin(values))
     best = float(values[k])
     if 0 < k < len(grid) - 1:
+
+        def scalar(p: float) -> float:
+            return float(clearance(np.array([p]))[0])
+
         lo, hi = sorted((float(grid[k - 1]), float(grid[k + 1])))
-        found = minimize_scalar(
-            lambda p: float(clearance(np.array([p]))[0]),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-12 * max(1.0, abs(hi))},
-        )
+        if values[k - 1] > best < values[k + 1]:
+            found = minimize_scalar(
+                scalar, bracket=(float(grid[k - 1]), float(grid[k]), float(grid[k + 1]))
+            )
+        else:  # a tie with a neighbour is no bracket for Brent's method: search the interval
+            found = minimize_scalar(scalar, bounds=(lo, hi), method="bounded")
         best = min(best, float(found.fun))
     return best

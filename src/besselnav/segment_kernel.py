@@ -858,3 +858,255 @@ def trace_segments(
             work,
         )
     return outcome, s_end, length, lowest
+
+
+# -- whole cases: the start fit (eq. 1), segments and switches (eq. 6) ---------------------------
+
+#: Statuses, numbered as :data:`besselnav.batch.STATUS_NAMES`.
+CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(6)
+#: Below this equilibrated condition number a system for ``C`` is certainly regular, above the
+#: next certainly singular (the case-by-case engine's limit is 1e13); in between, and wherever
+#: the estimate is in doubt, the case goes to the case-by-case engine.
+_REGULAR, _SINGULAR = 1e11, 1e15
+
+
+@njit(cache=True)
+def _closed_form(theta: float, terms: int, j: FloatArray, system: FloatArray) -> None:
+    """``G(theta)`` into ``system[0:2]`` and ``H(theta) / a`` into ``system[2]`` (eqs. 1, 3)."""
+    bessel_orders(theta, terms + 1, j)
+    cos, sin = math.cos(theta), math.sin(theta)
+    power = theta
+    for i in range(1, terms + 1):
+        power *= theta  # theta^(i+1)
+        along, across = power * j[i], power * j[i + 1]
+        system[0, i - 1] = cos * along + sin * across
+        system[1, i - 1] = sin * along - cos * across
+        system[2, i - 1] = (2 * i + 1) * along
+
+
+@njit(cache=True)
+def _triangular_condition(triangular: FloatArray) -> float:
+    """2-norm condition number of a 2 x 2 (closed form) or larger triangular matrix."""
+    if triangular.shape[0] == 2:
+        a, b, d = triangular[0, 0], triangular[0, 1], triangular[1, 1]
+        product = abs(a * d)  # sigma_max sigma_min
+        if not product > 0.0:
+            return math.inf
+        total = a * a + b * b + d * d  # sigma_max^2 + sigma_min^2
+        largest = 0.5 * (total + math.sqrt(max(total * total - 4.0 * product * product, 0.0)))
+        return largest / product
+    singular = np.linalg.svd(triangular)[1]
+    smallest = singular[singular.shape[0] - 1]
+    return singular[0] / smallest if smallest > 0.0 else math.inf
+
+
+@njit(cache=True)
+def _minimum_norm(
+    matrix: FloatArray, rhs: FloatArray, rows: int, out: FloatArray, reflectors: FloatArray
+) -> float:
+    """:func:`besselnav.switching.minimum_norm_solution` of the first ``rows`` rows: ``C`` into
+    ``out``; returns the condition number of the doubly equilibrated matrix (inf if a row or
+    column vanishes).
+
+    ``C = Q R^-T b`` from a Householder QR of the row-equilibrated transpose, as there.  The
+    condition number comes from the singular values of the triangular factor of the doubly
+    equilibrated transpose (the same singular values, without an SVD of the wide matrix).
+    """
+    terms = matrix.shape[1]
+    row_norm = np.zeros(rows)
+    column_norm = np.zeros(terms)
+    for r in range(rows):
+        for i in range(terms):
+            row_norm[r] += matrix[r, i] ** 2
+            column_norm[i] += matrix[r, i] ** 2
+    for r in range(rows):
+        row_norm[r] = math.sqrt(row_norm[r])
+        if not row_norm[r] > 0.0:
+            return math.inf
+    for i in range(terms):
+        column_norm[i] = math.sqrt(column_norm[i])
+        if not column_norm[i] > 0.0:
+            return math.inf
+    triangular = np.zeros((rows, rows))
+    condition = 0.0
+    for doubly in (True, False):
+        # Householder QR of the (equilibrated) transpose, terms x rows, in `reflectors`.
+        for r in range(rows):
+            for i in range(terms):
+                scale = row_norm[r] * (column_norm[i] if doubly else 1.0)
+                reflectors[i, r] = matrix[r, i] / scale
+        for r in range(rows):
+            norm = 0.0
+            for i in range(r, terms):
+                norm += reflectors[i, r] ** 2
+            norm = math.sqrt(norm)
+            alpha = -norm if reflectors[r, r] >= 0.0 else norm
+            reflectors[r, r] -= alpha  # v = x - alpha e_r, stored in place of x
+            vv = 0.0
+            for i in range(r, terms):
+                vv += reflectors[i, r] ** 2
+            for col in range(r + 1, rows):
+                dot = 0.0
+                for i in range(r, terms):
+                    dot += reflectors[i, r] * reflectors[i, col]
+                factor = 2.0 * dot / vv if vv > 0.0 else 0.0
+                for i in range(r, terms):
+                    reflectors[i, col] -= factor * reflectors[i, r]
+            for col in range(r + 1, rows):
+                triangular[r, col] = reflectors[r, col]
+            triangular[r, r] = alpha
+            if vv > 0.0:
+                for i in range(r, terms):
+                    reflectors[i, r] /= math.sqrt(0.5 * vv)  # v so that H = I - v v'
+            else:
+                for i in range(r, terms):
+                    reflectors[i, r] = 0.0
+        if doubly:
+            condition = _triangular_condition(triangular)
+            if not condition < _SINGULAR:
+                return condition
+            continue
+        # R' y = b / rows (forward substitution), then C = Q [y; 0].
+        for i in range(terms):
+            out[i] = 0.0
+        for r in range(rows):
+            total = rhs[r] / row_norm[r]
+            for p in range(r):
+                total -= triangular[p, r] * out[p]
+            out[r] = total / triangular[r, r]
+        for r in range(rows - 1, -1, -1):
+            dot = 0.0
+            for i in range(r, terms):
+                dot += reflectors[i, r] * out[i]
+            for i in range(r, terms):
+                out[i] -= dot * reflectors[i, r]
+    return condition
+
+
+@njit(cache=True)
+def _trace_case(
+    x0: float,
+    y0: float,
+    relative: float,
+    shared: SharedGrid,
+    geometry: Geometry,
+    has_regions: bool,
+    limits: tuple[float, float, float, int],
+    work: Workspace,
+    system: FloatArray,
+    reflectors: FloatArray,
+    result: FloatArray,
+) -> tuple[int, int, bool]:
+    """One case, as :func:`besselnav.engines.hybrid.run_hybrid` runs it: (status, switches,
+    fallback); ``result`` gets the final distance, lowest clearance, path length and the
+    first switch's goal-frame position."""
+    theta_stop, beta, tolerance, max_switches = limits
+    depth = shared[7]
+    j = work[4]
+    terms = system.shape[1]
+    if abs(relative) <= theta_stop or not clearance(x0, y0, geometry) > 0.0:
+        return REJECTED, 0, False
+    mirror = -1.0 if relative < 0.0 else 1.0
+    s = math.log(abs(relative))
+    # Fit in the mirrored problem: G(|theta0|) C = diag(sign, 1) X0 (eq. 1).
+    c = np.empty(terms)
+    rhs = np.array([mirror * x0, y0, 0.0])
+    _closed_form(abs(relative), terms, j, system)
+    if not _minimum_norm(system, rhs, 2, c, reflectors) < _REGULAR:
+        return STOPPED, 0, True
+    after = np.empty(terms)
+    px, py = x0, y0
+    switches, lowest, length = 0, math.inf, 0.0
+    on_boundary = False
+    while True:
+        outcome, s_end, piece, low = _trace_one(
+            s, c, mirror, px, py, on_boundary, shared, geometry, has_regions, work
+        )
+        if outcome == FALLBACK:
+            return STOPPED, switches, True
+        length += piece
+        lowest = min(lowest, low)
+        ex, ey, _ = _evaluate(s_end, c, mirror, j)
+        result[0], result[1], result[2] = math.hypot(ex, ey), lowest, length
+        if outcome == CLEAR:
+            return (CONVERGED if result[0] <= tolerance else STOPPED), switches, False
+        if switches >= max_switches:
+            return MAX_SWITCHES, switches, False
+        # Eq. (6): continuity of G C and u1 multiplied by beta.
+        _closed_form(math.exp(s_end), terms, j, system)
+        for r in range(3):
+            total = 0.0
+            for i in range(terms):
+                total += system[r, i] * c[i]
+            rhs[r] = total
+        rhs[2] *= beta
+        condition = _minimum_norm(system, rhs, 3, after, reflectors)
+        if not condition < _REGULAR:
+            if condition < _SINGULAR:
+                return STOPPED, switches, True
+            return SINGULAR, switches, False
+        # Rounding to expect in X = G C where the next segment starts (hybrid._position_rounding).
+        rounding = 0.0
+        for r in range(2):
+            total = 0.0
+            for i in range(terms):
+                total += abs(system[r, i]) * abs(after[i])
+            rounding = max(rounding, 8 * _EPS * total)
+        if rounding > depth / 4:
+            return PRECISION_LOST, switches, False
+        if switches == 0:
+            result[3], result[4] = ex, ey
+        switches += 1
+        c[:] = after
+        s, px, py, on_boundary = s_end, ex, ey, True
+
+
+@njit(parallel=True, cache=True)
+def trace_cases(
+    start: FloatArray,
+    relative: FloatArray,
+    shared: SharedGrid,
+    geometry: Geometry,
+    has_regions: bool,
+    limits: tuple[float, float, float, int],
+    terms: int,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], FloatArray]:
+    """Every case from goal-frame ``start[k]`` with relative heading ``relative[k]``.
+
+    ``limits`` is ``(theta_stop, beta, goal tolerance, max_switches)``.  Returns status,
+    switches, fallback (the case must be run by the case-by-case engine) and ``(K, 5)`` rows of
+    final distance, lowest clearance, path length and the first switch's goal-frame x, y (NaN
+    where there is none).  Cases run in parallel, independent of each other.
+    """
+    count = start.shape[0]
+    points = shared[0].shape[0]
+    status = np.empty(count, dtype=np.int64)
+    switches = np.empty(count, dtype=np.int64)
+    fallback = np.zeros(count, dtype=np.bool_)
+    results = np.full((count, 5), np.nan)
+    for k in prange(count):
+        work = (
+            np.empty(points),
+            np.empty(points),
+            np.empty(points),
+            np.empty(points),
+            np.empty(terms + 2),
+            np.empty((_MAX_LEVELS + 2, 6)),
+            np.empty(4),
+        )
+        system = np.empty((3, terms))
+        reflectors = np.empty((terms, 3))
+        status[k], switches[k], fallback[k] = _trace_case(
+            start[k, 0],
+            start[k, 1],
+            relative[k],
+            shared,
+            geometry,
+            has_regions,
+            limits,
+            work,
+            system,
+            reflectors,
+            results[k],
+        )
+    return status, switches, fallback, results

@@ -29,7 +29,7 @@ from ..hits import first_hit, lowest_clearance
 from .hybrid import LocalProblem, Segment
 
 #: Spacing of the sample grid in log|theta|.
-GRID_SPACING = 0.02
+GRID_SPACING = 0.05
 
 
 def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
