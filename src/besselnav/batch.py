@@ -141,29 +141,24 @@ def simulate_batch(
 
 
 def _geometry(regions: tuple[Region, ...]) -> Geometry:
-    """The regions as the compiled kernel takes them (see :data:`segment_kernel.Geometry`)."""
-    circles, walls, polygons = [], [], []
+    """The regions packed as the compiled kernel takes them (:data:`segment_kernel.Geometry`)."""
+    circles: list[float] = []
+    walls: list[float] = []
+    polygons: list[float] = []
     for region in regions:
         if isinstance(region, Circle):
-            circles.append((region.x, region.y, region.radius))
+            circles += [region.x, region.y, region.radius]
         elif isinstance(region, Wall):
-            walls.append((*region.point, *region.normal, region.margin))
+            walls += [*region.point, *region.normal, region.margin]
         elif isinstance(region, Polygon):
-            polygons.append(region)
+            polygons += [len(region.vertices), region.margin, *region.vertices.ravel()]
         else:
             raise check.ParameterError(
                 "obstacles",
                 f"the batch engine takes circles, polygons and walls, not {type(region).__name__}",
             )
-    starts = np.cumsum([0] + [len(p.vertices) for p in polygons]).astype(np.int64)
-    vertices = np.concatenate([p.vertices for p in polygons]) if polygons else np.empty((0, 2))
-    return (
-        np.array(circles, dtype=np.float64).reshape(-1, 3),
-        np.array(walls, dtype=np.float64).reshape(-1, 5),
-        np.ascontiguousarray(vertices, dtype=np.float64),
-        starts,
-        np.array([p.margin for p in polygons], dtype=np.float64),
-    )
+    counts = [len(circles) / 3, len(walls) / 5, sum(isinstance(r, Polygon) for r in regions)]
+    return np.array(counts + circles + walls + polygons, dtype=np.float64)
 
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:

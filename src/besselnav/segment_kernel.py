@@ -29,10 +29,11 @@ from numpy.typing import NDArray
 
 from .basis import FloatArray
 
-#: The regions, goal frame: circles ``(nc, 3)`` as x, y, r; walls ``(nw, 5)`` as a point, the unit
-#: normal and the margin; polygon vertices ``(nv, 2)``, each polygon's first vertex ``(np + 1,)``
-#: (the last entry closes the list) and margins ``(np,)``.
-Geometry = tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64], FloatArray]
+#: The regions, goal frame, packed in one array (one reference to count per call, where a tuple
+#: of arrays cost a third of an evaluation of the closed form): the numbers of circles, walls
+#: and polygons, then each circle as x, y, r, each wall as a point, its unit normal and margin,
+#: each polygon as its vertex count, margin and vertices x0, y0, x1, y1, ...
+Geometry = FloatArray
 #: What all cases share: the grid (descending ``s``); on it, ``G``'s two rows and ``H / a``,
 #: ``(3, M, N)``; ``H / a`` at each panel's Gauss nodes; the panel integrals of ``H / a`` summed
 #: from each panel to the grid's end; per interval and term, the factors of the speed
@@ -46,48 +47,66 @@ SharedGrid = tuple[
 Workspace = tuple[
     FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
 ]
+#: Per case, for the fit and the switches: ``[G; H/a]`` (3, N), Householder vectors (N, 3), the
+#: coefficients before and after a switch and the right-hand side (3, N + 3), row and column
+#: norms (2, N + 3), a triangular factor (3, 3).
+Solver = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
 
 #: Outcome flags of one segment.
 CLEAR, HIT, FALLBACK = 0, 1, 2
 
+_BLOCK = 16  # cases per allocation of scratch arrays in trace_cases
 _MAX_LEVELS = 200  # bisection depth before a case is handed to the case-by-case engine
 _PIECES = 60  # most geometric refinement points near a start or a root
 _RESCALE = 1e250
 _EPS = 2.220446049250313e-16
 
 
+#: ``1 / (k (n + k))``, the ratios of successive terms of the power series of ``J_n`` (over
+#: ``-x^2/4``), for orders ``n < 64`` and terms ``k < 48``.
+_SERIES_RATIOS = 1.0 / np.maximum(
+    np.arange(48.0)[None, :] * (np.arange(64.0)[:, None] + np.arange(48.0)[None, :]), 1.0
+)
+_SERIES_LIMIT = 4.0  # |x| up to which the series of J_n, n >= 2, loses less than a digit
+
+
 @njit(cache=True)
-def _bessel_series(x: float, n: int) -> float:
-    """``J_n(x)`` by its power series, for ``0 < x <= 2``, where the terms only decrease."""
+def _bessel_pair_series(x: float, n: int) -> tuple[float, float]:
+    """``J_(n-1)(x)`` and ``J_n(x)`` by their power series, ``0 < x <= 4``, ``n >= 3``.
+
+    ``J_n(x) = (x/2)^n / n! sum_k (-x^2/4)^k / (k! (n+1)...(n+k))``; for these orders and
+    arguments the sum of the terms' magnitudes exceeds the result by less than 10 times.
+    """
     quarter = -0.25 * x * x
-    term = 1.0
-    total = 1.0
-    for k in range(1, 40):
-        term *= quarter / (k * (n + k))
-        total += term
-        if abs(term) < 1e-17 * abs(total):
+    term_low = term_high = total_low = total_high = 1.0
+    for k in range(1, 48):
+        term_low *= quarter * _SERIES_RATIOS[n - 1, k]
+        term_high *= quarter * _SERIES_RATIOS[n, k]
+        total_low += term_low
+        total_high += term_high
+        if abs(term_low) < 1e-17 * abs(total_low):
             break
-    leading = 1.0
-    for k in range(1, n + 1):
+    leading = 1.0  # (x/2)^(n-1) / (n-1)!
+    for k in range(1, n):
         leading *= 0.5 * x / k
-    return leading * total
+    return leading * total_low, leading * (0.5 * x / n) * total_high
 
 
 @njit(cache=True)
 def bessel_orders(x: float, top: int, out: FloatArray) -> None:
-    """``J_0(x) .. J_top(x)`` into ``out[0 .. top]`` for ``x > 0``.
+    """``J_0(x) .. J_top(x)`` into ``out[0 .. top]`` for ``x > 0``, ``top >= 3``.
 
     Downwards, ``J_n`` is the dominant solution of ``J_(n-1) = (2n/x) J_n - J_(n+1)``, so
-    rounding errors do not grow when the recurrence runs that way.  For ``x <= 2`` it starts
-    from the power series of the two highest orders (no cancellation there); above, from an
-    order far beyond both ``top`` and ``x`` (where ``J_n`` is negligible) with rescaling against
-    overflow, normalised by ``J_0 + 2 sum J_2k = 1`` (Miller's algorithm).
+    rounding errors do not grow when the recurrence runs that way.  For ``x <= 4`` it starts
+    from the power series of the two highest orders; above, from an order far beyond both
+    ``top`` and ``x`` (where ``J_n`` is negligible) with rescaling against overflow, normalised
+    by ``J_0 + 2 sum J_2k = 1`` (Miller's algorithm).
     """
-    if x <= 2.0:
-        out[top] = _bessel_series(x, top)
-        out[top - 1] = _bessel_series(x, top - 1)
+    if x <= _SERIES_LIMIT:
+        out[top - 1], out[top] = _bessel_pair_series(x, top)
+        two_over_x = 2.0 / x
         for n in range(top - 1, 0, -1):
-            out[n - 1] = 2.0 * n / x * out[n] - out[n + 1]
+            out[n - 1] = n * two_over_x * out[n] - out[n + 1]
         return
     larger = max(float(top), x)
     start = int(larger) + 16 + int(math.sqrt(40.0 * larger))
@@ -137,34 +156,35 @@ def _evaluate(s: float, c: FloatArray, mirror: float, j: FloatArray) -> tuple[fl
 @njit(cache=True, inline="always")
 def clearance(x: float, y: float, geometry: Geometry) -> float:
     """Smallest signed clearance over all regions (as :mod:`besselnav.obstacles` defines it)."""
-    circles, walls, vertices, polygon_start, polygon_margin = geometry
     best = math.inf
-    for k in range(circles.shape[0]):
-        dx, dy = x - circles[k, 0], y - circles[k, 1]
-        d = math.sqrt(dx * dx + dy * dy) - circles[k, 2]  # hypot's care for overflow costs 10x
-        best = min(best, d)
-    for k in range(walls.shape[0]):
-        d = (x - walls[k, 0]) * walls[k, 2] + (y - walls[k, 1]) * walls[k, 3] - walls[k, 4]
-        best = min(best, d)
-    for p in range(polygon_margin.shape[0]):
-        first, last = polygon_start[p], polygon_start[p + 1]
+    at = 3
+    for _ in range(int(geometry[0])):  # circles: x, y, r
+        dx, dy = x - geometry[at], y - geometry[at + 1]
+        best = min(best, math.sqrt(dx * dx + dy * dy) - geometry[at + 2])  # hypot: 10x slower
+        at += 3
+    for _ in range(int(geometry[1])):  # walls: a point, the unit normal, the margin
+        d = (x - geometry[at]) * geometry[at + 2] + (y - geometry[at + 1]) * geometry[at + 3]
+        best = min(best, d - geometry[at + 4])
+        at += 5
+    for _ in range(int(geometry[2])):  # polygons: vertex count, margin, vertices
+        count, margin, first = int(geometry[at]), geometry[at + 1], at + 2
         nearest = math.inf
         crossings = 0
-        for e in range(first, last):
-            f = e + 1 if e + 1 < last else first
-            sx, sy = vertices[e, 0], vertices[e, 1]
-            ex, ey = vertices[f, 0] - sx, vertices[f, 1] - sy
+        for e in range(count):
+            f = first + 2 * ((e + 1) % count)
+            sx, sy = geometry[first + 2 * e], geometry[first + 2 * e + 1]
+            ex, ey = geometry[f] - sx, geometry[f + 1] - sy
             ox, oy = x - sx, y - sy
             along = min(max((ox * ex + oy * ey) / (ex * ex + ey * ey), 0.0), 1.0)
             nx, ny = ox - along * ex, oy - along * ey
             nearest = min(nearest, nx * nx + ny * ny)
             # Even-odd rule: edges crossed by a ray towards +x.
-            if (sy > y) != (vertices[f, 1] > y):
+            if (sy > y) != (geometry[f + 1] > y):
                 if x < sx + (y - sy) * ex / ey:
                     crossings += 1
         distance = math.sqrt(nearest)
-        d = (-distance if crossings % 2 == 1 else distance) - polygon_margin[p]
-        best = min(best, d)
+        best = min(best, (-distance if crossings % 2 == 1 else distance) - margin)
+        at = first + 2 * count
     return best
 
 
@@ -172,23 +192,9 @@ def clearance(x: float, y: float, geometry: Geometry) -> float:
 def _clearances(
     x: FloatArray, y: FloatArray, first: int, geometry: Geometry, out: FloatArray
 ) -> None:
-    """:func:`clearance` of the points ``first:`` into ``out``, region by region: taking the
-    region arrays out of their tuple once, not once per point, saves most of the cost."""
-    circles, walls, vertices, polygon_start, polygon_margin = geometry
-    out[first:] = math.inf
-    for k in range(circles.shape[0]):
-        cx, cy, r = circles[k, 0], circles[k, 1], circles[k, 2]
-        for g in range(first, x.shape[0]):
-            dx, dy = x[g] - cx, y[g] - cy
-            out[g] = min(out[g], math.sqrt(dx * dx + dy * dy) - r)
-    if walls.shape[0] or polygon_margin.shape[0]:
-        for g in range(first, x.shape[0]):
-            out[g] = min(
-                out[g],
-                clearance(
-                    x[g], y[g], (circles[:0], walls, vertices, polygon_start, polygon_margin)
-                ),
-            )
+    """:func:`clearance` of the points ``first:`` into ``out``."""
+    for g in range(first, x.shape[0]):
+        out[g] = clearance(x[g], y[g], geometry)
 
 
 @njit(cache=True, inline="always")
@@ -902,7 +908,13 @@ def _triangular_condition(triangular: FloatArray) -> float:
 
 @njit(cache=True)
 def _minimum_norm(
-    matrix: FloatArray, rhs: FloatArray, rows: int, out: FloatArray, reflectors: FloatArray
+    matrix: FloatArray,
+    rhs: FloatArray,
+    rows: int,
+    out: FloatArray,
+    reflectors: FloatArray,
+    norms: FloatArray,
+    square: FloatArray,
 ) -> float:
     """:func:`besselnav.switching.minimum_norm_solution` of the first ``rows`` rows: ``C`` into
     ``out``; returns the condition number of the doubly equilibrated matrix (inf if a row or
@@ -911,10 +923,12 @@ def _minimum_norm(
     ``C = Q R^-T b`` from a Householder QR of the row-equilibrated transpose, as there.  The
     condition number comes from the singular values of the triangular factor of the doubly
     equilibrated transpose (the same singular values, without an SVD of the wide matrix).
+    ``reflectors`` ``(N, 3)``, ``norms`` ``(2, N + 3)`` and ``square`` ``(3, 3)`` are scratch.
     """
     terms = matrix.shape[1]
-    row_norm = np.zeros(rows)
-    column_norm = np.zeros(terms)
+    row_norm, column_norm = norms[0, :rows], norms[1, :terms]
+    row_norm[:] = 0.0
+    column_norm[:] = 0.0
     for r in range(rows):
         for i in range(terms):
             row_norm[r] += matrix[r, i] ** 2
@@ -927,7 +941,8 @@ def _minimum_norm(
         column_norm[i] = math.sqrt(column_norm[i])
         if not column_norm[i] > 0.0:
             return math.inf
-    triangular = np.zeros((rows, rows))
+    triangular = square[:rows, :rows]
+    triangular[:] = 0.0
     condition = 0.0
     for doubly in (True, False):
         # Householder QR of the (equilibrated) transpose, terms x rows, in `reflectors`.
@@ -993,8 +1008,7 @@ def _trace_case(
     has_regions: bool,
     limits: tuple[float, float, float, int],
     work: Workspace,
-    system: FloatArray,
-    reflectors: FloatArray,
+    solver: Solver,
     result: FloatArray,
 ) -> tuple[int, int, bool]:
     """One case, as :func:`besselnav.engines.hybrid.run_hybrid` runs it: (status, switches,
@@ -1003,18 +1017,18 @@ def _trace_case(
     theta_stop, beta, tolerance, max_switches = limits
     depth = shared[7]
     j = work[4]
+    system, reflectors, vectors, norms, square = solver
     terms = system.shape[1]
+    c, after, rhs = vectors[0, :terms], vectors[1, :terms], vectors[2, :3]
     if abs(relative) <= theta_stop or not clearance(x0, y0, geometry) > 0.0:
         return REJECTED, 0, False
     mirror = -1.0 if relative < 0.0 else 1.0
     s = math.log(abs(relative))
     # Fit in the mirrored problem: G(|theta0|) C = diag(sign, 1) X0 (eq. 1).
-    c = np.empty(terms)
-    rhs = np.array([mirror * x0, y0, 0.0])
+    rhs[0], rhs[1] = mirror * x0, y0
     _closed_form(abs(relative), terms, j, system)
-    if not _minimum_norm(system, rhs, 2, c, reflectors) < _REGULAR:
+    if not _minimum_norm(system, rhs, 2, c, reflectors, norms, square) < _REGULAR:
         return STOPPED, 0, True
-    after = np.empty(terms)
     px, py = x0, y0
     switches, lowest, length = 0, math.inf, 0.0
     on_boundary = False
@@ -1040,7 +1054,7 @@ def _trace_case(
                 total += system[r, i] * c[i]
             rhs[r] = total
         rhs[2] *= beta
-        condition = _minimum_norm(system, rhs, 3, after, reflectors)
+        condition = _minimum_norm(system, rhs, 3, after, reflectors, norms, square)
         if not condition < _REGULAR:
             if condition < _SINGULAR:
                 return STOPPED, switches, True
@@ -1084,7 +1098,8 @@ def trace_cases(
     switches = np.empty(count, dtype=np.int64)
     fallback = np.zeros(count, dtype=np.bool_)
     results = np.full((count, 5), np.nan)
-    for k in prange(count):
+    blocks = (count + _BLOCK - 1) // _BLOCK
+    for block in prange(blocks):  # scratch allocated once per block of cases, not per case
         work = (
             np.empty(points),
             np.empty(points),
@@ -1094,19 +1109,24 @@ def trace_cases(
             np.empty((_MAX_LEVELS + 2, 6)),
             np.empty(4),
         )
-        system = np.empty((3, terms))
-        reflectors = np.empty((terms, 3))
-        status[k], switches[k], fallback[k] = _trace_case(
-            start[k, 0],
-            start[k, 1],
-            relative[k],
-            shared,
-            geometry,
-            has_regions,
-            limits,
-            work,
-            system,
-            reflectors,
-            results[k],
+        solver = (
+            np.empty((3, terms)),
+            np.empty((terms, 3)),
+            np.empty((3, terms + 3)),
+            np.empty((2, terms + 3)),
+            np.empty((3, 3)),
         )
+        for k in range(block * _BLOCK, min(count, (block + 1) * _BLOCK)):
+            status[k], switches[k], fallback[k] = _trace_case(
+                start[k, 0],
+                start[k, 1],
+                relative[k],
+                shared,
+                geometry,
+                has_regions,
+                limits,
+                work,
+                solver,
+                results[k],
+            )
     return status, switches, fallback, results
