@@ -39,9 +39,17 @@ Geometry = FloatArray
 #: from each panel to the grid's end; per interval and term, the factors of the speed
 #: and acceleration bounds; ``s_stop``; the depth tolerance; the Gauss-Legendre nodes and weights.
 SharedGrid = tuple[
-    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float, float,
-    FloatArray, FloatArray,
-]  # fmt: skip
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    float,
+    float,
+    FloatArray,
+    FloatArray,
+]
 #: Per case: its clearance, x, y and speed on the grid, then scratch: J_n values, the bisection
 #: stack, a bracket.
 Workspace = tuple[
@@ -252,12 +260,19 @@ def _scan(
     stack: FloatArray,
     bracket: FloatArray,
     geometry: Geometry,
+    root: float,
 ) -> int:
     """Certify ``[a, b]`` (travel order) or find its first entering sub-interval.
 
     ``speed_cap`` and ``acceleration`` bound ``|w|`` and ``|w'|`` on the whole interval (they stay
     valid on its parts).  Returns CLEAR, HIT (``bracket`` = ``s_a, s_b, d_a, d_b``) or FALLBACK
     (floating point cannot split an interval further, or too many levels).
+
+    With ``root`` (NaN for none) equal to ``b``, the scan certifies the approach to a polished
+    root: an entering interval that ends there is the bracket only once the bound proves that
+    no deeper crossing hides inside it; until then it is split, so that bisection closes in on
+    the root only as far as the bound needs (the case-by-case engine lays out a fixed geometric
+    sequence of points for the same purpose).
     """
     top = 0
     stack[0, 0], stack[0, 1], stack[0, 2] = a, b, d_a
@@ -272,12 +287,13 @@ def _scan(
             stack[top, 5],
         )
         top -= 1
-        if _entering(d_lo, d_hi, depth):
-            bracket[0], bracket[1], bracket[2], bracket[3] = lo, hi, d_lo, d_hi
-            return HIT
         width = abs(hi - lo)
         speed = min(speed_cap, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration))
-        if 0.5 * (d_lo + d_hi - speed * width) > -depth:
+        certified = 0.5 * (d_lo + d_hi - speed * width) > -depth
+        if _entering(d_lo, d_hi, depth) and (hi != root or certified):
+            bracket[0], bracket[1], bracket[2], bracket[3] = lo, hi, d_lo, d_hi
+            return HIT
+        if certified:
             continue  # no hit deeper than `depth` fits in this interval
         middle = 0.5 * (lo + hi)
         if middle == lo or middle == hi or top + 2 >= stack.shape[0]:
@@ -289,67 +305,6 @@ def _scan(
         top += 1
         stack[top, 0], stack[top, 1], stack[top, 2] = lo, middle, d_lo
         stack[top, 3], stack[top, 4], stack[top, 5] = d_mid, w_lo, w_mid
-    return CLEAR
-
-
-@njit(cache=True)
-def _scan_towards(
-    start: float,
-    d_start: float,
-    w_start: float,
-    end: float,
-    d_end: float,
-    w_end: float,
-    c: FloatArray,
-    mirror: float,
-    depth: float,
-    j: FloatArray,
-    stack: FloatArray,
-    bracket: FloatArray,
-    geometry: Geometry,
-    start_is_close: bool,
-) -> int:
-    """Scan ``[start, end]`` through points closing in geometrically on ``end`` (or, with
-    ``start_is_close``, on ``start``), as :func:`besselnav.hits._towards` lays them out.
-
-    Closer than ``depth / L`` to the point closed in on, no certificate needs a point (rounding
-    noise lives there); the number of points follows from the term-by-term bound.
-    """
-    speed_cap, acceleration = _bounds(math.exp(max(start, end)), c)
-    reach = speed_cap * abs(end - start)
-    pieces = int(min(max(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1), _PIECES))
-    lo, d_lo, w_lo = start, d_start, w_start
-    for step in range(pieces + 1):
-        if step == pieces:
-            hi, d_hi, w_hi = end, d_end, w_end
-        else:
-            if start_is_close:
-                hi = start + (end - start) * 2.0 ** (step - pieces)
-            else:
-                hi = end + (start - end) * 2.0 ** (-(step + 1))
-            if hi == lo or hi == end or hi == start:
-                continue
-            d_hi, w_hi = _clear_at(hi, c, mirror, j, geometry)
-        outcome = _scan(
-            lo,
-            hi,
-            d_lo,
-            d_hi,
-            w_lo,
-            w_hi,
-            speed_cap,
-            acceleration,
-            c,
-            mirror,
-            depth,
-            j,
-            stack,
-            bracket,
-            geometry,
-        )
-        if outcome != CLEAR:
-            return outcome
-        lo, d_lo, w_lo = hi, d_hi, w_hi
     return CLEAR
 
 
@@ -572,29 +527,27 @@ def _first_hit(
         hi, d_hi, w_hi = s_stop, d_stop, w_stop
     else:
         hi, d_hi, w_hi = grid[first], d_grid[first], w_grid[first]
-    if on_boundary:  # a start on a boundary, as after a switch: close in on it
-        outcome = _scan_towards(
-            s0, d0, w0, hi, d_hi, w_hi, c, mirror, depth, j, stack, bracket, geometry, True
-        )
-    else:
-        speed_cap, acceleration = _bounds(math.exp(s0), c)
-        outcome = _scan(
-            s0,
-            hi,
-            d0,
-            d_hi,
-            w0,
-            w_hi,
-            speed_cap,
-            acceleration,
-            c,
-            mirror,
-            depth,
-            j,
-            stack,
-            bracket,
-            geometry,
-        )
+    # A start on a boundary (after a switch) needs fine intervals next to it: the depth-first
+    # bisection makes them as fine as the bound needs.
+    speed_cap, acceleration = _bounds(math.exp(s0), c)
+    outcome = _scan(
+        s0,
+        hi,
+        d0,
+        d_hi,
+        w0,
+        w_hi,
+        speed_cap,
+        acceleration,
+        c,
+        mirror,
+        depth,
+        j,
+        stack,
+        bracket,
+        geometry,
+        math.nan,
+    )
     g = first
     while outcome == CLEAR and g < count:
         lo, d_lo, w_lo = grid[g], d_grid[g], w_grid[g]
@@ -631,6 +584,7 @@ def _first_hit(
             stack,
             bracket,
             geometry,
+            math.nan,
         )
     # Polish the first bracket's root, then certify the approach to it: a crossing found there
     # is an earlier bracket, whose root comes next.
@@ -646,13 +600,16 @@ def _first_hit(
             return FALLBACK, s0
         d_root, w_root = _clear_at(root, c, mirror, j, geometry)
         w_a = _clear_at(a, c, mirror, j, geometry)[1]
-        outcome = _scan_towards(
+        speed_cap, acceleration = _bounds(math.exp(max(a, root)), c)
+        outcome = _scan(
             a,
-            d_a,
-            w_a,
             root,
+            d_a,
             d_root,
+            w_a,
             w_root,
+            speed_cap,
+            acceleration,
             c,
             mirror,
             depth,
@@ -660,7 +617,7 @@ def _first_hit(
             stack,
             bracket,
             geometry,
-            False,
+            root,
         )
         if outcome == HIT and bracket[1] == root:
             return HIT, root
@@ -729,9 +686,18 @@ def _path_length(
                     v += h_nodes[g, q, i] * c[i]
                 total += weights[q] * abs(v)
             length += _panel(
-                grid[g], grid[g + 1], w_grid[g], w_grid[g + 1],
-                total * 0.5 * (grid[g] - grid[g + 1]), c, mirror, j, geometry, nodes, weights,
-            )  # fmt: skip
+                grid[g],
+                grid[g + 1],
+                w_grid[g],
+                w_grid[g + 1],
+                total * 0.5 * (grid[g] - grid[g + 1]),
+                c,
+                mirror,
+                j,
+                geometry,
+                nodes,
+                weights,
+            )
             run_start = g + 1
     tail = grid[last - 1]
     whole = _gauss(tail, s_end, c, mirror, j, nodes, weights)
