@@ -63,20 +63,84 @@ def per_case(scenario: bn.Scenario, starts: tuple[np.ndarray, ...]) -> None:
         bn.simulate(case)
 
 
-def paper_engines(repeats: int) -> dict[str, Any]:
-    exact, ode = bn.paper_scenario(), bn.paper_scenario(engine="ode")
-    analytic_time = median_seconds(lambda: bn.simulate(exact), repeats)
-    ode_time = median_seconds(lambda: bn.simulate(ode), max(3, repeats // 6))
-    a, o = bn.simulate(exact), bn.simulate(ode)
-    # Accuracy of each against the other and against the switch heading polished by bisection.
+def paper_reference() -> dict[str, float]:
+    """The paper's example computed independently in 40-digit arithmetic (mpmath): the switch
+    heading (root of the clearance along ``G(theta) C0``), and the position at ``theta_stop``
+    after the switch of eq. (6), each coefficient vector the minimum-norm solution
+    ``A' (A A')^-1 b`` (exact enough at this precision)."""
+    import mpmath  # installed with the test extra (sympy needs it)
+
+    scenario = bn.paper_scenario()
+    controller, circle = scenario.controller, scenario.regions[0]
+    n, beta = controller.terms, controller.beta
+    with mpmath.workdps(40):
+
+        def system(theta: Any) -> Any:
+            rows = mpmath.matrix(3, n)
+            cos, sin = mpmath.cos(theta), mpmath.sin(theta)
+            for i in range(1, n + 1):
+                power = theta ** (i + 1)
+                along, across = (
+                    power * mpmath.besselj(i, theta),
+                    power * mpmath.besselj(i + 1, theta),
+                )
+                rows[0, i - 1] = cos * along + sin * across  # G, eq. (1)
+                rows[1, i - 1] = sin * along - cos * across
+                rows[2, i - 1] = (2 * i + 1) * along  # H / a, eq. (3)
+            return rows
+
+        def minimum_norm(a: Any, b: Any) -> Any:
+            return a.T * mpmath.lu_solve(a * a.T, b)
+
+        start = scenario.start
+        g0 = system(mpmath.mpf(start.theta))
+        c0 = minimum_norm(g0[0:2, :], mpmath.matrix([start.x, start.y]))
+
+        def clearance(theta: Any) -> Any:
+            x = system(theta)[0:2, :] * c0
+            return mpmath.hypot(x[0] - circle.x, x[1] - circle.y) - circle.radius
+
+        guess = bn.simulate(scenario).events[0].theta
+        hit = mpmath.findroot(
+            clearance, (mpmath.mpf(guess) - 1e-6, mpmath.mpf(guess) + 1e-6), solver="anderson"
+        )
+        m = system(hit)
+        rhs = m * c0
+        rhs[2] *= beta
+        c1 = minimum_norm(m, rhs)
+        end = system(mpmath.mpf(scenario.settings.theta_stop))[0:2, :] * c1
+        return {"switch_theta": float(hit), "final_x": float(end[0]), "final_y": float(end[1])}
+
+
+def accuracy(result: bn.SimulationResult, reference: dict[str, float]) -> dict[str, float]:
     return {
-        "analytic_ms": 1e3 * analytic_time,
-        "ode_ms": 1e3 * ode_time,
-        "speedup": ode_time / analytic_time,
-        "switch_theta_difference_rad": abs(a.events[0].theta - o.events[0].theta),
-        "final_position_difference_m": math.hypot(a.final_x - o.final_x, a.final_y - o.final_y),
-        "ode_tolerances": {"rtol": ode.settings.rtol, "atol": ode.settings.atol},
+        "switch_theta_error_rad": abs(result.events[0].theta - reference["switch_theta"]),
+        "final_position_error_m": math.hypot(
+            result.final_x - reference["final_x"], result.final_y - reference["final_y"]
+        ),
     }
+
+
+def paper_engines(repeats: int) -> dict[str, Any]:
+    """The exact run by the analytic engine and by the ode engine at two tolerances, each timed
+    and each compared with the 40-digit reference."""
+    reference = paper_reference()
+    exact = bn.paper_scenario()
+    analytic_time = median_seconds(lambda: bn.simulate(exact), repeats)
+    out: dict[str, Any] = {
+        "analytic_ms": 1e3 * analytic_time,
+        "analytic_accuracy": accuracy(bn.simulate(exact), reference),
+        "ode": {},
+    }
+    for rtol in (1e-11, 1e-13):
+        ode = bn.paper_scenario(engine="ode").replace_settings(rtol=rtol, atol=rtol * 1e-2)
+        ode_time = median_seconds(lambda o=ode: bn.simulate(o), max(3, repeats // 6))
+        out["ode"][f"{rtol:g}"] = {
+            "ms": 1e3 * ode_time,
+            "speedup": ode_time / analytic_time,
+            "accuracy": accuracy(bn.simulate(ode), reference),
+        }
+    return out
 
 
 def controller_calls(repeats: int) -> dict[str, Any]:
@@ -169,15 +233,28 @@ def paper_command_cold(repeats: int) -> float:
 
 def table(results: dict[str, Any]) -> str:
     p, c, b = results["paper"], results["controller"], results["batch"]
+
+    def errors(accuracy: dict[str, float]) -> str:
+        return (
+            f"{accuracy['switch_theta_error_rad']:.1e} rad, "
+            f"{accuracy['final_position_error_m']:.1e} m"
+        )
+
     rows = [
         ("paper example, analytic engine (exact run)", f"{p['analytic_ms']:.2f} ms", "< 5 ms"),
-        ("paper example, ode engine (rtol 1e-11)", f"{p['ode_ms']:.1f} ms", ""),
-        ("analytic / ode speed-up", f"{p['speedup']:.1f} x", ">= 20 x"),
         (
-            "engines' agreement: switch heading, final position",
-            f"{p['switch_theta_difference_rad']:.1e} rad, {p['final_position_difference_m']:.1e} m",
+            "its error against 40 digits: switch heading, final position",
+            errors(p["analytic_accuracy"]),
             "",
         ),
+    ]
+    for rtol, ode in p["ode"].items():
+        rows += [
+            (f"paper example, ode engine (rtol {rtol})", f"{ode['ms']:.1f} ms", ""),
+            ("its error against 40 digits", errors(ode["accuracy"]), ""),
+            (f"analytic / ode (rtol {rtol}) speed-up", f"{ode['speedup']:.1f} x", ">= 20 x"),
+        ]
+    rows += [
         ("`command(theta)` per call", f"{c['command_us']:.2f} us", "< 5 us"),
         ("`fit` per call", f"{c['fit_us']:.1f} us", ""),
         ("`switch` per call", f"{c['switch_us']:.1f} us", ""),

@@ -4,12 +4,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.special import jv
 
-from besselnav import Circle, Pose, Scenario, SimulationSettings, paper_scenario, simulate
+from besselnav import (
+    Circle,
+    Goal,
+    Pose,
+    Scenario,
+    SimulationSettings,
+    load_scenario,
+    paper_scenario,
+    simulate,
+)
 from besselnav.batch import STATUS_NAMES, simulate_batch
+from besselnav.segment_kernel import bessel_orders
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def case_by_case(scenario: Scenario, x, y, theta):
@@ -32,7 +46,9 @@ def assert_equal_to_case_by_case(scenario, x, y, theta, batch) -> None:
         assert STATUS_NAMES[batch.status[k]] == result.status, k
         assert batch.switches[k] == result.switches, k
         assert batch.final_distance[k] == pytest.approx(result.final_distance, abs=1e-9), k
-        assert batch.path_length[k] == pytest.approx(result.path_length, abs=1e-9), k
+        # 1e-9 m, or rounding for paths so long that 1e-9 m is below it: summing thousands of
+        # panels of a path kilometres long (a robot bounced along a wall) costs ~1e-13 of it.
+        assert batch.path_length[k] == pytest.approx(result.path_length, abs=1e-9, rel=1e-12), k
         if math.isfinite(result.min_clearance):
             assert batch.min_clearance[k] == pytest.approx(result.min_clearance, abs=1e-9), k
         if result.events:
@@ -95,11 +111,48 @@ def test_no_regions() -> None:
     assert np.all(batch.min_clearance == np.inf)
 
 
+def test_polygon_wall_and_goal_pose_equal_case_by_case() -> None:
+    # The kernel packs polygons and walls itself; a goal pose moves everything into its frame.
+    scenario = dataclasses.replace(
+        load_scenario(EXAMPLES / "polygon-and-wall.toml"), goal=Goal(0.3, 0.2, 0.4)
+    )
+    rng = np.random.default_rng(13)
+    n = 250
+    x, y, theta = rng.uniform(-2, 3, n), rng.uniform(-5, 1, n), rng.uniform(-3.0, 3.0, n)
+    batch = simulate_batch(scenario, x, y, theta)
+    assert (batch.switches >= 1).sum() > 20
+    assert batch.counts()["rejected"] > 0  # starts inside the polygon or behind the wall
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+
+
+def test_precision_lost_after_many_switches_equals_case_by_case() -> None:
+    # Two regions that bounce the robot between them until double precision runs out.
+    scenario = load_scenario(EXAMPLES / "zeno-trap.toml")
+    rng = np.random.default_rng(14)
+    n = 60
+    x, y, theta = rng.uniform(1.4, 1.6, n), rng.uniform(-5.1, -4.9, n), rng.uniform(1.9, 2.1, n)
+    batch = simulate_batch(scenario, x, y, theta)
+    assert batch.counts()["precision_lost"] > 10
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+
+
+def test_kernel_bessel_functions_match_scipy() -> None:
+    # The kernel evaluates J_n itself (series below 4, Miller's recurrence above): compare with
+    # scipy's jv over the headings a path can have, to absolute rounding level.
+    out = np.empty(14)
+    worst = 0.0
+    for x in np.concatenate([np.geomspace(1e-8, 4.0, 400), np.linspace(4.0, 40.0, 400)]):
+        bessel_orders(float(x), 13, out)
+        worst = max(worst, float(np.max(np.abs(out - jv(np.arange(14), x)))))
+    assert worst < 4e-15
+
+
 @pytest.mark.parametrize(
     ("scenario", "message"),
     [
         (paper_scenario("bessel", "ode"), "engine: the batch engine is analytic"),
         (paper_scenario("small-angle", "ode"), "engine: the batch engine is analytic"),
+        (paper_scenario("polynomial", "analytic"), "basis: the batch engine runs the exact"),
     ],
 )
 def test_scenarios_the_batch_engine_cannot_take(scenario, message) -> None:

@@ -13,9 +13,11 @@ from besselnav import (
     BesselController,
     Circle,
     Goal,
+    Polygon,
     Pose,
     Scenario,
     SimulationSettings,
+    Wall,
     paper_scenario,
     simulate,
 )
@@ -138,6 +140,29 @@ def test_hits_shallower_than_the_tolerance_may_pass_but_deeper_ones_do_not() -> 
     region = small_region_on_the_path(1e-8)
     result = simulate(Scenario(start=Pose(1.5, -5.0, 2.0), regions=(region,)))
     assert result.switches >= 1
+
+
+@pytest.mark.parametrize("engine", ["analytic", "ode"])
+def test_a_bracket_at_a_root_that_rounds_the_other_way_is_kept(engine) -> None:
+    # Found by the batch engine's cross-check (examples/polygon-and-wall.toml, goal moved): the
+    # clearance at a polished root, within rounding of 0, came out positive when evaluated again
+    # among other points, and a misread of which bracket came first dropped it; the search then
+    # reported no hit and the path crossed the wall 0.2 m deep.
+    scenario = Scenario(
+        start=Pose(0.27891480039632643, -4.283619783410029, -1.0720677006118957),
+        controller=BesselController(a=-0.01),
+        regions=(
+            Polygon(
+                [[0.1, -1.6], [0.7, -1.6], [0.7, -1.3], [0.4, -1.3], [0.4, -0.9], [0.1, -0.9]], 0.05
+            ),
+            Wall((0.0, 1.2), (0.0, -1.0), 0.05),
+        ),
+        goal=Goal(0.3, 0.2, 0.4),
+        settings=SimulationSettings(engine=engine),
+    )
+    result = simulate(scenario)
+    assert result.switches >= 1
+    assert result.min_clearance > -1e-9
 
 
 @pytest.mark.parametrize("engine", ["analytic", "ode"])

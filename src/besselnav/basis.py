@@ -71,6 +71,18 @@ class Basis(Protocol):
         """
         ...
 
+    def speed_slope_bound(
+        self, coefficients: FloatArray, theta_max: ArrayLike
+    ) -> FloatArray | None:
+        """Upper bound of ``|dw/ds|``, ``w = (H/a)(theta) C``, ``s = log|theta|``, for
+        ``|theta| <= theta_max`` (broadcast as in :meth:`slope_bound`); None if the basis has none.
+
+        Along the commanded motion ``|dX/ds| = |w|``, so with this bound the speed on an interval
+        is bounded by its end values: ``max |w| <= (|w(a)| + |w(b)| + h max|w'|) / 2``, far tighter
+        than :meth:`slope_bound` where the terms cancel (as they do after switches).
+        """
+        ...
+
 
 @dataclass(frozen=True, slots=True)
 class BesselTypeBasis:
@@ -130,6 +142,23 @@ class BesselTypeBasis:
         j_max = np.minimum(1.0, monomial) if self.exact else monomial
         weights = _ODD[1 : terms + 1] * np.abs(coefficients)
         return np.asarray(np.sum(power * j_max * weights, axis=-1))
+
+    def speed_slope_bound(
+        self, coefficients: FloatArray, theta_max: ArrayLike
+    ) -> FloatArray | None:
+        # dw/ds = theta dw/dtheta = sum (2i+1) C_i (theta^(i+1) J_i + theta^(i+2) J_(i-1)), from
+        # d/dx [x^n J_n] = x^n J_(n-1); each term grows with |theta| once J_n is replaced by
+        # min(1, |x/2|^n / n!).  The identity fails for the small-angle stand-in: no bound.
+        if not self.exact:
+            return None
+        terms = coefficients.shape[-1]
+        top = np.abs(np.asarray(theta_max, dtype=np.float64))[..., None]
+        j_max = np.minimum(
+            1.0, top ** _ORDERS[: terms + 1] * _HALF_POWER_OVER_FACTORIAL[: terms + 1]
+        )
+        power = top ** _ORDERS[2 : terms + 2]  # theta^(i+1)
+        per_term = power * (j_max[..., 1:] + top * j_max[..., :-1])
+        return np.asarray(np.sum(per_term * _ODD[1 : terms + 1] * np.abs(coefficients), axis=-1))
 
 
 BESSEL = BesselTypeBasis("bessel", exact=True)

@@ -109,12 +109,16 @@ def first_hit(
         uncertain[first:] = False
         if first < len(lo) and root is None and d_lo[first] > 0.0:
             a, b = float(lo[first]), float(hi[first])
-            root = _polish(clearance, a, b, root_tolerance)
+            root, d_root = _polish(clearance, a, b, root_tolerance)
             # Certify the approach to the root: no earlier crossing may hide inside [a, root].
             approach = _towards(a, root, _pieces(speed_bound, a, root, depth))
             if approach.size:
                 points = np.concatenate([[a], approach, [root]])
                 d_points = clearance(points)
+                # The root's clearance is within rounding of 0, and an evaluation of it within
+                # a longer array can round to the other side: keep the polished value, which
+                # closes the bracket.
+                d_points[-1] = d_root
                 lo = np.concatenate([lo[:first], points[:-1]])
                 hi = np.concatenate([hi[:first], points[1:]])
                 d_lo = np.concatenate([d_lo[:first], d_points[:-1]])
@@ -142,8 +146,9 @@ def first_hit(
         lo, hi, d_lo, d_hi = lo[order], hi[order], d_lo[order], d_hi[order]
         new_entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
         if root is not None and new_entering.any():
-            # A bisection found a sign change before the polished root: that root is not first.
-            earlier = lo[int(np.argmax(new_entering))]
+            # A bisection found a sign change that ends before the polished root (the bracket
+            # that ends at the root itself is no such thing): that root is not first.
+            earlier = hi[int(np.argmax(new_entering))]
             if (earlier < root) if increasing else (earlier > root):
                 root = None
     else:  # pragma: no cover - needs a speed bound that does not shrink with the interval
@@ -161,7 +166,7 @@ def first_hit(
     if root is not None and float(hi[first]) == root:
         found = root
     else:
-        found = _polish(clearance, float(lo[first]), float(hi[first]), root_tolerance)
+        found = _polish(clearance, float(lo[first]), float(hi[first]), root_tolerance)[0]
     if found == grid[0]:
         raise ResolutionError("the path re-enters the region at the very start of its segment")
     return Hit(found)
@@ -187,24 +192,37 @@ def _towards(start: float, end: float, pieces: int) -> FloatArray:
     return np.asarray(points[(points != end) & (points != start)], dtype=np.float64)
 
 
-def _polish(clearance: ClearanceFunction, a: float, b: float, tolerance: float) -> float:
-    """The root of the clearance in ``[a, b]`` (``d(a) > 0 >= d(b)``), on its inner side.
+def _polish(
+    clearance: ClearanceFunction, a: float, b: float, tolerance: float
+) -> tuple[float, float]:
+    """The root of the clearance in ``[a, b]`` (``d(a) > 0 >= d(b)``), on its inner side, and the
+    clearance there (``<= 0``).
 
     Brent's method gives the root to ``tolerance``; the point returned is then moved, by at most a
-    few tolerances, to where the clearance is ``<= 0``, so that it closes a bracket.
+    few tolerances, to where the clearance is ``<= 0``, so that it closes a bracket.  An end
+    whose clearance rounds to the other side when evaluated alone is returned as the root.
     """
 
     def scalar_clearance(p: float) -> float:
         return float(clearance(np.array([p]))[0])
 
+    # The bracket's values came from an evaluation of many points; one point evaluated alone
+    # can round to the other side of 0 (vectorised and scalar paths of the special functions
+    # differ in the last bits).  Such an end is the root, to rounding.
+    d_a, d_b = scalar_clearance(a), scalar_clearance(b)
+    if d_b > 0.0:
+        return b, 0.0
+    if d_a <= 0.0:
+        return a, d_a
     rtol = 4 * np.finfo(float).eps
     root = float(brentq(scalar_clearance, a, b, xtol=tolerance, rtol=rtol))
     step = math.copysign(max(tolerance, 2 * rtol * abs(root)), b - a)
     for k in range(12):
-        if scalar_clearance(root) <= 0.0 or root == b:
-            return root
+        value = scalar_clearance(root)
+        if value <= 0.0 or root == b:
+            return root, min(value, 0.0) if root == b else value
         root = min(root + step * 2.0**k, b) if b > a else max(root + step * 2.0**k, b)
-    return b
+    return b, min(scalar_clearance(b), 0.0)
 
 
 def lowest_clearance(clearance: ClearanceFunction, grid: FloatArray) -> float:

@@ -200,5 +200,14 @@ class PolynomialBasis:
         terms = _coefficients(count) * np.abs(coefficients) * top**powers
         return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
 
+    def speed_slope_bound(self, coefficients: FloatArray, theta_max: ArrayLike) -> FloatArray:
+        """Upper bound of ``|dw/ds|``: ``w = sum_i c_i C_i theta^(2i+1)`` gives
+        ``dw/ds = sum_i (2i+1) c_i C_i theta^(2i+1)``, each term growing with ``|theta|``."""
+        top = np.abs(np.asarray(theta_max, dtype=np.float64))[..., None]
+        count = coefficients.shape[-1]
+        powers = 2 * np.arange(1, count + 1) + 1
+        terms = powers * _coefficients(count) * np.abs(coefficients) * top**powers
+        return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
+
 
 POLYNOMIAL = PolynomialBasis()

@@ -73,9 +73,18 @@ def trace_analytic(
     def clearance(s: FloatArray) -> FloatArray:
         return problem.clearance(position(s))
 
+    def signed_speed(s: FloatArray) -> FloatArray:
+        return np.asarray(basis.velocity_row(heading(s), controller.terms) @ coefficients)
+
     def speed_bound(s_a: FloatArray, s_b: FloatArray) -> FloatArray:
         top = np.exp(np.maximum(s_a, s_b))
-        return np.asarray(top * basis.slope_bound(coefficients, top))
+        general = top * basis.slope_bound(coefficients, top)
+        slope = basis.speed_slope_bound(coefficients, top)
+        if slope is None:
+            return np.asarray(general)
+        # |dX/ds| = |w|: bounded by its values at the ends and a bound of w' (Basis docs).
+        ends = np.abs(signed_speed(s_a)) + np.abs(signed_speed(s_b))
+        return np.asarray(np.minimum(general, 0.5 * (ends + np.abs(s_b - s_a) * slope)))
 
     grid = np.concatenate([[s_start], canonical_grid(s_start, s_stop), [s_stop]])
     hit = None
