@@ -104,7 +104,7 @@ class BesselTypeBasis:
         # Only the true Bessel functions satisfy the recurrences that make G the integral of H.
         return self.exact
 
-    def bessel(self, orders: NDArray[np.int_], theta: FloatArray) -> FloatArray:
+    def bessel(self, orders: NDArray[np.int_], theta: FloatArray | float) -> FloatArray:
         """``j_n(theta)`` broadcast over ``orders`` (last axis) and ``theta``."""
         if self.exact:
             return np.asarray(jv(orders, theta), dtype=np.float64)

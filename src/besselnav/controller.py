@@ -83,7 +83,7 @@ class BesselController:
             return self.a * float(row @ coefficients), self.a * theta
         # A robot calls this once per control step: one call for the J_n, the rest in plain
         # floats (a third of the time of the array expression of velocity_row).
-        bessel = self.basis.bessel(_ORDERS[1 : self.terms + 1], np.float64(theta)).tolist()
+        bessel = self.basis.bessel(_ORDERS[1 : self.terms + 1], theta).tolist()
         power, speed = theta * theta, 0.0
         for i, (j_i, c_i) in enumerate(zip(bessel, coefficients.tolist(), strict=True), 1):
             speed += (2 * i + 1) * j_i * power * c_i  # H_i / a = (2i+1) J_i theta^(i+1)

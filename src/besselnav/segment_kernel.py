@@ -860,7 +860,7 @@ def _closed_form(theta: float, terms: int, j: FloatArray, system: FloatArray) ->
 def _triangular_condition(triangular: FloatArray) -> float:
     """2-norm condition number of a 2 x 2 (closed form) or larger triangular matrix."""
     if triangular.shape[0] == 2:
-        a, b, d = triangular[0, 0], triangular[0, 1], triangular[1, 1]
+        a, b, d = float(triangular[0, 0]), float(triangular[0, 1]), float(triangular[1, 1])
         product = abs(a * d)  # sigma_max sigma_min
         if not product > 0.0:
             return math.inf
