@@ -41,6 +41,33 @@ _ODD = 2.0 * _ORDERS + 1.0  # the (2i+1) of eq. (3)
 _HALF_POWER_OVER_FACTORIAL = 0.5**_ORDERS / _FACTORIALS  # 1 / (2^n n!)
 
 
+#: From this many headings on, J_n for a range of orders comes from the two highest by the
+#: recurrence: scipy's jv costs far more per value than the recurrence's few array operations.
+_RECURRENCE_FROM = 16
+
+
+def _bessel_downwards(first: int, last: int, x: FloatArray) -> FloatArray:
+    """``J_first(x) .. J_last(x)`` on a new last axis, from scipy's two highest orders by
+    ``J_(n-1) = (2n/x) J_n - J_(n+1)``.
+
+    Downwards ``J_n`` is the dominant solution (for ``n > |x|``; for ``n < |x|`` neither solution
+    dominates), so the rounding errors of the recurrence do not grow: the result agrees with
+    ``jv`` to a few units of rounding of the largest order's magnitude.
+    """
+    out = np.empty((*x.shape, last - first + 1))
+    out[..., -1] = jv(last, x)
+    out[..., -2] = jv(last - 1, x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        two_over_x = 2.0 / x
+        for n in range(last - 1, first, -1):
+            k = n - first
+            out[..., k - 1] = n * two_over_x * out[..., k] - out[..., k + 1]
+    at_zero = x == 0.0
+    if np.any(at_zero):  # the recurrence divides by x: J_n(0) is 1 for n = 0, else 0
+        out[at_zero] = jv(np.arange(first, last + 1), 0.0)
+    return out
+
+
 @runtime_checkable
 class Basis(Protocol):
     """What the controller and the engines need from a basis."""
@@ -106,9 +133,12 @@ class BesselTypeBasis:
 
     def bessel(self, orders: NDArray[np.int_], theta: FloatArray | float) -> FloatArray:
         """``j_n(theta)`` broadcast over ``orders`` (last axis) and ``theta``."""
-        if self.exact:
-            return np.asarray(jv(orders, theta), dtype=np.float64)
-        return np.asarray((0.5 * theta) ** orders / _FACTORIALS[orders], dtype=np.float64)
+        if not self.exact:
+            return np.asarray((0.5 * theta) ** orders / _FACTORIALS[orders], dtype=np.float64)
+        th = np.asarray(theta, dtype=np.float64)
+        if th.size >= _RECURRENCE_FROM and len(orders) > 2 and th.shape[-1:] == (1,):
+            return _bessel_downwards(int(orders[0]), int(orders[-1]), th[..., 0])
+        return np.asarray(jv(orders, theta), dtype=np.float64)
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
         th = np.asarray(theta, dtype=np.float64)[..., None]

@@ -83,7 +83,10 @@ def trace_analytic(
         if slope is None:
             return np.asarray(general)
         # |dX/ds| = |w|: bounded by its values at the ends and a bound of w' (Basis docs).
-        ends = np.abs(signed_speed(s_a)) + np.abs(signed_speed(s_b))
+        # Neighbouring intervals share ends: evaluate each point once.
+        points, index = np.unique(np.concatenate([s_a, s_b]), return_inverse=True)
+        speeds = np.abs(signed_speed(points))[index]
+        ends = speeds[: len(s_a)] + speeds[len(s_a) :]
         return np.asarray(np.minimum(general, 0.5 * (ends + np.abs(s_b - s_a) * slope)))
 
     grid = np.concatenate([[s_start], canonical_grid(s_start, s_stop), [s_stop]])
