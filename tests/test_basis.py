@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.special import jn
 
-from besselnav import BESSEL, SMALL_ANGLE, BesselController
+from besselnav import BESSEL, POLYNOMIAL, SMALL_ANGLE, BesselController
 
 
 def reference_G(theta: float, terms: int) -> np.ndarray:
@@ -29,6 +29,17 @@ def test_position_matrix_matches_eq_1_written_out(terms: int, theta: float) -> N
     np.testing.assert_allclose(
         BESSEL.position_matrix(theta, terms), reference_G(theta, terms), rtol=1e-13, atol=1e-300
     )
+
+
+def test_position_matrix_on_many_headings_matches_eq_1_written_out() -> None:
+    # From 16 headings on, J_n come from the two highest orders by the downward recurrence.
+    theta = np.concatenate([-np.geomspace(1e-4, 12, 40), np.geomspace(1e-4, 12, 40)])
+    for terms in (2, 3, 6, 12):
+        stacked = BESSEL.position_matrix(theta, terms)
+        for k, th in enumerate(theta):
+            np.testing.assert_allclose(
+                stacked[k], reference_G(float(th), terms), rtol=1e-13, atol=1e-300
+            )
 
 
 def test_bases_are_vectorised_over_theta() -> None:
@@ -91,6 +102,31 @@ def test_slope_bound_bounds_the_true_slope(basis) -> None:
             np.abs(theta), 1e-300
         )
         assert np.all(slope <= basis.slope_bound(coefficients, theta_max) * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("basis", [BESSEL, POLYNOMIAL])
+def test_speed_slope_bound_bounds_the_true_slope_of_w(basis) -> None:
+    # w = (H/a)(theta) C along s = log|theta|; its slope by central differences of w itself.
+    rng = np.random.default_rng(8)
+    step = 1e-6
+    for _ in range(40):
+        terms = int(rng.integers(2, 9))
+        coefficients = rng.normal(size=terms) * 10.0 ** rng.uniform(-3, 3, size=terms)
+        theta_max = float(rng.uniform(1e-3, 8.0))
+        s = np.linspace(math.log(theta_max) - 8.0, math.log(theta_max) - step, 4001)
+        sign = float(rng.choice([-1.0, 1.0]))
+
+        ahead, behind = (
+            basis.velocity_row(sign * np.exp(s + d), terms) @ coefficients for d in (step, -step)
+        )
+        slope = np.abs(ahead - behind) / (2 * step)
+        bound = basis.speed_slope_bound(coefficients, theta_max)
+        assert np.all(slope <= bound * (1 + 1e-6) + 1e-300)
+
+
+def test_small_angle_basis_has_no_speed_slope_bound() -> None:
+    # Its G is not the integral of its H, so the bound's identity does not hold for it.
+    assert SMALL_ANGLE.speed_slope_bound(np.ones(3), 1.0) is None
 
 
 def test_small_angle_basis_tends_to_bessel_basis() -> None:
