@@ -77,6 +77,10 @@ class Basis(Protocol):
         """The name scenarios use for the basis."""
         ...
 
+    def __hash__(self) -> int:
+        """Bases are immutable values (engines cache tables per basis)."""
+        ...
+
     @property
     def models_motion(self) -> bool:
         """True when ``X = G(theta) C`` is the path that ``u1 = H(theta) C`` drives (eqs. 1-3)."""
@@ -141,6 +145,11 @@ class BesselTypeBasis:
         return np.asarray(jv(orders, theta), dtype=np.float64)
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
+        return self.position_and_velocity(theta, terms)[0]
+
+    def position_and_velocity(self, theta: ArrayLike, terms: int) -> tuple[FloatArray, FloatArray]:
+        """``G(theta)`` and ``H(theta) / a`` from one evaluation of the ``j_n``: column ``i`` of the
+        velocity row is ``(2i+1)`` times the first entry of ``G_i`` before its rotation."""
         th = np.asarray(theta, dtype=np.float64)[..., None]
         j = self.bessel(_ORDERS[1 : terms + 2], th)
         power = th ** _ORDERS[2 : terms + 2]  # theta^(i+1)
@@ -151,7 +160,7 @@ class BesselTypeBasis:
         out = np.empty((*th.shape[:-1], 2, terms))
         out[..., 0, :] = cos * local_x + sin * local_y
         out[..., 1, :] = sin * local_x - cos * local_y
-        return out
+        return out, _ODD[1 : terms + 1] * local_x
 
     def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
         if isinstance(theta, float | int):  # the controller's per-sample call: keep it lean

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.optimize import brentq
 
-from ..basis import FloatArray
+from ..basis import Basis, BesselTypeBasis, FloatArray
 from ..controller import BesselController
 from ..hits import first_hit, lowest_clearance
 from .hybrid import LocalProblem, Segment
@@ -70,11 +71,16 @@ def trace_analytic(
     def position(s: FloatArray) -> FloatArray:
         return controller.position(heading(s), coefficients)
 
-    def clearance(s: FloatArray) -> FloatArray:
-        return problem.clearance(position(s))
-
     def signed_speed(s: FloatArray) -> FloatArray:
         return np.asarray(basis.velocity_row(heading(s), controller.terms) @ coefficients)
+
+    speeds = _SpeedMemo(signed_speed)
+
+    def clearance(s: FloatArray) -> FloatArray:
+        # The speed at the same points comes from the same j_n: kept for the speed bound.
+        g, h = _position_and_velocity(basis, heading(s), controller.terms)
+        speeds.add(s, h @ coefficients)
+        return problem.clearance(g @ coefficients)
 
     def speed_bound(s_a: FloatArray, s_b: FloatArray) -> FloatArray:
         top = np.exp(np.maximum(s_a, s_b))
@@ -83,10 +89,7 @@ def trace_analytic(
         if slope is None:
             return np.asarray(general)
         # |dX/ds| = |w|: bounded by its values at the ends and a bound of w' (Basis docs).
-        # Neighbouring intervals share ends: evaluate each point once.
-        points, index = np.unique(np.concatenate([s_a, s_b]), return_inverse=True)
-        speeds = np.abs(signed_speed(points))[index]
-        ends = speeds[: len(s_a)] + speeds[len(s_a) :]
+        ends = np.abs(speeds.at(s_a)) + np.abs(speeds.at(s_b))
         return np.asarray(np.minimum(general, 0.5 * (ends + np.abs(s_b - s_a) * slope)))
 
     grid = np.concatenate([[s_start], canonical_grid(s_start, s_stop), [s_stop]])
@@ -109,10 +112,64 @@ def trace_analytic(
         end_position=position(np.array(s_end)),
         end_theta=theta_end,
         hit=hit is not None,
-        path_length=_path_length(controller, coefficients, heading, travelled),
+        path_length=_path_length(controller, coefficients, heading, travelled, speeds),
         min_clearance=lowest_clearance(clearance, travelled) if problem.regions else math.inf,
         evaluate=evaluate,
     )
+
+
+def _position_and_velocity(
+    basis: Basis, theta: FloatArray, terms: int
+) -> tuple[FloatArray, FloatArray]:
+    if isinstance(basis, BesselTypeBasis):
+        return basis.position_and_velocity(theta, terms)
+    return basis.position_matrix(theta, terms), basis.velocity_row(theta, terms)
+
+
+class _SpeedMemo:
+    """The speed ``w`` at every ``s`` where the hit search evaluated the clearance.
+
+    The search bounds the speed on intervals whose ends it has evaluated already; looking them
+    up costs a sort, evaluating them again costs the Bessel functions.
+    """
+
+    def __init__(self, evaluate: Callable[[FloatArray], FloatArray]) -> None:
+        self.evaluate = evaluate
+        self.keys = np.empty(0)
+        self.values = np.empty(0)
+        self.pending: list[tuple[FloatArray, FloatArray]] = []
+
+    def add(self, s: FloatArray, w: FloatArray) -> None:
+        self.pending.append((np.ravel(s), np.ravel(w)))
+
+    def at(self, s: FloatArray) -> FloatArray:
+        if self.pending:
+            keys = np.concatenate([self.keys, *(k for k, _ in self.pending)])
+            values = np.concatenate([self.values, *(v for _, v in self.pending)])
+            order = np.argsort(keys, kind="stable")
+            self.keys, self.values, self.pending = keys[order], values[order], []
+        index = np.minimum(np.searchsorted(self.keys, s), max(len(self.keys) - 1, 0))
+        if len(self.keys) and np.all(self.keys[index] == s):
+            return np.asarray(self.values[index])
+        return self.evaluate(np.asarray(s))  # a point the search did not evaluate: rare
+
+
+#: The canonical panels' Gauss rule of ``H / a`` is tabulated up to this ``|theta|``.
+_TABLE_TOP = 64.0
+
+
+@lru_cache(maxsize=32)
+def _panel_rules(basis: Basis, terms: int, k_min: int) -> FloatArray:
+    """4-point Gauss-Legendre integrals of ``(H/a)(e^s)`` over the canonical panels
+    ``[k h, (k+1) h]``, ``h`` = :data:`GRID_SPACING`, for ``k = k_min ..`` up to ``|theta| =``
+    :data:`_TABLE_TOP`: row ``k - k_min``, one column per term."""
+    k = np.arange(k_min, math.ceil(math.log(_TABLE_TOP) / GRID_SPACING))
+    half = 0.5 * GRID_SPACING
+    nodes = ((k + 0.5) * GRID_SPACING)[:, None] + half * _NODES
+    rows = basis.velocity_row(np.exp(nodes), terms)  # (panels, 4, N)
+    table = np.asarray(half * np.einsum("q,kqn->kn", _WEIGHTS, rows), dtype=np.float64)
+    table.flags.writeable = False
+    return table
 
 
 def _path_length(
@@ -120,25 +177,52 @@ def _path_length(
     coefficients: FloatArray,
     heading: Callable[[FloatArray], FloatArray],
     s_grid: FloatArray,
+    speeds: _SpeedMemo,
 ) -> float:
     """Integral of ``|dX/ds| = |u1 / a| = |(H/a)(theta) C|`` over ``s_grid``'s span, m.
 
     4-point Gauss-Legendre on each interval, after splitting intervals at the zeros of ``u1``
     (cusps of the path), where ``|u1|`` has a kink that would spoil the rule's order.
+
+    ``s_grid`` is the segment's start, the canonical grid points it passes and its end.  On a
+    canonical panel where ``w = (H/a) C`` provably keeps its sign (``|w_a| + |w_b| > h max|w'|``,
+    :meth:`besselnav.basis.Basis.speed_slope_bound`), the rule applied to ``|w|`` is the sign times
+    the rule applied to ``w``, which is linear in ``C``: a row of a table computed once per basis.
     """
+    basis, terms = controller.basis, controller.terms
+    sign = math.copysign(1.0, float(heading(np.array(0.0))))
 
     def signed_speed(s: FloatArray) -> FloatArray:
-        row = controller.basis.velocity_row(heading(np.asarray(s)), controller.terms)
+        row = basis.velocity_row(heading(np.asarray(s)), terms)
         return np.asarray(row @ coefficients)
 
-    on_grid = signed_speed(s_grid)
-    crossing = np.flatnonzero(np.sign(on_grid[:-1]) * np.sign(on_grid[1:]) < 0)
+    on_grid = speeds.at(s_grid)
+    lo, hi = s_grid[:-1], s_grid[1:]
+    tabulated = np.zeros(len(lo), dtype=bool)
+    total = 0.0
+    if len(lo) > 2:
+        # Panels 1 .. n-2 join canonical grid points (the first and last start or end the segment).
+        k = np.rint(hi[1:-1] / GRID_SPACING).astype(int)
+        k_min = math.floor(float(s_grid[-1]) / GRID_SPACING) - 1
+        table = _panel_rules(basis, terms, k_min)
+        slope = basis.speed_slope_bound(coefficients, np.exp(lo[1:-1]))
+        inside = k - k_min < len(table)
+        if slope is not None and inside.any():
+            room = np.abs(on_grid[1:-2]) + np.abs(on_grid[2:-1])
+            certain = inside & (room > GRID_SPACING * slope)
+            rules = table[np.minimum(k - k_min, len(table) - 1)] @ coefficients
+            total += float(np.sum(np.where(certain, np.sign(on_grid[1:-2]) * sign * rules, 0.0)))
+            tabulated[1:-1] = certain
+    # Every other interval: the rule at its nodes, split at a cusp where w changes sign.
+    rest = np.flatnonzero(~tabulated)
+    crossing = rest[np.sign(on_grid[rest]) * np.sign(on_grid[rest + 1]) < 0]
     cusps = [
         brentq(lambda s: float(signed_speed(np.array(s))), s_grid[k], s_grid[k + 1], xtol=1e-14)
         for k in crossing
     ]
-    edges = np.sort(np.concatenate([s_grid, cusps]))
-    lo, hi = edges[:-1], edges[1:]
-    half = 0.5 * (hi - lo)
-    nodes = (0.5 * (hi + lo))[:, None] + half[:, None] * _NODES
-    return float(np.sum(np.abs(half) * (np.abs(signed_speed(nodes)) @ _WEIGHTS)))
+    # Pieces: each untabulated interval, or its two halves around a cusp.
+    pieces_lo = np.concatenate([lo[np.setdiff1d(rest, crossing)], lo[crossing], cusps])
+    pieces_hi = np.concatenate([hi[np.setdiff1d(rest, crossing)], cusps, hi[crossing]])
+    half = 0.5 * (pieces_hi - pieces_lo)
+    nodes = (0.5 * (pieces_hi + pieces_lo))[:, None] + half[:, None] * _NODES
+    return total + float(np.sum(np.abs(half) * (np.abs(signed_speed(nodes)) @ _WEIGHTS)))
