@@ -162,7 +162,7 @@ def _geometry(regions: tuple[Region, ...]) -> Geometry:
 
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:
-    """Per interval (largest ``|theta|`` ``top``) and term, the factors of ``|C_i|`` in the bounds
+    """Per term and interval (largest ``|theta|`` ``top``), the factors of ``|C_i|`` in the bounds
     of ``|w|`` and ``|dw/ds|``: ``segment_kernel._bounds`` for the whole shared grid at once."""
     orders = np.arange(1, terms + 1)
     t = top[:, None]
@@ -170,7 +170,7 @@ def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, Fl
     odd = 2 * orders + 1
     speed = odd * t ** (orders + 1) * j_bound[:, 1:]
     acceleration = odd * (t ** (orders + 1) * j_bound[:, 1:] + t ** (orders + 2) * j_bound[:, :-1])
-    return np.ascontiguousarray(speed), np.ascontiguousarray(acceleration)
+    return np.ascontiguousarray(speed.T), np.ascontiguousarray(acceleration.T)  # (N, M-1)
 
 
 class _BatchEngine:
@@ -199,7 +199,7 @@ class _BatchEngine:
         h = self.basis.velocity_row(theta, self.terms)  # (M, N)
         self.shared = (
             grid,
-            np.ascontiguousarray(np.stack([g[:, 0], g[:, 1], h])),  # x, y, w rows
+            np.ascontiguousarray(np.stack([g[:, 0], g[:, 1], h]).transpose(0, 2, 1)),
             h_nodes,
             tails,
             speed,

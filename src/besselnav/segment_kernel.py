@@ -35,9 +35,10 @@ from .basis import FloatArray
 #: each polygon as its vertex count, margin and vertices x0, y0, x1, y1, ...
 Geometry = FloatArray
 #: What all cases share: the grid (descending ``s``); on it, ``G``'s two rows and ``H / a``,
-#: ``(3, M, N)``; ``H / a`` at each panel's Gauss nodes; the panel integrals of ``H / a`` summed
-#: from each panel to the grid's end; per interval and term, the factors of the speed
-#: and acceleration bounds; ``s_stop``; the depth tolerance; the Gauss-Legendre nodes and weights.
+#: ``(3, N, M)``; ``H / a`` at each panel's Gauss nodes ``(M-1, 4, N)``; the panel integrals of
+#: ``H / a`` summed from each panel to the grid's end ``(M, N)``; per term and interval, the
+#: factors of the speed and acceleration bounds ``(N, M-1)``; ``s_stop``; the depth tolerance;
+#: the Gauss-Legendre nodes and weights.
 SharedGrid = tuple[
     FloatArray,
     FloatArray,
@@ -50,11 +51,12 @@ SharedGrid = tuple[
     FloatArray,
     FloatArray,
 ]
-#: Per case: its clearance, x, y and speed on the grid, then scratch: J_n values, the bisection
-#: stack, a bracket.
+#: Per case: its clearance, x, y and speed on the grid, the bounds of its speed and of the
+#: speed's slope on each grid interval, then scratch: J_n values, the bisection stack, a bracket.
 Workspace = tuple[
-    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
-]
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray,
+]  # fmt: skip
 #: Per case, for the fit and the switches: ``[G; H/a]`` (3, N), Householder vectors (N, 3), the
 #: coefficients before and after a switch and the right-hand side (3, N + 3), row and column
 #: norms (2, N + 3), a triangular factor (3, 3).
@@ -174,6 +176,13 @@ def clearance(x: float, y: float, geometry: Geometry) -> float:
         d = (x - geometry[at]) * geometry[at + 2] + (y - geometry[at + 1]) * geometry[at + 3]
         best = min(best, d - geometry[at + 4])
         at += 5
+    return min(best, _polygons_clearance(x, y, geometry, at))
+
+
+@njit(cache=True, inline="always")
+def _polygons_clearance(x: float, y: float, geometry: Geometry, at: int) -> float:
+    """Smallest clearance to the polygons, whose records start at ``geometry[at]``."""
+    best = math.inf
     for _ in range(int(geometry[2])):  # polygons: vertex count, margin, vertices
         count, margin, first = int(geometry[at]), geometry[at + 1], at + 2
         nearest = math.inf
@@ -200,9 +209,26 @@ def clearance(x: float, y: float, geometry: Geometry) -> float:
 def _clearances(
     x: FloatArray, y: FloatArray, first: int, geometry: Geometry, out: FloatArray
 ) -> None:
-    """:func:`clearance` of the points ``first:`` into ``out``."""
-    for g in range(first, x.shape[0]):
-        out[g] = clearance(x[g], y[g], geometry)
+    """:func:`clearance` of the points ``first:`` into ``out``: circles and walls region by region
+    over the points (loops that vectorise), polygons point by point."""
+    count = x.shape[0]
+    out[first:] = math.inf
+    at = 3
+    for _ in range(int(geometry[0])):
+        cx, cy, r = geometry[at], geometry[at + 1], geometry[at + 2]
+        for g in range(first, count):
+            dx, dy = x[g] - cx, y[g] - cy
+            out[g] = min(out[g], math.sqrt(dx * dx + dy * dy) - r)
+        at += 3
+    for _ in range(int(geometry[1])):
+        px, py, nx, ny = geometry[at], geometry[at + 1], geometry[at + 2], geometry[at + 3]
+        margin = geometry[at + 4]
+        for g in range(first, count):
+            out[g] = min(out[g], (x[g] - px) * nx + (y[g] - py) * ny - margin)
+        at += 5
+    if geometry[2] > 0:
+        for g in range(first, count):
+            out[g] = min(out[g], _polygons_clearance(x[g], y[g], geometry, at))
 
 
 @njit(cache=True, inline="always")
@@ -515,12 +541,9 @@ def _first_hit(
     work: Workspace,
 ) -> tuple[int, float]:
     """:func:`besselnav.hits.first_hit` on ``[s0, grid below s0, s_stop]``: (outcome, root)."""
-    grid, _, _, _, interval_speed, interval_acceleration, s_stop, depth, _, _ = shared
-    d_grid, _, _, w_grid, j, stack, bracket = work
-    count, terms = grid.shape[0], c.shape[0]
-    # Bounds for every interval below grid[first] at once (they grow with |theta|); an interval
-    # they cannot certify gets its own.
-    cap_all, acceleration_all = _bounds(math.exp(grid[first]), c) if first < count else (0.0, 0.0)
+    grid, _, _, _, _, _, s_stop, depth, _, _ = shared
+    d_grid, _, _, w_grid, speed_caps, accelerations, j, stack, bracket = work
+    count = grid.shape[0]
     d_stop, w_stop = _clear_at(s_stop, c, mirror, j, geometry)
     # Intervals in travel order: [s0, grid[first]], the grid's, [grid[-1], s_stop].
     if first == count:
@@ -555,19 +578,15 @@ def _first_hit(
             hi, d_hi, w_hi = grid[g + 1], d_grid[g + 1], w_grid[g + 1]
         else:
             hi, d_hi, w_hi = s_stop, d_stop, w_stop
-        width = abs(hi - lo)
-        speed = min(cap_all, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration_all))
-        if not _entering(d_lo, d_hi, depth) and 0.5 * (d_lo + d_hi - speed * width) > -depth:
-            g += 1
-            continue  # _scan's first test, inline: most intervals end here
         if g + 1 < count:
-            speed_cap = acceleration = 0.0
-            for i in range(terms):
-                speed_cap += interval_speed[g, i] * abs(c[i])
-                acceleration += interval_acceleration[g, i] * abs(c[i])
+            speed_cap, acceleration = speed_caps[g], accelerations[g]
         else:
             speed_cap, acceleration = _bounds(math.exp(lo), c)
         g += 1
+        width = abs(hi - lo)
+        speed = min(speed_cap, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration))
+        if not _entering(d_lo, d_hi, depth) and 0.5 * (d_lo + d_hi - speed * width) > -depth:
+            continue  # _scan's first test, inline: most intervals end here
         outcome = _scan(
             lo,
             hi,
@@ -648,8 +667,8 @@ def _path_length(
     of such panels costs one difference of the precomputed tail sums.  Other panels get the
     rule at their nodes, as the analytic engine computes it.
     """
-    grid, _, h_nodes, tail_integrals, _, interval_acceleration, _, _, nodes, weights = shared
-    _, _, _, w_grid, j, _, _ = work
+    grid, _, h_nodes, tail_integrals, _, _, _, _, nodes, weights = shared
+    _, _, _, w_grid, _, accelerations, j, _, _ = work
     terms = c.shape[0]
     if last == first:
         whole = _gauss(s0, s_end, c, mirror, j, nodes, weights)
@@ -658,22 +677,13 @@ def _path_length(
     length = _panel(
         s0, grid[first], w0, w_grid[first], whole, c, mirror, j, geometry, nodes, weights
     )
-    acceleration_all = _bounds(math.exp(grid[first]), c)[1]
     run_start, run_sign = first, 0.0
     for g in range(first, last):
         sign = 0.0
         if g < last - 1:
             w_a, w_b = w_grid[g], w_grid[g + 1]
-            room = abs(w_a) + abs(w_b)
-            width = grid[g] - grid[g + 1]
-            if room > width * acceleration_all:
+            if abs(w_a) + abs(w_b) > (grid[g] - grid[g + 1]) * accelerations[g]:
                 sign = math.copysign(1.0, w_a)
-            else:
-                acceleration = 0.0
-                for i in range(terms):
-                    acceleration += interval_acceleration[g, i] * abs(c[i])
-                if room > width * acceleration:
-                    sign = math.copysign(1.0, w_a)
         if sign != run_sign:  # close the run [run_start, g)
             for i in range(terms):
                 length += run_sign * (tail_integrals[run_start, i] - tail_integrals[g, i]) * c[i]
@@ -722,7 +732,7 @@ def _lowest(
     """:func:`besselnav.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]``: the
     lowest sample (the first among equals), polished between its neighbours."""
     grid = shared[0]
-    d_grid, _, _, _, j, _, _ = work
+    d_grid, _, _, _, _, _, j, _, _ = work
     count = grid.shape[0]
     d_end = _clear_at(s_end, c, mirror, j, geometry)[0]
     best, where = d_start, -1
@@ -753,19 +763,30 @@ def _trace_one(
 ) -> tuple[int, float, float, float]:
     """One segment from ``s0``: (outcome, ``s`` at its end, path length, lowest clearance)."""
     grid, on_grid, s_stop = shared[0], shared[1], shared[6]
-    d_grid, x_grid, y_grid, w_grid, j, _, _ = work
+    interval_speed, interval_acceleration = shared[4], shared[5]
+    d_grid, x_grid, y_grid, w_grid, speed_caps, accelerations, j, _, _ = work
     count, terms = grid.shape[0], c.shape[0]
     first = 0  # the first grid point strictly below s0 (the grid descends)
     while first < count and grid[first] >= s0:
         first += 1
-    # The closed form on the grid: this case's share of what G's columns give all cases.
+    # The closed form on the grid, and the speed bounds of its intervals: this case's share of
+    # what the tables give all cases (loops over the grid innermost, which vectorise).
+    x_grid[first:] = 0.0
+    y_grid[first:] = 0.0
+    w_grid[first:] = 0.0
+    speed_caps[first:] = 0.0
+    accelerations[first:] = 0.0
+    for i in range(terms):
+        ci, size = c[i], abs(c[i])
+        for g in range(first, count):
+            x_grid[g] += on_grid[0, i, g] * ci
+            y_grid[g] += on_grid[1, i, g] * ci
+            w_grid[g] += on_grid[2, i, g] * ci
+        for g in range(first, count - 1):
+            speed_caps[g] += interval_speed[i, g] * size
+            accelerations[g] += interval_acceleration[i, g] * size
     for g in range(first, count):
-        x = y = w = 0.0
-        for i in range(terms):
-            x += on_grid[0, g, i] * c[i]
-            y += on_grid[1, g, i] * c[i]
-            w += on_grid[2, g, i] * c[i]
-        x_grid[g], y_grid[g], w_grid[g] = mirror * x, y, w
+        x_grid[g] *= mirror
     d0, w0 = _clear_at(s0, c, mirror, j, geometry)
     outcome, s_end = CLEAR, s_stop
     if has_regions:
@@ -784,51 +805,6 @@ def _trace_one(
     if has_regions:
         d_start = clearance(start_x, start_y, geometry)
         lowest = _lowest(s0, s_end, d_start, first, last, shared, c, mirror, geometry, work)
-    return outcome, s_end, length, lowest
-
-
-@njit(parallel=True, cache=True)
-def trace_segments(
-    s0: FloatArray,
-    coefficients: FloatArray,
-    mirror: FloatArray,
-    start: FloatArray,
-    on_boundary: bool,
-    shared: SharedGrid,
-    geometry: Geometry,
-    has_regions: bool,
-) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
-    """One segment for every case ``k``: from ``s0[k]`` with ``coefficients[k]``, mirrored by
-    ``mirror[k]``, starting at ``start[k]``.  Returns per case the outcome, ``s`` at the end, the
-    path length and the lowest clearance.  Cases run in parallel, independent of each other."""
-    count = s0.shape[0]
-    outcome = np.zeros(count, dtype=np.int64)
-    s_end = np.empty(count)
-    length = np.empty(count)
-    lowest = np.empty(count)
-    terms, points = coefficients.shape[1], shared[0].shape[0]
-    for k in prange(count):
-        work = (
-            np.empty(points),
-            np.empty(points),
-            np.empty(points),
-            np.empty(points),
-            np.empty(terms + 2),
-            np.empty((_MAX_LEVELS + 2, 6)),
-            np.empty(4),
-        )
-        outcome[k], s_end[k], length[k], lowest[k] = _trace_one(
-            s0[k],
-            coefficients[k],
-            mirror[k],
-            start[k, 0],
-            start[k, 1],
-            on_boundary,
-            shared,
-            geometry,
-            has_regions,
-            work,
-        )
     return outcome, s_end, length, lowest
 
 
@@ -982,7 +958,7 @@ def _trace_case(
     first switch's goal-frame position."""
     theta_stop, beta, tolerance, max_switches = limits
     depth = shared[7]
-    j = work[4]
+    j = work[6]
     system, reflectors, vectors, norms, square = solver
     terms = system.shape[1]
     c, after, rhs = vectors[0, :terms], vectors[1, :terms], vectors[2, :3]
@@ -1067,6 +1043,8 @@ def trace_cases(
     blocks = (count + _BLOCK - 1) // _BLOCK
     for block in prange(blocks):  # scratch allocated once per block of cases, not per case
         work = (
+            np.empty(points),
+            np.empty(points),
             np.empty(points),
             np.empty(points),
             np.empty(points),
