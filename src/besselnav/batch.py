@@ -96,7 +96,7 @@ def simulate_batch(
     x: FloatArray,
     y: FloatArray,
     theta: FloatArray,
-    chunk: int = 1024,
+    chunk: int = 16384,
     progress: Callable[[float], None] | None = None,
 ) -> BatchResult:
     """Run ``scenario`` from each start pose ``(x[k], y[k], theta[k])`` (world frame).
