@@ -37,6 +37,7 @@ ClearanceFunction = Callable[[FloatArray], FloatArray]
 SpeedBound = Callable[[FloatArray, FloatArray], FloatArray]
 
 _MAX_LEVELS = 200
+_FIRST_STRETCH = 16  # grid points searched before the rest of a long grid
 
 
 class ResolutionError(RuntimeError):
@@ -90,17 +91,43 @@ def first_hit(
     the common case is decided by two vectorised evaluations and one root polish.
     """
     grid = np.asarray(grid, dtype=np.float64)
+    # A path that hits often does so soon (as right after a switch): search the first stretch of
+    # the grid on its own, and the rest only if that stretch is certified clear.
+    if len(grid) > 2 * _FIRST_STRETCH:
+        found = _search(clearance, speed_bound, grid[: _FIRST_STRETCH + 1], depth, root_tolerance)
+        if found is not None:
+            return found
+        return _search(
+            clearance, speed_bound, grid[_FIRST_STRETCH:], depth, root_tolerance, close_in=False
+        )
+    return _search(clearance, speed_bound, grid, depth, root_tolerance)
+
+
+def _search(
+    clearance: ClearanceFunction,
+    speed_bound: SpeedBound,
+    grid: FloatArray,
+    depth: float,
+    root_tolerance: float,
+    close_in: bool = True,
+) -> Hit | None:
+    """:func:`first_hit` on ``grid``; ``close_in``: ``grid[0]`` starts the path (it may lie on a
+    boundary, and it is closed in on geometrically)."""
     increasing = grid[-1] > grid[0]
-    # Closing in on the start from the second grid point, listed in travel order.
-    pieces = _pieces(speed_bound, float(grid[0]), float(grid[1]), depth)
-    grid = np.concatenate([[grid[0]], _towards(grid[1], grid[0], pieces)[::-1], grid[1:]])
+    if close_in:  # closing in on the start from the second grid point, listed in travel order
+        pieces = _pieces(speed_bound, float(grid[0]), float(grid[1]), depth)
+        grid = np.concatenate([[grid[0]], _towards(grid[1], grid[0], pieces)[::-1], grid[1:]])
     values = clearance(grid)
     lo, hi = grid[:-1], grid[1:]
     d_lo, d_hi = values[:-1], values[1:]
     root: float | None = None  # polished root of the first bracket, once it is known
 
+    def slack_of(a: FloatArray, b: FloatArray) -> FloatArray:
+        """How far the clearance can fall below the chord on each interval (times two)."""
+        return np.asarray(speed_bound(a, b) * np.abs(b - a))
+
+    slack = slack_of(lo, hi)  # kept per interval: only new intervals need their bound
     for _ in range(_MAX_LEVELS):
-        slack = speed_bound(lo, hi) * np.abs(hi - lo)
         # An interval holds a hit when it ends on or inside a boundary, having started outside,
         # or when it ends deeper than `depth` (possible only where the path starts on a boundary).
         entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
@@ -123,6 +150,7 @@ def first_hit(
                 hi = np.concatenate([hi[:first], points[1:]])
                 d_lo = np.concatenate([d_lo[:first], d_points[:-1]])
                 d_hi = np.concatenate([d_hi[:first], d_points[1:]])  # d(root) <= 0: the bracket
+                slack = np.concatenate([slack[:first], slack_of(points[:-1], points[1:])])
                 continue
         if not uncertain.any():
             break
@@ -136,6 +164,9 @@ def first_hit(
                 "within one floating-point step"
             )
         d_middle = clearance(middle)
+        slack = np.concatenate(
+            [slack[keep], slack_of(lo[split], middle), slack_of(middle, hi[split])]
+        )
         lo = np.concatenate([lo[keep], lo[split], middle])
         hi = np.concatenate([hi[keep], middle, hi[split]])
         d_lo, d_hi = (
@@ -144,6 +175,7 @@ def first_hit(
         )
         order = np.argsort(lo if increasing else -lo, kind="stable")
         lo, hi, d_lo, d_hi = lo[order], hi[order], d_lo[order], d_hi[order]
+        slack = slack[order]
         new_entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
         if root is not None and new_entering.any():
             # A bisection found a sign change that ends before the polished root (the bracket
@@ -167,7 +199,7 @@ def first_hit(
         found = root
     else:
         found = _polish(clearance, float(lo[first]), float(hi[first]), root_tolerance)[0]
-    if found == grid[0]:
+    if close_in and found == grid[0]:
         raise ResolutionError("the path re-enters the region at the very start of its segment")
     return Hit(found)
 
