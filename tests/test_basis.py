@@ -42,6 +42,22 @@ def test_position_matrix_on_many_headings_matches_eq_1_written_out() -> None:
             )
 
 
+@pytest.mark.parametrize("basis", [BESSEL, SMALL_ANGLE])
+def test_closed_form_at_one_heading_matches_the_array_expressions(basis) -> None:
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        terms = int(rng.integers(2, 10))
+        c = rng.normal(size=terms)
+        theta = float(rng.uniform(-8.0, 8.0))
+        x, y, w = basis.closed_form_at(theta, c)
+        g, h = basis.position_matrix(theta, terms), basis.velocity_row(np.array([theta]), terms)[0]
+        # Rounding relative to the size of the terms that are summed.
+        assert abs(x - g[0] @ c) <= 1e-14 * (np.abs(g[0]) @ np.abs(c))
+        assert abs(y - g[1] @ c) <= 1e-14 * (np.abs(g[1]) @ np.abs(c))
+        assert abs(w - h @ c) <= 1e-14 * (np.abs(h) @ np.abs(c))
+        assert basis.closed_form_at(theta, c, position=False) == (0.0, 0.0, w)
+
+
 def test_bases_are_vectorised_over_theta() -> None:
     theta = np.linspace(0.1, 2.0, 12).reshape(3, 4)
     for basis in (BESSEL, SMALL_ANGLE):

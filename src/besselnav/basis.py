@@ -162,6 +162,31 @@ class BesselTypeBasis:
         out[..., 1, :] = sin * local_x - cos * local_y
         return out, _ODD[1 : terms + 1] * local_x
 
+    def closed_form_at(
+        self, theta: float, coefficients: FloatArray, position: bool = True
+    ) -> tuple[float, float, float]:
+        """``X(theta) = G(theta) C`` (x, y; zeros unless ``position``) and ``w = (H/a)(theta) C``
+        at one heading, in plain floats.
+
+        Per point this is several times faster than the array expressions of
+        :meth:`position_matrix` and :meth:`velocity_row`, whose cost at one point is call
+        overhead: the controller's command and the engines' root polishing call it.
+        """
+        top = len(coefficients) + 1 if position else len(coefficients)
+        j = self.bessel(_ORDERS[1 : top + 1], theta).tolist()
+        cos, sin = math.cos(theta), math.sin(theta)
+        x = y = w = 0.0
+        power = theta
+        for i, c_i in enumerate(coefficients.tolist(), 1):
+            power *= theta  # theta^(i+1)
+            along = power * j[i - 1]
+            w += (2 * i + 1) * along * c_i  # H_i / a = (2i+1) J_i theta^(i+1)
+            if position:
+                across = power * j[i]
+                x += c_i * (cos * along + sin * across)
+                y += c_i * (sin * along - cos * across)
+        return x, y, w
+
     def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
         if isinstance(theta, float | int):  # the controller's per-sample call: keep it lean
             th: Any = float(theta)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _validation as check
-from .basis import _ORDERS, Basis, BesselTypeBasis, FloatArray, get_basis
+from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
 from .switching import Solution, fit_start, switch_law
 
 
@@ -81,13 +81,8 @@ class BesselController:
         if not isinstance(self.basis, BesselTypeBasis):
             row = self.basis.velocity_row(theta, self.terms)
             return self.a * float(row @ coefficients), self.a * theta
-        # A robot calls this once per control step: one call for the J_n, the rest in plain
-        # floats (a third of the time of the array expression of velocity_row).
-        bessel = self.basis.bessel(_ORDERS[1 : self.terms + 1], theta).tolist()
-        power, speed = theta * theta, 0.0
-        for i, (j_i, c_i) in enumerate(zip(bessel, coefficients.tolist(), strict=True), 1):
-            speed += (2 * i + 1) * j_i * power * c_i  # H_i / a = (2i+1) J_i theta^(i+1)
-            power *= theta
+        # A robot calls this once per control step: in plain floats.
+        speed = self.basis.closed_form_at(theta, np.asarray(coefficients), position=False)[2]
         return self.a * speed, self.a * theta
 
     def switch(self, theta: float, coefficients: FloatArray) -> FloatArray:

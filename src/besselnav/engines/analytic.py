@@ -78,6 +78,10 @@ def trace_analytic(
 
     def clearance(s: FloatArray) -> FloatArray:
         # The speed at the same points comes from the same j_n: kept for the speed bound.
+        if np.size(s) == 1 and isinstance(basis, BesselTypeBasis):  # as in root polishing
+            x, y, w = basis.closed_form_at(float(heading(np.ravel(s)[0])), coefficients)
+            speeds.add(s, np.array([w]))
+            return problem.clearance(np.array([[x, y]])).reshape(np.shape(s))
         g, h = _position_and_velocity(basis, heading(s), controller.terms)
         speeds.add(s, h @ coefficients)
         return problem.clearance(g @ coefficients)
