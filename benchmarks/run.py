@@ -5,7 +5,9 @@
     python benchmarks/run.py --full     # adds the 10^6-case batch run and its peak memory
 
 Every figure is a median over repeated runs; every comparison is a ratio of medians measured in
-this same process, so that a loaded machine slows both sides alike.
+this same process, so that a loaded machine slows both sides alike.  The accuracy reference for
+the paper's example is computed with mpmath, which the test extra installs
+(``python -m pip install '.[test]'``).
 """
 
 from __future__ import annotations

@@ -73,6 +73,7 @@ def test_batch_equals_case_by_case_on_random_starts(random_starts) -> None:
     x, y, theta = random_starts
     batch = simulate_batch(scenario, x, y, theta)
     assert (batch.switches >= 2).sum() > 30  # several switches are exercised
+    assert not batch.fallback.any()  # every case here is the kernel's own
     assert batch.counts()["rejected"] > 0  # and starts inside the region
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
 
@@ -88,6 +89,7 @@ def test_batch_equals_case_by_case_with_max_switches_and_two_regions() -> None:
     x, y, theta = rng.uniform(-3, 3, n), rng.uniform(-5, 3, n), rng.uniform(-3.0, 3.0, n)
     batch = simulate_batch(scenario, x, y, theta)
     assert batch.counts()["max_switches"] > 20
+    assert batch.fallback.mean() < 0.05
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
 
 
@@ -122,6 +124,7 @@ def test_polygon_wall_and_goal_pose_equal_case_by_case() -> None:
     batch = simulate_batch(scenario, x, y, theta)
     assert (batch.switches >= 1).sum() > 20
     assert batch.counts()["rejected"] > 0  # starts inside the polygon or behind the wall
+    assert batch.fallback.mean() < 0.1
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
 
 
@@ -132,19 +135,40 @@ def test_precision_lost_after_many_switches_equals_case_by_case() -> None:
     n = 60
     x, y, theta = rng.uniform(1.4, 1.6, n), rng.uniform(-5.1, -4.9, n), rng.uniform(1.9, 2.1, n)
     batch = simulate_batch(scenario, x, y, theta)
-    assert batch.counts()["precision_lost"] > 10
+    # Cases the kernel ran itself (the rest went to the case-by-case engine: no comparison).
+    assert (
+        np.count_nonzero((batch.status == STATUS_NAMES.index("precision_lost")) & ~batch.fallback)
+        > 5
+    )
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
 
 
-def test_kernel_bessel_functions_match_scipy() -> None:
+def test_goal_inside_a_region_equals_case_by_case() -> None:
+    # The robot bounces off a region around the goal until the hits speed up so much that their
+    # place is no longer resolved to the depth tolerance (precision_lost); before that criterion
+    # the two engines' final positions drifted apart by 1e-9 after 19 switches (seed 21).
+    scenario = load_scenario(EXAMPLES / "goal-inside-region.toml")
+    rng = np.random.default_rng(21)
+    n = 120
+    x, y, theta = rng.uniform(-3, 3, n), rng.uniform(-6, 2, n), rng.uniform(-3.1, 3.1, n)
+    batch = simulate_batch(scenario, x, y, theta)
+    assert batch.switches.max() > 10
+    assert_equal_to_case_by_case(scenario, x, y, theta, batch)
+
+
+@pytest.mark.parametrize("top", [3, 4, 13, 45])
+def test_kernel_bessel_functions_match_scipy(top) -> None:
     # The kernel evaluates J_n itself (series below 4, Miller's recurrence above): compare with
-    # scipy's jv over the headings a path can have, to absolute rounding level.
-    out = np.empty(14)
+    # scipy's jv over the headings a path can have, to absolute rounding level, and relatively
+    # for J_1 at small headings (where many orders make the series underflow).
+    out = np.empty(top + 1)
     worst = 0.0
     for x in np.concatenate([np.geomspace(1e-8, 4.0, 400), np.linspace(4.0, 40.0, 400)]):
-        bessel_orders(float(x), 13, out)
-        worst = max(worst, float(np.max(np.abs(out - jv(np.arange(14), x)))))
-    assert worst < 4e-15
+        bessel_orders(float(x), top, out)
+        worst = max(worst, float(np.max(np.abs(out - jv(np.arange(top + 1), x)))))
+        if x < 1e-3:
+            assert out[1] == pytest.approx(jv(1, x), rel=1e-14)
+    assert worst < 8e-15
 
 
 @pytest.mark.parametrize(

@@ -44,6 +44,7 @@ _HALF_POWER_OVER_FACTORIAL = 0.5**_ORDERS / _FACTORIALS  # 1 / (2^n n!)
 #: From this many headings on, J_n for a range of orders comes from the two highest by the
 #: recurrence: scipy's jv costs far more per value than the recurrence's few array operations.
 _RECURRENCE_FROM = 16
+_UNDERFLOW = 1e-280  # below this a starting value has lost its digits to underflow
 
 
 def _bessel_downwards(first: int, last: int, x: FloatArray) -> FloatArray:
@@ -62,9 +63,11 @@ def _bessel_downwards(first: int, last: int, x: FloatArray) -> FloatArray:
         for n in range(last - 1, first, -1):
             k = n - first
             out[..., k - 1] = n * two_over_x * out[..., k] - out[..., k + 1]
-    at_zero = x == 0.0
-    if np.any(at_zero):  # the recurrence divides by x: J_n(0) is 1 for n = 0, else 0
-        out[at_zero] = jv(np.arange(first, last + 1), 0.0)
+    # The recurrence divides by x (J_n(0) is 1 for n = 0, else 0), and it has nothing to start
+    # from where the two highest orders underflow (many terms, tiny x): there, jv order by order.
+    direct = (x == 0.0) | (np.abs(out[..., -2]) < _UNDERFLOW)
+    if np.any(direct):
+        out[direct] = jv(np.arange(first, last + 1), x[direct][:, None])
     return out
 
 

@@ -35,6 +35,7 @@ from .basis import _FACTORIALS, BESSEL, FloatArray
 from .engines import simulate
 from .engines.analytic import GRID_SPACING, canonical_grid
 from .frames import Pose
+from .hits import ResolutionError
 from .obstacles import Circle, Polygon, Region, Wall
 from .scenario import Scenario
 from .segment_kernel import Geometry, trace_cases
@@ -250,8 +251,11 @@ class _BatchEngine:
         scenario = dataclasses.replace(self.scenario, start=Pose(xs[k], ys[k], ths[k]))
         try:
             result = simulate(scenario)
-        except RuntimeError:
-            out["status"][k] = SINGULAR
+        except RuntimeError as error:
+            # The case-by-case engine raises where no status can describe the run: its first
+            # segment is not resolvable in double precision, or a switch lost rank.
+            resolution = isinstance(error, ResolutionError)
+            out["status"][k] = PRECISION_LOST if resolution else SINGULAR
             out["fallback"][k] = True
             return
         out["status"][k] = STATUS_NAMES.index(result.status)

@@ -273,11 +273,18 @@ def lowest_clearance(clearance: ClearanceFunction, grid: FloatArray) -> float:
             return float(clearance(np.array([p]))[0])
 
         lo, hi = sorted((float(grid[k - 1]), float(grid[k + 1])))
-        if values[k - 1] > best < values[k + 1]:
+        try:
+            # scipy evaluates the three points again, one at a time; at rounding level a value
+            # can then differ from the vectorised one and the bracket fail its check.
             found = minimize_scalar(
                 scalar, bracket=(float(grid[k - 1]), float(grid[k]), float(grid[k + 1]))
             )
-        else:  # a tie with a neighbour is no bracket for Brent's method: search the interval
-            found = minimize_scalar(scalar, bounds=(lo, hi), method="bounded")
+        except ValueError:  # no strict bracket (a tie): search the interval instead
+            found = minimize_scalar(
+                scalar,
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 1e-12 * max(1.0, abs(hi))},
+            )
         best = min(best, float(found.fun))
     return best

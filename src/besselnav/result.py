@@ -59,8 +59,9 @@ class SimulationResult:
     status : str
         ``"converged"`` (final distance to the goal at most the goal tolerance), ``"stopped"``
         (``theta_stop`` reached farther away), ``"max_switches"``, or ``"precision_lost"`` (after
-        many switches the coefficients grew so large that the path, and so a hit, could no longer
-        be resolved to the depth tolerance; the run ends at the last switch it could resolve), or,
+        many switches the coefficients grew so large, or the hits came so fast, that the path, and
+        so a hit, could no longer be resolved to the depth tolerance; the run ends at the last
+        switch it could resolve), or,
         sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
         ideal controller's time, e.g. because a biased heading sensor holds the heading off).
     t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)

@@ -114,6 +114,13 @@ def bessel_orders(x: float, top: int, out: FloatArray) -> None:
     """
     if x <= _SERIES_LIMIT:
         out[top - 1], out[top] = _bessel_pair_series(x, top)
+        if abs(out[top - 1]) < 1e-280:
+            # Underflowed (many orders, tiny x): nothing to recur from; each order on its own.
+            for n in range(1, top + 1, 2):
+                out[n - 1], out[n] = _bessel_pair_series(x, n)
+            if top % 2 == 0:
+                out[top - 1], out[top] = _bessel_pair_series(x, top)
+            return
         two_over_x = 2.0 / x
         for n in range(top - 1, 0, -1):
             out[n - 1] = n * two_over_x * out[n] - out[n + 1]
@@ -988,6 +995,11 @@ def _trace_case(
             return (CONVERGED if result[0] <= tolerance else STOPPED), switches, False
         if switches >= max_switches:
             return MAX_SWITCHES, switches, False
+        # A switch here is resolved only to max(1, |beta|) |w| times the root's tolerance in s
+        # (hybrid._hit_rounding): beyond depth / 4 it would be noise.
+        speed = abs(_evaluate(s_end, c, mirror, j)[2]) * max(1.0, abs(beta))
+        if speed * (1e-15 + 8 * _EPS * abs(s_end)) > depth / 4:
+            return PRECISION_LOST, switches, False
         # Eq. (6): continuity of G C and u1 multiplied by beta.
         _closed_form(math.exp(s_end), terms, j, system)
         for r in range(3):

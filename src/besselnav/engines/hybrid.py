@@ -116,12 +116,13 @@ def run_hybrid(
     segments: list[Segment] = []
     events: list[SwitchEvent] = []
     status = ""
+    untraced_switch = False  # the last switch led into a segment that could not be traced
     while True:
         if (
             segments
             and _position_rounding(controller, theta, coefficients) > settings.depth_tolerance / 4
         ):
-            status = "precision_lost"
+            status, untraced_switch = "precision_lost", True
             break
         try:
             segment = trace(problem, t, theta, position, coefficients)
@@ -129,7 +130,7 @@ def run_hybrid(
             # Double precision is exhausted (see ResolutionError); what was traced stands.
             if not segments:
                 raise
-            status = "precision_lost"
+            status, untraced_switch = "precision_lost", True
             break
         segments.append(segment)
         problem.report(segment.t_end)
@@ -137,6 +138,14 @@ def run_hybrid(
             break
         if len(events) >= settings.max_switches:
             status = "max_switches"
+            break
+        if (
+            _hit_rounding(controller, segment.end_theta, coefficients)
+            > settings.depth_tolerance / 4
+        ):
+            # The hit's place is not resolved to the depth tolerance: a switch there would make
+            # everything after it depend on the last bits of the root.
+            status = "precision_lost"
             break
         theta_hit = segment.end_theta
         switched = controller.switch_solution(theta_hit, coefficients)  # eq. (6)
@@ -156,7 +165,7 @@ def run_hybrid(
         t, theta, position = segment.t_end, theta_hit, segment.end_position
         coefficients = switched.coefficients
 
-    if status == "precision_lost" and events:
+    if untraced_switch and events:
         events.pop()  # the switch into the segment that could not be traced never took effect
     final_distance = float(np.hypot(*segments[-1].end_position))
     problem.report(problem.t_stop)
@@ -189,6 +198,21 @@ def _position_rounding(
     """
     terms = np.abs(controller.basis.position_matrix(theta, controller.terms)) @ np.abs(coefficients)
     return float(8 * np.finfo(float).eps * np.max(terms))
+
+
+def _hit_rounding(controller: BesselController, theta: float, coefficients: FloatArray) -> float:
+    """How far (m) a switch at the hit at ``theta`` is uncertain.
+
+    A root in ``s = log|theta|`` is resolved only to about ``1e-15 + 8 eps |s|`` (the root
+    polish's tolerances, near double precision's at ``|s| ~ 10``), and the path moves ``|w|``
+    metres per unit of ``s`` before the switch and ``|beta w|`` after it.  After switches at large
+    speeds this exceeds the depth tolerance: the engines, each certified, would then follow
+    paths that differ by more than it.
+    """
+    s = math.log(abs(theta))
+    row = controller.basis.velocity_row(np.array([theta]), controller.terms)[0]
+    speed = abs(float(row @ coefficients)) * max(1.0, abs(controller.beta))
+    return speed * (1e-15 + 8 * float(np.finfo(float).eps) * abs(s))
 
 
 def _sample_counts(segments: list[Segment], total: int) -> list[int]:
