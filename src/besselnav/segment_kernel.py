@@ -583,11 +583,9 @@ def _first_hit(
         lo, d_lo, w_lo = grid[g], d_grid[g], w_grid[g]
         if g + 1 < count:
             hi, d_hi, w_hi = grid[g + 1], d_grid[g + 1], w_grid[g + 1]
-        else:
-            hi, d_hi, w_hi = s_stop, d_stop, w_stop
-        if g + 1 < count:
             speed_cap, acceleration = speed_caps[g], accelerations[g]
         else:
+            hi, d_hi, w_hi = s_stop, d_stop, w_stop
             speed_cap, acceleration = _bounds(math.exp(lo), c)
         g += 1
         width = abs(hi - lo)
