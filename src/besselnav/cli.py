@@ -120,8 +120,10 @@ def _parser() -> argparse.ArgumentParser:
         "sweep",
         help="run a scenario from many start poses with the batch engine",
         description="Run SCENARIO from start positions on a grid over its plot window (with one "
-        "heading) or from random poses, with the vectorised batch engine, and write sweep.json "
-        "(settings, counts per status, wall time), sweep.npz (the arrays) and sweep.png.",
+        "heading) or from random poses, with the compiled batch engine, and write sweep.json "
+        "(settings, counts per status, wall time), sweep.npz (the arrays) and sweep.png. The "
+        "first sweep after installation compiles the engine's kernel (about a minute); later "
+        "ones load it from numba's cache.",
     )
     sweep.add_argument("scenario", type=Path, metavar="SCENARIO")
     sweep.add_argument(
