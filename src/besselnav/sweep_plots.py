@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from matplotlib.colors import LogNorm
+from matplotlib import colormaps
+from matplotlib.colors import BoundaryNorm, Colormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 
 from .batch import REJECTED
@@ -18,8 +19,16 @@ def sweep_figure(sweep: Sweep) -> Figure:
     result, window = sweep.result, tuple(sweep.settings["window"])
     fig = Figure(figsize=(13, 6), layout="constrained")
     valid = result.status != REJECTED
-    panels = [
-        ("switches", result.switches.astype(float), None, "viridis"),
+    # Switches are counts: one colour per count, ticks on the integers.
+    most = int(result.switches[valid].max()) if valid.any() else 0
+    counts = BoundaryNorm(np.arange(-0.5, most + 1.5), most + 1)
+    panels: list[tuple[str, np.ndarray[Any, Any], Normalize | None, str | Colormap]] = [
+        (
+            "switches (white: start refused)",
+            result.switches.astype(float),
+            counts,
+            colormaps["viridis"].resampled(most + 1),
+        ),
         (
             "final distance to the goal [m]",
             result.final_distance,
@@ -58,7 +67,9 @@ def sweep_figure(sweep: Sweep) -> Figure:
         ax.set_xlabel("start x [m]")
         ax.set_ylabel("start y [m]")
         ax.set_title(label)
-        fig.colorbar(image, ax=ax, shrink=0.8)
+        bar = fig.colorbar(image, ax=ax, shrink=0.8)
+        if norm is counts and most <= 20:
+            bar.set_ticks(range(most + 1))
     mode = (
         f"grid {grid[0]} x {grid[1]}, heading {sweep.settings['theta']:g} rad"
         if grid
