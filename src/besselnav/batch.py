@@ -2,21 +2,21 @@
 
 ``G(theta)`` does not depend on the case, only ``C`` does, so the Bessel functions are evaluated
 once, by scipy, on the grid of ``s = log|theta|`` that the case-by-case engine samples, and shared
-by all cases.  Each segment of each case is then traced by a compiled kernel
-(:mod:`besselnav.segment_kernel`): the certified hit search with its bisection, the root polish,
-the path length split at cusps and the lowest clearance, with the same rules as the case-by-case
-engine, at microseconds per case, one thread per core.  What stays here, on arrays of cases, is
-the start fit (eq. 1) and the switch of eq. (6) with its statuses.  A test holds every field to
-the case-by-case engine's on thousands of cases.  The rare case whose certification would need
-more (a floating-point resolution limit, an approach to a root that does not certify at once)
-is handed to the case-by-case engine and marked in ``fallback``.
+by all cases.  Each case is then run by a compiled kernel (:mod:`besselnav.segment_kernel`) as the
+hybrid loop runs it: the start fit (eq. 1), the certified hit search with its bisection, the root
+polish, the switch of eq. (6) with its statuses, the path length split at cusps and the lowest
+clearance, by the same rules as the case-by-case engine, at microseconds per case, one thread per
+core.  What stays here is the preparation of the shared tables and the regions, and the frames.
+A test holds every field to the case-by-case engine's on thousands of cases.  The rare case whose
+certification would need more (a floating-point resolution limit, a switch near the singular
+limit) is handed to the case-by-case engine and marked in ``fallback``.
 
 Negative headings reuse the positive ones: ``G(-theta) = diag(-1, 1) G(theta)``, so a case with
 ``theta0 < 0`` is the mirror image of one with ``|theta0|``; its x coordinates are negated where
 clearances are measured.
 
-Memory is bounded by ``chunk``: per chunk, arrays of a few numbers per case, plus in the kernel
-two grid-long arrays per case being traced.
+Memory is bounded by ``chunk``: per chunk, the starts and results (a few numbers per case), plus
+in the kernel a few grid-long scratch arrays per block of cases being traced.
 """
 
 from __future__ import annotations
