@@ -38,10 +38,9 @@ from .frames import Pose
 from .hits import ResolutionError
 from .obstacles import Circle, Polygon, Region, Wall
 from .scenario import Scenario
-from .segment_kernel import Geometry, trace_cases
+from .segment_kernel import PRECISION_LOST, SINGULAR, Geometry, trace_cases
+from .segment_kernel import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
 
-STATUS_NAMES = ("converged", "stopped", "max_switches", "precision_lost", "singular", "rejected")
-CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(6)
 IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
 

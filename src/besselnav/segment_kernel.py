@@ -815,8 +815,9 @@ def _trace_one(
 
 # -- whole cases: the start fit (eq. 1), segments and switches (eq. 6) ---------------------------
 
-#: Statuses, numbered as :data:`besselnav.batch.STATUS_NAMES`.
-CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(6)
+#: The batch engine's statuses: names, and the numbers the kernel returns (their indices).
+STATUS_NAMES = ("converged", "stopped", "max_switches", "precision_lost", "singular", "rejected")
+CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(len(STATUS_NAMES))
 #: Below this equilibrated condition number a system for ``C`` is certainly regular, above the
 #: next certainly singular (the case-by-case engine's limit is 1e13); in between, and wherever
 #: the estimate is in doubt, the case goes to the case-by-case engine.

@@ -9,8 +9,8 @@ from matplotlib import colormaps
 from matplotlib.colors import BoundaryNorm, Colormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 
-from .batch import REJECTED
 from .plotting import draw_regions
+from .segment_kernel import REJECTED
 from .sweep import Sweep
 
 
