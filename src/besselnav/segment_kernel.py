@@ -552,40 +552,23 @@ def _first_hit(
     d_grid, _, _, w_grid, speed_caps, accelerations, j, stack, bracket = work
     count = grid.shape[0]
     d_stop, w_stop = _clear_at(s_stop, c, mirror, j, geometry)
-    # Intervals in travel order: [s0, grid[first]], the grid's, [grid[-1], s_stop].
-    if first == count:
-        hi, d_hi, w_hi = s_stop, d_stop, w_stop
-    else:
-        hi, d_hi, w_hi = grid[first], d_grid[first], w_grid[first]
+    # Intervals in travel order: [s0, grid[first]] (g = first - 1), the grid's, [grid[-1], s_stop].
     # A start on a boundary (after a switch) needs fine intervals next to it: the depth-first
     # bisection makes them as fine as the bound needs.
-    speed_cap, acceleration = _bounds(math.exp(s0), c)
-    outcome = _scan(
-        s0,
-        hi,
-        d0,
-        d_hi,
-        w0,
-        w_hi,
-        speed_cap,
-        acceleration,
-        c,
-        mirror,
-        depth,
-        j,
-        stack,
-        bracket,
-        geometry,
-        math.nan,
-    )
-    g = first
+    outcome = CLEAR
+    g = first - 1
     while outcome == CLEAR and g < count:
-        lo, d_lo, w_lo = grid[g], d_grid[g], w_grid[g]
+        if g < first:
+            lo, d_lo, w_lo = s0, d0, w0
+        else:
+            lo, d_lo, w_lo = grid[g], d_grid[g], w_grid[g]
         if g + 1 < count:
             hi, d_hi, w_hi = grid[g + 1], d_grid[g + 1], w_grid[g + 1]
-            speed_cap, acceleration = speed_caps[g], accelerations[g]
         else:
             hi, d_hi, w_hi = s_stop, d_stop, w_stop
+        if first <= g < count - 1:
+            speed_cap, acceleration = speed_caps[g], accelerations[g]
+        else:
             speed_cap, acceleration = _bounds(math.exp(lo), c)
         g += 1
         width = abs(hi - lo)
