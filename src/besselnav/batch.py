@@ -45,7 +45,6 @@ IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
 
 _NODES, _WEIGHTS = leggauss(4)
-_EPS = np.finfo(float).eps
 
 
 @dataclass(frozen=True, slots=True)

@@ -540,7 +540,6 @@ def _first_hit(
     d0: float,
     w0: float,
     first: int,
-    on_boundary: bool,
     shared: SharedGrid,
     c: FloatArray,
     mirror: float,
@@ -743,7 +742,6 @@ def _trace_one(
     mirror: float,
     start_x: float,
     start_y: float,
-    on_boundary: bool,
     shared: SharedGrid,
     geometry: Geometry,
     has_regions: bool,
@@ -779,9 +777,7 @@ def _trace_one(
     outcome, s_end = CLEAR, s_stop
     if has_regions:
         _clearances(x_grid, y_grid, first, geometry, d_grid)
-        outcome, s_end = _first_hit(
-            s0, d0, w0, first, on_boundary, shared, c, mirror, geometry, work
-        )
+        outcome, s_end = _first_hit(s0, d0, w0, first, shared, c, mirror, geometry, work)
         if outcome == FALLBACK:
             return FALLBACK, s0, 0.0, 0.0
     last = first  # one past the last grid point travelled
@@ -962,16 +958,15 @@ def _trace_case(
         return STOPPED, 0, True
     px, py = x0, y0
     switches, lowest, length = 0, math.inf, 0.0
-    on_boundary = False
     while True:
         outcome, s_end, piece, low = _trace_one(
-            s, c, mirror, px, py, on_boundary, shared, geometry, has_regions, work
+            s, c, mirror, px, py, shared, geometry, has_regions, work
         )
         if outcome == FALLBACK:
             return STOPPED, switches, True
         length += piece
         lowest = min(lowest, low)
-        ex, ey, _ = _evaluate(s_end, c, mirror, j)
+        ex, ey, w_end = _evaluate(s_end, c, mirror, j)
         result[0], result[1], result[2] = math.hypot(ex, ey), lowest, length
         if outcome == CLEAR:
             return (CONVERGED if result[0] <= tolerance else STOPPED), switches, False
@@ -979,7 +974,7 @@ def _trace_case(
             return MAX_SWITCHES, switches, False
         # A switch here is resolved only to max(1, |beta|) |w| times the root's tolerance in s
         # (hybrid._hit_rounding): beyond depth / 4 it would be noise.
-        speed = abs(_evaluate(s_end, c, mirror, j)[2]) * max(1.0, abs(beta))
+        speed = abs(w_end) * max(1.0, abs(beta))
         if speed * (1e-15 + 8 * _EPS * abs(s_end)) > depth / 4:
             return PRECISION_LOST, switches, False
         # Eq. (6): continuity of G C and u1 multiplied by beta.
@@ -1008,7 +1003,7 @@ def _trace_case(
             result[3], result[4] = ex, ey
         switches += 1
         c[:] = after
-        s, px, py, on_boundary = s_end, ex, ey, True
+        s, px, py = s_end, ex, ey
 
 
 @njit(parallel=True, cache=True)

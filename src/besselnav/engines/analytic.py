@@ -195,11 +195,7 @@ def _path_length(
     """
     basis, terms = controller.basis, controller.terms
     sign = math.copysign(1.0, float(heading(np.array(0.0))))
-
-    def signed_speed(s: FloatArray) -> FloatArray:
-        row = basis.velocity_row(heading(np.asarray(s)), terms)
-        return np.asarray(row @ coefficients)
-
+    signed_speed = speeds.evaluate
     on_grid = speeds.at(s_grid)
     lo, hi = s_grid[:-1], s_grid[1:]
     tabulated = np.zeros(len(lo), dtype=bool)
