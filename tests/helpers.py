@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hypothesis import settings
+
 
 def run_besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     """The command line in a fresh process, as a user runs it."""
@@ -47,3 +49,15 @@ def to_toml(data: dict[str, Any]) -> str:
         lines.append("[[obstacles]]")
         lines += [f"{k} = {value(v)}" for k, v in obstacle.items()]
     return "\n".join(lines) + "\n"
+
+
+def examples(count: int) -> int:
+    """``max_examples`` for a property test: ``count`` in CI, the profile's number when exploring.
+
+    A test's own ``max_examples`` overrides the loaded profile's, so the per-test counts (chosen
+    for CI's time) go through here: under ``--hypothesis-profile explore`` (not derandomized) the
+    profile's larger number wins.
+    """
+    if settings.default.derandomize:
+        return count
+    return max(count, settings.default.max_examples)

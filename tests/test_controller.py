@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from besselnav import BesselController
+from helpers import examples
 
 
 @pytest.mark.parametrize("basis", ["bessel", "small-angle"])
@@ -42,7 +43,7 @@ def test_command_is_eq_3() -> None:
     assert u2 == pytest.approx(-0.3 * theta, rel=1e-15)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(
     terms=st.integers(3, 8),
     log_theta=st.floats(math.log(1e-4), math.log(3.0)),

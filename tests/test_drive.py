@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 from besselnav import BesselController, Pose, Scenario, SimulationSettings, simulate
 from besselnav._validation import ParameterError
 from besselnav.drive import DifferentialDrive, unicycle_arc
+from helpers import examples
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)
 speeds = st.floats(-3.0, 3.0, allow_nan=False)
@@ -34,7 +35,7 @@ def integrate_eq2(state, v, omega, duration):
     return solution.y[:, -1]
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(x=finite, y=finite, theta=finite, v=speeds, omega=turns, duration=st.floats(1e-4, 2.0))
 def test_the_arc_is_the_solution_of_eq_2_under_constant_inputs(
     x, y, theta, v, omega, duration
@@ -74,7 +75,7 @@ def test_the_arc_vectorises() -> None:
 PAPER_DRIVE = DifferentialDrive(wheel_diameter=0.105, track_width=0.015, max_wheel_speed=10.0)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(
     v=speeds,
     omega=st.floats(-20.0, 20.0),
@@ -93,7 +94,7 @@ def test_wheel_speeds_round_trip_and_match_the_rigid_body(v, omega, diameter, tr
     assert omega_back == pytest.approx(omega, abs=1e-12 * (1 + 1 / track))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(v=st.floats(-5.0, 5.0), omega=st.floats(-50.0, 50.0), limit=st.floats(0.1, 100.0))
 def test_saturation_keeps_the_curvature_and_the_limit(v, omega, limit) -> None:
     drive = dataclasses.replace(PAPER_DRIVE, max_wheel_speed=limit)
@@ -111,7 +112,7 @@ def test_saturation_keeps_the_curvature_and_the_limit(v, omega, limit) -> None:
         assert max(abs(left), abs(right)) == pytest.approx(limit, rel=1e-12)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(
     previous=st.tuples(st.floats(-10, 10), st.floats(-10, 10)),
     target=st.tuples(st.floats(-10, 10), st.floats(-10, 10)),

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from besselnav.hits import ResolutionError, first_hit
+from helpers import examples
 
 
 def line_past_circle(offset: float, radius: float = 1.0):
@@ -58,7 +59,7 @@ def test_the_earlier_of_two_regions_wins() -> None:
     assert hit.parameter == pytest.approx(-math.sqrt(1 - 0.81), abs=1e-12)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(
     offset=st.floats(0.0, 1.2),
     start=st.floats(-30.0, -1.5),

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from matplotlib.path import Path as MplPath
 
 from besselnav import BesselController, Circle, Goal, Polygon, Pose, Scenario, Wall, simulate
+from helpers import examples
 
 L_SHAPE = [[0.1, -1.6], [0.7, -1.6], [0.7, -1.3], [0.4, -1.3], [0.4, -0.9], [0.1, -0.9]]
 
@@ -140,7 +141,7 @@ def random_region(draw):
 
 # Time is bounded by an explicit generous limit, not hypothesis's deadline: on a shared machine a
 # deadline turns a slow moment into a flaky failure.
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     x=st.floats(-5, 5),
     y=st.floats(-5, 5),

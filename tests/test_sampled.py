@@ -35,6 +35,7 @@ from besselnav.sensors import (
     SampleNoise,
     Sensors,
 )
+from helpers import examples
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
 PAPER_REGION = Circle(0.3, -1.2, 0.3)
@@ -276,7 +277,7 @@ def test_penetration_is_bounded_by_one_period_of_travel_in_every_example(example
     assert run.penetration <= one_period_bound(run) * (1 + 1e-9) + 1e-12
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     where=st.floats(0.2, 1.9),
     side=st.sampled_from([-1.0, 1.0]),
