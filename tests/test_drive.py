@@ -98,17 +98,20 @@ def test_wheel_speeds_round_trip_and_match_the_rigid_body(v, omega, diameter, tr
 @given(v=st.floats(-5.0, 5.0), omega=st.floats(-50.0, 50.0), limit=st.floats(0.1, 100.0))
 def test_saturation_keeps_the_curvature_and_the_limit(v, omega, limit) -> None:
     drive = dataclasses.replace(PAPER_DRIVE, max_wheel_speed=limit)
-    v_sat, omega_sat, scale = drive.saturate(v, omega)
-    left, right = drive.wheel_speeds(v_sat, omega_sat)
+    (left, right), (v_sat, omega_sat), limited = drive.deliver(v, omega, (0.0, 0.0), 0.01)
+    assert (left, right) == pytest.approx(
+        drive.wheel_speeds(v_sat, omega_sat), rel=1e-12, abs=1e-12
+    )
     assert max(abs(left), abs(right)) <= limit * (1 + 1e-12)
-    assert 0.0 < scale <= 1.0
     # Same curvature: (v, omega) and (v_sat, omega_sat) are parallel, and in the same direction.
     assert abs(v * omega_sat - omega * v_sat) <= 1e-12 * (abs(v) + abs(omega)) ** 2
     assert v * v_sat + omega * omega_sat >= 0.0
     request_left, request_right = drive.wheel_speeds(v, omega)
     if max(abs(request_left), abs(request_right)) <= limit:
-        assert (v_sat, omega_sat) == (v, omega)
+        assert not limited
+        assert (v_sat, omega_sat) == pytest.approx((v, omega), rel=1e-12, abs=1e-12)
     else:
+        assert limited
         assert max(abs(left), abs(right)) == pytest.approx(limit, rel=1e-12)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from besselnav import (
@@ -169,7 +169,10 @@ def per_step_reference(scenario: Scenario) -> dict:
     }
     x, y, theta = scenario.start.x, scenario.start.y, scenario.start.theta
     c = controller.fit(x, y, theta)
-    armed, wheels, switches, limited, k = True, (0.0, 0.0), [], 0, 0
+    wheels, switches, limited, k, ending = (0.0, 0.0), [], 0, 0, "stop"
+    # The contact rule (docs/hardware.md), as its description reads.
+    h = distance.hysteresis
+    armed, braking, peak, floor, reversed_at, v_held = True, 0.0, -math.inf, math.inf, -2, 0.0
     while abs(theta) > settings.theta_stop:
         measured = theta + heading.bias + heading.noise * noise["heading"].draws(k, 1)[0]
         true = min(float(r.clearance([x, y])) for r in scenario.regions)
@@ -178,13 +181,28 @@ def per_step_reference(scenario: Scenario) -> dict:
             reading = math.inf
         if noise["dropout"].draws(k, 1)[0] < distance.dropout:
             reading = math.nan
-        if not armed and reading > distance.hysteresis:
+        switch = False
+        if braking:  # contacts are ignored until the reversal takes effect
+            if not math.isnan(reading):
+                floor, peak = min(floor, reading), reading
+        elif armed and reading <= 0.0:  # first contact, from outside
+            switch, floor = True, reading
+        elif not armed and reading > h:
             armed = True
-        if armed and reading <= 0.0:
+        elif not armed and reading <= 0.0 and reading <= peak - h:  # still approaching
+            if k == reversed_at + 1 or reading < floor - h:
+                ending = "zeno"
+                break
+            switch = True
+        elif not armed and not math.isnan(reading):
+            peak = max(peak, reading)
+        if switch:
             c = controller.switch(measured, c)  # eq. (6) at the measured heading
             switches.append(k)
-            armed = False
+            armed, braking = False, (1.0 if v_held >= 0.0 else -1.0)
+            floor, peak = min(floor, reading), reading
         v, omega = controller.command(measured, c)
+        command = v
         if drive is not None:
             r, b = drive.wheel_diameter / 2, drive.track_width
             left, right = (v - omega * b / 2) / r, (v + omega * b / 2) / r
@@ -202,12 +220,23 @@ def per_step_reference(scenario: Scenario) -> dict:
             limited += scale < 1.0 or change > step
             wheels = (left, right)
             v, omega = r * (left + right) / 2, r * (right - left) / b
+        if braking and (v * braking <= 0.0 or command * braking > 0.0):
+            braking, reversed_at = 0.0, k
+        v_held = v
         new_theta = theta + omega * period
         x += v / omega * (math.sin(new_theta) - math.sin(theta))
         y += v / omega * (math.cos(theta) - math.cos(new_theta))
         theta = new_theta
         k += 1
-    return {"x": x, "y": y, "theta": theta, "switches": switches, "steps": k, "limited": limited}
+    return {
+        "x": x,
+        "y": y,
+        "theta": theta,
+        "switches": switches,
+        "steps": k,
+        "limited": limited,
+        "ending": ending,
+    }
 
 
 def noisy_hardware(seed: int = 3) -> Scenario:
@@ -277,35 +306,73 @@ def test_penetration_is_bounded_by_one_period_of_travel_in_every_example(example
     assert run.penetration <= one_period_bound(run) * (1 + 1e-9) + 1e-12
 
 
-@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    where=st.floats(0.2, 1.9),
-    side=st.sampled_from([-1.0, 1.0]),
-    radius=st.floats(0.02, 0.6),
-    depth=st.floats(1e-4, 0.3),
-    beta=st.floats(-8.0, -0.5),
-    a_period=st.floats(1e-3, 0.05),
-    bias=st.floats(-0.02, 0.02),
-)
-def test_penetration_bound_holds_for_random_regions(
-    where, side, radius, depth, beta, a_period, bias
-) -> None:
-    """A circle across the ideal path at heading ``where``, reaching ``depth`` over it."""
+def circle_across_the_path(
+    where: float, side: float, radius: float, depth: float, beta: float, bias: float = 0.0
+) -> Scenario:
+    """The paper's start with a = -1 and a circle across its ideal path at heading ``where``,
+    reaching ``depth`` over the path, on the ``side`` (+1 left, -1 right) of it."""
     controller = BesselController(a=-1.0, beta=beta)
     c0 = controller.fit(1.5, -5.0, 2.0)
     point = controller.position(where, c0)
     tangent = controller.position(where + 1e-7, c0) - controller.position(where - 1e-7, c0)
     normal = side * np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
     centre = point + normal * (radius - depth)
-    region = Circle(float(centre[0]), float(centre[1]), radius)
-    assume(float(region.clearance([1.5, -5.0])) > 0.0)
-    scenario = Scenario(
+    return Scenario(
         start=Pose(1.5, -5.0, 2.0),
         controller=controller,
-        regions=(region,),
+        regions=(Circle(float(centre[0]), float(centre[1]), radius),),
         settings=SimulationSettings(max_switches=20),
         sensors=Sensors(DistanceSensor(bias=bias)),
     )
+
+
+@pytest.mark.parametrize("beta", [-8.0, -5.0, -2.0, -1.0, -0.9, -0.5, -0.3, -0.1])
+def test_a_robot_turned_back_into_a_region_switches_again_or_stops(beta) -> None:
+    """The example hypothesis found, for every beta: the path after the second switch has a cusp
+    that turns the robot back into the region.  It must switch again (and so stay within one
+    period's travel of the boundary) or stop with ``zeno``; before the fix it drove 0.34 m in and
+    ended ``stopped``, unaware.  The plain per-step loop agrees switch for switch."""
+    scenario = circle_across_the_path(1.0, -1.0, 0.5, 0.25, beta)
+    run = sampled_run(scenario, 64.0, every_sample=True)
+    assert run.penetration <= one_period_bound(run) * (1 + 1e-9) + 1e-12
+    reference = per_step_reference(
+        scenario.replace_settings(engine="sampled", rate=64.0, max_switches=10**6)
+    )
+    switches = [round(e.t * 64.0) for e in run.events]
+    assert switches == reference["switches"][: len(switches)]
+    if run.status == "zeno":
+        assert reference["ending"] == "zeno" and switches == reference["switches"]
+        assert run.steps == reference["steps"]
+    elif run.status == "max_switches":
+        assert len(reference["switches"]) > 20
+    else:  # theta_stop reached: the same end
+        assert run.status in ("converged", "stopped") and reference["ending"] == "stop"
+        assert math.hypot(run.final_x - reference["x"], run.final_y - reference["y"]) < 1e-9
+    # What each beta does (the analytic engine's view: |beta| < 1 accumulates switches at a Zeno
+    # point, which the sampled robot can follow only so far).
+    if beta > -0.5:
+        assert run.status == "zeno"
+
+
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    where=st.floats(0.2, 1.9),
+    side=st.sampled_from([-1.0, 1.0]),
+    radius=st.floats(0.02, 0.6),
+    depth=st.floats(1e-4, 0.3),
+    beta=st.floats(-8.0, -0.1),
+    a_period=st.floats(1e-3, 0.05),
+    bias=st.floats(-0.02, 0.02),
+)
+# Found by hypothesis: with |beta| < 1 the robot turned back into the region after a cusp and,
+# not re-armed, drove 0.34 m in.
+@example(where=1.0, side=-1.0, radius=0.5, depth=0.25, beta=-0.5, a_period=0.015625, bias=0.0)
+def test_penetration_bound_holds_for_random_regions(
+    where, side, radius, depth, beta, a_period, bias
+) -> None:
+    """A circle across the ideal path at heading ``where``, reaching ``depth`` over it."""
+    scenario = circle_across_the_path(where, side, radius, depth, beta, bias)
+    assume(float(scenario.regions[0].clearance([1.5, -5.0])) > 0.0)
     run = sampled_run(scenario, 1.0 / a_period, every_sample=True)
     # A reading that is long by `bias` sees the contact only once the robot is `bias` deep.
     assert run.penetration <= one_period_bound(run) * (1 + 1e-9) + max(bias, 0.0) + 1e-12
@@ -409,10 +476,10 @@ def readings(run, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_hysteresis_stops_a_noisy_reading_from_switching_back_and_forth() -> None:
     """After a switch a robot with an acceleration limit brakes, reverses and leaves slowly, while
-    the readings scatter around the boundary.  Re-armed by any positive reading (hysteresis 0), it
-    switches again on the same contact, which multiplies the command by beta once more and sends
-    it far off; with the default hysteresis (5 standard deviations) it switches once.  In both, no
-    switch follows another without a reading above the hysteresis in between."""
+    the readings scatter around the boundary.  With a hysteresis of 0, a reading that the noise
+    puts below the last one's peak looks like a new approach, and the robot switches again on the
+    same contact (which multiplies the command by beta once more); with the default hysteresis (5
+    standard deviations) it switches once."""
     runs = {}
     for hysteresis in (0.0, None):
         scenario = dataclasses.replace(
@@ -423,16 +490,14 @@ def test_hysteresis_stops_a_noisy_reading_from_switching_back_and_forth() -> Non
         )
         run = runs[hysteresis] = simulate(scenario)
         samples, reading = readings(run, seed=0)
-        switches = [round(e.t * 1000.0) for e in run.events]
-        for first, second in itertools.pairwise(switches):
-            between = (samples > first) & (samples < second)
-            assert reading[between].max() > scenario.sensors.distance.hysteresis
-        for k in switches:
-            assert reading[samples == k][0] <= 0.0
+        for event in run.events:
+            assert reading[samples == round(event.t * 1000.0)][0] <= 0.0
     chattering, steady = runs[0.0], runs[None]
-    assert chattering.switches >= 2 and chattering.events[1].t - chattering.events[0].t < 0.01
     assert steady.switches == 1
-    assert chattering.final_distance > 3 * steady.final_distance
+    assert chattering.switches >= 2
+    # The second switch is on the same contact: the robot is within 3 sigma of the boundary.
+    second = np.flatnonzero(np.isclose(chattering.t, chattering.events[1].t))[0]
+    assert abs(chattering.clearance[second]) < 3 * 0.02
 
 
 def test_a_heading_error_at_the_switch_moves_the_end_by_one_minus_beta_path_slopes() -> None:

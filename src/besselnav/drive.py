@@ -162,29 +162,37 @@ class DifferentialDrive:
         r = self.wheel_radius
         return r * 0.5 * (wl + wr), r * (wr - wl) / self.track_width
 
-    def saturation_scale(self, left: ArrayLike, right: ArrayLike) -> FloatArray:
-        """The common factor in ``(0, 1]`` that brings both wheels within ``max_wheel_speed``.
+    def deliver(
+        self,
+        v: float,
+        omega: float,
+        previous: tuple[float, float],
+        duration: float,
+    ) -> tuple[tuple[float, float], tuple[float, float], bool]:
+        """What the wheels deliver for the command ``(v, omega)`` (m/s, rad/s), in plain floats.
 
-        ``min(1, max_wheel_speed / max(|omega_left|, |omega_right|))``: both wheels are scaled
-        together, so ``v`` and ``omega`` are too and the curvature ``omega / v`` is kept.
-        """
-        fastest = np.maximum(np.abs(np.asarray(left, float)), np.abs(np.asarray(right, float)))
-        scale = np.ones_like(fastest)
-        np.divide(self.max_wheel_speed, fastest, out=scale, where=fastest > self.max_wheel_speed)
-        return np.asarray(np.minimum(scale, 1.0), dtype=np.float64)
-
-    def saturate(self, v: ArrayLike, omega: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(v, omega)`` scaled together so that neither wheel exceeds ``max_wheel_speed``.
+        The wheel speeds of :meth:`wheel_speeds`, both scaled by the one factor
+        ``max_wheel_speed / max(|omega_left|, |omega_right|)`` when the faster exceeds the limit
+        (which keeps the curvature, see the module docstring), then limited in their change from
+        ``previous`` (the wheel speeds one sample earlier, rad/s) over ``duration`` (s) by
+        :meth:`limit_change`.  The sampled engine applies its drive through this method alone.
 
         Returns
         -------
-        v, omega : ndarray
-            The speeds the wheels can deliver, m/s and rad/s (same curvature as the request).
-        scale : ndarray
-            The factor applied, 1 where the request was within the limit.
+        (left, right), (v, omega), limited
+            The wheel speeds (rad/s), the body speeds they give (m/s, rad/s, by
+            :meth:`body_speeds`), and whether a limit was active.
         """
-        scale = self.saturation_scale(*self.wheel_speeds(v, omega))
-        return np.asarray(v, float) * scale, np.asarray(omega, float) * scale, scale
+        radius, half_track = self.wheel_radius, 0.5 * self.track_width
+        left, right = (v - omega * half_track) / radius, (v + omega * half_track) / radius
+        fastest = max(abs(left), abs(right))
+        saturated = fastest > self.max_wheel_speed
+        if saturated:
+            scale = self.max_wheel_speed / fastest
+            left, right = left * scale, right * scale
+        (left, right), accelerating = self.limit_change(previous, (left, right), duration)
+        body = (radius * 0.5 * (left + right), radius * (right - left) / self.track_width)
+        return (left, right), body, saturated or accelerating
 
     def limit_change(
         self,

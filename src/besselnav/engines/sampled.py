@@ -15,16 +15,16 @@ The controller runs at ``rate`` Hz with zero-order hold.  At sample ``k`` (time 
 
 The run ends at the first sample where the true ``|theta - theta_goal| <= theta_stop``, at a hit
 after ``max_switches`` switches, when the switching law can no longer be resolved (as in the other
-engines, ``precision_lost``), or after ten times the ideal controller's time (``time_limit``).
+engines, ``precision_lost``), when the contacts come faster than the samples (``zeno``, below), or
+after ten times the ideal controller's time (``time_limit``).
 
-Contacts and hysteresis.  A sample is a *contact* when the distance reading is ``<= 0`` (the robot
-has reached a region's boundary) while the engine is *armed*.  It starts armed (the start lies
-outside every region, so the first contact is an approach) and disarms at each switch; it is
-armed again by the first reading above the sensor's ``hysteresis`` (an out-of-range reading
-counts: the robot is far).  So after a switch the robot must have moved away, by more than the
-hysteresis, before another contact can switch: a robot still inside the region one sample after
-reversing, or a noisy reading near the boundary, does not switch it back.  A missing reading
-(dropout) neither triggers nor re-arms.
+Contacts.  A sample is a *contact* when the distance reading is ``<= 0``: the robot is at or
+inside a region's boundary.  Whether a contact switches by eq. (6), is ignored, or ends the run
+(``zeno``: the switches come faster than the samples resolve them) is decided by
+:class:`besselnav.engines.contact.ContactRule`: the first contact from outside switches; while the
+wheels still carry out a switch's reversal, contacts are ignored; after it, a contact whose reading
+has not risen above its peak (less the hysteresis) switches again, so the robot never drives on
+into a region.
 
 Speed.  A per-step Python loop manages a few 10^4 steps per second; the paper's example needs
 about 5 million at 50 Hz (``benchmarks/bench_sampled.py`` measures both).  Between contacts, with
@@ -67,6 +67,7 @@ from ..drive import sinc, unicycle_arc
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from ..sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
+from .contact import ContactRule
 from .hybrid import LocalProblem, _position_rounding
 
 #: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
@@ -302,7 +303,7 @@ class _SampledRun:
         self.k = 0
         self.theta = problem.start_theta
         self.x, self.y = float(x0), float(y0)
-        self.armed = True
+        self.contact = ContactRule(self.distance_sensor.hysteresis)
         # Applied over the previous period: the robot starts at rest.
         self.held = (0.0, 0.0)
         self.wheels = (0.0, 0.0)
@@ -445,19 +446,13 @@ class _SampledRun:
         x += self.x
         y += self.y
 
-        rearm_at = -1 if self.armed else n
-        d = np.empty(0)
+        rearm_at = -1
+        d = reading = np.empty(0)
         if self.has_regions:
             d = self.problem.clearance(np.stack([x, y], axis=-1))
             reading = self._readings(j, d[:-1])
-            with np.errstate(invalid="ignore"):
-                contact = reading <= 0.0  # nan (dropout) compares False
-                if not self.armed:
-                    far = reading > self.distance_sensor.hysteresis
-                    rearm_at = int(np.argmax(far)) if far.any() else n
-                    contact[: rearm_at + 1] = False
-            if contact.any():
-                stop_at = min(stop_at, int(np.argmax(contact)))
+            first, rearm_at = self.contact.first_decision(reading)
+            stop_at = min(stop_at, first)
 
         done = np.abs(theta[1:]) <= self.theta_stop
         end = int(np.argmax(done)) + 1 if done.any() else n + 1
@@ -476,8 +471,7 @@ class _SampledRun:
                     (u1[:count], omega[:count]),
                     d[: count + 1],
                 )
-                if not self.armed and rearm_at < count:
-                    self.armed = True
+                self.contact.advance(reading[:count], rearm_at)
             kept = np.arange((-j) % self.stride, count, self.stride)
             if kept.size:
                 columns: dict[str, FloatArray | float] = {
@@ -507,7 +501,7 @@ class _SampledRun:
         """Take sample ``k`` in full: sensors, a possible switch, wheel limits, one arc.
 
         Returns whether anything happened at the sample (a switch or an active wheel limit) and,
-        if the run ends here, why (``"max_switches"`` or ``"precision_lost"``).
+        if the run ends here, why (``"max_switches"``, ``"precision_lost"`` or ``"zeno"``).
         """
         k, a, period = self.k, self.a, self.period
         drive = self.drive
@@ -518,12 +512,15 @@ class _SampledRun:
         if self.has_regions:
             d_here = float(self.problem.clearance(point))
             reading = float(self._readings(k, np.array([d_here]))[0])
-            if not self.armed and reading > self.distance_sensor.hysteresis:
-                self.armed = True
-            if self.armed and reading <= 0.0:
+            decision = self.contact.decide(k, reading)  # engines/contact.py
+            if decision == "zeno":
+                return True, "zeno"
+            if decision == "switch":
+                speed_before = self.held[0]
                 ended = self._switch(measured, point, d_here)
                 if ended:
                     return True, ended
+                self.contact.switched(reading, speed_before)
                 eventful = True
 
         switched = eventful
@@ -532,21 +529,13 @@ class _SampledRun:
         v, turn = u1, omega
         left = right = 0.0
         if drive is not None:
-            # DifferentialDrive.wheel_speeds, saturation_scale and body_speeds, in plain floats.
-            radius, half_track = drive.wheel_radius, 0.5 * drive.track_width
-            left, right = (u1 - omega * half_track) / radius, (u1 + omega * half_track) / radius
-            fastest = max(abs(left), abs(right))
-            saturated = fastest > drive.max_wheel_speed
-            if saturated:
-                scale = drive.max_wheel_speed / fastest
-                left, right = left * scale, right * scale
-            (left, right), accelerating = drive.limit_change(self.wheels, (left, right), period)
-            if saturated or accelerating:
+            (left, right), (v, turn), limited = drive.deliver(u1, omega, self.wheels, period)
+            if limited:
                 eventful = True
                 self.limited_steps += 1
-            v = radius * 0.5 * (left + right)
-            turn = radius * (right - left) / drive.track_width
 
+        if self.contact.braking and self.contact.applied(k, v, u1):
+            eventful = True  # sample by sample until the reversal has taken effect
         if self.k % self.stride == 0 or switched:
             self._row(v, turn, left, right, d_here)
         # drive.unicycle_arc, in plain floats.
@@ -601,7 +590,6 @@ class _SampledRun:
         self.all_coefficients.append(self.coefficients)
         self.speed = ForwardSpeed(controller, self.coefficients)
         self.segment += 1
-        self.armed = False
         return None
 
     def _row(self, v: float, omega: float, left: float, right: float, d: float) -> None:
