@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from besselnav import load_scenario, simulate
@@ -196,10 +197,45 @@ def test_the_paper_diffdrive_example_has_the_papers_wheels() -> None:
     assert (scenario.start.x, scenario.start.y, scenario.start.theta) == (1.5, -5.0, 2.0)
     assert (scenario.controller.a, scenario.controller.beta) == (-0.0001, -5.0)
     # The ideal controller never needs more than the wheels give (docs/hardware.md: 0.148 rad/s).
-    ideal = simulate(scenario)
+    ideal = simulate(scenario.replace_settings(engine="analytic"))
     left, right = scenario.drive.wheel_speeds(ideal.u1, ideal.u2)
     fastest = max(abs(left).max(), abs(right).max())
-    assert fastest == pytest.approx(0.148, abs=0.001) and fastest < scenario.drive.max_wheel_speed
+    assert fastest == pytest.approx(fastest_wheel_just_after_the_switch(), rel=1e-9)
+    assert fastest < scenario.drive.max_wheel_speed
+
+
+def fastest_wheel_just_after_the_switch() -> float:
+    """The paper-diffdrive example's fastest wheel, rad/s, from eqs. (1), (3) and (6) written out.
+
+    Eq. (1) with scipy's J_n fits C(0) to the start (minimum norm); the switch heading is the root
+    of the circle's clearance along that path; just after it eq. (6) gives
+    ``u1 = beta H(theta_T) C(0)`` with ``u2 = a theta_T`` unchanged, and the wheels turn at
+    ``(u1 -+ u2 b / 2) / r``.  That is where the ideal run needs its fastest wheel.
+    """
+    from scipy.optimize import brentq
+    from scipy.special import jv
+
+    a, beta, r, b = -1e-4, -5.0, 0.105 / 2, 0.015
+    i = np.arange(1, 4)
+
+    def g(theta: float) -> np.ndarray:
+        columns = np.array(
+            [theta ** (i + 1) * jv(i, theta), -(theta ** (i + 1)) * jv(i + 1, theta)]
+        )
+        c, s = np.cos(theta), np.sin(theta)
+        return np.array([[c, -s], [s, c]]) @ columns
+
+    c0 = np.linalg.pinv(g(2.0)) @ np.array([1.5, -5.0])
+
+    def clearance(theta: float) -> float:
+        return float(np.hypot(*(g(theta) @ c0 - np.array([0.3, -1.2]))) - 0.3)
+
+    headings = np.linspace(2.0, 0.01, 2000)
+    inside = next(k for k, theta in enumerate(headings) if clearance(theta) < 0.0)
+    theta_t = brentq(clearance, headings[inside], headings[inside - 1], xtol=1e-15)
+    u1 = beta * float(((2 * i + 1) * a * jv(i, theta_t) * theta_t ** (i + 1)) @ c0)
+    u2 = a * theta_t
+    return max(abs(u1 - u2 * b / 2), abs(u1 + u2 * b / 2)) / r
 
 
 # -- the rate study --------------------------------------------------------------------------------
