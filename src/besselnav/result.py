@@ -15,7 +15,7 @@ import numpy as np
 from .basis import FloatArray
 from .scenario import Scenario
 
-STATUSES = ("converged", "stopped", "max_switches", "precision_lost", "time_limit")
+STATUSES = ("converged", "stopped", "max_switches", "precision_lost", "time_limit", "zeno")
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,7 +63,9 @@ class SimulationResult:
         so a hit, could no longer be resolved to the depth tolerance; the run ends at the last
         switch it could resolve), or,
         sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
-        ideal controller's time, e.g. because a biased heading sensor holds the heading off).
+        ideal controller's time, e.g. because a biased heading sensor holds the heading off) and
+        ``"zeno"`` (the contacts with a region came faster than the samples could resolve them,
+        and the robot stopped rather than drive on into it; :mod:`besselnav.engines.contact`).
     t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)
         Samples: time (s), position (m), heading (rad, not wrapped), forward speed (m/s), turn rate
         (rad/s), smallest signed clearance to any region (m; +inf without regions).  At a switch the
