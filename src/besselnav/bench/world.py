@@ -1,0 +1,192 @@
+"""Worlds, cases and limits: what every controller of the benchmark is given.
+
+A :class:`World` holds avoidance regions already **inflated by the robot's radius** (circles grow,
+polygon margins grow, walls move out), so that every controller plans for a point and a run
+collides exactly when the point's clearance falls below zero.  Circles, the common case (hundreds
+of cylinders), are packed in arrays so that the clearance of many points to all of them is one
+vectorised expression; other shapes are kept as :class:`besselnav.obstacles.Region` objects.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import _validation as check
+from ..basis import FloatArray
+from ..obstacles import Circle, Polygon, Region, Wall
+
+
+def inflate(region: Region, radius: float) -> Region:
+    """``region`` grown by ``radius`` (m): the region a point robot must avoid."""
+    if isinstance(region, Circle):
+        return Circle(region.x, region.y, region.radius + radius)
+    if isinstance(region, Polygon):
+        return Polygon(region.vertices, margin=region.margin + radius)
+    if isinstance(region, Wall):
+        return Wall(region.point, region.normal, margin=region.margin + radius)
+    raise TypeError(f"cannot inflate a {type(region).__name__}")
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """Inflated regions and the box the robot stays in.
+
+    Parameters
+    ----------
+    regions : tuple of Region
+        Avoidance regions for a point robot (already inflated), world frame.
+    bounds : (x_min, x_max, y_min, y_max)
+        The area of interest, m (for plots and grid searches; not a wall unless a region says so).
+    name : str
+        A label for tables and figures.
+    """
+
+    regions: tuple[Region, ...]
+    bounds: tuple[float, float, float, float]
+    name: str = ""
+    _centres: FloatArray = field(init=False, repr=False)
+    _radii: FloatArray = field(init=False, repr=False)
+    _others: tuple[Region, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        circles = [r for r in self.regions if isinstance(r, Circle)]
+        object.__setattr__(
+            self, "_centres", np.array([[c.x, c.y] for c in circles], dtype=float).reshape(-1, 2)
+        )
+        object.__setattr__(self, "_radii", np.array([c.radius for c in circles], dtype=float))
+        others = tuple(r for r in self.regions if not isinstance(r, Circle))
+        object.__setattr__(self, "_others", others)
+
+    @property
+    def circles(self) -> tuple[FloatArray, FloatArray]:
+        """Centres ``(n, 2)`` and radii ``(n,)`` of the circular regions, m."""
+        return self._centres, self._radii
+
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        """Smallest signed clearance (m) of points ``(..., 2)`` to any region; +inf if none.
+
+        1-Lipschitz in the position (a minimum of signed distances).
+        """
+        p = np.asarray(points, dtype=np.float64)
+        shape = p.shape[:-1]
+        flat = p.reshape(-1, 2)
+        best = np.full(len(flat), np.inf)
+        if len(self._radii):
+            # Blocks of points keep the (points x circles) temporary small.
+            block = max(1, 200_000 // len(self._radii))
+            for start in range(0, len(flat), block):
+                chunk = flat[start : start + block]
+                d = np.hypot(
+                    chunk[:, None, 0] - self._centres[None, :, 0],
+                    chunk[:, None, 1] - self._centres[None, :, 1],
+                )
+                best[start : start + block] = (d - self._radii).min(axis=1)
+        for region in self._others:
+            best = np.minimum(best, region.clearance(flat))
+        return best.reshape(shape)
+
+    def clearances(self, point: ArrayLike) -> FloatArray:
+        """Signed clearance (m) of one point to every region, in the order of ``regions``'s
+        circles first, then the others (the order :meth:`within` uses)."""
+        p = np.asarray(point, dtype=np.float64)
+        d = np.hypot(p[0] - self._centres[:, 0], p[1] - self._centres[:, 1]) - self._radii
+        rest = [float(r.clearance(p)) for r in self._others]
+        return np.concatenate([d, np.asarray(rest, dtype=float)])
+
+    def within(self, point: ArrayLike, sensing_range: float) -> tuple[Region, ...]:
+        """The regions whose clearance from ``point`` is at most ``sensing_range`` (m)."""
+        d = self.clearances(point)
+        circles: list[Region] = [
+            Circle(float(c[0]), float(c[1]), float(r))
+            for c, r in zip(self._centres, self._radii, strict=True)
+        ]
+        ordered = [*circles, *self._others]
+        return tuple(region for region, di in zip(ordered, d, strict=True) if di <= sensing_range)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One benchmark case: a world, a start pose and a goal.
+
+    ``goal_theta`` is None when the suite gives only a goal position (a controller that needs a
+    goal heading states its own rule for choosing one).
+    """
+
+    suite: str
+    index: int
+    world: World
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    goal_theta: float | None = None
+    #: Shortest collision-free path length for the point robot among the inflated regions, m.
+    shortest: float = math.nan
+    #: The world's density parameter (share of the area covered, or the course's fill), if any.
+    density: float = math.nan
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The robot's limits and the loop's settings, the same for every controller.
+
+    Parameters
+    ----------
+    robot_radius : float
+        m, > 0: by how much every region is inflated.
+    max_speed : float
+        Largest forward speed in either direction, m/s.
+    max_turn_rate : float
+        Largest turn rate in either direction, rad/s.
+    max_acceleration : float
+        Largest change of the forward speed per second, m/s^2.
+    max_turn_acceleration : float
+        Largest change of the turn rate per second, rad/s^2.
+    rate : float
+        Control rate, Hz (zero-order hold between samples).
+    goal_tolerance : float
+        A run succeeds within this distance of the goal, m.
+    time_limit : float
+        A run that has not succeeded by then times out, s.
+    sensing_range : float
+        Baselines see every region within this clearance, m.
+    stuck_time : float
+        A run that has not come closer to the goal by ``stuck_progress`` for this long is stuck, s.
+    stuck_progress : float
+        m.
+    """
+
+    robot_radius: float = 0.2
+    max_speed: float = 2.0
+    max_turn_rate: float = 3.0
+    max_acceleration: float = 4.0
+    max_turn_acceleration: float = 8.0
+    rate: float = 20.0
+    goal_tolerance: float = 0.25
+    time_limit: float = 100.0
+    sensing_range: float = 5.0
+    stuck_time: float = 10.0
+    stuck_progress: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in (
+            "robot_radius",
+            "max_speed",
+            "max_turn_rate",
+            "max_acceleration",
+            "max_turn_acceleration",
+            "rate",
+            "goal_tolerance",
+            "time_limit",
+            "sensing_range",
+            "stuck_time",
+            "stuck_progress",
+        ):
+            object.__setattr__(self, name, check.positive(name, getattr(self, name)))
+
+    @property
+    def period(self) -> float:
+        """s."""
+        return 1.0 / self.rate
