@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
@@ -112,6 +113,43 @@ def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -
     d1, d2 = cross(c, d, a), cross(c, d, b)
     d3, d4 = cross(a, b, c), cross(a, b, d)
     return np.asarray((d1 * d2 < 0) & (d3 * d4 < 0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _segments_free_of_circles(
+    a: FloatArray, b: FloatArray, centres: FloatArray, radii: FloatArray, tolerance: float
+) -> NDArray[np.bool_]:
+    """Whether each segment ``[a_i, b_i]`` keeps out of every circle (to ``tolerance``).
+
+    Compiled, with an early exit at the first circle a segment enters: in clutter most tangent
+    segments are long and blocked by many circles, so they are decided after a few.
+    """
+    free = np.ones(len(a), dtype=np.bool_)
+    for k in range(len(a)):
+        ax, ay = a[k, 0], a[k, 1]
+        dx, dy = b[k, 0] - ax, b[k, 1] - ay
+        length2 = dx * dx + dy * dy
+        for c in range(len(radii)):
+            px, py = centres[c, 0] - ax, centres[c, 1] - ay
+            t = (px * dx + py * dy) / length2 if length2 > 0.0 else 0.0
+            t = min(1.0, max(0.0, t))
+            ex, ey = px - t * dx, py - t * dy
+            if math.sqrt(ex * ex + ey * ey) - radii[c] < -tolerance:
+                free[k] = False
+                break
+    return free
+
+
+def segments_free(world: World, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
+    """Whether each segment ``[a_i, b_i]`` keeps clear of every region (to :data:`TOLERANCE`)."""
+    centres, radii = world.circles
+    free = _segments_free_of_circles(a, b, centres, radii, TOLERANCE)
+    others = [r for r in world.regions if isinstance(r, Polygon | Wall)]
+    if others and free.any():
+        keep = np.flatnonzero(free)
+        rest = World(tuple(others), world.bounds)
+        free[keep] = segment_clearance(rest, a[keep], b[keep]) >= -TOLERANCE
+    return free
 
 
 def segment_clearance(world: World, a: FloatArray, b: FloatArray) -> FloatArray:
@@ -229,7 +267,7 @@ def shortest_path(
     a, b = np.concatenate(feet_a), np.concatenate(feet_b)
     oa, ob = np.concatenate(owner_a), np.concatenate(owner_b)
     # Segments that enter a region (their feet included) are not free.
-    free = segment_clearance(world, a, b) >= -TOLERANCE
+    free = segments_free(world, np.ascontiguousarray(a), np.ascontiguousarray(b))
     a, b, oa, ob = a[free], b[free], oa[free], ob[free]
 
     # Nodes: one per point disc, one per foot on a disc of positive radius.
@@ -280,8 +318,10 @@ def shortest_path(
                     pts = points[disc] + sizes[disc] * np.stack([np.cos(arc), np.sin(arc)], 1)
                     d = np.hypot(*(pts[:, None, :] - centres_c[None]).transpose(2, 0, 1))
                     ok[q] = bool((d - radii_c).min() >= -TOLERANCE)
+        # Only the polygons and walls that reach into the disc can cover part of its boundary.
+        near = [r for r in others if float(r.clearance(points[disc])) < sizes[disc] + TOLERANCE]
         for k in map(int, np.flatnonzero(ok)):
-            if not _arc_free_of_others(others, points[disc], float(sizes[disc]), lo[k], hi[k]):
+            if not _arc_free_of_others(near, points[disc], float(sizes[disc]), lo[k], hi[k]):
                 continue
             m = (k + 1) % len(nodes)
             length = float(sizes[disc]) * float(hi[k] - lo[k])
