@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -143,19 +141,23 @@ def cylinder_course(index: int, seed: int, limits: Limits) -> Case:
     raise SuiteError(f"cylinder-course: case {index}: no passable course in {_ATTEMPTS} draws")
 
 
-def example_cases(directory: Path, limits: Limits) -> list[Case]:
-    """The scenario files in ``directory`` as cases (their goal pose, their start, inflated)."""
+def example_case(path: Path, index: int, limits: Limits) -> Case:
+    """The scenario file ``path`` as case ``index`` of ``examples`` (its start and goal pose,
+    its regions inflated).
+
+    Raises
+    ------
+    SuiteError
+        If the start or the goal lies inside an inflated region.
+    """
     from ..scenario_file import load_scenario
 
-    cases = []
-    for index, path in enumerate(sorted(directory.glob("*.toml"))):
-        scenario = load_scenario(path)
-        start = (scenario.start.x, scenario.start.y, scenario.start.theta)
-        goal, goal_theta = (scenario.goal.x, scenario.goal.y), scenario.goal.theta
-        inflated = tuple(inflate(r, limits.robot_radius) for r in scenario.regions)
-        world = World(inflated, _bounds_around(start, goal), name=path.stem)
-        cases.append(_case_with_shortest("examples", index, world, start, goal, goal_theta))
-    return cases
+    scenario = load_scenario(path)
+    start = (scenario.start.x, scenario.start.y, scenario.start.theta)
+    goal, goal_theta = (scenario.goal.x, scenario.goal.y), scenario.goal.theta
+    inflated = tuple(inflate(r, limits.robot_radius) for r in scenario.regions)
+    world = World(inflated, _bounds_around(start, goal), name=path.stem)
+    return _case_with_shortest("examples", index, world, start, goal, goal_theta)
 
 
 def _bounds_around(
@@ -179,20 +181,3 @@ def _case_with_shortest(
     except ValueError as error:  # start or goal inside a region
         raise SuiteError(f"{suite}: {world.name or index}: {error} (after inflation)") from None
     return Case(suite, index, world, start, goal, goal_theta, shortest=path.length)
-
-
-@dataclass(frozen=True)
-class Suite:
-    """A named set of cases, built lazily: ``cases(count)`` yields the first ``count``."""
-
-    name: str
-    seed: int
-    limits: Limits
-
-    def cases(self, count: int) -> Iterator[Case]:
-        if self.name == "random-circles":
-            yield from (random_circles(i, self.seed, self.limits) for i in range(count))
-        elif self.name == "cylinder-course":
-            yield from (cylinder_course(i, self.seed, self.limits) for i in range(count))
-        else:
-            raise SuiteError(f"unknown suite {self.name!r}")
