@@ -1,0 +1,55 @@
+"""The controllers of the benchmark, one module each, behind one protocol (:mod:`.base`).
+
+:data:`CONTROLLERS` maps each name to its class; :func:`make_controller` builds one by name with
+its documented default gains.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable
+
+from ... import _validation as check
+from .base import Controller, Pose3
+from .bessel import BesselNav
+from .dwa import DynamicWindow, WindowSettings
+from .polar import Polar, PolarGains, polar_law
+from .polar_cbf import BarrierGains, PolarCBF
+
+#: Name -> factory (each with its default gains).
+CONTROLLERS: dict[str, Callable[[], Controller]] = {
+    "bessel": BesselNav,
+    "polar": Polar,
+    "polar-cbf": PolarCBF,
+    "dwa": DynamicWindow,
+}
+
+
+def make_controller(name: str) -> Controller:
+    """A fresh controller called ``name`` (one of :data:`CONTROLLERS`), with its default gains."""
+    try:
+        factory = CONTROLLERS[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(CONTROLLERS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        known = ", ".join(CONTROLLERS)
+        raise check.ParameterError(
+            "controller", f"unknown controller {name!r}{hint}; known: {known}"
+        ) from None
+    return factory()
+
+
+__all__ = [
+    "CONTROLLERS",
+    "BarrierGains",
+    "BesselNav",
+    "Controller",
+    "DynamicWindow",
+    "Polar",
+    "PolarCBF",
+    "PolarGains",
+    "Pose3",
+    "WindowSettings",
+    "make_controller",
+    "polar_law",
+]

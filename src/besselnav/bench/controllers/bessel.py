@@ -1,0 +1,220 @@
+"""``bessel``: the paper's controller and switching law as a per-sample controller.
+
+It runs as the sampled engine (:mod:`besselnav.engines.sampled`) runs it, with distance-only
+sensing: it sees its heading and the distance reading, never its position.
+
+* **Reset.**  In the goal's frame (:class:`besselnav.frames.Goal`) it fits ``C(0)`` to the start
+  pose (:meth:`besselnav.BesselController.fit`): ``G(theta0) C = X0`` (eq. 1).
+* **Each sample** ``k``: the contact rule of the sampled engine
+  (:class:`besselnav.engines.contact.ContactRule`, ideal sensor, no hysteresis) judges the reading:
+  the first contact switches by eq. (6) (Theorem 1, Corollary 1) at the sensed heading, contacts
+  are ignored while the reversal is carried out, a contact still approaching switches again, and
+  switches faster than the samples end the run ``zeno``.  A switch whose ``C`` double precision
+  cannot resolve ends it ``precision_lost`` (the engines' test), and a switch beyond
+  ``max_switches`` ends it ``max_switches``.  Then it commands eq. (3),
+  ``(u1, u2) = (H(theta) C, a theta)``.
+* **Margin.**  A sampled robot sees the boundary only after crossing it, and then needs to brake
+  before the reversed command takes effect: switching at the inflated regions' boundary would
+  make every contact a collision.  So the law avoids the regions grown by ``contact_margin``
+  (the paper's ``delta`` is the designer's choice): the reading it judges is
+  ``reading - contact_margin``.  The default is what a head-on approach at the limits needs,
+  one period's travel and the braking distance, ``v T + v^2 / (2 a_max)`` at ``v = max_speed``
+  (0.6 m with the default limits).
+* **End.**  At ``|theta - theta_goal| <= theta_stop`` it ends the run ``stopped``; the loop judges
+  success by the distance, which it checks first.
+
+Goal heading.  ``case.goal_theta`` (taken within pi of the start heading), or if None the rule:
+``theta_goal = theta_start -+ offset`` (``offset`` = 1 rad), the sign whose first segment
+``X(theta), theta0 -> 0``, is the shorter path (the more direct), from the closed form alone.
+
+Time scale.  The path is a function of ``theta`` alone (``a`` sets how fast it is travelled), so
+``a`` is chosen per case from the first segment: ``|u1| = |a| |w(theta)|`` with
+``w = (H/a)(theta) C`` (eq. 3), so ``a = -min(max_speed / max|w|, max_turn_rate / |theta0|,
+rate / 2)`` over ``theta`` in ``(0, theta0]`` makes the first segment respect the speed and turn
+limits; the last term keeps ``1 + a T >= 1/2`` under zero-order hold.  After a switch the speed
+is ``|beta|`` times larger; the loop then scales ``v`` and ``omega`` together, which keeps the
+path.
+
+Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example), ``offset`` from the grid of
+:mod:`besselnav.bench.tuning`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from ... import _validation as check
+from ...basis import FloatArray
+from ...controller import BesselController
+from ...engines.contact import ContactRule
+from ...engines.hybrid import _position_rounding
+from ...frames import Goal
+from ..sensing import Sensing
+from ..world import Case, Limits
+from .base import Pose3
+
+#: Headings at which the first segment's speed and length are evaluated, per unit of log|theta|.
+_GRID_PER_E = 200
+
+
+class BesselNav:
+    """Bessel's controller with the sampled engine's contact rule (see the module docstring).
+
+    Parameters
+    ----------
+    beta : float
+        Forward-speed factor of eq. (6), < 0.
+    terms : int
+        ``N``, >= 3.
+    offset : float
+        Start heading offset (rad, > 0) of the goal-heading rule, for cases without a goal heading.
+    a : float or None
+        Fixed heading gain (1/s, < 0), or None for the per-case rule.
+    contact_margin : float or None
+        How far (m, >= 0) outside the regions the law switches; None for the braking rule.
+    theta_stop : float
+        The run ends when ``|theta - theta_goal|`` reaches this, rad.
+    max_switches : int
+    depth_tolerance : float
+        m, as in :class:`besselnav.SimulationSettings` (the ``precision_lost`` test).
+    """
+
+    name = "bessel"
+    senses: Literal["regions", "distance"] = "distance"
+
+    def __init__(
+        self,
+        beta: float = -5.0,
+        terms: int = 3,
+        offset: float = 1.0,
+        a: float | None = None,
+        contact_margin: float | None = None,
+        theta_stop: float = 1e-4,
+        max_switches: int = 200,
+        depth_tolerance: float = 1e-9,
+    ) -> None:
+        self.beta = check.negative("beta", beta)
+        self.terms = check.integer_at_least("terms", terms, 3)
+        self.offset = check.positive("offset", offset)
+        self.fixed_a = None if a is None else check.negative("a", a)
+        self.fixed_margin = (
+            None if contact_margin is None else check.non_negative("contact_margin", contact_margin)
+        )
+        self.margin = 0.0
+        self.theta_stop = check.positive("theta_stop", theta_stop)
+        self.max_switches = check.integer_at_least("max_switches", max_switches, 0)
+        self.depth_tolerance = check.positive("depth_tolerance", depth_tolerance)
+        self.ending: str | None = None
+        self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
+        self.goal = Goal()
+        self.coefficients: FloatArray = np.zeros(terms)
+        self.contact = ContactRule(0.0)
+        self.switches = 0
+        #: ``(t, theta)`` of every switch, world heading.
+        self.events: list[tuple[float, float]] = []
+        self._u1 = 0.0
+        self._k = 0
+
+    def reset(self, case: Case, limits: Limits) -> None:
+        self.ending = None
+        self.contact = ContactRule(0.0)
+        self.switches, self.events, self._u1, self._k = 0, [], 0.0, 0
+        if self.fixed_margin is None:
+            speed = limits.max_speed
+            self.margin = speed * limits.period + speed * speed / (2 * limits.max_acceleration)
+        else:
+            self.margin = self.fixed_margin
+        x, y, theta = case.start
+        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
+        if case.goal_theta is not None:
+            goal_theta = theta - _wrap(theta - case.goal_theta)
+            candidates = [goal_theta]
+        else:
+            candidates = [theta - self.offset, theta + self.offset]
+        best: tuple[float, float, FloatArray] | None = None
+        for goal_theta in candidates:
+            goal = Goal(case.goal[0], case.goal[1], goal_theta)
+            theta0 = theta - goal_theta
+            if abs(theta0) <= self.theta_stop:
+                continue
+            local = goal.to_goal_frame(np.array([x, y]))
+            c = shape.fit(float(local[0]), float(local[1]), theta0)
+            length, _ = _first_segment(shape, theta0, c, self.theta_stop)
+            if best is None or length < best[0]:
+                best = (length, goal_theta, c)
+        if best is None:
+            # The start heading already is the goal's: eq. (3) cannot turn (u2 = a theta = 0).
+            self.goal = Goal(case.goal[0], case.goal[1], theta)
+            self.ending = "stopped"
+            return
+        _, goal_theta, c = best
+        self.goal = Goal(case.goal[0], case.goal[1], goal_theta)
+        theta0 = theta - goal_theta
+        a = self.fixed_a
+        if a is None:
+            _, top_speed = _first_segment(shape, theta0, c, self.theta_stop)
+            a = -min(
+                limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), limits.rate / 2
+            )
+        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        self.coefficients = c
+
+    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+        k, contact = sensing.k, self.contact
+        if k > 0 and contact.braking:
+            # The sample before's applied speed, as the engine notes it after its drive.
+            contact.applied(k - 1, sensing.applied[0], self._u1)
+        theta = pose[2] - self.goal.theta
+        if self.ending is not None:
+            return 0.0, 0.0
+        if abs(theta) <= self.theta_stop:
+            self.ending = "stopped"
+            return 0.0, 0.0
+        reading = sensing.reading - self.margin
+        decision = contact.decide(k, reading)  # engines/contact.py
+        if decision == "zeno":
+            self.ending = "zeno"
+            return 0.0, 0.0
+        if decision == "switch":
+            if self.switches >= self.max_switches:
+                self.ending = "max_switches"
+                return 0.0, 0.0
+            switched = self.controller.switch_solution(theta, self.coefficients)  # eq. (6)
+            rounding = _position_rounding(self.controller, theta, switched.coefficients)
+            if rounding > self.depth_tolerance / 4:
+                self.ending = "precision_lost"
+                return 0.0, 0.0
+            contact.switched(reading, sensing.applied[0])
+            self.coefficients = switched.coefficients
+            self.switches += 1
+            self.events.append((t, pose[2]))
+        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        self._u1 = u1
+        return u1, u2
+
+    @property
+    def a(self) -> float:
+        """The heading gain of the current run, 1/s."""
+        return self.controller.a
+
+    def counters(self) -> dict[str, int]:
+        return {"switches": self.switches}
+
+
+def _first_segment(
+    shape: BesselController, theta0: float, c: FloatArray, theta_stop: float
+) -> tuple[float, float]:
+    """Length (m) and largest ``|w| = |u1 / a|`` (m) of the path ``X(theta)``, ``theta`` from
+    ``theta0`` to ``theta_stop`` (sign of ``theta0``): ``|dX/d log|theta|| = |w|`` (eq. 3)."""
+    s = np.linspace(math.log(abs(theta0)), math.log(theta_stop), 1 + _GRID_PER_E * 12)
+    theta = math.copysign(1.0, theta0) * np.exp(s)
+    w = np.abs(shape.forward_speed(theta, c) / shape.a)
+    length = float(np.sum(0.5 * (w[1:] + w[:-1]) * -np.diff(s)))
+    return length, float(np.max(w))
+
+
+def _wrap(angle: float) -> float:
+    return math.remainder(angle, 2.0 * math.pi)

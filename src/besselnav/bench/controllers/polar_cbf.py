@@ -1,0 +1,167 @@
+"""``polar-cbf``: the polar law filtered by a control-barrier-function QP at every sample.
+
+The unicycle's clearance has relative degree 2 in ``omega`` (the turn rate does not move the
+axle), so the barrier is put on a point ``l`` ahead of the axle (the usual way round it)::
+
+    p      = (x + l cos theta, y + l sin theta)
+    p'     = J(theta) u,   J = [[cos theta, -l sin theta], [sin theta, l cos theta]],
+    u      = (v, omega)
+
+For each region ``i`` within sensing range, ``h_i = clearance_i(p) - margin`` and its gradient
+``n_i`` (the unit vector away from the nearest boundary point; ``(p - c) / |p - c|`` for a circle),
+the constraint ``h_i' + gamma h_i >= 0`` is linear in ``u``:  ``-n_i' J u <= gamma h_i``.
+
+The margin covers the offset and the sampling: the axle is within ``l`` of ``p``, so
+``h_i >= 0`` keeps it ``margin - l`` clear of region ``i``; ``margin - l`` covers what zero-order
+hold adds between samples, where the constraint is enforced at the sample only (the point's
+velocity turns by at most ``omega T``: a drift of ``|omega| T^2 sqrt(v^2 + l^2 omega^2) / 2``,
+about 8 mm a period at the limits, decaying at ``gamma``).
+
+The QP, solved by Clarabel (an interior-point conic solver) at every sample::
+
+    minimise   (v - v_p)^2 + w (omega - omega_p)^2
+    subject to -n_i' J u <= gamma h_i                        every region in range
+               v_lo <= v <= v_hi,  omega_lo <= omega <= omega_hi
+
+where ``(v_p, omega_p)`` is :func:`.polar.polar_law`'s command and the box is the speed limits
+intersected with what the acceleration limits reach from the applied command within one period,
+so that the loop's limits (:func:`besselnav.bench.loop.apply_limits`) leave the solution as it is.
+``w`` (m^2) weighs turning against slowing.  An infeasible QP (or a solver failure) commands a
+stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) and is counted; a
+robot that stays stopped ends ``stuck``.
+
+Gains: the polar law's (3, 8, -1.5), ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma``, ``w`` from
+the grid stated in :data:`DEFAULTS`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ... import _validation as check
+from ..sensing import Sensing
+from ..world import Case, Limits
+from .base import Pose3
+from .polar import PolarGains, goal_pose, polar_law, start_direction
+
+
+def _clarabel() -> Any:
+    try:
+        import clarabel
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise ImportError(
+            "the polar-cbf controller needs the Clarabel QP solver: pip install 'besselnav[bench]'"
+        ) from None
+    return clarabel
+
+
+@dataclass(frozen=True)
+class BarrierGains:
+    """``look_ahead`` l (m, > 0), ``margin`` (m, > l), ``gamma`` (1/s, > 0, ``gamma T <= 1``
+    checked at reset), ``turn_weight`` w (m^2, > 0)."""
+
+    look_ahead: float = 0.1
+    margin: float = 0.12
+    gamma: float = 2.0
+    turn_weight: float = 0.1
+
+    def __post_init__(self) -> None:
+        check.positive("look_ahead", self.look_ahead)
+        check.positive("gamma", self.gamma)
+        check.positive("turn_weight", self.turn_weight)
+        if not self.margin > self.look_ahead:
+            raise check.ParameterError(
+                "margin", f"must be > look_ahead = {self.look_ahead} m, got {self.margin}"
+            )
+
+
+class PolarCBF:
+    """The polar law through a CBF quadratic program (see the module docstring)."""
+
+    name = "polar-cbf"
+    senses: Literal["regions", "distance"] = "regions"
+
+    def __init__(self, gains: PolarGains | None = None, barrier: BarrierGains | None = None):
+        self.gains = gains or PolarGains()
+        self.barrier = barrier or BarrierGains()
+        self.ending: str | None = None
+        self.goal = (0.0, 0.0, 0.0)
+        self.direction = 1.0
+        self.solves = self.infeasible = 0
+        self._solver = _clarabel()
+        settings = self._solver.DefaultSettings()
+        settings.verbose = False
+        self._settings = settings
+        self._limits = Limits()
+
+    def reset(self, case: Case, limits: Limits) -> None:
+        if self.barrier.gamma * limits.period > 1.0:
+            raise check.ParameterError(
+                "gamma", f"gamma T must be <= 1 (T = {limits.period} s), got {self.barrier.gamma}"
+            )
+        self.ending = None
+        self.goal = goal_pose(case)
+        self.direction = start_direction(case)
+        self.solves = self.infeasible = 0
+        self._limits = limits
+
+    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+        nominal = polar_law(pose, self.goal, self.gains, self.direction)
+        return self.filter(pose, nominal, sensing)
+
+    def filter(
+        self, pose: Pose3, nominal: tuple[float, float], sensing: Sensing
+    ) -> tuple[float, float]:
+        """The QP's ``(v, omega)`` closest to ``nominal``, or ``(0, 0)`` if infeasible."""
+        limits, barrier = self._limits, self.barrier
+        period = sensing.period
+        v0, w0 = sensing.applied
+        dv, dw = limits.max_acceleration * period, limits.max_turn_acceleration * period
+        v_lo, v_hi = max(-limits.max_speed, v0 - dv), min(limits.max_speed, v0 + dv)
+        w_lo, w_hi = max(-limits.max_turn_rate, w0 - dw), min(limits.max_turn_rate, w0 + dw)
+
+        x, y, theta = pose
+        c, s = math.cos(theta), math.sin(theta)
+        ahead = barrier.look_ahead
+        point = np.array([x + ahead * c, y + ahead * s])
+        rows: list[Any] = []
+        bounds: list[Any] = []
+        if sensing.surroundings is not None and len(sensing.surroundings):
+            h, n = sensing.surroundings.barriers(point)
+            # n' J = [n . (c, s), l n . (-s, c)]
+            along, across = n[:, 0] * c + n[:, 1] * s, ahead * (n[:, 1] * c - n[:, 0] * s)
+            rows.append(-np.stack([along, across], axis=1))
+            bounds.append(barrier.gamma * (h - barrier.margin))
+        rows.append(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]))
+        bounds.append(np.array([v_hi, -v_lo, w_hi, -w_lo]))
+        a_matrix = np.concatenate(rows)
+        b_vector = np.concatenate(bounds)
+
+        from scipy import sparse
+
+        weight = barrier.turn_weight
+        p_matrix = sparse.csc_matrix(np.diag([2.0, 2.0 * weight]))
+        q_vector = np.array([-2.0 * nominal[0], -2.0 * weight * nominal[1]])
+        solver = self._solver
+        self.solves += 1
+        solution = solver.DefaultSolver(
+            p_matrix,
+            q_vector,
+            sparse.csc_matrix(a_matrix),
+            b_vector,
+            [solver.NonnegativeConeT(len(b_vector))],
+            self._settings,
+        ).solve()
+        if solution.status not in (solver.SolverStatus.Solved, solver.SolverStatus.AlmostSolved):
+            self.infeasible += 1
+            return 0.0, 0.0
+        v, w = (float(u) for u in solution.x)
+        # Interior-point solutions may sit a rounding outside the box: clip to it.
+        return min(max(v, v_lo), v_hi), min(max(w, w_lo), w_hi)
+
+    def counters(self) -> dict[str, int]:
+        return {"qp_solves": self.solves, "qp_infeasible": self.infeasible}
