@@ -1,0 +1,193 @@
+"""The benchmark's sampled loop: its collision check between samples, its metrics, its limits."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from besselnav import Circle
+from besselnav.bench.loop import apply_limits, run_case
+from besselnav.bench.sensing import Sensing
+from besselnav.bench.world import Case, Limits, World
+
+EMPTY = World((), (-20.0, 20.0, -20.0, 20.0))
+
+
+class Scripted:
+    """A controller that commands whatever ``law(k)`` says and keeps what it was shown."""
+
+    name = "scripted"
+    senses = "regions"
+
+    def __init__(self, law, senses: str = "regions") -> None:
+        self.law = law
+        self.senses = senses
+        self.ending: str | None = None
+        self.commands: list[tuple[float, float]] = []
+        self.seen: list[tuple[tuple[float, float, float], Sensing]] = []
+
+    def reset(self, case: Case, limits: Limits) -> None:
+        self.ending = None
+
+    def command(self, t, pose, sensing):
+        self.seen.append((pose, sensing))
+        command = self.law(sensing.k)
+        self.commands.append(command)
+        return command
+
+    def counters(self) -> dict[str, int]:
+        return {}
+
+
+def straight(speed: float = 2.0):
+    return Scripted(lambda k: (speed, 0.0))
+
+
+# -- collisions between samples -------------------------------------------------------------------
+
+FAST = Limits(max_acceleration=1e4)  # 2 m/s from the first sample: samples every 0.1 m
+
+
+def test_a_region_crossed_between_two_samples_is_a_collision() -> None:
+    # Samples at x = 0.0, 0.1, 0.2, ...: the disc of radius 0.02 at x = 0.35 lies between two,
+    # 0.03 m clear of both, and the path crosses it.
+    world = World((Circle(0.35, 0.0, 0.02),), (-1, 5, -1, 1))
+    record = run_case(straight(), Case("t", 0, world, (0.0, 0.0, 0.0), (4.0, 0.0)), FAST)
+    assert record.status == "collision"
+    assert record.min_clearance == pytest.approx(-0.02, abs=1e-6)
+    assert np.all(world.clearance(np.stack([record.x, record.y], axis=-1)) > 0.0)
+    assert record.steps == 4  # ends with the arc from x = 0.3 to x = 0.4
+
+
+def test_a_near_miss_between_two_samples_is_not_a_collision() -> None:
+    world = World((Circle(0.35, 0.025, 0.02),), (-1, 5, -1, 1))
+    record = run_case(straight(), Case("t", 0, world, (0.0, 0.0, 0.0), (4.0, 0.0)), FAST)
+    assert record.status == "success"
+    assert record.min_clearance == pytest.approx(0.005, abs=2e-4)
+
+
+def test_a_collision_on_a_turning_arc_between_samples() -> None:
+    # Full circles of radius 1 about (0, 1); each period turns 0.15 rad (0.15 m of arc, whose
+    # chord is a millimetre inside).  A disc of radius 1 cm on the circle, halfway between two
+    # samples, 0.075 m of arc from either.
+    limits = Limits(max_acceleration=1e4, max_turn_acceleration=1e4, max_speed=3, max_turn_rate=3)
+    theta = 0.075 + 0.15 * 3  # the middle of the fourth arc
+    centre = (math.sin(theta), 1.0 - math.cos(theta))
+    world = World((Circle(*centre, 0.01),), (-2, 2, -1, 3))
+    case = Case("t", 0, world, (0.0, 0.0, 0.0), (5.0, 5.0))
+    record = run_case(Scripted(lambda k: (3.0, 3.0)), case, limits)
+    assert record.status == "collision"
+    assert record.steps == 4
+    assert np.all(world.clearance(np.stack([record.x, record.y], axis=-1)) > 0.0)
+
+
+# -- metrics --------------------------------------------------------------------------------------
+
+
+def test_metrics_of_a_straight_run_against_hand_computation() -> None:
+    # From rest at 4 m/s^2 and 20 Hz: v = 0.2, 0.4, 0.6, 0.8, then 1.0 m/s. After n >= 4 periods
+    # x = 0.05 (0.2 + 0.4 + 0.6 + 0.8) + 0.05 (n - 4) = 0.1 + 0.05 (n - 4); the goal at 10.02 with
+    # tolerance 0.25 is reached at x >= 9.77: n = 198, x = 9.8, t = 9.9 s.
+    limits = Limits()
+    case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (10.02, 0.0))
+    record = run_case(straight(1.0), case, limits)
+    assert record.status == "success"
+    assert record.steps == 198
+    assert record.time == pytest.approx(9.9)
+    assert record.path_length == pytest.approx(9.8)
+    assert record.final_distance == pytest.approx(0.22)
+    # effort: 0.05 (0.04 + 0.16 + 0.36 + 0.64) + 0.05 * 194 * 1.0^2
+    assert record.effort == pytest.approx(0.06 + 9.7)
+    # |dv/dt|: the speed rises by 1.0 m/s in all, over 9.9 s
+    assert record.mean_abs_dv == pytest.approx(1.0 / 9.9)
+    assert record.min_clearance == math.inf
+    assert record.near_share == 0.0
+    assert record.x[-1] == pytest.approx(9.8)
+    assert np.all(record.y == 0.0)
+    assert record.compute_us_median > 0.0 and record.compute_us_p99 >= record.compute_us_median
+
+
+def test_near_share_counts_the_samples_within_a_tenth_of_a_metre() -> None:
+    # A straight run at 1 m/s along y = 0, past a wall 0.05 m away from x = 2 on.
+    from besselnav import Polygon
+
+    block = Polygon([(2.0, 0.05), (20.0, 0.05), (20.0, 1.0), (2.0, 1.0)])
+    world = World((block,), (-1, 21, -2, 2))
+    case = Case("t", 0, world, (0.0, 0.0, 0.0), (10.02, 0.0))
+    record = run_case(straight(1.0), case, Limits())
+    # Within 0.1 m of the block: beside it, or within sqrt(0.1^2 - 0.05^2) of its corner.
+    before = np.maximum(2.0 - record.x[:-1], 0.0)
+    near = np.count_nonzero(np.hypot(before, 0.05) < 0.1) / record.steps
+    assert near > np.count_nonzero(record.x[:-1] >= 2.0) / record.steps
+    assert record.near_share == pytest.approx(near)
+    assert record.min_clearance == pytest.approx(0.05)
+
+
+def test_to_dict_is_json_without_infinities() -> None:
+    record = run_case(straight(1.0), Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (3.0, 0.0)), Limits())
+    text = json.dumps(record.to_dict(), allow_nan=False)
+    data = json.loads(text)
+    assert data["min_clearance"] is None and data["status"] == "success"
+    assert "x" not in data
+    assert len(record.to_dict(arrays=True)["x"]) == record.steps + 1
+
+
+# -- statuses -------------------------------------------------------------------------------------
+
+
+def test_timeout_and_stuck() -> None:
+    case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (10.0, 0.0))
+    record = run_case(straight(0.0), case, Limits(stuck_time=3.0))
+    assert record.status == "stuck" and record.time == pytest.approx(3.0)
+    # Slow but steady progress is not stuck: 0.02 m/s gains 0.05 m every 2.5 s.
+    record = run_case(straight(0.02), case, Limits(time_limit=20.0, stuck_time=3.0))
+    assert record.status == "timeout" and record.time == pytest.approx(20.0)
+
+
+def test_a_distance_only_controller_sees_its_heading_and_its_reading_only() -> None:
+    world = World((Circle(0.0, 3.0, 1.0),), (-5, 5, -5, 5))
+    controller = Scripted(lambda k: (1.0, 0.5), senses="distance")
+    run_case(controller, Case("t", 0, world, (0.0, 0.0, 0.3), (5.0, 5.0)), Limits(time_limit=1.0))
+    for pose, sensing in controller.seen:
+        assert math.isnan(pose[0]) and math.isnan(pose[1]) and math.isfinite(pose[2])
+        assert sensing.surroundings is None
+    assert controller.seen[0][1].reading == pytest.approx(2.0)
+
+
+# -- limits ---------------------------------------------------------------------------------------
+
+
+def test_the_limits_are_never_exceeded() -> None:
+    rng = np.random.default_rng(3)
+    wild = rng.normal(scale=20.0, size=(400, 2))
+    controller = Scripted(lambda k: (float(wild[k, 0]), float(wild[k, 1])))
+    limits = Limits(time_limit=20.0, stuck_time=100.0)
+    record = run_case(controller, Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (15.0, 15.0)), limits)
+    assert record.steps == 400
+    tiny = 1e-12
+    assert np.all(np.abs(record.v) <= limits.max_speed + tiny)
+    assert np.all(np.abs(record.omega) <= limits.max_turn_rate + tiny)
+    period = limits.period
+    dv = np.diff(record.v, prepend=0.0)
+    domega = np.diff(record.omega, prepend=0.0)
+    assert np.all(np.abs(dv) <= limits.max_acceleration * period + tiny)
+    assert np.all(np.abs(domega) <= limits.max_turn_acceleration * period + tiny)
+    assert np.max(np.abs(dv)) == pytest.approx(limits.max_acceleration * period)
+
+
+def test_the_speed_limits_keep_the_curvature() -> None:
+    limits = Limits(max_acceleration=1e9, max_turn_acceleration=1e9)
+    for command in [(5.0, 1.0), (-3.0, 7.5), (1.0, -9.0), (0.0, 4.0)]:
+        v, omega = apply_limits(command, (0.0, 0.0), limits)
+        assert v * command[1] == pytest.approx(omega * command[0])
+        assert max(abs(v) / 2.0, abs(omega) / 3.0) == pytest.approx(1.0)
+    # Within the limits, nothing changes.
+    assert apply_limits((1.0, -2.0), (0.9, -1.9), Limits()) == (1.0, -2.0)
+    # The change of both scaled together: from (0, 0) the curvature is kept too.
+    v, omega = apply_limits((2.0, 1.0), (0.0, 0.0), Limits())
+    assert (v, omega) == pytest.approx((0.2, 0.1))
+    with pytest.raises(ValueError, match="non-finite"):
+        apply_limits((math.nan, 0.0), (0.0, 0.0), Limits())
