@@ -24,11 +24,15 @@ chatter at ``alpha = pm pi/2``.
 Goal heading.  ``case.goal_theta``, or if None the direction from the start to the goal: the pose
 a robot that starts facing the goal reaches by driving straight.
 
-Gains: Corke's 3, 8, -1.5 (his Fig. 4 example for a pose), checked by a grid on the benchmark's
-own small random-circle worlds (``benchmarks``-style procedure in :mod:`.tuning`): in an empty
-world the run to a pose succeeds from every side for all of them; ``polar`` has no avoidance, so
-its success among regions measures only whether the straight-ish path is free, and the gains that
-stabilise the pose are kept as published.  ``3 + 5/3 (-1.5) ... : 8 - 2.5 - 1.91 = 3.59 > 0``.
+Gains: ``k_rho = 3, k_alpha = 8, k_beta = -1.5``, the textbook example of this law (Siegwart
+and Nourbakhsh, *Introduction to Autonomous Mobile Robots*, whose presentation of Astolfi's law
+Corke's follows; the book's own figure may use another ``k_beta``, not checked here), and not
+tuned: ``polar`` has no avoidance, so a grid on worlds with regions would only choose which
+paths happen to miss them, and in an empty world every choice that meets the conditions
+converges (``tests/test_bench_controllers.py``).  They satisfy Corke's conditions and Astolfi's
+strong one, ``8 + 5/3 (-1.5) - 2/pi 3 = 3.59 > 0``.  Under the speed limit (2 m/s) the law
+saturates beyond ``rho = 2/3`` m, where the loop scales ``v`` and ``omega`` together: the
+closed loop's path in ``(rho, alpha, beta)`` is unchanged, only travelled more slowly.
 """
 
 from __future__ import annotations
