@@ -207,7 +207,7 @@ def test_bessel_in_the_loop_is_the_sampled_engine() -> None:
 
 
 def test_bessel_time_scale_keeps_the_first_segment_within_the_limits() -> None:
-    limits = Limits(goal_tolerance=1e-3, time_limit=200.0, stuck_time=200.0)
+    limits = Limits(time_limit=200.0, stuck_time=200.0)
     controller = Recording(BesselNav())
     case = Case("t", 0, EMPTY, (-4.0, 1.0, 0.3), (0.0, 0.0))
     record = run_case(controller, case, limits)
@@ -217,8 +217,9 @@ def test_bessel_time_scale_keeps_the_first_segment_within_the_limits() -> None:
     assert np.max(np.abs(u1)) <= limits.max_speed * (1 + 1e-3)
     assert np.max(np.abs(u1)) >= 0.95 * limits.max_speed  # the rule is tight, not timid
     assert np.max(np.abs(u2)) <= limits.max_turn_rate * (1 + 1e-9)
-    # No goal heading: the start heading offset is the rule's 1 rad.
-    assert abs(record.theta[0] - controller.inner.goal.theta) == pytest.approx(1.0)
+    # No goal heading: the start heading offset is the rule's.
+    offset = controller.inner.offset
+    assert abs(record.theta[0] - controller.inner.goal.theta) == pytest.approx(offset)
 
 
 def test_bessel_uses_a_given_goal_heading_within_pi_of_the_start() -> None:

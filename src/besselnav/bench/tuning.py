@@ -72,7 +72,7 @@ GRIDS: dict[str, Candidates] = {
     ],
     "bessel": [
         (f"offset={o} margin={m}", partial(_bessel, o, m))
-        for o in (0.5, 1.0, 1.5, 2.0, 2.5)
+        for o in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
         for m in (0.1, 0.3, 0.6)
     ],
 }

@@ -17,14 +17,16 @@ sensing: it sees its heading and the distance reading, never its position.
   before the reversed command takes effect: switching at the inflated regions' boundary would
   make every contact a collision.  So the law avoids the regions grown by ``contact_margin``
   (the paper's ``delta`` is the designer's choice): the reading it judges is
-  ``reading - contact_margin``.  The default is what a head-on approach at the limits needs,
-  one period's travel and the braking distance, ``v T + v^2 / (2 a_max)`` at ``v = max_speed``
-  (0.6 m with the default limits).
+  ``reading - contact_margin``.  The default is one period's travel at the speed limit,
+  ``max_speed T`` (0.1 m with the default limits): the least margin whose band no approach can
+  cross between two samples.  It does not cover the braking distance (``max_speed^2 / (2
+  a_max)``, 0.5 m), so a fast head-on contact can still end in a collision; the grid below
+  found the larger margins worse (the law switches away from gaps it could pass).
 * **End.**  At ``|theta - theta_goal| <= theta_stop`` it ends the run ``stopped``; the loop judges
   success by the distance, which it checks first.
 
 Goal heading.  ``case.goal_theta`` (taken within pi of the start heading), or if None the rule:
-``theta_goal = theta_start -+ offset`` (``offset`` = 1 rad), the sign whose first segment
+``theta_goal = theta_start -+ offset`` (``offset`` = 3 rad), the sign whose first segment
 ``X(theta), theta0 -> 0``, is the shorter path (the more direct), from the closed form alone.
 
 Time scale.  The path is a function of ``theta`` alone (``a`` sets how fast it is travelled), so
@@ -35,8 +37,14 @@ limits; the last term keeps ``1 + a T >= 1/2`` under zero-order hold.  After a s
 is ``|beta|`` times larger; the loop then scales ``v`` and ``omega`` together, which keeps the
 path.
 
-Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example), ``offset`` from the grid of
-:mod:`besselnav.bench.tuning`.
+Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example, not tuned).  ``offset = 3`` rad
+and ``contact_margin = max_speed T`` (0.1 m) by the grid of :mod:`besselnav.bench.tuning`
+(12 small random-circle worlds, success share first, then the median time of the successes):
+offsets 0.5, 1, 1.5, 2, 2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
+0.08 0.08 0.00 / 0.33 0.17 0.08 / 0.42 0.17 0.08 / 0.50 0.25 0.17 / 0.50 0.33 0.17 /
+0.50 0.33 0.33, and the three at 0.50 median times 16.2 s, 15.8 s and 12.1 s.  3 rad is the
+grid's edge (an offset near pi turns the long way round); the failures are ``stuck`` (long,
+slow detours after a switch), ``collision`` (braking after a fast contact) and ``zeno``.
 """
 
 from __future__ import annotations
@@ -74,7 +82,7 @@ class BesselNav:
     a : float or None
         Fixed heading gain (1/s, < 0), or None for the per-case rule.
     contact_margin : float or None
-        How far (m, >= 0) outside the regions the law switches; None for the braking rule.
+        How far (m, >= 0) outside the regions the law switches; None for ``max_speed T``.
     theta_stop : float
         The run ends when ``|theta - theta_goal|`` reaches this, rad.
     max_switches : int
@@ -89,7 +97,7 @@ class BesselNav:
         self,
         beta: float = -5.0,
         terms: int = 3,
-        offset: float = 1.0,
+        offset: float = 3.0,
         a: float | None = None,
         contact_margin: float | None = None,
         theta_stop: float = 1e-4,
@@ -123,8 +131,7 @@ class BesselNav:
         self.contact = ContactRule(0.0)
         self.switches, self.events, self._u1, self._k = 0, [], 0.0, 0
         if self.fixed_margin is None:
-            speed = limits.max_speed
-            self.margin = speed * limits.period + speed * speed / (2 * limits.max_acceleration)
+            self.margin = limits.max_speed * limits.period
         else:
             self.margin = self.fixed_margin
         x, y, theta = case.start

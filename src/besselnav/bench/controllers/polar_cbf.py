@@ -30,8 +30,13 @@ so that the loop's limits (:func:`besselnav.bench.loop.apply_limits`) leave the 
 stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) and is counted; a
 robot that stays stopped ends ``stuck``.
 
-Gains: the polar law's (3, 8, -1.5), ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma``, ``w`` from
-the grid stated in :data:`DEFAULTS`.
+Gains: the polar law's (3, 8, -1.5); ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 2`` /s and
+``w = 0.02`` m^2, chosen by the grid of :mod:`besselnav.bench.tuning` (12 small random-circle
+worlds, success share first): ``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at
+``l = 0.1`` gave success shares 0.50 0.50 0.42 / 0.67 0.58 0.42 / 0.50 0.50 (0.5 not run), and
+``l = 0.3`` with ``w = 0.02`` gave 0.42, 0.50, 0.50.  The failures are ``stuck``: the filter
+slows the robot to a halt in front of a region (the known deadlock of CBF-QP filters), not
+collisions.
 """
 
 from __future__ import annotations
@@ -67,7 +72,7 @@ class BarrierGains:
     look_ahead: float = 0.1
     margin: float = 0.12
     gamma: float = 2.0
-    turn_weight: float = 0.1
+    turn_weight: float = 0.02
 
     def __post_init__(self) -> None:
         check.positive("look_ahead", self.look_ahead)
