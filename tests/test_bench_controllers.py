@@ -232,6 +232,19 @@ def test_bessel_uses_a_given_goal_heading_within_pi_of_the_start() -> None:
 # -- the table ------------------------------------------------------------------------------------
 
 
+def test_every_controller_pickles_before_and_after_a_run() -> None:
+    # The runner may send controllers to other processes (local workers, Dask).
+    import pickle
+
+    case = Case("t", 0, BLOCKED, (0.0, 0.0, 0.3), (8.0, 0.0))
+    for name in CONTROLLERS:
+        controller = make_controller(name)
+        pickle.loads(pickle.dumps(controller))
+        first = run_case(controller, case, Limits(time_limit=1.0))
+        again = run_case(pickle.loads(pickle.dumps(controller)), case, Limits(time_limit=1.0))
+        assert np.array_equal(first.x, again.x) and first.status == again.status
+
+
 def test_every_controller_is_made_by_name_and_a_typo_is_named() -> None:
     for name in CONTROLLERS:
         assert make_controller(name).name == name

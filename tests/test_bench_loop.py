@@ -191,3 +191,26 @@ def test_the_speed_limits_keep_the_curvature() -> None:
     assert (v, omega) == pytest.approx((0.2, 0.1))
     with pytest.raises(ValueError, match="non-finite"):
         apply_limits((math.nan, 0.0), (0.0, 0.0), Limits())
+
+
+# -- what the baselines sense ---------------------------------------------------------------------
+
+
+def test_surroundings_are_the_regions_within_range_with_their_gradients() -> None:
+    from besselnav import Polygon, Wall
+    from besselnav.bench.sensing import Surroundings
+
+    square = Polygon([(2.0, -1.0), (4.0, -1.0), (4.0, 1.0), (2.0, 1.0)], margin=0.2)
+    wall = Wall((0.0, -3.0), (0.0, 1.0), margin=0.2)
+    circles = (Circle(0.0, 2.0, 0.5), Circle(9.0, 0.0, 0.5))
+    world = World((*circles, square, wall), (-10, 10, -10, 10))
+    seen = Surroundings.around(world, (0.0, 0.0), 5.0)
+    assert len(seen) == len(world.within((0.0, 0.0), 5.0)) == 3  # not the circle 8.5 m away
+    h, n = seen.barriers(np.array([0.5, 0.0]))
+    # Circle at (0, 2): 2.06 - 0.5 along (0.5, -2) / 2.06; square: 1.5 - 0.2 along -x; wall: 3 - 0.2
+    assert h == pytest.approx([math.hypot(0.5, 2.0) - 0.5, 1.3, 2.8])
+    assert n[0] == pytest.approx(np.array([0.5, -2.0]) / math.hypot(0.5, 2.0))
+    assert n[1] == pytest.approx([-1.0, 0.0], abs=1e-6)
+    assert n[2] == pytest.approx([0.0, 1.0])
+    points = np.array([[0.5, 0.0], [3.0, 1.5], [1.0, -2.5]])
+    assert seen.clearance(points) == pytest.approx(world.clearance(points))

@@ -97,11 +97,14 @@ class PolarCBF:
         self.goal = (0.0, 0.0, 0.0)
         self.direction = 1.0
         self.solves = self.infeasible = 0
-        self._solver = _clarabel()
-        settings = self._solver.DefaultSettings()
-        settings.verbose = False
-        self._settings = settings
+        _clarabel()  # fail here, naming the extra, if the solver is missing
+        self._settings: Any = None  # the solver's settings, made when first needed
         self._limits = Limits()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The solver's settings object does not pickle; the runner may send controllers to
+        # other processes.
+        return {**self.__dict__, "_settings": None}
 
     def reset(self, case: Case, limits: Limits) -> None:
         if self.barrier.gamma * limits.period > 1.0:
@@ -151,7 +154,10 @@ class PolarCBF:
         weight = barrier.turn_weight
         p_matrix = sparse.csc_matrix(np.diag([2.0, 2.0 * weight]))
         q_vector = np.array([-2.0 * nominal[0], -2.0 * weight * nominal[1]])
-        solver = self._solver
+        solver = _clarabel()
+        if self._settings is None:
+            self._settings = solver.DefaultSettings()
+            self._settings.verbose = False
         self.solves += 1
         solution = solver.DefaultSolver(
             p_matrix,
