@@ -1,0 +1,96 @@
+"""The benchmark's files: ``bench.json``, ``bench.csv`` (a row a run) and ``bench.md`` (the table).
+
+Figures are drawn by :mod:`besselnav.bench_plots` (matplotlib stays out of the numerical core).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from typing import Any
+
+#: Columns of ``bench.csv``, in order (a run's other keys follow).
+CSV_COLUMNS = (
+    "suite",
+    "case",
+    "world",
+    "density",
+    "controller",
+    "status",
+    "time",
+    "path_length",
+    "shortest",
+    "path_ratio",
+    "min_clearance",
+    "near_share",
+    "effort",
+    "mean_abs_dv",
+    "compute_us_median",
+    "compute_us_p99",
+    "switches",
+    "qp_solves",
+    "qp_infeasible",
+    "final_distance",
+    "steps",
+)
+
+
+def bench_json(results: dict[str, Any]) -> str:
+    """``bench.json``: settings, runs and summary (no path samples)."""
+    public = {k: v for k, v in results.items() if not k.startswith("_")}
+    return json.dumps(public, indent=1, allow_nan=False) + "\n"
+
+
+def bench_csv(results: dict[str, Any]) -> str:
+    runs = results["runs"]
+    extra = sorted({k for r in runs for k in r} - set(CSV_COLUMNS) - {"counters"})
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=[*CSV_COLUMNS, *extra], extrasaction="ignore")
+    writer.writeheader()
+    for run in runs:
+        writer.writerow({k: ("" if v is None else v) for k, v in run.items()})
+    return out.getvalue()
+
+
+def _share(value: float | None) -> str:
+    return "" if value is None else f"{100 * value:.0f} %"
+
+
+def _number(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def bench_md(results: dict[str, Any]) -> str:
+    """The summary as a markdown table, with a caption that says what each column means."""
+    settings, summary = results["settings"], results["summary"]
+    limits = settings["limits"]
+    lines = [
+        "| controller | suite | runs | success | collision | timeout | stuck | other "
+        "| time to goal [s] | path ratio | compute [us/step] |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for controller, suites in summary.items():
+        for suite, row in suites.items():
+            lines.append(
+                f"| {controller} | {suite} | {row['runs']} | {_share(row['success'])} "
+                f"| {_share(row['collision'])} | {_share(row['timeout'])} "
+                f"| {_share(row['stuck'])} | {_share(row['other'])} "
+                f"| {_number(row['time_median'], 1)} | {_number(row['path_ratio_median'])} "
+                f"| {_number(row['compute_us_median'], 0)} |"
+            )
+    caption = (
+        f"Benchmark of {', '.join(settings['controllers'])} on {', '.join(settings['suites'])} "
+        f"({settings['cases']} cases per random suite, seed {settings['seed']}); robot radius "
+        f"{limits['robot_radius']} m, |v| <= {limits['max_speed']} m/s, "
+        f"|omega| <= {limits['max_turn_rate']} rad/s, control at {limits['rate']} Hz, goal "
+        f"tolerance {limits['goal_tolerance']} m, time limit {limits['time_limit']} s. Shares "
+        "of runs: success (within the goal tolerance before the time limit, no collision), "
+        "collision, timeout, stuck (no progress), other (a controller's own stop: bessel's "
+        "zeno, precision_lost or stopped away from the goal). Time to goal and path ratio "
+        "(path length over the shortest collision-free path) are medians over successes; "
+        "compute is the median time per control step, measured on this machine."
+    )
+    skipped = settings.get("skipped") or []
+    note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)
+    return "\n".join(lines) + "\n\n" + caption + note + "\n"

@@ -1,0 +1,358 @@
+"""Running the benchmark: cases spread over processes or a Dask cluster, chunks, resume, summary.
+
+The unit of work is one case of one suite: a worker builds the case from the seed (its world, its
+start and goal, its shortest path) and runs every controller on it.  Each finished case is written
+at once as a chunk (``chunks/SUITE-INDEX.json``, atomically), so a benchmark that is killed and
+started again with ``resume`` runs only the cases that have no chunk; the results and the summary
+are always computed from the chunks, in the order of the suites and cases, so they do not depend on
+how many workers ran them, or where.  Only the compute-time fields (``compute_us_*``) are measured
+on the machine and differ between runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import _validation as check
+from .controllers import CONTROLLERS, make_controller
+from .loop import run_case
+from .sdf import SdfError, load_sdf
+from .shortest import shortest_path
+from .suites import BUILT_IN, SuiteError, cylinder_course, example_case, random_circles
+from .world import Case, Limits, World, inflate
+
+#: Paths kept (downsampled to this many points) for the gallery, for the first cases of a suite.
+GALLERY_CASES = 3
+GALLERY_POINTS = 400
+#: Fields that are measured (time on this machine), not computed: they differ between runs.
+MEASURED = ("compute_us_median", "compute_us_p99")
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """What to run.
+
+    Parameters
+    ----------
+    suites : sequence of str
+        Built-in suite names (``random-circles``, ``cylinder-course``, ``examples``) or paths to a
+        Gazebo SDF world file or a directory of them.
+    controllers : sequence of str
+        Names from :data:`besselnav.bench.controllers.CONTROLLERS`.
+    cases : int
+        Cases per built-in random suite (``examples`` and SDF suites have their own count).
+    seed : int
+    limits : Limits
+    start, goal : tuple or None
+        For SDF worlds: the start pose ``(x, y, theta)`` and the goal ``(x, y)`` or
+        ``(x, y, theta)``.
+    examples_dir : str
+        Where the ``examples`` suite reads its scenario files.
+    """
+
+    suites: tuple[str, ...]
+    controllers: tuple[str, ...]
+    cases: int = 20
+    seed: int = 0
+    limits: Limits = field(default_factory=Limits)
+    start: tuple[float, float, float] | None = None
+    goal: tuple[float, ...] | None = None
+    examples_dir: str = "examples"
+
+    def __post_init__(self) -> None:
+        if not self.suites:
+            raise check.ParameterError("suites", "name at least one suite")
+        for name in self.controllers:
+            make_controller(name)  # unknown names: a did-you-mean error
+        if not self.controllers:
+            raise check.ParameterError("controllers", "name at least one controller")
+        check.integer_at_least("cases", self.cases, 1)
+        check.integer_at_least("seed", self.seed, 0)
+        paths = [s for s in self.suites if s not in BUILT_IN]
+        for name in paths:
+            if not Path(name).exists():
+                import difflib
+
+                close = difflib.get_close_matches(name, BUILT_IN, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise check.ParameterError(
+                    "suite",
+                    f"unknown suite {name!r}{hint}: not one of {', '.join(BUILT_IN)}, "
+                    "nor an SDF file or directory",
+                )
+        if paths and (self.start is None or self.goal is None):
+            raise check.ParameterError(
+                "start", "an SDF world needs --start X Y THETA and --goal X Y"
+            )
+        if (self.start is not None or self.goal is not None) and not paths:
+            raise check.ParameterError("start", "--start and --goal apply to SDF worlds only")
+        if self.goal is not None and len(self.goal) not in (2, 3):
+            raise check.ParameterError("goal", "give X Y or X Y THETA")
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["suites"], data["controllers"] = list(self.suites), list(self.controllers)
+        return data
+
+    def fingerprint(self) -> str:
+        """A hash of the settings: chunks are resumed only into the same settings."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One case to build and run: its suite and index (and, for files, the file)."""
+
+    suite: str
+    index: int
+    source: str = ""
+
+    @property
+    def key(self) -> str:
+        return f"{Path(self.suite).name if self.source else self.suite}-{self.index:05d}"
+
+
+def tasks(settings: BenchSettings) -> list[Task]:
+    """Every case of the benchmark, in the order of the results."""
+    out: list[Task] = []
+    for suite in settings.suites:
+        if suite in ("random-circles", "cylinder-course"):
+            out += [Task(suite, i) for i in range(settings.cases)]
+        elif suite == "examples":
+            files = sorted(Path(settings.examples_dir).glob("*.toml"))
+            if not files:
+                raise SuiteError(f"examples: no scenario files in {settings.examples_dir}")
+            out += [Task(suite, i, str(f)) for i, f in enumerate(files)]
+        else:
+            path = Path(suite)
+            files = sorted(path.glob("*.sdf")) + sorted(path.glob("*.world"))
+            files = [path] if path.is_file() else files
+            if not files:
+                raise SuiteError(f"{suite}: no .sdf or .world files")
+            out += [Task(suite, i, str(f)) for i, f in enumerate(files)]
+    return out
+
+
+def build_case(task: Task, settings: BenchSettings) -> Case:
+    """The case of ``task``, from the seed (or its file)."""
+    limits = settings.limits
+    if task.suite == "random-circles":
+        return random_circles(task.index, settings.seed, limits)
+    if task.suite == "cylinder-course":
+        return cylinder_course(task.index, settings.seed, limits)
+    if task.suite == "examples":
+        return example_case(Path(task.source), task.index, limits)
+    return sdf_case(task, settings)
+
+
+def sdf_case(task: Task, settings: BenchSettings) -> Case:
+    loaded = load_sdf(task.source)
+    assert settings.start is not None and settings.goal is not None
+    regions = tuple(inflate(r, settings.limits.robot_radius) for r in loaded.regions)
+    start, goal = settings.start, settings.goal
+    points = np.array([start[:2], goal[:2]])
+    world = World(regions, _bounds(regions, points), name=Path(task.source).stem)
+    for name, point in (("start", start[:2]), ("goal", goal[:2])):
+        if float(world.clearance(np.asarray(point, dtype=float))) < 0.0:
+            raise SuiteError(
+                f"{task.source}: the {name} {tuple(point)} lies inside a region "
+                f"(grown by the robot radius {settings.limits.robot_radius} m)"
+            )
+    path = shortest_path(world, start[:2], (goal[0], goal[1]))
+    goal_theta = goal[2] if len(goal) == 3 else None
+    return Case(
+        task.suite, task.index, world, start, (goal[0], goal[1]), goal_theta, shortest=path.length
+    )
+
+
+def _bounds(regions: Sequence[Any], points: np.ndarray) -> tuple[float, float, float, float]:
+    xs, ys = list(points[:, 0]), list(points[:, 1])
+    for r in regions:
+        if hasattr(r, "radius"):
+            xs += [r.x - r.radius, r.x + r.radius]
+            ys += [r.y - r.radius, r.y + r.radius]
+        elif hasattr(r, "vertices"):
+            xs += list(r.vertices[:, 0])
+            ys += list(r.vertices[:, 1])
+    return (min(xs) - 0.5, max(xs) + 0.5, min(ys) - 0.5, max(ys) + 0.5)
+
+
+def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
+    """Build the case of ``task`` and run every controller on it: the chunk (JSON-ready)."""
+    try:
+        case = build_case(task, settings)
+    except (SuiteError, SdfError, ValueError) as error:
+        return {"task": asdict(task), "skipped": str(error), "runs": []}
+    runs = []
+    keep_path = task.index < GALLERY_CASES
+    for name in settings.controllers:
+        record = run_case(make_controller(name), case, settings.limits)
+        run = record.to_dict()
+        # A success ends anywhere within the goal tolerance, so the shortest path it could have
+        # taken is at least the shortest path to the goal less the tolerance (triangle inequality),
+        # and exactly that when the last stretch is straight: the denominator of the ratio.
+        reach = case.shortest - settings.limits.goal_tolerance
+        ratio = record.path_length / reach if reach > 0 else math.nan
+        run.update(
+            {
+                "suite": task.suite,
+                "case": task.index,
+                "world": case.world.name,
+                "density": None if math.isnan(case.density) else case.density,
+                "shortest": case.shortest if math.isfinite(case.shortest) else None,
+                "path_ratio": ratio if record.success and math.isfinite(ratio) else None,
+            }
+        )
+        if keep_path:
+            step = max(1, len(record.x) // GALLERY_POINTS)
+            run["path"] = [record.x[::step].tolist(), record.y[::step].tolist()]
+        runs.append(run)
+    chunk: dict[str, Any] = {"task": asdict(task), "runs": runs}
+    if keep_path:
+        chunk["world"] = describe_world(case)
+    return chunk
+
+
+def describe_world(case: Case) -> dict[str, Any]:
+    """The case's world for the gallery: regions (as scenario-file dicts), start, goal, bounds."""
+    return {
+        "name": case.world.name,
+        "bounds": list(case.world.bounds),
+        "regions": [r.to_dict() for r in case.world.regions],
+        "start": list(case.start),
+        "goal": list(case.goal),
+    }
+
+
+def _write_json(path: Path, data: Any) -> None:
+    partial = path.with_name(f".{path.name}.partial")
+    partial.write_text(json.dumps(data, allow_nan=False))
+    os.replace(partial, path)
+
+
+def run_bench(
+    settings: BenchSettings,
+    out: Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Run ``settings`` into ``out/chunks`` and return the results (see :func:`collect`).
+
+    ``workers`` local processes (1: in this process), or the Dask scheduler at ``scheduler``.
+    With ``resume``, cases that already have a chunk for the same settings are not run again.
+    """
+    chunks = out / "chunks"
+    chunks.mkdir(parents=True, exist_ok=True)
+    stamp = chunks / "settings.json"
+    fingerprint = settings.fingerprint()
+    if resume and stamp.exists():
+        if json.loads(stamp.read_text()).get("fingerprint") != fingerprint:
+            raise check.ParameterError(
+                "resume", f"{out} holds a benchmark with other settings; run without --resume"
+            )
+    else:
+        for old in chunks.glob("*.json"):
+            old.unlink()
+    _write_json(stamp, {"fingerprint": fingerprint, "settings": settings.to_dict()})
+    todo = [t for t in tasks(settings) if not (resume and (chunks / f"{t.key}.json").exists())]
+    total, done = len(tasks(settings)), len(tasks(settings)) - len(todo)
+    if progress:
+        progress(done, total)
+    for task, chunk in _execute(todo, settings, workers, scheduler):
+        _write_json(chunks / f"{task.key}.json", chunk)
+        done += 1
+        if progress:
+            progress(done, total)
+    return collect(settings, out)
+
+
+def _execute(
+    todo: list[Task], settings: BenchSettings, workers: int, scheduler: str | None
+) -> Iterator[tuple[Task, dict[str, Any]]]:
+    if scheduler is not None:
+        from dask.distributed import Client
+        from dask.distributed import as_completed as dask_completed
+
+        with Client(scheduler) as client:  # type: ignore[no-untyped-call]
+            futures = {client.submit(run_task, t, settings, pure=False): t for t in todo}
+            for future in dask_completed(futures):  # type: ignore[no-untyped-call]
+                yield futures[future], future.result()
+    elif workers <= 1:
+        for task in todo:
+            yield task, run_task(task, settings)
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            pending = {pool.submit(run_task, t, settings): t for t in todo}
+            for future in as_completed(pending):
+                yield pending[future], future.result()
+
+
+def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:
+    """The results from the chunks in ``out/chunks``: settings, runs in order, summary."""
+    runs: list[dict[str, Any]] = []
+    skipped: list[str] = []
+    worlds: list[dict[str, Any]] = []
+    for task in tasks(settings):
+        path = out / "chunks" / f"{task.key}.json"
+        if not path.exists():
+            continue
+        chunk = json.loads(path.read_text())
+        if "skipped" in chunk:
+            skipped.append(chunk["skipped"])
+        runs += chunk["runs"]
+        if "world" in chunk:
+            worlds.append({"suite": task.suite, "case": task.index, **chunk["world"]})
+    return {
+        "settings": {**settings.to_dict(), "skipped": skipped},
+        "runs": [{k: v for k, v in r.items() if k != "path"} for r in runs],
+        "summary": summarise(runs, settings),
+        "_gallery": {"worlds": worlds, "paths": [r for r in runs if "path" in r]},
+    }
+
+
+def _median(values: list[float]) -> float | None:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(finite)) if finite else None
+
+
+def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
+    """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
+    path_ratio_median, compute_us_median, runs}}}``, shares as fractions."""
+    summary: dict[str, Any] = {}
+    for controller in settings.controllers:
+        summary[controller] = {}
+        for suite in dict.fromkeys(r["suite"] for r in runs):
+            mine = [r for r in runs if r["controller"] == controller and r["suite"] == suite]
+            if not mine:
+                continue
+            count = len(mine)
+            shares = {
+                status: sum(r["status"] == status for r in mine) / count
+                for status in ("success", "collision", "timeout", "stuck")
+            }
+            shares["other"] = 1.0 - sum(shares.values())
+            successes = [r for r in mine if r["status"] == "success"]
+            summary[controller][suite] = {
+                **shares,
+                "time_median": _median([r["time"] for r in successes]),
+                "path_ratio_median": _median([r["path_ratio"] for r in successes]),
+                "compute_us_median": _median([r["compute_us_median"] for r in mine]),
+                "runs": count,
+            }
+    return summary
+
+
+def controller_names() -> list[str]:
+    return list(CONTROLLERS)

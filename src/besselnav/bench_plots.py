@@ -1,0 +1,184 @@
+"""The benchmark's figures: success by density, path-ratio distributions, a gallery of paths.
+
+Loaded only by the command line (matplotlib stays out of the numerical core).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import EllipseCollection, PatchCollection
+from matplotlib.patches import Polygon as PolygonPatch
+
+#: One colour per controller, the same in every figure.
+COLOURS = {
+    "bessel": "#1f77b4",
+    "bessel-guarded": "#17becf",
+    "bessel-planned": "#9467bd",
+    "polar": "#7f7f7f",
+    "polar-cbf": "#2ca02c",
+    "dwa": "#d62728",
+}
+
+
+def _colour(name: str) -> str:
+    return COLOURS.get(name, "#000000")
+
+
+def success_by_density(results: dict[str, Any], path: Path) -> None:
+    """Share of successes against the world's density, one panel per suite with densities."""
+    runs = [r for r in results["runs"] if r.get("density") is not None]
+    suites = list(dict.fromkeys(r["suite"] for r in runs))
+    controllers = results["settings"]["controllers"]
+    figure, axes = plt.subplots(
+        1, max(1, len(suites)), figsize=(4.2 * max(1, len(suites)), 3.4), squeeze=False
+    )
+    for ax, suite in zip(axes[0], suites, strict=False):
+        densities = sorted({r["density"] for r in runs if r["suite"] == suite})
+        for controller in controllers:
+            shares, counts = [], []
+            for density in densities:
+                mine = [
+                    r
+                    for r in runs
+                    if r["suite"] == suite
+                    and r["controller"] == controller
+                    and r["density"] == density
+                ]
+                counts.append(len(mine))
+                shares.append(sum(r["status"] == "success" for r in mine) / max(1, len(mine)))
+            ax.plot(
+                [100 * d for d in densities],
+                [100 * s for s in shares],
+                "o-",
+                color=_colour(controller),
+                label=controller,
+            )
+        ax.set_title(f"{suite} ({sum(counts)} runs per controller)", fontsize=10)
+        ax.set_xlabel("density [% of area or of grid cells]")
+        ax.set_ylim(-3, 103)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success [%]")
+    axes[0][0].legend(fontsize=8, loc="lower left")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def path_ratios(results: dict[str, Any], path: Path) -> None:
+    """Distributions of the path ratio of successful runs, per suite and controller."""
+    runs = [r for r in results["runs"] if r.get("path_ratio") is not None]
+    suites = list(dict.fromkeys(r["suite"] for r in results["runs"]))
+    controllers = results["settings"]["controllers"]
+    figure, axes = plt.subplots(
+        1, max(1, len(suites)), figsize=(4.2 * max(1, len(suites)), 3.4), squeeze=False
+    )
+    for ax, suite in zip(axes[0], suites, strict=False):
+        data, labels, colours = [], [], []
+        for controller in controllers:
+            values = [
+                r["path_ratio"]
+                for r in runs
+                if r["suite"] == suite and r["controller"] == controller
+            ]
+            data.append(values if values else [math.nan])
+            labels.append(f"{controller}\n(n={len(values)})")
+            colours.append(_colour(controller))
+        parts = ax.boxplot(data, showfliers=True, patch_artist=True, widths=0.6)
+        for patch, colour in zip(parts["boxes"], colours, strict=True):
+            patch.set_facecolor(colour)
+            patch.set_alpha(0.5)
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+        ax.set_yscale("log")
+        ax.axhline(1.0, color="black", lw=0.8, ls=":")
+        ax.set_title(f"{suite}: successful runs", fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0][0].set_ylabel("path length / shortest path")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _draw_regions(ax: Any, regions: list[dict[str, Any]]) -> None:
+    circles = [r for r in regions if r["shape"] == "circle"]
+    if circles:
+        xy = np.array([[c["x"], c["y"]] for c in circles])
+        size = np.array([2 * c["radius"] for c in circles])
+        ax.add_collection(
+            EllipseCollection(
+                size,
+                size,
+                np.zeros(len(size)),
+                units="xy",
+                offsets=xy,
+                offset_transform=ax.transData,
+                facecolor="#d9d9d9",
+                edgecolor="#999999",
+                lw=0.3,
+            )
+        )
+    polygons = [
+        PolygonPatch(np.array(r["vertices"]), closed=True)
+        for r in regions
+        if r["shape"] == "polygon"
+    ]
+    if polygons:
+        ax.add_collection(PatchCollection(polygons, facecolor="#d9d9d9", edgecolor="#999999"))
+
+
+def gallery(results: dict[str, Any], path: Path) -> None:
+    """The first worlds of every suite with every controller's path (regions grown by the
+    robot's radius: the robot is the point at the path's head)."""
+    worlds = results["_gallery"]["worlds"]
+    paths = results["_gallery"]["paths"]
+    if not worlds:
+        return
+    columns = min(3, len(worlds))
+    rows = math.ceil(len(worlds) / columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 4.0 * rows), squeeze=False)
+    for ax in axes.ravel()[len(worlds) :]:
+        ax.axis("off")
+    for ax, world in zip(axes.ravel(), worlds, strict=False):
+        _draw_regions(ax, world["regions"])
+        for run in paths:
+            if run["suite"] == world["suite"] and run["case"] == world["case"]:
+                x, y = run["path"]
+                ax.plot(
+                    x,
+                    y,
+                    color=_colour(run["controller"]),
+                    lw=1.2,
+                    label=f"{run['controller']}: {run['status']}",
+                )
+        ax.plot(*world["start"][:2], "k^", ms=7)
+        ax.plot(*world["goal"][:2], "k*", ms=10)
+        x0, x1, y0, y1 = world["bounds"]
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{world['suite']} #{world['case']}: {world['name']}", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def draw_all(results: dict[str, Any], out: Path) -> list[Path]:
+    """Every benchmark figure into ``out``; returns the files written."""
+    written = []
+    if any(r.get("density") is not None for r in results["runs"]):
+        success_by_density(results, out / "success_by_density.png")
+        written.append(out / "success_by_density.png")
+    path_ratios(results, out / "path_ratio.png")
+    written.append(out / "path_ratio.png")
+    gallery(results, out / "gallery.png")
+    if results["_gallery"]["worlds"]:
+        written.append(out / "gallery.png")
+    return written
