@@ -20,8 +20,9 @@ sensing: it sees its heading and the distance reading, never its position.
   ``reading - contact_margin``.  The default is one period's travel at the speed limit,
   ``max_speed T`` (0.1 m with the default limits): the least margin whose band no approach can
   cross between two samples.  It does not cover the braking distance (``max_speed^2 / (2
-  a_max)``, 0.5 m), so a fast head-on contact can still end in a collision; the grid below
-  found the larger margins worse (the law switches away from gaps it could pass).
+  a_max)``, 0.5 m), so a fast contact can still end in a collision; the grid below found the
+  larger margins worse all the same (at 0.6 m: no collision, but more switches and 7 of 12 runs
+  ``stuck``).
 * **End.**  At ``|theta - theta_goal| <= theta_stop`` it ends the run ``stopped``; the loop judges
   success by the distance, which it checks first.
 
@@ -43,8 +44,9 @@ and ``contact_margin = max_speed T`` (0.1 m) by the grid of :mod:`besselnav.benc
 offsets 0.5, 1, 1.5, 2, 2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
 0.08 0.08 0.00 / 0.33 0.17 0.08 / 0.42 0.17 0.08 / 0.50 0.25 0.17 / 0.50 0.33 0.17 /
 0.50 0.33 0.33, and the three at 0.50 median times 16.2 s, 15.8 s and 12.1 s.  3 rad is the
-grid's edge (an offset near pi turns the long way round); the failures are ``stuck`` (long,
-slow detours after a switch), ``collision`` (braking after a fast contact) and ``zeno``.
+grid's edge (an offset near pi turns the long way round).  At the chosen values the failures
+were 5 ``collision`` (each within one or two switches: braking after a contact at speed) and 1
+``stuck`` of the 12.
 """
 
 from __future__ import annotations
