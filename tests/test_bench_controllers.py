@@ -20,6 +20,7 @@ from besselnav.bench.controllers import (
     PolarCBF,
     PolarGains,
     make_controller,
+    polar_law,
 )
 from besselnav.bench.loop import run_case
 from besselnav.bench.world import Case, Limits, World
@@ -102,6 +103,28 @@ def test_polar_cbf_avoids_the_circle_that_polar_drives_into() -> None:
     assert record.status == "success"
     assert record.min_clearance > 0.0
     assert record.qp_solves == record.steps and record.qp_infeasible == 0
+
+
+def test_polar_cbf_commands_are_applied_as_solved() -> None:
+    # Its box is the speed limits within what the acceleration limits reach: the loop's limits
+    # leave every solution as it is, so the barrier holds for what the robot does.
+    controller = Recording(PolarCBF())
+    record = run_case(controller, BLOCKED_CASE, Limits())
+    commands = np.array(controller.commands)
+    assert record.qp_infeasible == 0
+    assert np.allclose(commands[:, 0], record.v, atol=1e-9, rtol=0.0)
+    assert np.allclose(commands[:, 1], record.omega, atol=1e-9, rtol=0.0)
+    # ... and the barrier did act: somewhere it departs from the polar law's command clipped to
+    # the same box (which is what the QP gives without barrier rows).
+    limits = Limits()
+    v0, w0 = np.append(0.0, record.v[:-1]), np.append(0.0, record.omega[:-1])
+    dv, dw = limits.max_acceleration * limits.period, limits.max_turn_acceleration * limits.period
+    poses = zip(record.x[:-1], record.y[:-1], record.theta[:-1], strict=True)
+    nominal = np.array([polar_law(pose, (8.0, 0.0, 0.0), PolarGains(), 1.0) for pose in poses])
+    v_box = np.clip(nominal[:, 0], np.maximum(v0 - dv, -2.0), np.minimum(v0 + dv, 2.0))
+    w_box = np.clip(nominal[:, 1], np.maximum(w0 - dw, -3.0), np.minimum(w0 + dw, 3.0))
+    assert np.max(np.abs(w_box - commands[:, 1])) > 0.2
+    assert np.max(np.abs(v_box - commands[:, 0])) > 0.05
 
 
 @st.composite
