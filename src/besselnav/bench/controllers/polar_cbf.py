@@ -33,7 +33,7 @@ robot that stays stopped ends ``stuck``.
 Gains: the polar law's (3, 8, -1.5); ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 2`` /s and
 ``w = 0.02`` m^2, chosen by the grid of :mod:`besselnav.bench.tuning` (12 small random-circle
 worlds, success share first): ``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at
-``l = 0.1`` gave success shares 0.50 0.50 0.42 / 0.67 0.58 0.42 / 0.50 0.50 (0.5 not run), and
+``l = 0.1`` gave success shares 0.50 0.50 0.42 / 0.67 0.58 0.42 / 0.50 0.50 0.50, and
 ``l = 0.3`` with ``w = 0.02`` gave 0.42, 0.50, 0.50.  The failures are ``stuck``: the filter
 slows the robot to a halt in front of a region (the known deadlock of CBF-QP filters), not
 collisions.
