@@ -1,4 +1,4 @@
-"""The benchmark runner: the same results from 1 or 2 processes, a Dask cluster, or a resumed run."""
+"""The benchmark runner: the same results from 1 or 2 processes, a Dask cluster, a resumed run."""
 
 from __future__ import annotations
 
