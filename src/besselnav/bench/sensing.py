@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from ..basis import FloatArray
 from ..obstacles import Circle, Region, Wall
-from .world import World
+from .world import World, circle_clearance
 
 #: Step of the central differences that give the gradient of a non-circular region's clearance, m.
 _GRADIENT_STEP = 1e-6
@@ -74,10 +74,7 @@ class Surroundings:
     def clearance(self, points: ArrayLike) -> FloatArray:
         """Smallest signed clearance (m) of points ``(..., 2)`` to these regions; +inf if none."""
         p = np.asarray(points, dtype=np.float64)
-        best = np.full(p.shape[:-1], np.inf)
-        if len(self.radii):
-            d = np.hypot(p[..., None, 0] - self.centres[:, 0], p[..., None, 1] - self.centres[:, 1])
-            best = np.min(d - self.radii, axis=-1)
+        best = circle_clearance(p, self.centres, self.radii)
         for region in self.others:
             best = np.minimum(best, region.clearance(p))
         return np.asarray(best, dtype=np.float64)

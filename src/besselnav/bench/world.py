@@ -12,12 +12,38 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from ..basis import FloatArray
 from ..obstacles import Circle, Polygon, Region, Wall
+
+
+@numba.njit(cache=True, nogil=True)
+def _circle_clearance(points: FloatArray, centres: FloatArray, radii: FloatArray) -> FloatArray:
+    """``min_j |p_i - c_j| - r_j`` for points ``(m, 2)``: compiled, with no ``(m, n)``
+    temporaries (the benchmark's rollouts ask this of thousands of points at every sample)."""
+    out = np.empty(len(points))
+    for i in range(len(points)):
+        best = np.inf
+        px, py = points[i, 0], points[i, 1]
+        for j in range(len(radii)):
+            dx, dy = px - centres[j, 0], py - centres[j, 1]
+            d = math.sqrt(dx * dx + dy * dy) - radii[j]
+            best = min(best, d)
+        out[i] = best
+    return out
+
+
+def circle_clearance(points: ArrayLike, centres: FloatArray, radii: FloatArray) -> FloatArray:
+    """Smallest ``|p - c_j| - r_j`` (m) over circles ``(centres, radii)`` for points
+    ``(..., 2)``; +inf without circles."""
+    p = np.asarray(points, dtype=np.float64)
+    flat = np.ascontiguousarray(p.reshape(-1, 2))
+    out = _circle_clearance(flat, np.ascontiguousarray(centres), np.ascontiguousarray(radii))
+    return np.asarray(out.reshape(p.shape[:-1]))
 
 
 def inflate(region: Region, radius: float) -> Region:
@@ -74,17 +100,7 @@ class World:
         p = np.asarray(points, dtype=np.float64)
         shape = p.shape[:-1]
         flat = p.reshape(-1, 2)
-        best = np.full(len(flat), np.inf)
-        if len(self._radii):
-            # Blocks of points keep the (points x circles) temporary small.
-            block = max(1, 200_000 // len(self._radii))
-            for start in range(0, len(flat), block):
-                chunk = flat[start : start + block]
-                d = np.hypot(
-                    chunk[:, None, 0] - self._centres[None, :, 0],
-                    chunk[:, None, 1] - self._centres[None, :, 1],
-                )
-                best[start : start + block] = (d - self._radii).min(axis=1)
+        best = circle_clearance(flat, self._centres, self._radii)
         for region in self._others:
             best = np.minimum(best, region.clearance(flat))
         return best.reshape(shape)
