@@ -17,6 +17,10 @@ from . import _validation as check
 from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
 from .switching import Solution, fit_start, switch_law
 
+#: Most coefficients: the Bessel bases tabulate orders and factorials up to 63 and G, H use orders
+#: up to terms + 2 (beyond, the fit fails with a shape error instead of a message).
+MAX_TERMS = 61
+
 
 @dataclass(frozen=True, slots=True, init=False)
 class BesselController:
@@ -45,6 +49,8 @@ class BesselController:
         object.__setattr__(self, "a", check.negative("a", a))
         object.__setattr__(self, "beta", check.negative("beta", beta))
         object.__setattr__(self, "terms", check.integer_at_least("terms", terms, 2))
+        if terms > MAX_TERMS:
+            raise check.ParameterError("terms", f"must be an integer <= {MAX_TERMS}, got {terms}")
         if isinstance(basis, str):
             basis = get_basis(basis)
         elif not isinstance(basis, Basis):

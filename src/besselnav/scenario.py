@@ -6,8 +6,11 @@ Everything is validated here, once, so the engines can trust what they are given
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from . import _validation as check
 from .controller import BesselController
@@ -17,6 +20,15 @@ from .obstacles import Region
 from .sensors import Sensors
 
 ENGINES = ("analytic", "ode", "sampled")
+#: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
+#: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
+MAX_COORDINATE = 1e100
+#: Most output samples of a run: 10^7 rows of trajectory.csv are about 1.5 GB already.
+MAX_SAMPLES = 10_000_000
+#: Smallest theta_stop, rad: the terms of G(theta) go like theta^(2i+1) and must stay in range.
+MIN_THETA_STOP = 1e-30
+#: Smallest depth_tolerance, m: below double precision's resolution of a position of 1 m.
+MIN_DEPTH_TOLERANCE = 1e-16
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,11 +71,24 @@ class SimulationSettings:
             known = ", ".join(repr(e) for e in ENGINES)
             raise check.ParameterError("engine", f"must be one of {known}, got {self.engine!r}")
         object.__setattr__(self, "theta_stop", check.positive("theta_stop", self.theta_stop))
+        if self.theta_stop < MIN_THETA_STOP:
+            raise check.ParameterError(
+                "theta_stop", f"must be >= {MIN_THETA_STOP:g} rad, got {self.theta_stop}"
+            )
         check.integer_at_least("max_switches", self.max_switches, 0)
         check.integer_at_least("samples", self.samples, 2)
+        if self.samples > MAX_SAMPLES:
+            raise check.ParameterError(
+                "samples", f"must be an integer <= {MAX_SAMPLES}, got {self.samples}"
+            )
         object.__setattr__(
             self, "depth_tolerance", check.positive("depth_tolerance", self.depth_tolerance)
         )
+        if self.depth_tolerance < MIN_DEPTH_TOLERANCE:
+            raise check.ParameterError(
+                "depth_tolerance",
+                f"must be >= {MIN_DEPTH_TOLERANCE:g} m, got {self.depth_tolerance}",
+            )
         object.__setattr__(self, "rtol", check.positive("rtol", self.rtol))
         object.__setattr__(self, "atol", check.positive("atol", self.atol))
         object.__setattr__(self, "rate", check.positive("rate", self.rate))
@@ -126,6 +151,7 @@ class Scenario:
                 f"|start.theta - goal.theta| must be > theta_stop ({self.settings.theta_stop}), "
                 f"got {abs(relative_heading)}",
             )
+        self._check_in_range(relative_heading)
         if self.regions and self.controller.terms < 3:
             raise check.ParameterError(
                 "terms",
@@ -145,6 +171,45 @@ class Scenario:
                 "engine",
                 f"'analytic' needs a basis whose G(theta) C is the path it drives; basis "
                 f"{self.controller.basis.name!r} is not (use engine 'ode')",
+            )
+
+    def _check_in_range(self, relative_heading: float) -> None:
+        """Refuse numbers the run could not compute with (overflow, underflow), by name."""
+        for name, value in (
+            ("start.x", self.start.x),
+            ("start.y", self.start.y),
+            ("goal.x", self.goal.x),
+            ("goal.y", self.goal.y),
+        ):
+            if abs(value) > MAX_COORDINATE:
+                raise check.ParameterError(
+                    name, f"must be within +-{MAX_COORDINATE:g} m, got {value:g}"
+                )
+        a = self.controller.a
+        duration = math.log(abs(relative_heading) / self.settings.theta_stop) / -a
+        if not math.isfinite(duration) or not math.isfinite(a * relative_heading):
+            raise check.ParameterError(
+                "a",
+                f"{a:g} 1/s with a start heading of {relative_heading:g} rad leaves double "
+                f"precision's range (the run would last {duration:g} s)",
+            )
+        local = self.goal.to_goal_frame(self.start.position)
+        with np.errstate(all="ignore"):  # overflow is what is looked for here, and refused
+            try:
+                coefficients = self.controller.fit(
+                    float(local[0]), float(local[1]), relative_heading
+                )
+                speed = float(self.controller.forward_speed(relative_heading, coefficients))
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+                coefficients, speed = np.array([math.inf]), math.inf
+            except RuntimeError as error:  # a singular fit: no C(0) places the path at the start
+                raise check.ParameterError("start", f"cannot be fitted: {error}") from None
+        if not (np.all(np.isfinite(coefficients)) and math.isfinite(speed)):
+            raise check.ParameterError(
+                "start",
+                f"cannot be fitted: the coefficients C(0) (or the start speed H C) of the start "
+                f"({self.start.x:g}, {self.start.y:g}, heading {self.start.theta:g}) overflow "
+                "double precision",
             )
 
     def to_dict(self) -> dict[str, Any]:
@@ -184,3 +249,32 @@ class Scenario:
     def replace_settings(self, **changes: Any) -> Scenario:
         """A copy with some simulation settings changed (validated again)."""
         return dataclasses.replace(self, settings=dataclasses.replace(self.settings, **changes))
+
+
+def goal_warnings(scenario: Scenario) -> list[str]:
+    """What a scenario's regions will do near its goal, one sentence each (empty: nothing).
+
+    A goal inside a region (or on its boundary) is Theorem 1's infinite-switching case: every
+    approach to the goal hits the region, so the switches never end and the run ends at
+    ``max_switches`` or ``precision_lost``, far from the goal (the excursions between switches
+    grow; see docs/paper-verification.md).  A goal outside but within its tolerance of a region
+    is reached only by touching the region, with the same risk.
+    """
+    goal = scenario.goal.position
+    warnings = []
+    for index, region in enumerate(scenario.regions):
+        clearance = float(region.clearance(goal))
+        if clearance <= 0.0:
+            warnings.append(
+                f"the goal lies inside obstacles[{index}] ({-clearance:.3g} m deep): the robot "
+                "cannot reach it; the switching law switches without end (Theorem 1's "
+                "infinite-switching case) and the run will end at max_switches "
+                f"({scenario.settings.max_switches}) or precision_lost, not converged"
+            )
+        elif clearance <= scenario.goal.tolerance:
+            warnings.append(
+                f"the goal lies {clearance:.3g} m from obstacles[{index}], within its tolerance "
+                f"({scenario.goal.tolerance:g} m): the last approach may touch the region and "
+                "switch again and again instead of converging"
+            )
+    return warnings

@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import sys
 from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
 
-import tomllib
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # tomllib is new in 3.11; tomli is the package it was taken from, with the same API
+    import tomli as tomllib
 
 from ._validation import ParameterError
 from .controller import BesselController
@@ -60,6 +64,9 @@ _SHAPES: dict[str, tuple[set[str], set[str]]] = {
 _CORE_NAMES = {
     "start": "robot",
     "start.theta": "robot.theta",
+    "start.x": "robot.x",
+    "start.y": "robot.y",
+    "a": "controller.a",
     "terms": "controller.terms",
     "engine": "simulation.engine",
     "theta": "robot.theta",
@@ -80,10 +87,16 @@ def load_scenario(path: str | Path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    except UnicodeDecodeError as error:
+        raise ScenarioError(
+            f"{path}: not a text file in UTF-8 (byte {error.start}: {error.reason})"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
     return parse_scenario(data, source=str(path), default_name=path.stem)
 
 
@@ -221,7 +234,14 @@ class _Reader:
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(_join(where, key), f"must be a number, got {_kind(value)}")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond double range (TOML integers are unbounded)
+            raise self.error(
+                _join(where, key),
+                f"must be a number within double range (about 1.8e308), got {len(str(value))} "
+                "digits",
+            ) from None
 
     def pair(self, value: Any, key_path: str) -> tuple[float, float]:
         if (
