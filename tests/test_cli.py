@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from besselnav import __version__
+from besselnav.output import MANIFEST
 from helpers import run_besselnav
 
 RUN_KEYS = {
@@ -37,6 +38,7 @@ def test_paper_writes_figures_and_a_summary(paper_output) -> None:
     out, completed = paper_output
     assert completed.returncode == 0, completed.stderr
     assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST,
         "fig4_approx.png",
         "fig5_exact.png",
         "fig_polynomial.png",
@@ -140,7 +142,12 @@ def test_compare_writes_table_json_and_figure(tmp_path) -> None:
     completed = run_besselnav("compare", "--out", str(tmp_path / "c"))
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "c"
-    assert sorted(p.name for p in out.iterdir()) == ["compare.json", "compare.md", "compare.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST,
+        "compare.json",
+        "compare.md",
+        "compare.png",
+    ]
     table = (out / "compare.md").read_text()
     assert "small-angle" in table and "polynomial" in table and "bessel" in table
     assert json.loads((out / "compare.json").read_text())

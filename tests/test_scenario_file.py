@@ -11,6 +11,7 @@ import pytest
 from PIL import Image
 
 from besselnav import Circle, Polygon, Wall, load_scenario, simulate
+from besselnav.output import MANIFEST
 from besselnav.scenario_file import ScenarioError
 from helpers import run_besselnav, to_toml
 
@@ -184,8 +185,9 @@ def test_cli_run_writes_everything(tmp_path) -> None:
     path = write(tmp_path, GOOD)
     completed = run_besselnav("run", str(path), "--animate", "--quiet", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
-    out = tmp_path / "t-output"
+    out = tmp_path / "t-run"
     assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST,
         "summary.json",
         "timeseries.png",
         "trajectory.csv",
@@ -257,7 +259,17 @@ def test_progress_is_reported_in_order_up_to_one(engine) -> None:
     assert fractions == sorted(fractions) and fractions[-1] == 1.0 and fractions[0] >= 0.0
 
 
-def test_progress_bar_draws_on_a_terminal_only() -> None:
+@pytest.mark.parametrize(
+    ("terminal", "quiet", "asked", "shown"),
+    [
+        (True, False, False, True),
+        (False, False, False, False),
+        (False, False, True, True),
+        (True, True, False, False),
+    ],
+)
+def test_progress_shows_on_a_terminal_or_when_asked_only(terminal, quiet, asked, shown) -> None:
+    import argparse
     import io
 
     from besselnav.cli import Progress
@@ -266,11 +278,12 @@ def test_progress_bar_draws_on_a_terminal_only() -> None:
         def isatty(self) -> bool:
             return True
 
-    terminal, pipe = Terminal(), io.StringIO()
-    for stream, quiet in ((terminal, False), (pipe, False), (Terminal(), True)):
-        bar = Progress(stream, quiet).start("work")
+    stream = Terminal() if terminal else io.StringIO()
+    progress = Progress.from_args(argparse.Namespace(quiet=quiet, progress=asked), stream)
+    progress.note("compiling")
+    with progress.bar("work") as bar:
         for k in range(11):
             bar(k / 10)
-        bar(1.0)
-    assert terminal.getvalue().count("\r") == 12 and terminal.getvalue().endswith("100.0%\n")
-    assert pipe.getvalue() == ""
+    text = stream.getvalue()
+    assert ("compiling" in text and "work: 100%" in text) == shown
+    assert shown or text == ""

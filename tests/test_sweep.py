@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from besselnav.output import MANIFEST
 from helpers import run_besselnav
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -19,7 +20,12 @@ def test_sweep_on_a_small_grid(tmp_path) -> None:
     )
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "paper-sweep"
-    assert sorted(p.name for p in out.iterdir()) == ["sweep.json", "sweep.npz", "sweep.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST,
+        "sweep.json",
+        "sweep.npz",
+        "sweep.png",
+    ]
     summary = json.loads((out / "sweep.json").read_text())
     assert summary["cases"] == 108 and sum(summary["counts"].values()) == 108
     assert summary["settings"]["grid"] == [12, 9] and summary["wall_time"] > 0

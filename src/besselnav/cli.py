@@ -1,57 +1,141 @@
 """The ``besselnav`` command: parses arguments, calls the library, writes files, maps errors.
 
-Exit codes: 0 success, 2 bad input (one line on stderr, no traceback, no output left behind),
-1 a failure of the computation itself.  Everything is computed before any output is written, and
-files are staged and renamed into place only once all of them exist (:mod:`besselnav.output`).
+Exit codes: 0 success, 2 bad input or an unwritable output (one line on stderr, no traceback, no
+output left behind), 1 a failure of the computation itself, 130 / 143 interrupted by SIGINT /
+SIGTERM (one line, nothing left behind).  Every command checks its output directory before it
+computes, and files are staged and renamed into place only once all of them exist
+(:mod:`besselnav.output`).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import shutil
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Any, TextIO
 
+from tqdm import tqdm
+
 from ._version import __version__
 from .engines import simulate
-from .obstacles import Circle, Polygon, Wall
-from .output import staged_outputs
+from .obstacles import Circle, Polygon, Region, Wall
+from .output import OutputSet, output_directory
 from .paper import PAPER_RUNS, paper_scenario
 from .result import SimulationResult
-from .scenario import Scenario
+from .scenario import Scenario, goal_warnings
 from .scenario_file import load_scenario
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
 class Progress:
-    """A one-line progress bar on a terminal; silent when quiet or not on a terminal."""
+    """What a command is doing, on stderr: stage lines and bars (tqdm).
 
-    def __init__(self, stream: TextIO, quiet: bool) -> None:
-        self.stream = stream
-        self.enabled = not quiet and stream.isatty()
-        self.label = ""
-        self.finished = True
+    Shown on a terminal, or anywhere with ``--progress``; never with ``--quiet``.  A bar takes
+    fractions done (0 to 1), so that the library's ``progress`` callbacks feed it directly.
+    """
 
-    def start(self, label: str) -> Progress:
-        self.label, self.finished = label, False
-        self(0.0)
-        return self
+    def __init__(self, enabled: bool, stream: TextIO | None = None) -> None:
+        self.enabled = enabled
+        self.stream = stream if stream is not None else sys.stderr
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace, stream: TextIO | None = None) -> Progress:
+        stream = stream if stream is not None else sys.stderr
+        return cls(not args.quiet and (args.progress or stream.isatty()), stream)
+
+    def note(self, text: str) -> None:
+        """One line saying what comes next (a stage without a bar)."""
+        if self.enabled:
+            tqdm.write(text, file=self.stream)
+
+    @contextmanager
+    def bar(self, label: str) -> Iterator[Bar]:
+        """A bar for one stage; it closes (and stops ticking) when the block ends."""
+        bar = Bar(label, self.stream if self.enabled else None)
+        try:
+            yield bar
+        finally:
+            bar.close()
+
+
+class Bar:
+    """One progress bar, fed fractions done; its clock ticks between updates (a run's progress
+    can come minutes apart, and a frozen bar looks like a hung program)."""
+
+    _STEPS = 1000
+
+    def __init__(self, label: str, stream: TextIO | None) -> None:
+        self._bar: Any = None
+        if stream is None:
+            return
+        self._bar = tqdm(
+            total=self._STEPS,
+            desc=label,
+            file=stream,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+            # tqdm's own width probe gives nothing on some terminals (a pty of width 0, as under
+            # `script`): the standard library's falls back to 80 columns.
+            ncols=min(shutil.get_terminal_size().columns, 100),
+        )
+        self._stop = threading.Event()
+        self._ticker = threading.Thread(target=self._tick, daemon=True)
+        self._ticker.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(0.5):
+            self._bar.refresh()
 
     def __call__(self, fraction: float) -> None:
-        if not self.enabled or self.finished:
+        if self._bar is None:
             return
-        fraction = min(max(fraction, 0.0), 1.0)
-        filled = int(30 * fraction)
-        bar = "#" * filled + "-" * (30 - filled)
-        self.stream.write(f"\r{self.label:<12} [{bar}] {100 * fraction:5.1f}%")
-        if fraction >= 1.0:
-            self.stream.write("\n")
-            self.finished = True
-        self.stream.flush()
+        steps = int(self._STEPS * min(max(fraction, 0.0), 1.0))
+        if steps > self._bar.n:
+            self._bar.update(steps - self._bar.n)
+
+    def describe(self, label: str) -> None:
+        """Say which part of the stage runs now."""
+        if self._bar is not None:
+            self._bar.set_description_str(label)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._stop.set()
+            self._ticker.join()
+            self._bar.close()
+            self._bar = None
+
+
+def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
+    """The options every command that writes files has: where, whether to overwrite, progress."""
+    command.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help=f"output directory (default: ./{default_out})",
+    )
+    command.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an --out directory that holds files besselnav did not write "
+        "(they are kept)",
+    )
+    shown = command.add_mutually_exclusive_group()
+    shown.add_argument("--quiet", action="store_true", help="no progress bars")
+    shown.add_argument(
+        "--progress",
+        action="store_true",
+        help="progress bars on stderr even when it is not a terminal",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -69,12 +153,7 @@ def _parser() -> argparse.ArgumentParser:
         "Fig. 5), approx (small-angle basis, ode engine, Fig. 4) and polynomial (Corollary 2's "
         "speed with its exact position model, analytic engine).",
     )
-    paper.add_argument(
-        "--out",
-        type=Path,
-        default=Path("paper-output"),
-        help="output directory (default: ./paper-output)",
-    )
+    _common(paper, "paper-output")
     paper.set_defaults(handler=_run_paper)
 
     run = commands.add_parser(
@@ -85,12 +164,7 @@ def _parser() -> argparse.ArgumentParser:
         "--animate, trajectory.gif.",
     )
     run.add_argument("scenario", type=Path, metavar="SCENARIO")
-    run.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output directory (default: ./<scenario name>-output)",
-    )
+    _common(run, "<scenario name>-run")
     run.add_argument("--animate", action="store_true", help="also write trajectory.gif")
     run.add_argument(
         "--format",
@@ -98,7 +172,6 @@ def _parser() -> argparse.ArgumentParser:
         default="png",
         help="format of the figures (default: png)",
     )
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_run_scenario)
 
     compare = commands.add_parser(
@@ -108,12 +181,7 @@ def _parser() -> argparse.ArgumentParser:
         "headings (0.1 to 3 rad) and distances, with and without a region in the way, and write "
         "compare.json, compare.md (the table) and compare.png.",
     )
-    compare.add_argument(
-        "--out",
-        type=Path,
-        default=Path("compare-output"),
-        help="output directory (default: ./compare-output)",
-    )
+    _common(compare, "compare-output")
     compare.set_defaults(handler=_run_compare)
 
     sweep = commands.add_parser(
@@ -143,14 +211,22 @@ def _parser() -> argparse.ArgumentParser:
         help="N random start poses instead of a grid",
     )
     sweep.add_argument("--seed", type=int, default=0, help="seed of the random poses")
-    sweep.add_argument(
-        "--out", type=Path, default=None, help="output directory (default: ./<scenario name>-sweep)"
-    )
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    _common(sweep, "<scenario name>-sweep")
     sweep.set_defaults(handler=_run_sweep)
 
-    check = commands.add_parser("check", help="validate a scenario file and describe it")
+    check = commands.add_parser(
+        "check",
+        help="validate a scenario file and describe it",
+        description="Read SCENARIO as `run` would, without simulating: whatever `check` "
+        "accepts, `run` does not refuse for its input. Warns when the goal lies inside a region "
+        "or within reach of one.",
+    )
     check.add_argument("scenario", type=Path, metavar="SCENARIO")
+    check.add_argument(
+        "--verbose",
+        action="store_true",
+        help=f"list every region (default: a summary above {REGIONS_LISTED} regions)",
+    )
     check.set_defaults(handler=_check_scenario)
 
     study = commands.add_parser(
@@ -169,16 +245,10 @@ def _parser() -> argparse.ArgumentParser:
         metavar="HZ",
         help="controller rates, Hz (default: 1 2 5 10 20 50 100 200 500 1000)",
     )
-    study.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output directory (default: ./<scenario name>-rate-study)",
-    )
+    _common(study, "<scenario name>-rate-study")
     study.add_argument(
         "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
     )
-    study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(handler=_study_rate)
     return parser
 
@@ -215,41 +285,78 @@ def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
     )
 
 
-def _timed(
-    scenario: Scenario, progress: Callable[[float], None] | None = None
-) -> tuple[SimulationResult, float]:
+def _timed(scenario: Scenario, bar: Callable[[float], None]) -> tuple[SimulationResult, float]:
     began = time.perf_counter()
-    result = simulate(scenario, progress=progress)
+    result = simulate(scenario, progress=bar)
     return result, time.perf_counter() - began
 
 
+def _out(args: argparse.Namespace, default: str) -> Path:
+    return args.out if args.out is not None else Path(default)
+
+
+FigureMaker = Callable[[], Any]
+
+
+def _write_figures(
+    outputs: OutputSet, progress: Progress, figures: Sequence[tuple[str, FigureMaker]]
+) -> None:
+    """Draw and save ``(file name, figure maker)`` pairs under one bar: drawing can take longer
+    than the numbers did."""
+    with progress.bar("drawing figures") as bar:
+        for number, (name, make) in enumerate(figures):
+            bar.describe(f"drawing {name}")
+            outputs.add(name, partial(_save_figure, make))
+            bar((number + 1) / len(figures))
+
+
+def _save_figure(make: FigureMaker, path: Path) -> None:
+    make().savefig(path)
+
+
 def _run_paper(args: argparse.Namespace) -> int:
-    rows = [(run[0], *_timed(paper_scenario(run[2], run[3]))) for run in PAPER_RUNS]
+    progress = Progress.from_args(args)
+    with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
+        rows = []
+        with progress.bar("paper's example") as bar:
+            for number, (key, _, basis, engine, _) in enumerate(PAPER_RUNS):
+                bar.describe(f"simulating {key}")
+                part = _part(bar, number, len(PAPER_RUNS))
+                rows.append((key, *_timed(paper_scenario(basis, engine), part)))
+                part(1.0)
 
-    from .plotting import run_figure  # matplotlib loads only when figures are asked for
+        from . import plotting  # matplotlib loads only when figures are asked for
 
-    summary: dict[str, Any] = {key: result.to_dict() for key, result, _ in rows}
-    with staged_outputs(args.out) as outputs:
-        for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True):
-            outputs.add(f"{figure_name}.png", run_figure(result, title).savefig)
-        outputs.add_json("summary.json", summary)
+        figures = [
+            (f"{figure_name}.png", partial(plotting.run_figure, result, title))
+            for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True)
+        ]
+        _write_figures(outputs, progress, figures)
+        outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
     print(_table(rows))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
 
 
+def _part(bar: Callable[[float], None], number: int, count: int) -> Callable[[float], None]:
+    """Progress of part ``number`` of ``count`` equal parts, as a fraction of the whole."""
+    return lambda fraction: bar((number + fraction) / count)
+
+
 def _run_compare(args: argparse.Namespace) -> int:
     from .comparison import compare_controllers, comparison_table
 
-    result = compare_controllers()
+    progress = Progress.from_args(args)
+    with output_directory(_out(args, "compare-output"), "compare", args.force) as outputs:
+        with progress.bar("comparing controllers") as bar:
+            result = compare_controllers(progress=bar)
 
-    from .comparison_plots import comparison_figure  # matplotlib only when figures are asked for
+        from .comparison_plots import comparison_figure  # matplotlib only for figures
 
-    table = comparison_table(result, markdown=True)
-    with staged_outputs(args.out) as outputs:
+        table = comparison_table(result, markdown=True)
         outputs.add_json("compare.json", result.to_dict())
         outputs.add_text("compare.md", table + "\n")
-        outputs.add("compare.png", comparison_figure(result).savefig)
+        _write_figures(outputs, progress, [("compare.png", partial(comparison_figure, result))])
     print(comparison_table(result, markdown=False))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
@@ -257,46 +364,67 @@ def _run_compare(args: argparse.Namespace) -> int:
 
 def _run_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    progress = Progress(sys.stderr, args.quiet)
-    result, seconds = _timed(scenario, progress.start(f"{scenario.settings.engine} run"))
-    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-output")
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-run")
+    with output_directory(out, "run", args.force) as outputs:
+        with progress.bar(f"{scenario.settings.engine} run") as bar:
+            result, seconds = _timed(scenario, bar)
 
-    from . import plotting  # matplotlib loads only when figures are asked for
+        from . import plotting  # matplotlib loads only when figures are asked for
 
-    summary = {**result.to_dict(), "scenario": scenario.to_dict()}
-    with staged_outputs(out) as outputs:
-        outputs.add_json("summary.json", summary)
+        outputs.add_json("summary.json", {**result.to_dict(), "scenario": scenario.to_dict()})
         outputs.add_csv("trajectory.csv", result)
-        outputs.add(f"trajectory.{args.format}", plotting.trajectory_figure(result).savefig)
-        outputs.add(f"timeseries.{args.format}", plotting.timeseries_figure(result).savefig)
+        _write_figures(
+            outputs,
+            progress,
+            [
+                (f"trajectory.{args.format}", partial(plotting.trajectory_figure, result)),
+                (f"timeseries.{args.format}", partial(plotting.timeseries_figure, result)),
+            ],
+        )
         if args.animate:
             from .animation import write_gif
 
-            bar = progress.start("animation")
-            outputs.add("trajectory.gif", lambda path: write_gif(result, path, progress=bar))
+            with progress.bar("animation") as bar:
+                outputs.add("trajectory.gif", partial(write_gif, result, progress=bar))
     print(_table([(scenario.name, result, seconds)]))
     print(f"wrote {len(outputs.written)} files to {out}")
     return 0
 
 
 def _run_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .sweep import kernel_cached, run_sweep
 
     scenario = load_scenario(args.scenario)
     grid = tuple(args.grid) if args.grid is not None else None
-    progress = Progress(sys.stderr, args.quiet).start("sweep")
-    sweep = run_sweep(
-        scenario, grid=grid, theta=args.theta, random=args.random, seed=args.seed, progress=progress
-    )
-    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-sweep")
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-sweep")
+    with output_directory(out, "sweep", args.force) as outputs:
+        cached = kernel_cached()
+        # With numba's cache unreadable (None) the message comes only if loading is slow.
+        compiling = threading.Timer(0.0 if cached is False else 2.0, progress.note, [COMPILING])
+        if cached is not True:
+            compiling.start()
+        try:
+            with progress.bar("sweep") as bar:
+                sweep = run_sweep(
+                    scenario,
+                    grid=grid,
+                    theta=args.theta,
+                    random=args.random,
+                    seed=args.seed,
+                    progress=bar,
+                    warmed=compiling.cancel,
+                )
+        finally:
+            compiling.cancel()
 
-    from .sweep_plots import sweep_figure  # matplotlib loads only when figures are asked for
+        from .sweep_plots import sweep_figure  # matplotlib loads only when figures are asked for
 
-    summary = sweep.to_dict()
-    with staged_outputs(out) as outputs:
+        summary = sweep.to_dict()
         outputs.add_json("sweep.json", summary)
         outputs.add("sweep.npz", lambda path: _save_npz(path, sweep.result.arrays()))
-        outputs.add("sweep.png", sweep_figure(sweep).savefig)
+        _write_figures(outputs, progress, [("sweep.png", partial(sweep_figure, sweep))])
     counts = ", ".join(f"{name} {n}" for name, n in summary["counts"].items() if n)
     print(
         f"{summary['cases']} cases in {sweep.seconds:.2f} s "
@@ -304,6 +432,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out / 'sweep.json'}, {out / 'sweep.npz'}, {out / 'sweep.png'}")
     return 0
+
+
+COMPILING = "compiling the batch kernel: first use only, about a minute; cached afterwards"
 
 
 def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
@@ -326,6 +457,20 @@ def _describe_region(region: object) -> str:
     return repr(region)
 
 
+#: Above this many regions, ``check`` summarises them (``--verbose`` lists them all).
+REGIONS_LISTED = 20
+
+
+def _describe_regions(regions: Sequence[Region], verbose: bool) -> list[str]:
+    if verbose or len(regions) <= REGIONS_LISTED:
+        return [f"    [{k}] {_describe_region(r)}" for k, r in enumerate(regions)]
+    kinds = Counter(type(r).__name__.lower() for r in regions)
+    lines = ["    " + ", ".join(f"{n} {kind}{'s' if n > 1 else ''}" for kind, n in kinds.items())]
+    lines += [f"    [{k}] {_describe_region(r)}" for k, r in enumerate(regions[:3])]
+    lines.append(f"    ... {len(regions) - 3} more (--verbose lists them all)")
+    return lines
+
+
 def _check_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     c, g, s, start = scenario.controller, scenario.goal, scenario.settings, scenario.start
@@ -338,7 +483,7 @@ def _check_scenario(args: argparse.Namespace) -> int:
         f"max_switches {s.max_switches}, samples {s.samples}",
         f"  obstacles   {len(scenario.regions)}",
     ]
-    lines += [f"    [{k}] {_describe_region(r)}" for k, r in enumerate(scenario.regions)]
+    lines += _describe_regions(scenario.regions, args.verbose)
     if s.engine == "sampled":
         lines.append(f"  sampling    {s.rate:g} Hz, seed {s.seed}")
     if scenario.drive is not None:
@@ -355,6 +500,8 @@ def _check_scenario(args: argparse.Namespace) -> int:
         f"{heading.noise:g} rad, bias {heading.bias:g} rad"
     )
     print("\n".join(lines))
+    for warning in goal_warnings(scenario):
+        print(f"besselnav: warning: {args.scenario}: {warning}", file=sys.stderr)
     return 0
 
 
@@ -363,23 +510,25 @@ def _study_rate(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     rates = DEFAULT_RATES if args.rates is None else tuple(args.rates)
-    progress = Progress(sys.stderr, args.quiet)
-    began = time.perf_counter()
-    study = study_rate(scenario, rates, progress=progress.start("rate study"))
-    seconds = time.perf_counter() - began
-    out: Path = args.out if args.out is not None else Path(f"{scenario.name}-rate-study")
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-rate-study")
+    with output_directory(out, "study-rate", args.force) as outputs:
+        began = time.perf_counter()
+        with progress.bar("rate study") as bar:
+            study = study_rate(scenario, rates, progress=bar, stage=bar.describe)
+        seconds = time.perf_counter() - began
 
-    from .hardware_plots import rate_study_figure  # matplotlib loads only for figures
+        from .hardware_plots import rate_study_figure  # matplotlib loads only for figures
 
-    def write_csv(path: Path) -> None:
-        with path.open("w", newline="") as stream:
-            csv.writer(stream).writerows(study.csv_rows())
+        def write_csv(path: Path) -> None:
+            with path.open("w", newline="", encoding="utf-8") as stream:
+                csv.writer(stream).writerows(study.csv_rows())
 
-    summary = {**study.to_dict(), "scenario": scenario.to_dict()}
-    with staged_outputs(out) as outputs:
-        outputs.add_json("rate-study.json", summary)
+        outputs.add_json("rate-study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
         outputs.add("rate-study.csv", write_csv)
-        outputs.add(f"rate-study.{args.format}", rate_study_figure(study).savefig)
+        _write_figures(
+            outputs, progress, [(f"rate-study.{args.format}", partial(rate_study_figure, study))]
+        )
     header = ("rate [Hz]", "status", "steps", "switches", "penetration [m]", "final dist [m]")
     lines = [header] + [
         (
@@ -403,21 +552,45 @@ def _study_rate(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that cleanup runs as for Ctrl-C."""
+
+
+def _terminate(_signum: int, _frame: Any) -> None:
+    raise _Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``besselnav`` console script."""
+    """Entry point of the ``besselnav`` console script.
+
+    Exit codes: 0 success; 2 bad input or an output that cannot be written (one line on stderr);
+    1 a failure of the computation itself; 130 interrupted (SIGINT), 143 terminated (SIGTERM).
+    """
     args = _parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(args.handler(args))
-    except ValueError as error:
+    except (ValueError, OSError) as error:
+        # ValueError: bad input (scenario files, parameters, output directories, ...);
+        # OSError: anything the output layer did not already name (stdout closed, ...).
         print(f"besselnav: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except RuntimeError as error:
         print(f"besselnav: failed: {_one_line(error)}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("besselnav: interrupted", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print("besselnav: interrupted (terminated)", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _one_line(error: Exception) -> str:
-    return " ".join(str(error).split())
+    text = str(error) if str(error) else type(error).__name__
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,6 +28,7 @@ This module is numerical only; figures are in :mod:`besselnav.comparison_plots`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -189,6 +190,7 @@ def compare_controllers(
     theta_stop: float = 1e-6,
     max_switches: int = 50,
     samples: int = 200,
+    progress: Callable[[float], None] | None = None,
 ) -> ComparisonResult:
     """Run the three controllers over the grid of start poses, free and with a region.
 
@@ -209,6 +211,8 @@ def compare_controllers(
         Gains and number of coefficients of all three controllers (see :class:`BesselController`).
     theta_stop, max_switches, samples
         Simulation settings of every run (see :class:`SimulationSettings`).
+    progress : callable, optional
+        Called with the fraction of the runs done (0 to 1) after each run.
 
     Returns
     -------
@@ -257,6 +261,7 @@ def compare_controllers(
     centres = np.empty((distance_array.size, heading_array.size, 2))
     failures: list[str] = []
     exact = BesselController(a=a, beta=beta, terms=terms, basis="bessel")
+    total, done = final[CONTROLLERS[0].key].size * len(CONTROLLERS), 0
     for d_index, distance in enumerate(distance_array):
         for h_index, heading in enumerate(heading_array):
             start = Pose(
@@ -279,6 +284,9 @@ def compare_controllers(
                         name=f"compare-{run.key}",
                     )
                     index = (c_index, d_index, h_index)
+                    done += 1
+                    if progress is not None:
+                        progress((done - 1) / total)
                     try:
                         result = simulate(scenario)
                     except RuntimeError as error:
@@ -292,6 +300,8 @@ def compare_controllers(
                     final[run.key][index] = result.final_distance
                     switches[run.key][index] = result.switches
                     status[run.key][index] = result.status
+    if progress is not None:
+        progress(1.0)
     return ComparisonResult(
         headings=heading_array,
         distances=distance_array,

@@ -144,6 +144,7 @@ def study_rate(
     scenario: Scenario,
     rates: Sequence[float] = DEFAULT_RATES,
     progress: Callable[[float], None] | None = None,
+    stage: Callable[[str], None] | None = None,
 ) -> RateStudy:
     """Run ``scenario`` with the sampled engine at each of ``rates`` (Hz) and the ideal engine.
 
@@ -154,7 +155,9 @@ def study_rate(
     rates : sequence of float
         Controller rates, Hz, each > 0 and > ``|a|``; duplicates are run once.
     progress : callable, optional
-        Called with the fraction of the study done (0 to 1), after each run.
+        Called with the fraction of the study done (0 to 1), during and after each run.
+    stage : callable, optional
+        Called with a description of each run as it starts (``"sampled run at 50 Hz"``).
 
     Raises
     ------
@@ -167,14 +170,29 @@ def study_rate(
     a = scenario.controller.a
     if checked[0] <= -a:
         raise check.ParameterError("rates", f"must all be > |a| = {-a:g} Hz, got {checked[0]:g}")
-    ideal = "analytic" if scenario.controller.basis.models_motion else "ode"
-    reference = simulate(scenario, engine=ideal)
-    # Work grows with the rate: report progress by the steps done.
-    weights = np.array(checked) / sum(checked)
+    # Work grows with the rate: progress counts each run by its rate (the ideal run as the
+    # slowest rate's), and moves within a run too, since the fastest take most of the time.
+    weights = np.array([checked[0], *checked]) / (checked[0] + sum(checked))
     done = 0.0
+
+    def part(weight: float) -> Callable[[float], None] | None:
+        report = progress
+        if report is None:
+            return None
+        return lambda fraction: report(min(1.0, done + weight * fraction))
+
+    ideal = "analytic" if scenario.controller.basis.models_motion else "ode"
+    if stage is not None:
+        stage(f"ideal run ({ideal})")
+    reference = simulate(scenario, engine=ideal, progress=part(float(weights[0])))
+    done += float(weights[0])
     points = []
-    for rate, weight in zip(checked, weights, strict=True):
-        run = simulate(scenario.replace_settings(engine="sampled", rate=rate))
+    for rate, weight in zip(checked, weights[1:], strict=True):
+        if stage is not None:
+            stage(f"sampled run at {rate:g} Hz")
+        run = simulate(
+            scenario.replace_settings(engine="sampled", rate=rate), progress=part(float(weight))
+        )
         points.append(
             RatePoint(
                 rate=rate,

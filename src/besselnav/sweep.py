@@ -6,6 +6,7 @@ region, with a margin), either on a regular grid with one heading or as random p
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -86,9 +87,15 @@ def run_sweep(
     random: int | None = None,
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
+    warmed: Callable[[], None] | None = None,
 ) -> Sweep:
     """Sweep ``scenario`` over a grid of start positions (``grid = (nx, ny)``, heading ``theta``,
-    default the scenario's) or over ``random`` random poses (uniform heading in [-pi, pi))."""
+    default the scenario's) or over ``random`` random poses (uniform heading in [-pi, pi)).
+
+    The kernel is compiled (first use) or loaded from numba's cache before the clock starts, by a
+    run of the scenario's own start; ``warmed`` is called once that is done.  The wall time, and
+    so the cases per second, are the sweep's alone.
+    """
     window = scenario_window(scenario)
     if (grid is None) == (random is None):
         raise check.ParameterError("sweep", "give either --grid NX NY or --random N")
@@ -101,9 +108,29 @@ def run_sweep(
         xs, ys, ths = random_starts(window, random, seed)
         settings = {"mode": "random", "random": random, "seed": seed}
     settings["window"] = list(window)
+    start = scenario.start
+    simulate_batch(scenario, np.array([start.x]), np.array([start.y]), np.array([start.theta]))
+    if warmed is not None:
+        warmed()
     began = time.perf_counter()
     result = simulate_batch(scenario, xs, ys, ths, progress=progress)
     return Sweep(scenario, settings, result, time.perf_counter() - began)
 
 
-__all__ = ["STATUS_NAMES", "Sweep", "run_sweep", "scenario_window"]
+def kernel_cached() -> bool | None:
+    """Whether numba's cache holds the batch kernel for this Python (None: cannot tell).
+
+    Read from numba's cache index for :func:`besselnav.segment_kernel.trace_cases` (not a public
+    numba API, hence None when it is not there): a cold cache means a compilation of about a
+    minute, which the command line announces.
+    """
+    from .segment_kernel import trace_cases
+
+    cache = getattr(trace_cases, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    if not isinstance(index, str):
+        return None
+    return os.path.exists(index)
+
+
+__all__ = ["STATUS_NAMES", "Sweep", "kernel_cached", "run_sweep", "scenario_window"]
