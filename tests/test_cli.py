@@ -129,7 +129,8 @@ def test_failed_write_into_an_existing_directory_keeps_it_as_it_was(tmp_path, mo
 
     monkeypatch.setattr(plotting, "run_figure", broken_figure)
     (tmp_path / "keep.txt").write_text("mine")
-    assert cli.main(["paper", "--out", str(tmp_path)]) == 2
+    # --force: the figure's failure, not the foreign file, is what ends the command.
+    assert cli.main(["paper", "--out", str(tmp_path), "--force"]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
 
 
