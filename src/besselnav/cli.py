@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import shutil
 import signal
 import sys
 import threading
@@ -83,9 +82,7 @@ class Bar:
             desc=label,
             file=stream,
             bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
-            # tqdm's own width probe gives nothing on some terminals (a pty of width 0, as under
-            # `script`): the standard library's falls back to 80 columns.
-            ncols=min(shutil.get_terminal_size().columns, 100),
+            dynamic_ncols=True,
         )
         self._stop = threading.Event()
         self._ticker = threading.Thread(target=self._tick, daemon=True)
@@ -406,7 +403,12 @@ def _run_sweep(args: argparse.Namespace) -> int:
         if cached is not True:
             compiling.start()
         try:
-            with progress.bar("sweep") as bar:
+            with progress.bar("loading the batch kernel") as bar:
+
+                def warmed() -> None:
+                    compiling.cancel()
+                    bar.describe("sweep")
+
                 sweep = run_sweep(
                     scenario,
                     grid=grid,
@@ -414,7 +416,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
                     random=args.random,
                     seed=args.seed,
                     progress=bar,
-                    warmed=compiling.cancel,
+                    warmed=warmed,
                 )
         finally:
             compiling.cancel()
