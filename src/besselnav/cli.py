@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import signal
 import sys
 import threading
@@ -572,6 +573,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(args.handler(args))
+    except BrokenPipeError:
+        # stdout closed early (`besselnav check big.toml | head`): not an error to report; stdout
+        # goes to /dev/null so that Python's flush at exit does not complain either.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports a program ended by a closed pipe
     except (ValueError, OSError) as error:
         # ValueError: bad input (scenario files, parameters, output directories, ...);
         # OSError: anything the output layer did not already name (stdout closed, ...).
