@@ -66,7 +66,7 @@ def success_by_density(results: dict[str, Any], path: Path) -> None:
         ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success [%]")
-    axes[0][0].legend(fontsize=8, loc="lower left")
+    axes[0][-1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
@@ -96,8 +96,8 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
             patch.set_facecolor(colour)
             patch.set_alpha(0.5)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
-        ax.set_yscale("log")
         ax.axhline(1.0, color="black", lw=0.8, ls=":")
+        ax.set_ylim(bottom=0.95)
         ax.set_title(f"{suite}: successful runs", fontsize=10)
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("path length / shortest path")
@@ -106,7 +106,33 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
     plt.close(figure)
 
 
-def _draw_regions(ax: Any, regions: list[dict[str, Any]]) -> None:
+def _half_plane(wall: dict[str, Any], bounds: list[float]) -> np.ndarray:
+    """The part of a wall's region (``(x - point) . normal < margin``) inside a box around
+    ``bounds``, as a polygon (the box clipped by one line, Sutherland-Hodgman)."""
+    x0, x1, y0, y1 = bounds
+    pad = 10.0 * max(x1 - x0, y1 - y0)
+    box = [(x0 - pad, y0 - pad), (x1 + pad, y0 - pad), (x1 + pad, y1 + pad), (x0 - pad, y1 + pad)]
+    point, normal, margin = np.array(wall["point"]), np.array(wall["normal"]), wall["margin"]
+
+    def inside(q: np.ndarray) -> float:
+        return float(margin - (q - point) @ normal)  # > 0 inside the region
+
+    out = []
+    for a, b in zip(box, box[1:] + box[:1], strict=True):
+        qa, qb = np.array(a), np.array(b)
+        fa, fb = inside(qa), inside(qb)
+        if fa >= 0:
+            out.append(qa)
+        if (fa >= 0) != (fb >= 0):
+            out.append(qa + (qb - qa) * fa / (fa - fb))
+    return np.array(out)
+
+
+def _draw_regions(ax: Any, regions: list[dict[str, Any]], bounds: list[float]) -> None:
+    walls = [r for r in regions if r["shape"] == "wall"]
+    patches = [PolygonPatch(_half_plane(w, bounds), closed=True) for w in walls]
+    if patches:
+        ax.add_collection(PatchCollection(patches, facecolor="#d9d9d9", edgecolor="#999999"))
     circles = [r for r in regions if r["shape"] == "circle"]
     if circles:
         xy = np.array([[c["x"], c["y"]] for c in circles])
@@ -146,7 +172,7 @@ def gallery(results: dict[str, Any], path: Path) -> None:
     for ax in axes.ravel()[len(worlds) :]:
         ax.axis("off")
     for ax, world in zip(axes.ravel(), worlds, strict=False):
-        _draw_regions(ax, world["regions"])
+        _draw_regions(ax, world["regions"], world["bounds"])
         for run in paths:
             if run["suite"] == world["suite"] and run["case"] == world["case"]:
                 x, y = run["path"]
@@ -165,20 +191,26 @@ def gallery(results: dict[str, Any], path: Path) -> None:
         ax.set_aspect("equal")
         ax.set_title(f"{world['suite']} #{world['case']}: {world['name']}", fontsize=9)
         ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
+    figure.suptitle(
+        "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
+    )
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
 
 
-def draw_all(results: dict[str, Any], out: Path) -> list[Path]:
-    """Every benchmark figure into ``out``; returns the files written."""
-    written = []
-    if any(r.get("density") is not None for r in results["runs"]):
-        success_by_density(results, out / "success_by_density.png")
-        written.append(out / "success_by_density.png")
-    path_ratios(results, out / "path_ratio.png")
-    written.append(out / "path_ratio.png")
-    gallery(results, out / "gallery.png")
-    if results["_gallery"]["worlds"]:
-        written.append(out / "gallery.png")
-    return written
+#: The figures, by file name, in the order they are written.
+FIGURES = (
+    ("success_by_density.png", success_by_density),
+    ("path_ratio.png", path_ratios),
+    ("gallery.png", gallery),
+)
+
+
+def applies(name: str, results: dict[str, Any]) -> bool:
+    """Whether figure ``name`` has anything to show for ``results``."""
+    if name == "success_by_density.png":
+        return any(r.get("density") is not None for r in results["runs"])
+    if name == "gallery.png":
+        return bool(results["_gallery"]["worlds"])
+    return bool(results["runs"])

@@ -248,6 +248,10 @@ def _parser() -> argparse.ArgumentParser:
         "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
     )
     study.set_defaults(handler=_study_rate)
+
+    from .cli_bench import add_parser as add_bench
+
+    add_bench(commands, _common)
     return parser
 
 

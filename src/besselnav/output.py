@@ -163,9 +163,15 @@ class OutputSet:
 
 
 @contextmanager
-def output_directory(directory: Path, command: str, force: bool = False) -> Iterator[OutputSet]:
+def output_directory(
+    directory: Path, command: str, force: bool = False, state: str | None = None
+) -> Iterator[OutputSet]:
     """Check ``directory`` for ``command``'s output, then stage files there; they appear only if
     the block completes.
+
+    ``state`` names a sub-directory that the command keeps across runs and interrupts (the
+    benchmark's finished chunks, from which ``--resume`` continues): it counts as the package's
+    own and is never removed here.
 
     Enter this before computing: the directory is created (with its parents) and probed for
     writing at once, and an existing directory holding files besselnav did not write (no entry
@@ -188,7 +194,11 @@ def output_directory(directory: Path, command: str, force: bool = False) -> Iter
             directory.mkdir(parents=True)
         else:
             previous = _read_manifest(directory) or set()
-            foreign = sorted(p.name for p in directory.iterdir() if not _ours(p.name, previous))
+            foreign = sorted(
+                p.name
+                for p in directory.iterdir()
+                if not _ours(p.name, previous) and not (p.name == state and p.is_dir())
+            )
             if foreign and not force:
                 shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
                 raise OutputError(

@@ -155,7 +155,8 @@ def build_case(task: Task, settings: BenchSettings) -> Case:
     return sdf_case(task, settings)
 
 
-def sdf_case(task: Task, settings: BenchSettings) -> Case:
+def sdf_case_world(task: Task, settings: BenchSettings) -> World:
+    """The inflated world of an SDF task, with its start and goal checked to be free."""
     loaded = load_sdf(task.source)
     assert settings.start is not None and settings.goal is not None
     regions = tuple(inflate(r, settings.limits.robot_radius) for r in loaded.regions)
@@ -168,6 +169,13 @@ def sdf_case(task: Task, settings: BenchSettings) -> Case:
                 f"{task.source}: the {name} {tuple(point)} lies inside a region "
                 f"(grown by the robot radius {settings.limits.robot_radius} m)"
             )
+    return world
+
+
+def sdf_case(task: Task, settings: BenchSettings) -> Case:
+    world = sdf_case_world(task, settings)
+    assert settings.start is not None and settings.goal is not None
+    start, goal = settings.start, settings.goal
     path = shortest_path(world, start[:2], (goal[0], goal[1]))
     goal_theta = goal[2] if len(goal) == 3 else None
     return Case(
@@ -185,6 +193,14 @@ def _bounds(regions: Sequence[Any], points: np.ndarray) -> tuple[float, float, f
             xs += list(r.vertices[:, 0])
             ys += list(r.vertices[:, 1])
     return (min(xs) - 0.5, max(xs) + 0.5, min(ys) - 0.5, max(ys) + 0.5)
+
+
+def check_worlds(settings: BenchSettings) -> None:
+    """Refuse, before anything is computed, SDF worlds that cannot be read and a start or goal
+    that lies inside one of their regions (one line naming the file)."""
+    for task in tasks(settings):
+        if task.suite not in BUILT_IN:
+            sdf_case_world(task, settings)
 
 
 def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:

@@ -1,0 +1,131 @@
+"""``besselnav bench``: the navigation benchmark on the command line (see docs/benchmark.md).
+
+Parses, builds :class:`besselnav.bench.runner.BenchSettings` (which refuses bad input in one
+line), runs the cases, and writes ``bench.json``, ``bench.csv``, ``bench.md`` and the figures.  The
+finished cases stay in ``OUT/chunks`` even when the command is interrupted, so that ``--resume``
+runs only what is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+
+def _controllers(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError("name at least one controller")
+    return names
+
+
+def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
+    """Register ``bench`` with the sub-command parsers ``commands``."""
+    from .bench.controllers import CONTROLLERS
+    from .bench.suites import BUILT_IN
+
+    bench = commands.add_parser(
+        "bench",
+        help="benchmark controllers on suites of worlds (Bessel's against DWA, polar, polar-cbf)",
+        description="Run every controller on every case of every SUITE through one sampled loop "
+        f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(BUILT_IN)}, "
+        "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
+        f"{', '.join(CONTROLLERS)}.",
+    )
+    bench.add_argument("suites", nargs="+", metavar="SUITE")
+    bench.add_argument(
+        "--controllers",
+        type=_controllers,
+        default=tuple(CONTROLLERS),
+        metavar="NAME[,NAME...]",
+        help=f"comma-separated (default: {','.join(CONTROLLERS)})",
+    )
+    bench.add_argument("--cases", type=int, default=20, help="cases per random suite (20)")
+    bench.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")
+    numbers: list[tuple[str, float, str]] = [
+        ("robot-radius", 0.2, "m, by which every region is grown"),
+        ("max-speed", 2.0, "m/s"),
+        ("max-turn-rate", 3.0, "rad/s"),
+        ("rate", 20.0, "control rate, Hz"),
+        ("goal-tolerance", 0.25, "m"),
+        ("time-limit", 100.0, "s"),
+    ]
+    for name, default, unit in numbers:
+        bench.add_argument(f"--{name}", type=float, default=default, help=f"{unit} ({default})")
+    bench.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "THETA"))
+    bench.add_argument(
+        "--goal", type=float, nargs="+", metavar="X Y [THETA]", help="goal position (and heading)"
+    )
+    bench.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="local processes (one per core)"
+    )
+    bench.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler")
+    bench.add_argument(
+        "--resume", action="store_true", help="run only the cases --out has no results for"
+    )
+    bench.add_argument(
+        "--examples-dir", default="examples", help="scenario files of the examples suite"
+    )
+    common(bench, "bench-output")
+    bench.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from . import _validation as check
+    from .bench.report import bench_csv, bench_json, bench_md
+    from .bench.runner import BenchSettings, check_worlds, run_bench
+    from .bench.world import Limits
+    from .cli import Progress
+    from .output import output_directory
+
+    if args.workers < 1:
+        raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
+    limits = Limits(
+        robot_radius=args.robot_radius,
+        max_speed=args.max_speed,
+        max_turn_rate=args.max_turn_rate,
+        rate=args.rate,
+        goal_tolerance=args.goal_tolerance,
+        time_limit=args.time_limit,
+    )
+    settings = BenchSettings(
+        suites=tuple(args.suites),
+        controllers=args.controllers,
+        cases=args.cases,
+        seed=args.seed,
+        limits=limits,
+        start=tuple(args.start) if args.start else None,
+        goal=tuple(args.goal) if args.goal else None,
+        examples_dir=args.examples_dir,
+    )
+    check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
+    progress = Progress.from_args(args)
+    out = args.out if args.out is not None else Path("bench-output")
+    with output_directory(out, "bench", args.force, state="chunks") as outputs:
+        with progress.bar("benchmark") as bar:
+            results = run_bench(
+                settings,
+                out,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                resume=args.resume,
+                progress=lambda done, total: bar(done / max(1, total)),
+            )
+        from . import bench_plots  # matplotlib only for the figures
+
+        outputs.add_text("bench.json", bench_json(results))
+        outputs.add_text("bench.csv", bench_csv(results))
+        table = bench_md(results)
+        outputs.add_text("bench.md", table)
+        with progress.bar("drawing figures") as bar:
+            for number, (name, draw) in enumerate(bench_plots.FIGURES):
+                if bench_plots.applies(name, results):
+                    outputs.add(name, partial(draw, results))
+                bar((number + 1) / len(bench_plots.FIGURES))
+    print(table.split("\n\n")[0])
+    print(f"wrote {', '.join(str(p) for p in outputs.written)}")
+    return 0
