@@ -1,0 +1,100 @@
+"""``besselnav bench`` as a user runs it: files written, bad input refused in one line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from helpers import run_besselnav
+
+WORLD = """<?xml version="1.0"?>
+<sdf version="1.7"><world name="hall">
+  <model name="post"><static>true</static><pose>2 0 0 0 0 0</pose>
+    <link name="l"><collision name="c"><geometry><cylinder><radius>0.3</radius>
+      <length>1</length></cylinder></geometry></collision></link></model>
+  <model name="crate"><static>true</static><pose>4 1 0 0 0 0.4</pose>
+    <link name="l"><collision name="c"><geometry><box><size>0.6 0.4 0.5</size></box>
+      </geometry></collision></link></model>
+</world></sdf>
+"""
+
+
+def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
+    (tmp_path / "hall.sdf").write_text(WORLD)
+    out = tmp_path / "out"
+    done = run_besselnav(
+        "bench",
+        str(tmp_path / "hall.sdf"),
+        "--controllers",
+        "polar,dwa",
+        "--start",
+        "0",
+        "0",
+        "0",
+        "--goal",
+        "6",
+        "0",
+        "--time-limit",
+        "30",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert {p.name for p in out.iterdir()} >= {
+        "bench.json",
+        "bench.csv",
+        "bench.md",
+        "path_ratio.png",
+        "gallery.png",
+        "chunks",
+    }
+    data = json.loads((out / "bench.json").read_text())
+    assert [r["controller"] for r in data["runs"]] == ["polar", "dwa"]
+    assert data["runs"][0]["shortest"] > 6.0  # round the post
+    assert "| dwa | " in (out / "bench.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["random-circle", "--controllers", "polar"], "did you mean 'random-circles'"),
+        (["random-circles", "--controllers", "polr"], "did you mean 'polar'"),
+        (["random-circles", "--max-speed", "0"], "max_speed: must be > 0"),
+        (["random-circles", "--rate", "-5"], "rate: must be > 0"),
+        (["random-circles", "--cases", "0"], "cases"),
+        (["random-circles", "--workers", "0"], "--workers"),
+        (["WORLD", "--controllers", "polar"], "needs --start"),
+        (["WORLD", "--start", "2", "0", "0", "--goal", "6", "0"], "start (2.0, 0.0) lies inside"),
+        (["WORLD", "--start", "0", "0", "0", "--goal", "4", "1"], "goal (4.0, 1.0) lies inside"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:
+    (tmp_path / "hall.sdf").write_text(WORLD)
+    out = tmp_path / "out"
+    arguments = [str(tmp_path / "hall.sdf") if a == "WORLD" else a for a in arguments]
+    done = run_besselnav("bench", *arguments, "--out", str(out))
+    assert done.returncode == 2
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in done.stderr
+    assert not out.exists()
+
+
+def test_a_broken_world_file_is_named(tmp_path) -> None:
+    (tmp_path / "bad.sdf").write_text("<sdf><world")
+    done = run_besselnav(
+        "bench",
+        str(tmp_path / "bad.sdf"),
+        "--start",
+        "0",
+        "0",
+        "0",
+        "--goal",
+        "1",
+        "1",
+        "--out",
+        str(tmp_path / "out"),
+    )
+    assert done.returncode == 2 and "bad.sdf: not well-formed XML" in done.stderr
