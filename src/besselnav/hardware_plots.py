@@ -1,26 +1,37 @@
 """Figures for the hardware: wheel speeds over time, and the sample-rate study.
 
-Like :mod:`besselnav.plotting` (whose colours it shares) this module imports matplotlib and is
-loaded only when a figure is asked for.  Figures are built on :class:`matplotlib.figure.Figure`
-directly, without pyplot.
+Like :mod:`besselnav.plotting` this module imports matplotlib and is loaded only when a figure is
+asked for; both take their colours from :mod:`besselnav.plot_style`.  Figures are built on
+:class:`matplotlib.figure.Figure` directly, without pyplot.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .basis import FloatArray
-from .plotting import PATH_COLOUR, REGION_COLOUR, START_COLOUR
+from .plot_style import (
+    END_COLOUR,
+    LEGEND_FONT,
+    LIMIT_COLOUR,
+    PATH_COLOUR,
+    REGION_COLOUR,
+    SECONDARY_COLOUR,
+    START_COLOUR,
+    TITLE_FONT,
+    Z_MARKER,
+    figure_options,
+)
 from .rate_study import RateStudy
 from .result import SimulationResult
 
 LEFT_COLOUR = PATH_COLOUR
-RIGHT_COLOUR = "#ff7f0e"
-LIMIT_COLOUR = "black"
+RIGHT_COLOUR = SECONDARY_COLOUR
 
 
 def wheel_speeds(result: SimulationResult) -> tuple[FloatArray, FloatArray]:
@@ -48,7 +59,9 @@ def plot_wheel_speeds(result: SimulationResult, ax: Axes) -> None:
     if drive is None:
         raise ValueError("wheel speeds: the scenario has no [robot.drive]")
     left, right = wheel_speeds(result)
-    ax.plot(result.t, left, lw=1.2, color=LEFT_COLOUR, label="left")
+    # A narrow track makes both wheels turn alike: the left one is drawn wide and pale under
+    # the right one, so that neither hides the other.
+    ax.plot(result.t, left, lw=3.0, alpha=0.45, color=LEFT_COLOUR, label="left")
     ax.plot(result.t, right, lw=1.2, color=RIGHT_COLOUR, label="right")
     limit = drive.max_wheel_speed
     fastest = float(max(np.max(np.abs(left)), np.max(np.abs(right))))
@@ -62,18 +75,25 @@ def plot_wheel_speeds(result: SimulationResult, ax: Axes) -> None:
                 label="limit" if sign > 0 else None,
             )
     elif math.isfinite(limit):
-        # Drawn to scale, a far-off limit would flatten the speeds into a line: say it instead.
-        ax.text(
-            0.01,
-            0.95,
-            f"limit \u00b1{limit:g} rad/s, off scale: the fastest wheel reaches "
-            f"{100 * fastest / limit:.2g} % of it",
-            transform=ax.transAxes,
-            va="top",
-            fontsize=8,
+        # Drawn to scale, a far-off limit would flatten the speeds into a line: say it instead,
+        # in the legend, which keeps clear of the curves.
+        ax.plot(
+            [],
+            [],
+            " ",
+            label=f"limit \u00b1{limit:g} rad/s, off scale "
+            f"(the fastest wheel reaches {100 * fastest / limit:.2g} % of it)",
         )
-    for event in result.events:
-        ax.axvline(event.t, color=REGION_COLOUR, ls="--", lw=0.8)
+    if result.events:
+        ax.vlines(
+            [event.t for event in result.events],
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors=REGION_COLOUR,
+            ls="--",
+            lw=0.8,
+        )
     needed = "" if result.engine == "sampled" else " (needed)"
     ax.set_ylabel(f"wheels{needed} [rad/s]")
     ax.grid(True, alpha=0.3)
@@ -85,20 +105,26 @@ def rate_study_figure(study: RateStudy) -> Figure:
 
     Left: the penetration depth with the distance travelled in one sample period next to each
     switch (the bound it should respect, without sensor error).  Right: the final distance to
-    the goal and the deviation from the ideal controller's final position.
+    the goal and the deviation from the ideal controller's final position.  Each panel's two
+    curves often coincide (the ideal run ends on the goal, so distance and deviation agree), so
+    the first is drawn wide and pale under the second, which has open markers.  Runs that did not
+    converge are ringed and named in the legend.
     """
     rates = study.rates
-    fig = Figure(figsize=(12, 5), layout="constrained")
-    depth_ax, error_ax = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    fig = Figure(figsize=(12, 5), **figure_options())
+    width, height = fig.get_size_inches()
+    depth_ax = fig.add_axes((0.85 / width, 0.6 / height, 4.9 / width, 3.95 / height))
+    error_ax = fig.add_axes((6.85 / width, 0.6 / height, 4.9 / width, 3.95 / height))
 
     penetration = study.column("penetration")
     step = study.column("contact_step")
-    _loglog(depth_ax, rates, penetration, "o-", REGION_COLOUR, "penetration")
+    _loglog(depth_ax, rates, penetration, "o-", REGION_COLOUR, "penetration", under=True)
     _loglog(depth_ax, rates, step, "s--", LIMIT_COLOUR, "travel in one period at the switch")
     depth_ax.set_ylabel("depth into the region [m]")
-    depth_ax.set_title("penetration")
+    depth_ax.set_title("penetration", fontsize=TITLE_FONT)
 
-    _loglog(error_ax, rates, study.column("final_distance"), "o-", PATH_COLOUR, "to the goal")
+    final = study.column("final_distance")
+    _loglog(error_ax, rates, final, "o-", PATH_COLOUR, "to the goal", under=True)
     _loglog(
         error_ax,
         rates,
@@ -117,30 +143,62 @@ def rate_study_figure(study: RateStudy) -> Figure:
         label=f"ideal ({study.reference.engine}): {study.reference.final_distance:.2g} m",
     )
     error_ax.set_ylabel("final distance [m]")
-    error_ax.set_title("final error")
+    error_ax.set_title("final error", fontsize=TITLE_FONT)
 
-    for ax in (depth_ax, error_ax):
+    short = [k for k, point in enumerate(study.points) if point.status != "converged"]
+    for ax, values in ((depth_ax, penetration), (error_ax, final)):
+        if short:
+            shown = [k for k in short if np.isfinite(values[k]) and values[k] > 0.0]
+            statuses = sorted({study.points[k].status for k in short})
+            ax.plot(
+                rates[shown],
+                values[shown],
+                "o",
+                ms=14,
+                mfc="none",
+                mec=END_COLOUR,
+                mew=1.5,
+                zorder=Z_MARKER,
+                label=f"run ended {' / '.join(statuses)} at "
+                + ", ".join(f"{rates[k]:g}" for k in short)
+                + " Hz",
+            )
         ax.set_xlabel("controller rate [Hz]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+    for ax in (depth_ax, error_ax):
+        ax.legend(loc="best", fontsize=LEGEND_FONT)
     fig.suptitle(
         f"{study.scenario.name}: sampled engine against the sample rate "
         f"({len(rates)} rates, {rates.min():g} to {rates.max():g} Hz)",
-        fontsize=10,
+        fontsize=TITLE_FONT,
+        y=1 - 0.12 / height,
     )
     return fig
 
 
-def _loglog(ax: Axes, x: FloatArray, y: FloatArray, style: str, colour: str, label: str) -> None:
+def _loglog(
+    ax: Axes,
+    x: FloatArray,
+    y: FloatArray,
+    style: str,
+    colour: str,
+    label: str,
+    under: bool = False,
+) -> None:
     """Plot ``y`` against ``x`` on log axes; zeros, which have no place there, are counted in the
-    label (all zeros: a linear y axis)."""
+    label (all zeros: a linear y axis).  ``under``: wide and pale, for a curve another may hide."""
     positive = np.isfinite(y) & (y > 0.0)
     zeros = int(np.count_nonzero(y == 0.0))
     if zeros:
         label = f"{label} (0 at {zeros} rate{'s' if zeros > 1 else ''})"
+    look: dict[str, Any] = (
+        {"lw": 4.0, "alpha": 0.4, "ms": 9}
+        if under
+        else {"lw": 1.2, "ms": 5, "mfc": "white", "mew": 1.2, "zorder": 2.5}
+    )
     ax.set_xscale("log")
     if positive.any():
-        ax.plot(x[positive], y[positive], style, color=colour, label=label, ms=4)
+        ax.plot(x[positive], y[positive], style, color=colour, label=label, **look)
         ax.set_yscale("log")
     else:
-        ax.plot(x, y, style, color=colour, label=label, ms=4)
+        ax.plot(x, y, style, color=colour, label=label, **look)

@@ -1,8 +1,15 @@
 """Figures of a run: the path with its regions, and the inputs and clearance over time.
 
-This module and :mod:`besselnav.animation` are the only ones that import matplotlib; nothing in
-the numerical core does.  Figures are built on :class:`matplotlib.figure.Figure` directly, without
-pyplot's global state, so they work in any backend and leak nothing between calls.
+The figure modules (this one, :mod:`besselnav.hardware_plots`, :mod:`besselnav.sweep_plots`,
+:mod:`besselnav.comparison_plots` and :mod:`besselnav.animation`) are the only ones that import
+matplotlib; nothing in the numerical core does.  Figures are built on
+:class:`matplotlib.figure.Figure` directly, without pyplot's global state, so they work in any
+backend and leak nothing between calls.
+
+Figures are as cheap to draw as the runs are to compute: no layout engine (each figure places its
+axes in figure fractions, sized to the path's shape so that no wide gap opens beside it), one
+collection for all circles of a scenario however many, and few text labels (tick labels are the
+costliest artists to render).
 """
 
 from __future__ import annotations
@@ -12,87 +19,219 @@ from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle as CirclePatch
-from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+from .hardware_plots import plot_wheel_speeds
 from .obstacles import Circle, Polygon, Region, Wall
+from .plot_style import (
+    END_COLOUR,
+    GOAL_COLOUR,
+    LEGEND_FONT,
+    PATH_COLOUR,
+    REGION_ALPHA,
+    REGION_COLOUR,
+    START_COLOUR,
+    TITLE_FONT,
+    Z_MARKER,
+    Z_PATH,
+    Z_REGION,
+    figure_options,
+)
 from .result import SimulationResult
 
-REGION_COLOUR = "#d62728"
-PATH_COLOUR = "#1f77b4"
-START_COLOUR = "#2ca02c"
 Window = tuple[float, float, float, float]
+#: Arrows showing the direction of travel along a path.
+DIRECTION_ARROWS = 9
+#: An inset of the regions is drawn when the switched-at regions span less than this fraction
+#: of the window: a far excursion would otherwise shrink them to a dot.
+INSET_BELOW = 0.04
+#: Inches under a plane axes for its x label and its legend.
+LEGEND_SPACE = 1.25
+
+__all__ = [
+    "PATH_COLOUR",
+    "REGION_COLOUR",
+    "START_COLOUR",
+    "Window",
+    "draw_regions",
+    "plane_axes",
+    "plot_path",
+    "plot_timeseries",
+    "plot_window",
+    "region_handle",
+    "run_figure",
+    "switch_handle",
+    "time_axis",
+    "timeseries_figure",
+    "trajectory_figure",
+]
+
+
+def _region_bounds(regions: Sequence[Region]) -> tuple[list[float], list[float]]:
+    """x and y extremes of the bounded regions (walls have none)."""
+    circles = np.array(
+        [(r.x, r.y, r.radius) for r in regions if isinstance(r, Circle)], dtype=float
+    ).reshape(-1, 3)
+    xs: list[float] = []
+    ys: list[float] = []
+    if len(circles):
+        xs += [
+            float(np.min(circles[:, 0] - circles[:, 2])),
+            float(np.max(circles[:, 0] + circles[:, 2])),
+        ]
+        ys += [
+            float(np.min(circles[:, 1] - circles[:, 2])),
+            float(np.max(circles[:, 1] + circles[:, 2])),
+        ]
+    for region in regions:
+        if isinstance(region, Polygon):
+            xs += [
+                float(region.vertices[:, 0].min() - region.margin),
+                float(region.vertices[:, 0].max() + region.margin),
+            ]
+            ys += [
+                float(region.vertices[:, 1].min() - region.margin),
+                float(region.vertices[:, 1].max() + region.margin),
+            ]
+    return xs, ys
 
 
 def plot_window(result: SimulationResult, pad: float = 0.08) -> Window:
     """``(x_min, x_max, y_min, y_max)`` holding the path, the goal and every bounded region."""
-    xs = [result.x.min(), result.x.max(), result.scenario.goal.x]
-    ys = [result.y.min(), result.y.max(), result.scenario.goal.y]
-    for region in result.scenario.regions:
-        if isinstance(region, Circle):
-            xs += [region.x - region.radius, region.x + region.radius]
-            ys += [region.y - region.radius, region.y + region.radius]
-        elif isinstance(region, Polygon):
-            xs += [
-                region.vertices[:, 0].min() - region.margin,
-                region.vertices[:, 0].max() + region.margin,
-            ]
-            ys += [
-                region.vertices[:, 1].min() - region.margin,
-                region.vertices[:, 1].max() + region.margin,
-            ]
+    rx, ry = _region_bounds(result.scenario.regions)
+    xs = [float(result.x.min()), float(result.x.max()), result.scenario.goal.x, *rx]
+    ys = [float(result.y.min()), float(result.y.max()), result.scenario.goal.y, *ry]
     x_min, x_max, y_min, y_max = min(xs), max(xs), min(ys), max(ys)
     span = max(x_max - x_min, y_max - y_min, 1e-3)
     return (x_min - pad * span, x_max + pad * span, y_min - pad * span, y_max + pad * span)
 
 
-def draw_regions(ax: Axes, regions: Sequence[Region], window: Window) -> None:
+def path_scale(result: SimulationResult) -> float:
+    """Size of the path and the goal, m: what start and goal markers are sized to.
+
+    Not the window's: with thousands of regions around it, the window may be far larger.
+    """
+    xs = [float(result.x.min()), float(result.x.max()), result.scenario.goal.x]
+    ys = [float(result.y.min()), float(result.y.max()), result.scenario.goal.y]
+    return max(max(xs) - min(xs), max(ys) - min(ys), 1e-3)
+
+
+def region_handle() -> Patch:
+    """Legend entry of the avoidance regions."""
+    return Patch(
+        facecolor=(*_rgb(REGION_COLOUR), REGION_ALPHA),
+        edgecolor=REGION_COLOUR,
+        label="avoidance region",
+    )
+
+
+def switch_handle(count: int | None = None) -> Line2D:
+    """Legend entry of the switch instants on a time axis."""
+    label = "switch" if count is None else f"switch ({count})"
+    return Line2D([], [], color=REGION_COLOUR, ls="--", lw=0.8, label=label)
+
+
+def _rgb(colour: str) -> tuple[float, float, float]:
+    return tuple(int(colour[k : k + 2], 16) / 255 for k in (1, 3, 5))  # type: ignore[return-value]
+
+
+def draw_regions(
+    ax: Axes, regions: Sequence[Region], window: Window, zorder: float = Z_REGION
+) -> None:
     """Draw avoidance regions to scale: the shape itself, and its margin where it has one.
 
-    Circles are exact patches.  Other regions are drawn as the set where their clearance is
-    negative, evaluated on a grid over ``window``, so margins show exactly as the engines see them.
+    All circles are one collection, whatever their number (one patch each made a figure of
+    10,000 circles take minutes).  Other regions are drawn as the set where their clearance is
+    negative, evaluated on one grid over ``window`` for all of them, so margins show exactly as
+    the engines see them.
     """
+    circles = np.array(
+        [(r.x, r.y, r.radius) for r in regions if isinstance(r, Circle)], dtype=float
+    ).reshape(-1, 3)
+    if len(circles):
+        ax.add_collection(
+            EllipseCollection(
+                2 * circles[:, 2],
+                2 * circles[:, 2],
+                np.zeros(len(circles)),
+                units="xy",
+                offsets=circles[:, :2],
+                offset_transform=ax.transData,
+                facecolors=[(*_rgb(REGION_COLOUR), REGION_ALPHA)],
+                edgecolors=[REGION_COLOUR],
+                linewidths=1.0,
+                zorder=zorder,
+            ),
+            autolim=False,
+        )
+    others = [r for r in regions if not isinstance(r, Circle)]
+    if not others:
+        return
     x_min, x_max, y_min, y_max = window
-    grid_x, grid_y = np.meshgrid(np.linspace(x_min, x_max, 401), np.linspace(y_min, y_max, 401))
+    grid_x, grid_y = np.meshgrid(np.linspace(x_min, x_max, 301), np.linspace(y_min, y_max, 301))
     points = np.stack([grid_x, grid_y], axis=-1)
-    for region in regions:
-        if isinstance(region, Circle):  # exact as a patch: no grid needed
-            centre = (region.x, region.y)
-            ax.add_patch(CirclePatch(centre, region.radius, facecolor=REGION_COLOUR, alpha=0.22))
-            ax.add_patch(
-                CirclePatch(
-                    (region.x, region.y), region.radius, fill=False, edgecolor=REGION_COLOUR, lw=1.0
-                )
-            )
-            continue
-        inside = (region.clearance(points) < 0).astype(float)
-        ax.contourf(grid_x, grid_y, inside, levels=[0.5, 1.5], colors=[REGION_COLOUR], alpha=0.22)
-        ax.contour(grid_x, grid_y, inside, levels=[0.5], colors=[REGION_COLOUR], linewidths=0.8)
-        if isinstance(region, Polygon):
-            ax.add_patch(
-                PolygonPatch(
-                    region.vertices,
-                    closed=True,
-                    facecolor=REGION_COLOUR,
-                    alpha=0.5,
-                    edgecolor=REGION_COLOUR,
-                )
-            )
-        elif isinstance(region, Wall):
-            # The wall's line itself, across the window.
-            (px, py), (nx, ny) = region.point, region.normal
-            reach = 2 * max(x_max - x_min, y_max - y_min)
-            ax.plot(
-                [px - ny * reach, px + ny * reach],
-                [py + nx * reach, py - nx * reach],
-                color=REGION_COLOUR,
-                lw=2.0,
-            )
+    lowest = np.min([r.clearance(points) for r in others], axis=0)
+    inside = (lowest < 0).astype(float)
+    if inside.any():
+        ax.contourf(
+            grid_x,
+            grid_y,
+            inside,
+            levels=[0.5, 1.5],
+            colors=[REGION_COLOUR],
+            alpha=REGION_ALPHA,
+            zorder=zorder,
+        )
+        ax.contour(
+            grid_x,
+            grid_y,
+            inside,
+            levels=[0.5],
+            colors=[REGION_COLOUR],
+            linewidths=0.8,
+            zorder=zorder,
+        )
+    polygons = [r.vertices for r in others if isinstance(r, Polygon)]
+    if polygons:
+        ax.add_collection(
+            PolyCollection(
+                polygons,
+                closed=True,
+                facecolors=[(*_rgb(REGION_COLOUR), 0.5)],
+                edgecolors=[REGION_COLOUR],
+                zorder=zorder,
+            ),
+            autolim=False,
+        )
+    walls = [r for r in others if isinstance(r, Wall)]
+    if walls:
+        # The wall's line itself, across the window.
+        reach = 2 * max(x_max - x_min, y_max - y_min)
+        segments = [
+            [(px - ny * reach, py + nx * reach), (px + ny * reach, py - nx * reach)]
+            for (px, py), (nx, ny) in ((w.point, w.normal) for w in walls)
+        ]
+        ax.add_collection(
+            LineCollection(segments, colors=[REGION_COLOUR], linewidths=2.0, zorder=zorder),
+            autolim=False,
+        )
 
 
 def plane_axes(ax: Axes, window: Window) -> None:
-    """Limits, equal scales, labels and grid of an axes showing the plane."""
+    """Limits, equal scales, labels and grid of an axes showing the plane.
+
+    The window is widened to the shape of the axes' box, so equal scales need not shrink the
+    box: a shrunk box opens the empty gap beside the path that the figures' layout avoids.
+    """
+    fig = ax.get_figure(root=True)
+    if fig is not None:
+        width, height = fig.get_size_inches()
+        box = ax.get_position()
+        window = fit_window(window, (box.width * width) / (box.height * height))
     ax.set_xlim(window[0], window[1])
     ax.set_ylim(window[2], window[3])
     ax.set_aspect("equal", adjustable="box")
@@ -101,57 +240,266 @@ def plane_axes(ax: Axes, window: Window) -> None:
     ax.grid(True, alpha=0.3)
 
 
+def fit_window(window: Window, aspect: float) -> Window:
+    """``window`` widened in x or in y, about its centre, to the width/height ratio ``aspect``."""
+    x_min, x_max, y_min, y_max = window
+    dx, dy = x_max - x_min, y_max - y_min
+    if dx < aspect * dy:
+        grow = 0.5 * (aspect * dy - dx)
+        return (x_min - grow, x_max + grow, y_min, y_max)
+    grow = 0.5 * (dx / aspect - dy)
+    return (x_min, x_max, y_min - grow, y_max + grow)
+
+
 def pose_arrow(ax: Axes, x: float, y: float, theta: float, length: float, **style: Any) -> None:
     ax.annotate(
         "",
         xy=(x + length * np.cos(theta), y + length * np.sin(theta)),
         xytext=(x, y),
         arrowprops={"arrowstyle": "-|>", "lw": 1.8, **style},
+        zorder=Z_MARKER,
     )
 
 
+def direction_arrows(
+    ax: Axes, x: np.ndarray[Any, Any], y: np.ndarray[Any, Any], count: int = DIRECTION_ARROWS
+) -> None:
+    """Arrowheads at equal distances along the path, pointing the way it is travelled.
+
+    Paths cross themselves (every switch reverses the robot), so the line alone does not say
+    which way it goes.  One quiver, sized in inches, so the heads look alike at every scale.
+    """
+    step = np.hypot(np.diff(x), np.diff(y))
+    travelled = np.concatenate([[0.0], np.cumsum(step)])
+    if travelled[-1] <= 0.0 or len(x) < 2:
+        return
+    targets = (np.arange(count) + 0.5) / count * travelled[-1]
+    at = np.clip(np.searchsorted(travelled, targets), 1, len(x) - 1) - 1
+    at = at[step[at] > 0.0]
+    if not len(at):
+        return
+    ux, uy = np.diff(x)[at] / step[at], np.diff(y)[at] / step[at]
+    ax.quiver(
+        0.5 * (x[at] + x[at + 1]),
+        0.5 * (y[at] + y[at + 1]),
+        ux,
+        uy,
+        angles="xy",
+        pivot="mid",
+        scale_units="inches",
+        scale=1 / 0.13,
+        width=0.006,
+        headwidth=4.5,
+        headlength=5,
+        headaxislength=4.5,
+        color=PATH_COLOUR,
+        zorder=Z_PATH,
+    )
+
+
+def _inset_box(result: SimulationResult, window: Window) -> Window | None:
+    """The box an inset should show, or None: the switched-at regions and their switches, when
+    a far excursion makes them small in ``window`` (the goal inside a region runs out hundreds
+    of metres)."""
+    if not result.events:
+        return None
+    hit = sorted({e.obstacle for e in result.events})
+    rx, ry = _region_bounds([result.scenario.regions[k] for k in hit])
+    if not rx:
+        return None  # only walls were hit: unbounded, nothing to zoom on
+    goal = result.scenario.goal
+    xs = [*rx, goal.x, *(e.x for e in result.events)]
+    ys = [*ry, goal.y, *(e.y for e in result.events)]
+    span = max(max(xs) - min(xs), max(ys) - min(ys))
+    if span >= INSET_BELOW * max(window[1] - window[0], window[3] - window[2]):
+        return None
+    mid_x, mid_y, half = 0.5 * (min(xs) + max(xs)), 0.5 * (min(ys) + max(ys)), 0.75 * span
+    return (mid_x - half, mid_x + half, mid_y - half, mid_y + half)
+
+
+#: Corners of an axes, as legend locations, with the lower-left corner of a box of size
+#: ``(w, h)`` (axes fractions) placed in each, 3 % in from the edges.
+_CORNERS = {
+    "lower left": lambda w, h: (0.03, 0.03),
+    "lower right": lambda w, h: (0.97 - w, 0.03),
+    "upper left": lambda w, h: (0.03, 0.97 - h),
+    "upper right": lambda w, h: (0.97 - w, 0.97 - h),
+}
+
+
+def _visits(result: SimulationResult, window: Window, w: float, h: float) -> dict[str, int]:
+    """Path samples in a ``w`` x ``h`` box (axes fractions) in each corner of the axes."""
+    fx = (result.x - window[0]) / (window[1] - window[0])
+    fy = (result.y - window[2]) / (window[3] - window[2])
+    visits = {}
+    for name, corner in _CORNERS.items():
+        cx, cy = corner(w, h)
+        inside = (fx > cx) & (fx < cx + w) & (fy > cy) & (fy < cy + h)
+        visits[name] = int(np.count_nonzero(inside))
+    return visits
+
+
 def plot_path(result: SimulationResult, ax: Axes) -> None:
-    """The path in the plane: regions, start and goal poses, switch points, equal axes."""
+    """The path in the plane: regions, start and goal poses, direction of travel, switch points,
+    where a run stopped short, equal axes; an inset of the regions when the path runs far out."""
     scenario = result.scenario
     window = plot_window(result)
     draw_regions(ax, scenario.regions, window)
-    ax.plot(result.x, result.y, color=PATH_COLOUR, lw=1.5, label="path")
-    arrow = 0.07 * max(window[1] - window[0], window[3] - window[2])
+    handles: list[Any] = []
+    if scenario.regions:
+        handles.append(region_handle())
+    handles += _draw_run(ax, result, path_scale(result), labelled=True)
+    plane_axes(ax, window)
+    box = _inset_box(result, window)
+    fig = ax.get_figure(root=True)
+    size = fig.get_size_inches() if fig is not None else np.ones(2)
+    place = ax.get_position()
+    w_in, h_in = place.width * size[0], place.height * size[1]
+    if box is not None:
+        # A square inset, half the axes' shorter side, in the corner the path visits least.
+        limits = (ax.get_xlim(), ax.get_ylim())
+        shown = (limits[0][0], limits[0][1], limits[1][0], limits[1][1])
+        side = 0.5 * min(w_in, h_in)
+        w, h = side / w_in, side / h_in
+        quiet = sorted(_visits(result, shown, w, h).items(), key=lambda item: item[1])
+        corner = _CORNERS[quiet[0][0]](w, h)
+        inset = ax.inset_axes((corner[0], corner[1], w, h))
+        draw_regions(inset, scenario.regions, box)
+        _draw_run(inset, result, box[1] - box[0], labelled=False)
+        inset.set_xlim(box[0], box[1])
+        inset.set_ylim(box[2], box[3])
+        inset.set_aspect("equal", adjustable="box")
+        # No tick labels: they would run into the main axes'; the title gives the scale.
+        inset.set_xticks([])
+        inset.set_yticks([])
+        inset.set_title(f"near the goal, {box[1] - box[0]:.2g} m across", fontsize=7, pad=2)
+        ax.add_patch(
+            Rectangle(
+                (box[0], box[2]),
+                box[1] - box[0],
+                box[3] - box[2],
+                fill=False,
+                edgecolor="grey",
+                lw=0.8,
+                zorder=Z_MARKER,
+            )
+        )
+    # Under the axes, where it covers nothing (inside, it hid the start of narrow paths); the
+    # figures leave LEGEND_SPACE inches for it there.
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.42 / h_in),
+        ncol=3 if w_in > 5.5 else 2,
+        fontsize=LEGEND_FONT,
+        frameon=False,
+        columnspacing=1.2,
+    )
+
+
+def _draw_run(ax: Axes, result: SimulationResult, scale: float, labelled: bool) -> list[Any]:
+    """Path, direction arrows, start and goal poses, switches and a short end on ``ax``; returns
+    the legend handles."""
+    scenario = result.scenario
+    (path,) = ax.plot(result.x, result.y, color=PATH_COLOUR, lw=1.5, label="path", zorder=Z_PATH)
+    direction_arrows(ax, result.x, result.y)
+    arrow = 0.07 * scale
     start, goal = scenario.start, scenario.goal
     pose_arrow(ax, start.x, start.y, start.theta, arrow, color=START_COLOUR)
-    ax.plot(start.x, start.y, "o", color=START_COLOUR, label="start")
-    pose_arrow(ax, goal.x, goal.y, goal.theta, arrow, color="black")
-    ax.plot(goal.x, goal.y, "*", color="black", ms=12, label="goal")
+    (start_mark,) = ax.plot(
+        start.x, start.y, "o", color=START_COLOUR, label="start", zorder=Z_MARKER
+    )
+    pose_arrow(ax, goal.x, goal.y, goal.theta, arrow, color=GOAL_COLOUR)
+    (goal_mark,) = ax.plot(
+        goal.x, goal.y, "*", color=GOAL_COLOUR, ms=12, label="goal", zorder=Z_MARKER
+    )
+    handles: list[Any] = [path, start_mark, goal_mark]
     if result.events:
-        ax.plot(
+        (switches,) = ax.plot(
             [e.x for e in result.events],
             [e.y for e in result.events],
             "x",
             color=REGION_COLOUR,
-            ms=9,
+            ms=9 if labelled else 6,
             mew=2,
             label=f"switch ({result.switches})",
+            zorder=Z_MARKER,
         )
-    plane_axes(ax, window)
-    ax.legend(loc="best", fontsize=8)
+        handles.append(switches)
+    if result.status != "converged":
+        (end,) = ax.plot(
+            result.final_x,
+            result.final_y,
+            "s",
+            mfc="none",
+            mec=END_COLOUR,
+            mew=2,
+            ms=9,
+            label=f"end: {result.status}, {result.final_distance:.2g} m short",
+            zorder=Z_MARKER,
+        )
+        handles.append(end)
+    return handles
+
+
+def time_axis(ax: Axes, t: np.ndarray[Any, Any]) -> None:
+    """A log time axis from the first sample after the start to the last.
+
+    Most happens early: the heading decays as ``theta0 e^(a t)``, so the approach, the switches
+    and the turn to the goal fill the first fifth of a run, and a linear axis spends four fifths
+    of its width on the creep to ``theta_stop``.  Tick labels are plain numbers: mathtext's
+    ``10^n`` labels cost more to render than the rest of the axes.
+    """
+    positive = t[t > 0]
+    ax.set_xscale("log", nonpositive="mask")
+    if len(positive):
+        ax.set_xlim(float(positive.min()), float(max(positive.max(), 1.0001 * positive.min())))
+    ax.xaxis.set_major_locator(LogLocator(base=10.0, numticks=12))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    ax.xaxis.set_minor_locator(
+        LogLocator(base=10.0, subs=tuple(float(k) for k in range(2, 10)), numticks=12)
+    )
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
-    """``u1``, ``u2``, ``theta`` and clearance against time, switch instants marked."""
+    """``u1``, ``u2``, ``theta`` and clearance against log time, switch instants marked.
+
+    The sample at ``t = 0`` has no place on a log axis; the start values are those of the first
+    drawn sample to within ``a t`` of it.
+    """
     series = [
         (result.u1, "u1 [m/s]"),
         (result.u2, "u2 [rad/s]"),
         (result.theta, "theta [rad]"),
         (result.clearance, "clearance [m]"),
     ]
+    switch_times = [event.t for event in result.events]
     for ax, (values, label) in zip(axes, series, strict=True):
         ax.plot(result.t, values, lw=1.2, color=PATH_COLOUR)
-        for event in result.events:
-            ax.axvline(event.t, color=REGION_COLOUR, ls="--", lw=0.8)
+        mark_switches(ax, switch_times)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
+        time_axis(ax, result.t)
+    if switch_times:
+        axes[0].legend(handles=[switch_handle(len(switch_times))], loc="best", fontsize=LEGEND_FONT)
     axes[-1].axhline(0.0, color="black", lw=0.8)
-    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlabel("t [s], log scale")
+
+
+def mark_switches(ax: Axes, times: Sequence[float]) -> None:
+    """Dashed vertical lines at the switch instants, one collection for all."""
+    if times:
+        ax.vlines(
+            times,
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors=REGION_COLOUR,
+            ls="--",
+            lw=0.8,
+        )
 
 
 def _title(result: SimulationResult) -> str:
@@ -162,40 +510,87 @@ def _title(result: SimulationResult) -> str:
     )
 
 
+def _plane_size(
+    result: SimulationResult, max_width: float, max_height: float, min_side: float = 2.5
+) -> tuple[float, float]:
+    """Width and height (in) of a plane axes showing the run's window at equal scales: as large
+    as fits in ``max_width`` x ``max_height``, neither side below ``min_side`` (a longer window
+    then widens its limits in the other direction)."""
+    window = plot_window(result)
+    aspect = (window[1] - window[0]) / (window[3] - window[2])
+    if aspect >= max_width / max_height:
+        return max_width, max(max_width / aspect, min_side)
+    return max(max_height * aspect, min_side), max_height
+
+
+def _place(fig: Figure, left: float, bottom: float, width: float, height: float) -> Axes:
+    """An axes at a position given in inches from the figure's lower left corner."""
+    w, h = fig.get_size_inches()
+    return fig.add_axes((left / w, bottom / h, width / w, height / h))
+
+
+def _stack(
+    fig: Figure, left: float, bottom: float, width: float, height: float, panels: int
+) -> list[Axes]:
+    """``panels`` axes one above the other sharing the x axis, x tick labels on the lowest only."""
+    gap = 0.22  # room for a panel's offset text ("1e-3") under the panel above
+    each = (height - gap * (panels - 1)) / panels
+    axes: list[Axes] = []
+    for k in range(panels):
+        ax = _place(fig, left, bottom + (panels - 1 - k) * (each + gap), width, each)
+        if axes:
+            ax.sharex(axes[0])
+        axes.append(ax)
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    return axes
+
+
 def trajectory_figure(result: SimulationResult) -> Figure:
-    fig = Figure(figsize=(7.5, 7), layout="constrained")
-    plot_path(result, fig.add_subplot())
-    fig.suptitle(_title(result), fontsize=10)
+    width, height = _plane_size(result, 9.0, 7.0, min_side=4.0)
+    total = height + LEGEND_SPACE + 0.5
+    fig = Figure(figsize=(width + 1.2, total), **figure_options())
+    plot_path(result, _place(fig, 0.9, LEGEND_SPACE, width, height))
+    fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.12 / total)
     return fig
 
 
 def timeseries_figure(result: SimulationResult) -> Figure:
     """``u1``, ``u2``, ``theta``, clearance and, with a drive, the wheel speeds against time."""
     panels = 4 if result.scenario.drive is None else 5
-    fig = Figure(figsize=(9, 8 if panels == 4 else 9.5), layout="constrained")
-    first = fig.add_subplot(panels, 1, 1)
-    axes = [first, *(fig.add_subplot(panels, 1, k, sharex=first) for k in range(2, panels + 1))]
+    height = 1.6 * panels
+    fig = Figure(figsize=(9, height + 1.0), **figure_options())
+    axes = _stack(fig, 1.0, 0.55, 7.8, height, panels)
     plot_timeseries(result, axes[:4])
     if panels == 5:
-        from .hardware_plots import plot_wheel_speeds  # imports this module: load it late
-
         plot_wheel_speeds(result, axes[4])
+        time_axis(axes[4], result.t)
         axes[3].set_xlabel("")
-        axes[4].set_xlabel("t [s]")
-    fig.suptitle(_title(result), fontsize=10)
+        axes[4].set_xlabel("t [s], log scale")
+    fig.align_ylabels(axes)
+    fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.1 / (height + 1.0))
     return fig
 
 
 def run_figure(result: SimulationResult, title: str) -> Figure:
-    """A figure with the path on the left and the four time series on the right."""
-    fig = Figure(figsize=(13, 7), layout="constrained")
-    grid = fig.add_gridspec(4, 2, width_ratios=(1.1, 1.0))
-    plot_path(result, fig.add_subplot(grid[:, 0]))
-    first = fig.add_subplot(grid[0, 1])
-    rest = [fig.add_subplot(grid[k, 1], sharex=first) for k in range(1, 4)]
-    plot_timeseries(result, [first, *rest])
+    """A figure with the path on the left and the four time series on the right.
+
+    The figure's width follows the path's shape, so the time panels sit beside the path without
+    an empty band between them.
+    """
+    column = 5.9
+    width, height = _plane_size(result, 7.5, column - LEGEND_SPACE + 0.55)
+    series = 5.6
+    fig = Figure(figsize=(0.8 + width + 1.05 + series + 0.2, column + 1.0), **figure_options())
+    room = column + 0.55 - LEGEND_SPACE  # the plane's part of the column above its legend
+    plot_path(result, _place(fig, 0.8, LEGEND_SPACE + 0.5 * (room - height), width, height))
+    axes = _stack(fig, 0.8 + width + 1.05, 0.55, series, column, 4)
+    plot_timeseries(result, axes)
+    fig.align_ylabels(axes)
     fig.suptitle(
         f"{title}: basis {result.basis}, {result.engine} engine, {result.status}, "
-        f"final distance {result.final_distance:.3g} m"
+        f"final distance {result.final_distance:.3g} m",
+        fontsize=TITLE_FONT + 1,
+        y=1 - 0.12 / (column + 1.0),
     )
     return fig

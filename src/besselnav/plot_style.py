@@ -1,0 +1,41 @@
+"""Colours, sizes and the few drawing settings every figure of the package shares.
+
+Plain constants and one helper, no matplotlib at import time: the figure modules import this
+one, never each other, so that :mod:`besselnav.plotting` and :mod:`besselnav.hardware_plots` no
+longer import one another.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+REGION_COLOUR = "#d62728"
+PATH_COLOUR = "#1f77b4"
+START_COLOUR = "#2ca02c"
+#: Where a run ended short of the goal.
+END_COLOUR = "#9467bd"
+#: Starts a sweep refused (inside a region), drawn over the region's patch.
+REFUSED_COLOUR = "#7f7f7f"
+GOAL_COLOUR = "black"
+LIMIT_COLOUR = "black"
+SECONDARY_COLOUR = "#ff7f0e"
+
+#: Opacity of a region's fill; its outline is opaque.
+REGION_ALPHA = 0.22
+#: Raster resolution of saved figures, dots per inch.  Text and lines stay crisp at 100 dpi on a
+#: screen; every extra dot costs rasterising and PNG compression in each figure.
+DPI = 100
+LEGEND_FONT = 8
+TITLE_FONT = 10
+
+#: Drawing order: data under regions, regions under the refused starts, markers on top.
+Z_IMAGE, Z_REGION, Z_REFUSED, Z_PATH, Z_MARKER = 1.0, 2.0, 2.5, 3.0, 5.0
+
+
+def figure_options() -> dict[str, Any]:
+    """Keyword arguments for :class:`matplotlib.figure.Figure` shared by every figure.
+
+    No layout engine: constrained layout draws every figure once more to measure its text, which
+    doubled the cost of a save; each figure places its axes itself, in figure fractions.
+    """
+    return {"dpi": DPI, "layout": None}
