@@ -309,9 +309,10 @@ def test_comparison_exact_controllers_converge_where_small_angle_does_not(small_
 
 def test_comparison_table(small_comparison) -> None:
     table = comparison_table(small_comparison)
-    lines = table.strip().splitlines()
+    lines = [line for line in table.strip().splitlines() if line.startswith("|")]
     assert lines[0].startswith("| case | distance [m] | controller | 0.3 rad | 2.8 rad |")
     assert len(lines) == 2 + 2 * 2 * 3
+    assert table.strip().splitlines()[-1].startswith("Table: final distance to the goal")
     assert "| region | 5.22 | polynomial |" in table
     text = comparison_table(small_comparison, markdown=False)
     assert "|" not in text and len(text.strip().splitlines()) == 1 + 2 * 2 * 3

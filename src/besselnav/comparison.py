@@ -53,6 +53,8 @@ DEFAULT_DISTANCES = (2.0, 3.5, 5.22)
 PAPER_BEARING = math.atan2(-5.0, 1.5)
 #: The two cases of every start pose.
 CASES = ("free", "region")
+#: Final distances below this, m, are drawn at it in the figure: a log axis cannot show 0 m.
+DISTANCE_FLOOR = 1e-16
 
 
 @dataclass(frozen=True, slots=True)
@@ -311,8 +313,10 @@ def compare_controllers(
 def comparison_table(result: ComparisonResult, markdown: bool = True) -> str:
     """The comparison as a table: one row per case, start distance and controller.
 
-    Each cell, one column per start heading, reads ``final distance [m] (switches)``; a failed run
-    reads ``failed``.  ``markdown=False`` gives plain aligned text.
+    Each cell, one column per start heading, reads ``final distance [m] (switches)``; a run that
+    ended ``precision_lost`` has a ``*`` after it, a failed run reads ``failed``.  The markdown
+    table is followed by its caption (pandoc's ``Table:`` paragraph), which says what the cells,
+    the rows and the marks mean.  ``markdown=False`` gives plain aligned text, without caption.
     """
     header = ["case", "distance [m]", "controller"] + [f"{h:.3g} rad" for h in result.headings]
     rows: list[list[str]] = []
@@ -322,18 +326,20 @@ def comparison_table(result: ComparisonResult, markdown: bool = True) -> str:
                 cells = []
                 for h_index in range(result.headings.size):
                     index = (c_index, d_index, h_index)
-                    if result.status[run.key][index] == "failed":
+                    status = result.status[run.key][index]
+                    if status == "failed":
                         cells.append("failed")
                     else:
                         cells.append(
                             f"{result.final_distance[run.key][index]:.1e} "
                             f"({result.switches[run.key][index]})"
+                            + ("*" if status == "precision_lost" else "")
                         )
                 rows.append([case, f"{distance:g}", run.key, *cells])
     if markdown:
         lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
-        return "\n".join(lines) + "\n"
+        return "\n".join(lines) + "\n\n" + comparison_caption(result) + "\n"
     widths = [max(len(line[k]) for line in [header, *rows]) for k in range(len(header))]
     return (
         "\n".join(
@@ -341,6 +347,34 @@ def comparison_table(result: ComparisonResult, markdown: bool = True) -> str:
             for line in [header, *rows]
         )
         + "\n"
+    )
+
+
+def comparison_caption(result: ComparisonResult) -> str:
+    """The caption of :func:`comparison_table`: what is compared, what a cell holds, the marks."""
+    runs = ", ".join(
+        f"{run.key} ({run.basis} basis, {run.engine} engine)" for run in result.controllers
+    )
+    lost = sum(
+        int(np.count_nonzero(status == "precision_lost")) for status in result.status.values()
+    )
+    failed = sum(int(np.count_nonzero(status == "failed")) for status in result.status.values())
+    tolerance = result.settings.get("goal_tolerance")
+    return (
+        f"Table: final distance to the goal in metres, and in brackets the number of switches, "
+        f"of the controllers {runs}, from start headings of "
+        f"{result.headings.min():g} to {result.headings.max():g} rad (columns, relative to the "
+        f"goal heading) at start distances of "
+        f"{', '.join(f'{d:g}' for d in result.distances)} m, in free space ('free') and with a "
+        f"circle of radius {result.region_radius:g} m on the exact controller's path "
+        f"('region'). "
+        + (f"A run converged when it ends within {tolerance:g} m. " if tolerance else "")
+        + f"{lost} run{'s' if lost != 1 else ''} ended precision_lost (marked *): after many "
+        f"switches double precision no longer resolved the path, and the run stopped at the "
+        f"last switch it could resolve. "
+        + (f"{failed} run{'s' if failed != 1 else ''} failed. " if failed else "")
+        + f"compare.png draws distances below {DISTANCE_FLOOR:g} m on a floor at "
+        f"{DISTANCE_FLOOR:g} m (a log axis has no 0)."
     )
 
 

@@ -7,12 +7,16 @@ Imports matplotlib, so the numerical core never imports this module.  The figure
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
-from .comparison import ComparisonResult
+from .comparison import DISTANCE_FLOOR, ComparisonResult
+from .plot_style import LEGEND_FONT, TITLE_FONT, Z_MARKER, figure_options
 
 #: Colour of each controller, by key.
 CONTROLLER_COLOURS = {"bessel": "#1f77b4", "small-angle": "#d62728", "polynomial": "#2ca02c"}
@@ -21,8 +25,17 @@ CONTROLLER_COLOURS = {"bessel": "#1f77b4", "small-angle": "#d62728", "polynomial
 _WIDTHS = {"bessel": (3.5, 0.45), "small-angle": (1.2, 1.0), "polynomial": (1.2, 1.0)}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 _LINESTYLES = ("-", "--", ":", "-.")
-#: Final distances below this are drawn at it: a log axis cannot show 0 m.
-DISTANCE_FLOOR = 1e-16
+#: Status whose runs are ringed: they ended at the last switch double precision could resolve.
+MARKED_STATUS = "precision_lost"
+_RING: dict[str, Any] = {
+    "marker": "o",
+    "ms": 13,
+    "mfc": "none",
+    "mec": "black",
+    "mew": 1.3,
+    "ls": "none",
+}
+_BELOW: dict[str, Any] = {"marker": "v", "ms": 8, "mec": "black", "mew": 0.6, "ls": "none"}
 
 
 def _mark_sqrt2(ax: Axes, label: bool) -> None:
@@ -37,60 +50,86 @@ def _mark_sqrt2(ax: Axes, label: bool) -> None:
     )
 
 
+def _style(key: str, d_index: int) -> dict[str, Any]:
+    width, alpha = _WIDTHS.get(key, (1.2, 1.0))
+    return {
+        "color": CONTROLLER_COLOURS.get(key, None),
+        "ls": _LINESTYLES[d_index % len(_LINESTYLES)],
+        "marker": _MARKERS[d_index % len(_MARKERS)],
+        "ms": 6 if key == "bessel" else 4,
+        "lw": width,
+        "alpha": alpha,
+    }
+
+
 def plot_final_distance(result: ComparisonResult, case: str, ax: Axes) -> None:
     """Final distance to the goal (log scale) against start heading, for one case.
 
     One colour per controller, one line style and marker per start distance; failed runs are left
-    out; distances below :data:`DISTANCE_FLOOR` are drawn at it.
+    out.  Distances below :data:`DISTANCE_FLOOR` are drawn on it as downward triangles (the floor
+    itself is drawn), and runs that ended ``precision_lost`` are ringed.
     """
     c_index = result.cases.index(case)
     for run in result.controllers:
-        colour = CONTROLLER_COLOURS.get(run.key, None)
         for d_index, distance in enumerate(result.distances):
             values = result.final_distance[run.key][c_index, d_index]
+            style = _style(run.key, d_index)
             ax.plot(
                 result.headings,
                 np.maximum(values, DISTANCE_FLOOR),
-                color=colour,
-                ls=_LINESTYLES[d_index % len(_LINESTYLES)],
-                marker=_MARKERS[d_index % len(_MARKERS)],
-                ms=6 if run.key == "bessel" else 4,
-                lw=_WIDTHS.get(run.key, (1.2, 1.0))[0],
-                alpha=_WIDTHS.get(run.key, (1.2, 1.0))[1],
                 label=f"{run.key}, start {distance:g} m",
+                **style,
             )
+            below = values < DISTANCE_FLOOR
+            if below.any():
+                ax.plot(
+                    result.headings[below],
+                    np.full(int(below.sum()), DISTANCE_FLOOR),
+                    color=style["color"],
+                    zorder=Z_MARKER,
+                    **_BELOW,
+                )
+            lost = result.status[run.key][c_index, d_index] == MARKED_STATUS
+            if lost.any():
+                ax.plot(
+                    result.headings[lost],
+                    np.maximum(values[lost], DISTANCE_FLOOR),
+                    zorder=Z_MARKER,
+                    **_RING,
+                )
     tolerance = result.settings.get("goal_tolerance")
     if tolerance is not None:
         ax.axhline(float(tolerance), color="grey", lw=0.8, ls=":", label="goal tolerance")
+    ax.axhline(DISTANCE_FLOOR, color="grey", lw=0.8, ls="-.", alpha=0.8)
     _mark_sqrt2(ax, label=True)
     ax.set_yscale("log")
     ax.set_xlabel("start heading theta0 [rad]")
     ax.set_ylabel("final distance to goal [m]")
     title = "free space" if case == "free" else "region in the way"
-    ax.set_title(title)
+    ax.set_title(title, fontsize=TITLE_FONT)
     ax.grid(True, which="both", alpha=0.3)
 
 
 def plot_switches(result: ComparisonResult, case: str, ax: Axes) -> None:
-    """Number of switches against start heading, for one case (same styles as the distances)."""
+    """Number of switches against start heading, for one case (same styles as the distances;
+    ``precision_lost`` runs ringed)."""
     c_index = result.cases.index(case)
     for run in result.controllers:
-        colour = CONTROLLER_COLOURS.get(run.key, None)
         for d_index, distance in enumerate(result.distances):
             counts = result.switches[run.key][c_index, d_index].astype(float)
             counts[counts < 0] = np.nan  # failed runs
             ax.plot(
                 result.headings,
                 counts,
-                color=colour,
-                ls=_LINESTYLES[d_index % len(_LINESTYLES)],
-                marker=_MARKERS[d_index % len(_MARKERS)],
-                ms=6 if run.key == "bessel" else 4,
-                lw=_WIDTHS.get(run.key, (1.2, 1.0))[0],
-                alpha=_WIDTHS.get(run.key, (1.2, 1.0))[1],
                 label=f"{run.key}, start {distance:g} m",
+                **_style(run.key, d_index),
             )
+            lost = result.status[run.key][c_index, d_index] == MARKED_STATUS
+            if lost.any():
+                ax.plot(result.headings[lost], counts[lost], zorder=Z_MARKER, **_RING)
     _mark_sqrt2(ax, label=False)
+    # Switches are counts: ticks on the integers only.
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("start heading theta0 [rad]")
     ax.set_ylabel(f"switches ({'region' if case == 'region' else case})")
     ax.grid(True, alpha=0.3)
@@ -100,21 +139,41 @@ def comparison_figure(result: ComparisonResult) -> Figure:
     """Final distance against start heading, free and with a region, and the switch counts.
 
     Top: one panel per case (shared log distance axis), ``theta = sqrt(2)`` marked.  Bottom: the
-    number of switches with the region in the way (free runs never switch).
+    number of switches with the region in the way (free runs never switch).  The legend, right,
+    names every line and the marks: rings for ``precision_lost``, triangles for values below the
+    floor.
     """
-    fig = Figure(figsize=(13, 8), layout="constrained")
-    grid = fig.add_gridspec(2, 2, height_ratios=(2.2, 1.0))
-    free = fig.add_subplot(grid[0, 0])
-    region = fig.add_subplot(grid[0, 1], sharex=free, sharey=free)
+    fig = Figure(figsize=(14, 8), **figure_options())
+    width, height = fig.get_size_inches()
+
+    def place(left: float, bottom: float, w: float, h: float) -> Axes:
+        return fig.add_axes((left / width, bottom / height, w / width, h / height))
+
+    free = place(0.9, 3.15, 4.4, 4.25)
+    region = place(5.75, 3.15, 4.4, 4.25)
+    free.sharex(region)
+    region.sharey(free)
     plot_final_distance(result, "free", free)
     plot_final_distance(result, "region", region)
-    switches = fig.add_subplot(grid[1, :], sharex=free)
+    switches = place(0.9, 0.55, 9.25, 1.95)
+    switches.sharex(free)
     plot_switches(result, "region", switches)
     handles, labels = free.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right center", fontsize=8)
+    handles.append(Line2D([], [], **_RING))
+    labels.append(f"{MARKED_STATUS}: ended at the last switch it could resolve")
+    handles.append(Line2D([], [], color="grey", **_BELOW))
+    labels.append(f"below {DISTANCE_FLOOR:g} m, drawn on the floor (-.)")
+    fig.legend(
+        handles,
+        labels,
+        loc="center left",
+        bbox_to_anchor=(10.35 / width, 0.5),
+        fontsize=LEGEND_FONT,
+    )
     fig.suptitle(
         "Bessel (analytic), small-angle (ode) and polynomial (analytic) controllers: "
         f"a = {result.settings.get('a')}, beta = {result.settings.get('beta')}, "
-        f"N = {result.settings.get('terms')}, region radius {result.region_radius:g} m"
+        f"N = {result.settings.get('terms')}, region radius {result.region_radius:g} m",
+        y=1 - 0.15 / height,
     )
     return fig

@@ -113,8 +113,8 @@ def rate_study_figure(study: RateStudy) -> Figure:
     rates = study.rates
     fig = Figure(figsize=(12, 5), **figure_options())
     width, height = fig.get_size_inches()
-    depth_ax = fig.add_axes((0.85 / width, 0.6 / height, 4.9 / width, 3.95 / height))
-    error_ax = fig.add_axes((6.85 / width, 0.6 / height, 4.9 / width, 3.95 / height))
+    depth_ax = fig.add_axes((0.85 / width, 0.6 / height, 4.9 / width, 3.75 / height))
+    error_ax = fig.add_axes((6.85 / width, 0.6 / height, 4.9 / width, 3.75 / height))
 
     penetration = study.column("penetration")
     step = study.column("contact_step")

@@ -23,7 +23,7 @@ from matplotlib.collections import EllipseCollection, LineCollection, PolyCollec
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
 from .hardware_plots import plot_wheel_speeds
 from .obstacles import Circle, Polygon, Region, Wall
@@ -317,14 +317,19 @@ def _inset_box(result: SimulationResult, window: Window) -> Window | None:
     return (mid_x - half, mid_x + half, mid_y - half, mid_y + half)
 
 
-#: Corners of an axes, as legend locations, with the lower-left corner of a box of size
-#: ``(w, h)`` (axes fractions) placed in each, 3 % in from the edges.
+#: Corners of an axes: how far right and up (0 or 1) each lies.
 _CORNERS = {
-    "lower left": lambda w, h: (0.03, 0.03),
-    "lower right": lambda w, h: (0.97 - w, 0.03),
-    "upper left": lambda w, h: (0.03, 0.97 - h),
-    "upper right": lambda w, h: (0.97 - w, 0.97 - h),
+    "lower left": (0, 0),
+    "lower right": (1, 0),
+    "upper left": (0, 1),
+    "upper right": (1, 1),
 }
+
+
+def _corner(name: str, w: float, h: float) -> tuple[float, float]:
+    """Lower-left point (axes fraction) of a ``w`` x ``h`` box in corner ``name``, 3 % in."""
+    right, up = _CORNERS[name]
+    return (0.97 - w if right else 0.03, 0.97 - h if up else 0.03)
 
 
 def _visits(result: SimulationResult, window: Window, w: float, h: float) -> dict[str, int]:
@@ -332,8 +337,8 @@ def _visits(result: SimulationResult, window: Window, w: float, h: float) -> dic
     fx = (result.x - window[0]) / (window[1] - window[0])
     fy = (result.y - window[2]) / (window[3] - window[2])
     visits = {}
-    for name, corner in _CORNERS.items():
-        cx, cy = corner(w, h)
+    for name in _CORNERS:
+        cx, cy = _corner(name, w, h)
         inside = (fx > cx) & (fx < cx + w) & (fy > cy) & (fy < cy + h)
         visits[name] = int(np.count_nonzero(inside))
     return visits
@@ -362,7 +367,7 @@ def plot_path(result: SimulationResult, ax: Axes) -> None:
         side = 0.5 * min(w_in, h_in)
         w, h = side / w_in, side / h_in
         quiet = sorted(_visits(result, shown, w, h).items(), key=lambda item: item[1])
-        corner = _CORNERS[quiet[0][0]](w, h)
+        corner = _corner(quiet[0][0], w, h)
         inset = ax.inset_axes((corner[0], corner[1], w, h))
         draw_regions(inset, scenario.regions, box)
         _draw_run(inset, result, box[1] - box[0], labelled=False)
@@ -456,10 +461,9 @@ def time_axis(ax: Axes, t: np.ndarray[Any, Any]) -> None:
         ax.set_xlim(float(positive.min()), float(max(positive.max(), 1.0001 * positive.min())))
     ax.xaxis.set_major_locator(LogLocator(base=10.0, numticks=12))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
-    ax.xaxis.set_minor_locator(
-        LogLocator(base=10.0, subs=tuple(float(k) for k in range(2, 10)), numticks=12)
-    )
-    ax.xaxis.set_minor_formatter(NullFormatter())
+    # No minor ticks: each tick is four artists, and on four shared log axes the minor ones were
+    # the costliest part of the figure; the decades, labelled, are enough to read the time.
+    ax.xaxis.set_minor_locator(NullLocator())
 
 
 def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
@@ -481,6 +485,7 @@ def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=4))
         time_axis(ax, result.t)
     if switch_times:
         axes[0].legend(handles=[switch_handle(len(switch_times))], loc="best", fontsize=LEGEND_FONT)
@@ -523,6 +528,23 @@ def _plane_size(
     return max(max_height * aspect, min_side), max_height
 
 
+def pin_labels(axes: Sequence[Axes], left: float = 0.62, below: float = 0.36) -> None:
+    """Put the axis labels ``left`` and ``below`` inches off each axes.
+
+    Left where they are, matplotlib measures every tick label at each draw to place them (and
+    ``align_ylabels`` measures the neighbours' too): a fifth of the figure's cost.  Tick labels
+    here are short, so a fixed place suits them all and lines the labels up.
+    """
+    for ax in axes:
+        fig = ax.get_figure(root=True)
+        if fig is None:
+            continue
+        width, height = fig.get_size_inches()
+        box = ax.get_position()
+        ax.yaxis.set_label_coords(-left / (box.width * width), 0.5)
+        ax.xaxis.set_label_coords(0.5, -below / (box.height * height))
+
+
 def _place(fig: Figure, left: float, bottom: float, width: float, height: float) -> Axes:
     """An axes at a position given in inches from the figure's lower left corner."""
     w, h = fig.get_size_inches()
@@ -550,7 +572,9 @@ def trajectory_figure(result: SimulationResult) -> Figure:
     width, height = _plane_size(result, 9.0, 7.0, min_side=4.0)
     total = height + LEGEND_SPACE + 0.5
     fig = Figure(figsize=(width + 1.2, total), **figure_options())
-    plot_path(result, _place(fig, 0.9, LEGEND_SPACE, width, height))
+    plane = _place(fig, 0.9, LEGEND_SPACE, width, height)
+    plot_path(result, plane)
+    pin_labels([plane])
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.12 / total)
     return fig
 
@@ -567,7 +591,7 @@ def timeseries_figure(result: SimulationResult) -> Figure:
         time_axis(axes[4], result.t)
         axes[3].set_xlabel("")
         axes[4].set_xlabel("t [s], log scale")
-    fig.align_ylabels(axes)
+    pin_labels(axes)
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.1 / (height + 1.0))
     return fig
 
@@ -586,7 +610,7 @@ def run_figure(result: SimulationResult, title: str) -> Figure:
     plot_path(result, _place(fig, 0.8, LEGEND_SPACE + 0.5 * (room - height), width, height))
     axes = _stack(fig, 0.8 + width + 1.05, 0.55, series, column, 4)
     plot_timeseries(result, axes)
-    fig.align_ylabels(axes)
+    pin_labels([*fig.axes[:1], *axes])
     fig.suptitle(
         f"{title}: basis {result.basis}, {result.engine} engine, {result.status}, "
         f"final distance {result.final_distance:.3g} m",
