@@ -142,11 +142,25 @@ def test_time_axes_are_logarithmic_from_the_first_sample_after_the_start(paper_r
     first = float(paper_run.t[paper_run.t > 0].min())
     figures = [timeseries_figure(paper_run), run_figure(paper_run, "Fig. 5")]
     panels = [*figures[0].axes, *figures[1].axes[1:]]
-    assert len(panels) == 8
+    # The paper's figure leaves out u2, which is a theta there: named in the heading's label.
+    assert len(panels) == 4 + 3
+    assert "u2 = -0.0001 theta" in figures[1].axes[2].get_ylabel()
     for ax in panels:
         assert ax.get_xscale() == "log"
         assert ax.get_xlim()[0] == pytest.approx(first)
     assert "switch (1)" in legend_texts(figures[0].axes[0])
+
+
+def test_a_run_whose_action_comes_late_keeps_a_linear_time_axis() -> None:
+    from besselnav.plotting import early_action, timeseries_figure
+
+    # The Zeno-like trap bounces faster and faster until its end: on a log axis the bounces
+    # would crowd into the last sliver.
+    trap = simulate(load_scenario(EXAMPLES / "zeno-trap.toml"))
+    assert not early_action(trap)
+    fig = timeseries_figure(trap)
+    assert all(ax.get_xscale() == "linear" for ax in fig.axes)
+    assert fig.axes[-1].get_xlabel() == "t [s]"
 
 
 def test_no_wide_gap_between_the_path_and_the_time_panels(paper_run) -> None:

@@ -349,12 +349,15 @@ def plot_path(result: SimulationResult, ax: Axes) -> None:
     where a run stopped short, equal axes; an inset of the regions when the path runs far out."""
     scenario = result.scenario
     window = plot_window(result)
-    draw_regions(ax, scenario.regions, window)
+    plane_axes(ax, window)
+    # Regions are drawn over the limits as widened to the box, so that a wall's or a polygon's
+    # margin reaches the edges of the axes.
+    (x_min, x_max), (y_min, y_max) = ax.get_xlim(), ax.get_ylim()
+    draw_regions(ax, scenario.regions, (x_min, x_max, y_min, y_max))
     handles: list[Any] = []
     if scenario.regions:
         handles.append(region_handle())
     handles += _draw_run(ax, result, path_scale(result), labelled=True)
-    plane_axes(ax, window)
     box = _inset_box(result, window)
     fig = ax.get_figure(root=True)
     size = fig.get_size_inches() if fig is not None else np.ones(2)
@@ -394,7 +397,7 @@ def plot_path(result: SimulationResult, ax: Axes) -> None:
     ax.legend(
         handles=handles,
         loc="upper center",
-        bbox_to_anchor=(0.5, -0.42 / h_in),
+        bbox_to_anchor=(0.5, -0.5 / h_in),
         ncol=3 if w_in > 5.5 else 2,
         fontsize=LEGEND_FONT,
         frameon=False,
@@ -447,14 +450,31 @@ def _draw_run(ax: Axes, result: SimulationResult, scale: float, labelled: bool) 
     return handles
 
 
-def time_axis(ax: Axes, t: np.ndarray[Any, Any]) -> None:
-    """A log time axis from the first sample after the start to the last.
+def early_action(result: SimulationResult, share: float = 0.9, within: float = 0.2) -> bool:
+    """Whether the robot travels ``share`` of its path within the first ``within`` of the run.
 
-    Most happens early: the heading decays as ``theta0 e^(a t)``, so the approach, the switches
-    and the turn to the goal fill the first fifth of a run, and a linear axis spends four fifths
-    of its width on the creep to ``theta_stop``.  Tick labels are plain numbers: mathtext's
-    ``10^n`` labels cost more to render than the rest of the axes.
+    The usual case: the heading decays as ``theta0 e^(a t)``, so the approach, the switches and
+    the turn to the goal fill the first fifth of a run and the rest is the creep to
+    ``theta_stop``.  Not so in a Zeno-like trap, whose bounces speed up towards the end.
     """
+    step = np.hypot(np.diff(result.x), np.diff(result.y))
+    travelled = np.concatenate([[0.0], np.cumsum(step)])
+    if travelled[-1] <= 0.0 or result.t[-1] <= 0.0:
+        return False
+    reached = result.t[int(np.searchsorted(travelled, share * travelled[-1]))]
+    return bool(reached <= within * result.t[-1])
+
+
+def time_axis(ax: Axes, t: np.ndarray[Any, Any], log: bool = True) -> str:
+    """Make ``ax``'s x axis a time axis, logarithmic from the first sample after the start to the
+    last when ``log`` (see :func:`early_action`); returns its label.
+
+    On a log axis tick labels are plain numbers: mathtext's ``10^n`` labels cost more to render
+    than the rest of the axes.
+    """
+    if not log:
+        ax.set_xlim(float(t[0]), float(max(t[-1], t[0] + 1e-9)))
+        return "t [s]"
     positive = t[t > 0]
     ax.set_xscale("log", nonpositive="mask")
     if len(positive):
@@ -464,21 +484,29 @@ def time_axis(ax: Axes, t: np.ndarray[Any, Any]) -> None:
     # No minor ticks: each tick is four artists, and on four shared log axes the minor ones were
     # the costliest part of the figure; the decades, labelled, are enough to read the time.
     ax.xaxis.set_minor_locator(NullLocator())
+    return "t [s], log scale"
 
 
 def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
-    """``u1``, ``u2``, ``theta`` and clearance against log time, switch instants marked.
+    """``u1``, ``u2``, ``theta`` and clearance against time, switch instants marked; log time
+    when the action is early (:func:`early_action`).
 
-    The sample at ``t = 0`` has no place on a log axis; the start values are those of the first
-    drawn sample to within ``a t`` of it.
+    Given three axes, ``u2`` is left out and named in the heading's label: for the ideal
+    engines it is ``a theta`` exactly (see :func:`turn_rate_is_a_theta`).  The sample at
+    ``t = 0`` has no place on a log axis; the start values are those of the first drawn sample to
+    within ``a t`` of it.
     """
+    a = result.scenario.controller.a
     series = [
         (result.u1, "u1 [m/s]"),
         (result.u2, "u2 [rad/s]"),
         (result.theta, "theta [rad]"),
         (result.clearance, "clearance [m]"),
     ]
+    if len(axes) == 3:
+        series = [series[0], (result.theta, f"theta [rad]\n(u2 = {a:g} theta)"), series[3]]
     switch_times = [event.t for event in result.events]
+    log = early_action(result)
     for ax, (values, label) in zip(axes, series, strict=True):
         ax.plot(result.t, values, lw=1.2, color=PATH_COLOUR)
         mark_switches(ax, switch_times)
@@ -486,11 +514,18 @@ def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
         ax.grid(True, alpha=0.3)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
         ax.yaxis.set_major_locator(MaxNLocator(nbins=4))
-        time_axis(ax, result.t)
+        time_label = time_axis(ax, result.t, log)
     if switch_times:
         axes[0].legend(handles=[switch_handle(len(switch_times))], loc="best", fontsize=LEGEND_FONT)
     axes[-1].axhline(0.0, color="black", lw=0.8)
-    axes[-1].set_xlabel("t [s], log scale")
+    axes[-1].set_xlabel(time_label)
+
+
+def turn_rate_is_a_theta(result: SimulationResult) -> bool:
+    """Whether the run's ``u2`` is ``a theta`` at every sample (eq. 3; not so for a robot whose
+    heading is measured, or whose wheels saturate)."""
+    a = result.scenario.controller.a
+    return bool(np.allclose(result.u2, a * result.theta, rtol=1e-12, atol=0.0))
 
 
 def mark_switches(ax: Axes, times: Sequence[float]) -> None:
@@ -528,7 +563,7 @@ def _plane_size(
     return max(max_height * aspect, min_side), max_height
 
 
-def pin_labels(axes: Sequence[Axes], left: float = 0.62, below: float = 0.36) -> None:
+def pin_labels(axes: Sequence[Axes], left: float = 0.55, below: float = 0.3) -> None:
     """Put the axis labels ``left`` and ``below`` inches off each axes.
 
     Left where they are, matplotlib measures every tick label at each draw to place them (and
@@ -571,8 +606,10 @@ def _stack(
 def trajectory_figure(result: SimulationResult) -> Figure:
     width, height = _plane_size(result, 9.0, 7.0, min_side=4.0)
     total = height + LEGEND_SPACE + 0.5
-    fig = Figure(figsize=(width + 1.2, total), **figure_options())
-    plane = _place(fig, 0.9, LEGEND_SPACE, width, height)
+    # Wide enough for the title; a narrow path is centred.
+    across = max(width + 1.2, 7.5)
+    fig = Figure(figsize=(across, total), **figure_options())
+    plane = _place(fig, 0.9 + 0.5 * (across - width - 1.2), LEGEND_SPACE, width, height)
     plot_path(result, plane)
     pin_labels([plane])
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.12 / total)
@@ -588,19 +625,19 @@ def timeseries_figure(result: SimulationResult) -> Figure:
     plot_timeseries(result, axes[:4])
     if panels == 5:
         plot_wheel_speeds(result, axes[4])
-        time_axis(axes[4], result.t)
         axes[3].set_xlabel("")
-        axes[4].set_xlabel("t [s], log scale")
-    pin_labels(axes)
+        axes[4].set_xlabel(time_axis(axes[4], result.t, early_action(result)))
+    pin_labels(axes, left=0.75)
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.1 / (height + 1.0))
     return fig
 
 
 def run_figure(result: SimulationResult, title: str) -> Figure:
-    """A figure with the path on the left and the four time series on the right.
+    """A figure with the path on the left and the time series on the right.
 
     The figure's width follows the path's shape, so the time panels sit beside the path without
-    an empty band between them.
+    an empty band between them.  ``u2`` gets no panel of its own when it is ``a theta``: a fifth
+    axes would cost a fifth of the figure's drawing time and show the heading again.
     """
     column = 5.9
     width, height = _plane_size(result, 7.5, column - LEGEND_SPACE + 0.55)
@@ -608,9 +645,11 @@ def run_figure(result: SimulationResult, title: str) -> Figure:
     fig = Figure(figsize=(0.8 + width + 1.05 + series + 0.2, column + 1.0), **figure_options())
     room = column + 0.55 - LEGEND_SPACE  # the plane's part of the column above its legend
     plot_path(result, _place(fig, 0.8, LEGEND_SPACE + 0.5 * (room - height), width, height))
-    axes = _stack(fig, 0.8 + width + 1.05, 0.55, series, column, 4)
+    panels = 3 if turn_rate_is_a_theta(result) else 4
+    axes = _stack(fig, 0.8 + width + 1.05, 0.55, series, column, panels)
     plot_timeseries(result, axes)
-    pin_labels([*fig.axes[:1], *axes])
+    pin_labels(fig.axes[:1])
+    pin_labels(axes, left=0.75)
     fig.suptitle(
         f"{title}: basis {result.basis}, {result.engine} engine, {result.status}, "
         f"final distance {result.final_distance:.3g} m",
