@@ -19,6 +19,8 @@ REFUSED_COLOUR = "#7f7f7f"
 GOAL_COLOUR = "black"
 LIMIT_COLOUR = "black"
 SECONDARY_COLOUR = "#ff7f0e"
+#: matplotlib's default grid colour, for grid lines drawn as collections.
+GRID_COLOUR = "#b0b0b0"
 
 #: Opacity of a region's fill; its outline is opaque.
 REGION_ALPHA = 0.22

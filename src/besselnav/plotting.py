@@ -30,6 +30,7 @@ from .obstacles import Circle, Polygon, Region, Wall
 from .plot_style import (
     END_COLOUR,
     GOAL_COLOUR,
+    GRID_COLOUR,
     LEGEND_FONT,
     PATH_COLOUR,
     REGION_ALPHA,
@@ -450,12 +451,13 @@ def _draw_run(ax: Axes, result: SimulationResult, scale: float, labelled: bool) 
     return handles
 
 
-def early_action(result: SimulationResult, share: float = 0.9, within: float = 0.2) -> bool:
+def early_action(result: SimulationResult, share: float = 0.9, within: float = 0.3) -> bool:
     """Whether the robot travels ``share`` of its path within the first ``within`` of the run.
 
     The usual case: the heading decays as ``theta0 e^(a t)``, so the approach, the switches and
-    the turn to the goal fill the first fifth of a run and the rest is the creep to
-    ``theta_stop``.  Not so in a Zeno-like trap, whose bounces speed up towards the end.
+    the turn to the goal fill the first fifth of a run or so (up to 30 % here, with switches) and
+    the rest is the creep to ``theta_stop``.  Not so in a Zeno-like trap, whose bounces speed up
+    towards the end.
     """
     step = np.hypot(np.diff(result.x), np.diff(result.y))
     travelled = np.concatenate([[0.0], np.cumsum(step)])
@@ -589,18 +591,43 @@ def _place(fig: Figure, left: float, bottom: float, width: float, height: float)
 def _stack(
     fig: Figure, left: float, bottom: float, width: float, height: float, panels: int
 ) -> list[Axes]:
-    """``panels`` axes one above the other sharing the x axis, x tick labels on the lowest only."""
+    """``panels`` axes one above the other, to share a time axis (see :func:`thin_time_axes`)."""
     gap = 0.22  # room for a panel's offset text ("1e-3") under the panel above
     each = (height - gap * (panels - 1)) / panels
-    axes: list[Axes] = []
-    for k in range(panels):
-        ax = _place(fig, left, bottom + (panels - 1 - k) * (each + gap), width, each)
-        if axes:
-            ax.sharex(axes[0])
-        axes.append(ax)
+    return [
+        _place(fig, left, bottom + (panels - 1 - k) * (each + gap), width, each)
+        for k in range(panels)
+    ]
+
+
+def thin_time_axes(axes: Sequence[Axes]) -> None:
+    """Time ticks on the lowest of stacked panels only; the panels above get its grid lines.
+
+    The panels are not matplotlib-shared (sharing would share the tick locator too): a static
+    figure needs only equal limits, which :func:`time_axis` gives each.  Tick objects were the
+    costliest artists of the figure (four lines and two texts each); one line collection per
+    panel draws the same vertical grid.
+    """
+    lowest = axes[-1]
+    low, high = lowest.get_xlim()
+    ticks = [
+        float(v)
+        for v in lowest.xaxis.get_major_locator().tick_values(low, high)
+        if low <= v <= high
+    ]
     for ax in axes[:-1]:
-        ax.tick_params(labelbottom=False)
-    return axes
+        ax.xaxis.set_major_locator(NullLocator())
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.vlines(
+            ticks,
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors=[GRID_COLOUR],
+            alpha=0.3,
+            lw=0.8,
+            zorder=0.5,
+        )
 
 
 def trajectory_figure(result: SimulationResult) -> Figure:
@@ -611,7 +638,7 @@ def trajectory_figure(result: SimulationResult) -> Figure:
     fig = Figure(figsize=(across, total), **figure_options())
     plane = _place(fig, 0.9 + 0.5 * (across - width - 1.2), LEGEND_SPACE, width, height)
     plot_path(result, plane)
-    pin_labels([plane])
+    pin_labels([plane], left=0.45)
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.12 / total)
     return fig
 
@@ -627,6 +654,7 @@ def timeseries_figure(result: SimulationResult) -> Figure:
         plot_wheel_speeds(result, axes[4])
         axes[3].set_xlabel("")
         axes[4].set_xlabel(time_axis(axes[4], result.t, early_action(result)))
+    thin_time_axes(axes)
     pin_labels(axes, left=0.75)
     fig.suptitle(_title(result), fontsize=TITLE_FONT, y=1 - 0.1 / (height + 1.0))
     return fig
@@ -642,13 +670,14 @@ def run_figure(result: SimulationResult, title: str) -> Figure:
     column = 5.9
     width, height = _plane_size(result, 7.5, column - LEGEND_SPACE + 0.55)
     series = 5.6
-    fig = Figure(figsize=(0.8 + width + 1.05 + series + 0.2, column + 1.0), **figure_options())
+    fig = Figure(figsize=(0.8 + width + 1.15 + series + 0.2, column + 1.0), **figure_options())
     room = column + 0.55 - LEGEND_SPACE  # the plane's part of the column above its legend
     plot_path(result, _place(fig, 0.8, LEGEND_SPACE + 0.5 * (room - height), width, height))
     panels = 3 if turn_rate_is_a_theta(result) else 4
-    axes = _stack(fig, 0.8 + width + 1.05, 0.55, series, column, panels)
+    axes = _stack(fig, 0.8 + width + 1.15, 0.55, series, column, panels)
     plot_timeseries(result, axes)
-    pin_labels(fig.axes[:1])
+    thin_time_axes(axes)
+    pin_labels(fig.axes[:1], left=0.45)
     pin_labels(axes, left=0.75)
     fig.suptitle(
         f"{title}: basis {result.basis}, {result.engine} engine, {result.status}, "
