@@ -235,6 +235,62 @@ def _segments_meet(
     )
 
 
+def circle_clearance(points: ArrayLike, centres: FloatArray, radii: FloatArray) -> FloatArray:
+    """Smallest ``|p - c_j| - r_j`` (m) over the circles ``(centres (n, 2), radii (n,))`` for
+    points ``(..., 2)``; +inf without circles.
+
+    Compiled, with no ``(points x circles)`` temporaries: worlds of hundreds of circles cost one
+    pass over them per point, not one numpy call per circle.
+    """
+    from ._circle_kernel import nearest_circle  # numba loads only when many circles ask for it
+
+    p = np.asarray(points, dtype=np.float64)
+    flat = np.ascontiguousarray(p.reshape(-1, 2))
+    out = nearest_circle(flat, np.ascontiguousarray(centres), np.ascontiguousarray(radii))
+    return np.asarray(out.reshape(p.shape[:-1]))
+
+
+@dataclass(frozen=True, eq=False)
+class RegionSet:
+    """Regions whose smallest clearance is asked for many points at once: circles packed in
+    arrays (:func:`circle_clearance`), the other shapes one by one.
+
+    Parameters
+    ----------
+    regions : tuple of Region
+    """
+
+    regions: tuple[Region, ...]
+    centres: FloatArray = field(init=False, repr=False)
+    radii: FloatArray = field(init=False, repr=False)
+    others: tuple[Region, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        circles = [r for r in self.regions if isinstance(r, Circle)]
+        centres = np.array([[c.x, c.y] for c in circles], dtype=np.float64).reshape(-1, 2)
+        object.__setattr__(self, "centres", centres)
+        object.__setattr__(self, "radii", np.array([c.radius for c in circles], dtype=np.float64))
+        object.__setattr__(
+            self, "others", tuple(r for r in self.regions if not isinstance(r, Circle))
+        )
+
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        """Smallest signed clearance (m) at points ``(..., 2)`` to any region; +inf if none."""
+        p = np.asarray(points, dtype=np.float64)
+        if len(self.radii) > 1:
+            nearest = circle_clearance(p, self.centres, self.radii)
+        elif len(self.radii) == 1:  # one circle: numpy is as fast and needs no compilation
+            nearest = np.asarray(
+                np.hypot(p[..., 0] - self.centres[0, 0], p[..., 1] - self.centres[0, 1])
+                - self.radii[0]
+            )
+        else:
+            nearest = np.full(p.shape[:-1], np.inf)
+        for region in self.others:
+            nearest = np.minimum(nearest, region.clearance(p))
+        return np.asarray(nearest, dtype=np.float64)
+
+
 def clearances(regions: tuple[Region, ...], points: ArrayLike) -> FloatArray:
     """Clearance of ``points (..., 2)`` to each region, shape ``(len(regions), ...)``."""
     pts = np.asarray(points, dtype=np.float64)

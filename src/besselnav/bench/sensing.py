@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..basis import FloatArray
-from ..obstacles import Circle, Region, Wall
-from .world import World, circle_clearance
+from ..obstacles import Circle, Region, Wall, circle_clearance
+from .world import World
 
 #: Step of the central differences that give the gradient of a non-circular region's clearance, m.
 _GRADIENT_STEP = 1e-6

@@ -12,38 +12,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from ..basis import FloatArray
-from ..obstacles import Circle, Polygon, Region, Wall
-
-
-@numba.njit(cache=True, nogil=True)
-def _circle_clearance(points: FloatArray, centres: FloatArray, radii: FloatArray) -> FloatArray:
-    """``min_j |p_i - c_j| - r_j`` for points ``(m, 2)``: compiled, with no ``(m, n)``
-    temporaries (the benchmark's rollouts ask this of thousands of points at every sample)."""
-    out = np.empty(len(points))
-    for i in range(len(points)):
-        best = np.inf
-        px, py = points[i, 0], points[i, 1]
-        for j in range(len(radii)):
-            dx, dy = px - centres[j, 0], py - centres[j, 1]
-            d = math.sqrt(dx * dx + dy * dy) - radii[j]
-            best = min(best, d)
-        out[i] = best
-    return out
-
-
-def circle_clearance(points: ArrayLike, centres: FloatArray, radii: FloatArray) -> FloatArray:
-    """Smallest ``|p - c_j| - r_j`` (m) over circles ``(centres, radii)`` for points
-    ``(..., 2)``; +inf without circles."""
-    p = np.asarray(points, dtype=np.float64)
-    flat = np.ascontiguousarray(p.reshape(-1, 2))
-    out = _circle_clearance(flat, np.ascontiguousarray(centres), np.ascontiguousarray(radii))
-    return np.asarray(out.reshape(p.shape[:-1]))
+from ..obstacles import Circle, Polygon, Region, Wall, circle_clearance
 
 
 def inflate(region: Region, radius: float) -> Region:

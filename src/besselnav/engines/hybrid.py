@@ -7,6 +7,7 @@ way for all engines, which is what lets the engines be compared one against anot
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,12 +18,12 @@ import numpy as np
 from ..basis import FloatArray
 from ..controller import BesselController
 from ..hits import ResolutionError
-from ..obstacles import Region, clearances
+from ..obstacles import Region, RegionSet, clearances
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True)
 class LocalProblem:
     """A scenario seen from the goal: the frame the controller works in."""
 
@@ -57,12 +58,13 @@ class LocalProblem:
 
     def clearance(self, points: FloatArray) -> FloatArray:
         """Smallest clearance to any region at goal-frame ``points (..., 2)`` (+inf if none)."""
-        if not self.regions:
-            return np.full(np.shape(points)[:-1], np.inf)
-        nearest = self.regions[0].clearance(points)
-        for region in self.regions[1:]:
-            nearest = np.minimum(nearest, region.clearance(points))
-        return nearest
+        return self.packed.clearance(points)
+
+    @functools.cached_property
+    def packed(self) -> RegionSet:
+        """The goal-frame regions with their circles packed: a world of hundreds of circles
+        costs about what a few do (``benchmarks/bench_regions.py``)."""
+        return RegionSet(self.regions)
 
     def nearest_region(self, point: FloatArray) -> int:
         return int(np.argmin(clearances(self.regions, point)))
