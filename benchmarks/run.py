@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 import besselnav as bn
-from besselnav.batch import simulate_batch
+from besselnav.engines.batch import simulate_batch
 
 HERE = Path(__file__).resolve().parent
 
@@ -210,7 +210,7 @@ def peak_memory_mib(cases: int) -> float:
     """Peak resident memory of a fresh process running ``cases`` batch cases, MiB."""
     code = (
         f"import resource, sys; sys.path.insert(0, {str(HERE)!r}); import run, besselnav as bn;"
-        "from besselnav.batch import simulate_batch;"
+        "from besselnav.engines.batch import simulate_batch;"
         f"simulate_batch(bn.paper_scenario(), *run.random_starts({cases}));"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
     )

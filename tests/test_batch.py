@@ -20,8 +20,8 @@ from besselnav import (
     paper_scenario,
     simulate,
 )
-from besselnav.batch import STATUS_NAMES, simulate_batch
-from besselnav.segment_kernel import bessel_orders
+from besselnav.engines.batch import STATUS_NAMES, simulate_batch
+from besselnav.engines.batch.hybrid import bessel_orders
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _validation as check
 from .basis import FloatArray
-from .batch import STATUS_NAMES, BatchResult, simulate_batch
+from .engines.batch import STATUS_NAMES, BatchResult, simulate_batch
 from .obstacles import Circle, Polygon
 from .scenario import Scenario
 

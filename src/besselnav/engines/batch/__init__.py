@@ -2,7 +2,7 @@
 
 ``G(theta)`` does not depend on the case, only ``C`` does, so the Bessel functions are evaluated
 once, by scipy, on the grid of ``s = log|theta|`` that the case-by-case engine samples, and shared
-by all cases.  Each case is then run by a compiled kernel (:mod:`besselnav.segment_kernel`) as the
+by all cases.  Each case is then run by a compiled kernel (:mod:`.hybrid`) as the
 hybrid loop runs it: the start fit (eq. 1), the certified hit search with its bisection, the root
 polish, the switch of eq. (6) with its statuses, the path length split at cusps and the lowest
 clearance, by the same rules as the case-by-case engine, at microseconds per case, one thread per
@@ -30,16 +30,16 @@ from typing import Any
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from . import _validation as check
-from .basis import _FACTORIALS, BESSEL, FloatArray
-from .engines import simulate
-from .engines.analytic import GRID_SPACING, canonical_grid
-from .frames import Pose
-from .hits import ResolutionError
-from .obstacles import Circle, Polygon, Region, Wall
-from .scenario import Scenario
-from .segment_kernel import PRECISION_LOST, SINGULAR, Geometry, trace_cases
-from .segment_kernel import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from ... import _validation as check
+from ...basis import _FACTORIALS, BESSEL, FloatArray
+from ...frames import Pose
+from ...hits import ResolutionError
+from ...obstacles import Circle, Polygon, Region, Wall
+from ...scenario import Scenario
+from .. import simulate
+from ..analytic import GRID_SPACING, canonical_grid
+from .hybrid import PRECISION_LOST, SINGULAR, Geometry, trace_cases
+from .hybrid import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
 
 IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
@@ -140,7 +140,7 @@ def simulate_batch(
 
 
 def _geometry(regions: tuple[Region, ...]) -> Geometry:
-    """The regions packed as the compiled kernel takes them (:data:`segment_kernel.Geometry`)."""
+    """The regions packed as the compiled kernel takes them (:data:`.hybrid.Geometry`)."""
     circles: list[float] = []
     walls: list[float] = []
     polygons: list[float] = []
@@ -162,7 +162,7 @@ def _geometry(regions: tuple[Region, ...]) -> Geometry:
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:
     """Per term and interval (largest ``|theta|`` ``top``), the factors of ``|C_i|`` in the bounds
-    of ``|w|`` and ``|dw/ds|``: ``segment_kernel._bounds`` for the whole shared grid at once."""
+    of ``|w|`` and ``|dw/ds|``: ``hybrid._bounds`` for the whole shared grid at once."""
     orders = np.arange(1, terms + 1)
     t = top[:, None]
     j_bound = np.minimum(1.0, (0.5 * t) ** np.arange(terms + 1) / _FACTORIALS[: terms + 1])
