@@ -21,7 +21,7 @@ from besselnav import (
     simulate,
 )
 from besselnav.engines.batch import STATUS_NAMES, simulate_batch
-from besselnav.engines.batch.hybrid import bessel_orders
+from besselnav.engines.batch.basis import bessel_orders
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -38,8 +38,10 @@ from ...obstacles import Circle, Polygon, Region, Wall
 from ...scenario import Scenario
 from .. import simulate
 from ..analytic import GRID_SPACING, canonical_grid
-from .hybrid import PRECISION_LOST, SINGULAR, Geometry, trace_cases
+from . import _cache  # noqa: F401  (first: drops a stale compiled kernel before it loads)
+from .hybrid import PRECISION_LOST, SINGULAR, trace_cases
 from .hybrid import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from .layout import Geometry
 
 IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
@@ -139,8 +141,8 @@ def simulate_batch(
     return BatchResult(x=xs, y=ys, theta=ths, **joined)
 
 
-def _geometry(regions: tuple[Region, ...]) -> Geometry:
-    """The regions packed as the compiled kernel takes them (:data:`.hybrid.Geometry`)."""
+def pack_regions(regions: tuple[Region, ...]) -> Geometry:
+    """The regions packed as the compiled kernel takes them (:data:`.layout.Geometry`)."""
     circles: list[float] = []
     walls: list[float] = []
     polygons: list[float] = []
@@ -162,7 +164,7 @@ def _geometry(regions: tuple[Region, ...]) -> Geometry:
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:
     """Per term and interval (largest ``|theta|`` ``top``), the factors of ``|C_i|`` in the bounds
-    of ``|w|`` and ``|dw/ds|``: ``hybrid._bounds`` for the whole shared grid at once."""
+    of ``|w|`` and ``|dw/ds|``: ``basis.speed_bounds`` for the whole shared grid at once."""
     orders = np.arange(1, terms + 1)
     t = top[:, None]
     j_bound = np.minimum(1.0, (0.5 * t) ** np.arange(terms + 1) / _FACTORIALS[: terms + 1])
@@ -181,7 +183,7 @@ class _BatchEngine:
         self.basis, self.terms, self.beta = controller.basis, controller.terms, controller.beta
         self.depth = settings.depth_tolerance
         self.regions = tuple(r.in_goal_frame(scenario.goal) for r in scenario.regions)
-        self.geometry = _geometry(self.regions)
+        self.geometry = pack_regions(self.regions)
         s_stop = math.log(settings.theta_stop)
         s_top = math.log(max(theta_max, 2 * settings.theta_stop))
         # The case-by-case engine's sample points (its segments add their own ends).

@@ -1,0 +1,42 @@
+"""Keeps numba's on-disk cache of the kernel in step with the kernel's sources.
+
+numba stamps each cached function with its own file's modification time only.  The kernel's
+functions inline functions and read constants from the other kernel files and from
+:mod:`besselnav.engines.rules`, so an edit there would leave the functions of the unchanged
+files cached with the old code.  Before the kernel is imported, a digest of all those sources
+is compared with the one stored beside the cache, and on a difference the cache is dropped
+(and recompiled on first use).  An installed, unedited package pays one hash of a few files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+_STAMP = "kernel-sources.sha256"
+
+
+def drop_stale_cache() -> None:
+    """Delete the cached kernel if any of its sources changed since it was compiled."""
+    sources = [*sorted(_HERE.glob("*.py")), *sorted(_HERE.parent.glob("rules.py"))]
+    digest = hashlib.sha256(b"".join(path.read_bytes() for path in sources)).hexdigest()
+    cache = _HERE / "__pycache__"
+    stamp = cache / _STAMP
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass  # no stamp yet: whatever is cached may predate it
+    try:
+        cache.mkdir(exist_ok=True)
+        for path in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+            path.unlink(missing_ok=True)
+        stamp.write_text(digest)
+    except OSError:
+        # A read-only install: numba caches elsewhere (NUMBA_CACHE_DIR), and sources there
+        # change only with a reinstall, which numba's own stamps see.
+        pass
+
+
+drop_stale_cache()
