@@ -30,13 +30,13 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from .basis import FloatArray
+from .engines.rules import MAX_LEVELS, MAX_PIECES, ROOT_RTOL, ROOT_XTOL, certified, entering
 
 #: ``clearance(p)``: smallest signed clearance over all regions at parameters ``p`` (1-D array).
 ClearanceFunction = Callable[[FloatArray], FloatArray]
 #: ``speed_bound(p_a, p_b)``: upper bounds of ``|dX/dp|`` over each interval (vectorised).
 SpeedBound = Callable[[FloatArray, FloatArray], FloatArray]
 
-_MAX_LEVELS = 200
 _FIRST_STRETCH = 16  # grid points searched before the rest of a long grid
 
 
@@ -57,7 +57,7 @@ def first_hit(
     speed_bound: SpeedBound,
     grid: FloatArray,
     depth: float,
-    root_tolerance: float = 1e-15,
+    root_tolerance: float = ROOT_XTOL,
 ) -> Hit | None:
     """First parameter, in the order of ``grid``, where the clearance falls to zero.
 
@@ -127,12 +127,10 @@ def _search(
         return np.asarray(speed_bound(a, b) * np.abs(b - a))
 
     slack = slack_of(lo, hi)  # kept per interval: only new intervals need their bound
-    for _ in range(_MAX_LEVELS):
-        # An interval holds a hit when it ends on or inside a boundary, having started outside,
-        # or when it ends deeper than `depth` (possible only where the path starts on a boundary).
-        entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
-        first = int(np.argmax(entering)) if entering.any() else len(lo)
-        uncertain = ~entering & (0.5 * (d_lo + d_hi - slack) <= -depth)
+    for _ in range(MAX_LEVELS):
+        hits = entering(d_lo, d_hi, depth)
+        first = int(np.argmax(hits)) if hits.any() else len(lo)
+        uncertain = ~hits & ~certified(d_lo, d_hi, slack, depth)
         uncertain[first:] = False
         if first < len(lo) and root is None and d_lo[first] > 0.0:
             a, b = float(lo[first]), float(hi[first])
@@ -176,7 +174,7 @@ def _search(
         order = np.argsort(lo if increasing else -lo, kind="stable")
         lo, hi, d_lo, d_hi = lo[order], hi[order], d_lo[order], d_hi[order]
         slack = slack[order]
-        new_entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
+        new_entering = entering(d_lo, d_hi, depth)
         if root is not None and new_entering.any():
             # A bisection found a sign change that ends before the polished root (the bracket
             # that ends at the root itself is no such thing): that root is not first.
@@ -186,10 +184,10 @@ def _search(
     else:  # pragma: no cover - needs a speed bound that does not shrink with the interval
         raise RuntimeError("hit detection did not settle: is the speed bound finite?")
 
-    entering = (d_hi <= 0.0) & ((d_lo > 0.0) | (d_hi <= -depth))
-    if not entering.any():
+    hits = entering(d_lo, d_hi, depth)
+    if not hits.any():
         return None
-    first = int(np.argmax(entering))
+    first = int(np.argmax(hits))
     if d_lo[first] <= 0.0:
         # Every interval before this one is certified, so the path has stayed on the boundary
         # since its start.  A segment starts where the last one switched and must leave the
@@ -210,7 +208,7 @@ def _pieces(speed_bound: SpeedBound, start: float, end: float, depth: float) -> 
     Closer than ``depth / L`` no certificate needs a point; rounding noise lives there.
     """
     reach = float(speed_bound(np.array([start]), np.array([end]))[0]) * abs(end - start)
-    return int(np.clip(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1, 60))
+    return int(np.clip(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1, MAX_PIECES))
 
 
 def _towards(start: float, end: float, pieces: int) -> FloatArray:
@@ -246,9 +244,8 @@ def _polish(
         return b, 0.0
     if d_a <= 0.0:
         return a, d_a
-    rtol = 4 * np.finfo(float).eps
-    root = float(brentq(scalar_clearance, a, b, xtol=tolerance, rtol=rtol))
-    step = math.copysign(max(tolerance, 2 * rtol * abs(root)), b - a)
+    root = float(brentq(scalar_clearance, a, b, xtol=tolerance, rtol=ROOT_RTOL))
+    step = math.copysign(max(tolerance, 2 * ROOT_RTOL * abs(root)), b - a)
     for k in range(12):
         value = scalar_clearance(root)
         if value <= 0.0 or root == b:

@@ -15,8 +15,6 @@ import numpy as np
 from .basis import FloatArray
 from .scenario import Scenario
 
-STATUSES = ("converged", "stopped", "max_switches", "precision_lost", "time_limit")
-
 
 @dataclass(frozen=True, slots=True)
 class SwitchEvent:

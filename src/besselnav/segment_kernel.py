@@ -2,4 +2,4 @@
 :mod:`besselnav.engines.rules`.  Kept only so that ``sweep_plots`` (being reworked on another
 branch) imports unchanged; remove it once nothing imports it."""
 
-from .engines.batch.hybrid import REJECTED as REJECTED
+from .engines.rules import REJECTED as REJECTED

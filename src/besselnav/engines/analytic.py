@@ -21,16 +21,13 @@ from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
-from numpy.polynomial.legendre import leggauss
 from scipy.optimize import brentq
 
 from ..basis import Basis, BesselTypeBasis, FloatArray
 from ..controller import BesselController
 from ..hits import first_hit, lowest_clearance
 from .hybrid import LocalProblem, Segment
-
-#: Spacing of the sample grid in log|theta|.
-GRID_SPACING = 0.05
+from .rules import CUSP_XTOL, GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, ROOT_RTOL
 
 
 def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
@@ -45,9 +42,6 @@ def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
     bottom = math.ceil(s_stop / GRID_SPACING)
     multiples = np.arange(top, bottom - 1, -1) * GRID_SPACING
     return np.asarray(multiples[(multiples < s_top) & (multiples > s_stop)], dtype=np.float64)
-
-
-_NODES, _WEIGHTS = leggauss(4)
 
 
 def trace_analytic(
@@ -169,9 +163,9 @@ def _panel_rules(basis: Basis, terms: int, k_min: int) -> FloatArray:
     :data:`_TABLE_TOP`: row ``k - k_min``, one column per term."""
     k = np.arange(k_min, math.ceil(math.log(_TABLE_TOP) / GRID_SPACING))
     half = 0.5 * GRID_SPACING
-    nodes = ((k + 0.5) * GRID_SPACING)[:, None] + half * _NODES
+    nodes = ((k + 0.5) * GRID_SPACING)[:, None] + half * PANEL_NODES
     rows = basis.velocity_row(np.exp(nodes), terms)  # (panels, 4, N)
-    table = np.asarray(half * np.einsum("q,kqn->kn", _WEIGHTS, rows), dtype=np.float64)
+    table = np.asarray(half * np.einsum("q,kqn->kn", PANEL_WEIGHTS, rows), dtype=np.float64)
     table.flags.writeable = False
     return table
 
@@ -217,12 +211,18 @@ def _path_length(
     rest = np.flatnonzero(~tabulated)
     crossing = rest[np.sign(on_grid[rest]) * np.sign(on_grid[rest + 1]) < 0]
     cusps = [
-        brentq(lambda s: float(signed_speed(np.array(s))), s_grid[k], s_grid[k + 1], xtol=1e-14)
+        brentq(
+            lambda s: float(signed_speed(np.array(s))),
+            s_grid[k],
+            s_grid[k + 1],
+            xtol=CUSP_XTOL,
+            rtol=ROOT_RTOL,
+        )
         for k in crossing
     ]
     # Pieces: each untabulated interval, or its two halves around a cusp.
     pieces_lo = np.concatenate([lo[np.setdiff1d(rest, crossing)], lo[crossing], cusps])
     pieces_hi = np.concatenate([hi[np.setdiff1d(rest, crossing)], cusps, hi[crossing]])
     half = 0.5 * (pieces_hi - pieces_lo)
-    nodes = (0.5 * (pieces_hi + pieces_lo))[:, None] + half[:, None] * _NODES
-    return total + float(np.sum(np.abs(half) * (np.abs(signed_speed(nodes)) @ _WEIGHTS)))
+    nodes = (0.5 * (pieces_hi + pieces_lo))[:, None] + half[:, None] * PANEL_NODES
+    return total + float(np.sum(np.abs(half) * (np.abs(signed_speed(nodes)) @ PANEL_WEIGHTS)))

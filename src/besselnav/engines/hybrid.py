@@ -20,6 +20,15 @@ from ..hits import ResolutionError
 from ..obstacles import Region, clearances
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
+from .rules import (
+    MAX_SWITCHES,
+    PRECISION_LOST,
+    STATUS_NAMES,
+    end_status,
+    hit_rounding,
+    position_rounding,
+    precision_lost,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,11 +127,10 @@ def run_hybrid(
     status = ""
     untraced_switch = False  # the last switch led into a segment that could not be traced
     while True:
-        if (
-            segments
-            and _position_rounding(controller, theta, coefficients) > settings.depth_tolerance / 4
+        if segments and precision_lost(
+            _position_rounding(controller, theta, coefficients), settings.depth_tolerance
         ):
-            status, untraced_switch = "precision_lost", True
+            status, untraced_switch = STATUS_NAMES[PRECISION_LOST], True
             break
         try:
             segment = trace(problem, t, theta, position, coefficients)
@@ -130,22 +138,21 @@ def run_hybrid(
             # Double precision is exhausted (see ResolutionError); what was traced stands.
             if not segments:
                 raise
-            status, untraced_switch = "precision_lost", True
+            status, untraced_switch = STATUS_NAMES[PRECISION_LOST], True
             break
         segments.append(segment)
         problem.report(segment.t_end)
         if not segment.hit:
             break
         if len(events) >= settings.max_switches:
-            status = "max_switches"
+            status = STATUS_NAMES[MAX_SWITCHES]
             break
-        if (
-            _hit_rounding(controller, segment.end_theta, coefficients)
-            > settings.depth_tolerance / 4
+        if precision_lost(
+            _hit_rounding(controller, segment.end_theta, coefficients), settings.depth_tolerance
         ):
             # The hit's place is not resolved to the depth tolerance: a switch there would make
             # everything after it depend on the last bits of the root.
-            status = "precision_lost"
+            status = STATUS_NAMES[PRECISION_LOST]
             break
         theta_hit = segment.end_theta
         switched = controller.switch_solution(theta_hit, coefficients)  # eq. (6)
@@ -170,7 +177,7 @@ def run_hybrid(
     final_distance = float(np.hypot(*segments[-1].end_position))
     problem.report(problem.t_stop)
     if not status:
-        status = "converged" if final_distance <= goal.tolerance else "stopped"
+        status = STATUS_NAMES[end_status(final_distance, goal.tolerance)]
     return _assemble(problem, engine, status, segments, events, final_distance)
 
 
@@ -189,30 +196,20 @@ class _Rising:
 def _position_rounding(
     controller: BesselController, theta: float, coefficients: FloatArray
 ) -> float:
-    """Rounding error (m) to expect in ``X = G(theta) C`` where a segment starts.
+    """Rounding error (m) to expect in ``X = G(theta) C`` where a segment starts
+    (:func:`.rules.position_rounding`).
 
-    After many switches near the goal the terms ``C_i G_i(theta)`` grow far beyond ``X`` and cancel;
-    double precision then resolves the path only to ``eps * sum |C_i G_i|`` (times a few ulps for
-    the Bessel functions).  Once that approaches the depth tolerance no hit can be certified, and
-    a hit found at that level would be noise.  It is largest at the segment's start.
+    Once that approaches the depth tolerance no hit can be certified, and a hit found at that
+    level would be noise.  It is largest at the segment's start.
     """
     terms = np.abs(controller.basis.position_matrix(theta, controller.terms)) @ np.abs(coefficients)
-    return float(8 * np.finfo(float).eps * np.max(terms))
+    return position_rounding(float(np.max(terms)))
 
 
 def _hit_rounding(controller: BesselController, theta: float, coefficients: FloatArray) -> float:
-    """How far (m) a switch at the hit at ``theta`` is uncertain.
-
-    A root in ``s = log|theta|`` is resolved only to about ``1e-15 + 8 eps |s|`` (the root
-    polish's tolerances, near double precision's at ``|s| ~ 10``), and the path moves ``|w|``
-    metres per unit of ``s`` before the switch and ``|beta w|`` after it.  After switches at large
-    speeds this exceeds the depth tolerance: the engines, each certified, would then follow
-    paths that differ by more than it.
-    """
-    s = math.log(abs(theta))
+    """How far (m) a switch at the hit at ``theta`` is uncertain (:func:`.rules.hit_rounding`)."""
     row = controller.basis.velocity_row(np.array([theta]), controller.terms)[0]
-    speed = abs(float(row @ coefficients)) * max(1.0, abs(controller.beta))
-    return speed * (1e-15 + 8 * float(np.finfo(float).eps) * abs(s))
+    return hit_rounding(float(row @ coefficients), controller.beta, math.log(abs(theta)))
 
 
 def _sample_counts(segments: list[Segment], total: int) -> list[int]:

@@ -25,6 +25,7 @@ from ..basis import FloatArray
 from ..hits import first_hit, lowest_clearance
 from ..obstacles import Region
 from .hybrid import LocalProblem, Segment
+from .rules import ODE_ROOT_TOLERANCE
 
 _SUBSTEPS = 4
 _INTERPOLANT_MARGIN = 1.05
@@ -79,7 +80,9 @@ def trace_ode(
             bound = abs(a) * top * basis.slope_bound(coefficients, top * _INTERPOLANT_MARGIN)
             return np.asarray(_INTERPOLANT_MARGIN * bound)
 
-        found = first_hit(clearance, speed_bound, grid, settings.depth_tolerance, 1e-12)
+        found = first_hit(
+            clearance, speed_bound, grid, settings.depth_tolerance, ODE_ROOT_TOLERANCE
+        )
         if found is not None and (hit_time is None or found.parameter < hit_time):
             hit_time = found.parameter
     if hit_time is not None:

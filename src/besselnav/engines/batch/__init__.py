@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.polynomial.legendre import leggauss
 
 from ... import _validation as check
 from ...basis import _FACTORIALS, BESSEL, FloatArray
@@ -37,16 +36,17 @@ from ...hits import ResolutionError
 from ...obstacles import Circle, Polygon, Region, Wall
 from ...scenario import Scenario
 from .. import simulate
-from ..analytic import GRID_SPACING, canonical_grid
+from ..analytic import canonical_grid
+from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from ..rules import GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, PRECISION_LOST, SINGULAR
 from . import _cache  # noqa: F401  (first: drops a stale compiled kernel before it loads)
-from .hybrid import PRECISION_LOST, SINGULAR, trace_cases
-from .hybrid import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from .hybrid import trace_cases
 from .layout import Geometry
+
+__all__ = ["STATUS_NAMES", "BatchResult", "pack_regions", "simulate_batch"]
 
 IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
-
-_NODES, _WEIGHTS = leggauss(4)
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,10 +190,10 @@ class _BatchEngine:
         grid = canonical_grid(s_top + GRID_SPACING, s_stop)
         theta = np.exp(grid)
         half = 0.5 * (grid[1:] - grid[:-1])
-        nodes = 0.5 * (grid[1:] + grid[:-1])[:, None] + half[:, None] * _NODES
+        nodes = 0.5 * (grid[1:] + grid[:-1])[:, None] + half[:, None] * PANEL_NODES
         h_nodes = self.basis.velocity_row(np.exp(nodes), self.terms)  # (M-1, 4, N)
         # Each panel's Gauss rule of H/a, summed from the panel to the grid's end.
-        panels = np.abs(half)[:, None] * np.einsum("q,jqn->jn", _WEIGHTS, h_nodes)
+        panels = np.abs(half)[:, None] * np.einsum("q,jqn->jn", PANEL_WEIGHTS, h_nodes)
         tails = np.concatenate([np.cumsum(panels[::-1], axis=0)[::-1], np.zeros((1, self.terms))])
         speed, acceleration = _interval_bound_factors(theta[:-1], self.terms)
         g = self.basis.position_matrix(theta, self.terms)  # (M, 2, N)
@@ -207,8 +207,8 @@ class _BatchEngine:
             acceleration,
             s_stop,
             self.depth,
-            _NODES,
-            _WEIGHTS,
+            PANEL_NODES,
+            PANEL_WEIGHTS,
         )
 
     def run(

@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from ...basis import FloatArray
+from ..rules import SERIES_LIMIT
 
 _RESCALE = 1e250
 
@@ -24,7 +25,6 @@ _RESCALE = 1e250
 _SERIES_RATIOS = 1.0 / np.maximum(
     np.arange(48.0)[None, :] * (np.arange(64.0)[:, None] + np.arange(48.0)[None, :]), 1.0
 )
-_SERIES_LIMIT = 4.0  # |x| up to which the series of J_n, n >= 2, loses less than a digit
 
 
 @njit(cache=True)
@@ -59,7 +59,7 @@ def bessel_orders(x: float, top: int, out: FloatArray) -> None:
     ``top`` and ``x`` (where ``J_n`` is negligible) with rescaling against overflow, normalised
     by ``J_0 + 2 sum J_2k = 1`` (Miller's algorithm).
     """
-    if x <= _SERIES_LIMIT:
+    if x <= SERIES_LIMIT:
         out[top - 1], out[top] = _bessel_pair_series(x, top)
         if abs(out[top - 1]) < 1e-280:
             # Underflowed (many orders, tiny x): nothing to recur from; each order on its own.

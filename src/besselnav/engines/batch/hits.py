@@ -17,6 +17,8 @@ import math
 from numba import njit
 
 from ...basis import FloatArray
+from .. import rules
+from ..rules import CUSP_XTOL, ROOT_RTOL, ROOT_XTOL
 from .basis import speed_bounds
 from .layout import Geometry, SharedGrid, Workspace
 from .obstacles import clear_at
@@ -24,14 +26,9 @@ from .obstacles import clear_at
 #: Outcome flags of a search (and of one segment).
 CLEAR, HIT, FALLBACK = 0, 1, 2
 
-_EPS = 2.220446049250313e-16
-
-
-@njit(cache=True, inline="always")
-def _entering(d_a: float, d_b: float, depth: float) -> bool:
-    # Ends on or inside a boundary having started outside, or ends deeper than `depth` (possible
-    # only where the path starts on a boundary).
-    return d_b <= 0.0 and (d_a > 0.0 or d_b <= -depth)
+# The rules of rules.py, compiled from the same source as the numpy search uses.
+entering = njit(inline="always")(rules.entering)
+certified = njit(inline="always")(rules.certified)
 
 
 @njit(cache=True)
@@ -80,11 +77,11 @@ def _scan(
         top -= 1
         width = abs(hi - lo)
         speed = min(speed_cap, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration))
-        certified = 0.5 * (d_lo + d_hi - speed * width) > -depth
-        if _entering(d_lo, d_hi, depth) and (hi != root or certified):
+        clear = certified(d_lo, d_hi, speed * width, depth)
+        if entering(d_lo, d_hi, depth) and (hi != root or clear):
             bracket[0], bracket[1], bracket[2], bracket[3] = lo, hi, d_lo, d_hi
             return HIT
-        if certified:
+        if clear:
             continue  # no hit deeper than `depth` fits in this interval
         middle = 0.5 * (lo + hi)
         if middle == lo or middle == hi or top + 2 >= stack.shape[0]:
@@ -113,8 +110,8 @@ def brent_root(
 ) -> float:
     """The zero in ``[a, b]`` of the clearance (or, with ``speed_root``, of ``w``), by Brent's
     method as scipy's ``brentq`` (xtol 1e-15 or 1e-14, rtol 4 eps), given the end values."""
-    xtol = 1e-14 if speed_root else 1e-15
-    rtol = 4 * _EPS
+    xtol = CUSP_XTOL if speed_root else ROOT_XTOL
+    rtol = ROOT_RTOL
     x_pre, x_cur, f_pre, f_cur = a, b, d_a, d_b
     x_blk = f_blk = s_pre = s_cur = 0.0
     if f_pre == 0.0:
@@ -163,7 +160,7 @@ def inner_side(
 ) -> float:
     """Move a root by a few tolerances towards ``b`` until the clearance there is ``<= 0``, so
     that it closes a bracket (as :func:`besselnav.hits._polish`)."""
-    step = math.copysign(max(1e-15, 8 * _EPS * abs(root)), b - root)
+    step = math.copysign(max(ROOT_XTOL, 2 * ROOT_RTOL * abs(root)), b - root)
     for k in range(12):
         if clear_at(root, c, mirror, j, geometry)[0] <= 0.0 or root == b:
             return root
@@ -280,7 +277,7 @@ def first_hit(
         g += 1
         width = abs(hi - lo)
         speed = min(speed_cap, 0.5 * (abs(w_lo) + abs(w_hi) + width * acceleration))
-        if not _entering(d_lo, d_hi, depth) and 0.5 * (d_lo + d_hi - speed * width) > -depth:
+        if not entering(d_lo, d_hi, depth) and certified(d_lo, d_hi, speed * width, depth):
             continue  # _scan's first test, inline: most intervals end here
         outcome = _scan(
             lo,

@@ -19,20 +19,31 @@ from numba import njit, prange
 from numpy.typing import NDArray
 
 from ...basis import FloatArray
+from .. import rules
+from ..rules import (
+    KERNEL_REGULAR,
+    KERNEL_SINGULAR,
+    MAX_LEVELS,
+    MAX_SWITCHES,
+    PRECISION_LOST,
+    REJECTED,
+    SINGULAR,
+    STOPPED,
+)
 from .analytic import trace_segment
-from .basis import closed_form, evaluate
+from .basis import evaluate
 from .hits import CLEAR, FALLBACK
 from .layout import Geometry, SharedGrid, Solver, Workspace
 from .obstacles import clearance
-from .switching import _REGULAR, _SINGULAR, minimum_norm
+from .switching import fit_start, switch_law
 
 _BLOCK = 16  # cases per allocation of scratch arrays in trace_cases
-_MAX_LEVELS = 200  # bisection depth before a case is handed to the case-by-case engine
-_EPS = 2.220446049250313e-16
 
-#: The batch engine's statuses: names, and the numbers the kernel returns (their indices).
-STATUS_NAMES = ("converged", "stopped", "max_switches", "precision_lost", "singular", "rejected")
-CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED = range(len(STATUS_NAMES))
+# The rules of rules.py, compiled from the same source as the hybrid loop uses.
+end_status = njit(inline="always")(rules.end_status)
+hit_rounding = njit(inline="always")(rules.hit_rounding)
+position_rounding = njit(inline="always")(rules.position_rounding)
+precision_lost = njit(inline="always")(rules.precision_lost)
 
 
 @njit(cache=True)
@@ -54,17 +65,15 @@ def trace_case(
     theta_stop, beta, tolerance, max_switches = limits
     depth = shared[7]
     j = work[6]
-    system, reflectors, vectors, norms, square = solver
+    system, _, vectors, _, _ = solver
     terms = system.shape[1]
-    c, after, rhs = vectors[0, :terms], vectors[1, :terms], vectors[2, :3]
+    c, after = vectors[0, :terms], vectors[1, :terms]
     if abs(relative) <= theta_stop or not clearance(x0, y0, geometry) > 0.0:
         return REJECTED, 0, False
     mirror = -1.0 if relative < 0.0 else 1.0
     s = math.log(abs(relative))
     # Fit in the mirrored problem: G(|theta0|) C = diag(sign, 1) X0 (eq. 1).
-    rhs[0], rhs[1] = mirror * x0, y0
-    closed_form(abs(relative), terms, j, system)
-    if not minimum_norm(system, rhs, 2, c, reflectors, norms, square) < _REGULAR:
+    if not fit_start(abs(relative), mirror * x0, y0, j, solver, c) < KERNEL_REGULAR:
         return STOPPED, 0, True
     px, py = x0, y0
     switches, lowest, length = 0, math.inf, 0.0
@@ -79,35 +88,27 @@ def trace_case(
         ex, ey, w_end = evaluate(s_end, c, mirror, j)
         result[0], result[1], result[2] = math.hypot(ex, ey), lowest, length
         if outcome == CLEAR:
-            return (CONVERGED if result[0] <= tolerance else STOPPED), switches, False
+            return end_status(result[0], tolerance), switches, False
         if switches >= max_switches:
             return MAX_SWITCHES, switches, False
-        # A switch here is resolved only to max(1, |beta|) |w| times the root's tolerance in s
-        # (hybrid._hit_rounding): beyond depth / 4 it would be noise.
-        speed = abs(w_end) * max(1.0, abs(beta))
-        if speed * (1e-15 + 8 * _EPS * abs(s_end)) > depth / 4:
+        # The hit's place is not resolved to the depth tolerance: a switch there would make
+        # everything after it depend on the last bits of the root.
+        if precision_lost(hit_rounding(w_end, beta, s_end), depth):
             return PRECISION_LOST, switches, False
-        # Eq. (6): continuity of G C and u1 multiplied by beta.
-        closed_form(math.exp(s_end), terms, j, system)
-        for r in range(3):
-            total = 0.0
-            for i in range(terms):
-                total += system[r, i] * c[i]
-            rhs[r] = total
-        rhs[2] *= beta
-        condition = minimum_norm(system, rhs, 3, after, reflectors, norms, square)
-        if not condition < _REGULAR:
-            if condition < _SINGULAR:
+        condition = switch_law(math.exp(s_end), beta, c, j, solver, after)  # eq. (6)
+        if not condition < KERNEL_REGULAR:
+            if condition < KERNEL_SINGULAR:
                 return STOPPED, switches, True
             return SINGULAR, switches, False
-        # Rounding to expect in X = G C where the next segment starts (hybrid._position_rounding).
-        rounding = 0.0
+        # Rounding to expect in X = G C where the next segment starts (the hybrid loop's test
+        # before each segment after the first).
+        magnitude = 0.0
         for r in range(2):
             total = 0.0
             for i in range(terms):
                 total += abs(system[r, i]) * abs(after[i])
-            rounding = max(rounding, 8 * _EPS * total)
-        if rounding > depth / 4:
+            magnitude = max(magnitude, total)
+        if precision_lost(position_rounding(magnitude), depth):
             return PRECISION_LOST, switches, False
         if switches == 0:
             result[3], result[4] = ex, ey
@@ -149,7 +150,7 @@ def trace_cases(
             np.empty(points),
             np.empty(points),
             np.empty(terms + 2),
-            np.empty((_MAX_LEVELS + 2, 6)),
+            np.empty((MAX_LEVELS + 2, 6)),
             np.empty(4),
         )
         solver = (

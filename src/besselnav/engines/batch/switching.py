@@ -10,11 +10,9 @@ import numpy as np
 from numba import njit
 
 from ...basis import FloatArray
-
-#: Below this equilibrated condition number a system for ``C`` is certainly regular, above the
-#: next certainly singular (the case-by-case engine's limit is 1e13); in between, and wherever
-#: the estimate is in doubt, the case goes to the case-by-case engine.
-_REGULAR, _SINGULAR = 1e11, 1e15
+from ..rules import KERNEL_SINGULAR
+from .basis import closed_form
+from .layout import Solver
 
 
 @njit(cache=True)
@@ -105,7 +103,7 @@ def minimum_norm(
                     reflectors[i, r] = 0.0
         if doubly:
             condition = _triangular_condition(triangular)
-            if not condition < _SINGULAR:
+            if not condition < KERNEL_SINGULAR:
                 return condition
             continue
         # R' y = b / rows (forward substitution), then C = Q [y; 0].
@@ -123,3 +121,43 @@ def minimum_norm(
             for i in range(r, terms):
                 out[i] -= dot * reflectors[i, r]
     return condition
+
+
+@njit(cache=True)
+def fit_start(
+    theta: float, x: float, y: float, j: FloatArray, solver: Solver, out: FloatArray
+) -> float:
+    """:func:`besselnav.switching.fit_start`: ``C(0)`` with ``G(theta) C = (x, y)`` (eq. 1),
+    minimum norm, into ``out``; returns the condition number (see :func:`minimum_norm`).
+
+    ``j`` (``N + 2``) and ``solver`` (:data:`.layout.Solver`) are scratch; ``G(theta)`` is left
+    in ``solver[0][0:2]``.
+    """
+    system, reflectors, vectors, norms, square = solver
+    rhs = vectors[2, :3]
+    rhs[0], rhs[1] = x, y
+    closed_form(theta, system.shape[1], j, system)
+    return minimum_norm(system, rhs, 2, out, reflectors, norms, square)
+
+
+@njit(cache=True)
+def switch_law(
+    theta: float, beta: float, c: FloatArray, j: FloatArray, solver: Solver, out: FloatArray
+) -> float:
+    """:func:`besselnav.switching.switch_law`: ``C(k+1)`` from ``C(k) = c`` at a hit at heading
+    ``theta`` into ``out`` (eq. 6, Corollary 1); returns the condition number.
+
+    Continuity ``G(theta) C(k+1) = G(theta) C(k)`` and direction ``H(theta) C(k+1) = beta
+    H(theta) C(k)`` (``H / a``: the gain cancels).  ``[G; H/a](theta)`` is left in ``solver[0]``.
+    """
+    system, reflectors, vectors, norms, square = solver
+    terms = system.shape[1]
+    rhs = vectors[2, :3]
+    closed_form(theta, terms, j, system)
+    for r in range(3):
+        total = 0.0
+        for i in range(terms):
+            total += system[r, i] * c[i]
+        rhs[r] = total
+    rhs[2] *= beta
+    return minimum_norm(system, rhs, 3, out, reflectors, norms, square)
