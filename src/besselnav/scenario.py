@@ -12,11 +12,10 @@ from typing import Any
 from . import _validation as check
 from .controller import BesselController
 from .drive import DifferentialDrive
+from .engines import ENGINES
 from .frames import Goal, Pose
 from .obstacles import Region
 from .sensors import Sensors
-
-ENGINES = ("analytic", "ode", "sampled")
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +104,8 @@ class Scenario:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
-        if self.settings.engine == "sampled" and not self.settings.rate > -self.controller.a:
+        engine = ENGINES[self.settings.engine]
+        if engine.sampled and not self.settings.rate > -self.controller.a:
             # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
             # turn rate overshoots theta = 0 within one period.
             raise check.ParameterError(
@@ -140,10 +140,10 @@ class Scenario:
                     f"must lie outside every avoidance region, but it is {-clearance:.6g} m "
                     f"inside obstacles[{index}]",
                 )
-        if self.settings.engine == "analytic" and not self.controller.basis.models_motion:
+        if engine.needs_motion_model and not self.controller.basis.models_motion:
             raise check.ParameterError(
                 "engine",
-                f"'analytic' needs a basis whose G(theta) C is the path it drives; basis "
+                f"{engine.name!r} needs a basis whose G(theta) C is the path it drives; basis "
                 f"{self.controller.basis.name!r} is not (use engine 'ode')",
             )
 

@@ -1,4 +1,4 @@
-"""Simulation engines: each traces trajectory pieces, the hybrid loop (:mod:`.hybrid`) the rest.
+"""Simulation engines, and the one table of them, :data:`ENGINES`.
 
 * ``analytic`` (:mod:`.analytic`): the closed form ``X(theta) = G(theta) C``, no time stepping;
   only for bases whose position model is their motion.
@@ -6,20 +6,84 @@
 * ``sampled`` (:mod:`.sampled`): the controller at a sample rate with zero-order hold, sensors
   and wheel limits, as a robot runs it; its own loop, not the hybrid one (it switches at the
   *measured* heading and carries sensor and wheel state across switches).
+
+The analytic and ode engines trace segments for the hybrid loop (:mod:`.hybrid`); the rules
+every engine follows (statuses, stopping and precision tests, tolerances) are in :mod:`.rules`.
+The batch engine (:mod:`.batch`) runs the analytic method for arrays of start poses; it takes
+arrays, not a scenario's start, so it is not in the table.
+
+An engine's module loads when the engine first runs: this package is imported by the scenario
+(which validates its engine against :data:`ENGINES`) and by the core modules (for
+:mod:`.rules`), so it must not import them back at import time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import import_module
+from typing import TYPE_CHECKING, cast
 
-from ..result import SimulationResult
-from ..scenario import Scenario
-from .analytic import trace_analytic
-from .hybrid import Tracer, run_hybrid
-from .ode import trace_ode
-from .sampled import simulate_sampled
+if TYPE_CHECKING:
+    from ..result import SimulationResult
+    from ..scenario import Scenario
 
-TRACERS: dict[str, Tracer] = {"analytic": trace_analytic, "ode": trace_ode}
+#: ``run(scenario, progress)``: what every engine's entry point is.
+EngineRun = Callable[["Scenario", "Callable[[float], None] | None"], "SimulationResult"]
+
+
+@dataclass(frozen=True, slots=True)
+class Engine:
+    """One engine, as the rest of the package sees it.
+
+    Parameters
+    ----------
+    name : str
+        The name scenarios use (``[simulation] engine``).
+    summary : str
+        One line on what it does.
+    module, function : str
+        Where its entry point, an :data:`EngineRun`, lives (module relative to this package).
+    needs_motion_model : bool
+        It traces ``X = G(theta) C``, so it needs a basis whose ``G`` is the path its ``H``
+        drives (``Basis.models_motion``); :class:`besselnav.Scenario` refuses other bases.
+    sampled : bool
+        It holds commands between samples at ``rate``, so the rate must exceed ``|a|``.
+    """
+
+    name: str
+    summary: str
+    module: str
+    function: str
+    needs_motion_model: bool = False
+    sampled: bool = False
+
+    def entry_point(self) -> EngineRun:
+        """The engine's run function (its module is imported on first use)."""
+        return cast(EngineRun, getattr(import_module(self.module, __name__), self.function))
+
+
+#: Every engine by name; :class:`besselnav.SimulationSettings` validates its ``engine`` here.
+ENGINES: dict[str, Engine] = {
+    engine.name: engine
+    for engine in (
+        Engine(
+            "analytic",
+            "the closed form, no time stepping",
+            ".analytic",
+            "simulate_analytic",
+            needs_motion_model=True,
+        ),
+        Engine("ode", "integrates eq. (2) with scipy's solve_ivp", ".ode", "simulate_ode"),
+        Engine(
+            "sampled",
+            "the controller at a sample rate, with sensors and wheels",
+            ".sampled",
+            "simulate_sampled",
+            sampled=True,
+        ),
+    )
+}
 
 
 def simulate(
@@ -27,25 +91,34 @@ def simulate(
     engine: str | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> SimulationResult:
-    """Run ``scenario`` with its own engine, or with ``engine`` (``"analytic"``, ``"ode"`` or
-    ``"sampled"``).
+    """Run ``scenario`` with its own engine, or with ``engine`` (a name in :data:`ENGINES`).
 
-    ``progress``, if given, is called with the fraction of the run done (0 to 1), after each
-    segment and, in the ode engine, after each integrator step.
+    Parameters
+    ----------
+    scenario : Scenario
+        The problem, validated at its construction.
+    engine : str, optional
+        ``"analytic"``, ``"ode"`` or ``"sampled"``; default the scenario's own.
+    progress : callable, optional
+        Called with the fraction of the run done (0 to 1), after each segment and, in the ode
+        engine, after each integrator step.
+
+    Returns
+    -------
+    SimulationResult
 
     Raises
     ------
     ValueError
         For an unknown engine, or the analytic engine with a basis that does not model its motion.
     RuntimeError
-        When the ode integrator fails.
+        When the ode integrator fails; :class:`besselnav.switching.SingularSwitchError` at a
+        switch where ``[G; H]`` lost rank; :class:`besselnav.hits.ResolutionError` when the
+        first segment cannot be resolved in double precision.
     """
     if engine is not None and engine != scenario.settings.engine:
         scenario = scenario.replace_settings(engine=engine)  # validates the combination
-    name = scenario.settings.engine
-    if name == "sampled":
-        return simulate_sampled(scenario, progress)
-    return run_hybrid(scenario, name, TRACERS[name], progress)
+    return ENGINES[scenario.settings.engine].entry_point()(scenario, progress)
 
 
-__all__ = ["TRACERS", "simulate"]
+__all__ = ["ENGINES", "Engine", "EngineRun", "simulate"]

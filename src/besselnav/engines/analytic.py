@@ -26,7 +26,9 @@ from scipy.optimize import brentq
 from ..basis import Basis, BesselTypeBasis, FloatArray
 from ..controller import BesselController
 from ..hits import first_hit, lowest_clearance
-from .hybrid import LocalProblem, Segment
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .hybrid import LocalProblem, Segment, run_hybrid
 from .rules import CUSP_XTOL, GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, ROOT_RTOL
 
 
@@ -42,6 +44,13 @@ def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
     bottom = math.ceil(s_stop / GRID_SPACING)
     multiples = np.arange(top, bottom - 1, -1) * GRID_SPACING
     return np.asarray(multiples[(multiples < s_top) & (multiples > s_stop)], dtype=np.float64)
+
+
+def simulate_analytic(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run ``scenario`` with the analytic engine: the hybrid loop over :func:`trace_analytic`."""
+    return run_hybrid(scenario, "analytic", trace_analytic, progress)
 
 
 def trace_analytic(

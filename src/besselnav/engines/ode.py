@@ -24,11 +24,20 @@ from scipy.integrate import solve_ivp
 from ..basis import FloatArray
 from ..hits import first_hit, lowest_clearance
 from ..obstacles import Region
-from .hybrid import LocalProblem, Segment
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .hybrid import LocalProblem, Segment, run_hybrid
 from .rules import ODE_ROOT_TOLERANCE
 
 _SUBSTEPS = 4
 _INTERPOLANT_MARGIN = 1.05
+
+
+def simulate_ode(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run ``scenario`` with the ode engine: the hybrid loop over :func:`trace_ode`."""
+    return run_hybrid(scenario, "ode", trace_ode, progress)
 
 
 def trace_ode(
