@@ -18,6 +18,20 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from .basis import Basis, FloatArray
+from .engines.rules import SINGULAR_CONDITION
+
+
+class SingularSystemError(RuntimeError):
+    """The system for ``C`` has lost rank: no minimum-norm solution can be trusted."""
+
+
+class SingularSwitchError(SingularSystemError):
+    """A switch (eq. 6) at a heading where ``[G; H]`` has lost rank.
+
+    Corollary 1 claims full rank; for ``N = 3`` it fails at ``theta = 6.69009`` and ``9.96508``
+    (``docs/paper-verification.md``), so only starts beyond 6.69 rad can meet it.  The batch
+    engine reports such a case as ``"singular"``.
+    """
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,17 +56,25 @@ def minimum_norm_solution(matrix: FloatArray, rhs: FloatArray) -> Solution:
     ``matrix'`` (the columns of ``[G; H]``) come in decreasing size, as they do near the goal.  A
     plain SVD-based ``pinv`` is not: it truncates the small singular values and, once ``|theta|``
     falls below about 1e-3, returns coefficients that miss eq. (6) by tens of percent.
+
+    Raises
+    ------
+    SingularSystemError
+        When a row or column of ``matrix`` vanishes, or its equilibrated condition number reaches
+        :data:`besselnav.engines.rules.SINGULAR_CONDITION`.
     """
     rows = np.linalg.norm(matrix, axis=1)
     columns = np.linalg.norm(matrix, axis=0)
     if not (rows.min() > 0.0 and columns.min() > 0.0):
-        raise RuntimeError("the system for C is singular: a row or column of [G; H] vanishes")
+        raise SingularSystemError(
+            "the system for C is singular: a row or column of [G; H] vanishes"
+        )
     # Rank is judged on the matrix with rows and columns equilibrated: the raw and row-scaled
     # matrices are ill-conditioned near the goal merely because of the powers of theta.
     singular = np.linalg.svd(matrix / rows[:, None] / columns[None, :], compute_uv=False)
     condition = float(singular[0] / singular[-1])
-    if not condition < 1e13:
-        raise RuntimeError(
+    if not condition < SINGULAR_CONDITION:
+        raise SingularSystemError(
             f"the system for C is singular: [G; H] has lost rank at this heading "
             f"(condition number {condition:.3g})"
         )
@@ -74,9 +96,17 @@ def switch_law(
     Continuity: ``G(theta) C(k+1) = G(theta) C(k)``;
     direction: ``H(theta) C(k+1) = beta H(theta) C(k)``.
     The gain ``a`` cancels from the direction equation, so ``H / a`` is used.
+
+    Raises
+    ------
+    SingularSwitchError
+        Where ``[G; H]`` has lost rank at ``theta``.
     """
     position = basis.position_matrix(theta, terms)
     velocity = basis.velocity_row(theta, terms)
     matrix = np.vstack([position, velocity[None, :]])
     rhs = np.concatenate([position @ coefficients, [beta * float(velocity @ coefficients)]])
-    return minimum_norm_solution(matrix, rhs)
+    try:
+        return minimum_norm_solution(matrix, rhs)
+    except SingularSystemError as error:
+        raise SingularSwitchError(f"switch at theta = {theta:.9g}: {error}") from error

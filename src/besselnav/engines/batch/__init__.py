@@ -35,6 +35,7 @@ from ...frames import Pose
 from ...hits import ResolutionError
 from ...obstacles import Circle, Polygon, Region, Wall
 from ...scenario import Scenario
+from ...switching import SingularSystemError
 from .. import simulate
 from ..analytic import canonical_grid
 from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
@@ -251,9 +252,10 @@ class _BatchEngine:
         scenario = dataclasses.replace(self.scenario, start=Pose(xs[k], ys[k], ths[k]))
         try:
             result = simulate(scenario)
-        except RuntimeError as error:
+        except (ResolutionError, SingularSystemError) as error:
             # The case-by-case engine raises where no status can describe the run: its first
-            # segment is not resolvable in double precision, or a switch lost rank.
+            # segment is not resolvable in double precision, or a switch (or, in principle, the
+            # start fit) lost rank.  Any other error is a fault, not a status: it propagates.
             resolution = isinstance(error, ResolutionError)
             out["status"][k] = PRECISION_LOST if resolution else SINGULAR
             out["fallback"][k] = True
