@@ -1,8 +1,12 @@
-"""The hybrid loop shared by every engine: trace a segment, switch at its hit, repeat (Theorem 1).
+"""The hybrid loop of the analytic and ode engines: trace a segment, switch at its hit, repeat
+(Theorem 1).
 
 An engine only has to say how one trajectory piece is traced (:class:`Tracer`); fitting ``C(0)``,
 applying the switching law of eq. (6), stopping, sampling and summarising happen here, the same
-way for all engines, which is what lets the engines be compared one against another.
+way for both, which is what lets the engines be compared one against another.  The tests that
+end a run, and its statuses, come from :mod:`.rules`, as in the batch kernel
+(:mod:`.batch.hybrid`, this loop compiled); the sampled engine runs its own loop (it switches at
+the measured heading) and so far shares only :func:`_position_rounding`.
 """
 
 from __future__ import annotations

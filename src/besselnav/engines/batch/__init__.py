@@ -61,7 +61,8 @@ class BatchResult:
     status : ndarray of int, shape (n,)
         Index into :data:`STATUS_NAMES`.  ``"rejected"``: a start the scenario would refuse (inside
         a region, or a relative heading of at most ``theta_stop``); ``"singular"``: a switch where
-        ``[G; H]`` lost rank, which the case-by-case engine reports as an error.
+        ``[G; H]`` lost rank, which the case-by-case engine reports by raising
+        :class:`besselnav.switching.SingularSwitchError`.
     switches : ndarray of int, shape (n,)
     final_distance, min_clearance, path_length : ndarray, shape (n,)
         As in :class:`besselnav.SimulationResult` (m); NaN for rejected starts.

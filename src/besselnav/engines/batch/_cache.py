@@ -15,11 +15,13 @@ from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
 _STAMP = "kernel-sources.sha256"
+_NOT_COMPILED = ("__init__.py", "_cache.py")  # plain Python: editing them keeps the cache
 
 
 def drop_stale_cache() -> None:
     """Delete the cached kernel if any of its sources changed since it was compiled."""
-    sources = [*sorted(_HERE.glob("*.py")), *sorted(_HERE.parent.glob("rules.py"))]
+    compiled = [p for p in sorted(_HERE.glob("*.py")) if p.name not in _NOT_COMPILED]
+    sources = [*compiled, *sorted(_HERE.parent.glob("rules.py"))]
     digest = hashlib.sha256(b"".join(path.read_bytes() for path in sources)).hexdigest()
     cache = _HERE / "__pycache__"
     stamp = cache / _STAMP
