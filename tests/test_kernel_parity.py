@@ -175,7 +175,8 @@ def test_interval_speed_bound_of_the_search_bounds_the_speed(
 def random_polygon(rng: np.random.Generator) -> Polygon:
     """A simple polygon, convex or not: a star around a centre with random radii."""
     count = int(rng.integers(3, 9))
-    angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+    gaps = rng.uniform(0.3, 1.0, count)  # distinct angles: a star polygon never crosses itself
+    angles = 2 * np.pi * np.cumsum(gaps) / gaps.sum()
     radii = rng.uniform(0.2, 2.0, count)
     centre = rng.uniform(-2, 2, 2)
     vertices = centre + np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)

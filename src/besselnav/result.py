@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .basis import FloatArray
+from .engines import ENGINES
 from .scenario import Scenario
 
 
@@ -158,7 +159,7 @@ class SimulationResult:
 
     def _hardware_summary(self) -> dict[str, Any]:
         """The sampled engine's extra keys; the other engines' summaries keep their schema."""
-        if self.engine != "sampled":
+        if not ENGINES[self.engine].sampled:
             return {}
         scenario = self.scenario
         return {

@@ -154,7 +154,7 @@ class Scenario:
         if self.drive is not None:
             robot["drive"] = self.drive.to_dict()
         # Sensors are shown where they matter: for the sampled engine, or when not ideal.
-        shown = settings.engine == "sampled" or not self.sensors.ideal
+        shown = ENGINES[settings.engine].sampled or not self.sensors.ideal
         hardware = {"sensors": self.sensors.to_dict()} if shown else {}
         return {
             "version": 1,

@@ -48,7 +48,8 @@ class Engine:
         It traces ``X = G(theta) C``, so it needs a basis whose ``G`` is the path its ``H``
         drives (``Basis.models_motion``); :class:`besselnav.Scenario` refuses other bases.
     sampled : bool
-        It holds commands between samples at ``rate``, so the rate must exceed ``|a|``.
+        It runs the controller at ``rate`` with sensors and wheels: commands are held between
+        samples, so the rate must exceed ``|a|``, and its summary reports that hardware.
     """
 
     name: str
