@@ -259,12 +259,23 @@ def test_root_polish_equals_the_numpy_polish(
 
 
 @settings(max_examples=examples(100), deadline=None)
-@given(s_a=st.floats(-6.0, 2.0), width=st.floats(1e-3, 1.0), terms=st.integers(3, 6), seed=seeds)
-def test_cusp_root_equals_brentq(s_a: float, width: float, terms: int, seed: int) -> None:
+@given(
+    s_root=st.floats(-6.0, 2.0),
+    width=st.floats(1e-3, 1.0),
+    share=st.floats(0.05, 0.95),
+    terms=st.integers(3, 6),
+    seed=seeds,
+)
+def test_cusp_root_equals_brentq(
+    s_root: float, width: float, share: float, terms: int, seed: int
+) -> None:
+    # C with a zero of w at s_root (C_1 chosen to cancel the rest there): a cusp of the path.
     c = coefficients(np.random.default_rng(seed), terms)
-    s_b = s_a - width
+    row = BESSEL.velocity_row(math.exp(s_root), terms)
+    c[0] = -float(row[1:] @ c[1:]) / float(row[0])
+    s_a, s_b = s_root + share * width, s_root - (1 - share) * width
     w_a, w_b = true_speed(np.array([s_a, s_b]), c)
-    assume(w_a * w_b < 0)
+    assume(w_a * w_b < 0)  # a simple zero (rarely two in the bracket)
     j = np.empty(terms + 2)
     geometry = pack_regions(())
     kernel = k_hits.brent_root(s_a, s_b, w_a, w_b, c, 1.0, j, geometry, True)
