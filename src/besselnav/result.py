@@ -13,9 +13,8 @@ from typing import Any
 import numpy as np
 
 from .basis import FloatArray
+from .engines import ENGINES
 from .scenario import Scenario
-
-STATUSES = ("converged", "stopped", "max_switches", "precision_lost", "time_limit", "zeno")
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,7 +161,7 @@ class SimulationResult:
 
     def _hardware_summary(self) -> dict[str, Any]:
         """The sampled engine's extra keys; the other engines' summaries keep their schema."""
-        if self.engine != "sampled":
+        if not ENGINES[self.engine].sampled:
             return {}
         scenario = self.scenario
         return {

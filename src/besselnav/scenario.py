@@ -15,11 +15,11 @@ import numpy as np
 from . import _validation as check
 from .controller import BesselController
 from .drive import DifferentialDrive
+from .engines import ENGINES
 from .frames import Goal, Pose
 from .obstacles import Region
 from .sensors import Sensors
 
-ENGINES = ("analytic", "ode", "sampled")
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
 MAX_COORDINATE = 1e100
@@ -130,7 +130,8 @@ class Scenario:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
-        if self.settings.engine == "sampled" and not self.settings.rate > -self.controller.a:
+        engine = ENGINES[self.settings.engine]
+        if engine.sampled and not self.settings.rate > -self.controller.a:
             # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
             # turn rate overshoots theta = 0 within one period.
             raise check.ParameterError(
@@ -166,10 +167,10 @@ class Scenario:
                     f"must lie outside every avoidance region, but it is {-clearance:.6g} m "
                     f"inside obstacles[{index}]",
                 )
-        if self.settings.engine == "analytic" and not self.controller.basis.models_motion:
+        if engine.needs_motion_model and not self.controller.basis.models_motion:
             raise check.ParameterError(
                 "engine",
-                f"'analytic' needs a basis whose G(theta) C is the path it drives; basis "
+                f"{engine.name!r} needs a basis whose G(theta) C is the path it drives; basis "
                 f"{self.controller.basis.name!r} is not (use engine 'ode')",
             )
 
@@ -219,7 +220,7 @@ class Scenario:
         if self.drive is not None:
             robot["drive"] = self.drive.to_dict()
         # Sensors are shown where they matter: for the sampled engine, or when not ideal.
-        shown = settings.engine == "sampled" or not self.sensors.ideal
+        shown = ENGINES[settings.engine].sampled or not self.sensors.ideal
         hardware = {"sensors": self.sensors.to_dict()} if shown else {}
         return {
             "version": 1,

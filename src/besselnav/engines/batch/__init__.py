@@ -2,7 +2,7 @@
 
 ``G(theta)`` does not depend on the case, only ``C`` does, so the Bessel functions are evaluated
 once, by scipy, on the grid of ``s = log|theta|`` that the case-by-case engine samples, and shared
-by all cases.  Each case is then run by a compiled kernel (:mod:`besselnav.segment_kernel`) as the
+by all cases.  Each case is then run by a compiled kernel (:mod:`.hybrid`) as the
 hybrid loop runs it: the start fit (eq. 1), the certified hit search with its bisection, the root
 polish, the switch of eq. (6) with its statuses, the path length split at cusps and the lowest
 clearance, by the same rules as the case-by-case engine, at microseconds per case, one thread per
@@ -28,23 +28,26 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.polynomial.legendre import leggauss
 
-from . import _validation as check
-from .basis import _FACTORIALS, BESSEL, FloatArray
-from .engines import simulate
-from .engines.analytic import GRID_SPACING, canonical_grid
-from .frames import Pose
-from .hits import ResolutionError
-from .obstacles import Circle, Polygon, Region, Wall
-from .scenario import Scenario
-from .segment_kernel import PRECISION_LOST, SINGULAR, Geometry, trace_cases
-from .segment_kernel import STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from ... import _validation as check
+from ...basis import _FACTORIALS, BESSEL, FloatArray
+from ...frames import Pose
+from ...hits import ResolutionError
+from ...obstacles import Circle, Polygon, Region, Wall
+from ...scenario import Scenario
+from ...switching import SingularSystemError
+from .. import simulate
+from ..analytic import canonical_grid
+from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from ..rules import GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, PRECISION_LOST, SINGULAR
+from . import _cache  # noqa: F401  (first: drops a stale compiled kernel before it loads)
+from .hybrid import trace_cases
+from .layout import Geometry
+
+__all__ = ["STATUS_NAMES", "BatchResult", "pack_regions", "simulate_batch"]
 
 IntArray = np.ndarray[Any, np.dtype[np.int_]]
 BoolArray = np.ndarray[Any, np.dtype[np.bool_]]
-
-_NODES, _WEIGHTS = leggauss(4)
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,7 +61,8 @@ class BatchResult:
     status : ndarray of int, shape (n,)
         Index into :data:`STATUS_NAMES`.  ``"rejected"``: a start the scenario would refuse (inside
         a region, or a relative heading of at most ``theta_stop``); ``"singular"``: a switch where
-        ``[G; H]`` lost rank, which the case-by-case engine reports as an error.
+        ``[G; H]`` lost rank, which the case-by-case engine reports by raising
+        :class:`besselnav.switching.SingularSwitchError`.
     switches : ndarray of int, shape (n,)
     final_distance, min_clearance, path_length : ndarray, shape (n,)
         As in :class:`besselnav.SimulationResult` (m); NaN for rejected starts.
@@ -139,8 +143,8 @@ def simulate_batch(
     return BatchResult(x=xs, y=ys, theta=ths, **joined)
 
 
-def _geometry(regions: tuple[Region, ...]) -> Geometry:
-    """The regions packed as the compiled kernel takes them (:data:`segment_kernel.Geometry`)."""
+def pack_regions(regions: tuple[Region, ...]) -> Geometry:
+    """The regions packed as the compiled kernel takes them (:data:`.layout.Geometry`)."""
     circles: list[float] = []
     walls: list[float] = []
     polygons: list[float] = []
@@ -162,7 +166,7 @@ def _geometry(regions: tuple[Region, ...]) -> Geometry:
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:
     """Per term and interval (largest ``|theta|`` ``top``), the factors of ``|C_i|`` in the bounds
-    of ``|w|`` and ``|dw/ds|``: ``segment_kernel._bounds`` for the whole shared grid at once."""
+    of ``|w|`` and ``|dw/ds|``: ``basis.speed_bounds`` for the whole shared grid at once."""
     orders = np.arange(1, terms + 1)
     t = top[:, None]
     j_bound = np.minimum(1.0, (0.5 * t) ** np.arange(terms + 1) / _FACTORIALS[: terms + 1])
@@ -181,17 +185,17 @@ class _BatchEngine:
         self.basis, self.terms, self.beta = controller.basis, controller.terms, controller.beta
         self.depth = settings.depth_tolerance
         self.regions = tuple(r.in_goal_frame(scenario.goal) for r in scenario.regions)
-        self.geometry = _geometry(self.regions)
+        self.geometry = pack_regions(self.regions)
         s_stop = math.log(settings.theta_stop)
         s_top = math.log(max(theta_max, 2 * settings.theta_stop))
         # The case-by-case engine's sample points (its segments add their own ends).
         grid = canonical_grid(s_top + GRID_SPACING, s_stop)
         theta = np.exp(grid)
         half = 0.5 * (grid[1:] - grid[:-1])
-        nodes = 0.5 * (grid[1:] + grid[:-1])[:, None] + half[:, None] * _NODES
+        nodes = 0.5 * (grid[1:] + grid[:-1])[:, None] + half[:, None] * PANEL_NODES
         h_nodes = self.basis.velocity_row(np.exp(nodes), self.terms)  # (M-1, 4, N)
         # Each panel's Gauss rule of H/a, summed from the panel to the grid's end.
-        panels = np.abs(half)[:, None] * np.einsum("q,jqn->jn", _WEIGHTS, h_nodes)
+        panels = np.abs(half)[:, None] * np.einsum("q,jqn->jn", PANEL_WEIGHTS, h_nodes)
         tails = np.concatenate([np.cumsum(panels[::-1], axis=0)[::-1], np.zeros((1, self.terms))])
         speed, acceleration = _interval_bound_factors(theta[:-1], self.terms)
         g = self.basis.position_matrix(theta, self.terms)  # (M, 2, N)
@@ -205,8 +209,8 @@ class _BatchEngine:
             acceleration,
             s_stop,
             self.depth,
-            _NODES,
-            _WEIGHTS,
+            PANEL_NODES,
+            PANEL_WEIGHTS,
         )
 
     def run(
@@ -249,9 +253,10 @@ class _BatchEngine:
         scenario = dataclasses.replace(self.scenario, start=Pose(xs[k], ys[k], ths[k]))
         try:
             result = simulate(scenario)
-        except RuntimeError as error:
+        except (ResolutionError, SingularSystemError) as error:
             # The case-by-case engine raises where no status can describe the run: its first
-            # segment is not resolvable in double precision, or a switch lost rank.
+            # segment is not resolvable in double precision, or a switch (or, in principle, the
+            # start fit) lost rank.  Any other error is a fault, not a status: it propagates.
             resolution = isinstance(error, ResolutionError)
             out["status"][k] = PRECISION_LOST if resolution else SINGULAR
             out["fallback"][k] = True
