@@ -16,6 +16,7 @@ from matplotlib.colors import BoundaryNorm, LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from .engines.rules import REJECTED
 from .plot_style import (
     GOAL_COLOUR,
     LEGEND_FONT,
@@ -27,7 +28,6 @@ from .plot_style import (
     figure_options,
 )
 from .plotting import draw_regions, region_handle
-from .segment_kernel import REJECTED
 from .sweep import Sweep
 
 #: Random starts per bin aimed at, and the raster's side within these bounds (bins).
