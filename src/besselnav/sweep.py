@@ -120,9 +120,9 @@ def run_sweep(
 def kernel_cached() -> bool | None:
     """Whether numba's cache holds the batch kernel for this Python (None: cannot tell).
 
-    Read from numba's cache index for :func:`besselnav.engines.batch.hybrid.trace_cases` (not a public
-    numba API, hence None when it is not there): a cold cache means a compilation of about a
-    minute, which the command line announces.
+    Read from numba's cache index for :func:`besselnav.engines.batch.hybrid.trace_cases` (not a
+    public numba API, hence None when it is not there): a cold cache means a compilation of about
+    a minute, which the command line announces.
     """
     from .engines.batch.hybrid import trace_cases
 
