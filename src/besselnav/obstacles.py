@@ -277,7 +277,10 @@ class RegionSet:
     def clearance(self, points: ArrayLike) -> FloatArray:
         """Smallest signed clearance (m) at points ``(..., 2)`` to any region; +inf if none."""
         p = np.asarray(points, dtype=np.float64)
-        if len(self.radii) > 1:
+        if len(self.radii) > _CULL_ABOVE and p.size:
+            centres, radii = self._near(p.reshape(-1, 2))
+            nearest = circle_clearance(p, centres, radii)
+        elif len(self.radii) > 1:
             nearest = circle_clearance(p, self.centres, self.radii)
         elif len(self.radii) == 1:  # one circle: numpy is as fast and needs no compilation
             nearest = np.asarray(
@@ -289,6 +292,26 @@ class RegionSet:
         for region in self.others:
             nearest = np.minimum(nearest, region.clearance(p))
         return np.asarray(nearest, dtype=np.float64)
+
+
+    def _near(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The circles that can be nearest to some of ``points (m, 2)``: exact culling.
+
+        With ``U`` the clearance of the points' centre ``q`` to the nearest circle and ``h`` the
+        half-diagonal of their bounding box, every point ``p`` has a circle within ``U + h``
+        (the clearance is 1-Lipschitz), while a circle whose clearance at ``q`` exceeds
+        ``U + 2 h`` is farther than ``U + h`` from every ``p``: it is never the nearest.
+        """
+        low, high = points.min(axis=0), points.max(axis=0)
+        centre, half = 0.5 * (low + high), 0.5 * float(np.hypot(*(high - low)))
+        at_centre = np.hypot(self.centres[:, 0] - centre[0], self.centres[:, 1] - centre[1])
+        at_centre -= self.radii
+        keep = at_centre <= float(at_centre.min()) + 2.0 * half
+        return self.centres[keep], self.radii[keep]
+
+
+#: Above this many circles, a clearance evaluation first drops those that cannot be nearest.
+_CULL_ABOVE = 16
 
 
 def clearances(regions: tuple[Region, ...], points: ArrayLike) -> FloatArray:
