@@ -30,8 +30,9 @@ EVENT_KEYS = {"t", "theta", "x", "y", "u1_before", "u1_after", "obstacle"}
 
 @pytest.fixture(scope="module")
 def paper_output(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess[str]]:
-    out = tmp_path_factory.mktemp("cli") / "paper-output"
-    return out, run_besselnav("paper", "--out", str(out))
+    # Without --out: the default directory is part of what is tested (one run of `paper` for all).
+    where = tmp_path_factory.mktemp("cli")
+    return where / "paper-output", run_besselnav("paper", cwd=where)
 
 
 def test_paper_writes_figures_and_a_summary(paper_output) -> None:
@@ -72,10 +73,11 @@ def test_paper_summary_matches_the_schema(paper_output) -> None:
     assert summary["polynomial"]["final_distance"] < 1e-9 < summary["approx"]["final_distance"]
 
 
-def test_paper_default_output_directory(tmp_path) -> None:
-    completed = run_besselnav("paper", cwd=tmp_path)
+def test_paper_default_output_directory(paper_output) -> None:
+    out, completed = paper_output
     assert completed.returncode == 0, completed.stderr
-    assert (tmp_path / "paper-output" / "summary.json").exists()
+    assert sorted(p.name for p in out.parent.iterdir()) == ["paper-output"]
+    assert (out / "summary.json").exists()
 
 
 def test_version() -> None:
@@ -139,9 +141,17 @@ def test_import_leaves_matplotlib_out() -> None:
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
-def test_compare_writes_table_json_and_figure(tmp_path) -> None:
-    completed = run_besselnav("compare", "--out", str(tmp_path / "c"))
-    assert completed.returncode == 0, completed.stderr
+def test_compare_writes_table_json_and_figure(tmp_path, monkeypatch, capsys) -> None:
+    # The full grid's numbers are tested with the library (tests/test_polynomial.py); here the
+    # command's files, on a grid of two headings and one distance (a tenth of the time).
+    from functools import partial
+
+    from besselnav import cli, comparison
+
+    small = partial(comparison.compare_controllers, headings=(0.5, 2.0), distances=(5.22,))
+    monkeypatch.setattr(comparison, "compare_controllers", small)
+    assert cli.main(["compare", "--out", str(tmp_path / "c")]) == 0
+    assert "wrote" in capsys.readouterr().out
     out = tmp_path / "c"
     assert sorted(p.name for p in out.iterdir()) == [
         MANIFEST,

@@ -63,8 +63,6 @@ def test_unwritable_out_is_refused_before_computing(tmp_path, capsys, no_computa
 
 
 def test_unwritable_out_in_a_fresh_process_is_one_line(tmp_path) -> None:
-    completed = run_besselnav("paper", "--out", str(tmp_path / "a" / "b"), cwd=tmp_path)
-    assert completed.returncode == 0  # parents are created
     (tmp_path / "f").write_text("")
     completed = run_besselnav("compare", "--out", str(tmp_path / "f" / "o"), cwd=tmp_path)
     assert completed.returncode == 2 and completed.stderr.count("\n") == 1
@@ -293,3 +291,19 @@ def test_sweep_announces_a_cold_kernel_cache(monkeypatch, capsys) -> None:
     assert cli.main(["sweep", PAPER, "--grid", "2", "2", "--progress", "--out", "x"]) == 2
     err = capsys.readouterr().err
     assert cli.COMPILING in err and "stopped here" in err
+
+
+def test_missing_parents_are_created_and_removed_again_after_an_interrupt(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    _stub_figures(monkeypatch)
+    assert cli.main(["run", PAPER, "--out", str(tmp_path / "a" / "b" / "c")]) == 0
+    assert (tmp_path / "a" / "b" / "c" / "summary.json").exists()
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "simulate", interrupted)
+    assert cli.main(["run", PAPER, "--out", str(tmp_path / "x" / "y")]) == 130
+    assert capsys.readouterr().err.endswith("besselnav: interrupted\n")
+    assert _files(tmp_path) == ["a"]
