@@ -13,6 +13,7 @@ import pytest
 
 from besselnav import load_scenario, simulate
 from besselnav.drive import DifferentialDrive
+from besselnav.output import MANIFEST
 from besselnav.rate_study import CSV_COLUMNS, study_rate
 from besselnav.scenario_file import ScenarioError
 from besselnav.sensors import DistanceSensor, HeadingSensor, Sensors
@@ -279,6 +280,7 @@ def test_cli_study_rate_writes_the_figure_and_the_numbers(tmp_path, hardware_fil
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "hw-rate-study"
     assert sorted(p.name for p in out.iterdir()) == [
+        MANIFEST,
         "rate-study.csv",
         "rate-study.json",
         "rate-study.png",
