@@ -293,6 +293,18 @@ class RegionSet:
             nearest = np.minimum(nearest, region.clearance(p))
         return np.asarray(nearest, dtype=np.float64)
 
+    def nearest(self, point: ArrayLike) -> int:
+        """Index in ``regions`` of the region nearest to ``point`` (the lowest clearance; the
+        first such region on a tie, as :func:`clearances` with ``argmin``)."""
+        p = np.asarray(point, dtype=np.float64)
+        is_circle = np.array([isinstance(r, Circle) for r in self.regions], dtype=bool)
+        values = np.empty(len(self.regions))
+        values[is_circle] = (
+            np.hypot(p[0] - self.centres[:, 0], p[1] - self.centres[:, 1]) - self.radii
+        )
+        for i in np.flatnonzero(~is_circle):
+            values[i] = float(self.regions[i].clearance(p))
+        return int(np.argmin(values))
 
     def _near(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The circles that can be nearest to some of ``points (m, 2)``: exact culling.

@@ -21,8 +21,9 @@ import numpy as np
 
 from ..basis import FloatArray
 from ..controller import BesselController
+from ..frames import Goal
 from ..hits import ResolutionError
-from ..obstacles import Region, RegionSet, clearances
+from ..obstacles import Region, RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from .rules import (
@@ -34,6 +35,14 @@ from .rules import (
     position_rounding,
     precision_lost,
 )
+
+
+def _in_goal_frame(regions: tuple[Region, ...], goal: Goal) -> tuple[Region, ...]:
+    """The regions in ``goal``'s frame; as they are for the origin's pose (no work per region:
+    a world of a thousand circles)."""
+    if (goal.x, goal.y, goal.theta) == (0.0, 0.0, 0.0):
+        return tuple(regions)
+    return tuple(region.in_goal_frame(goal) for region in regions)
 
 
 @dataclass(frozen=True)
@@ -59,7 +68,7 @@ class LocalProblem:
             scenario,
             goal.to_goal_frame(scenario.start.position),
             theta0,
-            tuple(region.in_goal_frame(goal) for region in scenario.regions),
+            _in_goal_frame(scenario.regions, goal),
             t_stop,
             progress,
         )
@@ -80,7 +89,7 @@ class LocalProblem:
         return RegionSet(self.regions)
 
     def nearest_region(self, point: FloatArray) -> int:
-        return int(np.argmin(clearances(self.regions, point)))
+        return self.packed.nearest(point)
 
 
 @dataclass(frozen=True, slots=True)
