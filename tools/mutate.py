@@ -1,0 +1,620 @@
+"""Mutation testing for besselnav's numerical core: which single bugs would the tests miss?
+
+Each mutant is one small change to one module (an operator swapped, a comparison loosened, a
+constant moved, a minus dropped, a keyword argument left out, ...).  The module's test selection
+(``MODULES`` below) is run against it; a mutant that no test fails on *survived*.  A survivor is
+either a hole in the tests or *equivalent* (no input can tell it from the original); the
+equivalent ones are listed, with the reason, in ``docs/testing.md`` under their ``id``, and this
+tool reports them as such.  Anything else that survives is a hole: the exit code is 1.
+
+Usage (from the repository root, with the project installed with its ``test`` extra)::
+
+    python tools/mutate.py                       # every module in MODULES
+    python tools/mutate.py basis hits            # some of them
+    python tools/mutate.py --list basis          # the mutants, without running anything
+    python tools/mutate.py engines/sampled.py --tests tests/test_sampled.py   # any other module
+
+Mutants never touch the working tree: each runs against its own temporary copy of
+``src/besselnav``, put first on ``sys.path`` (the tool checks that the copy is what the tests
+import).  To save the interpreter's start-up and the imports of numpy, scipy, pytest and
+hypothesis, which take longer than many mutants' tests, those are imported once, and each mutant
+runs in a forked child of this process (POSIX only), at most ``--jobs`` at a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import contextlib
+import copy
+import hashlib
+import json
+import os
+import re
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import pytest
+
+TraceFunction = Callable[[FrameType, str, object], Any]
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "src" / "besselnav"
+DOCS = ROOT / "docs" / "testing.md"
+
+#: Module -> the tests that must catch its mutants: fast, and the most discriminating first (the
+#: run stops at the first failure).  Slow end-to-end tests are left out on purpose; a mutant
+#: that only they would catch shows up as a survivor, and gets a fast test of its own.
+MODULES: dict[str, tuple[str, ...]] = {
+    "basis.py": (
+        "tests/test_basis.py",
+        "tests/test_reference_basis.py",
+        "tests/test_controller.py",
+    ),
+    "polynomial.py": (
+        "tests/test_polynomial.py::test_position_basis_matches_adaptive_quadrature",
+        "tests/test_polynomial.py::test_closed_form_of_the_moments_is_their_integral",
+        "tests/test_polynomial.py::test_derivative_of_K_is_phi_along_the_heading",
+        "tests/test_polynomial.py::test_K_is_continuous_where_the_implementation_changes_form",
+        "tests/test_polynomial.py::test_K_at_tiny_headings_is_its_leading_term",
+        "tests/test_polynomial.py::test_velocity_row_is_corollary_2_with_the_factorial",
+        "tests/test_polynomial.py::test_slope_bound_bounds_the_true_slope",
+        "tests/test_polynomial.py::test_position_model_is_the_motion_of_eq_2",
+        "tests/test_polynomial.py::test_switch_matrix_has_rank_3_for_three_terms",
+        "tests/test_reference_polynomial.py",
+    ),
+    "switching.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
+    "frames.py": ("tests/test_scenario.py", "tests/test_regions.py", "tests/test_frames.py"),
+    "obstacles.py": ("tests/test_regions.py", "tests/test_reference_regions.py"),
+    "hits.py": ("tests/test_hits.py", "tests/test_reference_hits.py"),
+    "controller.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
+}
+
+#: A child's exit code when the tests would not import the package copy.
+WRONG_PACKAGE = 99
+
+#: Tests too slow to run once per mutant (minutes each on a shared machine).
+DESELECT: tuple[str, ...] = (
+    "tests/test_regions.py::test_no_missed_hits_no_nan_on_random_scenarios",
+)
+
+#: Calls whose arguments only shape warnings or messages, or configure a decorator.
+QUIET_CALLS = {"errstate", "ParameterError", "lru_cache", "dataclass", "field", "RuntimeError"}
+
+#: Functions swapped for their counterpart (name or attribute).
+COUNTERPARTS = {
+    "min": "max",
+    "max": "min",
+    "minimum": "maximum",
+    "maximum": "minimum",
+    "sin": "cos",
+    "cos": "sin",
+    "any": "all",
+    "all": "any",
+    "argmin": "argmax",
+    "argmax": "argmin",
+    "floor": "ceil",
+    "ceil": "floor",
+}
+
+BINARY = {
+    ast.Add: ast.Sub,
+    ast.Sub: ast.Add,
+    ast.Mult: ast.Div,
+    ast.Div: ast.Mult,
+    ast.FloorDiv: ast.Div,
+    ast.Mod: ast.FloorDiv,
+    ast.Pow: ast.Mult,
+    ast.BitAnd: ast.BitOr,
+    ast.BitOr: ast.BitAnd,
+}
+COMPARE = {
+    ast.Lt: ast.LtE,
+    ast.LtE: ast.Lt,
+    ast.Gt: ast.GtE,
+    ast.GtE: ast.Gt,
+    ast.Eq: ast.NotEq,
+    ast.NotEq: ast.Eq,
+    ast.Is: ast.IsNot,
+    ast.IsNot: ast.Is,
+    ast.In: ast.NotIn,
+    ast.NotIn: ast.In,
+}
+SYMBOL = {
+    ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.FloorDiv: "//", ast.Mod: "%",
+    ast.Pow: "**", ast.BitAnd: "&", ast.BitOr: "|", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">",
+    ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!=", ast.Is: "is", ast.IsNot: "is not",
+    ast.In: "in", ast.NotIn: "not in", ast.And: "and", ast.Or: "or",
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One change: the source span ``[start, end)`` (byte offsets) replaced by ``text``."""
+
+    module: str  # path under src/besselnav, e.g. "basis.py"
+    line: int
+    end_line: int
+    start: int
+    end: int
+    text: str
+    description: str
+    key: str  # stable id: survives edits elsewhere in the module
+
+    def apply(self, source: bytes) -> bytes:
+        return source[: self.start] + self.text.encode() + source[self.end :]
+
+
+def _span(node: ast.AST, line_starts: list[int]) -> tuple[int, int]:
+    start = line_starts[node.lineno - 1] + node.col_offset  # type: ignore[attr-defined]
+    end = line_starts[node.end_lineno - 1] + node.end_col_offset  # type: ignore[attr-defined]
+    return start, end
+
+
+def _number_changes(value: int | float) -> list[int | float]:
+    """``n -> n + 1`` always, ``1 -> 0`` for integers, sign flips and ``1 -> 0`` for floats."""
+    if isinstance(value, int):
+        return [value + 1] + ([0] if value == 1 else [])
+    if value == 0.0:
+        return [1.0]
+    if value == 1.0:
+        return [0.0, 2.0, -1.0]
+    return [value + 1.0, -value]
+
+
+def _is_docstring(node: ast.stmt) -> bool:
+    return (
+        isinstance(node, ast.Expr)
+        and isinstance(node.value, ast.Constant)
+        and isinstance(node.value.value, str)
+    )
+
+
+def _call_name(node: ast.Call) -> str | None:
+    if isinstance(node.func, ast.Name):
+        return node.func.id
+    if isinstance(node.func, ast.Attribute):
+        return node.func.attr
+    return None
+
+
+def _variants(node: ast.AST) -> Iterator[tuple[ast.AST, str]]:
+    """Mutated copies of ``node`` (changed at its top level only), each with a description."""
+
+    def changed(**fields: object) -> ast.AST:
+        new = copy.deepcopy(node)
+        for name, value in fields.items():
+            setattr(new, name, value)
+        return new
+
+    if isinstance(node, ast.BinOp | ast.AugAssign) and type(node.op) in BINARY:
+        new_op = BINARY[type(node.op)]
+        yield changed(op=new_op()), f"{SYMBOL[type(node.op)]} -> {SYMBOL[new_op]}"
+    elif isinstance(node, ast.Compare):
+        for k, op in enumerate(node.ops):
+            if type(op) in COMPARE:
+                ops = list(node.ops)
+                ops[k] = COMPARE[type(op)]()
+                yield changed(ops=ops), f"{SYMBOL[type(op)]} -> {SYMBOL[type(ops[k])]}"
+    elif isinstance(node, ast.BoolOp):
+        other = ast.Or if isinstance(node.op, ast.And) else ast.And
+        yield changed(op=other()), f"{SYMBOL[type(node.op)]} -> {SYMBOL[other]}"
+    elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.Not | ast.Invert):
+        yield copy.deepcopy(node.operand), f"{ast.unparse(node)} -> {ast.unparse(node.operand)}"
+    elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        for value in _number_changes(node.value):
+            yield ast.Constant(value), f"{node.value!r} -> {value!r}"
+    elif isinstance(node, ast.Constant) and isinstance(node.value, bool):
+        yield ast.Constant(not node.value), f"{node.value} -> {not node.value}"
+    elif isinstance(node, ast.Attribute) and node.attr == "T":
+        yield copy.deepcopy(node.value), "transpose dropped (.T)"
+    elif isinstance(node, ast.Call):
+        name = _call_name(node)
+        if name in COUNTERPARTS:
+            func = copy.deepcopy(node.func)
+            if isinstance(func, ast.Name):
+                func.id = COUNTERPARTS[name]
+            else:
+                assert isinstance(func, ast.Attribute)
+                func.attr = COUNTERPARTS[name]
+            yield changed(func=func), f"{name}() -> {COUNTERPARTS[name]}()"
+        for k, keyword in enumerate(node.keywords):
+            # dtype= only converts types; the checkers, not the tests, are for those.
+            if keyword.arg not in (None, "dtype"):
+                rest = node.keywords[:k] + node.keywords[k + 1 :]
+                yield changed(keywords=rest), f"argument {keyword.arg}= dropped"
+    elif isinstance(node, ast.Tuple | ast.List) and isinstance(node.ctx, ast.Load):
+        elements = node.elts
+        if len(elements) >= 2 and not any(isinstance(e, ast.Starred) for e in elements):
+            if not all(isinstance(e, ast.Constant) for e in elements):
+                yield changed(elts=[elements[1], elements[0], *elements[2:]]), "first two swapped"
+            rows = [e.elts for e in elements if isinstance(e, ast.List | ast.Tuple)]
+            if len(rows) == len(elements) and all(len(r) == len(elements) for r in rows):
+                columns = [ast.List(list(col), ast.Load()) for col in zip(*rows, strict=True)]
+                yield changed(elts=columns), "matrix literal transposed"
+
+
+class _Collector(ast.NodeVisitor):
+    """Every mutable node, skipping docstrings, annotations, decorators, messages and imports."""
+
+    def __init__(self) -> None:
+        self.nodes: list[ast.AST] = []
+        self.slices: set[int] = set()  # ids of subscript index tuples (not data)
+
+    def generic_visit(self, node: ast.AST) -> None:
+        if isinstance(node, ast.Raise | ast.Import | ast.ImportFrom | ast.Assert | ast.JoinedStr):
+            return
+        if isinstance(node, ast.Call) and _call_name(node) in QUIET_CALLS:
+            return
+        if isinstance(node, ast.Subscript):
+            self.slices.add(id(node.slice))
+        if isinstance(node, ast.Tuple) and id(node) in self.slices:
+            pass  # an index such as [..., 0, :]: its constants are mutated, not its order
+        else:
+            self.nodes.append(node)
+        for name, value in ast.iter_fields(node):
+            if name in ("annotation", "returns", "decorator_list", "type_comment"):
+                continue
+            children = value if isinstance(value, list) else [value]
+            if name == "body" and children and _is_docstring(children[0]):
+                children = children[1:]
+            for child in children:
+                if isinstance(child, ast.AST):
+                    self.visit(child)
+
+
+def mutants(module: str) -> list[Mutant]:
+    """All mutants of ``src/besselnav/<module>``, in source order, duplicates removed."""
+    source = (PACKAGE / module).read_bytes()
+    tree = ast.parse(source)
+    line_starts = [0]
+    for line in source.splitlines(keepends=True):
+        line_starts.append(line_starts[-1] + len(line))
+    lines = source.decode().splitlines()
+    collector = _Collector()
+    collector.visit(tree)
+    original = ast.dump(tree)
+    seen = {original}
+    found: list[Mutant] = []
+    counts: dict[str, int] = {}
+    for node in collector.nodes:
+        if not hasattr(node, "lineno"):
+            continue
+        start, end = _span(node, line_starts)
+        for variant, description in _variants(node):
+            text = ast.unparse(variant)
+            if isinstance(node, ast.expr):
+                text = f"({text})"  # keeps the precedence of the surrounding expression
+            mutated = Mutant(
+                module, node.lineno, node.end_lineno, start, end, text, description, ""
+            ).apply(source)
+            try:
+                dump = ast.dump(ast.parse(mutated))
+            except SyntaxError:
+                continue
+            if dump in seen:
+                continue
+            seen.add(dump)
+            # The id hashes the line's text, the column and the change, not the line number.
+            where = f"{module}|{lines[node.lineno - 1].strip()}|{node.col_offset}|{description}"
+            counts[where] = counts.get(where, 0) + 1
+            key = hashlib.sha1(f"{where}|{counts[where]}".encode()).hexdigest()[:8]
+            found.append(
+                Mutant(module, node.lineno, node.end_lineno, start, end, text, description, key)
+            )
+    return sorted(found, key=lambda m: (m.start, m.end))
+
+
+def documented_equivalents() -> dict[str, str]:
+    """``id -> reason`` from the table of equivalent mutants in docs/testing.md."""
+    if not DOCS.exists():
+        return {}
+    rows = re.findall(r"^\| `([0-9a-f]{8})` \|.*\| ([^|]+) \|$", DOCS.read_text(), re.MULTILINE)
+    return {key: reason.strip() for key, reason in rows}
+
+
+@dataclass
+class Outcome:
+    mutant: Mutant
+    status: str  # killed, survived, equivalent, timeout
+    seconds: float
+    uncovered: bool = False  # no test runs the mutated line
+
+
+def _pytest_options() -> list[str]:
+    # -x stops at the first failure; -o addopts= drops the project's -ra summary.
+    return ["-x", "-q", "-p", "no:cacheprovider", "-o", "addopts="]
+
+
+def _selection(tests: tuple[str, ...]) -> list[str]:
+    """The module's tests that exist (a planned file may not yet), minus the slow ones."""
+    present = [t for t in tests if (ROOT / t.split("::")[0]).exists()]
+    return [*(arg for test in DESELECT for arg in ("--deselect", test)), *present]
+
+
+class _LineRecorder:
+    """A pytest plugin recording, per test, which lines of one file run (``""``: at import)."""
+
+    def __init__(self, filename: str) -> None:
+        self.filename = filename
+        self.current = ""
+        self.lines: dict[str, set[int]] = {}
+        self.seconds: dict[str, float] = {}
+
+    def trace(self, frame: FrameType, event: str, arg: object) -> TraceFunction | None:
+        if frame.f_code.co_filename != self.filename:
+            return None
+        if event == "line":
+            self.lines.setdefault(self.current, set()).add(frame.f_lineno)
+        return self.trace
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(self, item: Any, nextitem: Any) -> Iterator[None]:
+        self.current, started = item.nodeid, time.monotonic()
+        yield
+        self.seconds[item.nodeid] = time.monotonic() - started
+        self.current = ""
+
+
+def _child(copy_root: Path, module: str, args: list[str], record: Path | None) -> None:
+    """In a forked child: the tests against the package copy in ``copy_root``. Never returns.
+
+    With ``record``, also which test runs which line of ``module``, written there as JSON.
+    """
+    try:
+        os.setpgrp()  # a timeout kills the child's whole group
+        sys.path.insert(0, str(copy_root))
+        os.chdir(ROOT)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        plugins: list[object] = []
+        if record is not None:
+            recorder = _LineRecorder(str(copy_root / "besselnav" / module))
+            plugins.append(recorder)
+            sys.settrace(recorder.trace)
+        import besselnav
+
+        if not Path(besselnav.__file__).is_relative_to(copy_root):
+            code = WRONG_PACKAGE  # the installed package would be tested, not the mutant
+        else:
+            code = int(pytest.main(args, plugins=plugins))
+        sys.settrace(None)
+        if record is not None:
+            lines = {test: sorted(found) for test, found in recorder.lines.items()}
+            record.write_text(json.dumps({"lines": lines, "seconds": recorder.seconds}))
+    except BaseException:  # anything the child raises is a failed run
+        code = 3
+    os._exit(code)
+
+
+def _start(
+    mutant: Mutant | None, module: str, args: list[str], record: Path | None = None
+) -> tuple[int, Path]:
+    """Fork a child running ``args`` on a fresh copy of the package with ``mutant`` applied."""
+    workdir = Path(tempfile.mkdtemp(prefix="besselnav-mutant-"))
+    target = workdir / "besselnav"
+    shutil.copytree(PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__"))
+    if mutant is not None:
+        path = target / module
+        path.write_bytes(mutant.apply(path.read_bytes()))
+    pid = os.fork()
+    if pid == 0:
+        _child(workdir, module, args, record)
+    return pid, workdir
+
+
+def _stop(pid: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(pid, signal.SIGKILL)
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signal.SIGKILL)
+
+
+def _wait(pid: int, timeout: float) -> int | None:
+    """The child's exit code, or None if it ran out of time (then it is killed)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        time.sleep(0.05)
+    _stop(pid)
+    os.waitpid(pid, 0)
+    return None
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """What the unmutated selection runs: per test, its lines of the module and its duration."""
+
+    lines: dict[str, list[int]]  # "" holds the lines run on import
+    seconds: dict[str, float]
+
+    def tests_for(self, mutant: Mutant) -> list[str] | None:
+        """The tests that run the mutant's lines, fastest first; all of them for a line run on
+        import (its effect can reach any test); None when no test runs it."""
+        span = set(range(mutant.line, mutant.end_line + 1))
+        if span & set(self.lines.get("", [])):
+            return sorted(self.seconds, key=self.seconds.__getitem__)
+        tests = [t for t, lines in self.lines.items() if t and span & set(lines)]
+        return sorted(tests, key=self.seconds.__getitem__) or None
+
+
+def baseline(module: str, args: list[str]) -> Coverage:
+    """The unmutated selection, traced; raises if it fails or imports the wrong package."""
+    with tempfile.TemporaryDirectory() as scratch:
+        record = Path(scratch) / "lines.json"
+        pid, workdir = _start(None, module, args, record)
+        try:
+            code = _wait(pid, 3600)
+        finally:
+            shutil.rmtree(workdir, ignore_errors=True)
+        if code == WRONG_PACKAGE:
+            raise SystemExit("the tests import an installed besselnav, not the copy on sys.path")
+        if code != 0:
+            raise SystemExit(f"{module}: the unmutated tests fail (exit {code}): {' '.join(args)}")
+        data = json.loads(record.read_text())
+    return Coverage(data["lines"], data["seconds"])
+
+
+def run(
+    module: str, tests: tuple[str, ...], jobs: int, factor: float, keys: set[str] | None = None
+) -> list[Outcome]:
+    """Every mutant of ``module`` (or those with an id in ``keys``) against the tests of the
+    selection that run its lines."""
+    options = _pytest_options()
+    selection = [*options, *_selection(tests)]
+    started = time.monotonic()
+    coverage = baseline(module, selection)
+    todo = [m for m in mutants(module) if keys is None or m.key in keys]
+    equivalents = documented_equivalents()
+    print(f"{module}: {len(todo)} mutants; tests traced in {time.monotonic() - started:.0f} s")
+    print(f"  pytest {' '.join(selection)}")
+    outcomes: list[Outcome] = []
+    running: dict[int, tuple[Mutant, Path, float, float]] = {}  # pid: mutant, dir, start, limit
+    queue = list(reversed(todo))
+
+    def record(mutant: Mutant, status: str, seconds: float, uncovered: bool = False) -> None:
+        if status == "survived" and mutant.key in equivalents:
+            status = "equivalent"
+        outcomes.append(Outcome(mutant, status, seconds, uncovered))
+        mark = {"killed": ".", "timeout": "T", "equivalent": "e", "uncovered": "u"}
+        print(mark.get(status, "S"), end="\n" if len(outcomes) % 80 == 0 else "", flush=True)
+
+    try:
+        while queue or running:
+            while queue and len(running) < jobs:
+                mutant = queue.pop()
+                chosen = coverage.tests_for(mutant)
+                if chosen is None:  # no test runs this line: nothing can kill the mutant
+                    record(mutant, "survived", 0.0, uncovered=True)
+                    continue
+                limit = factor * sum(coverage.seconds[t] for t in chosen) + 20.0
+                pid, workdir = _start(mutant, module, [*options, *chosen])
+                running[pid] = (mutant, workdir, time.monotonic(), limit)
+            if not running:
+                continue
+            pid, status = os.waitpid(-1, os.WNOHANG)
+            now = time.monotonic()
+            finished: list[tuple[int, int | None]] = []
+            if pid in running:
+                finished.append((pid, os.waitstatus_to_exitcode(status)))
+            for other, (_m, _w, began, limit) in running.items():
+                if other != pid and now - began > limit:
+                    _stop(other)
+                    os.waitpid(other, 0)
+                    finished.append((other, None))
+            for done, code in finished:
+                mutant, workdir, began, _limit = running.pop(done)
+                shutil.rmtree(workdir, ignore_errors=True)
+                if code is None:
+                    record(mutant, "timeout", now - began)
+                elif code == 0:
+                    record(mutant, "survived", now - began)
+                else:  # failed tests, or an error on import (exit 2)
+                    record(mutant, "killed", now - began)
+            if not finished:
+                time.sleep(0.05)
+    finally:
+        for pid, (_m, workdir, _b, _l) in running.items():
+            _stop(pid)
+            with contextlib.suppress(ChildProcessError):
+                os.waitpid(pid, 0)
+            shutil.rmtree(workdir, ignore_errors=True)
+    print()
+    return sorted(outcomes, key=lambda o: (o.mutant.start, o.mutant.end))
+
+
+def describe(mutant: Mutant) -> str:
+    source = (PACKAGE / mutant.module).read_bytes()
+    before = source[mutant.start : mutant.end].decode()
+    before = " ".join(before.split())
+    return f"{before} -> {mutant.text}  [{mutant.description}]"
+
+
+def report(results: dict[str, list[Outcome]], path: Path) -> None:
+    lines = ["# Mutation report", "", "| module | mutants | killed | timeout | survived | "
+             "equivalent |", "| --- | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+    for module, outcomes in results.items():
+        count = {s: sum(o.status == s for o in outcomes) for s in
+                 ("killed", "timeout", "survived", "equivalent")}  # fmt: skip
+        lines.append(
+            f"| {module} | {len(outcomes)} | {count['killed']} | {count['timeout']} | "
+            f"{count['survived']} | {count['equivalent']} |"
+        )
+    for status in ("survived", "equivalent", "timeout"):
+        chosen = [o for outcomes in results.values() for o in outcomes if o.status == status]
+        if chosen:
+            lines += ["", f"## {status}", ""]
+            lines += [
+                f"- `{o.mutant.key}` {o.mutant.module}:{o.mutant.line}: `{describe(o.mutant)}`"
+                + (" (no test runs this line)" if o.uncovered else "")
+                for o in chosen
+            ]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help="paths under src/besselnav (default: MODULES)")
+    parser.add_argument("--tests", nargs="+", help="tests for a module not in MODULES")
+    parser.add_argument("--jobs", type=int, default=2, help="mutants run at once (default 2)")
+    parser.add_argument(
+        "--timeout-factor", type=float, default=3.0, help="per-mutant limit / unmutated run time"
+    )
+    parser.add_argument("--report", type=Path, default=Path("mutation-report.md"))
+    parser.add_argument("--keys", nargs="+", help="run only the mutants with these ids")
+    parser.add_argument("--list", action="store_true", help="print the mutants and stop")
+    options = parser.parse_args(argv)
+    names = [m if m.endswith(".py") else f"{m}.py" for m in options.modules] or list(MODULES)
+    for name in names:
+        if name not in MODULES and not options.tests:
+            parser.error(f"{name} is not in MODULES: say which tests cover it with --tests")
+        if not (PACKAGE / name).exists():
+            parser.error(f"no module src/besselnav/{name}")
+    if options.list:
+        for name in names:
+            for m in mutants(name):
+                print(f"{m.key} {name}:{m.line}: {describe(m)}")
+        return 0
+    # A terminated run still removes its temporary copies (the finally clauses).
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    # One BLAS thread per child: the jobs already use the cores.
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
+    os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # a mutant's bytecode must not outlive it
+    sys.dont_write_bytecode = True
+    # The children inherit these imports instead of repeating them (see the module docstring).
+    import hypothesis  # noqa: F401
+    import mpmath  # noqa: F401
+    import numpy  # noqa: F401
+    import scipy.integrate
+    import scipy.linalg
+    import scipy.optimize
+    import scipy.special  # noqa: F401
+    import sympy  # noqa: F401
+
+    if "besselnav" in sys.modules:
+        raise SystemExit("besselnav is already imported: the mutants would not be seen")
+    results: dict[str, list[Outcome]] = {}
+    for name in names:
+        tests = tuple(options.tests) if options.tests else MODULES[name]
+        keys = set(options.keys) if options.keys else None
+        results[name] = run(name, tests, options.jobs, options.timeout_factor, keys)
+        report(results, options.report)
+    print(options.report.read_text())
+    holes = sum(o.status == "survived" for outcomes in results.values() for o in outcomes)
+    return 1 if holes else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
