@@ -72,7 +72,12 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_reference_polynomial.py",
     ),
     "switching.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
-    "frames.py": ("tests/test_scenario.py", "tests/test_regions.py", "tests/test_frames.py"),
+    "frames.py": (
+        "tests/test_scenario.py",
+        "tests/test_regions.py",
+        "tests/test_reference_regions.py",
+        "tests/test_frames.py",
+    ),
     "obstacles.py": ("tests/test_regions.py", "tests/test_reference_regions.py"),
     "hits.py": ("tests/test_hits.py", "tests/test_reference_hits.py"),
     "controller.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),

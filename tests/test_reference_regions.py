@@ -1,0 +1,141 @@
+"""Regions against independent references: exact rational geometry (sympy) for the polygon's
+self-crossing check, eq. (4) for a circle's constraint, and dense sampling for the clearances
+of regions moved into a goal's frame."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from sympy import Point, Rational, Segment
+
+from besselnav import Circle, Goal, Polygon, Wall
+from besselnav.obstacles import clearances
+
+
+def sympy_is_simple(vertices: list[tuple[int, int]]) -> bool:
+    """A closed polygon is simple when its non-neighbouring edges do not meet at all and its
+    neighbouring edges meet only in their shared vertex; in exact arithmetic (sympy)."""
+    points = [Point(Rational(x), Rational(y)) for x, y in vertices]
+    n = len(points)
+    if len(set(points)) < n:
+        return False
+    edges = [Segment(points[k], points[(k + 1) % n]) for k in range(n)]
+    for i, j in itertools.combinations(range(n), 2):
+        common = edges[i].intersection(edges[j])
+        if not common:
+            continue
+        neighbours = j == i + 1 or (i == 0 and j == n - 1)
+        if not neighbours:
+            return False
+        shared = points[j] if j == i + 1 else points[0]
+        if any(not (isinstance(c, Point) and c == shared) for c in common):
+            return False
+    return True
+
+
+def random_grid_polygons(count: int, seed: int) -> list[list[tuple[int, int]]]:
+    # Small integer grids make collinear edges, touching vertices and overlaps common.
+    rng = np.random.default_rng(seed)
+    return [
+        [tuple(int(v) for v in rng.integers(0, 4, size=2)) for _ in range(int(rng.integers(3, 6)))]
+        for _ in range(count)
+    ]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_self_crossing_check_agrees_with_exact_geometry(seed) -> None:
+    checked = {True: 0, False: 0}
+    for vertices in random_grid_polygons(50, seed):
+        simple = sympy_is_simple(vertices)
+        try:
+            Polygon(vertices)
+            accepted = True
+        except ValueError as error:
+            assert "crosses itself" in str(error)
+            accepted = False
+        assert accepted == simple, vertices
+        checked[simple] += 1
+    assert min(checked.values()) >= 5  # both kinds were drawn
+
+
+@pytest.mark.parametrize(
+    "vertices",
+    [
+        [(0, 0), (2, 0), (1, 0), (1, 1)],  # neighbouring edges folding back along a line
+        [(0, 0), (2, 0), (2, 2), (1, 0), (0, 2)],  # a vertex touching a non-neighbouring edge
+        [(0, 0), (2, 0), (2, 2), (0, 2), (2, 0)],  # a repeated vertex
+        [(0, 0), (3, 0), (3, 1), (1, 0), (1, 2)],  # an edge overlapping another along a line
+    ],
+)
+def test_polygons_that_touch_themselves_are_refused(vertices) -> None:
+    assert not sympy_is_simple(vertices)
+    with pytest.raises(ValueError, match="crosses itself"):
+        Polygon(vertices)
+
+
+def test_circle_constraint_is_eq_4() -> None:
+    # phi(X) = delta - |X - X_obs|, written out.
+    circle = Circle(0.3, -1.2, 0.3)
+    points = np.array([[0.3, -1.2], [1.0, 2.0], [0.6, -1.2], [-0.5, -0.4]])
+    expected = [0.3 - math.hypot(x - 0.3, y + 1.2) for x, y in points]
+    np.testing.assert_allclose(circle.phi(points), expected, rtol=1e-15, atol=1e-16)
+
+
+def rotate_into(goal_theta: float, goal_xy: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """World points seen from a frame at ``goal_xy`` turned by ``goal_theta`` (clockwise
+    rotation of the offsets), written out with cos and sin."""
+    c, s = math.cos(goal_theta), math.sin(goal_theta)
+    offset = points - goal_xy
+    return np.c_[c * offset[:, 0] + s * offset[:, 1], -s * offset[:, 0] + c * offset[:, 1]]
+
+
+@pytest.mark.parametrize(
+    "region",
+    [Circle(1.0, 2.0, 0.5), Polygon([[0, 0], [2, 0], [1, 1.5]], 0.1), Wall((0.5, 1.0), (1, 2))],
+)
+def test_a_region_in_the_goal_frame_is_the_same_set(region) -> None:
+    """Sampled densely, the moved region's clearance at the moved points is the original's, for
+    a goal whose rotation is far from its own transpose (theta_g = 1.1 rad)."""
+    goal = Goal(0.7, -0.4, 1.1)
+    moved = region.in_goal_frame(goal)
+    points = np.random.default_rng(1).uniform(-3, 3, size=(400, 2))
+    np.testing.assert_allclose(
+        moved.clearance(rotate_into(1.1, np.array([0.7, -0.4]), points)),
+        region.clearance(points),
+        atol=1e-12,
+    )
+
+
+def test_wall_normal_is_normalised_and_its_dict_names_every_field() -> None:
+    wall = Wall((1.0, -2.0), (3.0, 4.0), margin=0.25)
+    assert wall.normal == pytest.approx((0.6, 0.8), rel=1e-15)
+    assert wall.to_dict() == {
+        "shape": "wall",
+        "point": [1.0, -2.0],
+        "normal": list(wall.normal),
+        "margin": 0.25,
+    }
+    # Clearance is the signed distance to the line, minus the margin: at (1, -2) + 2 n it is 1.75.
+    assert float(wall.clearance(np.array([1.0 + 1.2, -2.0 + 1.6]))) == pytest.approx(1.75)
+
+
+def test_dicts_of_circles_and_polygons() -> None:
+    assert Circle(0.5, -1.0, 0.2).to_dict() == {
+        "shape": "circle",
+        "x": 0.5,
+        "y": -1.0,
+        "radius": 0.2,
+    }
+    square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    assert Polygon(square, 0.1).to_dict() == {"shape": "polygon", "vertices": square, "margin": 0.1}
+
+
+def test_clearances_stack_one_row_per_region() -> None:
+    regions = (Circle(0.0, 0.0, 1.0), Wall((0.0, 2.0), (0.0, -1.0)))
+    points = np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 3.0]])
+    expected = [[-1.0, 4.0, 2.0], [2.0, -2.0, -1.0]]
+    np.testing.assert_allclose(clearances(regions, points), expected, atol=1e-15)
+    assert clearances((), points).shape == (0, 3)
