@@ -1,0 +1,125 @@
+"""The first-hit search and the lowest clearance on straight paths past circles, whose entries
+and closest approaches are known in closed form (independently of the search)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from besselnav.hits import ResolutionError, _polish, first_hit, lowest_clearance
+
+Circles = list[tuple[float, float, float]]  # (centre x, centre y, radius)
+
+
+def line_past(circles: Circles, speed: float = 1.0):
+    """``X(p) = (speed p, 0)`` past circles; clearance and a true speed bound ``|dX/dp|``."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        x = speed * np.asarray(p, dtype=float)
+        return np.min([np.hypot(x - cx, cy) - r for cx, cy, r in circles], axis=0)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.full_like(lo, abs(speed))
+
+    return clearance, bound
+
+
+def entry(cx: float, cy: float, r: float, forward: bool = True) -> float:
+    """Where ``(p, 0)`` enters the circle, travelling towards +p (or -p)."""
+    half = math.sqrt(r * r - cy * cy)
+    return cx - half if forward else cx + half
+
+
+@pytest.mark.parametrize("forward", [True, False])
+@pytest.mark.parametrize("where", [3.3, 11.6, 57.05])  # in the first stretch or after it
+def test_first_entry_on_long_grids(forward, where) -> None:
+    """Grids longer than the first stretch that the search takes on its own (16 points)."""
+    circles = [(where, 0.4, 0.5), (where + 20.0, 0.0, 2.0)]  # the second is deeper, later
+    if not forward:
+        circles = [(-cx, cy, r) for cx, cy, r in circles]
+    clearance, bound = line_past(circles)
+    grid = np.linspace(0.0, 100.0, 101) * (1 if forward else -1)
+    hit = first_hit(clearance, bound, grid, depth=1e-9)
+    assert hit is not None
+    cx, cy, r = circles[0]
+    assert hit.parameter == pytest.approx(entry(cx, cy, r, forward), abs=1e-12)
+    assert clearance(np.array([hit.parameter]))[0] <= 0.0  # on the inner side, as documented
+
+
+@pytest.mark.parametrize("samples", [2, 40, 101])
+def test_no_entry_on_long_grids(samples) -> None:
+    clearance, bound = line_past([(30.0, 0.5 + 1e-7, 0.5), (70.0, -2.0, 1.9)])
+    assert first_hit(clearance, bound, np.linspace(0.0, 100.0, samples), depth=1e-9) is None
+
+
+@pytest.mark.parametrize("speed", [1.0, 7.5])
+def test_a_path_leaving_a_boundary_finds_the_next_entry(speed) -> None:
+    """After a switch the path starts on a boundary and leaves it: that start is no hit, the
+    next entry is (the unit circle at 0, left at x = 1; a circle at 5 entered at x = 4)."""
+    clearance, bound = line_past([(0.0, 0.0, 1.0), (5.0, 0.0, 1.0)], speed)
+    start = 1.0 / speed
+    for grid in (np.array([start, 10.0]), np.linspace(start, 10.0, 50)):
+        hit = first_hit(clearance, bound, grid, depth=1e-9)
+        assert hit is not None
+        assert hit.parameter == pytest.approx(4.0 / speed, abs=1e-12)
+
+
+def test_a_graze_within_the_depth_tolerance_may_pass_but_not_one_beyond() -> None:
+    depth = 1e-6
+    deep, bound = line_past([(5.0, 1.0 - 2 * depth, 1.0)])
+    shallow, _ = line_past([(5.0, 1.0 + depth / 4, 1.0)])  # never enters at all
+    grid = np.array([0.0, 10.0])
+    assert first_hit(deep, bound, grid, depth=depth) is not None
+    assert first_hit(shallow, bound, grid, depth=depth) is None
+
+
+def test_the_root_is_polished_to_the_requested_tolerance() -> None:
+    clearance, _ = line_past([(2.0, 0.3, 1.0)])
+    exact = entry(2.0, 0.3, 1.0)
+    for tolerance in (1e-6, 1e-10, 1e-15):
+        root, value = _polish(clearance, 0.0, 2.0, tolerance)
+        assert value <= 0.0 and value == clearance(np.array([root]))[0]
+        # Brent's tolerance, plus the documented nudge of a few tolerances to the inner side.
+        assert exact <= root + 1e-15 and root - exact <= 64 * max(tolerance, 1e-15)
+    # Travelling the other way, from x = 4 towards the circle's far side.
+    root, value = _polish(clearance, 4.0, 2.0, 1e-15)
+    assert value <= 0.0 and root == pytest.approx(entry(2.0, 0.3, 1.0, False), abs=1e-13)
+
+
+def test_polish_returns_an_end_that_is_already_on_the_other_side() -> None:
+    clearance, _ = line_past([(2.0, 0.0, 1.0)])
+    assert _polish(clearance, 1.5, 3.0, 1e-15) == (1.5, -0.5)  # starts inside: that end
+    assert _polish(clearance, 5.0, 4.0, 1e-15) == (4.0, 0.0)  # ends outside: that end, d = 0
+
+
+@pytest.mark.parametrize("samples", [3, 7, 50])
+@pytest.mark.parametrize("offset", [0.2, 1.5])
+def test_lowest_clearance_is_the_closest_approach(samples, offset) -> None:
+    """Past a unit circle at x = 3.1 at height ``offset``: the lowest clearance is
+    ``offset - 1`` (reached between samples), to Brent's precision on a smooth minimum."""
+    clearance, _ = line_past([(3.1, offset, 1.0)])
+    grid = np.linspace(0.0, 8.0, samples)
+    assert lowest_clearance(clearance, grid) == pytest.approx(offset - 1.0, abs=1e-10)
+    assert lowest_clearance(clearance, grid[::-1]) == pytest.approx(offset - 1.0, abs=1e-10)
+
+
+def test_lowest_clearance_with_a_tie_around_the_minimum() -> None:
+    # Samples symmetric about the closest approach at x = 4: no strict bracket, still found.
+    clearance, _ = line_past([(4.0, 0.5, 1.0)])
+    grid = np.array([0.0, 2.0, 3.0, 5.0, 6.0, 8.0])
+    assert lowest_clearance(clearance, grid) == pytest.approx(-0.5, abs=1e-10)
+
+
+def test_lowest_clearance_at_an_end_of_the_grid() -> None:
+    clearance, _ = line_past([(-1.0, 0.0, 0.5)])  # moving away: the lowest value is the first
+    grid = np.linspace(0.0, 5.0, 9)
+    assert lowest_clearance(clearance, grid) == pytest.approx(0.5, abs=1e-15)
+    assert lowest_clearance(clearance, grid[::-1]) == pytest.approx(0.5, abs=1e-15)
+
+
+def test_a_start_sinking_into_a_boundary_is_a_resolution_error_on_long_grids() -> None:
+    clearance, bound = line_past([(0.0, 0.0, 1.0)])
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.linspace(-1.0, 0.0, 60), 1e-9)
