@@ -29,7 +29,9 @@ import contextlib
 import copy
 import hashlib
 import json
+import math
 import os
+import random
 import re
 import shutil
 import signal
@@ -472,10 +474,19 @@ def baseline(module: str, args: list[str]) -> Coverage:
 
 
 def run(
-    module: str, tests: tuple[str, ...], jobs: int, factor: float, keys: set[str] | None = None
-) -> list[Outcome]:
+    module: str,
+    tests: tuple[str, ...],
+    jobs: int,
+    factor: float,
+    keys: set[str] | None = None,
+    minutes: float | None = None,
+) -> tuple[list[Outcome], int]:
     """Every mutant of ``module`` (or those with an id in ``keys``) against the tests of the
-    selection that run its lines."""
+    selection that run its lines; with ``minutes``, only those started within that time.
+
+    The mutants are taken in a shuffled (but fixed) order, so that a run cut short by
+    ``minutes`` has tested a fair sample of the module rather than its first lines.  Returns the
+    outcomes and how many mutants were left untested."""
     options = _pytest_options()
     selection = [*options, *_selection(tests)]
     started = time.monotonic()
@@ -486,7 +497,9 @@ def run(
     print(f"  pytest {' '.join(selection)}")
     outcomes: list[Outcome] = []
     running: dict[int, tuple[Mutant, Path, float, float]] = {}  # pid: mutant, dir, start, limit
-    queue = list(reversed(todo))
+    queue = todo.copy()
+    random.Random(0).shuffle(queue)
+    stop_at = time.monotonic() + 60.0 * minutes if minutes is not None else math.inf
 
     def record(mutant: Mutant, status: str, seconds: float, uncovered: bool = False) -> None:
         if status == "survived" and mutant.key in equivalents:
@@ -497,6 +510,8 @@ def run(
 
     try:
         while queue or running:
+            if time.monotonic() > stop_at:
+                queue.clear()
             while queue and len(running) < jobs:
                 mutant = queue.pop()
                 chosen = coverage.tests_for(mutant)
@@ -536,7 +551,8 @@ def run(
                 os.waitpid(pid, 0)
             shutil.rmtree(workdir, ignore_errors=True)
     print()
-    return sorted(outcomes, key=lambda o: (o.mutant.start, o.mutant.end))
+    left = len(todo) - len(outcomes)
+    return sorted(outcomes, key=lambda o: (o.mutant.start, o.mutant.end)), left
 
 
 def describe(mutant: Mutant) -> str:
@@ -546,16 +562,18 @@ def describe(mutant: Mutant) -> str:
     return f"{before} -> {mutant.text}  [{mutant.description}]"
 
 
-def report(results: dict[str, list[Outcome]], path: Path) -> None:
-    lines = ["# Mutation report", "", "| module | mutants | killed | timeout | survived | "
-             "equivalent |", "| --- | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+def report(results: dict[str, list[Outcome]], untested: dict[str, int], path: Path) -> None:
+    statuses = ("killed", "timeout", "survived", "equivalent")
+    lines = [
+        "# Mutation report",
+        "",
+        "| module | mutants | " + " | ".join(statuses) + " | untested |",
+        "| --- |" + " ---: |" * (len(statuses) + 2),
+    ]
     for module, outcomes in results.items():
-        count = {s: sum(o.status == s for o in outcomes) for s in
-                 ("killed", "timeout", "survived", "equivalent")}  # fmt: skip
-        lines.append(
-            f"| {module} | {len(outcomes)} | {count['killed']} | {count['timeout']} | "
-            f"{count['survived']} | {count['equivalent']} |"
-        )
+        count = [sum(o.status == s for o in outcomes) for s in statuses]
+        cells = [len(outcomes) + untested[module], *count, untested[module]]
+        lines.append(f"| {module} | " + " | ".join(str(c) for c in cells) + " |")
     for status in ("survived", "equivalent", "timeout"):
         chosen = [o for outcomes in results.values() for o in outcomes if o.status == status]
         if chosen:
@@ -578,6 +596,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--report", type=Path, default=Path("mutation-report.md"))
     parser.add_argument("--keys", nargs="+", help="run only the mutants with these ids")
+    parser.add_argument(
+        "--minutes", type=float, help="per module: start no mutant after this long (a sample)"
+    )
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     options = parser.parse_args(argv)
     names = [m if m.endswith(".py") else f"{m}.py" for m in options.modules] or list(MODULES)
@@ -611,11 +632,14 @@ def main(argv: list[str] | None = None) -> int:
     if "besselnav" in sys.modules:
         raise SystemExit("besselnav is already imported: the mutants would not be seen")
     results: dict[str, list[Outcome]] = {}
+    untested: dict[str, int] = {}
     for name in names:
         tests = tuple(options.tests) if options.tests else MODULES[name]
         keys = set(options.keys) if options.keys else None
-        results[name] = run(name, tests, options.jobs, options.timeout_factor, keys)
-        report(results, options.report)
+        results[name], untested[name] = run(
+            name, tests, options.jobs, options.timeout_factor, keys, options.minutes
+        )
+        report(results, untested, options.report)
     print(options.report.read_text())
     holes = sum(o.status == "survived" for outcomes in results.values() for o in outcomes)
     return 1 if holes else 0
