@@ -28,6 +28,7 @@ import ast
 import contextlib
 import copy
 import hashlib
+import importlib
 import json
 import math
 import os
@@ -91,6 +92,18 @@ WRONG_PACKAGE = 99
 #: Tests too slow to run once per mutant (minutes each on a shared machine).
 DESELECT: tuple[str, ...] = (
     "tests/test_regions.py::test_no_missed_hits_no_nan_on_random_scenarios",
+)
+
+#: What the tests import, imported once by this process and inherited by every child.
+PRELOAD = (
+    "numpy",
+    "scipy.integrate",
+    "scipy.linalg",
+    "scipy.optimize",
+    "scipy.special",
+    "hypothesis",
+    "mpmath",
+    "sympy",
 )
 
 #: Calls whose arguments only shape warnings or messages, or configure a decorator.
@@ -169,7 +182,8 @@ def _span(node: ast.AST, line_starts: list[int]) -> tuple[int, int]:
 def _number_changes(value: int | float) -> list[int | float]:
     """``n -> n + 1`` always, ``1 -> 0`` for integers, sign flips and ``1 -> 0`` for floats."""
     if isinstance(value, int):
-        return [value + 1] + ([0] if value == 1 else [])
+        changes: list[int | float] = [value + 1]
+        return changes + ([0] if value == 1 else [])
     if value == 0.0:
         return [1.0]
     if value == 1.0:
@@ -216,7 +230,11 @@ def _variants(node: ast.AST) -> Iterator[tuple[ast.AST, str]]:
         yield changed(op=other()), f"{SYMBOL[type(node.op)]} -> {SYMBOL[other]}"
     elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.Not | ast.Invert):
         yield copy.deepcopy(node.operand), f"{ast.unparse(node)} -> {ast.unparse(node.operand)}"
-    elif isinstance(node, ast.Constant) and type(node.value) in (int, float):
+    elif (
+        isinstance(node, ast.Constant)
+        and isinstance(node.value, int | float)
+        and not isinstance(node.value, bool)
+    ):
         for value in _number_changes(node.value):
             yield ast.Constant(value), f"{node.value!r} -> {value!r}"
     elif isinstance(node, ast.Constant) and isinstance(node.value, bool):
@@ -293,15 +311,16 @@ def mutants(module: str) -> list[Mutant]:
     found: list[Mutant] = []
     counts: dict[str, int] = {}
     for node in collector.nodes:
-        if not hasattr(node, "lineno"):
+        if not isinstance(node, ast.expr | ast.stmt):
             continue
         start, end = _span(node, line_starts)
+        end_line = node.end_lineno or node.lineno
         for variant, description in _variants(node):
             text = ast.unparse(variant)
             if isinstance(node, ast.expr):
                 text = f"({text})"  # keeps the precedence of the surrounding expression
             mutated = Mutant(
-                module, node.lineno, node.end_lineno, start, end, text, description, ""
+                module, node.lineno, end_line, start, end, text, description, ""
             ).apply(source)
             try:
                 dump = ast.dump(ast.parse(mutated))
@@ -314,9 +333,7 @@ def mutants(module: str) -> list[Mutant]:
             where = f"{module}|{lines[node.lineno - 1].strip()}|{node.col_offset}|{description}"
             counts[where] = counts.get(where, 0) + 1
             key = hashlib.sha1(f"{where}|{counts[where]}".encode()).hexdigest()[:8]
-            found.append(
-                Mutant(module, node.lineno, node.end_lineno, start, end, text, description, key)
-            )
+            found.append(Mutant(module, node.lineno, end_line, start, end, text, description, key))
     return sorted(found, key=lambda m: (m.start, m.end))
 
 
@@ -620,14 +637,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # a mutant's bytecode must not outlive it
     sys.dont_write_bytecode = True
     # The children inherit these imports instead of repeating them (see the module docstring).
-    import hypothesis  # noqa: F401
-    import mpmath  # noqa: F401
-    import numpy  # noqa: F401
-    import scipy.integrate
-    import scipy.linalg
-    import scipy.optimize
-    import scipy.special  # noqa: F401
-    import sympy  # noqa: F401
+    for heavy in PRELOAD:
+        importlib.import_module(heavy)
 
     if "besselnav" in sys.modules:
         raise SystemExit("besselnav is already imported: the mutants would not be seen")
