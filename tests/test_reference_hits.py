@@ -123,3 +123,12 @@ def test_a_start_sinking_into_a_boundary_is_a_resolution_error_on_long_grids() -
     clearance, bound = line_past([(0.0, 0.0, 1.0)])
     with pytest.raises(ResolutionError):
         first_hit(clearance, bound, np.linspace(-1.0, 0.0, 60), 1e-9)
+
+
+@pytest.mark.parametrize("samples", [2, 40])
+def test_a_start_on_a_boundary_dipping_in_and_out_is_a_resolution_error(samples) -> None:
+    """Starting on the unit circle at height 0.5 and moving inwards, the path is inside until
+    x = sqrt(0.75) and outside after: it sank in at once, which a switch never allows."""
+    clearance, bound = line_past([(0.0, 0.5, 1.0)])
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.linspace(-math.sqrt(0.75), 5.0, samples), 1e-9)
