@@ -132,3 +132,37 @@ def test_a_start_on_a_boundary_dipping_in_and_out_is_a_resolution_error(samples)
     clearance, bound = line_past([(0.0, 0.5, 1.0)])
     with pytest.raises(ResolutionError):
         first_hit(clearance, bound, np.linspace(-math.sqrt(0.75), 5.0, samples), 1e-9)
+
+
+@pytest.mark.parametrize(("start", "end", "behind"), [(10.0, 20.0, 25.0), (-10.0, -20.0, -25.0)])
+def test_the_search_looks_only_inside_the_grid(start, end, behind) -> None:
+    """A circle beyond the grid's far end (where the path does not go) is no hit, however the
+    search closes in on the start."""
+    clearance, bound = line_past([(behind, 0.0, 2.0)])
+    assert first_hit(clearance, bound, np.array([start, end]), depth=1e-9) is None
+    assert first_hit(clearance, bound, np.linspace(start, end, 40), depth=1e-9) is None
+
+
+def test_lowest_clearance_with_a_tie_next_to_the_last_sample() -> None:
+    clearance, _ = line_past([(4.0, 0.5, 1.0)])  # equal values at 3 and 5, the last sample
+    assert lowest_clearance(clearance, np.array([0.0, 3.0, 5.0])) == pytest.approx(-0.5, abs=1e-10)
+
+
+def test_lowest_clearance_is_the_deeper_of_two_local_minima() -> None:
+    """Past two circles the clearance has two local minima, -0.2 at x = 0.5 and -0.8 at
+    x = 6.3: the polish must search around the lowest sample, not anywhere."""
+    clearance, _ = line_past([(0.5, 0.8, 1.0), (6.3, 0.2, 1.0)])
+    grid = np.linspace(0.0, 8.0, 9)
+    assert lowest_clearance(clearance, grid) == pytest.approx(-0.8, abs=1e-10)
+
+
+def test_polished_roots_close_their_bracket_for_many_entries() -> None:
+    # Brent's method ends on either side of a root; the polish must always return the inner.
+    exact_errors = []
+    for offset in np.linspace(0.0, 0.95, 60):
+        clearance, _ = line_past([(2.0, float(offset), 1.0)])
+        root, value = _polish(clearance, 0.0, 2.0, 1e-15)
+        assert value <= 0.0 and value == clearance(np.array([root]))[0]
+        exact_errors.append(root - entry(2.0, float(offset), 1.0))
+    # Within a few tolerances (and rounding of the root's size) of the exact entry.
+    assert max(abs(e) for e in exact_errors) <= 64e-15
