@@ -35,11 +35,16 @@ def small_angle_j(n: int, x: mpmath.mpf) -> mpmath.mpf:
     return (x / 2) ** n / mpmath.factorial(n)
 
 
-@pytest.mark.parametrize("terms", [3, 12, 40])
+@pytest.mark.parametrize("terms", [3, 6, 12, 40])
 def test_many_headings_with_zero_and_underflowing_orders(terms) -> None:
     """16 or more headings take the downward recurrence; at 0 and where the highest orders
     underflow it must hand over to scipy order by order, and every value must stay right."""
-    theta = np.concatenate([[0.0], -np.geomspace(1e-14, 3.0, 12), np.geomspace(1e-14, 9.0, 12)])
+    # Down to 1e-60 rad: there scipy's J_(N+1) and J_N underflow to 0 while lower orders do not,
+    # and the recurrence must not start from them.
+    tiny = np.geomspace(1e-60, 1e-40, 9)
+    theta = np.concatenate(
+        [[0.0], tiny, -np.geomspace(1e-14, 3.0, 12), np.geomspace(1e-14, 9.0, 12)]
+    )
     stacked = BESSEL.position_matrix(theta, terms)
     assert np.all(np.isfinite(stacked))
     for k, th in enumerate(theta):
