@@ -34,9 +34,9 @@ def test_moments_on_both_sides_of_the_method_switch(m) -> None:
     for k, th in enumerate(theta):
         ref_a, ref_b = quadrature_moments(float(th), m)
         size = math.hypot(ref_a, ref_b)
-        # The module claims 5e-16 relative to |A + iB|; the test allows a few times that.
-        assert abs(a[k] - ref_a) <= 4e-15 * size, (m, th)
-        assert abs(b[k] - ref_b) <= 4e-15 * size, (m, th)
+        # The module claims 5e-16 relative to |A + iB| (against 60 digits): held to it.
+        assert abs(a[k] - ref_a) <= 5e-16 * size, (m, th)
+        assert abs(b[k] - ref_b) <= 5e-16 * size, (m, th)
 
 
 def test_moments_of_many_headings_at_once_are_those_of_each_alone() -> None:
@@ -46,7 +46,7 @@ def test_moments_of_many_headings_at_once_are_those_of_each_alone() -> None:
     for k, th in enumerate(theta):
         ref_a, ref_b = quadrature_moments(float(th), 8)
         size = math.hypot(ref_a, ref_b)
-        assert abs(a[k] - ref_a) <= 4e-15 * size and abs(b[k] - ref_b) <= 4e-15 * size
+        assert abs(a[k] - ref_a) <= 5e-16 * size and abs(b[k] - ref_b) <= 5e-16 * size
 
 
 def test_moments_of_no_heading() -> None:
@@ -97,3 +97,26 @@ def test_bounds_are_attained_by_one_term(i) -> None:
     w_slope = np.max(np.abs(ahead - behind) / (2 * step))
     # The last sample lies one step inside t: the slope there is (2i+1) step = 7e-6 lower.
     assert POLYNOMIAL.speed_slope_bound(coefficients, t) == pytest.approx(w_slope, rel=2e-5)
+
+
+def test_bounds_broadcast_over_cases() -> None:
+    # Two cases at once, as the batch engine asks: one bound per case, each its formula.
+    coefficients = np.array([[0.4, -1.5, 0.03], [2.0, 0.1, -0.7]])
+    theta_max = np.array([0.8, 2.2])
+    for k in range(2):
+        t, row = theta_max[k], coefficients[k]
+        slope = sum(abs(ci) * c(i) * t ** (2 * i) for i, ci in enumerate(row, 1))
+        w_slope = sum(
+            (2 * i + 1) * abs(ci) * c(i) * t ** (2 * i + 1) for i, ci in enumerate(row, 1)
+        )
+        assert POLYNOMIAL.slope_bound(coefficients, theta_max)[k] == pytest.approx(slope, rel=1e-14)
+        assert POLYNOMIAL.speed_slope_bound(coefficients, theta_max)[k] == pytest.approx(
+            w_slope, rel=1e-14
+        )
+
+
+def test_its_position_model_is_declared_its_motion() -> None:
+    # K is the integral of the commanded motion (checked against eq. 2 in test_polynomial.py),
+    # so the analytic engine may trace it: the flag says so.
+    assert POLYNOMIAL.models_motion
+    assert POLYNOMIAL.name == "polynomial"
