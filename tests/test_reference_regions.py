@@ -138,4 +138,8 @@ def test_clearances_stack_one_row_per_region() -> None:
     points = np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 3.0]])
     expected = [[-1.0, 4.0, 2.0], [2.0, -2.0, -1.0]]
     np.testing.assert_allclose(clearances(regions, points), expected, atol=1e-15)
+    # Documented shape (len(regions), ...): for any shape of points, none included.
     assert clearances((), points).shape == (0, 3)
+    assert clearances((), np.zeros(2)).shape == (0,)
+    assert clearances((), np.zeros((4, 5, 2))).shape == (0, 4, 5)
+    assert clearances(regions, np.zeros((4, 5, 2))).shape == (2, 4, 5)
