@@ -338,10 +338,10 @@ def mutants(module: str) -> list[Mutant]:
 
 
 def documented_equivalents() -> dict[str, str]:
-    """``id -> reason`` from the table of equivalent mutants in docs/testing.md."""
+    """``id -> the rest of its row`` from the table of equivalent mutants in docs/testing.md."""
     if not DOCS.exists():
         return {}
-    rows = re.findall(r"^\| `([0-9a-f]{8})` \|.*\| ([^|]+) \|$", DOCS.read_text(), re.MULTILINE)
+    rows = re.findall(r"^\| `([0-9a-f]{8})` \|(.*)\|$", DOCS.read_text(), re.MULTILINE)
     return {key: reason.strip() for key, reason in rows}
 
 
