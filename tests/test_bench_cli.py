@@ -98,3 +98,48 @@ def test_a_broken_world_file_is_named(tmp_path) -> None:
         str(tmp_path / "out"),
     )
     assert done.returncode == 2 and "bad.sdf: not well-formed XML" in done.stderr
+
+
+def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path) -> None:
+    """SIGKILL (no cleanup at all) after the first finished case, then --resume."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    arguments = [
+        "bench",
+        "cylinder-course",
+        "--controllers",
+        "polar",
+        "--cases",
+        "3",
+        "--workers",
+        "1",
+        "--time-limit",
+        "15",
+        "--quiet",
+    ]
+    whole = run_besselnav(*arguments, "--out", str(tmp_path / "whole"))
+    assert whole.returncode == 0, whole.stderr
+    out = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "besselnav", *arguments, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 600
+    while not list((out / "chunks").glob("cylinder-course-*.json")):
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert len(list((out / "chunks").glob("cylinder-course-*.json"))) < 3
+    resumed = run_besselnav(*arguments, "--resume", "--out", str(out))
+    assert resumed.returncode == 0, resumed.stderr
+
+    def computed(path) -> list:
+        runs = json.loads((path / "bench.json").read_text())["runs"]
+        return [{k: v for k, v in r.items() if not k.startswith("compute_us")} for r in runs]
+
+    assert computed(out) == computed(tmp_path / "whole")
