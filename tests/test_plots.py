@@ -241,7 +241,7 @@ def test_binned_maps_take_the_most_common_count_and_the_geometric_mean() -> None
 def synthetic_sweep(count: int):
     """A sweep's result made up (no kernel): switches grow towards a region at (0.3, -1.2),
     starts inside it refused."""
-    from besselnav.batch import BatchResult
+    from besselnav.engines.batch import BatchResult
 
     from besselnav.engines.rules import CONVERGED, REJECTED
     from besselnav.sweep import Sweep
