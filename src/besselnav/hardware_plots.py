@@ -26,6 +26,7 @@ from .plot_style import (
     TITLE_FONT,
     Z_MARKER,
     figure_options,
+    mark_switches,
 )
 from .rate_study import RateStudy
 from .result import SimulationResult
@@ -84,16 +85,7 @@ def plot_wheel_speeds(result: SimulationResult, ax: Axes) -> None:
             label=f"limit \u00b1{limit:g} rad/s, off scale "
             f"(the fastest wheel reaches {100 * fastest / limit:.2g} % of it)",
         )
-    if result.events:
-        ax.vlines(
-            [event.t for event in result.events],
-            0.0,
-            1.0,
-            transform=ax.get_xaxis_transform(),
-            colors=REGION_COLOUR,
-            ls="--",
-            lw=0.8,
-        )
+    mark_switches(ax, [event.t for event in result.events])
     needed = "" if result.engine == "sampled" else " (needed)"
     ax.set_ylabel(f"wheels{needed} [rad/s]")
     ax.grid(True, alpha=0.3)

@@ -7,6 +7,7 @@ longer import one another.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 REGION_COLOUR = "#d62728"
@@ -41,3 +42,17 @@ def figure_options() -> dict[str, Any]:
     doubled the cost of a save; each figure places its axes itself, in figure fractions.
     """
     return {"dpi": DPI, "layout": None}
+
+
+def mark_switches(ax: Any, times: Sequence[float]) -> None:
+    """Dashed vertical lines at the switch instants on a time axis, one collection for all."""
+    if times:
+        ax.vlines(
+            times,
+            0.0,
+            1.0,
+            transform=ax.get_xaxis_transform(),
+            colors=REGION_COLOUR,
+            ls="--",
+            lw=0.8,
+        )

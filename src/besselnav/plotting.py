@@ -41,6 +41,7 @@ from .plot_style import (
     Z_PATH,
     Z_REGION,
     figure_options,
+    mark_switches,
 )
 from .result import SimulationResult
 
@@ -528,20 +529,6 @@ def turn_rate_is_a_theta(result: SimulationResult) -> bool:
     heading is measured, or whose wheels saturate)."""
     a = result.scenario.controller.a
     return bool(np.allclose(result.u2, a * result.theta, rtol=1e-12, atol=0.0))
-
-
-def mark_switches(ax: Axes, times: Sequence[float]) -> None:
-    """Dashed vertical lines at the switch instants, one collection for all."""
-    if times:
-        ax.vlines(
-            times,
-            0.0,
-            1.0,
-            transform=ax.get_xaxis_transform(),
-            colors=REGION_COLOUR,
-            ls="--",
-            lw=0.8,
-        )
 
 
 def _title(result: SimulationResult) -> str:
