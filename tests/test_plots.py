@@ -242,7 +242,6 @@ def synthetic_sweep(count: int):
     """A sweep's result made up (no kernel): switches grow towards a region at (0.3, -1.2),
     starts inside it refused."""
     from besselnav.engines.batch import BatchResult
-
     from besselnav.engines.rules import CONVERGED, REJECTED
     from besselnav.sweep import Sweep
 
