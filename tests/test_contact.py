@@ -131,3 +131,23 @@ def test_the_chunked_form_takes_the_samples_the_step_by_step_form_takes(
     assert chunked.armed == before[0]
     if not chunked.armed:
         assert chunked.peak == before[1]
+
+
+def test_a_missing_reading_while_braking_leaves_the_floor_and_the_peak() -> None:
+    rule = ContactRule(hysteresis=0.0)
+    assert rule.decide(0, -0.002) == "switch"
+    rule.switched(-0.002, speed_before=1.0)
+    assert rule.applied(0, speed=0.5, command=-1.0)
+    assert rule.decide(1, -0.004) is None
+    assert rule.decide(2, math.nan) is None
+    assert (rule.floor, rule.peak) == (-0.004, -0.004)
+
+
+def test_readings_outside_but_within_the_hysteresis_raise_the_peak() -> None:
+    """After the reversal the robot leaves to 5 mm (within h = 10 mm: not re-armed), then comes
+    back: the peak is then 5 mm, so a contact at -6 mm is an approach (below 5 - 10 mm)."""
+    rule = after_a_switch(-0.01, hysteresis=0.01)
+    assert rule.decide(1, 0.005) is None and not rule.armed
+    assert rule.peak == 0.005
+    assert rule.decide(2, -0.004) is None  # within the hysteresis of the peak
+    assert rule.decide(3, -0.006) == "switch"
