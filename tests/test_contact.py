@@ -151,3 +151,64 @@ def test_readings_outside_but_within_the_hysteresis_raise_the_peak() -> None:
     assert rule.peak == 0.005
     assert rule.decide(2, -0.004) is None  # within the hysteresis of the peak
     assert rule.decide(3, -0.006) == "switch"
+
+
+def test_zeno_by_the_first_sample_after_the_reversal_alone() -> None:
+    """At the floor (not below it), but at the first sample after the reversal: zeno."""
+    rule = after_a_switch(-0.01)
+    assert rule.decide(1, -0.01) == "zeno"
+
+
+def test_at_the_floor_is_a_switch_and_below_it_less_the_hysteresis_is_zeno() -> None:
+    rule = after_a_switch(-0.01)
+    assert rule.decide(1, -0.005) is None
+    assert rule.decide(2, -0.01) == "switch"  # back at the floor: not deeper
+    rule = after_a_switch(-0.01, hysteresis=0.001)
+    assert rule.decide(1, -0.004) is None
+    assert rule.decide(2, -0.0095) == "switch"  # an approach, above the floor
+    rule = after_a_switch(-0.01, hysteresis=0.001)
+    assert rule.decide(1, -0.004) is None
+    assert rule.decide(2, -0.0111) == "zeno"
+
+
+def test_braking_follows_the_sign_of_the_speed_before_the_switch() -> None:
+    for before in (1.0, -1.0):
+        rule = ContactRule(hysteresis=0.0)
+        assert rule.decide(0, -0.001) == "switch"
+        rule.switched(-0.001, speed_before=before)
+        assert rule.braking == before
+        # Still moving the old way, commanded the new way: braking goes on.
+        assert rule.applied(0, speed=0.5 * before, command=-before)
+        # The command has returned to the old direction: braking ends there.
+        assert not rule.applied(1, speed=0.4 * before, command=0.1 * before)
+        assert rule.reversed_at == 1
+
+
+def test_braking_keeps_the_deepest_reading_as_the_floor_and_the_last_as_the_peak() -> None:
+    rule = ContactRule(hysteresis=0.0)
+    assert rule.decide(0, -0.001) == "switch"
+    rule.switched(-0.001, speed_before=1.0)
+    assert rule.applied(0, speed=0.5, command=-1.0)
+    assert rule.decide(1, -0.003) is None
+    assert rule.applied(1, speed=0.2, command=-1.0)
+    assert rule.decide(2, -0.002) is None  # turning round while still braking
+    assert (rule.floor, rule.peak) == (-0.003, -0.002)
+
+
+def test_a_second_switch_above_the_floor_keeps_the_floor() -> None:
+    rule = after_a_switch(-0.01)
+    assert rule.decide(1, -0.005) is None
+    assert rule.decide(2, -0.008) == "switch"
+    rule.switched(-0.008, speed_before=1.0)
+    assert not rule.applied(2, speed=-0.5, command=-0.5)
+    assert rule.floor == -0.01
+    assert rule.decide(3, -0.004) is None
+    assert rule.decide(4, -0.009) == "switch"  # above the first contact's floor: no zeno
+
+
+def test_braking_ends_at_a_standstill_but_not_at_a_zero_command() -> None:
+    rule = ContactRule(hysteresis=0.0)
+    assert rule.decide(0, -0.001) == "switch"
+    rule.switched(-0.001, speed_before=1.0)
+    assert rule.applied(0, speed=0.3, command=0.0)  # the command is not the old direction
+    assert not rule.applied(1, speed=0.0, command=-1.0)  # stopped: the reversal is under way
