@@ -47,8 +47,7 @@ class Surroundings:
     @classmethod
     def around(cls, world: World, point: ArrayLike, sensing_range: float) -> Surroundings:
         """The regions of ``world`` whose clearance from ``point`` (m) is at most
-        ``sensing_range`` (m); the same selection as :meth:`World.within`, without building a
-        region object per circle."""
+        ``sensing_range`` (m): the selection of :meth:`World.within`, circles kept as arrays."""
         p = np.asarray(point, dtype=np.float64)
         centres, radii = world.circles
         d = np.hypot(p[0] - centres[:, 0], p[1] - centres[:, 1]) - radii

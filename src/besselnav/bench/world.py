@@ -2,9 +2,9 @@
 
 A :class:`World` holds avoidance regions already **inflated by the robot's radius** (circles grow,
 polygon margins grow, walls move out), so that every controller plans for a point and a run
-collides exactly when the point's clearance falls below zero.  Circles, the common case (hundreds
-of cylinders), are packed in arrays so that the clearance of many points to all of them is one
-vectorised expression; other shapes are kept as :class:`besselnav.obstacles.Region` objects.
+collides exactly when the point's clearance falls below zero.  Its clearance is the core's
+:class:`besselnav.obstacles.RegionSet` (circles packed in arrays, hundreds of cylinders in one
+compiled pass), the one the engines use.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from ..basis import FloatArray
-from ..obstacles import Circle, Polygon, Region, Wall, circle_clearance
+from ..obstacles import Circle, Polygon, Region, RegionSet, Wall
 
 
 def inflate(region: Region, radius: float) -> Region:
@@ -48,54 +48,29 @@ class World:
     regions: tuple[Region, ...]
     bounds: tuple[float, float, float, float]
     name: str = ""
-    _centres: FloatArray = field(init=False, repr=False)
-    _radii: FloatArray = field(init=False, repr=False)
-    _others: tuple[Region, ...] = field(init=False, repr=False)
+    _packed: RegionSet = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        circles = [r for r in self.regions if isinstance(r, Circle)]
-        object.__setattr__(
-            self, "_centres", np.array([[c.x, c.y] for c in circles], dtype=float).reshape(-1, 2)
-        )
-        object.__setattr__(self, "_radii", np.array([c.radius for c in circles], dtype=float))
-        others = tuple(r for r in self.regions if not isinstance(r, Circle))
-        object.__setattr__(self, "_others", others)
+        object.__setattr__(self, "_packed", RegionSet(self.regions))
 
     @property
     def circles(self) -> tuple[FloatArray, FloatArray]:
         """Centres ``(n, 2)`` and radii ``(n,)`` of the circular regions, m."""
-        return self._centres, self._radii
+        return self._packed.centres, self._packed.radii
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         """Smallest signed clearance (m) of points ``(..., 2)`` to any region; +inf if none.
 
         1-Lipschitz in the position (a minimum of signed distances).
         """
-        p = np.asarray(points, dtype=np.float64)
-        shape = p.shape[:-1]
-        flat = p.reshape(-1, 2)
-        best = circle_clearance(flat, self._centres, self._radii)
-        for region in self._others:
-            best = np.minimum(best, region.clearance(flat))
-        return best.reshape(shape)
-
-    def clearances(self, point: ArrayLike) -> FloatArray:
-        """Signed clearance (m) of one point to every region, in the order of ``regions``'s
-        circles first, then the others (the order :meth:`within` uses)."""
-        p = np.asarray(point, dtype=np.float64)
-        d = np.hypot(p[0] - self._centres[:, 0], p[1] - self._centres[:, 1]) - self._radii
-        rest = [float(r.clearance(p)) for r in self._others]
-        return np.concatenate([d, np.asarray(rest, dtype=float)])
+        return self._packed.clearance(points)
 
     def within(self, point: ArrayLike, sensing_range: float) -> tuple[Region, ...]:
-        """The regions whose clearance from ``point`` is at most ``sensing_range`` (m)."""
-        d = self.clearances(point)
-        circles: list[Region] = [
-            Circle(float(c[0]), float(c[1]), float(r))
-            for c, r in zip(self._centres, self._radii, strict=True)
-        ]
-        ordered = [*circles, *self._others]
-        return tuple(region for region, di in zip(ordered, d, strict=True) if di <= sensing_range)
+        """The regions whose clearance from ``point`` is at most ``sensing_range`` (m), in the
+        order of ``regions``, one clearance at a time (what :class:`.sensing.Surroundings`
+        computes in arrays)."""
+        p = np.asarray(point, dtype=np.float64)
+        return tuple(r for r in self.regions if float(r.clearance(p)) <= sensing_range)
 
 
 @dataclass(frozen=True)
