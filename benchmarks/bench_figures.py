@@ -70,9 +70,9 @@ def median_seconds(run: Callable[[], object], repeats: int) -> float:
 
 def sweep_figure_time(cases: int, repeats: int) -> dict[str, float]:
     """The sweep figure of ``cases`` random starts against the kernel's time for them."""
-    from besselnav.paper import paper_scenario
-    from besselnav.sweep import run_sweep
-    from besselnav.sweep_plots import sweep_figure
+    from besselnav.plots.sweep import sweep_figure
+    from besselnav.studies.paper import paper_scenario
+    from besselnav.studies.sweep import run_sweep
 
     scenario = paper_scenario("bessel", "analytic")
     run_sweep(scenario, random=100, seed=1)  # compiles or loads the kernel: not timed
@@ -115,8 +115,8 @@ def run_figures_time(circles: int, repeats: int) -> dict[str, float]:
     import dataclasses
 
     from besselnav import simulate
-    from besselnav.paper import paper_scenario
-    from besselnav.plotting import timeseries_figure, trajectory_figure
+    from besselnav.plots.trajectory import timeseries_figure, trajectory_figure
+    from besselnav.studies.paper import paper_scenario
 
     one = paper_scenario("bessel", "analytic")
     many = dataclasses.replace(one, regions=one.regions + scattered_circles(circles))

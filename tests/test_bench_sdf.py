@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from besselnav.bench.sdf import SdfError, load_sdf
-from besselnav.obstacles import Circle, Polygon
+from besselnav.core.obstacles import Circle, Polygon
 
 
 def cylinder(name: str, pose: str, radius: float, static: str = "true") -> str:

@@ -11,7 +11,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from besselnav.bench.shortest import shortest_path
 from besselnav.bench.world import World
-from besselnav.obstacles import Circle, Polygon, Wall
+from besselnav.core.obstacles import Circle, Polygon, Wall
 
 
 def test_around_one_circle_is_two_tangents_and_an_arc() -> None:

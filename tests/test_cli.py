@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from besselnav import __version__
-from besselnav.output import MANIFEST
+from besselnav.io.output import MANIFEST
 from helpers import run_besselnav
 
 RUN_KEYS = {
@@ -105,7 +105,8 @@ def test_unknown_command_exits_2() -> None:
 
 def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch) -> None:
     """A failure while writing removes the staged files and the directory it created."""
-    from besselnav import cli, plotting
+    from besselnav import cli
+    from besselnav.plots import trajectory as plotting
 
     real_figure = plotting.run_figure
     calls = []
@@ -124,7 +125,8 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch) -> None:
 
 
 def test_failed_write_into_an_existing_directory_keeps_it_as_it_was(tmp_path, monkeypatch):
-    from besselnav import cli, plotting
+    from besselnav import cli
+    from besselnav.plots import trajectory as plotting
 
     def broken_figure(*_args, **_kwargs):
         raise ValueError("figure: simulated failure")
@@ -146,7 +148,8 @@ def test_compare_writes_table_json_and_figure(tmp_path, monkeypatch, capsys) -> 
     # command's files, on a grid of two headings and one distance (a tenth of the time).
     from functools import partial
 
-    from besselnav import cli, comparison
+    from besselnav import cli
+    from besselnav.studies import comparison
 
     small = partial(comparison.compare_controllers, headings=(0.5, 2.0), distances=(5.22,))
     monkeypatch.setattr(comparison, "compare_controllers", small)

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from besselnav import cli
-from besselnav.output import MANIFEST
+from besselnav.io.output import MANIFEST
 from helpers import run_besselnav
 from hostile_scenarios import hostile_files
 
@@ -33,12 +33,12 @@ COMMANDS = {
 @pytest.fixture
 def no_computation(monkeypatch):
     """Every command's computation, replaced by a failure: the test fails if one starts."""
-    from besselnav import comparison, rate_study, sweep
+    from besselnav.studies import comparison, rate_study, sweep
 
     def computed(*_args, **_kwargs):
         raise AssertionError("computed before the output directory was checked")
 
-    monkeypatch.setattr(cli, "simulate", computed)
+    monkeypatch.setattr(cli.commands, "simulate", computed)
     monkeypatch.setattr(comparison, "compare_controllers", computed)
     monkeypatch.setattr(sweep, "run_sweep", computed)
     monkeypatch.setattr(rate_study, "study_rate", computed)
@@ -70,7 +70,7 @@ def test_unwritable_out_in_a_fresh_process_is_one_line(tmp_path) -> None:
 
 
 def test_an_io_error_while_writing_is_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch):
-    from besselnav import output
+    from besselnav.io import output
 
     def disk_full(*_args, **_kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -136,7 +136,8 @@ def test_an_interrupt_leaves_nothing_behind(tmp_path, args, marker, signum, code
 
 def _stub_figures(monkeypatch) -> None:
     """Figures are not what these tests are about: an empty file stands for each."""
-    from besselnav import animation, plotting
+    from besselnav.plots import animation
+    from besselnav.plots import trajectory as plotting
 
     class Blank:
         def savefig(self, path: Path) -> None:
@@ -246,7 +247,7 @@ def test_paper_and_running_the_paper_file_do_not_collide(tmp_path, capsys, monke
     _stub_figures(monkeypatch)
     monkeypatch.chdir(tmp_path)
     assert cli.main(["run", PAPER]) == 0
-    from besselnav import plotting
+    from besselnav.plots import trajectory as plotting
 
     class Blank:
         def savefig(self, path: Path) -> None:
@@ -260,8 +261,8 @@ def test_paper_and_running_the_paper_file_do_not_collide(tmp_path, capsys, monke
 def test_sweep_rate_leaves_compilation_out(monkeypatch) -> None:
     """The kernel is compiled (or loaded) before the clock starts: a slow first call is not
     counted in the sweep's wall time."""
-    from besselnav import sweep
-    from besselnav.scenario_file import load_scenario
+    from besselnav.io.scenario_file import load_scenario
+    from besselnav.studies import sweep
 
     calls = []
     real = sweep.simulate_batch
@@ -280,7 +281,7 @@ def test_sweep_rate_leaves_compilation_out(monkeypatch) -> None:
 
 
 def test_sweep_announces_a_cold_kernel_cache(monkeypatch, capsys) -> None:
-    from besselnav import sweep
+    from besselnav.studies import sweep
 
     monkeypatch.setattr(sweep, "kernel_cached", lambda: False)
     monkeypatch.setattr(
@@ -290,7 +291,7 @@ def test_sweep_announces_a_cold_kernel_cache(monkeypatch, capsys) -> None:
     )
     assert cli.main(["sweep", PAPER, "--grid", "2", "2", "--progress", "--out", "x"]) == 2
     err = capsys.readouterr().err
-    assert cli.COMPILING in err and "stopped here" in err
+    assert cli.commands.COMPILING in err and "stopped here" in err
 
 
 def test_missing_parents_are_created_and_removed_again_after_an_interrupt(
@@ -303,7 +304,7 @@ def test_missing_parents_are_created_and_removed_again_after_an_interrupt(
     def interrupted(*_args, **_kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "simulate", interrupted)
+    monkeypatch.setattr(cli.commands, "simulate", interrupted)
     assert cli.main(["run", PAPER, "--out", str(tmp_path / "x" / "y")]) == 130
     assert capsys.readouterr().err.endswith("besselnav: interrupted\n")
     assert _files(tmp_path) == ["a"]

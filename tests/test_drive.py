@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from besselnav import BesselController, Pose, Scenario, SimulationSettings, simulate
 from besselnav._validation import ParameterError
-from besselnav.drive import DifferentialDrive, unicycle_arc
+from besselnav.core.drive import DifferentialDrive, unicycle_arc
 from helpers import examples
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from besselnav import BesselController, Circle, Goal, Polygon, Pose, Scenario, simulate
-from besselnav.obstacles import Wall
+from besselnav.core.obstacles import Wall
 from besselnav.scenario import SimulationSettings
 
 GOAL = Goal(2.0, 1.0, 0.7)

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from besselnav import load_scenario, simulate
-from besselnav.drive import DifferentialDrive
-from besselnav.output import MANIFEST
-from besselnav.rate_study import CSV_COLUMNS, study_rate
-from besselnav.scenario_file import ScenarioError
-from besselnav.sensors import DistanceSensor, HeadingSensor, Sensors
+from besselnav.core.drive import DifferentialDrive
+from besselnav.core.sensors import DistanceSensor, HeadingSensor, Sensors
+from besselnav.io.output import MANIFEST
+from besselnav.io.scenario_file import ScenarioError
+from besselnav.studies.rate_study import CSV_COLUMNS, study_rate
 from helpers import run_besselnav, to_toml
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -337,7 +337,7 @@ def test_cli_run_of_a_sampled_scenario_writes_the_hardware_summary(tmp_path, har
 
 
 def test_timeseries_has_a_wheel_panel_with_a_drive_only(hardware_file) -> None:
-    from besselnav import plotting
+    from besselnav.plots import trajectory as plotting
 
     scenario = load_scenario(hardware_file)
     run = simulate(scenario)
@@ -353,7 +353,7 @@ def test_timeseries_has_a_wheel_panel_with_a_drive_only(hardware_file) -> None:
 
 
 def test_rate_study_figure_is_log_log(hardware_file) -> None:
-    from besselnav.hardware_plots import rate_study_figure
+    from besselnav.plots.hardware import rate_study_figure
 
     study = study_rate(load_scenario(hardware_file), [100.0, 400.0])
     figure = rate_study_figure(study)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from besselnav.hits import ResolutionError, first_hit
+from besselnav.core.hits import ResolutionError, first_hit
 from helpers import examples
 
 

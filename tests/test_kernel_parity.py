@@ -35,6 +35,13 @@ from besselnav import (
     load_scenario,
 )
 from besselnav import simulate as simulate_case
+from besselnav.core.hits import _polish
+from besselnav.core.switching import (
+    SingularSwitchError,
+    fit_start,
+    minimum_norm_solution,
+    switch_law,
+)
 from besselnav.engines import rules
 from besselnav.engines.analytic import trace_analytic
 from besselnav.engines.batch import _BatchEngine, _interval_bound_factors, pack_regions
@@ -45,13 +52,6 @@ from besselnav.engines.batch import hybrid as k_hybrid
 from besselnav.engines.batch import obstacles as k_obstacles
 from besselnav.engines.batch import switching as k_switching
 from besselnav.engines.hybrid import LocalProblem
-from besselnav.hits import _polish
-from besselnav.switching import (
-    SingularSwitchError,
-    fit_start,
-    minimum_norm_solution,
-    switch_law,
-)
 from helpers import examples
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from scipy.special import jv
 
 import besselnav as bn
-from besselnav.comparison import PAPER_BEARING, region_on_path
+from besselnav.studies.comparison import PAPER_BEARING, region_on_path
 
 THETA = sp.symbols("theta", positive=True)
 A, BETA = sp.symbols("a beta")

@@ -23,11 +23,11 @@ from matplotlib.quiver import Quiver
 from matplotlib.ticker import MaxNLocator
 
 from besselnav import Circle, simulate
-from besselnav.comparison import CONTROLLERS, ComparisonResult
-from besselnav.paper import paper_scenario
-from besselnav.rate_study import RatePoint, RateStudy
+from besselnav.io.scenario_file import load_scenario
 from besselnav.result import SimulationResult
-from besselnav.scenario_file import load_scenario
+from besselnav.studies.comparison import CONTROLLERS, ComparisonResult
+from besselnav.studies.paper import paper_scenario
+from besselnav.studies.rate_study import RatePoint, RateStudy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -69,12 +69,12 @@ def legend_texts(ax: Axes) -> list[str]:
 
 
 def test_importing_the_style_module_leaves_matplotlib_out() -> None:
-    code = "import sys, besselnav.plot_style; sys.exit(3 if 'matplotlib' in sys.modules else 0)"
+    code = "import sys, besselnav.plots.style; sys.exit(3 if 'matplotlib' in sys.modules else 0)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
 def test_circles_are_one_collection_whatever_their_number(paper_run) -> None:
-    from besselnav.plotting import trajectory_figure
+    from besselnav.plots.trajectory import trajectory_figure
 
     artists = []
     for count in (1, 10, 2000):
@@ -87,7 +87,7 @@ def test_circles_are_one_collection_whatever_their_number(paper_run) -> None:
 
 
 def test_start_and_goal_arrows_follow_the_path_not_the_window(paper_run) -> None:
-    from besselnav.plotting import path_scale, trajectory_figure
+    from besselnav.plots.trajectory import path_scale, trajectory_figure
 
     # Circles 100 m out widen the window twentyfold; the pose arrows keep the path's size.
     far = (*paper_run.scenario.regions, Circle(100.0, 100.0, 1.0))
@@ -104,7 +104,7 @@ def test_start_and_goal_arrows_follow_the_path_not_the_window(paper_run) -> None
 
 
 def test_path_legend_names_the_region_the_switches_and_a_short_end(paper_run, stopped_run):
-    from besselnav.plotting import plot_path
+    from besselnav.plots.trajectory import plot_path
 
     for run in (paper_run, stopped_run):
         ax = Figure().add_subplot()
@@ -119,7 +119,7 @@ def test_path_legend_names_the_region_the_switches_and_a_short_end(paper_run, st
 
 
 def test_direction_arrows_point_the_way_the_path_is_travelled(paper_run) -> None:
-    from besselnav.plotting import plot_path
+    from besselnav.plots.trajectory import plot_path
 
     run = paper_run
     ax = Figure().add_subplot()
@@ -137,7 +137,7 @@ def test_direction_arrows_point_the_way_the_path_is_travelled(paper_run) -> None
 
 
 def test_time_axes_are_logarithmic_from_the_first_sample_after_the_start(paper_run) -> None:
-    from besselnav.plotting import run_figure, timeseries_figure
+    from besselnav.plots.trajectory import run_figure, timeseries_figure
 
     first = float(paper_run.t[paper_run.t > 0].min())
     figures = [timeseries_figure(paper_run), run_figure(paper_run, "Fig. 5")]
@@ -152,7 +152,7 @@ def test_time_axes_are_logarithmic_from_the_first_sample_after_the_start(paper_r
 
 
 def test_a_run_whose_action_comes_late_keeps_a_linear_time_axis() -> None:
-    from besselnav.plotting import early_action, timeseries_figure
+    from besselnav.plots.trajectory import early_action, timeseries_figure
 
     # The Zeno-like trap bounces faster and faster until its end: on a log axis the bounces
     # would crowd into the last sliver.
@@ -164,7 +164,7 @@ def test_a_run_whose_action_comes_late_keeps_a_linear_time_axis() -> None:
 
 
 def test_no_wide_gap_between_the_path_and_the_time_panels(paper_run) -> None:
-    from besselnav.plotting import run_figure
+    from besselnav.plots.trajectory import run_figure
 
     fig = run_figure(paper_run, "Fig. 5")
     width = fig.get_size_inches()[0]
@@ -177,7 +177,7 @@ def test_no_wide_gap_between_the_path_and_the_time_panels(paper_run) -> None:
 
 
 def test_a_far_excursion_gets_an_inset_of_the_regions_and_the_paper_does_not(paper_run):
-    from besselnav.plotting import plot_path
+    from besselnav.plots.trajectory import plot_path
 
     excursion = simulate(load_scenario(EXAMPLES / "goal-inside-region.toml"))
     shown = {}
@@ -194,7 +194,7 @@ def test_a_far_excursion_gets_an_inset_of_the_regions_and_the_paper_does_not(pap
 
 
 def test_sweep_figure_is_an_image_not_a_marker_per_start() -> None:
-    from besselnav.sweep_plots import MAX_BINS, sweep_figure
+    from besselnav.plots.sweep import MAX_BINS, sweep_figure
 
     for count in (500, 50_000):
         fig = sweep_figure(synthetic_sweep(count))
@@ -206,7 +206,7 @@ def test_sweep_figure_is_an_image_not_a_marker_per_start() -> None:
 
 
 def test_sweep_draws_refused_starts_over_the_region_and_the_goal_on_top() -> None:
-    from besselnav.sweep_plots import sweep_figure
+    from besselnav.plots.sweep import sweep_figure
 
     ax = sweep_figure(synthetic_sweep(20_000)).axes[0]
     region = max(c.get_zorder() for c in ax.collections if isinstance(c, EllipseCollection))
@@ -219,7 +219,7 @@ def test_sweep_draws_refused_starts_over_the_region_and_the_goal_on_top() -> Non
 
 def test_binned_maps_take_the_most_common_count_and_the_geometric_mean() -> None:
     from besselnav.engines.rules import REJECTED
-    from besselnav.sweep_plots import binned_maps
+    from besselnav.plots.sweep import binned_maps
 
     sweep = synthetic_sweep(30_000)
     maps = binned_maps(sweep)
@@ -243,7 +243,7 @@ def synthetic_sweep(count: int):
     starts inside it refused."""
     from besselnav.engines.batch import BatchResult
     from besselnav.engines.rules import CONVERGED, REJECTED
-    from besselnav.sweep import Sweep
+    from besselnav.studies.sweep import Sweep
 
     scenario = paper_scenario("bessel", "analytic")
     rng = np.random.default_rng(3)
@@ -295,8 +295,8 @@ def synthetic_comparison() -> ComparisonResult:
 
 
 def test_comparison_marks_the_floor_and_precision_lost_and_counts_switches_in_integers():
-    from besselnav.comparison import DISTANCE_FLOOR
-    from besselnav.comparison_plots import comparison_figure
+    from besselnav.plots.comparison import comparison_figure
+    from besselnav.studies.comparison import DISTANCE_FLOOR
 
     fig = comparison_figure(synthetic_comparison())
     free, region, switches = fig.axes[:3]
@@ -314,7 +314,7 @@ def test_comparison_marks_the_floor_and_precision_lost_and_counts_switches_in_in
 
 
 def test_comparison_table_has_a_caption_and_marks_precision_lost() -> None:
-    from besselnav.comparison import comparison_table
+    from besselnav.studies.comparison import comparison_table
 
     table = comparison_table(synthetic_comparison())
     caption = table.strip().splitlines()[-1]
@@ -324,7 +324,7 @@ def test_comparison_table_has_a_caption_and_marks_precision_lost() -> None:
 
 
 def test_rate_study_rings_the_runs_that_stopped(paper_run) -> None:
-    from besselnav.hardware_plots import rate_study_figure
+    from besselnav.plots.hardware import rate_study_figure
 
     def point(rate: float, status: str) -> RatePoint:
         return RatePoint(
@@ -344,9 +344,9 @@ def test_rate_study_rings_the_runs_that_stopped(paper_run) -> None:
 
 
 def test_every_figure_is_written_and_not_empty(tmp_path, paper_run, stopped_run) -> None:
-    from besselnav.comparison_plots import comparison_figure
-    from besselnav.plotting import run_figure, timeseries_figure, trajectory_figure
-    from besselnav.sweep_plots import sweep_figure
+    from besselnav.plots.comparison import comparison_figure
+    from besselnav.plots.sweep import sweep_figure
+    from besselnav.plots.trajectory import run_figure, timeseries_figure, trajectory_figure
 
     figures = {
         "run.png": run_figure(stopped_run, "Fig. 4"),
@@ -363,7 +363,7 @@ def test_every_figure_is_written_and_not_empty(tmp_path, paper_run, stopped_run)
 def test_gif_keeps_its_text_and_legend_off_the_scene(tmp_path, paper_run) -> None:
     from PIL import Image
 
-    from besselnav import animation
+    from besselnav.plots import animation
 
     made: list[Figure] = []
     real = animation.Figure

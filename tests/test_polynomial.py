@@ -15,8 +15,8 @@ from scipy.integrate import quad, solve_ivp
 
 import besselnav as bn
 from besselnav import SMALL_ANGLE, Basis, BesselController, get_basis, paper_scenario, simulate
-from besselnav.comparison import ComparisonResult, compare_controllers, comparison_table
-from besselnav.polynomial import POLYNOMIAL
+from besselnav.core.polynomial import POLYNOMIAL
+from besselnav.studies.comparison import ComparisonResult, compare_controllers, comparison_table
 
 
 def phi(i: int, s: float) -> float:
@@ -328,7 +328,7 @@ def test_comparison_rejects_a_start_inside_the_region() -> None:
 def test_comparison_figure(small_comparison) -> None:
     from matplotlib.figure import Figure
 
-    from besselnav.comparison_plots import comparison_figure
+    from besselnav.plots.comparison import comparison_figure
 
     fig = comparison_figure(small_comparison)
     assert isinstance(fig, Figure)
@@ -341,7 +341,7 @@ def test_comparison_figure(small_comparison) -> None:
 
 def test_comparison_core_leaves_matplotlib_out() -> None:
     code = (
-        "import sys, besselnav.comparison, besselnav.polynomial; "
+        "import sys, besselnav.studies.comparison, besselnav.core.polynomial; "
         "sys.exit(3 if 'matplotlib' in sys.modules else 0)"
     )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0

@@ -1,6 +1,6 @@
 """The bases' corners against independent references: 30-digit Bessel functions (mpmath) where
-the fast paths of :mod:`besselnav.basis` switch between methods, and the speed bounds of the hit
-search both as written in the README and as tight as they claim to be."""
+the fast paths of :mod:`besselnav.core.basis` switch between methods, and the speed bounds of the
+hit search both as written in the README and as tight as they claim to be."""
 
 from __future__ import annotations
 

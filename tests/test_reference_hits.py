@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from besselnav.hits import ResolutionError, _polish, first_hit, lowest_clearance
+from besselnav.core.hits import ResolutionError, _polish, first_hit, lowest_clearance
 
 Circles = list[tuple[float, float, float]]  # (centre x, centre y, radius)
 

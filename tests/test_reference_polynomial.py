@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from besselnav import POLYNOMIAL
-from besselnav.polynomial import moments
+from besselnav.core.polynomial import moments
 
 
 def quadrature_moments(theta: float, m: int) -> tuple[float, float]:

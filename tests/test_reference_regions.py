@@ -12,7 +12,7 @@ import pytest
 from sympy import Point, Rational, Segment
 
 from besselnav import Circle, Goal, Polygon, Wall
-from besselnav.obstacles import clearances
+from besselnav.core.obstacles import clearances
 
 
 def sympy_is_simple(vertices: list[tuple[int, int]]) -> bool:

@@ -12,12 +12,13 @@ import pytest
 from scipy.special import jn
 
 from besselnav import BesselController
-from besselnav.switching import minimum_norm_solution
+from besselnav.core.switching import minimum_norm_solution
 
 
 def equilibrated_condition(matrix: np.ndarray) -> float:
     """The condition number of ``matrix`` with each entry divided by the 2-norms of its row and
-    of its column, from a 50-digit SVD: the equilibration of :class:`besselnav.switching.Solution`.
+    of its column, from a 50-digit SVD: the equilibration of
+    :class:`besselnav.core.switching.Solution`.
     """
     with mpmath.workdps(50):
         a = mpmath.matrix(matrix.tolist())

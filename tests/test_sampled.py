@@ -23,10 +23,8 @@ from besselnav import (
     simulate,
 )
 from besselnav._validation import ParameterError
-from besselnav.drive import DifferentialDrive
-from besselnav.engines import sampled
-from besselnav.engines.sampled import ForwardSpeed
-from besselnav.sensors import (
+from besselnav.core.drive import DifferentialDrive
+from besselnav.core.sensors import (
     DISTANCE_STREAM,
     DROPOUT_STREAM,
     HEADING_STREAM,
@@ -35,6 +33,8 @@ from besselnav.sensors import (
     SampleNoise,
     Sensors,
 )
+from besselnav.engines import sampled
+from besselnav.engines.sampled import ForwardSpeed
 from helpers import examples
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))

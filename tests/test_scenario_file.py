@@ -11,8 +11,8 @@ import pytest
 from PIL import Image
 
 from besselnav import Circle, Polygon, Wall, load_scenario, simulate
-from besselnav.output import MANIFEST
-from besselnav.scenario_file import ScenarioError
+from besselnav.io.output import MANIFEST
+from besselnav.io.scenario_file import ScenarioError
 from helpers import run_besselnav, to_toml
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
@@ -272,7 +272,7 @@ def test_progress_shows_on_a_terminal_or_when_asked_only(terminal, quiet, asked,
     import argparse
     import io
 
-    from besselnav.cli import Progress
+    from besselnav.cli.progress import Progress
 
     class Terminal(io.StringIO):
         def isatty(self) -> bool:

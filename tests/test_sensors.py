@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from besselnav._validation import ParameterError
-from besselnav.sensors import (
+from besselnav.core.sensors import (
     DISTANCE_STREAM,
     HEADING_STREAM,
     NOISE_BLOCK,

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from besselnav.output import MANIFEST
+from besselnav.io.output import MANIFEST
 from helpers import run_besselnav
 
 EXAMPLES = Path(__file__).parent.parent / "examples"

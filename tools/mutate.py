@@ -57,12 +57,12 @@ DOCS = ROOT / "docs" / "testing.md"
 #: run stops at the first failure).  Slow end-to-end tests are left out on purpose; a mutant
 #: that only they would catch shows up as a survivor, and gets a fast test of its own.
 MODULES: dict[str, tuple[str, ...]] = {
-    "basis.py": (
+    "core/basis.py": (
         "tests/test_basis.py",
         "tests/test_reference_basis.py",
         "tests/test_controller.py",
     ),
-    "polynomial.py": (
+    "core/polynomial.py": (
         "tests/test_polynomial.py::test_position_basis_matches_adaptive_quadrature",
         "tests/test_polynomial.py::test_closed_form_of_the_moments_is_their_integral",
         "tests/test_polynomial.py::test_derivative_of_K_is_phi_along_the_heading",
@@ -74,16 +74,16 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_polynomial.py::test_switch_matrix_has_rank_3_for_three_terms",
         "tests/test_reference_polynomial.py",
     ),
-    "switching.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
-    "frames.py": (
+    "core/switching.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
+    "core/frames.py": (
         "tests/test_scenario.py",
         "tests/test_regions.py",
         "tests/test_reference_regions.py",
         "tests/test_frames.py",
     ),
-    "obstacles.py": ("tests/test_regions.py", "tests/test_reference_regions.py"),
-    "hits.py": ("tests/test_hits.py", "tests/test_reference_hits.py"),
-    "controller.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
+    "core/obstacles.py": ("tests/test_regions.py", "tests/test_reference_regions.py"),
+    "core/hits.py": ("tests/test_hits.py", "tests/test_reference_hits.py"),
+    "core/controller.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
 }
 
 #: A child's exit code when the tests would not import the package copy.
@@ -160,7 +160,7 @@ SYMBOL = {
 class Mutant:
     """One change: the source span ``[start, end)`` (byte offsets) replaced by ``text``."""
 
-    module: str  # path under src/besselnav, e.g. "basis.py"
+    module: str  # path under src/besselnav, e.g. "core/basis.py"
     line: int
     end_line: int
     start: int
@@ -603,6 +603,14 @@ def report(results: dict[str, list[Outcome]], untested: dict[str, int], path: Pa
     path.write_text("\n".join(lines) + "\n")
 
 
+def _module_path(name: str) -> str:
+    """``basis`` -> ``core/basis.py``: a module named as a path under ``src/besselnav``, or by its
+    bare name when that is one of MODULES."""
+    path = name if name.endswith(".py") else f"{name}.py"
+    by_name = [m for m in MODULES if Path(m).name == path]
+    return by_name[0] if not (PACKAGE / path).exists() and len(by_name) == 1 else path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("modules", nargs="*", help="paths under src/besselnav (default: MODULES)")
@@ -618,7 +626,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     options = parser.parse_args(argv)
-    names = [m if m.endswith(".py") else f"{m}.py" for m in options.modules] or list(MODULES)
+    names = [_module_path(m) for m in options.modules] or list(MODULES)
     for name in names:
         if name not in MODULES and not options.tests:
             parser.error(f"{name} is not in MODULES: say which tests cover it with --tests")

@@ -5,23 +5,23 @@ Implements "Unicycle Robot's Navigation Control with Obstacle Avoidance and Asym
 the switching law (eq. 6, Theorem 1, Corollary 1) and the small-angle approximation (Corollary 2).
 
 The numerical core imports neither matplotlib nor anything else for plotting; see
-:mod:`besselnav.plotting` for figures.
+:mod:`besselnav.plots.trajectory` for figures.
 """
 
 from ._version import __version__
-from .basis import BESSEL, SMALL_ANGLE, Basis, get_basis
-from .comparison import ComparisonResult, compare_controllers, comparison_table
-from .controller import BesselController
-from .drive import DifferentialDrive
+from .core.basis import BESSEL, SMALL_ANGLE, Basis, get_basis
+from .core.controller import BesselController
+from .core.drive import DifferentialDrive
+from .core.frames import Goal, Pose
+from .core.obstacles import Circle, Polygon, Region, Wall
+from .core.polynomial import POLYNOMIAL, PolynomialBasis
+from .core.sensors import DistanceSensor, HeadingSensor, Sensors
 from .engines import simulate
-from .frames import Goal, Pose
-from .obstacles import Circle, Polygon, Region, Wall
-from .paper import paper_scenario
-from .polynomial import POLYNOMIAL, PolynomialBasis
+from .io.scenario_file import ScenarioError, load_scenario
 from .result import SimulationResult, SwitchEvent
 from .scenario import Scenario, SimulationSettings
-from .scenario_file import ScenarioError, load_scenario
-from .sensors import DistanceSensor, HeadingSensor, Sensors
+from .studies.comparison import ComparisonResult, compare_controllers, comparison_table
+from .studies.paper import paper_scenario
 
 __all__ = [
     "BESSEL",

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .basis import FloatArray
+from .core.basis import FloatArray
 from .engines import ENGINES
 from .scenario import Scenario
 

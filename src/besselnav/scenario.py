@@ -13,12 +13,12 @@ from typing import Any
 import numpy as np
 
 from . import _validation as check
-from .controller import BesselController
-from .drive import DifferentialDrive
+from .core.controller import BesselController
+from .core.drive import DifferentialDrive
+from .core.frames import Goal, Pose
+from .core.obstacles import Region
+from .core.sensors import Sensors
 from .engines import ENGINES
-from .frames import Goal, Pose
-from .obstacles import Region
-from .sensors import Sensors
 
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.

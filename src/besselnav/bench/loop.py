@@ -11,11 +11,12 @@ At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) the loop
    reports its own ending (``ending``, e.g. ``zeno``) ends the run with that status;
 4. applies the same limits to every command (:func:`apply_limits`): ``|v| <= max_speed`` and
    ``|omega| <= max_turn_rate`` by scaling both together, which keeps the curvature (the path of
-   Bessel's controller is a function of the heading alone, see :mod:`besselnav.drive`), then the
-   acceleration limits on the change from the previous applied command, scaling the change of
+   Bessel's controller is a function of the heading alone, see :mod:`besselnav.core.drive`), then
+   the acceleration limits on the change from the previous applied command, scaling the change of
    both together;
 5. holds the applied ``(v, omega)`` for one period, over which the robot moves exactly on an arc
-   (:func:`besselnav.drive.unicycle_arc`), and checks the arc for a collision *between* samples.
+   (:func:`besselnav.core.drive.unicycle_arc`), and checks the arc for a collision *between*
+   samples.
 
 Collision check.  The clearance is 1-Lipschitz, so an arc of length ``L = |v| T`` between
 clearances ``d_a`` and ``d_b`` stays above ``(d_a + d_b - L) / 2``.  An arc whose bound falls
@@ -47,8 +48,8 @@ from typing import Any
 
 import numpy as np
 
-from ..basis import FloatArray
-from ..drive import unicycle_arc
+from ..core.basis import FloatArray
+from ..core.drive import unicycle_arc
 from ..engines.sampled import lowest_on_arcs
 from .controllers.base import Controller
 from .sensing import Sensing, Surroundings

@@ -1,6 +1,6 @@
 """The benchmark's files: ``bench.json``, ``bench.csv`` (a row a run) and ``bench.md`` (the table).
 
-Figures are drawn by :mod:`besselnav.bench_plots` (matplotlib stays out of the numerical core).
+Figures are drawn by :mod:`besselnav.plots.bench` (matplotlib stays out of the numerical core).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ from xml.etree.ElementTree import Element
 import defusedxml.ElementTree as SafeTree
 from defusedxml import DefusedXmlException
 
-from ..obstacles import Circle, Polygon, Region
+from ..core.obstacles import Circle, Polygon, Region
 
 #: Includes that worlds almost always carry and that are no obstacle.
 HARMLESS_INCLUDES = ("ground_plane", "sun")

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..basis import FloatArray
-from ..obstacles import Circle, Region, Wall, circle_clearance
+from ..core.basis import FloatArray
+from ..core.obstacles import Circle, Region, circle_clearance
 from .world import World
 
 #: Step of the central differences that give the gradient of a non-circular region's clearance, m.
@@ -100,8 +100,7 @@ class Surroundings:
 
 
 def _gradient(region: Region, p: FloatArray) -> FloatArray:
-    if isinstance(region, Wall):
-        return np.asarray(region.normal, dtype=np.float64)
+    # Central differences: exact for a wall's linear clearance, a 1e-12 m-order error elsewhere.
     step = _GRADIENT_STEP
     points = p + step * np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     d = np.asarray(region.clearance(points), dtype=np.float64)

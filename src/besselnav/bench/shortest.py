@@ -27,8 +27,8 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..basis import FloatArray
-from ..obstacles import Polygon, Wall
+from ..core.basis import FloatArray
+from ..core.obstacles import Polygon, Wall
 from .world import World
 
 #: Clearance at or above -TOLERANCE (m) counts as free: shortest paths touch boundaries.

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..obstacles import Circle, Region, Wall
+from ..core.obstacles import Circle, Region, Wall
 from .shortest import shortest_path
 from .world import Case, Limits, World, inflate
 
@@ -150,7 +150,7 @@ def example_case(path: Path, index: int, limits: Limits) -> Case:
     SuiteError
         If the start or the goal lies inside an inflated region.
     """
-    from ..scenario_file import load_scenario
+    from ..io.scenario_file import load_scenario
 
     scenario = load_scenario(path)
     start = (scenario.start.x, scenario.start.y, scenario.start.theta)

@@ -26,7 +26,7 @@ from functools import partial
 
 import numpy as np
 
-from ..obstacles import Circle
+from ..core.obstacles import Circle
 from .controllers import (
     BarrierGains,
     BesselNav,

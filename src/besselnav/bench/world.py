@@ -3,7 +3,7 @@
 A :class:`World` holds avoidance regions already **inflated by the robot's radius** (circles grow,
 polygon margins grow, walls move out), so that every controller plans for a point and a run
 collides exactly when the point's clearance falls below zero.  Its clearance is the core's
-:class:`besselnav.obstacles.RegionSet` (circles packed in arrays, hundreds of cylinders in one
+:class:`besselnav.core.obstacles.RegionSet` (circles packed in arrays, hundreds of cylinders in one
 compiled pass), the one the engines use.
 """
 
@@ -16,19 +16,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _validation as check
-from ..basis import FloatArray
-from ..obstacles import Circle, Polygon, Region, RegionSet, Wall
+from ..core.basis import FloatArray
+from ..core.obstacles import Region, RegionSet
 
 
 def inflate(region: Region, radius: float) -> Region:
     """``region`` grown by ``radius`` (m): the region a point robot must avoid."""
-    if isinstance(region, Circle):
-        return Circle(region.x, region.y, region.radius + radius)
-    if isinstance(region, Polygon):
-        return Polygon(region.vertices, margin=region.margin + radius)
-    if isinstance(region, Wall):
-        return Wall(region.point, region.normal, margin=region.margin + radius)
-    raise TypeError(f"cannot inflate a {type(region).__name__}")
+    return region.grown(radius)
 
 
 @dataclass(frozen=True, eq=False)

@@ -113,8 +113,8 @@ def simulate(
     ValueError
         For an unknown engine, or the analytic engine with a basis that does not model its motion.
     RuntimeError
-        When the ode integrator fails; :class:`besselnav.switching.SingularSwitchError` at a
-        switch where ``[G; H]`` lost rank; :class:`besselnav.hits.ResolutionError` when the
+        When the ode integrator fails; :class:`besselnav.core.switching.SingularSwitchError` at a
+        switch where ``[G; H]`` lost rank; :class:`besselnav.core.hits.ResolutionError` when the
         first segment cannot be resolved in double precision.
     """
     if engine is not None and engine != scenario.settings.engine:

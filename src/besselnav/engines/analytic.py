@@ -3,7 +3,7 @@
 Between switches the position is ``X(theta) = G(theta) C`` (eq. 1) and the heading is
 ``theta(t) = theta0 exp(a t)`` (eq. 3), so a segment is traced in ``s = log|theta|``, which is
 linear in time.  Boundary hits are roots of the clearance in ``s``, found by
-:func:`besselnav.hits.first_hit` and polished by Brent's method to far better than 1e-12 rad in
+:func:`besselnav.core.hits.first_hit` and polished by Brent's method to far better than 1e-12 rad in
 ``theta``.
 
 Why no hit deeper than ``depth_tolerance`` can be missed, even where the path enters and leaves a
@@ -23,9 +23,9 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
-from ..basis import Basis, BesselTypeBasis, FloatArray
-from ..controller import BesselController
-from ..hits import first_hit, lowest_clearance
+from ..core.basis import Basis, BesselTypeBasis, FloatArray
+from ..core.controller import BesselController
+from ..core.hits import first_hit, lowest_clearance
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem, Segment, run_hybrid
@@ -193,8 +193,9 @@ def _path_length(
 
     ``s_grid`` is the segment's start, the canonical grid points it passes and its end.  On a
     canonical panel where ``w = (H/a) C`` provably keeps its sign (``|w_a| + |w_b| > h max|w'|``,
-    :meth:`besselnav.basis.Basis.speed_slope_bound`), the rule applied to ``|w|`` is the sign times
-    the rule applied to ``w``, which is linear in ``C``: a row of a table computed once per basis.
+    :meth:`besselnav.core.basis.Basis.speed_slope_bound`), the rule applied to ``|w|`` is the sign
+    times the rule applied to ``w``, which is linear in ``C``: a row of a table computed once per
+    basis.
     """
     basis, terms = controller.basis, controller.terms
     sign = math.copysign(1.0, float(heading(np.array(0.0))))

@@ -44,7 +44,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..basis import FloatArray
+from ..core.basis import FloatArray
 
 Decision = Literal["switch", "zeno"] | None
 

@@ -19,11 +19,11 @@ from typing import Protocol
 
 import numpy as np
 
-from ..basis import FloatArray
-from ..controller import BesselController
-from ..frames import Goal
-from ..hits import ResolutionError
-from ..obstacles import Region, RegionSet
+from ..core.basis import FloatArray
+from ..core.controller import BesselController
+from ..core.frames import Goal
+from ..core.hits import ResolutionError
+from ..core.obstacles import Region, RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from .rules import (

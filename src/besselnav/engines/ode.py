@@ -9,8 +9,8 @@ Crossings: scipy's terminal events stop the integration at most hits, but ``solv
 for a sign change of an event function at the ends of its steps, so a path that dips into a region
 and out again inside one step goes unseen.  Each segment is therefore re-examined on the solver's
 dense output with the same certified search as the analytic engine
-(:func:`besselnav.hits.first_hit`), whose speed bound is the controller's ``|u1|`` bound with a 5 %
-margin for the interpolant; the earlier of the two hits wins.
+(:func:`besselnav.core.hits.first_hit`), whose speed bound is the controller's ``|u1|`` bound with
+a 5 % margin for the interpolant; the earlier of the two hits wins.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..basis import FloatArray
-from ..hits import first_hit, lowest_clearance
-from ..obstacles import Region
+from ..core.basis import FloatArray
+from ..core.hits import first_hit, lowest_clearance
+from ..core.obstacles import Region
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem, Segment, run_hybrid

@@ -1,7 +1,7 @@
 """The rules every engine follows, written once: statuses, when a run stops or has lost
 precision, the tolerances behind those tests, and the grid the analytic engines sample.
 
-The numpy engines (:mod:`.hybrid`, :mod:`.analytic`, :mod:`.ode`, :mod:`besselnav.hits`) import
+The numpy engines (:mod:`.hybrid`, :mod:`.analytic`, :mod:`.ode`, :mod:`besselnav.core.hits`) import
 these names; the batch kernel (:mod:`.batch`) compiles the same functions with numba, for which
 the module-level numbers here are compile-time constants.  A rule changed here therefore changes
 in every engine at once (the kernel recompiles: :mod:`.batch._cache` watches this file).  The
@@ -27,8 +27,8 @@ BoolArray = NDArray[np.bool_]
 #: farther away; ``max_switches``: at the hit after the last switch allowed; ``precision_lost``:
 #: double precision no longer resolves the path to the depth tolerance (see
 #: :func:`precision_lost`); ``singular``: a switch where ``[G; H]`` lost rank (the batch engine's
-#: name for what :class:`besselnav.switching.SingularSwitchError` reports); ``rejected``: a start
-#: the scenario refuses (batch engine); ``time_limit``: the sampled engine's time ran out;
+#: name for what :class:`besselnav.core.switching.SingularSwitchError` reports); ``rejected``: a
+#: start the scenario refuses (batch engine); ``time_limit``: the sampled engine's time ran out;
 #: ``zeno``: the sampled robot's contacts came faster than its samples resolve them, and it
 #: stopped rather than drive on into the region (:mod:`besselnav.engines.contact`).
 STATUS_NAMES = (
@@ -99,7 +99,7 @@ def precision_lost(rounding: float, depth: float) -> bool:
     return rounding > PRECISION_SHARE * depth
 
 
-# -- the certified hit search (besselnav.hits and its compiled twin) ------------------------------
+# -- the certified hit search (besselnav.core.hits and its compiled twin) -------------------------
 
 
 @overload
@@ -148,7 +148,7 @@ SERIES_LIMIT = 4.0
 # -- linear algebra: when a system for C is singular ---------------------------------------------
 
 #: The equilibrated condition number at which the start fit or a switch is singular
-#: (:func:`besselnav.switching.minimum_norm_solution` raises).
+#: (:func:`besselnav.core.switching.minimum_norm_solution` raises).
 SINGULAR_CONDITION = 1e13
 #: The batch kernel's margins around it: below the first a system is certainly regular, above
 #: the second certainly singular; in between, and wherever its estimate is in doubt, the case

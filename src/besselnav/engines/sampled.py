@@ -4,14 +4,14 @@ The controller runs at ``rate`` Hz with zero-order hold.  At sample ``k`` (time 
 ``T = 1 / rate``) it
 
 1. reads the heading sensor, ``theta_m = theta_k + bias + noise``, and the distance sensor (the
-   distance to the nearest region boundary, see :mod:`besselnav.sensors`);
+   distance to the nearest region boundary, see :mod:`besselnav.core.sensors`);
 2. on a contact (below), applies the switching law of eq. (6) at the *measured* heading,
    ``C <- controller.switch(theta_m, C)``;
 3. commands ``(u1, u2) = (H(theta_m) C, a theta_m)`` (eq. 3) and, with a drive, turns them into
    wheel speeds, scales both wheels together to the speed limit (which keeps the curvature) and
-   limits their change to the acceleration limit (:class:`besselnav.drive.DifferentialDrive`);
+   limits their change to the acceleration limit (:class:`besselnav.core.drive.DifferentialDrive`);
 4. holds the applied ``(v, omega)`` for one period, over which the unicycle of eq. (2) moves
-   exactly on an arc (:func:`besselnav.drive.unicycle_arc`): no ODE solver.
+   exactly on an arc (:func:`besselnav.core.drive.unicycle_arc`): no ODE solver.
 
 The run ends at the first sample where the true ``|theta - theta_goal| <= theta_stop``, at a hit
 after ``max_switches`` switches, when the switching law can no longer be resolved (as in the other
@@ -42,7 +42,7 @@ Each chunk is computed on the assumption that nothing happens in it; the first s
 contact, a wheel limit or the end occurs is then located, everything after it discarded, and that
 sample is taken by a plain per-step update (:meth:`_SampledRun.step`) before chunks resume.  The
 random draws of sample ``k`` depend only on the seed and ``k``
-(:class:`besselnav.sensors.SampleNoise`), so the split into chunks does not change the result
+(:class:`besselnav.core.sensors.SampleNoise`), so the split into chunks does not change the result
 beyond rounding.
 
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
@@ -61,12 +61,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..basis import FloatArray
-from ..controller import BesselController
-from ..drive import sinc, unicycle_arc
+from ..core.basis import FloatArray
+from ..core.controller import BesselController
+from ..core.drive import sinc, unicycle_arc
+from ..core.sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from ..sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
 from .contact import ContactRule
 from .hybrid import LocalProblem, _position_rounding
 

@@ -3,7 +3,8 @@
 It runs as the sampled engine (:mod:`besselnav.engines.sampled`) runs it, with distance-only
 sensing: it sees its heading and the distance reading, never its position.
 
-* **Reset.**  In the goal's frame (:class:`besselnav.frames.Goal`) it fits ``C(0)`` to the start
+* **Reset.**  In the goal's frame (:class:`besselnav.core.frames.Goal`) it fits ``C(0)`` to the
+start
   pose (:meth:`besselnav.BesselController.fit`): ``G(theta0) C = X0`` (eq. 1).
 * **Each sample** ``k``: the contact rule of the sampled engine
   (:class:`besselnav.engines.contact.ContactRule`, ideal sensor, no hysteresis) judges the reading:
@@ -57,11 +58,11 @@ from typing import Literal
 import numpy as np
 
 from ... import _validation as check
-from ...basis import FloatArray
-from ...controller import BesselController
+from ...core.basis import FloatArray
+from ...core.controller import BesselController
+from ...core.frames import Goal
 from ...engines.contact import ContactRule
 from ...engines.hybrid import _position_rounding
-from ...frames import Goal
 from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3

@@ -7,7 +7,7 @@ At every sample, with ``(v_0, omega_0)`` the command applied over the last perio
    max_turn_rate]``: what the acceleration limits reach within one period, sampled on a grid of
    ``speeds x turns`` values (ends included).
 2. **Rollouts.**  Each ``(v, omega)`` held for ``horizon`` s, the arc sampled every ``step`` s
-   (:func:`besselnav.drive.unicycle_arc`, exact) and the clearance of the sampled points to the
+   (:func:`besselnav.core.drive.unicycle_arc`, exact) and the clearance of the sampled points to the
    regions within sensing range computed at once.  ``dist(v, omega)``, the paper's distance to the
    closest obstacle on the curvature, is the arc length to the first piece of the arc whose
    Lipschitz lower bound ``(d_j + d_(j+1) - v step) / 2`` is not positive (so no obstacle is
@@ -43,7 +43,7 @@ from typing import Literal
 import numpy as np
 
 from ... import _validation as check
-from ...drive import unicycle_arc
+from ...core.drive import unicycle_arc
 from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3

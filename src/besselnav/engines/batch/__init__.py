@@ -30,12 +30,12 @@ from typing import Any
 import numpy as np
 
 from ... import _validation as check
-from ...basis import _FACTORIALS, BESSEL, FloatArray
-from ...frames import Pose
-from ...hits import ResolutionError
-from ...obstacles import Circle, Polygon, Region, Wall
+from ...core.basis import _FACTORIALS, BESSEL, FloatArray
+from ...core.frames import Pose
+from ...core.hits import ResolutionError
+from ...core.obstacles import Region
+from ...core.switching import SingularSystemError
 from ...scenario import Scenario
-from ...switching import SingularSystemError
 from .. import simulate
 from ..analytic import canonical_grid
 from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
@@ -62,7 +62,7 @@ class BatchResult:
         Index into :data:`STATUS_NAMES`.  ``"rejected"``: a start the scenario would refuse (inside
         a region, or a relative heading of at most ``theta_stop``); ``"singular"``: a switch where
         ``[G; H]`` lost rank, which the case-by-case engine reports by raising
-        :class:`besselnav.switching.SingularSwitchError`.
+        :class:`besselnav.core.switching.SingularSwitchError`.
     switches : ndarray of int, shape (n,)
     final_distance, min_clearance, path_length : ndarray, shape (n,)
         As in :class:`besselnav.SimulationResult` (m); NaN for rejected starts.
@@ -144,24 +144,32 @@ def simulate_batch(
 
 
 def pack_regions(regions: tuple[Region, ...]) -> Geometry:
-    """The regions packed as the compiled kernel takes them (:data:`.layout.Geometry`)."""
-    circles: list[float] = []
-    walls: list[float] = []
-    polygons: list[float] = []
+    """The regions packed as the compiled kernel takes them (:data:`.layout.Geometry`).
+
+    The kernel knows the shapes of :data:`KERNEL_SHAPES`, and reads their parameters from the
+    region's ``to_dict()``; any other shape is refused (the case-by-case engines take it).
+    """
+    packed: dict[str, list[float]] = {shape: [] for shape in KERNEL_SHAPES}
     for region in regions:
-        if isinstance(region, Circle):
-            circles += [region.x, region.y, region.radius]
-        elif isinstance(region, Wall):
-            walls += [*region.point, *region.normal, region.margin]
-        elif isinstance(region, Polygon):
-            polygons += [len(region.vertices), region.margin, *region.vertices.ravel()]
-        else:
+        if region.SHAPE not in KERNEL_SHAPES:
             raise check.ParameterError(
                 "obstacles",
-                f"the batch engine takes circles, polygons and walls, not {type(region).__name__}",
+                f"the batch engine takes {', '.join(KERNEL_SHAPES)} regions, not "
+                f"{region.SHAPE!r} (the analytic, ode and sampled engines take any shape)",
             )
-    counts = [len(circles) / 3, len(walls) / 5, sum(isinstance(r, Polygon) for r in regions)]
-    return np.array(counts + circles + walls + polygons, dtype=np.float64)
+        packed[region.SHAPE] += KERNEL_SHAPES[region.SHAPE](region.to_dict())
+    polygons = sum(region.SHAPE == "polygon" for region in regions)
+    counts = [len(packed["circle"]) / 3, len(packed["wall"]) / 5, polygons]
+    return np.array(counts + packed["circle"] + packed["wall"] + packed["polygon"], dtype=float)
+
+
+#: The shapes the compiled kernel evaluates, each with its packing from ``to_dict()``: circles
+#: ``x, y, r``; walls ``px, py, nx, ny, margin``; polygons ``n, margin, x0, y0, ...``.
+KERNEL_SHAPES: dict[str, Callable[[dict[str, Any]], list[float]]] = {
+    "circle": lambda d: [d["x"], d["y"], d["radius"]],
+    "wall": lambda d: [*d["point"], *d["normal"], d["margin"]],
+    "polygon": lambda d: [len(d["vertices"]), d["margin"], *np.ravel(d["vertices"])],
+}
 
 
 def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, FloatArray]:

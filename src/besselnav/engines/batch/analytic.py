@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from .basis import evaluate
 from .hits import CLEAR, FALLBACK, brent_root, first_hit, lowest_clearance
 from .layout import Geometry, SharedGrid, Workspace

@@ -1,9 +1,9 @@
-"""Compiled twin of :mod:`besselnav.basis` for the batch kernel: ``J_n`` and the closed form.
+"""Compiled twin of :mod:`besselnav.core.basis` for the batch kernel: ``J_n`` and the closed form.
 
 ``J_0 .. J_n`` at one argument by their power series (``x <=`` :data:`~besselnav.engines.rules.
 SERIES_LIMIT`) or Miller's backward recurrence, where the numpy basis calls scipy's ``jv``; from
 them the closed form of eqs. (1) and (3) at one heading (:func:`evaluate`, :func:`closed_form`:
-:meth:`besselnav.basis.BesselTypeBasis.closed_form_at` and ``position_and_velocity``) and the
+:meth:`besselnav.core.basis.BesselTypeBasis.closed_form_at` and ``position_and_velocity``) and the
 bounds of the speed and its slope (:func:`speed_bounds`: ``slope_bound`` and
 ``speed_slope_bound`` there).  ``tests/test_kernel_parity.py`` holds each to its twin.
 """
@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from ..rules import SERIES_LIMIT
 
 _RESCALE = 1e250

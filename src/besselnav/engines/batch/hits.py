@@ -1,12 +1,12 @@
-"""Compiled twin of :mod:`besselnav.hits` for the batch kernel: the certified first-hit search,
+"""Compiled twin of :mod:`besselnav.core.hits` for the batch kernel: the certified first-hit search,
 the root polish and the lowest clearance.
 
-The certified hit search is :mod:`besselnav.hits`'s argument with a tighter bound: along the path
-``dX/ds = w(s) [cos theta, sin theta]`` with ``w = (H/a)(theta) C``, so ``|dX/ds| = |w|``, and on an
-interval of width ``h`` ``max |w| <= (|w(a)| + |w(b)| + h max|w'|) / 2``, where ``max |w'|`` comes
-from ``|J_n(x)| <= min(1, |x/2|^n / n!)``; the smaller of that and the term-by-term bound is used.
-Uncertain intervals are bisected depth first in travel order, so the first entering interval found
-is the first hit.  Roots are polished by Brent's method and minima by Brent's minimisation, as
+The certified hit search is :mod:`besselnav.core.hits`'s argument with a tighter bound: along the
+path ``dX/ds = w(s) [cos theta, sin theta]`` with ``w = (H/a)(theta) C``, so ``|dX/ds| = |w|``, and
+on an interval of width ``h`` ``max |w| <= (|w(a)| + |w(b)| + h max|w'|) / 2``, where ``max |w'|``
+comes from ``|J_n(x)| <= min(1, |x/2|^n / n!)``; the smaller of that and the term-by-term bound is
+used. Uncertain intervals are bisected depth first in travel order, so the first entering interval
+found is the first hit.  Roots are polished by Brent's method and minima by Brent's minimisation, as
 scipy's ``brentq`` and ``minimize_scalar`` run them for the numpy twin.
 """
 
@@ -16,7 +16,7 @@ import math
 
 from numba import njit
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from .. import rules
 from ..rules import CUSP_XTOL, ROOT_RTOL, ROOT_XTOL
 from .basis import speed_bounds
@@ -159,7 +159,7 @@ def inner_side(
     geometry: Geometry,
 ) -> float:
     """Move a root by a few tolerances towards ``b`` until the clearance there is ``<= 0``, so
-    that it closes a bracket (as :func:`besselnav.hits._polish`)."""
+    that it closes a bracket (as :func:`besselnav.core.hits._polish`)."""
     step = math.copysign(max(ROOT_XTOL, 2 * ROOT_RTOL * abs(root)), b - root)
     for k in range(12):
         if clear_at(root, c, mirror, j, geometry)[0] <= 0.0 or root == b:
@@ -182,7 +182,7 @@ def lowest_between(
     """Least clearance near the lowest sample ``x_b`` (value ``f_b``) between its neighbours
     ``x_a`` and ``x_c``: Brent's minimisation from that bracket, as scipy's
     ``minimize_scalar(method="brent", bracket=...)`` runs it for
-    :func:`besselnav.hits.lowest_clearance` (relative tolerance 1.48e-8 in ``s``)."""
+    :func:`besselnav.core.hits.lowest_clearance` (relative tolerance 1.48e-8 in ``s``)."""
     tol, mintol, cg = 1.48e-8, 1.0e-11, 0.3819660
     x = w = v = x_b
     fw = fv = fx = f_b
@@ -251,7 +251,7 @@ def first_hit(
     geometry: Geometry,
     work: Workspace,
 ) -> tuple[int, float]:
-    """:func:`besselnav.hits.first_hit` on ``[s0, grid below s0, s_stop]``: (outcome, root)."""
+    """:func:`besselnav.core.hits.first_hit` on ``[s0, grid below s0, s_stop]``: (outcome, root)."""
     grid, _, _, _, _, _, s_stop, depth, _, _ = shared
     d_grid, _, _, w_grid, speed_caps, accelerations, j, stack, bracket = work
     count = grid.shape[0]
@@ -350,7 +350,7 @@ def lowest_clearance(
     geometry: Geometry,
     work: Workspace,
 ) -> float:
-    """:func:`besselnav.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]``: the
+    """:func:`besselnav.core.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]``: the
     lowest sample (the first among equals), polished between its neighbours."""
     grid = shared[0]
     d_grid, _, _, _, _, _, j, _, _ = work

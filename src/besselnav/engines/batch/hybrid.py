@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from .. import rules
 from ..rules import (
     KERNEL_REGULAR,

@@ -5,7 +5,7 @@ Their layouts are the kernel's calling convention; :mod:`besselnav.engines.batch
 
 from __future__ import annotations
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 
 #: The regions, goal frame, packed in one array (one reference to count per call, where a tuple
 #: of arrays cost a third of an evaluation of the closed form): the numbers of circles, walls

@@ -1,4 +1,4 @@
-"""Compiled twin of :mod:`besselnav.obstacles` for the batch kernel: the signed clearance.
+"""Compiled twin of :mod:`besselnav.core.obstacles` for the batch kernel: the signed clearance.
 
 The regions come packed in one array (:data:`.layout.Geometry`, packed by
 :func:`besselnav.engines.batch.pack_regions`); the clearance is each region's
@@ -12,14 +12,15 @@ import math
 
 from numba import njit
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from .basis import evaluate
 from .layout import Geometry
 
 
 @njit(cache=True, inline="always")
 def clearance(x: float, y: float, geometry: Geometry) -> float:
-    """Smallest signed clearance over all regions (as :mod:`besselnav.obstacles` defines it)."""
+    """Smallest signed clearance over all regions (as :mod:`besselnav.core.obstacles` defines
+    it)."""
     best = math.inf
     at = 3
     for _ in range(int(geometry[0])):  # circles: x, y, r

@@ -1,4 +1,4 @@
-"""Compiled twin of :mod:`besselnav.switching` for the batch kernel: the minimum-norm solve
+"""Compiled twin of :mod:`besselnav.core.switching` for the batch kernel: the minimum-norm solve
 behind the start fit (eq. 1) and the switching law (eq. 6), by Householder QR.
 """
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ...basis import FloatArray
+from ...core.basis import FloatArray
 from ..rules import KERNEL_SINGULAR
 from .basis import closed_form
 from .layout import Solver
@@ -41,7 +41,7 @@ def minimum_norm(
     norms: FloatArray,
     square: FloatArray,
 ) -> float:
-    """:func:`besselnav.switching.minimum_norm_solution` of the first ``rows`` rows: ``C`` into
+    """:func:`besselnav.core.switching.minimum_norm_solution` of the first ``rows`` rows: ``C`` into
     ``out``; returns the condition number of the doubly equilibrated matrix (inf if a row or
     column vanishes).
 
@@ -127,7 +127,7 @@ def minimum_norm(
 def fit_start(
     theta: float, x: float, y: float, j: FloatArray, solver: Solver, out: FloatArray
 ) -> float:
-    """:func:`besselnav.switching.fit_start`: ``C(0)`` with ``G(theta) C = (x, y)`` (eq. 1),
+    """:func:`besselnav.core.switching.fit_start`: ``C(0)`` with ``G(theta) C = (x, y)`` (eq. 1),
     minimum norm, into ``out``; returns the condition number (see :func:`minimum_norm`).
 
     ``j`` (``N + 2``) and ``solver`` (:data:`.layout.Solver`) are scratch; ``G(theta)`` is left
@@ -144,7 +144,7 @@ def fit_start(
 def switch_law(
     theta: float, beta: float, c: FloatArray, j: FloatArray, solver: Solver, out: FloatArray
 ) -> float:
-    """:func:`besselnav.switching.switch_law`: ``C(k+1)`` from ``C(k) = c`` at a hit at heading
+    """:func:`besselnav.core.switching.switch_law`: ``C(k+1)`` from ``C(k) = c`` at a hit at heading
     ``theta`` into ``out`` (eq. 6, Corollary 1); returns the condition number.
 
     Continuity ``G(theta) C(k+1) = G(theta) C(k)`` and direction ``H(theta) C(k+1) = beta

@@ -19,7 +19,8 @@ from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import Polygon as PolygonPatch
 from PIL import Image
 
-from .plot_style import (
+from ..result import SimulationResult
+from .style import (
     GOAL_COLOUR,
     LEGEND_FONT,
     PATH_COLOUR,
@@ -28,8 +29,7 @@ from .plot_style import (
     START_COLOUR,
     Z_MARKER,
 )
-from .plotting import draw_regions, plane_axes, plot_window, region_handle
-from .result import SimulationResult
+from .trajectory import draw_regions, plane_axes, plot_window, region_handle
 
 #: How many frames after a switch its cue stays visible.
 CUE_FRAMES = 8

@@ -1,8 +1,8 @@
 """Figures of a run: the path with its regions, and the inputs and clearance over time.
 
-The figure modules (this one, :mod:`besselnav.hardware_plots`, :mod:`besselnav.sweep_plots`,
-:mod:`besselnav.comparison_plots` and :mod:`besselnav.animation`) are the only ones that import
-matplotlib; nothing in the numerical core does.  Figures are built on
+The figure modules (this one, :mod:`besselnav.plots.hardware`, :mod:`besselnav.plots.sweep`,
+:mod:`besselnav.plots.comparison` and :mod:`besselnav.plots.animation`) are the only ones that
+import matplotlib; nothing in the numerical core does.  Figures are built on
 :class:`matplotlib.figure.Figure` directly, without pyplot's global state, so they work in any
 backend and leak nothing between calls.
 
@@ -25,9 +25,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
-from .hardware_plots import plot_wheel_speeds
-from .obstacles import Circle, Polygon, Region, Wall
-from .plot_style import (
+from ..core.obstacles import Circle, Region
+from ..result import SimulationResult
+from .hardware import plot_wheel_speeds
+from .style import (
     END_COLOUR,
     GOAL_COLOUR,
     GRID_COLOUR,
@@ -43,7 +44,6 @@ from .plot_style import (
     figure_options,
     mark_switches,
 )
-from .result import SimulationResult
 
 Window = tuple[float, float, float, float]
 #: Arrows showing the direction of travel along a path.
@@ -75,30 +75,11 @@ __all__ = [
 
 def _region_bounds(regions: Sequence[Region]) -> tuple[list[float], list[float]]:
     """x and y extremes of the bounded regions (walls have none)."""
-    circles = np.array(
-        [(r.x, r.y, r.radius) for r in regions if isinstance(r, Circle)], dtype=float
-    ).reshape(-1, 3)
-    xs: list[float] = []
-    ys: list[float] = []
-    if len(circles):
-        xs += [
-            float(np.min(circles[:, 0] - circles[:, 2])),
-            float(np.max(circles[:, 0] + circles[:, 2])),
-        ]
-        ys += [
-            float(np.min(circles[:, 1] - circles[:, 2])),
-            float(np.max(circles[:, 1] + circles[:, 2])),
-        ]
-    for region in regions:
-        if isinstance(region, Polygon):
-            xs += [
-                float(region.vertices[:, 0].min() - region.margin),
-                float(region.vertices[:, 0].max() + region.margin),
-            ]
-            ys += [
-                float(region.vertices[:, 1].min() - region.margin),
-                float(region.vertices[:, 1].max() + region.margin),
-            ]
+    boxes = np.array([b for b in (r.bounds() for r in regions) if b is not None]).reshape(-1, 4)
+    if not len(boxes):
+        return [], []
+    xs = [float(boxes[:, 0].min()), float(boxes[:, 1].max())]
+    ys = [float(boxes[:, 2].min()), float(boxes[:, 3].max())]
     return xs, ys
 
 
@@ -197,11 +178,15 @@ def draw_regions(
             linewidths=0.8,
             zorder=zorder,
         )
-    polygons = [r.vertices for r in others if isinstance(r, Polygon)]
-    if polygons:
+    # Each shape within its margin: polygons filled darker, walls as their line.
+    reach = 2 * max(x_max - x_min, y_max - y_min)
+    outlines = [o for o in (r.outline(reach) for r in others) if o is not None]
+    closed = [o for o in outlines if len(o) > 2 and np.array_equal(o[0], o[-1])]
+    lines = [o for o in outlines if not (len(o) > 2 and np.array_equal(o[0], o[-1]))]
+    if closed:
         ax.add_collection(
             PolyCollection(
-                polygons,
+                closed,
                 closed=True,
                 facecolors=[(*_rgb(REGION_COLOUR), 0.5)],
                 edgecolors=[REGION_COLOUR],
@@ -209,16 +194,9 @@ def draw_regions(
             ),
             autolim=False,
         )
-    walls = [r for r in others if isinstance(r, Wall)]
-    if walls:
-        # The wall's line itself, across the window.
-        reach = 2 * max(x_max - x_min, y_max - y_min)
-        segments = [
-            [(px - ny * reach, py + nx * reach), (px + ny * reach, py - nx * reach)]
-            for (px, py), (nx, ny) in ((w.point, w.normal) for w in walls)
-        ]
+    if lines:
         ax.add_collection(
-            LineCollection(segments, colors=[REGION_COLOUR], linewidths=2.0, zorder=zorder),
+            LineCollection(lines, colors=[REGION_COLOUR], linewidths=2.0, zorder=zorder),
             autolim=False,
         )
 

@@ -25,8 +25,8 @@ def _controllers(text: str) -> tuple[str, ...]:
 
 def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
     """Register ``bench`` with the sub-command parsers ``commands``."""
-    from .bench.controllers import CONTROLLERS
-    from .bench.suites import BUILT_IN
+    from ..bench.controllers import CONTROLLERS
+    from ..bench.suites import BUILT_IN
 
     bench = commands.add_parser(
         "bench",
@@ -75,12 +75,12 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import _validation as check
-    from .bench.report import bench_csv, bench_json, bench_md
-    from .bench.runner import BenchSettings, check_worlds, run_bench
-    from .bench.world import Limits
-    from .cli import Progress
-    from .output import output_directory
+    from .. import _validation as check
+    from ..bench.report import bench_csv, bench_json, bench_md
+    from ..bench.runner import BenchSettings, check_worlds, run_bench
+    from ..bench.world import Limits
+    from ..io.output import output_directory
+    from .progress import Progress
 
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=lambda done, total: bar(done / max(1, total)),
             )
-        from . import bench_plots  # matplotlib only for the figures
+        from ..plots import bench as bench_plots  # matplotlib only for the figures
 
         outputs.add_text("bench.json", bench_json(results))
         outputs.add_text("bench.csv", bench_csv(results))

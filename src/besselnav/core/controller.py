@@ -1,8 +1,8 @@
 """Bessel's controller (eqs. 1, 3 and 5) with its gains, in the goal's frame.
 
 The controller knows nothing of the world: it works in a frame whose origin is the goal and whose
-x axis is the goal heading (see :mod:`besselnav.frames`).  Its whole state is the heading ``theta``
-and the coefficient vector ``C``; positions are never measured, they follow from
+x axis is the goal heading (see :mod:`besselnav.core.frames`).  Its whole state is the heading
+``theta`` and the coefficient vector ``C``; positions are never measured, they follow from
 ``X(theta) = G(theta) C``.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validation as check
+from .. import _validation as check
 from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
 from .switching import Solution, fit_start, switch_law
 

@@ -14,11 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from . import _validation as check
-from .basis import FloatArray
-from .engines.batch import STATUS_NAMES, BatchResult, simulate_batch
-from .obstacles import Circle, Polygon
-from .scenario import Scenario
+from .. import _validation as check
+from ..core.basis import FloatArray
+from ..engines.batch import STATUS_NAMES, BatchResult, simulate_batch
+from ..scenario import Scenario
 
 Window = tuple[float, float, float, float]
 
@@ -27,13 +26,10 @@ def scenario_window(scenario: Scenario, margin: float = 0.3) -> Window:
     """``(x_min, x_max, y_min, y_max)`` around the start, the goal and the bounded regions."""
     xs = [scenario.start.x, scenario.goal.x]
     ys = [scenario.start.y, scenario.goal.y]
-    for region in scenario.regions:
-        if isinstance(region, Circle):
-            xs += [region.x - region.radius, region.x + region.radius]
-            ys += [region.y - region.radius, region.y + region.radius]
-        elif isinstance(region, Polygon):
-            xs += list(region.vertices[:, 0])
-            ys += list(region.vertices[:, 1])
+    for bounds in (region.bounds() for region in scenario.regions):
+        if bounds is not None:
+            xs += bounds[:2]
+            ys += bounds[2:]
     x_mid, y_mid = 0.5 * (min(xs) + max(xs)), 0.5 * (min(ys) + max(ys))
     half = max(0.5 * (max(xs) - min(xs)), 0.5 * (max(ys) - min(ys)), 1.0) * (1 + margin)
     return (x_mid - half, x_mid + half, y_mid - half, y_mid + half)
@@ -124,7 +120,7 @@ def kernel_cached() -> bool | None:
     public numba API, hence None when it is not there): a cold cache means a compilation of about
     a minute, which the command line announces.
     """
-    from .engines.batch.hybrid import trace_cases
+    from ..engines.batch.hybrid import trace_cases
 
     cache = getattr(trace_cases, "_cache", None)
     index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)

@@ -5,26 +5,47 @@ positive outside and negative inside; the paper's constraint is ``phi = -clearan
 only ever needs this distance (the paper's point: a cheap range sensor suffices).
 
 The clearance must be a true signed distance, hence 1-Lipschitz in the position: the certified
-hit search (:mod:`besselnav.hits`) relies on ``|clearance(X1) - clearance(X2)| <= |X1 - X2|``.
+hit search (:mod:`besselnav.core.hits`) relies on ``|clearance(X1) - clearance(X2)| <= |X1 - X2|``.
 Circles, polygons grown by a margin and walls (half-planes) all are.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Literal, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validation as check
+from .. import _validation as check
 from .basis import FloatArray
 from .frames import Goal
+
+#: ``(x_min, x_max, y_min, y_max)``, m.
+Bounds = tuple[float, float, float, float]
+
+#: How a scenario file gives each parameter of a region's constructor: ``"number"`` (a float),
+#: ``"point"`` (an ``[x, y]`` pair) or ``"points"`` (a list of pairs).
+ParameterKind = Literal["number", "point", "points"]
 
 
 @runtime_checkable
 class Region(Protocol):
-    """An avoidance region, described by its signed clearance."""
+    """An avoidance region, described by its signed clearance.
+
+    Everything the package asks of a region is here, so that a new shape is one class (see
+    ``docs/extending.md``): the engines need only :meth:`clearance` (1-Lipschitz) and
+    :meth:`in_goal_frame`; scenario files read ``SHAPE`` and ``PARAMETERS`` (register the class
+    with :func:`register_shape`); plots ask :meth:`bounds` and :meth:`outline`; ``check``
+    prints :meth:`describe`; the benchmark grows regions by the robot's radius
+    (:meth:`grown`).  :class:`Shape` gives the last four from ``SHAPE`` and ``PARAMETERS``.
+    """
+
+    #: The value of ``shape`` in scenario files and summaries.
+    SHAPE: ClassVar[str]
+    #: The constructor's parameters (all keyword arguments), as a scenario file gives them.
+    PARAMETERS: ClassVar[Mapping[str, ParameterKind]]
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         """Signed distance (m) from points ``(..., 2)`` to the boundary; negative inside."""
@@ -34,15 +55,105 @@ class Region(Protocol):
         """The same region expressed in ``goal``'s frame."""
         ...
 
-    def to_dict(self) -> dict[str, Any]: ...
+    def grown(self, by: float) -> Region:
+        """The region whose boundary lies ``by`` (m, ``>= 0``) farther out."""
+        ...
+
+    def bounds(self) -> Bounds | None:
+        """The box holding the region, or None for an unbounded one (a wall)."""
+        ...
+
+    def outline(self, reach: float) -> FloatArray | None:
+        """Points ``(n, 2)`` of the shape within its margin, for figures: closed (first point
+        repeated last) for a bounded shape, a line ``reach`` m long either way for a wall; None
+        when the clearance's zero level set is all there is to draw (a circle)."""
+        ...
+
+    def describe(self) -> str:
+        """One line for people (``besselnav check``)."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"shape": SHAPE, parameter: value, ...}``: what a scenario file would hold."""
+        ...
 
 
+class Shape:
+    """Defaults for a :class:`Region` from its ``SHAPE`` and ``PARAMETERS``: its dictionary, its
+    description, no outline and no bounds.  Subclass it (with the dataclass or not) and write
+    the geometry: ``clearance``, ``in_goal_frame``, ``grown`` and, if bounded, ``bounds``."""
+
+    __slots__ = ()
+    SHAPE: ClassVar[str]
+    PARAMETERS: ClassVar[Mapping[str, ParameterKind]]
+
+    def to_dict(self) -> dict[str, Any]:
+        values = {name: getattr(self, name) for name in self.PARAMETERS}
+        return {"shape": self.SHAPE, **{k: _plain(v) for k, v in values.items()}}
+
+    def describe(self) -> str:
+        values = self.to_dict()
+        del values["shape"]
+        return f"{self.SHAPE} " + ", ".join(f"{k} {_short(v)}" for k, v in values.items())
+
+    def bounds(self) -> Bounds | None:
+        return None
+
+    def outline(self, reach: float) -> FloatArray | None:
+        return None
+
+
+R = TypeVar("R", bound=Region)
+
+#: Region classes by their ``SHAPE``: what scenario files can name.
+SHAPES: dict[str, type[Region]] = {}
+
+
+def register_shape(cls: type[R]) -> type[R]:
+    """Make ``cls`` readable from scenario files under ``shape = cls.SHAPE`` (a decorator).
+
+    Its ``PARAMETERS`` say how the file gives each constructor argument; those with a default
+    in the constructor are optional in the file.
+    """
+    if not isinstance(getattr(cls, "SHAPE", None), str) or not cls.SHAPE:
+        raise TypeError(f"{cls.__name__}: a region class needs a SHAPE name")
+    if cls.SHAPE in SHAPES and SHAPES[cls.SHAPE] is not cls:
+        raise ValueError(f"shape {cls.SHAPE!r} is already {SHAPES[cls.SHAPE].__name__}")
+    SHAPES[cls.SHAPE] = cls
+    return cls
+
+
+def _plain(value: Any) -> Any:
+    """A value as JSON holds it: arrays and tuples become lists."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, list) and value and isinstance(value[0], list):
+        return f"of {len(value)} points"
+    if isinstance(value, list):
+        return "(" + ", ".join(f"{v:.3g}" for v in value) + ")"
+    return f"{value:g}"
+
+
+@register_shape
 @dataclass(frozen=True, slots=True)
-class Circle:
+class Circle(Shape):
     """A disc of radius ``radius`` (the paper's ``delta``, m) centred at ``(x, y)``.
 
     ``phi(X) = delta - |X - X_obstacle|`` (eq. 4).
     """
+
+    SHAPE: ClassVar[str] = "circle"
+    PARAMETERS: ClassVar[Mapping[str, ParameterKind]] = {
+        "x": "number",
+        "y": "number",
+        "radius": "number",
+    }
 
     x: float
     y: float
@@ -69,12 +180,20 @@ class Circle:
         cx, cy = goal.to_goal_frame(self.centre)
         return Circle(float(cx), float(cy), self.radius)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"shape": "circle", "x": self.x, "y": self.y, "radius": self.radius}
+    def grown(self, by: float) -> Circle:
+        return Circle(self.x, self.y, self.radius + check.non_negative("by", by))
+
+    def bounds(self) -> Bounds:
+        r = self.radius
+        return (self.x - r, self.x + r, self.y - r, self.y + r)
+
+    def describe(self) -> str:
+        return f"circle centre ({self.x:g}, {self.y:g}) radius {self.radius:g} m"
 
 
+@register_shape
 @dataclass(frozen=True, slots=True, init=False)
-class Polygon:
+class Polygon(Shape):
     """A simple polygon (convex or not) grown by ``margin`` (m).
 
     Parameters
@@ -85,6 +204,9 @@ class Polygon:
     margin : float
         How far beyond the polygon the avoidance region extends, m, ``>= 0``.
     """
+
+    SHAPE: ClassVar[str] = "polygon"
+    PARAMETERS: ClassVar[Mapping[str, ParameterKind]] = {"vertices": "points", "margin": "number"}
 
     vertices: FloatArray
     margin: float
@@ -118,12 +240,24 @@ class Polygon:
     def in_goal_frame(self, goal: Goal) -> Polygon:
         return Polygon(goal.to_goal_frame(self.vertices), self.margin)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"shape": "polygon", "vertices": self.vertices.tolist(), "margin": self.margin}
+    def grown(self, by: float) -> Polygon:
+        return Polygon(self.vertices, self.margin + check.non_negative("by", by))
+
+    def bounds(self) -> Bounds:
+        low = self.vertices.min(axis=0) - self.margin
+        high = self.vertices.max(axis=0) + self.margin
+        return (float(low[0]), float(high[0]), float(low[1]), float(high[1]))
+
+    def outline(self, reach: float) -> FloatArray:
+        return np.vstack([self.vertices, self.vertices[:1]])
+
+    def describe(self) -> str:
+        return f"polygon of {len(self.vertices)} vertices, margin {self.margin:g} m"
 
 
+@register_shape
 @dataclass(frozen=True, slots=True)
-class Wall:
+class Wall(Shape):
     """The half-plane behind a line, grown by ``margin``: a wall of infinite extent.
 
     Parameters
@@ -135,6 +269,13 @@ class Wall:
     margin : float
         How far in front of the line the avoidance region extends, m, ``>= 0``.
     """
+
+    SHAPE: ClassVar[str] = "wall"
+    PARAMETERS: ClassVar[Mapping[str, ParameterKind]] = {
+        "point": "point",
+        "normal": "point",
+        "margin": "number",
+    }
 
     point: tuple[float, float]
     normal: tuple[float, float]
@@ -159,13 +300,18 @@ class Wall:
         nx, ny = goal.to_goal_frame(np.asarray(self.normal) + goal.position)
         return Wall((float(px), float(py)), (float(nx), float(ny)), self.margin)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "shape": "wall",
-            "point": list(self.point),
-            "normal": list(self.normal),
-            "margin": self.margin,
-        }
+    def grown(self, by: float) -> Wall:
+        return Wall(self.point, self.normal, self.margin + check.non_negative("by", by))
+
+    def outline(self, reach: float) -> FloatArray:
+        (px, py), (nx, ny) = self.point, self.normal
+        return np.array([(px - ny * reach, py + nx * reach), (px + ny * reach, py - nx * reach)])
+
+    def describe(self) -> str:
+        (px, py), (nx, ny) = self.point, self.normal
+        return (
+            f"wall through ({px:g}, {py:g}) facing ({nx:.3g}, {ny:.3g}), margin {self.margin:g} m"
+        )
 
 
 def _vertex_array(vertices: ArrayLike) -> FloatArray:

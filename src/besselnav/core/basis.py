@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import jv
 
-from ._validation import ParameterError
+from .._validation import ParameterError
 from .polynomial import POLYNOMIAL
 
 FloatArray = NDArray[np.float64]

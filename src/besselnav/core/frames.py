@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validation as check
+from .. import _validation as check
 from .basis import FloatArray
 
 

@@ -24,7 +24,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .result import SimulationResult
+from ..result import SimulationResult
 
 Writer = Callable[[Path], None]
 

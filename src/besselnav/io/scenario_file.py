@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import inspect
 import sys
 from collections.abc import Callable, Mapping
 from functools import partial
@@ -20,13 +21,13 @@ if sys.version_info >= (3, 11):
 else:  # tomllib is new in 3.11; tomli is the package it was taken from, with the same API
     import tomli as tomllib
 
-from ._validation import ParameterError
-from .controller import BesselController
-from .drive import DifferentialDrive
-from .frames import Goal, Pose
-from .obstacles import Circle, Polygon, Region, Wall
-from .scenario import Scenario, SimulationSettings
-from .sensors import DistanceSensor, HeadingSensor, Sensors
+from .._validation import ParameterError
+from ..core.controller import BesselController
+from ..core.drive import DifferentialDrive
+from ..core.frames import Goal, Pose
+from ..core.obstacles import SHAPES, Region
+from ..core.sensors import DistanceSensor, HeadingSensor, Sensors
+from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
 
@@ -54,11 +55,6 @@ _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias"}),
-}
-_SHAPES: dict[str, tuple[set[str], set[str]]] = {
-    "circle": ({"shape", "x", "y", "radius"}, set()),
-    "polygon": ({"shape", "vertices"}, {"margin"}),
-    "wall": ({"shape", "point", "normal"}, {"margin"}),
 }
 # Names the core uses in its errors, and the scenario keys they come from.
 _CORE_NAMES = {
@@ -271,30 +267,49 @@ class _Reader:
             if not isinstance(entry, dict):
                 raise self.error(where, f"must be a table, got {_kind(entry)}")
             if "shape" not in entry:
-                raise self.error(f"{where}.shape", f"missing (one of {', '.join(_SHAPES)})")
+                raise self.error(f"{where}.shape", f"missing (one of {', '.join(SHAPES)})")
             shape = self.get(entry, "shape", str, where)
-            if shape not in _SHAPES:
-                close = difflib.get_close_matches(shape, list(_SHAPES), n=1)
+            if shape not in SHAPES:
+                close = difflib.get_close_matches(shape, list(SHAPES), n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
                 raise self.error(
-                    f"{where}.shape", f"unknown shape {shape!r}{hint}; known: {', '.join(_SHAPES)}"
+                    f"{where}.shape", f"unknown shape {shape!r}{hint}; known: {', '.join(SHAPES)}"
                 )
-            self.keys(where, entry, *_SHAPES[shape])
-            regions.append(self.build(partial(self._region, entry, shape, where), where))
+            cls = SHAPES[shape]
+            required, optional = _parameter_keys(cls)
+            self.keys(where, entry, required | {"shape"}, optional)
+            regions.append(self.build(partial(self._region, entry, cls, where), where))
         return regions
 
-    def _region(self, entry: dict[str, Any], shape: str, where: str) -> Region:
-        margin = self.number(entry, "margin", where) if "margin" in entry else 0.0
-        if shape == "circle":
-            return Circle(*(self.number(entry, k, where) for k in ("x", "y", "radius")))
-        if shape == "polygon":
-            vertices = entry["vertices"]
-            if not isinstance(vertices, list):
-                raise self.error(f"{where}.vertices", "must be a list of [x, y] pairs")
-            points = [self.pair(v, f"{where}.vertices[{k}]") for k, v in enumerate(vertices)]
-            return Polygon(points, margin)
-        point = self.pair(entry["point"], f"{where}.point")
-        return Wall(point, self.pair(entry["normal"], f"{where}.normal"), margin)
+    def _region(self, entry: dict[str, Any], cls: type[Region], where: str) -> Region:
+        """``cls(**parameters)``, each read from ``entry`` as its ``PARAMETERS`` kind says."""
+        values: dict[str, Any] = {}
+        for name, kind in cls.PARAMETERS.items():
+            if name not in entry:
+                continue
+            if kind == "number":
+                values[name] = self.number(entry, name, where)
+            elif kind == "point":
+                values[name] = self.pair(entry[name], f"{where}.{name}")
+            else:
+                points = entry[name]
+                if not isinstance(points, list):
+                    raise self.error(f"{where}.{name}", "must be a list of [x, y] pairs")
+                values[name] = [self.pair(v, f"{where}.{name}[{k}]") for k, v in enumerate(points)]
+        return cls(**values)
+
+
+def _parameter_keys(cls: type[Region]) -> tuple[set[str], set[str]]:
+    """The required and the optional keys of a shape: optional where the constructor has a
+    default."""
+    signature = inspect.signature(cls)
+    optional = {
+        name
+        for name in cls.PARAMETERS
+        if name in signature.parameters
+        and signature.parameters[name].default is not inspect.Parameter.empty
+    }
+    return set(cls.PARAMETERS) - optional, optional
 
 
 _KIND_NAMES: dict[type, str] = {int: "an integer", str: "a string", float: "a number"}

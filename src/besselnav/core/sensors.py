@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _validation as check
+from .. import _validation as check
 from .basis import FloatArray
 
 #: Samples per block of random numbers (a generator is created per block).

@@ -8,10 +8,10 @@ exact controller's path.
 
 from __future__ import annotations
 
-from .controller import BesselController
-from .frames import Pose
-from .obstacles import Circle
-from .scenario import Scenario, SimulationSettings
+from ..core.controller import BesselController
+from ..core.frames import Pose
+from ..core.obstacles import Circle
+from ..scenario import Scenario, SimulationSettings
 
 PAPER_START = Pose(1.5, -5.0, 2.0)
 PAPER_OBSTACLE = Circle(0.3, -1.2, 0.3)

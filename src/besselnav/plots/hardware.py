@@ -1,8 +1,8 @@
 """Figures for the hardware: wheel speeds over time, and the sample-rate study.
 
-Like :mod:`besselnav.plotting` this module imports matplotlib and is loaded only when a figure is
-asked for; both take their colours from :mod:`besselnav.plot_style`.  Figures are built on
-:class:`matplotlib.figure.Figure` directly, without pyplot.
+Like :mod:`besselnav.plots.trajectory` this module imports matplotlib and is loaded only when a
+figure is asked for; both take their colours from :mod:`besselnav.plots.style`.  Figures are built
+on :class:`matplotlib.figure.Figure` directly, without pyplot.
 """
 
 from __future__ import annotations
@@ -14,8 +14,10 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .basis import FloatArray
-from .plot_style import (
+from ..core.basis import FloatArray
+from ..result import SimulationResult
+from ..studies.rate_study import RateStudy
+from .style import (
     END_COLOUR,
     LEGEND_FONT,
     LIMIT_COLOUR,
@@ -28,8 +30,6 @@ from .plot_style import (
     figure_options,
     mark_switches,
 )
-from .rate_study import RateStudy
-from .result import SimulationResult
 
 LEFT_COLOUR = PATH_COLOUR
 RIGHT_COLOUR = SECONDARY_COLOUR

@@ -1,4 +1,4 @@
-"""The compiled loop behind :func:`besselnav.obstacles.circle_clearance` (its numpy twin:
+"""The compiled loop behind :func:`besselnav.core.obstacles.circle_clearance` (its numpy twin:
 ``min_j (hypot(p - c_j) - r_j)`` over an ``(points, circles)`` array, which
 ``tests/test_regions.py`` compares it with).
 

@@ -16,8 +16,9 @@ from matplotlib.colors import BoundaryNorm, LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from .engines.rules import REJECTED
-from .plot_style import (
+from ..engines.rules import REJECTED
+from ..studies.sweep import Sweep
+from .style import (
     GOAL_COLOUR,
     LEGEND_FONT,
     REFUSED_COLOUR,
@@ -27,8 +28,7 @@ from .plot_style import (
     Z_REFUSED,
     figure_options,
 )
-from .plotting import draw_regions, region_handle
-from .sweep import Sweep
+from .trajectory import draw_regions, region_handle
 
 #: Random starts per bin aimed at, and the raster's side within these bounds (bins).
 STARTS_PER_BIN = 10

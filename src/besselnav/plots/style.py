@@ -1,8 +1,8 @@
 """Colours, sizes and the few drawing settings every figure of the package shares.
 
 Plain constants and one helper, no matplotlib at import time: the figure modules import this
-one, never each other, so that :mod:`besselnav.plotting` and :mod:`besselnav.hardware_plots` no
-longer import one another.
+one, never each other, so that :mod:`besselnav.plots.trajectory` and
+:mod:`besselnav.plots.hardware` no longer import one another.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ change matter, so everything after it is discarded.  The root of the first sign 
 with Brent's method, and the stretch leading to it is certified in the same way, so that no other
 crossing deeper than ``depth`` can precede it.  The search therefore cannot miss a hit deeper
 than ``depth``, as long as ``L`` is a true bound: the bases provide one
-(:meth:`besselnav.basis.Basis.slope_bound`).
+(:meth:`besselnav.core.basis.Basis.slope_bound`).
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from ..engines.rules import MAX_LEVELS, MAX_PIECES, ROOT_RTOL, ROOT_XTOL, certified, entering
 from .basis import FloatArray
-from .engines.rules import MAX_LEVELS, MAX_PIECES, ROOT_RTOL, ROOT_XTOL, certified, entering
 
 #: ``clearance(p)``: smallest signed clearance over all regions at parameters ``p`` (1-D array).
 ClearanceFunction = Callable[[FloatArray], FloatArray]

@@ -6,7 +6,7 @@ Each start pose of a grid (start headings from 0.1 to 3 rad, several start dista
 * ``small-angle``: Corollary 2's approximation in both ``G`` and ``H``, ode engine (its ``G`` is
   not its motion, so only an integration of eq. (2) shows what it does);
 * ``polynomial``: Corollary 2's forward speed with its exact position model
-  (:mod:`besselnav.polynomial`), analytic engine;
+  (:mod:`besselnav.core.polynomial`), analytic engine;
 
 once in free space and once with a circular avoidance region in the way, and the final distance
 to the goal and the number of switches are collected.
@@ -22,7 +22,7 @@ Theorem 1's finite-switching case is the one exercised.
 The whole geometry scales with the start distance except the region, which has a fixed size; that
 is what makes the start distance a variable of the comparison.
 
-This module is numerical only; figures are in :mod:`besselnav.comparison_plots`.
+This module is numerical only; figures are in :mod:`besselnav.plots.comparison`.
 """
 
 from __future__ import annotations
@@ -36,13 +36,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from . import _validation as check
-from .basis import FloatArray
-from .controller import BesselController
-from .engines import simulate
-from .frames import Goal, Pose
-from .obstacles import Circle
-from .scenario import Scenario, SimulationSettings
+from .. import _validation as check
+from ..core.basis import FloatArray
+from ..core.controller import BesselController
+from ..core.frames import Goal, Pose
+from ..core.obstacles import Circle
+from ..engines import simulate
+from ..scenario import Scenario, SimulationSettings
 
 IntArray = NDArray[np.int_]
 

@@ -1,4 +1,4 @@
-"""The figure of a controller comparison (:mod:`besselnav.comparison`).
+"""The figure of a controller comparison (:mod:`besselnav.studies.comparison`).
 
 Imports matplotlib, so the numerical core never imports this module.  The figure is built on
 :class:`matplotlib.figure.Figure` directly, without pyplot's global state.
@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from .comparison import DISTANCE_FLOOR, ComparisonResult
-from .plot_style import LEGEND_FONT, TITLE_FONT, Z_MARKER, figure_options
+from ..studies.comparison import DISTANCE_FLOOR, ComparisonResult
+from .style import LEGEND_FONT, TITLE_FONT, Z_MARKER, figure_options
 
 #: Colour of each controller, by key.
 CONTROLLER_COLOURS = {"bessel": "#1f77b4", "small-angle": "#d62728", "polynomial": "#2ca02c"}

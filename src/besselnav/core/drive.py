@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _validation as check
+from .. import _validation as check
 from .basis import FloatArray
 
 

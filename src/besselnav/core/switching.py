@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from ..engines.rules import SINGULAR_CONDITION
 from .basis import Basis, FloatArray
-from .engines.rules import SINGULAR_CONDITION
 
 
 class SingularSystemError(RuntimeError):

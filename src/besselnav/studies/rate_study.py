@@ -7,7 +7,7 @@ runs the scenario with the sampled engine at each rate, and once with the ideal 
 controller (the analytic engine, or the ode engine for a basis that does not model its motion)
 as the reference.
 
-This module is numerical only; the figure is in :mod:`besselnav.hardware_plots`.
+This module is numerical only; the figure is in :mod:`besselnav.plots.hardware`.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from . import _validation as check
-from .engines import simulate
-from .result import SimulationResult
-from .scenario import Scenario
+from .. import _validation as check
+from ..engines import simulate
+from ..result import SimulationResult
+from ..scenario import Scenario
 
 #: Rates of a study unless given, Hz: 1 to 1000 in steps of about 2 and 2.5.
 DEFAULT_RATES = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)

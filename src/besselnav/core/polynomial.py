@@ -153,9 +153,9 @@ def moments(theta: ArrayLike, m: int) -> tuple[FloatArray, FloatArray]:
 class PolynomialBasis:
     """Corollary 2's polynomial forward speed with its exact position model ``K(theta)``.
 
-    Satisfies :class:`besselnav.basis.Basis`.  ``models_motion`` is True: ``X = K(theta) C`` is the
-    path that ``u1 = a theta sum_i C_i phi_i(theta)`` drives, so the analytic engine applies, and
-    the start fit and the switching law (eq. 6) use ``K`` in place of ``G``.
+    Satisfies :class:`besselnav.core.basis.Basis`.  ``models_motion`` is True: ``X = K(theta) C``
+    is the path that ``u1 = a theta sum_i C_i phi_i(theta)`` drives, so the analytic engine
+    applies, and the start fit and the switching law (eq. 6) use ``K`` in place of ``G``.
     """
 
     @property

@@ -1,0 +1,276 @@
+"""The commands that compute and write files: ``paper``, ``run``, ``compare``, ``sweep`` and
+``study-rate``.
+
+Each handler checks its output directory before it computes (:func:`output_directory`), shows its
+stages on :class:`~.progress.Progress`, and stages every file before any is renamed into place.
+The studies and the figure modules are imported inside the handlers: matplotlib loads only when a
+figure is drawn, and a command pays only for what it runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import threading
+import time
+from collections.abc import Callable, Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from ..engines import simulate
+from ..io.output import OutputSet, output_directory
+from ..io.scenario_file import load_scenario
+from ..result import SimulationResult
+from ..scenario import Scenario
+from ..studies.paper import PAPER_RUNS, paper_scenario
+from .progress import Progress
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
+    header = (
+        "run",
+        "basis",
+        "engine",
+        "status",
+        "switches",
+        "final dist [m]",
+        "min clearance [m]",
+        "path [m]",
+        "time [s]",
+    )
+    lines = [header] + [
+        (
+            name,
+            r.basis,
+            r.engine,
+            r.status,
+            str(r.switches),
+            f"{r.final_distance:.3e}",
+            f"{r.min_clearance:.3e}",
+            f"{r.path_length:.4f}",
+            f"{seconds:.3f}",
+        )
+        for name, r, seconds in rows
+    ]
+    widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)) for line in lines
+    )
+
+
+def _timed(scenario: Scenario, bar: Callable[[float], None]) -> tuple[SimulationResult, float]:
+    began = time.perf_counter()
+    result = simulate(scenario, progress=bar)
+    return result, time.perf_counter() - began
+
+
+def _out(args: argparse.Namespace, default: str) -> Path:
+    return args.out if args.out is not None else Path(default)
+
+
+FigureMaker = Callable[[], Any]
+
+
+def _write_figures(
+    outputs: OutputSet, progress: Progress, figures: Sequence[tuple[str, FigureMaker]]
+) -> None:
+    """Draw and save ``(file name, figure maker)`` pairs under one bar: drawing can take longer
+    than the numbers did."""
+    with progress.bar("drawing figures") as bar:
+        for number, (name, make) in enumerate(figures):
+            bar.describe(f"drawing {name}")
+            outputs.add(name, partial(_save_figure, make))
+            bar((number + 1) / len(figures))
+
+
+def _save_figure(make: FigureMaker, path: Path) -> None:
+    make().savefig(path)
+
+
+def run_paper(args: argparse.Namespace) -> int:
+    progress = Progress.from_args(args)
+    with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
+        rows = []
+        with progress.bar("paper's example") as bar:
+            for number, (key, _, basis, engine, _) in enumerate(PAPER_RUNS):
+                bar.describe(f"simulating {key}")
+                part = _part(bar, number, len(PAPER_RUNS))
+                rows.append((key, *_timed(paper_scenario(basis, engine), part)))
+                part(1.0)
+
+        from ..plots import (
+            trajectory as plotting,  # matplotlib loads only when figures are asked for
+        )
+
+        figures = [
+            (f"{figure_name}.png", partial(plotting.run_figure, result, title))
+            for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True)
+        ]
+        _write_figures(outputs, progress, figures)
+        outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
+    print(_table(rows))
+    print(f"wrote {', '.join(str(p) for p in outputs.written)}")
+    return 0
+
+
+def _part(bar: Callable[[float], None], number: int, count: int) -> Callable[[float], None]:
+    """Progress of part ``number`` of ``count`` equal parts, as a fraction of the whole."""
+    return lambda fraction: bar((number + fraction) / count)
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    from ..studies.comparison import compare_controllers, comparison_table
+
+    progress = Progress.from_args(args)
+    with output_directory(_out(args, "compare-output"), "compare", args.force) as outputs:
+        with progress.bar("comparing controllers") as bar:
+            result = compare_controllers(progress=bar)
+
+        from ..plots.comparison import comparison_figure  # matplotlib only for figures
+
+        table = comparison_table(result, markdown=True)
+        outputs.add_json("compare.json", result.to_dict())
+        outputs.add_text("compare.md", table + "\n")
+        _write_figures(outputs, progress, [("compare.png", partial(comparison_figure, result))])
+    print(comparison_table(result, markdown=False))
+    print(f"wrote {', '.join(str(p) for p in outputs.written)}")
+    return 0
+
+
+def run_scenario(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-run")
+    with output_directory(out, "run", args.force) as outputs:
+        with progress.bar(f"{scenario.settings.engine} run") as bar:
+            result, seconds = _timed(scenario, bar)
+
+        from ..plots import (
+            trajectory as plotting,  # matplotlib loads only when figures are asked for
+        )
+
+        outputs.add_json("summary.json", {**result.to_dict(), "scenario": scenario.to_dict()})
+        outputs.add_csv("trajectory.csv", result)
+        _write_figures(
+            outputs,
+            progress,
+            [
+                (f"trajectory.{args.format}", partial(plotting.trajectory_figure, result)),
+                (f"timeseries.{args.format}", partial(plotting.timeseries_figure, result)),
+            ],
+        )
+        if args.animate:
+            from ..plots.animation import write_gif
+
+            with progress.bar("animation") as bar:
+                outputs.add("trajectory.gif", partial(write_gif, result, progress=bar))
+    print(_table([(scenario.name, result, seconds)]))
+    print(f"wrote {len(outputs.written)} files to {out}")
+    return 0
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    from ..studies.sweep import kernel_cached, run_sweep
+
+    scenario = load_scenario(args.scenario)
+    grid = tuple(args.grid) if args.grid is not None else None
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-sweep")
+    with output_directory(out, "sweep", args.force) as outputs:
+        cached = kernel_cached()
+        # With numba's cache unreadable (None) the message comes only if loading is slow.
+        compiling = threading.Timer(0.0 if cached is False else 2.0, progress.note, [COMPILING])
+        if cached is not True:
+            compiling.start()
+        try:
+            with progress.bar("loading the batch kernel") as bar:
+
+                def warmed() -> None:
+                    compiling.cancel()
+                    bar.describe("sweep")
+
+                sweep = run_sweep(
+                    scenario,
+                    grid=grid,
+                    theta=args.theta,
+                    random=args.random,
+                    seed=args.seed,
+                    progress=bar,
+                    warmed=warmed,
+                )
+        finally:
+            compiling.cancel()
+
+        from ..plots.sweep import sweep_figure  # matplotlib loads only when figures are asked for
+
+        summary = sweep.to_dict()
+        outputs.add_json("sweep.json", summary)
+        outputs.add("sweep.npz", lambda path: _save_npz(path, sweep.result.arrays()))
+        _write_figures(outputs, progress, [("sweep.png", partial(sweep_figure, sweep))])
+    counts = ", ".join(f"{name} {n}" for name, n in summary["counts"].items() if n)
+    print(
+        f"{summary['cases']} cases in {sweep.seconds:.2f} s "
+        f"({summary['cases_per_second']:.0f} cases/s): {counts}"
+    )
+    print(f"wrote {out / 'sweep.json'}, {out / 'sweep.npz'}, {out / 'sweep.png'}")
+    return 0
+
+
+COMPILING = "compiling the batch kernel: first use only, about a minute; cached afterwards"
+
+
+def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    import numpy as np
+
+    with path.open("wb") as stream:  # a stream: numpy would append .npz to a temporary name
+        np.savez(stream, **arrays)
+
+
+def run_study_rate(args: argparse.Namespace) -> int:
+    from ..studies.rate_study import DEFAULT_RATES, study_rate
+
+    scenario = load_scenario(args.scenario)
+    rates = DEFAULT_RATES if args.rates is None else tuple(args.rates)
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-rate-study")
+    with output_directory(out, "study-rate", args.force) as outputs:
+        began = time.perf_counter()
+        with progress.bar("rate study") as bar:
+            study = study_rate(scenario, rates, progress=bar, stage=bar.describe)
+        seconds = time.perf_counter() - began
+
+        from ..plots.hardware import rate_study_figure  # matplotlib loads only for figures
+
+        def write_csv(path: Path) -> None:
+            with path.open("w", newline="", encoding="utf-8") as stream:
+                csv.writer(stream).writerows(study.csv_rows())
+
+        outputs.add_json("rate-study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
+        outputs.add("rate-study.csv", write_csv)
+        _write_figures(
+            outputs, progress, [(f"rate-study.{args.format}", partial(rate_study_figure, study))]
+        )
+    header = ("rate [Hz]", "status", "steps", "switches", "penetration [m]", "final dist [m]")
+    lines = [header] + [
+        (
+            f"{p.rate:g}",
+            p.status,
+            str(p.steps),
+            str(p.switches),
+            f"{p.penetration:.3e}",
+            f"{p.final_distance:.3e}",
+        )
+        for p in study.points
+    ]
+    widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
+    for line in lines:
+        print("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)))
+    print(
+        f"ideal ({study.reference.engine}): final dist {study.reference.final_distance:.3e} m; "
+        f"{sum(p.steps for p in study.points)} sampled steps in {seconds:.1f} s"
+    )
+    print(f"wrote {len(outputs.written)} files to {out}")
+    return 0

@@ -1,0 +1,16 @@
+"""The paper's mathematics, with no engine, file or figure in it.
+
+* :mod:`.basis`, :mod:`.polynomial`: ``G(theta)`` and ``H(theta)`` of eqs. (1) and (3), for the
+  Bessel, small-angle and polynomial bases (Corollary 2);
+* :mod:`.switching`: the start fit and the switching law, eq. (6) (Theorem 1, Corollary 1);
+* :mod:`.controller`: :class:`~.controller.BesselController`, gains, fit, command, switch;
+* :mod:`.frames`: poses and the change to the goal's frame;
+* :mod:`.obstacles`: the avoidance regions of eq. (4) as signed clearances, and
+  :class:`~.obstacles.RegionSet` for many of them;
+* :mod:`.hits`: the certified search for the first point where a path enters a region;
+* :mod:`.drive`, :mod:`.sensors`: the robot as hardware: the exact arc of eq. (2), the
+  differential drive, and the sensors' noise models.
+
+Nothing here imports the engines' loops, the studies, the files or matplotlib; the one upward
+edge is :mod:`besselnav.engines.rules`, the tolerances every engine and the hit search share.
+"""
