@@ -549,5 +549,10 @@ def test_precision_lost_and_the_rules_compiled_equal_the_rules() -> None:
         assert k_hybrid.hit_rounding(speed, beta, s) == rules.hit_rounding(speed, beta, s)
         assert k_hybrid.position_rounding(abs(speed)) == rules.position_rounding(abs(speed))
         rounding = 10.0 ** rng.uniform(-12, -6)
-        assert k_hybrid.precision_lost(rounding, depth) == rules.precision_lost(rounding, depth)
         assert k_hybrid.end_status(rounding, depth) == rules.end_status(rounding, depth)
+        # What happens at a hit (engines/boundary.py's BoundaryRule): the same two tests.
+        switches, most = int(rng.integers(0, 5)), int(rng.integers(0, 5))
+        assert k_hybrid.before_switch(switches, most, rounding, depth) == rules.before_switch(
+            switches, most, rounding, depth
+        )
+        assert k_hybrid.after_switch(rounding, depth) == rules.after_switch(rounding, depth)

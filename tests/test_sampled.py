@@ -34,7 +34,7 @@ from besselnav.core.sensors import (
     Sensors,
 )
 from besselnav.engines import sampled
-from besselnav.engines.sampled import ForwardSpeed
+from besselnav.engines.forward_speed import ForwardSpeed
 from helpers import examples
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))

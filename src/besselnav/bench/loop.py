@@ -21,7 +21,7 @@ At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) the loop
 Collision check.  The clearance is 1-Lipschitz, so an arc of length ``L = |v| T`` between
 clearances ``d_a`` and ``d_b`` stays above ``(d_a + d_b - L) / 2``.  An arc whose bound falls
 below the lowest clearance so far (less :data:`METRIC_TOLERANCE`) is bisected
-(:func:`besselnav.engines.sampled.lowest_on_arcs`) for the minimum clearance; one whose minimum may
+(:func:`besselnav.engines.arcs.lowest_on_arcs`) for the minimum clearance; one whose minimum may
 be below zero is searched again down to :data:`DEPTH_TOLERANCE`.  A region entered and left between
 two samples is therefore never missed unless shallower than 1e-9 m.
 
@@ -50,7 +50,7 @@ import numpy as np
 
 from ..core.basis import FloatArray
 from ..core.drive import unicycle_arc
-from ..engines.sampled import lowest_on_arcs
+from ..engines.arcs import lowest_on_arcs
 from .controllers.base import Controller
 from .sensing import Sensing, Surroundings
 from .world import Case, Limits, World

@@ -5,8 +5,9 @@ An engine only has to say how one trajectory piece is traced (:class:`Tracer`); 
 applying the switching law of eq. (6), stopping, sampling and summarising happen here, the same
 way for both, which is what lets the engines be compared one against another.  The tests that
 end a run, and its statuses, come from :mod:`.rules`, as in the batch kernel
-(:mod:`.batch.hybrid`, this loop compiled); the sampled engine runs its own loop (it switches at
-the measured heading) and so far shares only :func:`_position_rounding`.
+(:mod:`.batch.hybrid`, this loop compiled); what happens at a hit (switch by eq. 6, or end with
+which status) is :class:`.boundary.BoundaryRule`'s decision, which the sampled engine asks too
+(it runs its own loop: it switches at the measured heading).
 """
 
 from __future__ import annotations
@@ -20,21 +21,13 @@ from typing import Protocol
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.controller import BesselController
 from ..core.frames import Goal
 from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .rules import (
-    MAX_SWITCHES,
-    PRECISION_LOST,
-    STATUS_NAMES,
-    end_status,
-    hit_rounding,
-    position_rounding,
-    precision_lost,
-)
+from .boundary import BoundaryRule
+from .rules import PRECISION_LOST, STATUS_NAMES, end_status
 
 
 def _in_goal_frame(regions: tuple[Region, ...], goal: Goal) -> tuple[Region, ...]:
@@ -132,21 +125,17 @@ def run_hybrid(
 ) -> SimulationResult:
     """Simulate ``scenario`` with segments traced by ``trace``; ``progress`` gets fractions done."""
     problem = LocalProblem.from_scenario(scenario, None if progress is None else _Rising(progress))
-    controller, goal, settings = scenario.controller, scenario.goal, scenario.settings
+    controller, goal = scenario.controller, scenario.goal
 
     x0, y0 = problem.start_position
     coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
+    rule = BoundaryRule.of(scenario)  # what happens at a hit: engines/boundary.py
     t, theta, position = 0.0, problem.start_theta, problem.start_position
     segments: list[Segment] = []
     events: list[SwitchEvent] = []
     status = ""
     untraced_switch = False  # the last switch led into a segment that could not be traced
     while True:
-        if segments and precision_lost(
-            _position_rounding(controller, theta, coefficients), settings.depth_tolerance
-        ):
-            status, untraced_switch = STATUS_NAMES[PRECISION_LOST], True
-            break
         try:
             segment = trace(problem, t, theta, position, coefficients)
         except ResolutionError:
@@ -159,18 +148,13 @@ def run_hybrid(
         problem.report(segment.t_end)
         if not segment.hit:
             break
-        if len(events) >= settings.max_switches:
-            status = STATUS_NAMES[MAX_SWITCHES]
-            break
-        if precision_lost(
-            _hit_rounding(controller, segment.end_theta, coefficients), settings.depth_tolerance
-        ):
-            # The hit's place is not resolved to the depth tolerance: a switch there would make
-            # everything after it depend on the last bits of the root.
-            status = STATUS_NAMES[PRECISION_LOST]
-            break
         theta_hit = segment.end_theta
-        switched = controller.switch_solution(theta_hit, coefficients)  # eq. (6)
+        uncertainty = rule.root_uncertainty(theta_hit, coefficients)
+        outcome = rule.at_hit(theta_hit, coefficients, len(events), uncertainty)
+        if outcome.solution is None:
+            status = str(outcome.status)
+            break
+        switched = outcome.solution
         hit_world = goal.to_world(segment.end_position)
         events.append(
             SwitchEvent(
@@ -206,25 +190,6 @@ class _Rising:
         if fraction > self.best:
             self.best = fraction
             self.report(fraction)
-
-
-def _position_rounding(
-    controller: BesselController, theta: float, coefficients: FloatArray
-) -> float:
-    """Rounding error (m) to expect in ``X = G(theta) C`` where a segment starts
-    (:func:`.rules.position_rounding`).
-
-    Once that approaches the depth tolerance no hit can be certified, and a hit found at that
-    level would be noise.  It is largest at the segment's start.
-    """
-    terms = np.abs(controller.basis.position_matrix(theta, controller.terms)) @ np.abs(coefficients)
-    return position_rounding(float(np.max(terms)))
-
-
-def _hit_rounding(controller: BesselController, theta: float, coefficients: FloatArray) -> float:
-    """How far (m) a switch at the hit at ``theta`` is uncertain (:func:`.rules.hit_rounding`)."""
-    row = controller.basis.velocity_row(np.array([theta]), controller.terms)[0]
-    return hit_rounding(float(row @ coefficients), controller.beta, math.log(abs(theta)))
 
 
 def _sample_counts(segments: list[Segment], total: int) -> list[int]:

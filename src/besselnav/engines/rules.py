@@ -99,6 +99,36 @@ def precision_lost(rounding: float, depth: float) -> bool:
     return rounding > PRECISION_SHARE * depth
 
 
+# -- what happens at a boundary hit ---------------------------------------------------------------
+
+#: Not a status: the run goes on, switching by eq. (6) (what :func:`before_switch` and
+#: :func:`after_switch` return when nothing ends the run).
+SWITCH = -1
+
+
+def before_switch(switches: int, max_switches: int, hit_uncertainty: float, depth: float) -> int:
+    """At a boundary hit, before eq. (6) is solved: :data:`SWITCH`, or the status the run ends
+    with instead.
+
+    ``switches`` made so far; ``hit_uncertainty`` (m) is how far the hit's place is unknown
+    (:func:`hit_rounding` for a polished root; 0 for a sampled robot, which switches where it
+    measured the contact).  A switch at a place not resolved to the depth tolerance would make
+    everything after it depend on the last bits of the root.
+    """
+    if switches >= max_switches:
+        return MAX_SWITCHES
+    if hit_uncertainty > PRECISION_SHARE * depth:  # precision_lost(), inlined for numba
+        return PRECISION_LOST
+    return SWITCH
+
+
+def after_switch(rounding_after: float, depth: float) -> int:
+    """After eq. (6): :data:`SWITCH` (the new ``C`` stands), or ``PRECISION_LOST`` when the
+    closed form with the new ``C`` is rounded by ``rounding_after`` (m, :func:`position_rounding`)
+    beyond what hits ``depth`` deep can be certified against."""
+    return PRECISION_LOST if rounding_after > PRECISION_SHARE * depth else SWITCH
+
+
 # -- the certified hit search (besselnav.core.hits and its compiled twin) -------------------------
 
 

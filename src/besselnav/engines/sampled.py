@@ -35,7 +35,8 @@ so whole stretches are computed as arrays:
   ``theta_k + b = (theta_j + b) (1 + a T)^(k - j)`` (a geometric sequence), with noise a
   first-order linear recurrence (``scipy.signal.lfilter``);
 * forward speeds: ``u1 = a theta^3 sum_p c_p theta^(2p-2)``, the Bessel functions of eq. (3)
-  expanded once per segment into one power series in ``theta`` (:class:`ForwardSpeed`);
+  expanded once per segment into one power series in ``theta``
+  (:class:`.forward_speed.ForwardSpeed`);
 * positions: cumulative sums of the arcs' chords.
 
 Each chunk is computed on the assumption that nothing happens in it; the first sample where a
@@ -49,8 +50,8 @@ Penetration.  The clearance is known at every sample; between samples the robot 
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
 clearances ``d_a, d_b`` stays above ``(d_a + d_b - |v| T) / 2``.  Arcs whose bound falls below the
 lowest sampled clearance are kept and, in batches, bisected until the minimum is known to
-``depth_tolerance`` (:func:`lowest_on_arcs`; certified while at most a few hundred sub-arcs per
-level remain in doubt, as near any isolated minimum).
+``depth_tolerance`` (:func:`.arcs.lowest_on_arcs`; certified while at most a few hundred sub-arcs
+per level remain in doubt, as near any isolated minimum).
 """
 
 from __future__ import annotations
@@ -62,192 +63,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.controller import BesselController
-from ..core.drive import sinc, unicycle_arc
+from ..core.drive import sinc
 from ..core.sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
+from .arcs import lowest_on_arcs
+from .boundary import BoundaryRule
 from .contact import ContactRule
-from .hybrid import LocalProblem, _position_rounding
+from .forward_speed import ForwardSpeed
+from .hybrid import LocalProblem
 
 #: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
 TIME_LIMIT_FACTOR = 10.0
 #: Chunk sizes, in samples: chunks start small after an event and double up to the maximum.
 MIN_CHUNK = 64
 MAX_CHUNK = 1 << 16
-#: Largest ``|theta|`` at which the Bessel forward speed is summed as one power series; beyond it
-#: the alternating series cancels too much and scipy's Bessel functions are used instead.
-SERIES_LIMIT = 4.0
-#: Terms of the power series kept beyond the controller's N (far more than |theta| <= 4 needs).
-_SERIES_EXTRA = 40
-#: Top of the grid of ``|theta|`` bounds on which the series' term counts are tabulated.
-_GRID_TOP = SERIES_LIMIT
 #: Arcs in doubt about the lowest clearance are resolved once this many have accumulated.
 _DOUBT_BATCH = 4096
-#: At most this many sub-arcs per level are kept in the search for the lowest clearance.
-_ARC_BUDGET = 256
-_EPS = float(np.finfo(np.float64).eps)
-
-
-class ForwardSpeed:
-    """``u1 = H(theta) C`` of eq. (3) for arrays of headings, as one odd power series.
-
-    For the Bessel basis, ``J_i(theta) = sum_m (-1)^m (theta/2)^(2m+i) / (m! (m+i)!)`` turns
-    ``H(theta) C / a = sum_i (2i+1) C_i theta^(i+1) J_i(theta)`` into
-
-        u1 / a = sum_(p >= 1) c_p theta^(2p+1),
-        c_p = sum_(i=1..min(p, N)) (2i+1) C_i (-1)^(p-i) / (2^(2p-i) (p-i)! p!),
-
-    summed by Horner's rule in ``theta^2`` with as many terms as the largest ``|theta|`` needs for
-    the neglected tail to stay below ``eps/4`` of the sum of the terms' magnitudes (the rounding
-    level of the sum itself).  This costs about as much as two or three multiplications per term,
-    where scipy's ``jv`` costs some 170 ns per order and heading.  The small-angle and polynomial
-    bases share the velocity row ``(2i+1) theta^(2i+1) / (2^i i!)`` (Corollary 2), an odd
-    polynomial of the same form.  Any other basis is evaluated by its own ``velocity_row``.
-
-    Parameters
-    ----------
-    controller : BesselController
-    coefficients : ndarray, shape (N,)
-        ``C`` of the current segment, goal frame.
-    """
-
-    def __init__(self, controller: BesselController, coefficients: FloatArray) -> None:
-        self.controller, self.coefficients = controller, coefficients
-        self.a = controller.a
-        terms, name = controller.terms, controller.basis.name
-        self.series_limit = math.inf
-        if name == "bessel":
-            count = terms + _SERIES_EXTRA
-            series = np.zeros(count)
-            magnitude = np.zeros(count)
-            for p in range(1, count + 1):
-                for i in range(1, min(p, terms) + 1):
-                    weight = (2 * i + 1) / (
-                        2.0 ** (2 * p - i) * math.factorial(p - i) * math.factorial(p)
-                    )
-                    series[p - 1] += (-1) ** (p - i) * weight * coefficients[i - 1]
-                    magnitude[p - 1] += weight * abs(coefficients[i - 1])
-            self.series_limit = SERIES_LIMIT
-        elif name in ("small-angle", "polynomial"):
-            weights = np.array(
-                [(2 * i + 1) / (2.0**i * math.factorial(i)) for i in range(1, terms + 1)]
-            )
-            series = weights * coefficients
-            magnitude = np.abs(series)
-        else:
-            series = magnitude = np.zeros(0)
-        self.series: FloatArray = series
-        self.magnitude: FloatArray = magnitude
-        self._powers = 2.0 * np.arange(1, len(series) + 1) + 1.0
-        self._terms = [float(c) for c in series]
-        # Term counts for |theta| up to the bounds _GRID_TOP 2^(-i/4), i = 0, 1, ...: the count a
-        # heading needs is looked up at the next bound above it (counts grow with |theta|).
-        # Near theta = 0 the first term with a non-zero magnitude dominates: the least count.
-        nonzero = np.flatnonzero(magnitude)
-        self._least = int(nonzero[0]) + 1 if nonzero.size else 1
-        counts: list[int] = []
-        while len(series) and (not counts or counts[-1] > self._least) and len(counts) < 4096:
-            counts.append(self.term_count(_GRID_TOP * 2.0 ** (-len(counts) / 4)))
-        self._counts = counts
-
-    def term_count(self, theta_max: float) -> int:
-        """Terms of the series needed for ``|theta| <= theta_max`` (see the class docstring)."""
-        sizes = self.magnitude * theta_max**self._powers
-        total = float(sizes.sum())
-        if total == 0.0:
-            return 1
-        # after[P - 1]: the magnitudes of the terms beyond term P, summed from the smallest.
-        after = np.append(np.cumsum(sizes[::-1])[::-1][1:], 0.0)
-        return int(np.argmax(after <= 0.25 * _EPS * total)) + 1
-
-    def _count(self, theta_max: float) -> int:
-        if theta_max <= 0.0:
-            return self._least
-        index = max(0, math.floor(4.0 * math.log2(_GRID_TOP / theta_max)))
-        return self._counts[index] if index < len(self._counts) else self._least
-
-    def scalar(self, theta: float) -> float:
-        """``u1`` (m/s) at one heading (rad): the same sum as :meth:`__call__`, in plain floats."""
-        magnitude = abs(theta)
-        if not self._terms or magnitude > self.series_limit:
-            return float(self.controller.forward_speed(theta, self.coefficients))
-        terms = self._terms
-        z = theta * theta
-        total = 0.0
-        for p in range(self._count(magnitude) - 1, -1, -1):
-            total = total * z + terms[p]
-        return self.a * theta * z * total
-
-    def __call__(self, theta: FloatArray) -> FloatArray:
-        """``u1`` (m/s) at headings ``theta`` (rad, goal frame), shape of ``theta``."""
-        if not len(self.series):
-            return self.controller.forward_speed(theta, self.coefficients)
-        theta_max = float(np.max(np.abs(theta))) if theta.size else 0.0
-        if theta_max > self.series_limit:
-            return self.controller.forward_speed(theta, self.coefficients)
-        count = self._count(theta_max)
-        z = theta * theta
-        total = np.full_like(theta, self.series[count - 1])
-        for p in range(count - 2, -1, -1):
-            total *= z
-            total += self.series[p]
-        return np.asarray(self.a * theta * z * total, dtype=np.float64)
-
-
-def lowest_on_arcs(
-    clearance: Callable[[FloatArray], FloatArray],
-    start: tuple[FloatArray, FloatArray, FloatArray],
-    speeds: tuple[FloatArray, FloatArray],
-    period: float,
-    ends: tuple[FloatArray, FloatArray],
-    best: float,
-    tolerance: float,
-) -> float:
-    """Lowest clearance (m) along arcs, given at their ends, to within ``tolerance``.
-
-    Parameters
-    ----------
-    clearance : callable
-        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
-    start : (x, y, theta) of ndarray, shape (n,)
-        The arcs' starting states.
-    speeds : (v, omega) of ndarray, shape (n,)
-        Inputs held over each arc.
-    period : float
-        Duration of every arc, s.
-    ends : (d_start, d_end) of ndarray, shape (n,)
-        Clearance at both ends of each arc.
-    best : float
-        Lowest clearance known so far.
-
-    Sub-arcs ``[f0, f1]`` (fractions of the period) are bisected while
-    ``(d(f0) + d(f1) - |v| (f1 - f0) T) / 2``, a lower bound of their clearance, is below
-    ``best - tolerance``; at most :data:`_ARC_BUDGET` of the lowest bounds are kept per level.
-    """
-    x0, y0, th0 = start
-    v, omega = speeds
-    d_lo, d_hi = ends
-    lo, hi = np.zeros_like(d_lo), np.ones_like(d_lo)
-    index = np.arange(len(d_lo))
-    for _ in range(64):
-        bound = 0.5 * (d_lo + d_hi - np.abs(v[index]) * (hi - lo) * period)
-        keep = np.flatnonzero(bound < best - tolerance)
-        if not keep.size:
-            break
-        if keep.size > _ARC_BUDGET:
-            keep = keep[np.argsort(bound[keep])[:_ARC_BUDGET]]
-        lo, hi, d_lo, d_hi, index = lo[keep], hi[keep], d_lo[keep], d_hi[keep], index[keep]
-        middle = 0.5 * (lo + hi)
-        xm, ym, _ = unicycle_arc(
-            x0[index], y0[index], th0[index], v[index], omega[index], middle * period
-        )
-        d_middle = clearance(np.stack([xm, ym], axis=-1))
-        best = min(best, float(d_middle.min()))
-        lo, hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
-        d_lo, d_hi = np.concatenate([d_lo, d_middle]), np.concatenate([d_middle, d_hi])
-        index = np.concatenate([index, index])
-    return best
 
 
 @dataclass
@@ -304,6 +136,7 @@ class _SampledRun:
         self.theta = problem.start_theta
         self.x, self.y = float(x0), float(y0)
         self.contact = ContactRule(self.distance_sensor.hysteresis)
+        self.boundary = BoundaryRule.of(scenario)  # engines/boundary.py
         # Applied over the previous period: the robot starts at rest.
         self.held = (0.0, 0.0)
         self.wheels = (0.0, 0.0)
@@ -560,16 +393,12 @@ class _SampledRun:
 
     def _switch(self, measured: float, point: FloatArray, d_here: float) -> str | None:
         """Apply eq. (6) at the measured heading, or say why the run ends here instead."""
-        controller, settings = self.controller, self.scenario.settings
-        if len(self.events) >= settings.max_switches:
-            return "max_switches"
-        switched = controller.switch_solution(measured, self.coefficients)  # eq. (6)
-        if (
-            _position_rounding(controller, measured, switched.coefficients)
-            > settings.depth_tolerance / 4
-        ):
-            # As in the other engines: C(k+1) is beyond what double precision resolves.
-            return "precision_lost"
+        controller = self.controller
+        # No root to polish: the robot switches where it measured the contact (uncertainty 0).
+        outcome = self.boundary.at_hit(measured, self.coefficients, len(self.events))
+        if outcome.solution is None:
+            return outcome.status
+        switched = outcome.solution
         goal = self.scenario.goal
         world = goal.to_world(point)
         self.events.append(

@@ -61,8 +61,8 @@ from ... import _validation as check
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
 from ...core.frames import Goal
+from ...engines.boundary import BoundaryRule
 from ...engines.contact import ContactRule
-from ...engines.hybrid import _position_rounding
 from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3
@@ -189,14 +189,13 @@ class BesselNav:
             self.ending = "zeno"
             return 0.0, 0.0
         if decision == "switch":
-            if self.switches >= self.max_switches:
-                self.ending = "max_switches"
+            # As the sampled engine: eq. (6) at the measured heading, or the end of the run.
+            boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
+            outcome = boundary.at_hit(theta, self.coefficients, self.switches)
+            if outcome.solution is None:
+                self.ending = outcome.status
                 return 0.0, 0.0
-            switched = self.controller.switch_solution(theta, self.coefficients)  # eq. (6)
-            rounding = _position_rounding(self.controller, theta, switched.coefficients)
-            if rounding > self.depth_tolerance / 4:
-                self.ending = "precision_lost"
-                return 0.0, 0.0
+            switched = outcome.solution
             contact.switched(reading, sensing.applied[0])
             self.coefficients = switched.coefficients
             self.switches += 1

@@ -24,11 +24,10 @@ from ..rules import (
     KERNEL_REGULAR,
     KERNEL_SINGULAR,
     MAX_LEVELS,
-    MAX_SWITCHES,
-    PRECISION_LOST,
     REJECTED,
     SINGULAR,
     STOPPED,
+    SWITCH,
 )
 from .analytic import trace_segment
 from .basis import evaluate
@@ -43,7 +42,8 @@ _BLOCK = 16  # cases per allocation of scratch arrays in trace_cases
 end_status = njit(inline="always")(rules.end_status)
 hit_rounding = njit(inline="always")(rules.hit_rounding)
 position_rounding = njit(inline="always")(rules.position_rounding)
-precision_lost = njit(inline="always")(rules.precision_lost)
+before_switch = njit(inline="always")(rules.before_switch)
+after_switch = njit(inline="always")(rules.after_switch)
 
 
 @njit(cache=True)
@@ -89,27 +89,28 @@ def trace_case(
         result[0], result[1], result[2] = math.hypot(ex, ey), lowest, length
         if outcome == CLEAR:
             return end_status(result[0], tolerance), switches, False
-        if switches >= max_switches:
-            return MAX_SWITCHES, switches, False
-        # The hit's place is not resolved to the depth tolerance: a switch there would make
-        # everything after it depend on the last bits of the root.
-        if precision_lost(hit_rounding(w_end, beta, s_end), depth):
-            return PRECISION_LOST, switches, False
+        # What happens at the hit: engines/boundary.py's BoundaryRule, compiled from the same
+        # two rules (before the switch: switches left, the root's place resolved; after it: the
+        # closed form with the new C resolved).
+        ending = before_switch(switches, max_switches, hit_rounding(w_end, beta, s_end), depth)
+        if ending != SWITCH:
+            return ending, switches, False
         condition = switch_law(math.exp(s_end), beta, c, j, solver, after)  # eq. (6)
         if not condition < KERNEL_REGULAR:
             if condition < KERNEL_SINGULAR:
                 return STOPPED, switches, True
             return SINGULAR, switches, False
-        # Rounding to expect in X = G C where the next segment starts (the hybrid loop's test
-        # before each segment after the first).
+        # Rounding to expect in X = G C where the next segment starts
+        # (boundary.closed_form_rounding).
         magnitude = 0.0
         for r in range(2):
             total = 0.0
             for i in range(terms):
                 total += abs(system[r, i]) * abs(after[i])
             magnitude = max(magnitude, total)
-        if precision_lost(position_rounding(magnitude), depth):
-            return PRECISION_LOST, switches, False
+        ending = after_switch(position_rounding(magnitude), depth)
+        if ending != SWITCH:
+            return ending, switches, False
         if switches == 0:
             result[3], result[4] = ex, ey
         switches += 1

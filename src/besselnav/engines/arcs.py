@@ -1,0 +1,69 @@
+"""The lowest clearance between samples: along the arcs a sampled robot drives, certified to a
+tolerance (:mod:`.sampled`, and the benchmark's loop)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..core.basis import FloatArray
+from ..core.drive import unicycle_arc
+
+#: At most this many sub-arcs per level are kept in the search for the lowest clearance.
+_ARC_BUDGET = 256
+
+
+def lowest_on_arcs(
+    clearance: Callable[[FloatArray], FloatArray],
+    start: tuple[FloatArray, FloatArray, FloatArray],
+    speeds: tuple[FloatArray, FloatArray],
+    period: float,
+    ends: tuple[FloatArray, FloatArray],
+    best: float,
+    tolerance: float,
+) -> float:
+    """Lowest clearance (m) along arcs, given at their ends, to within ``tolerance``.
+
+    Parameters
+    ----------
+    clearance : callable
+        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+    start : (x, y, theta) of ndarray, shape (n,)
+        The arcs' starting states.
+    speeds : (v, omega) of ndarray, shape (n,)
+        Inputs held over each arc.
+    period : float
+        Duration of every arc, s.
+    ends : (d_start, d_end) of ndarray, shape (n,)
+        Clearance at both ends of each arc.
+    best : float
+        Lowest clearance known so far.
+
+    Sub-arcs ``[f0, f1]`` (fractions of the period) are bisected while
+    ``(d(f0) + d(f1) - |v| (f1 - f0) T) / 2``, a lower bound of their clearance, is below
+    ``best - tolerance``; at most :data:`_ARC_BUDGET` of the lowest bounds are kept per level.
+    """
+    x0, y0, th0 = start
+    v, omega = speeds
+    d_lo, d_hi = ends
+    lo, hi = np.zeros_like(d_lo), np.ones_like(d_lo)
+    index = np.arange(len(d_lo))
+    for _ in range(64):
+        bound = 0.5 * (d_lo + d_hi - np.abs(v[index]) * (hi - lo) * period)
+        keep = np.flatnonzero(bound < best - tolerance)
+        if not keep.size:
+            break
+        if keep.size > _ARC_BUDGET:
+            keep = keep[np.argsort(bound[keep])[:_ARC_BUDGET]]
+        lo, hi, d_lo, d_hi, index = lo[keep], hi[keep], d_lo[keep], d_hi[keep], index[keep]
+        middle = 0.5 * (lo + hi)
+        xm, ym, _ = unicycle_arc(
+            x0[index], y0[index], th0[index], v[index], omega[index], middle * period
+        )
+        d_middle = clearance(np.stack([xm, ym], axis=-1))
+        best = min(best, float(d_middle.min()))
+        lo, hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
+        d_lo, d_hi = np.concatenate([d_lo, d_middle]), np.concatenate([d_middle, d_hi])
+        index = np.concatenate([index, index])
+    return best
