@@ -87,7 +87,8 @@ def test_circles_are_one_collection_whatever_their_number(paper_run) -> None:
 
 
 def test_start_and_goal_arrows_follow_the_path_not_the_window(paper_run) -> None:
-    from besselnav.plots.trajectory import path_scale, trajectory_figure
+    from besselnav.plots.plane import path_scale
+    from besselnav.plots.trajectory import trajectory_figure
 
     # Circles 100 m out widen the window twentyfold; the pose arrows keep the path's size.
     far = (*paper_run.scenario.regions, Circle(100.0, 100.0, 1.0))

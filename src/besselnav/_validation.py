@@ -19,10 +19,6 @@ class ParameterError(ValueError):
         self.parameter = parameter
         self.requirement = requirement
 
-    def renamed(self, parameter: str) -> ParameterError:
-        """The same error, for a parameter known by another name (e.g. a file's key path)."""
-        return ParameterError(parameter, self.requirement)
-
 
 def finite(name: str, value: float) -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number."""

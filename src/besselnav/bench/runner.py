@@ -266,8 +266,25 @@ def run_bench(
 ) -> dict[str, Any]:
     """Run ``settings`` into ``out/chunks`` and return the results (see :func:`collect`).
 
-    ``workers`` local processes (1: in this process), or the Dask scheduler at ``scheduler``.
-    With ``resume``, cases that already have a chunk for the same settings are not run again.
+    Parameters
+    ----------
+    settings : BenchSettings
+        Suites, controllers, cases, seed and limits.
+    out : Path
+        The output directory; chunks are written to ``out/chunks`` as they complete.
+    workers : int
+        Local processes (1: in this process).
+    scheduler : str, optional
+        The address of a Dask scheduler to run the cases on instead.
+    resume : bool
+        Cases that already have a chunk for the same settings are not run again.
+    progress : callable, optional
+        Called with ``(done, total)`` cases.
+
+    Returns
+    -------
+    dict
+        ``{"settings", "runs", "summary", ...}``, as ``bench.json`` holds it.
     """
     chunks = out / "chunks"
     chunks.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ from collections import Counter
 from collections.abc import Sequence
 
 from ..core.obstacles import Region
+from ..engines import ENGINES
 from ..io.scenario_file import load_scenario
 from ..scenario import goal_warnings
 
@@ -38,7 +39,7 @@ def check_scenario(args: argparse.Namespace) -> int:
         f"  obstacles   {len(scenario.regions)}",
     ]
     lines += _describe_regions(scenario.regions, args.verbose)
-    if s.engine == "sampled":
+    if ENGINES[s.engine].sampled:
         lines.append(f"  sampling    {s.rate:g} Hz, seed {s.seed}")
     if scenario.drive is not None:
         d = scenario.drive

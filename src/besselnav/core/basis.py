@@ -34,11 +34,11 @@ from .polynomial import POLYNOMIAL
 
 FloatArray = NDArray[np.float64]
 
-# n! for the orders in use; scipy's factorial costs more than the rest of a basis evaluation.
-_FACTORIALS = np.array([float(math.factorial(n)) for n in range(64)])
+#: n! for the orders in use; scipy's factorial costs more than the rest of a basis evaluation.
+FACTORIALS = np.array([float(math.factorial(n)) for n in range(64)])
 _ORDERS = np.arange(64)
 _ODD = 2.0 * _ORDERS + 1.0  # the (2i+1) of eq. (3)
-_HALF_POWER_OVER_FACTORIAL = 0.5**_ORDERS / _FACTORIALS  # 1 / (2^n n!)
+_HALF_POWER_OVER_FACTORIAL = 0.5**_ORDERS / FACTORIALS  # 1 / (2^n n!)
 
 
 #: From this many headings on, J_n for a range of orders comes from the two highest by the
@@ -141,7 +141,7 @@ class BesselTypeBasis:
     def bessel(self, orders: NDArray[np.int_], theta: FloatArray | float) -> FloatArray:
         """``j_n(theta)`` broadcast over ``orders`` (last axis) and ``theta``."""
         if not self.exact:
-            return np.asarray((0.5 * theta) ** orders / _FACTORIALS[orders], dtype=np.float64)
+            return np.asarray((0.5 * theta) ** orders / FACTORIALS[orders], dtype=np.float64)
         th = np.asarray(theta, dtype=np.float64)
         if th.size >= _RECURRENCE_FROM and len(orders) > 2 and th.shape[-1:] == (1,):
             return _bessel_downwards(int(orders[0]), int(orders[-1]), th[..., 0])

@@ -73,6 +73,15 @@ _CORE_NAMES = {
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file.
 
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file of the schema in ``docs/scenarios.md``.
+
+    Returns
+    -------
+    Scenario
+
     Raises
     ------
     ScenarioError

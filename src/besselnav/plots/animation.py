@@ -20,6 +20,7 @@ from matplotlib.patches import Polygon as PolygonPatch
 from PIL import Image
 
 from ..result import SimulationResult
+from .plane import draw_regions, plane_axes, plot_window, region_handle
 from .style import (
     GOAL_COLOUR,
     LEGEND_FONT,
@@ -29,7 +30,6 @@ from .style import (
     START_COLOUR,
     Z_MARKER,
 )
-from .trajectory import draw_regions, plane_axes, plot_window, region_handle
 
 #: How many frames after a switch its cue stays visible.
 CUE_FRAMES = 8

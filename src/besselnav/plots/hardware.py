@@ -15,6 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..core.basis import FloatArray
+from ..engines import ENGINES
 from ..result import SimulationResult
 from ..studies.rate_study import RateStudy
 from .style import (
@@ -86,7 +87,8 @@ def plot_wheel_speeds(result: SimulationResult, ax: Axes) -> None:
             f"(the fastest wheel reaches {100 * fastest / limit:.2g} % of it)",
         )
     mark_switches(ax, [event.t for event in result.events])
-    needed = "" if result.engine == "sampled" else " (needed)"
+    # An engine that applies the drive shows the wheels as driven; the others, what they need.
+    needed = "" if ENGINES[result.engine].sampled else " (needed)"
     ax.set_ylabel(f"wheels{needed} [rad/s]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)

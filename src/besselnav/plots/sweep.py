@@ -18,6 +18,7 @@ from matplotlib.patches import Patch
 
 from ..engines.rules import REJECTED
 from ..studies.sweep import Sweep
+from .plane import draw_regions, region_handle
 from .style import (
     GOAL_COLOUR,
     LEGEND_FONT,
@@ -28,7 +29,6 @@ from .style import (
     Z_REFUSED,
     figure_options,
 )
-from .trajectory import draw_regions, region_handle
 
 #: Random starts per bin aimed at, and the raster's side within these bounds (bins).
 STARTS_PER_BIN = 10

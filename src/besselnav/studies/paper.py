@@ -22,6 +22,19 @@ def paper_scenario(basis: str = "bessel", engine: str = "analytic") -> Scenario:
 
     Fig. 5 ("exact") is ``paper_scenario("bessel", "analytic")``; Fig. 4 ("approx") is
     ``paper_scenario("small-angle", "ode")``.
+
+    Parameters
+    ----------
+    basis : str
+        ``"bessel"``, ``"small-angle"`` or ``"polynomial"``.
+    engine : str
+        A name in :data:`besselnav.engines.ENGINES`.
+
+    Returns
+    -------
+    Scenario
+        ``X(0) = [1.5, -5]``, ``theta(0) = 2``, ``a = -0.0001``, ``beta = -5``, ``N = 3``, the
+        goal at the origin, and the example's region.
     """
     return Scenario(
         start=PAPER_START,

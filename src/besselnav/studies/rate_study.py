@@ -159,6 +159,11 @@ def study_rate(
     stage : callable, optional
         Called with a description of each run as it starts (``"sampled run at 50 Hz"``).
 
+    Returns
+    -------
+    RateStudy
+        One point per rate (penetration, final error, steps, switches) and the ideal run.
+
     Raises
     ------
     ParameterError

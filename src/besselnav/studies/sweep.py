@@ -91,6 +91,28 @@ def run_sweep(
     The kernel is compiled (first use) or loaded from numba's cache before the clock starts, by a
     run of the scenario's own start; ``warmed`` is called once that is done.  The wall time, and
     so the cases per second, are the sweep's alone.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What every case runs (the batch engine's requirements: :func:`simulate_batch`).
+    grid : (int, int), optional
+        ``(nx, ny)`` start positions over :func:`scenario_window`; give this or ``random``.
+    theta : float, optional
+        The grid's start heading, rad (default the scenario's).
+    random : int, optional
+        This many random poses instead of a grid, uniform over the window and in heading.
+    seed : int
+        Seed of the random poses.
+    progress : callable, optional
+        Called with the fraction of the cases done.
+    warmed : callable, optional
+        Called once the kernel is compiled or loaded.
+
+    Returns
+    -------
+    Sweep
+        The settings, the :class:`BatchResult` and the wall time.
     """
     window = scenario_window(scenario)
     if (grid is None) == (random is None):

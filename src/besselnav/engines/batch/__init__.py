@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ... import _validation as check
-from ...core.basis import _FACTORIALS, BESSEL, FloatArray
+from ...core.basis import BESSEL, FACTORIALS, FloatArray
 from ...core.frames import Pose
 from ...core.hits import ResolutionError
 from ...core.obstacles import Region
@@ -106,7 +106,23 @@ def simulate_batch(
 
     Everything but the start comes from ``scenario``, whose engine must be ``"analytic"`` with the
     exact Bessel basis (the compiled kernel evaluates ``J_n`` itself) and whose regions are
-    circles, polygons or walls.  ``chunk`` cases are processed at a time (memory grows with it).
+    circles, polygons or walls (:data:`KERNEL_SHAPES`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The problem; its start is ignored.
+    x, y, theta : ndarray, shape (n,)
+        Start poses, world frame (m, rad).
+    chunk : int
+        Cases processed at a time (memory grows with it).
+    progress : callable, optional
+        Called with the fraction of the cases done after each chunk.
+
+    Returns
+    -------
+    BatchResult
+        One entry per start pose, in order.
 
     Raises
     ------
@@ -177,7 +193,7 @@ def _interval_bound_factors(top: FloatArray, terms: int) -> tuple[FloatArray, Fl
     of ``|w|`` and ``|dw/ds|``: ``basis.speed_bounds`` for the whole shared grid at once."""
     orders = np.arange(1, terms + 1)
     t = top[:, None]
-    j_bound = np.minimum(1.0, (0.5 * t) ** np.arange(terms + 1) / _FACTORIALS[: terms + 1])
+    j_bound = np.minimum(1.0, (0.5 * t) ** np.arange(terms + 1) / FACTORIALS[: terms + 1])
     odd = 2 * orders + 1
     speed = odd * t ** (orders + 1) * j_bound[:, 1:]
     acceleration = odd * (t ** (orders + 1) * j_bound[:, 1:] + t ** (orders + 2) * j_bound[:, :-1])
