@@ -1,19 +1,24 @@
-"""How the baselines' gains were chosen: one small grid each, on small random-circle worlds.
+"""How the controllers' gains were chosen: one small grid each, on held-out cases of the suite.
 
 The procedure, run once (``python -m besselnav.bench.tuning``), never per case:
 
-1. :func:`tuning_cases` draws ``count`` worlds from a seeded generator: a 10 m x 8 m area with
-   3 to 8 circles of (inflated) radius 0.25 to 0.7 m between ``x = 1.5`` and ``x = 6.5``, a start
-   at ``x = 0`` with a random heading and a goal at ``x = 8``, both at least 0.3 m clear (worlds
-   that fail are redrawn).  These are the benchmark's random-circle worlds in miniature, made
-   here, not the suite the runner builds.
-2. Every candidate of :data:`GRIDS` runs every case under the default :class:`Limits` with a
-   time limit of 40 s.
-3. The candidate with the highest share of ``success`` wins; ties go to the lower median time of
-   the successes, then to the lower mean time.
+1. **Cases.**  :func:`tuning_cases` builds cases ``0 .. TUNING_CASES - 1`` (60) of the
+   ``random-circles`` suite exactly as the runner builds them (:func:`.suites.random_circles`,
+   default :class:`Limits`), but with the tuning seed :data:`TUNING_SEED` (0), not the reporting
+   seed 1 of ``docs/benchmark.md``: the worlds the gains were chosen on are held out from the
+   reported results.  Case ``i`` takes density ``i mod 3``, so the 60 cases are 20 at each of the
+   suite's densities (5, 10 and 20 % of the area).
+2. **Runs.**  Every candidate of :data:`GRIDS` runs every case through the benchmark's own loop
+   (:func:`.loop.run_case`) under the default :class:`Limits` (the benchmark's defaults, time limit
+   100 s included), spread over ``workers`` processes (2).
+3. **Choice.**  The candidate with the highest share of ``success`` wins; ties go to the lower
+   median time of the successes, then to the lower mean time, then to the earlier candidate in the
+   grid's order (:func:`choose`).
 
-The chosen values are the defaults of the controllers' gain classes; the numbers found are in
-their docstrings.
+Every controller is tuned by the same rule on the same cases, the paper's controller included
+(its goal-heading offset and contact margin); ``polar`` has no avoidance and keeps its textbook
+gains.  The chosen values are the defaults of the controllers' gain classes; the scores of every
+candidate are in their docstrings.
 """
 
 from __future__ import annotations
@@ -21,12 +26,10 @@ from __future__ import annotations
 import math
 import statistics
 import sys
-from collections.abc import Callable, Iterable
-from functools import partial
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from functools import cache, partial
 
-import numpy as np
-
-from ..obstacles import Circle
 from .controllers import (
     BarrierGains,
     BesselNav,
@@ -36,7 +39,13 @@ from .controllers import (
     WindowSettings,
 )
 from .loop import run_case
-from .world import Case, Limits, World
+from .suites import random_circles
+from .world import Case, Limits
+
+#: The seed of the tuning cases: not the reporting seed (1), so they are held out from the results.
+TUNING_SEED = 0
+#: How many cases of ``random-circles`` (indices 0, 1, ...: a third at each density).
+TUNING_CASES = 60
 
 
 def _cbf(gamma: float, weight: float, ahead: float = 0.1) -> Controller:
@@ -59,7 +68,7 @@ _CBF_GRID: Candidates = [
     for g in (1.0, 2.0, 5.0)
     for w in (0.02, 0.1, 0.5)
 ]
-# Then a look-ahead of 0.3 m (more steering authority, l omega) with the best weight of those nine.
+# And a look-ahead of 0.3 m (more steering authority, l omega) at the smallest weight.
 _CBF_GRID += [(f"gamma={g} w=0.02 l=0.3", partial(_cbf, g, 0.02, 0.3)) for g in (1.0, 2.0, 5.0)]
 
 #: name -> list of (label, factory)
@@ -77,56 +86,84 @@ GRIDS: dict[str, Candidates] = {
     ],
 }
 
-
-def tuning_cases(seed: int = 0, count: int = 12) -> list[Case]:
-    """The worlds of step 1 of the module's procedure."""
-    rng = np.random.default_rng(seed)
-    cases: list[Case] = []
-    while len(cases) < count:
-        circles = tuple(
-            Circle(
-                float(rng.uniform(1.5, 6.5)),
-                float(rng.uniform(-3.0, 3.0)),
-                float(rng.uniform(0.25, 0.7)),
-            )
-            for _ in range(int(rng.integers(3, 9)))
-        )
-        world = World(circles, (-1.0, 9.0, -4.0, 4.0), name=f"tuning-{len(cases)}")
-        start = (0.0, float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-math.pi, math.pi)))
-        goal = (8.0, float(rng.uniform(-2.0, 2.0)))
-        clear = world.clearance(np.array([start[:2], goal]))
-        if np.all(clear >= 0.3):
-            cases.append(Case("tuning", len(cases), world, start, goal))
-    return cases
+Score = tuple[float, float, float]
 
 
-def score(
-    factory: Callable[[], Controller], cases: Iterable[Case], limits: Limits
-) -> tuple[float, float, float]:
-    """Share of successes, median and mean time of the successes (s; inf if none)."""
-    records = [run_case(factory(), case, limits) for case in cases]
-    times = [r.time for r in records if r.success]
-    share = len(times) / len(records)
+@cache
+def _case(index: int, seed: int) -> Case:
+    return random_circles(index, seed, Limits())
+
+
+def tuning_cases(count: int = TUNING_CASES, seed: int = TUNING_SEED) -> list[Case]:
+    """Step 1 of the module's procedure: cases ``0 .. count - 1`` of ``random-circles`` at
+    ``seed``, as the runner builds them under the default limits."""
+    return [_case(i, seed) for i in range(count)]
+
+
+def score_records(outcomes: Iterable[tuple[bool, float]]) -> Score:
+    """Share of successes, median and mean time of the successes (s; inf if none), from
+    ``(success, time)`` pairs."""
+    outcomes = list(outcomes)
+    times = [t for ok, t in outcomes if ok]
+    share = len(times) / len(outcomes)
     if not times:
         return share, math.inf, math.inf
     return share, statistics.median(times), statistics.fmean(times)
 
 
-def main(names: list[str], only: str = "") -> None:  # pragma: no cover - run by hand, once
-    """Print ``name, candidate, success share, median time, mean time`` for every candidate of
-    the grids ``names`` (all if empty) whose label contains ``only``."""
-    cases = tuning_cases()
-    limits = Limits(time_limit=40.0)
-    for name in names or list(GRIDS):
-        for label, factory in GRIDS[name]:
-            if only and only not in label:
-                continue
-            share, median, mean = score(factory, cases, limits)
-            sys.stdout.write(f"{name}\t{label}\t{share:.3f}\t{median:.2f}\t{mean:.3f}\n")
-            sys.stdout.flush()
+def score(factory: Callable[[], Controller], cases: Iterable[Case], limits: Limits) -> Score:
+    """The score of one candidate on ``cases``, in this process."""
+    records = [run_case(factory(), case, limits) for case in cases]
+    return score_records((r.success, r.time) for r in records)
 
 
-if __name__ == "__main__":  # pragma: no cover
-    arguments = sys.argv[1:]
-    only = arguments.pop(arguments.index("--only") + 1) if "--only" in arguments else ""
-    main([a for a in arguments if a != "--only"], only)
+def choose(scores: Sequence[Score]) -> int:
+    """Step 3: the index of the winner: highest success share, then lowest median time of the
+    successes, then lowest mean time, then the first."""
+    return min(range(len(scores)), key=lambda i: (-scores[i][0], scores[i][1], scores[i][2], i))
+
+
+def _run_one(name: str, candidate: int, index: int, seed: int) -> tuple[bool, float]:
+    record = run_case(GRIDS[name][candidate][1](), _case(index, seed), Limits())
+    return record.success, record.time
+
+
+def _write(text: str) -> None:
+    sys.stdout.write(text)
+    sys.stdout.flush()
+
+
+def tune(
+    names: Sequence[str] = (),
+    count: int = TUNING_CASES,
+    seed: int = TUNING_SEED,
+    workers: int = 2,
+    out: Callable[[str], object] | None = None,
+) -> dict[str, list[tuple[str, Score]]]:
+    """Run the procedure for the grids ``names`` (all if empty): every candidate's score, and a
+    line ``name, candidate, success share, median time, mean time`` written for each."""
+    out = out or _write
+    chosen = list(names) or list(GRIDS)
+    jobs = [(name, k, i) for name in chosen for k in range(len(GRIDS[name])) for i in range(count)]
+    table: dict[str, list[tuple[str, Score]]] = {name: [] for name in chosen}
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = pool.map(
+            _run_one,
+            [j[0] for j in jobs],
+            [j[1] for j in jobs],
+            [j[2] for j in jobs],
+            [seed] * len(jobs),
+            chunksize=max(1, count // 4),
+        )
+        for name in chosen:  # pool.map yields in the order of the jobs: one candidate at a time
+            for label, _ in GRIDS[name]:
+                s = score_records(next(results) for _ in range(count))
+                table[name].append((label, s))
+                out(f"{name}\t{label}\t{s[0]:.3f}\t{s[1]:.2f}\t{s[2]:.3f}\n")
+            best = choose([s for _, s in table[name]])
+            out(f"{name}\tCHOSEN\t{table[name][best][0]}\n")
+    return table
+
+
+if __name__ == "__main__":  # pragma: no cover - run by hand, once
+    tune(sys.argv[1:])
