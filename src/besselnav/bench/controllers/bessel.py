@@ -99,7 +99,7 @@ class BesselNav:
         self,
         beta: float = -5.0,
         terms: int = 3,
-        offset: float = 3.0,
+        offset: float = 1.5,
         a: float | None = None,
         contact_margin: float | None = None,
         theta_stop: float = 1e-4,

@@ -67,10 +67,10 @@ class WindowSettings:
         ``dist`` of a velocity with no obstacle on its arc within the horizon, m.
     """
 
-    alpha: float = 0.6
-    beta: float = 0.2
-    gamma: float = 0.2
-    horizon: float = 3.0
+    alpha: float = 0.8
+    beta: float = 0.1
+    gamma: float = 0.1
+    horizon: float = 1.5
     step: float = 0.1
     speeds: int = 7
     turns: int = 15

@@ -72,7 +72,7 @@ class BarrierGains:
     look_ahead: float = 0.1
     margin: float = 0.12
     gamma: float = 2.0
-    turn_weight: float = 0.02
+    turn_weight: float = 0.1
 
     def __post_init__(self) -> None:
         check.positive("look_ahead", self.look_ahead)
