@@ -21,13 +21,12 @@ sensing: it sees its heading and the distance reading, never its position.
   ``max_speed T`` (0.1 m with the default limits): the least margin whose band no approach can
   cross between two samples.  It does not cover the braking distance (``max_speed^2 / (2
   a_max)``, 0.5 m), so a fast contact can still end in a collision; the grid below found the
-  larger margins worse all the same (at 0.6 m: no collision, but more switches and 7 of 12 runs
-  ``stuck``).
+  larger margins worse all the same.
 * **End.**  At ``|theta - theta_goal| <= theta_stop`` it ends the run ``stopped``; the loop judges
   success by the distance, which it checks first.
 
 Goal heading.  ``case.goal_theta`` (taken within pi of the start heading), or if None the rule:
-``theta_goal = theta_start -+ offset`` (``offset`` = 3 rad), the sign whose first segment
+``theta_goal = theta_start -+ offset`` (``offset`` = 1.5 rad), the sign whose first segment
 ``X(theta), theta0 -> 0``, is the shorter path (the more direct), from the closed form alone.
 
 Time scale.  The path is a function of ``theta`` alone (``a`` sets how fast it is travelled), so
@@ -38,15 +37,14 @@ limits; the last term keeps ``1 + a T >= 1/2`` under zero-order hold.  After a s
 is ``|beta|`` times larger; the loop then scales ``v`` and ``omega`` together, which keeps the
 path.
 
-Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example, not tuned).  ``offset = 3`` rad
-and ``contact_margin = max_speed T`` (0.1 m) by the grid of :mod:`besselnav.bench.tuning`
-(12 small random-circle worlds, success share first, then the median time of the successes):
-offsets 0.5, 1, 1.5, 2, 2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
-0.08 0.08 0.00 / 0.33 0.17 0.08 / 0.42 0.17 0.08 / 0.50 0.25 0.17 / 0.50 0.33 0.17 /
-0.50 0.33 0.33, and the three at 0.50 median times 16.2 s, 15.8 s and 12.1 s.  3 rad is the
-grid's edge (an offset near pi turns the long way round).  At the chosen values the failures
-were 5 ``collision`` (each within one or two switches: braking after a contact at speed) and 1
-``stuck`` of the 12.
+Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example, not tuned).  ``offset = 1.5`` rad
+and ``contact_margin = max_speed T`` (0.1 m at the default limits) by the procedure of
+:mod:`besselnav.bench.tuning` (60 held-out cases of ``random-circles``, seed 0, success share
+first, then the median time of the successes), the same as the baselines': offsets 0.5, 1, 1.5,
+2, 2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
+0.000 0.000 0.000 / 0.033 0.000 0.000 / 0.067 0.017 0.000 / 0.033 0.017 0.000 /
+0.017 0.017 0.000 / 0.017 0.017 0.000: 4 of 60 at best (1.5 rad, 0.1 m; median time 9.4 s),
+none at a margin of 0.6 m.
 """
 
 from __future__ import annotations

@@ -26,12 +26,12 @@ At every sample, with ``(v_0, omega_0)`` the command applied over the last perio
 
 DWA steers to a position: the goal heading is not used.
 
-Weights and horizon: ``alpha, beta, gamma = 0.6, 0.2, 0.2`` and a 3 s horizon (points every
-0.1 s, a window of 7 x 15 velocities, ``dist_cap = 3`` m), chosen by the grid of
-:mod:`besselnav.bench.tuning` (12 small random-circle worlds): weights (0.8, 0.1, 0.1),
-(0.6, 0.2, 0.2), (0.4, 0.3, 0.3) x horizons 1.5 s, 3 s gave success shares 0.92 and 1.00 for
-the first, 1.00 for all others; of those the median time of the successes was 4.88 s for
-(0.6, 0.2, 0.2, 3 s) and (0.4, 0.3, 0.3, both), and the mean time 5.20 s, 5.31 s, 5.66 s.
+Weights and horizon: ``alpha, beta, gamma = 0.8, 0.1, 0.1`` and a 1.5 s horizon (points every
+0.1 s, a window of 7 x 15 velocities, ``dist_cap = 3`` m), chosen by the procedure of
+:mod:`besselnav.bench.tuning` (60 held-out cases of ``random-circles``, seed 0, success share
+first): weights (0.8, 0.1, 0.1), (0.6, 0.2, 0.2), (0.4, 0.3, 0.3) x horizons 1.5 s, 3 s gave
+success shares 0.683 0.533 / 0.600 0.417 / 0.450 0.350.  The winner lies at the grid's edge (the
+largest heading weight, the shorter horizon); beyond it was not tried.
 """
 
 from __future__ import annotations

@@ -31,12 +31,13 @@ stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) an
 robot that stays stopped ends ``stuck``.
 
 Gains: the polar law's (3, 8, -1.5); ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 2`` /s and
-``w = 0.02`` m^2, chosen by the grid of :mod:`besselnav.bench.tuning` (12 small random-circle
-worlds, success share first): ``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at
-``l = 0.1`` gave success shares 0.50 0.50 0.42 / 0.67 0.58 0.42 / 0.50 0.50 0.50, and
-``l = 0.3`` with ``w = 0.02`` gave 0.42, 0.50, 0.50.  The failures are ``stuck``: the filter
-slows the robot to a halt in front of a region (the known deadlock of CBF-QP filters), not
-collisions.
+``w = 0.1`` m^2, chosen by the procedure of :mod:`besselnav.bench.tuning` (60 held-out cases of
+``random-circles``, seed 0, success share first, then the median time of the successes):
+``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at ``l = 0.1`` gave success shares
+0.167 0.150 0.133 / 0.250 0.250 0.117 / 0.017 0.017 0.017, and ``l = 0.3`` with ``w = 0.02``
+gave 0.067, 0.117, 0.000; of the two at 0.250, ``w = 0.1`` had the lower median time (6.15 s
+against 6.50 s).  The failures are mostly ``stuck``: the filter slows the robot to a halt in
+front of a region (the known deadlock of CBF-QP filters).
 """
 
 from __future__ import annotations
