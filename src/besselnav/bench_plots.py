@@ -190,7 +190,10 @@ def gallery(results: dict[str, Any], path: Path) -> None:
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
         ax.set_title(f"{world['suite']} #{world['case']}: {world['name']}", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
+        if y1 - y0 > 1.5 * (x1 - x0):  # a tall world (a course): the legend beside it, not on it
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.8)
+        else:
+            ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
     figure.suptitle(
         "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
     )
