@@ -252,6 +252,10 @@ def _parser() -> argparse.ArgumentParser:
     from .cli_bench import add_parser as add_bench
 
     add_bench(commands, _common)
+
+    from .cli_export import add_parser as add_export
+
+    add_export(commands, _common)
     return parser
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
+from .. import _validation as check
 from ..controller import BesselController
 from ..drive import DifferentialDrive
 from ..engines.rules import SINGULAR_CONDITION
@@ -97,12 +98,16 @@ def export_spec(
         )
     if chosen_terms > MAX_TERMS:
         raise ExportError(f"--terms: the C export offers at most {MAX_TERMS}, got {chosen_terms}")
-    controller = BesselController(
-        a=base.a if a is None else a,
-        beta=base.beta if beta is None else beta,
-        terms=chosen_terms,
-        basis=base.basis.name if basis is None else basis,
-    )
+    try:
+        controller = BesselController(
+            a=base.a if a is None else a,
+            beta=base.beta if beta is None else beta,
+            terms=chosen_terms,
+            basis=base.basis.name if basis is None else basis,
+        )
+    except check.ParameterError as error:
+        # Only an option can be wrong here: the scenario's own values were checked on loading.
+        raise error.renamed(f"--{error.parameter}") from None
     if scenario is None:
         settings = SimulationSettings()
         return ExportSpec(

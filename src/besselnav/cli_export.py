@@ -1,0 +1,51 @@
+"""``besselnav export-c``: the controller as C99 for a robot's computer (see docs/embedded.md).
+
+Every value is checked before anything is written: a bad basis, number of terms, precision or a
+scenario the export cannot represent is one line on stderr and exit 2, with nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
+    """Register ``export-c`` with the sub-command parsers ``commands``."""
+    export = commands.add_parser(
+        "export-c",
+        help="the controller as C99 (header, source, example loop, Makefile) for a robot",
+        description="Write besselnav_ctrl.h, besselnav_ctrl.c, example_main.c and a Makefile: "
+        "Bessel's controller in C99 with the values of SCENARIO (or the defaults) compiled in, "
+        "in the goal's frame. The options override the scenario's values.",
+    )
+    export.add_argument("scenario", type=Path, nargs="?", metavar="SCENARIO")
+    # Checked by the export itself (not argparse's choices), so that a bad value is one line.
+    export.add_argument("--basis", help="bessel, polynomial or small-angle (the scenario's)")
+    export.add_argument("--terms", type=int, help="number of coefficients N, >= 3 (the scenario's)")
+    export.add_argument("--a", type=float, help="heading gain, 1/s, < 0 (the scenario's)")
+    export.add_argument("--beta", type=float, help="speed factor at a switch, < 0 (the scenario's)")
+    export.add_argument("--precision", default="double", help="float or double (double)")
+    common(export, "besselnav-c")
+    export.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .embedded.export_c import export_spec, write_export
+    from .scenario_file import load_scenario
+
+    scenario = load_scenario(args.scenario) if args.scenario is not None else None
+    spec = export_spec(
+        scenario,
+        basis=args.basis,
+        terms=args.terms,
+        a=args.a,
+        beta=args.beta,
+        precision=args.precision,
+    )
+    out = args.out if args.out is not None else Path("besselnav-c")
+    written = write_export(spec, out, args.force)
+    print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
