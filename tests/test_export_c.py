@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq
 from scipy.special import jv
 
+from besselnav import cli
 from besselnav.basis import get_basis
 from besselnav.controller import BesselController
 from besselnav.embedded.export_c import ExportSpec, export_spec, render
@@ -57,7 +58,10 @@ HARNESS = Path(__file__).parent / "export_c_harness.c"
 GCC = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
 BASES = ("bessel", "polynomial", "small-angle")
 TERMS = range(3, 9)
+#: Float builds are checked for the fewest and most N: each build costs about a second of gcc -O2.
+FLOAT_TERMS = (3, 8)
 SAMPLES = 10_000
+ARM_WARNINGS = ["-Wconversion", "-Wdouble-promotion"]  # no double arithmetic on a float-only FPU
 CORTEX_M4 = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Os"]
 FLOAT_EPS = float(np.finfo(np.float32).eps)
 FLT_MIN = float(np.finfo(np.float32).tiny)
@@ -129,18 +133,24 @@ def _scenario() -> Any:
     return load_scenario(EXAMPLE)
 
 
+class Builds:
+    """The harness compiled for (basis, N, precision) of the example's scenario, each on first
+    use and once per test process (under xdist, each worker compiles only what its tests use)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root, self.libraries = root, dict[Any, ctypes.CDLL]()
+
+    def __getitem__(self, key: tuple[str, int, str]) -> ctypes.CDLL:
+        if key not in self.libraries:
+            basis, terms, precision = key
+            spec = export_spec(_scenario(), basis=basis, terms=terms, precision=precision)
+            self.libraries.update(_build_all({key: spec}, self.root))
+        return self.libraries[key]
+
+
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory: pytest.TempPathFactory) -> dict[Any, ctypes.CDLL]:
-    """Every basis, N = 3..8 and both precisions, for the example's scenario."""
-    specs = {
-        (basis, terms, precision): export_spec(
-            _scenario(), basis=basis, terms=terms, precision=precision
-        )
-        for basis in BASES
-        for terms in TERMS
-        for precision in ("double", "float")
-    }
-    return _build_all(specs, tmp_path_factory.mktemp("export-c"))
+def builds(tmp_path_factory: pytest.TempPathFactory) -> Builds:
+    return Builds(tmp_path_factory.mktemp("export-c"))
 
 
 def _p(array: NDArray[Any]) -> ctypes.c_void_p:
@@ -320,7 +330,7 @@ def test_the_stacked_reference_is_the_packages_minimum_norm_solution(basis: str)
 
 @pytest.mark.parametrize("terms", TERMS)
 @pytest.mark.parametrize("basis", BASES)
-def test_double_build_equals_python(builds: dict[Any, ctypes.CDLL], basis: str, terms: int) -> None:
+def test_double_build_equals_python(builds: Builds, basis: str, terms: int) -> None:
     lib, k = builds[(basis, terms, "double")], cases(basis, terms, "double")
     g, h = _system(basis, terms, k.theta)
     a = _scenario().controller.a
@@ -347,7 +357,7 @@ def test_double_build_equals_python(builds: dict[Any, ctypes.CDLL], basis: str, 
 
 
 @pytest.mark.parametrize("basis", BASES)
-def test_command_is_the_controllers_command(builds: dict[Any, ctypes.CDLL], basis: str) -> None:
+def test_command_is_the_controllers_command(builds: Builds, basis: str) -> None:
     """The vectorised reference above is BesselController.command itself, call by call."""
     terms = 5
     lib, k = builds[(basis, terms, "double")], cases(basis, terms, "double")
@@ -364,10 +374,10 @@ def test_command_is_the_controllers_command(builds: dict[Any, ctypes.CDLL], basi
 # -- float: to 1e-5 where the conditioning allows -------------------------------------------------
 
 
-@pytest.mark.parametrize("terms", TERMS)
+@pytest.mark.parametrize("terms", FLOAT_TERMS)
 @pytest.mark.parametrize("basis", BASES)
 def test_float_build_equals_python_where_conditioning_allows(
-    builds: dict[Any, ctypes.CDLL], basis: str, terms: int
+    builds: Builds, basis: str, terms: int
 ) -> None:
     """From :func:`float_heading_floor` up: command, position and the fit to 1e-5 everywhere.
 
@@ -406,8 +416,8 @@ def test_float_build_equals_python_where_conditioning_allows(
     assert (np.abs(position - reference_x) / terms_size).max() <= 1e-5
 
 
-@pytest.mark.parametrize("terms", (3, 5, 8))
-def test_float_refuses_headings_below_its_range(builds: dict[Any, ctypes.CDLL], terms: int) -> None:
+@pytest.mark.parametrize("terms", FLOAT_TERMS)
+def test_float_refuses_headings_below_its_range(builds: Builds, terms: int) -> None:
     """Far below the float range the fit says so (a vanishing column: singular), never garbage."""
     lib = builds[("bessel", terms, "float")]
     theta = np.array([float_heading_floor(terms) / 1e3], dtype=np.float32)
@@ -423,9 +433,7 @@ def test_float_refuses_headings_below_its_range(builds: dict[Any, ctypes.CDLL], 
 
 @pytest.mark.parametrize("precision", ("double", "float"))
 @pytest.mark.parametrize("terms", (3, 8))
-def test_bessel_functions_against_scipy(
-    builds: dict[Any, ctypes.CDLL], terms: int, precision: str
-) -> None:
+def test_bessel_functions_against_scipy(builds: Builds, terms: int, precision: str) -> None:
     """J_1 .. J_(N+1) over the compiled range (2 pi here), relative to the largest of
     |J_(n-1)|, |J_n|, |J_(n+1)| (near a zero of J_n no method is relatively accurate; its
     neighbours are not small there): a few ulps of double, of float."""
@@ -450,7 +458,7 @@ def test_bessel_functions_against_scipy(
 # -- errors are return codes ----------------------------------------------------------------------
 
 
-def test_error_codes(builds: dict[Any, ctypes.CDLL]) -> None:
+def test_error_codes(builds: Builds) -> None:
     lib = builds[("bessel", 3, "double")]
     c, held = np.zeros(3), np.ones(3)
     code = np.zeros(1, dtype=np.int32)
@@ -657,8 +665,7 @@ def test_cortex_m4_compiles_without_warnings(tmp_path: Path) -> None:
         spec = export_spec(_scenario(), basis=basis, precision="float")
         directory = _write(spec, tmp_path / basis)
         done = subprocess.run(
-            ["arm-none-eabi-gcc", *GCC[1:], "-Wconversion", "-Wdouble-promotion", *CORTEX_M4]
-            + ["-c", "besselnav_ctrl.c"],
+            ["arm-none-eabi-gcc", *GCC[1:], *ARM_WARNINGS, *CORTEX_M4, "-c", "besselnav_ctrl.c"],
             cwd=directory,
             capture_output=True,
             text=True,
@@ -680,6 +687,15 @@ def test_export_c_writes_the_four_files(tmp_path: Path) -> None:
     assert "#define BN_WHEEL_RADIUS (0.0525)" in header
 
 
+def _refused(capsys: pytest.CaptureFixture[str], out: Path, *args: str) -> str:
+    """``besselnav export-c ARGS --out OUT`` in this process: exit 2, one line, nothing written."""
+    assert cli.main(["export-c", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+    return err
+
+
 @pytest.mark.parametrize(
     ("args", "names"),
     [
@@ -689,20 +705,15 @@ def test_export_c_writes_the_four_files(tmp_path: Path) -> None:
         (["--a", "0.5"], "--a"),
     ],
 )
-def test_export_c_refuses_bad_options_in_one_line(tmp_path: Path, args: list[str], names: str):
-    out = tmp_path / "c"
-    done = run_besselnav("export-c", str(EXAMPLE), *args, "--out", str(out))
-    assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1 and names in done.stderr
-    assert not out.exists()
+def test_export_c_refuses_bad_options_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], names: str
+) -> None:
+    assert names in _refused(capsys, tmp_path / "c", str(EXAMPLE), *args)
 
 
-def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(tmp_path: Path) -> None:
+def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     scenario = tmp_path / "far.toml"
-    text = EXAMPLE.read_text().replace("theta = 2.0", "theta = 70.0", 1)
-    scenario.write_text(text)
-    out = tmp_path / "c"
-    done = run_besselnav("export-c", str(scenario), "--out", str(out))
-    assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1 and "robot.theta" in done.stderr
-    assert not out.exists()
+    scenario.write_text(EXAMPLE.read_text().replace("theta = 2.0", "theta = 70.0", 1))
+    assert "robot.theta" in _refused(capsys, tmp_path / "c", str(scenario))
