@@ -16,6 +16,7 @@ Cortex-M4 (``-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os``).
 Usage::
 
     python benchmarks/bench_export_c.py [--terms 3] [--repeats 15] [--calls 200000] [--check]
+    python benchmarks/bench_export_c.py --accuracy   # errors against Python (the tests' measures)
 
 ``--check`` exits with status 1 when a target is missed: at most 200 ns per ``bn_command`` and at
 least 20 times faster than Python (double, every basis), at most 4 KB of Cortex-M4 text for the
@@ -181,6 +182,53 @@ def measure(basis: str, precision: str, terms: int, args: argparse.Namespace, ro
     return result
 
 
+def accuracy(root: Path) -> list[dict[str, Any]]:
+    """Largest errors of each function of each build against the package, on the test suite's
+    10^4 random inputs (tests/test_export_c.py: its references and error measures)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_export_c as t  # the suite's references, so that the figures are the tests'
+
+    builds = t.Builds(root)
+    rows = []
+    for basis in BASES:
+        for precision, all_terms in (("double", (3, 8)), ("float", (3, 8))):
+            for terms in all_terms:
+                lib, k = builds[(basis, terms, precision)], t.cases(basis, terms, precision)
+                dtype = np.float32 if precision == "float" else np.float64
+                g, h = t._system(basis, terms, k.theta)
+                matrix = np.concatenate([g, h[:, None, :]], axis=1)
+                fit, _ = t.c_fit(lib, k, dtype)
+                switched, _ = t.c_switch(lib, k, dtype)
+                u1, _ = t.c_command(lib, k, dtype)
+                position = t.c_position(lib, k, dtype)
+                switch_error = t.weighted_error(
+                    switched, k.switched, np.linalg.norm(matrix, axis=1)
+                )
+                u_ref = np.einsum("nj,nj->n", h, k.coefficients) * spec_a()
+                u_scale = np.einsum("nj,nj->n", np.abs(h), np.abs(k.coefficients)) * abs(spec_a())
+                x_ref = np.einsum("nij,nj->ni", g, k.coefficients)
+                x_scale = np.einsum("nij,nj->ni", np.abs(g), np.abs(k.coefficients))
+                rows.append(
+                    {
+                        "basis": basis,
+                        "precision": precision,
+                        "terms": terms,
+                        "theta_min": float(np.abs(k.theta).min()),
+                        "fit": float(t.weighted_error(fit, k.fit, np.linalg.norm(g, axis=1)).max()),
+                        "switch": float(switch_error.max()),
+                        "switch_over_1e-5": float((switch_error > 1e-5).mean()),
+                        "switch_condition_max": float(k.switch_condition.max()),
+                        "command": float((np.abs(u1 - u_ref) / u_scale).max()),
+                        "position": float((np.abs(position - x_ref) / x_scale).max()),
+                    }
+                )
+    return rows
+
+
+def spec_a() -> float:
+    return load_scenario(EXAMPLE).controller.a
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--terms", type=int, default=3)
@@ -188,7 +236,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--calls", type=int, default=200_000, help="C calls per pass")
     parser.add_argument("--python-repeats", type=int, default=7, help="Python passes of 1024")
     parser.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
+    parser.add_argument(
+        "--accuracy", action="store_true", help="print the errors against Python instead"
+    )
     args = parser.parse_args(argv)
+    if args.accuracy:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(json.dumps(accuracy(Path(tmp)), indent=2))
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         rows = [
             measure(basis, precision, args.terms, args, Path(tmp))

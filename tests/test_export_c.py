@@ -160,16 +160,23 @@ def _p(array: NDArray[Any]) -> ctypes.c_void_p:
 # -- the references -------------------------------------------------------------------------------
 
 
-def stacked_minimum_norm(matrix: FloatArray, rhs: FloatArray) -> tuple[FloatArray, FloatArray]:
+def stacked_minimum_norm(
+    matrix: FloatArray, rhs: FloatArray, condition: bool = True
+) -> tuple[FloatArray, FloatArray]:
     """:func:`besselnav.switching.minimum_norm_solution` for ``matrix (n, rows, N)``: rows scaled
     to unit norm, the condition of the rows and columns equilibrated, ``C = Q R^-T (rhs/rows)``
-    from the Householder QR of ``(matrix/rows)'``.  Returns ``C (n, N)`` and the conditions."""
+    from the Householder QR of ``(matrix/rows)'``.  Returns ``C (n, N)`` and the conditions
+    (nan unless ``condition``: inputs that only need to be realistic skip the SVD)."""
     rows = np.linalg.norm(matrix, axis=2)
-    columns = np.linalg.norm(matrix, axis=1)
-    singular = np.linalg.svd(matrix / rows[:, :, None] / columns[:, None, :], compute_uv=False)
+    conditions = np.full(len(matrix), np.nan)
+    if condition:
+        columns = np.linalg.norm(matrix, axis=1)
+        equilibrated = matrix / rows[:, :, None] / columns[:, None, :]
+        singular = np.linalg.svd(equilibrated, compute_uv=False)
+        conditions = singular[:, 0] / singular[:, -1]
     q, r = np.linalg.qr(np.swapaxes(matrix / rows[:, :, None], 1, 2))
     weights = np.linalg.solve(np.swapaxes(r, 1, 2), (rhs / rows)[..., None])[..., 0]
-    return np.einsum("nij,nj->ni", q, weights), singular[:, 0] / singular[:, -1]
+    return np.einsum("nij,nj->ni", q, weights), conditions
 
 
 @dataclasses.dataclass
@@ -221,23 +228,25 @@ def make_cases(basis: str, terms: int, precision: str, seed: int = 16) -> Cases:
     # them) switched once at a heading between the two.
     start = sign * headings(np.abs(theta), n)
     g0, _ = _system(basis, terms, start)
-    held, _ = stacked_minimum_norm(g0, np.stack([x, y], axis=-1))
+    held, _ = stacked_minimum_norm(g0, np.stack([x, y], axis=-1), condition=False)
     hit = sign * 10.0 ** rng.uniform(np.log10(np.abs(theta)), np.log10(np.abs(start)))
     gh, hh = _system(basis, terms, hit)
-    once, _ = _switch_reference(gh, hh, held)
+    once, _ = _switch_reference(gh, hh, held, condition=False)
     coefficients = rounded(np.where((rng.uniform(size=n) < 0.5)[:, None], held, once))
     switched, switch_condition = _switch_reference(g, h, coefficients)
     return Cases(theta, x, y, fit, fit_condition, coefficients, switched, switch_condition)
 
 
-def _switch_reference(g: FloatArray, h: FloatArray, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _switch_reference(
+    g: FloatArray, h: FloatArray, c: FloatArray, condition: bool = True
+) -> tuple[FloatArray, FloatArray]:
     """eq. (6): [G; H] C(k+1) = [G C(k); beta H C(k)] (beta of the example, -5)."""
     beta = _scenario().controller.beta
     matrix = np.concatenate([g, h[:, None, :]], axis=1)
     rhs = np.concatenate(
         [np.einsum("nij,nj->ni", g, c), beta * np.einsum("nj,nj->n", h, c)[:, None]], axis=1
     )
-    return stacked_minimum_norm(matrix, rhs)
+    return stacked_minimum_norm(matrix, rhs, condition)
 
 
 @functools.cache
@@ -546,7 +555,12 @@ def _python_loop(lib: ctypes.CDLL, scenario: Any) -> tuple[list[int], int, float
     settings = scenario.settings
     distance, heading = scenario.sensors.distance, scenario.sensors.heading
     period = 1.0 / settings.rate
-    noise = {s: SampleNoise(settings.seed, s, uniform=s == DROPOUT_STREAM) for s in (0, 1, 2)}
+    # The draws of sample k depend only on the seed and k: taken for the whole run at once.
+    limit = 10 * math.ceil(problem.t_stop * settings.rate)
+    draws = {
+        stream: SampleNoise(settings.seed, stream, uniform=stream == DROPOUT_STREAM).draws(0, limit)
+        for stream in (HEADING_STREAM, DISTANCE_STREAM, DROPOUT_STREAM)
+    }
     state = ctypes.create_string_buffer(lib.h_state_size())
     body = np.zeros(2)
     left, right = ctypes.c_double(), ctypes.c_double()
@@ -559,11 +573,11 @@ def _python_loop(lib: ctypes.CDLL, scenario: Any) -> tuple[list[int], int, float
     assert lib.bn_init(state, x, y, theta) == OK
     switches, k, code = [], 0, OK
     while abs(theta) > settings.theta_stop:
-        draw = float(noise[HEADING_STREAM].draws(k, 1)[0]) * heading.noise if heading.noise else 0.0
+        draw = heading.noise * float(draws[HEADING_STREAM][k]) if heading.noise else 0.0
         measured = theta + heading.bias + draw
         d = problem.clearance(np.array([[x, y]]))
-        normal = noise[DISTANCE_STREAM].draws(k, 1) if distance.noise else d
-        uniform = noise[DROPOUT_STREAM].draws(k, 1) if distance.dropout else d
+        normal = draws[DISTANCE_STREAM][k : k + 1] if distance.noise else d
+        uniform = draws[DROPOUT_STREAM][k : k + 1] if distance.dropout else d
         reading = float(distance.read(d, normal, uniform)[0])
         code = lib.bn_step(state, measured, reading, ctypes.byref(left), ctypes.byref(right))
         if code < 0:
@@ -581,25 +595,23 @@ def _python_loop(lib: ctypes.CDLL, scenario: Any) -> tuple[list[int], int, float
     return switches, k, x, y, code
 
 
-@pytest.mark.parametrize("noisy", (False, True))
-def test_python_loop_driven_by_bn_step_repeats_the_sampled_engine(
-    tmp_path: Path, noisy: bool
-) -> None:
+def test_python_loop_driven_by_bn_step_repeats_the_sampled_engine(tmp_path: Path) -> None:
     """The example's robot with a = -0.01 (its wheels saturate and their acceleration limit acts
-    after the switch; 49,541 samples), with ideal sensors and with a noisy ranger that drops
-    readings (the contact rule's hysteresis at work): the Python loop around bn_step switches at
-    the engine's samples and ends where it does, within 1e-9 m."""
-    scenario = _scenario()
-    controller = BesselController(a=-0.01, beta=-5.0, terms=3, basis="bessel")
-    scenario = dataclasses.replace(scenario, controller=controller)
-    if noisy:
-        ranger = DistanceSensor(noise=0.002, max_range=4.0, dropout=0.2)  # hysteresis 0.01 m
-        scenario = dataclasses.replace(
-            scenario, sensors=dataclasses.replace(scenario.sensors, distance=ranger)
-        )
+    after each switch; about 50,000 samples), beta = -0.5 and a noisy ranger that drops a fifth
+    of its readings: 20 switches along the obstacle, each decided by the contact rule with its
+    hysteresis.  The Python loop around bn_step switches at the engine's samples and ends where
+    it does, within 1e-9 m.  (Ideal sensors and the example itself: the loop in C above.)"""
+    controller = BesselController(a=-0.01, beta=-0.5, terms=3, basis="bessel")
+    ranger = DistanceSensor(noise=0.01, max_range=4.0, dropout=0.2)  # hysteresis 0.05 m
+    scenario = dataclasses.replace(
+        _scenario(),
+        controller=controller,
+        sensors=dataclasses.replace(_scenario().sensors, distance=ranger),
+    )
     lib = _build_all({("py",): export_spec(scenario)}, tmp_path)[("py",)]
     expected = simulate(scenario)
     assert expected.saturated_fraction and expected.saturated_fraction > 0  # the limits act
+    assert len(expected.events) == 20
     switches, steps, x, y, _ = _python_loop(lib, scenario)
     rate = scenario.settings.rate
     assert switches == [round(e.t * rate) for e in expected.events]
