@@ -299,7 +299,7 @@ struct bn_state {
     bn_real wheels[2];    /* wheel speeds commanded at the last sample, rad/s */
     bn_real v, omega;     /* the body speeds they give, m/s and rad/s */
     bn_real braking;      /* while a switch's reversal waits: sign of the speed before it */
-    bn_real peak, floor;  /* contact rule: highest reading since the reversal, lowest of the contact */
+    bn_real peak, floor;  /* contact rule: highest reading since the reversal; lowest in contact */
     long k;               /* samples taken */
     long reversed_at;     /* sample at which the last reversal took effect */
     int switches;
