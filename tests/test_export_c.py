@@ -25,8 +25,10 @@ import ctypes
 import dataclasses
 import functools
 import math
+import os
 import shutil
 import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
@@ -135,7 +137,9 @@ def _scenario() -> Any:
 
 class Builds:
     """The harness compiled for (basis, N, precision) of the example's scenario, each on first
-    use and once per test process (under xdist, each worker compiles only what its tests use)."""
+    use.  Under xdist the workers share the compiled libraries (a directory per build in the
+    run's common temporary directory, claimed by the first worker to create it), so that no
+    build is compiled twice in one run."""
 
     def __init__(self, root: Path) -> None:
         self.root, self.libraries = root, dict[Any, ctypes.CDLL]()
@@ -144,13 +148,41 @@ class Builds:
         if key not in self.libraries:
             basis, terms, precision = key
             spec = export_spec(_scenario(), basis=basis, terms=terms, precision=precision)
-            self.libraries.update(_build_all({key: spec}, self.root))
+            self.libraries[key] = self._shared(key, spec)
         return self.libraries[key]
+
+    def _shared(self, key: tuple[str, int, str], spec: ExportSpec) -> ctypes.CDLL:
+        directory = self.root / "-".join(str(k) for k in key)
+        done = directory / "harness.done"
+        try:
+            directory.mkdir()
+        except FileExistsError:  # another worker compiles it: wait for its library
+            for _ in range(2400):
+                if done.exists():
+                    return _declare(ctypes.CDLL(str(directory / "harness.so")))
+                if (directory / "harness.failed").exists():
+                    pytest.fail(f"{key}: the build failed in another worker (see its test)")
+                time.sleep(0.05)
+            raise TimeoutError(f"{key}: another worker's build did not finish") from None
+        try:
+            library = _build_all({key: spec}, directory.parent / (directory.name + "-build"))[key]
+        except BaseException:
+            (directory / "harness.failed").touch()
+            raise
+        # The library stays where it was built; the claimed directory records where.
+        (directory / "harness.so").symlink_to(Path(library._name))
+        done.touch()
+        return library
 
 
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory: pytest.TempPathFactory) -> Builds:
-    return Builds(tmp_path_factory.mktemp("export-c"))
+    # Workers of one xdist run share basetemp's parent (pytest-N); a plain run has its own.
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    root = shared / "export-c-builds"
+    root.mkdir(exist_ok=True)
+    return Builds(root)
 
 
 def _p(array: NDArray[Any]) -> ctypes.c_void_p:
