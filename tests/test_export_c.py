@@ -544,14 +544,24 @@ def test_a_singular_switch_is_a_return_code_where_python_raises(tmp_path: Path) 
 # -- the closed loop ------------------------------------------------------------------------------
 
 
-def test_closed_loop_in_c_repeats_the_python_sampled_run(tmp_path: Path) -> None:
+@functools.cache
+def _example_run() -> Any:
+    """The sampled engine's run of the example (about 2 s)."""
+    return simulate(_scenario())
+
+
+@pytest.mark.parametrize("precision", ("double", "float"))
+def test_closed_loop_in_c_repeats_the_python_sampled_run(tmp_path: Path, precision: str) -> None:
     """examples/paper-diffdrive.toml (4.95 million samples at 50 Hz): the sampled engine's plant
     (the exact arc of each period, the circle's clearance, the ranger's 4 m range) written
-    around bn_step in C, since a Python loop would take minutes; the engine's run switches at
-    the same sample, ends at the same sample, within 1e-9 m."""
+    around bn_step in C, since a Python loop would take minutes.  Double: the engine's run
+    switches at the same sample, ends at the same sample, within 1e-9 m.  Float: the same switch
+    sample, the end within a sample, within 1e-4 m (measured 1.8e-5 m; after the switch the
+    coefficients' terms sum to 250 m, and 8 float ulps of that are 2.4e-4 m)."""
     scenario = _scenario()
-    lib = _build_all({("loop",): export_spec(scenario)}, tmp_path)[("loop",)]
-    expected = simulate(scenario)
+    spec = export_spec(scenario, precision=precision)
+    lib = _build_all({("loop", precision): spec}, tmp_path)[("loop", precision)]
+    expected = _example_run()
     assert expected.status == "converged" and len(expected.events) == 1  # what is being repeated
 
     problem = LocalProblem.from_scenario(scenario)
@@ -574,10 +584,15 @@ def test_closed_loop_in_c_repeats_the_python_sampled_run(tmp_path: Path) -> None
         10 * expected.steps, _p(switches), 16, ctypes.byref(events), _p(final), ctypes.byref(code),
     )  # fmt: skip
     assert code.value == ARRIVED
-    assert steps == expected.steps
     rate = scenario.settings.rate
     assert [round(e.t * rate) for e in expected.events] == list(switches[: events.value])
-    assert math.hypot(final[0] - expected.final_x, final[1] - expected.final_y) <= 1e-9
+    error = math.hypot(final[0] - expected.final_x, final[1] - expected.final_y)
+    if precision == "double":
+        assert steps == expected.steps
+        assert error <= 1e-9
+    else:
+        assert abs(steps - expected.steps) <= 1
+        assert error <= 1e-4
 
 
 def _python_loop(lib: ctypes.CDLL, scenario: Any) -> tuple[list[int], int, float, float, int]:

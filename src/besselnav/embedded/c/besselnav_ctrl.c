@@ -510,8 +510,12 @@ static int bn_decide(bn_state *s, bn_real reading)
 
 static bn_real bn_sign(bn_real x) { return signbit(x) ? BN_R(-1.0) : BN_R(1.0); }
 
-/* Rounding (m) to expect in X = G C where a segment starts: 8 ulps of the larger row's sum of
- * |G_ri C_i| (besselnav.engines.rules.position_rounding). */
+/* Rounding (m) to expect in X = G C where a segment starts: 8 ulps of double of the larger
+ * row's sum of |G_ri C_i| (besselnav.engines.rules.position_rounding).  Ulps of double in a
+ * float build too: the check is the engines' precision_lost, a property of the coefficients (how
+ * far their terms outgrow X), so that both builds end where the package's engines end; a float
+ * build's own rounding is larger (docs/embedded.md) but, as the robot never computes X, it only
+ * enters through the command u1. */
 static bn_real bn_position_rounding(bn_real theta, const bn_real c[BN_TERMS])
 {
     bn_real gx[BN_TERMS], gy[BN_TERMS], h[BN_TERMS], sx = BN_R(0.0), sy = BN_R(0.0);
@@ -521,7 +525,7 @@ static bn_real bn_position_rounding(bn_real theta, const bn_real c[BN_TERMS])
         sx += bn_fabs(gx[i]) * bn_fabs(c[i]);
         sy += bn_fabs(gy[i]) * bn_fabs(c[i]);
     }
-    return BN_R(8.0) * BN_EPSILON * bn_max(sx, sy);
+    return BN_R(8.0) * BN_R(2.220446049250313e-16) * bn_max(sx, sy);
 }
 
 static int bn_stop(bn_real *wheel_left, bn_real *wheel_right, int code)
