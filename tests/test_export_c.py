@@ -703,7 +703,8 @@ def test_the_generated_files_compile_cleanly_and_use_only_the_allowed_functions(
 
 
 def test_the_example_program_runs(tmp_path: Path) -> None:
-    _write(export_spec(_scenario(), basis="polynomial", precision="float"), tmp_path)
+    # a = -0.01: 50,000 samples to the goal instead of the example's 5 million
+    _write(export_spec(_scenario(), basis="polynomial", a=-0.01, precision="float"), tmp_path)
     done = subprocess.run(["make", "-s", "run"], cwd=tmp_path, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
     assert done.stdout.startswith("code 2 after ")  # BN_ARRIVED
