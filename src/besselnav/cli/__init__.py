@@ -28,6 +28,7 @@ from .commands import (
     run_study_rate,
     run_sweep_command,
 )
+from .export import add_parser as add_export
 
 
 def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -167,6 +168,7 @@ def _parser() -> argparse.ArgumentParser:
     study.set_defaults(handler=run_study_rate)
 
     add_bench(commands, _common)
+    add_export(commands, _common)
     return parser
 
 
