@@ -12,7 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from besselnav import BesselController, Circle, Goal, Polygon, Pose, Scenario, simulate
+from besselnav import (
+    BesselController,
+    Circle,
+    Goal,
+    Polygon,
+    Pose,
+    Scenario,
+    load_scenario,
+    simulate,
+)
 from besselnav.core.obstacles import Wall
 from besselnav.scenario import SimulationSettings
 
@@ -110,3 +119,14 @@ def test_a_goal_pose_is_the_same_run_done_by_hand_in_the_goal_frame(engine) -> N
     fx, fy = by_hand_to_world(np.array(local.final_x), np.array(local.final_y), GOAL)
     assert goal_pose.final_x == pytest.approx(float(fx), abs=1e-9)
     assert goal_pose.final_y == pytest.approx(float(fy), abs=1e-9)
+
+
+def test_the_default_goal_is_the_documented_one(tmp_path) -> None:
+    """docs/scenarios.md's [goal] defaults: the origin, heading 0, tolerance 1e-3 m; a file
+    without a [goal] table gets the same goal as Goal()."""
+    documented = {"x": 0.0, "y": 0.0, "theta": 0.0, "tolerance": 1e-3}
+    goal = Goal()
+    assert {k: getattr(goal, k) for k in documented} == documented
+    path = tmp_path / "no-goal.toml"
+    path.write_text("version = 1\n[robot]\nx = 1.5\ny = -5.0\ntheta = 2.0\n")
+    assert load_scenario(path).goal == goal
