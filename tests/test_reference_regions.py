@@ -143,3 +143,31 @@ def test_clearances_stack_one_row_per_region() -> None:
     assert clearances((), np.zeros(2)).shape == (0,)
     assert clearances((), np.zeros((4, 5, 2))).shape == (0, 4, 5)
     assert clearances(regions, np.zeros((4, 5, 2))).shape == (2, 4, 5)
+
+
+def _box_clearance(points: np.ndarray, low: tuple[float, float], high: tuple[float, float]):
+    """Signed distance to an axis-aligned box, by the textbook formula (outside: the distance to
+    the clamped point; inside: minus the distance to the nearest side)."""
+    lo, hi = np.asarray(low), np.asarray(high)
+    outside = np.linalg.norm(points - np.clip(points, lo, hi), axis=-1)
+    inside = np.min(np.concatenate([points - lo, hi - points], axis=-1), axis=-1)
+    return np.where(outside > 0, outside, -inside)
+
+
+@pytest.mark.parametrize(
+    ("vertices", "low", "high"),
+    [
+        # A rectangle whose vertices make x_k / y_(k+1) and x_(k+1) y_k sum alike: a signed area
+        # computed with a wrong operation could come out zero and refuse it.
+        ([(-1, 1), (2, 1), (2, 2), (-1, 2)], (-1, 1), (2, 2)),
+        # Extra vertices along the vertical left side: the corner (-1, 0) is collinear with the
+        # non-neighbouring edge from (-1, 3) to (-1, 1), below it; collinear is not touching.
+        ([(-1, 0), (2, 0), (2, 4), (-1, 4), (-1, 3), (-1, 1)], (-1, 0), (2, 4)),
+    ],
+)
+def test_simple_rectangles_are_accepted_with_their_box_distance(vertices, low, high) -> None:
+    points = np.random.default_rng(5).uniform(-3, 5, size=(500, 2))
+    polygon = Polygon(vertices)
+    np.testing.assert_allclose(
+        polygon.clearance(points), _box_clearance(points, low, high), atol=1e-12
+    )
