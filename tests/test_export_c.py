@@ -667,6 +667,24 @@ def test_python_loop_driven_by_bn_step_repeats_the_sampled_engine(tmp_path: Path
     assert math.hypot(x - expected.final_x, y - expected.final_y) <= 1e-9
 
 
+@pytest.mark.skipif(
+    not os.environ.get("BESSELNAV_SLOW"),
+    reason="about 5 minutes of Python steps; BESSELNAV_SLOW=1 runs it (the C loop above checks "
+    "the same file in CI)",
+)
+def test_python_loop_on_the_example_file_repeats_the_sampled_engine(tmp_path: Path) -> None:
+    """examples/paper-diffdrive.toml itself, 4.95 million samples, each through ctypes: the same
+    switch at the same sample, the same number of samples and the end within 1e-9 m."""
+    scenario = _scenario()
+    lib = _build_all({("py-full",): export_spec(scenario)}, tmp_path)[("py-full",)]
+    expected = simulate(scenario)
+    switches, steps, x, y, _ = _python_loop(lib, scenario)
+    rate = scenario.settings.rate
+    assert switches == [round(e.t * rate) for e in expected.events]
+    assert steps == expected.steps
+    assert math.hypot(x - expected.final_x, y - expected.final_y) <= 1e-9
+
+
 # -- compiling ------------------------------------------------------------------------------------
 
 
