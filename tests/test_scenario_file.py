@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -171,7 +172,25 @@ def test_nothing_in_a_scenario_is_evaluated(tmp_path) -> None:
 
 
 @pytest.mark.parametrize(("text", "message"), BAD_INPUTS[::3] + BAD_INPUTS[-6:])
-def test_cli_bad_scenario_one_line_exit_2_and_nothing_written(tmp_path, text, message) -> None:
+def test_cli_bad_scenario_one_line_exit_2_and_nothing_written(
+    tmp_path, monkeypatch, capsys, text, message
+) -> None:
+    # In this process (cli.main, as the console script calls it): a fresh process per input
+    # cost seconds each; the one below checks that a fresh process behaves the same.
+    from besselnav import cli
+
+    path = write(tmp_path, text)
+    monkeypatch.chdir(tmp_path)
+    for command in ("run", "check"):
+        assert cli.main([command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err and str(path) in err, err
+        assert re.search(message, err), err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]
+
+
+def test_cli_bad_scenario_in_a_fresh_process_is_one_line(tmp_path) -> None:
+    text, _ = BAD_INPUTS[0]
     path = write(tmp_path, text)
     for command in ("run", "check"):
         completed = run_besselnav(command, str(path), cwd=tmp_path)
