@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -326,7 +327,11 @@ def _execute(
         for task in todo:
             yield task, run_task(task, settings)
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # Not fork: the caller may run threads (progress bars, numba's), and a forked child can
+        # inherit a lock one of them held; forkserver starts workers from a clean process.
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             pending = {pool.submit(run_task, t, settings): t for t in todo}
             for future in as_completed(pending):
                 yield pending[future], future.result()
