@@ -35,14 +35,26 @@ def to_toml(data: dict[str, Any]) -> str:
 
     lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict | list)]
 
+    def rows(v: Any) -> bool:  # an array of tables, e.g. [[disturbances.kicks]]
+        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
     def table(name: str, content: dict[str, Any]) -> None:
         lines.append(f"[{name}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in content.items() if not isinstance(v, dict))
+        lines.extend(
+            f"{k} = {value(v)}"
+            for k, v in content.items()
+            if not isinstance(v, dict) and not rows(v)
+        )
         for key, sub in content.items():
             if isinstance(sub, dict):
                 table(f"{name}.{key}", sub)
+        for key, sub in content.items():
+            if rows(sub):
+                for row in sub:
+                    lines.append(f"[[{name}.{key}]]")
+                    lines.extend(f"{k} = {value(v)}" for k, v in row.items())
 
-    for name in ("robot", "goal", "controller", "simulation", "sensors"):
+    for name in ("robot", "goal", "controller", "simulation", "sensors", "disturbances"):
         if name in data:
             table(name, data[name])
     for obstacle in data["obstacles"]:

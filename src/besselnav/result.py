@@ -89,6 +89,10 @@ class SimulationResult:
         Sampled engine with a drive: the wheel speeds applied from each sample on, rad/s.
     steps : int or None
         Sampled engine: the number of controller steps taken.
+    closed_loop : dict or None
+        Sampled engine with disturbances, a position sensor or feedback: what was applied (kicks
+        with their times, world frame; the slip's sample mean and standard deviation; the drift's
+        displacement) and the re-fits (count and times); None otherwise.
     """
 
     scenario: Scenario
@@ -115,6 +119,7 @@ class SimulationResult:
     wheel_left: FloatArray | None = None
     wheel_right: FloatArray | None = None
     steps: int | None = None
+    closed_loop: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment"):
@@ -132,6 +137,11 @@ class SimulationResult:
     @property
     def switches(self) -> int:
         return len(self.events)
+
+    @property
+    def refits(self) -> int:
+        """The number of feedback re-fits (0 for the paper's open loop)."""
+        return 0 if self.closed_loop is None else int(self.closed_loop["refits"])
 
     @property
     def penetration(self) -> float:
@@ -164,6 +174,14 @@ class SimulationResult:
         if not ENGINES[self.engine].sampled:
             return {}
         scenario = self.scenario
+        closed_loop: dict[str, Any] = {}
+        if self.closed_loop is not None:
+            # Shown only when configured, so the open loop's summaries keep their layout.
+            closed_loop = {
+                "feedback": scenario.feedback.to_dict(),
+                "disturbances": scenario.disturbances.to_dict(),
+                "applied": self.closed_loop,
+            }
         return {
             "penetration": self.penetration if scenario.regions else None,
             "saturated_fraction": self.saturated_fraction,
@@ -172,6 +190,7 @@ class SimulationResult:
             "seed": scenario.settings.seed,
             "sensors": scenario.sensors.to_dict(),
             "drive": None if scenario.drive is None else scenario.drive.to_dict(),
+            **closed_loop,
         }
 
 

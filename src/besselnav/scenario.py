@@ -14,7 +14,9 @@ import numpy as np
 
 from . import _validation as check
 from .core.controller import BesselController
+from .core.disturbances import Disturbances
 from .core.drive import DifferentialDrive
+from .core.feedback import Feedback
 from .core.frames import Goal, Pose
 from .core.obstacles import Region
 from .core.sensors import Sensors
@@ -116,7 +118,13 @@ class Scenario:
         The robot's wheels (``[robot.drive]``); the sampled engine applies their limits, the
         others only report the wheel speeds they would need.
     sensors : Sensors
-        Distance and heading sensors, read by the sampled engine; ideal by default.
+        Distance, heading and (optional) position sensors, read by the sampled engine; ideal by
+        default, no position sensor.
+    disturbances : Disturbances
+        Slip, kicks and drift (``[disturbances]``), applied by the sampled engine; none by default.
+    feedback : Feedback
+        ``[controller] feedback``: the sampled engine's use of the position sensor (the analytic
+        and ode engines are the paper's open loop and ignore it, as they ignore the sensors).
     """
 
     start: Pose
@@ -127,9 +135,22 @@ class Scenario:
     name: str = "scenario"
     drive: DifferentialDrive | None = None
     sensors: Sensors = field(default_factory=Sensors)
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    feedback: Feedback = field(default_factory=Feedback)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
+        if self.feedback.refit and self.sensors.position is None:
+            raise check.ParameterError(
+                "feedback",
+                "'refit' needs a position sensor ([sensors.position]): the re-fit compares a "
+                "measured position with the controller's prediction",
+            )
+        if self.disturbances.slip.active and self.drive is None:
+            raise check.ParameterError(
+                "disturbances.slip",
+                "needs a differential drive ([robot.drive]): slip acts on each wheel's speed",
+            )
         engine = ENGINES[self.settings.engine]
         if engine.sampled and not self.settings.rate > -self.controller.a:
             # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
@@ -220,8 +241,24 @@ class Scenario:
         if self.drive is not None:
             robot["drive"] = self.drive.to_dict()
         # Sensors are shown where they matter: for the sampled engine, or when not ideal.
-        shown = ENGINES[settings.engine].sampled or not self.sensors.ideal
+        shown = (
+            ENGINES[settings.engine].sampled
+            or not self.sensors.ideal
+            or self.sensors.position is not None
+        )
         hardware = {"sensors": self.sensors.to_dict()} if shown else {}
+        controller = {
+            "a": self.controller.a,
+            "beta": self.controller.beta,
+            "terms": self.controller.terms,
+            "basis": self.controller.basis.name,
+        }
+        extra: dict[str, Any] = {}
+        # Shown only when set, so the summaries of the paper's open loop keep their layout.
+        if self.feedback != Feedback():
+            controller.update(self.feedback.to_dict())
+        if self.disturbances.active:
+            extra["disturbances"] = self.disturbances.to_dict()
         return {
             "version": 1,
             "name": self.name,
@@ -232,12 +269,7 @@ class Scenario:
                 "theta": self.goal.theta,
                 "tolerance": self.goal.tolerance,
             },
-            "controller": {
-                "a": self.controller.a,
-                "beta": self.controller.beta,
-                "terms": self.controller.terms,
-                "basis": self.controller.basis.name,
-            },
+            "controller": controller,
             "obstacles": [region.to_dict() for region in self.regions],
             # Every setting is a key of the file's [simulation] table, under the same name.
             "simulation": {
@@ -245,6 +277,7 @@ class Scenario:
                 for setting in dataclasses.fields(SimulationSettings)
             },
             **hardware,
+            **extra,
         }
 
     def replace_settings(self, **changes: Any) -> Scenario:

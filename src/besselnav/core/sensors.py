@@ -156,23 +156,71 @@ class HeadingSensor:
 
 
 @dataclass(frozen=True, slots=True)
-class Sensors:
-    """The sensors of a robot; the defaults are ideal (every reading exact)."""
+class PositionSensor:
+    """A position fix in the goal's frame: ``X + drift + noise N(0, I)``, read at ``rate`` Hz.
 
-    distance: DistanceSensor = field(default_factory=DistanceSensor)
-    heading: HeadingSensor = field(default_factory=HeadingSensor)
+    The paper's robot has none (its controller never measures the position); the feedback re-fit
+    (:mod:`besselnav.core.feedback`) needs one.
+
+    Parameters
+    ----------
+    noise : float
+        Standard deviation of each coordinate's error, m, ``>= 0``.
+    rate : float or None
+        Readings per second, ``> 0``; None (default): at every control sample.  A rate above the
+        control rate reads at every sample.  Sample ``k`` has a reading when
+        ``floor(k rate / control_rate)`` steps up there (and at ``k = 0``).
+    drift : float
+        Odometry-like random walk of the error, m per square root of second, ``>= 0``: the error
+        ``w`` grows by ``drift sqrt(T) N(0, I)`` every control period ``T``, whether read or not.
+    """
+
+    noise: float = 0.0
+    rate: float | None = None
+    drift: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise", check.non_negative("position_sensor.noise", self.noise))
+        if self.rate is not None:
+            object.__setattr__(self, "rate", check.positive("position_sensor.rate", self.rate))
+        object.__setattr__(self, "drift", check.non_negative("position_sensor.drift", self.drift))
 
     @property
     def ideal(self) -> bool:
-        return self.distance.ideal and self.heading.ideal
+        return self.noise == 0.0 and self.drift == 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"noise": self.noise, "drift": self.drift}
+        if self.rate is not None:
+            data["rate"] = self.rate
+        return data
+
+
+@dataclass(frozen=True, slots=True)
+class Sensors:
+    """The sensors of a robot; the defaults are ideal (every reading exact), no position sensor."""
+
+    distance: DistanceSensor = field(default_factory=DistanceSensor)
+    heading: HeadingSensor = field(default_factory=HeadingSensor)
+    position: PositionSensor | None = None
+
+    @property
+    def ideal(self) -> bool:
+        position_ideal = self.position is None or self.position.ideal
+        return self.distance.ideal and self.heading.ideal and position_ideal
 
     def to_dict(self) -> dict[str, Any]:
         """The sensors in the layout of a scenario file's ``[sensors]`` tables."""
-        return {"distance": self.distance.to_dict(), "heading": self.heading.to_dict()}
+        data = {"distance": self.distance.to_dict(), "heading": self.heading.to_dict()}
+        if self.position is not None:
+            data["position"] = self.position.to_dict()
+        return data
 
 
-#: Stream numbers of :class:`SampleNoise`: one per random quantity, so they never share draws.
+#: Stream numbers of :class:`SampleNoise`: one per random quantity, so they never share draws
+#: (:mod:`besselnav.core.disturbances` uses 8 and up).
 HEADING_STREAM, DISTANCE_STREAM, DROPOUT_STREAM = 0, 1, 2
+POSITION_X_STREAM, POSITION_Y_STREAM, ODOMETRY_X_STREAM, ODOMETRY_Y_STREAM = 3, 4, 5, 6
 
 
 class SampleNoise:

@@ -69,6 +69,7 @@ from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from .arcs import lowest_on_arcs
 from .boundary import BoundaryRule
+from .closed_loop import ClosedLoop
 from .contact import ContactRule
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
@@ -132,6 +133,9 @@ class _SampledRun:
         x0, y0 = problem.start_position
         self.coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
         self.speed = ForwardSpeed(controller, self.coefficients)
+        # After a re-fit the series of ForwardSpeed (about 10 ms to build) is rebuilt only when a
+        # chunk needs it; single steps use the controller's closed form meanwhile.
+        self.speed_stale = False
         self.k = 0
         self.theta = problem.start_theta
         self.x, self.y = float(x0), float(y0)
@@ -150,6 +154,9 @@ class _SampledRun:
         self.path_length = 0.0
         self.limited_steps = 0
         self.rows = _Samples()
+        # Disturbances, a position sensor, the re-fit (engines/closed_loop.py); None: none of them,
+        # and every line guarded by it is skipped.
+        self.loop = ClosedLoop.of(scenario)
 
     # -- pieces shared by both ways of stepping -------------------------------------------------
 
@@ -227,6 +234,8 @@ class _SampledRun:
         wheel limit and must be taken by :meth:`step`), or None (the whole chunk was free).
         """
         j, a, period = self.k, self.a, self.period
+        if self.speed_stale:
+            self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
         n = min(size, self.step_limit - j)
         heading = self.heading_sensor
         noise = self._heading_draws(j, n)
@@ -278,6 +287,19 @@ class _SampledRun:
         np.cumsum(chord * np.sin(middle), out=y[1:])
         x += self.x
         y += self.y
+        loop = self.loop
+        if loop is not None:
+            if loop.drifting:
+                steps = np.arange(n + 1)
+                x += loop.drift_step[0] * steps
+                y += loop.drift_step[1] * steps
+            stop_at = min(stop_at, loop.first_kick(j, stop_at))
+            stop_at = min(
+                stop_at,
+                loop.first_refit(
+                    j, x[:stop_at], y[:stop_at], measured[:stop_at], self.coefficients
+                ),
+            )
 
         rearm_at = -1
         d = reading = np.empty(0)
@@ -325,6 +347,8 @@ class _SampledRun:
             if drive is not None:
                 self.wheels = (float(left[last]), float(right[last]))
             self.theta, self.x, self.y = float(theta[count]), float(x[count]), float(y[count])
+            if loop is not None:
+                loop.advance(j, count)
             self.k += count
         return count, reason
 
@@ -338,7 +362,19 @@ class _SampledRun:
         """
         k, a, period = self.k, self.a, self.period
         drive = self.drive
+        loop = self.loop
+        disturbed = False  # a kick or a re-fit at this sample
+        if loop is not None:
+            dx, dy, dtheta = loop.kick(k, k * period)
+            if dx or dy or dtheta:
+                self.x, self.y, self.theta = self.x + dx, self.y + dy, self.theta + dtheta
+                disturbed = True
         measured = self.theta + self.heading_sensor.bias + float(self._heading_draws(k, 1)[0])
+        if loop is not None:
+            refitted = loop.refit(k, self.x, self.y, measured, self.coefficients)
+            if refitted is not None:
+                self.coefficients, self.speed_stale = refitted, True
+                disturbed = True
         point = np.array([self.x, self.y])
         eventful = False
         d_here = math.inf
@@ -357,7 +393,10 @@ class _SampledRun:
                 eventful = True
 
         switched = eventful
-        u1 = self.speed.scalar(measured)
+        if self.speed_stale:
+            u1 = self.controller.command(measured, self.coefficients)[0]
+        else:
+            u1 = self.speed.scalar(measured)
         omega = a * measured  # eq. (3)
         v, turn = u1, omega
         left = right = 0.0
@@ -366,6 +405,12 @@ class _SampledRun:
             if limited:
                 eventful = True
                 self.limited_steps += 1
+            if loop is not None and loop.slipping:
+                # The motor turns at (left, right); the ground moves under the slipping wheels.
+                ground_left, ground_right = loop.slipped(k, left, right)
+                radius = drive.wheel_radius
+                v = radius * 0.5 * (ground_left + ground_right)
+                turn = radius * (ground_right - ground_left) / drive.track_width
 
         if self.contact.braking and self.contact.applied(k, v, u1):
             eventful = True  # sample by sample until the reversal has taken effect
@@ -376,6 +421,10 @@ class _SampledRun:
         chord = v * period * (math.sin(half) / half if half else 1.0)
         middle = self.theta + half
         x1, y1 = self.x + chord * math.cos(middle), self.y + chord * math.sin(middle)
+        if loop is not None and loop.drifting:
+            # The clearance search between samples below follows the arc alone (off by at most
+            # |drift| T).
+            x1, y1 = x1 + loop.drift_step[0], y1 + loop.drift_step[1]
         if self.has_regions:
             d_next = float(self.problem.clearance(np.array([x1, y1])))
             self.sample_min = min(self.sample_min, d_here, d_next)
@@ -389,7 +438,7 @@ class _SampledRun:
         self.held, self.wheels = (v, turn), (left, right)
         self.theta, self.x, self.y = self.theta + turn * period, x1, y1
         self.k = k + 1
-        return eventful, None
+        return eventful or disturbed, None
 
     def _switch(self, measured: float, point: FloatArray, d_here: float) -> str | None:
         """Apply eq. (6) at the measured heading, or say why the run ends here instead."""
@@ -417,7 +466,7 @@ class _SampledRun:
         self._row(*self.held, *self.wheels, d_here)
         self.coefficients = switched.coefficients
         self.all_coefficients.append(self.coefficients)
-        self.speed = ForwardSpeed(controller, self.coefficients)
+        self.speed, self.speed_stale = ForwardSpeed(controller, self.coefficients), False
         self.segment += 1
         return None
 
@@ -439,6 +488,8 @@ class _SampledRun:
     # -- the whole run --------------------------------------------------------------------------
 
     def run(self) -> SimulationResult:
+        if self.loop is not None and self.loop.slipping:
+            return self._result(self._run_stepwise())
         size = MIN_CHUNK
         ending = ""
         while not ending:
@@ -467,6 +518,20 @@ class _SampledRun:
             else:
                 size = min(2 * size, MAX_CHUNK)
         return self._result(ending)
+
+    def _run_stepwise(self) -> str:
+        """Every sample by :meth:`step`: with wheel slip, the heading's recurrence depends on the
+        speed and has no closed form (engines/closed_loop.py)."""
+        while True:
+            if abs(self.theta) <= self.theta_stop:
+                return "stop"
+            if self.k >= self.step_limit:
+                return "time_limit"
+            _, ended = self.step()
+            if ended:
+                return ended
+            if self.k % MAX_CHUNK == 0:
+                self.problem.report(self.k * self.period)
 
     def _result(self, ending: str) -> SimulationResult:
         scenario, goal, problem = self.scenario, self.scenario.goal, self.problem
@@ -511,6 +576,7 @@ class _SampledRun:
             wheel_left=None if drive is None else rows.column("left"),
             wheel_right=None if drive is None else rows.column("right"),
             steps=self.k,
+            closed_loop=None if self.loop is None else self.loop.summary(self.k),
         )
 
 

@@ -23,10 +23,12 @@ else:  # tomllib is new in 3.11; tomli is the package it was taken from, with th
 
 from .._validation import ParameterError
 from ..core.controller import BesselController
+from ..core.disturbances import Disturbances, Kick, RandomKicks, Slip
 from ..core.drive import DifferentialDrive
+from ..core.feedback import Feedback
 from ..core.frames import Goal, Pose
 from ..core.obstacles import SHAPES, Region
-from ..core.sensors import DistanceSensor, HeadingSensor, Sensors
+from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
@@ -42,19 +44,26 @@ _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
     "robot": ({"x", "y", "theta"}, {"drive"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
-    "controller": (set(), {"a", "beta", "terms", "basis"}),
+    "controller": (set(), {"a", "beta", "terms", "basis", "feedback", "refit_tolerance"}),
     "simulation": (set(), {setting.name for setting in dataclasses.fields(SimulationSettings)}),
-    "sensors": (set(), {"distance", "heading"}),
+    "sensors": (set(), {"distance", "heading", "position"}),
+    "disturbances": (set(), {"drift", "slip", "kicks", "random_kicks"}),
 }
 _TOP_LEVEL = (
     {"version", "robot"},
-    {"name", "goal", "controller", "obstacles", "simulation", "sensors"},
+    {"name", "goal", "controller", "obstacles", "simulation", "sensors", "disturbances"},
 )
 # Sub-tables of the hardware (docs/hardware.md): (required keys, optional keys).
 _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel_acceleration"})
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias"}),
+    "position": (set(), {"noise", "rate", "drift"}),
+}
+_DISTURBANCE_KEYS: dict[str, tuple[set[str], set[str]]] = {
+    "slip": (set(), {"noise", "bias"}),
+    "kicks": ({"t"}, {"dx", "dy", "dtheta"}),
+    "random_kicks": (set(), {"rate", "position", "heading"}),
 }
 # Names the core uses in its errors, and the scenario keys they come from.
 _CORE_NAMES = {
@@ -67,6 +76,11 @@ _CORE_NAMES = {
     "engine": "simulation.engine",
     "theta": "robot.theta",
     "rate": "simulation.rate",
+    "feedback": "controller.feedback",
+    "refit_tolerance": "controller.refit_tolerance",
+    "position_sensor.noise": "sensors.position.noise",
+    "position_sensor.rate": "sensors.position.rate",
+    "position_sensor.drift": "sensors.position.drift",
 }
 
 
@@ -135,6 +149,12 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     if "basis" in controller:
         controller_args["basis"] = reader.get(controller, "basis", str, "controller")
     bessel = reader.build(lambda: BesselController(**controller_args), "controller")
+    feedback_args: dict[str, Any] = {}
+    if "feedback" in controller:
+        feedback_args["mode"] = reader.get(controller, "feedback", str, "controller")
+    if "refit_tolerance" in controller:
+        feedback_args["tolerance"] = number(controller, "refit_tolerance", "controller")
+    feedback = reader.build(lambda: Feedback(**feedback_args), "controller")
     settings_args: dict[str, Any] = {}
     for key in simulation:
         kind: type = {"engine": str, "max_switches": int, "samples": int, "seed": int}.get(
@@ -149,8 +169,21 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     regions = tuple(reader.obstacles(data.get("obstacles", [])))
     name = reader.get(data, "name", str, "") if "name" in data else default_name
     drive, sensors = _hardware(reader, robot, tables["sensors"])
+    disturbances = _disturbances(reader, tables["disturbances"])
     return reader.build(
-        lambda: Scenario(start, bessel, regions, goal_pose, settings, name, drive, sensors), ""
+        lambda: Scenario(
+            start,
+            bessel,
+            regions,
+            goal_pose,
+            settings,
+            name,
+            drive,
+            sensors,
+            disturbances,
+            feedback,
+        ),
+        "",
     )
 
 
@@ -172,7 +205,41 @@ def _hardware(
     if table is not None:
         args = {k: reader.number(table, k, "sensors.heading") for k in table}
         heading = reader.build(partial(HeadingSensor, **args), "sensors.heading")
-    return drive, Sensors(distance, heading)
+    position = None
+    table = _subtable(reader, sensors, "sensors", "position", *_SENSOR_KEYS["position"])
+    if table is not None:
+        args = {k: reader.number(table, k, "sensors.position") for k in table}
+        position = reader.build(partial(PositionSensor, **args), "sensors.position")
+    return drive, Sensors(distance, heading, position)
+
+
+def _disturbances(reader: _Reader, table: Mapping[str, Any]) -> Disturbances:
+    """``[disturbances]``: ``drift``, ``[disturbances.slip]``, ``[[disturbances.kicks]]`` and
+    ``[disturbances.random_kicks]``, each optional."""
+    where = "disturbances"
+    drift = reader.pair(table["drift"], f"{where}.drift") if "drift" in table else (0.0, 0.0)
+    slip = None
+    sub = _subtable(reader, table, where, "slip", *_DISTURBANCE_KEYS["slip"])
+    if sub is not None:
+        args = {k: reader.number(sub, k, f"{where}.slip") for k in sub}
+        slip = reader.build(partial(Slip, **args), f"{where}.slip")
+    random_kicks = None
+    sub = _subtable(reader, table, where, "random_kicks", *_DISTURBANCE_KEYS["random_kicks"])
+    if sub is not None:
+        args = {k: reader.number(sub, k, f"{where}.random_kicks") for k in sub}
+        random_kicks = reader.build(partial(RandomKicks, **args), f"{where}.random_kicks")
+    kicks: list[Kick] = []
+    entries = table.get("kicks", [])
+    if not isinstance(entries, list):
+        raise reader.error(f"{where}.kicks", f"must be an array of tables, got {_kind(entries)}")
+    for index, entry in enumerate(entries):
+        at = f"{where}.kicks[{index}]"
+        if not isinstance(entry, dict):
+            raise reader.error(at, f"must be a table, got {_kind(entry)}")
+        reader.keys(at, entry, *_DISTURBANCE_KEYS["kicks"])
+        args = {k: reader.number(entry, k, at) for k in entry}
+        kicks.append(reader.build(partial(Kick, **args), at))
+    return reader.build(partial(Disturbances, slip, kicks, random_kicks, drift), where)
 
 
 def _subtable(
