@@ -14,11 +14,18 @@ Usage::
 
 ``--check`` exits with status 1 when the median is below the target of 2 million steps per
 second.  The result is printed as one JSON object.
+
+``--closed-loop`` adds the cases of issue #14 (``closed_loop`` in the report), each the median of
+``--repeats`` runs: a position sensor (1 mm noise) with the feedback re-fit (tolerance 5 cm) that
+never triggers, read at the control rate and at 1 Hz; the same with a 0.1 m kick at mid-run (one
+re-fit); and 5 % wheel slip noise, which the engine steps sample by sample (measured with
+a = -0.01, 50,000 steps, since the paper's 5 million would take minutes per run).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import statistics
@@ -30,6 +37,10 @@ import numpy as np
 
 import besselnav
 from besselnav import Scenario, load_scenario, simulate
+from besselnav.core.controller import BesselController
+from besselnav.core.disturbances import Disturbances, Kick, Slip
+from besselnav.core.feedback import Feedback
+from besselnav.core.sensors import PositionSensor, Sensors
 from besselnav.engines.hybrid import LocalProblem
 
 TARGET = 2_000_000.0
@@ -51,18 +62,50 @@ def baseline_loop(scenario: Scenario, steps: int) -> tuple[float, float, float]:
             raise RuntimeError("baseline: a contact within the measured steps; use fewer steps")
         u1, omega = controller.command(theta, coefficients)  # eq. (3)
         if drive is not None:
-            left, right = drive.wheel_speeds(u1, omega)
-            scale = float(drive.saturation_scale(left, right))
-            target = (float(left) * scale, float(right) * scale)
-            wheels, _ = drive.limit_change(wheels, target, period)
-            v_array, omega_array = drive.body_speeds(*wheels)
-            u1, omega = float(v_array), float(omega_array)
+            # The drive's own limits (DifferentialDrive.saturation_scale, which this loop called,
+            # no longer exists: deliver is the one method the engine applies a drive through).
+            wheels, (u1, omega), _ = drive.deliver(u1, omega, wheels, period)
         half = 0.5 * omega * period
         chord = u1 * period * (math.sin(half) / half if half else 1.0)
         x += chord * math.cos(theta + half)
         y += chord * math.sin(theta + half)
         theta += omega * period
     return x, y, theta
+
+
+def _median_rate(scenario: Scenario, repeats: int) -> dict[str, float]:
+    rates, refits = [], 0
+    for _ in range(repeats):
+        began = time.perf_counter()
+        result = simulate(scenario)
+        rates.append(int(result.steps or 0) / (time.perf_counter() - began))
+        refits = result.refits
+    return {
+        "median_steps_per_second": statistics.median(rates),
+        "steps": int(result.steps or 0),
+        "refits": refits,
+    }
+
+
+def closed_loop_cases(scenario: Scenario, repeats: int) -> dict[str, dict[str, float]]:
+    """Steps per second with issue #14's disturbances, position sensor and re-fit."""
+
+    def sensed(base: Scenario, rate: float | None) -> Scenario:
+        sensors = Sensors(base.sensors.distance, base.sensors.heading, PositionSensor(1e-3, rate))
+        return dataclasses.replace(base, sensors=sensors, feedback=Feedback("refit", 0.05))
+
+    middle = 0.5 * simulate(scenario).final_t
+    kicked = dataclasses.replace(scenario, disturbances=Disturbances(kicks=[Kick(middle, 0.1)]))
+    fast = dataclasses.replace(scenario, controller=BesselController(a=-0.01, beta=-5.0, terms=3))
+    slipping = dataclasses.replace(fast, disturbances=Disturbances(slip=Slip(noise=0.05)))
+    cases = {
+        "refit_no_trigger_every_sample": sensed(scenario, None),
+        "refit_no_trigger_1hz": sensed(scenario, 1.0),
+        "refit_kick_mid_run_1hz": sensed(kicked, 1.0),
+        "slip_5pct_a_0.01": slipping,
+        "open_loop_a_0.01": fast,
+    }
+    return {name: _median_rate(case, repeats) for name, case in cases.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--baseline-steps", type=int, default=20_000)
     parser.add_argument("--check", action="store_true", help="exit 1 below the target")
+    parser.add_argument("--closed-loop", action="store_true", help="add issue #14's cases")
     args = parser.parse_args(argv)
 
     scenario = load_scenario(args.scenario).replace_settings(engine="sampled", rate=args.rate)
@@ -116,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         "target_steps_per_second": TARGET,
         "meets_target": median >= TARGET,
     }
+    if args.closed_loop:
+        report["closed_loop"] = closed_loop_cases(scenario, args.repeats)
     print(json.dumps(report, indent=2))
     if difference > 1e-9:
         print("bench_sampled: the baseline and the engine disagree", file=sys.stderr)

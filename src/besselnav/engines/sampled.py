@@ -46,6 +46,13 @@ random draws of sample ``k`` depend only on the seed and ``k``
 (:class:`besselnav.core.sensors.SampleNoise`), so the split into chunks does not change the result
 beyond rounding.
 
+Closing the loop.  Disturbances (wheel slip, kicks, a drift), a position sensor and the feedback
+re-fit of issue #14 live in :mod:`.closed_loop`; the run holds a :class:`.closed_loop.ClosedLoop`
+only when one of them is configured, and every line that uses it is skipped otherwise, so the
+paper's runs are computed exactly as without them.  Kicks and re-fits are events of a chunk, the
+drift a linear term; with wheel slip the heading's recurrence has no closed form and every sample
+is a step.
+
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
 clearances ``d_a, d_b`` stays above ``(d_a + d_b - |v| T) / 2``.  Arcs whose bound falls below the
