@@ -124,6 +124,20 @@ def test_refit_recovers_a_kick_with_noisy_position_readings() -> None:
         assert result.final_distance < 0.03, (seed, result.final_distance)
 
 
+def test_a_heading_kick_is_recovered_by_the_refit() -> None:
+    """A heading kick early in the run (0.1 rad at 5 % of it) sends the open loop about 6 cm off:
+    the rest of the path is G(theta) C from the new heading.  One re-fit (noise-free readings)
+    puts the end back within the sampling error."""
+    scenario = paper_robot()
+    early = 0.05 * simulate(scenario).final_t
+    kicked = dataclasses.replace(
+        scenario, disturbances=Disturbances(kicks=[Kick(early, dtheta=0.1)])
+    )
+    open_loop, closed = simulate(kicked), simulate(with_position(kicked, tolerance=0.01))
+    assert open_loop.final_distance > 0.05
+    assert closed.refits == 1 and closed.final_distance < 0.005
+
+
 def test_random_kicks_do_not_depend_on_the_chunk_sizes(monkeypatch) -> None:
     scenario = dataclasses.replace(
         paper_robot(regions=True),
@@ -134,6 +148,7 @@ def test_random_kicks_do_not_depend_on_the_chunk_sizes(monkeypatch) -> None:
     monkeypatch.setattr(sampled, "MAX_CHUNK", 301)
     second = simulate(scenario)
     assert first.closed_loop["kicks"] == second.closed_loop["kicks"]
+    assert first.closed_loop["kick_count"] == len(first.closed_loop["kicks"])
     np.testing.assert_allclose(path(second), path(first), rtol=0, atol=1e-9)
     # A Poisson count: mean rate * duration (about 20 here), within 5 standard deviations.
     expected = 0.02 * first.final_t
@@ -220,6 +235,7 @@ def test_n2_refit_at_every_sample_is_the_closed_form_feedback() -> None:
     closed = with_position(scenario, tolerance=1e-300)
     result = simulate(closed)
     assert result.refits > 0.99 * result.steps
+    assert len(result.closed_loop["refit_times"]) == 1000  # the summary lists the first 1000
     basis, a, period = (
         scenario.controller.basis,
         scenario.controller.a,

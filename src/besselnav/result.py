@@ -91,8 +91,9 @@ class SimulationResult:
         Sampled engine: the number of controller steps taken.
     closed_loop : dict or None
         Sampled engine with disturbances, a position sensor or feedback: what was applied (kicks
-        with their times, world frame; the slip's sample mean and standard deviation; the drift's
-        displacement) and the re-fits (count and times); None otherwise.
+        with their times, world frame, and their count; the slip's sample mean and standard
+        deviation; the drift's displacement) and the re-fits (count and times; the lists hold at
+        most the first 1000); None otherwise.
     """
 
     scenario: Scenario

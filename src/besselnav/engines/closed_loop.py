@@ -43,6 +43,10 @@ from ..core.sensors import (
 )
 from ..scenario import Scenario
 
+#: At most this many kicks and re-fit times are listed in a summary (a re-fit at every sample of
+#: the paper's run would be 5 million); the counts are always complete.
+LISTED = 1000
+
 
 class ClosedLoop:
     """Disturbances, position readings and re-fit decisions of one sampled run (goal frame)."""
@@ -254,7 +258,8 @@ class ClosedLoop:
     # -- the summary ------------------------------------------------------------------------------
 
     def summary(self, steps: int) -> dict[str, Any]:
-        """What was applied, in the world frame (``SimulationResult.to_dict()["closed_loop"]``)."""
+        """What was applied, world frame (``SimulationResult.to_dict()["applied"]``): the first
+        :data:`LISTED` kicks and re-fit times, and their counts."""
         slip: dict[str, Any] = {"samples": self.slip_count // 2}
         if self.slip_count:
             mean = self.slip_sum / self.slip_count
@@ -263,9 +268,10 @@ class ClosedLoop:
         c, s = self._world
         dx, dy = (steps * v for v in self.drift_step)
         return {
-            "kicks": self.kicks_applied,
+            "kick_count": len(self.kicks_applied),
+            "kicks": self.kicks_applied[:LISTED],
             "slip": slip,
             "drift_displacement": [c * dx - s * dy, s * dx + c * dy],
             "refits": len(self.refits),
-            "refit_times": self.refits,
+            "refit_times": self.refits[:LISTED],
         }
