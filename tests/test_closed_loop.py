@@ -155,6 +155,32 @@ def test_random_kicks_do_not_depend_on_the_chunk_sizes(monkeypatch) -> None:
     assert abs(len(first.closed_loop["kicks"]) - expected) < 5 * math.sqrt(expected)
 
 
+# -- the position sensor ---------------------------------------------------------------------------
+
+
+def test_a_slow_position_sensor_refits_only_at_its_readings() -> None:
+    """Readings at 2 Hz of a 50 Hz controller: sample k is read when floor(k / 25) steps up, so a
+    kick between readings is seen, and re-fitted, at the next reading."""
+    scenario = paper_robot()
+    kicked = dataclasses.replace(scenario, disturbances=Disturbances(kicks=[Kick(100.01, 0.1)]))
+    result = simulate(with_position(kicked, tolerance=0.01, rate=2.0))
+    assert result.refits == 1
+    assert result.closed_loop["refit_times"][0] == pytest.approx(100.5)
+    every = simulate(with_position(kicked, tolerance=0.01))
+    assert every.closed_loop["refit_times"] == [pytest.approx(100.02)]
+
+
+def test_an_odometry_drift_alone_triggers_refits() -> None:
+    """A random walk of 1 mm per sqrt(s) over the run's 990 s is about 3 cm per coordinate: a
+    2 cm tolerance is crossed and re-fits follow the (wrong) readings, so the robot ends farther
+    off than without the walk, where nothing happens."""
+    scenario = paper_robot()
+    walking = simulate(with_position(scenario, tolerance=0.02, drift=1e-3))
+    still = simulate(with_position(scenario, tolerance=0.02))
+    assert still.refits == 0 and walking.refits >= 1
+    assert walking.final_distance > still.final_distance
+
+
 # -- drift ---------------------------------------------------------------------------------------
 
 
