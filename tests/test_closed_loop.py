@@ -362,6 +362,21 @@ def test_a_closed_loop_file_is_read_and_reads_back(tmp_path) -> None:
     assert load_scenario(again).to_dict() == scenario.to_dict()
 
 
+def test_a_run_whose_refits_overflow_ends_precision_lost_on_finite_values(tmp_path) -> None:
+    """The file above re-fits on 5-sigma noise late in the run (docs/hardware.md: near theta = 0 a
+    lateral error asks for coefficients without bound) until the state overflows: the run ends
+    precision_lost on the last finite state, and its summary is valid JSON."""
+    import json
+
+    path = tmp_path / "closed.toml"
+    path.write_text(CLOSED_LOOP_FILE)
+    result = simulate(load_scenario(path))
+    assert result.status == "precision_lost" and result.refits > 1
+    assert np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
+    assert math.isfinite(result.final_distance) and math.isfinite(result.path_length)
+    json.dumps(result.to_dict(), allow_nan=False)
+
+
 BAD = [
     ("noise = 0.01\nbias", "noise = -0.01\nbias", r"disturbances.slip.noise: must be >= 0"),
     ("bias = 0.001", "bias = -1.5", r"disturbances.slip.bias: must be > -1"),

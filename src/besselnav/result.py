@@ -60,7 +60,8 @@ class SimulationResult:
         (``theta_stop`` reached farther away), ``"max_switches"``, or ``"precision_lost"`` (after
         many switches the coefficients grew so large, or the hits came so fast, that the path, and
         so a hit, could no longer be resolved to the depth tolerance; the run ends at the last
-        switch it could resolve), or,
+        switch it could resolve; with the feedback re-fit also when the state left double
+        precision's range, after re-fits near ``theta = 0``), or,
         sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
         ideal controller's time, e.g. because a biased heading sensor holds the heading off) and
         ``"zeno"`` (the contacts with a region came faster than the samples could resolve them,

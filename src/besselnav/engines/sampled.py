@@ -506,12 +506,19 @@ class _SampledRun:
             if self.k >= self.step_limit:
                 ending = "time_limit"
                 break
+            if self.loop is not None:
+                self._keep()
             _, reason = self.chunk(size)
             self.problem.report(self.k * self.period)
+            if self.loop is not None and self._lost():
+                ending = "precision_lost"
+                break
             if reason == "stop":
                 ending = "stop"
             elif reason == "event":
                 while True:  # single steps until a sample in which nothing happens
+                    if self.loop is not None:
+                        self._keep()
                     eventful, ended = self.step()
                     if ended:
                         ending = ended
@@ -519,12 +526,32 @@ class _SampledRun:
                     if abs(self.theta) <= self.theta_stop:
                         ending = "stop"
                         break
+                    if self.loop is not None and self._lost():
+                        ending = "precision_lost"
+                        break
                     if not eventful or self.k >= self.step_limit:
                         break
                 size = MIN_CHUNK
             else:
                 size = min(2 * size, MAX_CHUNK)
         return self._result(ending)
+
+    def _keep(self) -> None:
+        """Remember the state (closed loop only), to end on it if the next advance is lost."""
+        self.kept = (self.k, self.x, self.y, self.theta, self.path_length, self.held, self.wheels)
+        self.kept_rows = len(self.rows.t)
+
+    def _lost(self) -> bool:
+        """True when the state has left double precision's range (re-fits near theta = 0 can
+        ask for coefficients, and speeds, without bound: docs/hardware.md, "Closing the loop");
+        the run then ends on the last state kept, and its rows."""
+        values = (self.x, self.y, self.theta, self.path_length)
+        if all(math.isfinite(v) and abs(v) <= 1e100 for v in values):
+            return False
+        self.k, self.x, self.y, self.theta, self.path_length, self.held, self.wheels = self.kept
+        for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment", "left", "right"):
+            del getattr(self.rows, name)[self.kept_rows :]
+        return True
 
     def _run_stepwise(self) -> str:
         """Every sample by :meth:`step`: with wheel slip, the heading's recurrence depends on the
@@ -534,9 +561,12 @@ class _SampledRun:
                 return "stop"
             if self.k >= self.step_limit:
                 return "time_limit"
+            self._keep()
             _, ended = self.step()
             if ended:
                 return ended
+            if self._lost():
+                return "precision_lost"
             if self.k % MAX_CHUNK == 0:
                 self.problem.report(self.k * self.period)
 
