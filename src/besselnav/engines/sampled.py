@@ -46,6 +46,13 @@ random draws of sample ``k`` depend only on the seed and ``k``
 (:class:`besselnav.core.sensors.SampleNoise`), so the split into chunks does not change the result
 beyond rounding.
 
+Closing the loop.  Disturbances (wheel slip, kicks, a drift), a position sensor and the feedback
+re-fit of issue #14 live in :mod:`.closed_loop`; the run holds a :class:`.closed_loop.ClosedLoop`
+only when one of them is configured, and every line that uses it is skipped otherwise, so the
+paper's runs are computed exactly as without them.  Kicks and re-fits are events of a chunk, the
+drift a linear term; with wheel slip the heading's recurrence has no closed form and every sample
+is a step.
+
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
 clearances ``d_a, d_b`` stays above ``(d_a + d_b - |v| T) / 2``.  Arcs whose bound falls below the
@@ -69,6 +76,7 @@ from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from .arcs import lowest_on_arcs
 from .boundary import BoundaryRule
+from .closed_loop import ClosedLoop
 from .contact import ContactRule
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
@@ -132,6 +140,9 @@ class _SampledRun:
         x0, y0 = problem.start_position
         self.coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
         self.speed = ForwardSpeed(controller, self.coefficients)
+        # After a re-fit the series of ForwardSpeed (about 10 ms to build) is rebuilt only when a
+        # chunk needs it; single steps use the controller's closed form meanwhile.
+        self.speed_stale = False
         self.k = 0
         self.theta = problem.start_theta
         self.x, self.y = float(x0), float(y0)
@@ -150,6 +161,9 @@ class _SampledRun:
         self.path_length = 0.0
         self.limited_steps = 0
         self.rows = _Samples()
+        # Disturbances, a position sensor, the re-fit (engines/closed_loop.py); None: none of them,
+        # and every line guarded by it is skipped.
+        self.loop = ClosedLoop.of(scenario)
 
     # -- pieces shared by both ways of stepping -------------------------------------------------
 
@@ -227,6 +241,8 @@ class _SampledRun:
         wheel limit and must be taken by :meth:`step`), or None (the whole chunk was free).
         """
         j, a, period = self.k, self.a, self.period
+        if self.speed_stale:
+            self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
         n = min(size, self.step_limit - j)
         heading = self.heading_sensor
         noise = self._heading_draws(j, n)
@@ -278,6 +294,19 @@ class _SampledRun:
         np.cumsum(chord * np.sin(middle), out=y[1:])
         x += self.x
         y += self.y
+        loop = self.loop
+        if loop is not None:
+            if loop.drifting:
+                steps = np.arange(n + 1)
+                x += loop.drift_step[0] * steps
+                y += loop.drift_step[1] * steps
+            stop_at = min(stop_at, loop.first_kick(j, stop_at))
+            stop_at = min(
+                stop_at,
+                loop.first_refit(
+                    j, x[:stop_at], y[:stop_at], measured[:stop_at], self.coefficients
+                ),
+            )
 
         rearm_at = -1
         d = reading = np.empty(0)
@@ -325,6 +354,8 @@ class _SampledRun:
             if drive is not None:
                 self.wheels = (float(left[last]), float(right[last]))
             self.theta, self.x, self.y = float(theta[count]), float(x[count]), float(y[count])
+            if loop is not None:
+                loop.advance(j, count)
             self.k += count
         return count, reason
 
@@ -338,7 +369,19 @@ class _SampledRun:
         """
         k, a, period = self.k, self.a, self.period
         drive = self.drive
+        loop = self.loop
+        disturbed = False  # a kick or a re-fit at this sample
+        if loop is not None:
+            dx, dy, dtheta = loop.kick(k, k * period)
+            if dx or dy or dtheta:
+                self.x, self.y, self.theta = self.x + dx, self.y + dy, self.theta + dtheta
+                disturbed = True
         measured = self.theta + self.heading_sensor.bias + float(self._heading_draws(k, 1)[0])
+        if loop is not None:
+            refitted = loop.refit(k, self.x, self.y, measured, self.coefficients)
+            if refitted is not None:
+                self.coefficients, self.speed_stale = refitted, True
+                disturbed = True
         point = np.array([self.x, self.y])
         eventful = False
         d_here = math.inf
@@ -357,7 +400,10 @@ class _SampledRun:
                 eventful = True
 
         switched = eventful
-        u1 = self.speed.scalar(measured)
+        if self.speed_stale:
+            u1 = self.controller.command(measured, self.coefficients)[0]
+        else:
+            u1 = self.speed.scalar(measured)
         omega = a * measured  # eq. (3)
         v, turn = u1, omega
         left = right = 0.0
@@ -366,6 +412,12 @@ class _SampledRun:
             if limited:
                 eventful = True
                 self.limited_steps += 1
+            if loop is not None and loop.slipping:
+                # The motor turns at (left, right); the ground moves under the slipping wheels.
+                ground_left, ground_right = loop.slipped(k, left, right)
+                radius = drive.wheel_radius
+                v = radius * 0.5 * (ground_left + ground_right)
+                turn = radius * (ground_right - ground_left) / drive.track_width
 
         if self.contact.braking and self.contact.applied(k, v, u1):
             eventful = True  # sample by sample until the reversal has taken effect
@@ -376,6 +428,10 @@ class _SampledRun:
         chord = v * period * (math.sin(half) / half if half else 1.0)
         middle = self.theta + half
         x1, y1 = self.x + chord * math.cos(middle), self.y + chord * math.sin(middle)
+        if loop is not None and loop.drifting:
+            # The clearance search between samples below follows the arc alone (off by at most
+            # |drift| T).
+            x1, y1 = x1 + loop.drift_step[0], y1 + loop.drift_step[1]
         if self.has_regions:
             d_next = float(self.problem.clearance(np.array([x1, y1])))
             self.sample_min = min(self.sample_min, d_here, d_next)
@@ -389,7 +445,7 @@ class _SampledRun:
         self.held, self.wheels = (v, turn), (left, right)
         self.theta, self.x, self.y = self.theta + turn * period, x1, y1
         self.k = k + 1
-        return eventful, None
+        return eventful or disturbed, None
 
     def _switch(self, measured: float, point: FloatArray, d_here: float) -> str | None:
         """Apply eq. (6) at the measured heading, or say why the run ends here instead."""
@@ -417,7 +473,7 @@ class _SampledRun:
         self._row(*self.held, *self.wheels, d_here)
         self.coefficients = switched.coefficients
         self.all_coefficients.append(self.coefficients)
-        self.speed = ForwardSpeed(controller, self.coefficients)
+        self.speed, self.speed_stale = ForwardSpeed(controller, self.coefficients), False
         self.segment += 1
         return None
 
@@ -439,6 +495,8 @@ class _SampledRun:
     # -- the whole run --------------------------------------------------------------------------
 
     def run(self) -> SimulationResult:
+        if self.loop is not None and self.loop.slipping:
+            return self._result(self._run_stepwise())
         size = MIN_CHUNK
         ending = ""
         while not ending:
@@ -448,12 +506,19 @@ class _SampledRun:
             if self.k >= self.step_limit:
                 ending = "time_limit"
                 break
+            if self.loop is not None:
+                self._keep()
             _, reason = self.chunk(size)
             self.problem.report(self.k * self.period)
+            if self.loop is not None and self._lost():
+                ending = "precision_lost"
+                break
             if reason == "stop":
                 ending = "stop"
             elif reason == "event":
                 while True:  # single steps until a sample in which nothing happens
+                    if self.loop is not None:
+                        self._keep()
                     eventful, ended = self.step()
                     if ended:
                         ending = ended
@@ -461,12 +526,49 @@ class _SampledRun:
                     if abs(self.theta) <= self.theta_stop:
                         ending = "stop"
                         break
+                    if self.loop is not None and self._lost():
+                        ending = "precision_lost"
+                        break
                     if not eventful or self.k >= self.step_limit:
                         break
                 size = MIN_CHUNK
             else:
                 size = min(2 * size, MAX_CHUNK)
         return self._result(ending)
+
+    def _keep(self) -> None:
+        """Remember the state (closed loop only), to end on it if the next advance is lost."""
+        self.kept = (self.k, self.x, self.y, self.theta, self.path_length, self.held, self.wheels)
+        self.kept_rows = len(self.rows.t)
+
+    def _lost(self) -> bool:
+        """True when the state has left double precision's range (re-fits near theta = 0 can
+        ask for coefficients, and speeds, without bound: docs/hardware.md, "Closing the loop");
+        the run then ends on the last state kept, and its rows."""
+        values = (self.x, self.y, self.theta, self.path_length)
+        if all(math.isfinite(v) and abs(v) <= 1e100 for v in values):
+            return False
+        self.k, self.x, self.y, self.theta, self.path_length, self.held, self.wheels = self.kept
+        for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment", "left", "right"):
+            del getattr(self.rows, name)[self.kept_rows :]
+        return True
+
+    def _run_stepwise(self) -> str:
+        """Every sample by :meth:`step`: with wheel slip, the heading's recurrence depends on the
+        speed and has no closed form (engines/closed_loop.py)."""
+        while True:
+            if abs(self.theta) <= self.theta_stop:
+                return "stop"
+            if self.k >= self.step_limit:
+                return "time_limit"
+            self._keep()
+            _, ended = self.step()
+            if ended:
+                return ended
+            if self._lost():
+                return "precision_lost"
+            if self.k % MAX_CHUNK == 0:
+                self.problem.report(self.k * self.period)
 
     def _result(self, ending: str) -> SimulationResult:
         scenario, goal, problem = self.scenario, self.scenario.goal, self.problem
@@ -511,6 +613,7 @@ class _SampledRun:
             wheel_left=None if drive is None else rows.column("left"),
             wheel_right=None if drive is None else rows.column("right"),
             steps=self.k,
+            closed_loop=None if self.loop is None else self.loop.summary(self.k),
         )
 
 
