@@ -796,3 +796,8 @@ def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(
     scenario = tmp_path / "far.toml"
     scenario.write_text(EXAMPLE.read_text().replace("theta = 2.0", "theta = 70.0", 1))
     assert "robot.theta" in _refused(capsys, tmp_path / "c", str(scenario))
+    # The re-fit (issue #14) needs a position input the C API does not have.
+    refit = tmp_path / "refit.toml"
+    text = EXAMPLE.read_text().replace('basis = "bessel"', 'basis = "bessel"\nfeedback = "refit"')
+    refit.write_text(text + "\n[sensors.position]\nnoise = 0.01\n")
+    assert "controller.feedback" in _refused(capsys, tmp_path / "d", str(refit))

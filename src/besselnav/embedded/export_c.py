@@ -139,6 +139,12 @@ def export_spec(
             f"robot.theta: the start heading is {heading:g} rad from the goal's; the C export's "
             f"Bessel functions are compiled for at most {LARGEST_THETA_MAX:g} rad"
         )
+    if scenario.feedback.refit:
+        # bn_step is the paper's law, as the sampled engine runs it without a position sensor.
+        raise ExportError(
+            "controller.feedback: the C controller has no position input; export a scenario "
+            'with feedback = "none"'
+        )
     goal, start = scenario.goal, scenario.start
     return ExportSpec(
         name=scenario.name,
