@@ -3,6 +3,7 @@ tolerance (:mod:`.sampled`, and the benchmark's loop)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -12,6 +13,8 @@ from ..core.drive import unicycle_arc
 
 #: At most this many sub-arcs per level are kept in the search for the lowest clearance.
 _ARC_BUDGET = 256
+#: Arcs in doubt about the lowest clearance are resolved once this many have accumulated.
+_DOUBT_BATCH = 4096
 
 
 def lowest_on_arcs(
@@ -67,3 +70,69 @@ def lowest_on_arcs(
         d_lo, d_hi = np.concatenate([d_lo, d_middle]), np.concatenate([d_middle, d_hi])
         index = np.concatenate([index, index])
     return best
+
+
+class LowestClearance:
+    """The lowest clearance of a sampled run: at its samples, and certified between them.
+
+    Arcs whose lower bound ``(d_a + d_b - |v| T) / 2`` is below the lowest sample (less the
+    tolerance) are kept, and searched in batches by :func:`lowest_on_arcs`: the lowest sample
+    only falls as the run goes on, so an arc dropped once is never needed again.
+
+    Parameters
+    ----------
+    clearance : callable
+        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+    period : float
+        Duration of every arc, s.
+    tolerance : float
+        m: how closely the minimum between samples is resolved.
+    """
+
+    def __init__(
+        self, clearance: Callable[[FloatArray], FloatArray], period: float, tolerance: float
+    ) -> None:
+        self.clearance, self.period, self.tolerance = clearance, period, tolerance
+        self.sample_min = math.inf  # lowest clearance at the samples
+        self.resolved_min = math.inf  # lowest clearance found between samples
+        self.doubtful: list[tuple[FloatArray, ...]] = []  # arcs that may dip lower
+        self.doubtful_count = 0
+
+    def note_arcs(
+        self,
+        start: tuple[FloatArray, FloatArray, FloatArray],
+        speeds: tuple[FloatArray, FloatArray],
+        d: FloatArray,
+    ) -> None:
+        """Note the arcs starting at ``start`` (x, y, theta) with inputs ``speeds`` (v, omega);
+        ``d`` holds the clearance at their ends, shape ``(n + 1,)`` for ``n`` arcs."""
+        self.sample_min = min(self.sample_min, float(d.min()))
+        bound = 0.5 * (d[:-1] + d[1:] - np.abs(speeds[0]) * self.period)
+        doubtful = np.flatnonzero(bound < self.sample_min - self.tolerance)
+        if doubtful.size:
+            self.doubt(*(a[doubtful] for a in (*start, *speeds, d[:-1], d[1:])))
+
+    def doubt(self, *arc: FloatArray) -> None:
+        """Keep arcs ``(x, y, theta, v, omega, d_start, d_end)`` that may dip below the samples."""
+        self.doubtful.append(arc)
+        self.doubtful_count += len(arc[0])
+        if self.doubtful_count >= _DOUBT_BATCH:
+            self.resolve()
+
+    def resolve(self) -> None:
+        """Search the arcs in doubt for the lowest clearance between samples."""
+        if not self.doubtful:
+            return
+        x, y, theta, v, omega, d0, d1 = (
+            np.concatenate(c) for c in zip(*self.doubtful, strict=True)
+        )
+        self.doubtful, self.doubtful_count = [], 0
+        best = min(self.sample_min, self.resolved_min)
+        self.resolved_min = lowest_on_arcs(
+            self.clearance, (x, y, theta), (v, omega), self.period, (d0, d1), best, self.tolerance
+        )
+
+    @property
+    def value(self) -> float:
+        """The lowest clearance so far, m (call :meth:`resolve` first for the final one)."""
+        return float(min(self.sample_min, self.resolved_min))

@@ -74,7 +74,7 @@ from ..core.drive import sinc
 from ..core.sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .arcs import lowest_on_arcs
+from .arcs import LowestClearance
 from .boundary import BoundaryRule
 from .closed_loop import ClosedLoop
 from .contact import ContactRule
@@ -86,8 +86,6 @@ TIME_LIMIT_FACTOR = 10.0
 #: Chunk sizes, in samples: chunks start small after an event and double up to the maximum.
 MIN_CHUNK = 64
 MAX_CHUNK = 1 << 16
-#: Arcs in doubt about the lowest clearance are resolved once this many have accumulated.
-_DOUBT_BATCH = 4096
 
 
 @dataclass
@@ -154,10 +152,8 @@ class _SampledRun:
         self.segment = 0
         self.events: list[SwitchEvent] = []
         self.all_coefficients = [self.coefficients]
-        self.sample_min = math.inf  # lowest clearance at the samples
-        self.resolved_min = math.inf  # lowest clearance found between samples
-        self.doubtful: list[tuple[FloatArray, ...]] = []  # arcs that may dip lower
-        self.doubtful_count = 0
+        # The lowest clearance, at the samples and certified between them (engines/arcs.py).
+        self.lowest = LowestClearance(problem.clearance, self.period, self.tolerance)
         self.path_length = 0.0
         self.limited_steps = 0
         self.rows = _Samples()
@@ -181,55 +177,6 @@ class _SampledRun:
         normal = self.distance_noise.draws(start, count) if sensor.noise else distance
         uniform = self.dropout_draws.draws(start, count) if sensor.dropout else distance
         return sensor.read(distance, normal, uniform)
-
-    def _lowest(
-        self,
-        start: tuple[FloatArray, FloatArray, FloatArray],
-        speeds: tuple[FloatArray, FloatArray],
-        d: FloatArray,
-    ) -> None:
-        """Note the clearance along the arcs starting at ``start`` (see the module docstring).
-
-        ``d`` holds the clearance at the arcs' ends, shape ``(n + 1,)`` for ``n`` arcs.  Arcs whose
-        lower bound is below the lowest sample (less the tolerance) are kept, and searched in
-        batches: the lowest sample only falls as the run goes on, so an arc dropped once is never
-        needed again.
-        """
-        self.sample_min = min(self.sample_min, float(d.min()))
-        bound = 0.5 * (d[:-1] + d[1:] - np.abs(speeds[0]) * self.period)
-        doubtful = np.flatnonzero(bound < self.sample_min - self.tolerance)
-        if doubtful.size:
-            self._doubt(*(a[doubtful] for a in (*start, *speeds, d[:-1], d[1:])))
-
-    def _doubt(self, *arc: FloatArray) -> None:
-        """Keep arcs ``(x, y, theta, v, omega, d_start, d_end)`` that may dip below the samples."""
-        self.doubtful.append(arc)
-        self.doubtful_count += len(arc[0])
-        if self.doubtful_count >= _DOUBT_BATCH:
-            self._resolve()
-
-    def _resolve(self) -> None:
-        """Search the arcs in doubt for the lowest clearance between samples."""
-        if not self.doubtful:
-            return
-        x, y, theta, v, omega, d0, d1 = (
-            np.concatenate(c) for c in zip(*self.doubtful, strict=True)
-        )
-        self.doubtful, self.doubtful_count = [], 0
-        best = min(self.sample_min, self.resolved_min)
-        self.resolved_min = lowest_on_arcs(
-            self.problem.clearance,
-            (x, y, theta),
-            (v, omega),
-            self.period,
-            (d0, d1),
-            best,
-            self.tolerance,
-        )
-
-    @property
-    def min_clearance(self) -> float:
-        return min(self.sample_min, self.resolved_min)
 
     # -- many steps at once -------------------------------------------------------------------
 
@@ -328,7 +275,7 @@ class _SampledRun:
         if count:
             self.path_length += period * float(np.sum(np.abs(u1[:count])))
             if self.has_regions:
-                self._lowest(
+                self.lowest.note_arcs(
                     (x[:count], y[:count], theta[:count]),
                     (u1[:count], omega[:count]),
                     d[: count + 1],
@@ -434,9 +381,9 @@ class _SampledRun:
             x1, y1 = x1 + loop.drift_step[0], y1 + loop.drift_step[1]
         if self.has_regions:
             d_next = float(self.problem.clearance(np.array([x1, y1])))
-            self.sample_min = min(self.sample_min, d_here, d_next)
-            if 0.5 * (d_here + d_next - abs(v) * period) < self.sample_min - self.tolerance:
-                self._doubt(
+            self.lowest.sample_min = min(self.lowest.sample_min, d_here, d_next)
+            if 0.5 * (d_here + d_next - abs(v) * period) < self.lowest.sample_min - self.tolerance:
+                self.lowest.doubt(
                     *(np.array([c]) for c in (self.x, self.y, self.theta, v, turn)),
                     np.array([d_here]),
                     np.array([d_next]),
@@ -574,8 +521,8 @@ class _SampledRun:
         scenario, goal, problem = self.scenario, self.scenario.goal, self.problem
         d_final = float(problem.clearance(np.array([self.x, self.y]))) if self.has_regions else 0.0
         if self.has_regions:
-            self.sample_min = min(self.sample_min, d_final)
-            self._resolve()
+            self.lowest.sample_min = min(self.lowest.sample_min, d_final)
+            self.lowest.resolve()
         self._row(*self.held, *self.wheels, d_final if self.has_regions else math.inf)
         rows = self.rows
         local = np.stack([rows.column("x"), rows.column("y")], axis=-1)
@@ -607,7 +554,7 @@ class _SampledRun:
             final_y=float(final_world[1]),
             final_theta=self.theta + goal.theta,
             final_distance=final_distance,
-            min_clearance=self.min_clearance,
+            min_clearance=self.lowest.value,
             path_length=self.path_length,
             saturated_fraction=(None if drive is None else self.limited_steps / max(1, self.k)),
             wheel_left=None if drive is None else rows.column("left"),
