@@ -118,6 +118,7 @@ class BesselNav:
         self.depth_tolerance = check.positive("depth_tolerance", depth_tolerance)
         self.ending: str | None = None
         self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
+        self.boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
         self.goal = Goal()
         self.coefficients: FloatArray = np.zeros(terms)
         self.contact = ContactRule(0.0)
@@ -168,6 +169,7 @@ class BesselNav:
                 limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), limits.rate / 2
             )
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        self.boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
         self.coefficients = c
 
     def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
@@ -188,8 +190,7 @@ class BesselNav:
             return 0.0, 0.0
         if decision == "switch":
             # As the sampled engine: eq. (6) at the measured heading, or the end of the run.
-            boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
-            outcome = boundary.at_hit(theta, self.coefficients, self.switches)
+            outcome = self.boundary.at_hit(theta, self.coefficients, self.switches)
             if outcome.solution is None:
                 self.ending = outcome.status
                 return 0.0, 0.0
