@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import inspect
 import sys
 from collections.abc import Callable, Mapping
+from collections.abc import Set as AbstractSet
 from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
@@ -270,7 +272,11 @@ class _Reader:
         return ScenarioError(f"{self.source}: {key_path}: {problem}")
 
     def keys(
-        self, where: str, table: Mapping[str, Any], required: set[str], optional: set[str]
+        self,
+        where: str,
+        table: Mapping[str, Any],
+        required: AbstractSet[str],
+        optional: AbstractSet[str],
     ) -> None:
         allowed = required | optional
         for key in table:
@@ -375,9 +381,10 @@ class _Reader:
         return cls(**values)
 
 
-def _parameter_keys(cls: type[Region]) -> tuple[set[str], set[str]]:
+@functools.cache
+def _parameter_keys(cls: type[Region]) -> tuple[frozenset[str], frozenset[str]]:
     """The required and the optional keys of a shape: optional where the constructor has a
-    default."""
+    default (once per class: a file may hold thousands of regions)."""
     signature = inspect.signature(cls)
     optional = {
         name
@@ -385,7 +392,7 @@ def _parameter_keys(cls: type[Region]) -> tuple[set[str], set[str]]:
         if name in signature.parameters
         and signature.parameters[name].default is not inspect.Parameter.empty
     }
-    return set(cls.PARAMETERS) - optional, optional
+    return frozenset(cls.PARAMETERS) - optional, frozenset(optional)
 
 
 _KIND_NAMES: dict[type, str] = {int: "an integer", str: "a string", float: "a number"}
