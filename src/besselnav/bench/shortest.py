@@ -21,11 +21,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from ..core.basis import FloatArray
 from ..core.obstacles import Polygon, Wall
@@ -115,35 +112,13 @@ def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -
     return np.asarray((d1 * d2 < 0) & (d3 * d4 < 0))
 
 
-@numba.njit(cache=True, nogil=True)
-def _segments_free_of_circles(
-    a: FloatArray, b: FloatArray, centres: FloatArray, radii: FloatArray, tolerance: float
-) -> NDArray[np.bool_]:
-    """Whether each segment ``[a_i, b_i]`` keeps out of every circle (to ``tolerance``).
-
-    Compiled, with an early exit at the first circle a segment enters: in clutter most tangent
-    segments are long and blocked by many circles, so they are decided after a few.
-    """
-    free = np.ones(len(a), dtype=np.bool_)
-    for k in range(len(a)):
-        ax, ay = a[k, 0], a[k, 1]
-        dx, dy = b[k, 0] - ax, b[k, 1] - ay
-        length2 = dx * dx + dy * dy
-        for c in range(len(radii)):
-            px, py = centres[c, 0] - ax, centres[c, 1] - ay
-            t = (px * dx + py * dy) / length2 if length2 > 0.0 else 0.0
-            t = min(1.0, max(0.0, t))
-            ex, ey = px - t * dx, py - t * dy
-            if math.sqrt(ex * ex + ey * ey) - radii[c] < -tolerance:
-                free[k] = False
-                break
-    return free
-
-
 def segments_free(world: World, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
     """Whether each segment ``[a_i, b_i]`` keeps clear of every region (to :data:`TOLERANCE`)."""
+    # numba loads only when a segment is tested: every CLI command imports this module's callers.
+    from ._segment_kernel import segments_free_of_circles
+
     centres, radii = world.circles
-    free = _segments_free_of_circles(a, b, centres, radii, TOLERANCE)
+    free = segments_free_of_circles(a, b, centres, radii, TOLERANCE)
     others = [r for r in world.regions if isinstance(r, Polygon | Wall)]
     if others and free.any():
         keep = np.flatnonzero(free)
@@ -336,6 +311,9 @@ def shortest_path(
     row, col, weight = row[order], col[order], weight[order]
     first = np.ones(len(row), dtype=bool)
     first[1:] = (row[1:] != row[:-1]) | (col[1:] != col[:-1])
+    from scipy.sparse import coo_matrix  # here: scipy.sparse costs ~0.3 s to import
+    from scipy.sparse.csgraph import dijkstra
+
     graph = coo_matrix(
         (np.maximum(weight[first], 1e-300), (row[first], col[first])), shape=(len(xy), len(xy))
     ).tocsr()
