@@ -143,6 +143,17 @@ def test_import_leaves_matplotlib_out() -> None:
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
+def test_building_the_parser_leaves_numba_out() -> None:
+    # Every command builds the whole parser (the bench's help lists its suites and controllers):
+    # numba's import (about 0.5 s) belongs to the commands that compile, not to `paper`.
+    code = (
+        "import contextlib, sys\nfrom besselnav import cli\n"
+        "with contextlib.suppress(SystemExit): cli.main(['--version'])\n"
+        "sys.exit(3 if 'numba' in sys.modules else 0)"
+    )
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
 def test_compare_writes_table_json_and_figure(tmp_path, monkeypatch, capsys) -> None:
     # The full grid's numbers are tested with the library (tests/test_polynomial.py); here the
     # command's files, on a grid of two headings and one distance (a tenth of the time).
