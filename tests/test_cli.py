@@ -107,20 +107,21 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch) -> None:
     """A failure while writing removes the staged files and the directory it created."""
     from besselnav import cli
     from besselnav.plots import trajectory as plotting
+    from besselnav.studies.paper import PAPER_RUNS
 
     real_figure = plotting.run_figure
-    calls = []
+    second_title = PAPER_RUNS[1][4]
 
-    def broken_figure(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 2:  # the first figure is already staged on disk by then
+    def broken_figure(result, title):
+        # By name, not by a count of calls: the figures may be drawn in forked processes
+        # (besselnav.cli.figures), and the first one is staged on disk by then either way.
+        if title == second_title:
             raise ValueError("figure: simulated failure")
-        return real_figure(*args, **kwargs)
+        return real_figure(result, title)
 
     monkeypatch.setattr(plotting, "run_figure", broken_figure)
     out = tmp_path / "out"
     assert cli.main(["paper", "--out", str(out)]) == 2
-    assert len(calls) == 2
     assert not out.exists()
 
 

@@ -111,8 +111,13 @@ def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
 
 @pytest.mark.parametrize(
     ("args", "marker"),
-    [(["compare"], "comparing controllers"), (["run", PAPER, "--animate"], "animation")],
-    ids=["compare", "run-animate"],
+    [
+        (["compare"], "comparing controllers"),
+        (["run", PAPER, "--animate"], "animation"),
+        # While forked children draw the paper's figures (besselnav.cli.figures).
+        (["paper"], "side by side"),
+    ],
+    ids=["compare", "run-animate", "paper-figures"],
 )
 @pytest.mark.parametrize(
     ("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["INT", "TERM"]
@@ -120,7 +125,8 @@ def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
 def test_an_interrupt_leaves_nothing_behind(tmp_path, args, marker, signum, code) -> None:
     out = tmp_path / "out"
     process = _start([*args, "--out", str(out)], tmp_path, marker)
-    time.sleep(0.5)  # inside the stage, not at its first line
+    # Inside the stage, not at its first line (the paper's figures take about a second).
+    time.sleep(0.1 if args == ["paper"] else 0.5)
     process.send_signal(signum)
     assert process.wait(120) == code
     process.reader.join(10)  # type: ignore[attr-defined]

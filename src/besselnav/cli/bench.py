@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.runner import BenchSettings, check_worlds, run_bench
     from ..bench.world import Limits
     from ..io.output import output_directory
+    from .figures import write_drawings
     from .progress import Progress
 
     if args.workers < 1:
@@ -121,11 +122,12 @@ def run(args: argparse.Namespace) -> int:
         outputs.add_text("bench.csv", bench_csv(results))
         table = bench_md(results)
         outputs.add_text("bench.md", table)
-        with progress.bar("drawing figures") as bar:
-            for number, (name, draw) in enumerate(bench_plots.FIGURES):
-                if bench_plots.applies(name, results):
-                    outputs.add(name, partial(draw, results))
-                bar((number + 1) / len(bench_plots.FIGURES))
+        drawings = [
+            (name, partial(draw, results))
+            for name, draw in bench_plots.FIGURES
+            if bench_plots.applies(name, results)
+        ]
+        write_drawings(outputs, progress, drawings)
     print(table.split("\n\n")[0])
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0

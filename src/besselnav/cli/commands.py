@@ -13,17 +13,18 @@ import argparse
 import csv
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 from ..engines import simulate
-from ..io.output import OutputSet, output_directory
+from ..io.output import output_directory
 from ..io.scenario_file import load_scenario
 from ..result import SimulationResult
 from ..scenario import Scenario
 from ..studies.paper import PAPER_RUNS, paper_scenario
+from .figures import write_figures
 from .progress import Progress
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -71,25 +72,6 @@ def _out(args: argparse.Namespace, default: str) -> Path:
     return args.out if args.out is not None else Path(default)
 
 
-FigureMaker = Callable[[], Any]
-
-
-def _write_figures(
-    outputs: OutputSet, progress: Progress, figures: Sequence[tuple[str, FigureMaker]]
-) -> None:
-    """Draw and save ``(file name, figure maker)`` pairs under one bar: drawing can take longer
-    than the numbers did."""
-    with progress.bar("drawing figures") as bar:
-        for number, (name, make) in enumerate(figures):
-            bar.describe(f"drawing {name}")
-            outputs.add(name, partial(_save_figure, make))
-            bar((number + 1) / len(figures))
-
-
-def _save_figure(make: FigureMaker, path: Path) -> None:
-    make().savefig(path)
-
-
 def run_paper(args: argparse.Namespace) -> int:
     progress = Progress.from_args(args)
     with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
@@ -109,7 +91,7 @@ def run_paper(args: argparse.Namespace) -> int:
             (f"{figure_name}.png", partial(plotting.run_figure, result, title))
             for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True)
         ]
-        _write_figures(outputs, progress, figures)
+        write_figures(outputs, progress, figures)
         outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
     print(_table(rows))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
@@ -134,7 +116,7 @@ def run_compare(args: argparse.Namespace) -> int:
         table = comparison_table(result, markdown=True)
         outputs.add_json("compare.json", result.to_dict())
         outputs.add_text("compare.md", table + "\n")
-        _write_figures(outputs, progress, [("compare.png", partial(comparison_figure, result))])
+        write_figures(outputs, progress, [("compare.png", partial(comparison_figure, result))])
     print(comparison_table(result, markdown=False))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
@@ -154,7 +136,7 @@ def run_scenario(args: argparse.Namespace) -> int:
 
         outputs.add_json("summary.json", {**result.to_dict(), "scenario": scenario.to_dict()})
         outputs.add_csv("trajectory.csv", result)
-        _write_figures(
+        write_figures(
             outputs,
             progress,
             [
@@ -209,7 +191,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         summary = sweep.to_dict()
         outputs.add_json("sweep.json", summary)
         outputs.add("sweep.npz", lambda path: _save_npz(path, sweep.result.arrays()))
-        _write_figures(outputs, progress, [("sweep.png", partial(sweep_figure, sweep))])
+        write_figures(outputs, progress, [("sweep.png", partial(sweep_figure, sweep))])
     counts = ", ".join(f"{name} {n}" for name, n in summary["counts"].items() if n)
     print(
         f"{summary['cases']} cases in {sweep.seconds:.2f} s "
@@ -250,7 +232,7 @@ def run_study_rate(args: argparse.Namespace) -> int:
 
         outputs.add_json("rate-study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
         outputs.add("rate-study.csv", write_csv)
-        _write_figures(
+        write_figures(
             outputs, progress, [(f"rate-study.{args.format}", partial(rate_study_figure, study))]
         )
     header = ("rate [Hz]", "status", "steps", "switches", "penetration [m]", "final dist [m]")

@@ -109,15 +109,22 @@ class OutputSet:
         OutputError
             When the file cannot be written (disk full, permissions, ...), naming it.
         """
-        final = self.directory / name
-        # Same directory (so the rename is atomic), same suffix (writers infer formats from it).
-        temporary = final.with_name(f".{final.stem}.{os.getpid()}.partial{final.suffix}")
-        self._staged.append((temporary, final))
+        temporary, final = self.stage(name)
         try:
             write(temporary)
         except OSError as error:
             raise OutputError(f"cannot write {final}: {error.strerror or error}") from None
         return final
+
+    def stage(self, name: str) -> tuple[Path, Path]:
+        """Stage ``name`` without writing it: its temporary path (for a writer elsewhere, such as
+        a forked process; it is removed with the others if the run does not complete) and its
+        final path."""
+        final = self.directory / name
+        # Same directory (so the rename is atomic), same suffix (writers infer formats from it).
+        temporary = final.with_name(f".{final.stem}.{os.getpid()}.partial{final.suffix}")
+        self._staged.append((temporary, final))
+        return temporary, final
 
     def add_text(self, name: str, text: str) -> Path:
         def write(path: Path) -> None:
