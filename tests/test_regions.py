@@ -113,15 +113,34 @@ def test_bad_walls_and_margins() -> None:
         Polygon(L_SHAPE, margin=-1.0)
 
 
-def dense_segment_clearance(result, regions, points_per_segment=40_000):
-    """The closed form of every segment, re-evaluated densely from its coefficients."""
+def dense_segment_clearance(result, regions, points_per_segment=40_000, stride=100):
+    """The lowest clearance over the closed form of every segment, re-evaluated at
+    ``points_per_segment`` points from its coefficients.
+
+    Exactly the minimum over all those points, found without computing most of them: the
+    clearance is 1-Lipschitz, so between every ``stride``-th point, ``i`` and ``j``, no point
+    lies below ``min(d_i, d_j) - L`` (``L`` the dense polyline's length from ``i`` to ``j``);
+    only the stretches whose bound falls below the lowest value seen are evaluated point by
+    point.
+    """
     controller = result.scenario.controller
     worst = math.inf
+
+    def clearance(points):
+        return np.min([r.clearance(points) for r in regions], axis=0)
+
     for k, coefficients in enumerate(result.coefficients):
         theta = result.theta[result.segment == k]
         dense = np.geomspace(theta[0], theta[-1], points_per_segment)
         positions = controller.position(dense, coefficients)
-        worst = min(worst, min(float(r.clearance(positions).min()) for r in regions))
+        steps = np.r_[0.0, np.cumsum(np.hypot(*np.diff(positions, axis=0).T))]
+        coarse = np.r_[np.arange(0, points_per_segment, stride), points_per_segment - 1]
+        d = clearance(positions[coarse])
+        worst = min(worst, float(d.min()))
+        bound = np.minimum(d[:-1], d[1:]) - np.diff(steps[coarse])
+        for i in np.flatnonzero(bound < worst):
+            inside = positions[coarse[i] : coarse[i + 1] + 1]
+            worst = min(worst, float(clearance(inside).min()))
     return worst
 
 
