@@ -1,0 +1,1 @@
+"""Planning: certified closed-form segments over a known map (the planned avoidance mode)."""
