@@ -210,6 +210,17 @@ class Planner:
         self._packed = PackedMap.of(self._map)
         self.route = None
 
+    def progress_at(self, point: tuple[float, float], floor: float) -> float:
+        """Route length (m) at the route sample nearest to ``point`` among those at or beyond
+        ``floor`` (m): how far along the route a robot there is (0 without a route)."""
+        if self.route is None:
+            return 0.0
+        ahead = np.flatnonzero(self.route.along >= floor)
+        if ahead.size == 0:
+            return floor
+        offset = self.route.points[ahead] - np.asarray(point)
+        return float(self.route.along[ahead[int(np.argmin(np.hypot(*offset.T)))]])
+
     def plan_route(self, start: tuple[float, float]) -> Route | None:
         """The route from ``start`` (see the module docstring), or None if none exists."""
         assert self.regions is not None

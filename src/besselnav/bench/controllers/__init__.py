@@ -12,6 +12,7 @@ from collections.abc import Callable
 from ... import _validation as check
 from .base import Controller, Pose3
 from .bessel import BesselNav
+from .bessel_planned import BesselPlanned
 from .dwa import DynamicWindow, WindowSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
@@ -19,6 +20,7 @@ from .polar_cbf import BarrierGains, PolarCBF
 #: Name -> factory (each with its default gains).
 CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "bessel": BesselNav,
+    "bessel-planned": BesselPlanned,
     "polar": Polar,
     "polar-cbf": PolarCBF,
     "dwa": DynamicWindow,
@@ -43,6 +45,7 @@ __all__ = [
     "CONTROLLERS",
     "BarrierGains",
     "BesselNav",
+    "BesselPlanned",
     "Controller",
     "DynamicWindow",
     "Polar",
