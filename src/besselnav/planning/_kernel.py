@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 from ..core.basis import FloatArray
 
 IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -38,10 +37,13 @@ def screen(
     start: tuple[float, float],
     centres: FloatArray,
     radii: FloatArray,
-    seen: BoolArray,
+    seen_start: IntArray,
+    seen: IntArray,
     walls: FloatArray,
     margin: float,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    order: IntArray,
+    longest: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int]:
     """Lowest sampled clearance, certified bound, length, largest ``|w|`` and the *extent* per
     candidate: an upper bound of ``|p - start| + |p - q|`` over every point ``p`` of the path
     (``q`` its via point), from the samples' sums plus twice the reach of each interval (a point
@@ -51,22 +53,27 @@ def screen(
     ``(L, M, N)``, ``slope[l, m] @ |C|`` the slope bound of ``|dX/dtheta|`` on ``|theta| <=
     top[l, m]`` ``(L, M, N)``, ``ds`` the steps in ``log |theta|`` ``(M - 1,)``.  Candidates
     ``K``: ``coefficients (K, N)``, their ``grid (K,)``, ``rotation (K, 2)`` rows ``(cos psi, sin
-    psi)``, via points ``origins (K, 2)`` and ``target (K,)``, the row of ``seen (J, n)`` that
-    says which circles (``centres (n, 2)``, ``radii (n,)``) to test; walls ``(w, 3)`` rows
+    psi)``, via points ``origins (K, 2)`` and ``target (K,)``: target ``j`` tests the circles
+    (``centres (n, 2)``, ``radii (n,)``) ``seen[seen_start[j]:seen_start[j + 1]]``; walls ``(w, 3)`` rows
     ``(n_x, n_y, offset)`` with clearance ``n . p - offset``.
+
+    Candidates are screened in ``order`` (cheapest first) until the first that the bound
+    certifies (bound at least ``margin``, extent at most ``longest[target]``): its index is
+    returned last (-1 if none); candidates not reached keep length ``inf``.
     """
     count, terms = coefficients.shape
     points = position.shape[1]
-    lowest = np.empty(count)
+    lowest = np.full(count, -np.inf)
     bound = np.full(count, -np.inf)
     length = np.full(count, np.inf)
     fastest = np.zeros(count)
     extent = np.full(count, np.inf)
-    for k in range(count):
+    found = -1
+    for k in order:
         c = coefficients[k]
         g = grid[k]
         cos, sin = rotation[k, 0], rotation[k, 1]
-        mask = seen[target[k]]
+        first, last = seen_start[target[k]], seen_start[target[k] + 1]
         low = np.inf
         low_bound = np.inf
         total = 0.0
@@ -90,10 +97,10 @@ def screen(
                 px - origins[k, 0], py - origins[k, 1]
             )
             d = np.inf
-            for j in range(len(radii)):
-                if mask[j]:
-                    dx, dy = px - centres[j, 0], py - centres[j, 1]
-                    d = min(d, math.sqrt(dx * dx + dy * dy) - radii[j])
+            for index in range(first, last):
+                j = seen[index]
+                dx, dy = px - centres[j, 0], py - centres[j, 1]
+                d = min(d, math.sqrt(dx * dx + dy * dy) - radii[j])
             for j in range(walls.shape[0]):
                 d = min(d, walls[j, 0] * px + walls[j, 1] * py - walls[j, 2])
             low = min(low, d)
@@ -121,4 +128,7 @@ def screen(
             length[k] = total
             fastest[k] = top_w
             extent[k] = max(far, previous_e + 2.0 * tail)
-    return lowest, bound, length, fastest, extent
+            if bound[k] >= margin and extent[k] <= longest[target[k]]:
+                found = k
+                break
+    return lowest, bound, length, fastest, extent, found

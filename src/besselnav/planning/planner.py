@@ -322,15 +322,24 @@ class Planner:
         coefficients = np.einsum("kij,kj->ki", fits[grid], local) + distance[:, None] * np.einsum(
             "kij,kj->ki", nulls[grid], z
         )
-        lowest, bound, length, fastest, extent = evaluate(
+        # Predicted lengths first (no clearance needed), then the screening in cost order.
+        w = np.abs(np.einsum("kmn,kn->km", lattice.velocity[grid], coefficients))
+        ds = np.diff(lattice.grids[0].s)
+        predicted = np.sum(0.5 * (w[:, 1:] + w[:, :-1]) * ds[None, :], axis=1)
+        estimate = predicted + (1.0 + s.hop_cost / s.lookahead) * remaining[target]
+        order = np.argsort(estimate, kind="stable")
+        lowest, bound, length, fastest, extent, found = evaluate(
             lattice, coefficients, grid, psi, points[target], target, start, self._packed, seen,
-            margin,
+            margin, order, longest,
         )  # fmt: skip
-        cost = length + (1.0 + s.hop_cost / s.lookahead) * remaining[target]
-        cost = np.where((lowest >= margin) & (extent <= longest[target]), cost, np.inf)
-        for k in np.argsort(cost, kind="stable")[: s.refine]:
-            if not np.isfinite(cost[k]):
-                break
+        # The first candidate the screening certifies; else, in cost order, those whose samples
+        # kept the margin, for the certified search.
+        reached = np.isfinite(length) & (lowest >= margin) & (extent <= longest[target])
+        if found >= 0:
+            trial = [found]
+        else:
+            trial = [int(k) for k in order if reached[k]][: s.refine]
+        for k in trial:
             j = int(target[k])
             via = (float(points[j, 0]), float(points[j, 1]), float(psi[k]))
             certified = bool(bound[k] >= margin)

@@ -178,10 +178,13 @@ class Lattice:
         )
 
     def nearest(self, theta0: float) -> int:
-        """Index of the lattice value nearest to ``theta0`` in ``log |theta0|``, same sign."""
+        """Index of the lattice value nearest to ``theta0`` in ``log |theta0|``, same sign
+        (clipped to the lattice's range)."""
         half = len(self.values) // 2
-        magnitudes = self.values[:half]
-        i = int(np.argmin(np.abs(np.log(magnitudes) - math.log(max(abs(theta0), 1e-300)))))
+        low, high = math.log(self.values[0]), math.log(self.values[half - 1])
+        step = (high - low) / (half - 1)
+        i = round((math.log(max(abs(theta0), 1e-300)) - low) / step)
+        i = min(max(i, 0), half - 1)
         return i if theta0 > 0 else i + half
 
 
@@ -196,35 +199,46 @@ def evaluate(
     packed: PackedMap,
     seen: NDArray[np.bool_],
     margin: float,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    order: NDArray[np.int64],
+    longest: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int]:
     """Lowest sampled clearance, certified bound, length, largest ``|w|`` and extent (an upper
     bound of ``|p - start| + |p - q|`` on the path, see :mod:`._kernel`; each ``(K,)``, m) of
     the paths ``X = G C`` of candidates ``coefficients (K, N)`` on lattice grids ``grid (K,)``
     in the frames of via-poses at ``origins (K, 2)`` (world) with headings ``psi (K,)`` (rad),
-    testing the circles of ``seen[target]``.  A candidate whose samples come within
-    ``margin`` of a region has bound ``-inf`` and length ``inf`` (compiled, with early exit)."""
+    testing the circles of ``seen[target]``, in ``order`` until the first certified one
+    (whose index is returned last, -1 if none; see :func:`._kernel.screen`).  A candidate whose
+    samples come within ``margin`` of a region, or that was not reached, has bound ``-inf`` and
+    length ``inf`` (compiled, with early exit).  Regions other than circles and walls are
+    checked by numpy for the candidates the kernel reached, which may undo its choice."""
     from ._kernel import screen
 
     rotation = np.ascontiguousarray(np.stack([np.cos(psi), np.sin(psi)], axis=1))
-    lowest, bound, length, fastest, extent = screen(
+    counts = seen.sum(axis=1)
+    seen_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    seen_index = np.nonzero(seen)[1].astype(np.int64)  # row-major: target by target
+    lowest, bound, length, fastest, extent, found = screen(
         lattice.position, lattice.velocity, lattice.slope, lattice.top,
         np.diff(lattice.grids[0].s), np.ascontiguousarray(coefficients), grid, rotation,
         np.ascontiguousarray(origins), target, (float(start[0]), float(start[1])),
-        packed.centres, packed.radii, seen, packed.walls, margin,
+        packed.centres, packed.radii, seen_start, seen_index, packed.walls, margin,
+        np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(longest),
     )  # fmt: skip
     if packed.others:
         others = RegionSet(packed.others)
         for g in np.unique(grid[np.isfinite(length)]):
             alive = np.flatnonzero(np.isfinite(length) & (grid == g))
-            found = evaluate_numpy(
+            other = evaluate_numpy(
                 lattice.grids[int(g)], coefficients[alive], origins[alive], float(psi[alive[0]]),
                 others,
             )  # fmt: skip
-            lowest[alive] = np.minimum(lowest[alive], found.lowest)
-            bound[alive] = np.minimum(bound[alive], found.bound)
-            dropped = alive[found.lowest < margin]
+            lowest[alive] = np.minimum(lowest[alive], other.lowest)
+            bound[alive] = np.minimum(bound[alive], other.bound)
+            dropped = alive[other.lowest < margin]
             length[dropped], bound[dropped] = np.inf, -np.inf
-    return lowest, bound, length, fastest, extent
+        if found >= 0 and not bound[found] >= margin:
+            found = -1
+    return lowest, bound, length, fastest, extent, found
 
 
 def evaluate_numpy(

@@ -236,7 +236,9 @@ class BesselPlanned:
         size = float(np.hypot(*residual))
         if size > 0.0:
             try:
-                self.coefficients = self.coefficients + minimum_norm_solution(g, residual).coefficients
+                self.coefficients = (
+                    self.coefficients + minimum_norm_solution(g, residual).coefficients
+                )
             except SingularSystemError:
                 return math.inf
         return size
