@@ -115,6 +115,8 @@ class BesselPlanned:
         self.plan_seconds: list[float] = []
         #: Every segment driven, in order.
         self.segments: list[Segment] = []
+        #: ``(theta, C before, C after, beta)`` of every fallback switch (eq. 6).
+        self.switch_log: list[tuple[float, FloatArray, FloatArray, float]] = []
         self._known: set[tuple[float, float, float]] = set()
         self._known_others: list[Region] = []
         self._recovering = False
@@ -128,7 +130,7 @@ class BesselPlanned:
         self.limits = limits
         self.contact = ContactRule(0.0)
         self.switches = self.replans = self.appeared = 0
-        self.plan_seconds, self.segments = [], []
+        self.plan_seconds, self.segments, self.switch_log = [], [], []
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
         regions = case.world.regions
@@ -166,7 +168,9 @@ class BesselPlanned:
                 self.ending = outcome.status
                 return 0.0, 0.0
             contact.switched(reading - self.contact_margin, sensing.applied[0])
-            self.coefficients = outcome.solution.coefficients
+            after = outcome.solution.coefficients
+            self.switch_log.append((theta, self.coefficients, after, self.beta))
+            self.coefficients = after
             self.switches += 1
             self._recovering = True
         elif self._recovering:
