@@ -175,11 +175,11 @@ def test_same_case_same_run():
 
 
 def test_bad_input_is_one_parameter_error():
-    with pytest.raises(check.ParameterError, match="^regions: .*map"):
+    with pytest.raises(check.ParameterError, match=r"^regions: .*map"):
         Planner(None, (1.0, 0.0))
-    with pytest.raises(check.ParameterError, match="^terms: must be an integer >= 3"):
+    with pytest.raises(check.ParameterError, match=r"^terms: must be an integer >= 3"):
         Planner((), (1.0, 0.0), terms=2)
-    with pytest.raises(check.ParameterError, match="^terms: must be an integer >= 3"):
+    with pytest.raises(check.ParameterError, match=r"^terms: must be an integer >= 3"):
         BesselPlanned(terms=2)
 
 

@@ -54,8 +54,8 @@ def screen(
     top[l, m]`` ``(L, M, N)``, ``ds`` the steps in ``log |theta|`` ``(M - 1,)``.  Candidates
     ``K``: ``coefficients (K, N)``, their ``grid (K,)``, ``rotation (K, 2)`` rows ``(cos psi, sin
     psi)``, via points ``origins (K, 2)`` and ``target (K,)``: target ``j`` tests the circles
-    (``centres (n, 2)``, ``radii (n,)``) ``seen[seen_start[j]:seen_start[j + 1]]``; walls ``(w, 3)`` rows
-    ``(n_x, n_y, offset)`` with clearance ``n . p - offset``.
+    (``centres (n, 2)``, ``radii (n,)``) ``seen[seen_start[j]:seen_start[j + 1]]``; walls
+    ``(w, 3)`` rows ``(n_x, n_y, offset)`` with clearance ``n . p - offset``.
 
     Candidates are screened in ``order`` (cheapest first) until the first that the bound
     certifies (bound at least ``margin``, extent at most ``longest[target]``): its index is
