@@ -22,8 +22,8 @@ def planned_run(case: Any, record: Any, controller: Any, path: Path, title: str 
     x0, x1, y0, y1 = case.world.bounds
     window = (x0, x1, y0, y1)
     figure, ax = plt.subplots(figsize=(6.4, 6.4 * (y1 - y0) / (x1 - x0) + 0.4))
-    plane_axes(ax, window)  # type: ignore[arg-type]
-    draw_regions(ax, case.world.regions, window)  # type: ignore[arg-type]
+    plane_axes(ax, window)
+    draw_regions(ax, case.world.regions, window)
     route = controller.planner.route
     if route is not None:
         ax.plot(*route.points.T, color="0.45", lw=0.8, ls="--", label="route (visibility graph)")
