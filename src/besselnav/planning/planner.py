@@ -8,17 +8,21 @@ Given the map (regions already grown by the robot's radius), the goal and the co
    tangent visibility graph), tried at smaller margins (halving, then 0) if that closes the way.
    It is resampled every ``spacing`` m; each sample ``q`` carries its remaining route length
    ``r(q)``.
-2. **Segment.**  From the robot's pose, a segment to a target ``q`` ahead on the route
-   (up to ``targets`` samples within ``lookahead`` m of route; the goal itself when in reach)
-   with via heading ``psi = heading - theta0`` for each ``theta0`` of a grid, and every ``C`` of
-   the fit's family ``C = P X0 + Z z`` (:mod:`.segment`) for ``z`` on a grid.  The via heading is
-   thus set by ``theta0`` and the target: the direct segments are those whose start, in the
-   via-pose's frame, has ``y / x ~ (3/4) theta0`` (to leading order ``X ~ C1 [theta^3/2, 3
-   theta^4/8]``); the grid contains them and the length decides.  A goal with a heading takes
-   ``psi`` = that heading for the last segment.  Of the candidates certified clear by
-   ``margin``, the one with the least ``length + r(q)`` (its own predicted path length plus the
-   route still to go) is chosen; ties go to the first in grid order, so the same inputs give the
-   same plan.
+2. **Segment.**  From the robot's pose, a segment to a target ``q`` ahead on the route (up to
+   ``targets`` samples within ``lookahead`` m of the robot's place on it, the farthest first; the
+   goal itself when in reach) with via heading ``psi = heading - theta0`` and every ``C`` of the
+   fit's family ``C = P X0 + d Z z`` (:mod:`.segment`; ``d`` the distance to ``q``) for ``z`` on
+   ``null_grid``.  ``theta0`` comes first from the direct relation: a segment is direct when its
+   start, in the via-pose's frame, has ``y / x ~ (3/4) theta0`` (to leading order ``X ~ C1
+   [theta^3/2, 3 theta^4/8]``), i.e. when the heading is off the bearing of ``q`` by
+   ``theta0 / 4``: so ``theta0 = 4 (bearing offset)`` times each of ``direct_factors``; then
+   ``+-theta0_grid`` (turns).  Each is snapped to the planner's lattice of ``theta0`` values,
+   whose grids are computed once (:class:`.segment.Lattice`).  A goal with a heading fixes
+   ``psi`` for the last segment.  The cost is the predicted path length plus ``(1 + hop_cost /
+   lookahead) r(q)``; candidates are screened in cost order and the first certified by
+   ``margin`` is taken (if the screening's bound certifies none, up to ``refine`` whose samples
+   kept the margin go to the certified search, in cost order).  Ties go to the earlier candidate
+   in a fixed order, so the same inputs give the same plan.
 3. **Hand-over.**  A segment to an intermediate target is left, and the next one planned from the
    robot's pose, once the path left to the via-pose is ``handover`` m (or half the segment, if
    shorter): at the heading ``theta_h`` where the predicted remaining length reaches it.  The last
