@@ -319,8 +319,7 @@ class Planner:
         rel = start[None, :] - points[target]
         cos, sin = np.cos(psi), np.sin(psi)
         local = np.stack([cos * rel[:, 0] + sin * rel[:, 1], -sin * rel[:, 0] + cos * rel[:, 1]], 1)
-        fits = np.stack([g.fit for g in lattice.grids])  # (L, N, 2)
-        nulls = np.stack([g.null for g in lattice.grids])  # (L, N, N - 2)
+        fits, nulls = lattice.fit, lattice.null  # (L, N, 2), (L, N, N - 2)
         distance = np.hypot(rel[:, 0], rel[:, 1])
         z = np.tile(z_grid, (len(blocks), 1))
         coefficients = np.einsum("kij,kj->ki", fits[grid], local) + distance[:, None] * np.einsum(
@@ -328,7 +327,7 @@ class Planner:
         )
         # Predicted lengths first (no clearance needed), then the screening in cost order.
         w = np.abs(np.einsum("kmn,kn->km", lattice.velocity[grid], coefficients))
-        ds = np.diff(lattice.grids[0].s)
+        ds = lattice.ds
         predicted = np.sum(0.5 * (w[:, 1:] + w[:, :-1]) * ds[None, :], axis=1)
         estimate = predicted + (1.0 + s.hop_cost / s.lookahead) * remaining[target]
         order = np.argsort(estimate, kind="stable")

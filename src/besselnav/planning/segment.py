@@ -153,7 +153,8 @@ class Lattice:
     """The screening grids of a fixed lattice of ``theta0`` values, stacked for the compiled
     screening: ``values (L,)`` (``2 * per_sign``, log-spaced magnitudes from ``smallest`` to
     ``pi``, each sign), ``grids`` their :class:`Headings` and the stacked arrays ``position (L,
-    M, 2, N)``, ``velocity (L, M, N)``, ``slope (L, M, N)``, ``top (L, M)``.  Built once per
+    M, 2, N)``, ``velocity (L, M, N)``, ``slope (L, M, N)``, ``top (L, M)``, ``fit (L, N, 2)``,
+    ``null (L, N, N - 2)``, and the steps ``ds (M - 1,)`` in ``log |theta|``.  Built once per
     planner, so that no plan evaluates a ``J_n``."""
 
     values: FloatArray
@@ -162,6 +163,9 @@ class Lattice:
     velocity: FloatArray
     slope: FloatArray
     top: FloatArray
+    fit: FloatArray
+    null: FloatArray
+    ds: FloatArray
 
     @classmethod
     def build(cls, basis: Basis, terms: int, smallest: float, per_sign: int) -> Lattice:
@@ -175,6 +179,9 @@ class Lattice:
             np.ascontiguousarray(np.stack([g.velocity for g in grids])),
             np.ascontiguousarray(np.stack([g.slope for g in grids])),
             np.ascontiguousarray(np.stack([np.abs(g.theta) for g in grids])),
+            np.stack([g.fit for g in grids]),
+            np.stack([g.null for g in grids]),
+            np.diff(grids[0].s),
         )
 
     def nearest(self, theta0: float) -> int:
@@ -219,7 +226,7 @@ def evaluate(
     seen_index = np.nonzero(seen)[1].astype(np.int64)  # row-major: target by target
     lowest, bound, length, fastest, extent, found = screen(
         lattice.position, lattice.velocity, lattice.slope, lattice.top,
-        np.diff(lattice.grids[0].s), np.ascontiguousarray(coefficients), grid, rotation,
+        lattice.ds, np.ascontiguousarray(coefficients), grid, rotation,
         np.ascontiguousarray(origins), target, (float(start[0]), float(start[1])),
         packed.centres, packed.radii, seen_start, seen_index, packed.walls, margin,
         np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(longest),
