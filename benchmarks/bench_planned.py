@@ -2,13 +2,15 @@
 ``dwa``'s time per control step measured in this same process on the same cases.
 
     python benchmarks/bench_planned.py [--suite random-circles] [--cases 10] [--seed 1]
-                                       [--figure PATH --figure-case I]
+                                       [--figure PATH --figure-case I] [--example FILE.toml]
 
 Runs ``bessel-planned`` and ``dwa`` on cases ``0 .. cases - 1`` of the suite (the benchmark's
 default limits), one process, and prints the medians: planning time per segment (every plan,
 the first, which also builds the route, included), dwa's median time per step, and their ratio
 (a loaded machine slows both alike).  ``--figure`` draws the planned run of case
-``--figure-case`` (:func:`besselnav.plots.planned.planned_run`).
+``--figure-case`` (:func:`besselnav.plots.planned.planned_run`), or of the scenario file
+``--example`` as the benchmark's ``examples`` suite runs it (regions inflated by the robot's
+radius, start and goal pose from the file).
 """
 
 from __future__ import annotations
@@ -30,9 +32,24 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--figure", type=Path)
     parser.add_argument("--figure-case", type=int, default=0)
+    parser.add_argument("--example", type=Path)
     args = parser.parse_args()
     limits = Limits()
     build = {"random-circles": suites.random_circles, "cylinder-course": suites.cylinder_course}
+    if args.example is not None and args.figure is not None:
+        from besselnav.plots.planned import planned_run
+
+        case = suites.example_case(args.example, 0, limits)
+        planned = BesselPlanned()
+        record = run_case(planned, case, limits)
+        title = (
+            f"bessel-planned, {args.example.name}: {record.status}, path ratio "
+            f"{record.path_length / (case.shortest - limits.goal_tolerance):.2f}, "
+            f"{len(planned.segments)} segments"
+        )
+        planned_run(case, record, planned, args.figure, title)
+        print(f"wrote {args.figure}")
+        return
     cases = [build[args.suite](i, args.seed, limits) for i in range(args.cases)]
     run_case(BesselPlanned(), cases[0], limits)  # compile the kernels first (not counted)
     plans: list[float] = []

@@ -21,7 +21,8 @@ def planned_run(case: Any, record: Any, controller: Any, path: Path, title: str 
     :class:`besselnav.bench.controllers.BesselPlanned` after the run) on ``case``, to ``path``."""
     x0, x1, y0, y1 = case.world.bounds
     window = (x0, x1, y0, y1)
-    figure, ax = plt.subplots(figsize=(6.4, 6.4 * (y1 - y0) / (x1 - x0) + 0.4))
+    height = min(7.0, 6.4 * (y1 - y0) / (x1 - x0) + 0.4)  # a tall window is widened to fit
+    figure, ax = plt.subplots(figsize=(6.4, height))
     plane_axes(ax, window)
     draw_regions(ax, case.world.regions, window)
     route = controller.planner.route
