@@ -109,7 +109,6 @@ class BesselPlanned:
         self.contact = ContactRule(0.0)
         self.boundary = BoundaryRule(self.controller, max_switches, depth_tolerance)
         self.switches = 0
-        self.replans = 0
         self.appeared = 0
         #: Planning time of every segment, s.
         self.plan_seconds: list[float] = []
@@ -129,7 +128,7 @@ class BesselPlanned:
         self.ending = None
         self.limits = limits
         self.contact = ContactRule(0.0)
-        self.switches = self.replans = self.appeared = 0
+        self.switches = self.appeared = 0
         self.plan_seconds, self.segments, self.switch_log = [], [], []
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
@@ -201,7 +200,6 @@ class BesselPlanned:
         if segment is None:
             self._wait = self.retry
             return False
-        self.replans += 1 if self.segments else 0
         self.segment = segment
         self._drift = 0.0
         self.segments.append(segment)
