@@ -1,7 +1,8 @@
-"""The compiled test of :func:`besselnav.bench.shortest.segments_free`: segments against circles.
+"""The compiled test of :func:`besselnav.planning.visibility.segments_free`: segments against
+circles.
 
-Its own module so that importing :mod:`besselnav.bench.shortest` (which the CLI's parser does, for
-the suites' names) does not load numba.
+Its own module so that importing :mod:`besselnav.planning.visibility` (which the CLI's parser does,
+through the bench's suites) does not load numba.
 """
 
 from __future__ import annotations
