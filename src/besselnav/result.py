@@ -95,6 +95,11 @@ class SimulationResult:
         with their times, world frame, and their count; the slip's sample mean and standard
         deviation; the drift's displacement) and the re-fits (count and times; the lists hold at
         most the first 1000); None otherwise.
+    heading_reading, heading_estimate : ndarray, shape (n,), or None
+        Sampled engine with a heading filter (``[sensors.heading] filter = "kalman"``): the heading
+        sensor's raw reading at each sample and the filter's estimate, at which the controller
+        commanded and switched (rad, world frame; ``nan`` in the last row, which has no reading);
+        None otherwise (the controller used the reading).
     """
 
     scenario: Scenario
@@ -122,13 +127,20 @@ class SimulationResult:
     wheel_right: FloatArray | None = None
     steps: int | None = None
     closed_loop: dict[str, Any] | None = None
+    heading_reading: FloatArray | None = None
+    heading_estimate: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment"):
             getattr(self, name).flags.writeable = False
-        for wheel in (self.wheel_left, self.wheel_right):
-            if wheel is not None:
-                wheel.flags.writeable = False
+        for optional in (
+            self.wheel_left,
+            self.wheel_right,
+            self.heading_reading,
+            self.heading_estimate,
+        ):
+            if optional is not None:
+                optional.flags.writeable = False
         for c in self.coefficients:
             c.flags.writeable = False
 

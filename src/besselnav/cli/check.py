@@ -52,7 +52,8 @@ def check_scenario(args: argparse.Namespace) -> int:
     lines.append(
         f"  sensors     distance: noise {distance.noise:g} m, bias {distance.bias:g} m, range "
         f"{distance.max_range:g} m, dropout {distance.dropout:g}; heading: noise "
-        f"{heading.noise:g} rad, bias {heading.bias:g} rad"
+        f"{heading.noise:g} rad, bias {heading.bias:g} rad, filter {heading.filter}"
+        + (f" (process noise {heading.process_noise:g} rad/s^0.5)" if heading.filtered else "")
     )
     print("\n".join(lines))
     for warning in goal_warnings(scenario):

@@ -8,7 +8,8 @@ the models the sampled engine reads at every sample:
   signed clearance, eq. 4 with ``phi = -clearance``), plus a bias and Gaussian noise; a reading
   farther than ``max_range`` comes back as ``+inf`` ("nothing in range"); with probability
   ``dropout`` there is no reading at all (``nan``).
-* :class:`HeadingSensor`: the heading plus a bias and Gaussian noise.
+* :class:`HeadingSensor`: the heading plus a bias and Gaussian noise, optionally filtered
+  (:mod:`besselnav.core.heading_filter`).
 
 Randomness.  Every random number comes from a :class:`numpy.random.Generator` seeded from the
 scenario's ``seed``.  The draws are organised by sample: :class:`SampleNoise` gives the value for
@@ -27,6 +28,7 @@ import numpy as np
 
 from .. import _validation as check
 from .basis import FloatArray
+from .heading_filter import heading_filter_name
 
 #: Samples per block of random numbers (a generator is created per block).
 NOISE_BLOCK = 1 << 15
@@ -130,7 +132,7 @@ class DistanceSensor:
 
 @dataclass(frozen=True, slots=True)
 class HeadingSensor:
-    """The heading as measured: ``theta + bias + noise * N(0, 1)``.
+    """The heading as measured: ``theta + bias + noise * N(0, 1)``, and how it is filtered.
 
     Parameters
     ----------
@@ -138,21 +140,40 @@ class HeadingSensor:
         Standard deviation, rad, ``>= 0``.
     bias : float
         Constant error, rad.
+    filter : str
+        ``"none"`` (default: the controller uses the reading, as in the paper) or ``"kalman"``
+        (it uses the estimate of :mod:`besselnav.core.heading_filter`, sampled engine).
+    process_noise : float
+        ``"kalman"``: the heading's random walk the filter allows for beyond the commanded turn,
+        rad per square root of second, ``>= 0`` (default 0: the model is exact).
     """
 
     noise: float = 0.0
     bias: float = 0.0
+    filter: str = "none"
+    process_noise: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise", check.non_negative("heading_sensor.noise", self.noise))
         object.__setattr__(self, "bias", check.finite("heading_sensor.bias", self.bias))
+        object.__setattr__(self, "filter", heading_filter_name(self.filter))
+        process_noise = check.non_negative("heading_sensor.process_noise", self.process_noise)
+        object.__setattr__(self, "process_noise", process_noise)
 
     @property
     def ideal(self) -> bool:
         return self.noise == 0.0 and self.bias == 0.0
 
+    @property
+    def filtered(self) -> bool:
+        return self.filter != "none"
+
     def to_dict(self) -> dict[str, Any]:
-        return {"noise": self.noise, "bias": self.bias}
+        data: dict[str, Any] = {"noise": self.noise, "bias": self.bias}
+        if self.filtered:  # shown only when configured: the paper's summaries keep their layout
+            data["filter"] = self.filter
+            data["process_noise"] = self.process_noise
+        return data
 
 
 @dataclass(frozen=True, slots=True)

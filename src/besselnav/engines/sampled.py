@@ -63,6 +63,7 @@ per level remain in doubt, as near any isolated minimum).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -71,6 +72,7 @@ import numpy as np
 
 from ..core.basis import FloatArray
 from ..core.drive import sinc
+from ..core.heading_filter import HeadingKalman
 from ..core.sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, SampleNoise
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
@@ -102,6 +104,8 @@ class _Samples:
     segment: list[FloatArray] = field(default_factory=list)
     left: list[FloatArray] = field(default_factory=list)
     right: list[FloatArray] = field(default_factory=list)
+    reading: list[FloatArray] = field(default_factory=list)
+    estimate: list[FloatArray] = field(default_factory=list)
 
     def add(self, **columns: FloatArray | float) -> None:
         for name, values in columns.items():
@@ -160,6 +164,14 @@ class _SampledRun:
         # Disturbances, a position sensor, the re-fit (engines/closed_loop.py); None: none of them,
         # and every line guarded by it is skipped.
         self.loop = ClosedLoop.of(scenario)
+        # The heading observer (core/heading_filter.py); None: the controller uses the reading.
+        heading = self.heading_sensor
+        self.heading_filter = (
+            HeadingKalman(heading.noise, heading.process_noise, self.period)
+            if heading.filtered
+            else None
+        )
+        self.heading_read = (math.nan, math.nan)  # sample k's reading and estimate, for its rows
 
     # -- pieces shared by both ways of stepping -------------------------------------------------
 
@@ -195,7 +207,12 @@ class _SampledRun:
         noise = self._heading_draws(j, n)
         theta = np.empty(n + 1)
         theta[0] = self.theta
-        if heading.noise:
+        kalman = self.heading_filter
+        if kalman is not None and heading.noise:
+            # The controller uses the estimate: theta_(k+1) = (1 + aT) theta_k - aT e_k.  (Without
+            # noise the gain is 1 and the estimate the reading: the lines below.)
+            theta, estimate = kalman.stretch(j, self.theta, heading.bias + noise, a * period)
+        elif heading.noise:
             # theta_(k+1) = (1 + aT) theta_k + aT (bias + noise_k): a first-order linear filter.
             q = 1.0 + a * period
             forcing = a * period * (heading.bias + noise)
@@ -207,6 +224,10 @@ class _SampledRun:
             growth = np.exp(np.arange(n + 1) * math.log1p(a * period))
             theta[:] = (self.theta + heading.bias) * growth - heading.bias
         measured = theta[:-1] + heading.bias + noise
+        if kalman is not None:
+            heading_reading = measured
+            if heading.noise:
+                measured = estimate
         u1 = self.speed(measured)
         omega = a * measured  # eq. (3)
         stop_at = n  # first sample of the chunk that is not free
@@ -295,12 +316,16 @@ class _SampledRun:
                 }
                 if drive is not None:
                     columns["left"], columns["right"] = left[kept], right[kept]
+                if kalman is not None:
+                    columns["reading"], columns["estimate"] = heading_reading[kept], measured[kept]
                 self.rows.add(**columns)
             last = count - 1
             self.held = (float(u1[last]), float(omega[last]))
             if drive is not None:
                 self.wheels = (float(left[last]), float(right[last]))
             self.theta, self.x, self.y = float(theta[count]), float(x[count]), float(y[count])
+            if kalman is not None:
+                kalman.advance(float(measured[last]), float(omega[last]))
             if loop is not None:
                 loop.advance(j, count)
             self.k += count
@@ -324,6 +349,10 @@ class _SampledRun:
                 self.x, self.y, self.theta = self.x + dx, self.y + dy, self.theta + dtheta
                 disturbed = True
         measured = self.theta + self.heading_sensor.bias + float(self._heading_draws(k, 1)[0])
+        kalman = self.heading_filter
+        if kalman is not None:
+            self.heading_read = (measured, kalman.update(k, measured))
+            measured = self.heading_read[1]  # the controller commands and switches at theta_hat
         if loop is not None:
             refitted = loop.refit(k, self.x, self.y, measured, self.coefficients)
             if refitted is not None:
@@ -353,12 +382,16 @@ class _SampledRun:
             u1 = self.speed.scalar(measured)
         omega = a * measured  # eq. (3)
         v, turn = u1, omega
+        if kalman is not None:
+            kalman.hold(turn)
         left = right = 0.0
         if drive is not None:
             (left, right), (v, turn), limited = drive.deliver(u1, omega, self.wheels, period)
             if limited:
                 eventful = True
                 self.limited_steps += 1
+            if kalman is not None:
+                kalman.hold(turn)  # what the wheels were sent; the slip below is unknown to it
             if loop is not None and loop.slipping:
                 # The motor turns at (left, right); the ground moves under the slipping wheels.
                 ground_left, ground_right = loop.slipped(k, left, right)
@@ -437,6 +470,8 @@ class _SampledRun:
         }
         if self.drive is not None:
             columns["left"], columns["right"] = left, right
+        if self.heading_filter is not None:
+            columns["reading"], columns["estimate"] = self.heading_read
         self.rows.add(**columns)
 
     # -- the whole run --------------------------------------------------------------------------
@@ -496,8 +531,8 @@ class _SampledRun:
         if all(math.isfinite(v) and abs(v) <= 1e100 for v in values):
             return False
         self.k, self.x, self.y, self.theta, self.path_length, self.held, self.wheels = self.kept
-        for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment", "left", "right"):
-            del getattr(self.rows, name)[self.kept_rows :]
+        for name in dataclasses.fields(_Samples):
+            del getattr(self.rows, name.name)[self.kept_rows :]
         return True
 
     def _run_stepwise(self) -> str:
@@ -523,6 +558,7 @@ class _SampledRun:
         if self.has_regions:
             self.lowest.sample_min = min(self.lowest.sample_min, d_final)
             self.lowest.resolve()
+        self.heading_read = (math.nan, math.nan)  # no reading at the final state
         self._row(*self.held, *self.wheels, d_final if self.has_regions else math.inf)
         rows = self.rows
         local = np.stack([rows.column("x"), rows.column("y")], axis=-1)
@@ -561,6 +597,12 @@ class _SampledRun:
             wheel_right=None if drive is None else rows.column("right"),
             steps=self.k,
             closed_loop=None if self.loop is None else self.loop.summary(self.k),
+            heading_reading=(
+                None if self.heading_filter is None else rows.column("reading") + goal.theta
+            ),
+            heading_estimate=(
+                None if self.heading_filter is None else rows.column("estimate") + goal.theta
+            ),
         )
 
 

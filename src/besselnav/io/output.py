@@ -29,6 +29,8 @@ from ..result import SimulationResult
 Writer = Callable[[Path], None]
 
 TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment")
+#: Added (after ``segment``) when the run filtered its heading: the raw reading and the estimate.
+HEADING_FILTER_COLUMNS = ("heading_reading", "heading_estimate")
 
 #: The file naming the files besselnav wrote into a directory, and the command that wrote them.
 MANIFEST = ".besselnav-output.json"
@@ -42,11 +44,22 @@ class OutputError(ValueError):
     """An output directory that cannot be used or written: one line naming the path."""
 
 
+def trajectory_columns(result: SimulationResult) -> tuple[str, ...]:
+    """The header of ``trajectory.csv``: the heading filter's columns only when it ran."""
+    if result.heading_reading is None:
+        return TRAJECTORY_COLUMNS
+    return TRAJECTORY_COLUMNS + HEADING_FILTER_COLUMNS
+
+
 def trajectory_rows(result: SimulationResult) -> Iterator[list[str]]:
-    """Rows of ``trajectory.csv``: full precision (``repr``), ``inf`` clearance without regions."""
+    """Rows of ``trajectory.csv``: full precision (``repr``), ``inf`` clearance without regions,
+    ``nan`` where a row has no heading reading (the last)."""
     columns = [getattr(result, name) for name in TRAJECTORY_COLUMNS]
-    for row in zip(*columns, strict=True):
-        yield [repr(float(v)) for v in row[:-1]] + [str(int(row[-1]))]
+    extra = [getattr(result, name) for name in trajectory_columns(result)[len(columns) :]]
+    for row in zip(*columns, *extra, strict=True):
+        cells = [repr(float(v)) for v in row]
+        cells[len(columns) - 1] = str(int(row[len(columns) - 1]))
+        yield cells
 
 
 def _ours(name: str, previous: set[str]) -> bool:
@@ -137,7 +150,7 @@ class OutputSet:
         def write(path: Path) -> None:
             with path.open("w", newline="", encoding="utf-8") as stream:
                 writer = csv.writer(stream)
-                writer.writerow(TRAJECTORY_COLUMNS)
+                writer.writerow(trajectory_columns(result))
                 writer.writerows(trajectory_rows(result))
 
         return self.add(name, write)

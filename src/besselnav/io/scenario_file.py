@@ -59,7 +59,7 @@ _TOP_LEVEL = (
 _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel_acceleration"})
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
-    "heading": (set(), {"noise", "bias"}),
+    "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
     "position": (set(), {"noise", "rate", "drift"}),
 }
 _DISTURBANCE_KEYS: dict[str, tuple[set[str], set[str]]] = {
@@ -205,8 +205,13 @@ def _hardware(
         distance = reader.build(partial(DistanceSensor, **args), "sensors.distance")
     table = _subtable(reader, sensors, "sensors", "heading", *_SENSOR_KEYS["heading"])
     if table is not None:
-        args = {k: reader.number(table, k, "sensors.heading") for k in table}
-        heading = reader.build(partial(HeadingSensor, **args), "sensors.heading")
+        heading_args: dict[str, Any] = {
+            k: reader.get(table, k, str, "sensors.heading")
+            if k == "filter"
+            else reader.number(table, k, "sensors.heading")
+            for k in table
+        }
+        heading = reader.build(partial(HeadingSensor, **heading_args), "sensors.heading")
     position = None
     table = _subtable(reader, sensors, "sensors", "position", *_SENSOR_KEYS["position"])
     if table is not None:
