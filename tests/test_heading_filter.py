@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -374,3 +375,17 @@ def test_bad_filter_input_is_one_line_exit_2(tmp_path, monkeypatch, capsys, old,
 def test_the_api_names_the_parameter() -> None:
     with pytest.raises(ParameterError, match=re.escape("heading_sensor.filter: must be one of")):
         HeadingSensor(0.002, filter="kalman filter")
+
+
+def test_export_c_refuses_a_filtered_heading(tmp_path, capsys) -> None:
+    from besselnav import cli
+
+    example = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
+    path = tmp_path / "filtered.toml"
+    text = example.read_text()
+    assert text.count("[sensors.heading]") == 1
+    path.write_text(text.replace("[sensors.heading]", '[sensors.heading]\nfilter = "kalman"'))
+    assert cli.main(["export-c", str(path), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "sensors.heading.filter" in err, err
+    assert not (tmp_path / "c").exists()

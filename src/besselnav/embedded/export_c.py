@@ -145,6 +145,12 @@ def export_spec(
             "controller.feedback: the C controller has no position input; export a scenario "
             'with feedback = "none"'
         )
+    if scenario.sensors.heading.filtered:
+        # bn_step takes the heading as measured; the filter is the sampled engine's, not C's.
+        raise ExportError(
+            "sensors.heading.filter: the C controller has no heading filter; export a scenario "
+            'with filter = "none"'
+        )
     goal, start = scenario.goal, scenario.start
     return ExportSpec(
         name=scenario.name,

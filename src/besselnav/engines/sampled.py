@@ -53,6 +53,10 @@ paper's runs are computed exactly as without them.  Kicks and re-fits are events
 drift a linear term; with wheel slip the heading's recurrence has no closed form and every sample
 is a step.
 
+Heading filter.  With ``[sensors.heading] filter = "kalman"`` the controller commands and switches
+at the estimate of :mod:`besselnav.core.heading_filter` instead of the reading ``theta_m``; its
+error obeys a linear recurrence whatever the heading, so stretches are still arrays.
+
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
 clearances ``d_a, d_b`` stays above ``(d_a + d_b - |v| T) / 2``.  Arcs whose bound falls below the
