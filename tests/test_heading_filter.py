@@ -340,6 +340,17 @@ def test_a_filter_on_a_noise_free_sensor_is_fine(tmp_path, monkeypatch, capsys) 
     assert simulate(scenario).status in ("converged", "stopped")
 
 
+def test_a_filtered_scenario_reads_back_from_its_summary(tmp_path) -> None:
+    from helpers import to_toml
+
+    path = tmp_path / "scenario.toml"
+    path.write_text(FILE)
+    scenario = load_scenario(path)
+    again = tmp_path / "again.toml"
+    again.write_text(to_toml(scenario.to_dict()))
+    assert load_scenario(again).sensors.heading == scenario.sensors.heading
+
+
 @pytest.mark.parametrize(
     ("old", "new", "message"),
     [
