@@ -14,17 +14,17 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import _validation as check
+from ..studies.parallel import run_in_processes
 from .controllers import CONTROLLERS, make_controller
 from .loop import run_case
 from .sdf import SdfError, load_sdf
@@ -323,18 +323,10 @@ def _execute(
             futures = {client.submit(run_task, t, settings, pure=False): t for t in todo}
             for future in dask_completed(futures):  # type: ignore[no-untyped-call]
                 yield futures[future], future.result()
-    elif workers <= 1:
-        for task in todo:
-            yield task, run_task(task, settings)
     else:
-        # Not fork: the caller may run threads (progress bars, numba's), and a forked child can
-        # inherit a lock one of them held; forkserver starts workers from a clean process.
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            pending = {pool.submit(run_task, t, settings): t for t in todo}
-            for future in as_completed(pending):
-                yield pending[future], future.result()
+        run = partial(run_task, settings=settings)
+        for index, chunk in run_in_processes(run, todo, workers):
+            yield todo[index], chunk
 
 
 def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:

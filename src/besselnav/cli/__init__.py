@@ -25,6 +25,7 @@ from .commands import (
     run_compare,
     run_paper,
     run_scenario,
+    run_study_disturbance,
     run_study_rate,
     run_sweep_command,
 )
@@ -52,6 +53,14 @@ def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
         action="store_true",
         help="progress bars on stderr even when it is not a terminal",
     )
+
+
+def _names(text: str) -> list[str]:
+    """A comma-separated list of names (``kick,drift``)."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("name at least one")
+    return names
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -166,6 +175,58 @@ def _parser() -> argparse.ArgumentParser:
         "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
     )
     study.set_defaults(handler=run_study_rate)
+
+    disturbance = commands.add_parser(
+        "study-disturbance",
+        help="final error against the size of each disturbance, open loop and feedback re-fit",
+        description="Run SCENARIO with the sampled engine under one disturbance at a time (wheel "
+        "slip noise, a position kick at mid-run, a drift speed, heading noise), each over a log "
+        "grid of sizes, for feedback none and refit, several seeds per point, and write "
+        "study.json (every run), study.md (median, min and max final distance per point) and "
+        "study.png (error against size, log-log). The re-fit reads [sensors.position], or 1 cm "
+        "noise at 1 Hz. Cost: one full sampled run per size, variant and seed; on "
+        "examples/paper-diffdrive.toml (5 million steps) a run without slip takes a few "
+        "seconds, one with slip several minutes (a Python step per sample).",
+    )
+    disturbance.add_argument("scenario", type=Path, metavar="SCENARIO")
+    disturbance.add_argument(
+        "--kinds",
+        type=_names,
+        default=None,
+        metavar="NAME[,NAME...]",
+        help="disturbances to run, of slip, kick, drift, heading (default: all; slip only with "
+        "a drive)",
+    )
+    grids = [
+        ("slip", "E", "wheel slip noise, std of e (default 0.005 0.01 0.02 0.05 0.1)"),
+        ("kick", "M", "kick sizes, m, along x at mid-run (default 0.001 0.003 ... 0.3)"),
+        (
+            "drift",
+            "MPS",
+            "drift speeds, m/s, along x (default: 1 mm to 0.3 m over the undisturbed run)",
+        ),
+        ("heading", "RAD", "heading noise, std, rad (default 1e-4 2e-4 5e-4 1e-3 2e-3 5e-3)"),
+    ]
+    for name, metavar, text in grids:
+        disturbance.add_argument(
+            f"--{name}", type=float, nargs="+", default=None, metavar=metavar, help=text
+        )
+    disturbance.add_argument(
+        "--seeds", type=int, default=5, help="runs per point: seeds SEED .. SEED + N - 1 (5)"
+    )
+    disturbance.add_argument(
+        "--refit-tolerance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="the re-fit's tolerance, m (default: the scenario's with feedback = refit, else 8 "
+        "times the position noise)",
+    )
+    disturbance.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="local processes (one per core)"
+    )
+    _common(disturbance, "<scenario name>-disturbance-study")
+    disturbance.set_defaults(handler=run_study_disturbance)
 
     add_bench(commands, _common)
     add_export(commands, _common)

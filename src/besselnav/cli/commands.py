@@ -1,5 +1,5 @@
-"""The commands that compute and write files: ``paper``, ``run``, ``compare``, ``sweep`` and
-``study-rate``.
+"""The commands that compute and write files: ``paper``, ``run``, ``compare``, ``sweep``,
+``study-rate`` and ``study-disturbance``.
 
 Each handler checks its output directory before it computes (:func:`output_directory`), shows its
 stages on :class:`~.progress.Progress`, and stages every file before any is renamed into place.
@@ -273,4 +273,58 @@ def run_study_rate(args: argparse.Namespace) -> int:
         f"{sum(p.steps for p in study.points)} sampled steps in {seconds:.1f} s"
     )
     print(f"wrote {len(outputs.written)} files to {out}")
+    return 0
+
+
+#: Options of study-disturbance, by the parameter name the study's errors carry.
+_STUDY_OPTIONS = {
+    "sizes.slip": "--slip",
+    "sizes.kick": "--kick",
+    "sizes.drift": "--drift",
+    "sizes.heading": "--heading",
+    "seeds": "--seeds",
+    "workers": "--workers",
+    "refit_tolerance": "--refit-tolerance",
+}
+
+
+def run_study_disturbance(args: argparse.Namespace) -> int:
+    from .. import _validation as check
+    from ..studies.disturbance import study_disturbance
+
+    scenario = load_scenario(args.scenario)
+    sizes = {
+        kind: values
+        for kind in ("slip", "kick", "drift", "heading")
+        if (values := getattr(args, kind)) is not None
+    }
+    progress = Progress.from_args(args)
+    out = _out(args, f"{scenario.name}-disturbance-study")
+    with output_directory(out, "study-disturbance", args.force) as outputs:
+        began = time.perf_counter()
+        with progress.bar("disturbance study") as bar:
+            try:
+                study = study_disturbance(
+                    scenario,
+                    kinds=args.kinds,
+                    sizes=sizes,
+                    seeds=args.seeds,
+                    tolerance=args.refit_tolerance,
+                    workers=args.workers,
+                    progress=bar,
+                )
+            except check.ParameterError as error:
+                # Name the option the user typed, not the library's parameter.
+                raise error.renamed(_STUDY_OPTIONS.get(error.parameter, error.parameter)) from None
+        seconds = time.perf_counter() - began
+
+        from ..plots.disturbance import disturbance_figure  # matplotlib loads only for figures
+
+        table = study.table()
+        outputs.add_json("study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
+        outputs.add_text("study.md", table + "\n")
+        _write_figures(outputs, progress, [("study.png", partial(disturbance_figure, study))])
+    runs = len(study.runs) + len(study.undisturbed)
+    print(table)
+    print(f"{runs} runs in {seconds:.1f} s; wrote {len(outputs.written)} files to {out}")
     return 0

@@ -1,0 +1,545 @@
+"""How far from the goal the robot ends, against the size of each disturbance: open loop and re-fit.
+
+The paper's law (eq. 3, ``u1 = H(theta) C``, ``u2 = a theta``) never measures the position: ``C``
+is fitted once (and re-solved at a switch, eq. 6) and the position follows from ``X = G(theta) C``
+(eq. 1), so whatever moves the robot without the controller's knowledge is carried to the end
+(issue #14).  :func:`study_disturbance` runs a scenario with the sampled engine under one kind of
+disturbance at a time, over a log grid of sizes, for each :data:`VARIANTS` pair (feedback, heading
+filter) and several seeds, and records each run's final distance to the goal:
+
+* ``slip``: wheel slip noise, the standard deviation of ``e`` (each wheel's speed over the ground
+  is the delivered speed times ``1 + e``, drawn per wheel and sample; needs a drive);
+* ``kick``: a position kick of that size (m) along the world's x axis at half the undisturbed
+  run's time;
+* ``drift``: a constant drift velocity of that speed (m/s) along the world's x axis; by default
+  the speeds that carry the robot 1 mm to 0.3 m over the undisturbed run's time;
+* ``heading``: the heading sensor's noise, standard deviation (rad).
+
+Everything else is the scenario as given (its sensors, drive, regions; its own ``[disturbances]``
+are dropped, so each kind is seen alone).  The re-fit (:mod:`besselnav.core.feedback`) reads the
+scenario's ``[sensors.position]``, or :data:`DEFAULT_POSITION_SENSOR` when it has none, with a
+``refit_tolerance`` of :data:`REFIT_TOLERANCE_SIGMAS` times that sensor's noise unless given
+(see :func:`refit_tolerance`).  Runs are independent and spread over worker processes
+(:mod:`besselnav.studies.parallel`); each is seeded (``scenario seed + i``), so a study repeats
+exactly whatever the number of workers.
+
+This module is numerical only; the figure is in :mod:`besselnav.plots.disturbance`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _validation as check
+from ..core.disturbances import Disturbances, Kick, Slip
+from ..core.feedback import DEFAULT_REFIT_TOLERANCE, FEEDBACK_MODES, Feedback
+from ..core.sensors import HeadingSensor, PositionSensor
+from ..engines import simulate
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .parallel import run_in_processes
+
+
+@dataclass(frozen=True, slots=True)
+class Variant:
+    """One way of running the controller: its feedback and its heading filter.
+
+    Parameters
+    ----------
+    feedback : str
+        ``[controller] feedback``: ``"none"`` (the paper's open loop) or ``"refit"``.
+    heading_filter : str
+        ``[sensors.heading] filter``: ``"none"`` (the raw reading) or a filter's name.
+    """
+
+    feedback: str
+    heading_filter: str = "none"
+
+    def __post_init__(self) -> None:
+        if self.feedback not in FEEDBACK_MODES:
+            known = ", ".join(repr(m) for m in FEEDBACK_MODES)
+            raise check.ParameterError(
+                "variant.feedback", f"must be one of {known}, got {self.feedback!r}"
+            )
+
+    @property
+    def label(self) -> str:
+        return f"feedback {self.feedback}, filter {self.heading_filter}"
+
+    def to_dict(self) -> dict[str, str]:
+        return {"feedback": self.feedback, "filter": self.heading_filter}
+
+
+#: The variants a study runs unless told, as (feedback, heading filter) pairs.  A heading filter
+#: is one more pair here, e.g. ``Variant("none", "kalman"), Variant("refit", "kalman")``: the
+#: filter's name is passed to the heading sensor's ``filter`` field (see :func:`configured`).
+VARIANTS = (Variant("none", "none"), Variant("refit", "none"))
+
+#: The position sensor of the re-fit when the scenario has none: 1 cm noise, read at 1 Hz (the
+#: setting of issue #14's kick target, ``benchmarks/kick_target.py``).
+DEFAULT_POSITION_SENSOR = PositionSensor(noise=0.01, rate=1.0)
+#: ``refit_tolerance`` unless given, in standard deviations of the position sensor's noise: after
+#: a re-fit the residual is the difference of two readings' errors, and a reading exceeds ``r
+#: sigma`` by chance with probability ``exp(-r^2 / 4)``; 8 sigma (1e-7 per reading) is what the
+#: kick target needed on the paper's 5-million-step run (``docs/hardware.md``).
+REFIT_TOLERANCE_SIGMAS = 8.0
+#: Default seeds per point.
+DEFAULT_SEEDS = 5
+#: Rough cost of a run with wheel slip against one without, for the progress bar only: with slip
+#: the sampled engine takes a Python step per sample (about 11,000 a second) instead of whole
+#: stretches as arrays (about 2 million).
+SLIP_COST = 200.0
+
+
+@dataclass(frozen=True, slots=True)
+class Kind:
+    """A kind of disturbance: its name, what its size is, and the sizes run unless told."""
+
+    name: str
+    size: str
+    unit: str
+    default_sizes: tuple[float, ...]
+
+
+#: The kinds of disturbance, by name.  ``drift``'s default sizes are displacements over the
+#: undisturbed run (m), turned into speeds by dividing by its time.
+KINDS = {
+    "slip": Kind("slip", "wheel slip noise, std of e", "", (0.005, 0.01, 0.02, 0.05, 0.1)),
+    "kick": Kind("kick", "position kick at mid-run", "m", (0.001, 0.003, 0.01, 0.03, 0.1, 0.3)),
+    "drift": Kind("drift", "drift speed", "m/s", (0.001, 0.003, 0.01, 0.03, 0.1, 0.3)),
+    "heading": Kind("heading", "heading noise, std", "rad", (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3)),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class StudyRun:
+    """One run of the study: what was applied and where the robot ended.
+
+    ``kind`` is ``"none"`` (size 0) for the undisturbed runs.  ``seconds`` is measured (this
+    machine's wall time for the run); every other field is computed and repeats exactly.
+    """
+
+    kind: str
+    size: float
+    feedback: str
+    heading_filter: str
+    seed: int
+    status: str
+    final_distance: float
+    final_x: float
+    final_y: float
+    final_t: float
+    steps: int
+    switches: int
+    refits: int
+    seconds: float
+
+    @property
+    def variant(self) -> Variant:
+        return Variant(self.feedback, self.heading_filter)
+
+    def to_dict(self) -> dict[str, Any]:
+        data = {field.name: getattr(self, field.name) for field in dataclasses.fields(self)}
+        data["filter"] = data.pop("heading_filter")
+        return data
+
+
+@dataclass(frozen=True, slots=True)
+class StudyPoint:
+    """The runs of one kind, size and variant over the seeds: final distances to the goal, m."""
+
+    kind: str
+    size: float
+    variant: Variant
+    median: float
+    minimum: float
+    maximum: float
+    refits_median: float
+    statuses: dict[str, int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "size": self.size,
+            **self.variant.to_dict(),
+            "median": self.median,
+            "min": self.minimum,
+            "max": self.maximum,
+            "refits_median": self.refits_median,
+            "statuses": self.statuses,
+        }
+
+
+def summarise(kind: str, size: float, variant: Variant, runs: Sequence[StudyRun]) -> StudyPoint:
+    """The point of ``runs`` (one per seed, all of this kind, size and variant)."""
+    finals = np.array([run.final_distance for run in runs])
+    statuses: dict[str, int] = {}
+    for run in runs:
+        statuses[run.status] = statuses.get(run.status, 0) + 1
+    return StudyPoint(
+        kind,
+        size,
+        variant,
+        float(np.median(finals)),
+        float(finals.min()),
+        float(finals.max()),
+        float(np.median([run.refits for run in runs])),
+        dict(sorted(statuses.items())),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class DisturbanceStudy:
+    """Every run of a study and how it was configured; :meth:`points` aggregates over seeds."""
+
+    scenario: Scenario
+    sizes: dict[str, tuple[float, ...]]
+    variants: tuple[Variant, ...]
+    seeds: tuple[int, ...]
+    position_sensor: PositionSensor
+    refit_tolerance: float
+    kick_time: float
+    undisturbed: tuple[StudyRun, ...]
+    runs: tuple[StudyRun, ...]
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return tuple(self.sizes)
+
+    def runs_of(self, kind: str, size: float, variant: Variant) -> list[StudyRun]:
+        """The runs (one per seed) of one point; ``kind="none"`` for the undisturbed ones."""
+        pool = self.undisturbed if kind == "none" else self.runs
+        return [r for r in pool if r.kind == kind and r.size == size and r.variant == variant]
+
+    def points(self) -> list[StudyPoint]:
+        """Per kind, size and variant (in that order): the final distances over the seeds."""
+        return [
+            summarise(kind, size, variant, self.runs_of(kind, size, variant))
+            for kind, sizes in self.sizes.items()
+            for size in sizes
+            for variant in self.variants
+        ]
+
+    def baselines(self) -> list[StudyPoint]:
+        """Per variant: the undisturbed runs over the seeds (the floor of its curves)."""
+        return [summarise("none", 0.0, v, self.runs_of("none", 0.0, v)) for v in self.variants]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The study as JSON-ready data (SI units): settings, every run, the points."""
+        return {
+            "settings": {
+                "sizes": {kind: list(sizes) for kind, sizes in self.sizes.items()},
+                "variants": [variant.to_dict() for variant in self.variants],
+                "seeds": list(self.seeds),
+                "engine": "sampled",
+                "rate": self.scenario.settings.rate,
+                "position_sensor": self.position_sensor.to_dict(),
+                "refit_tolerance": self.refit_tolerance,
+                "kick": {"t": self.kick_time, "direction": "world x"},
+                "drift": {"direction": "world x"},
+            },
+            "undisturbed": [run.to_dict() for run in self.undisturbed],
+            "runs": [run.to_dict() for run in self.runs],
+            "points": [point.to_dict() for point in self.baselines() + self.points()],
+        }
+
+    def table(self) -> str:
+        """The points as a Markdown table (final distances in metres), undisturbed rows first."""
+        header = (
+            "disturbance",
+            "size",
+            "feedback",
+            "filter",
+            "median [m]",
+            "min [m]",
+            "max [m]",
+            "re-fits",
+            "statuses",
+        )
+        rows = [header, ("---",) * len(header)]
+        for point in self.baselines() + self.points():
+            kind = KINDS.get(point.kind)
+            size = f"{point.size:g} {kind.unit}".strip() if kind else "0"
+            rows.append(
+                (
+                    point.kind if kind else "none",
+                    size,
+                    point.variant.feedback,
+                    point.variant.heading_filter,
+                    f"{point.median:.3g}",
+                    f"{point.minimum:.3g}",
+                    f"{point.maximum:.3g}",
+                    f"{point.refits_median:g}",
+                    ", ".join(f"{name} {count}" for name, count in point.statuses.items()),
+                )
+            )
+        return "\n".join("| " + " | ".join(row) + " |" for row in rows)
+
+
+def refit_tolerance(
+    scenario: Scenario, sensor: PositionSensor, tolerance: float | None = None
+) -> float:
+    """The re-fit's tolerance, m: ``tolerance`` if given; else the scenario's own when it says
+    ``feedback = "refit"``; else :data:`REFIT_TOLERANCE_SIGMAS` times the sensor's noise, or
+    :data:`~besselnav.core.feedback.DEFAULT_REFIT_TOLERANCE` for a sensor without noise."""
+    if tolerance is not None:
+        return check.positive("refit_tolerance", tolerance)
+    if scenario.feedback.refit:
+        return scenario.feedback.tolerance
+    if sensor.noise > 0.0:
+        return REFIT_TOLERANCE_SIGMAS * sensor.noise
+    return DEFAULT_REFIT_TOLERANCE
+
+
+def configured(
+    scenario: Scenario, variant: Variant, sensor: PositionSensor, tolerance: float
+) -> Scenario:
+    """``scenario`` run as ``variant``: its feedback, and its heading filter on the heading sensor.
+
+    The open loop keeps the scenario's sensors (a position sensor it has is read and unused); the
+    re-fit reads ``sensor`` at ``tolerance``.  The filter is set on the heading sensor's
+    ``filter`` field; a heading sensor without one runs filter ``"none"`` only.
+    """
+    sensors = scenario.sensors
+    heading: HeadingSensor = sensors.heading
+    if any(field.name == "filter" for field in dataclasses.fields(heading)):
+        chosen: dict[str, Any] = {"filter": variant.heading_filter}  # the sensor validates it
+        heading = dataclasses.replace(heading, **chosen)
+    elif variant.heading_filter != "none":
+        raise check.ParameterError(
+            "variant.filter",
+            f"this heading sensor has no filter, got {variant.heading_filter!r}",
+        )
+    if variant.feedback == "refit":
+        sensors = dataclasses.replace(sensors, heading=heading, position=sensor)
+        feedback = Feedback("refit", tolerance)
+    else:
+        sensors = dataclasses.replace(sensors, heading=heading)
+        feedback = Feedback()
+    return dataclasses.replace(scenario, sensors=sensors, feedback=feedback)
+
+
+def disturbed(scenario: Scenario, kind: str, size: float, kick_time: float) -> Scenario:
+    """``scenario`` under one disturbance of ``kind`` and ``size`` (see the module docstring)."""
+    if kind == "slip":
+        return dataclasses.replace(scenario, disturbances=Disturbances(slip=Slip(noise=size)))
+    if kind == "kick":
+        kick = Kick(kick_time, dx=size)
+        return dataclasses.replace(scenario, disturbances=Disturbances(kicks=[kick]))
+    if kind == "drift":
+        return dataclasses.replace(scenario, disturbances=Disturbances(drift=(size, 0.0)))
+    if kind == "heading":
+        heading = dataclasses.replace(scenario.sensors.heading, noise=size)
+        sensors = dataclasses.replace(scenario.sensors, heading=heading)
+        return dataclasses.replace(scenario, sensors=sensors)
+    raise check.ParameterError("kind", _unknown_kind(kind))
+
+
+def _unknown_kind(kind: str) -> str:
+    close = difflib.get_close_matches(kind, list(KINDS), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return f"unknown disturbance {kind!r}{hint}; known: {', '.join(KINDS)}"
+
+
+@dataclass(frozen=True, slots=True)
+class Case:
+    """One run to make: the scenario fully configured, and what it stands for."""
+
+    kind: str
+    size: float
+    variant: Variant
+    seed: int
+    scenario: Scenario
+
+
+def run_case(case: Case) -> StudyRun:
+    """Simulate one case (in a worker process) and keep only its end: a result holds every
+    sample, 5 million rows on the paper's run, which must not travel back to the caller."""
+    began = time.perf_counter()
+    result = simulate(case.scenario)
+    return ended(case, result, time.perf_counter() - began)
+
+
+def ended(case: Case, result: SimulationResult, seconds: float) -> StudyRun:
+    """The record of ``case``'s run ``result``, which took ``seconds``."""
+    return StudyRun(
+        kind=case.kind,
+        size=case.size,
+        feedback=case.variant.feedback,
+        heading_filter=case.variant.heading_filter,
+        seed=case.seed,
+        status=result.status,
+        final_distance=result.final_distance,
+        final_x=result.final_x,
+        final_y=result.final_y,
+        final_t=result.final_t,
+        steps=int(result.steps or 0),
+        switches=result.switches,
+        refits=result.refits,
+        seconds=seconds,
+    )
+
+
+def _checked_sizes(
+    scenario: Scenario,
+    kinds: Sequence[str] | None,
+    sizes: Mapping[str, Sequence[float]] | None,
+) -> dict[str, tuple[float, ...] | None]:
+    """The kinds to run with their sizes (None: the default grid), refused early when bad."""
+    sizes = dict(sizes or {})
+    if kinds is None:
+        # Slip acts on the wheels: without a drive it is not a disturbance the robot can have.
+        kinds = [k for k in KINDS if k != "slip" or scenario.drive is not None]
+    if not kinds:
+        raise check.ParameterError("kinds", "name at least one disturbance")
+    chosen: dict[str, tuple[float, ...] | None] = {}
+    for kind in list(kinds) + [k for k in sizes if k not in kinds]:
+        if kind not in KINDS:
+            raise check.ParameterError("kinds", _unknown_kind(kind))
+        if kind == "slip" and scenario.drive is None:
+            raise check.ParameterError(
+                "kinds", "slip needs a differential drive ([robot.drive]) in the scenario"
+            )
+        given = sizes.get(kind)
+        if given is not None:
+            if not len(given):
+                raise check.ParameterError(f"sizes.{kind}", "name at least one size")
+            given = tuple(sorted({check.positive(f"sizes.{kind}", size) for size in given}))
+        chosen[kind] = given
+    return chosen
+
+
+def study_disturbance(
+    scenario: Scenario,
+    kinds: Sequence[str] | None = None,
+    sizes: Mapping[str, Sequence[float]] | None = None,
+    seeds: int = DEFAULT_SEEDS,
+    variants: Sequence[Variant] = VARIANTS,
+    position_sensor: PositionSensor | None = None,
+    tolerance: float | None = None,
+    workers: int = 1,
+    progress: Callable[[float], None] | None = None,
+) -> DisturbanceStudy:
+    """Run ``scenario`` (sampled engine) under each kind and size of disturbance, per variant.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its drive, sensors, regions and rate apply; its engine setting and its disturbances are
+        replaced.
+    kinds : sequence of str, optional
+        Names from :data:`KINDS`; default: all (``slip`` only with a drive), and those ``sizes``
+        names.
+    sizes : mapping of str to sequence of float, optional
+        Sizes per kind, each ``> 0`` (units in :data:`KINDS`); a kind not given runs its default
+        grid.
+    seeds : int
+        Runs per point, ``>= 1``: seeds ``scenario seed + 0 .. seeds - 1``.
+    variants : sequence of Variant
+        Default :data:`VARIANTS`.
+    position_sensor : PositionSensor, optional
+        The re-fit's sensor; default the scenario's, else :data:`DEFAULT_POSITION_SENSOR`.
+    tolerance : float, optional
+        The re-fit's tolerance, m; default by :func:`refit_tolerance`.
+    workers : int
+        Local processes (1: in this process).
+    progress : callable, optional
+        Called with the fraction of the study done (0 to 1).
+
+    Returns
+    -------
+    DisturbanceStudy
+
+    Raises
+    ------
+    ParameterError
+        For an unknown kind, a size ``<= 0``, ``seeds < 1``, no variant, before anything is run.
+    """
+    chosen = _checked_sizes(scenario, kinds, sizes)
+    check.integer_at_least("seeds", seeds, 1)
+    check.integer_at_least("workers", workers, 1)
+    variants = tuple(variants)
+    if not variants:
+        raise check.ParameterError("variants", "name at least one variant")
+    sensor = position_sensor or scenario.sensors.position or DEFAULT_POSITION_SENSOR
+    tolerance = refit_tolerance(scenario, sensor, tolerance)
+    base = dataclasses.replace(
+        scenario.replace_settings(engine="sampled"), disturbances=Disturbances()
+    )
+    first_seed = base.settings.seed
+    seed_list = tuple(range(first_seed, first_seed + seeds))
+    for variant in variants:  # a variant this sensor cannot run: refused before any run
+        configured(base, variant, sensor, tolerance)
+
+    # The undisturbed open loop first, here: its time places the kick and scales the drift.
+    reference_variant = Variant("none", "none")
+    reference_case = Case(
+        "none", 0.0, reference_variant, first_seed, configured(base, reference_variant, sensor, 1.0)
+    )
+    cases: list[Case] = []
+    for variant in variants:
+        for seed in seed_list:
+            if (variant, seed) != (reference_variant, first_seed):
+                setup = configured(base.replace_settings(seed=seed), variant, sensor, tolerance)
+                cases.append(Case("none", 0.0, variant, seed, setup))
+    runs_per_size = len(variants) * seeds
+    total = 1.0 + len(cases)
+    for kind, given in chosen.items():
+        cost = SLIP_COST if kind == "slip" else 1.0
+        total += cost * runs_per_size * len(given or KINDS[kind].default_sizes)
+
+    def report(done: float) -> None:
+        if progress is not None:
+            progress(min(1.0, done / total))
+
+    began = time.perf_counter()
+    reference_result = simulate(reference_case.scenario, progress=report)
+    reference = ended(reference_case, reference_result, time.perf_counter() - began)
+    kick_time = 0.5 * reference.final_t
+    grids: dict[str, tuple[float, ...]] = {}
+    for kind, given in chosen.items():
+        if given is not None:
+            grids[kind] = given
+        elif kind == "drift":
+            grids[kind] = tuple(d / reference.final_t for d in KINDS["drift"].default_sizes)
+        else:
+            grids[kind] = KINDS[kind].default_sizes
+    for kind, grid in grids.items():
+        for size in grid:
+            for variant in variants:
+                for seed in seed_list:
+                    setup = disturbed(base.replace_settings(seed=seed), kind, size, kick_time)
+                    setup = configured(setup, variant, sensor, tolerance)
+                    cases.append(Case(kind, size, variant, seed, setup))
+    # The slowest first (a stable sort), so that the workers finish together.
+    cases.sort(key=lambda case: case.kind != "slip")
+    done = 1.0
+    report(done)
+    runs: list[StudyRun] = []
+    for index, run in run_in_processes(run_case, cases, workers):
+        runs.append(run)
+        done += SLIP_COST if cases[index].kind == "slip" else 1.0
+        report(done)
+    if reference_variant in variants:
+        runs.append(reference)
+    kind_rank = {kind: n for n, kind in enumerate(["none", *grids])}
+    variant_rank = {variant: n for n, variant in enumerate(variants)}
+    runs.sort(key=lambda r: (kind_rank[r.kind], r.size, variant_rank[r.variant], r.seed))
+    return DisturbanceStudy(
+        scenario=scenario,
+        sizes=grids,
+        variants=variants,
+        seeds=seed_list,
+        position_sensor=sensor,
+        refit_tolerance=tolerance,
+        kick_time=kick_time,
+        undisturbed=tuple(r for r in runs if r.kind == "none"),
+        runs=tuple(r for r in runs if r.kind != "none"),
+    )
