@@ -7,7 +7,8 @@ and put the results back in order.
 
 Worker processes start from ``forkserver`` (``spawn`` where it is missing), not ``fork``: the
 caller may run threads (progress bars, numba's), and a forked child can inherit a lock one of them
-held.  Workers ignore SIGINT, so a Ctrl-C reaches the caller alone, and the pool is terminated
+held; the server imports the mapped function's module before it forks any worker, so that the
+workers share that import.  Workers ignore SIGINT, so a Ctrl-C reaches the caller alone, and the pool is terminated
 (its workers killed, queued items dropped) as soon as the caller stops reading: on an exception,
 an interrupt or an early exit, nothing keeps computing in the background.
 """
@@ -55,6 +56,11 @@ def run_in_processes(
         return
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if context.get_start_method() == "forkserver":
+        # The server imports the function's module once and forks the workers from it, rather
+        # than each worker importing it (numpy, scipy, the package: seconds) on its own.
+        module = getattr(function, "func", function).__module__
+        context.set_forkserver_preload([module])
     # Pool's exit terminates the workers: an interrupt or an error stops every run at once.
     with context.Pool(min(workers, len(items)), initializer=_ignore_interrupts) as pool:
         yield from pool.imap_unordered(partial(_indexed, function), enumerate(items))
