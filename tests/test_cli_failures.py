@@ -27,13 +27,17 @@ COMMANDS = {
     "compare": ["compare"],
     "sweep": ["sweep", PAPER, "--grid", "3", "3"],
     "study-rate": ["study-rate", str(EXAMPLES / "paper-diffdrive.toml"), "--rates", "10"],
+    "study-disturbance": ["study-disturbance", str(EXAMPLES / "paper-diffdrive.toml")],
 }
+
+#: A small disturbance study: 7 runs of the paper's, one here and six on two worker processes.
+STUDY_KICKS = ["--kinds", "kick", "--kick", "0.1", "--seeds", "2", "--workers", "2"]
 
 
 @pytest.fixture
 def no_computation(monkeypatch):
     """Every command's computation, replaced by a failure: the test fails if one starts."""
-    from besselnav.studies import comparison, rate_study, sweep
+    from besselnav.studies import comparison, disturbance, rate_study, sweep
 
     def computed(*_args, **_kwargs):
         raise AssertionError("computed before the output directory was checked")
@@ -42,6 +46,7 @@ def no_computation(monkeypatch):
     monkeypatch.setattr(comparison, "compare_controllers", computed)
     monkeypatch.setattr(sweep, "run_sweep", computed)
     monkeypatch.setattr(rate_study, "study_rate", computed)
+    monkeypatch.setattr(disturbance, "study_disturbance", computed)
 
 
 def unwritable_places(tmp_path: Path) -> list[Path]:
@@ -111,8 +116,16 @@ def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
 
 @pytest.mark.parametrize(
     ("args", "marker"),
-    [(["compare"], "comparing controllers"), (["run", PAPER, "--animate"], "animation")],
-    ids=["compare", "run-animate"],
+    [
+        (["compare"], "comparing controllers"),
+        (["run", PAPER, "--animate"], "animation"),
+        # Interrupted while its worker processes run: they are stopped too.
+        (
+            ["study-disturbance", str(EXAMPLES / "paper-diffdrive.toml"), *STUDY_KICKS],
+            "runs in 2 processes",
+        ),
+    ],
+    ids=["compare", "run-animate", "study-disturbance"],
 )
 @pytest.mark.parametrize(
     ("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["INT", "TERM"]

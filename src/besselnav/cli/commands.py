@@ -312,6 +312,7 @@ def run_study_disturbance(args: argparse.Namespace) -> int:
                     tolerance=args.refit_tolerance,
                     workers=args.workers,
                     progress=bar,
+                    stage=bar.describe,
                 )
             except check.ParameterError as error:
                 # Name the option the user typed, not the library's parameter.

@@ -426,6 +426,7 @@ def study_disturbance(
     tolerance: float | None = None,
     workers: int = 1,
     progress: Callable[[float], None] | None = None,
+    stage: Callable[[str], None] | None = None,
 ) -> DisturbanceStudy:
     """Run ``scenario`` (sampled engine) under each kind and size of disturbance, per variant.
 
@@ -452,6 +453,8 @@ def study_disturbance(
         Local processes (1: in this process).
     progress : callable, optional
         Called with the fraction of the study done (0 to 1).
+    stage : callable, optional
+        Called with a description of each stage as it starts (``"120 runs in 2 processes"``).
 
     Returns
     -------
@@ -499,6 +502,8 @@ def study_disturbance(
         if progress is not None:
             progress(min(1.0, done / total))
 
+    if stage is not None:
+        stage("undisturbed run")
     began = time.perf_counter()
     reference_result = simulate(reference_case.scenario, progress=report)
     reference = ended(reference_case, reference_result, time.perf_counter() - began)
@@ -522,6 +527,9 @@ def study_disturbance(
     cases.sort(key=lambda case: case.kind != "slip")
     done = 1.0
     report(done)
+    if stage is not None:
+        processes = min(workers, len(cases)) if len(cases) > 1 else 1
+        stage(f"{len(cases)} runs in {processes} process{'es' if processes > 1 else ''}")
     runs: list[StudyRun] = []
     for index, run in run_in_processes(run_case, cases, workers):
         runs.append(run)

@@ -7,10 +7,11 @@ and put the results back in order.
 
 Worker processes start from ``forkserver`` (``spawn`` where it is missing), not ``fork``: the
 caller may run threads (progress bars, numba's), and a forked child can inherit a lock one of them
-held; the server imports the mapped function's module before it forks any worker, so that the
-workers share that import.  Workers ignore SIGINT, so a Ctrl-C reaches the caller alone, and the pool is terminated
-(its workers killed, queued items dropped) as soon as the caller stops reading: on an exception,
-an interrupt or an early exit, nothing keeps computing in the background.
+held.  The server imports the mapped function's module before it forks any worker, so that the
+workers share that import.  Workers ignore SIGINT, so a Ctrl-C reaches the caller alone, and the
+pool is terminated (its workers killed, queued items dropped) as soon as the caller stops reading:
+on an exception, an interrupt or an early exit, nothing keeps computing in the background, and
+nothing prints a worker's traceback after the caller has gone.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ from typing import TypeVar
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
+
+
+def _nothing() -> None:
+    pass
 
 
 def _ignore_interrupts() -> None:
@@ -61,6 +66,12 @@ def run_in_processes(
         # than each worker importing it (numpy, scipy, the package: seconds) on its own.
         module = getattr(function, "func", function).__module__
         context.set_forkserver_preload([module])
+        # Wait for the server (and its import) with a process that carries nothing.  Interrupted
+        # here, it just runs later; a pool's worker started by a server still importing would
+        # run after this process had gone, and fail loudly on its vanished queues.
+        ready = context.Process(target=_nothing)
+        ready.start()
+        ready.join()
     # Pool's exit terminates the workers: an interrupt or an error stops every run at once.
     with context.Pool(min(workers, len(items)), initializer=_ignore_interrupts) as pool:
         yield from pool.imap_unordered(partial(_indexed, function), enumerate(items))
