@@ -20,6 +20,7 @@ import multiprocessing
 import signal
 from collections.abc import Callable, Iterator, Sequence
 from functools import partial
+from multiprocessing.context import BaseContext
 from typing import TypeVar
 
 Item = TypeVar("Item")
@@ -59,19 +60,20 @@ def run_in_processes(
         for index, item in enumerate(items):
             yield index, function(item)
         return
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    if context.get_start_method() == "forkserver":
+    context: BaseContext
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        server = context = multiprocessing.get_context("forkserver")
         # The server imports the function's module once and forks the workers from it, rather
         # than each worker importing it (numpy, scipy, the package: seconds) on its own.
-        module = getattr(function, "func", function).__module__
-        context.set_forkserver_preload([module])
+        server.set_forkserver_preload([getattr(function, "func", function).__module__])
         # Wait for the server (and its import) with a process that carries nothing.  Interrupted
         # here, it just runs later; a pool's worker started by a server still importing would
         # run after this process had gone, and fail loudly on its vanished queues.
-        ready = context.Process(target=_nothing)
+        ready = server.Process(target=_nothing)
         ready.start()
         ready.join()
+    else:
+        context = multiprocessing.get_context("spawn")
     # Pool's exit terminates the workers: an interrupt or an error stops every run at once.
     with context.Pool(min(workers, len(items)), initializer=_ignore_interrupts) as pool:
         yield from pool.imap_unordered(partial(_indexed, function), enumerate(items))
