@@ -39,10 +39,10 @@ def disturbance_figure(study: DisturbanceStudy) -> Figure:
     """Final distance to the goal against the size of each disturbance, one panel per kind.
 
     Each variant's median over the seeds is a line with markers, its smallest-to-largest spread a
-    band of the same colour, and its undisturbed median a dashed line.  For a kick and a drift the
-    grey line is the displacement the open loop carries to the end (the kick itself; the drift
-    speed times the undisturbed run's time).  A point where some seed ended otherwise than
-    converged or stopped (zeno, max_switches, ...) is ringed.
+    band of the same colour, and its undisturbed median a dashed line.  For a kick and a drift
+    the dash-dotted line is the displacement the open loop carries to the end (the kick itself;
+    the drift speed times the undisturbed run's time).  A point where some seed ended otherwise
+    than converged or stopped (zeno, max_switches, ...) is ringed.
     """
     kinds = study.kinds
     columns = 1 if len(kinds) == 1 else 2
@@ -75,7 +75,8 @@ def disturbance_figure(study: DisturbanceStudy) -> Figure:
                 ax.axhline(base.median, color=colour, ls="--", lw=0.9 + 1.0 * under, alpha=0.8)
         if kind in ("kick", "drift"):
             carried = sizes if kind == "kick" else sizes * end_time
-            ax.plot(sizes, carried, "-", color=LIMIT_COLOUR, lw=0.8, alpha=0.45, zorder=1.5)
+            # On top: the open loop's line usually lies on it, which is the point.
+            ax.plot(sizes, carried, "-.", color=LIMIT_COLOUR, lw=0.9, alpha=0.7, zorder=3.0)
         tolerance = study.scenario.goal.tolerance
         ax.axhline(tolerance, color=GOAL_COLOUR, ls=":", lw=0.9)
         info = KINDS[kind]
@@ -140,7 +141,7 @@ def _legend(fig: Figure, ax: Axes, study: DisturbanceStudy) -> None:
     extras: list[Artist] = [
         ax.plot([], [], "--", color=LIMIT_COLOUR, lw=0.9)[0],
         ax.plot([], [], ":", color=GOAL_COLOUR, lw=0.9)[0],
-        ax.plot([], [], "-", color=LIMIT_COLOUR, lw=0.8, alpha=0.45)[0],
+        ax.plot([], [], "-.", color=LIMIT_COLOUR, lw=0.9, alpha=0.7)[0],
         ax.plot([], [], "o", ms=11, mfc="none", mec=LIMIT_COLOUR)[0],
     ]
     texts = [
