@@ -8,7 +8,6 @@ wheel-slip runs, a Python step per sample, take a fraction of a second.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 
@@ -17,7 +16,6 @@ import pytest
 import tomllib
 
 from besselnav import cli, simulate
-from besselnav.core.sensors import HeadingSensor
 from besselnav.io.output import MANIFEST
 from besselnav.io.scenario_file import parse_scenario
 from besselnav.studies.disturbance import Variant, study_disturbance
@@ -53,9 +51,13 @@ POSITION = "\n[sensors.position]\nnoise = 0.002\nrate = 50.0\n"
 #: The study's rule for the tolerance: 8 times the position sensor's noise.
 TOLERANCE = 8 * 0.002
 SIZES = {"slip": [0.02], "kick": [0.05], "drift": [0.01], "heading": [1e-3]}
+#: (feedback, heading filter): the study's default variants, written out.
+VARIANT_PAIRS = [("none", "none"), ("refit", "none"), ("none", "kalman"), ("refit", "kalman")]
 
 
-def scenario_text(kind: str, size: float, feedback: str, seed: int, kick_t: float) -> str:
+def scenario_text(
+    kind: str, size: float, feedback: str, seed: int, kick_t: float, heading_filter: str = "none"
+) -> str:
     """The configuration of one run of the study, written as a user would write it."""
     controller = ""
     if feedback == "refit":
@@ -67,8 +69,9 @@ def scenario_text(kind: str, size: float, feedback: str, seed: int, kick_t: floa
         sections += f"\n[[disturbances.kicks]]\nt = {kick_t!r}\ndx = {size!r}\n"
     elif kind == "drift":
         sections += f"\n[disturbances]\ndrift = [{size!r}, 0.0]\n"
-    elif kind == "heading":
-        sections += f"\n[sensors.heading]\nnoise = {size!r}\n"
+    if kind == "heading" or heading_filter != "none":
+        noise = size if kind == "heading" else 0.0
+        sections += f'\n[sensors.heading]\nnoise = {noise!r}\nfilter = "{heading_filter}"\n'
     return FAST.format(controller=controller, seed=seed, sections=sections)
 
 
@@ -90,10 +93,10 @@ def direct(study):
     runs = {}
     for kind, sizes in [("none", [0.0]), *SIZES.items()]:
         for size in sizes:
-            for feedback in ("none", "refit"):
+            for feedback, heading_filter in VARIANT_PAIRS:
                 for seed in (3, 4):
-                    text = scenario_text(kind, size, feedback, seed, kick_t)
-                    runs[kind, size, feedback, seed] = simulate(load(text))
+                    text = scenario_text(kind, size, feedback, seed, kick_t, heading_filter)
+                    runs[kind, size, feedback, heading_filter, seed] = simulate(load(text))
     return free, runs
 
 
@@ -104,25 +107,37 @@ def test_every_run_of_the_json_is_the_direct_run_of_its_configuration(study, dir
     assert data["settings"]["refit_tolerance"] == pytest.approx(TOLERANCE, rel=1e-15)
     assert data["settings"]["position_sensor"] == {"noise": 0.002, "drift": 0.0, "rate": 50.0}
     recorded = data["undisturbed"] + data["runs"]
-    assert len(recorded) == len(runs) == 20
-    assert {(r["kind"], r["size"], r["feedback"], r["seed"]) for r in recorded} == set(runs)
+    assert len(recorded) == len(runs) == 40
+
+    def key(r):
+        return r["kind"], r["size"], r["feedback"], r["filter"], r["seed"]
+
+    assert {key(r) for r in recorded} == set(runs)
     for record in recorded:
-        result = runs[record["kind"], record["size"], record["feedback"], record["seed"]]
-        assert record["filter"] == "none"
+        result = runs[key(record)]
         assert record["status"] == result.status
         assert record["final_distance"] == result.final_distance
         assert (record["final_x"], record["final_y"]) == (result.final_x, result.final_y)
         assert record["steps"] == result.steps
         assert record["refits"] == result.refits
-    # The re-fit acted somewhere (else the two variants would not be told apart).
+    # The re-fit acted somewhere (else the two variants would not be told apart), and the filter
+    # changed the heading-noise runs.
     assert any(r["refits"] > 0 for r in data["runs"] if r["feedback"] == "refit")
+    noisy = {
+        (r["feedback"], r["filter"], r["seed"]): r for r in data["runs"] if r["kind"] == "heading"
+    }
+    assert all(
+        noisy["none", "kalman", seed]["final_distance"]
+        != noisy["none", "none", seed]["final_distance"]
+        for seed in (3, 4)
+    )
 
 
-def _table_rows(table: str) -> dict[tuple[str, str, str], list[str]]:
+def _table_rows(table: str) -> dict[tuple[str, str, str, str], list[str]]:
     rows = {}
     for line in table.splitlines()[2:]:
         cells = [cell.strip() for cell in line.strip("|").split("|")]
-        rows[cells[0], cells[1], cells[2]] = cells[4:]
+        rows[cells[0], cells[1], cells[2], cells[3]] = cells[4:]
     return rows
 
 
@@ -130,13 +145,14 @@ def test_the_table_is_the_median_min_and_max_of_the_direct_runs(study, direct) -
     _, runs = direct
     rows = _table_rows(study.table())
     units = {"none": "", "slip": "", "kick": " m", "drift": " m/s", "heading": " rad"}
-    assert len(rows) == 2 + 2 * len(SIZES)
+    assert len(rows) == len(VARIANT_PAIRS) * (1 + len(SIZES))
     for kind, sizes in [("none", [0.0]), *SIZES.items()]:
         for size in sizes:
-            for feedback in ("none", "refit"):
-                results = [runs[kind, size, feedback, seed] for seed in (3, 4)]
+            for feedback, heading_filter in VARIANT_PAIRS:
+                results = [runs[kind, size, feedback, heading_filter, seed] for seed in (3, 4)]
                 finals = [r.final_distance for r in results]
-                median, low, high, refits, statuses = rows[kind, f"{size:g}{units[kind]}", feedback]
+                cell = (kind, f"{size:g}{units[kind]}", feedback, heading_filter)
+                median, low, high, refits, statuses = rows[cell]
                 assert median == f"{np.median(finals):.3g}"
                 assert (low, high) == (f"{min(finals):.3g}", f"{max(finals):.3g}")
                 assert float(refits) == np.median([r.refits for r in results])
@@ -162,21 +178,6 @@ def test_a_kick_moves_the_open_loop_end_point_by_the_kick() -> None:
     # In the table's numbers: the final distance is the kick's, give or take the undisturbed one.
     for point in study.points():
         assert abs(point.median - point.size) <= free.final_distance * (1 + 1e-9)
-
-
-@pytest.mark.skipif(
-    any(f.name == "filter" for f in dataclasses.fields(HeadingSensor)),
-    reason="the heading sensor has a filter: the kalman variant runs",
-)
-def test_a_filter_the_heading_sensor_does_not_have_is_refused_before_any_run(monkeypatch) -> None:
-    from besselnav.studies import disturbance
-
-    monkeypatch.setattr(disturbance, "simulate", lambda *_a, **_k: pytest.fail("ran"))
-    with pytest.raises(ValueError, match=r"variant\.filter: this heading sensor has no filter"):
-        study_disturbance(
-            load(FAST.format(controller="", seed=0, sections="")),
-            variants=[Variant("none", "kalman")],
-        )
 
 
 # -- the command ---------------------------------------------------------------------------------
@@ -206,7 +207,7 @@ def test_the_command_writes_the_table_the_runs_and_the_figure(tmp_path, capsys, 
     assert data["settings"]["position_sensor"] == {"noise": 0.01, "drift": 0.0, "rate": 1.0}
     assert data["settings"]["refit_tolerance"] == pytest.approx(0.08, rel=1e-15)
     assert data["settings"]["sizes"] == {"kick": [0.1], "drift": [0.001, 0.01]}
-    assert len(data["runs"]) == 3 * 2 * 2 and len(data["undisturbed"]) == 2 * 2
+    assert len(data["runs"]) == 3 * 4 * 2 and len(data["undisturbed"]) == 4 * 2
     assert data["scenario"]["name"] == "fast"
     table = (out / "study.md").read_text()
     assert table.splitlines()[0].startswith("| disturbance | size | feedback | filter | median")

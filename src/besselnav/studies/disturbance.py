@@ -33,12 +33,11 @@ import difflib
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from .. import _validation as check
 from ..core.disturbances import Disturbances, Kick, Slip
 from ..core.feedback import DEFAULT_REFIT_TOLERANCE, Feedback
-from ..core.sensors import HeadingSensor, PositionSensor
+from ..core.sensors import PositionSensor
 from ..engines import simulate
 from ..result import SimulationResult
 from ..scenario import Scenario
@@ -61,10 +60,14 @@ __all__ = [
 ]
 
 
-#: The variants a study runs unless told, as (feedback, heading filter) pairs.  A heading filter
-#: is one more pair here, e.g. ``Variant("none", "kalman"), Variant("refit", "kalman")``: the
-#: filter's name is passed to the heading sensor's ``filter`` field (see :func:`configured`).
-VARIANTS = (Variant("none", "none"), Variant("refit", "none"))
+#: The variants a study runs unless told, as (feedback, heading filter) pairs: the paper's open
+#: loop, the re-fit, and each with the Kalman filter of the heading (``[sensors.heading] filter``).
+VARIANTS = (
+    Variant("none", "none"),
+    Variant("refit", "none"),
+    Variant("none", "kalman"),
+    Variant("refit", "kalman"),
+)
 
 #: The position sensor of the re-fit when the scenario has none: 1 cm noise, read at 1 Hz (the
 #: setting of issue #14's kick target, ``benchmarks/kick_target.py``).
@@ -103,19 +106,11 @@ def configured(
     """``scenario`` run as ``variant``: its feedback, and its heading filter on the heading sensor.
 
     The open loop keeps the scenario's sensors (a position sensor it has is read and unused); the
-    re-fit reads ``sensor`` at ``tolerance``.  The filter is set on the heading sensor's
-    ``filter`` field; a heading sensor without one runs filter ``"none"`` only.
+    re-fit reads ``sensor`` at ``tolerance``.  The variant's filter replaces the heading sensor's
+    own (``"none"`` also turns off a filter the scenario has).
     """
     sensors = scenario.sensors
-    heading: HeadingSensor = sensors.heading
-    if any(field.name == "filter" for field in dataclasses.fields(heading)):
-        chosen: dict[str, Any] = {"filter": variant.heading_filter}  # the sensor validates it
-        heading = dataclasses.replace(heading, **chosen)
-    elif variant.heading_filter != "none":
-        raise check.ParameterError(
-            "variant.filter",
-            f"this heading sensor has no filter, got {variant.heading_filter!r}",
-        )
+    heading = dataclasses.replace(sensors.heading, filter=variant.heading_filter)  # validated
     if variant.feedback == "refit":
         sensors = dataclasses.replace(sensors, heading=heading, position=sensor)
         feedback = Feedback("refit", tolerance)
