@@ -6,6 +6,7 @@ Everything is validated here, once, so the engines can trust what they are given
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -20,7 +21,7 @@ from .core.feedback import Feedback
 from .core.frames import Goal, Pose
 from .core.obstacles import Region
 from .core.sensors import Sensors
-from .engines import ENGINES
+from .engines import AVOIDANCE, ENGINES
 
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
@@ -125,6 +126,11 @@ class Scenario:
     feedback : Feedback
         ``[controller] feedback``: the sampled engine's use of the position sensor (the analytic
         and ode engines are the paper's open loop and ignore it, as they ignore the sensors).
+    avoidance : str
+        ``[controller] avoidance``: what happens at a boundary, a name in
+        :data:`besselnav.engines.AVOIDANCE` (``docs/avoidance.md``): ``"paper"`` (eq. 6 as the
+        paper states it, default), ``"guarded"`` (the speed after a switch capped, cascades
+        broken) or ``"planned"`` (not available in this build).
     """
 
     start: Pose
@@ -137,9 +143,11 @@ class Scenario:
     sensors: Sensors = field(default_factory=Sensors)
     disturbances: Disturbances = field(default_factory=Disturbances)
     feedback: Feedback = field(default_factory=Feedback)
+    avoidance: str = "paper"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
+        self._check_avoidance()
         if self.feedback.refit and self.sensors.position is None:
             raise check.ParameterError(
                 "feedback",
@@ -193,6 +201,27 @@ class Scenario:
                 "engine",
                 f"{engine.name!r} needs a basis whose G(theta) C is the path it drives; basis "
                 f"{self.controller.basis.name!r} is not (use engine 'ode')",
+            )
+
+    def _check_avoidance(self) -> None:
+        """The avoidance mode: known, available in this build, and given the terms it needs."""
+        name = self.avoidance
+        if not isinstance(name, str) or name not in AVOIDANCE:
+            close = difflib.get_close_matches(str(name), list(AVOIDANCE), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            known = ", ".join(repr(m) for m in AVOIDANCE)
+            raise check.ParameterError("avoidance", f"unknown mode {name!r}{hint}; known: {known}")
+        mode = AVOIDANCE[name]
+        if not mode.available:
+            ready = ", ".join(repr(m.name) for m in AVOIDANCE.values() if m.available)
+            raise check.ParameterError(
+                "avoidance", f"{name!r} is not available in this build (available: {ready})"
+            )
+        if self.controller.terms < mode.min_terms:
+            raise check.ParameterError(
+                "terms",
+                f"must be >= {mode.min_terms} for avoidance {name!r} (it uses the freedom of "
+                f"eq. 6, 3 equations in N unknowns), got {self.controller.terms}",
             )
 
     def _check_in_range(self, relative_heading: float) -> None:
@@ -257,6 +286,8 @@ class Scenario:
         # Shown only when set, so the summaries of the paper's open loop keep their layout.
         if self.feedback != Feedback():
             controller.update(self.feedback.to_dict())
+        if self.avoidance != "paper":
+            controller["avoidance"] = self.avoidance
         if self.disturbances.active:
             extra["disturbances"] = self.disturbances.to_dict()
         return {

@@ -15,6 +15,10 @@ arrays, not a scenario's start, so it is not in the table.
 An engine's module loads when the engine first runs: this package is imported by the scenario
 (which validates its engine against :data:`ENGINES`) and by the core modules (for
 :mod:`.rules`), so it must not import them back at import time.
+
+:data:`AVOIDANCE` is the table of avoidance modes (``[controller] avoidance``): each names the
+module and factory of the boundary rule (:class:`.boundary.BoundaryRule` and its kin) that the
+engines build for a run, loaded the same way, when first used.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from typing import TYPE_CHECKING, cast
 
 if TYPE_CHECKING:
     from ..result import SimulationResult
+    from .boundary import Rule
     from ..scenario import Scenario
 
 #: ``run(scenario, progress)``: what every engine's entry point is.
@@ -87,6 +92,82 @@ ENGINES: dict[str, Engine] = {
 }
 
 
+#: ``factory(scenario)``: the boundary rule of one run (:class:`.boundary.BoundaryRule`'s interface).
+RuleFactory = Callable[["Scenario"], "Rule"]
+
+
+@dataclass(frozen=True, slots=True)
+class AvoidanceMode:
+    """One avoidance mode, ``[controller] avoidance`` (``docs/avoidance.md``).
+
+    Parameters
+    ----------
+    name : str
+        The name scenarios use.
+    summary : str
+        One line on what it does.
+    module, factory : str or None
+        Where its :data:`RuleFactory` lives (module relative to this package); ``module`` None
+        for a mode named but not available in this build (a scenario asking for it is refused).
+    min_terms : int
+        The fewest coefficients ``N`` it works with (a mode that uses the freedom of eq. 6
+        needs more than its 3 equations).
+    batch : bool
+        The batch kernel compiles its rule (only the paper's: :mod:`.batch` refuses the others).
+    """
+
+    name: str
+    summary: str
+    module: str | None
+    factory: str = ""
+    min_terms: int = 3
+    batch: bool = False
+
+    @property
+    def available(self) -> bool:
+        return self.module is not None
+
+    def rule_factory(self) -> RuleFactory:
+        """The mode's rule factory (its module is imported on first use)."""
+        if self.module is None:
+            raise RuntimeError(f"avoidance {self.name!r} is not available in this build")
+        target: object = import_module(self.module, __name__)
+        for name in self.factory.split("."):  # "Class.method" as well as "function"
+            target = getattr(target, name)
+        return cast(RuleFactory, target)
+
+
+#: Every avoidance mode by name; :class:`besselnav.Scenario` validates ``avoidance`` here.
+AVOIDANCE: dict[str, AvoidanceMode] = {
+    mode.name: mode
+    for mode in (
+        AvoidanceMode(
+            "paper",
+            "eq. (6) at every hit, beta as given (the paper's switching law)",
+            ".boundary",
+            "BoundaryRule.of",
+            batch=True,
+        ),
+        AvoidanceMode(
+            "guarded",
+            "eq. (6) with the speed after a switch capped and cascades broken (distance only)",
+            ".guarded",
+            "GuardedRule.of",
+        ),
+        # The map-aware planner (issue #15, item 2) registers itself here when it is built.
+        AvoidanceMode(
+            "planned", "the whole path certified clear on a known map", None, min_terms=4
+        ),
+    )
+}
+
+
+def register_avoidance(mode: AvoidanceMode) -> None:
+    """Add ``mode`` to :data:`AVOIDANCE`, or replace the entry of its name (a mode's module
+    makes itself available this way; the table's entry keeps the name known before)."""
+    AVOIDANCE[mode.name] = mode
+
+
 def simulate(
     scenario: Scenario,
     engine: str | None = None,
@@ -122,4 +203,13 @@ def simulate(
     return ENGINES[scenario.settings.engine].entry_point()(scenario, progress)
 
 
-__all__ = ["ENGINES", "Engine", "EngineRun", "simulate"]
+__all__ = [
+    "AVOIDANCE",
+    "ENGINES",
+    "AvoidanceMode",
+    "Engine",
+    "EngineRun",
+    "RuleFactory",
+    "register_avoidance",
+    "simulate",
+]

@@ -10,13 +10,15 @@ ode engines) and the sampled engine (:mod:`.sampled`) ask it; the batch kernel
 
 *When* a sampled robot is at a boundary (a distance reading, with hysteresis and braking) is the
 contact rule's question (:mod:`.contact`); *what then* is this one's.  A new avoidance strategy
-is a new rule with this interface.
+is a new rule with this interface (:class:`Rule`), named in :data:`besselnav.engines.AVOIDANCE`;
+:func:`rule_for` builds the one a scenario's ``avoidance`` names (``"paper"``: this one).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -41,6 +43,24 @@ class Outcome:
 
     solution: Solution | None
     status: str | None = None
+
+
+class Rule(Protocol):
+    """What the engines ask at a boundary hit: :class:`BoundaryRule`'s two methods."""
+
+    def at_hit(
+        self, theta: float, coefficients: FloatArray, switches: int, hit_uncertainty: float = 0.0
+    ) -> Outcome: ...
+
+    def root_uncertainty(self, theta: float, coefficients: FloatArray) -> float: ...
+
+
+def rule_for(scenario: Scenario) -> Rule:
+    """A fresh rule for one run of ``scenario``, of the mode its ``avoidance`` names
+    (:data:`besselnav.engines.AVOIDANCE`; a rule may remember the run's switches)."""
+    from . import AVOIDANCE  # the table imports nothing at import time: no cycle
+
+    return AVOIDANCE[scenario.avoidance].rule_factory()(scenario)
 
 
 @dataclass(frozen=True, slots=True)

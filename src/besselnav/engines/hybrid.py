@@ -26,7 +26,7 @@ from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .boundary import BoundaryRule
+from .boundary import rule_for
 from .rules import PRECISION_LOST, STATUS_NAMES, end_status
 
 
@@ -129,7 +129,7 @@ def run_hybrid(
 
     x0, y0 = problem.start_position
     coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
-    rule = BoundaryRule.of(scenario)  # what happens at a hit: engines/boundary.py
+    rule = rule_for(scenario)  # what happens at a hit: engines/boundary.py
     t, theta, position = 0.0, problem.start_theta, problem.start_position
     segments: list[Segment] = []
     events: list[SwitchEvent] = []

@@ -30,7 +30,9 @@ BoolArray = NDArray[np.bool_]
 #: name for what :class:`besselnav.core.switching.SingularSwitchError` reports); ``rejected``: a
 #: start the scenario refuses (batch engine); ``time_limit``: the sampled engine's time ran out;
 #: ``zeno``: the sampled robot's contacts came faster than its samples resolve them, and it
-#: stopped rather than drive on into the region (:mod:`besselnav.engines.contact`).
+#: stopped rather than drive on into the region (:mod:`besselnav.engines.contact`); ``cascade``:
+#: the ``guarded`` avoidance mode found its switches in a cascade it could not break
+#: (:mod:`besselnav.engines.guarded`).
 STATUS_NAMES = (
     "converged",
     "stopped",
@@ -40,10 +42,19 @@ STATUS_NAMES = (
     "rejected",
     "time_limit",
     "zeno",
+    "cascade",
 )
-CONVERGED, STOPPED, MAX_SWITCHES, PRECISION_LOST, SINGULAR, REJECTED, TIME_LIMIT, ZENO = range(
-    len(STATUS_NAMES)
-)
+(
+    CONVERGED,
+    STOPPED,
+    MAX_SWITCHES,
+    PRECISION_LOST,
+    SINGULAR,
+    REJECTED,
+    TIME_LIMIT,
+    ZENO,
+    CASCADE,
+) = range(len(STATUS_NAMES))
 #: The statuses a batch run can report (``BatchResult.status`` indexes them, ``sweep.json``
 #: counts them): all but the sampled engine's own.
 BATCH_STATUS_NAMES = STATUS_NAMES[:TIME_LIMIT]

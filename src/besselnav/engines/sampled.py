@@ -75,7 +75,7 @@ from ..core.sensors import DISTANCE_STREAM, DROPOUT_STREAM, HEADING_STREAM, Samp
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
 from .arcs import LowestClearance
-from .boundary import BoundaryRule
+from .boundary import rule_for
 from .closed_loop import ClosedLoop
 from .contact import ContactRule
 from .forward_speed import ForwardSpeed
@@ -145,7 +145,7 @@ class _SampledRun:
         self.theta = problem.start_theta
         self.x, self.y = float(x0), float(y0)
         self.contact = ContactRule(self.distance_sensor.hysteresis)
-        self.boundary = BoundaryRule.of(scenario)  # engines/boundary.py
+        self.boundary = rule_for(scenario)  # engines/boundary.py, the scenario's avoidance mode
         # Applied over the previous period: the robot starts at rest.
         self.held = (0.0, 0.0)
         self.wheels = (0.0, 0.0)

@@ -46,7 +46,10 @@ _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
     "robot": ({"x", "y", "theta"}, {"drive"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
-    "controller": (set(), {"a", "beta", "terms", "basis", "feedback", "refit_tolerance"}),
+    "controller": (
+        set(),
+        {"a", "beta", "terms", "basis", "feedback", "refit_tolerance", "avoidance"},
+    ),
     "simulation": (set(), {setting.name for setting in dataclasses.fields(SimulationSettings)}),
     "sensors": (set(), {"distance", "heading", "position"}),
     "disturbances": (set(), {"drift", "slip", "kicks", "random_kicks"}),
@@ -79,6 +82,7 @@ _CORE_NAMES = {
     "theta": "robot.theta",
     "rate": "simulation.rate",
     "feedback": "controller.feedback",
+    "avoidance": "controller.avoidance",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",
@@ -157,6 +161,11 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     if "refit_tolerance" in controller:
         feedback_args["tolerance"] = number(controller, "refit_tolerance", "controller")
     feedback = reader.build(lambda: Feedback(**feedback_args), "controller")
+    avoidance = (
+        reader.get(controller, "avoidance", str, "controller")
+        if "avoidance" in controller
+        else "paper"
+    )
     settings_args: dict[str, Any] = {}
     for key in simulation:
         kind: type = {"engine": str, "max_switches": int, "samples": int, "seed": int}.get(
@@ -184,6 +193,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             sensors,
             disturbances,
             feedback,
+            avoidance,
         ),
         "",
     )
