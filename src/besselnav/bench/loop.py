@@ -36,7 +36,8 @@ Statuses (:data:`STATUSES`):
   controller with no admissible command stops (``polar-cbf`` on an infeasible QP, ``dwa`` with an
   empty window) and is counted here once it stays stopped, not as a status of its own;
 * a controller's own ending: ``zeno``, ``precision_lost``, ``max_switches`` and ``stopped`` (the
-  heading reached ``theta_stop`` away from the goal) from Bessel's controller.
+  heading reached ``theta_stop`` away from the goal) from Bessel's controller, and ``cascade``
+  from ``bessel-guarded`` (a cascade of switches it could not break).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ STATUSES = (
     "precision_lost",
     "max_switches",
     "stopped",
+    "cascade",
 )
 #: The minimum clearance is reported to this, m.
 METRIC_TOLERANCE = 1e-4

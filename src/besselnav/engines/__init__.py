@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING, cast
 
 if TYPE_CHECKING:
     from ..result import SimulationResult
-    from .boundary import Rule
     from ..scenario import Scenario
+    from .boundary import Rule
 
 #: ``run(scenario, progress)``: what every engine's entry point is.
 EngineRun = Callable[["Scenario", "Callable[[float], None] | None"], "SimulationResult"]
@@ -92,7 +92,7 @@ ENGINES: dict[str, Engine] = {
 }
 
 
-#: ``factory(scenario)``: the boundary rule of one run (:class:`.boundary.BoundaryRule`'s interface).
+#: ``factory(scenario)``: the boundary rule of one run (the interface :class:`.boundary.Rule`).
 RuleFactory = Callable[["Scenario"], "Rule"]
 
 

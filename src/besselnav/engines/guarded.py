@@ -1,4 +1,4 @@
-"""The ``guarded`` avoidance mode: the paper's switch (eq. 6) with a speed cap and a cascade breaker.
+"""The ``guarded`` avoidance mode: the paper's switch (eq. 6), a speed cap and a cascade breaker.
 
 It senses what the paper's robot senses (the heading and "a boundary is here") and uses what only
 the closed form gives: after a switch, the whole future path ``X(theta) = G(theta) C`` and its
@@ -280,7 +280,7 @@ def _capped_interval(
 
 
 def _least_energy_beta(p: FloatArray, q: FloatArray, allowed: tuple[float, float]) -> float:
-    """``N = 3``: the ``beta`` in the ``allowed`` interval of least energy ``sum (p + beta q)^2``."""
+    """``N = 3``: the ``beta`` of least energy ``sum (p + beta q)^2`` in the ``allowed`` range."""
     denominator = float(q @ q)
     if not denominator > 0.0:
         return allowed[0]

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from ... import _validation as check
 from .base import Controller, Pose3
 from .bessel import BesselNav
+from .bessel_guarded import BesselGuarded
 from .dwa import DynamicWindow, WindowSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
@@ -19,6 +20,7 @@ from .polar_cbf import BarrierGains, PolarCBF
 #: Name -> factory (each with its default gains).
 CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "bessel": BesselNav,
+    "bessel-guarded": BesselGuarded,
     "polar": Polar,
     "polar-cbf": PolarCBF,
     "dwa": DynamicWindow,
@@ -42,6 +44,7 @@ def make_controller(name: str) -> Controller:
 __all__ = [
     "CONTROLLERS",
     "BarrierGains",
+    "BesselGuarded",
     "BesselNav",
     "Controller",
     "DynamicWindow",

@@ -59,12 +59,14 @@ from ... import _validation as check
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
 from ...core.frames import Goal
-from ...engines.boundary import BoundaryRule
+from ...engines.boundary import BoundaryRule, Rule
 from ...engines.contact import ContactRule
 from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3
 
+#: Relative excess of a commanded speed over the limit counted as over it (rounding is not).
+SPEED_SLACK = 1e-9
 #: Headings at which the first segment's speed and length are evaluated, per unit of log|theta|.
 _GRID_PER_E = 200
 
@@ -118,7 +120,7 @@ class BesselNav:
         self.depth_tolerance = check.positive("depth_tolerance", depth_tolerance)
         self.ending: str | None = None
         self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
-        self.boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
+        self.boundary: Rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
         self.goal = Goal()
         self.coefficients: FloatArray = np.zeros(terms)
         self.contact = ContactRule(0.0)
@@ -127,11 +129,13 @@ class BesselNav:
         self.events: list[tuple[float, float]] = []
         self._u1 = 0.0
         self._k = 0
+        self.over_speed, self.max_speed = 0, math.inf
 
     def reset(self, case: Case, limits: Limits) -> None:
         self.ending = None
         self.contact = ContactRule(0.0)
         self.switches, self.events, self._u1, self._k = 0, [], 0.0, 0
+        self.over_speed, self.max_speed = 0, limits.max_speed
         if self.fixed_margin is None:
             self.margin = limits.max_speed * limits.period
         else:
@@ -169,8 +173,16 @@ class BesselNav:
                 limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), limits.rate / 2
             )
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
-        self.boundary = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
+        self.boundary = self.boundary_rule(limits)
         self.coefficients = c
+
+    def contact_reading(self, sensing: Sensing) -> float:
+        """The reading the contact rule judges: the distance to the regions grown by the margin."""
+        return sensing.reading - self.margin
+
+    def boundary_rule(self, limits: Limits) -> Rule:
+        """What happens at a contact: the paper's rule (``bessel-guarded`` overrides it)."""
+        return BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
 
     def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
         k, contact = sensing.k, self.contact
@@ -183,7 +195,7 @@ class BesselNav:
         if abs(theta) <= self.theta_stop:
             self.ending = "stopped"
             return 0.0, 0.0
-        reading = sensing.reading - self.margin
+        reading = self.contact_reading(sensing)
         decision = contact.decide(k, reading)  # engines/contact.py
         if decision == "zeno":
             self.ending = "zeno"
@@ -201,6 +213,8 @@ class BesselNav:
             self.events.append((t, pose[2]))
         u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
         self._u1 = u1
+        if abs(u1) > self.max_speed * (1.0 + SPEED_SLACK):
+            self.over_speed += 1  # the loop scales (v, omega) down, keeping the path
         return u1, u2
 
     @property
@@ -209,7 +223,8 @@ class BesselNav:
         return self.controller.a
 
     def counters(self) -> dict[str, int]:
-        return {"switches": self.switches}
+        """Switches, and samples whose commanded speed exceeded the speed limit."""
+        return {"switches": self.switches, "over_speed": self.over_speed}
 
 
 def _first_segment(

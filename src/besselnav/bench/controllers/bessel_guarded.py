@@ -1,0 +1,57 @@
+"""``bessel-guarded``: ``bessel`` with the ``guarded`` avoidance mode (engines/guarded.py).
+
+Everything but the decision at a contact and the contact margin is ``bessel``'s (:mod:`.bessel`):
+the distance-only sensing, the goal-heading rule, the time scale ``a`` chosen per case so that
+the first segment respects the limits, the contact rule, the gains (``N = 3``, ``beta = -5``).
+
+* **At a contact** it asks :class:`besselnav.engines.guarded.GuardedRule` with the benchmark's
+  speed limit ``max_speed``: the whole segment after a switch stays within it (``|beta|`` shrunk
+  for that switch), and a cascade of switches is detected from the robot's own switches and
+  broken (for ``N = 3`` by the choice of ``beta``), or ends the run ``cascade``.
+* **Braking margin.**  ``bessel`` switches at a fixed margin (one period's travel at the speed
+  limit) and then needs ``v^2 / (2 a_max)`` to reverse: most of its collisions are that braking
+  distance.  This one grows the margin by the braking distance of the *closing speed*
+  ``c = (r_(k-1) - r_k) / T`` (the fall of the distance reading over the last period, clipped to
+  ``[0, |v|]``: the clearance is 1-Lipschitz): ``margin + c T + c^2 / (2 a_max)``.  It uses only
+  the reading and the known acceleration limit; passing a region side on (``c ~ 0``) costs
+  nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ...engines.boundary import Rule
+from ...engines.guarded import GuardedRule
+from ..sensing import Sensing
+from ..world import Case, Limits
+from .bessel import BesselNav
+
+
+class BesselGuarded(BesselNav):
+    """:class:`.bessel.BesselNav` whose boundary rule is the guarded one (module docstring)."""
+
+    name = "bessel-guarded"
+
+    def reset(self, case: Case, limits: Limits) -> None:
+        super().reset(case, limits)
+        self.deceleration = limits.max_acceleration
+        self.previous_reading = math.inf
+
+    def contact_reading(self, sensing: Sensing) -> float:
+        reading, previous = sensing.reading, self.previous_reading
+        self.previous_reading = reading
+        closing = 0.0
+        if math.isfinite(reading) and math.isfinite(previous):
+            closing = min(max(0.0, (previous - reading) / sensing.period), abs(sensing.applied[0]))
+        braking = closing * sensing.period + closing * closing / (2.0 * self.deceleration)
+        return reading - self.margin - braking
+
+    def boundary_rule(self, limits: Limits) -> Rule:
+        return GuardedRule(
+            self.controller,
+            self.max_switches,
+            self.depth_tolerance,
+            limits.max_speed,
+            self.theta_stop,
+        )
