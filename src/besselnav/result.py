@@ -168,6 +168,10 @@ class SimulationResult:
             "min_clearance": _json_number(self.min_clearance),
             "path_length": self.path_length,
             "coefficients": [c.tolist() for c in self.coefficients],
+            # Shown only for a mode other than the paper's, so its summaries keep their layout.
+            **(
+                {} if self.scenario.avoidance == "paper" else {"avoidance": self.scenario.avoidance}
+            ),
             **self._hardware_summary(),
         }
 

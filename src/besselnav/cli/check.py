@@ -8,7 +8,7 @@ from collections import Counter
 from collections.abc import Sequence
 
 from ..core.obstacles import Region
-from ..engines import ENGINES
+from ..engines import AVOIDANCE, ENGINES
 from ..io.scenario_file import load_scenario
 from ..scenario import goal_warnings
 
@@ -34,6 +34,7 @@ def check_scenario(args: argparse.Namespace) -> int:
         f"  robot       start ({start.x:g}, {start.y:g}), heading {start.theta:g} rad",
         f"  goal        ({g.x:g}, {g.y:g}), heading {g.theta:g} rad, tolerance {g.tolerance:g} m",
         f"  controller  basis {c.basis.name}, a = {c.a:g} 1/s, beta = {c.beta:g}, N = {c.terms}",
+        f"  avoidance   {scenario.avoidance} ({AVOIDANCE[scenario.avoidance].summary})",
         f"  simulation  engine {s.engine}, theta_stop {s.theta_stop:g} rad, "
         f"max_switches {s.max_switches}, samples {s.samples}",
         f"  obstacles   {len(scenario.regions)}",

@@ -9,17 +9,18 @@ Eq. (6) is 3 linear equations in ``N`` unknowns, and linear in ``beta``: its sol
 ``[X; 0]`` and ``[0; w]`` (Corollary 1) and ``Z`` a basis of the null space of ``[G; H]``
 (``N - 3`` columns).  At every hit at heading ``theta`` (``s = log|theta|``) the rule
 
-1. **caps the speed.**  The speed along the new segment, evaluated on the grid of
-   :data:`.rules.GRID_SPACING` from ``theta`` to ``theta_stop``, is ``|a| |p(s) + beta q(s)|``
-   (``p, q`` the speed profiles of the chosen ``P + Z z`` and ``Q``).  ``|beta|`` is shrunk from
-   the paper's value to the largest one, at least :data:`MIN_BETA`, for which that stays within
-   the speed limit everywhere (at the switch itself that is ``|beta| |u1| <= limit``, the rule
-   the issue states; the whole segment is checked because the speed can grow along it).  Where
-   no ``beta`` in the range does, the one with the least peak speed is taken.  The limit is the
-   drive's (``max_wheel_speed`` times the wheel radius: the speed of a straight run at the
-   wheels' limit); without a drive, or with unlimited wheels, the largest speed of the first
-   segment (the path fitted at the start): a guarded run never goes faster than its unobstructed
-   path would have.
+1. **caps the speed.**  The speed along the new segment, on a grid of ``s`` from ``theta`` to
+   ``theta_stop`` (spacing :data:`CAP_SPACING`), is ``|a| |p(s) + beta q(s)|`` (``p, q`` the
+   speed profiles of the chosen ``P + Z z`` and ``Q``).  ``|beta|`` is shrunk from the paper's
+   value to the largest one, at least ``min_beta`` (:data:`MIN_BETA`), for which that stays within
+   :data:`CAP_SHARE` of the speed limit everywhere (at the switch itself that is the issue's rule
+   ``|beta| |u1| <= limit``; the whole segment is checked because the speed can grow along it;
+   ``whole_segment=False`` checks the switch only).  Where no ``beta`` in the range does, the one
+   of least peak speed among those that respect the limit at the switch (all, if none does).
+   The limit is the drive's (``max_wheel_speed`` times the wheel radius: the speed of a straight
+   run at the wheels' limit); without a drive, or with unlimited wheels, the largest speed of the
+   first segment (the path fitted at the start): a guarded run never goes faster than its
+   unobstructed path would have.
 2. **detects a cascade.**  From its own switches only (their headings and the closed-form
    positions ``G(theta_k) C``, which the robot knows without a map): the last
    :data:`CASCADE_SWITCHES` switches lie within :data:`CASCADE_WINDOW` of ``s`` (the switches
@@ -63,6 +64,10 @@ CASCADE_WINDOW = 0.1
 PING_PONG = 0.25
 #: Consecutive switches in a cascade after which the run ends ``cascade``.
 CASCADE_BREAKS = 8
+#: Share of the speed limit the cap holds the grid to, and the grid's spacing in ``log|theta|``:
+#: between grid points the speed, smooth, exceeds its grid values by far less than the rest.
+CAP_SHARE = 0.999
+CAP_SPACING = GRID_SPACING / 5
 #: How exactly a returned ``C`` meets eq. (6): the precision the switch tests hold the law to.
 EQ6_POSITION = 1e-12
 EQ6_SPEED = 1e-12
@@ -89,6 +94,16 @@ class GuardedRule:
     depth_tolerance: float
     speed_limit: float
     theta_stop: float
+    #: The smallest ``|beta|`` the cap may shrink to.
+    min_beta: float = MIN_BETA
+    #: Cap the speed along the whole new segment (True), or at the switch only (the issue's rule
+    #: ``|beta| |u1| <= limit``; for a controller that keeps the segment's speed by its time scale).
+    whole_segment: bool = True
+    #: Take the solution of least energy at every switch, not only to break a cascade.
+    least_travel: bool = False
+    #: m; > 0: break a cascade (or, with ``least_travel``, choose at every switch) by the
+    #: member of eq. (6)'s family that leaves the contacts fastest (:func:`_leaving_shift`).
+    leave_radius: float = 0.0
     #: ``(s, x, y)`` of every switch so far, goal frame.
     history: list[tuple[float, float, float]] = field(default_factory=list)
     #: Consecutive switches in a cascade so far.
@@ -136,20 +151,22 @@ class GuardedRule:
         cascade = self._note(theta, here)
         if self.in_cascade > CASCADE_BREAKS:
             return Outcome(None, STATUS_NAMES[CASCADE])
+        least = cascade or self.least_travel
         # The speed profiles along the new segment, w(s) = p(s) + beta q(s) (eq. 6 is linear).
         rows = _segment_rows(controller, theta, self.theta_stop)
         matrix = np.vstack([position, row[None, :]])
         particular = minimum_norm_solution(matrix, np.concatenate([here, [0.0]])).coefficients
         reversal = minimum_norm_solution(matrix, np.array([0.0, 0.0, speed])).coefficients
         shift_p = shift_q = np.zeros(terms)
-        if cascade and terms > 3:
+        if least and terms > 3:
             shift_p, shift_q = _least_energy_shifts(matrix, rows, particular, reversal)
         p, q = rows @ (particular + shift_p), rows @ (reversal + shift_q)
         beta = controller.beta
-        if controller.beta < -MIN_BETA:
-            limit = self.speed_limit / abs(controller.a)
-            allowed = _capped_interval(p, q, limit, (controller.beta, -MIN_BETA))
-            if cascade and terms == 3:
+        if controller.beta < -self.min_beta:
+            limit = CAP_SHARE * self.speed_limit / abs(controller.a)
+            where = slice(None) if self.whole_segment else slice(0, 1)  # rows[0] is the hit's
+            allowed = _capped_interval(p[where], q[where], limit, (controller.beta, -self.min_beta))
+            if least and terms == 3:
                 beta = _least_energy_beta(p, q, allowed)
             else:
                 beta = allowed[0]
@@ -158,6 +175,11 @@ class GuardedRule:
         if cascade:
             self.broken += 1
         shift = shift_p + beta * shift_q
+        if least and terms > 3 and self.leave_radius > 0.0:
+            base = particular + beta * reversal
+            shift = _leaving_shift(
+                controller, theta, self.theta_stop, base, matrix, self.history, self.leave_radius
+            )
         solution = self._solve(theta, coefficients, beta, shift, matrix, here, speed)
         rounding = closed_form_rounding(controller, theta, solution.coefficients)
         if after_switch(rounding, depth) != SWITCH and shift.any():
@@ -233,7 +255,7 @@ def peak_speed(
 def _segment_rows(controller: BesselController, theta: float, theta_stop: float) -> FloatArray:
     """``(H/a)`` at ``theta`` and on the grid of ``s = log|theta'|`` down to ``theta_stop``."""
     s0, s1 = math.log(abs(theta)), math.log(theta_stop)
-    count = max(2, 1 + math.ceil((s0 - s1) / GRID_SPACING))
+    count = max(2, 1 + math.ceil((s0 - s1) / CAP_SPACING))
     headings = math.copysign(1.0, theta) * np.exp(np.linspace(s0, s1, count))
     return np.asarray(controller.basis.velocity_row(headings, controller.terms))
 
@@ -274,6 +296,10 @@ def _capped_interval(
     if fixed_ok and first <= last:
         return first, last
     candidates = np.linspace(low, high, 201)
+    # The switch itself (the first grid point) within the limit first, where any beta allows it.
+    at_switch = np.abs(p[0] + candidates * q[0]) <= limit
+    if at_switch.any():
+        candidates = candidates[at_switch]
     peaks = np.max(np.abs(p[None, :] + candidates[:, None] * q[None, :]), axis=1)
     best = float(candidates[int(np.argmin(peaks))])
     return best, best
@@ -285,3 +311,50 @@ def _least_energy_beta(p: FloatArray, q: FloatArray, allowed: tuple[float, float
     if not denominator > 0.0:
         return allowed[0]
     return min(max(-float(p @ q) / denominator, allowed[0]), allowed[1])
+
+
+#: Candidate offsets along each (scaled) null-space direction, m, and the weight of the path
+#: length spent near a contact against the path length.
+LEAVE_OFFSETS = np.linspace(-3.0, 3.0, 13)
+LEAVE_WEIGHT = 4.0
+
+
+def _leaving_shift(
+    controller: BesselController,
+    theta: float,
+    theta_stop: float,
+    base: FloatArray,
+    matrix: FloatArray,
+    history: list[tuple[float, float, float]],
+    radius: float,
+) -> FloatArray:
+    """``Z z`` for the member of eq. (6)'s family ``base + Z z`` whose path (on the grid of ``s``
+    to ``theta_stop``) minimises its length plus :data:`LEAVE_WEIGHT` times the length it spends
+    within ``radius`` of a switch point so far (the robot's own contacts, goal frame): the path
+    that leaves the contacts fastest and does not come back.  Candidates: the first two null-space
+    directions, each scaled to move the path by at most 1 m, at the offsets
+    :data:`LEAVE_OFFSETS`."""
+    terms = matrix.shape[1]
+    columns = np.linalg.norm(matrix, axis=0)
+    null = (null_space(matrix / columns[None, :]) / columns[:, None])[:, :2]
+    s0, s1 = math.log(abs(theta)), math.log(theta_stop)
+    count = max(2, 1 + math.ceil((s0 - s1) / GRID_SPACING))
+    headings = math.copysign(1.0, theta) * np.exp(np.linspace(s0, s1, count))
+    g = controller.basis.position_matrix(headings, terms)  # (n, 2, N)
+    path = g @ base  # (n, 2)
+    moves = np.einsum("nrk,kj->jnr", g, null)  # (directions, n, 2)
+    reach = np.max(np.hypot(moves[..., 0], moves[..., 1]), axis=1)
+    if not np.all(reach > 0.0):
+        return np.zeros(terms)
+    null, moves = null / reach, moves / reach[:, None, None]
+    grids = np.meshgrid(*([LEAVE_OFFSETS] * null.shape[1]), indexing="ij")
+    offsets = np.stack([grid.ravel() for grid in grids], axis=1)  # (m, directions)
+    paths = path[None] + np.einsum("mj,jnr->mnr", offsets, moves)  # (m, n, 2)
+    steps = np.hypot(*np.moveaxis(np.diff(paths, axis=1), -1, 0))  # (m, n - 1)
+    contacts = np.array([(x, y) for _, x, y in history])
+    middle = 0.5 * (paths[:, 1:] + paths[:, :-1])
+    near_any = np.zeros(steps.shape, dtype=bool)
+    for point in contacts:
+        near_any |= np.hypot(*np.moveaxis(middle - point, -1, 0)) < radius
+    cost = steps.sum(axis=1) + LEAVE_WEIGHT * np.where(near_any, steps, 0.0).sum(axis=1)
+    return np.asarray(null @ offsets[int(np.argmin(cost))], dtype=np.float64)

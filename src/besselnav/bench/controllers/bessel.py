@@ -146,7 +146,7 @@ class BesselNav:
             goal_theta = theta - _wrap(theta - case.goal_theta)
             candidates = [goal_theta]
         else:
-            candidates = [theta - self.offset, theta + self.offset]
+            candidates = self.goal_headings(theta)
         best: tuple[float, float, FloatArray] | None = None
         for goal_theta in candidates:
             goal = Goal(case.goal[0], case.goal[1], goal_theta)
@@ -155,7 +155,7 @@ class BesselNav:
                 continue
             local = goal.to_goal_frame(np.array([x, y]))
             c = shape.fit(float(local[0]), float(local[1]), theta0)
-            length, _ = _first_segment(shape, theta0, c, self.theta_stop)
+            length, _ = first_segment(shape, theta0, c, self.theta_stop)
             if best is None or length < best[0]:
                 best = (length, goal_theta, c)
         if best is None:
@@ -168,13 +168,20 @@ class BesselNav:
         theta0 = theta - goal_theta
         a = self.fixed_a
         if a is None:
-            _, top_speed = _first_segment(shape, theta0, c, self.theta_stop)
+            _, top_speed = first_segment(shape, theta0, c, self.theta_stop)
             a = -min(
                 limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), limits.rate / 2
             )
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
         self.boundary = self.boundary_rule(limits)
         self.coefficients = c
+
+    def after_switch(self, theta: float) -> None:
+        """Called after each switch, at goal-frame heading ``theta`` (``bessel`` does nothing)."""
+
+    def goal_headings(self, theta: float) -> list[float]:
+        """The goal headings tried for a case without one (the shorter first segment wins)."""
+        return [theta - self.offset, theta + self.offset]
 
     def contact_reading(self, sensing: Sensing) -> float:
         """The reading the contact rule judges: the distance to the regions grown by the margin."""
@@ -211,6 +218,7 @@ class BesselNav:
             self.coefficients = switched.coefficients
             self.switches += 1
             self.events.append((t, pose[2]))
+            self.after_switch(theta)
         u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
         self._u1 = u1
         if abs(u1) > self.max_speed * (1.0 + SPEED_SLACK):
@@ -227,7 +235,7 @@ class BesselNav:
         return {"switches": self.switches, "over_speed": self.over_speed}
 
 
-def _first_segment(
+def first_segment(
     shape: BesselController, theta0: float, c: FloatArray, theta_stop: float
 ) -> tuple[float, float]:
     """Length (m) and largest ``|w| = |u1 / a|`` (m) of the path ``X(theta)``, ``theta`` from

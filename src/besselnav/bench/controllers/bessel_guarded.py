@@ -21,11 +21,22 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from ...core.controller import BesselController
 from ...engines.boundary import Rule
 from ...engines.guarded import GuardedRule
 from ..sensing import Sensing
 from ..world import Case, Limits
-from .bessel import BesselNav
+from .bessel import BesselNav, first_segment
+
+#: Goal headings tried: offsets from the start heading up to MAX_OFFSET rad either way, OFFSETS
+#: steps a side, none closer than MIN_OFFSET (eq. 3 turns at the rate a theta: small is slow).
+MAX_OFFSET = 3.0
+OFFSETS = 30
+MIN_OFFSET = 0.3
+#: The least |beta| of a switch: a full reversal; below it the segment turns back at once.
+SWITCH_MIN_BETA = 1.0
 
 
 class BesselGuarded(BesselNav):
@@ -33,10 +44,27 @@ class BesselGuarded(BesselNav):
 
     name = "bessel-guarded"
 
+    def __init__(
+        self,
+        search_headings: bool = True,
+        least_travel: bool = False,
+        leave_radius: float = 0.0,
+        **gains: float,
+    ) -> None:
+        super().__init__(**gains)  # type: ignore[arg-type]
+        self.search_headings, self.least_travel = search_headings, least_travel
+        self.leave_radius = leave_radius
+
     def reset(self, case: Case, limits: Limits) -> None:
         super().reset(case, limits)
         self.deceleration = limits.max_acceleration
         self.previous_reading = math.inf
+
+    def goal_headings(self, theta: float) -> list[float]:
+        if not self.search_headings:
+            return super().goal_headings(theta)
+        offsets = np.linspace(-MAX_OFFSET, MAX_OFFSET, 2 * OFFSETS + 1)
+        return [theta - offset for offset in offsets if abs(offset) >= MIN_OFFSET]
 
     def contact_reading(self, sensing: Sensing) -> float:
         reading, previous = sensing.reading, self.previous_reading
@@ -48,10 +76,26 @@ class BesselGuarded(BesselNav):
         return reading - self.margin - braking
 
     def boundary_rule(self, limits: Limits) -> Rule:
+        self.limits = limits
         return GuardedRule(
             self.controller,
             self.max_switches,
             self.depth_tolerance,
             limits.max_speed,
             self.theta_stop,
+            min_beta=SWITCH_MIN_BETA,
+            whole_segment=False,
+            least_travel=self.least_travel,
+            leave_radius=self.leave_radius,
         )
+
+    def after_switch(self, theta: float) -> None:
+        # A new segment: its time scale, as at the start, so that its whole speed profile
+        # respects the limits (the path, a function of theta alone, does not change).
+        limits = self.limits
+        _, top = first_segment(self.controller, theta, self.coefficients, self.theta_stop)
+        a = -min(limits.max_speed / top, limits.max_turn_rate / abs(theta), limits.rate / 2)
+        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        rule = self.boundary
+        if isinstance(rule, GuardedRule):
+            rule.controller = self.controller

@@ -36,7 +36,7 @@ from ...core.hits import ResolutionError
 from ...core.obstacles import Region
 from ...core.switching import SingularSystemError
 from ...scenario import Scenario
-from .. import simulate
+from .. import AVOIDANCE, simulate
 from ..analytic import canonical_grid
 from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
 from ..rules import GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, PRECISION_LOST, SINGULAR
@@ -135,6 +135,12 @@ def simulate_batch(
             "engine",
             "the batch engine is analytic: it needs engine 'analytic' "
             f"(got {scenario.settings.engine!r})",
+        )
+    if not AVOIDANCE[scenario.avoidance].batch:
+        raise check.ParameterError(
+            "avoidance",
+            "the batch engine compiles the paper's switching rule only: it needs avoidance "
+            f"'paper' (got {scenario.avoidance!r}; the analytic, ode and sampled engines run it)",
         )
     if scenario.controller.basis != BESSEL:
         raise check.ParameterError(
