@@ -99,11 +99,6 @@ class GuardedRule:
     #: Cap the speed along the whole new segment (True), or at the switch only (the issue's rule
     #: ``|beta| |u1| <= limit``; for a controller that keeps the segment's speed by its time scale).
     whole_segment: bool = True
-    #: Take the solution of least energy at every switch, not only to break a cascade.
-    least_travel: bool = False
-    #: m; > 0: break a cascade (or, with ``least_travel``, choose at every switch) by the
-    #: member of eq. (6)'s family that leaves the contacts fastest (:func:`_leaving_shift`).
-    leave_radius: float = 0.0
     #: ``(s, x, y)`` of every switch so far, goal frame.
     history: list[tuple[float, float, float]] = field(default_factory=list)
     #: Consecutive switches in a cascade so far.
@@ -151,14 +146,13 @@ class GuardedRule:
         cascade = self._note(theta, here)
         if self.in_cascade > CASCADE_BREAKS:
             return Outcome(None, STATUS_NAMES[CASCADE])
-        least = cascade or self.least_travel
         # The speed profiles along the new segment, w(s) = p(s) + beta q(s) (eq. 6 is linear).
         rows = _segment_rows(controller, theta, self.theta_stop)
         matrix = np.vstack([position, row[None, :]])
         particular = minimum_norm_solution(matrix, np.concatenate([here, [0.0]])).coefficients
         reversal = minimum_norm_solution(matrix, np.array([0.0, 0.0, speed])).coefficients
         shift_p = shift_q = np.zeros(terms)
-        if least and terms > 3:
+        if cascade and terms > 3:
             shift_p, shift_q = _least_energy_shifts(matrix, rows, particular, reversal)
         p, q = rows @ (particular + shift_p), rows @ (reversal + shift_q)
         beta = controller.beta
@@ -166,7 +160,7 @@ class GuardedRule:
             limit = CAP_SHARE * self.speed_limit / abs(controller.a)
             where = slice(None) if self.whole_segment else slice(0, 1)  # rows[0] is the hit's
             allowed = _capped_interval(p[where], q[where], limit, (controller.beta, -self.min_beta))
-            if least and terms == 3:
+            if cascade and terms == 3:
                 beta = _least_energy_beta(p, q, allowed)
             else:
                 beta = allowed[0]
@@ -175,11 +169,6 @@ class GuardedRule:
         if cascade:
             self.broken += 1
         shift = shift_p + beta * shift_q
-        if least and terms > 3 and self.leave_radius > 0.0:
-            base = particular + beta * reversal
-            shift = _leaving_shift(
-                controller, theta, self.theta_stop, base, matrix, self.history, self.leave_radius
-            )
         solution = self._solve(theta, coefficients, beta, shift, matrix, here, speed)
         rounding = closed_form_rounding(controller, theta, solution.coefficients)
         if after_switch(rounding, depth) != SWITCH and shift.any():
@@ -311,50 +300,3 @@ def _least_energy_beta(p: FloatArray, q: FloatArray, allowed: tuple[float, float
     if not denominator > 0.0:
         return allowed[0]
     return min(max(-float(p @ q) / denominator, allowed[0]), allowed[1])
-
-
-#: Candidate offsets along each (scaled) null-space direction, m, and the weight of the path
-#: length spent near a contact against the path length.
-LEAVE_OFFSETS = np.linspace(-3.0, 3.0, 13)
-LEAVE_WEIGHT = 4.0
-
-
-def _leaving_shift(
-    controller: BesselController,
-    theta: float,
-    theta_stop: float,
-    base: FloatArray,
-    matrix: FloatArray,
-    history: list[tuple[float, float, float]],
-    radius: float,
-) -> FloatArray:
-    """``Z z`` for the member of eq. (6)'s family ``base + Z z`` whose path (on the grid of ``s``
-    to ``theta_stop``) minimises its length plus :data:`LEAVE_WEIGHT` times the length it spends
-    within ``radius`` of a switch point so far (the robot's own contacts, goal frame): the path
-    that leaves the contacts fastest and does not come back.  Candidates: the first two null-space
-    directions, each scaled to move the path by at most 1 m, at the offsets
-    :data:`LEAVE_OFFSETS`."""
-    terms = matrix.shape[1]
-    columns = np.linalg.norm(matrix, axis=0)
-    null = (null_space(matrix / columns[None, :]) / columns[:, None])[:, :2]
-    s0, s1 = math.log(abs(theta)), math.log(theta_stop)
-    count = max(2, 1 + math.ceil((s0 - s1) / GRID_SPACING))
-    headings = math.copysign(1.0, theta) * np.exp(np.linspace(s0, s1, count))
-    g = controller.basis.position_matrix(headings, terms)  # (n, 2, N)
-    path = g @ base  # (n, 2)
-    moves = np.einsum("nrk,kj->jnr", g, null)  # (directions, n, 2)
-    reach = np.max(np.hypot(moves[..., 0], moves[..., 1]), axis=1)
-    if not np.all(reach > 0.0):
-        return np.zeros(terms)
-    null, moves = null / reach, moves / reach[:, None, None]
-    grids = np.meshgrid(*([LEAVE_OFFSETS] * null.shape[1]), indexing="ij")
-    offsets = np.stack([grid.ravel() for grid in grids], axis=1)  # (m, directions)
-    paths = path[None] + np.einsum("mj,jnr->mnr", offsets, moves)  # (m, n, 2)
-    steps = np.hypot(*np.moveaxis(np.diff(paths, axis=1), -1, 0))  # (m, n - 1)
-    contacts = np.array([(x, y) for _, x, y in history])
-    middle = 0.5 * (paths[:, 1:] + paths[:, :-1])
-    near_any = np.zeros(steps.shape, dtype=bool)
-    for point in contacts:
-        near_any |= np.hypot(*np.moveaxis(middle - point, -1, 0)) < radius
-    cost = steps.sum(axis=1) + LEAVE_WEIGHT * np.where(near_any, steps, 0.0).sum(axis=1)
-    return np.asarray(null @ offsets[int(np.argmin(cost))], dtype=np.float64)

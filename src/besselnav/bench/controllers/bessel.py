@@ -146,7 +146,7 @@ class BesselNav:
             goal_theta = theta - _wrap(theta - case.goal_theta)
             candidates = [goal_theta]
         else:
-            candidates = self.goal_headings(theta)
+            candidates = [theta - self.offset, theta + self.offset]
         best: tuple[float, float, FloatArray] | None = None
         for goal_theta in candidates:
             goal = Goal(case.goal[0], case.goal[1], goal_theta)
@@ -178,10 +178,6 @@ class BesselNav:
 
     def after_switch(self, theta: float) -> None:
         """Called after each switch, at goal-frame heading ``theta`` (``bessel`` does nothing)."""
-
-    def goal_headings(self, theta: float) -> list[float]:
-        """The goal headings tried for a case without one (the shorter first segment wins)."""
-        return [theta - self.offset, theta + self.offset]
 
     def contact_reading(self, sensing: Sensing) -> float:
         """The reading the contact rule judges: the distance to the regions grown by the margin."""

@@ -5,9 +5,15 @@ the distance-only sensing, the goal-heading rule, the time scale ``a`` chosen pe
 the first segment respects the limits, the contact rule, the gains (``N = 3``, ``beta = -5``).
 
 * **At a contact** it asks :class:`besselnav.engines.guarded.GuardedRule` with the benchmark's
-  speed limit ``max_speed``: the whole segment after a switch stays within it (``|beta|`` shrunk
-  for that switch), and a cascade of switches is detected from the robot's own switches and
-  broken (for ``N = 3`` by the choice of ``beta``), or ends the run ``cascade``.
+  speed limit ``max_speed``, checked at the switch (``|beta| |u1| <= max_speed``, ``|beta|`` at
+  least :data:`SWITCH_MIN_BETA`): a cascade of switches is detected from the robot's own switches
+  and broken (for ``N = 3`` by the choice of ``beta``), or ends the run ``cascade``.
+* **Time scale per segment.**  After each switch ``a`` is chosen again as at the start, from the
+  new segment's largest ``|w|``: ``a = -min(max_speed / max|w|, max_turn_rate / |theta|,
+  rate / 2)``, so that the whole new segment respects the speed and turn limits.  The path, a
+  function of ``theta`` alone, does not change, and eq. (6) does not depend on ``a`` (it cancels
+  from the speed equation); ``bessel`` leaves this to the loop, which scales ``v`` and ``omega``
+  down together whenever the command exceeds the limit.
 * **Braking margin.**  ``bessel`` switches at a fixed margin (one period's travel at the speed
   limit) and then needs ``v^2 / (2 a_max)`` to reverse: most of its collisions are that braking
   distance.  This one grows the margin by the braking distance of the *closing speed*
@@ -21,8 +27,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ...core.controller import BesselController
 from ...engines.boundary import Rule
 from ...engines.guarded import GuardedRule
@@ -30,12 +34,8 @@ from ..sensing import Sensing
 from ..world import Case, Limits
 from .bessel import BesselNav, first_segment
 
-#: Goal headings tried: offsets from the start heading up to MAX_OFFSET rad either way, OFFSETS
-#: steps a side, none closer than MIN_OFFSET (eq. 3 turns at the rate a theta: small is slow).
-MAX_OFFSET = 3.0
-OFFSETS = 30
-MIN_OFFSET = 0.3
-#: The least |beta| of a switch: a full reversal; below it the segment turns back at once.
+#: The least |beta| of a switch, a full reversal: with less the new segment turns back into the
+#: region within a few samples, which the contact rule stops as ``zeno`` (seen on the suites).
 SWITCH_MIN_BETA = 1.0
 
 
@@ -44,27 +44,10 @@ class BesselGuarded(BesselNav):
 
     name = "bessel-guarded"
 
-    def __init__(
-        self,
-        search_headings: bool = True,
-        least_travel: bool = False,
-        leave_radius: float = 0.0,
-        **gains: float,
-    ) -> None:
-        super().__init__(**gains)  # type: ignore[arg-type]
-        self.search_headings, self.least_travel = search_headings, least_travel
-        self.leave_radius = leave_radius
-
     def reset(self, case: Case, limits: Limits) -> None:
         super().reset(case, limits)
         self.deceleration = limits.max_acceleration
         self.previous_reading = math.inf
-
-    def goal_headings(self, theta: float) -> list[float]:
-        if not self.search_headings:
-            return super().goal_headings(theta)
-        offsets = np.linspace(-MAX_OFFSET, MAX_OFFSET, 2 * OFFSETS + 1)
-        return [theta - offset for offset in offsets if abs(offset) >= MIN_OFFSET]
 
     def contact_reading(self, sensing: Sensing) -> float:
         reading, previous = sensing.reading, self.previous_reading
@@ -85,8 +68,6 @@ class BesselGuarded(BesselNav):
             self.theta_stop,
             min_beta=SWITCH_MIN_BETA,
             whole_segment=False,
-            least_travel=self.least_travel,
-            leave_radius=self.leave_radius,
         )
 
     def after_switch(self, theta: float) -> None:
