@@ -8,8 +8,9 @@ the first segment respects the limits, the contact rule, the gains (``N = 3``, `
   speed limit ``max_speed``, checked at the switch (``|beta| |u1| <= max_speed``, ``|beta|`` at
   least :data:`SWITCH_MIN_BETA`): a cascade of switches is detected from the robot's own switches
   and broken (for ``N = 3`` by the choice of ``beta``), or ends the run ``cascade``.
-* **Time scale per segment.**  After each switch ``a`` is chosen again as at the start, from the
-  new segment's largest ``|w|``: ``a = -min(max_speed / max|w|, max_turn_rate / |theta|,
+* **Time scale per segment.**  At the start and after each switch ``a`` is chosen as ``bessel``
+  chooses it at the start, from the segment's largest ``|w|``, with a 1 % margin (the grid's
+  maximum can miss the true one): ``a = -min(0.99 max_speed / max|w|, max_turn_rate / |theta|,
   rate / 2)``, so that the whole new segment respects the speed and turn limits.  The path, a
   function of ``theta`` alone, does not change, and eq. (6) does not depend on ``a`` (it cancels
   from the speed equation); ``bessel`` leaves this to the loop, which scales ``v`` and ``omega``
@@ -34,6 +35,8 @@ from ..sensing import Sensing
 from ..world import Case, Limits
 from .bessel import BesselNav, first_segment
 
+#: Share of the speed limit a segment's time scale aims at.
+SPEED_SHARE = 0.99
 #: The least |beta| of a switch, a full reversal: with less the new segment turns back into the
 #: region within a few samples, which the contact rule stops as ``zeno`` (seen on the suites).
 SWITCH_MIN_BETA = 1.0
@@ -48,6 +51,8 @@ class BesselGuarded(BesselNav):
         super().reset(case, limits)
         self.deceleration = limits.max_acceleration
         self.previous_reading = math.inf
+        if self.ending is None and self.fixed_a is None:
+            self.time_scale(case.start[2] - self.goal.theta)
 
     def contact_reading(self, sensing: Sensing) -> float:
         reading, previous = sensing.reading, self.previous_reading
@@ -71,11 +76,20 @@ class BesselGuarded(BesselNav):
         )
 
     def after_switch(self, theta: float) -> None:
-        # A new segment: its time scale, as at the start, so that its whole speed profile
-        # respects the limits (the path, a function of theta alone, does not change).
+        # A new segment: its own time scale (module docstring).
+        self.time_scale(theta)
+
+    def time_scale(self, theta: float) -> None:
+        """Choose ``a`` for the segment from goal-frame heading ``theta`` on: its largest speed
+        :data:`SPEED_SHARE` of the limit (on ``first_segment``'s grid; the share covers the speed
+        between grid points), its turn rate within the limit, ``1 + a T >= 1/2``."""
         limits = self.limits
         _, top = first_segment(self.controller, theta, self.coefficients, self.theta_stop)
-        a = -min(limits.max_speed / top, limits.max_turn_rate / abs(theta), limits.rate / 2)
+        a = -min(
+            SPEED_SHARE * limits.max_speed / top,
+            limits.max_turn_rate / abs(theta),
+            limits.rate / 2,
+        )
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
         rule = self.boundary
         if isinstance(rule, GuardedRule):
