@@ -146,6 +146,7 @@ AVOIDANCE: dict[str, AvoidanceMode] = {
             "eq. (6) at every hit, beta as given (the paper's switching law)",
             ".boundary",
             "BoundaryRule.of",
+            min_terms=2,  # no regions, no switch: N = 2 fits a start (Scenario checks the rest)
             batch=True,
         ),
         AvoidanceMode(
