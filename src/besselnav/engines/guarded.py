@@ -139,6 +139,9 @@ class GuardedRule:
             return Outcome(None, STATUS_NAMES[code])
         controller = self.controller
         basis, terms = controller.basis, controller.terms
+        # The paper's switch first: where [G; H] has lost rank it raises SingularSwitchError, as
+        # the paper's rule does, before any solve of this rule's own.
+        switch_law(basis, terms, controller.beta, theta, coefficients)
         position = basis.position_matrix(theta, terms)
         row = basis.velocity_row(np.array([theta]), terms)[0]
         here = position @ coefficients
