@@ -272,3 +272,37 @@ def test_the_batch_engine_refuses_guarded() -> None:
     guarded = dataclasses.replace(scenario, avoidance="guarded")
     with pytest.raises(ParameterError, match=r"avoidance: .*paper's switching rule only"):
         simulate_batch(guarded, np.array([1.5]), np.array([-5.0]), np.array([2.0]))
+
+
+# -- the benchmark's bessel-guarded --------------------------------------------------------------
+
+
+def test_bessel_guarded_commands_stay_within_the_speed_limit_where_bessels_do_not() -> None:
+    from besselnav.bench.controllers import make_controller
+    from besselnav.bench.loop import run_case
+    from besselnav.bench.world import Case, Limits, World
+    from besselnav.core.obstacles import Circle
+
+    limits = Limits()
+    world = World((Circle(4.0, 0.1, 0.8),), (-1.0, 9.0, -4.0, 4.0))
+    case = Case("t", 0, world, (0.0, 0.0, 0.0), (8.0, 0.0), goal_theta=-1.5)
+    speeds: dict[str, float] = {}
+    for name in ("bessel", "bessel-guarded"):
+        controller = make_controller(name)
+        commands: list[float] = []
+        command = controller.command
+
+        def recorded(t, pose, sensing, command=command, commands=commands):
+            v, omega = command(t, pose, sensing)
+            commands.append(abs(v))
+            return v, omega
+
+        controller.command = recorded  # type: ignore[method-assign]
+        record = run_case(controller, case, limits)
+        assert record.switches >= 1, name  # the circle is met
+        speeds[name] = max(commands)
+        # The controller's own count agrees with the commands recorded here.
+        over = sum(1 for v in commands if v > limits.max_speed * (1 + 1e-9))
+        assert record.counters["over_speed"] == over
+    assert speeds["bessel"] > limits.max_speed  # the paper's beta = -5 sends it off faster
+    assert speeds["bessel-guarded"] <= limits.max_speed
