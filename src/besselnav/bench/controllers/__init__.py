@@ -12,6 +12,7 @@ from collections.abc import Callable
 from ... import _validation as check
 from .base import Controller, Pose3
 from .bessel import BesselNav
+from .bessel_guarded import BesselGuarded
 from .bessel_planned import BesselPlanned
 from .dwa import DynamicWindow, WindowSettings
 from .polar import Polar, PolarGains, polar_law
@@ -20,6 +21,7 @@ from .polar_cbf import BarrierGains, PolarCBF
 #: Name -> factory (each with its default gains).
 CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "bessel": BesselNav,
+    "bessel-guarded": BesselGuarded,
     "bessel-planned": BesselPlanned,
     "polar": Polar,
     "polar-cbf": PolarCBF,
@@ -44,6 +46,7 @@ def make_controller(name: str) -> Controller:
 __all__ = [
     "CONTROLLERS",
     "BarrierGains",
+    "BesselGuarded",
     "BesselNav",
     "BesselPlanned",
     "Controller",
