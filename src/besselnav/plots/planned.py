@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.basis import BESSEL
 from .plane import draw_regions, plane_axes, pose_arrow
+from .style import START_COLOUR
 
 
 def planned_run(case: Any, record: Any, controller: Any, path: Path, title: str = "") -> None:
@@ -40,7 +41,8 @@ def planned_run(case: Any, record: Any, controller: Any, path: Path, title: str 
         ax.plot(qx, qy, marker="o", ms=2.5, color="#9467bd", alpha=0.6)
     ax.plot(record.x, record.y, color="black", lw=1.6, label="driven (20 Hz, limits)")
     sx, sy, st = case.start
-    pose_arrow(ax, sx, sy, st, 0.4, color="black")
+    ax.plot(sx, sy, marker="o", ms=6, color=START_COLOUR, ls="none", label="start", zorder=6)
+    pose_arrow(ax, sx, sy, st, 0.4, color=START_COLOUR)
     ax.plot(*case.goal, marker="*", ms=12, color="#d62728", label="goal", ls="none")
     ax.legend(loc="lower right", fontsize=7, framealpha=0.9)
     ax.set_title(title, fontsize=9)
