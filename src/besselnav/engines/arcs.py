@@ -119,6 +119,11 @@ class LowestClearance:
         if self.doubtful_count >= _DOUBT_BATCH:
             self.resolve()
 
+    @property
+    def doubt_room(self) -> int:
+        """How many more arcs in doubt :meth:`doubt` takes before it resolves them."""
+        return max(0, _DOUBT_BATCH - self.doubtful_count)
+
     def resolve(self) -> None:
         """Search the arcs in doubt for the lowest clearance between samples."""
         if not self.doubtful:

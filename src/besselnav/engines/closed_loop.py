@@ -13,13 +13,16 @@ sensors read (heading, position, distance); a re-fit if the position reading is 
 slip; one arc, plus the drift.
 
 Between events the engine still computes whole stretches as arrays (kicks and re-fits are events,
-the drift a linear term, the readings and their predictions vectorised); wheel slip makes the
-heading's recurrence depend on the speed, so with slip the engine steps sample by sample.
+the drift a linear term, the readings and their predictions vectorised, the predictions as power
+series: :class:`.forward_speed.PositionSeries`); wheel slip makes the heading's recurrence depend
+on the speed, so with slip the engine takes sample after sample, in a compiled loop
+(:mod:`.stepwise`) between the samples that need this module's Python.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -42,6 +45,7 @@ from ..core.sensors import (
     SampleNoise,
 )
 from ..scenario import Scenario
+from .forward_speed import PositionSeries
 
 #: At most this many kicks and re-fit times are listed in a summary (a re-fit at every sample of
 #: the paper's run would be 5 million); the counts are always complete.
@@ -99,6 +103,9 @@ class ClosedLoop:
         self.odometry_y = SampleNoise(seed, ODOMETRY_Y_STREAM)
         self.odometry = (0.0, 0.0)  # the random walk's error at the current sample
         self.walk = 0.0 if sensor is None else sensor.drift * math.sqrt(period)
+        # The prediction G(theta_m) C as a power series, rebuilt when C changes (a re-fit, a
+        # switch); None for a basis it is not written for (the controller's closed form then).
+        self._series: PositionSeries | None = None
 
         # What was applied, for the summary.
         self.kicks_applied: list[dict[str, float]] = []
@@ -223,9 +230,20 @@ class ClosedLoop:
         if not where.size:
             return count
         mx, my = self._readings(start, x, y, self._odometry(start, count - 1))
-        predicted = self.controller.position(measured[where], coefficients)
+        predicted = self.prediction(coefficients)(measured[where])
         off = np.hypot(mx[where] - predicted[:, 0], my[where] - predicted[:, 1]) > self.tolerance
         return int(where[np.argmax(off)]) if off.any() else count
+
+    def prediction(self, coefficients: FloatArray) -> Callable[[FloatArray], FloatArray]:
+        """``X(theta) = G(theta) C`` for arrays of headings: the power series of
+        :class:`.forward_speed.PositionSeries` (kept while ``C`` is the same array), or the
+        controller's closed form for a basis the series is not written for."""
+        controller = self.controller
+        if not PositionSeries.available(controller):
+            return lambda theta: controller.position(theta, coefficients)
+        if self._series is None or self._series.coefficients is not coefficients:
+            self._series = PositionSeries(controller, coefficients)
+        return self._series
 
     def advance(self, start: int, count: int) -> None:
         """Move the odometry's random walk on over ``count`` samples from ``start``."""

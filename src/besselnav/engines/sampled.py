@@ -66,6 +66,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -80,6 +81,9 @@ from .closed_loop import ClosedLoop
 from .contact import ContactRule
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
+
+if TYPE_CHECKING:
+    from .stepwise import CompiledSteps
 
 #: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
 TIME_LIMIT_FACTOR = 10.0
@@ -160,6 +164,9 @@ class _SampledRun:
         # Disturbances, a position sensor, the re-fit (engines/closed_loop.py); None: none of them,
         # and every line guarded by it is skipped.
         self.loop = ClosedLoop.of(scenario)
+        # Samples taken one by one go through the compiled loop of engines/stepwise.py where it
+        # applies; False: all by step(), the reference (the parity tests set it).
+        self.compiled = True
 
     # -- pieces shared by both ways of stepping -------------------------------------------------
 
@@ -501,21 +508,56 @@ class _SampledRun:
         return True
 
     def _run_stepwise(self) -> str:
-        """Every sample by :meth:`step`: with wheel slip, the heading's recurrence depends on the
-        speed and has no closed form (engines/closed_loop.py)."""
+        """Every sample one by one: with wheel slip, the heading's recurrence depends on the
+        speed and has no closed form (engines/closed_loop.py).  The samples in which nothing
+        needs Python are taken by the compiled loop of engines/stepwise.py, the others (a kick,
+        a re-fit, a contact that switches or stops, a switch's reversal, leaving double
+        precision's range) by :meth:`step`, which stays the reference."""
+        compiled = self._compiled_steps()
+        python_steps = False  # take the next sample by step() even where the loop could
         while True:
             if abs(self.theta) <= self.theta_stop:
                 return "stop"
             if self.k >= self.step_limit:
                 return "time_limit"
+            if compiled is not None and not python_steps and not self.contact.braking:
+                from .stepwise import EVENT
+
+                if self.speed_stale:
+                    self.speed, self.speed_stale = (
+                        ForwardSpeed(self.controller, self.coefficients),
+                        False,
+                    )
+                # Up to the next progress report, the time limit or the next kick (Python's).
+                end = min(self.step_limit, (self.k // MAX_CHUNK + 1) * MAX_CHUNK)
+                assert self.loop is not None  # only a closed loop runs sample by sample
+                end = self.k + self.loop.first_kick(self.k, end - self.k)
+                if end > self.k:
+                    reason = compiled.advance(self, end)
+                    if self.k % MAX_CHUNK == 0:
+                        self.problem.report(self.k * self.period)
+                    if reason != EVENT:
+                        continue
             self._keep()
-            _, ended = self.step()
+            eventful, ended = self.step()
             if ended:
                 return ended
             if self._lost():
                 return "precision_lost"
             if self.k % MAX_CHUNK == 0:
                 self.problem.report(self.k * self.period)
+            # Re-fits in a row (a tolerance below the noise, say): Python steps until a quiet
+            # sample, rather than rebuilding the loop's series at every sample.
+            python_steps = compiled is not None and eventful and self.speed_stale
+
+    def _compiled_steps(self) -> CompiledSteps | None:
+        """The compiled per-sample loop for this run, or None where it does not apply
+        (:func:`.stepwise.unsupported`) or the run asks for the Python steps."""
+        if not self.compiled:
+            return None
+        from .stepwise import CompiledSteps, unsupported
+
+        return None if unsupported(self) else CompiledSteps(self)
 
     def _result(self, ending: str) -> SimulationResult:
         scenario, goal, problem = self.scenario, self.scenario.goal, self.problem

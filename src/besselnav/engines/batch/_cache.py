@@ -10,8 +10,9 @@ is compared with the one stored beside the cache, and on a difference the cache 
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
+
+from ..compiled_cache import drop_stale
 
 _HERE = Path(__file__).resolve().parent
 _STAMP = "kernel-sources.sha256"
@@ -22,23 +23,7 @@ def drop_stale_cache() -> None:
     """Delete the cached kernel if any of its sources changed since it was compiled."""
     compiled = [p for p in sorted(_HERE.glob("*.py")) if p.name not in _NOT_COMPILED]
     sources = [*compiled, *sorted(_HERE.parent.glob("rules.py"))]
-    digest = hashlib.sha256(b"".join(path.read_bytes() for path in sources)).hexdigest()
-    cache = _HERE / "__pycache__"
-    stamp = cache / _STAMP
-    try:
-        if stamp.read_text() == digest:
-            return
-    except OSError:
-        pass  # no stamp yet: whatever is cached may predate it
-    try:
-        cache.mkdir(exist_ok=True)
-        for path in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
-            path.unlink(missing_ok=True)
-        stamp.write_text(digest)
-    except OSError:
-        # A read-only install: numba caches elsewhere (NUMBA_CACHE_DIR), and sources there
-        # change only with a reinstall, which numba's own stamps see.
-        pass
+    drop_stale(sources, _HERE / "__pycache__", _STAMP)
 
 
 drop_stale_cache()
