@@ -16,10 +16,14 @@ Usage::
 second.  The result is printed as one JSON object.
 
 ``--closed-loop`` adds the cases of issue #14 (``closed_loop`` in the report), each the median of
-``--repeats`` runs: a position sensor (1 mm noise) with the feedback re-fit (tolerance 5 cm) that
-never triggers, read at the control rate and at 1 Hz; the same with a 0.1 m kick at mid-run (one
-re-fit); and 5 % wheel slip noise, which the engine steps sample by sample (measured with
-a = -0.01, 50,000 steps, since the paper's 5 million would take minutes per run).
+``--repeats`` runs of the paper's example, with its ratio to the undisturbed run's median measured
+above in the same process: a position sensor (1 mm noise) read at every sample with feedback
+"none" and with the feedback re-fit (tolerance 5 cm) that never triggers, the same read at 1 Hz,
+the re-fit at 1 Hz with a 0.1 m kick at mid-run (one re-fit); 5 % wheel slip noise (every sample a
+step, by the compiled loop of ``engines/stepwise.py``), alone, with a reading at every sample and
+a re-fit that never triggers (tolerance 1 km: the prediction at every sample), and with a 1 cm
+position sensor at 1 Hz and the re-fit at 8 cm (the slip target's setting, re-fits triggered).
+The compiled loop is compiled (or loaded from numba's cache) by a short run first.
 """
 
 from __future__ import annotations
@@ -73,39 +77,51 @@ def baseline_loop(scenario: Scenario, steps: int) -> tuple[float, float, float]:
     return x, y, theta
 
 
-def _median_rate(scenario: Scenario, repeats: int) -> dict[str, float]:
+def _median_rate(scenario: Scenario, repeats: int, open_loop: float) -> dict[str, float]:
     rates, refits = [], 0
     for _ in range(repeats):
         began = time.perf_counter()
         result = simulate(scenario)
         rates.append(int(result.steps or 0) / (time.perf_counter() - began))
         refits = result.refits
+    median = statistics.median(rates)
     return {
-        "median_steps_per_second": statistics.median(rates),
+        "median_steps_per_second": median,
+        "ratio_to_open_loop": median / open_loop,
         "steps": int(result.steps or 0),
         "refits": refits,
     }
 
 
-def closed_loop_cases(scenario: Scenario, repeats: int) -> dict[str, dict[str, float]]:
-    """Steps per second with issue #14's disturbances, position sensor and re-fit."""
+def closed_loop_cases(
+    scenario: Scenario, repeats: int, open_loop: float
+) -> dict[str, dict[str, float]]:
+    """Steps per second with issue #14's disturbances, position sensor and re-fit, and their
+    ratio to ``open_loop`` (the undisturbed run's median, steps per second)."""
 
-    def sensed(base: Scenario, rate: float | None) -> Scenario:
-        sensors = Sensors(base.sensors.distance, base.sensors.heading, PositionSensor(1e-3, rate))
-        return dataclasses.replace(base, sensors=sensors, feedback=Feedback("refit", 0.05))
+    def sensed(
+        base: Scenario, rate: float | None, feedback: str = "refit", tolerance: float = 0.05,
+        noise: float = 1e-3,
+    ) -> Scenario:  # fmt: skip
+        sensors = Sensors(base.sensors.distance, base.sensors.heading, PositionSensor(noise, rate))
+        return dataclasses.replace(base, sensors=sensors, feedback=Feedback(feedback, tolerance))
 
     middle = 0.5 * simulate(scenario).final_t
     kicked = dataclasses.replace(scenario, disturbances=Disturbances(kicks=[Kick(middle, 0.1)]))
-    fast = dataclasses.replace(scenario, controller=BesselController(a=-0.01, beta=-5.0, terms=3))
-    slipping = dataclasses.replace(fast, disturbances=Disturbances(slip=Slip(noise=0.05)))
+    slipping = dataclasses.replace(scenario, disturbances=Disturbances(slip=Slip(noise=0.05)))
+    # The compiled loop: compiled, or loaded from numba's cache, outside the measurements.
+    fast = dataclasses.replace(slipping, controller=BesselController(a=-0.1, beta=-5.0, terms=3))
+    simulate(sensed(fast, None, tolerance=1e3))
     cases = {
+        "position_every_sample_feedback_none": sensed(scenario, None, "none"),
         "refit_no_trigger_every_sample": sensed(scenario, None),
         "refit_no_trigger_1hz": sensed(scenario, 1.0),
         "refit_kick_mid_run_1hz": sensed(kicked, 1.0),
-        "slip_5pct_a_0.01": slipping,
-        "open_loop_a_0.01": fast,
+        "slip_5pct": slipping,
+        "slip_5pct_refit_no_trigger_every_sample": sensed(slipping, None, tolerance=1e3),
+        "slip_5pct_refit_1hz_8cm": sensed(slipping, 1.0, tolerance=0.08, noise=0.01),
     }
-    return {name: _median_rate(case, repeats) for name, case in cases.items()}
+    return {name: _median_rate(case, repeats, open_loop) for name, case in cases.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -161,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         "meets_target": median >= TARGET,
     }
     if args.closed_loop:
-        report["closed_loop"] = closed_loop_cases(scenario, args.repeats)
+        report["closed_loop"] = closed_loop_cases(scenario, args.repeats, median)
     print(json.dumps(report, indent=2))
     if difference > 1e-9:
         print("bench_sampled: the baseline and the engine disagree", file=sys.stderr)

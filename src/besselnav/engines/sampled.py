@@ -523,11 +523,6 @@ class _SampledRun:
             if compiled is not None and not python_steps and not self.contact.braking:
                 from .stepwise import EVENT
 
-                if self.speed_stale:
-                    self.speed, self.speed_stale = (
-                        ForwardSpeed(self.controller, self.coefficients),
-                        False,
-                    )
                 # Up to the next progress report, the time limit or the next kick (Python's).
                 end = min(self.step_limit, (self.k // MAX_CHUNK + 1) * MAX_CHUNK)
                 assert self.loop is not None  # only a closed loop runs sample by sample
@@ -539,16 +534,17 @@ class _SampledRun:
                     if reason != EVENT:
                         continue
             self._keep()
-            eventful, ended = self.step()
+            before = self.coefficients
+            _, ended = self.step()
             if ended:
                 return ended
             if self._lost():
                 return "precision_lost"
             if self.k % MAX_CHUNK == 0:
                 self.problem.report(self.k * self.period)
-            # Re-fits in a row (a tolerance below the noise, say): Python steps until a quiet
-            # sample, rather than rebuilding the loop's series at every sample.
-            python_steps = compiled is not None and eventful and self.speed_stale
+            # After a re-fit the next sample may well re-fit again (a tolerance near the noise):
+            # Python takes it, so that re-fits in a row cost no round trips.
+            python_steps = self.coefficients is not before
 
     def _compiled_steps(self) -> CompiledSteps | None:
         """The compiled per-sample loop for this run, or None where it does not apply

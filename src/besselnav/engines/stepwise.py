@@ -51,7 +51,7 @@ from ..core.controller import BesselController
 from .batch.basis import bessel_orders
 from .batch.obstacles import clearance
 from .compiled_cache import drop_stale
-from .forward_speed import PositionSeries
+from .forward_speed import ForwardSpeed, PositionSeries
 from .rules import SERIES_LIMIT
 
 # numba stamps a cached function by its own file only; this loop inlines the batch kernel's
@@ -80,8 +80,9 @@ STATE_SIZE = 18
     P_REFITTING, P_REFIT_TOLERANCE, P_READING_RATIO, P_POSITION_NOISE, P_WALK,
     P_REGIONS, P_DISTANCE_IDEAL, P_DISTANCE_BIAS, P_DISTANCE_NOISE, P_MAX_RANGE, P_DROPOUT,
     P_HYSTERESIS, P_DEPTH_TOLERANCE, P_SPEED_LEAST, P_SPEED_LIMIT, P_POSITION_LEAST,
-) = range(33)  # fmt: skip
-PARAMS_SIZE = 33
+    P_POSITION_LIMIT,
+) = range(34)  # fmt: skip
+PARAMS_SIZE = 34
 #: Rows of ``draws``, each a stream's draws for the samples covered (the heading's already times
 #: the sensor's noise, as the reference adds it); a row the run does not use is not read.
 (
@@ -101,6 +102,10 @@ FREE, STOPPED, EVENT, DOUBTS_FULL = 0, 1, 2, 3
 STATE_RANGE = 1e100
 #: Top of the series' term-count tables (:mod:`.forward_speed`).
 GRID_TOP = SERIES_LIMIT
+#: After a re-fit the loop evaluates the closed form (as ``step`` does) until the new
+#: coefficients have lasted this many samples; then it builds their series (some milliseconds,
+#: which re-fits at every few samples would pay again and again).
+SERIES_AFTER = 2048
 
 
 class SteppedRun(Protocol):
@@ -111,6 +116,7 @@ class SteppedRun(Protocol):
     controller: BesselController
     coefficients: FloatArray
     speed: Any
+    speed_stale: bool
     segment: int
     k: int
     x: float
@@ -196,21 +202,36 @@ class CompiledSteps:
         self.geometry = pack_regions(tuple(run.problem.regions))
         self.bessel = np.zeros(run.controller.terms + 2)  # J_0 .. J_(N+1)
         self.nothing = np.zeros(1)
+        self._coefficients, self._since = run.coefficients, run.k
+
+    def _series(self, run: SteppedRun) -> bool:
+        """Whether the series of the run's coefficients are to be used (else the closed form);
+        builds them once the coefficients have lasted :data:`SERIES_AFTER` samples."""
+        if run.coefficients is not self._coefficients:
+            self._coefficients, self._since = run.coefficients, run.k
+        if run.speed_stale and run.k - self._since >= SERIES_AFTER:
+            run.speed, run.speed_stale = ForwardSpeed(run.controller, run.coefficients), False
+        return not run.speed_stale
 
     def advance(self, run: SteppedRun, end: int) -> int:
         """Take the samples ``run.k .. end - 1`` in which nothing needs Python; returns why it
         stopped (:data:`FREE`, :data:`STOPPED`, :data:`EVENT`, :data:`DOUBTS_FULL`) with
         ``run`` at the first sample not taken."""
         k, count = run.k, end - run.k
-        loop, speed = run.loop, run.speed
+        loop = run.loop
         params = self.params
         params[P_END] = end
-        params[P_SPEED_LEAST], params[P_SPEED_LIMIT] = speed.least, speed.series_limit
+        series = self._series(run)
+        # A re-fit leaves the series stale (only the Bessel basis re-fits here: unsupported).
+        speed = run.speed
+        params[P_SPEED_LEAST] = speed.least
+        params[P_SPEED_LIMIT] = speed.series_limit if series else -1.0
         along = across = position_counts = self.nothing
-        if loop is not None and loop.refitting:
+        params[P_POSITION_LIMIT] = -1.0
+        if loop is not None and loop.refitting and series:
             position = loop.prediction(run.coefficients)
             along, across, position_counts = position.along, position.across, position.counts
-            params[P_POSITION_LEAST] = position.least
+            params[P_POSITION_LEAST], params[P_POSITION_LIMIT] = position.least, SERIES_LIMIT
         draws = self._draws(run, k, count)
         rows = np.empty((count // run.stride + 1, ROW_COLUMNS))
         doubts = np.empty((max(1, run.lowest.doubt_room), DOUBT_COLUMNS))
@@ -371,7 +392,7 @@ def _position(
 ) -> tuple[float, float]:  # fmt: skip
     """``X(theta) = G(theta) C`` (eq. 1): :class:`.forward_speed.PositionSeries` at one heading."""
     magnitude = abs(theta)
-    if magnitude > SERIES_LIMIT:
+    if magnitude > params[P_POSITION_LIMIT]:
         x, y, _ = _closed_form(theta, c, j)
         return x, y
     count = _term_count(counts, params[P_POSITION_LEAST], magnitude)

@@ -1,0 +1,213 @@
+"""The sampled engine's compiled per-sample loop (engines/stepwise.py) against its reference.
+
+With wheel slip every sample is a step; the compiled loop takes the samples in which nothing
+needs Python and hands the others to ``_SampledRun.step``.  The reference is the same run with
+every sample taken by ``step`` (the Python path, ``run.compiled = False``): the two must agree to
+rounding in every field, on short runs that exercise what the loop takes itself (slip, the wheel
+limits, drift, heading, distance and position noise, the odometry walk, the contact rule while it
+decides nothing, the lowest clearance and its arcs in doubt, the Bessel closed form beyond the
+series' range, a polynomial basis) and what it hands back (kicks, re-fits, switches, reversals).
+Each test also counts the Python steps of the compiled run, so that a loop that handed every
+sample back would fail.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from besselnav import load_scenario
+from besselnav.core.controller import BesselController
+from besselnav.core.disturbances import Disturbances, Kick, RandomKicks, Slip
+from besselnav.core.drive import DifferentialDrive
+from besselnav.core.feedback import Feedback
+from besselnav.core.frames import Pose
+from besselnav.core.obstacles import Polygon, Wall
+from besselnav.core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
+from besselnav.engines import sampled, stepwise
+from besselnav.scenario import Scenario
+
+EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
+
+
+def robot(a: float = -0.1, rate: float = 20.0, **changes) -> Scenario:
+    """The paper's robot and obstacle (examples/paper-diffdrive.toml) at a large gain: some 2,300
+    samples, one switch, the wheel-speed limit active after it (about a fifth of the samples)."""
+    base = load_scenario(EXAMPLE)
+    scenario = dataclasses.replace(
+        base, controller=BesselController(a=a, beta=-5.0, terms=3), **changes
+    )
+    return scenario.replace_settings(rate=rate, samples=100_000)
+
+
+def slipping(noise: float = 0.002, bias: float = 0.0, **disturbances) -> Disturbances:
+    return Disturbances(slip=Slip(noise, bias), **disturbances)
+
+
+def handed_back_at_most(result, python_steps: int) -> None:
+    """The compiled run's Python steps: a few per event (a kick, a re-fit and the sample after
+    it, a switch with the samples of its reversal), far fewer than its samples."""
+    summary = result.closed_loop
+    events = summary["refits"] + summary["kick_count"] + result.switches
+    assert python_steps <= 2 * events + 40 * result.switches + 2
+    assert python_steps < 0.2 * result.steps
+
+
+def both(scenario: Scenario, monkeypatch) -> tuple:
+    """The run by the compiled loop, and by ``step`` alone; and the compiled run's Python steps."""
+    calls = []
+    step = sampled._SampledRun.step
+
+    def counted(self):
+        calls.append(self.k)
+        return step(self)
+
+    monkeypatch.setattr(sampled._SampledRun, "step", counted)
+    fast = sampled._SampledRun(scenario, None)
+    assert stepwise.unsupported(fast) is None
+    compiled = fast.run()
+    python_steps = len(calls)
+    reference = sampled._SampledRun(scenario, None)
+    reference.compiled = False
+    return compiled, reference.run(), python_steps
+
+
+def assert_same(a, b) -> None:
+    """Every number of two results equal to rounding (1e-12 relative, 1e-12 m absolute)."""
+    assert a.status == b.status and a.steps == b.steps and a.switches == b.switches
+    for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "wheel_left", "wheel_right"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(a.segment, b.segment)
+    for name in ("final_x", "final_y", "final_theta", "min_clearance", "path_length"):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
+    assert a.saturated_fraction == b.saturated_fraction
+    for e, f in zip(a.events, b.events, strict=True):
+        assert (e.t, e.x, e.y, e.theta) == pytest.approx((f.t, f.x, f.y, f.theta), rel=1e-12)
+    for c, d in zip(a.coefficients, b.coefficients, strict=True):
+        np.testing.assert_allclose(c, d, rtol=1e-12, atol=1e-15)
+    sa, sb = a.closed_loop, b.closed_loop
+    assert sa["refits"] == sb["refits"] and sa["kick_count"] == sb["kick_count"]
+    assert sa["refit_times"] == pytest.approx(sb["refit_times"], abs=1e-12)
+    assert sa["slip"]["samples"] == sb["slip"]["samples"]
+    if "mean" in sb["slip"]:
+        assert (sa["slip"]["mean"], sa["slip"]["std"]) == pytest.approx(
+            (sb["slip"]["mean"], sb["slip"]["std"]), rel=1e-12, abs=1e-15
+        )
+
+
+def test_slip_wheel_limits_a_switch_and_its_reversal(monkeypatch) -> None:
+    compiled, reference, python_steps = both(robot(disturbances=slipping()), monkeypatch)
+    assert reference.switches >= 1 and 0.05 < reference.saturated_fraction < 0.5
+    assert reference.min_clearance < 0  # the contact and its arcs in doubt
+    assert_same(compiled, reference)
+    # The switch and the samples of its reversal (the wheels need some to turn the speed round).
+    assert 1 <= python_steps < 0.02 * reference.steps
+
+
+def test_slip_kicks_and_a_drift(monkeypatch) -> None:
+    disturbances = slipping(
+        kicks=[Kick(10.0, 0.02, -0.01, 0.01), Kick(30.0, dtheta=-0.02)],
+        random_kicks=RandomKicks(rate=0.05, position=0.005, heading=0.002),
+        drift=(1e-3, -5e-4),
+    )
+    compiled, reference, python_steps = both(robot(disturbances=disturbances), monkeypatch)
+    assert reference.closed_loop["kick_count"] >= 4
+    assert_same(compiled, reference)
+    handed_back_at_most(reference, python_steps)
+
+
+@pytest.mark.parametrize("reading_rate", [None, 2.0])
+def test_slip_and_the_refit_on_a_noisy_drifting_position_sensor(reading_rate, monkeypatch) -> None:
+    scenario = robot(
+        regions=(),
+        disturbances=slipping(noise=0.004, kicks=[Kick(20.0, 0.05)]),
+        sensors=Sensors(
+            DistanceSensor(), HeadingSensor(), PositionSensor(0.002, reading_rate, drift=0.001)
+        ),
+        feedback=Feedback("refit", 0.02),
+    )
+    compiled, reference, python_steps = both(scenario, monkeypatch)
+    assert_same(compiled, reference)
+    assert 2 <= reference.refits < 0.1 * reference.steps
+    handed_back_at_most(reference, python_steps)
+
+
+def test_slip_with_noisy_heading_and_distance_sensors(monkeypatch) -> None:
+    sensors = Sensors(
+        DistanceSensor(noise=0.002, bias=0.001, max_range=1.0, dropout=0.1), HeadingSensor(2e-3)
+    )
+    compiled, reference, python_steps = both(
+        robot(disturbances=slipping(), sensors=sensors), monkeypatch
+    )
+    assert reference.switches >= 1
+    assert_same(compiled, reference)
+    handed_back_at_most(reference, python_steps)
+
+
+def test_slip_with_a_polygon_a_wall_and_an_acceleration_limit(monkeypatch) -> None:
+    """The kernel's other shapes (a square where the paper's circle is, a wall behind the start)
+    and both wheel limits, seed 5."""
+    drive = DifferentialDrive(0.105, 0.015, max_wheel_speed=20.0, max_wheel_acceleration=30.0)
+    square = Polygon([(0.05, -1.45), (0.55, -1.45), (0.55, -0.95), (0.05, -0.95)], margin=0.02)
+    wall = Wall(point=(0.0, -6.0), normal=(0.0, 1.0))
+    scenario = robot(disturbances=slipping(bias=0.01), drive=drive, regions=(square, wall))
+    compiled, reference, python_steps = both(scenario.replace_settings(seed=5), monkeypatch)
+    assert_same(compiled, reference)
+    assert reference.switches >= 1 and reference.saturated_fraction > 0
+    handed_back_at_most(reference, python_steps)
+
+
+def test_beyond_the_series_range_and_with_the_polynomial_basis(monkeypatch) -> None:
+    """A start 5 rad from the goal's heading: the forward speed and the prediction beyond
+    SERIES_LIMIT (4 rad) come from the closed form with the batch kernel's J_n; and the
+    polynomial basis, whose forward speed is a polynomial (no re-fit: its prediction has no
+    series)."""
+    far = robot(
+        a=-0.2,
+        start=Pose(1.5, -5.0, 5.0),
+        regions=(),
+        disturbances=slipping(),
+        sensors=Sensors(DistanceSensor(), HeadingSensor(), PositionSensor(0.001)),
+        feedback=Feedback("refit", 0.01),
+    )
+    compiled, reference, python_steps = both(far, monkeypatch)
+    assert_same(compiled, reference)
+    assert reference.refits >= 1
+    handed_back_at_most(reference, python_steps)
+    polynomial = robot(
+        disturbances=slipping(), controller=BesselController(-0.1, -5.0, 3, "polynomial")
+    )
+    compiled, reference, python_steps = both(polynomial, monkeypatch)
+    assert_same(compiled, reference)
+    handed_back_at_most(reference, python_steps)
+
+
+def test_a_run_whose_refits_overflow_ends_on_the_same_finite_state(monkeypatch) -> None:
+    """Re-fits on 1-sigma noise late in the run (docs/hardware.md) drive the coefficients out of
+    range: both paths end precision_lost on the same last finite state."""
+    scenario = robot(
+        regions=(),
+        disturbances=slipping(),
+        sensors=Sensors(DistanceSensor(), HeadingSensor(), PositionSensor(0.01)),
+        feedback=Feedback("refit", 0.01),
+    )
+    compiled, reference, _ = both(scenario, monkeypatch)
+    assert reference.status == "precision_lost"
+    assert_same(compiled, reference)
+    assert math.isfinite(compiled.final_distance)
+
+
+def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:
+    run = sampled._SampledRun(robot(disturbances=slipping()), None)
+    assert stepwise.unsupported(run) is None
+    run.heading_sensor = types.SimpleNamespace(noise=0.0, bias=0.0, filter="kalman")
+    assert stepwise.unsupported(run) == "a heading filter"
+    run = sampled._SampledRun(robot(disturbances=slipping()), None)
+    assert run._compiled_steps() is not None
+    run.compiled = False
+    assert run._compiled_steps() is None
