@@ -38,10 +38,8 @@ EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
 def robot(a: float = -0.1, rate: float = 20.0, **changes) -> Scenario:
     """The paper's robot and obstacle (examples/paper-diffdrive.toml) at a large gain: some 2,300
     samples, one switch, the wheel-speed limit active after it (about a fifth of the samples)."""
-    base = load_scenario(EXAMPLE)
-    scenario = dataclasses.replace(
-        base, controller=BesselController(a=a, beta=-5.0, terms=3), **changes
-    )
+    changes.setdefault("controller", BesselController(a=a, beta=-5.0, terms=3))
+    scenario = dataclasses.replace(load_scenario(EXAMPLE), **changes)
     return scenario.replace_settings(rate=rate, samples=100_000)
 
 
@@ -187,19 +185,25 @@ def test_beyond_the_series_range_and_with_the_polynomial_basis(monkeypatch) -> N
     handed_back_at_most(reference, python_steps)
 
 
-def test_a_run_whose_refits_overflow_ends_on_the_same_finite_state(monkeypatch) -> None:
-    """Re-fits on 1-sigma noise late in the run (docs/hardware.md) drive the coefficients out of
-    range: both paths end precision_lost on the same last finite state."""
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+def test_a_run_that_leaves_double_precisions_range_ends_on_the_same_finite_state(
+    monkeypatch,
+) -> None:
+    """A start 1e98 m away, with no wheel limit: coefficients of that size, a speed of about
+    1e97 m/s, and slip turning the heading by some 1e95 rad in the second sample.  The loop
+    takes the first sample and hands the second back; both paths end precision_lost on the
+    state after the first."""
     scenario = robot(
         regions=(),
+        drive=DifferentialDrive(0.105, 0.015),
+        start=Pose(1e98, -3e97, 2.0),
         disturbances=slipping(),
-        sensors=Sensors(DistanceSensor(), HeadingSensor(), PositionSensor(0.01)),
-        feedback=Feedback("refit", 0.01),
     )
-    compiled, reference, _ = both(scenario, monkeypatch)
-    assert reference.status == "precision_lost"
+    compiled, reference, python_steps = both(scenario, monkeypatch)
+    assert reference.status == "precision_lost" and reference.steps == 1
     assert_same(compiled, reference)
-    assert math.isfinite(compiled.final_distance)
+    assert python_steps == 1
+    assert math.isfinite(compiled.final_distance) and math.isfinite(compiled.path_length)
 
 
 def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:

@@ -515,6 +515,7 @@ class _SampledRun:
         precision's range) by :meth:`step`, which stays the reference."""
         compiled = self._compiled_steps()
         python_steps = False  # take the next sample by step() even where the loop could
+        size = MIN_CHUNK  # samples per call of the loop: small after an event, then doubling
         while True:
             if abs(self.theta) <= self.theta_stop:
                 return "stop"
@@ -524,7 +525,7 @@ class _SampledRun:
                 from .stepwise import EVENT
 
                 # Up to the next progress report, the time limit or the next kick (Python's).
-                end = min(self.step_limit, (self.k // MAX_CHUNK + 1) * MAX_CHUNK)
+                end = min(self.step_limit, self.k + size, (self.k // MAX_CHUNK + 1) * MAX_CHUNK)
                 assert self.loop is not None  # only a closed loop runs sample by sample
                 end = self.k + self.loop.first_kick(self.k, end - self.k)
                 if end > self.k:
@@ -532,7 +533,9 @@ class _SampledRun:
                     if self.k % MAX_CHUNK == 0:
                         self.problem.report(self.k * self.period)
                     if reason != EVENT:
+                        size = min(2 * size, MAX_CHUNK)
                         continue
+                size = MIN_CHUNK
             self._keep()
             before = self.coefficients
             _, ended = self.step()
