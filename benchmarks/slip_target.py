@@ -16,7 +16,9 @@ with probability ``exp(-8^2 / 4) = 1.1e-7`` per reading: about 0.01 spurious re-
 Usage::
 
     python benchmarks/slip_target.py [--slip 0.05] [--noise 0.01] [--reading-rate 1]
-        [--sigmas 8] [--seeds 20]
+        [--sigmas 8] [--seeds 20] [--no-regions]
+
+``--no-regions`` runs the same without the example's obstacle: the slip alone, no switches.
 """
 
 from __future__ import annotations
@@ -45,9 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reading-rate", type=float, default=1.0, help="position sensor, Hz")
     parser.add_argument("--sigmas", type=float, default=8.0, help="refit_tolerance / noise")
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--no-regions", action="store_true", help="without the example's obstacle")
     args = parser.parse_args(argv)
 
     base = load_scenario(EXAMPLE)
+    if args.no_regions:
+        base = dataclasses.replace(base, regions=())
     slipping = dataclasses.replace(base, disturbances=Disturbances(slip=Slip(noise=args.slip)))
     tolerance = args.sigmas * args.noise
     closed = dataclasses.replace(
@@ -81,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     ratio = medians["refit"] / medians["open_loop"]
     report = {
         "scenario": EXAMPLE.name,
+        "regions": len(base.regions),
         "rate_hz": base.settings.rate,
         "slip_noise": args.slip,
         "position_noise_m": args.noise,

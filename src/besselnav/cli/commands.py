@@ -145,6 +145,11 @@ def run_scenario(args: argparse.Namespace) -> int:
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-run")
     with output_directory(out, "run", args.force) as outputs:
+        if scenario.settings.engine == "sampled" and scenario.disturbances.slip.active:
+            from ..engines.stepwise import kernel_cached  # numba loads only for this loop
+
+            if kernel_cached() is False:
+                progress.note(COMPILING_STEPWISE)
         with progress.bar(f"{scenario.settings.engine} run") as bar:
             result, seconds = _timed(scenario, bar)
 
@@ -220,6 +225,10 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 
 
 COMPILING = "compiling the batch kernel: first use only, about a minute; cached afterwards"
+COMPILING_STEPWISE = (
+    "compiling the sampled engine's per-sample loop (wheel slip): first use only, "
+    "about half a minute; cached afterwards"
+)
 
 
 def _save_npz(path: Path, arrays: dict[str, Any]) -> None:

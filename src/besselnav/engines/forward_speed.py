@@ -5,8 +5,10 @@ series: what makes the sampled engine's chunks (:mod:`.sampled`), its re-fit tes
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.basis import FloatArray
 from ..core.controller import BesselController
@@ -21,7 +23,7 @@ _SERIES_EXTRA = 40
 _GRID_TOP = SERIES_LIMIT
 
 
-def _term_count(magnitude: FloatArray, powers: FloatArray, theta_max: float) -> int:
+def _term_count(magnitude: FloatArray, powers: NDArray[Any], theta_max: float) -> int:
     """Terms of ``sum_p c_p theta^(powers_p)`` (``|c_p| <= magnitude_p``) needed for ``|theta| <=
     theta_max``: the neglected tail below ``eps/4`` of the sum of the terms' magnitudes."""
     sizes = magnitude * theta_max**powers
@@ -33,7 +35,7 @@ def _term_count(magnitude: FloatArray, powers: FloatArray, theta_max: float) -> 
     return int(np.argmax(after <= 0.25 * EPS * total)) + 1
 
 
-def _count_table(magnitude: FloatArray, powers: FloatArray) -> tuple[int, list[int]]:
+def _count_table(magnitude: FloatArray, powers: NDArray[Any]) -> tuple[int, list[int]]:
     """The least term count (the first term with a non-zero magnitude: it dominates near
     ``theta = 0``) and the counts for ``|theta|`` up to the bounds ``_GRID_TOP 2^(-i/4)``,
     ``i = 0, 1, ...``, until they reach the least (counts grow with ``|theta|``)."""

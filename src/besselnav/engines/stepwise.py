@@ -377,12 +377,12 @@ def _forward_speed(
     """``u1 = H(theta) C`` (eq. 3): :meth:`.forward_speed.ForwardSpeed.scalar`."""
     magnitude = abs(theta)
     if magnitude > params[P_SPEED_LIMIT]:
-        return params[P_A] * _closed_form(theta, c, j)[2]
+        return float(params[P_A] * _closed_form(theta, c, j)[2])
     z = theta * theta
     total = 0.0
     for p in range(_term_count(counts, params[P_SPEED_LEAST], magnitude) - 1, -1, -1):
         total = total * z + series[p]
-    return params[P_A] * theta * z * total
+    return float(params[P_A] * theta * z * total)
 
 
 @njit(cache=True, inline="always")
