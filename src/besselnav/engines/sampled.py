@@ -51,7 +51,8 @@ re-fit of issue #14 live in :mod:`.closed_loop`; the run holds a :class:`.closed
 only when one of them is configured, and every line that uses it is skipped otherwise, so the
 paper's runs are computed exactly as without them.  Kicks and re-fits are events of a chunk, the
 drift a linear term; with wheel slip the heading's recurrence has no closed form and every sample
-is a step.
+is a step: the compiled loop of :mod:`.stepwise` takes the samples in which nothing needs Python,
+:meth:`_SampledRun.step` (the reference) the others.
 
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
