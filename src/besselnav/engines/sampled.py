@@ -51,7 +51,8 @@ re-fit of issue #14 live in :mod:`.closed_loop`; the run holds a :class:`.closed
 only when one of them is configured, and every line that uses it is skipped otherwise, so the
 paper's runs are computed exactly as without them.  Kicks and re-fits are events of a chunk, the
 drift a linear term; with wheel slip the heading's recurrence has no closed form and every sample
-is a step.
+is a step: the compiled loop of :mod:`.stepwise` takes the samples in which nothing needs Python,
+:meth:`_SampledRun.step` (the reference) the others.
 
 Heading filter.  With ``[sensors.heading] filter = "kalman"`` the controller commands and switches
 at the estimate of :mod:`besselnav.core.heading_filter` instead of the reading ``theta_m``; its
@@ -71,6 +72,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -86,6 +88,9 @@ from .closed_loop import ClosedLoop
 from .contact import ContactRule
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
+
+if TYPE_CHECKING:
+    from .stepwise import CompiledSteps
 
 #: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
 TIME_LIMIT_FACTOR = 10.0
@@ -176,6 +181,9 @@ class _SampledRun:
             else None
         )
         self.heading_read = (math.nan, math.nan)  # sample k's reading and estimate, for its rows
+        # Samples taken one by one go through the compiled loop of engines/stepwise.py where it
+        # applies; False: all by step(), the reference (the parity tests set it).
+        self.compiled = True
 
     # -- pieces shared by both ways of stepping -------------------------------------------------
 
@@ -540,14 +548,36 @@ class _SampledRun:
         return True
 
     def _run_stepwise(self) -> str:
-        """Every sample by :meth:`step`: with wheel slip, the heading's recurrence depends on the
-        speed and has no closed form (engines/closed_loop.py)."""
+        """Every sample one by one: with wheel slip, the heading's recurrence depends on the
+        speed and has no closed form (engines/closed_loop.py).  The samples in which nothing
+        needs Python are taken by the compiled loop of engines/stepwise.py, the others (a kick,
+        a re-fit, a contact that switches or stops, a switch's reversal, leaving double
+        precision's range) by :meth:`step`, which stays the reference."""
+        compiled = self._compiled_steps()
+        python_steps = False  # take the next sample by step() even where the loop could
+        size = MIN_CHUNK  # samples per call of the loop: small after an event, then doubling
         while True:
             if abs(self.theta) <= self.theta_stop:
                 return "stop"
             if self.k >= self.step_limit:
                 return "time_limit"
+            if compiled is not None and not python_steps and not self.contact.braking:
+                from .stepwise import EVENT
+
+                # Up to the next progress report, the time limit or the next kick (Python's).
+                end = min(self.step_limit, self.k + size, (self.k // MAX_CHUNK + 1) * MAX_CHUNK)
+                assert self.loop is not None  # only a closed loop runs sample by sample
+                end = self.k + self.loop.first_kick(self.k, end - self.k)
+                if end > self.k:
+                    reason = compiled.advance(self, end)
+                    if self.k % MAX_CHUNK == 0:
+                        self.problem.report(self.k * self.period)
+                    if reason != EVENT:
+                        size = min(2 * size, MAX_CHUNK)
+                        continue
+                size = MIN_CHUNK
             self._keep()
+            before = self.coefficients
             _, ended = self.step()
             if ended:
                 return ended
@@ -555,6 +585,18 @@ class _SampledRun:
                 return "precision_lost"
             if self.k % MAX_CHUNK == 0:
                 self.problem.report(self.k * self.period)
+            # After a re-fit the next sample may well re-fit again (a tolerance near the noise):
+            # Python takes it, so that re-fits in a row cost no round trips.
+            python_steps = self.coefficients is not before
+
+    def _compiled_steps(self) -> CompiledSteps | None:
+        """The compiled per-sample loop for this run, or None where it does not apply
+        (:func:`.stepwise.unsupported`) or the run asks for the Python steps."""
+        if not self.compiled:
+            return None
+        from .stepwise import CompiledSteps, unsupported
+
+        return None if unsupported(self) else CompiledSteps(self)
 
     def _result(self, ending: str) -> SimulationResult:
         scenario, goal, problem = self.scenario, self.scenario.goal, self.problem
