@@ -166,3 +166,98 @@ def test_polished_roots_close_their_bracket_for_many_entries() -> None:
         exact_errors.append(root - entry(2.0, float(offset), 1.0))
     # Within a few tolerances (and rounding of the root's size) of the exact entry.
     assert max(abs(e) for e in exact_errors) <= 64e-15
+
+
+# A long grid (more than twice the first stretch of 16 points): the search takes grid[:17] with
+# the close-in on the start, then grid[16:] as it is.  Here grid[16:] is 16, 17, 25, 40, 41, ...
+_LONG_GRID = np.concatenate([np.arange(0.0, 18.0), [25.0, 40.0], np.arange(41.0, 61.0)])
+# A shallow dip between the samples 16 and 17: a unit circle at (16.5, 0.95), entered at
+# x = 16.5 - sqrt(1 - 0.95^2), its clearance 0.0735 at both samples.
+_DIP = (16.5, 0.95, 1.0)
+
+
+@pytest.mark.parametrize(
+    "later",
+    [
+        # Entered at x = 39 from x = 25, far from both circles: clearance 7.55 at the bracket's
+        # start, where the approach to the later root begins.
+        (41.0, 0.0, 2.0),
+        # Entered at x = 25.2, just after the sample 25: the approach intervals are short.
+        (40.0, 0.0, 14.8),
+    ],
+)
+def test_a_dip_between_samples_before_a_later_crossing_is_the_first_hit(later) -> None:
+    """The dip's interval is not the first one that brackets a crossing (the later circle's
+    is), so the approach to the later root is spliced in behind the dip's interval: its bound
+    (ends 0.0735, speed 1, width 1) must still be the dip's own, or the dip is missed."""
+    clearance, bound = line_past([_DIP, later])
+    hit = first_hit(clearance, bound, _LONG_GRID, depth=1e-9)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(entry(*_DIP), abs=1e-12)
+
+
+@pytest.mark.parametrize("below", [0.0, -1e-17])
+def test_a_path_that_never_left_the_boundary_and_sinks_in_is_a_resolution_error(below) -> None:
+    """From its start the path lies on a wall (clearance exactly 0, or rounding below it) up to
+    p = 1, then goes in at unit speed: every sample before is on the boundary, so it never left
+    it, which a segment starting at a switch must (the documented ResolutionError), whether the
+    samples are exactly 0 or a rounding below."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        return np.where(p <= 1.0, below, 1.0 - p)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.ones_like(lo)
+
+    for grid in (np.array([0.0, 1.0, 3.0]), np.linspace(0.0, 3.0, 40)):
+        with pytest.raises(ResolutionError):
+            first_hit(clearance, bound, grid, depth=0.1)
+
+
+@pytest.mark.parametrize("below", [0.0, -1e-17])
+def test_a_path_that_runs_along_a_boundary_and_leaves_has_no_hit(below) -> None:
+    """From its start the path lies on a wall (clearance exactly 0, or rounding below it) up to
+    p = 1, then leaves at unit speed: its clearance never falls below -depth, so there is no hit
+    (None, as documented), however the samples on the wall round."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        return np.where(p <= 1.0, below, p - 1.0)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.ones_like(lo)
+
+    for grid in (np.array([0.0, 1.0, 3.0]), np.linspace(0.0, 3.0, 40)):
+        assert first_hit(clearance, bound, grid, depth=0.1) is None
+
+
+@pytest.mark.parametrize("tolerance", [1e-3, 1e-6, 1e-10])
+def test_polished_roots_at_coarse_tolerances_are_inner_and_within_three_steps(tolerance) -> None:
+    """At a coarse tolerance Brent's method often stops on the outer side of the root; the
+    polish must still return a point inside (clearance <= 0) and no farther past the exact entry
+    than the nudges allow: scipy stops with its other bracket end (inside) within
+    ``xtol + rtol |x|``, 1.5 nudge steps ``max(xtol, 8 eps |x|)``, and the nudges go 1, then 3
+    steps."""
+    outer = 0
+    for offset in np.linspace(0.0, 0.95, 40):
+        clearance, _ = line_past([(2.0, float(offset), 1.0)])
+        exact = entry(2.0, float(offset), 1.0)
+        for a, b, exact_root in ((0.0, 2.0, exact), (4.0, 2.0, 4.0 - exact)):
+            root, value = _polish(clearance, a, b, tolerance)
+            step = max(tolerance, 8 * 2.2e-16 * abs(root))
+            assert value <= 0.0 and value == clearance(np.array([root]))[0]
+            past = (root - exact_root) if b > a else (exact_root - root)
+            assert -1e-15 <= past <= 3 * step
+            outer += past > 1e-15
+    assert outer > 0  # some roots were nudged inside: the case this test is for
+
+
+@pytest.mark.parametrize("grid", [[0.0, 3.0, 5.0, 8.0], [0.0, 2.0, 3.0, 5.0, 6.0, 8.0]])
+def test_lowest_clearance_of_a_close_pass_with_a_tie(grid) -> None:
+    """Passing 1e-4 m from the centre of a circle of radius 5e-5 m (curvature of the clearance
+    1e4 /m), with samples symmetric about the closest approach at x = 4 (no strict bracket):
+    the lowest clearance is 5e-5, to the minimiser's tolerance (an error dx in the place of the
+    minimum costs 5e3 dx^2)."""
+    clearance, _ = line_past([(4.0, 1e-4, 5e-5)])
+    assert lowest_clearance(clearance, np.array(grid)) == pytest.approx(5e-5, abs=1e-11)
