@@ -427,3 +427,35 @@ def test_the_lowest_clearance_between_the_samples_of_single_steps(dip, radius, w
     run = simulate(scenario)
     assert run.switches == 0 and run.steps == reference["steps"]
     assert run.min_clearance == pytest.approx(dip, abs=1e-6)
+
+
+# -- the end -------------------------------------------------------------------------------------
+
+
+def test_the_run_ends_at_the_first_sample_within_theta_stop() -> None:
+    """Without regions and noise the heading is theta0 (1 + a T)^k exactly (zero-order hold of
+    u2 = a theta): the run ends at the first k with |theta_k| <= theta_stop."""
+    for rate in (100.0, 300.0, 1000.0):
+        scenario = paper_fast(regions=()).replace_settings(rate=rate)
+        a, theta0 = scenario.controller.a, scenario.start.theta
+        k = math.ceil(math.log(scenario.settings.theta_stop / theta0) / math.log1p(a / rate))
+        assert abs(theta0 * (1 + a / rate) ** k) <= 1e-4 < abs(theta0 * (1 + a / rate) ** (k - 1))
+        run = simulate(scenario)
+        assert run.steps == k and run.final_t == pytest.approx(k / rate, rel=1e-12)
+
+
+def test_a_state_out_of_range_ends_the_run_on_the_last_finite_state() -> None:
+    """A kick of 1e200 m at t = 5 s (a disturbance taken by a single step between chunks)
+    throws the state out of double precision's range: the run ends precision_lost on the state
+    just before it, which is the unkicked run's sample at 5 s (docs/hardware.md)."""
+    rate = 50.0
+    free = simulate(paper_fast(regions=()).replace_settings(rate=rate))
+    kicked = paper_fast(regions=(), disturbances=Disturbances(kicks=(Kick(5.0, dx=1e200),)))
+    run = simulate(kicked.replace_settings(rate=rate))
+    assert run.status == "precision_lost"
+    assert run.steps == 250 and run.final_t == pytest.approx(5.0, rel=1e-12)
+    at_five = int(np.flatnonzero(np.isclose(free.t, 5.0))[0])
+    assert run.final_x == pytest.approx(free.x[at_five], abs=1e-12)
+    assert run.final_y == pytest.approx(free.y[at_five], abs=1e-12)
+    assert run.final_theta == pytest.approx(free.theta[at_five], abs=1e-15)
+    assert np.all(np.isfinite(run.x)) and run.t[-1] == run.final_t
