@@ -62,7 +62,10 @@ def both(scenario: Scenario, monkeypatch) -> tuple:
     step = sampled._SampledRun.step
 
     def counted(self):
-        calls.append(self.k)
+        # Steps the loop could have taken: not those of coefficients beyond its range
+        # (sampled.COMPILED_COEFFICIENT_LIMIT), which are Python's by design.
+        if sampled._within_compiled_range(self.coefficients):
+            calls.append(self.k)
         return step(self)
 
     monkeypatch.setattr(sampled._SampledRun, "step", counted)
@@ -191,8 +194,8 @@ def test_a_run_that_leaves_double_precisions_range_ends_on_the_same_finite_state
 ) -> None:
     """A start 1e98 m away, with no wheel limit: coefficients of that size, a speed of about
     1e97 m/s, and slip turning the heading by some 1e95 rad in the second sample.  The loop
-    takes the first sample and hands the second back; both paths end precision_lost on the
-    state after the first."""
+    takes no sample (coefficients beyond sampled.COMPILED_COEFFICIENT_LIMIT are Python's); both
+    paths end precision_lost on the state after the first."""
     scenario = robot(
         regions=(),
         drive=DifferentialDrive(0.105, 0.015),
@@ -202,14 +205,14 @@ def test_a_run_that_leaves_double_precisions_range_ends_on_the_same_finite_state
     compiled, reference, python_steps = both(scenario, monkeypatch)
     assert reference.status == "precision_lost" and reference.steps == 1
     assert_same(compiled, reference)
-    assert python_steps == 1
+    assert python_steps == 0  # none the loop could have taken
     assert math.isfinite(compiled.final_distance) and math.isfinite(compiled.path_length)
 
 
 def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:
     run = sampled._SampledRun(robot(disturbances=slipping()), None)
     assert stepwise.unsupported(run) is None
-    run.heading_sensor = types.SimpleNamespace(noise=0.0, bias=0.0, filter="kalman")
+    run.heading_sensor = types.SimpleNamespace(noise=0.0, bias=0.0, filter="kalman", filtered=True)
     assert stepwise.unsupported(run) == "a heading filter"
     run = sampled._SampledRun(robot(disturbances=slipping()), None)
     assert run._compiled_steps() is not None
