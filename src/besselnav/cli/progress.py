@@ -11,6 +11,10 @@ from typing import Any, TextIO
 
 from tqdm import tqdm
 
+# No tqdm monitor thread: each bar's own clock refreshes it (Bar), and a thread left running
+# would keep the figures from being drawn in forked processes (cli/figures.py).
+tqdm.monitor_interval = 0
+
 
 class Progress:
     """What a command is doing, on stderr: stage lines and bars (tqdm).
