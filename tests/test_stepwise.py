@@ -79,10 +79,23 @@ def both(scenario: Scenario, monkeypatch) -> tuple:
 
 
 def assert_same(a, b) -> None:
-    """Every number of two results equal to rounding (1e-12 relative, 1e-12 m absolute)."""
+    """Every number of two results equal to rounding (1e-12 relative, 1e-12 absolute in m, m/s
+    and rad/s).  Wheel speeds are compared as rim speeds (times the wheel's radius, m/s), the
+    units of ``u1`` they are computed from: in rad/s a rounding of ``u1`` is 1 / radius (19 on the
+    paper's wheel) times larger, and near the goal, where re-fits follow each other and each one's
+    solve amplifies the rounding of the position by ``G(theta)``'s condition, the two loops' ``u1``
+    differ by some 2e-13 m/s on some machines (compiled code rounds in its own order)."""
     assert a.status == b.status and a.steps == b.steps and a.switches == b.switches
-    for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "wheel_left", "wheel_right"):
+    for name in ("t", "x", "y", "theta", "u1", "u2", "clearance"):
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12)
+    radius = a.scenario.drive.wheel_radius if a.scenario.drive is not None else 1.0
+    for name in ("wheel_left", "wheel_right"):
+        if getattr(b, name) is None:
+            assert getattr(a, name) is None
+            continue
+        np.testing.assert_allclose(
+            radius * getattr(a, name), radius * getattr(b, name), rtol=1e-12, atol=1e-12
+        )
     np.testing.assert_array_equal(a.segment, b.segment)
     for name in ("final_x", "final_y", "final_theta", "min_clearance", "path_length"):
         assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12), name
