@@ -282,6 +282,67 @@ def test_n2_refit_at_every_sample_is_the_closed_form_feedback() -> None:
     np.testing.assert_allclose(result.x[:-1], np.array(xs)[: len(result.x) - 1], rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("terms", [3, 4, 5])
+def test_a_refit_keeping_the_speed_solves_position_and_speed_with_minimum_norm(terms) -> None:
+    """``G(theta) C' = X`` and ``H(theta) C' = H(theta) C`` (the rows of eq. 6 with beta = 1 at
+    the measured position), checked with the basis's own matrices, and ``C'`` in the row space
+    of ``[G; H]`` (minimum norm, checked against numpy's least-squares solve); without
+    ``keep_speed`` it is the start's fit."""
+    controller = BesselController(a=-0.01, beta=-5.0, terms=terms)
+    rng = np.random.default_rng(terms)
+    basis = controller.basis
+    for theta in (1.7, -0.9, 0.3, 0.05):
+        coefficients = rng.normal(size=terms)
+        x, y = rng.uniform(-2.0, 2.0, size=2)
+        refitted = controller.refit(x, y, theta, coefficients, keep_speed=True)
+        g, h = basis.position_matrix(theta, terms), basis.velocity_row(theta, terms)
+        matrix = np.vstack([g, h])
+        rhs = np.array([x, y, float(h @ coefficients)])
+        # Each row to rounding times the system's condition (equilibrated, as the solve judges
+        # rank), the precision the switch tests hold eq. (6) to.
+        rows, columns = np.linalg.norm(matrix, axis=1), np.linalg.norm(matrix, axis=0)
+        condition = np.linalg.cond(matrix / rows[:, None] / columns[None, :])
+        bound = 1e-12 * condition * np.abs(matrix) @ np.abs(refitted)
+        assert np.all(np.abs(matrix @ refitted - rhs) <= bound), (theta, matrix @ refitted - rhs)
+        np.testing.assert_allclose(
+            refitted, np.linalg.lstsq(matrix, rhs, rcond=None)[0], rtol=1e-8, atol=1e-10
+        )
+        np.testing.assert_array_equal(
+            controller.refit(x, y, theta, coefficients, keep_speed=False),
+            controller.fit(x, y, theta),
+        )
+
+
+def test_a_refit_after_a_switch_keeps_its_reversed_speed(monkeypatch) -> None:
+    """A 2 cm kick 1 s after the switch, noise-free readings: one re-fit.  Keeping the speed, the
+    robot goes on round the region as the switch sent it (one switch, and the end within the
+    undisturbed run's sampling error of the goal).  A re-fit of the position alone forgets the
+    reversal: its path is the start's kind, back into the region, and the robot switches a second
+    time (this is what kept the slip target's re-fits at the obstacle, docs/hardware.md)."""
+    scenario = paper_robot(regions=True)
+    free = simulate(scenario)
+    assert free.switches == 1
+    t_switch = free.events[0].t
+    kicked = dataclasses.replace(
+        scenario, disturbances=Disturbances(kicks=[Kick(t_switch + 1.0, 0.02)])
+    )
+    closed = with_position(kicked, tolerance=0.01)
+    kept = simulate(closed)
+    assert kept.refits == 1 and kept.closed_loop["refit_times"][0] > t_switch
+    assert kept.switches == 1
+    assert kept.final_distance < 1.5 * free.final_distance
+    real = BesselController.refit
+    monkeypatch.setattr(
+        BesselController,
+        "refit",
+        lambda self, x, y, theta, coefficients, keep_speed: real(
+            self, x, y, theta, coefficients, keep_speed=False
+        ),
+    )
+    forgetting = simulate(closed)
+    assert forgetting.refits >= 1 and forgetting.switches == 2
+
+
 # -- the analytic engine stays open loop; summaries; scenario files --------------------------------
 
 

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
-from .switching import Solution, fit_start, switch_law
+from .switching import Solution, fit_start, fit_through, switch_law
 
 #: Most coefficients: the Bessel bases tabulate orders and factorials up to 63 and G, H use orders
 #: up to terms + 2 (beyond, the fit fails with a shape error instead of a message).
@@ -69,6 +69,20 @@ class BesselController:
                 "controller cannot turn (u2 = a theta = 0, G(0) = 0); turn in place first",
             )
         return fit_start(self.basis, self.terms, theta, np.array([x, y], dtype=np.float64))
+
+    def refit(
+        self, x: float, y: float, theta: float, coefficients: FloatArray, keep_speed: bool
+    ) -> FloatArray:
+        """``C`` re-fitted to a measured pose (the feedback re-fit, docs/hardware.md): the start's
+        fit (position only), or with ``keep_speed`` the path through the pose with the forward
+        speed ``coefficients`` command there (``G C' = X``, ``H C' = H C``; ``N >= 3``), which
+        keeps what a switch (eq. 6) chose: its reversed speed."""
+        if not keep_speed or self.terms < 3:
+            return self.fit(x, y, theta)
+        speed = float(self.basis.velocity_row(theta, self.terms) @ coefficients)
+        return fit_through(
+            self.basis, self.terms, theta, np.array([x, y], dtype=np.float64), speed
+        ).coefficients
 
     def position(self, theta: ArrayLike, coefficients: FloatArray) -> FloatArray:
         """``X(theta) = G(theta) C`` (eq. 1), shape ``theta.shape + (2,)``, metres."""

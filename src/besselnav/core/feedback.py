@@ -4,9 +4,10 @@ The paper's law (eq. 3) is open loop in position: ``C`` is fitted once at the st
 re-solved at a switch, eq. 6) and the position follows from ``X(theta) = G(theta) C`` (eq. 1),
 never from a measurement.  With ``feedback = "refit"`` the sampled engine compares each position
 reading ``X_m`` with that prediction at the measured heading ``theta_m`` and, when
-``|X_m - G(theta_m) C| > tolerance``, fits ``C`` again to the measured pose exactly as at the
-start (:meth:`besselnav.core.controller.BesselController.fit`: unique for ``N = 2``, minimum norm
-for ``N >= 3``) and goes on.  Without a disturbance or a sensor error the prediction holds to the
+``|X_m - G(theta_m) C| > tolerance``, fits ``C`` again to the measured pose and goes on
+(:meth:`besselnav.core.controller.BesselController.refit`): as at the start before any switch
+(unique for ``N = 2``, minimum norm for ``N >= 3``); after a switch keeping the forward speed too,
+so that the re-fit keeps the switch's reversal.  Without a disturbance or a sensor error the prediction holds to the
 zero-order hold's own error (far below any sensible tolerance at the paper's rates), so no re-fit
 happens and the run is the open-loop run.
 

@@ -102,11 +102,28 @@ def switch_law(
     SingularSwitchError
         Where ``[G; H]`` has lost rank at ``theta``.
     """
-    position = basis.position_matrix(theta, terms)
-    velocity = basis.velocity_row(theta, terms)
-    matrix = np.vstack([position, velocity[None, :]])
-    rhs = np.concatenate([position @ coefficients, [beta * float(velocity @ coefficients)]])
+    position = basis.position_matrix(theta, terms) @ coefficients
+    speed = beta * float(basis.velocity_row(theta, terms) @ coefficients)
     try:
-        return minimum_norm_solution(matrix, rhs)
+        return fit_through(basis, terms, theta, position, speed)
     except SingularSystemError as error:
         raise SingularSwitchError(f"switch at theta = {theta:.9g}: {error}") from error
+
+
+def fit_through(
+    basis: Basis, terms: int, theta: float, position: FloatArray, speed: float
+) -> Solution:
+    """Minimum-norm ``C`` with ``G(theta) C = position`` and ``(H / a)(theta) C = speed``: the
+    path through ``position`` at heading ``theta`` with that forward speed (over ``a``).  Eq. (6)
+    is this system with the switch's own position and ``beta`` times the speed before it.
+
+    Raises
+    ------
+    SingularSystemError
+        Where ``[G; H]`` has lost rank at ``theta``.
+    """
+    matrix = np.vstack(
+        [basis.position_matrix(theta, terms), basis.velocity_row(theta, terms)[None, :]]
+    )
+    rhs = np.concatenate([np.asarray(position, dtype=np.float64), [speed]])
+    return minimum_norm_solution(matrix, rhs)

@@ -252,10 +252,18 @@ class ClosedLoop:
             self.odometry = (float(wx[count]), float(wy[count]))
 
     def refit(
-        self, k: int, x: float, y: float, measured: float, coefficients: FloatArray
+        self,
+        k: int,
+        x: float,
+        y: float,
+        measured: float,
+        coefficients: FloatArray,
+        keep_speed: bool = False,
     ) -> FloatArray | None:
         """At sample ``k``: the re-fitted ``C`` if a reading is due and off the prediction by more
-        than the tolerance, else None.  Advances the odometry by one sample."""
+        than the tolerance, else None.  Advances the odometry by one sample.  ``keep_speed``
+        (after a switch): the re-fit keeps the forward speed too
+        (:meth:`besselnav.core.controller.BesselController.refit`)."""
         result = None
         if (
             self.refitting
@@ -268,7 +276,9 @@ class ClosedLoop:
                 math.hypot(float(mx[0]) - predicted[0], float(my[0]) - predicted[1])
                 > self.tolerance
             ):
-                result = self.controller.fit(float(mx[0]), float(my[0]), measured)
+                result = self.controller.refit(
+                    float(mx[0]), float(my[0]), measured, coefficients, keep_speed
+                )
                 self.refits.append(k * self.period)
         self.advance(k, 1)
         return result

@@ -366,7 +366,11 @@ class _SampledRun:
             self.heading_read = (measured, kalman.update(k, measured))
             measured = self.heading_read[1]  # the controller commands and switches at theta_hat
         if loop is not None:
-            refitted = loop.refit(k, self.x, self.y, measured, self.coefficients)
+            # After a switch a re-fit keeps the speed too, or it would forget the reversal and
+            # fit the start's kind of path, back into the region (docs/hardware.md).
+            refitted = loop.refit(
+                k, self.x, self.y, measured, self.coefficients, keep_speed=self.segment > 0
+            )
             if refitted is not None:
                 self.coefficients, self.speed_stale = refitted, True
                 disturbed = True
