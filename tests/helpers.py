@@ -73,3 +73,9 @@ def examples(count: int) -> int:
     if settings.default.derandomize:
         return count
     return max(count, settings.default.max_examples)
+
+
+def random_cases(count: int, exploring: int) -> int:
+    """How many random cases a fixed-seed comparison draws: ``count`` in CI (chosen for its
+    time), ``exploring`` under ``--hypothesis-profile explore`` (docs/testing.md)."""
+    return count if settings.default.derandomize else max(count, exploring)

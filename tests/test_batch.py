@@ -22,6 +22,7 @@ from besselnav import (
 )
 from besselnav.engines.batch import STATUS_NAMES, simulate_batch
 from besselnav.engines.batch.basis import bessel_orders
+from helpers import random_cases
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -64,7 +65,7 @@ def assert_equal_to_case_by_case(scenario, x, y, theta, batch) -> None:
 @pytest.fixture(scope="module")
 def random_starts():
     rng = np.random.default_rng(11)
-    n = 1500
+    n = random_cases(500, 1500)  # the case-by-case runs are the test's time
     return rng.uniform(-3, 3, n), rng.uniform(-6, 2, n), rng.uniform(-3.1, 3.1, n)
 
 
@@ -72,7 +73,7 @@ def test_batch_equals_case_by_case_on_random_starts(random_starts) -> None:
     scenario = paper_scenario()
     x, y, theta = random_starts
     batch = simulate_batch(scenario, x, y, theta)
-    assert (batch.switches >= 2).sum() > 30  # several switches are exercised
+    assert (batch.switches >= 2).sum() > 0.02 * len(x)  # several switches are exercised
     assert not batch.fallback.any()  # every case here is the kernel's own
     assert batch.counts()["rejected"] > 0  # and starts inside the region
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
