@@ -144,15 +144,28 @@ def test_import_leaves_matplotlib_out() -> None:
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
-def test_building_the_parser_leaves_numba_out() -> None:
+def test_building_the_parser_leaves_numba_and_the_benchmark_out() -> None:
     # Every command builds the whole parser (the bench's help lists its suites and controllers):
-    # numba's import (about 0.5 s) belongs to the commands that compile, not to `paper`.
+    # numba's import (about 0.5 s) belongs to the commands that compile, and the benchmark's
+    # controllers (the planner, scipy's solvers) to `bench`, not to `paper`.
     code = (
         "import contextlib, sys\nfrom besselnav import cli\n"
         "with contextlib.suppress(SystemExit): cli.main(['--version'])\n"
-        "sys.exit(3 if 'numba' in sys.modules else 0)"
+        "loaded = [m for m in ('numba', 'besselnav.bench.controllers', 'besselnav.bench.suites',"
+        " 'besselnav.planning') if m in sys.modules]\n"
+        "sys.exit(f'imported {loaded}' if loaded else 0)"
     )
-    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+    run = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+
+
+def test_the_benchmark_names_are_its_registries() -> None:
+    from besselnav.bench.controllers import CONTROLLERS
+    from besselnav.bench.names import CONTROLLER_NAMES, SUITE_NAMES
+    from besselnav.bench.suites import BUILT_IN
+
+    assert tuple(CONTROLLERS) == CONTROLLER_NAMES
+    assert BUILT_IN == SUITE_NAMES
 
 
 def test_compare_writes_table_json_and_figure(tmp_path, monkeypatch, capsys) -> None:

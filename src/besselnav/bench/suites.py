@@ -27,13 +27,14 @@ from pathlib import Path
 import numpy as np
 
 from ..core.obstacles import Circle, Region, Wall
+from .names import SUITE_NAMES
 from .shortest import shortest_path
 from .world import Case, Limits, World, inflate
 
 RANDOM_CIRCLE_DENSITIES = (0.05, 0.10, 0.20)
 COURSE_FILLS = (0.05, 0.10, 0.15)
 COURSE_WIDTH, COURSE_LENGTH, COURSE_GRID, CYLINDER_RADIUS = 4.5, 10.0, 0.15, 0.0375
-BUILT_IN = ("random-circles", "cylinder-course", "examples")
+BUILT_IN = SUITE_NAMES
 #: A world is drawn again at most this many times before the suite gives up (it never has).
 _ATTEMPTS = 100
 

@@ -25,24 +25,23 @@ def _controllers(text: str) -> tuple[str, ...]:
 
 def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
     """Register ``bench`` with the sub-command parsers ``commands``."""
-    from ..bench.controllers import CONTROLLERS
-    from ..bench.suites import BUILT_IN
+    from ..bench.names import CONTROLLER_NAMES, SUITE_NAMES
 
     bench = commands.add_parser(
         "bench",
         help="benchmark controllers on suites of worlds (Bessel's against DWA, polar, polar-cbf)",
         description="Run every controller on every case of every SUITE through one sampled loop "
-        f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(BUILT_IN)}, "
+        f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
-        f"{', '.join(CONTROLLERS)}.",
+        f"{', '.join(CONTROLLER_NAMES)}.",
     )
     bench.add_argument("suites", nargs="+", metavar="SUITE")
     bench.add_argument(
         "--controllers",
         type=_controllers,
-        default=tuple(CONTROLLERS),
+        default=CONTROLLER_NAMES,
         metavar="NAME[,NAME...]",
-        help=f"comma-separated (default: {','.join(CONTROLLERS)})",
+        help=f"comma-separated (default: {','.join(CONTROLLER_NAMES)})",
     )
     bench.add_argument("--cases", type=int, default=20, help="cases per random suite (20)")
     bench.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")

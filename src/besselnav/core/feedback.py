@@ -6,10 +6,10 @@ never from a measurement.  With ``feedback = "refit"`` the sampled engine compar
 reading ``X_m`` with that prediction at the measured heading ``theta_m`` and, when
 ``|X_m - G(theta_m) C| > tolerance``, fits ``C`` again to the measured pose and goes on
 (:meth:`besselnav.core.controller.BesselController.refit`): as at the start before any switch
-(unique for ``N = 2``, minimum norm for ``N >= 3``); after a switch keeping the forward speed too,
-so that the re-fit keeps the switch's reversal.  Without a disturbance or a sensor error the prediction holds to the
-zero-order hold's own error (far below any sensible tolerance at the paper's rates), so no re-fit
-happens and the run is the open-loop run.
+(unique for ``N = 2``, minimum norm for ``N >= 3``); after a switch keeping the forward speed
+too, so that the re-fit keeps the switch's reversal.  Without a disturbance or a sensor error the
+prediction holds to the zero-order hold's own error (far below any sensible tolerance at the
+paper's rates), so no re-fit happens and the run is the open-loop run.
 
 With ``N = 2`` and a re-fit at every sample this is the time-invariant feedback
 ``u1 = H(theta) G(theta)^-1 X`` (García 2020): ``C = G(theta)^-1 X`` is the unique fit.
