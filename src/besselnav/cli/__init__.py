@@ -185,8 +185,8 @@ def _parser() -> argparse.ArgumentParser:
         "study.json (every run), study.md (median, min and max final distance per point) and "
         "study.png (error against size, log-log). The re-fit reads [sensors.position], or 1 cm "
         "noise at 1 Hz. Cost: one full sampled run per size, variant and seed; on "
-        "examples/paper-diffdrive.toml (5 million steps) a run without slip takes a few "
-        "seconds, one with slip several minutes (a Python step per sample).",
+        "examples/paper-diffdrive.toml (5 million steps) a run takes a few seconds, one with "
+        "hundreds of re-fits longer.",
     )
     disturbance.add_argument("scenario", type=Path, metavar="SCENARIO")
     disturbance.add_argument(

@@ -80,9 +80,10 @@ REFIT_TOLERANCE_SIGMAS = 8.0
 #: Default seeds per point.
 DEFAULT_SEEDS = 5
 #: Rough cost of a run with wheel slip against one without, for the progress bar only: with slip
-#: the sampled engine takes a Python step per sample (about 11,000 a second) instead of whole
-#: stretches as arrays (about 2 million).
-SLIP_COST = 200.0
+#: every sample is a step of the compiled loop (engines/stepwise.py), 5.2 million a second against
+#: the open loop's 5.9 million in whole stretches (``benchmarks/bench_sampled.py --closed-loop``,
+#: an idle machine).
+SLIP_COST = 1.2
 
 
 def refit_tolerance(
