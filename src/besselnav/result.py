@@ -65,16 +65,21 @@ class SimulationResult:
         sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
         ideal controller's time, e.g. because a biased heading sensor holds the heading off) and
         ``"zeno"`` (the contacts with a region came faster than the samples could resolve them,
-        and the robot stopped rather than drive on into it; :mod:`besselnav.engines.contact`).
+        and the robot stopped rather than drive on into it; :mod:`besselnav.engines.contact`);
+        with ``avoidance = "guarded"`` also ``"cascade"``, with ``avoidance = "planned"`` also
+        ``"stuck"`` (no segment could be certified from the robot's pose;
+        :mod:`besselnav.engines.planned`).
     t, x, y, theta, u1, u2, clearance : ndarray, shape (n,)
         Samples: time (s), position (m), heading (rad, not wrapped), forward speed (m/s), turn rate
         (rad/s), smallest signed clearance to any region (m; +inf without regions).  At a switch the
         time appears twice, once with ``u1`` before and once after.
     segment : ndarray of int, shape (n,)
-        Index of the trajectory piece (between switches) each sample belongs to.
+        Index of the trajectory piece (between switches; under ``planned`` also between
+        segments) each sample belongs to.
     events : tuple of SwitchEvent
     coefficients : tuple of ndarray
-        ``C(k)`` of each segment, goal frame.
+        ``C(k)`` of each segment, goal frame (under ``planned``: the frame of the piece's
+        via-pose, listed in ``planned``; there ``u2 = a (theta - psi)``, ``psi`` its via heading).
     final_t, final_x, final_y, final_theta : float
         The last state.
     final_distance : float
@@ -100,6 +105,11 @@ class SimulationResult:
         sensor's raw reading at each sample and the filter's estimate, at which the controller
         commanded and switched (rad, world frame; ``nan`` in the last row, which has no reading);
         None otherwise (the controller used the reading).
+    planned : dict or None
+        ``avoidance = "planned"``: the segments as planned (via-pose, ``theta0``, hand-over
+        heading, certified clearance, predicted length, first piece, planning time in ms), the
+        planning times' median, largest and total (ms), the route's length and the map's size;
+        None otherwise.
     """
 
     scenario: Scenario
@@ -129,6 +139,7 @@ class SimulationResult:
     closed_loop: dict[str, Any] | None = None
     heading_reading: FloatArray | None = None
     heading_estimate: FloatArray | None = None
+    planned: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment"):
@@ -184,6 +195,7 @@ class SimulationResult:
             **(
                 {} if self.scenario.avoidance == "paper" else {"avoidance": self.scenario.avoidance}
             ),
+            **({} if self.planned is None else {"planned": self.planned}),
             **self._hardware_summary(),
         }
 

@@ -130,7 +130,8 @@ class Scenario:
         ``[controller] avoidance``: what happens at a boundary, a name in
         :data:`besselnav.engines.AVOIDANCE` (``docs/avoidance.md``): ``"paper"`` (eq. 6 as the
         paper states it, default), ``"guarded"`` (the speed after a switch capped, cascades
-        broken) or ``"planned"`` (not available in this build).
+        broken) or ``"planned"`` (segments certified clear on the map of ``regions``, chained
+        along the shortest route; analytic and ode engines).
     """
 
     start: Pose
@@ -204,7 +205,8 @@ class Scenario:
             )
 
     def _check_avoidance(self) -> None:
-        """The avoidance mode: known, available in this build, and given the terms it needs."""
+        """The avoidance mode: known, available in this build, given the terms, the engine, the
+        regions and the basis it needs."""
         name = self.avoidance
         if not isinstance(name, str) or name not in AVOIDANCE:
             close = difflib.get_close_matches(str(name), list(AVOIDANCE), n=1)
@@ -218,10 +220,36 @@ class Scenario:
                 "avoidance", f"{name!r} is not available in this build (available: {ready})"
             )
         if self.controller.terms < mode.min_terms:
+            uses = (
+                "the freedom of the start fit, 2 equations in N unknowns"
+                if mode.needs_map
+                else "the freedom of eq. 6, 3 equations in N unknowns"
+            )
             raise check.ParameterError(
                 "terms",
-                f"must be >= {mode.min_terms} for avoidance {name!r} (it uses the freedom of "
-                f"eq. 6, 3 equations in N unknowns), got {self.controller.terms}",
+                f"must be >= {mode.min_terms} for avoidance {name!r} (it uses {uses}), "
+                f"got {self.controller.terms}",
+            )
+        engine = self.settings.engine
+        if mode.engines is not None and engine not in mode.engines:
+            runs = " or ".join(repr(e) for e in mode.engines)
+            raise check.ParameterError(
+                "engine",
+                f"avoidance {name!r} is not run by the {engine!r} engine (use {runs}; a sampled "
+                "robot on planned segments is the benchmark's controller bessel-planned: "
+                "besselnav bench --controllers bessel-planned)",
+            )
+        if mode.needs_map and not self.regions:
+            raise check.ParameterError(
+                "regions",
+                f"avoidance {name!r} plans over the map of the regions to avoid: give at least "
+                "one [[obstacles]] region (or use avoidance 'paper')",
+            )
+        if mode.needs_map and not self.controller.basis.models_motion:
+            raise check.ParameterError(
+                "basis",
+                f"avoidance {name!r} certifies G(theta) C as the path driven; basis "
+                f"{self.controller.basis.name!r} does not drive it (use 'bessel' or 'polynomial')",
             )
 
     def _check_in_range(self, relative_heading: float) -> None:

@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from ..result import SimulationResult
     from ..scenario import Scenario
     from .boundary import Rule
+    from .hybrid import Tracer
 
 #: ``run(scenario, progress)``: what every engine's entry point is.
 EngineRun = Callable[["Scenario", "Callable[[float], None] | None"], "SimulationResult"]
@@ -94,6 +95,11 @@ ENGINES: dict[str, Engine] = {
 
 #: ``factory(scenario)``: the boundary rule of one run (the interface :class:`.boundary.Rule`).
 RuleFactory = Callable[["Scenario"], "Rule"]
+#: ``loop(scenario, engine, trace, progress)``: a mode's own run loop over an engine's tracer
+#: (:class:`.hybrid.Tracer`), in place of the hybrid loop (``planned``: :mod:`.planned`).
+ModeLoop = Callable[
+    ["Scenario", str, "Tracer", "Callable[[float], None] | None"], "SimulationResult"
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,6 +120,15 @@ class AvoidanceMode:
         needs more than its 3 equations).
     batch : bool
         The batch kernel compiles its rule (only the paper's: :mod:`.batch` refuses the others).
+    loop : str
+        ``"module.function"`` of a run loop that replaces the hybrid loop for this mode (a
+        :data:`ModeLoop`; empty: the hybrid loop, with the rule at each hit).
+    engines : tuple of str or None
+        The engines that run the mode (None: every engine); :class:`besselnav.Scenario` refuses
+        the others.
+    needs_map : bool
+        It plans over the map of the regions: a scenario without regions is refused, and so is a
+        basis whose ``G(theta) C`` is not the path it drives (the plan would certify another path).
     """
 
     name: str
@@ -122,6 +137,9 @@ class AvoidanceMode:
     factory: str = ""
     min_terms: int = 3
     batch: bool = False
+    loop: str = ""
+    engines: tuple[str, ...] | None = None
+    needs_map: bool = False
 
     @property
     def available(self) -> bool:
@@ -135,6 +153,11 @@ class AvoidanceMode:
         for name in self.factory.split("."):  # "Class.method" as well as "function"
             target = getattr(target, name)
         return cast(RuleFactory, target)
+
+    def loop_function(self) -> ModeLoop:
+        """The mode's own run loop (its module is imported on first use)."""
+        module, _, function = self.loop.rpartition(".")
+        return cast(ModeLoop, getattr(import_module(module, __name__), function))
 
 
 #: Every avoidance mode by name; :class:`besselnav.Scenario` validates ``avoidance`` here.
@@ -155,9 +178,15 @@ AVOIDANCE: dict[str, AvoidanceMode] = {
             ".guarded",
             "GuardedRule.of",
         ),
-        # The map-aware planner (issue #15, item 2) registers itself here when it is built.
         AvoidanceMode(
-            "planned", "the whole path certified clear on a known map", None, min_terms=4
+            "planned",
+            "segments certified clear on the map of the regions, chained along the shortest route",
+            ".boundary",  # a hit (a region the map lacks) takes the paper's switch
+            "BoundaryRule.of",
+            min_terms=3,  # the start fit's 2 equations leave N - 2 >= 1 free coordinates
+            loop=".planned.run_planned",
+            engines=("analytic", "ode"),
+            needs_map=True,
         ),
     )
 }
@@ -210,6 +239,7 @@ __all__ = [
     "AvoidanceMode",
     "Engine",
     "EngineRun",
+    "ModeLoop",
     "RuleFactory",
     "register_avoidance",
     "simulate",

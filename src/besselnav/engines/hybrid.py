@@ -26,6 +26,7 @@ from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
+from . import AVOIDANCE
 from .boundary import rule_for
 from .rules import PRECISION_LOST, STATUS_NAMES, end_status
 
@@ -123,8 +124,15 @@ def run_hybrid(
     trace: Tracer,
     progress: Callable[[float], None] | None = None,
 ) -> SimulationResult:
-    """Simulate ``scenario`` with segments traced by ``trace``; ``progress`` gets fractions done."""
-    problem = LocalProblem.from_scenario(scenario, None if progress is None else _Rising(progress))
+    """Simulate ``scenario`` with segments traced by ``trace``; ``progress`` gets fractions done.
+
+    A mode with a run loop of its own (``AVOIDANCE[...].loop``: ``planned``) runs that loop over
+    the same tracer instead.
+    """
+    mode = AVOIDANCE[scenario.avoidance]
+    if mode.loop:
+        return mode.loop_function()(scenario, engine, trace, progress)
+    problem = LocalProblem.from_scenario(scenario, None if progress is None else Rising(progress))
     controller, goal = scenario.controller, scenario.goal
 
     x0, y0 = problem.start_position
@@ -180,7 +188,7 @@ def run_hybrid(
     return _assemble(problem, engine, status, segments, events, final_distance)
 
 
-class _Rising:
+class Rising:
     """Passes on only new highs: an integrator's trial steps can run past a hit found later."""
 
     def __init__(self, report: Callable[[float], None]) -> None:
@@ -192,7 +200,8 @@ class _Rising:
             self.report(fraction)
 
 
-def _sample_counts(segments: list[Segment], total: int) -> list[int]:
+def sample_counts(segments: list[Segment], total: int) -> list[int]:
+    """Output samples per segment, ``total`` shared by duration (at least 2 each)."""
     # Samples follow time, which is uniform in log|theta|: where the heading decays.
     durations = np.array([s.t_end - s.t_start for s in segments])
     share = durations / durations.sum() if durations.sum() > 0 else np.ones(len(segments))
@@ -211,7 +220,7 @@ def _assemble(
     controller, goal = scenario.controller, scenario.goal
     pieces: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "d", "k")}
     for index, (segment, count) in enumerate(
-        zip(segments, _sample_counts(segments, scenario.settings.samples), strict=True)
+        zip(segments, sample_counts(segments, scenario.settings.samples), strict=True)
     ):
         times = np.linspace(segment.t_start, segment.t_end, count)
         local, theta = segment.evaluate(times)

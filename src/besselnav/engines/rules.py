@@ -32,7 +32,9 @@ BoolArray = NDArray[np.bool_]
 #: ``zeno``: the sampled robot's contacts came faster than its samples resolve them, and it
 #: stopped rather than drive on into the region (:mod:`besselnav.engines.contact`); ``cascade``:
 #: the ``guarded`` avoidance mode found its switches in a cascade it could not break
-#: (:mod:`besselnav.engines.guarded`).
+#: (:mod:`besselnav.engines.guarded`); ``stuck``: the ``planned`` avoidance mode found no certified
+#: segment from the robot's pose, or planned too many without reaching the goal
+#: (:mod:`besselnav.engines.planned`).
 STATUS_NAMES = (
     "converged",
     "stopped",
@@ -43,6 +45,7 @@ STATUS_NAMES = (
     "time_limit",
     "zeno",
     "cascade",
+    "stuck",
 )
 (
     CONVERGED,
@@ -54,6 +57,7 @@ STATUS_NAMES = (
     TIME_LIMIT,
     ZENO,
     CASCADE,
+    STUCK,
 ) = range(len(STATUS_NAMES))
 #: The statuses a batch run can report (``BatchResult.status`` indexes them, ``sweep.json``
 #: counts them): all but the sampled engine's own.

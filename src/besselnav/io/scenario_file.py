@@ -83,6 +83,8 @@ _CORE_NAMES = {
     "rate": "simulation.rate",
     "feedback": "controller.feedback",
     "avoidance": "controller.avoidance",
+    "basis": "controller.basis",
+    "regions": "obstacles",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",

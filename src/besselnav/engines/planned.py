@@ -1,0 +1,289 @@
+"""The ``planned`` avoidance mode's run loop, for the analytic and ode engines.
+
+In place of the hybrid loop's one goal-frame problem, a chain of them (``docs/avoidance.md``,
+"planned"):
+
+1. :class:`besselnav.planning.planner.Planner` plans from the robot's pose over the map (the
+   scenario's regions as given: a scenario models no robot body, so there is no radius to grow
+   them by), towards the scenario's goal pose, with the controller's ``N`` and basis.  Its
+   segment is a via-pose ``(q, psi)``, a start heading ``theta0`` and a ``C`` in the via-pose's
+   frame.
+2. The engine's tracer (:class:`.hybrid.Tracer`) traces the segment as a goal-frame problem whose
+   goal is the via-pose: ``theta`` from ``theta0`` to the segment's hand-over heading, or to
+   ``theta_stop`` for the last segment (the one to the goal), against the scenario's regions.
+   Every segment runs at the scenario's ``a``: ``theta(t) = theta0 exp(a (t - t_k))`` from the
+   time ``t_k`` it starts (the path is a function of ``theta`` alone, so ``a`` only sets time).
+3. At the hand-over the next segment is planned from the end state, beyond the route length
+   already covered, until the last segment reaches ``theta_stop``.
+4. A boundary hit (only possible for a region the map lacks, or from a numerical margin the
+   certificate does not cover) takes the paper's switch, :meth:`.boundary.BoundaryRule.at_hit`,
+   and the switched path is traced on in the same frame to the same end heading (a hit again
+   switches again); the next segment is planned from where it ends.
+5. A pose from which no segment is certified ends the run ``stuck`` (so does a run that has
+   planned :data:`MAX_PLANS` segments without reaching the goal).
+
+The result is an ordinary :class:`besselnav.SimulationResult` in world coordinates; each of its
+``coefficients`` is in its own segment's via-pose frame (the ``planned`` entry of the summary
+lists the via-poses), and ``u2 = a (theta - psi)`` with ``psi`` that segment's via heading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.basis import FloatArray
+from ..core.frames import Goal, Pose
+from ..core.hits import ResolutionError
+from ..core.obstacles import Region, RegionSet
+from ..planning.planner import Planner
+from ..planning.planner import Segment as Plan
+from ..result import SimulationResult, SwitchEvent
+from ..scenario import Scenario
+from .boundary import rule_for
+from .hybrid import LocalProblem, Rising, Segment, Tracer, sample_counts
+from .rules import PRECISION_LOST, STATUS_NAMES, STUCK, end_status
+
+#: Most segments one run plans: a run that has not reached the goal by then ends ``stuck``.
+MAX_PLANS = 1000
+
+
+@dataclass(frozen=True, slots=True)
+class _Piece:
+    """One traced piece: a segment's path up to its end or its first hit, or a switched path."""
+
+    traced: Segment  # in the frame of its via-pose
+    frame: Goal  # the via-pose
+    plan: int  # index of the plan it belongs to
+
+
+def run_planned(
+    scenario: Scenario,
+    engine: str,
+    trace: Tracer,
+    progress: Callable[[float], None] | None = None,
+    known: tuple[Region, ...] | None = None,
+) -> SimulationResult:
+    """Run ``scenario`` under the planned mode with segments traced by ``trace``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Validated: ``avoidance = "planned"``, at least one region, ``N >= 3``.
+    engine : str
+        The engine's name, for the result.
+    trace : Tracer
+        The engine's tracer (``analytic``: the closed form; ``ode``: eq. 2 integrated).
+    progress : callable, optional
+        Gets the share of the route covered after each piece (rising, 1 at the end).
+    known : tuple of Region, optional
+        The planner's map; default the scenario's regions.  A map that lacks a region is how a
+        hit (and the paper's switch at it) comes about: the tracer always meets every region.
+    """
+    controller, goal = scenario.controller, scenario.goal
+    report = None if progress is None else Rising(progress)
+    planner = Planner(
+        scenario.regions if known is None else tuple(known),
+        (goal.x, goal.y),
+        goal.theta,
+        controller.terms,
+        basis=controller.basis,
+    )
+    rule = rule_for(scenario)  # the mode's rule at a hit: the paper's switch
+    pose = (scenario.start.x, scenario.start.y, scenario.start.theta)
+    t, covered = 0.0, 0.0
+    plans: list[Plan] = []
+    pieces: list[_Piece] = []
+    events: list[SwitchEvent] = []
+    status = ""
+    untraced_switch = False  # the last switch led into a path that could not be traced
+    while not status:
+        plan = planner.plan(pose, covered) if len(plans) < MAX_PLANS else None
+        if plan is None:
+            status = STATUS_NAMES[STUCK]
+            break
+        plans.append(plan)
+        frame = Goal(*plan.via, tolerance=goal.tolerance)
+        problem = _segment_problem(scenario, pose, plan, frame, t)
+        theta, position, coefficients = plan.theta0, problem.start_position, plan.coefficients
+        while True:  # the segment, and after each hit the switched path, to the end heading
+            try:
+                traced = trace(problem, t, theta, position, coefficients)
+            except ResolutionError:
+                # Double precision is exhausted (see ResolutionError); what was traced stands.
+                if not pieces:
+                    raise
+                status, untraced_switch = STATUS_NAMES[PRECISION_LOST], True
+                break
+            pieces.append(_Piece(traced, frame, len(plans) - 1))
+            t = traced.t_end
+            if not traced.hit:
+                break
+            theta_hit = traced.end_theta
+            uncertainty = rule.root_uncertainty(theta_hit, coefficients)
+            outcome = rule.at_hit(theta_hit, coefficients, len(events), uncertainty)
+            if outcome.solution is None:
+                status = str(outcome.status)
+                break
+            switched = outcome.solution
+            hit = frame.to_world(traced.end_position)
+            events.append(
+                SwitchEvent(
+                    t=traced.t_end,
+                    theta=theta_hit + frame.theta,
+                    x=float(hit[0]),
+                    y=float(hit[1]),
+                    u1_before=float(controller.forward_speed(theta_hit, coefficients)),
+                    u1_after=float(controller.forward_speed(theta_hit, switched.coefficients)),
+                    obstacle=problem.nearest_region(traced.end_position),
+                    condition=switched.condition,
+                )
+            )
+            theta, position = theta_hit, traced.end_position
+            coefficients = switched.coefficients
+        if status:
+            break
+        last = pieces[-1].traced
+        end = frame.to_world(last.end_position)
+        if plan.final:
+            distance = float(np.hypot(*(end - goal.position)))
+            status = STATUS_NAMES[end_status(distance, goal.tolerance)]
+            break
+        pose = (float(end[0]), float(end[1]), last.end_theta + frame.theta)
+        covered = planner.progress_at((pose[0], pose[1]), covered)  # never back along the route
+        if report is not None and planner.route is not None and planner.route.length > 0.0:
+            report(min(1.0, covered / planner.route.length))
+    if untraced_switch and events:
+        events.pop()  # the switch into the path that could not be traced never took effect
+    if report is not None:
+        report(1.0)
+    return _assemble(scenario, engine, status, pieces, events, plans, planner)
+
+
+def _segment_problem(
+    scenario: Scenario, pose: tuple[float, float, float], plan: Plan, frame: Goal, t: float
+) -> LocalProblem:
+    """The goal-frame problem of one segment: from ``pose`` to the via-pose ``frame``, ``theta``
+    from ``plan.theta0`` to the hand-over heading (the last segment: to ``theta_stop``),
+    starting at time ``t``."""
+    settings = scenario.settings
+    end = settings.theta_stop if plan.final else plan.handover
+    local = dataclasses.replace(
+        scenario,
+        start=Pose(*pose),
+        goal=frame,
+        settings=dataclasses.replace(settings, theta_stop=end),
+        avoidance="paper",  # the segment alone is the paper's problem; the chain is this module's
+    )
+    problem = LocalProblem.from_scenario(local)
+    # The plan's C was fitted at its theta0 exactly (the pose's heading less psi is theta0 to
+    # rounding); theta(t) = theta0 exp(a (t - t_k)) reaches the end heading at t_stop.
+    duration = math.log(end / abs(plan.theta0)) / scenario.controller.a
+    return dataclasses.replace(problem, start_theta=plan.theta0, t_stop=t + duration)
+
+
+def _assemble(
+    scenario: Scenario,
+    engine: str,
+    status: str,
+    pieces: list[_Piece],
+    events: list[SwitchEvent],
+    plans: list[Plan],
+    planner: Planner,
+) -> SimulationResult:
+    controller, goal = scenario.controller, scenario.goal
+    world_map = RegionSet(scenario.regions)
+    columns: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "u2", "d")}
+    index: list[FloatArray] = []
+    counts = sample_counts([p.traced for p in pieces], scenario.settings.samples) if pieces else []
+    for k, (piece, count) in enumerate(zip(pieces, counts, strict=True)):
+        traced = piece.traced
+        times = np.linspace(traced.t_start, traced.t_end, count)
+        local, theta = traced.evaluate(times)
+        world = piece.frame.to_world(local)
+        columns["t"].append(times)
+        columns["x"].append(world[:, 0])
+        columns["y"].append(world[:, 1])
+        columns["th"].append(theta + piece.frame.theta)
+        columns["u1"].append(controller.forward_speed(theta, traced.coefficients))
+        columns["u2"].append(controller.a * theta)
+        columns["d"].append(world_map.clearance(world))
+        index.append(np.full(count, k))
+    if pieces:
+        last = pieces[-1]
+        end = last.frame.to_world(last.traced.end_position)
+        final = (last.traced.t_end, float(end[0]), float(end[1]))
+        final_theta = last.traced.end_theta + last.frame.theta
+    else:  # no segment from the start: the robot stays where it is
+        start = scenario.start
+        final, final_theta = (0.0, start.x, start.y), start.theta
+        rest = {
+            "t": np.zeros(2),
+            "x": np.full(2, start.x),
+            "y": np.full(2, start.y),
+            "th": np.full(2, start.theta),
+            "u1": np.zeros(2),
+            "u2": np.zeros(2),
+            "d": world_map.clearance(np.tile(start.position, (2, 1))),
+        }
+        for key, values in rest.items():
+            columns[key].append(np.asarray(values, dtype=np.float64))
+        index.append(np.zeros(2))
+    return SimulationResult(
+        scenario=scenario,
+        engine=engine,
+        status=status,
+        t=np.concatenate(columns["t"]),
+        x=np.concatenate(columns["x"]),
+        y=np.concatenate(columns["y"]),
+        theta=np.concatenate(columns["th"]),
+        u1=np.concatenate(columns["u1"]),
+        u2=np.concatenate(columns["u2"]),
+        clearance=np.concatenate(columns["d"]),
+        segment=np.concatenate(index).astype(np.int_),
+        events=tuple(events),
+        coefficients=tuple(p.traced.coefficients for p in pieces),
+        final_t=final[0],
+        final_x=final[1],
+        final_y=final[2],
+        final_theta=final_theta,
+        final_distance=float(math.hypot(final[1] - goal.x, final[2] - goal.y)),
+        min_clearance=min((p.traced.min_clearance for p in pieces), default=math.inf),
+        path_length=float(sum(p.traced.path_length for p in pieces)),
+        planned=_summary(pieces, plans, planner),
+    )
+
+
+def _summary(pieces: list[_Piece], plans: list[Plan], planner: Planner) -> dict[str, Any]:
+    """The summary's ``planned`` entry: each segment as planned, and the planning times."""
+    first_piece: dict[int, int] = {}
+    for k, piece in enumerate(pieces):
+        first_piece.setdefault(piece.plan, k)
+    milliseconds = [1e3 * plan.seconds for plan in plans]
+    return {
+        "map_regions": len(planner.map.regions),
+        "route_length": None if planner.route is None else planner.route.length,
+        "segments": [
+            {
+                "via": list(plan.via),
+                "theta0": plan.theta0,
+                "handover": plan.handover,
+                "final": plan.final,
+                "certified_clearance": plan.bound,
+                "predicted_length": plan.length,
+                "first_piece": first_piece.get(k),
+                "planning_ms": ms,
+            }
+            for k, (plan, ms) in enumerate(zip(plans, milliseconds, strict=True))
+        ],
+        "planning_ms": {
+            "median": float(np.median(milliseconds)) if milliseconds else None,
+            "max": max(milliseconds, default=None),
+            "total": float(sum(milliseconds)),
+        },
+    }
