@@ -16,9 +16,11 @@ In place of the hybrid loop's one goal-frame problem, a chain of them (``docs/av
 3. At the hand-over the next segment is planned from the end state, beyond the route length
    already covered, until the last segment reaches ``theta_stop``.
 4. A boundary hit (only possible for a region the map lacks, or from a numerical margin the
-   certificate does not cover) takes the paper's switch, :meth:`.boundary.BoundaryRule.at_hit`,
-   and the switched path is traced on in the same frame to the same end heading (a hit again
-   switches again); the next segment is planned from where it ends.
+   certificate does not cover) takes the paper's switch, :meth:`.boundary.BoundaryRule.at_hit`;
+   the region is added to the map if it lacked it, and the switched path is traced on in the
+   same frame (a hit again switches again) until its clearance is back at the planner's margin
+   (at the first of :data:`BACK_SAMPLES` times along it), where the next segment is planned; a
+   switched path that never regains the margin runs to the segment's end heading.
 5. A pose from which no segment is certified ends the run ``stuck`` (so does a run that has
    planned :data:`MAX_PLANS` segments without reaching the goal).
 
@@ -41,7 +43,7 @@ from ..core.basis import FloatArray
 from ..core.frames import Goal, Pose
 from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
-from ..planning.planner import Planner
+from ..planning.planner import Planner, PlannerSettings
 from ..planning.planner import Segment as Plan
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
@@ -49,6 +51,12 @@ from .boundary import rule_for
 from .hybrid import LocalProblem, Rising, Segment, Tracer, sample_counts
 from .rules import PRECISION_LOST, STATUS_NAMES, STUCK, end_status
 
+#: Samples along a switched path at which its clearance is read, to plan again once it has the
+#: planner's margin back (the benchmark's controller plans again at the first such reading).
+BACK_SAMPLES = 512
+#: How much further (in ``log|theta|``) the current path is driven before planning again, when
+#: no segment could be certified.
+RETRY_STEP = 0.1
 #: Most segments one run plans: a run that has not reached the goal by then ends ``stuck``.
 MAX_PLANS = 1000
 
@@ -85,84 +93,157 @@ def run_planned(
         The planner's map; default the scenario's regions.  A map that lacks a region is how a
         hit (and the paper's switch at it) comes about: the tracer always meets every region.
     """
-    controller, goal = scenario.controller, scenario.goal
-    report = None if progress is None else Rising(progress)
-    planner = Planner(
-        scenario.regions if known is None else tuple(known),
-        (goal.x, goal.y),
-        goal.theta,
-        controller.terms,
-        basis=controller.basis,
-    )
-    rule = rule_for(scenario)  # the mode's rule at a hit: the paper's switch
-    pose = (scenario.start.x, scenario.start.y, scenario.start.theta)
-    t, covered = 0.0, 0.0
-    plans: list[Plan] = []
-    pieces: list[_Piece] = []
-    events: list[SwitchEvent] = []
-    status = ""
-    untraced_switch = False  # the last switch led into a path that could not be traced
-    while not status:
-        plan = planner.plan(pose, covered) if len(plans) < MAX_PLANS else None
-        if plan is None:
-            status = STATUS_NAMES[STUCK]
-            break
-        plans.append(plan)
-        frame = Goal(*plan.via, tolerance=goal.tolerance)
-        problem = _segment_problem(scenario, pose, plan, frame, t)
-        theta, position, coefficients = plan.theta0, problem.start_position, plan.coefficients
-        while True:  # the segment, and after each hit the switched path, to the end heading
+    run = _PlannedRun(scenario, trace, progress, known)
+    run.drive()
+    return _assemble(scenario, engine, run.status, run.pieces, run.events, run.plans, run.planner)
+
+
+class _PlannedRun:
+    """One run's state: the planner, what has been traced, and the path being driven."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        trace: Tracer,
+        progress: Callable[[float], None] | None,
+        known: tuple[Region, ...] | None,
+    ) -> None:
+        goal = scenario.goal
+        self.scenario, self.trace = scenario, trace
+        self.report = None if progress is None else Rising(progress)
+        self.planner = Planner(
+            scenario.regions if known is None else tuple(known),
+            (goal.x, goal.y),
+            goal.theta,
+            scenario.controller.terms,
+            PlannerSettings(exact_goal_heading=True),  # the goal pose's heading, not the lattice's
+            basis=scenario.controller.basis,
+        )
+        self.rule = rule_for(scenario)  # the mode's rule at a hit: the paper's switch
+        self.plans: list[Plan] = []
+        self.pieces: list[_Piece] = []
+        self.events: list[SwitchEvent] = []
+        self.status = ""
+        self.t = 0.0
+        # The path being driven: its problem (frame and end heading), state and coefficients.
+        self.problem: LocalProblem | None = None
+        self.frame = goal
+        self.theta, self.position, self.coefficients = 0.0, np.zeros(2), np.zeros(0)
+
+    def drive(self) -> None:
+        """Plan, trace, hand over, until the run ends (its status set)."""
+        scenario = self.scenario
+        goal = scenario.goal
+        pose = (scenario.start.x, scenario.start.y, scenario.start.theta)
+        covered = 0.0
+        while not self.status:
+            plan = self.planner.plan(pose, covered) if len(self.plans) < MAX_PLANS else None
+            if plan is None:
+                # Keep on the current path (none at the start) and try again a little later, as
+                # the benchmark's controller does; at that path's end the run is stuck.
+                if not self._extend():
+                    final = bool(self.plans) and self.plans[-1].final
+                    end = self.frame.to_world(self.position)
+                    distance = float(np.hypot(*(end - goal.position)))
+                    code = end_status(distance, goal.tolerance) if final else STUCK
+                    self.status = self.status or STATUS_NAMES[code]
+                    break
+            else:
+                self.plans.append(plan)
+                self.frame = Goal(*plan.via, tolerance=goal.tolerance)
+                self.problem = _segment_problem(scenario, pose, plan, self.frame, self.t)
+                self.theta, self.position = plan.theta0, self.problem.start_position
+                self.coefficients = plan.coefficients
+                regained = self._follow(self.problem, switched=False)
+                if self.status:
+                    break
+                if plan.final and not regained:
+                    end = self.frame.to_world(self.position)
+                    distance = float(np.hypot(*(end - goal.position)))
+                    self.status = STATUS_NAMES[end_status(distance, goal.tolerance)]
+                    break
+            end = self.frame.to_world(self.position)
+            pose = (float(end[0]), float(end[1]), self.theta + self.frame.theta)
+            covered = self.planner.progress_at((pose[0], pose[1]), covered)  # never back
+            route = self.planner.route
+            if self.report is not None and route is not None and route.length > 0.0:
+                self.report(min(1.0, covered / route.length))
+        if self.report is not None:
+            self.report(1.0)
+
+    def _extend(self) -> bool:
+        """Trace the current path :data:`RETRY_STEP` further in ``log|theta|``, past a hand-over
+        towards its via-pose but not beyond ``theta_stop``; False if there is none or it has
+        ended (there, or at a status)."""
+        problem = self.problem
+        if problem is None or self.status:
+            return False
+        end_heading = self.scenario.settings.theta_stop
+        if abs(self.theta) <= end_heading * (1.0 + 1e-12):
+            return False
+        a = problem.scenario.controller.a
+        step = min(RETRY_STEP, math.log(abs(self.theta) / end_heading))
+        problem = _until(problem, self.t + step / -a, self.t, self.theta)
+        self._follow(problem, switched=False)
+        return not self.status
+
+    def _follow(self, problem: LocalProblem, switched: bool) -> bool:
+        """Trace the current path in ``problem``: to its end heading, or after a hit (the paper's
+        switch) until its clearance is the planner's margin again.  Whether that margin was
+        regained (the next segment is then planned from there); ``status`` set if the run ended."""
+        trace, rule, controller = self.trace, self.rule, self.scenario.controller
+        while True:
             try:
-                traced = trace(problem, t, theta, position, coefficients)
+                traced = trace(problem, self.t, self.theta, self.position, self.coefficients)
+                back = (
+                    _back_beyond(traced, problem, self.planner.settings.margin)
+                    if switched
+                    else None
+                )
+                if back is not None:  # the next segment is planned from there
+                    short = _until(problem, back, self.t, self.theta)
+                    traced = trace(short, self.t, self.theta, self.position, self.coefficients)
             except ResolutionError:
-                # Double precision is exhausted (see ResolutionError); what was traced stands.
-                if not pieces:
+                # Double precision is exhausted (see ResolutionError); what was traced stands,
+                # and the switch into the path that could not be traced never took effect.
+                if not self.pieces:
                     raise
-                status, untraced_switch = STATUS_NAMES[PRECISION_LOST], True
-                break
-            pieces.append(_Piece(traced, frame, len(plans) - 1))
-            t = traced.t_end
+                if switched:
+                    self.events.pop()
+                self.status = STATUS_NAMES[PRECISION_LOST]
+                return False
+            self.pieces.append(_Piece(traced, self.frame, len(self.plans) - 1))
+            self.t, self.theta, self.position = traced.t_end, traced.end_theta, traced.end_position
+            if back is not None:
+                return True
             if not traced.hit:
-                break
-            theta_hit = traced.end_theta
-            uncertainty = rule.root_uncertainty(theta_hit, coefficients)
-            outcome = rule.at_hit(theta_hit, coefficients, len(events), uncertainty)
+                return False
+            outcome = rule.at_hit(
+                self.theta, self.coefficients, len(self.events),
+                rule.root_uncertainty(self.theta, self.coefficients),
+            )  # fmt: skip
             if outcome.solution is None:
-                status = str(outcome.status)
-                break
-            switched = outcome.solution
-            hit = frame.to_world(traced.end_position)
-            events.append(
+                self.status = str(outcome.status)
+                return False
+            solution = outcome.solution
+            hit = self.frame.to_world(self.position)
+            obstacle = problem.nearest_region(self.position)
+            self.events.append(
                 SwitchEvent(
-                    t=traced.t_end,
-                    theta=theta_hit + frame.theta,
+                    t=self.t,
+                    theta=self.theta + self.frame.theta,
                     x=float(hit[0]),
                     y=float(hit[1]),
-                    u1_before=float(controller.forward_speed(theta_hit, coefficients)),
-                    u1_after=float(controller.forward_speed(theta_hit, switched.coefficients)),
-                    obstacle=problem.nearest_region(traced.end_position),
-                    condition=switched.condition,
+                    u1_before=float(controller.forward_speed(self.theta, self.coefficients)),
+                    u1_after=float(controller.forward_speed(self.theta, solution.coefficients)),
+                    obstacle=obstacle,
+                    condition=solution.condition,
                 )
             )
-            theta, position = theta_hit, traced.end_position
-            coefficients = switched.coefficients
-        if status:
-            break
-        last = pieces[-1].traced
-        end = frame.to_world(last.end_position)
-        if plan.final:
-            distance = float(np.hypot(*(end - goal.position)))
-            status = STATUS_NAMES[end_status(distance, goal.tolerance)]
-            break
-        pose = (float(end[0]), float(end[1]), last.end_theta + frame.theta)
-        covered = planner.progress_at((pose[0], pose[1]), covered)  # never back along the route
-        if report is not None and planner.route is not None and planner.route.length > 0.0:
-            report(min(1.0, covered / planner.route.length))
-    if untraced_switch and events:
-        events.pop()  # the switch into the path that could not be traced never took effect
-    if report is not None:
-        report(1.0)
-    return _assemble(scenario, engine, status, pieces, events, plans, planner)
+            region = self.scenario.regions[obstacle]
+            if region not in self.planner.map.regions:
+                self.planner.add_regions((region,))  # the robot has met it: the map has it now
+            self.coefficients, switched = solution.coefficients, True
 
 
 def _segment_problem(
@@ -185,6 +266,24 @@ def _segment_problem(
     # rounding); theta(t) = theta0 exp(a (t - t_k)) reaches the end heading at t_stop.
     duration = math.log(end / abs(plan.theta0)) / scenario.controller.a
     return dataclasses.replace(problem, start_theta=plan.theta0, t_stop=t + duration)
+
+
+def _back_beyond(traced: Segment, problem: LocalProblem, margin: float) -> float | None:
+    """The first time (of :data:`BACK_SAMPLES` along ``traced``, a switched path) at which the
+    clearance is ``margin`` again, or None: from there a segment can be certified again."""
+    times = np.linspace(traced.t_start, traced.t_end, BACK_SAMPLES)[1:]
+    local, _theta = traced.evaluate(times)
+    beyond = np.flatnonzero(problem.clearance(local) >= margin)
+    return float(times[beyond[0]]) if beyond.size else None
+
+
+def _until(problem: LocalProblem, t_end: float, t: float, theta: float) -> LocalProblem:
+    """``problem`` ending at ``t_end`` instead, for a path at heading ``theta`` at time ``t``."""
+    a = problem.scenario.controller.a
+    heading = abs(theta) * math.exp(a * (t_end - t))
+    return dataclasses.replace(
+        problem, scenario=problem.scenario.replace_settings(theta_stop=heading), t_stop=t_end
+    )
 
 
 def _assemble(

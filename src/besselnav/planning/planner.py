@@ -45,7 +45,7 @@ from .. import _validation as check
 from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
-from .segment import Headings, Lattice, PackedMap, certify, evaluate
+from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
 from .visibility import RegionMap, shortest_path
 
 #: ``|theta0|`` values of the general grid (rad), each taken with both signs.
@@ -95,6 +95,13 @@ class PlannerSettings:
         Null-space coordinates tried per dimension (units of the start-to-target distance).
     theta0_grid : tuple of float
         ``|theta0|`` values tried, each with both signs (rad).
+    exact_goal_heading : bool
+        For a goal with a heading, re-fit the chosen last segment at the exact ``theta0`` (the
+        heading less the goal's) instead of its lattice value, which is off by up to 3.4 % of
+        it, so that the path arrives at the goal's heading; the re-fit (the least change of
+        ``C``) is certified by the certified search, and if it is not, the lattice segment is
+        kept.  Off by default (the benchmark's ``bessel-planned`` plans on the lattice); the
+        engines' planned mode turns it on.
     """
 
     margin: float = 0.04
@@ -110,6 +117,7 @@ class PlannerSettings:
     direct_factors: tuple[float, ...] = DIRECT_FACTORS
     null_grid: tuple[float, ...] = NULL_GRID
     theta0_grid: tuple[float, ...] = THETA0_GRID
+    exact_goal_heading: bool = False
 
     def __post_init__(self) -> None:
         for name in ("margin", "spacing", "lookahead", "handover"):
@@ -365,8 +373,36 @@ class Planner:
                 progress=float(along[j]),
                 seconds=0.0,
             )
+            if segment.final and self.goal_theta is not None and s.exact_goal_heading:
+                segment = self._at_goal_heading(segment, heading, start, margin)
             return _with_handover(segment, grid_k, s.handover)
         return None
+
+    def _at_goal_heading(
+        self, segment: Segment, heading: float, start: FloatArray, margin: float
+    ) -> Segment:
+        """``segment`` (the last, on the lattice) re-fitted at the exact ``theta0`` of the goal's
+        heading by the least change of ``C``, if the certified search certifies it; else as is."""
+        assert self.goal_theta is not None and isinstance(self.basis, Basis)
+        theta0 = _wrap(heading - self.goal_theta)
+        via = (segment.via[0], segment.via[1], heading - theta0)
+        grid = headings(self.basis, self.terms, theta0)
+        refit = _exact_fit(grid, self.basis, self.terms, segment.coefficients, start, via)
+        if not certify(self.basis, self.terms, theta0, refit, via, self._map, margin):
+            return segment
+        w = np.abs(grid.velocity @ refit)
+        length = float(np.sum(0.5 * (w[1:] + w[:-1]) * np.diff(grid.s)))
+        return Segment(
+            **{
+                **segment.__dict__,
+                "via": via,
+                "theta0": theta0,
+                "coefficients": refit,
+                "length": length,
+                "top_speed": float(w.max()),
+                "bound": margin,
+            }
+        )
 
     def _offsets(self, heading: float, rel: FloatArray, final: bool) -> list[float]:
         """The ``theta0`` values tried for one target: those near the direct relation first,
