@@ -233,7 +233,7 @@ def test_the_default_is_the_paper_and_the_table_names_every_mode() -> None:
     ("line", "message"),
     [
         ('avoidance = "guardd"', r"controller\.avoidance: unknown mode 'guardd' \(did you mean "),
-        ('avoidance = "planned"', r"controller\.avoidance: 'planned' is not available in this"),
+        ('avoidance = "planned"', r": obstacles: avoidance 'planned' plans over the map of the"),
         ("avoidance = 3", r"controller\.avoidance: must be a string"),
         ('avoidance = "guarded"\nterms = 2', r"controller\.terms: must be >= 3 for avoidance"),
     ],
