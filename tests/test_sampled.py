@@ -300,6 +300,12 @@ def one_period_bound(run) -> float:
 @pytest.mark.parametrize("a_period", [0.01, 0.002])
 def test_penetration_is_bounded_by_one_period_of_travel_in_every_example(example, a_period) -> None:
     scenario = load_scenario(example)
+    if scenario.avoidance == "planned":
+        # The sampled engine does not run the planned mode (the benchmark's bessel-planned does):
+        # it refuses it by name, and the paper's mode of the same file is held to the bound.
+        with pytest.raises(ParameterError, match=r"^engine: avoidance 'planned' is not run by"):
+            scenario.replace_settings(engine="sampled")
+        scenario = dataclasses.replace(scenario, avoidance="paper")
     run = sampled_run(scenario, -scenario.controller.a / a_period, every_sample=True)
     assert run.saturated_fraction in (None, 0.0)  # an acceleration limit would add its braking
     assert scenario.sensors.distance.bias == 0.0 and scenario.sensors.distance.noise == 0.0

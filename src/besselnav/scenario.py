@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import _validation as check
+from .core.basis import BesselTypeBasis
 from .core.controller import BesselController
 from .core.disturbances import Disturbances
 from .core.drive import DifferentialDrive
@@ -245,11 +246,12 @@ class Scenario:
                 f"avoidance {name!r} plans over the map of the regions to avoid: give at least "
                 "one [[obstacles]] region (or use avoidance 'paper')",
             )
-        if mode.needs_map and not self.controller.basis.models_motion:
+        basis = self.controller.basis
+        if mode.needs_map and not (isinstance(basis, BesselTypeBasis) and basis.models_motion):
             raise check.ParameterError(
                 "basis",
-                f"avoidance {name!r} certifies G(theta) C as the path driven; basis "
-                f"{self.controller.basis.name!r} does not drive it (use 'bessel' or 'polynomial')",
+                f"avoidance {name!r} needs basis 'bessel' (its planner screens and certifies "
+                f"eq. 1's closed form G(theta) C as the path driven), got {basis.name!r}",
             )
 
     def _check_in_range(self, relative_heading: float) -> None:

@@ -127,8 +127,9 @@ class AvoidanceMode:
         The engines that run the mode (None: every engine); :class:`besselnav.Scenario` refuses
         the others.
     needs_map : bool
-        It plans over the map of the regions: a scenario without regions is refused, and so is a
-        basis whose ``G(theta) C`` is not the path it drives (the plan would certify another path).
+        It plans over the map of the regions with the Bessel basis's closed form: a scenario
+        without regions is refused, and so is a basis other than ``bessel`` (the planner screens
+        with eq. 1's ``J_n``, and certifies ``G(theta) C`` as the path driven).
     """
 
     name: str

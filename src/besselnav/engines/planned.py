@@ -358,6 +358,11 @@ def _assemble(
     )
 
 
+def _finite(value: float) -> float | None:
+    # JSON has no infinity: a segment with no region within its reach has no clearance bound.
+    return value if math.isfinite(value) else None
+
+
 def _summary(pieces: list[_Piece], plans: list[Plan], planner: Planner) -> dict[str, Any]:
     """The summary's ``planned`` entry: each segment as planned, and the planning times."""
     first_piece: dict[int, int] = {}
@@ -373,7 +378,7 @@ def _summary(pieces: list[_Piece], plans: list[Plan], planner: Planner) -> dict[
                 "theta0": plan.theta0,
                 "handover": plan.handover,
                 "final": plan.final,
-                "certified_clearance": plan.bound,
+                "certified_clearance": _finite(plan.bound),  # inf: no region near it
                 "predicted_length": plan.length,
                 "first_piece": first_piece.get(k),
                 "planning_ms": ms,
