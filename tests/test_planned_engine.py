@@ -271,6 +271,10 @@ def test_no_certified_segment_ends_the_run_stuck() -> None:
     result = bn.simulate(scenario)
     assert result.status == "stuck"
     assert result.path_length == 0.0 and result.final_x == scenario.start.x
+    start = scenario.start.position
+    assert result.min_clearance == pytest.approx(
+        min(float(r.clearance(start)) for r in scenario.regions)
+    )
     assert result.planned["segments"] == []
 
 

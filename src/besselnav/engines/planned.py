@@ -352,7 +352,10 @@ def _assemble(
         final_y=final[2],
         final_theta=final_theta,
         final_distance=float(math.hypot(final[1] - goal.x, final[2] - goal.y)),
-        min_clearance=min((p.traced.min_clearance for p in pieces), default=math.inf),
+        min_clearance=min(
+            (p.traced.min_clearance for p in pieces),
+            default=float(world_map.clearance(scenario.start.position)),  # it never moved
+        ),
         path_length=float(sum(p.traced.path_length for p in pieces)),
         planned=_summary(pieces, plans, planner),
     )
