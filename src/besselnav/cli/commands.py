@@ -24,7 +24,7 @@ from ..io.scenario_file import load_scenario
 from ..result import SimulationResult
 from ..scenario import Scenario
 from ..studies.paper import PAPER_RUNS, paper_scenario
-from .figures import write_figures
+from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -75,23 +75,25 @@ def _out(args: argparse.Namespace, default: str) -> Path:
 def run_paper(args: argparse.Namespace) -> int:
     progress = Progress.from_args(args)
     with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
+        from ..plots import trajectory as plotting  # matplotlib: before the children fork
+
         rows = []
-        with progress.bar("paper's example") as bar:
-            for number, (key, _, basis, engine, _) in enumerate(PAPER_RUNS):
-                bar.describe(f"simulating {key}")
-                part = _part(bar, number, len(PAPER_RUNS))
-                rows.append((key, *_timed(paper_scenario(basis, engine), part)))
-                part(1.0)
-
-        from ..plots import (
-            trajectory as plotting,  # matplotlib loads only when figures are asked for
-        )
-
-        figures = [
-            (f"{figure_name}.png", partial(plotting.run_figure, result, title))
-            for (_, figure_name, _, _, title), (_, result, _) in zip(PAPER_RUNS, rows, strict=True)
-        ]
-        write_figures(outputs, progress, figures)
+        # Each run's figure is drawn by a forked child while the next run is computed; the last
+        # one by the command itself, while its children finish.
+        with SideBySide(outputs, progress) as figures:
+            with progress.bar("paper's example") as bar:
+                for number, (key, figure_name, basis, engine, title) in enumerate(PAPER_RUNS):
+                    bar.describe(f"simulating {key}")
+                    part = _part(bar, number, len(PAPER_RUNS))
+                    rows.append((key, *_timed(paper_scenario(basis, engine), part)))
+                    part(1.0)
+                    figure = (
+                        f"{figure_name}.png",
+                        figure_writer(partial(plotting.run_figure, rows[-1][1], title)),
+                    )
+                    if number < len(PAPER_RUNS) - 1:
+                        figures.fork(*figure)
+            figures.finish(*figure)
         outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
     print(_table(rows))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")

@@ -47,8 +47,12 @@ def write_figures(
     outputs: OutputSet, progress: Progress, figures: Sequence[tuple[str, FigureMaker]]
 ) -> None:
     """Draw and save ``(file name, figure maker)`` pairs into ``outputs``, under one bar."""
-    drawings = [(name, partial(_save_figure, make)) for name, make in figures]
-    write_drawings(outputs, progress, drawings)
+    write_drawings(outputs, progress, [(name, figure_writer(make)) for name, make in figures])
+
+
+def figure_writer(make: FigureMaker) -> Writer:
+    """The writer that builds ``make``'s figure and saves it to the path it is given."""
+    return partial(_save_figure, make)
 
 
 def write_drawings(
@@ -56,14 +60,80 @@ def write_drawings(
 ) -> None:
     """Stage ``(file name, writer)`` pairs whose writers draw and save a figure to the path they
     are given, side by side where possible (module docstring)."""
-    if len(drawings) > 1 and _may_fork():
-        _write_forked(outputs, progress, drawings)
-        return
-    with progress.bar("drawing figures") as bar:
-        for number, (name, write) in enumerate(drawings):
-            bar.describe(f"drawing {name}")
-            outputs.add(name, write)
-            bar((number + 1) / len(drawings))
+    with SideBySide(outputs, progress) as figures:
+        for name, write in drawings[1:]:
+            figures.fork(name, write)
+        if drawings:
+            figures.finish(*drawings[0])
+
+
+class SideBySide:
+    """Figures drawn in forked children, each as soon as it is given, and the last one by the
+    command itself (:meth:`finish`) while the children draw; one after another in the command
+    where forking is not possible (:func:`_may_fork`).
+
+    A command may hand a figure over as soon as its result exists and compute the next result
+    while the child draws (``besselnav paper`` does).  Leaving the ``with`` block, by an error or
+    an interrupt as well, kills and reaps the children still running, before the output set
+    removes what they staged.
+    """
+
+    def __init__(self, outputs: OutputSet, progress: Progress) -> None:
+        self.outputs, self.progress = outputs, progress
+        self.forking = _may_fork()
+        self.children: dict[int, tuple[int, Path]] = {}  # pid -> (pipe to read, final path)
+        self.later: list[tuple[str, Writer]] = []  # what the command draws itself
+        self.count = 0  # figures given
+
+    def __enter__(self) -> SideBySide:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        for pid, (readable, _final) in self.children.items():
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+            with contextlib.suppress(OSError):
+                os.waitpid(pid, 0)
+            with contextlib.suppress(OSError):  # already closed if its report was read
+                os.close(readable)
+        self.children.clear()
+
+    def fork(self, name: str, write: Writer) -> None:
+        """Draw ``name`` in a child from now on (or in the command, at :meth:`finish`)."""
+        self.count += 1
+        self.forking = self.forking and _may_fork()  # no thread may have started since
+        if not self.forking:
+            self.later.append((name, write))
+            return
+        temporary, final = self.outputs.stage(name)
+        readable, writable = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: never returns
+            os.close(readable)
+            _draw_in_child(write, temporary, writable)
+        os.close(writable)
+        self.children[pid] = (readable, final)
+
+    def finish(self, name: str, write: Writer) -> None:
+        """Draw ``name`` (and any figure not forked) here, then wait for every child: a child's
+        failure is raised here, as the command's own."""
+        self.count += 1
+        drawn_here = [(name, write), *self.later]
+        total = self.count
+        with self.progress.bar("drawing figures") as bar:
+            side = f" and {len(self.children)} more side by side" if self.children else ""
+            for number, (here, draw) in enumerate(drawn_here):
+                bar.describe(f"drawing {here}{side}")
+                self.outputs.add(here, draw)
+                bar((number + 1) / total)
+            for pid in list(self.children):
+                readable, final = self.children[pid]
+                report = _read_all(readable)
+                os.waitpid(pid, 0)
+                del self.children[pid]
+                if report:
+                    _raise(report, final)
+                bar((total - len(self.children)) / total)
 
 
 def _may_fork() -> bool:
@@ -75,43 +145,6 @@ def _may_fork() -> bool:
 
 def _save_figure(make: FigureMaker, path: Path) -> None:
     make().savefig(path)
-
-
-def _write_forked(
-    outputs: OutputSet, progress: Progress, drawings: Sequence[tuple[str, Writer]]
-) -> None:
-    children: dict[int, tuple[int, Path]] = {}  # pid -> (pipe to read, final path)
-    try:
-        for name, write in drawings[1:]:
-            temporary, final = outputs.stage(name)
-            readable, writable = os.pipe()
-            pid = os.fork()
-            if pid == 0:  # the child: never returns
-                os.close(readable)
-                _draw_in_child(write, temporary, writable)
-            os.close(writable)
-            children[pid] = (readable, final)
-        with progress.bar("drawing figures") as bar:
-            name, write = drawings[0]
-            bar.describe(f"drawing {name} and {len(children)} more side by side")
-            outputs.add(name, write)
-            bar(1 / len(drawings))
-            for pid in list(children):
-                readable, final = children[pid]
-                report = _read_all(readable)
-                os.waitpid(pid, 0)
-                del children[pid]
-                if report:
-                    _raise(report, final)
-                bar((len(drawings) - len(children)) / len(drawings))
-    finally:
-        for pid, (readable, _) in children.items():
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
-            with contextlib.suppress(OSError):
-                os.waitpid(pid, 0)
-            with contextlib.suppress(OSError):  # already closed if its report was read
-                os.close(readable)
 
 
 def _draw_in_child(write: Writer, path: Path, pipe: int) -> None:
