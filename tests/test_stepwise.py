@@ -14,6 +14,7 @@ sample back would fail.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import types
 from pathlib import Path
@@ -30,6 +31,7 @@ from besselnav.core.frames import Pose
 from besselnav.core.obstacles import Polygon, Wall
 from besselnav.core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from besselnav.engines import sampled, stepwise
+from besselnav.engines.stepwise_kernel import CLOSED_FORM_LIMIT, EVENT, FREE
 from besselnav.scenario import Scenario
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
@@ -62,9 +64,10 @@ def both(scenario: Scenario, monkeypatch) -> tuple:
     step = sampled._SampledRun.step
 
     def counted(self):
-        # Steps the loop could have taken: not those of coefficients beyond its range
-        # (sampled.COMPILED_COEFFICIENT_LIMIT), which are Python's by design.
-        if sampled._within_compiled_range(self.coefficients):
+        # Steps the loop could have taken: not those at a heading beyond its closed form's range
+        # (stepwise_kernel.CLOSED_FORM_LIMIT, 1e3 rad: only a run leaving double precision's
+        # range gets there), which are Python's by design.
+        if abs(self.theta) <= CLOSED_FORM_LIMIT:
             calls.append(self.k)
         return step(self)
 
@@ -206,9 +209,10 @@ def test_a_run_that_leaves_double_precisions_range_ends_on_the_same_finite_state
     monkeypatch,
 ) -> None:
     """A start 1e98 m away, with no wheel limit: coefficients of that size, a speed of about
-    1e97 m/s, and slip turning the heading by some 1e95 rad in the second sample.  The loop
-    takes no sample (coefficients beyond sampled.COMPILED_COEFFICIENT_LIMIT are Python's); both
-    paths end precision_lost on the state after the first."""
+    1e97 m/s, and slip turning the heading by some 1e95 rad in the first sample.  The loop
+    takes the first sample and hands back the second (its heading is beyond the closed form's
+    range, stepwise_kernel.CLOSED_FORM_LIMIT); both paths end precision_lost on the state after
+    the first."""
     scenario = robot(
         regions=(),
         drive=DifferentialDrive(0.105, 0.015),
@@ -231,3 +235,117 @@ def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:
     assert run._compiled_steps() is not None
     run.compiled = False
     assert run._compiled_steps() is None
+
+
+#: tests/test_closed_loop.py's run whose re-fits overflow (CLOSED_LOOP_FILE) at sample 20,052,
+#: two samples after a re-fit near theta = 0 gave coefficients of 1e11: the state on which the
+#: compiled loop never returned.  Slip turned the heading to -1.25e4 rad four samples on and to
+#: -2e18 rad at the fifth, where the closed form's J_n (Miller's recurrence, which starts above
+#: its argument) would have taken some 2e18 steps.  Read off the compiled run's call of the loop,
+#: laid out as :func:`state_of` lays it out.
+HUNG_STATE = (
+    (
+        20052,
+        0.16145868842785085,
+        -0.0030327322880504865,
+        -0.018871030189893705,
+        -0.6991573290075251,
+        -0.0559735188911148,
+        -13.178314597084936,
+        -13.178263878342618,
+        6.17894071985415,
+    ),
+    (0.0014034065926391672, -0.0019733378526839416, 37.08903206594401, 4.043098527901475, 40104),
+)
+HUNG_COEFFICIENTS = (6055938.968409253, -108923703478.43776, -6168570.489259529)
+#: The sample the loop was to stop at in that call (64 samples on: after a re-fit).
+HUNG_END = 20116
+
+#: Run in a fresh process, so that a loop that does not return fails the test on a deadline
+#: instead of hanging it (numba's loop holds the interpreter: a thread could not be abandoned).
+#: The loop sample by sample from the hung state, then the very call that hung, then the rest of
+#: the run as the engine takes it.
+HUNG_SCRIPT = """\
+import pickle, sys
+sys.path.insert(0, sys.argv[1])
+from test_stepwise import HUNG_END, HUNG_STATE, hung_run, state_of
+from besselnav.engines.stepwise import EVENT, CompiledSteps
+run = hung_run(sys.argv[2], HUNG_STATE)
+loop = CompiledSteps(run)
+single = [(None, state_of(run))]
+while single[-1][0] != EVENT and len(single) < 100:
+    single.append((loop.advance(run, run.k + 1), state_of(run)))
+run = hung_run(sys.argv[2], HUNG_STATE)
+reason = CompiledSteps(run).advance(run, HUNG_END)
+handed_back = state_of(run)
+ending = run._run_stepwise()
+pickle.dump((single, reason, handed_back, ending, state_of(run)), sys.stdout.buffer)
+"""
+
+
+def hung_run(path: str, state: tuple) -> sampled._SampledRun:
+    """The run of the scenario file at ``path`` put in ``state`` (:func:`state_of`), with the
+    coefficients of :data:`HUNG_COEFFICIENTS`."""
+    run = sampled._SampledRun(load_scenario(path), None)
+    (k, run.x, run.y, run.theta, v, turn, left, right, run.path_length), loop = state
+    run.k, run.held, run.wheels = int(k), (v, turn), (left, right)
+    odometry_x, odometry_y, run.loop.slip_sum, run.loop.slip_squares, slip_count = loop
+    run.loop.odometry, run.loop.slip_count = (odometry_x, odometry_y), int(slip_count)
+    run.coefficients = np.array(HUNG_COEFFICIENTS)
+    run.speed_stale = True  # re-fitted two samples before: its series not yet built
+    return run
+
+
+def state_of(run: sampled._SampledRun) -> tuple:
+    """What a sample changes: the run's state and the closed loop's (odometry, slip sums)."""
+    loop = run.loop
+    return (
+        (run.k, run.x, run.y, run.theta, *run.held, *run.wheels, run.path_length),
+        (*loop.odometry, loop.slip_sum, loop.slip_squares, loop.slip_count),
+    )
+
+
+def assert_same_state(a: tuple, b: tuple) -> None:
+    np.testing.assert_allclose(a[0], b[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a[1], b[1], rtol=1e-12, atol=1e-15)
+
+
+def test_the_state_on_which_the_loop_never_returned(tmp_path) -> None:
+    """From the state that hung, each sample the loop takes agrees with step() taken from the
+    same state; it takes the four whose headings its closed form covers and hands back the one
+    at -1.25e4 rad (beyond stepwise_kernel.CLOSED_FORM_LIMIT), as does the call that hung; and
+    the run then ends as the Python steps end it, precision_lost at the same sample.
+
+    Sample by sample, because over several samples the two round apart without bound here: the
+    coefficients of 1e11 amplify a difference of 1e-14 in the heading to 4e-8 in four samples.
+    Nor is the final state comparable: at -2e18 rad one unit in the last place is 256 rad, and the
+    last arcs' cosines depend on the rounding alone."""
+    import pickle
+    import subprocess
+    import sys
+
+    from test_closed_loop import CLOSED_LOOP_FILE
+
+    path = tmp_path / "closed.toml"
+    path.write_text(CLOSED_LOOP_FILE)
+    script = [sys.executable, "-c", HUNG_SCRIPT, str(Path(__file__).parent), str(path)]
+    child = subprocess.run(script, capture_output=True, timeout=300, check=False)
+    assert child.returncode == 0, child.stderr.decode()
+    single, reason, handed_back, ending, final = pickle.loads(child.stdout)
+
+    assert [r for r, _ in single] == [None, FREE, FREE, FREE, FREE, EVENT]
+    for (_, before), (_, after) in itertools.pairwise(single[:-1]):  # the samples taken
+        reference = hung_run(str(path), before)
+        reference._keep()
+        assert reference.step() == (False, None) and not reference._lost()
+        assert_same_state(after, state_of(reference))
+    assert single[-1][1] == single[-2][1]  # handed back: the state left as it was
+    assert abs(single[-1][1][0][3]) > CLOSED_FORM_LIMIT  # the heading sensor here is exact
+    assert reason == EVENT
+    assert_same_state(handed_back, single[-1][1])
+
+    reference = hung_run(str(path), HUNG_STATE)
+    reference.compiled = False
+    assert (ending, final[0][0]) == (reference._run_stepwise(), reference.k)
+    assert (ending, reference.k) == ("precision_lost", HUNG_STATE[0][0] + 6)
+    assert all(math.isfinite(value) for value in final[0])

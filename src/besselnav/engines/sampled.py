@@ -561,12 +561,7 @@ class _SampledRun:
                 return "stop"
             if self.k >= self.step_limit:
                 return "time_limit"
-            if (
-                compiled is not None
-                and not python_steps
-                and not self.contact.braking
-                and _within_compiled_range(self.coefficients)
-            ):
+            if compiled is not None and not python_steps and not self.contact.braking:
                 from .stepwise import EVENT
 
                 # Up to the next progress report, the time limit or the next kick (Python's).
@@ -655,17 +650,6 @@ class _SampledRun:
                 None if self.heading_filter is None else rows.column("estimate") + goal.theta
             ),
         )
-
-
-#: The compiled loop takes a run only while its coefficients stay below this: re-fits near theta
-#: = 0 can ask for coefficients without bound (docs/hardware.md, "Closing the loop"), and with
-#: them the loop's closed form met a state on which it never returned; Python's steps end such a
-#: run ``precision_lost`` as before.
-COMPILED_COEFFICIENT_LIMIT = 1e8
-
-
-def _within_compiled_range(coefficients: FloatArray) -> bool:
-    return bool(np.max(np.abs(coefficients)) < COMPILED_COEFFICIENT_LIMIT)
 
 
 def simulate_sampled(

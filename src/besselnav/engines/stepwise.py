@@ -14,7 +14,11 @@ it was at that sample, and the engine takes it by ``step`` and resumes:
   :mod:`besselnav.core.feedback`), a contact decision that switches or stops
   (:class:`.contact.ContactRule`: the compiled loop follows its rule only while it decides
   nothing, and never while a switch's reversal is under way);
-* a state about to leave double precision's range (the engine ends ``precision_lost`` there).
+* a state about to leave double precision's range (the engine ends ``precision_lost`` there),
+  and a heading reading beyond :data:`.stepwise_kernel.CLOSED_FORM_LIMIT` where the closed form is
+  needed (re-fits near theta = 0 can ask for coefficients of 1e11 and more; slip then spins the
+  heading off by thousands of radians and more in a sample, and such a run is about to leave that
+  range: scipy's ``J_n`` in the Python step takes those samples).
 
 Within a sample the order is the reference's (:mod:`.closed_loop`): sensors, the re-fit test, the
 contact rule, the command, the wheel limits (:meth:`besselnav.core.drive.DifferentialDrive.deliver`,

@@ -67,6 +67,14 @@ FREE, STOPPED, EVENT, DOUBTS_FULL = 0, 1, 2, 3
 STATE_RANGE = 1e100
 #: Top of the series' term-count tables (:mod:`.forward_speed`).
 GRID_TOP = SERIES_LIMIT
+#: The largest ``|theta_m|`` at which the loop evaluates the closed form; a sample whose reading
+#: is beyond it is Python's (scipy's ``jv``).  Miller's recurrence (:func:`.batch.basis.
+#: bessel_orders`) starts above ``|theta|`` and takes about ``|theta|`` steps per evaluation, and
+#: drifts off scipy's ``J_n`` as ``|theta|`` grows (1e-14 relative at 500 rad, 2e-13 at 5,000):
+#: re-fits near theta = 0 can ask for coefficients of 1e11 and more, slip then turns the heading
+#: by 1e18 rad in a sample, and one evaluation there would take some 1e18 steps (the loop never
+#: returned).  Headings of that size come only of a run about to leave double precision's range.
+CLOSED_FORM_LIMIT = 1e3
 
 
 @njit(cache=True, inline="always")
@@ -205,6 +213,13 @@ def advance(
             break
         i = k - first
         measured = theta + bias + draws[D_HEADING, i]
+        magnitude = abs(measured)
+        if not magnitude <= CLOSED_FORM_LIMIT and (
+            not magnitude <= params[P_SPEED_LIMIT]
+            or (refitting and not magnitude <= params[P_POSITION_LIMIT])
+        ):
+            reason = EVENT  # beyond the closed form's range (or a NaN reading): Python's
+            break
         # The position reading and the re-fit test (ClosedLoop.refit): a re-fit is Python's.
         if refitting and abs(measured) > theta_stop:
             read = ratio >= 1.0 or k == 0 or math.floor(k * ratio) != math.floor((k - 1) * ratio)
