@@ -801,3 +801,10 @@ def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(
     text = EXAMPLE.read_text().replace('basis = "bessel"', 'basis = "bessel"\nfeedback = "refit"')
     refit.write_text(text + "\n[sensors.position]\nnoise = 0.01\n")
     assert "controller.feedback" in _refused(capsys, tmp_path / "d", str(refit))
+    # bn_step takes the heading as measured: the sampled engine's heading filter is not in C.
+    filtered = tmp_path / "filtered.toml"
+    marker = "[sensors.heading]"
+    assert EXAMPLE.read_text().count(marker) == 1
+    text = EXAMPLE.read_text().replace(marker, f'{marker}\nfilter = "kalman"', 1)
+    filtered.write_text(text)
+    assert "sensors.heading.filter" in _refused(capsys, tmp_path / "e", str(filtered))

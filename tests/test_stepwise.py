@@ -230,11 +230,61 @@ def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:
     run = sampled._SampledRun(robot(disturbances=slipping()), None)
     assert stepwise.unsupported(run) is None
     run.heading_sensor = types.SimpleNamespace(noise=0.0, bias=0.0, filter="kalman", filtered=True)
-    assert stepwise.unsupported(run) == "a heading filter"
+    assert stepwise.unsupported(run) is None  # a heading filter: the loop runs it (below)
     run = sampled._SampledRun(robot(disturbances=slipping()), None)
     assert run._compiled_steps() is not None
     run.compiled = False
     assert run._compiled_steps() is None
+
+
+def filtered(noise: float = 2e-3, process_noise: float = 0.0, **sensors) -> Sensors:
+    """The heading sensor with ``[sensors.heading] filter = "kalman"``."""
+    heading = HeadingSensor(noise, filter="kalman", process_noise=process_noise)
+    return Sensors(sensors.pop("distance", DistanceSensor()), heading, **sensors)
+
+
+def assert_same_filtered(a, b) -> None:
+    """:func:`assert_same`, and the heading's reading and estimate in every row."""
+    assert_same(a, b)
+    for name in ("heading_reading", "heading_estimate"):
+        assert getattr(a, name) is not None and getattr(b, name) is not None
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(("noise", "process_noise"), [(2e-3, 0.0), (2e-3, 1e-3), (0.0, 0.0)])
+def test_slip_with_a_filtered_heading_a_switch_and_its_reversal(
+    noise, process_noise, monkeypatch
+) -> None:
+    """The heading filter's predict and update in the loop: the gains K_k = 1 / (k + 1) (Q = 0),
+    their closed form with a process noise, and the exact sensor (K = 1: the estimate is the
+    reading); the switch at the estimate, the wheel limit after it.  (With Q = 0 the filter never
+    forgets the slip's turns, which it does not know of: that run ends at time_limit, docs/
+    hardware.md.)"""
+    scenario = robot(disturbances=slipping(), sensors=filtered(noise, process_noise))
+    compiled, reference, python_steps = both(scenario, monkeypatch)
+    assert reference.switches >= 1 and reference.saturated_fraction > 0
+    assert_same_filtered(compiled, reference)
+    handed_back_at_most(reference, python_steps)
+    reading, estimate = reference.heading_reading[:-1], reference.heading_estimate[:-1]
+    if noise:  # the controller ran at an estimate, not at the reading
+        assert np.all(np.isfinite(estimate)) and np.median(np.abs(estimate - reading)) > 1e-4
+    else:
+        np.testing.assert_array_equal(reading, estimate)
+
+
+def test_slip_with_a_filtered_heading_and_the_refit(monkeypatch) -> None:
+    """The re-fit's test and its prediction at the estimate; kicks that the filter does not know
+    of (its estimate stays on the model's heading until the readings pull it over)."""
+    scenario = robot(
+        regions=(),
+        disturbances=slipping(noise=0.004, kicks=[Kick(20.0, 0.05, dtheta=0.02)]),
+        sensors=filtered(2e-3, 1e-3, position=PositionSensor(0.002, 2.0, drift=0.001)),
+        feedback=Feedback("refit", 0.02),
+    )
+    compiled, reference, python_steps = both(scenario, monkeypatch)
+    assert_same_filtered(compiled, reference)
+    assert 2 <= reference.refits < 0.1 * reference.steps
+    handed_back_at_most(reference, python_steps)
 
 
 #: tests/test_closed_loop.py's run whose re-fits overflow (CLOSED_LOOP_FILE) at sample 20,052,

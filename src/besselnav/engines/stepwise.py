@@ -34,11 +34,16 @@ handed in as one array.  The forward speed and the prediction are the power seri
 (:func:`.batch.obstacles.clearance`, circles, walls and polygons).  ``tests/test_stepwise.py``
 holds the whole run to the Python steps.
 
+With a heading filter (:class:`besselnav.core.heading_filter.HeadingKalman`) the loop runs its
+predict and update where the reading is taken, as the step does: the estimate and the turn sent
+after it are in ``state``, the gains ``K_k`` (a function of ``k`` alone) are handed in with the
+draws, and the estimate takes the reading's place in the re-fit's prediction, the command and the
+contact rule; the filter predicts with the turn sent to the wheels (after their limits, before
+the slip), and each row carries the reading and the estimate.
+
 What the loop does not know sends the run back to the Python steps altogether
 (:func:`unsupported`): a region shape or a basis the kernel has no twin of, the re-fit with a basis
-other than Bessel's, a heading filter.  (A heading filter would be one more piece of state: its
-estimate and variance in ``state``, its update where ``measured`` is computed, its settings in
-``params``.)
+other than Bessel's.
 """
 
 from __future__ import annotations
@@ -55,6 +60,7 @@ from .rules import SERIES_LIMIT
 from .stepwise_kernel import (
     D_DISTANCE,
     D_DROPOUT,
+    D_GAIN,
     D_HEADING,
     D_ODOMETRY_X,
     D_ODOMETRY_Y,
@@ -75,6 +81,8 @@ from .stepwise_kernel import (
     P_DRIVE,
     P_DROPOUT,
     P_END,
+    P_FILTER_EXACT,
+    P_FILTERED,
     P_HALF_TRACK,
     P_HEADING_BIAS,
     P_HYSTERESIS,
@@ -102,6 +110,8 @@ from .stepwise_kernel import (
     PARAMS_SIZE,
     ROW_COLUMNS,
     S_ARMED,
+    S_ESTIMATE,
+    S_ESTIMATE_TURN,
     S_K,
     S_LEFT,
     S_LIMITED,
@@ -154,6 +164,7 @@ class SteppedRun(Protocol):
     loop: Any
     rows: Any
     heading_sensor: Any
+    heading_filter: Any
     distance_sensor: Any
     heading_noise: Any
     distance_noise: Any
@@ -171,8 +182,6 @@ def unsupported(run: SteppedRun) -> str | None:
     """Why the compiled loop cannot take ``run`` (None: it can)."""
     from .batch import KERNEL_SHAPES
 
-    if run.heading_sensor.filtered:
-        return "a heading filter"
     shapes = {region.SHAPE for region in run.problem.regions} - set(KERNEL_SHAPES)
     if shapes:
         return f"regions of shape {', '.join(sorted(shapes))}"
@@ -221,6 +230,10 @@ class CompiledSteps:
         params[P_DISTANCE_BIAS], params[P_DISTANCE_NOISE] = distance.bias, distance.noise
         params[P_MAX_RANGE], params[P_DROPOUT] = distance.max_range, distance.dropout
         params[P_HYSTERESIS], params[P_DEPTH_TOLERANCE] = distance.hysteresis, run.tolerance
+        kalman = run.heading_filter
+        if kalman is not None:
+            params[P_FILTERED] = 1.0
+            params[P_FILTER_EXACT] = kalman.measurement_variance == 0.0
         self.params = params
         self.geometry = pack_regions(tuple(run.problem.regions))
         self.bessel = np.zeros(run.controller.terms + 2)  # J_0 .. J_(N+1)
@@ -286,6 +299,9 @@ class CompiledSteps:
         draws[D_HEADING] = (
             heading.noise * run.heading_noise.draws(k, count) if heading.noise else 0.0
         )
+        kalman = run.heading_filter
+        if kalman is not None and kalman.measurement_variance:
+            draws[D_GAIN] = kalman.gains(k, count)
         if run.has_regions and distance.noise:
             draws[D_DISTANCE] = run.distance_noise.draws(k, count)
         if run.has_regions and distance.dropout:
@@ -318,6 +334,9 @@ class CompiledSteps:
             state[S_ODOMETRY_X], state[S_ODOMETRY_Y] = loop.odometry
             state[S_SLIP_SUM], state[S_SLIP_SQUARES] = loop.slip_sum, loop.slip_squares
             state[S_SLIP_COUNT] = loop.slip_count
+        kalman = run.heading_filter
+        if kalman is not None:
+            state[S_ESTIMATE], state[S_ESTIMATE_TURN] = kalman.estimate, kalman.turn
         return state
 
     @staticmethod
@@ -340,6 +359,9 @@ class CompiledSteps:
                 float(state[S_SLIP_SQUARES]),
             )
             loop.slip_count = int(state[S_SLIP_COUNT])
+        kalman = run.heading_filter
+        if kalman is not None:
+            kalman.advance(float(state[S_ESTIMATE]), float(state[S_ESTIMATE_TURN]))
         if len(rows):
             columns: dict[str, FloatArray | float] = {
                 name: np.ascontiguousarray(rows[:, c])
@@ -349,6 +371,9 @@ class CompiledSteps:
             if run.drive is not None:
                 columns["left"] = np.ascontiguousarray(rows[:, 7])
                 columns["right"] = np.ascontiguousarray(rows[:, 8])
+            if kalman is not None:
+                columns["reading"] = np.ascontiguousarray(rows[:, 9])
+                columns["estimate"] = np.ascontiguousarray(rows[:, 10])
             run.rows.add(**columns)
         if len(doubts):
             run.lowest.doubt(*(np.ascontiguousarray(doubts[:, c]) for c in range(DOUBT_COLUMNS)))

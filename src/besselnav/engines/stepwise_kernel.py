@@ -34,9 +34,9 @@ drop_stale(
 (
     S_K, S_X, S_Y, S_THETA, S_V, S_TURN, S_LEFT, S_RIGHT, S_PATH, S_SAMPLE_MIN,
     S_ODOMETRY_X, S_ODOMETRY_Y, S_ARMED, S_PEAK, S_LIMITED, S_SLIP_SUM, S_SLIP_SQUARES,
-    S_SLIP_COUNT,
-) = range(18)  # fmt: skip
-STATE_SIZE = 18
+    S_SLIP_COUNT, S_ESTIMATE, S_ESTIMATE_TURN,
+) = range(20)  # fmt: skip
+STATE_SIZE = 20
 #: ``params``: the run's constants (and the sample to stop at, ``P_END``).
 (
     P_A, P_PERIOD, P_THETA_STOP, P_HEADING_BIAS, P_STRIDE, P_END,
@@ -45,18 +45,21 @@ STATE_SIZE = 18
     P_REFITTING, P_REFIT_TOLERANCE, P_READING_RATIO, P_POSITION_NOISE, P_WALK,
     P_REGIONS, P_DISTANCE_IDEAL, P_DISTANCE_BIAS, P_DISTANCE_NOISE, P_MAX_RANGE, P_DROPOUT,
     P_HYSTERESIS, P_DEPTH_TOLERANCE, P_SPEED_LEAST, P_SPEED_LIMIT, P_POSITION_LEAST,
-    P_POSITION_LIMIT,
-) = range(34)  # fmt: skip
-PARAMS_SIZE = 34
+    P_POSITION_LIMIT, P_FILTERED, P_FILTER_EXACT,
+) = range(36)  # fmt: skip
+PARAMS_SIZE = 36
 #: Rows of ``draws``, each a stream's draws for the samples covered (the heading's already times
-#: the sensor's noise, as the reference adds it); a row the run does not use is not read.
+#: the sensor's noise, as the reference adds it), and the heading filter's gains ``K_k`` (which
+#: depend on ``k`` alone: :func:`besselnav.core.heading_filter.kalman_gain`); a row the run does
+#: not use is not read.
 (
     D_HEADING, D_DISTANCE, D_DROPOUT, D_SLIP_LEFT, D_SLIP_RIGHT, D_POSITION_X, D_POSITION_Y,
-    D_ODOMETRY_X, D_ODOMETRY_Y,
-) = range(9)  # fmt: skip
-DRAW_ROWS = 9
-#: Columns of ``rows``: t, x, y, theta, u1, u2, clearance, left, right (the segment is constant).
-ROW_COLUMNS = 9
+    D_ODOMETRY_X, D_ODOMETRY_Y, D_GAIN,
+) = range(10)  # fmt: skip
+DRAW_ROWS = 10
+#: Columns of ``rows``: t, x, y, theta, u1, u2, clearance, left, right, and the heading's reading
+#: and estimate (with a heading filter); the segment is constant.
+ROW_COLUMNS = 11
 #: Columns of ``doubts``: an arc's x, y, theta, v, omega, and the clearance at both ends.
 DOUBT_COLUMNS = 7
 
@@ -191,6 +194,7 @@ def advance(
     distance_bias, distance_noise = params[P_DISTANCE_BIAS], params[P_DISTANCE_NOISE]
     max_range, dropout, hysteresis = params[P_MAX_RANGE], params[P_DROPOUT], params[P_HYSTERESIS]
     depth_tolerance = params[P_DEPTH_TOLERANCE]
+    filtered, filter_exact = params[P_FILTERED] != 0.0, params[P_FILTER_EXACT] != 0.0
 
     first = int(state[S_K])
     x, y, theta = state[S_X], state[S_Y], state[S_THETA]
@@ -203,6 +207,7 @@ def advance(
         state[S_SLIP_SQUARES],
         state[S_SLIP_COUNT],
     )
+    estimate, estimate_turn = state[S_ESTIMATE], state[S_ESTIMATE_TURN]
     d_here = clearance(x, y, geometry) if regions else math.inf
     row_count = doubt_count = 0
     reason = FREE
@@ -212,7 +217,13 @@ def advance(
             reason = STOPPED
             break
         i = k - first
-        measured = theta + bias + draws[D_HEADING, i]
+        heading_reading = theta + bias + draws[D_HEADING, i]
+        measured = heading_reading
+        if filtered and not (k == 0 or filter_exact):
+            # HeadingKalman.update: the controller commands, switches and predicts at the
+            # estimate (K = 1 at k = 0 and without noise: the estimate is the reading).
+            prior = estimate + period * estimate_turn
+            measured = prior + draws[D_GAIN, i] * (heading_reading - prior)
         magnitude = abs(measured)
         if not magnitude <= CLOSED_FORM_LIMIT and (
             not magnitude <= params[P_SPEED_LIMIT]
@@ -262,6 +273,7 @@ def advance(
         u1 = _forward_speed(measured, params, c, series, counts, j)
         omega = a * measured
         new_v, new_turn = u1, omega
+        sent_turn = omega  # what the filter predicts with (HeadingKalman.hold)
         new_left = new_right = 0.0
         was_limited = False
         slip_left = slip_right = 0.0
@@ -282,6 +294,7 @@ def advance(
                 was_limited = True
             new_v = radius * 0.5 * (new_left + new_right)
             new_turn = radius * (new_right - new_left) / track
+            sent_turn = new_turn  # after the wheel limits; the slip below is unknown to it
             if slipping:
                 slip_left = slip_bias + slip_noise * draws[D_SLIP_LEFT, i]
                 slip_right = slip_bias + slip_noise * draws[D_SLIP_RIGHT, i]
@@ -311,6 +324,7 @@ def advance(
             rows[row_count, 1], rows[row_count, 2], rows[row_count, 3] = x, y, theta
             rows[row_count, 4], rows[row_count, 5], rows[row_count, 6] = new_v, new_turn, d_here
             rows[row_count, 7], rows[row_count, 8] = new_left, new_right
+            rows[row_count, 9], rows[row_count, 10] = heading_reading, measured
             row_count += 1
         d_next = math.inf
         if regions:
@@ -328,6 +342,8 @@ def advance(
             slip_count += 2.0
         if was_limited:
             limited += 1.0
+        if filtered:
+            estimate, estimate_turn = measured, sent_turn
         x, y, theta, path, d_here = x1, y1, theta1, path1, d_next
         v, turn, left, right = new_v, new_turn, new_left, new_right
         odometry_x, odometry_y, armed, peak = (
@@ -351,4 +367,5 @@ def advance(
         slip_squares,
         slip_count,
     )
+    state[S_ESTIMATE], state[S_ESTIMATE_TURN] = estimate, estimate_turn
     return reason, row_count, doubt_count
