@@ -21,8 +21,12 @@ above in the same process: a position sensor (1 mm noise) read at every sample w
 "none" and with the feedback re-fit (tolerance 5 cm) that never triggers, the same read at 1 Hz,
 the re-fit at 1 Hz with a 0.1 m kick at mid-run (one re-fit); 5 % wheel slip noise (every sample a
 step, by the compiled loop of ``engines/stepwise.py``), alone, with a reading at every sample and
-a re-fit that never triggers (tolerance 1 km: the prediction at every sample), and with a 1 cm
-position sensor at 1 Hz and the re-fit at 8 cm (the slip target's setting, re-fits triggered).
+a re-fit that never triggers (tolerance 1 km: the prediction at every sample), with a 1 cm
+position sensor at 1 Hz and the re-fit at 8 cm (the slip target's setting, re-fits triggered), and
+with a 2 mrad heading sensor and its Kalman filter (``process_noise = 1e-3``).  For that last case
+it also measures the first ``--baseline-steps`` samples taken by the compiled loop and by the
+Python steps alone (``_SampledRun.compiled = False``, as every filtered slip run was before the
+loop ran the filter), interleaved, their ratio as ``compiled_over_python_steps``.
 The compiled loop is compiled (or loaded from numba's cache) by a short run first.
 """
 
@@ -44,7 +48,7 @@ from besselnav import Scenario, load_scenario, simulate
 from besselnav.core.controller import BesselController
 from besselnav.core.disturbances import Disturbances, Kick, Slip
 from besselnav.core.feedback import Feedback
-from besselnav.core.sensors import PositionSensor, Sensors
+from besselnav.core.sensors import HeadingSensor, PositionSensor, Sensors
 from besselnav.engines.hybrid import LocalProblem
 
 TARGET = 2_000_000.0
@@ -93,8 +97,30 @@ def _median_rate(scenario: Scenario, repeats: int, open_loop: float) -> dict[str
     }
 
 
+def _first_samples_rates(scenario: Scenario, steps: int, repeats: int) -> dict[str, float]:
+    """Steps per second over a run's first ``steps`` samples (cut there by its time limit), by
+    the compiled loop and by the Python steps alone, interleaved; the medians."""
+    from besselnav.engines import sampled
+
+    rates: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(repeats):
+        for compiled in (True, False):
+            run = sampled._SampledRun(scenario, None)
+            run.step_limit, run.compiled = min(run.step_limit, steps), compiled
+            began = time.perf_counter()
+            taken = int(run.run().steps or 0)
+            rates[compiled].append(taken / (time.perf_counter() - began))
+    fast, slow = statistics.median(rates[True]), statistics.median(rates[False])
+    return {
+        "first_samples": steps,
+        "compiled_steps_per_second": fast,
+        "python_steps_per_second": slow,
+        "compiled_over_python_steps": fast / slow,
+    }
+
+
 def closed_loop_cases(
-    scenario: Scenario, repeats: int, open_loop: float
+    scenario: Scenario, repeats: int, open_loop: float, first_samples: int
 ) -> dict[str, dict[str, float]]:
     """Steps per second with issue #14's disturbances, position sensor and re-fit, and their
     ratio to ``open_loop`` (the undisturbed run's median, steps per second)."""
@@ -109,6 +135,10 @@ def closed_loop_cases(
     middle = 0.5 * simulate(scenario).final_t
     kicked = dataclasses.replace(scenario, disturbances=Disturbances(kicks=[Kick(middle, 0.1)]))
     slipping = dataclasses.replace(scenario, disturbances=Disturbances(slip=Slip(noise=0.05)))
+    heading = HeadingSensor(2e-3, filter="kalman", process_noise=1e-3)
+    filtered = dataclasses.replace(
+        slipping, sensors=dataclasses.replace(slipping.sensors, heading=heading)
+    )
     # The compiled loop: compiled, or loaded from numba's cache, outside the measurements.
     fast = dataclasses.replace(slipping, controller=BesselController(a=-0.1, beta=-5.0, terms=3))
     simulate(sensed(fast, None, tolerance=1e3))
@@ -120,8 +150,11 @@ def closed_loop_cases(
         "slip_5pct": slipping,
         "slip_5pct_refit_no_trigger_every_sample": sensed(slipping, None, tolerance=1e3),
         "slip_5pct_refit_1hz_8cm": sensed(slipping, 1.0, tolerance=0.08, noise=0.01),
+        "slip_5pct_kalman": filtered,
     }
-    return {name: _median_rate(case, repeats, open_loop) for name, case in cases.items()}
+    report = {name: _median_rate(case, repeats, open_loop) for name, case in cases.items()}
+    report["slip_5pct_kalman"] |= _first_samples_rates(filtered, first_samples, repeats)
+    return report
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,7 +210,9 @@ def main(argv: list[str] | None = None) -> int:
         "meets_target": median >= TARGET,
     }
     if args.closed_loop:
-        report["closed_loop"] = closed_loop_cases(scenario, args.repeats, median)
+        report["closed_loop"] = closed_loop_cases(
+            scenario, args.repeats, median, args.baseline_steps
+        )
     print(json.dumps(report, indent=2))
     if difference > 1e-9:
         print("bench_sampled: the baseline and the engine disagree", file=sys.stderr)

@@ -56,7 +56,8 @@ is a step: the compiled loop of :mod:`.stepwise` takes the samples in which noth
 
 Heading filter.  With ``[sensors.heading] filter = "kalman"`` the controller commands and switches
 at the estimate of :mod:`besselnav.core.heading_filter` instead of the reading ``theta_m``; its
-error obeys a linear recurrence whatever the heading, so stretches are still arrays.
+error obeys a linear recurrence whatever the heading, so stretches are still arrays (with slip,
+the compiled loop runs the filter sample by sample).
 
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
@@ -552,7 +553,8 @@ class _SampledRun:
         speed and has no closed form (engines/closed_loop.py).  The samples in which nothing
         needs Python are taken by the compiled loop of engines/stepwise.py, the others (a kick,
         a re-fit, a contact that switches or stops, a switch's reversal, leaving double
-        precision's range) by :meth:`step`, which stays the reference."""
+        precision's range, a heading reading beyond the loop's closed form) by :meth:`step`,
+        which stays the reference."""
         compiled = self._compiled_steps()
         python_steps = False  # take the next sample by step() even where the loop could
         size = MIN_CHUNK  # samples per call of the loop: small after an event, then doubling
