@@ -56,7 +56,8 @@ is a step: the compiled loop of :mod:`.stepwise` takes the samples in which noth
 
 Heading filter.  With ``[sensors.heading] filter = "kalman"`` the controller commands and switches
 at the estimate of :mod:`besselnav.core.heading_filter` instead of the reading ``theta_m``; its
-error obeys a linear recurrence whatever the heading, so stretches are still arrays.
+error obeys a linear recurrence whatever the heading, so stretches are still arrays (with slip,
+the compiled loop runs the filter sample by sample).
 
 Penetration.  The clearance is known at every sample; between samples the robot is on an arc of
 known length ``|v| T``, and the clearance is 1-Lipschitz, so the arc between two samples with
@@ -556,7 +557,8 @@ class _SampledRun:
         speed and has no closed form (engines/closed_loop.py).  The samples in which nothing
         needs Python are taken by the compiled loop of engines/stepwise.py, the others (a kick,
         a re-fit, a contact that switches or stops, a switch's reversal, leaving double
-        precision's range) by :meth:`step`, which stays the reference."""
+        precision's range, a heading reading beyond the loop's closed form) by :meth:`step`,
+        which stays the reference."""
         compiled = self._compiled_steps()
         python_steps = False  # take the next sample by step() even where the loop could
         size = MIN_CHUNK  # samples per call of the loop: small after an event, then doubling
@@ -565,12 +567,7 @@ class _SampledRun:
                 return "stop"
             if self.k >= self.step_limit:
                 return "time_limit"
-            if (
-                compiled is not None
-                and not python_steps
-                and not self.contact.braking
-                and _within_compiled_range(self.coefficients)
-            ):
+            if compiled is not None and not python_steps and not self.contact.braking:
                 from .stepwise import EVENT
 
                 # Up to the next progress report, the time limit or the next kick (Python's).
@@ -659,17 +656,6 @@ class _SampledRun:
                 None if self.heading_filter is None else rows.column("estimate") + goal.theta
             ),
         )
-
-
-#: The compiled loop takes a run only while its coefficients stay below this: re-fits near theta
-#: = 0 can ask for coefficients without bound (docs/hardware.md, "Closing the loop"), and with
-#: them the loop's closed form met a state on which it never returned; Python's steps end such a
-#: run ``precision_lost`` as before.
-COMPILED_COEFFICIENT_LIMIT = 1e8
-
-
-def _within_compiled_range(coefficients: FloatArray) -> bool:
-    return bool(np.max(np.abs(coefficients)) < COMPILED_COEFFICIENT_LIMIT)
 
 
 def simulate_sampled(
