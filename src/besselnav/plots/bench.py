@@ -28,6 +28,18 @@ COLOURS = {
 }
 
 
+#: One marker and line style per controller, so that controllers with the same values (bessel
+#: and bessel-guarded often are) stay visible on top of each other.
+STYLES = {
+    "bessel": ("o", "-"),
+    "bessel-guarded": ("s", "--"),
+    "bessel-planned": ("D", "-"),
+    "polar": ("v", "-"),
+    "polar-cbf": ("^", "-"),
+    "dwa": ("o", "-"),
+}
+
+
 def _colour(name: str) -> str:
     return COLOURS.get(name, "#000000")
 
@@ -54,10 +66,13 @@ def success_by_density(results: dict[str, Any], path: Path) -> None:
                 ]
                 counts.append(len(mine))
                 shares.append(sum(r["status"] == "success" for r in mine) / max(1, len(mine)))
+            marker, line = STYLES.get(controller, ("o", "-"))
             ax.plot(
                 [100 * d for d in densities],
                 [100 * s for s in shares],
-                "o-",
+                marker=marker,
+                ls=line,
+                markerfacecolor="none" if line == "--" else _colour(controller),
                 color=_colour(controller),
                 label=controller,
             )
@@ -77,8 +92,9 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
     runs = [r for r in results["runs"] if r.get("path_ratio") is not None]
     suites = list(dict.fromkeys(r["suite"] for r in results["runs"]))
     controllers = results["settings"]["controllers"]
+    width = 4.2 if len(controllers) <= 4 else 0.9 * len(controllers)  # room for the labels
     figure, axes = plt.subplots(
-        1, max(1, len(suites)), figsize=(4.2 * max(1, len(suites)), 3.4), squeeze=False
+        1, max(1, len(suites)), figsize=(width * max(1, len(suites)), 3.6), squeeze=False
     )
     for ax, suite in zip(axes[0], suites, strict=False):
         data, labels, colours = [], [], []
@@ -89,7 +105,8 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
                 if r["suite"] == suite and r["controller"] == controller
             ]
             data.append(values if values else [math.nan])
-            labels.append(f"{controller}\n(n={len(values)})")
+            name = controller.replace("-", "-\n")  # bessel-\nguarded: no label runs into the next
+            labels.append(f"{name}\n(n={len(values)})")
             colours.append(_colour(controller))
         parts = ax.boxplot(data, showfliers=True, patch_artist=True, widths=0.6)
         for patch, colour in zip(parts["boxes"], colours, strict=True):
@@ -183,8 +200,9 @@ def gallery(results: dict[str, Any], path: Path) -> None:
                     lw=1.2,
                     label=f"{run['controller']}: {run['status']}",
                 )
-        ax.plot(*world["start"][:2], "k^", ms=7)
-        ax.plot(*world["goal"][:2], "k*", ms=10)
+        # On top of the paths, and whole where they lie on the world's edge.
+        ax.plot(*world["start"][:2], "k^", ms=7, zorder=5, clip_on=False)
+        ax.plot(*world["goal"][:2], "k*", ms=10, zorder=5, clip_on=False)
         x0, x1, y0, y1 = world["bounds"]
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
@@ -192,8 +210,8 @@ def gallery(results: dict[str, Any], path: Path) -> None:
         ax.set_title(f"{world['suite']} #{world['case']}: {world['name']}", fontsize=9)
         if y1 - y0 > 1.5 * (x1 - x0):  # a tall world (a course): the legend beside it, not on it
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.8)
-        else:
-            ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
+        else:  # where it covers the least of the paths, start and goal
+            ax.legend(fontsize=7, loc="best", framealpha=0.8)
     figure.suptitle(
         "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
     )
