@@ -46,6 +46,22 @@ def test_children_write_what_the_command_stages(tmp_path, forking) -> None:
     assert str(os.getpid()) in writers and len(writers) == 3
 
 
+def test_paper_forks_its_figures_while_it_shows_progress(tmp_path) -> None:
+    # In a process of its own (an xdist worker runs a thread): the bars' clocks are threads, and
+    # a figure forked while one ticks would be drawn serially instead.
+    import subprocess
+    import sys
+
+    run = subprocess.run(
+        [sys.executable, "-m", "besselnav", "paper", "--progress", "--out", str(tmp_path / "p")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "2 more side by side" in run.stderr
+
+
 def test_forked_paper_figures_equal_serial_ones(tmp_path, monkeypatch) -> None:
     from besselnav import cli
 

@@ -79,30 +79,24 @@ def run_paper(args: argparse.Namespace) -> int:
 
         rows = []
         # Each run's figure is drawn by a forked child while the next run is computed; the last
-        # one by the command itself, while its children finish.
+        # one by the command itself, while its children finish.  A bar per run, closed before
+        # the fork: a bar's clock is a thread, and no thread may run when the process forks.
         with SideBySide(outputs, progress) as figures:
-            with progress.bar("paper's example") as bar:
-                for number, (key, figure_name, basis, engine, title) in enumerate(PAPER_RUNS):
-                    bar.describe(f"simulating {key}")
-                    part = _part(bar, number, len(PAPER_RUNS))
-                    rows.append((key, *_timed(paper_scenario(basis, engine), part)))
-                    part(1.0)
-                    figure = (
-                        f"{figure_name}.png",
-                        figure_writer(partial(plotting.run_figure, rows[-1][1], title)),
-                    )
-                    if number < len(PAPER_RUNS) - 1:
-                        figures.fork(*figure)
+            for number, (key, figure_name, basis, engine, title) in enumerate(PAPER_RUNS):
+                with progress.bar(f"simulating {key}") as bar:
+                    rows.append((key, *_timed(paper_scenario(basis, engine), bar)))
+                    bar(1.0)
+                figure = (
+                    f"{figure_name}.png",
+                    figure_writer(partial(plotting.run_figure, rows[-1][1], title)),
+                )
+                if number < len(PAPER_RUNS) - 1:
+                    figures.fork(*figure)
             figures.finish(*figure)
         outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
     print(_table(rows))
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
-
-
-def _part(bar: Callable[[float], None], number: int, count: int) -> Callable[[float], None]:
-    """Progress of part ``number`` of ``count`` equal parts, as a fraction of the whole."""
-    return lambda fraction: bar((number + fraction) / count)
 
 
 def run_compare(args: argparse.Namespace) -> int:
