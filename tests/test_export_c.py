@@ -808,3 +808,10 @@ def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(
     text = EXAMPLE.read_text().replace(marker, f'{marker}\nfilter = "kalman"', 1)
     filtered.write_text(text)
     assert "sensors.heading.filter" in _refused(capsys, tmp_path / "e", str(filtered))
+    # bn_step switches by eq. (6): the guarded and planned modes are not in C.
+    guarded = tmp_path / "guarded.toml"
+    guarded.write_text(EXAMPLE.read_text().replace('basis = "bessel"', 'avoidance = "guarded"'))
+    assert "controller.avoidance" in _refused(capsys, tmp_path / "f", str(guarded))
+    planned = EXAMPLE.parent / "planned-clutter.toml"
+    assert 'avoidance = "planned"' in planned.read_text()
+    assert "controller.avoidance" in _refused(capsys, tmp_path / "g", str(planned))

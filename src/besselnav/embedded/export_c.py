@@ -145,6 +145,12 @@ def export_spec(
             "controller.feedback: the C controller has no position input; export a scenario "
             'with feedback = "none"'
         )
+    if scenario.avoidance != "paper":
+        # bn_step switches by eq. (6) as the paper states it; the other modes are Python's.
+        raise ExportError(
+            f"controller.avoidance: the C controller switches by the paper's law; export a "
+            f'scenario with avoidance = "paper" (this one says {scenario.avoidance!r})'
+        )
     if scenario.sensors.heading.filtered:
         # bn_step takes the heading as measured; the filter is the sampled engine's, not C's.
         raise ExportError(
