@@ -313,6 +313,27 @@ def test_a_refit_keeping_the_speed_solves_position_and_speed_with_minimum_norm(t
         )
 
 
+def test_a_refit_where_the_speed_cannot_be_kept_is_the_start_fit() -> None:
+    """Where ``[G; H]`` loses rank (for N = 3 near 6.69 rad: a root of its determinant, found
+    here by scipy's brentq) the speed row cannot be kept; the re-fit is the position's fit
+    instead of an error that would end the command."""
+    from scipy.optimize import brentq
+
+    controller = BesselController(a=-0.01, beta=-5.0, terms=3)
+    basis = controller.basis
+
+    def determinant(theta: float) -> float:
+        rows = [basis.position_matrix(theta, 3), basis.velocity_row(theta, 3)[None, :]]
+        return float(np.linalg.det(np.vstack(rows)))
+
+    theta = brentq(determinant, 6.5, 6.9, xtol=1e-15)
+    coefficients = controller.fit(1.0, -1.0, theta + 0.1)
+    np.testing.assert_array_equal(
+        controller.refit(1.0, 1.0, theta, coefficients, keep_speed=True),
+        controller.fit(1.0, 1.0, theta),
+    )
+
+
 def test_a_refit_after_a_switch_keeps_its_reversed_speed(monkeypatch) -> None:
     """A 2 cm kick 1 s after the switch, noise-free readings: one re-fit.  Keeping the speed, the
     robot goes on round the region as the switch sent it (one switch, and the end within the

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
-from .switching import Solution, fit_start, fit_through, switch_law
+from .switching import Solution, SingularSystemError, fit_start, fit_through, switch_law
 
 #: Most coefficients: the Bessel bases tabulate orders and factorials up to 63 and G, H use orders
 #: up to terms + 2 (beyond, the fit fails with a shape error instead of a message).
@@ -76,13 +76,18 @@ class BesselController:
         """``C`` re-fitted to a measured pose (the feedback re-fit, docs/hardware.md): the start's
         fit (position only), or with ``keep_speed`` the path through the pose with the forward
         speed ``coefficients`` command there (``G C' = X``, ``H C' = H C``; ``N >= 3``), which
-        keeps what a switch (eq. 6) chose: its reversed speed."""
+        keeps what a switch (eq. 6) chose: its reversed speed.  Where ``[G; H]`` has lost rank
+        at ``theta`` (for N = 3 at about 6.69 and 9.97 rad) the speed cannot be kept and the
+        re-fit is the start's fit."""
         if not keep_speed or self.terms < 3:
             return self.fit(x, y, theta)
         speed = float(self.basis.velocity_row(theta, self.terms) @ coefficients)
-        return fit_through(
-            self.basis, self.terms, theta, np.array([x, y], dtype=np.float64), speed
-        ).coefficients
+        try:
+            return fit_through(
+                self.basis, self.terms, theta, np.array([x, y], dtype=np.float64), speed
+            ).coefficients
+        except SingularSystemError:
+            return self.fit(x, y, theta)
 
     def position(self, theta: ArrayLike, coefficients: FloatArray) -> FloatArray:
         """``X(theta) = G(theta) C`` (eq. 1), shape ``theta.shape + (2,)``, metres."""
