@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from .basis import Basis, BesselTypeBasis, FloatArray, get_basis
-from .switching import Solution, SingularSystemError, fit_start, fit_through, switch_law
+from .switching import SingularSystemError, Solution, fit_start, fit_through, switch_law
 
 #: Most coefficients: the Bessel bases tabulate orders and factorials up to 63 and G, H use orders
 #: up to terms + 2 (beyond, the fit fails with a shape error instead of a message).
