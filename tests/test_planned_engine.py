@@ -383,3 +383,46 @@ def test_a_basis_other_than_bessel_is_refused(basis: str) -> None:
     controller = dataclasses.replace(scenario.controller, basis=get_basis(basis))
     with pytest.raises(ParameterError, match=r"^basis: avoidance 'planned' needs basis 'bessel'"):
         dataclasses.replace(scenario, controller=controller).replace_settings(engine="ode")
+
+
+def _convex_polygon_clearance(vertices: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Distance to a convex polygon's boundary (counter-clockwise vertices), negative inside, by
+    hand: the nearest point of each edge, and inside where every edge has the point on its left."""
+    points = np.stack([x, y], axis=-1)
+    nearest = np.full(len(points), np.inf)
+    inside = np.ones(len(points), dtype=bool)
+    for a, b in zip(vertices, np.roll(vertices, -1, axis=0), strict=True):
+        edge = b - a
+        t = np.clip((points - a) @ edge / (edge @ edge), 0.0, 1.0)
+        nearest = np.minimum(nearest, np.linalg.norm(points - (a + t[:, None] * edge), axis=1))
+        inside &= edge[0] * (points[:, 1] - a[1]) - edge[1] * (points[:, 0] - a[0]) > 0
+    return np.where(inside, -nearest, nearest)
+
+
+def test_a_polygon_across_the_way_is_planned_round() -> None:
+    """A 1 m by 0.2 m rectangle across the straight line from the paper's start to the goal.
+    The compiled screening sees circles and walls only; a polygon undoes its first choice, and
+    the screening must go on past it (it once stopped there, and the run ended stuck at the
+    start although the route was clear)."""
+    from besselnav.core.obstacles import Polygon
+
+    start, goal = np.array([1.5, -5.0]), np.zeros(2)
+    along = (goal - start) / np.linalg.norm(goal - start)
+    across = np.array([-along[1], along[0]])
+    middle = 0.5 * (start + goal)
+    corners = [
+        middle + s * 0.5 * across + t * 0.1 * along for s, t in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+    ]
+    vertices = np.array(corners)
+    first, second = vertices[1] - vertices[0], vertices[2] - vertices[1]
+    if first[0] * second[1] - first[1] * second[0] < 0:  # clockwise: turn it round
+        vertices = vertices[::-1]
+    scenario = dataclasses.replace(
+        bn.Scenario(start=bn.Pose(1.5, -5.0, 2.0)),
+        regions=(Polygon(vertices, 0.0),),
+        avoidance="planned",
+    )
+    result = bn.simulate(scenario)
+    assert result.status == "converged" and result.switches == 0, result.status
+    for _, x, y in _dense_world_path(result):
+        assert _convex_polygon_clearance(vertices, x, y).min() > 0.0

@@ -217,24 +217,40 @@ def evaluate(
     (whose index is returned last, -1 if none; see :func:`._kernel.screen`).  A candidate whose
     samples come within ``margin`` of a region, or that was not reached, has bound ``-inf`` and
     length ``inf`` (compiled, with early exit).  Regions other than circles and walls are
-    checked by numpy for the candidates the kernel reached, which may undo its choice."""
+    checked by numpy for the candidates the kernel reached, which may undo its choice: the
+    screening then goes on from the next candidate in ``order``."""
     from ._kernel import screen
 
     rotation = np.ascontiguousarray(np.stack([np.cos(psi), np.sin(psi)], axis=1))
     counts = seen.sum(axis=1)
     seen_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     seen_index = np.nonzero(seen)[1].astype(np.int64)  # row-major: target by target
-    lowest, bound, length, fastest, extent, found = screen(
-        lattice.position, lattice.velocity, lattice.slope, lattice.top,
-        lattice.ds, np.ascontiguousarray(coefficients), grid, rotation,
-        np.ascontiguousarray(origins), target, (float(start[0]), float(start[1])),
-        packed.centres, packed.radii, seen_start, seen_index, packed.walls, margin,
-        np.ascontiguousarray(order, dtype=np.int64), np.ascontiguousarray(longest),
-    )  # fmt: skip
-    if packed.others:
+    order = np.ascontiguousarray(order, dtype=np.int64)
+    lowest = bound = length = fastest = extent = np.empty(0)
+    while True:
+        # The kernel stops at the first candidate it certifies against circles and walls; when
+        # the other regions undo that choice, it screens on from the next candidate in order.
+        part = screen(
+            lattice.position, lattice.velocity, lattice.slope, lattice.top,
+            lattice.ds, np.ascontiguousarray(coefficients), grid, rotation,
+            np.ascontiguousarray(origins), target, (float(start[0]), float(start[1])),
+            packed.centres, packed.radii, seen_start, seen_index, packed.walls, margin,
+            order, np.ascontiguousarray(longest),
+        )  # fmt: skip
+        reached = np.isfinite(part[2]) | (part[1] > -np.inf)
+        if not lowest.size:
+            lowest, bound, length, fastest, extent = (np.array(v) for v in part[:5])
+        else:
+            merged = (lowest, bound, length, fastest, extent)
+            for mine, theirs in zip(merged, part[:5], strict=True):
+                mine[reached] = theirs[reached]
+        found = part[5]
+        if not packed.others:
+            return lowest, bound, length, fastest, extent, found
         others = RegionSet(packed.others)
-        for g in np.unique(grid[np.isfinite(length)]):
-            alive = np.flatnonzero(np.isfinite(length) & (grid == g))
+        checked = reached & np.isfinite(part[2])
+        for g in np.unique(grid[checked]):
+            alive = np.flatnonzero(checked & (grid == g))
             other = evaluate_numpy(
                 lattice.grids[int(g)], coefficients[alive], origins[alive], float(psi[alive[0]]),
                 others,
@@ -243,9 +259,11 @@ def evaluate(
             bound[alive] = np.minimum(bound[alive], other.bound)
             dropped = alive[other.lowest < margin]
             length[dropped], bound[dropped] = np.inf, -np.inf
-        if found >= 0 and not bound[found] >= margin:
-            found = -1
-    return lowest, bound, length, fastest, extent, found
+        if found < 0 or bound[found] >= margin:
+            return lowest, bound, length, fastest, extent, found
+        order = order[int(np.flatnonzero(order == found)[0]) + 1 :]
+        if not order.size:
+            return lowest, bound, length, fastest, extent, -1
 
 
 def evaluate_numpy(
