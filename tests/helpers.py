@@ -79,3 +79,17 @@ def random_cases(count: int, exploring: int) -> int:
     """How many random cases a fixed-seed comparison draws: ``count`` in CI (chosen for its
     time), ``exploring`` under ``--hypothesis-profile explore`` (docs/testing.md)."""
     return count if settings.default.derandomize else max(count, exploring)
+
+
+def refused_by_check_and_run(path: Path, capsys: Any, message: str) -> None:
+    """``besselnav check PATH`` and ``besselnav run PATH``, in this process: each exit 2 with
+    one line matching the regular expression ``message``, and no traceback."""
+    import re
+
+    from besselnav import cli
+
+    for command in ("check", "run"):
+        assert cli.main([command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert re.search(message, err), err

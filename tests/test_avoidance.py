@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ from besselnav.engines.guarded import (
     is_cascade,
 )
 from besselnav.io.scenario_file import load_scenario
+from helpers import refused_by_check_and_run
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -242,11 +242,7 @@ def test_bad_avoidance_is_one_line_exit_2(tmp_path, capsys, monkeypatch, line, m
     path = tmp_path / "scenario.toml"
     path.write_text(f"version = 1\n[robot]\nx = 1.5\ny = -5.0\ntheta = 2.0\n[controller]\n{line}\n")
     monkeypatch.chdir(tmp_path)
-    for command in ("check", "run"):
-        assert cli.main([command, str(path)]) == 2
-        err = capsys.readouterr().err
-        assert err.count("\n") == 1 and "Traceback" not in err, err
-        assert re.search(message, err), err
+    refused_by_check_and_run(path, capsys, message)
 
 
 def test_check_names_the_mode_and_a_summary_carries_it(tmp_path, capsys) -> None:

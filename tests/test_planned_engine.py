@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from besselnav.engines.analytic import trace_analytic
 from besselnav.engines.planned import run_planned
 from besselnav.io.scenario_file import load_scenario
 from besselnav.planning.planner import PlannerSettings
+from helpers import refused_by_check_and_run
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 #: The certificate's margin (m): each segment keeps min(margin, half its start's clearance).
@@ -344,11 +344,7 @@ def test_bad_planned_input_is_one_line_exit_2_for_check_and_run(
     path = tmp_path / "scenario.toml"
     path.write_text(BASE + text)
     monkeypatch.chdir(tmp_path)
-    for command in ("check", "run"):
-        assert cli.main([command, str(path)]) == 2
-        err = capsys.readouterr().err
-        assert err.count("\n") == 1 and "Traceback" not in err, err
-        assert re.search(message, err), err
+    refused_by_check_and_run(path, capsys, message)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]  # nothing written
 
 
