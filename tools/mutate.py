@@ -13,12 +13,23 @@ Usage (from the repository root, with the project installed with its ``test`` ex
     python tools/mutate.py basis hits            # some of them
     python tools/mutate.py --list basis          # the mutants, without running anything
     python tools/mutate.py engines/sampled.py --tests tests/test_sampled.py   # any other module
+    python tools/mutate.py hits --log hits.log --skip hits.log   # resumable: skips what ran
+
+``--log`` appends every outcome (id, status, seconds) to a file as it comes; ``--skip`` leaves
+out the ids listed in files (the first word of each line), such as an earlier run's log.
 
 Mutants never touch the working tree: each runs against its own temporary copy of
 ``src/besselnav``, put first on ``sys.path`` (the tool checks that the copy is what the tests
 import).  To save the interpreter's start-up and the imports of numpy, scipy, pytest and
 hypothesis, which take longer than many mutants' tests, those are imported once, and each mutant
 runs in a forked child of this process (POSIX only), at most ``--jobs`` at a time.
+
+numba caches a compiled function under its source file's path, and each mutant's copy has its
+own: every mutant would compile the kernels its tests call again.  So each of the ``--jobs``
+slots reuses one fixed copy path, and numba's cache (``NUMBA_CACHE_DIR``, one per run) outlives
+the copies, unless the mutated module is a source of a kernel (a module using numba or imported
+by one, see :func:`feeds_a_kernel`): then every mutant compiles afresh.  numba checks a cached
+function against its file's modification time and size, and the copies keep both.
 """
 
 from __future__ import annotations
@@ -345,6 +356,34 @@ def documented_equivalents() -> dict[str, str]:
     return {key: reason.strip() for key, reason in rows}
 
 
+def feeds_a_kernel(module: str) -> bool:
+    """Whether ``module`` uses numba or is imported by a module that does: then a compiled
+    kernel may inline its functions or constants, and its cache must not outlive a mutant."""
+    target = PACKAGE / module
+    for path in PACKAGE.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        if not any(
+            (isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba")
+            or (isinstance(node, ast.Import) and any(a.name == "numba" for a in node.names))
+            for node in ast.walk(tree)
+        ):
+            continue
+        if path == target:
+            return True
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                base = path.parent
+                for _ in range(node.level - 1):
+                    base = base.parent
+                if node.level == 0:
+                    base = PACKAGE.parent
+                stem = base.joinpath(*(node.module or "").split("."))
+                names = [stem / f"{alias.name}.py" for alias in node.names]
+                if target in (stem.with_suffix(".py"), stem / "__init__.py", *names):
+                    return True
+    return False
+
+
 @dataclass
 class Outcome:
     mutant: Mutant
@@ -421,11 +460,18 @@ def _child(copy_root: Path, module: str, args: list[str], record: Path | None) -
 
 
 def _start(
-    mutant: Mutant | None, module: str, args: list[str], record: Path | None = None
+    mutant: Mutant | None,
+    module: str,
+    args: list[str],
+    record: Path | None = None,
+    workdir: Path | None = None,
 ) -> tuple[int, Path]:
-    """Fork a child running ``args`` on a fresh copy of the package with ``mutant`` applied."""
-    workdir = Path(tempfile.mkdtemp(prefix="besselnav-mutant-"))
+    """Fork a child running ``args`` on a fresh copy of the package with ``mutant`` applied, in
+    ``workdir`` (emptied first) or a new temporary directory."""
+    if workdir is None:
+        workdir = Path(tempfile.mkdtemp(prefix="besselnav-mutant-"))
     target = workdir / "besselnav"
+    shutil.rmtree(target, ignore_errors=True)
     shutil.copytree(PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__"))
     if mutant is not None:
         path = target / module
@@ -473,15 +519,15 @@ class Coverage:
         return sorted(tests, key=self.seconds.__getitem__) or None
 
 
-def baseline(module: str, args: list[str]) -> Coverage:
+def baseline(module: str, args: list[str], workdir: Path | None = None) -> Coverage:
     """The unmutated selection, traced; raises if it fails or imports the wrong package."""
     with tempfile.TemporaryDirectory() as scratch:
         record = Path(scratch) / "lines.json"
-        pid, workdir = _start(None, module, args, record)
+        pid, workdir = _start(None, module, args, record, workdir)
         try:
             code = _wait(pid, 3600)
         finally:
-            shutil.rmtree(workdir, ignore_errors=True)
+            shutil.rmtree(workdir / "besselnav", ignore_errors=True)
         if code == WRONG_PACKAGE:
             raise SystemExit("the tests import an installed besselnav, not the copy on sys.path")
         if code != 0:
@@ -497,9 +543,12 @@ def run(
     factor: float,
     keys: set[str] | None = None,
     minutes: float | None = None,
+    skip: frozenset[str] = frozenset(),
+    log: Path | None = None,
 ) -> tuple[list[Outcome], int]:
-    """Every mutant of ``module`` (or those with an id in ``keys``) against the tests of the
-    selection that run its lines; with ``minutes``, only those started within that time.
+    """Every mutant of ``module`` (or those with an id in ``keys``, less those in ``skip``)
+    against the tests of the selection that run its lines; with ``minutes``, only those started
+    within that time.  With ``log``, each outcome is appended there as it comes.
 
     The mutants are taken in a shuffled (but fixed) order, so that a run cut short by
     ``minutes`` has tested a fair sample of the module rather than its first lines.  Returns the
@@ -507,13 +556,27 @@ def run(
     options = _pytest_options()
     selection = [*options, *_selection(tests)]
     started = time.monotonic()
-    coverage = baseline(module, selection)
-    todo = [m for m in mutants(module) if keys is None or m.key in keys]
+    scratch = Path(tempfile.mkdtemp(prefix="besselnav-mutants-"))
+    slots = [scratch / f"slot{k}" for k in range(jobs)]
+    for slot in slots:
+        slot.mkdir()
+    shared = not feeds_a_kernel(module)
+    if shared:  # see the module docstring
+        os.environ["NUMBA_CACHE_DIR"] = str(scratch / "numba")
+    else:
+        os.environ.pop("NUMBA_CACHE_DIR", None)
+    try:
+        coverage = baseline(module, selection, slots[0])
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    todo = [m for m in mutants(module) if (keys is None or m.key in keys) and m.key not in skip]
     equivalents = documented_equivalents()
     print(f"{module}: {len(todo)} mutants; tests traced in {time.monotonic() - started:.0f} s")
+    print(f"  numba's cache {'shared by' if shared else 'fresh for'} each slot's mutants")
     print(f"  pytest {' '.join(selection)}")
     outcomes: list[Outcome] = []
-    running: dict[int, tuple[Mutant, Path, float, float]] = {}  # pid: mutant, dir, start, limit
+    running: dict[int, tuple[Mutant, Path, float, float]] = {}  # pid: mutant, slot, start, limit
     queue = todo.copy()
     random.Random(0).shuffle(queue)
     stop_at = time.monotonic() + 60.0 * minutes if minutes is not None else math.inf
@@ -522,6 +585,10 @@ def run(
         if status == "survived" and mutant.key in equivalents:
             status = "equivalent"
         outcomes.append(Outcome(mutant, status, seconds, uncovered))
+        if log is not None:
+            with log.open("a") as file:
+                kind = "uncovered" if uncovered else status
+                file.write(f"{mutant.key} {kind} {seconds:.1f} {mutant.module}:{mutant.line}\n")
         mark = {"killed": ".", "timeout": "T", "equivalent": "e", "uncovered": "u"}
         print(mark.get(status, "S"), end="\n" if len(outcomes) % 80 == 0 else "", flush=True)
 
@@ -536,8 +603,10 @@ def run(
                     record(mutant, "survived", 0.0, uncovered=True)
                     continue
                 limit = factor * sum(coverage.seconds[t] for t in chosen) + 20.0
-                pid, workdir = _start(mutant, module, [*options, *chosen])
-                running[pid] = (mutant, workdir, time.monotonic(), limit)
+                busy = {slot for _m, slot, _b, _l in running.values()}
+                slot = next(s for s in slots if s not in busy)
+                pid, _ = _start(mutant, module, [*options, *chosen], workdir=slot)
+                running[pid] = (mutant, slot, time.monotonic(), limit)
             if not running:
                 continue
             pid, status = os.waitpid(-1, os.WNOHANG)
@@ -551,8 +620,7 @@ def run(
                     os.waitpid(other, 0)
                     finished.append((other, None))
             for done, code in finished:
-                mutant, workdir, began, _limit = running.pop(done)
-                shutil.rmtree(workdir, ignore_errors=True)
+                mutant, _slot, began, _limit = running.pop(done)
                 if code is None:
                     record(mutant, "timeout", now - began)
                 elif code == 0:
@@ -562,11 +630,11 @@ def run(
             if not finished:
                 time.sleep(0.05)
     finally:
-        for pid, (_m, workdir, _b, _l) in running.items():
+        for pid in running:
             _stop(pid)
             with contextlib.suppress(ChildProcessError):
                 os.waitpid(pid, 0)
-            shutil.rmtree(workdir, ignore_errors=True)
+        shutil.rmtree(scratch, ignore_errors=True)
     print()
     left = len(todo) - len(outcomes)
     return sorted(outcomes, key=lambda o: (o.mutant.start, o.mutant.end)), left
@@ -624,6 +692,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--minutes", type=float, help="per module: start no mutant after this long (a sample)"
     )
+    parser.add_argument(
+        "--skip", nargs="+", type=Path, default=[], help="files of ids not to run (first word)"
+    )
+    parser.add_argument("--log", type=Path, help="append each outcome to this file")
     parser.add_argument("--list", action="store_true", help="print the mutants and stop")
     options = parser.parse_args(argv)
     names = [_module_path(m) for m in options.modules] or list(MODULES)
@@ -650,13 +722,27 @@ def main(argv: list[str] | None = None) -> int:
 
     if "besselnav" in sys.modules:
         raise SystemExit("besselnav is already imported: the mutants would not be seen")
+    skip = frozenset(
+        line.split()[0]
+        for path in options.skip
+        if path.exists()
+        for line in path.read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    )
     results: dict[str, list[Outcome]] = {}
     untested: dict[str, int] = {}
     for name in names:
         tests = tuple(options.tests) if options.tests else MODULES[name]
         keys = set(options.keys) if options.keys else None
         results[name], untested[name] = run(
-            name, tests, options.jobs, options.timeout_factor, keys, options.minutes
+            name,
+            tests,
+            options.jobs,
+            options.timeout_factor,
+            keys,
+            options.minutes,
+            skip,
+            options.log,
         )
         report(results, untested, options.report)
     print(options.report.read_text())
