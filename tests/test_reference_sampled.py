@@ -61,6 +61,9 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     while the reading rises.  The scenarios here are chosen so that no other contact comes
     (asserted): no second switch, no ``zeno``.
     With ``dense``, the lowest clearance over ``dense`` points of every arc, ends included.
+    With ``[sensors.heading] filter = "kalman"``, the controller commands and switches at the
+    estimate of the Kalman filter of core/heading_filter.py's docstring, run here as its
+    recursion: the estimate and its variance carried from sample to sample.
     """
     controller, settings = scenario.controller, scenario.settings
     heading, drive, period = scenario.sensors.heading, scenario.drive, 1.0 / settings.rate
@@ -76,6 +79,10 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     path_length, lowest = 0.0, math.inf
     step_limit = time_limit_steps(scenario)
     fractions = np.linspace(0.0, 1.0, max(dense, 2))
+    rows["reading"], rows["estimate"] = [], []
+    # The filter: R the sensor's variance, Q the random walk's per period; P_0 = R.
+    variance_r, variance_q = heading.noise**2, heading.process_noise**2 * period
+    estimate, variance, sent = math.nan, variance_r, 0.0
 
     def clearance(px, py):
         points = np.stack(np.broadcast_arrays(px, py), axis=-1)
@@ -85,7 +92,17 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
         if k >= step_limit:
             ending = "time_limit"
             break
-        measured = theta + heading.bias + heading.noise * heading_noise.draws(k, 1)[0]
+        measured = reading = theta + heading.bias + heading.noise * heading_noise.draws(k, 1)[0]
+        if heading.filtered:
+            if k == 0 or variance_r == 0.0:  # the first reading is the estimate (K = 1)
+                estimate, variance = reading, variance_r
+            else:
+                prior, prior_variance = estimate + period * sent, variance + variance_q
+                gain = prior_variance / (prior_variance + variance_r)
+                estimate, variance = prior + gain * (reading - prior), variance_r * gain
+            measured = estimate
+        rows["reading"].append(reading)
+        rows["estimate"].append(estimate)
         d = float(clearance(x, y)) if scenario.regions else math.inf
         if d > 0.0:
             armed = True  # a reading above the hysteresis (0, ideal sensor) re-arms
@@ -99,6 +116,7 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
         v, omega = controller.command(measured, c)
         command = v
         left = right = 0.0
+        sent = omega
         if drive is not None:
             r, b = drive.wheel_radius, drive.track_width
             left, right = (v - omega * b / 2) / r, (v + omega * b / 2) / r
@@ -114,13 +132,16 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
                 )
             limited += scale < 1.0 or change > step
             wheels = (left, right)
+            sent = r * (right - left) / b  # the turn sent, which the filter predicts with
             ground_left, ground_right = left * (1 + slip.bias), right * (1 + slip.bias)
             v, omega = r * (ground_left + ground_right) / 2, r * (ground_right - ground_left) / b
         if braking and (v * braking <= 0.0 or command * braking > 0.0):
             braking = 0.0  # the reversal has taken effect
         v_held = v
         for name, value in zip(
-            rows, (k * period, x, y, theta, v, omega, d, left, right), strict=True
+            ("t", "x", "y", "theta", "v", "omega", "d", "left", "right"),
+            (k * period, x, y, theta, v, omega, d, left, right),
+            strict=True,
         ):
             rows[name].append(value)
         if dense and scenario.regions:
@@ -163,6 +184,8 @@ def per_sample_rows(run) -> dict[str, np.ndarray]:
     }
     if run.wheel_left is not None:
         rows["left"], rows["right"] = run.wheel_left, run.wheel_right
+    if run.heading_reading is not None:
+        rows["reading"], rows["estimate"] = run.heading_reading, run.heading_estimate
     return {name: values[last_of_time] for name, values in rows.items()}
 
 
@@ -181,6 +204,9 @@ def assert_same_run(run, reference: dict) -> None:
     assert math.hypot(run.final_x - x, run.final_y - y) < 1e-9
     assert run.final_theta == pytest.approx(theta, abs=1e-12)
     assert run.path_length == pytest.approx(reference["path_length"], rel=1e-9)
+    if "reading" in rows:
+        for name in ("reading", "estimate"):
+            np.testing.assert_allclose(rows[name], reference[name], rtol=0, atol=1e-12)
 
 
 # -- wheel limits acting inside a stretch of free samples -----------------------------------------
@@ -297,22 +323,32 @@ def test_the_time_limit_falls_on_its_documented_sample(case) -> None:
 # -- a drift: the whole path moves by the drift's displacement ------------------------------------
 
 
-@pytest.mark.parametrize("stepwise", [False, True], ids=["chunks", "steps"])
-def test_a_drift_moves_every_sample_by_its_velocity_times_the_time(stepwise) -> None:
+def simulate_by(scenario: Scenario, python_steps: bool):
+    """The sampled run, with ``python_steps`` every single step by ``step()`` (the reference)
+    instead of the compiled loop."""
+    run = sampled._SampledRun(scenario, None)
+    run.compiled = not python_steps
+    return run.run()
+
+
+@pytest.mark.parametrize("way", ["chunks", "steps", "python steps"])
+def test_a_drift_moves_every_sample_by_its_velocity_times_the_time(way) -> None:
     """Without regions and feedback the controller reads only the heading, so a constant drift
     (world frame, goal at the origin) moves each sample by ``drift t`` and changes nothing else.
-    With wheel slip every sample is a single step, without it the run goes by chunks."""
+    With wheel slip every sample is a single step (the compiled loop's, or ``step()``'s),
+    without it the run goes by chunks."""
     changes: dict = {"regions": ()}
+    stepwise, python_steps = way != "chunks", way == "python steps"
     if stepwise:
         changes["drive"] = DifferentialDrive(0.105, 0.5)
         changes["disturbances"] = Disturbances(slip=Slip(bias=0.01))
-    free = simulate(paper_fast(**changes).replace_settings(rate=50.0))
+    free = simulate_by(paper_fast(**changes).replace_settings(rate=50.0), python_steps)
     drift = (3e-3, -2e-3)
     disturbances = changes.get("disturbances", Disturbances())
     drifting_scenario = paper_fast(
         **{**changes, "disturbances": dataclasses.replace(disturbances, drift=drift)}
     )
-    drifting = simulate(drifting_scenario.replace_settings(rate=50.0))
+    drifting = simulate_by(drifting_scenario.replace_settings(rate=50.0), python_steps)
     assert drifting.steps == free.steps and len(drifting.t) == len(free.t)
     np.testing.assert_allclose(drifting.x - free.x, drift[0] * free.t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(drifting.y - free.y, drift[1] * free.t, rtol=0, atol=1e-12)
@@ -459,3 +495,35 @@ def test_a_state_out_of_range_ends_the_run_on_the_last_finite_state() -> None:
     assert run.final_y == pytest.approx(free.y[at_five], abs=1e-12)
     assert run.final_theta == pytest.approx(free.theta[at_five], abs=1e-15)
     assert np.all(np.isfinite(run.x)) and run.t[-1] == run.final_t
+
+
+# -- the heading filter ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("case", ["chunks", "limited"])
+def test_a_filtered_heading_is_the_kalman_recursion_run_sample_by_sample(case) -> None:
+    """With ``filter = "kalman"`` the controller commands and switches at the filter's estimate:
+    the engine (stretches as arrays, and single steps where the wheel limits act) against the
+    per-sample loop running the filter's recursion, readings and estimates included."""
+    heading = HeadingSensor(noise=0.05, bias=0.004, filter="kalman", process_noise=0.3)
+    changes: dict = {"sensors": Sensors(heading=heading)}
+    if case == "limited":
+        changes["drive"] = limited_drive("noisy")[0]
+    scenario = paper_fast(**changes).replace_settings(theta_stop=0.02)
+    run = simulate(scenario)
+    reference = per_sample(scenario)
+    assert reference["switches"] and (case == "chunks" or reference["limited"])
+    assert_same_run(run, reference)
+
+
+def test_the_filtered_headings_are_reported_in_the_world_frame() -> None:
+    """Without noise the filter's estimate is the reading, ``theta + bias``; with a goal heading
+    of 0.7 rad both are world headings, as ``theta`` is (the final row has no reading)."""
+    bias = 0.01
+    heading = HeadingSensor(bias=bias, filter="kalman")
+    scenario = paper_fast(regions=(), goal=GOAL, sensors=Sensors(heading=heading))
+    run = simulate(scenario.replace_settings(rate=100.0))
+    assert run.heading_reading is not None and run.heading_estimate is not None
+    for reported_heading in (run.heading_reading, run.heading_estimate):
+        np.testing.assert_allclose(reported_heading[:-1], run.theta[:-1] + bias, atol=1e-12)
+        assert math.isnan(reported_heading[-1])
