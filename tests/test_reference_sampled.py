@@ -168,6 +168,14 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     }
 
 
+def simulate_by(scenario: Scenario, python_steps: bool):
+    """The sampled run, with ``python_steps`` every single step by ``step()`` (the reference)
+    instead of the compiled loop."""
+    run = sampled._SampledRun(scenario, None)
+    run.compiled = not python_steps
+    return run.run()
+
+
 def per_sample_rows(run) -> dict[str, np.ndarray]:
     """The engine's rows, one per sample: at a switch the second row of its time (what was
     applied over the period after it), without the final row (the state after the last)."""
@@ -283,6 +291,18 @@ def test_wheel_limits_hold_at_every_sample_and_the_run_is_the_per_sample_loop(ca
     assert reference["lowest"] - spacing <= run.min_clearance <= reference["lowest"] + tolerance
 
 
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_a_slipping_robot_that_switches_is_the_per_sample_loop(python_steps) -> None:
+    """With wheel slip every sample is a single step: those of the compiled loop, and Python's
+    for the contact, its switch and the reversal of the wheels after it (or all Python's)."""
+    scenario = paper_fast(
+        drive=DifferentialDrive(0.105, 0.5), disturbances=Disturbances(slip=Slip(bias=0.01))
+    ).replace_settings(theta_stop=0.02)
+    reference = per_sample(scenario)
+    assert reference["switches"]
+    assert_same_run(simulate_by(scenario, python_steps), reference)
+
+
 # -- the time limit -------------------------------------------------------------------------------
 
 
@@ -321,14 +341,6 @@ def test_the_time_limit_falls_on_its_documented_sample(case) -> None:
 
 
 # -- a drift: the whole path moves by the drift's displacement ------------------------------------
-
-
-def simulate_by(scenario: Scenario, python_steps: bool):
-    """The sampled run, with ``python_steps`` every single step by ``step()`` (the reference)
-    instead of the compiled loop."""
-    run = sampled._SampledRun(scenario, None)
-    run.compiled = not python_steps
-    return run.run()
 
 
 @pytest.mark.parametrize("way", ["chunks", "steps", "python steps"])
@@ -455,12 +467,15 @@ def between_samples(dip: float, radius: float, where: float) -> Scenario:
         (3.5, 0.5, 0.5),
     ],
 )
-def test_the_lowest_clearance_between_the_samples_of_single_steps(dip, radius, where) -> None:
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_the_lowest_clearance_between_the_samples_of_single_steps(
+    dip, radius, where, python_steps
+) -> None:
     scenario = between_samples(dip, radius, where)
     reference = per_sample(scenario, dense=2001)
     assert reference["lowest"] == pytest.approx(dip, abs=1e-6)  # the circle where it was put
     assert reference["d"].min() > dip + 0.05  # no sample sees the dip, none is in contact
-    run = simulate(scenario)
+    run = simulate_by(scenario, python_steps)
     assert run.switches == 0 and run.steps == reference["steps"]
     assert run.min_clearance == pytest.approx(dip, abs=1e-6)
 
