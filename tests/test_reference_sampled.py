@@ -542,3 +542,15 @@ def test_the_filtered_headings_are_reported_in_the_world_frame() -> None:
     for reported_heading in (run.heading_reading, run.heading_estimate):
         np.testing.assert_allclose(reported_heading[:-1], run.theta[:-1] + bias, atol=1e-12)
         assert math.isnan(reported_heading[-1])
+
+
+def test_a_chunk_that_leaves_the_range_ends_the_run_on_its_start() -> None:
+    """A drift of 1e200 m/s moves the robot beyond double precision's range (1e100, the
+    documented bound) within the first chunk of samples: the run ends precision_lost on the last
+    state kept, the start (docs/hardware.md)."""
+    drifting = paper_fast(regions=(), disturbances=Disturbances(drift=(1e200, 0.0)))
+    run = simulate(drifting.replace_settings(rate=50.0))
+    start = drifting.start
+    assert run.status == "precision_lost" and run.steps == 0
+    assert (run.final_x, run.final_y, run.final_theta) == (start.x, start.y, start.theta)
+    assert run.t.tolist() == [0.0] and run.path_length == 0.0
