@@ -420,18 +420,27 @@ def test_progress_is_the_fraction_of_the_ideal_time_covered_in_whole_samples() -
     assert fractions[-1] == 1.0
 
 
-def test_progress_of_a_run_of_single_steps_is_reported_throughout(monkeypatch) -> None:
-    """With wheel slip every sample is a step; progress is still told every MAX_CHUNK samples
-    (here 16, so that a short run shows it), not only at the start."""
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_progress_of_a_run_of_single_steps_is_reported_throughout(
+    monkeypatch, python_steps
+) -> None:
+    """With wheel slip every sample is a step (the compiled loop's, or all step()'s); progress
+    is still told every MAX_CHUNK samples (here 16, so that a short run shows it), not only at
+    the start: the fraction of the ideal time covered in a whole number of such stretches."""
     monkeypatch.setattr(sampled, "MAX_CHUNK", 16)
     scenario = paper_fast(
         regions=(),
         drive=DifferentialDrive(0.105, 0.5),
         disturbances=Disturbances(slip=Slip(bias=0.01)),
     ).replace_settings(rate=20.0)  # 198 samples
-    fractions = reported(scenario)
+    fractions: list[float] = []
+    run = sampled._SampledRun(scenario, fractions.append)
+    run.compiled = not python_steps
+    run.run()
     assert any(0.5 < f < 1.0 for f in fractions)
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    stretches = np.array([f for f in fractions if f < 1.0]) * ideal_time(scenario) * 20.0 / 16
+    np.testing.assert_allclose(stretches, np.rint(stretches), rtol=0, atol=1e-9)
 
 
 # -- the lowest clearance between the samples of single steps -------------------------------------
