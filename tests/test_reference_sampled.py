@@ -504,6 +504,21 @@ def test_the_run_ends_at_the_first_sample_within_theta_stop() -> None:
         assert run.steps == k and run.final_t == pytest.approx(k / rate, rel=1e-12)
 
 
+def test_a_kick_due_at_the_sample_the_run_ends_is_not_taken() -> None:
+    """The run ends at the first k with |theta_k| <= theta_stop (k by hand, as above), before
+    sample k's sensors and disturbances: a kick scheduled at that very sample never happens."""
+    for rate in (100.0, 300.0):
+        free = paper_fast(regions=()).replace_settings(rate=rate)
+        a, theta0 = free.controller.a, free.start.theta
+        k = math.ceil(math.log(free.settings.theta_stop / theta0) / math.log1p(a / rate))
+        kicked = dataclasses.replace(
+            free, disturbances=Disturbances(kicks=(Kick(k / rate, dx=0.5, dtheta=0.5),))
+        )
+        run = simulate(kicked)
+        assert run.steps == k and run.status in ("converged", "stopped")
+        assert run.final_theta == pytest.approx(theta0 * (1 + a / rate) ** k, abs=1e-12)
+
+
 def test_a_state_out_of_range_ends_the_run_on_the_last_finite_state() -> None:
     """A kick of 1e200 m at t = 5 s (a disturbance taken by a single step between chunks)
     throws the state out of double precision's range: the run ends precision_lost on the state
