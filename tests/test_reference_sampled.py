@@ -578,3 +578,16 @@ def test_a_chunk_that_leaves_the_range_ends_the_run_on_its_start() -> None:
     assert run.status == "precision_lost" and run.steps == 0
     assert (run.final_x, run.final_y, run.final_theta) == (start.x, start.y, start.theta)
     assert run.t.tolist() == [0.0] and run.path_length == 0.0
+
+
+def test_a_switch_has_rows_before_and_after_it_whatever_the_output_stride() -> None:
+    """At a switch the rows hold what was applied up to it (old segment) and from it (new
+    segment), both at its time, even when the samples kept for output (one in ``stride``) do
+    not include that sample."""
+    scenario = paper_fast().replace_settings(samples=40)  # one row in about 50 samples
+    run = simulate(scenario)
+    stride = math.ceil(ideal_time(scenario) * RATE) // 40
+    assert run.switches >= 1 and stride > 1
+    for index, event in enumerate(run.events):
+        assert round(event.t * RATE) % stride  # not a sample kept for output anyway
+        assert run.segment[run.t == event.t].tolist() == [index, index + 1]
