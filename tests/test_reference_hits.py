@@ -261,3 +261,44 @@ def test_lowest_clearance_of_a_close_pass_with_a_tie(grid) -> None:
     minimum costs 5e3 dx^2)."""
     clearance, _ = line_past([(4.0, 1e-4, 5e-5)])
     assert lowest_clearance(clearance, np.array(grid)) == pytest.approx(5e-5, abs=1e-11)
+
+
+def piecewise_linear(knots: list[tuple[float, float]]):
+    """A clearance given by its values at knots ``(p, d)``, linear between them, with a true
+    speed bound (the steepest slope); a stand-in for a path whose clearance is known exactly."""
+    ps, ds = np.array(knots).T
+    steepest = float(np.max(np.abs(np.diff(ds) / np.diff(ps))))
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        return np.interp(np.asarray(p, dtype=float), ps, ds)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.full_like(lo, steepest)
+
+    return clearance, bound
+
+
+@pytest.mark.parametrize("forward", [True, False])
+def test_two_dips_in_the_bracket_bisection_finds_before_a_later_crossing(forward) -> None:
+    """Clear at every integer of a 41-point grid, crossing in [30, 31]; between 20 and 21 two
+    dips 0.5 deep: the first entered at 20.1, the second at 20.3 + 0.2/3.5.  Bisection of
+    [20, 21] finds 20.5, in the second dip, after the later crossing was polished: the bracket
+    [20, 20.5] holds both dips, and Brent's method on it alone converges to the second dip's
+    entry.  The first hit is 20.1 (by hand: 1 - 10 u = 0)."""
+    knots = [(0.0, 1.0), (20.0, 1.0), (20.15, -0.5), (20.3, 0.2), (20.5, -0.5), (20.7, -0.5),
+             (20.9, 1.0), (30.0, 1.0), (31.0, -1.0), (40.0, -1.0)]  # fmt: skip
+    if not forward:
+        knots = [(-p, d) for p, d in reversed(knots)]
+    clearance, bound = piecewise_linear(knots)
+    grid = np.arange(41.0) * (1 if forward else -1)
+    hit = first_hit(clearance, bound, grid, depth=1e-3)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(20.1 if forward else -20.1, abs=1e-9)
+
+
+def test_a_path_at_rest_outside_every_region_has_no_hit() -> None:
+    """A path that does not move (speed bound 0, as for a robot at rest) keeps its clearance:
+    no hit, whatever the grid."""
+    clearance, bound = piecewise_linear([(0.0, 0.5), (10.0, 0.5)])
+    for grid in (np.array([0.0, 1.0]), np.linspace(0.0, 10.0, 40)):
+        assert first_hit(clearance, bound, grid, depth=1e-9) is None
