@@ -302,3 +302,64 @@ def test_a_path_at_rest_outside_every_region_has_no_hit() -> None:
     clearance, bound = piecewise_linear([(0.0, 0.5), (10.0, 0.5)])
     for grid in (np.array([0.0, 1.0]), np.linspace(0.0, 10.0, 40)):
         assert first_hit(clearance, bound, grid, depth=1e-9) is None
+
+
+def test_a_two_point_grid_is_searched_over_its_whole_span() -> None:
+    """The search closes in on the start with points between the two grid points; the span
+    beyond them, to the second point, is still searched: an entry at 7.5 of [0, 10]."""
+    clearance, bound = line_past([(8.0, 0.0, 0.5)])
+    hit = first_hit(clearance, bound, np.array([0.0, 10.0]), depth=1e-9)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(7.5, abs=1e-12)
+
+
+def rounding_apart(offset: float, root: float, slope: float = 1.0):
+    """``d(p) = slope (root - p)``, but ``offset`` higher when evaluated in an array of more than
+    one point: a stand-in for the vectorised and scalar special functions, which differ in the
+    last bits (core/hits.py keeps the scalar polish's value for that reason)."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        return slope * (root - p) + (offset if p.size > 1 else 0.0)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.full_like(lo, abs(slope))
+
+    return clearance, bound
+
+
+def test_the_polished_root_closes_its_bracket_when_an_array_evaluation_rounds_outside() -> None:
+    """Entering at 5.3; evaluated among other points, the polished root (within a few 1e-15 of
+    5.3, on the inner side alone) reads 1e-13 outside.  The bracket keeps the scalar value, so
+    the hit is found (an evaluation's last bits must not lose a hit)."""
+    clearance, bound = rounding_apart(1e-13, 5.3)
+    hit = first_hit(clearance, bound, np.linspace(0.0, 10.0, 11), depth=1e-9)
+    assert hit is not None
+    assert 5.3 <= hit.parameter <= 5.3 + 1e-13
+    assert clearance(np.array([hit.parameter]))[0] <= 0.0
+
+
+def test_a_start_on_a_boundary_that_reads_outside_in_an_array_and_sinks_is_an_error() -> None:
+    """A segment starts on a boundary (clearance 0 alone, 1e-13 in an array) and sinks in at
+    once: rounding noise, not motion (core/hits.py), so a ResolutionError, not a hit at the
+    start."""
+    clearance, bound = rounding_apart(1e-13, 0.0)
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.array([0.0, 1.0]), depth=1e-9)
+
+
+def test_a_path_too_fast_for_its_parameter_at_one_place_is_a_resolution_error() -> None:
+    """A speed bound of 1e290 around p = 1 and p = 0 (elsewhere 1), clearance 1 everywhere:
+    near 1 the intervals reach one floating-point step (2.2e-16) long before a bound could
+    certify them, so the search raises ResolutionError there, though the intervals around 0
+    (where floating point is finer) could still be split."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        return np.ones_like(np.asarray(p, dtype=float))
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        fast = ((lo <= 1.0) & (1.0 <= hi)) | ((lo <= 0.0) & (0.0 <= hi))
+        return np.where(fast, 1e290, 1.0)
+
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.array([-0.75, 1.5]), depth=1e-9)
