@@ -264,16 +264,19 @@ def test_lowest_clearance_of_a_close_pass_with_a_tie(grid) -> None:
 
 
 def piecewise_linear(knots: list[tuple[float, float]]):
-    """A clearance given by its values at knots ``(p, d)``, linear between them, with a true
-    speed bound (the steepest slope); a stand-in for a path whose clearance is known exactly."""
+    """A clearance given by its values at knots ``(p, d)`` (increasing ``p``), linear between
+    them, with a true speed bound per interval (the steepest slope of the pieces it overlaps);
+    a stand-in for a path whose clearance is known exactly."""
     ps, ds = np.array(knots).T
-    steepest = float(np.max(np.abs(np.diff(ds) / np.diff(ps))))
+    slopes = np.abs(np.diff(ds) / np.diff(ps))
 
     def clearance(p: np.ndarray) -> np.ndarray:
         return np.interp(np.asarray(p, dtype=float), ps, ds)
 
     def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        return np.full_like(lo, steepest)
+        left, right = np.minimum(lo, hi)[:, None], np.maximum(lo, hi)[:, None]
+        overlaps = (ps[:-1] < right) & (ps[1:] > left)
+        return np.max(np.where(overlaps, slopes, 0.0), axis=1)
 
     return clearance, bound
 
@@ -283,8 +286,10 @@ def test_two_dips_in_the_bracket_bisection_finds_before_a_later_crossing(forward
     """Clear at every integer of a 41-point grid, crossing in [30, 31]; between 20 and 21 two
     dips 0.5 deep: the first entered at 20.1, the second at 20.3 + 0.2/3.5.  Bisection of
     [20, 21] finds 20.5, in the second dip, after the later crossing was polished: the bracket
-    [20, 20.5] holds both dips, and Brent's method on it alone converges to the second dip's
-    entry.  The first hit is 20.1 (by hand: 1 - 10 u = 0)."""
+    [20, 20.5] holds both dips, and Brent's method on it converges to the second dip's entry;
+    the approach to that root then finds the first dip, whose bracket is polished in turn.
+    Elsewhere the clearance is flat, so nothing else needs bisecting.  The first hit is 20.1
+    (by hand: 1 - 10 u = 0)."""
     knots = [(0.0, 1.0), (20.0, 1.0), (20.15, -0.5), (20.3, 0.2), (20.5, -0.5), (20.7, -0.5),
              (20.9, 1.0), (30.0, 1.0), (31.0, -1.0), (40.0, -1.0)]  # fmt: skip
     if not forward:
