@@ -368,3 +368,16 @@ def test_a_path_too_fast_for_its_parameter_at_one_place_is_a_resolution_error() 
 
     with pytest.raises(ResolutionError):
         first_hit(clearance, bound, np.array([-0.75, 1.5]), depth=1e-9)
+
+
+@pytest.mark.parametrize("where", [2.5, 2.9])
+def test_lowest_clearance_with_a_tie_after_the_lowest_sample_and_the_minimum_before_it(
+    where,
+) -> None:
+    """Samples 0 at 3 and 4 (a tie: no bracket), the true minimum -1 between samples 2 and 3
+    (a V, by hand): the search around the lowest sample covers both of its neighbours'
+    intervals."""
+    clearance, _ = piecewise_linear(
+        [(0.0, 1.0), (2.0, 1.0), (where, -1.0), (3.0, 0.0), (4.0, 0.0), (5.0, 1.0), (6.0, 1.0)]
+    )
+    assert lowest_clearance(clearance, np.arange(7.0)) == pytest.approx(-1.0, abs=1e-6)
