@@ -12,7 +12,7 @@ import pytest
 from sympy import Point, Rational, Segment
 
 from besselnav import Circle, Goal, Polygon, Wall
-from besselnav.core.obstacles import clearances
+from besselnav.core.obstacles import RegionSet, clearances
 
 
 def sympy_is_simple(vertices: list[tuple[int, int]]) -> bool:
@@ -171,3 +171,58 @@ def test_simple_rectangles_are_accepted_with_their_box_distance(vertices, low, h
     np.testing.assert_allclose(
         polygon.clearance(points), _box_clearance(points, low, high), atol=1e-12
     )
+
+
+# -- many regions at once: RegionSet against the clearances written out by hand ------------------
+
+
+def by_hand(circles: list[Circle], walls: list[Wall], points: np.ndarray) -> np.ndarray:
+    """Per point, per region: ``|p - c| - r`` for circles, ``(p - q) . n / |n|`` for walls
+    (margin 0), circles first as listed, then walls."""
+    columns = [np.hypot(points[..., 0] - c.x, points[..., 1] - c.y) - c.radius for c in circles]
+    for wall in walls:
+        (qx, qy), (nx, ny) = wall.point, wall.normal
+        length = math.hypot(nx, ny)
+        columns.append(((points[..., 0] - qx) * nx + (points[..., 1] - qy) * ny) / length)
+    return np.stack(columns, axis=-1)
+
+
+def scattered_circles(count: int, seed: int) -> list[Circle]:
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-20.0, 20.0, size=(count, 2))
+    return [Circle(float(x), float(y), float(r)) for (x, y), r in
+            zip(centres, rng.uniform(0.1, 1.5, count), strict=True)]  # fmt: skip
+
+
+def point_clouds(seed: int) -> list[np.ndarray]:
+    """A tight cluster far from the origin, a wide cloud, a single point, a (3, 4, 2) block."""
+    rng = np.random.default_rng(seed)
+    return [
+        np.array([13.0, -7.0]) + rng.normal(scale=0.3, size=(25, 2)),
+        rng.uniform(-25.0, 25.0, size=(200, 2)),
+        np.array([[3.0, 11.0]]),
+        rng.uniform(-5.0, 15.0, size=(3, 4, 2)),
+    ]
+
+
+@pytest.mark.parametrize("count", [0, 1, 2, 5, 40])
+@pytest.mark.parametrize("with_wall", [False, True])
+def test_a_region_set_is_the_lowest_clearance_of_its_regions(count, with_wall) -> None:
+    """Circles packed in arrays (culled above 16 of them), one circle by numpy, walls one by
+    one: the set's clearance is the minimum of the clearances by hand, at points of any shape,
+    and its nearest region the first with that minimum."""
+    circles = scattered_circles(count, seed=count)
+    walls = [Wall((0.0, -30.0), (0.3, 1.0))] if with_wall else []
+    regions = RegionSet(tuple(circles) + tuple(walls))
+    for points in point_clouds(seed=count + 7):
+        if not circles and not walls:
+            assert np.all(regions.clearance(points) == np.inf)
+            continue
+        expected = by_hand(circles, walls, points)
+        got = regions.clearance(points)
+        assert got.shape == points.shape[:-1]
+        np.testing.assert_allclose(got, expected.min(axis=-1), rtol=0, atol=1e-12)
+        for point, row in zip(
+            points.reshape(-1, 2), expected.reshape(-1, len(circles) + len(walls)), strict=True
+        ):
+            assert regions.nearest(point) == int(np.argmin(row))
