@@ -226,3 +226,62 @@ def test_a_region_set_is_the_lowest_clearance_of_its_regions(count, with_wall) -
             points.reshape(-1, 2), expected.reshape(-1, len(circles) + len(walls)), strict=True
         ):
             assert regions.nearest(point) == int(np.argmin(row))
+
+
+@pytest.mark.parametrize("seed", [2, 3, 4, 5])
+def test_self_crossing_check_agrees_with_exact_geometry_on_many_lattice_polygons(seed) -> None:
+    """More lattice polygons (up to 7 vertices on a 4 x 4 grid), where edges touching at a
+    vertex, collinear edges and overlaps are common: accepted exactly when exact geometry
+    finds the polygon simple."""
+    rng = np.random.default_rng(seed)
+    for _ in range(150):
+        count = int(rng.integers(3, 8))
+        vertices = [tuple(int(v) for v in rng.integers(0, 4, size=2)) for _ in range(count)]
+        try:
+            Polygon(vertices)
+            accepted = True
+        except ValueError as error:
+            assert "crosses itself" in str(error)
+            accepted = False
+        assert accepted == sympy_is_simple(vertices), vertices
+
+
+def test_the_edges_of_a_polygon_at_a_vertex_height_count_once() -> None:
+    """A diamond with vertices at (+-1, 0), (0, +-1): the point (0.2, 0) lies inside, level with
+    two vertices; its clearance is minus its distance to the nearest edge, 0.8 / sqrt(2).  Level
+    with them outside, (1.2, 0) is 0.2 from the vertex (1, 0)."""
+    diamond = Polygon([(0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)])
+    assert float(diamond.clearance(np.array([0.2, 0.0]))) == pytest.approx(-0.8 / math.sqrt(2))
+    assert float(diamond.clearance(np.array([1.2, 0.0]))) == pytest.approx(0.2)
+    assert float(diamond.clearance(np.array([-0.2, 0.0]))) == pytest.approx(-0.8 / math.sqrt(2))
+
+
+def test_polygon_clearances_at_points_of_any_shape_are_those_point_by_point() -> None:
+    polygon = Polygon([(0.0, 0.0), (3.0, 0.0), (3.0, 1.0), (1.0, 2.0)], margin=0.1)
+    points = np.random.default_rng(3).uniform(-1.0, 4.0, size=(3, 4, 2))
+    one_by_one = [float(polygon.clearance(p)) for p in points.reshape(-1, 2)]
+    got = polygon.clearance(points)
+    assert got.shape == (3, 4)
+    np.testing.assert_allclose(got.ravel(), one_by_one, rtol=0, atol=1e-15)
+
+
+def test_bounds_and_outlines_written_out() -> None:
+    """Bounds ``(x_min, x_max, y_min, y_max)`` and outlines, by hand."""
+    assert Circle(1.0, -2.0, 0.5).bounds() == (0.5, 1.5, -2.5, -1.5)
+    polygon = Polygon([(0.0, 1.0), (3.0, -1.0), (2.0, 4.0)], margin=0.25)
+    assert polygon.bounds() == (-0.25, 3.25, -1.25, 4.25)
+    np.testing.assert_array_equal(
+        polygon.outline(10.0), [[0.0, 1.0], [3.0, -1.0], [2.0, 4.0], [0.0, 1.0]]
+    )
+    # A wall through (1, 2) facing +y: its line runs along x, `reach` each way of the point.
+    np.testing.assert_allclose(Wall((1.0, 2.0), (0.0, 3.0)).outline(5.0), [[-4.0, 2.0], [6.0, 2.0]])
+    # Facing (1, 1) / sqrt(2): along (-1, 1) / sqrt(2) first, then (1, -1) / sqrt(2).
+    s = 2.0 / math.sqrt(2.0)
+    np.testing.assert_allclose(
+        Wall((0.0, 0.0), (1.0, 1.0)).outline(2.0), [[-s, s], [s, -s]], atol=1e-15
+    )
+
+
+def test_a_vertex_list_of_triples_is_refused_naming_the_parameter() -> None:
+    with pytest.raises(ValueError, match=r"obstacle\.vertices"):
+        Polygon([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
