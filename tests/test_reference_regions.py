@@ -4,15 +4,18 @@ of regions moved into a goal's frame."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
+from typing import ClassVar
 
 import numpy as np
 import pytest
 from sympy import Point, Rational, Segment
 
 from besselnav import Circle, Goal, Polygon, Wall
-from besselnav.core.obstacles import RegionSet, clearances
+from besselnav.core import obstacles
+from besselnav.core.obstacles import RegionSet, Shape, clearances, register_shape
 
 
 def sympy_is_simple(vertices: list[tuple[int, int]]) -> bool:
@@ -285,3 +288,44 @@ def test_bounds_and_outlines_written_out() -> None:
 def test_a_vertex_list_of_triples_is_refused_naming_the_parameter() -> None:
     with pytest.raises(ValueError, match=r"obstacle\.vertices"):
         Polygon([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Blob(Shape):
+    """A region of one's own, for what :class:`Shape` provides (its geometry is not used)."""
+
+    SHAPE: ClassVar[str] = "blob"
+    PARAMETERS: ClassVar[dict[str, str]] = {
+        "centre": "point",
+        "corners": "points",
+        "anchor": "points",
+        "size": "number",
+    }
+    centre: tuple[float, float]
+    corners: np.ndarray
+    anchor: np.ndarray
+    size: float
+
+
+def test_a_shape_of_ones_own_is_described_from_its_parameters() -> None:
+    blob = Blob(
+        (1.0, 2.5), np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([[4.0, 4.0]]), 0.125
+    )
+    assert (
+        blob.describe()
+        == "blob centre (1, 2.5), corners of 3 points, anchor of 1 points, size 0.125"
+    )
+
+
+def test_a_shape_name_is_registered_once(monkeypatch) -> None:
+    """The same class may be registered again; another class under a taken name may not."""
+    monkeypatch.setattr(obstacles, "SHAPES", dict(obstacles.SHAPES))
+    assert register_shape(Blob) is Blob
+    assert register_shape(Blob) is Blob
+    assert obstacles.SHAPES["blob"] is Blob
+
+    class Impostor(Blob):
+        pass
+
+    with pytest.raises(ValueError, match="already"):
+        register_shape(Impostor)
