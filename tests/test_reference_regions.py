@@ -329,3 +329,13 @@ def test_a_shape_name_is_registered_once(monkeypatch) -> None:
 
     with pytest.raises(ValueError, match="already"):
         register_shape(Impostor)
+
+
+def test_grown_regions_and_a_wall_described_by_hand() -> None:
+    """Growing adds to the radius or the margin (the benchmark grows regions by the robot's
+    radius); a wall's description names its point and its (unit) normal."""
+    assert Circle(1.0, 2.0, 0.5).grown(0.25) == Circle(1.0, 2.0, 0.75)
+    assert Polygon([(0, 0), (1, 0), (0, 1)], margin=0.1).grown(0.25).margin == pytest.approx(0.35)
+    assert Wall((1.0, 2.0), (0.0, 1.0), 0.5).grown(0.25).margin == 0.75
+    wall = Wall((1.0, 2.0), (3.0, 4.0), 0.5)
+    assert wall.describe() == "wall through (1, 2) facing (0.6, 0.8), margin 0.5 m"
