@@ -474,6 +474,9 @@ def between_samples(dip: float, radius: float, where: float) -> Scenario:
         # Passed at 3.5 m mid-arc, its ends 3.60 m away: a dip of 0.1 m between two samples
         # whose bound (d_a + d_b - |v| T) / 2 = 2.6 m is positive.
         (3.5, 0.5, 0.5),
+        # Passed at 0.8 m mid-arc, its ends about 1.14 m away: the bound is small but positive
+        # (0.14 m), far below the lowest sample.
+        (0.8, 0.5, 0.5),
     ],
 )
 @pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
