@@ -381,3 +381,13 @@ def test_lowest_clearance_with_a_tie_after_the_lowest_sample_and_the_minimum_bef
         [(0.0, 1.0), (2.0, 1.0), (where, -1.0), (3.0, 0.0), (4.0, 0.0), (5.0, 1.0), (6.0, 1.0)]
     )
     assert lowest_clearance(clearance, np.arange(7.0)) == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_an_entry_at_the_point_where_a_long_grid_is_split_is_a_hit_there() -> None:
+    """A long grid is searched in a first stretch and the rest, from the stretch's last point
+    (16).  Entering exactly there, where an array evaluation reads 1e-13 outside and the scalar
+    one 0: the first stretch is clear, and the rest's bracket [16, 17] polishes to its start,
+    which is the hit (the rest does not start a path, so its start is no resolution error)."""
+    clearance, bound = rounding_apart(1e-13, 16.0)
+    hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-9)
+    assert hit is not None and hit.parameter == 16.0
