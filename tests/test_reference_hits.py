@@ -391,3 +391,15 @@ def test_an_entry_at_the_point_where_a_long_grid_is_split_is_a_hit_there() -> No
     clearance, bound = rounding_apart(1e-13, 16.0)
     hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-9)
     assert hit is not None and hit.parameter == 16.0
+
+
+def test_a_narrow_dip_found_by_repeated_bisection_among_flat_intervals() -> None:
+    """Flat clearance 1 (certified at once) but for a dip 0.2 m deep between 20.1 and 20.2:
+    each bisection must keep each interval's own speed bound, or the half holding the dip could
+    pass as certified with a flat neighbour's.  Entered at 20.1 + 1/24 (by hand: 1 - 24 u = 0)."""
+    clearance, bound = piecewise_linear(
+        [(0.0, 1.0), (20.1, 1.0), (20.15, -0.2), (20.2, 1.0), (40.0, 1.0)]
+    )
+    hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-3)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(20.1 + 1.0 / 24.0, abs=1e-9)
