@@ -219,6 +219,7 @@ def test_a_region_set_is_the_lowest_clearance_of_its_regions(count, with_wall) -
     regions = RegionSet(tuple(circles) + tuple(walls))
     for points in point_clouds(seed=count + 7):
         if not circles and not walls:
+            assert regions.clearance(points).shape == points.shape[:-1]
             assert np.all(regions.clearance(points) == np.inf)
             continue
         expected = by_hand(circles, walls, points)
@@ -271,10 +272,10 @@ def test_polygon_clearances_at_points_of_any_shape_are_those_point_by_point() ->
 def test_bounds_and_outlines_written_out() -> None:
     """Bounds ``(x_min, x_max, y_min, y_max)`` and outlines, by hand."""
     assert Circle(1.0, -2.0, 0.5).bounds() == (0.5, 1.5, -2.5, -1.5)
-    polygon = Polygon([(0.0, 1.0), (3.0, -1.0), (2.0, 4.0)], margin=0.25)
-    assert polygon.bounds() == (-0.25, 3.25, -1.25, 4.25)
+    polygon = Polygon([(2.0, 1.0), (5.0, -1.0), (0.0, 4.0)], margin=0.25)
+    assert polygon.bounds() == (-0.25, 5.25, -1.25, 4.25)
     np.testing.assert_array_equal(
-        polygon.outline(10.0), [[0.0, 1.0], [3.0, -1.0], [2.0, 4.0], [0.0, 1.0]]
+        polygon.outline(10.0), [[2.0, 1.0], [5.0, -1.0], [0.0, 4.0], [2.0, 1.0]]
     )
     # A wall through (1, 2) facing +y: its line runs along x, `reach` each way of the point.
     np.testing.assert_allclose(Wall((1.0, 2.0), (0.0, 3.0)).outline(5.0), [[-4.0, 2.0], [6.0, 2.0]])
@@ -339,3 +340,22 @@ def test_grown_regions_and_a_wall_described_by_hand() -> None:
     assert Wall((1.0, 2.0), (0.0, 1.0), 0.5).grown(0.25).margin == 0.75
     wall = Wall((1.0, 2.0), (3.0, 4.0), 0.5)
     assert wall.describe() == "wall through (1, 2) facing (0.6, 0.8), margin 0.5 m"
+
+
+def test_culling_many_circles_keeps_a_large_one_whose_centre_is_far() -> None:
+    """Among 20 circles, the nearest to points around the origin is one of radius 9 centred 10
+    away (clearance 1), though a small one centred 3 away is nearer by its centre (clearance
+    2.9): culling judges circles by their clearance, not by their centres."""
+    far = [Circle(50.0 + 3.0 * k, 50.0, 0.5) for k in range(18)]
+    circles = [Circle(10.0, 0.0, 9.0), Circle(0.0, 3.0, 0.1), *far]
+    points = np.random.default_rng(5).normal(scale=0.01, size=(30, 2))
+    expected = by_hand(circles, [], points).min(axis=-1)
+    np.testing.assert_allclose(RegionSet(tuple(circles)).clearance(points), expected, atol=1e-12)
+
+
+def test_a_vertex_on_a_straight_edge_is_accepted() -> None:
+    """Three vertices in a row along one edge (neighbouring edges continuing in the same
+    direction, however short) make a simple polygon: exact geometry agrees."""
+    vertices = [(0.0, 0.0), (0.25, 0.0), (0.5, 0.0), (0.5, 0.5)]
+    assert sympy_is_simple([(0, 0), (1, 0), (2, 0), (2, 2)])  # the same shape, scaled by 4
+    assert Polygon(vertices).bounds() == (0.0, 0.5, 0.0, 0.5)
