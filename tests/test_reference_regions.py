@@ -359,3 +359,14 @@ def test_a_vertex_on_a_straight_edge_is_accepted() -> None:
     vertices = [(0.0, 0.0), (0.25, 0.0), (0.5, 0.0), (0.5, 0.5)]
     assert sympy_is_simple([(0, 0), (1, 0), (2, 0), (2, 2)])  # the same shape, scaled by 4
     assert Polygon(vertices).bounds() == (0.0, 0.5, 0.0, 0.5)
+
+
+def test_a_region_class_needs_a_shape_name_and_a_polygon_keeps_its_vertices() -> None:
+    class Nameless(Shape):
+        pass
+
+    with pytest.raises(TypeError, match="SHAPE"):
+        register_shape(Nameless)
+    polygon = Polygon([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)])
+    with pytest.raises(ValueError):  # read-only: its edges were computed from these
+        polygon.vertices[0, 0] = 5.0
