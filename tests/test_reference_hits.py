@@ -261,3 +261,145 @@ def test_lowest_clearance_of_a_close_pass_with_a_tie(grid) -> None:
     minimum costs 5e3 dx^2)."""
     clearance, _ = line_past([(4.0, 1e-4, 5e-5)])
     assert lowest_clearance(clearance, np.array(grid)) == pytest.approx(5e-5, abs=1e-11)
+
+
+def piecewise_linear(knots: list[tuple[float, float]]):
+    """A clearance given by its values at knots ``(p, d)`` (increasing ``p``), linear between
+    them, with a true speed bound per interval (the steepest slope of the pieces it overlaps);
+    a stand-in for a path whose clearance is known exactly."""
+    ps, ds = np.array(knots).T
+    slopes = np.abs(np.diff(ds) / np.diff(ps))
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        return np.interp(np.asarray(p, dtype=float), ps, ds)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        left, right = np.minimum(lo, hi)[:, None], np.maximum(lo, hi)[:, None]
+        overlaps = (ps[:-1] < right) & (ps[1:] > left)
+        return np.max(np.where(overlaps, slopes, 0.0), axis=1)
+
+    return clearance, bound
+
+
+@pytest.mark.parametrize("forward", [True, False])
+def test_two_dips_in_the_bracket_bisection_finds_before_a_later_crossing(forward) -> None:
+    """Clear at every integer of a 41-point grid, crossing in [30, 31]; between 20 and 21 two
+    dips 0.5 deep: the first entered at 20.1, the second at 20.3 + 0.2/3.5.  Bisection of
+    [20, 21] finds 20.5, in the second dip, after the later crossing was polished: the bracket
+    [20, 20.5] holds both dips, and Brent's method on it converges to the second dip's entry;
+    the approach to that root then finds the first dip, whose bracket is polished in turn.
+    Elsewhere the clearance is flat, so nothing else needs bisecting.  The first hit is 20.1
+    (by hand: 1 - 10 u = 0)."""
+    knots = [(0.0, 1.0), (20.0, 1.0), (20.15, -0.5), (20.3, 0.2), (20.5, -0.5), (20.7, -0.5),
+             (20.9, 1.0), (30.0, 1.0), (31.0, -1.0), (40.0, -1.0)]  # fmt: skip
+    if not forward:
+        knots = [(-p, d) for p, d in reversed(knots)]
+    clearance, bound = piecewise_linear(knots)
+    grid = np.arange(41.0) * (1 if forward else -1)
+    hit = first_hit(clearance, bound, grid, depth=1e-3)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(20.1 if forward else -20.1, abs=1e-9)
+
+
+def test_a_path_at_rest_outside_every_region_has_no_hit() -> None:
+    """A path that does not move (speed bound 0, as for a robot at rest) keeps its clearance:
+    no hit, whatever the grid."""
+    clearance, bound = piecewise_linear([(0.0, 0.5), (10.0, 0.5)])
+    for grid in (np.array([0.0, 1.0]), np.linspace(0.0, 10.0, 40)):
+        assert first_hit(clearance, bound, grid, depth=1e-9) is None
+
+
+def test_a_two_point_grid_is_searched_over_its_whole_span() -> None:
+    """The search closes in on the start with points between the two grid points; the span
+    beyond them, to the second point, is still searched: an entry at 7.5 of [0, 10]."""
+    clearance, bound = line_past([(8.0, 0.0, 0.5)])
+    hit = first_hit(clearance, bound, np.array([0.0, 10.0]), depth=1e-9)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(7.5, abs=1e-12)
+
+
+def rounding_apart(offset: float, root: float, slope: float = 1.0):
+    """``d(p) = slope (root - p)``, but ``offset`` higher when evaluated in an array of more than
+    one point: a stand-in for the vectorised and scalar special functions, which differ in the
+    last bits (core/hits.py keeps the scalar polish's value for that reason)."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        return slope * (root - p) + (offset if p.size > 1 else 0.0)
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        return np.full_like(lo, abs(slope))
+
+    return clearance, bound
+
+
+def test_the_polished_root_closes_its_bracket_when_an_array_evaluation_rounds_outside() -> None:
+    """Entering at 5.3; evaluated among other points, the polished root (within a few 1e-15 of
+    5.3, on the inner side alone) reads 1e-13 outside.  The bracket keeps the scalar value, so
+    the hit is found (an evaluation's last bits must not lose a hit)."""
+    clearance, bound = rounding_apart(1e-13, 5.3)
+    hit = first_hit(clearance, bound, np.linspace(0.0, 10.0, 11), depth=1e-9)
+    assert hit is not None
+    assert 5.3 <= hit.parameter <= 5.3 + 1e-13
+    assert clearance(np.array([hit.parameter]))[0] <= 0.0
+
+
+def test_a_start_on_a_boundary_that_reads_outside_in_an_array_and_sinks_is_an_error() -> None:
+    """A segment starts on a boundary (clearance 0 alone, 1e-13 in an array) and sinks in at
+    once: rounding noise, not motion (core/hits.py), so a ResolutionError, not a hit at the
+    start."""
+    clearance, bound = rounding_apart(1e-13, 0.0)
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.array([0.0, 1.0]), depth=1e-9)
+
+
+def test_a_path_too_fast_for_its_parameter_at_one_place_is_a_resolution_error() -> None:
+    """A speed bound of 1e290 around p = 1 and p = 0 (elsewhere 1), clearance 1 everywhere:
+    near 1 the intervals reach one floating-point step (2.2e-16) long before a bound could
+    certify them, so the search raises ResolutionError there, though the intervals around 0
+    (where floating point is finer) could still be split."""
+
+    def clearance(p: np.ndarray) -> np.ndarray:
+        return np.ones_like(np.asarray(p, dtype=float))
+
+    def bound(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        fast = ((lo <= 1.0) & (1.0 <= hi)) | ((lo <= 0.0) & (0.0 <= hi))
+        return np.where(fast, 1e290, 1.0)
+
+    with pytest.raises(ResolutionError):
+        first_hit(clearance, bound, np.array([-0.75, 1.5]), depth=1e-9)
+
+
+@pytest.mark.parametrize("where", [2.5, 2.9])
+def test_lowest_clearance_with_a_tie_after_the_lowest_sample_and_the_minimum_before_it(
+    where,
+) -> None:
+    """Samples 0 at 3 and 4 (a tie: no bracket), the true minimum -1 between samples 2 and 3
+    (a V, by hand): the search around the lowest sample covers both of its neighbours'
+    intervals."""
+    clearance, _ = piecewise_linear(
+        [(0.0, 1.0), (2.0, 1.0), (where, -1.0), (3.0, 0.0), (4.0, 0.0), (5.0, 1.0), (6.0, 1.0)]
+    )
+    assert lowest_clearance(clearance, np.arange(7.0)) == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_an_entry_at_the_point_where_a_long_grid_is_split_is_a_hit_there() -> None:
+    """A long grid is searched in a first stretch and the rest, from the stretch's last point
+    (16).  Entering exactly there, where an array evaluation reads 1e-13 outside and the scalar
+    one 0: the first stretch is clear, and the rest's bracket [16, 17] polishes to its start,
+    which is the hit (the rest does not start a path, so its start is no resolution error)."""
+    clearance, bound = rounding_apart(1e-13, 16.0)
+    hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-9)
+    assert hit is not None and hit.parameter == 16.0
+
+
+def test_a_narrow_dip_found_by_repeated_bisection_among_flat_intervals() -> None:
+    """Flat clearance 1 (certified at once) but for a dip 0.2 m deep between 20.1 and 20.2:
+    each bisection must keep each interval's own speed bound, or the half holding the dip could
+    pass as certified with a flat neighbour's.  Entered at 20.1 + 1/24 (by hand: 1 - 24 u = 0)."""
+    clearance, bound = piecewise_linear(
+        [(0.0, 1.0), (20.1, 1.0), (20.15, -0.2), (20.2, 1.0), (40.0, 1.0)]
+    )
+    hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-3)
+    assert hit is not None
+    assert hit.parameter == pytest.approx(20.1 + 1.0 / 24.0, abs=1e-9)

@@ -61,6 +61,9 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     while the reading rises.  The scenarios here are chosen so that no other contact comes
     (asserted): no second switch, no ``zeno``.
     With ``dense``, the lowest clearance over ``dense`` points of every arc, ends included.
+    With ``[sensors.heading] filter = "kalman"``, the controller commands and switches at the
+    estimate of the Kalman filter of core/heading_filter.py's docstring, run here as its
+    recursion: the estimate and its variance carried from sample to sample.
     """
     controller, settings = scenario.controller, scenario.settings
     heading, drive, period = scenario.sensors.heading, scenario.drive, 1.0 / settings.rate
@@ -76,6 +79,10 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     path_length, lowest = 0.0, math.inf
     step_limit = time_limit_steps(scenario)
     fractions = np.linspace(0.0, 1.0, max(dense, 2))
+    rows["reading"], rows["estimate"] = [], []
+    # The filter: R the sensor's variance, Q the random walk's per period; P_0 = R.
+    variance_r, variance_q = heading.noise**2, heading.process_noise**2 * period
+    estimate, variance, sent = math.nan, variance_r, 0.0
 
     def clearance(px, py):
         points = np.stack(np.broadcast_arrays(px, py), axis=-1)
@@ -85,7 +92,17 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
         if k >= step_limit:
             ending = "time_limit"
             break
-        measured = theta + heading.bias + heading.noise * heading_noise.draws(k, 1)[0]
+        measured = reading = theta + heading.bias + heading.noise * heading_noise.draws(k, 1)[0]
+        if heading.filtered:
+            if k == 0 or variance_r == 0.0:  # the first reading is the estimate (K = 1)
+                estimate, variance = reading, variance_r
+            else:
+                prior, prior_variance = estimate + period * sent, variance + variance_q
+                gain = prior_variance / (prior_variance + variance_r)
+                estimate, variance = prior + gain * (reading - prior), variance_r * gain
+            measured = estimate
+        rows["reading"].append(reading)
+        rows["estimate"].append(estimate)
         d = float(clearance(x, y)) if scenario.regions else math.inf
         if d > 0.0:
             armed = True  # a reading above the hysteresis (0, ideal sensor) re-arms
@@ -99,6 +116,7 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
         v, omega = controller.command(measured, c)
         command = v
         left = right = 0.0
+        sent = omega
         if drive is not None:
             r, b = drive.wheel_radius, drive.track_width
             left, right = (v - omega * b / 2) / r, (v + omega * b / 2) / r
@@ -114,13 +132,16 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
                 )
             limited += scale < 1.0 or change > step
             wheels = (left, right)
+            sent = r * (right - left) / b  # the turn sent, which the filter predicts with
             ground_left, ground_right = left * (1 + slip.bias), right * (1 + slip.bias)
             v, omega = r * (ground_left + ground_right) / 2, r * (ground_right - ground_left) / b
         if braking and (v * braking <= 0.0 or command * braking > 0.0):
             braking = 0.0  # the reversal has taken effect
         v_held = v
         for name, value in zip(
-            rows, (k * period, x, y, theta, v, omega, d, left, right), strict=True
+            ("t", "x", "y", "theta", "v", "omega", "d", "left", "right"),
+            (k * period, x, y, theta, v, omega, d, left, right),
+            strict=True,
         ):
             rows[name].append(value)
         if dense and scenario.regions:
@@ -147,6 +168,14 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
     }
 
 
+def simulate_by(scenario: Scenario, python_steps: bool):
+    """The sampled run, with ``python_steps`` every single step by ``step()`` (the reference)
+    instead of the compiled loop."""
+    run = sampled._SampledRun(scenario, None)
+    run.compiled = not python_steps
+    return run.run()
+
+
 def per_sample_rows(run) -> dict[str, np.ndarray]:
     """The engine's rows, one per sample: at a switch the second row of its time (what was
     applied over the period after it), without the final row (the state after the last)."""
@@ -163,6 +192,8 @@ def per_sample_rows(run) -> dict[str, np.ndarray]:
     }
     if run.wheel_left is not None:
         rows["left"], rows["right"] = run.wheel_left, run.wheel_right
+    if run.heading_reading is not None:
+        rows["reading"], rows["estimate"] = run.heading_reading, run.heading_estimate
     return {name: values[last_of_time] for name, values in rows.items()}
 
 
@@ -181,6 +212,9 @@ def assert_same_run(run, reference: dict) -> None:
     assert math.hypot(run.final_x - x, run.final_y - y) < 1e-9
     assert run.final_theta == pytest.approx(theta, abs=1e-12)
     assert run.path_length == pytest.approx(reference["path_length"], rel=1e-9)
+    if "reading" in rows:
+        for name in ("reading", "estimate"):
+            np.testing.assert_allclose(rows[name], reference[name], rtol=0, atol=1e-12)
 
 
 # -- wheel limits acting inside a stretch of free samples -----------------------------------------
@@ -257,6 +291,18 @@ def test_wheel_limits_hold_at_every_sample_and_the_run_is_the_per_sample_loop(ca
     assert reference["lowest"] - spacing <= run.min_clearance <= reference["lowest"] + tolerance
 
 
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_a_slipping_robot_that_switches_is_the_per_sample_loop(python_steps) -> None:
+    """With wheel slip every sample is a single step: those of the compiled loop, and Python's
+    for the contact, its switch and the reversal of the wheels after it (or all Python's)."""
+    scenario = paper_fast(
+        drive=DifferentialDrive(0.105, 0.5), disturbances=Disturbances(slip=Slip(bias=0.01))
+    ).replace_settings(theta_stop=0.02)
+    reference = per_sample(scenario)
+    assert reference["switches"]
+    assert_same_run(simulate_by(scenario, python_steps), reference)
+
+
 # -- the time limit -------------------------------------------------------------------------------
 
 
@@ -297,22 +343,24 @@ def test_the_time_limit_falls_on_its_documented_sample(case) -> None:
 # -- a drift: the whole path moves by the drift's displacement ------------------------------------
 
 
-@pytest.mark.parametrize("stepwise", [False, True], ids=["chunks", "steps"])
-def test_a_drift_moves_every_sample_by_its_velocity_times_the_time(stepwise) -> None:
+@pytest.mark.parametrize("way", ["chunks", "steps", "python steps"])
+def test_a_drift_moves_every_sample_by_its_velocity_times_the_time(way) -> None:
     """Without regions and feedback the controller reads only the heading, so a constant drift
     (world frame, goal at the origin) moves each sample by ``drift t`` and changes nothing else.
-    With wheel slip every sample is a single step, without it the run goes by chunks."""
+    With wheel slip every sample is a single step (the compiled loop's, or ``step()``'s),
+    without it the run goes by chunks."""
     changes: dict = {"regions": ()}
+    stepwise, python_steps = way != "chunks", way == "python steps"
     if stepwise:
         changes["drive"] = DifferentialDrive(0.105, 0.5)
         changes["disturbances"] = Disturbances(slip=Slip(bias=0.01))
-    free = simulate(paper_fast(**changes).replace_settings(rate=50.0))
+    free = simulate_by(paper_fast(**changes).replace_settings(rate=50.0), python_steps)
     drift = (3e-3, -2e-3)
     disturbances = changes.get("disturbances", Disturbances())
     drifting_scenario = paper_fast(
         **{**changes, "disturbances": dataclasses.replace(disturbances, drift=drift)}
     )
-    drifting = simulate(drifting_scenario.replace_settings(rate=50.0))
+    drifting = simulate_by(drifting_scenario.replace_settings(rate=50.0), python_steps)
     assert drifting.steps == free.steps and len(drifting.t) == len(free.t)
     np.testing.assert_allclose(drifting.x - free.x, drift[0] * free.t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(drifting.y - free.y, drift[1] * free.t, rtol=0, atol=1e-12)
@@ -372,18 +420,27 @@ def test_progress_is_the_fraction_of_the_ideal_time_covered_in_whole_samples() -
     assert fractions[-1] == 1.0
 
 
-def test_progress_of_a_run_of_single_steps_is_reported_throughout(monkeypatch) -> None:
-    """With wheel slip every sample is a step; progress is still told every MAX_CHUNK samples
-    (here 16, so that a short run shows it), not only at the start."""
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_progress_of_a_run_of_single_steps_is_reported_throughout(
+    monkeypatch, python_steps
+) -> None:
+    """With wheel slip every sample is a step (the compiled loop's, or all step()'s); progress
+    is still told every MAX_CHUNK samples (here 16, so that a short run shows it), not only at
+    the start: the fraction of the ideal time covered in a whole number of such stretches."""
     monkeypatch.setattr(sampled, "MAX_CHUNK", 16)
     scenario = paper_fast(
         regions=(),
         drive=DifferentialDrive(0.105, 0.5),
         disturbances=Disturbances(slip=Slip(bias=0.01)),
     ).replace_settings(rate=20.0)  # 198 samples
-    fractions = reported(scenario)
+    fractions: list[float] = []
+    run = sampled._SampledRun(scenario, fractions.append)
+    run.compiled = not python_steps
+    run.run()
     assert any(0.5 < f < 1.0 for f in fractions)
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    stretches = np.array([f for f in fractions if f < 1.0]) * ideal_time(scenario) * 20.0 / 16
+    np.testing.assert_allclose(stretches, np.rint(stretches), rtol=0, atol=1e-9)
 
 
 # -- the lowest clearance between the samples of single steps -------------------------------------
@@ -417,14 +474,20 @@ def between_samples(dip: float, radius: float, where: float) -> Scenario:
         # Passed at 3.5 m mid-arc, its ends 3.60 m away: a dip of 0.1 m between two samples
         # whose bound (d_a + d_b - |v| T) / 2 = 2.6 m is positive.
         (3.5, 0.5, 0.5),
+        # Passed at 0.8 m mid-arc, its ends about 1.14 m away: the bound is small but positive
+        # (0.14 m), far below the lowest sample.
+        (0.8, 0.5, 0.5),
     ],
 )
-def test_the_lowest_clearance_between_the_samples_of_single_steps(dip, radius, where) -> None:
+@pytest.mark.parametrize("python_steps", [False, True], ids=["compiled", "python"])
+def test_the_lowest_clearance_between_the_samples_of_single_steps(
+    dip, radius, where, python_steps
+) -> None:
     scenario = between_samples(dip, radius, where)
     reference = per_sample(scenario, dense=2001)
     assert reference["lowest"] == pytest.approx(dip, abs=1e-6)  # the circle where it was put
     assert reference["d"].min() > dip + 0.05  # no sample sees the dip, none is in contact
-    run = simulate(scenario)
+    run = simulate_by(scenario, python_steps)
     assert run.switches == 0 and run.steps == reference["steps"]
     assert run.min_clearance == pytest.approx(dip, abs=1e-6)
 
@@ -444,6 +507,21 @@ def test_the_run_ends_at_the_first_sample_within_theta_stop() -> None:
         assert run.steps == k and run.final_t == pytest.approx(k / rate, rel=1e-12)
 
 
+def test_a_kick_due_at_the_sample_the_run_ends_is_not_taken() -> None:
+    """The run ends at the first k with |theta_k| <= theta_stop (k by hand, as above), before
+    sample k's sensors and disturbances: a kick scheduled at that very sample never happens."""
+    for rate in (100.0, 300.0):
+        free = paper_fast(regions=()).replace_settings(rate=rate)
+        a, theta0 = free.controller.a, free.start.theta
+        k = math.ceil(math.log(free.settings.theta_stop / theta0) / math.log1p(a / rate))
+        kicked = dataclasses.replace(
+            free, disturbances=Disturbances(kicks=(Kick(k / rate, dx=0.5, dtheta=0.5),))
+        )
+        run = simulate(kicked)
+        assert run.steps == k and run.status in ("converged", "stopped")
+        assert run.final_theta == pytest.approx(theta0 * (1 + a / rate) ** k, abs=1e-12)
+
+
 def test_a_state_out_of_range_ends_the_run_on_the_last_finite_state() -> None:
     """A kick of 1e200 m at t = 5 s (a disturbance taken by a single step between chunks)
     throws the state out of double precision's range: the run ends precision_lost on the state
@@ -459,3 +537,60 @@ def test_a_state_out_of_range_ends_the_run_on_the_last_finite_state() -> None:
     assert run.final_y == pytest.approx(free.y[at_five], abs=1e-12)
     assert run.final_theta == pytest.approx(free.theta[at_five], abs=1e-15)
     assert np.all(np.isfinite(run.x)) and run.t[-1] == run.final_t
+
+
+# -- the heading filter ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("case", ["chunks", "limited"])
+def test_a_filtered_heading_is_the_kalman_recursion_run_sample_by_sample(case) -> None:
+    """With ``filter = "kalman"`` the controller commands and switches at the filter's estimate:
+    the engine (stretches as arrays, and single steps where the wheel limits act) against the
+    per-sample loop running the filter's recursion, readings and estimates included."""
+    heading = HeadingSensor(noise=0.05, bias=0.004, filter="kalman", process_noise=0.3)
+    changes: dict = {"sensors": Sensors(heading=heading)}
+    if case == "limited":
+        changes["drive"] = limited_drive("noisy")[0]
+    scenario = paper_fast(**changes).replace_settings(theta_stop=0.02)
+    run = simulate(scenario)
+    reference = per_sample(scenario)
+    assert reference["switches"] and (case == "chunks" or reference["limited"])
+    assert_same_run(run, reference)
+
+
+def test_the_filtered_headings_are_reported_in_the_world_frame() -> None:
+    """Without noise the filter's estimate is the reading, ``theta + bias``; with a goal heading
+    of 0.7 rad both are world headings, as ``theta`` is (the final row has no reading)."""
+    bias = 0.01
+    heading = HeadingSensor(bias=bias, filter="kalman")
+    scenario = paper_fast(regions=(), goal=GOAL, sensors=Sensors(heading=heading))
+    run = simulate(scenario.replace_settings(rate=100.0))
+    assert run.heading_reading is not None and run.heading_estimate is not None
+    for reported_heading in (run.heading_reading, run.heading_estimate):
+        np.testing.assert_allclose(reported_heading[:-1], run.theta[:-1] + bias, atol=1e-12)
+        assert math.isnan(reported_heading[-1])
+
+
+def test_a_chunk_that_leaves_the_range_ends_the_run_on_its_start() -> None:
+    """A drift of 1e200 m/s moves the robot beyond double precision's range (1e100, the
+    documented bound) within the first chunk of samples: the run ends precision_lost on the last
+    state kept, the start (docs/hardware.md)."""
+    drifting = paper_fast(regions=(), disturbances=Disturbances(drift=(1e200, 0.0)))
+    run = simulate(drifting.replace_settings(rate=50.0))
+    start = drifting.start
+    assert run.status == "precision_lost" and run.steps == 0
+    assert (run.final_x, run.final_y, run.final_theta) == (start.x, start.y, start.theta)
+    assert run.t.tolist() == [0.0] and run.path_length == 0.0
+
+
+def test_a_switch_has_rows_before_and_after_it_whatever_the_output_stride() -> None:
+    """At a switch the rows hold what was applied up to it (old segment) and from it (new
+    segment), both at its time, even when the samples kept for output (one in ``stride``) do
+    not include that sample."""
+    scenario = paper_fast().replace_settings(samples=40)  # one row in about 50 samples
+    run = simulate(scenario)
+    stride = math.ceil(ideal_time(scenario) * RATE) // 40
+    assert run.switches >= 1 and stride > 1
+    for index, event in enumerate(run.events):
+        assert round(event.t * RATE) % stride  # not a sample kept for output anyway
+        assert run.segment[run.t == event.t].tolist() == [index, index + 1]
