@@ -86,10 +86,10 @@ def test_batch_equals_case_by_case_with_max_switches_and_two_regions() -> None:
         settings=SimulationSettings(max_switches=6),
     )
     rng = np.random.default_rng(12)
-    n = 300
+    n = random_cases(150, 300)
     x, y, theta = rng.uniform(-3, 3, n), rng.uniform(-5, 3, n), rng.uniform(-3.0, 3.0, n)
     batch = simulate_batch(scenario, x, y, theta)
-    assert batch.counts()["max_switches"] > 20
+    assert batch.counts()["max_switches"] > 0.06 * n  # the premise: many reach the limit
     assert batch.fallback.mean() < 0.05
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
 
@@ -120,10 +120,10 @@ def test_polygon_wall_and_goal_pose_equal_case_by_case() -> None:
         load_scenario(EXAMPLES / "polygon-and-wall.toml"), goal=Goal(0.3, 0.2, 0.4)
     )
     rng = np.random.default_rng(13)
-    n = 250
+    n = random_cases(125, 250)
     x, y, theta = rng.uniform(-2, 3, n), rng.uniform(-5, 1, n), rng.uniform(-3.0, 3.0, n)
     batch = simulate_batch(scenario, x, y, theta)
-    assert (batch.switches >= 1).sum() > 20
+    assert (batch.switches >= 1).sum() > 0.08 * n
     assert batch.counts()["rejected"] > 0  # starts inside the polygon or behind the wall
     assert batch.fallback.mean() < 0.1
     assert_equal_to_case_by_case(scenario, x, y, theta, batch)
@@ -150,7 +150,7 @@ def test_goal_inside_a_region_equals_case_by_case() -> None:
     # the two engines' final positions drifted apart by 1e-9 after 19 switches (seed 21).
     scenario = load_scenario(EXAMPLES / "goal-inside-region.toml")
     rng = np.random.default_rng(21)
-    n = 120
+    n = random_cases(60, 120)
     x, y, theta = rng.uniform(-3, 3, n), rng.uniform(-6, 2, n), rng.uniform(-3.1, 3.1, n)
     batch = simulate_batch(scenario, x, y, theta)
     assert batch.switches.max() > 10

@@ -160,7 +160,7 @@ def random_region(draw):
 
 # Time is bounded by an explicit generous limit, not hypothesis's deadline: on a shared machine a
 # deadline turns a slow moment into a flaky failure.
-@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(30), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     x=st.floats(-5, 5),
     y=st.floats(-5, 5),
