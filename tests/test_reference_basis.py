@@ -156,3 +156,37 @@ def test_bases_are_found_by_name_and_an_unknown_name_is_refused() -> None:
     assert BESSEL.models_motion and not SMALL_ANGLE.models_motion
     with pytest.raises(ParameterError, match="basis: must be one of 'bessel', 'small-angle'"):
         get_basis("chebyshev")
+
+
+def reference_H(theta: float, terms: int) -> np.ndarray:
+    """``H(theta) / a`` of eq. (3) in 40 digits: ``(2i+1) theta^(i+1) J_i(theta)``."""
+    with mpmath.workdps(40):
+        th = mpmath.mpf(theta)
+        return np.array(
+            [
+                float((2 * i + 1) * th ** (i + 1) * mpmath.besselj(i, th))
+                for i in range(1, terms + 1)
+            ]
+        )
+
+
+@pytest.mark.parametrize(
+    ("terms", "headings"),
+    [
+        (3, np.linspace(-3.0, 3.0, 17)),  # 17 headings: the downward recurrence's path
+        (20, np.geomspace(1e-20, 1e-16, 16)),  # its two highest orders underflow: jv per order
+        (6, np.array([0.2, 1.7])),  # two headings: scipy's jv per order
+    ],
+)
+def test_position_and_velocity_are_eqs_1_and_3(terms, headings) -> None:
+    """``position_and_velocity`` (the analytic engine's and the planner's evaluation) against
+    eqs. (1) and (3) in 40 digits, heading by heading: the velocity it returns with ``G`` and
+    the path through the recurrence and through scipy's jv alike."""
+    g, h = BESSEL.position_and_velocity(headings, terms)
+    for k, theta in enumerate(headings):
+        expected_g, expected_h = reference_G(float(theta), terms), reference_H(float(theta), terms)
+        scale = np.abs(expected_h).max()
+        np.testing.assert_allclose(h[k], expected_h, rtol=1e-12, atol=1e-14 * scale)
+        np.testing.assert_allclose(
+            g[k], expected_g, rtol=1e-12, atol=1e-14 * np.abs(expected_g).max()
+        )
