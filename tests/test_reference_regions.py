@@ -39,13 +39,28 @@ def sympy_is_simple(vertices: list[tuple[int, int]]) -> bool:
     return True
 
 
-def random_grid_polygons(count: int, seed: int) -> list[list[tuple[int, int]]]:
+def random_grid_polygons(
+    count: int, seed: int, most_vertices: int = 5
+) -> list[list[tuple[int, int]]]:
     # Small integer grids make collinear edges, touching vertices and overlaps common.
     rng = np.random.default_rng(seed)
     return [
-        [tuple(int(v) for v in rng.integers(0, 4, size=2)) for _ in range(int(rng.integers(3, 6)))]
+        [
+            tuple(int(v) for v in rng.integers(0, 4, size=2))
+            for _ in range(int(rng.integers(3, most_vertices + 1)))
+        ]
         for _ in range(count)
     ]
+
+
+def polygon_accepted(vertices: list[tuple[int, int]]) -> bool:
+    """Whether ``Polygon`` accepts ``vertices``; a refusal must be for crossing itself."""
+    try:
+        Polygon(vertices)
+    except ValueError as error:
+        assert "crosses itself" in str(error)
+        return False
+    return True
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -53,13 +68,7 @@ def test_self_crossing_check_agrees_with_exact_geometry(seed) -> None:
     checked = {True: 0, False: 0}
     for vertices in random_grid_polygons(50, seed):
         simple = sympy_is_simple(vertices)
-        try:
-            Polygon(vertices)
-            accepted = True
-        except ValueError as error:
-            assert "crosses itself" in str(error)
-            accepted = False
-        assert accepted == simple, vertices
+        assert polygon_accepted(vertices) == simple, vertices
         checked[simple] += 1
     assert min(checked.values()) >= 5  # both kinds were drawn
 
@@ -237,17 +246,8 @@ def test_self_crossing_check_agrees_with_exact_geometry_on_many_lattice_polygons
     """More lattice polygons (up to 7 vertices on a 4 x 4 grid), where edges touching at a
     vertex, collinear edges and overlaps are common: accepted exactly when exact geometry
     finds the polygon simple."""
-    rng = np.random.default_rng(seed)
-    for _ in range(150):
-        count = int(rng.integers(3, 8))
-        vertices = [tuple(int(v) for v in rng.integers(0, 4, size=2)) for _ in range(count)]
-        try:
-            Polygon(vertices)
-            accepted = True
-        except ValueError as error:
-            assert "crosses itself" in str(error)
-            accepted = False
-        assert accepted == sympy_is_simple(vertices), vertices
+    for vertices in random_grid_polygons(150, seed, most_vertices=7):
+        assert polygon_accepted(vertices) == sympy_is_simple(vertices), vertices
 
 
 def test_the_edges_of_a_polygon_at_a_vertex_height_count_once() -> None:
