@@ -102,10 +102,11 @@ def switch_law(
     SingularSwitchError
         Where ``[G; H]`` has lost rank at ``theta``.
     """
-    position = basis.position_matrix(theta, terms) @ coefficients
-    speed = beta * float(basis.velocity_row(theta, terms) @ coefficients)
+    position, velocity = basis.position_matrix(theta, terms), basis.velocity_row(theta, terms)
     try:
-        return fit_through(basis, terms, theta, position, speed)
+        return _through(
+            position, velocity, position @ coefficients, beta * float(velocity @ coefficients)
+        )
     except SingularSystemError as error:
         raise SingularSwitchError(f"switch at theta = {theta:.9g}: {error}") from error
 
@@ -122,8 +123,15 @@ def fit_through(
     SingularSystemError
         Where ``[G; H]`` has lost rank at ``theta``.
     """
-    matrix = np.vstack(
-        [basis.position_matrix(theta, terms), basis.velocity_row(theta, terms)[None, :]]
+    return _through(
+        basis.position_matrix(theta, terms), basis.velocity_row(theta, terms), position, speed
     )
+
+
+def _through(
+    position_matrix: FloatArray, velocity_row: FloatArray, position: FloatArray, speed: float
+) -> Solution:
+    """The minimum-norm solve of ``[G; H/a] C = [position; speed]``, for matrices evaluated once."""
+    matrix = np.vstack([position_matrix, velocity_row[None, :]])
     rhs = np.concatenate([np.asarray(position, dtype=np.float64), [speed]])
     return minimum_norm_solution(matrix, rhs)
