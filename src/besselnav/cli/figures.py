@@ -80,7 +80,7 @@ class SideBySide:
 
     def __init__(self, outputs: OutputSet, progress: Progress) -> None:
         self.outputs, self.progress = outputs, progress
-        self.forking = _may_fork()
+        self.forking = True  # until fork() finds it unsafe (then the rest are drawn here)
         self.children: dict[int, tuple[int, Path]] = {}  # pid -> (pipe to read, final path)
         self.later: list[tuple[str, Writer]] = []  # what the command draws itself
         self.count = 0  # figures given
