@@ -226,29 +226,30 @@ def evaluate(
     seen_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     seen_index = np.nonzero(seen)[1].astype(np.int64)  # row-major: target by target
     order = np.ascontiguousarray(order, dtype=np.int64)
+    coefficients, origins = np.ascontiguousarray(coefficients), np.ascontiguousarray(origins)
+    longest = np.ascontiguousarray(longest)
+    others = RegionSet(packed.others) if packed.others else None
     lowest = bound = length = fastest = extent = np.empty(0)
     while True:
         # The kernel stops at the first candidate it certifies against circles and walls; when
         # the other regions undo that choice, it screens on from the next candidate in order.
         part = screen(
             lattice.position, lattice.velocity, lattice.slope, lattice.top,
-            lattice.ds, np.ascontiguousarray(coefficients), grid, rotation,
-            np.ascontiguousarray(origins), target, (float(start[0]), float(start[1])),
-            packed.centres, packed.radii, seen_start, seen_index, packed.walls, margin,
-            order, np.ascontiguousarray(longest),
+            lattice.ds, coefficients, grid, rotation, origins, target,
+            (float(start[0]), float(start[1])), packed.centres, packed.radii, seen_start,
+            seen_index, packed.walls, margin, order, longest,
         )  # fmt: skip
-        reached = np.isfinite(part[2]) | (part[1] > -np.inf)
         if not lowest.size:
-            lowest, bound, length, fastest, extent = (np.array(v) for v in part[:5])
-        else:
+            lowest, bound, length, fastest, extent = part[:5]
+        else:  # keep what earlier screenings found for the candidates this one did not reach
+            reached = np.isfinite(part[2]) | (part[1] > -np.inf)
             merged = (lowest, bound, length, fastest, extent)
             for mine, theirs in zip(merged, part[:5], strict=True):
                 mine[reached] = theirs[reached]
         found = part[5]
-        if not packed.others:
+        if others is None:
             return lowest, bound, length, fastest, extent, found
-        others = RegionSet(packed.others)
-        checked = reached & np.isfinite(part[2])
+        checked = np.isfinite(part[2])  # reached by this screening and clear of its regions
         for g in np.unique(grid[checked]):
             alive = np.flatnonzero(checked & (grid == g))
             other = evaluate_numpy(
