@@ -1,13 +1,18 @@
 """How long the figures take, against what the commands compute: issue #11's drawing targets.
 
     python benchmarks/bench_figures.py [--repeats 3] [--cases 202000] [--circles 10000] [--json F]
+                                       [--only paper|sweep|run]
 
 Three measures, each a median over ``--repeats`` runs and each set against a baseline measured in
 this same process (a loaded machine slows both sides alike):
 
 * ``besselnav paper`` in a fresh process, against a fresh process that only imports what the
   command needs (numpy, scipy's special functions, integrators and root finders, and
-  matplotlib.pyplot).  Target: at most the imports plus 1 s.
+  matplotlib.pyplot).  Target: at most the imports plus 1 s.  besselnav's byte code is compiled
+  first, as ``pip install .`` compiles it (numpy's, scipy's and matplotlib's came with their
+  install): an editable checkout run with ``PYTHONDONTWRITEBYTECODE`` set would otherwise compile
+  every module of the package from source at every start, some 0.1 to 0.2 s that no installed
+  copy pays.
 * The figure of a sweep of ``--cases`` random starts over the paper's example
   (``sweep_figure(...).savefig``), against the batch kernel's time for those cases.  Target: the
   figure within the kernel's time.
@@ -36,6 +41,9 @@ from typing import Any
 
 import numpy as np
 
+#: The three measures (module docstring), by name.
+MEASURES = ("paper", "sweep", "run")
+
 #: What ``besselnav paper`` imports besides itself: the baseline of the cold-start target.
 IMPORTS = "import numpy, scipy.special, scipy.integrate, scipy.optimize, matplotlib.pyplot"
 
@@ -50,6 +58,12 @@ def fresh_process(arguments: list[str]) -> float:
 
 def paper_cold(repeats: int) -> dict[str, float]:
     """``besselnav paper`` and the bare imports, alternated so that both see the same load."""
+    import compileall
+
+    import besselnav
+
+    # As an install has it (module docstring); writes only where byte code is missing or stale.
+    compileall.compile_dir(Path(besselnav.__file__).parent, quiet=1)
     command, imports = [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as out:
@@ -178,14 +192,19 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=202_000)
     parser.add_argument("--circles", type=int, default=10_000)
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    parser.add_argument(
+        "--only", choices=MEASURES, default=None, help="take one of the three measures only"
+    )
     args = parser.parse_args()
     os.environ.setdefault("MPLBACKEND", "Agg")
-    results = {
-        "paper": paper_cold(args.repeats),
-        "sweep": sweep_figure_time(args.cases, args.repeats),
-        "run": run_figures_time(args.circles, args.repeats),
+    measures = {
+        "paper": lambda: paper_cold(args.repeats),
+        "sweep": lambda: sweep_figure_time(args.cases, args.repeats),
+        "run": lambda: run_figures_time(args.circles, args.repeats),
     }
-    print(table(results))
+    chosen = [args.only] if args.only else list(MEASURES)
+    results = {name: measures[name]() for name in chosen}
+    print(table(results) if len(results) == len(MEASURES) else json.dumps(results, indent=2))
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
 
