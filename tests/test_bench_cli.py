@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from helpers import run_besselnav
+from helpers import run_in_process
 
 WORLD = """<?xml version="1.0"?>
 <sdf version="1.7"><world name="hall">
@@ -20,10 +20,11 @@ WORLD = """<?xml version="1.0"?>
 """
 
 
-def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
+def test_an_sdf_world_runs_and_writes_every_file(tmp_path, capsys) -> None:
     (tmp_path / "hall.sdf").write_text(WORLD)
     out = tmp_path / "out"
-    done = run_besselnav(
+    done = run_in_process(
+        capsys,
         "bench",
         str(tmp_path / "hall.sdf"),
         "--controllers",
@@ -71,20 +72,23 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
         (["WORLD", "--start", "0", "0", "0", "--goal", "4", "1"], "goal (4.0, 1.0) lies inside"),
     ],
 )
-def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:
+def test_bad_input_is_one_line_exit_2_and_nothing_written(
+    tmp_path, capsys, arguments, message
+) -> None:
     (tmp_path / "hall.sdf").write_text(WORLD)
     out = tmp_path / "out"
     arguments = [str(tmp_path / "hall.sdf") if a == "WORLD" else a for a in arguments]
-    done = run_besselnav("bench", *arguments, "--out", str(out))
+    done = run_in_process(capsys, "bench", *arguments, "--out", str(out))
     assert done.returncode == 2
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert "Traceback" not in done.stderr
     assert not out.exists()
 
 
-def test_a_broken_world_file_is_named(tmp_path) -> None:
+def test_a_broken_world_file_is_named(tmp_path, capsys) -> None:
     (tmp_path / "bad.sdf").write_text("<sdf><world")
-    done = run_besselnav(
+    done = run_in_process(
+        capsys,
         "bench",
         str(tmp_path / "bad.sdf"),
         "--start",
@@ -100,8 +104,9 @@ def test_a_broken_world_file_is_named(tmp_path) -> None:
     assert done.returncode == 2 and "bad.sdf: not well-formed XML" in done.stderr
 
 
-def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path) -> None:
-    """SIGKILL (no cleanup at all) after the first finished case, then --resume."""
+def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path, capsys) -> None:
+    """SIGKILL (no cleanup at all) after the first finished case, then --resume.  Only the
+    killed run needs a process of its own."""
     import signal
     import subprocess
     import sys
@@ -120,7 +125,7 @@ def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path) 
         "15",
         "--quiet",
     ]
-    whole = run_besselnav(*arguments, "--out", str(tmp_path / "whole"))
+    whole = run_in_process(capsys, *arguments, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "killed"
     process = subprocess.Popen(
@@ -135,7 +140,7 @@ def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path) 
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert len(list((out / "chunks").glob("cylinder-course-*.json"))) < 3
-    resumed = run_besselnav(*arguments, "--resume", "--out", str(out))
+    resumed = run_in_process(capsys, *arguments, "--resume", "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
 
     def computed(path) -> list:
