@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import subprocess
@@ -24,28 +26,27 @@ def run_besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedPr
     )
 
 
-def run_in_process(
-    capsys: Any, *args: str, cwd: Path | None = None
-) -> subprocess.CompletedProcess[str]:
+def run_in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     """The command line called in this process (``besselnav.cli.main``), with the exit code and
     the output a fresh process would give: for the tests of what a command does, not of the
     process itself (a fresh interpreter's start, imports and numba's cache loads cost a second
     or more each; the tests that need a real process use :func:`run_besselnav`)."""
     from besselnav import cli
 
-    capsys.readouterr()  # only this command's output
+    out, err = io.StringIO(), io.StringIO()
     previous = Path.cwd()
     if cwd is not None:
         os.chdir(cwd)
     try:
-        code = cli.main(list(args))
-    except SystemExit as stop:  # argparse's own exits: --version, --help, a usage error
-        assert stop.code is None or isinstance(stop.code, int), stop.code
-        code = stop.code or 0
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = cli.main(list(args))
+            except SystemExit as stop:  # argparse's own exits: --version, a usage error
+                assert stop.code is None or isinstance(stop.code, int), stop.code
+                code = stop.code or 0
     finally:
         os.chdir(previous)
-    out, err = capsys.readouterr()
-    return subprocess.CompletedProcess(["besselnav", *args], code, out, err)
+    return subprocess.CompletedProcess(["besselnav", *args], code, out.getvalue(), err.getvalue())
 
 
 def to_toml(data: dict[str, Any]) -> str:

@@ -20,11 +20,10 @@ WORLD = """<?xml version="1.0"?>
 """
 
 
-def test_an_sdf_world_runs_and_writes_every_file(tmp_path, capsys) -> None:
+def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
     (tmp_path / "hall.sdf").write_text(WORLD)
     out = tmp_path / "out"
     done = run_in_process(
-        capsys,
         "bench",
         str(tmp_path / "hall.sdf"),
         "--controllers",
@@ -72,23 +71,20 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path, capsys) -> None:
         (["WORLD", "--start", "0", "0", "0", "--goal", "4", "1"], "goal (4.0, 1.0) lies inside"),
     ],
 )
-def test_bad_input_is_one_line_exit_2_and_nothing_written(
-    tmp_path, capsys, arguments, message
-) -> None:
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:
     (tmp_path / "hall.sdf").write_text(WORLD)
     out = tmp_path / "out"
     arguments = [str(tmp_path / "hall.sdf") if a == "WORLD" else a for a in arguments]
-    done = run_in_process(capsys, "bench", *arguments, "--out", str(out))
+    done = run_in_process("bench", *arguments, "--out", str(out))
     assert done.returncode == 2
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert "Traceback" not in done.stderr
     assert not out.exists()
 
 
-def test_a_broken_world_file_is_named(tmp_path, capsys) -> None:
+def test_a_broken_world_file_is_named(tmp_path) -> None:
     (tmp_path / "bad.sdf").write_text("<sdf><world")
     done = run_in_process(
-        capsys,
         "bench",
         str(tmp_path / "bad.sdf"),
         "--start",
@@ -104,7 +100,7 @@ def test_a_broken_world_file_is_named(tmp_path, capsys) -> None:
     assert done.returncode == 2 and "bad.sdf: not well-formed XML" in done.stderr
 
 
-def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path, capsys) -> None:
+def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path) -> None:
     """SIGKILL (no cleanup at all) after the first finished case, then --resume.  Only the
     killed run needs a process of its own."""
     import signal
@@ -125,7 +121,7 @@ def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path, 
         "15",
         "--quiet",
     ]
-    whole = run_in_process(capsys, *arguments, "--out", str(tmp_path / "whole"))
+    whole = run_in_process(*arguments, "--out", str(tmp_path / "whole"))
     assert whole.returncode == 0, whole.stderr
     out = tmp_path / "killed"
     process = subprocess.Popen(
@@ -140,7 +136,7 @@ def test_a_killed_bench_resumes_to_the_result_of_an_uninterrupted_run(tmp_path, 
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert len(list((out / "chunks").glob("cylinder-course-*.json"))) < 3
-    resumed = run_in_process(capsys, *arguments, "--resume", "--out", str(out))
+    resumed = run_in_process(*arguments, "--resume", "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
 
     def computed(path) -> list:

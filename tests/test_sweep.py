@@ -14,9 +14,9 @@ from helpers import run_in_process
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
 
-def test_sweep_on_a_small_grid(tmp_path, capsys) -> None:
+def test_sweep_on_a_small_grid(tmp_path) -> None:
     completed = run_in_process(
-        capsys, "sweep", str(EXAMPLES / "paper.toml"), "--grid", "12", "9", "--quiet", cwd=tmp_path
+        "sweep", str(EXAMPLES / "paper.toml"), "--grid", "12", "9", "--quiet", cwd=tmp_path
     )
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "paper-sweep"
@@ -38,10 +38,9 @@ def test_sweep_on_a_small_grid(tmp_path, capsys) -> None:
     )
 
 
-def test_sweep_random_poses_repeat_with_the_seed(tmp_path, capsys) -> None:
+def test_sweep_random_poses_repeat_with_the_seed(tmp_path) -> None:
     for name in ("a", "b"):
         completed = run_in_process(
-            capsys,
             "sweep",
             str(EXAMPLES / "paper.toml"),
             "--random",
@@ -68,18 +67,18 @@ def test_sweep_random_poses_repeat_with_the_seed(tmp_path, capsys) -> None:
         (["--grid", "3", "3", "--random", "4"], "sweep: give either"),
     ],
 )
-def test_sweep_bad_arguments(tmp_path, capsys, args, message) -> None:
-    completed = run_in_process(capsys, "sweep", str(EXAMPLES / "paper.toml"), *args, cwd=tmp_path)
+def test_sweep_bad_arguments(tmp_path, args, message) -> None:
+    completed = run_in_process("sweep", str(EXAMPLES / "paper.toml"), *args, cwd=tmp_path)
     assert completed.returncode == 2
     assert message in completed.stderr and completed.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
 
 
-def test_sweep_refuses_a_scenario_the_batch_engine_cannot_take(tmp_path, capsys) -> None:
+def test_sweep_refuses_a_scenario_the_batch_engine_cannot_take(tmp_path) -> None:
     text = (EXAMPLES / "paper.toml").read_text().replace('engine = "analytic"', 'engine = "ode"')
     scenario = tmp_path / "ode.toml"
     scenario.write_text(text)
-    completed = run_in_process(capsys, "sweep", str(scenario), "--grid", "3", "3", cwd=tmp_path)
+    completed = run_in_process("sweep", str(scenario), "--grid", "3", "3", cwd=tmp_path)
     assert completed.returncode == 2
     assert "engine: the batch engine is analytic" in completed.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ode.toml"]
