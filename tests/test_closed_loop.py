@@ -23,7 +23,7 @@ from besselnav.core.feedback import Feedback
 from besselnav.core.sensors import PositionSensor, Sensors
 from besselnav.engines import sampled
 from besselnav.scenario import Scenario
-from helpers import run_besselnav, to_toml
+from helpers import run_in_process, to_toml
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -517,7 +517,7 @@ def _without(text: str, section: str) -> str:
 def test_cli_bad_closed_loop_input_one_line_exit_2(tmp_path, text, message) -> None:
     path = tmp_path / "scenario.toml"
     path.write_text(text)
-    completed = run_besselnav("run", str(path), "--out", str(tmp_path / "out"), cwd=tmp_path)
+    completed = run_in_process("run", str(path), "--out", str(tmp_path / "out"), cwd=tmp_path)
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1, completed.stderr
     assert message in completed.stderr and "Traceback" not in completed.stderr

@@ -54,7 +54,7 @@ from besselnav.embedded.export_c import ExportSpec, export_spec, render
 from besselnav.engines import simulate
 from besselnav.engines.hybrid import LocalProblem
 from besselnav.io.scenario_file import load_scenario
-from helpers import run_besselnav
+from helpers import run_in_process
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
 HARNESS = Path(__file__).parent / "export_c_harness.c"
@@ -757,7 +757,7 @@ def test_cortex_m4_compiles_without_warnings(tmp_path: Path) -> None:
 
 
 def test_export_c_writes_the_four_files(tmp_path: Path) -> None:
-    done = run_besselnav("export-c", str(EXAMPLE), "--terms", "4", "--out", str(tmp_path / "c"))
+    done = run_in_process("export-c", str(EXAMPLE), "--terms", "4", "--out", str(tmp_path / "c"))
     assert done.returncode == 0, done.stderr
     names = sorted(p.name for p in (tmp_path / "c").iterdir() if not p.name.startswith("."))
     assert names == ["Makefile", "besselnav_ctrl.c", "besselnav_ctrl.h", "example_main.c"]

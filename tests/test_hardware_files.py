@@ -17,7 +17,7 @@ from besselnav.core.sensors import DistanceSensor, HeadingSensor, Sensors
 from besselnav.io.output import MANIFEST
 from besselnav.io.scenario_file import ScenarioError
 from besselnav.studies.rate_study import CSV_COLUMNS, study_rate
-from helpers import run_besselnav, to_toml
+from helpers import run_in_process, to_toml
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 
@@ -274,7 +274,7 @@ def test_bad_rates_are_refused_before_anything_runs(hardware_file, rates, messag
 
 
 def test_cli_study_rate_writes_the_figure_and_the_numbers(tmp_path, hardware_file) -> None:
-    completed = run_besselnav(
+    completed = run_in_process(
         "study-rate", str(hardware_file), "--rates", "100", "300", "--quiet", cwd=tmp_path
     )
     assert completed.returncode == 0, completed.stderr
@@ -306,7 +306,7 @@ def test_cli_study_rate_writes_the_figure_and_the_numbers(tmp_path, hardware_fil
 def test_cli_study_rate_bad_input_is_one_line_exit_2_nothing_written(
     tmp_path, hardware_file, arguments, message
 ) -> None:
-    completed = run_besselnav("study-rate", str(hardware_file), *arguments, cwd=tmp_path)
+    completed = run_in_process("study-rate", str(hardware_file), *arguments, cwd=tmp_path)
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
     assert message.split(":")[0] in completed.stderr
@@ -315,14 +315,14 @@ def test_cli_study_rate_bad_input_is_one_line_exit_2_nothing_written(
 
 def test_cli_study_rate_bad_scenario_names_the_key(tmp_path) -> None:
     path = write(tmp_path, HARDWARE.replace("dropout = 0.1", "dropout = 2"))
-    completed = run_besselnav("study-rate", str(path), "--rates", "10", cwd=tmp_path)
+    completed = run_in_process("study-rate", str(path), "--rates", "10", cwd=tmp_path)
     assert completed.returncode == 2
     assert "sensors.distance.dropout: must be in [0, 1]" in completed.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]
 
 
 def test_cli_run_of_a_sampled_scenario_writes_the_hardware_summary(tmp_path, hardware_file) -> None:
-    completed = run_besselnav("run", str(hardware_file), "--out", "o", "--quiet", cwd=tmp_path)
+    completed = run_in_process("run", str(hardware_file), "--out", "o", "--quiet", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["engine"] == "sampled"
