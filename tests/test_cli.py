@@ -11,7 +11,7 @@ import pytest
 
 from besselnav import __version__
 from besselnav.io.output import MANIFEST
-from helpers import run_besselnav
+from helpers import run_besselnav, run_in_process
 
 RUN_KEYS = {
     "basis",
@@ -32,7 +32,7 @@ EVENT_KEYS = {"t", "theta", "x", "y", "u1_before", "u1_after", "obstacle"}
 def paper_output(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess[str]]:
     # Without --out: the default directory is part of what is tested (one run of `paper` for all).
     where = tmp_path_factory.mktemp("cli")
-    return where / "paper-output", run_besselnav("paper", cwd=where)
+    return where / "paper-output", run_in_process("paper", cwd=where)
 
 
 def test_paper_writes_figures_and_a_summary(paper_output) -> None:
@@ -89,7 +89,7 @@ def test_version() -> None:
 def test_output_path_that_is_a_file_is_bad_input(tmp_path) -> None:
     target = tmp_path / "taken"
     target.write_text("not a directory")
-    completed = run_besselnav("paper", "--out", str(target))
+    completed = run_in_process("paper", "--out", str(target))
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
     assert "--out" in completed.stderr

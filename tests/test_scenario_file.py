@@ -14,7 +14,7 @@ from PIL import Image
 from besselnav import Circle, Polygon, Wall, load_scenario, simulate
 from besselnav.io.output import MANIFEST
 from besselnav.io.scenario_file import ScenarioError
-from helpers import run_besselnav, to_toml
+from helpers import run_besselnav, run_in_process, to_toml
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
 
@@ -202,7 +202,7 @@ def test_cli_bad_scenario_in_a_fresh_process_is_one_line(tmp_path) -> None:
 
 def test_cli_run_writes_everything(tmp_path) -> None:
     path = write(tmp_path, GOOD)
-    completed = run_besselnav("run", str(path), "--animate", "--quiet", cwd=tmp_path)
+    completed = run_in_process("run", str(path), "--animate", "--quiet", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     out = tmp_path / "t-run"
     assert sorted(p.name for p in out.iterdir()) == [
@@ -230,14 +230,14 @@ def test_cli_run_writes_everything(tmp_path) -> None:
 @pytest.mark.parametrize("fmt", ["svg", "pdf"])
 def test_cli_run_figure_formats(tmp_path, fmt) -> None:
     path = write(tmp_path, GOOD)
-    completed = run_besselnav("run", str(path), "--format", fmt, "--out", "o", cwd=tmp_path)
+    completed = run_in_process("run", str(path), "--format", fmt, "--out", "o", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr
     assert (tmp_path / "o" / f"trajectory.{fmt}").stat().st_size > 1000
     assert (tmp_path / "o" / f"timeseries.{fmt}").exists()
 
 
 def test_cli_check_describes_the_scenario(tmp_path) -> None:
-    completed = run_besselnav("check", str(write(tmp_path, GOOD)), cwd=tmp_path)
+    completed = run_in_process("check", str(write(tmp_path, GOOD)), cwd=tmp_path)
     assert completed.returncode == 0
     assert "valid scenario 't'" in completed.stdout
     assert "polygon of 3 vertices" in completed.stdout and "wall through (0, 5)" in completed.stdout
