@@ -49,6 +49,16 @@ def run_in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedP
     return subprocess.CompletedProcess(["besselnav", *args], code, out.getvalue(), err.getvalue())
 
 
+def nearest_sample_distance(points: Any, samples: Any) -> Any:
+    """``min_j |points[i] - samples[j]|`` for every point: the brute-force distance to a densely
+    sampled boundary, one point at a time (the ``(points, samples, 2)`` array of all differences
+    at once is gigabytes for the tests' sample counts, and several times slower)."""
+    import numpy as np
+
+    sx, sy = samples[:, 0], samples[:, 1]
+    return np.sqrt(np.array([np.min((sx - px) ** 2 + (sy - py) ** 2) for px, py in points]))
+
+
 def to_toml(data: dict[str, Any]) -> str:
     """A scenario summary (``Scenario.to_dict()``) written back as TOML, nested tables included."""
 

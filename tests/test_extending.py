@@ -15,6 +15,7 @@ import pytest
 import besselnav as bn
 from besselnav.core.obstacles import SHAPES, Region
 from besselnav.engines.batch import simulate_batch
+from helpers import nearest_sample_distance
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
 START = bn.Pose(1.5, -5.0, 2.0)  # the paper's start
@@ -44,7 +45,7 @@ def test_the_capsule_is_a_region_with_its_true_signed_distance(capsule: Region) 
     points = rng.uniform([-1.0, -2.5], [1.5, 0.0], size=(2000, 2))
     along = np.linspace(0.0, 1.0, 20_001)[:, None]
     segment = np.array([-0.2, -1.6]) + along * np.array([1.0, 0.6])
-    nearest = np.min(np.linalg.norm(points[:, None, :] - segment[None], axis=-1), axis=1)
+    nearest = nearest_sample_distance(points, segment)
     np.testing.assert_allclose(capsule.clearance(points), nearest - 0.15, atol=3e-5)
     assert isinstance(capsule, Region)
     assert capsule.describe() == "capsule start (-0.2, -1.6), end (0.8, -1), radius 0.15"

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from matplotlib.path import Path as MplPath
 
 from besselnav import BesselController, Circle, Goal, Polygon, Pose, Scenario, Wall, simulate
-from helpers import examples
+from helpers import examples, nearest_sample_distance
 
 L_SHAPE = [[0.1, -1.6], [0.7, -1.6], [0.7, -1.3], [0.4, -1.3], [0.4, -0.9], [0.1, -0.9]]
 
@@ -27,7 +27,7 @@ def dense_boundary(vertices: np.ndarray, per_edge: int = 4000) -> np.ndarray:
 def brute_force_polygon_clearance(vertices, margin, points):
     """Distance to dense boundary samples, signed by matplotlib's point-in-polygon test."""
     boundary = dense_boundary(np.asarray(vertices, float))
-    distance = np.min(np.linalg.norm(points[:, None, :] - boundary[None], axis=-1), axis=1)
+    distance = nearest_sample_distance(points, boundary)
     inside = MplPath(np.asarray(vertices, float)).contains_points(points)
     return np.where(inside, -distance, distance) - margin
 
@@ -57,7 +57,7 @@ def test_circle_clearance_against_brute_force() -> None:
     angles = np.linspace(0, 2 * math.pi, 100_000, endpoint=False)
     boundary = np.c_[0.3 + 0.4 * np.cos(angles), -1.2 + 0.4 * np.sin(angles)]
     points = np.random.default_rng(4).uniform(-2, 2, size=(300, 2))
-    distance = np.min(np.linalg.norm(points[:, None] - boundary[None], axis=-1), axis=1)
+    distance = nearest_sample_distance(points, boundary)
     inside = np.hypot(points[:, 0] - 0.3, points[:, 1] + 1.2) < 0.4
     np.testing.assert_allclose(
         circle.clearance(points), np.where(inside, -distance, distance), atol=1e-4
@@ -69,7 +69,7 @@ def test_wall_clearance_against_brute_force() -> None:
     direction = np.array([-2.0, 1.0]) / math.sqrt(5)
     line = np.array([0.5, 1.0]) + np.linspace(-50, 50, 200_001)[:, None] * direction
     points = np.random.default_rng(5).uniform(-3, 3, size=(200, 2))
-    distance = np.min(np.linalg.norm(points[:, None] - line[None], axis=-1), axis=1)
+    distance = nearest_sample_distance(points, line)
     in_front = (points - [0.5, 1.0]) @ np.array([1.0, 2.0]) > 0
     np.testing.assert_allclose(
         wall.clearance(points), np.where(in_front, distance, -distance) - 0.1, atol=1e-3
