@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +39,21 @@ def run_in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedP
     if cwd is not None:
         os.chdir(cwd)
     try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with (
+            contextlib.redirect_stdout(out),
+            contextlib.redirect_stderr(err),
+            warnings.catch_warnings(record=True) as caught,
+        ):
+            # A fresh process's filters (pytest's would record the warnings out of stderr's
+            # sight): what it would print on stderr is printed there.
+            warnings.resetwarnings()
+            for quiet in (
+                DeprecationWarning,
+                PendingDeprecationWarning,
+                ImportWarning,
+                ResourceWarning,
+            ):
+                warnings.simplefilter("ignore", quiet)
             try:
                 code = cli.main(list(args))
             except SystemExit as stop:  # argparse's own exits: --version, a usage error
@@ -46,7 +61,12 @@ def run_in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedP
                 code = stop.code or 0
     finally:
         os.chdir(previous)
-    return subprocess.CompletedProcess(["besselnav", *args], code, out.getvalue(), err.getvalue())
+    shown = "".join(
+        warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in caught
+    )
+    return subprocess.CompletedProcess(
+        ["besselnav", *args], code, out.getvalue(), err.getvalue() + shown
+    )
 
 
 def nearest_sample_distance(points: Any, samples: Any) -> Any:
