@@ -64,7 +64,9 @@ def _panel(
     (``|w|`` has a kink there that would spoil the rule's order)."""
     if not _flips(w_a, w_b):
         return whole
-    cusp = brent_root(a, b, w_a, w_b, c, mirror, j, geometry, True)
+    # bool(...): a plain bool, not numba's literal True, so that brent_root has one compiled
+    # specialisation for both flags (and a call from Python finds it cached).
+    cusp = brent_root(a, b, w_a, w_b, c, mirror, j, geometry, bool(True))  # noqa: UP018
     return _gauss(a, cusp, c, mirror, j, nodes, weights) + _gauss(
         cusp, b, c, mirror, j, nodes, weights
     )

@@ -305,7 +305,8 @@ def first_hit(
         a, b, d_a, d_b = bracket[0], bracket[1], bracket[2], bracket[3]
         if d_a <= 0.0:
             return FALLBACK, s0  # re-enters at the very start of its segment: rounding noise
-        root = brent_root(a, b, d_a, d_b, c, mirror, j, geometry, False)
+        # bool(...): one compiled specialisation for both flags (see analytic._panel).
+        root = brent_root(a, b, d_a, d_b, c, mirror, j, geometry, bool(False))  # noqa: UP018
         root = inner_side(root, b, c, mirror, j, geometry)
         if root == s0:
             return FALLBACK, s0

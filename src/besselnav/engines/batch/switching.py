@@ -137,7 +137,9 @@ def fit_start(
     rhs = vectors[2, :3]
     rhs[0], rhs[1] = x, y
     closed_form(theta, system.shape[1], j, system)
-    return minimum_norm(system, rhs, 2, out, reflectors, norms, square)
+    # int(...): a plain int64, not numba's literal 2, so that minimum_norm has one compiled
+    # specialisation for 2 and 3 rows (and a call from Python finds it cached).
+    return minimum_norm(system, rhs, int(2), out, reflectors, norms, square)  # noqa: RUF046, UP018
 
 
 @njit(cache=True)
@@ -160,4 +162,5 @@ def switch_law(
             total += system[r, i] * c[i]
         rhs[r] = total
     rhs[2] *= beta
-    return minimum_norm(system, rhs, 3, out, reflectors, norms, square)
+    # int(3): see fit_start.
+    return minimum_norm(system, rhs, int(3), out, reflectors, norms, square)  # noqa: RUF046, UP018
