@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +25,58 @@ def run_besselnav(*args: str, cwd: Path | None = None) -> subprocess.CompletedPr
         timeout=600,
         check=False,
     )
+
+
+def run_in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """The command line called in this process (``besselnav.cli.main``), with the exit code and
+    the output a fresh process would give: for the tests of what a command does, not of the
+    process itself (a fresh interpreter's start, imports and numba's cache loads cost a second
+    or more each; the tests that need a real process use :func:`run_besselnav`)."""
+    from besselnav import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    previous = Path.cwd()
+    if cwd is not None:
+        os.chdir(cwd)
+    try:
+        with (
+            contextlib.redirect_stdout(out),
+            contextlib.redirect_stderr(err),
+            warnings.catch_warnings(record=True) as caught,
+        ):
+            # A fresh process's filters (pytest's would record the warnings out of stderr's
+            # sight): what it would print on stderr is printed there.
+            warnings.resetwarnings()
+            for quiet in (
+                DeprecationWarning,
+                PendingDeprecationWarning,
+                ImportWarning,
+                ResourceWarning,
+            ):
+                warnings.simplefilter("ignore", quiet)
+            try:
+                code = cli.main(list(args))
+            except SystemExit as stop:  # argparse's own exits: --version, a usage error
+                assert stop.code is None or isinstance(stop.code, int), stop.code
+                code = stop.code or 0
+    finally:
+        os.chdir(previous)
+    shown = "".join(
+        warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in caught
+    )
+    return subprocess.CompletedProcess(
+        ["besselnav", *args], code, out.getvalue(), err.getvalue() + shown
+    )
+
+
+def nearest_sample_distance(points: Any, samples: Any) -> Any:
+    """``min_j |points[i] - samples[j]|`` for every point: the brute-force distance to a densely
+    sampled boundary, one point at a time (the ``(points, samples, 2)`` array of all differences
+    at once is gigabytes for the tests' sample counts, and several times slower)."""
+    import numpy as np
+
+    sx, sy = samples[:, 0], samples[:, 1]
+    return np.sqrt(np.array([np.min((sx - px) ** 2 + (sy - py) ** 2) for px, py in points]))
 
 
 def to_toml(data: dict[str, Any]) -> str:
