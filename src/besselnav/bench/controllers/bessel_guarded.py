@@ -1,96 +1,398 @@
-"""``bessel-guarded``: ``bessel`` with the ``guarded`` avoidance mode (engines/guarded.py).
+"""``bessel-guarded``: Bessel's controller planning over a map it senses itself.
 
-Everything but the decision at a contact and the contact margin is ``bessel``'s (:mod:`.bessel`):
-the distance-only sensing, the goal-heading rule, the time scale ``a`` chosen per case so that
-the first segment respects the limits, the contact rule, the gains (``N = 3``, ``beta = -5``).
+It senses what ``bessel`` senses (``senses = "distance"``: its heading and one distance reading,
+never its position nor the regions) and uses three more things a distance-only robot has: its
+start pose and the goal (as ``bessel``), its **odometry** (the ``(v, omega)`` the loop applied,
+:attr:`.Sensing.applied`, integrated over each period by the exact arc of eq. (2): the loop moves
+the robot on that same arc, so the integrated position is the true one), and the **history** of
+its readings along its path.
 
-* **At a contact** it asks :class:`besselnav.engines.guarded.GuardedRule` with the benchmark's
-  speed limit ``max_speed``, checked at the switch (``|beta| |u1| <= max_speed``, ``|beta|`` at
-  least :data:`SWITCH_MIN_BETA`): a cascade of switches is detected from the robot's own switches
-  and broken (for ``N = 3`` by the choice of ``beta``), or ends the run ``cascade``.
-* **Time scale per segment.**  At the start and after each switch ``a`` is chosen as ``bessel``
-  chooses it at the start, from the segment's largest ``|w|``, with a 1 % margin (the grid's
-  maximum can miss the true one): ``a = -min(0.99 max_speed / max|w|, max_turn_rate / |theta|,
-  rate / 2)``, so that the whole new segment respects the speed and turn limits.  The path, a
-  function of ``theta`` alone, does not change, and eq. (6) does not depend on ``a`` (it cancels
-  from the speed equation); ``bessel`` leaves this to the loop, which scales ``v`` and ``omega``
-  down together whenever the command exceeds the limit.
-* **Braking margin.**  ``bessel`` switches at a fixed margin (one period's travel at the speed
-  limit) and then needs ``v^2 / (2 a_max)`` to reverse: most of its collisions are that braking
-  distance.  This one grows the margin by the braking distance of the *closing speed*
-  ``c = (r_(k-1) - r_k) / T`` (the fall of the distance reading over the last period, clipped to
-  ``[0, |v|]``: the clearance is 1-Lipschitz): ``margin + c T + c^2 / (2 a_max)``.  It uses only
-  the reading and the known acceleration limit; passing a region side on (``c ~ 0``) costs
-  nothing.
+* **Sensed map** (:class:`besselnav.bench.sensed.SensedMap`).  Every sample whose reading is
+  within ``detect_range`` fits windows of the latest readings to a circle or a wall; an estimate
+  that explains its window, is well conditioned and enters no free disk ``B(p_i, r_i)`` of the
+  history is added to the map, grown by ``estimate_growth`` plus three times its spread.
+* **Segments** (as ``bessel-planned``, :mod:`.bessel_planned`): the
+  :class:`besselnav.planning.planner.Planner` plans over the sensed map (empty at the start: the
+  first route is the straight line to the goal), each segment certified clear of every estimate
+  by the planner's margin; a segment's ``C`` is corrected every sample to the odometry position
+  with the least change, re-planned once the corrections add up to half the margin, handed over
+  at the planner's hand-over heading; and re-planned whenever the map gains an estimate.
+* **Contact reflex** (``guarded``): a reading within ``contact_margin``, grown by the braking
+  distance of the closing speed ``c = (r_(k-1) - r_k) / T`` (``c T + c^2 / (2 a_max)``) when no
+  estimate explains the reading (a region the map lacks), switches by eq. (6) under
+  :class:`besselnav.engines.guarded.GuardedRule` (``|beta| |u1| <= max_speed``, ``|beta| >= 1``,
+  its cascade detection and ``cascade`` ending) and the sampled engine's contact rule; the new
+  segment gets its own time scale.  Once the reading is back above the planner's margin, the next
+  segment is planned over the map, which by then holds the region met (the readings around a
+  contact fit it).
+* **Time scale** per segment, as ``bessel-planned`` chooses it (speed, turn and acceleration
+  limits along the segment's whole path).
+
+Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``detect_range`` 2 m,
+``estimate_growth`` 0.02 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
+``bessel-planned``).  Not tuned on the held-out cases.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Literal
 
+import numpy as np
+
+from ... import _validation as check
+from ...core.basis import FloatArray
 from ...core.controller import BesselController
-from ...engines.boundary import Rule
+from ...core.drive import unicycle_arc
+from ...core.switching import SingularSystemError, minimum_norm_solution
+from ...engines.contact import ContactRule
 from ...engines.guarded import GuardedRule
+from ...planning.planner import Planner, PlannerSettings, Segment
+from ..sensed import SensedMap, regions_of
 from ..sensing import Sensing
 from ..world import Case, Limits
-from .bessel import BesselNav, first_segment
+from .base import Pose3
+from .bessel import SPEED_SLACK
 
-#: Share of the speed limit a segment's time scale aims at.
-SPEED_SHARE = 0.99
-#: The least |beta| of a switch, a full reversal: with less the new segment turns back into the
-#: region within a few samples, which the contact rule stops as ``zeno`` (seen on the suites).
+#: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
+_PROFILE_POINTS = 400
+#: The least |beta| of a reflex switch, a full reversal: with less the new segment turns back
+#: into the region within a few samples, which the contact rule stops as ``zeno``.
 SWITCH_MIN_BETA = 1.0
+#: Share of the speed limit a segment's time scale aims at (the grid's maximum can miss the
+#: true one, and the re-fit changes ``C`` a little).
+SPEED_SHARE = 0.97
+#: How far along the predicted path the certified free space is looked for, m (beyond the
+#: braking distance at the speed limit, 0.5 m).
+LOOKAHEAD = 1.0
+#: Samples of the path ahead for the free-space test (a few mm apart over LOOKAHEAD).
+_FINE_POINTS = 300
 
 
-class BesselGuarded(BesselNav):
-    """:class:`.bessel.BesselNav` whose boundary rule is the guarded one (module docstring)."""
+class BesselGuarded:
+    """Bessel's controller on segments planned over its sensed map (module docstring).
+
+    Parameters
+    ----------
+    terms : int
+        ``N``, >= 3.
+    beta : float
+        eq. (6)'s factor at a contact (before the speed cap), < 0.
+    settings : PlannerSettings or None
+    detect_range : float
+        m: readings within this are fitted for the map.
+    estimate_growth : float
+        m: every estimate is planned around grown by this (plus three times its spread).
+    contact_margin : float or None
+        m: reading below which the reflex switches (plus the braking distance for a region the
+        map lacks); None for a quarter of the planner's margin.
+    retry : int
+        Samples between attempts when no segment could be planned.
+    max_switches : int
+    depth_tolerance : float
+    theta_stop : float
+        rad, where a reflex segment's speed profile ends.
+    """
 
     name = "bessel-guarded"
+    senses: Literal["regions", "distance"] = "distance"
+
+    def __init__(
+        self,
+        terms: int = 4,
+        beta: float = -5.0,
+        settings: PlannerSettings | None = None,
+        detect_range: float = 2.0,
+        estimate_growth: float = 0.02,
+        contact_margin: float | None = None,
+        retry: int = 5,
+        max_switches: int = 200,
+        depth_tolerance: float = 1e-9,
+        theta_stop: float = 1e-4,
+    ) -> None:
+        self.terms = check.integer_at_least("terms", terms, 3)
+        self.beta = check.negative("beta", beta)
+        self.settings = settings or PlannerSettings()
+        self.detect_range = check.positive("detect_range", detect_range)
+        self.estimate_growth = check.non_negative("estimate_growth", estimate_growth)
+        margin = self.settings.margin / 4 if contact_margin is None else contact_margin
+        self.contact_margin = check.positive("contact_margin", margin)
+        self.retry = check.integer_at_least("retry", retry, 1)
+        self.max_switches = check.integer_at_least("max_switches", max_switches, 0)
+        self.depth_tolerance = check.positive("depth_tolerance", depth_tolerance)
+        self.theta_stop = check.positive("theta_stop", theta_stop)
+        self.ending: str | None = None
+        self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
+        self.limits = Limits()
+        self.sensed = SensedMap()
+        self.planner: Planner | None = None
+        self.segment: Segment | None = None
+        self.coefficients: FloatArray = np.zeros(terms)
+        self.psi = 0.0
+        self.contact = ContactRule(0.0)
+        self.boundary = self._rule()
+        self.position = (0.0, 0.0)
+        self.switches = 0
+        self.over_speed = 0
+        self.plans = 0
+        #: Every segment driven, in order.
+        self.segments: list[Segment] = []
+        self._heading = 0.0
+        self._previous_reading = math.inf
+        self._recovering = False
+        self._wait = 0
+        self._u1 = 0.0
+        self._drift = 0.0
+        self._progress = 0.0
+
+    # -- the run --------------------------------------------------------------------------------
 
     def reset(self, case: Case, limits: Limits) -> None:
-        super().reset(case, limits)
-        self.deceleration = limits.max_acceleration
-        self.previous_reading = math.inf
-        if self.ending is None and self.fixed_a is None:
-            self.time_scale(case.start[2] - self.goal.theta)
-
-    def contact_reading(self, sensing: Sensing) -> float:
-        reading, previous = sensing.reading, self.previous_reading
-        self.previous_reading = reading
-        closing = 0.0
-        if math.isfinite(reading) and math.isfinite(previous):
-            closing = min(max(0.0, (previous - reading) / sensing.period), abs(sensing.applied[0]))
-        braking = closing * sensing.period + closing * closing / (2.0 * self.deceleration)
-        return reading - self.margin - braking
-
-    def boundary_rule(self, limits: Limits) -> Rule:
+        # Only the start pose, the goal and the limits are read: never case.world.
+        self.ending = None
         self.limits = limits
+        self.contact = ContactRule(0.0)
+        self.sensed = SensedMap()
+        self.switches = self.over_speed = self.plans = 0
+        self.segments = []
+        self._recovering, self._wait, self._u1 = False, 0, 0.0
+        self._drift, self._progress = 0.0, 0.0
+        self._previous_reading = math.inf
+        x, y, heading = (float(c) for c in case.start)
+        self.position, self._heading = (x, y), heading
+        self.planner = Planner((), case.goal, case.goal_theta, self.terms, self.settings)
+        self.segment = None
+        self._plan((x, y, heading), 0.0)
+
+    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+        k, contact = sensing.k, self.contact
+        if k > 0:
+            self._odometry(sensing)
+            if contact.braking:
+                contact.applied(k - 1, sensing.applied[0], self._u1)
+        heading = pose[2]
+        self._heading = heading
+        here = (self.position[0], self.position[1], heading)
+        reading = sensing.reading
+        closing = self._closing(sensing)
+        self.sensed.record(self.position, reading)
+        if reading <= self.detect_range and self.sensed.estimate() is not None:
+            assert self.planner is not None
+            self.planner.add_regions(regions_of(self.sensed.estimates[-1:], self.estimate_growth))
+            if not self._recovering:
+                self._progress = 0.0
+                if not self._plan(here, 0.0):
+                    # The segment driven is not certified over the new map: stop and retry.
+                    self.segment = None
+        segment = self.segment
+        if segment is None:
+            self._wait -= 1
+            if self._wait <= 0:
+                self._plan(here, None)
+            if self.segment is None:
+                return 0.0, 0.0
+        theta = heading - self.psi
+        judged = reading - self.contact_margin
+        explained = self.sensed.explained(self.position, reading, 1e-3)
+        period = sensing.period
+        judged -= closing * period + closing * closing / (2.0 * self.limits.max_acceleration)
+        decision = contact.decide(k, judged)  # engines/contact.py
+        if decision == "zeno":
+            self.ending = "zeno"
+            return 0.0, 0.0
+        if decision == "switch":
+            outcome = self.boundary.at_hit(theta, self.coefficients, self.switches)  # eq. (6)
+            if outcome.solution is None:
+                self.ending = outcome.status
+                return 0.0, 0.0
+            contact.switched(judged, sensing.applied[0])
+            self.coefficients = outcome.solution.coefficients
+            self.switches += 1
+            self._recovering = True
+            self._set_gain(theta, self.coefficients, same_frame=True)
+        elif self._recovering:
+            # Leave the reflex's segment as soon as the map explains the region met and a
+            # segment over it is certified from here (the reflex's path may turn back to it).
+            if explained and self._plan(here, None):
+                self._recovering = False
+        else:
+            self._drift += self._refit(theta)
+            assert self.segment is not None
+            if self._drift > 0.5 * self.settings.margin:
+                self._plan(here, None)
+            elif not self.segment.final and abs(theta) <= self.segment.handover:
+                self._plan(here, None)
+        theta = heading - self.psi
+        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        # Slow down (u1 and u2 by one factor: the same path, travelled more slowly) so that the
+        # robot can stop within the free space its readings certified along the path ahead.
+        safe = self._safe_speed(theta, reading)
+        if abs(u1) > safe:
+            scale = safe / abs(u1)
+            u1, u2 = u1 * scale, u2 * scale
+        self._u1 = u1
+        if abs(u1) > self.limits.max_speed * (1.0 + SPEED_SLACK):
+            self.over_speed += 1  # the loop scales (v, omega) down, keeping the path
+        return u1, u2
+
+    def counters(self) -> dict[str, int]:
+        return {
+            "switches": self.switches,
+            "over_speed": self.over_speed,
+            "plans": self.plans,
+            "segments": len(self.segments),
+            "estimates": len(self.sensed.estimates),
+        }
+
+    # -- parts ----------------------------------------------------------------------------------
+
+    def _odometry(self, sensing: Sensing) -> None:
+        """The position after the period just ended: the applied ``(v, omega)`` on the arc."""
+        v, omega = sensing.applied
+        x, y, _ = unicycle_arc(
+            self.position[0], self.position[1], self._heading, v, omega, sensing.period
+        )
+        self.position = (float(x), float(y))
+
+    def _safe_speed(self, theta: float, reading: float) -> float:
+        """The largest speed (m/s) from which the robot stops, braking at ``max_acceleration``
+        after one period at that speed, within the certified free space ahead: the length ``l``
+        of the predicted path from here that stays inside the union of the free disks
+        ``B(p_i, r_i - contact_margin)`` of its readings (at least the current one's radius),
+        ``v T + v^2 / (2 a_max) = l - contact_margin``."""
+        limits = self.limits
+        free = max(0.0, reading - self.contact_margin)
+        ahead = self._free_ahead(theta)
+        reach = max(free, ahead)
+        acc, period = limits.max_acceleration, limits.period
+        return acc * (-period + math.sqrt(period * period + 2.0 * reach / acc))
+
+    def _free_ahead(self, theta: float) -> float:
+        """Length (m) of the predicted path from heading ``theta`` (via frame) that stays within
+        the free disks of the readings, up to :data:`LOOKAHEAD` m."""
+        if self.segment is None or theta == 0.0:
+            return 0.0
+        basis, terms, c_now = self.controller.basis, self.terms, self.coefficients
+        # A coarse grid finds where the path has run LOOKAHEAD m; a fine one (steps of a few
+        # mm) samples that stretch.
+        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
+        coarse = basis.position_matrix(theta * np.exp(-s), terms) @ c_now
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(coarse, axis=0).T))])
+        end = int(np.searchsorted(run, LOOKAHEAD))
+        s = np.linspace(0.0, float(s[min(end + 1, len(s) - 1)]), _FINE_POINTS)
+        local = basis.position_matrix(theta * np.exp(-s), terms) @ c_now  # (n, 2), via frame
+        qx, qy, psi = self.segment.via  # a reflex switch keeps the frame of its segment
+        c, si = math.cos(psi), math.sin(psi)
+        world = np.column_stack(
+            [qx + c * local[:, 0] - si * local[:, 1], qy + si * local[:, 0] + c * local[:, 1]]
+        )
+        steps = np.hypot(*np.diff(world, axis=0).T)
+        along = np.concatenate([[0.0], np.cumsum(steps)])
+        keep = along <= LOOKAHEAD
+        world, along = world[keep], along[keep]
+        centres = np.asarray(self.sensed.points)
+        radii = np.asarray(self.sensed.readings) - self.contact_margin
+        here = np.asarray(self.position)
+        near = (np.hypot(*(centres - here).T) <= LOOKAHEAD + radii) & (radii > 0.0)
+        centres, radii = centres[near], radii[near]
+        if radii.size == 0:
+            return 0.0
+        gap = np.hypot(
+            world[:, None, 0] - centres[None, :, 0], world[:, None, 1] - centres[None, :, 1]
+        )
+        inside = np.any(gap <= radii[None, :], axis=1)
+        outside = np.flatnonzero(~inside)
+        if outside.size == 0:
+            return float(along[-1])
+        # The last sample inside: between it and the first outside the path may leave.
+        return float(along[outside[0] - 1]) if outside[0] > 0 else 0.0
+
+    def _closing(self, sensing: Sensing) -> float:
+        """How fast the reading fell over the last period, m/s (clipped to ``[0, |v|]``: the
+        clearance is 1-Lipschitz)."""
+        reading, previous = sensing.reading, self._previous_reading
+        self._previous_reading = reading
+        if not (math.isfinite(reading) and math.isfinite(previous)):
+            return 0.0
+        return min(max(0.0, (previous - reading) / sensing.period), abs(sensing.applied[0]))
+
+    def _rule(self) -> GuardedRule:
         return GuardedRule(
             self.controller,
             self.max_switches,
             self.depth_tolerance,
-            limits.max_speed,
+            self.limits.max_speed,
             self.theta_stop,
             min_beta=SWITCH_MIN_BETA,
             whole_segment=False,
         )
 
-    def after_switch(self, theta: float) -> None:
-        # A new segment: its own time scale (module docstring).
-        self.time_scale(theta)
+    def _plan(self, pose: Pose3, progress: float | None) -> bool:
+        """Plan the next segment over the sensed map from ``pose`` (odometry), beyond
+        ``progress`` on the route (None: where the robot is on it); keep the current segment if
+        none is found."""
+        assert self.planner is not None
+        self.plans += 1
+        if progress is None:
+            progress = self.planner.progress_at((pose[0], pose[1]), self._progress)
+        self._progress = progress
+        segment = self.planner.plan((pose[0], pose[1], pose[2]), progress)
+        if segment is None and self.planner.route is not None:
+            # The route was planned from elsewhere (before a reflex, or a map change): route
+            # again from here.
+            self.planner.route = None
+            self._progress = 0.0
+            segment = self.planner.plan((pose[0], pose[1], pose[2]), 0.0)
+        if segment is None:
+            self._wait = self.retry
+            return False
+        self.segment = segment
+        self._drift = 0.0
+        self.segments.append(segment)
+        self.coefficients = segment.coefficients.copy()
+        self.psi = segment.via[2]
+        self._set_gain(segment.theta0, segment.coefficients, same_frame=False)
+        return True
 
-    def time_scale(self, theta: float) -> None:
-        """Choose ``a`` for the segment from goal-frame heading ``theta`` on: its largest speed
-        :data:`SPEED_SHARE` of the limit (on ``first_segment``'s grid; the share covers the speed
-        between grid points), its turn rate within the limit, ``1 + a T >= 1/2``."""
+    def _set_gain(self, theta0: float, coefficients: FloatArray, same_frame: bool) -> None:
+        """The time scale ``a`` (1/s, < 0) of the path from heading ``theta0`` (via frame) on:
+        the limits hold along it (module docstring).  The boundary rule follows the controller;
+        it keeps its switches' history within one via frame (after a reflex switch) only, since
+        it compares their positions."""
         limits = self.limits
-        _, top = first_segment(self.controller, theta, self.coefficients, self.theta_stop)
-        a = -min(
-            SPEED_SHARE * limits.max_speed / top,
-            limits.max_turn_rate / abs(theta),
+        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
+        theta = theta0 * np.exp(-s)
+        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
+        w = np.abs(shape.forward_speed(theta, coefficients))  # |H C / a| = |w|
+        slope = float(np.max(np.abs(np.gradient(w, s))))
+        turn = abs(theta0)
+        bounds = [
+            SPEED_SHARE * limits.max_speed / max(float(w.max()), 1e-12),
+            limits.max_turn_rate / turn,
             limits.rate / 2,
-        )
-        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
-        rule = self.boundary
-        if isinstance(rule, GuardedRule):
-            rule.controller = self.controller
+            math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
+            math.sqrt(limits.max_turn_acceleration / turn),
+        ]
+        self.controller = BesselController(a=-min(bounds), beta=self.beta, terms=self.terms)
+        previous = self.boundary
+        self.boundary = self._rule()
+        if same_frame:
+            self.boundary.history, self.boundary.in_cascade = previous.history, previous.in_cascade
+
+    def _refit(self, theta: float) -> float:
+        """Correct ``C`` to the odometry position with the least change; the correction, m."""
+        qx, qy, psi = self.segment.via if self.segment else (0.0, 0.0, 0.0)
+        c, s = math.cos(psi), math.sin(psi)
+        dx, dy = self.position[0] - qx, self.position[1] - qy
+        measured = np.array([c * dx + s * dy, -s * dx + c * dy])
+        g = self.controller.basis.position_matrix(theta, self.terms)
+        residual = measured - g @ self.coefficients
+        size = float(np.hypot(*residual))
+        if size > 0.0:
+            try:
+                self.coefficients = (
+                    self.coefficients + minimum_norm_solution(g, residual).coefficients
+                )
+            except SingularSystemError:
+                return math.inf
+        return size
