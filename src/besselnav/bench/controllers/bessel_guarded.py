@@ -65,6 +65,9 @@ SPEED_SHARE = 0.97
 #: How far along the predicted path the certified free space is looked for, m (beyond the
 #: braking distance at the speed limit, 0.5 m).
 LOOKAHEAD = 1.0
+#: Share of the certified length ahead counted for braking: a braking robot (a reflex switch,
+#: the loop's acceleration limits) leaves the predicted path.
+AHEAD_SHARE = 0.5
 #: Samples of the path ahead for the free-space test (a few mm apart over LOOKAHEAD).
 _FINE_POINTS = 300
 
@@ -213,8 +216,11 @@ class BesselGuarded:
         elif self._recovering:
             # Leave the reflex's segment as soon as the map explains the region met and a
             # segment over it is certified from here (the reflex's path may turn back to it).
-            if explained and self._plan(here, None):
+            if explained and not contact.braking and self._plan(here, None):
                 self._recovering = False
+                # A new segment over a map that holds the region met: a contact from now on
+                # is a new approach (switch), not the reflex's failure to get out (zeno).
+                self.contact = ContactRule(0.0)
         else:
             self._drift += self._refit(theta)
             assert self.segment is not None
@@ -263,7 +269,7 @@ class BesselGuarded:
         limits = self.limits
         free = max(0.0, reading - self.contact_margin)
         ahead = self._free_ahead(theta)
-        reach = max(free, ahead)
+        reach = max(free, AHEAD_SHARE * ahead)
         acc, period = limits.max_acceleration, limits.period
         return acc * (-period + math.sqrt(period * period + 2.0 * reach / acc))
 
