@@ -100,7 +100,50 @@ def fit_circle(
     if np.linalg.matrix_rank(system, tol=1e-10 * np.abs(system).max()) < 4:
         return None
     params, *_ = np.linalg.lstsq(system, rhs, rcond=None)
-    centre, radius = params[:2].copy(), float(params[2])
+    return _refine(q, r, origin, params[:2].copy(), float(params[2]), noise)
+
+
+def fit_circle_pair(
+    points: ArrayLike, readings: ArrayLike, noise: float = 1e-6
+) -> list[CircleEstimate]:
+    """Both circles that readings along a nearly straight stretch allow: from a line, a circle
+    and its mirror image across it give the same readings.  In the frame of the points'
+    principal line (``s`` along, ``t`` across), ``(r + R)^2 = (s - a)^2 + b^2`` is linear in
+    ``(a, R, R^2 - a^2 - b^2)``; each of ``(a, +b)`` and ``(a, -b)`` then starts the full
+    refinement.  Where the path curves enough, the mirror's residual tells them apart."""
+    p = np.asarray(points, dtype=np.float64)
+    r = np.asarray(readings, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or len(r) != len(p) or len(r) < 4:
+        return []
+    origin = p.mean(axis=0)
+    q = p - origin
+    _, _, axes = np.linalg.svd(q, full_matrices=False)
+    along, across = axes[0], np.array([-axes[0][1], axes[0][0]])
+    s = q @ along
+    system = np.column_stack([2.0 * s, 2.0 * r, np.ones(len(r))])
+    if np.linalg.matrix_rank(system, tol=1e-10 * np.abs(system).max()) < 3:
+        return []
+    (a, radius, k), *_ = np.linalg.lstsq(system, s * s - r * r, rcond=None)
+    b = math.sqrt(max(0.0, radius * radius - a * a - k))
+    found = []
+    for side in (1.0, -1.0):
+        centre = a * along + side * b * across
+        estimate = _refine(q, r, origin, centre, float(radius), noise)
+        if estimate is not None:
+            found.append(estimate)
+    return found
+
+
+def _refine(
+    q: FloatArray,
+    r: FloatArray,
+    origin: FloatArray,
+    centre: FloatArray,
+    radius: float,
+    noise: float,
+) -> CircleEstimate | None:
+    """Gauss-Newton on ``|q_i - c| - R - r_i`` from ``(centre, radius)`` (``q`` the points
+    less ``origin``); the estimate in world coordinates, or None."""
     jacobian = np.empty((len(r), 3))
     for _ in range(_NEWTON_STEPS):
         offset = q - centre
@@ -188,6 +231,8 @@ class SensedMap:
         that a model explains is kept.
     min_travel : float
         m: the least path length a window must span (a robot at rest learns nothing new).
+    wall_travel : float
+        m: the least path length of a window fitted to a wall.
     free_slack : float
         m: how far an estimate may reach into a free disk of the history (rounding).
     """
@@ -197,6 +242,7 @@ class SensedMap:
     max_spread: float = 0.02
     windows: tuple[int, ...] = (5, 8, 12, 18, 27, 40)
     min_travel: float = 0.05
+    wall_travel: float = 0.3
     free_slack: float = 1e-6
     points: list[tuple[float, float]] = field(default_factory=list)
     readings: list[float] = field(default_factory=list)
@@ -231,12 +277,15 @@ class SensedMap:
             p = np.asarray(self.points[n - size :])
             r = np.asarray(self.readings[n - size :])
             steps = np.diff(p, axis=0)
-            if float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) < self.min_travel:
+            travel = float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
+            if travel < self.min_travel:
                 continue
             self.fits += 1
             found: Estimate | None = fit_circle(p, r, self.noise)
             if found is None or found.rms > self.tolerance or found.spread > self.max_spread:
-                found = fit_wall(p, r, self.noise)
+                # A wall only from a long enough stretch: over a short one a circle's curvature
+                # hides below the tolerance, and a wrong wall (a half-plane) closes the way.
+                found = fit_wall(p, r, self.noise) if travel >= self.wall_travel else None
             if found is None or found.rms > self.tolerance or found.spread > self.max_spread:
                 if best is not None:
                     break  # a longer window reaches past the region's stretch
@@ -252,6 +301,34 @@ class SensedMap:
                 return None
         self.estimates.append(best)
         return best
+
+    def estimate_at_contact(self) -> list[Estimate]:
+        """At a contact that no estimate explains and :meth:`estimate` could not fit (a path
+        too straight: a reflex drives back along the way it came), both circles of
+        :func:`fit_circle_pair` that explain the longest window possible and enter no free
+        disk: the true one among them.  The new ones are kept and returned."""
+        n = len(self.readings)
+        for size in reversed(self.windows):
+            if size > n:
+                continue
+            p = np.asarray(self.points[n - size :])
+            r = np.asarray(self.readings[n - size :])
+            steps = np.diff(p, axis=0)
+            if float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) < self.min_travel:
+                continue
+            found = [
+                e
+                for e in fit_circle_pair(p, r, self.noise)
+                if e.rms <= self.tolerance and self._outside_free_disks(e)
+            ]
+            if not found:
+                continue
+            new: list[Estimate] = [
+                e for e in found if not any(_same(k, e, self.tolerance) for k in self.estimates)
+            ]
+            self.estimates.extend(new)
+            return new
+        return []
 
     def _outside_free_disks(self, estimate: Estimate) -> bool:
         p = np.asarray(self.points)
@@ -269,7 +346,8 @@ def _same(a: Estimate, b: Estimate, tolerance: float) -> bool:
     return False
 
 
-def regions_of(estimates: list[Estimate], grow: float) -> tuple[Region, ...]:
+def regions_of(estimates: list[Estimate], grow: float, most: float) -> tuple[Region, ...]:
     """The estimates as regions to plan around, each grown by ``grow`` m plus three times its
-    ``spread``."""
-    return tuple(e.region(grow + 3.0 * e.spread) for e in estimates)
+    ``spread`` (at most ``most`` m: an ill-conditioned estimate from exact readings is still
+    close; its spread says how much reading noise would move it)."""
+    return tuple(e.region(grow + min(3.0 * e.spread, most)) for e in estimates)

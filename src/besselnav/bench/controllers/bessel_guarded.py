@@ -48,7 +48,7 @@ from ...core.switching import SingularSystemError, minimum_norm_solution
 from ...engines.contact import ContactRule
 from ...engines.guarded import GuardedRule
 from ...planning.planner import Planner, PlannerSettings, Segment
-from ..sensed import SensedMap, regions_of
+from ..sensed import Estimate, SensedMap, regions_of
 from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3
@@ -68,6 +68,9 @@ LOOKAHEAD = 1.0
 #: Share of the certified length ahead counted for braking: a braking robot (a reflex switch,
 #: the loop's acceleration limits) leaves the predicted path.
 AHEAD_SHARE = 0.5
+#: The most an estimate is grown for its spread, m (the readings are exact: a large spread is
+#: an ill-conditioned window, not an uncertain estimate; growing it shuts the robot in).
+SPREAD_GROWTH = 0.01
 #: Samples of the path ahead for the free-space test (a few mm apart over LOOKAHEAD).
 _FINE_POINTS = 300
 
@@ -106,7 +109,7 @@ class BesselGuarded:
         beta: float = -5.0,
         settings: PlannerSettings | None = None,
         detect_range: float = 2.0,
-        estimate_growth: float = 0.02,
+        estimate_growth: float = 0.005,
         contact_margin: float | None = None,
         retry: int = 5,
         max_switches: int = 200,
@@ -181,7 +184,7 @@ class BesselGuarded:
         self.sensed.record(self.position, reading)
         if reading <= self.detect_range and self.sensed.estimate() is not None:
             assert self.planner is not None
-            self.planner.add_regions(regions_of(self.sensed.estimates[-1:], self.estimate_growth))
+            self._add(self.sensed.estimates[-1:])
             if not self._recovering:
                 self._progress = 0.0
                 if not self._plan(here, 0.0):
@@ -203,6 +206,10 @@ class BesselGuarded:
         if decision == "zeno":
             self.ending = "zeno"
             return 0.0, 0.0
+        if not explained and (decision == "switch" or self._recovering):
+            # A contact the map does not explain, from a path too straight for a fit: both
+            # circles that its readings allow.
+            self._add(self.sensed.estimate_at_contact())
         if decision == "switch":
             outcome = self.boundary.at_hit(theta, self.coefficients, self.switches)  # eq. (6)
             if outcome.solution is None:
@@ -251,6 +258,13 @@ class BesselGuarded:
         }
 
     # -- parts ----------------------------------------------------------------------------------
+
+    def _add(self, estimates: list[Estimate]) -> None:
+        """Estimates the map gained, to the planner (grown: module docstring)."""
+        if estimates:
+            assert self.planner is not None
+            grow, most = self.estimate_growth, SPREAD_GROWTH
+            self.planner.add_regions(regions_of(estimates, grow, most))
 
     def _odometry(self, sensing: Sensing) -> None:
         """The position after the period just ended: the applied ``(v, omega)`` on the arc."""
