@@ -71,6 +71,11 @@ AHEAD_SHARE = 0.5
 #: The most an estimate is grown for its spread, m (the readings are exact: a large spread is
 #: an ill-conditioned window, not an uncertain estimate; growing it shuts the robot in).
 SPREAD_GROWTH = 0.01
+#: Failed attempts to plan, at rest, before a retreat; how far back along its own path the
+#: robot retreats, m; within what distance of that point the retreat is done, m.
+RETREAT_AFTER = 3
+RETREAT = 0.6
+RETREAT_REACHED = 0.1
 #: Samples of the path ahead for the free-space test (a few mm apart over LOOKAHEAD).
 _FINE_POINTS = 300
 
@@ -147,6 +152,9 @@ class BesselGuarded:
         self._previous_reading = math.inf
         self._recovering = False
         self._wait = 0
+        self._failures = 0
+        self._retreat_to: tuple[float, float] | None = None
+        self.retreats = 0
         self._u1 = 0.0
         self._drift = 0.0
         self._progress = 0.0
@@ -162,6 +170,7 @@ class BesselGuarded:
         self.switches = self.over_speed = self.plans = 0
         self.segments = []
         self._recovering, self._wait, self._u1 = False, 0, 0.0
+        self._failures, self._retreat_to, self.retreats = 0, None, 0
         self._drift, self._progress = 0.0, 0.0
         self._previous_reading = math.inf
         x, y, heading = (float(c) for c in case.start)
@@ -193,8 +202,10 @@ class BesselGuarded:
         segment = self.segment
         if segment is None:
             self._wait -= 1
-            if self._wait <= 0:
-                self._plan(here, None)
+            if self._wait <= 0 and not self._plan(here, None):
+                self._failures += 1
+                if self._failures >= RETREAT_AFTER:
+                    self._retreat(here)
             if self.segment is None:
                 return 0.0, 0.0
         theta = heading - self.psi
@@ -231,7 +242,13 @@ class BesselGuarded:
         else:
             self._drift += self._refit(theta)
             assert self.segment is not None
-            if self._drift > 0.5 * self.settings.margin:
+            back = self._retreat_to
+            if back is not None and math.dist(self.position, back) <= RETREAT_REACHED:
+                self._retreat_to = None
+                assert self.planner is not None
+                self.planner.route = None  # route again, from here
+                self._plan(here, 0.0)
+            elif self._drift > 0.5 * self.settings.margin:
                 self._plan(here, None)
             elif not self.segment.final and abs(theta) <= self.segment.handover:
                 self._plan(here, None)
@@ -255,6 +272,7 @@ class BesselGuarded:
             "plans": self.plans,
             "segments": len(self.segments),
             "estimates": len(self.sensed.estimates),
+            "retreats": self.retreats,
         }
 
     # -- parts ----------------------------------------------------------------------------------
@@ -366,13 +384,42 @@ class BesselGuarded:
         if segment is None:
             self._wait = self.retry
             return False
+        self._failures = 0
+        self._retreat_to = None
+        self._drive(segment)
+        return True
+
+    def _retreat(self, pose: Pose3) -> None:
+        """Where no segment to the goal is certified from a pose at rest: a segment back to the
+        point :data:`RETREAT` m behind along the robot's own path (free: it was there), over the
+        same sensed map; from there the goal is planned again (with a new heading)."""
+        assert self.planner is not None
+        points = np.asarray(self.sensed.points)
+        if len(points) < 2:
+            return
+        back = np.hypot(*np.diff(points[::-1], axis=0).T).cumsum()
+        index = int(np.searchsorted(back, RETREAT))
+        if index >= len(back):
+            return
+        target = points[::-1][index + 1]
+        point = (float(target[0]), float(target[1]))
+        planner = Planner(self.planner.regions or (), point, None, self.terms, self.settings)
+        self.plans += 1
+        segment = planner.plan((pose[0], pose[1], pose[2]), 0.0)
+        if segment is not None:
+            self._failures = 0
+            self._retreat_to = point
+            self.retreats += 1
+            self._drive(segment)
+
+    def _drive(self, segment: Segment) -> None:
+        """Drive ``segment`` from now on."""
         self.segment = segment
         self._drift = 0.0
         self.segments.append(segment)
         self.coefficients = segment.coefficients.copy()
         self.psi = segment.via[2]
         self._set_gain(segment.theta0, segment.coefficients, same_frame=False)
-        return True
 
     def _set_gain(self, theta0: float, coefficients: FloatArray, same_frame: bool) -> None:
         """The time scale ``a`` (1/s, < 0) of the path from heading ``theta0`` (via frame) on:
