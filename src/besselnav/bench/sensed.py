@@ -227,12 +227,14 @@ class SensedMap:
     max_spread : float
         m: an estimate whose ``spread`` exceeds this is not kept (ill-conditioned window).
     windows : tuple of int
-        Window lengths (samples, ending at the latest reading) tried, shortest first; the longest
-        that a model explains is kept.
+        Window lengths (samples no estimate explains, ending at the latest reading) tried,
+        shortest first; the longest that a model explains is kept.
     min_travel : float
         m: the least path length a window must span (a robot at rest learns nothing new).
     wall_travel : float
         m: the least path length of a window fitted to a wall.
+    lookback : int
+        Samples back from the latest among which the windows' samples are taken.
     free_slack : float
         m: how far an estimate may reach into a free disk of the history (rounding).
     """
@@ -243,6 +245,7 @@ class SensedMap:
     windows: tuple[int, ...] = (5, 8, 12, 18, 27, 40)
     min_travel: float = 0.05
     wall_travel: float = 0.3
+    lookback: int = 200
     free_slack: float = 1e-6
     points: list[tuple[float, float]] = field(default_factory=list)
     readings: list[float] = field(default_factory=list)
@@ -269,13 +272,13 @@ class SensedMap:
     def estimate(self) -> Estimate | None:
         """Fit windows ending at the latest reading; the new estimate kept, if any (one the map
         has already, within the estimates' spread and ``tolerance``, is not new)."""
-        n = len(self.readings)
+        points, readings = self._unexplained()
+        n = len(readings)
         best: Estimate | None = None
         for size in self.windows:
             if size > n:
                 break
-            p = np.asarray(self.points[n - size :])
-            r = np.asarray(self.readings[n - size :])
+            p, r = points[n - size :], readings[n - size :]
             steps = np.diff(p, axis=0)
             travel = float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
             if travel < self.min_travel:
@@ -307,12 +310,12 @@ class SensedMap:
         too straight: a reflex drives back along the way it came), both circles of
         :func:`fit_circle_pair` that explain the longest window possible and enter no free
         disk: the true one among them.  The new ones are kept and returned."""
-        n = len(self.readings)
+        points, readings = self._unexplained()
+        n = len(readings)
         for size in reversed(self.windows):
             if size > n:
                 continue
-            p = np.asarray(self.points[n - size :])
-            r = np.asarray(self.readings[n - size :])
+            p, r = points[n - size :], readings[n - size :]
             steps = np.diff(p, axis=0)
             if float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) < self.min_travel:
                 continue
@@ -329,6 +332,20 @@ class SensedMap:
             self.estimates.extend(new)
             return new
         return []
+
+    def _unexplained(self) -> tuple[FloatArray, FloatArray]:
+        """The samples among the last ``lookback`` that no estimate explains (within ten times
+        ``tolerance``), oldest first; none if the latest is explained.  A reading that a known
+        region explains says nothing of another, so the windows are taken from these only (they
+        need not be consecutive: the nearest region may alternate between two)."""
+        p = np.asarray(self.points[-self.lookback :], dtype=np.float64).reshape(-1, 2)
+        r = np.asarray(self.readings[-self.lookback :], dtype=np.float64)
+        keep = np.ones(len(r), dtype=bool)
+        for estimate in self.estimates:
+            keep &= np.abs(estimate.clearance(p) - r) > 10.0 * self.tolerance
+        if len(r) == 0 or not keep[-1]:
+            return np.zeros((0, 2)), np.zeros(0)
+        return p[keep], r[keep]
 
     def _outside_free_disks(self, estimate: Estimate) -> bool:
         p = np.asarray(self.points)

@@ -155,6 +155,7 @@ class BesselGuarded:
         self._failures = 0
         self._retreat_to: tuple[float, float] | None = None
         self.retreats = 0
+        self.stops = 0
         self._u1 = 0.0
         self._drift = 0.0
         self._progress = 0.0
@@ -170,7 +171,7 @@ class BesselGuarded:
         self.switches = self.over_speed = self.plans = 0
         self.segments = []
         self._recovering, self._wait, self._u1 = False, 0, 0.0
-        self._failures, self._retreat_to, self.retreats = 0, None, 0
+        self._failures, self._retreat_to, self.retreats, self.stops = 0, None, 0, 0
         self._drift, self._progress = 0.0, 0.0
         self._previous_reading = math.inf
         x, y, heading = (float(c) for c in case.start)
@@ -215,12 +216,20 @@ class BesselGuarded:
         judged -= closing * period + closing * closing / (2.0 * self.limits.max_acceleration)
         decision = contact.decide(k, judged)  # engines/contact.py
         if decision == "zeno":
-            self.ending = "zeno"
+            # The reflex did not take the robot out (its path turned back at once): stop, and
+            # plan from rest over the map (retreating if need be) instead of switching again.
+            self.stops += 1
+            self.segment, self._recovering, self._wait = None, False, self.retry
+            self.contact = ContactRule(0.0)
             return 0.0, 0.0
         if not explained and (decision == "switch" or self._recovering):
             # A contact the map does not explain, from a path too straight for a fit: both
             # circles that its readings allow.
             self._add(self.sensed.estimate_at_contact())
+        if decision == "switch" and self._reverses(theta, sensing.applied[0]):
+            # The segment (just planned over a map that gained the region) already reverses
+            # the motion: a switch would send it back.
+            decision = None
         if decision == "switch":
             outcome = self.boundary.at_hit(theta, self.coefficients, self.switches)  # eq. (6)
             if outcome.solution is None:
@@ -273,9 +282,15 @@ class BesselGuarded:
             "segments": len(self.segments),
             "estimates": len(self.sensed.estimates),
             "retreats": self.retreats,
+            "stops": self.stops,
         }
 
     # -- parts ----------------------------------------------------------------------------------
+
+    def _reverses(self, theta: float, applied: float) -> bool:
+        """Whether the current segment commands the opposite of the applied forward speed."""
+        u1, _ = self.controller.command(theta, self.coefficients)
+        return u1 * applied < 0.0
 
     def _add(self, estimates: list[Estimate]) -> None:
         """Estimates the map gained, to the planner (grown: module docstring)."""
