@@ -5,32 +5,48 @@ never its position nor the regions) and uses three more things a distance-only r
 start pose and the goal (as ``bessel``), its **odometry** (the ``(v, omega)`` the loop applied,
 :attr:`.Sensing.applied`, integrated over each period by the exact arc of eq. (2): the loop moves
 the robot on that same arc, so the integrated position is the true one), and the **history** of
-its readings along its path.
+its readings along its path.  It never reads ``case.world``.
 
 * **Sensed map** (:class:`besselnav.bench.sensed.SensedMap`).  Every sample whose reading is
-  within ``detect_range`` fits windows of the latest readings to a circle or a wall; an estimate
-  that explains its window, is well conditioned and enters no free disk ``B(p_i, r_i)`` of the
-  history is added to the map, grown by ``estimate_growth`` plus three times its spread.
+  within ``detect_range`` and explained by no estimate fits the latest unexplained readings
+  (windows of 5 to 40) to a circle, or (over 0.3 m of travel at least) a wall; an estimate that
+  explains its window to 1e-8 m, is well conditioned and enters no free disk ``B(p_i, r_i)`` of
+  the history joins the map, grown by ``estimate_growth`` plus three times its spread (at most
+  :data:`SPREAD_GROWTH`).  At an unexplained contact where no such fit exists (a path too
+  straight: both a circle and its mirror image across the path explain the readings) both mirror
+  circles that enter no free disk join it.
 * **Segments** (as ``bessel-planned``, :mod:`.bessel_planned`): the
   :class:`besselnav.planning.planner.Planner` plans over the sensed map (empty at the start: the
   first route is the straight line to the goal), each segment certified clear of every estimate
   by the planner's margin; a segment's ``C`` is corrected every sample to the odometry position
   with the least change, re-planned once the corrections add up to half the margin, handed over
-  at the planner's hand-over heading; and re-planned whenever the map gains an estimate.
-* **Contact reflex** (``guarded``): a reading within ``contact_margin``, grown by the braking
-  distance of the closing speed ``c = (r_(k-1) - r_k) / T`` (``c T + c^2 / (2 a_max)``) when no
-  estimate explains the reading (a region the map lacks), switches by eq. (6) under
-  :class:`besselnav.engines.guarded.GuardedRule` (``|beta| |u1| <= max_speed``, ``|beta| >= 1``,
-  its cascade detection and ``cascade`` ending) and the sampled engine's contact rule; the new
-  segment gets its own time scale.  Once the reading is back above the planner's margin, the next
-  segment is planned over the map, which by then holds the region met (the readings around a
-  contact fit it).
+  at the planner's hand-over heading, and re-planned whenever the map gains an estimate (if no
+  segment is certified then, the robot stops and tries again every ``retry`` samples).
+* **Speed within the certified free space.**  The command of eq. (3) is scaled down (``u1`` and
+  ``u2`` by one factor: the same path, travelled more slowly) so that the robot can stop, after
+  one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
+  that the free disks of its readings certify (half of it counted, as a braking robot leaves
+  the predicted path; at least the current reading): ``v T + v^2 / (2 a_max) <= l``.  A region
+  the map lacks lies outside every free disk, so it cannot be within that braking distance.
+* **Contact reflex** (``guarded``): a reading within ``contact_margin`` plus the braking distance
+  of the closing speed ``c = (r_(k-1) - r_k) / T`` (``c T + c^2 / (2 a_max)``) switches by eq. (6)
+  under :class:`besselnav.engines.guarded.GuardedRule` (``|beta| |u1| <= max_speed``,
+  ``|beta| >= 1``, its cascade detection and ``cascade`` ending) and the sampled engine's contact
+  rule, unless the segment already commands the reverse of the applied speed; the new path gets
+  its own time scale.  Once the reversal has taken effect and the map explains the reading (the
+  readings around a contact fit the region met), the next segment is planned over the map.  A
+  reflex the contact rule judges ``zeno`` (its path turned straight back) stops the robot instead
+  of ending the run, and planning resumes from rest.
+* **Retreat.**  At rest, after :data:`RETREAT_AFTER` failed plans, a segment (planned over the
+  same sensed map) back to the point :data:`RETREAT` m behind along its own path, then the goal
+  is planned again from there.
 * **Time scale** per segment, as ``bessel-planned`` chooses it (speed, turn and acceleration
-  limits along the segment's whole path).
+  limits along the segment's whole path, at :data:`SPEED_SHARE` of the speed limit).
 
 Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``detect_range`` 2 m,
-``estimate_growth`` 0.02 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
-``bessel-planned``).  Not tuned on the held-out cases.
+``estimate_growth`` 0.005 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
+``bessel-planned``).  Chosen on the first 20 cases of each suite at seed 1 (the benchmark's
+seed), not on held-out cases.
 """
 
 from __future__ import annotations
