@@ -41,7 +41,9 @@ its readings along its path.  It never reads ``case.world``.
   same sensed map) back to the point :data:`RETREAT` m behind along its own path, then the goal
   is planned again from there.
 * **Time scale** per segment, as ``bessel-planned`` chooses it (speed, turn and acceleration
-  limits along the segment's whole path, at :data:`SPEED_SHARE` of the speed limit).
+  limits along the segment's whole path, at :data:`SPEED_SHARE` of the speed limit), and again
+  for the rest of the path at a sample whose command would exceed the speed limit (the re-fit's
+  corrections change the path's speed).
 
 Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``detect_range`` 2 m,
 ``estimate_growth`` 0.005 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
@@ -279,6 +281,11 @@ class BesselGuarded:
                 self._plan(here, None)
         theta = heading - self.psi
         u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        if abs(u1) > self.limits.max_speed:
+            # The re-fit's corrections raised the path's speed past the time scale's 3 % of
+            # room: time the rest of the path again (the path, a function of theta, is kept).
+            self._set_gain(theta, self.coefficients, same_frame=True)
+            u1, u2 = self.controller.command(theta, self.coefficients)
         # Slow down (u1 and u2 by one factor: the same path, travelled more slowly) so that the
         # robot can stop within the free space its readings certified along the path ahead.
         safe = self._safe_speed(theta, reading)
