@@ -82,7 +82,7 @@ def test_fit_wall_recovers_a_wall_and_refuses_a_circle() -> None:
     wall = Wall((2.0, -1.0), (-0.6, 0.8), 0.2)
     readings = np.asarray(wall.clearance(points))
     estimate = fit_wall(points, readings)
-    assert estimate is not None and estimate.rms < 1e-12
+    assert isinstance(estimate, WallEstimate) and estimate.rms < 1e-12
     assert np.allclose(estimate.normal, (-0.6, 0.8), atol=1e-12)
     # Its zero line is the grown wall's boundary: the clearance agrees everywhere.
     probe = np.array([[5.0, 3.0], [-4.0, 1.0], [0.0, -7.0]])
