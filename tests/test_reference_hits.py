@@ -3,11 +3,13 @@ and closest approaches are known in closed form (independently of the search).""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+import besselnav as bn
 from besselnav.core.hits import ResolutionError, _polish, first_hit, lowest_clearance
 
 Circles = list[tuple[float, float, float]]  # (centre x, centre y, radius)
@@ -403,3 +405,136 @@ def test_a_narrow_dip_found_by_repeated_bisection_among_flat_intervals() -> None
     hit = first_hit(clearance, bound, np.arange(41.0), depth=1e-3)
     assert hit is not None
     assert hit.parameter == pytest.approx(20.1 + 1.0 / 24.0, abs=1e-9)
+
+
+def brute_force_minimum(clearance, lo: float, hi: float, points: int = 200_001) -> float:
+    """The clearance's minimum over ``[lo, hi]`` by dense evaluation, refined by golden-section
+    search between the neighbours of the densest sample's lowest point (independent of the
+    code under test and of scipy)."""
+    p = np.linspace(lo, hi, points)
+    d = clearance(p)
+    k = int(np.argmin(d))
+    a, b = p[max(k - 1, 0)], p[min(k + 1, points - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(80):
+        x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
+        if clearance(np.array([x1]))[0] < clearance(np.array([x2]))[0]:
+            b = x2
+        else:
+            a = x1
+    return float(min(d[k], clearance(np.array([0.5 * (a + b)]))[0]))
+
+
+# Piecewise-linear clearances on the grid 0, 1, ..., 6 whose minimum lies between samples and is
+# known by hand (the lowest knot); the lowest *sample* is elsewhere in each.
+DIPS_AWAY_FROM_THE_LOWEST_SAMPLE = {
+    # The lowest sample is the first (0.1); a V to -0.5 between samples 3 and 4.
+    "start lowest, dip inside": [(0, 0.1), (2, 1), (3, 0.3), (3.5, -0.5), (4, 0.4), (6, 1)],
+    # The same with the lowest sample the last.
+    "end lowest, dip inside": [(0, 1), (2, 0.3), (2.4, -0.5), (3, 0.4), (5, 1), (6, 0.1)],
+    # The lowest sample is the first (0.2) and the dip (-0.3) is in the first interval.
+    "dip next to the start": [(0, 0.2), (0.5, -0.3), (1, 0.4), (6, 1)],
+    # The same at the last interval.
+    "dip next to the end": [(0, 1), (5, 0.4), (5.5, -0.3), (6, 0.2)],
+    # Three valleys whose bottoms sample at 0.2, 0.3 and 0.25; the deepest (-0.6) is the middle.
+    "three valleys": [
+        (0, 1), (1, 0.2), (1.5, 0.1), (2, 1), (2.7, -0.6), (3, 0.3), (4, 1), (4.5, 0.25),
+        (5, 0.25), (6, 1),
+    ],
+    # A flat bottom (samples 2 and 3 equal, no strict bracket), dip to -0.2 between them; the
+    # lowest sample (0.1) is the last.
+    "flat bottom": [(0, 1), (1, 1), (2, 0.5), (2.5, -0.2), (3, 0.5), (4, 1), (6, 0.1)],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", DIPS_AWAY_FROM_THE_LOWEST_SAMPLE)
+@pytest.mark.parametrize("bounded", [False, True])
+def test_lowest_clearance_finds_a_dip_between_samples_away_from_the_lowest(name, bounded) -> None:
+    """Every sampled valley is polished, not only the lowest sample's: the minimum (the lowest
+    knot, by hand) is found in both travel directions, with or without a (true) speed bound,
+    to Brent's tolerance on a V (the slope times 1.5e-8 relative)."""
+    knots = DIPS_AWAY_FROM_THE_LOWEST_SAMPLE[name]
+    clearance, bound = piecewise_linear([(float(p), float(d)) for p, d in knots])
+    grid = np.arange(7.0)
+    expected = min(d for _, d in knots)
+    assert min(clearance(grid)) > expected + 0.3  # the minimum is between samples
+    speed = bound if bounded else None
+    assert lowest_clearance(clearance, grid, speed) == pytest.approx(expected, abs=1e-6)
+    assert lowest_clearance(clearance, grid[::-1], speed) == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("samples", range(8, 16))
+def test_lowest_clearance_past_several_circles_is_the_brute_force_minimum(samples) -> None:
+    """A straight path past three circles, three valleys of the clearance (0.1, 0.1 and 0.05 at
+    their bottoms, between samples of a coarse grid, each wide enough to be seen in the
+    samples): the lowest clearance is the dense brute-force minimum (200,001 points and a
+    golden-section refinement), with and without the speed bound, to 1e-9."""
+    circles = [(1.7, 0.5, 0.4), (4.9, 0.3, 0.2), (8.3, 0.4, 0.35)]
+    clearance, bound = line_past(circles)
+    grid = np.linspace(0.0, 10.0, samples)
+    expected = brute_force_minimum(clearance, 0.0, 10.0)
+    assert expected == pytest.approx(0.05, abs=1e-12)  # by hand: 0.4 - 0.35
+    for speed in (None, bound):
+        assert lowest_clearance(clearance, grid, speed) == pytest.approx(expected, abs=1e-9)
+        assert lowest_clearance(clearance, grid[::-1], speed) == pytest.approx(expected, abs=1e-9)
+
+
+def test_lowest_clearance_within_the_tolerance_of_a_floor_is_within_it_of_the_minimum() -> None:
+    """A floor the clearance stays above (-1e-9 here, as the hit search certifies) and a
+    tolerance: the result is within the tolerance above the true minimum (by hand, -5e-10
+    between samples; the lowest sample, the end, 0), polished or not; with a floor far below,
+    the dip between samples (-0.5) is found."""
+    clearance, _ = piecewise_linear([(0, 1.0), (2, 0.5), (2.5, -5e-10), (3, 0.5), (6, 0.0)])
+    grid = np.arange(7.0)
+    found = lowest_clearance(clearance, grid, floor=-1e-9, tolerance=1e-9)
+    assert -5e-10 <= found <= -5e-10 + 1e-9
+    deep, _ = piecewise_linear([(0, 1.0), (2, 0.5), (2.5, -0.5), (3, 0.5), (6, 0.0)])
+    assert lowest_clearance(deep, grid, floor=-1.0, tolerance=1e-9) == pytest.approx(-0.5, abs=1e-6)
+
+
+def test_lowest_clearance_of_a_single_point_and_of_a_two_point_grid() -> None:
+    """One point: its value.  Two points, the clearance dipping between them (a V to -0.4 at
+    0.3, by hand): the dip is found from either end."""
+    clearance, bound = piecewise_linear([(0.0, 0.5), (0.3, -0.4), (1.0, 0.6)])
+    assert lowest_clearance(clearance, np.array([0.3])) == pytest.approx(-0.4, abs=1e-15)
+    for grid in (np.array([0.0, 1.0]), np.array([1.0, 0.0])):
+        assert lowest_clearance(clearance, grid) == pytest.approx(-0.4, abs=1e-6)
+        assert lowest_clearance(clearance, grid, bound) == pytest.approx(-0.4, abs=1e-6)
+
+
+# Starts of the paper's scenario whose closest approach the lowest grid sample's polish alone
+# missed (the lowest sample was an end of the grid; the valley's bottom sampled higher).
+MISSED_BEFORE = [
+    (-0.960731707125352, -4.309370586944374, 0.9202879308657437),
+    (1.8143296960049575, -2.386232243193881, -0.3691523294025236),
+    (0.8256926773660966, -2.3562169657061536, -0.17573662806890988),
+]
+
+
+@pytest.mark.parametrize("engine", ["analytic", "ode"])
+def test_an_engines_lowest_clearance_is_no_higher_than_any_sample_of_its_path(engine) -> None:
+    """The reported lowest clearance cannot exceed the clearance at any point of the path: the
+    run's own output samples (1,000, at times unrelated to the hit search's grid) bound it
+    from above, on 40 random starts of the paper's scenario and on three where it once did."""
+    rng = np.random.default_rng(11)
+    count = 40 if engine == "analytic" else 4
+    starts = [
+        *MISSED_BEFORE,
+        *zip(
+            rng.uniform(-2.5, 4.0, count),
+            rng.uniform(-5.8, 0.7, count),
+            rng.uniform(-3.0, 3.0, count),
+            strict=True,
+        ),
+    ]
+    base = bn.paper_scenario().replace_settings(engine=engine)
+    checked = 0
+    for x, y, theta in starts:
+        try:
+            scenario = dataclasses.replace(base, start=bn.Pose(float(x), float(y), float(theta)))
+        except ValueError:  # a start inside the region
+            continue
+        result = bn.simulate(scenario)
+        assert result.min_clearance <= float(np.min(result.clearance)) + 1e-12, (x, y, theta)
+        checked += 1
+    assert checked >= len(MISSED_BEFORE) + count // 2

@@ -254,34 +254,91 @@ def _polish(
     return b, min(scalar_clearance(b), 0.0)
 
 
-def lowest_clearance(clearance: ClearanceFunction, grid: FloatArray) -> float:
-    """Minimum of the clearance over the grid's span, polished around the lowest sample.
+def lowest_clearance(
+    clearance: ClearanceFunction,
+    grid: FloatArray,
+    speed_bound: SpeedBound | None = None,
+    floor: float = -math.inf,
+    tolerance: float = 0.0,
+) -> float:
+    """Minimum of the clearance over the grid's span: the lowest sample, or a lower minimum
+    between samples found by polishing every sampled valley that could hold one.
 
-    The polish is Brent's minimisation started from the lowest sample and its two neighbours
-    (a bracket), so a minimum between two samples is found rather than the lower of the two.
+    A sample no neighbour of which is lower, and at least one higher (beyond an end of the grid
+    counts as higher), is the bottom of a sampled valley; a flat bottom has two, its ends.  Each
+    bottom is polished by Brent's minimisation from the bracket of it and its two neighbours (a
+    bounded search between them where ties leave no strict bracket).  An end of the grid has one
+    neighbour: the interval next to it is sampled once more, at its middle, and polished from
+    that bracket if the middle is lower.  The least value found is returned, so a minimum
+    between samples is found wherever the samples fall towards it from both sides, to Brent's
+    tolerance (``1.48e-8`` relative in the parameter; an error ``dp`` there costs
+    ``d'' dp^2 / 2``).  A dip narrower than the spacing, where the samples keep falling or
+    rising past it, cannot be seen in them and may be missed.
+
+    Parameters
+    ----------
+    clearance : ClearanceFunction
+        See :data:`ClearanceFunction`.
+    grid : ndarray, shape (n,)
+        Monotone parameters, ``n >= 1``.
+    speed_bound : SpeedBound, optional
+        A true bound of ``|dX/dp|`` (see :func:`first_hit`): a valley whose intervals cannot fall
+        more than ``tolerance`` below the lowest sample (``min d >= (d_a + d_b - L h) / 2``) is
+        not polished, which saves its cost.  Without it every valley is polished.
+    floor, tolerance : float
+        A value the clearance is known to stay above over the span (the hit search certifies
+        ``-depth`` up to the first hit), and how far above the true minimum the result may lie:
+        when the lowest sample is within ``tolerance`` of ``floor`` no polish could improve on
+        it by more, and none is run.  The defaults polish always.
     """
     grid = np.asarray(grid, dtype=np.float64)
     values = clearance(grid)
-    k = int(np.argmin(values))
-    best = float(values[k])
-    if 0 < k < len(grid) - 1:
+    best = float(np.min(values))
+    if len(grid) < 2 or best - floor <= tolerance:
+        return best
+    last = len(grid) - 1
+    padded = np.concatenate([[np.inf], values, [np.inf]])
+    before, after = padded[:-2], padded[2:]
+    bottoms = (before >= values) & (after >= values) & ((before > values) | (after > values))
+    candidates = np.flatnonzero(bottoms)
+    if speed_bound is not None and candidates.size:
+        # The two intervals next to each bottom (at an end of the grid, its one interval twice).
+        sides = np.concatenate([np.maximum(candidates - 1, 0), np.minimum(candidates, last - 1)])
+        lo, hi = grid[sides], grid[sides + 1]
+        reach = np.abs(hi - lo) * speed_bound(lo, hi)
+        lowest = 0.5 * (values[sides] + values[sides + 1] - reach)
+        could_beat = np.minimum(*np.split(lowest, 2)) < best - tolerance
+        candidates = candidates[could_beat]
 
-        def scalar(p: float) -> float:
-            return float(clearance(np.array([p]))[0])
+    def scalar(p: float) -> float:
+        return float(clearance(np.array([p]))[0])
 
-        lo, hi = sorted((float(grid[k - 1]), float(grid[k + 1])))
-        try:
-            # scipy evaluates the three points again, one at a time; at rounding level a value
-            # can then differ from the vectorised one and the bracket fail its check.
-            found = minimize_scalar(
-                scalar, bracket=(float(grid[k - 1]), float(grid[k]), float(grid[k + 1]))
+    for k in candidates:
+        if 0 < k < last:
+            found = _bracketed_minimum(
+                scalar, float(grid[k - 1]), float(grid[k]), float(grid[k + 1])
             )
-        except ValueError:  # no strict bracket (a tie): search the interval instead
-            found = minimize_scalar(
-                scalar,
-                bounds=(lo, hi),
-                method="bounded",
-                options={"xatol": 1e-12 * max(1.0, abs(hi))},
-            )
-        best = min(best, float(found.fun))
+        else:
+            end, inner = float(grid[k]), float(grid[1 if k == 0 else last - 1])
+            middle = 0.5 * (end + inner)
+            if not scalar(middle) < values[k]:
+                continue  # no valley seen in the end's interval either
+            found = _bracketed_minimum(scalar, end, middle, inner)
+        best = min(best, found)
     return best
+
+
+def _bracketed_minimum(scalar: Callable[[float], float], a: float, b: float, c: float) -> float:
+    """Least value Brent's minimisation finds from the bracket ``(a, b, c)`` (``d(b)`` no higher
+    than either end), or a bounded search of the interval between ``a`` and ``c`` where the
+    bracket is not strict (its ends, samples already, are not evaluated then)."""
+    try:
+        # scipy evaluates the three points again, one at a time; at rounding level a value can
+        # then differ from the vectorised one and the bracket fail its check.
+        return float(minimize_scalar(scalar, bracket=(a, b, c)).fun)
+    except ValueError:  # no strict bracket (a tie): search the interval instead
+        lo, hi = min(a, c), max(a, c)
+        found = minimize_scalar(
+            scalar, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * max(1.0, abs(hi))}
+        )
+        return float(found.fun)

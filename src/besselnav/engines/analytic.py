@@ -120,7 +120,18 @@ def trace_analytic(
         end_theta=theta_end,
         hit=hit is not None,
         path_length=_path_length(controller, coefficients, heading, travelled, speeds),
-        min_clearance=lowest_clearance(clearance, travelled) if problem.regions else math.inf,
+        min_clearance=(
+            # Up to its hit the hit search certifies the clearance above -depth.
+            lowest_clearance(
+                clearance,
+                travelled,
+                speed_bound,
+                -settings.depth_tolerance,
+                settings.depth_tolerance,
+            )
+            if problem.regions
+            else math.inf
+        ),
         evaluate=evaluate,
     )
 

@@ -111,7 +111,18 @@ def trace_ode(
         end_theta=float(end_state[2]),
         hit=hit_time is not None,
         path_length=float(end_state[3]),
-        min_clearance=lowest_clearance(clearance, travelled) if problem.regions else math.inf,
+        min_clearance=(
+            # Up to its hit the hit search certifies the clearance above -depth.
+            lowest_clearance(
+                clearance,
+                travelled,
+                speed_bound,
+                -settings.depth_tolerance,
+                settings.depth_tolerance,
+            )
+            if problem.regions
+            else math.inf
+        ),
         evaluate=evaluate,
     )
 

@@ -195,6 +195,6 @@ def trace_segment(
     if has_regions:
         d_start = clearance(start_x, start_y, geometry)
         lowest = lowest_clearance(
-            s0, s_end, d_start, first, last, shared, c, mirror, geometry, work
+            s0, s_end, d_start, w0, first, last, shared, c, mirror, geometry, work
         )
     return outcome, s_end, length, lowest

@@ -179,8 +179,8 @@ def lowest_between(
     j: FloatArray,
     geometry: Geometry,
 ) -> float:
-    """Least clearance near the lowest sample ``x_b`` (value ``f_b``) between its neighbours
-    ``x_a`` and ``x_c``: Brent's minimisation from that bracket, as scipy's
+    """Least clearance near the sample ``x_b`` (value ``f_b``) between its neighbours ``x_a``
+    and ``x_c``: Brent's minimisation from that bracket, as scipy's
     ``minimize_scalar(method="brent", bracket=...)`` runs it for
     :func:`besselnav.core.hits.lowest_clearance` (relative tolerance 1.48e-8 in ``s``)."""
     tol, mintol, cg = 1.48e-8, 1.0e-11, 0.3819660
@@ -337,11 +337,77 @@ def first_hit(
     return FALLBACK, s0
 
 
+@njit(inline="always")
+def _sample(
+    i: int,
+    first: int,
+    last: int,
+    s0: float,
+    s_end: float,
+    ends: tuple[float, float, float, float],
+    grid: FloatArray,
+    d_grid: FloatArray,
+    w_grid: FloatArray,
+) -> tuple[float, float, float]:
+    """``(s, d, w)`` of point ``i`` of ``[s0, grid[first:last], s_end]``, numbered ``first - 1``
+    to ``last``; ``ends`` holds ``d`` and ``w`` at ``s0`` and at ``s_end``."""
+    if i < first:
+        return s0, ends[0], ends[1]
+    if i >= last:
+        return s_end, ends[2], ends[3]
+    return float(grid[i]), float(d_grid[i]), float(w_grid[i])
+
+
+@njit(inline="always")
+def _grid_interval_low(
+    g: int,
+    grid: FloatArray,
+    d_grid: FloatArray,
+    w_grid: FloatArray,
+    speed_caps: FloatArray,
+    accelerations: FloatArray,
+) -> float:
+    """How low the clearance can fall on the grid's interval ``[grid[g], grid[g + 1]]``, by the
+    hit search's bound ``(d_a + d_b - L h) / 2``."""
+    width = abs(grid[g + 1] - grid[g])
+    speed = min(
+        speed_caps[g], 0.5 * (abs(w_grid[g]) + abs(w_grid[g + 1]) + width * accelerations[g])
+    )
+    return float(0.5 * (d_grid[g] + d_grid[g + 1] - speed * width))
+
+
+@njit(inline="always")
+def _lowest_possible(
+    i: int,
+    first: int,
+    last: int,
+    s0: float,
+    s_end: float,
+    ends: tuple[float, float, float, float],
+    shared: SharedGrid,
+    c: FloatArray,
+    work: Workspace,
+) -> float:
+    """How low the clearance can fall between points ``i`` and ``i + 1`` of
+    ``[s0, grid[first:last], s_end]``, by the hit search's bound ``(d_a + d_b - L h) / 2``."""
+    grid = shared[0]
+    d_grid, _, _, w_grid, speed_caps, accelerations, _, _, _ = work
+    if first <= i < last - 1:
+        return _grid_interval_low(i, grid, d_grid, w_grid, speed_caps, accelerations)
+    s_a, d_a, w_a = _sample(i, first, last, s0, s_end, ends, grid, d_grid, w_grid)
+    s_b, d_b, w_b = _sample(i + 1, first, last, s0, s_end, ends, grid, d_grid, w_grid)
+    speed_cap, acceleration = speed_bounds(math.exp(max(s_a, s_b)), c)
+    width = abs(s_b - s_a)
+    speed = min(speed_cap, 0.5 * (abs(w_a) + abs(w_b) + width * acceleration))
+    return 0.5 * (d_a + d_b - speed * width)
+
+
 @njit(cache=True)
 def lowest_clearance(
     s0: float,
     s_end: float,
     d_start: float,
+    w_start: float,
     first: int,
     last: int,
     shared: SharedGrid,
@@ -350,20 +416,84 @@ def lowest_clearance(
     geometry: Geometry,
     work: Workspace,
 ) -> float:
-    """:func:`besselnav.core.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]``: the
-    lowest sample (the first among equals), polished between its neighbours."""
-    grid = shared[0]
-    d_grid, _, _, _, _, _, j, _, _ = work
-    count = grid.shape[0]
-    d_end = clear_at(s_end, c, mirror, j, geometry)[0]
-    best, where = d_start, -1
+    """:func:`besselnav.core.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]`` (``d``
+    and ``w`` at ``s0`` given), with the speed bound, the floor ``-depth`` and the tolerance
+    ``depth`` the analytic engine gives it: every bottom of a sampled valley that could hold a
+    lower value polished by Brent's minimisation, an end's from its interval's middle if that is
+    lower, unless the lowest sample is within the tolerance of the floor.
+
+    Two differences from the numpy twin, both at rounding level or in ties: a bracket is checked
+    and started on the grid's values (scipy evaluates its three points again, one at a time),
+    and Brent's minimisation runs from a bracket that ties leave not strict (where the twin
+    searches the interval bounded instead; both search the same interval)."""
+    grid, depth = shared[0], shared[7]
+    d_grid, _, _, w_grid, speed_caps, accelerations, _, _, _ = work
+    d_end, w_end = clear_at(s_end, c, mirror, work[6], geometry)
+    best = min(d_start, d_end)
     for g in range(first, last):
-        if d_grid[g] < best:
-            best, where = d_grid[g], g
-    if d_end < best:
-        best, where = d_end, count
-    if not first <= where < last:
+        best = min(best, d_grid[g])
+    if best - -depth <= depth:
         return best
-    before = s0 if where == first else grid[where - 1]
-    after = s_end if where == last - 1 else grid[where + 1]
-    return min(best, lowest_between(before, grid[where], after, best, c, mirror, j, geometry))
+    ends = (d_start, w_start, d_end, w_end)
+    beat = best - depth  # what a polish must find to matter
+    # Points first - 1 (the start) to last (the end): the bottoms of the sampled valleys.
+    before, here = math.inf, d_start
+    for i in range(first - 1, last + 1):
+        if i + 1 < last:
+            after = d_grid[i + 1]
+        else:
+            after = d_end if i + 1 == last else math.inf
+        if before >= here and after >= here and (before > here or after > here):
+            # Between grid points the bound is cheap: most bottoms end here (_polish_bottom
+            # applies the same test to every bottom).
+            if first < i < last - 1 and not (
+                _grid_interval_low(i - 1, grid, d_grid, w_grid, speed_caps, accelerations) < beat
+                or _grid_interval_low(i, grid, d_grid, w_grid, speed_caps, accelerations) < beat
+            ):
+                before, here = here, after
+                continue
+            found = _polish_bottom(
+                i, first, last, s0, s_end, ends, beat, shared, c, mirror, geometry, work
+            )
+            best = min(best, found)
+        before, here = here, after
+    return best
+
+
+@njit(cache=True)
+def _polish_bottom(
+    i: int,
+    first: int,
+    last: int,
+    s0: float,
+    s_end: float,
+    ends: tuple[float, float, float, float],
+    beat: float,
+    shared: SharedGrid,
+    c: FloatArray,
+    mirror: float,
+    geometry: Geometry,
+    work: Workspace,
+) -> float:
+    """Least clearance near the bottom ``i`` of a sampled valley (numbered as in
+    :func:`_sample`), or infinity where no value below ``beat`` can lie next to it or the end's
+    interval shows no valley."""
+    grid = shared[0]
+    d_grid, w_grid, j = work[0], work[3], work[6]
+    low = min(
+        _lowest_possible(max(i - 1, first - 1), first, last, s0, s_end, ends, shared, c, work),
+        _lowest_possible(min(i, last - 1), first, last, s0, s_end, ends, shared, c, work),
+    )
+    if not low < beat:
+        return math.inf  # no value lower than the lowest sample by the tolerance fits next to it
+    s_i, d_i, _ = _sample(i, first, last, s0, s_end, ends, grid, d_grid, w_grid)
+    s_before = _sample(i - 1, first, last, s0, s_end, ends, grid, d_grid, w_grid)[0]
+    s_after = _sample(i + 1, first, last, s0, s_end, ends, grid, d_grid, w_grid)[0]
+    if first <= i < last:
+        return lowest_between(s_before, s_i, s_after, d_i, c, mirror, j, geometry)
+    inner = s_after if i < first else s_before
+    middle = 0.5 * (s_i + inner)
+    d_middle = clear_at(middle, c, mirror, j, geometry)[0]
+    if not d_middle < d_i:
+        return math.inf  # no valley seen in the end's interval either
+    return lowest_between(s_i, middle, inner, d_middle, c, mirror, j, geometry)
