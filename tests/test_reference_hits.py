@@ -441,6 +441,11 @@ DIPS_AWAY_FROM_THE_LOWEST_SAMPLE = {
         (0, 1), (1, 0.2), (1.5, 0.1), (2, 1), (2.7, -0.6), (3, 0.3), (4, 1), (4.5, 0.25),
         (5, 0.25), (6, 1),
     ],
+    # A steep side down to a flat bottom (samples 4 and 5), the dip (-0.3) on the steep side
+    # near the bottom; the lowest sample (0.1) is the first.
+    "steep side before a flat bottom": [
+        (0, 0.1), (1, 0.4), (2, 1), (3, 1.6), (3.75, -0.3), (4, 0.4), (5, 0.4), (6, 1),
+    ],
     # A flat bottom (samples 2 and 3 equal, no strict bracket), dip to -0.2 between them; the
     # lowest sample (0.1) is the last.
     "flat bottom": [(0, 1), (1, 1), (2, 0.5), (2.5, -0.2), (3, 0.5), (4, 1), (6, 0.1)],
@@ -448,15 +453,18 @@ DIPS_AWAY_FROM_THE_LOWEST_SAMPLE = {
 
 
 @pytest.mark.parametrize("name", DIPS_AWAY_FROM_THE_LOWEST_SAMPLE)
-@pytest.mark.parametrize("bounded", [False, True])
-def test_lowest_clearance_finds_a_dip_between_samples_away_from_the_lowest(name, bounded) -> None:
+@pytest.mark.parametrize(("bounded", "offset"), [(False, 0.0), (True, 0.0), (True, -2.0)])
+def test_lowest_clearance_finds_a_dip_between_samples_away_from_the_lowest(
+    name, bounded, offset
+) -> None:
     """Every sampled valley is polished, not only the lowest sample's: the minimum (the lowest
     knot, by hand) is found in both travel directions, with or without a (true) speed bound,
-    to Brent's tolerance on a V (the slope times 1.5e-8 relative)."""
+    to Brent's tolerance on a V (the slope times 1.5e-8 relative); also 2 m lower (inside a
+    region: nothing assumes a positive clearance)."""
     knots = DIPS_AWAY_FROM_THE_LOWEST_SAMPLE[name]
-    clearance, bound = piecewise_linear([(float(p), float(d)) for p, d in knots])
+    clearance, bound = piecewise_linear([(float(p), float(d) + offset) for p, d in knots])
     grid = np.arange(7.0)
-    expected = min(d for _, d in knots)
+    expected = min(d for _, d in knots) + offset
     assert min(clearance(grid)) > expected + 0.3  # the minimum is between samples
     speed = bound if bounded else None
     assert lowest_clearance(clearance, grid, speed) == pytest.approx(expected, abs=1e-6)
@@ -538,3 +546,18 @@ def test_an_engines_lowest_clearance_is_no_higher_than_any_sample_of_its_path(en
         assert result.min_clearance <= float(np.min(result.clearance)) + 1e-12, (x, y, theta)
         checked += 1
     assert checked >= len(MISSED_BEFORE) + count // 2
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+@pytest.mark.parametrize("bounded", [False, True])
+def test_lowest_clearance_at_a_flat_bottom_with_the_dip_past_its_far_end(reverse, bounded) -> None:
+    """Samples 0.4 at -1.5 and -0.5 (a flat bottom), the dip (-0.5, by hand) between -0.5 and
+    the next sample, 0.5, across p = 0; the lowest sample is the first (0.1).  The flat
+    bottom's far end must be polished too, with the interval after it, whose bound is what
+    lets a dip fit (the interval before it is flat)."""
+    knots = [(-5.5, 0.1), (-2.5, 1.0), (-1.5, 0.4), (-0.5, 0.4), (0.0, -0.5), (0.5, 0.6)]
+    clearance, bound = piecewise_linear(knots)
+    grid = np.arange(7.0) - 5.5
+    grid = grid[::-1] if reverse else grid
+    found = lowest_clearance(clearance, grid, bound if bounded else None)
+    assert found == pytest.approx(-0.5, abs=1e-6)
