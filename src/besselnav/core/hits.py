@@ -267,13 +267,13 @@ def lowest_clearance(
     A sample no neighbour of which is lower, and at least one higher (beyond an end of the grid
     counts as higher), is the bottom of a sampled valley; a flat bottom has two, its ends.  Each
     bottom is polished by Brent's minimisation from the bracket of it and its two neighbours (a
-    bounded search between them where ties leave no strict bracket).  An end of the grid has one
-    neighbour: the interval next to it is sampled once more, at its middle, and polished from
-    that bracket if the middle is lower.  The least value found is returned, so a minimum
-    between samples is found wherever the samples fall towards it from both sides, to Brent's
-    tolerance (``1.48e-8`` relative in the parameter; an error ``dp`` there costs
-    ``d'' dp^2 / 2``).  A dip narrower than the spacing, where the samples keep falling or
-    rising past it, cannot be seen in them and may be missed.
+    bounded search between them where ties leave no strict bracket); an end of the grid, which
+    has one neighbour, by a bounded search of the interval next to it.  The least value found is
+    returned, so a minimum between samples is found wherever the samples fall towards it from
+    both sides (or from an end's neighbour towards the end), to Brent's tolerance (``1.48e-8``
+    relative in the parameter; an error ``dp`` there costs ``d'' dp^2 / 2``).  A dip narrower
+    than the spacing, where the samples keep falling or rising past it, cannot be seen in them
+    and may be missed.
 
     Parameters
     ----------
@@ -319,11 +319,7 @@ def lowest_clearance(
                 scalar, float(grid[k - 1]), float(grid[k]), float(grid[k + 1])
             )
         else:
-            end, inner = float(grid[k]), float(grid[1 if k == 0 else last - 1])
-            middle = 0.5 * (end + inner)
-            if not scalar(middle) < values[k]:
-                continue  # no valley seen in the end's interval either
-            found = _bracketed_minimum(scalar, end, middle, inner)
+            found = _bounded_minimum(scalar, float(grid[k]), float(grid[1 if k == 0 else last - 1]))
         best = min(best, found)
     return best
 
@@ -331,14 +327,20 @@ def lowest_clearance(
 def _bracketed_minimum(scalar: Callable[[float], float], a: float, b: float, c: float) -> float:
     """Least value Brent's minimisation finds from the bracket ``(a, b, c)`` (``d(b)`` no higher
     than either end), or a bounded search of the interval between ``a`` and ``c`` where the
-    bracket is not strict (its ends, samples already, are not evaluated then)."""
+    bracket is not strict."""
     try:
         # scipy evaluates the three points again, one at a time; at rounding level a value can
         # then differ from the vectorised one and the bracket fail its check.
         return float(minimize_scalar(scalar, bracket=(a, b, c)).fun)
     except ValueError:  # no strict bracket (a tie): search the interval instead
-        lo, hi = min(a, c), max(a, c)
-        found = minimize_scalar(
-            scalar, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * max(1.0, abs(hi))}
-        )
-        return float(found.fun)
+        return _bounded_minimum(scalar, a, c)
+
+
+def _bounded_minimum(scalar: Callable[[float], float], a: float, b: float) -> float:
+    """Least value a bounded search of the interval between ``a`` and ``b`` finds (its ends,
+    samples already, are not evaluated)."""
+    lo, hi = min(a, b), max(a, b)
+    found = minimize_scalar(
+        scalar, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * max(1.0, abs(hi))}
+    )
+    return float(found.fun)

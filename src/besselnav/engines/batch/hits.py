@@ -337,6 +337,74 @@ def first_hit(
     return FALLBACK, s0
 
 
+@njit(cache=True)
+def lowest_within(
+    x_1: float, x_2: float, c: FloatArray, mirror: float, j: FloatArray, geometry: Geometry
+) -> float:
+    """Least clearance a bounded search of the interval between ``x_1`` and ``x_2`` finds (its
+    ends not evaluated), as scipy's ``minimize_scalar(method="bounded")`` runs it for
+    :func:`besselnav.core.hits.lowest_clearance` (``xatol = 1e-12 max(1, |upper bound|)``)."""
+    sqrt_eps, golden_mean = math.sqrt(2.2e-16), 0.5 * (3.0 - math.sqrt(5.0))
+    a, b = (x_1, x_2) if x_1 < x_2 else (x_2, x_1)
+    xatol = 1e-12 * max(1.0, abs(b))
+    fulc = a + golden_mean * (b - a)
+    nfc = xf = x = fulc
+    rat = e = 0.0
+    fx = clear_at(x, c, mirror, j, geometry)[0]
+    ffulc = fnfc = fx
+    xm = 0.5 * (a + b)
+    tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    for _ in range(499):  # scipy's limit of 500 evaluations
+        if not abs(xf - xm) > tol2 - 0.5 * (b - a):
+            break
+        golden = True
+        if abs(e) > tol1:  # a parabolic step, if it is acceptable
+            golden = False
+            r = (xf - nfc) * (fx - ffulc)
+            q = (xf - fulc) * (fx - fnfc)
+            p = (xf - fulc) * q - (xf - nfc) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            r, e = e, rat
+            if abs(p) < abs(0.5 * q * r) and p > q * (a - xf) and p < q * (b - xf):
+                rat = p / q
+                x = xf + rat
+                if (x - a) < tol2 or (b - x) < tol2:
+                    rat = tol1 if xm - xf >= 0.0 else -tol1
+            else:
+                golden = True
+        if golden:
+            e = (a - xf) if xf >= xm else (b - xf)
+            rat = golden_mean * e
+        x = xf + (max(abs(rat), tol1) if rat >= 0.0 else -max(abs(rat), tol1))
+        fu = clear_at(x, c, mirror, j, geometry)[0]
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc = nfc, fnfc
+            nfc, fnfc = xf, fx
+            xf, fx = x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc = nfc, fnfc
+                nfc, fnfc = x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = sqrt_eps * abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+    return fx
+
+
 @njit(inline="always")
 def _sample(
     i: int,
@@ -419,8 +487,8 @@ def lowest_clearance(
     """:func:`besselnav.core.hits.lowest_clearance` over ``[s0, grid[first:last], s_end]`` (``d``
     and ``w`` at ``s0`` given), with the speed bound, the floor ``-depth`` and the tolerance
     ``depth`` the analytic engine gives it: every bottom of a sampled valley that could hold a
-    lower value polished by Brent's minimisation, an end's from its interval's middle if that is
-    lower, unless the lowest sample is within the tolerance of the floor.
+    lower value polished by Brent's minimisation (an end of the grid by a bounded search of its
+    interval), unless the lowest sample is within the tolerance of the floor.
 
     Two differences from the numpy twin, both at rounding level or in ties: a bracket is checked
     and started on the grid's values (scipy evaluates its three points again, one at a time),
@@ -476,8 +544,7 @@ def _polish_bottom(
     work: Workspace,
 ) -> float:
     """Least clearance near the bottom ``i`` of a sampled valley (numbered as in
-    :func:`_sample`), or infinity where no value below ``beat`` can lie next to it or the end's
-    interval shows no valley."""
+    :func:`_sample`), or infinity where no value below ``beat`` can lie next to it."""
     grid = shared[0]
     d_grid, w_grid, j = work[0], work[3], work[6]
     low = min(
@@ -491,9 +558,4 @@ def _polish_bottom(
     s_after = _sample(i + 1, first, last, s0, s_end, ends, grid, d_grid, w_grid)[0]
     if first <= i < last:
         return lowest_between(s_before, s_i, s_after, d_i, c, mirror, j, geometry)
-    inner = s_after if i < first else s_before
-    middle = 0.5 * (s_i + inner)
-    d_middle = clear_at(middle, c, mirror, j, geometry)[0]
-    if not d_middle < d_i:
-        return math.inf  # no valley seen in the end's interval either
-    return lowest_between(s_i, middle, inner, d_middle, c, mirror, j, geometry)
+    return lowest_within(s_i, s_after if i < first else s_before, c, mirror, j, geometry)
