@@ -436,6 +436,9 @@ DIPS_AWAY_FROM_THE_LOWEST_SAMPLE = {
     "dip next to the start": [(0, 0.2), (0.5, -0.3), (1, 0.4), (6, 1)],
     # The same at the last interval.
     "dip next to the end": [(0, 1), (5, 0.4), (5.5, -0.3), (6, 0.2)],
+    # A dip (-0.3) just after the start, its interval's middle (0.72) above the start (0.2): a
+    # steep path there (one of the paper's starts moves 1.5 m within 0.01 of s).
+    "dip just after the start": [(0, 0.2), (0.1, -0.3), (1, 2), (6, 3)],
     # Three valleys whose bottoms sample at 0.2, 0.3 and 0.25; the deepest (-0.6) is the middle.
     "three valleys": [
         (0, 1), (1, 0.2), (1.5, 0.1), (2, 1), (2.7, -0.6), (3, 0.3), (4, 1), (4.5, 0.25),
