@@ -90,12 +90,19 @@ def test_an_io_error_while_writing_is_one_line_and_leaves_nothing(tmp_path, caps
 
 def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
     """Start a command with its progress on a pipe and return once ``marker`` has appeared."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "besselnav", *args, "--progress"],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
+    # Started as from a terminal: a test run started in the background (`.ci/run &`) has SIGINT
+    # ignored, a child would inherit that, and Python would then never raise KeyboardInterrupt.
+    # A handled signal is reset to its default at exec, an ignored one is not.
+    ignoring = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "besselnav", *args, "--progress"],
+            cwd=cwd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+    finally:
+        signal.signal(signal.SIGINT, ignoring)
     seen = threading.Event()
     captured = bytearray()
 
