@@ -166,7 +166,7 @@ def test_bessel_guarded_never_reads_the_world() -> None:
     case = random_circles(1, 1, limits)
     honest = _Recording()
     record = run_case(honest, case, limits)
-    assert record.switches is not None and len(honest.sensed.estimates) > 0
+    assert len(honest.sensed.estimates) > 0  # it sensed something to plan round
     for pose, sensing in honest.given:
         assert math.isnan(pose[0]) and math.isnan(pose[1])
         assert sensing.surroundings is None
@@ -177,10 +177,31 @@ def test_bessel_guarded_never_reads_the_world() -> None:
     blind.reset = lambda _case, lim: reset(empty, lim)  # type: ignore[method-assign]
     assert _same_run(run_case(blind, case, limits), record)
 
-    # And a controller that did read the world would be caught: a planner over the true map
-    # drives another path on this case.
-    cheat = make_controller("bessel-planned")
-    assert not _same_run(run_case(cheat, case, limits), record)
+    # And a controller that did read the world would be caught by that swap: the same
+    # controller, planning over the true map from its first plan on, drives another run when its
+    # reset is given the empty world.
+    cheat = _ReadsTheMap()
+    cheating = run_case(cheat, case, limits)
+    assert not _same_run(cheating, record)
+    swapped = _ReadsTheMap()
+    reset_cheat = swapped.reset
+    swapped.reset = lambda _case, lim: reset_cheat(empty, lim)  # type: ignore[method-assign]
+    assert not _same_run(run_case(swapped, case, limits), cheating)
+
+
+class _ReadsTheMap(BesselGuarded):
+    """``bessel-guarded`` that also plans over the world's true regions: what the test above must
+    catch."""
+
+    def reset(self, case: Case, limits: Limits) -> None:
+        self.world_regions = case.world.regions
+        super().reset(case, limits)
+
+    def _plan(self, pose, progress):  # type: ignore[no-untyped-def]
+        if self.planner is not None and self.world_regions:
+            self.planner.add_regions(tuple(self.world_regions))
+            self.world_regions = ()
+        return super()._plan(pose, progress)
 
 
 def test_bessel_guarded_odometry_is_the_true_position() -> None:

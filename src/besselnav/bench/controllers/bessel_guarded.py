@@ -27,7 +27,9 @@ its readings along its path.  It never reads ``case.world``.
   one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
   that the free disks of its readings certify (half of it counted, as a braking robot leaves
   the predicted path; at least the current reading): ``v T + v^2 / (2 a_max) <= l``.  A region
-  the map lacks lies outside every free disk, so it cannot be within that braking distance.
+  the map lacks lies outside every free disk, so it is not within that length of the predicted
+  path; the braking path the loop's limits give is not the predicted one, so this is a margin,
+  not a guarantee (4 of the benchmark's 400 runs collide).
 * **Contact reflex** (``guarded``): a reading within ``contact_margin`` plus the braking distance
   of the closing speed ``c = (r_(k-1) - r_k) / T`` (``c T + c^2 / (2 a_max)``) switches by eq. (6)
   under :class:`besselnav.engines.guarded.GuardedRule` (``|beta| |u1| <= max_speed``,
