@@ -491,10 +491,13 @@ def lowest_clearance(
     lower value polished by Brent's minimisation (an end of the grid by a bounded search of its
     interval), unless the lowest sample is within the tolerance of the floor.
 
-    Two differences from the numpy twin, both at rounding level or in ties: a bracket is checked
-    and started on the grid's values (scipy evaluates its three points again, one at a time),
-    and Brent's minimisation runs from a bracket that ties leave not strict (where the twin
-    searches the interval bounded instead; both search the same interval)."""
+    Three differences from the numpy twin: a bracket is checked and started on the grid's values
+    (scipy evaluates its three points again, one at a time), and Brent's minimisation runs from a
+    bracket that ties leave not strict (where the twin searches the interval bounded instead;
+    both search the same interval), both at rounding level or in ties; and the valleys are pruned
+    by this kernel's own speed bounds (its tables' caps and accelerations, where the twin takes
+    the hit search's ``speed_bound``), so one engine may polish a valley the other skips, and
+    the two results may then differ by up to the tolerance ``depth``."""
     grid, depth = shared[0], shared[7]
     d_grid, _, _, w_grid, speed_caps, accelerations, _, _, _ = work
     d_end, w_end = clear_at(s_end, c, mirror, work[6], geometry)
