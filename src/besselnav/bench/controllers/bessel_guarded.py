@@ -64,7 +64,6 @@ from ... import _validation as check
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
 from ...core.drive import unicycle_arc
-from ...core.switching import SingularSystemError, minimum_norm_solution
 from ...engines.contact import ContactRule
 from ...engines.guarded import GuardedRule
 from ...planning.planner import Planner, PlannerSettings, Segment
@@ -73,6 +72,7 @@ from ..sensing import Sensing
 from ..world import Case, Limits
 from .base import Pose3
 from .bessel import SPEED_SLACK
+from .bessel_planned import corrected_to
 
 #: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
 _PROFILE_POINTS = 400
@@ -488,18 +488,8 @@ class BesselGuarded:
 
     def _refit(self, theta: float) -> float:
         """Correct ``C`` to the odometry position with the least change; the correction, m."""
-        qx, qy, psi = self.segment.via if self.segment else (0.0, 0.0, 0.0)
-        c, s = math.cos(psi), math.sin(psi)
-        dx, dy = self.position[0] - qx, self.position[1] - qy
-        measured = np.array([c * dx + s * dy, -s * dx + c * dy])
-        g = self.controller.basis.position_matrix(theta, self.terms)
-        residual = measured - g @ self.coefficients
-        size = float(np.hypot(*residual))
-        if size > 0.0:
-            try:
-                self.coefficients = (
-                    self.coefficients + minimum_norm_solution(g, residual).coefficients
-                )
-            except SingularSystemError:
-                return math.inf
+        via = self.segment.via if self.segment else (0.0, 0.0, 0.0)
+        self.coefficients, size = corrected_to(
+            self.controller, self.terms, self.coefficients, via, theta, self.position
+        )
         return size

@@ -229,20 +229,10 @@ class BesselPlanned:
 
     def _refit(self, theta: float, pose: Pose3) -> float:
         """Correct ``C`` to the measured position with the least change; the correction, m."""
-        qx, qy, psi = self.segment.via if self.segment else (0.0, 0.0, 0.0)
-        c, s = math.cos(psi), math.sin(psi)
-        dx, dy = pose[0] - qx, pose[1] - qy
-        measured = np.array([c * dx + s * dy, -s * dx + c * dy])
-        g = self.controller.basis.position_matrix(theta, self.terms)
-        residual = measured - g @ self.coefficients
-        size = float(np.hypot(*residual))
-        if size > 0.0:
-            try:
-                self.coefficients = (
-                    self.coefficients + minimum_norm_solution(g, residual).coefficients
-                )
-            except SingularSystemError:
-                return math.inf
+        via = self.segment.via if self.segment else (0.0, 0.0, 0.0)
+        self.coefficients, size = corrected_to(
+            self.controller, self.terms, self.coefficients, via, theta, (pose[0], pose[1])
+        )
         return size
 
     def _new_regions(self, sensing: Sensing) -> bool:
@@ -273,3 +263,29 @@ class BesselPlanned:
             "plan_us_median": int(np.median(plans)) if plans.size else 0,
             "plan_us_max": int(plans.max()) if plans.size else 0,
         }
+
+
+def corrected_to(
+    controller: BesselController,
+    terms: int,
+    coefficients: FloatArray,
+    via: tuple[float, float, float],
+    theta: float,
+    position: tuple[float, float],
+) -> tuple[FloatArray, float]:
+    """``C`` corrected with the least change (minimum norm) so that ``G(theta) C`` is
+    ``position`` (world frame, m) in the frame of the segment's via-pose ``via``; with the
+    correction's size, m (``inf``, and ``C`` unchanged, where ``G`` has lost rank)."""
+    qx, qy, psi = via
+    c, s = math.cos(psi), math.sin(psi)
+    dx, dy = position[0] - qx, position[1] - qy
+    measured = np.array([c * dx + s * dy, -s * dx + c * dy])
+    g = controller.basis.position_matrix(theta, terms)
+    residual = measured - g @ coefficients
+    size = float(np.hypot(*residual))
+    if size > 0.0:
+        try:
+            return coefficients + minimum_norm_solution(g, residual).coefficients, size
+        except SingularSystemError:
+            return coefficients, math.inf
+    return coefficients, size
