@@ -27,7 +27,7 @@ from besselnav.engines.guarded import (
     is_cascade,
 )
 from besselnav.io.scenario_file import load_scenario
-from helpers import refused_by_check_and_run
+from helpers import examples, refused_by_check_and_run
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -65,7 +65,7 @@ states = st.tuples(
 )
 
 
-FAST = settings(max_examples=25)
+FAST = settings(max_examples=examples(25))
 
 
 @FAST

@@ -24,6 +24,7 @@ from besselnav.engines.ode import trace_ode
 from besselnav.planning.planner import Planner
 from besselnav.planning.segment import Lattice, PackedMap, evaluate, evaluate_numpy
 from besselnav.scenario import Scenario, SimulationSettings
+from helpers import examples
 
 MARGIN = 0.04
 
@@ -55,7 +56,8 @@ def _world_points(segment, theta):  # type: ignore[no-untyped-def]
 
 
 @settings(
-    max_examples=12, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+    max_examples=examples(12),
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 @given(worlds(), st.sampled_from([3, 4, 5]))
 def test_a_path_declared_clear_is_clear_by_the_ode_engine_and_dense_sampling(world, terms):
@@ -91,7 +93,8 @@ def test_a_path_declared_clear_is_clear_by_the_ode_engine_and_dense_sampling(wor
 
 
 @settings(
-    max_examples=10, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+    max_examples=examples(10),
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 @given(worlds(), st.sampled_from([3, 4, 6]))
 def test_every_chosen_coefficient_vector_fits_the_start_pose(world, terms):
