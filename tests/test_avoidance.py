@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import besselnav as bn
@@ -110,6 +110,9 @@ def test_every_guarded_switch_meets_eq_6_within_its_beta_range(state) -> None:
     st.floats(-math.pi, math.pi),
     st.floats(0.3, 2.5),
 )
+# Found by a 2,000-example exploration: the paper's beta breaks the limit at the switch, and the
+# betas that respect it (|beta| <= 1.5) all turn the segment back faster than the paper's.
+@example(terms=3, share=0.8125, distance=1.0, bearing=0.0, theta0=1.0)
 def test_the_segment_after_a_guarded_switch_stays_within_the_speed_limit(
     terms, share, distance, bearing, theta0
 ) -> None:
@@ -130,7 +133,11 @@ def test_the_segment_after_a_guarded_switch_stays_within_the_speed_limit(
     # peak is convex in beta, so if no end of the range qualifies, the rule may exceed it).
     peak = float(_dense_speed(controller, theta, new, 1e-4).max())
     paper = controller.switch(theta, c)
-    assert peak <= max(limit, float(_dense_speed(controller, theta, paper, 1e-4).max()))
+    if abs(float(controller.forward_speed(theta, paper))) <= limit:
+        # The paper's beta is one the rule may take: the rule's segment is no faster than its.
+        # (Where it is not, the limit at the switch comes first, and a beta that keeps it can
+        # give a faster segment than the paper's: the @example above.)
+        assert peak <= max(limit, float(_dense_speed(controller, theta, paper, 1e-4).max()))
     floor = bn.BesselController(a=-0.01, beta=-MIN_BETA, terms=terms)
     floor_peak = float(_dense_speed(controller, theta, floor.switch(theta, c), 1e-4).max())
     if floor_peak <= 0.99 * limit:
