@@ -1,0 +1,80 @@
+"""The runs the one-loop redesign must keep: what ``tools/loop_fixtures.py`` recorded from the
+code before it (``tests/fixtures/loop-runs.json``), run again now.
+
+Each run must match its record: arrays to the bit, or, where the bits differ, their samples and
+every number of the summary to 1e-12 (relative, absolute below 1).  The record is the earlier
+code's output, so this test shows that a change kept the runs, not that they are right; the rest
+of the suite says that.  CI runs the paper's three runs, the sampled engine on every example file
+and the first cases of the benchmark's two suites; ``python tools/loop_fixtures.py check
+tests/fixtures/loop-runs.json`` runs all 251.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORD = ROOT / "tests" / "fixtures" / "loop-runs.json"
+#: Benchmark cases of each suite run in CI (all controllers on each).
+CI_BENCH_CASES = 5
+
+
+def _tool() -> Any:
+    spec = importlib.util.spec_from_file_location(
+        "loop_fixtures", ROOT / "tools" / "loop_fixtures.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+TOOL = _tool()
+RECORDED: dict[str, Any] = json.loads(RECORD.read_text())
+#: Runs whose record a stated fix of the redesign changed on purpose: key -> the fix.
+CHANGED_ON_PURPOSE: dict[str, str] = {}
+
+
+def _runs() -> dict[str, Any]:
+    runs = dict(TOOL.paper_runs())
+    runs.update(TOOL.example_runs(ROOT / "examples"))
+    runs.update(TOOL.bench_runs(cases=CI_BENCH_CASES))
+    return runs
+
+
+RUNS = _runs()
+
+
+def test_the_record_holds_every_run_the_tool_makes() -> None:
+    # The CI selection is a subset of the record (a renamed example would drop out silently).
+    assert set(RUNS) <= set(RECORDED)
+    assert len(RECORDED) == 3 + len(list((ROOT / "examples").glob("*.toml"))) + 2 * 20 * 6
+
+
+@pytest.mark.parametrize("key", sorted(RUNS))
+def test_a_run_is_as_recorded(key: str) -> None:
+    if key in CHANGED_ON_PURPOSE:
+        pytest.skip(CHANGED_ON_PURPOSE[key])
+    now = TOOL._plain(RUNS[key]())
+    found = TOOL.differences(RECORDED[key], now, key)
+    assert not found, "\n".join(found[:12])
+
+
+def test_the_comparison_sees_a_changed_number_and_a_changed_array() -> None:
+    recorded = RECORDED["paper/exact"]
+    changed = json.loads(json.dumps(recorded))
+    changed["summary"]["path_length"] *= 1 + 1e-9
+    assert TOOL.differences(recorded, changed)
+    moved = json.loads(json.dumps(recorded))
+    moved["arrays"]["x"]["sha256"] = "0" * 64
+    moved["arrays"]["x"]["samples"][3] += 1e-9
+    assert TOOL.differences(recorded, moved)
+    within = json.loads(json.dumps(recorded))
+    within["arrays"]["x"]["sha256"] = "0" * 64
+    within["arrays"]["x"]["samples"][3] *= 1 + 1e-14
+    assert not TOOL.differences(recorded, within)
