@@ -6,7 +6,8 @@ from the code as it stands, the runs of
 * ``besselnav paper`` (its three runs),
 * the sampled engine on every example file (``examples/*.toml``, engine set to ``sampled``; a
   file the sampled engine refuses is recorded with its refusal), and
-* ``besselnav bench random-circles cylinder-course --cases 20 --seed 1`` (every controller),
+* ``besselnav bench random-circles cylinder-course --cases 20 --seed 1`` (the controllers
+  registered when it was recorded, :data:`BENCH_CONTROLLERS`),
 
 and later compares the code as it stands with that record.  Each run is kept as its summary
 (every field but the measured compute times) and, for every array of samples, its SHA-256 (the
@@ -41,6 +42,8 @@ KEPT_SAMPLES = 17
 BENCH_SUITES = ("random-circles", "cylinder-course")
 BENCH_CASES = 20
 BENCH_SEED = 1
+#: The controllers of the record (those registered when it was made; later ones are not in it).
+BENCH_CONTROLLERS = ("bessel", "bessel-guarded", "bessel-planned", "polar", "polar-cbf", "dwa")
 #: Counters that are measured times, not computed: left out of the record.
 MEASURED_COUNTERS = ("plan_us_median", "plan_us_max")
 #: Relative tolerance of a number that is not bit-for-bit the recorded one.
@@ -159,11 +162,11 @@ def example_runs(examples: Path) -> Iterable[tuple[str, Callable[[], dict[str, A
 def bench_runs(
     cases: int = BENCH_CASES, controllers: Iterable[str] | None = None
 ) -> Iterable[tuple[str, Callable[[], dict[str, Any]]]]:
-    from besselnav.bench.controllers import CONTROLLERS, make_controller
+    from besselnav.bench.controllers import make_controller
     from besselnav.bench.loop import run_case
     from besselnav.bench.runner import BenchSettings, build_case, tasks
 
-    names = tuple(CONTROLLERS) if controllers is None else tuple(controllers)
+    names = BENCH_CONTROLLERS if controllers is None else tuple(controllers)
     settings = BenchSettings(BENCH_SUITES, names, cases=cases, seed=BENCH_SEED)
     built: dict[Any, Any] = {}  # each case once, for all its controllers
 

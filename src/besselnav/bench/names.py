@@ -6,6 +6,15 @@ other than ``bench`` never needs.  :data:`besselnav.bench.controllers.CONTROLLER
 from __future__ import annotations
 
 #: Every controller of the benchmark, in the order of its tables.
-CONTROLLER_NAMES = ("bessel", "bessel-guarded", "bessel-planned", "polar", "polar-cbf", "dwa")
+CONTROLLER_NAMES = (
+    "bessel",
+    "bessel-guarded",
+    "bessel-planned",
+    "polar",
+    "polar-cbf",
+    "dwa",
+    "mppi",
+    "mppi-planned",
+)
 #: The built-in suites (a Gazebo SDF world is given by its path instead).
 SUITE_NAMES = ("random-circles", "cylinder-course", "examples")

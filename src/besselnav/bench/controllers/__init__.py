@@ -15,6 +15,7 @@ from .bessel import BesselNav
 from .bessel_guarded import BesselGuarded
 from .bessel_planned import BesselPlanned
 from .dwa import DynamicWindow, WindowSettings
+from .mppi import Mppi, MppiPlanned, MppiSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
 
@@ -26,6 +27,8 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "polar": Polar,
     "polar-cbf": PolarCBF,
     "dwa": DynamicWindow,
+    "mppi": Mppi,
+    "mppi-planned": MppiPlanned,
 }
 
 
@@ -51,6 +54,9 @@ __all__ = [
     "BesselPlanned",
     "Controller",
     "DynamicWindow",
+    "Mppi",
+    "MppiPlanned",
+    "MppiSettings",
     "Polar",
     "PolarCBF",
     "PolarGains",
