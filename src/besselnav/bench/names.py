@@ -15,6 +15,8 @@ CONTROLLER_NAMES = (
     "dwa",
     "mppi",
     "mppi-planned",
+    "rpp",
+    "dwa-planned",
 )
 #: The built-in suites (a Gazebo SDF world is given by its path instead).
 SUITE_NAMES = ("random-circles", "cylinder-course", "examples")

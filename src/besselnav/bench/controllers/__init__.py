@@ -15,9 +15,11 @@ from .bessel import BesselNav
 from .bessel_guarded import BesselGuarded
 from .bessel_planned import BesselPlanned
 from .dwa import DynamicWindow, WindowSettings
+from .dwa_planned import DwaPlanned, PathCritics
 from .mppi import Mppi, MppiPlanned, MppiSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
+from .rpp import RegulatedPurePursuit, RppSettings
 
 #: Name -> factory (each with its default gains).
 CONTROLLERS: dict[str, Callable[[], Controller]] = {
@@ -29,6 +31,8 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "dwa": DynamicWindow,
     "mppi": Mppi,
     "mppi-planned": MppiPlanned,
+    "rpp": RegulatedPurePursuit,
+    "dwa-planned": DwaPlanned,
 }
 
 
@@ -53,14 +57,18 @@ __all__ = [
     "BesselNav",
     "BesselPlanned",
     "Controller",
+    "DwaPlanned",
     "DynamicWindow",
     "Mppi",
     "MppiPlanned",
     "MppiSettings",
+    "PathCritics",
     "Polar",
     "PolarCBF",
     "PolarGains",
     "Pose3",
+    "RegulatedPurePursuit",
+    "RppSettings",
     "WindowSettings",
     "make_controller",
     "polar_law",
