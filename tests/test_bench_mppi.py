@@ -105,8 +105,10 @@ def test_the_weighted_update_is_the_softmax_average_of_the_samples() -> None:
     total = costs.copy()
     for a in range(2):
         for k in range(batch):
-            total[k] += gamma / stds[a] ** 2 * sum(
-                (samples[a, k, t] - u[a, t]) * u[a, t] for t in range(steps)
+            total[k] += (
+                gamma
+                / stds[a] ** 2
+                * sum((samples[a, k, t] - u[a, t]) * u[a, t] for t in range(steps))
             )
     weights = softmax(-total / temperature)
     expected = np.einsum("k,akt->at", weights, samples)
@@ -302,15 +304,15 @@ def test_the_critics_turn_on_and_off_with_the_local_path_length() -> None:
     ],
 )
 def test_bad_settings_are_refused_by_name(settings, name) -> None:
-    with pytest.raises(ParameterError, match=f"^{name}:"):
+    with pytest.raises(ParameterError, match=rf"^{name}:"):
         MppiSettings(**settings)
 
 
 def test_bad_critic_settings_and_inflation_are_refused_by_name() -> None:
-    with pytest.raises(ParameterError, match="^path_align_offset:"):
+    with pytest.raises(ParameterError, match=r"^path_align_offset:"):
         CriticSettings(path_align_offset=-1)
-    with pytest.raises(ParameterError, match="^cost_power:"):
+    with pytest.raises(ParameterError, match=r"^cost_power:"):
         CriticSettings(cost_power=0)
     controller = Mppi(MppiSettings(inflation_radius=0.15))
-    with pytest.raises(ParameterError, match="^inflation_radius:"):
+    with pytest.raises(ParameterError, match=r"^inflation_radius:"):
         controller.reset(Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0)), Limits())

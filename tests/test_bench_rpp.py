@@ -167,12 +167,12 @@ def test_it_reaches_the_goal_of_a_benchmark_case() -> None:
     ],
 )
 def test_bad_settings_are_refused_by_name(settings, name) -> None:
-    with pytest.raises(ParameterError, match=f"^{name}:"):
+    with pytest.raises(ParameterError, match=rf"^{name}:"):
         RppSettings(**settings)
 
 
 def test_an_inflation_inside_the_robot_is_refused_by_name() -> None:
     controller = RegulatedPurePursuit(RppSettings(inflation_radius=0.1))
     case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0))
-    with pytest.raises(ParameterError, match="^inflation_radius:"):
+    with pytest.raises(ParameterError, match=r"^inflation_radius:"):
         controller.reset(case, Limits())
