@@ -34,10 +34,17 @@ from .controllers import (
     BarrierGains,
     BesselNav,
     Controller,
+    DwaPlanned,
     DynamicWindow,
+    Mppi,
+    MppiPlanned,
+    MppiSettings,
     PolarCBF,
+    RegulatedPurePursuit,
+    RppSettings,
     WindowSettings,
 )
+from .controllers.mppi_critics import CriticSettings
 from .loop import run_case
 from .suites import random_circles
 from .world import Case, Limits
@@ -61,6 +68,23 @@ def _bessel(offset: float, margin: float) -> Controller:
     return BesselNav(offset=offset, contact_margin=margin)
 
 
+def _mppi(planned: bool, temperature: float, cost_weight: float) -> Controller:
+    settings = MppiSettings(
+        temperature=temperature, critics=CriticSettings(cost_weight=cost_weight)
+    )
+    return MppiPlanned(settings) if planned else Mppi(settings)
+
+
+def _rpp(lookahead_time: float, max_lookahead: float) -> Controller:
+    return RegulatedPurePursuit(
+        RppSettings(lookahead_time=lookahead_time, max_lookahead_dist=max_lookahead)
+    )
+
+
+def _dwa_planned(alpha: float, beta: float, gamma: float) -> Controller:
+    return DwaPlanned(WindowSettings(alpha=alpha, beta=beta, gamma=gamma))
+
+
 Candidates = list[tuple[str, Callable[[], Controller]]]
 
 _CBF_GRID: Candidates = [
@@ -70,6 +94,9 @@ _CBF_GRID: Candidates = [
 ]
 # And a look-ahead of 0.3 m (more steering authority, l omega) at the smallest weight.
 _CBF_GRID += [(f"gamma={g} w=0.02 l=0.3", partial(_cbf, g, 0.02, 0.3)) for g in (1.0, 2.0, 5.0)]
+
+#: MPPI's grid round nav2's temperature 0.3 and cost critic weight 3.81 (both MPPI controllers).
+_MPPI_POINTS = ((0.15, 3.81), (0.3, 3.81), (0.6, 3.81), (0.3, 7.62))
 
 #: name -> list of (label, factory)
 GRIDS: dict[str, Candidates] = {
@@ -83,6 +110,23 @@ GRIDS: dict[str, Candidates] = {
         (f"offset={o} margin={m}", partial(_bessel, o, m))
         for o in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
         for m in (0.1, 0.3, 0.6)
+    ],
+    "mppi": [
+        (f"temperature={t} cost_weight={w}", partial(_mppi, False, t, w)) for t, w in _MPPI_POINTS
+    ],
+    "mppi-planned": [
+        (f"temperature={t} cost_weight={w}", partial(_mppi, True, t, w)) for t, w in _MPPI_POINTS
+    ],
+    # Round nav2's lookahead_time 1.5 s and max_lookahead_dist 0.9 m (min 0.3 m).
+    "rpp": [
+        (f"lookahead_time={t} max_lookahead={m}", partial(_rpp, t, m))
+        for t in (0.75, 1.5)
+        for m in (0.6, 0.9, 1.8)
+    ],
+    # dwa's weightings at its 1.5 s horizon.
+    "dwa-planned": [
+        (f"alpha={a} beta={b} gamma={c}", partial(_dwa_planned, a, b, c))
+        for a, b, c in ((0.8, 0.1, 0.1), (0.6, 0.2, 0.2), (0.4, 0.3, 0.3))
     ],
 }
 

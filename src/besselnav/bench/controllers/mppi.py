@@ -104,7 +104,7 @@ SAVITZKY_GOLAY = {
 #: Below this many steps after the first, nav2 leaves the sequence unfiltered.
 _SHORTEST_FILTERED = 20
 #: Cell of the grid that finds the circles near each rollout point, m.
-_CLEARANCE_CELL = 0.25
+_CLEARANCE_CELL = 0.15
 
 
 @dataclass(frozen=True)
