@@ -138,15 +138,16 @@ def test_it_turns_in_place_towards_a_path_behind_it() -> None:
 
 
 def test_it_stops_for_a_region_ahead_within_the_carrot() -> None:
-    # A circle on the route 0.5 m ahead: the held command would enter it before the carrot.
+    # A circle on the route 0.4 m ahead: the held command would enter it before the carrot,
+    # 0.6 m/s * 0.75 s = 0.45 m ahead.
     route = straight_route((0.0, 0.0), (6.0, 0.0))
-    world = World((Circle(0.8, 0.0, 0.3),), (-1.0, 7.0, -2.0, 2.0))
+    world = World((Circle(0.7, 0.0, 0.3),), (-1.0, 7.0, -2.0, 2.0))
     case = Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0))
     controller = RegulatedPurePursuit(route=lambda _: route)
     limits = Limits()
     controller.reset(case, limits)
     seen = Surroundings.around(world, (0.0, 0.0), 5.0)
-    sensing = Sensing(0, limits.period, (0.6, 0.0), 0.5, seen)
+    sensing = Sensing(0, limits.period, (0.6, 0.0), 0.4, seen)
     assert controller.command(0.0, (0.0, 0.0, 0.0), sensing) == (0.0, 0.0)
     assert controller.counters()["collision_ahead"] == 1
 

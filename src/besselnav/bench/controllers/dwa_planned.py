@@ -25,12 +25,18 @@ on the rollout's end drives the robot into the regions the route bends round (``
 admissibility asks only that it can stop before them).
 
 DWB's grid distances (Manhattan, in costmap cells, routed around obstacles) are taken as straight
-distances to the route's samples, which the route already takes around the map's
-regions; its other critics (obstacle cost, oscillation, rotate to goal) are ``dwa``'s own
-clearance and velocity terms or have no part here (no goal heading is judged).
+distances to the route's samples, which the route already takes around the map's regions; its
+other critics (obstacle cost, oscillation, rotate to goal) are ``dwa``'s own clearance and
+velocity terms or have no part here (no goal heading is judged).
 
 Given: the true pose, the regions within sensing range, and the whole map at the start (the
-route), as ``bessel-planned``.  Weights and horizon: ``dwa``'s (not tuned again).
+route), as ``bessel-planned``.
+
+Weights: ``alpha, beta, gamma = 0.4, 0.3, 0.3`` (route, clearance, velocity) and ``dwa``'s 1.5 s
+horizon, chosen by :mod:`besselnav.bench.tuning` (the 60 held-out cases of ``random-circles`` at
+seed 0) from ``dwa``'s three weightings (0.8, 0.1, 0.1), (0.6, 0.2, 0.2), (0.4, 0.3, 0.3), which
+all succeeded in 0.967 of the cases; the tie went to the lowest median time of the successes
+(12.18, 11.83 and 10.88 s).
 """
 
 from __future__ import annotations
@@ -95,7 +101,7 @@ class DwaPlanned(DynamicWindow):
     Parameters
     ----------
     settings : WindowSettings or None
-        ``dwa``'s.
+        ``dwa``'s, by default with the weights of the module docstring.
     critics : PathCritics or None
     route : callable or None
         The route of a case (default :func:`besselnav.bench.routes.route_for`).
@@ -109,7 +115,7 @@ class DwaPlanned(DynamicWindow):
         critics: PathCritics | None = None,
         route: Callable[[Case], Route] | None = None,
     ) -> None:
-        super().__init__(settings)
+        super().__init__(settings or WindowSettings(alpha=0.4, beta=0.3, gamma=0.3))
         self.critics = critics or PathCritics()
         self.route_of = route or route_for
         self.route: Route | None = None

@@ -37,12 +37,12 @@ every second, gives on a map without obstacles).  ``mppi-planned``: also the who
 start, as ``bessel-planned``: its path is the case's route
 (:func:`besselnav.bench.routes.route_for`, the same object for every controller of the case).
 
-**Kept from nav2**: the optimiser (batch 2000, 56 steps of 0.05 s, one iteration, temperature 0.3,
-gamma 0.015, ``vx_std`` 0.2 m/s, ``wz_std`` 0.4 rad/s), the motion model's clamps, the critics,
-their order, weights, powers and thresholds, the softmax update with its ``gamma`` term, the
-Savitzky-Golay filter, the limits applied to the sequence, the path handler's pruning, the
-validator and the fallback: nav2_bringup's ``nav2_params.yaml`` throughout (where the plugin's own
-default differs: batch 1000, see :class:`.mppi_critics.CriticSettings`).
+**Kept from nav2**: the optimiser (batch 2000, 56 steps of 0.05 s, one iteration, gamma 0.015),
+the motion model's clamps, the critics, their order, weights, powers and thresholds, the softmax
+update with its ``gamma`` term, the Savitzky-Golay filter, the limits applied to the sequence, the
+path handler's pruning, the validator and the fallback: nav2_bringup's ``nav2_params.yaml``
+throughout (where the plugin's own default differs: batch 1000, see
+:class:`.mppi_critics.CriticSettings`).
 
 **Changed, and why:**
 
@@ -61,20 +61,30 @@ default differs: batch 1000, see :class:`.mppi_critics.CriticSettings`).
   the regions are the costmap, the sensing range its extent, and points beyond it are free.
 * *Scaled to the benchmark's robot*: the speed and turn limits and accelerations are the loop's
   (:class:`besselnav.bench.world.Limits`: 2 m/s, 3 rad/s, 4 m/s^2, 8 rad/s^2; nav2's 0.5 m/s,
-  1.9 rad/s, 3, 3.5), reversing down to ``-reverse_share`` of the top speed (nav2: -0.35 of
-  0.5), ``model_dt`` the loop's period (nav2 requires them equal to shift the sequence), and
-  the path handler's ``prune_distance`` 5 m, the sensing range (nav2: 2 m for 0.5 m/s; at 2 m/s
-  the 2.8 s horizon reaches 5.6 m, and nav2's README asks for a prune distance in proportion to
-  the speed and horizon: the path follow critic cannot drive faster than the path it is shown).
+  1.9 rad/s, 3, 3.5), the sampling deviations the same shares of them as nav2's (0.4 of the top
+  speed, 0.21 of the top turn rate: nav2's 0.2 m/s and 0.4 rad/s; at 0.2 m/s the gamma term's
+  pull towards zero held the 2 m/s robot near 0.6 m/s, and nav2's README asks for larger
+  deviations on a faster robot), reversing down to ``-reverse_share`` of the top speed (nav2:
+  -0.35 of 0.5), ``model_dt`` the loop's period (nav2 requires them equal to shift the
+  sequence), and the path handler's ``prune_distance`` 5 m, the sensing range (nav2: 2 m for
+  0.5 m/s; at 2 m/s the 2.8 s horizon reaches 5.6 m, and nav2's README asks for a prune distance
+  in proportion to the speed and horizon: the path follow critic cannot drive faster than the
+  path it is shown).
 * *No goal heading*: where the case gives none the goal angle critic aims at the direction of the
   path's last piece (a planner's last pose faces along it).
+
+**Tuned** (:mod:`besselnav.bench.tuning`, the 60 held-out cases of ``random-circles`` at seed 0,
+success share first, then the median time): temperature 0.6 (nav2's 0.3) with nav2's cost critic
+weight 3.81, for both, from temperature 0.15, 0.3, 0.6 at weight 3.81 and weight 7.62 at 0.3.
+``mppi``'s success shares: 0.650 0.650 0.650 0.617 (median times of the three ties 9.35, 9.05,
+8.80 s); ``mppi-planned``'s: 1.000 1.000 1.000 0.983 (11.25, 11.03, 9.95 s).  The winner lies at
+the grid's edge (the highest temperature); beyond it was not tried.
 
 Randomness: a :class:`numpy.random.Generator` seeded at reset from ``seed``, the case's suite and
 index, and its start and goal (:func:`case_generator`): a run depends on nothing else, so it is
 the same with any number of workers.
 
-The batch size, horizon and one iteration of nav2 cost about 10 ms per step on one core
-(``benchmarks/bench_mppi.py``).
+Its time per step is measured by ``benchmarks/bench_mppi.py`` (``docs/benchmark.md``).
 """
 
 from __future__ import annotations
@@ -119,7 +129,7 @@ class MppiSettings:
         Steps per sequence.
     iteration_count : int
     temperature : float
-        Of the softmax, > 0.
+        Of the softmax, > 0 (tuned; nav2's is 0.3).
     gamma : float
         Weight of the control-cost term of the update, >= 0.
     vx_std_share, wz_std_share : float
@@ -148,7 +158,7 @@ class MppiSettings:
     batch_size: int = 2000
     time_steps: int = 56
     iteration_count: int = 1
-    temperature: float = 0.3
+    temperature: float = 0.6
     gamma: float = 0.015
     vx_std_share: float = 0.4
     wz_std_share: float = 0.4 / 1.9

@@ -35,8 +35,8 @@ used directly: ``v_cost = v cost_scaling_gain d / cost_scaling_dist`` where ``d 
 cost_scaling_dist`` and ``c < inflation_radius - r`` (nav2's 253 for the inscribed cost, against
 the law's 252, is an offset of 1.3 mm that is left out).
 
-**Kept from nav2** (its plugin's defaults): ``lookahead_time`` 1.5 s, ``min_lookahead_dist``
-0.3 m, ``max_lookahead_dist`` 0.9 m, ``rotate_to_heading_angular_vel`` 1.8 rad/s,
+**Kept from nav2** (its plugin's defaults): ``min_lookahead_dist`` 0.3 m,
+``rotate_to_heading_angular_vel`` 1.8 rad/s,
 ``rotate_to_heading_min_angle`` 0.785 rad, ``regulated_linear_scaling_min_radius`` 0.9 m,
 ``regulated_linear_scaling_min_speed`` 0.25 m/s, ``cost_scaling_dist`` 0.6 m,
 ``cost_scaling_gain`` 1, ``approach_velocity_scaling_dist`` 0.6 m,
@@ -48,8 +48,14 @@ resolution for the collision check's step.
 paper's adaptive lookahead is what the issue names); the top speed is the loop's, 2 m/s (nav2's
 0.5 m/s), and ``max_angular_accel`` the loop's turn acceleration; the goal heading is never
 rotated to: nav2 does that only once its goal checker finds the position reached, which is where
-the benchmark's run ends (the same 0.25 m).  The tuned ``lookahead_time`` and
-``max_lookahead_dist`` are in ``docs/benchmark.md``.
+the benchmark's run ends (the same 0.25 m).
+
+**Tuned** (:mod:`besselnav.bench.tuning`, the 60 held-out cases of ``random-circles`` at seed 0,
+success share first): ``lookahead_time`` 0.75 s and ``max_lookahead_dist`` 0.6 m, from
+``lookahead_time`` 0.75, 1.5 s x ``max_lookahead_dist`` 0.6, 0.9, 1.8 m, whose success shares
+were 0.983 0.700 0.583 / 0.967 0.517 0.333 (nav2's 1.5 s, 0.9 m: 0.517).  A longer lookahead
+cuts the route's corners by more than its 0.1 m margin at 2 m/s.  The winner lies at the grid's
+edge (the shortest lookahead); beyond it was not tried.
 
 Given: the true pose, the regions within sensing range, and the whole map at the start (the
 route), as ``bessel-planned``.
@@ -108,9 +114,9 @@ class RppSettings:
         Length of the local path.
     """
 
-    lookahead_time: float = 1.5
+    lookahead_time: float = 0.75
     min_lookahead_dist: float = 0.3
-    max_lookahead_dist: float = 0.9
+    max_lookahead_dist: float = 0.6
     rotate_to_heading_angular_vel: float = 1.8
     rotate_to_heading_min_angle: float = 0.785
     min_radius: float = 0.9
