@@ -89,6 +89,19 @@ def test_when_every_sample_collides_it_resets_retries_once_and_stops() -> None:
     assert controller.counters() == {"fallbacks": 2, "failures": 1}
 
 
+def test_the_validator_refuses_a_sequence_that_enters_a_region_within_two_seconds() -> None:
+    # nav2's default validator: the optimal sequence's first 2 s, from the pose and speed now.
+    controller = Mppi()
+    limits = Limits()
+    controller.reset(Case("t", 0, ONE, (0.0, 0.0, 0.0), (8.0, 0.0)), limits)
+    seen = Surroundings.around(ONE, (0.0, 0.0), limits.sensing_range)
+    controller.sequence = np.stack([np.full(56, 1.5), np.zeros(56)])
+    # Towards the circle (its boundary 3.4 m ahead): reached after 2.27 s at 1.5 m/s.
+    assert controller._valid((0.0, 0.0, 0.0), (1.5, 0.0), seen)
+    assert not controller._valid((0.5, 0.0, 0.0), (1.5, 0.0), seen)  # after 1.93 s
+    assert controller._valid((0.5, 0.0, math.pi), (1.5, 0.0), seen)  # away from it
+
+
 # -- the optimiser's parts ------------------------------------------------------------------------
 
 

@@ -15,6 +15,8 @@ import numpy as np
 
 from ...core.basis import FloatArray
 
+#: A circle whose squared distance exceeds ``(best + r)^2`` by this factor is not nearer.
+_NOT_NEARER = 1.0 + 1e-9
 #: Below this half-turn ``|omega dt / 2|`` (rad) its sine and cosine come from their series.
 _SERIES_TURN = 0.5
 
@@ -169,11 +171,17 @@ def capped_clearance(
     for p in range(count):
         px, py = points[p, 0], points[p, 1]
         c = min(nx - 1, int((px - x0) / cell)) * ny + min(ny - 1, int((py - y0) / cell))
-        best = out[p]
+        best = min(out[p], cap)
         for q in range(start[c], start[c + 1]):
             k = items[q]
             dx, dy = px - centres[k, 0], py - centres[k, 1]
-            d = math.sqrt(dx * dx + dy * dy) - radii[k]
+            squared = dx * dx + dy * dy
+            # No square root for a circle that cannot be nearer (with room for rounding, so
+            # that the circles compared are those that could change the result).
+            reach = best + radii[k]
+            if reach <= 0.0 or squared > reach * reach * _NOT_NEARER:
+                continue
+            d = math.sqrt(squared) - radii[k]
             if d < best:
                 best = d
         out[p] = best if best < cap else np.inf
