@@ -10,7 +10,7 @@ import pytest
 from scipy.signal import savgol_coeffs
 from scipy.special import softmax
 
-from besselnav import Circle, Wall
+from besselnav import Circle, Polygon, Wall
 from besselnav._validation import ParameterError
 from besselnav.bench.controllers import Mppi, MppiPlanned, MppiSettings
 from besselnav.bench.controllers import mppi_critics as critics
@@ -163,10 +163,20 @@ def test_the_capped_clearance_is_exact_below_the_cap() -> None:
     centres = rng.uniform(0.0, 5.0, (60, 2))
     radii = rng.uniform(0.1, 0.5, 60)
     walls = np.array([[0.0, -0.5, 0.0, 1.0, 0.2]])  # y >= -0.5 free, grown by 0.2
+    # A square and a non-convex "L", grown by 0.2 and 0.1 m.
+    square = np.array([[5.0, 5.0], [6.0, 5.0], [6.0, 6.0], [5.0, 6.0]])
+    ell = np.array([[1.0, 4.0], [3.0, 4.0], [3.0, 4.5], [1.5, 4.5], [1.5, 5.5], [1.0, 5.5]])
+    polygons = (np.vstack([square, ell]), np.array([0, 4, 10]), np.array([0.2, 0.1]))
     cap = 0.5
-    got = capped_clearance(points, centres, radii, walls, cap, 0.25)
-    wall = Wall((0.0, -0.5), (0.0, 1.0), 0.2).clearance(points)
-    exact = np.minimum(circle_clearance(points, centres, radii), wall)
+    got = capped_clearance(points, centres, radii, walls, polygons, cap, 0.25)
+    exact = np.minimum.reduce(
+        [
+            circle_clearance(points, centres, radii),
+            Wall((0.0, -0.5), (0.0, 1.0), 0.2).clearance(points),
+            Polygon(square, 0.2).clearance(points),
+            Polygon(ell, 0.1).clearance(points),
+        ]
+    )
     below = exact < cap
     assert np.allclose(got[below], exact[below], rtol=0.0, atol=1e-12)
     assert np.all(np.isinf(got[~below])) and 0 < below.sum() < len(points)

@@ -4,6 +4,7 @@ nav2's path handler over it."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -25,6 +26,7 @@ from besselnav.bench.runner import BenchSettings, Task, run_task
 from besselnav.bench.suites import cylinder_course, random_circles
 from besselnav.bench.world import Case, Limits, World
 from besselnav.planning.visibility import RegionMap, shortest_path
+from helpers import run_in_process
 
 PLANNED = (MppiPlanned, RegulatedPurePursuit, DwaPlanned)
 
@@ -141,3 +143,31 @@ def test_a_planned_controller_reaches_the_goal_round_a_circle(controller) -> Non
     case = Case("t", 0, world, (0.0, 0.0, 0.0), (8.0, 0.0))
     record = run_case(controller(), case, Limits(time_limit=20.0))
     assert record.status == "success" and record.min_clearance > 0.0
+
+
+HALL = """<?xml version="1.0"?>
+<sdf version="1.7"><world name="hall">
+  <model name="post"><static>true</static><pose>2 0 0 0 0 0</pose>
+    <link name="l"><collision name="c"><geometry><cylinder><radius>0.3</radius>
+      <length>1</length></cylinder></geometry></collision></link></model>
+  <model name="crate"><static>true</static><pose>4 1 0 0 0 0.4</pose>
+    <link name="l"><collision name="c"><geometry><box><size>0.6 0.4 0.5</size></box>
+      </geometry></collision></link></model>
+</world></sdf>
+"""
+
+
+def test_the_command_line_runs_the_new_controllers_round_a_post_and_a_crate(tmp_path) -> None:
+    # A Gazebo world: a cylinder (a circle) and a box (a polygon, whose grown corners the route
+    # bends round).
+    (tmp_path / "hall.sdf").write_text(HALL)
+    out = tmp_path / "out"
+    names = "rpp,mppi-planned,dwa-planned,mppi"
+    done = run_in_process(
+        "bench", str(tmp_path / "hall.sdf"), "--controllers", names, "--start", "0", "0", "0",
+        "--goal", "6", "1.2", "--time-limit", "20", "--workers", "1", "--out", str(out),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    runs = json.loads((out / "bench.json").read_text())["runs"]
+    assert [r["controller"] for r in runs] == names.split(",")
+    assert all(r["status"] == "success" for r in runs), [r["status"] for r in runs]

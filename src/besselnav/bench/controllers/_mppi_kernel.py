@@ -111,12 +111,16 @@ def capped_clearance(
     centres: FloatArray,
     radii: FloatArray,
     walls: FloatArray,
+    polygons: tuple[FloatArray, np.ndarray, FloatArray],
     cap: float,
     cell: float,
 ) -> FloatArray:
-    """The clearance (m) of points ``(N, 2)`` to circles (``centres (n, 2)``, ``radii (n,)``)
-    and walls (rows ``(px, py, nx, ny, margin)``: clearance ``n . (p - q) - margin``) where it
-    is below ``cap``; ``+inf`` where it is not.
+    """The clearance (m) of points ``(N, 2)`` to circles (``centres (n, 2)``, ``radii (n,)``),
+    walls (rows ``(px, py, nx, ny, margin)``: clearance ``n . (p - q) - margin``) and polygons
+    (``vertices (V, 2)`` of all of them in turn, ``starts (P + 1,)`` where each begins, ``margins
+    (P,)``: the signed distance to the polygon, by the even-odd rule, less the margin, as
+    :meth:`besselnav.core.obstacles.Polygon.clearance`) where it is below ``cap``; ``+inf`` where
+    it is not.
 
     A grid of ``cell`` m over the points' bounding box lists, for each cell, the circles whose
     ``cap``-neighbourhood reaches into it, so a point is compared with those few circles only:
@@ -131,6 +135,31 @@ def capped_clearance(
                 + walls[k, 3] * (points[p, 1] - walls[k, 1])
                 - walls[k, 4]
             )
+            if d < out[p]:
+                out[p] = d
+    vertices, starts, margins = polygons
+    for g in range(len(margins)):
+        first, last = starts[g], starts[g + 1]
+        reach = margins[g] + cap
+        lo_x, hi_x = vertices[first:last, 0].min() - reach, vertices[first:last, 0].max() + reach
+        lo_y, hi_y = vertices[first:last, 1].min() - reach, vertices[first:last, 1].max() + reach
+        for p in range(count):
+            px, py = points[p, 0], points[p, 1]
+            if px < lo_x or px > hi_x or py < lo_y or py > hi_y:
+                continue  # at least ``cap`` clear of it
+            nearest, inside = np.inf, False
+            for e in range(first, last):
+                ax, ay = vertices[e, 0], vertices[e, 1]
+                nxt = e + 1 if e + 1 < last else first
+                bx, by = vertices[nxt, 0], vertices[nxt, 1]
+                ex, ey = bx - ax, by - ay
+                ox, oy = px - ax, py - ay
+                t = min(max((ox * ex + oy * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+                dx, dy = ox - t * ex, oy - t * ey
+                nearest = min(nearest, dx * dx + dy * dy)
+                if (ay > py) != (by > py) and px < ax + (py - ay) * ex / ey:
+                    inside = not inside
+            d = (-1.0 if inside else 1.0) * math.sqrt(nearest) - margins[g]
             if d < out[p]:
                 out[p] = d
     if count == 0 or len(radii) == 0:

@@ -98,7 +98,7 @@ import numpy as np
 
 from ... import _validation as check
 from ...core.basis import FloatArray
-from ...core.obstacles import Wall
+from ...core.obstacles import Polygon, Wall
 from ..routes import LocalPath, PathHandler, Route, route_for, straight_route
 from ..sensing import Sensing, Surroundings
 from ..world import Case, Limits
@@ -490,9 +490,17 @@ class Mppi:
         flat = np.ascontiguousarray(points.reshape(-1, 2))
         walls = [r for r in seen.others if isinstance(r, Wall)]
         table = np.array([[*w.point, *w.normal, w.margin] for w in walls]).reshape(-1, 5)
-        d = capped_clearance(flat, seen.centres, seen.radii, table, self.reach, _CLEARANCE_CELL)
+        shapes = [r for r in seen.others if isinstance(r, Polygon)]
+        polygons = (
+            np.concatenate([np.zeros((0, 2)), *(g.vertices for g in shapes)]),
+            np.cumsum([0] + [len(g.vertices) for g in shapes]).astype(np.int64),
+            np.array([g.margin for g in shapes], dtype=np.float64),
+        )
+        d = capped_clearance(
+            flat, seen.centres, seen.radii, table, polygons, self.reach, _CLEARANCE_CELL
+        )
         for region in seen.others:
-            if not isinstance(region, Wall):
+            if not isinstance(region, Wall | Polygon):
                 d = np.minimum(d, region.clearance(flat))
         return np.asarray(d.reshape(points.shape[:-1]))
 
