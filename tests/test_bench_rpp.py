@@ -110,10 +110,10 @@ def test_the_regulation_rules_by_hand() -> None:
 
 
 def test_the_carrot_is_the_lookahead_distance_along_the_path() -> None:
-    points = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    points = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 0.5]])
     assert lookahead_point(0.5, points) == pytest.approx((0.5, 0.0))
-    assert lookahead_point(1.25, points) == pytest.approx((1.0, 0.25))
-    assert lookahead_point(3.0, points) == (1.0, 1.0)  # past the end: the end
+    assert lookahead_point(2.25, points) == pytest.approx((2.0, 0.25))
+    assert lookahead_point(3.0, points) == (2.0, 0.5)  # past the end: the end
 
 
 def test_it_turns_in_place_towards_a_path_behind_it() -> None:
@@ -126,13 +126,17 @@ def test_it_turns_in_place_towards_a_path_behind_it() -> None:
     v, w = controller.command(0.0, (0.0, 0.0, 0.3), sensing)
     # Carrot behind on the left (bearing pi - 0.3): from rest, 8 rad/s^2 * 0.05 s = 0.4 rad/s.
     assert (v, w) == (0.0, pytest.approx(0.4))
-    # Turning at 1.8 rad/s with 1 rad to go and 1 rad/s^2 to stop with: no faster than
-    # sqrt(2 * 1 * 1) rad/s.
-    slow = Limits(max_turn_acceleration=1.0)
+    # Turning at 1.8 rad/s with 0.8 rad to go and 2 rad/s^2 to stop with: no faster than
+    # sqrt(2 * 2 * 0.8) = 1.79 rad/s; to the right as to the left.
+    slow = Limits(max_turn_acceleration=2.0)
     controller.reset(case, slow)
-    sensing = Sensing(1, slow.period, (0.0, 1.8), math.inf, sensing.surroundings)
-    v, w = controller.command(0.05, (0.0, 0.0, math.pi - 1.0), sensing)
-    assert (v, w) == (0.0, pytest.approx(math.sqrt(2.0)))
+    for side in (1.0, -1.0):
+        sensing = Sensing(1, slow.period, (0.0, 1.8 * side), math.inf, sensing.surroundings)
+        v, w = controller.command(0.05, (0.0, 0.0, side * (math.pi - 0.8)), sensing)
+        assert (v, w) == (0.0, pytest.approx(side * math.sqrt(3.2)))
+    # Far from the heading, at 1.8 rad/s, within 0.1 rad/s of the applied turn rate.
+    sensing = Sensing(1, slow.period, (0.0, 1.0), math.inf, sensing.surroundings)
+    assert controller.command(0.05, (0.0, 0.0, 0.3), sensing) == (0.0, pytest.approx(1.1))
     record = run_case(RegulatedPurePursuit(route=lambda _: route), case, limits)
     assert record.status == "success" and record.counters["rotating"] > 0
 
@@ -150,6 +154,53 @@ def test_it_stops_for_a_region_ahead_within_the_carrot() -> None:
     sensing = Sensing(0, limits.period, (0.6, 0.0), 0.4, seen)
     assert controller.command(0.0, (0.0, 0.0, 0.0), sensing) == (0.0, 0.0)
     assert controller.counters()["collision_ahead"] == 1
+    # 0.5 m ahead, beyond the carrot: not checked (nav2 stops the projection at the carrot).
+    world = World((Circle(0.8, 0.0, 0.3),), (-1.0, 7.0, -2.0, 2.0))
+    controller.reset(Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0)), limits)
+    seen = Surroundings.around(world, (0.0, 0.0), 5.0)
+    v, _ = controller.command(
+        0.0, (0.0, 0.0, 0.0), Sensing(0, limits.period, (0.6, 0.0), 0.5, seen)
+    )
+    assert v == pytest.approx(2.0) and controller.counters()["collision_ahead"] == 0
+
+
+def test_the_collision_check_follows_the_commanded_arc() -> None:
+    # The arc of (1.5 m/s, 3 rad/s) turns left, through (0.28, 0.08) at 0.3 m in the robot's
+    # frame; a small circle there is hit, its mirror image to the right is not. The robot stands
+    # at (1, 2) facing 0.7 rad.
+    controller = RegulatedPurePursuit()
+    controller.limits = Limits()
+    pose = (1.0, 2.0, 0.7)
+    c, s = math.cos(0.7), math.sin(0.7)
+
+    def world(x: float, y: float) -> np.ndarray:
+        return np.array([[1.0 + c * x - s * y, 2.0 + s * x + c * y]])
+
+    for y, hit in ((0.09, True), (-0.09, False)):
+        seen = Surroundings(world(0.29, y), np.array([0.05]))
+        assert controller._collision_ahead(pose, (1.5, 3.0), 0.5, seen) is hit
+    # Only up to the carrot, and only for 1 s: at 0.3 m/s a circle 0.45 m ahead is not checked.
+    seen = Surroundings(world(0.5, 0.0), np.array([0.05]))
+    assert controller._collision_ahead(pose, (1.5, 0.0), 0.6, seen)
+    assert not controller._collision_ahead(pose, (1.5, 0.0), 0.4, seen)
+    assert not controller._collision_ahead(pose, (0.3, 0.0), 0.6, seen)
+    # Already inside a region: stop.
+    seen = Surroundings(world(0.0, 0.1), np.array([0.2]))
+    assert controller._collision_ahead(pose, (1.5, 0.0), 0.5, seen)
+
+
+def test_it_slows_by_its_approach_rule_near_the_end_of_the_route() -> None:
+    # 0.3 m of route left, 0.04 m beside it: 2 m/s * hypot(0.3, 0.04) / 0.6 (the straight
+    # distance to the end; the end is the carrot, on an arc of radius 1.15 m: no curvature rule).
+    route = straight_route((0.0, 0.0), (3.0, 0.0))
+    controller = RegulatedPurePursuit(route=lambda _: route)
+    limits = Limits()
+    controller.reset(Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (3.0, 0.0)), limits)
+    seen = Surroundings.around(EMPTY, (2.7, 0.04), 5.0)
+    sensing = Sensing(0, limits.period, (2.0, 0.0), math.inf, seen)
+    v, w = controller.command(0.0, (2.7, 0.04, 0.0), sensing)
+    assert v == pytest.approx(2.0 * math.hypot(0.3, 0.04) / 0.6)
+    assert w == pytest.approx(v * 2.0 * -0.04 / (0.3**2 + 0.04**2))
 
 
 def test_it_reaches_the_goal_of_a_benchmark_case() -> None:
