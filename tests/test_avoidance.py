@@ -293,14 +293,14 @@ def test_bessel_guarded_commands_stay_within_the_speed_limit_where_bessels_do_no
     for name in ("bessel", "bessel-guarded"):
         controller = make_controller(name)
         commands: list[float] = []
-        command = controller.command
+        command = controller.compute_command
 
-        def recorded(t, pose, sensing, command=command, commands=commands):
-            v, omega = command(t, pose, sensing)
+        def recorded(readings, command=command, commands=commands):
+            v, omega = command(readings)
             commands.append(abs(v))
             return v, omega
 
-        controller.command = recorded  # type: ignore[method-assign]
+        controller.compute_command = recorded  # type: ignore[method-assign]
         record = run_case(controller, case, limits)
         if name == "bessel":
             assert record.switches >= 1  # the circle is met (bessel-guarded plans round it)

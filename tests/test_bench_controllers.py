@@ -22,7 +22,7 @@ from besselnav.bench.controllers import (
     make_controller,
     polar_law,
 )
-from besselnav.bench.loop import run_case
+from besselnav.bench.loop import run_case, task_for
 from besselnav.bench.world import Case, Limits, World
 from helpers import examples
 
@@ -34,18 +34,20 @@ class Recording:
 
     def __init__(self, inner) -> None:
         self.inner = inner
-        self.name, self.senses = inner.name, inner.senses
+        self.name, self.sensors, self.map_given = inner.name, inner.sensors, inner.map_given
         self.commands: list[tuple[float, float]] = []
+        if hasattr(inner, "applied"):
+            self.applied = inner.applied  # the contact rule's braking (besselnav.loop.Notified)
 
     @property
     def ending(self):
         return self.inner.ending
 
-    def reset(self, case, limits) -> None:
-        self.inner.reset(case, limits)
+    def reset(self, task) -> None:
+        self.inner.reset(task)
 
-    def command(self, t, pose, sensing):
-        command = self.inner.command(t, pose, sensing)
+    def compute_command(self, readings):
+        command = self.inner.compute_command(readings)
         self.commands.append(command)
         return command
 
@@ -221,7 +223,7 @@ def test_bessel_in_the_loop_is_the_sampled_engine() -> None:
     )
     engine = bn.simulate(scenario)
     assert engine.switches == record.switches == 1
-    assert controller.events[0][0] == pytest.approx(engine.events[0].t, abs=1e-12)
+    assert controller.switches[0].k * free.period == pytest.approx(engine.events[0].t, abs=1e-12)
     assert record.status == "stopped" and engine.status == "stopped"
     assert record.steps == engine.steps
     assert record.x[-1] == pytest.approx(engine.final_x, abs=1e-9)
@@ -248,7 +250,7 @@ def test_bessel_time_scale_keeps_the_first_segment_within_the_limits() -> None:
 def test_bessel_uses_a_given_goal_heading_within_pi_of_the_start() -> None:
     controller = BesselNav()
     case = Case("t", 0, EMPTY, (-4.0, 1.0, 0.3), (0.0, 0.0), goal_theta=0.5 + 2 * math.pi)
-    controller.reset(case, Limits())
+    controller.reset(task_for(controller, case, Limits()))
     assert controller.goal.theta == pytest.approx(0.5)
 
 

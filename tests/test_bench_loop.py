@@ -10,7 +10,7 @@ import pytest
 
 from besselnav import Circle
 from besselnav.bench.loop import apply_limits, run_case
-from besselnav.bench.sensing import Sensing
+from besselnav.bench.sensing import Readings
 from besselnav.bench.world import Case, Limits, World
 
 EMPTY = World((), (-20.0, 20.0, -20.0, 20.0))
@@ -20,21 +20,21 @@ class Scripted:
     """A controller that commands whatever ``law(k)`` says and keeps what it was shown."""
 
     name = "scripted"
-    senses = "regions"
+    map_given = False
 
-    def __init__(self, law, senses: str = "regions") -> None:
+    def __init__(self, law, sensors: tuple[str, ...] = ("pose", "surroundings", "distance")):
         self.law = law
-        self.senses = senses
+        self.sensors = sensors
         self.ending: str | None = None
         self.commands: list[tuple[float, float]] = []
-        self.seen: list[tuple[tuple[float, float, float], Sensing]] = []
+        self.seen: list[Readings] = []
 
-    def reset(self, case: Case, limits: Limits) -> None:
+    def reset(self, task) -> None:
         self.ending = None
 
-    def command(self, t, pose, sensing):
-        self.seen.append((pose, sensing))
-        command = self.law(sensing.k)
+    def compute_command(self, readings):
+        self.seen.append(readings)
+        command = self.law(readings.k)
         self.commands.append(command)
         return command
 
@@ -149,12 +149,18 @@ def test_timeout_and_stuck() -> None:
 
 def test_a_distance_only_controller_sees_its_heading_and_its_reading_only() -> None:
     world = World((Circle(0.0, 3.0, 1.0),), (-5, 5, -5, 5))
-    controller = Scripted(lambda k: (1.0, 0.5), senses="distance")
+    controller = Scripted(lambda k: (1.0, 0.5), sensors=("heading", "distance"))
     run_case(controller, Case("t", 0, world, (0.0, 0.0, 0.3), (5.0, 5.0)), Limits(time_limit=1.0))
-    for pose, sensing in controller.seen:
-        assert math.isnan(pose[0]) and math.isnan(pose[1]) and math.isfinite(pose[2])
-        assert sensing.surroundings is None
-    assert controller.seen[0][1].reading == pytest.approx(2.0)
+    for readings in controller.seen:
+        assert readings.pose is None and readings.position is None
+        assert readings.odometry is None and readings.surroundings is None
+        assert readings.heading is not None and math.isfinite(readings.heading)
+    assert controller.seen[0].heading == 0.3
+    assert controller.seen[0].distance == pytest.approx(2.0)
+    # The heading it sees is the true one (ideal sensor).  The change to (1, 0.5) is scaled as one
+    # to the speed's 0.2 m/s a period (4 m/s^2 at 20 Hz), so the turn rate rises 0.1 rad/s a
+    # period: 0.1, ..., 0.5 rad/s over the first five periods, 0.075 rad in all.
+    assert controller.seen[5].heading == pytest.approx(0.3 + 0.05 * 1.5, abs=1e-12)
 
 
 # -- limits ---------------------------------------------------------------------------------------

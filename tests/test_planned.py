@@ -3,6 +3,7 @@ bad input, and the bench controller's fallback and re-planning."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,6 +22,7 @@ from besselnav.core.frames import Goal, Pose
 from besselnav.core.obstacles import Circle, RegionSet
 from besselnav.engines.hybrid import LocalProblem
 from besselnav.engines.ode import trace_ode
+from besselnav.loop import Task
 from besselnav.planning.planner import Planner
 from besselnav.planning.segment import Lattice, PackedMap, evaluate, evaluate_numpy
 from besselnav.scenario import Scenario, SimulationSettings
@@ -192,11 +194,9 @@ def test_a_region_missing_from_the_map_is_added_and_avoided():
     controller = BesselPlanned()
     original = controller.reset
 
-    def reset_without_blocker(case_: Case, limits: Limits) -> None:
-        original(case_, limits)
+    def reset_without_blocker(task: Task) -> None:
         # The map the robot was given lacks the blocker; the world (and its sensing) has it.
-        missing = _case([Circle(1.5, 1.2, 0.3)])
-        original(missing, limits)
+        original(dataclasses.replace(task, regions=(Circle(1.5, 1.2, 0.3),)))
 
     controller.reset = reset_without_blocker  # type: ignore[method-assign]
     record = run_case(controller, case, Limits())
@@ -211,8 +211,8 @@ def test_a_contact_switches_by_eq_6():
     controller = BesselPlanned()
     original = controller.reset
 
-    def reset_blind(case_: Case, limits: Limits) -> None:
-        original(_case([], start=case_.start), limits)
+    def reset_blind(task: Task) -> None:
+        original(dataclasses.replace(task, regions=()))
 
     controller.reset = reset_blind  # type: ignore[method-assign]
     controller._new_regions = lambda sensing: False  # type: ignore[method-assign]

@@ -19,11 +19,12 @@ from besselnav.bench.sensed import (
     fit_circle,
     fit_wall,
 )
-from besselnav.bench.sensing import Sensing
+from besselnav.bench.sensing import Readings
 from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Case, Limits, World
 from besselnav.core.drive import unicycle_arc
 from besselnav.core.obstacles import Circle, Wall
+from besselnav.loop import Task
 
 
 def _arc_points(n: int, v: float, omega: float, start: tuple[float, float, float]) -> np.ndarray:
@@ -136,14 +137,15 @@ def test_bessel_guarded_goes_round_a_circle_that_bessel_does_not() -> None:
 class _Recording(BesselGuarded):
     """``bessel-guarded`` that keeps what it was given and its odometry, sample by sample."""
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        self.given: list[tuple[tuple[float, float, float], Sensing]] = []
+    def reset(self, task: Task) -> None:
+        self.task = task
+        self.given: list[Readings] = []
         self.odometry: list[tuple[float, float]] = []
-        super().reset(case, limits)
+        super().reset(task)
 
-    def command(self, t: float, pose, sensing: Sensing) -> tuple[float, float]:  # type: ignore[no-untyped-def]
-        self.given.append((pose, sensing))
-        out = super().command(t, pose, sensing)
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        self.given.append(readings)
+        out = super().compute_command(readings)
         self.odometry.append(self.position)
         return out
 
@@ -159,43 +161,40 @@ def _same_run(a: RunRecord, b: RunRecord) -> bool:
 
 
 def test_bessel_guarded_never_reads_the_world() -> None:
-    # What it is given hides the position and the regions; and a run whose controller is reset
-    # with a case whose world is empty (the loop still moves the robot in the true one) is the
-    # same run, sample for sample: nothing it does depends on the world but through its readings.
+    # It is given no map, and its readings hold neither its position nor the regions: the loop
+    # gives a controller the readings of the sensors it names, and nothing else.
     limits = Limits()
     case = random_circles(1, 1, limits)
     honest = _Recording()
     record = run_case(honest, case, limits)
     assert len(honest.sensed.estimates) > 0  # it sensed something to plan round
-    for pose, sensing in honest.given:
-        assert math.isnan(pose[0]) and math.isnan(pose[1])
-        assert sensing.surroundings is None
+    assert honest.task.regions is None
+    for readings in honest.given:
+        assert readings.pose is None and readings.position is None
+        assert readings.surroundings is None
+        assert readings.heading is not None and readings.odometry is not None
 
-    blind = _Recording()
-    reset = blind.reset
-    empty = dataclasses.replace(case, world=World((), case.world.bounds))
-    blind.reset = lambda _case, lim: reset(empty, lim)  # type: ignore[method-assign]
-    assert _same_run(run_case(blind, case, limits), record)
-
-    # And a controller that did read the world would be caught by that swap: the same
-    # controller, planning over the true map from its first plan on, drives another run when its
-    # reset is given the empty world.
+    # And a controller that did read the world would be caught: the same controller, given the
+    # map and planning over it from its first plan on, drives another run; given an empty map
+    # instead, yet another.
     cheat = _ReadsTheMap()
     cheating = run_case(cheat, case, limits)
     assert not _same_run(cheating, record)
     swapped = _ReadsTheMap()
     reset_cheat = swapped.reset
-    swapped.reset = lambda _case, lim: reset_cheat(empty, lim)  # type: ignore[method-assign]
+    swapped.reset = lambda task: reset_cheat(dataclasses.replace(task, regions=()))  # type: ignore[method-assign]
     assert not _same_run(run_case(swapped, case, limits), cheating)
 
 
 class _ReadsTheMap(BesselGuarded):
-    """``bessel-guarded`` that also plans over the world's true regions: what the test above must
-    catch."""
+    """``bessel-guarded`` that is given the map and also plans over the world's true regions: what
+    the test above must catch."""
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        self.world_regions = case.world.regions
-        super().reset(case, limits)
+    map_given = True
+
+    def reset(self, task: Task) -> None:
+        self.world_regions = task.regions
+        super().reset(task)
 
     def _plan(self, pose, progress):  # type: ignore[no-untyped-def]
         if self.planner is not None and self.world_regions:

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike
 from .. import _validation as check
 from ..core.basis import FloatArray
 from ..core.obstacles import Region, RegionSet
+from ..loop.limits import MotionLimits
 
 
 def inflate(region: Region, radius: float) -> Region:
@@ -46,6 +47,11 @@ class World:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_packed", RegionSet(self.regions))
+
+    @property
+    def packed(self) -> RegionSet:
+        """The regions packed for their clearance (circles in arrays)."""
+        return self._packed
 
     @property
     def circles(self) -> tuple[FloatArray, FloatArray]:
@@ -149,3 +155,11 @@ class Limits:
     def period(self) -> float:
         """s."""
         return 1.0 / self.rate
+
+    @property
+    def motion(self) -> MotionLimits:
+        """The robot's limits as every plant applies them (:class:`besselnav.loop.MotionLimits`:
+        the body's, no wheels)."""
+        return MotionLimits(
+            self.max_speed, self.max_turn_rate, self.max_acceleration, self.max_turn_acceleration
+        )

@@ -17,51 +17,23 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from numpy.typing import NDArray
 
+# The statuses are spelled once, in besselnav.core.statuses; the engines and the batch kernel
+# read them here with the rules that decide them.
+from ..core.statuses import BATCH_STATUS_NAMES as BATCH_STATUS_NAMES
+from ..core.statuses import CASCADE as CASCADE
+from ..core.statuses import CONVERGED as CONVERGED
+from ..core.statuses import MAX_SWITCHES as MAX_SWITCHES
+from ..core.statuses import PRECISION_LOST as PRECISION_LOST
+from ..core.statuses import REJECTED as REJECTED
+from ..core.statuses import SINGULAR as SINGULAR
+from ..core.statuses import STATUS_NAMES as STATUS_NAMES
+from ..core.statuses import STOPPED as STOPPED
+from ..core.statuses import STUCK as STUCK
+from ..core.statuses import TIME_LIMIT as TIME_LIMIT
+from ..core.statuses import ZENO as ZENO
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-
-# -- statuses ------------------------------------------------------------------------------------
-
-#: Every status a run can end with; its number (what the batch kernel returns) is its index.
-#: ``converged``: at ``theta_stop`` within the goal tolerance; ``stopped``: at ``theta_stop``
-#: farther away; ``max_switches``: at the hit after the last switch allowed; ``precision_lost``:
-#: double precision no longer resolves the path to the depth tolerance (see
-#: :func:`precision_lost`); ``singular``: a switch where ``[G; H]`` lost rank (the batch engine's
-#: name for what :class:`besselnav.core.switching.SingularSwitchError` reports); ``rejected``: a
-#: start the scenario refuses (batch engine); ``time_limit``: the sampled engine's time ran out;
-#: ``zeno``: the sampled robot's contacts came faster than its samples resolve them, and it
-#: stopped rather than drive on into the region (:mod:`besselnav.engines.contact`); ``cascade``:
-#: the ``guarded`` avoidance mode found its switches in a cascade it could not break
-#: (:mod:`besselnav.engines.guarded`); ``stuck``: the ``planned`` avoidance mode found no certified
-#: segment from the robot's pose, or planned too many without reaching the goal
-#: (:mod:`besselnav.engines.planned`).
-STATUS_NAMES = (
-    "converged",
-    "stopped",
-    "max_switches",
-    "precision_lost",
-    "singular",
-    "rejected",
-    "time_limit",
-    "zeno",
-    "cascade",
-    "stuck",
-)
-(
-    CONVERGED,
-    STOPPED,
-    MAX_SWITCHES,
-    PRECISION_LOST,
-    SINGULAR,
-    REJECTED,
-    TIME_LIMIT,
-    ZENO,
-    CASCADE,
-    STUCK,
-) = range(len(STATUS_NAMES))
-#: The statuses a batch run can report (``BatchResult.status`` indexes them, ``sweep.json``
-#: counts them): all but the sampled engine's own.
-BATCH_STATUS_NAMES = STATUS_NAMES[:TIME_LIMIT]
 
 
 def end_status(final_distance: float, tolerance: float) -> int:

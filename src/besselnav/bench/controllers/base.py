@@ -1,47 +1,63 @@
-"""What the loop asks of a controller of the benchmark."""
+"""What the benchmark asks of a controller: the loop's protocol, and what it is given."""
 
 from __future__ import annotations
 
 import math
-from typing import Literal, Protocol
+from typing import Protocol
 
-from ..sensing import Sensing
-from ..world import Case, Limits
+from ...loop.protocols import Task
+from ...loop.sensors import Pose3, Readings
 
-Pose3 = tuple[float, float, float]
+__all__ = ["Controller", "Pose3", "Readings", "Task", "wrap"]
 
 
 class Controller(Protocol):
-    """A per-sample controller run by :func:`besselnav.bench.loop.run_case`.
+    """A per-sample controller of the benchmark: :class:`besselnav.loop.Controller`, and whether
+    it is given the map.
 
     Attributes
     ----------
     name : str
         The name the benchmark knows it by (``"polar"``, ``"dwa"``, ...).
-    senses : {"regions", "distance"}
-        ``"regions"``: the true pose and the regions within sensing range;
-        ``"distance"``: the heading and the distance reading only (the position is hidden).
+    sensors : tuple of str
+        The sensors it reads (:func:`besselnav.bench.loop.sensors_for`): ``("pose",
+        "surroundings", "distance")`` for the controllers that know their pose and the regions
+        within sensing range; ``("heading", "distance")`` for a distance-only controller.
+    map_given : bool
+        Whether it is given the whole map at the start (``task.regions``).
     ending : str or None
-        None while the controller runs; set by :meth:`command` to the name of its own ending
+        None while it runs; set by :meth:`compute_command` to the name of its own ending
         (e.g. ``"zeno"``) when it cannot go on, which ends the run with that status.
     """
 
-    name: str
-    senses: Literal["regions", "distance"]
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def sensors(self) -> tuple[str, ...]: ...
+
+    @property
+    def map_given(self) -> bool: ...
+
     ending: str | None
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        """Prepare for a run of ``case`` under ``limits`` (clears every counter)."""
+    def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task`` (clears every counter)."""
         ...
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        """The command ``(v, omega)`` (m/s, rad/s) at time ``t`` (s) and pose ``(x, y, theta)``
-        (m, m, rad, world frame; ``x = y = nan`` for a distance-only controller)."""
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The command ``(v, omega)`` (m/s, rad/s) for the sample of ``readings``."""
         ...
 
     def counters(self) -> dict[str, int]:
         """The controller's own counts for the run so far (e.g. ``{"switches": 2}``)."""
         ...
+
+
+#: What the controllers that know their pose read.
+POSE_AND_REGIONS = ("pose", "surroundings", "distance")
+#: What a distance-only controller reads.
+DISTANCE_ONLY = ("heading", "distance")
 
 
 def wrap(angle: float) -> float:

@@ -51,19 +51,16 @@ none at a margin of 0.6 m.
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 
 from ... import _validation as check
+from ...controllers.fitted import FittedBessel
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
-from ...core.frames import Goal
 from ...engines.boundary import BoundaryRule, Rule
-from ...engines.contact import ContactRule
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from ..sensing import Readings
+from .base import DISTANCE_ONLY, Task
 
 #: Relative excess of a commanded speed over the limit counted as over it (rounding is not).
 SPEED_SLACK = 1e-9
@@ -71,8 +68,10 @@ SPEED_SLACK = 1e-9
 _GRID_PER_E = 200
 
 
-class BesselNav:
-    """Bessel's controller with the sampled engine's contact rule (see the module docstring).
+class BesselNav(FittedBessel):
+    """Bessel's controller with the sampled engine's contact rule (see the module docstring):
+    :class:`besselnav.controllers.fitted.FittedBessel` with the benchmark's rules for its goal
+    heading, its gain and its contact margin.
 
     Parameters
     ----------
@@ -94,7 +93,7 @@ class BesselNav:
     """
 
     name = "bessel"
-    senses: Literal["regions", "distance"] = "distance"
+    sensors = DISTANCE_ONLY
 
     def __init__(
         self,
@@ -114,121 +113,72 @@ class BesselNav:
         self.fixed_margin = (
             None if contact_margin is None else check.non_negative("contact_margin", contact_margin)
         )
-        self.margin = 0.0
-        self.theta_stop = check.positive("theta_stop", theta_stop)
         self.max_switches = check.integer_at_least("max_switches", max_switches, 0)
         self.depth_tolerance = check.positive("depth_tolerance", depth_tolerance)
-        self.ending: str | None = None
-        self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
-        self.boundary: Rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
-        self.goal = Goal()
-        self.coefficients: FloatArray = np.zeros(terms)
-        self.contact = ContactRule(0.0)
-        self.switches = 0
-        #: ``(t, theta)`` of every switch, world heading.
-        self.events: list[tuple[float, float]] = []
-        self._u1 = 0.0
-        self._k = 0
+        super().__init__(
+            BesselController(a=-1.0, beta=beta, terms=terms),
+            self._paper_rule,
+            theta_stop=check.positive("theta_stop", theta_stop),
+            stops=True,
+        )
         self.over_speed, self.max_speed = 0, math.inf
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        self.ending = None
-        self.contact = ContactRule(0.0)
-        self.switches, self.events, self._u1, self._k = 0, [], 0.0, 0
-        self.over_speed, self.max_speed = 0, limits.max_speed
+    def _paper_rule(self, controller: BesselController, task: Task) -> Rule:
+        return self.boundary_rule(controller)
+
+    def boundary_rule(self, controller: BesselController) -> Rule:
+        """What happens at a contact: the paper's rule."""
+        return BoundaryRule(controller, self.max_switches, self.depth_tolerance)
+
+    def reset(self, task: Task) -> None:
+        self.over_speed, self.max_speed = 0, task.limits.max_speed
         if self.fixed_margin is None:
-            self.margin = limits.max_speed * limits.period
+            self.margin = task.limits.max_speed * task.period
         else:
             self.margin = self.fixed_margin
-        x, y, theta = case.start
-        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
-        if case.goal_theta is not None:
-            goal_theta = theta - _wrap(theta - case.goal_theta)
-            candidates = [goal_theta]
-        else:
-            candidates = [theta - self.offset, theta + self.offset]
-        best: tuple[float, float, FloatArray] | None = None
-        for goal_theta in candidates:
-            goal = Goal(case.goal[0], case.goal[1], goal_theta)
-            theta0 = theta - goal_theta
-            if abs(theta0) <= self.theta_stop:
-                continue
-            local = goal.to_goal_frame(np.array([x, y]))
-            c = shape.fit(float(local[0]), float(local[1]), theta0)
-            length, _ = first_segment(shape, theta0, c, self.theta_stop)
+        self.controller = self.shape
+        super().reset(task)
+
+    def goal_heading(self, task: Task) -> float:
+        """``task.goal_theta`` within pi of the start heading, or the offset rule's: the start
+        heading -+ ``offset``, the sign whose first segment is the shorter path."""
+        theta = task.start[2]
+        if task.goal_theta is not None:
+            return theta - _wrap(theta - task.goal_theta)
+        best: tuple[float, float] | None = None
+        for goal_theta in (theta - self.offset, theta + self.offset):
+            from ...core.frames import Goal
+
+            goal = Goal(task.goal[0], task.goal[1], goal_theta)
+            local = goal.to_goal_frame(np.array([task.start[0], task.start[1]]))
+            c = self.shape.fit(float(local[0]), float(local[1]), theta - goal_theta)
+            length, _ = first_segment(self.shape, theta - goal_theta, c, self.theta_stop)
             if best is None or length < best[0]:
-                best = (length, goal_theta, c)
-        if best is None:
-            # The start heading already is the goal's: eq. (3) cannot turn (u2 = a theta = 0).
-            self.goal = Goal(case.goal[0], case.goal[1], theta)
-            self.ending = "stopped"
-            return
-        _, goal_theta, c = best
-        self.goal = Goal(case.goal[0], case.goal[1], goal_theta)
-        theta0 = theta - goal_theta
+                best = (length, goal_theta)
+        assert best is not None
+        return best[1]
+
+    def time_scale(self, task: Task, theta0: float, coefficients: FloatArray) -> BesselController:
+        """``a = -min(max_speed / max|w|, max_turn_rate / |theta0|, rate / 2)`` over the first
+        segment (module docstring), unless fixed."""
         a = self.fixed_a
         if a is None:
-            _, top_speed = first_segment(shape, theta0, c, self.theta_stop)
+            _, top_speed = first_segment(self.shape, theta0, coefficients, self.theta_stop)
+            limits = task.limits
             a = -min(
-                limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), limits.rate / 2
+                limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), task.rate / 2
             )
-        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
-        self.boundary = self.boundary_rule(limits)
-        self.coefficients = c
+        return BesselController(a=-1.0 if a is None else a, beta=self.beta, terms=self.terms)
 
-    def after_switch(self, theta: float) -> None:
-        """Called after each switch, at goal-frame heading ``theta`` (``bessel`` does nothing)."""
-
-    def contact_reading(self, sensing: Sensing) -> float:
-        """The reading the contact rule judges: the distance to the regions grown by the margin."""
-        return sensing.reading - self.margin
-
-    def boundary_rule(self, limits: Limits) -> Rule:
-        """What happens at a contact: the paper's rule (``bessel-guarded`` overrides it)."""
-        return BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
-
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        k, contact = sensing.k, self.contact
-        if k > 0 and contact.braking:
-            # The sample before's applied speed, as the engine notes it after its drive.
-            contact.applied(k - 1, sensing.applied[0], self._u1)
-        theta = pose[2] - self.goal.theta
-        if self.ending is not None:
-            return 0.0, 0.0
-        if abs(theta) <= self.theta_stop:
-            self.ending = "stopped"
-            return 0.0, 0.0
-        reading = self.contact_reading(sensing)
-        decision = contact.decide(k, reading)  # engines/contact.py
-        if decision == "zeno":
-            self.ending = "zeno"
-            return 0.0, 0.0
-        if decision == "switch":
-            # As the sampled engine: eq. (6) at the measured heading, or the end of the run.
-            outcome = self.boundary.at_hit(theta, self.coefficients, self.switches)
-            if outcome.solution is None:
-                self.ending = outcome.status
-                return 0.0, 0.0
-            switched = outcome.solution
-            contact.switched(reading, sensing.applied[0])
-            self.coefficients = switched.coefficients
-            self.switches += 1
-            self.events.append((t, pose[2]))
-            self.after_switch(theta)
-        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
-        self._u1 = u1
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        u1, u2 = super().compute_command(readings)
         if abs(u1) > self.max_speed * (1.0 + SPEED_SLACK):
             self.over_speed += 1  # the loop scales (v, omega) down, keeping the path
         return u1, u2
 
-    @property
-    def a(self) -> float:
-        """The heading gain of the current run, 1/s."""
-        return self.controller.a
-
     def counters(self) -> dict[str, int]:
         """Switches, and samples whose commanded speed exceeded the speed limit."""
-        return {"switches": self.switches, "over_speed": self.over_speed}
+        return {"switches": len(self.switches), "over_speed": self.over_speed}
 
 
 def first_segment(

@@ -56,21 +56,18 @@ seed), not on held-out cases.
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 
 from ... import _validation as check
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
-from ...core.drive import unicycle_arc
 from ...engines.contact import ContactRule
 from ...engines.guarded import GuardedRule
+from ...loop.limits import MotionLimits
 from ...planning.planner import Planner, PlannerSettings, Segment
 from ..sensed import Estimate, SensedMap, regions_of
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from .base import Pose3, Readings, Task
 from .bessel import SPEED_SLACK
 from .bessel_planned import corrected_to
 
@@ -126,7 +123,8 @@ class BesselGuarded:
     """
 
     name = "bessel-guarded"
-    senses: Literal["regions", "distance"] = "distance"
+    sensors = ("heading", "distance", "odometry")
+    map_given = False
 
     def __init__(
         self,
@@ -154,7 +152,8 @@ class BesselGuarded:
         self.theta_stop = check.positive("theta_stop", theta_stop)
         self.ending: str | None = None
         self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
-        self.limits = Limits()
+        self.limits = MotionLimits()
+        self.rate = 1.0
         self.sensed = SensedMap()
         self.planner: Planner | None = None
         self.segment: Segment | None = None
@@ -182,10 +181,11 @@ class BesselGuarded:
 
     # -- the run --------------------------------------------------------------------------------
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        # Only the start pose, the goal and the limits are read: never case.world.
+    def reset(self, task: Task) -> None:
+        # Only the start pose, the goal and the limits are read: it is given no map.
+        case = task
         self.ending = None
-        self.limits = limits
+        self.limits, self.rate = task.limits, task.rate
         self.contact = ContactRule(0.0)
         self.sensed = SensedMap()
         self.switches = self.over_speed = self.plans = 0
@@ -200,16 +200,20 @@ class BesselGuarded:
         self.segment = None
         self._plan((x, y, heading), 0.0)
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+    def applied(self, k: int, v: float, command_v: float) -> None:
+        """The speed the robot moved at over sample ``k`` (the contact rule's braking)."""
+        if self.contact.braking:
+            self.contact.applied(k, v, self._u1)
+
+    def compute_command(self, sensing: Readings) -> tuple[float, float]:
         k, contact = sensing.k, self.contact
-        if k > 0:
-            self._odometry(sensing)
-            if contact.braking:
-                contact.applied(k - 1, sensing.applied[0], self._u1)
-        heading = pose[2]
+        assert sensing.heading is not None and sensing.odometry is not None
+        assert sensing.distance is not None
+        self.position = sensing.odometry[:2]
+        heading = sensing.heading
         self._heading = heading
         here = (self.position[0], self.position[1], heading)
-        reading = sensing.reading
+        reading = sensing.distance
         closing = self._closing(sensing)
         self.sensed.record(self.position, reading)
         if reading <= self.detect_range and self.sensed.estimate() is not None:
@@ -324,14 +328,6 @@ class BesselGuarded:
             grow, most = self.estimate_growth, SPREAD_GROWTH
             self.planner.add_regions(regions_of(estimates, grow, most))
 
-    def _odometry(self, sensing: Sensing) -> None:
-        """The position after the period just ended: the applied ``(v, omega)`` on the arc."""
-        v, omega = sensing.applied
-        x, y, _ = unicycle_arc(
-            self.position[0], self.position[1], self._heading, v, omega, sensing.period
-        )
-        self.position = (float(x), float(y))
-
     def _safe_speed(self, theta: float, reading: float) -> float:
         """The largest speed (m/s) from which the robot stops, braking at ``max_acceleration``
         after one period at that speed, within the certified free space ahead: the length ``l``
@@ -342,7 +338,7 @@ class BesselGuarded:
         free = max(0.0, reading - self.contact_margin)
         ahead = self._free_ahead(theta)
         reach = max(free, AHEAD_SHARE * ahead)
-        acc, period = limits.max_acceleration, limits.period
+        acc, period = limits.max_acceleration, 1.0 / self.rate
         return acc * (-period + math.sqrt(period * period + 2.0 * reach / acc))
 
     def _free_ahead(self, theta: float) -> float:
@@ -385,10 +381,11 @@ class BesselGuarded:
         # The last sample inside: between it and the first outside the path may leave.
         return float(along[outside[0] - 1]) if outside[0] > 0 else 0.0
 
-    def _closing(self, sensing: Sensing) -> float:
+    def _closing(self, sensing: Readings) -> float:
         """How fast the reading fell over the last period, m/s (clipped to ``[0, |v|]``: the
         clearance is 1-Lipschitz)."""
-        reading, previous = sensing.reading, self._previous_reading
+        reading, previous = sensing.distance, self._previous_reading
+        assert reading is not None
         self._previous_reading = reading
         if not (math.isfinite(reading) and math.isfinite(previous)):
             return 0.0
@@ -476,7 +473,7 @@ class BesselGuarded:
         bounds = [
             SPEED_SHARE * limits.max_speed / max(float(w.max()), 1e-12),
             limits.max_turn_rate / turn,
-            limits.rate / 2,
+            self.rate / 2,
             math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
             math.sqrt(limits.max_turn_acceleration / turn),
         ]

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Literal
 
 import numpy as np
 
@@ -51,10 +50,9 @@ from ...core.obstacles import Circle, Region
 from ...core.switching import SingularSystemError, minimum_norm_solution
 from ...engines.boundary import BoundaryRule
 from ...engines.contact import ContactRule
+from ...loop.limits import MotionLimits
 from ...planning.planner import Planner, PlannerSettings, Segment
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 
 #: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
 _PROFILE_POINTS = 400
@@ -79,7 +77,8 @@ class BesselPlanned:
     """
 
     name = "bessel-planned"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = True
 
     def __init__(
         self,
@@ -105,7 +104,8 @@ class BesselPlanned:
         self.segment: Segment | None = None
         self.coefficients: FloatArray = np.zeros(terms)
         self.psi = 0.0
-        self.limits = Limits()
+        self.limits = MotionLimits()
+        self.rate = 1.0
         self.contact = ContactRule(0.0)
         self.boundary = BoundaryRule(self.controller, max_switches, depth_tolerance)
         self.switches = 0
@@ -124,25 +124,31 @@ class BesselPlanned:
         self._drift = 0.0
         self._progress = 0.0
 
-    def reset(self, case: Case, limits: Limits) -> None:
+    def reset(self, task: Task) -> None:
+        case = task
         self.ending = None
-        self.limits = limits
+        self.limits, self.rate = task.limits, task.rate
         self.contact = ContactRule(0.0)
         self.switches = self.appeared = 0
         self.plan_seconds, self.segments, self.switch_log = [], [], []
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
-        regions = case.world.regions
+        regions = task.regions or ()
         self._known = {(c.x, c.y, c.radius) for c in regions if isinstance(c, Circle)}
         self._known_others = [r for r in regions if not isinstance(r, Circle)]
         self.planner = Planner(regions, case.goal, case.goal_theta, self.terms, self.settings)
         self.segment = None
         self._plan(case.start, 0.0)
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+    def applied(self, k: int, v: float, command_v: float) -> None:
+        """The speed the robot moved at over sample ``k`` (the contact rule's braking)."""
+        if self.contact.braking:
+            self.contact.applied(k, v, self._u1)
+
+    def compute_command(self, sensing: Readings) -> tuple[float, float]:
         k, contact = sensing.k, self.contact
-        if k > 0 and contact.braking:
-            contact.applied(k - 1, sensing.applied[0], self._u1)
+        pose = sensing.pose
+        assert pose is not None and sensing.distance is not None
         if sensing.surroundings is not None and self._new_regions(sensing):
             self._progress = 0.0
             self._plan(pose, 0.0)
@@ -155,7 +161,7 @@ class BesselPlanned:
                 return 0.0, 0.0
             segment = self.segment
         theta = pose[2] - self.psi
-        reading = sensing.reading
+        reading = sensing.distance
         decision = contact.decide(k, reading - self.contact_margin)  # engines/contact.py
         if decision == "zeno":
             self.ending = "zeno"
@@ -221,7 +227,7 @@ class BesselPlanned:
         bounds = [
             limits.max_speed / max(float(w.max()), 1e-12),
             limits.max_turn_rate / theta0,
-            limits.rate / 2,
+            self.rate / 2,
             math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
             math.sqrt(limits.max_turn_acceleration / theta0),
         ]
@@ -235,7 +241,7 @@ class BesselPlanned:
         )
         return size
 
-    def _new_regions(self, sensing: Sensing) -> bool:
+    def _new_regions(self, sensing: Readings) -> bool:
         """Add the sensed regions the map lacks; whether there were any."""
         seen = sensing.surroundings
         assert seen is not None and self.planner is not None

@@ -38,15 +38,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from ... import _validation as check
 from ...core.drive import unicycle_arc
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from ...loop.limits import MotionLimits
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 
 
 @dataclass(frozen=True)
@@ -89,24 +87,27 @@ class DynamicWindow:
     """The dynamic window approach (see the module docstring)."""
 
     name = "dwa"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = False
 
     def __init__(self, settings: WindowSettings | None = None) -> None:
         self.settings = settings or WindowSettings()
         self.ending: str | None = None
         self.goal = (0.0, 0.0)
-        self.limits = Limits()
+        self.limits = MotionLimits()
         self.no_admissible = 0
         s = self.settings
         self._times = np.arange(1, math.ceil(s.horizon / s.step - 1e-9) + 1) * s.step
 
-    def reset(self, case: Case, limits: Limits) -> None:
+    def reset(self, task: Task) -> None:
         self.ending = None
-        self.goal = case.goal
-        self.limits = limits
+        self.goal = task.goal
+        self.limits = task.limits
         self.no_admissible = 0
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        pose, sensing = readings.pose, readings
+        assert pose is not None
         s, limits, period = self.settings, self.limits, sensing.period
         v0, w0 = sensing.applied
         accel, turn_accel = limits.max_acceleration, limits.max_turn_acceleration
@@ -139,7 +140,7 @@ class DynamicWindow:
         return float(v[best]), float(w[best])
 
     def _distances(
-        self, pose: Pose3, v: np.ndarray, w: np.ndarray, sensing: Sensing, v_hi: float
+        self, pose: Pose3, v: np.ndarray, w: np.ndarray, sensing: Readings, v_hi: float
     ) -> np.ndarray:
         """``dist(v, omega)`` (m) for every velocity of the window (module docstring, step 2)."""
         s = self.settings
@@ -156,7 +157,7 @@ class DynamicWindow:
         vm, wm = v[moving], w[moving]
         px, py, _ = unicycle_arc(x, y, theta, vm[:, None], wm[:, None], self._times[None, :])
         d = seen.clearance(np.stack([px, py], axis=-1))
-        d = np.concatenate([np.full((len(vm), 1), sensing.reading), d], axis=1)
+        d = np.concatenate([np.full((len(vm), 1), sensing.distance), d], axis=1)
         bound = 0.5 * (d[:, :-1] + d[:, 1:] - vm[:, None] * s.step)
         blocked = bound <= 0.0
         first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), -1)

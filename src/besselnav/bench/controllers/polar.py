@@ -39,12 +39,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Protocol
 
 from ... import _validation as check
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3, wrap
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task, wrap
 
 
 @dataclass(frozen=True)
@@ -78,7 +76,20 @@ def polar_law(
     return direction * gains.k_rho * rho, gains.k_alpha * alpha + gains.k_beta * beta
 
 
-def goal_pose(case: Case) -> tuple[float, float, float]:
+class _Goal(Protocol):
+    """What the goal rules read of a task (a :class:`besselnav.loop.Task` or a case)."""
+
+    @property
+    def start(self) -> tuple[float, float, float]: ...
+
+    @property
+    def goal(self) -> tuple[float, float]: ...
+
+    @property
+    def goal_theta(self) -> float | None: ...
+
+
+def goal_pose(case: _Goal) -> tuple[float, float, float]:
     """The goal pose: ``case.goal_theta`` or, if None, the direction from start to goal."""
     gx, gy = case.goal
     if case.goal_theta is not None:
@@ -86,7 +97,7 @@ def goal_pose(case: Case) -> tuple[float, float, float]:
     return gx, gy, math.atan2(gy - case.start[1], gx - case.start[0])
 
 
-def start_direction(case: Case) -> float:
+def start_direction(case: _Goal) -> float:
     """+1 when the goal is ahead at the start (``alpha`` in ``(-pi/2, pi/2]``), else -1."""
     x, y, theta = case.start
     gx, gy = case.goal
@@ -98,7 +109,8 @@ class Polar:
     """The polar pose-stabilising law, no avoidance (see the module docstring)."""
 
     name = "polar"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = False
 
     def __init__(self, gains: PolarGains | None = None) -> None:
         self.gains = gains or PolarGains()
@@ -106,13 +118,14 @@ class Polar:
         self.goal = (0.0, 0.0, 0.0)
         self.direction = 1.0
 
-    def reset(self, case: Case, limits: Limits) -> None:
+    def reset(self, task: Task) -> None:
         self.ending = None
-        self.goal = goal_pose(case)
-        self.direction = start_direction(case)
+        self.goal = goal_pose(task)
+        self.direction = start_direction(task)
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        return polar_law(pose, self.goal, self.gains, self.direction)
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        assert readings.pose is not None
+        return polar_law(readings.pose, self.goal, self.gains, self.direction)
 
     def counters(self) -> dict[str, int]:
         return {}

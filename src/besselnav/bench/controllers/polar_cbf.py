@@ -44,14 +44,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from ... import _validation as check
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from ...loop.limits import MotionLimits
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 from .polar import PolarGains, goal_pose, polar_law, start_direction
 
 
@@ -89,7 +88,8 @@ class PolarCBF:
     """The polar law through a CBF quadratic program (see the module docstring)."""
 
     name = "polar-cbf"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = False
 
     def __init__(self, gains: PolarGains | None = None, barrier: BarrierGains | None = None):
         self.gains = gains or PolarGains()
@@ -100,30 +100,32 @@ class PolarCBF:
         self.solves = self.infeasible = 0
         _clarabel()  # fail here, naming the extra, if the solver is missing
         self._settings: Any = None  # the solver's settings, made when first needed
-        self._limits = Limits()
+        self._limits = MotionLimits()
 
     def __getstate__(self) -> dict[str, Any]:
         # The solver's settings object does not pickle; the runner may send controllers to
         # other processes.
         return {**self.__dict__, "_settings": None}
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        if self.barrier.gamma * limits.period > 1.0:
+    def reset(self, task: Task) -> None:
+        if self.barrier.gamma * task.period > 1.0:
             raise check.ParameterError(
-                "gamma", f"gamma T must be <= 1 (T = {limits.period} s), got {self.barrier.gamma}"
+                "gamma", f"gamma T must be <= 1 (T = {task.period} s), got {self.barrier.gamma}"
             )
         self.ending = None
-        self.goal = goal_pose(case)
-        self.direction = start_direction(case)
+        self.goal = goal_pose(task)
+        self.direction = start_direction(task)
         self.solves = self.infeasible = 0
-        self._limits = limits
+        self._limits = task.limits
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        pose = readings.pose
+        assert pose is not None
         nominal = polar_law(pose, self.goal, self.gains, self.direction)
-        return self.filter(pose, nominal, sensing)
+        return self.filter(pose, nominal, readings)
 
     def filter(
-        self, pose: Pose3, nominal: tuple[float, float], sensing: Sensing
+        self, pose: Pose3, nominal: tuple[float, float], sensing: Readings
     ) -> tuple[float, float]:
         """The QP's ``(v, omega)`` closest to ``nominal``, or ``(0, 0)`` if infeasible."""
         limits, barrier = self._limits, self.barrier

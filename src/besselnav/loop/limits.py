@@ -1,0 +1,134 @@
+"""The robot's limits, one model for every run: the body's and the wheels'.
+
+:class:`MotionLimits` is what every plant applies to a command before it moves the robot, the
+sampled engine's and the benchmark's alike:
+
+1. **Body speeds** (when any body limit is finite): ``|v| <= max_speed`` and
+   ``|omega| <= max_turn_rate`` by scaling both by one factor, which keeps the curvature
+   ``omega / v`` (the path of Bessel's controller is a function of the heading alone, see
+   :mod:`besselnav.core.drive`); then the change from the previous command limited to
+   ``max_acceleration T`` and ``max_turn_acceleration T``, the change of both scaled by one factor.
+2. **Wheels** (with a differential drive): the wheel speeds of the body speeds, both scaled by one
+   factor to ``max_wheel_speed`` (the curvature again), then their change limited to
+   ``max_wheel_acceleration T`` (:meth:`besselnav.core.drive.DifferentialDrive.deliver`).
+
+A limit that is infinite is not applied: a run without body limits (the sampled engine's) goes
+straight to the wheels, and one without a drive (the benchmark's point robot) stops at the body.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .. import _validation as check
+from ..core.drive import DifferentialDrive
+
+
+@dataclass(frozen=True, slots=True)
+class Delivery:
+    """What the actuators carry out for one command over one period.
+
+    ``v, omega``: the body speeds sent (m/s, rad/s), after every limit; ``left, right``: the wheel
+    speeds sent (rad/s; 0 without a drive); ``limited``: whether a limit was active.
+    """
+
+    v: float
+    omega: float
+    left: float = 0.0
+    right: float = 0.0
+    limited: bool = False
+
+
+def _limit(name: str, value: float) -> float:
+    """A limit > 0 (``math.inf`` for none)."""
+    number = float(value)
+    if not number > 0.0:  # also refuses nan
+        raise check.ParameterError(name, f"must be > 0 (inf for none), got {value!r}")
+    return number
+
+
+@dataclass(frozen=True, slots=True)
+class MotionLimits:
+    """The limits a plant applies to every command (see the module docstring).
+
+    Parameters
+    ----------
+    max_speed : float
+        Largest forward speed in either direction, m/s (``inf``: none).
+    max_turn_rate : float
+        Largest turn rate in either direction, rad/s.
+    max_acceleration : float
+        Largest change of the forward speed per second, m/s^2.
+    max_turn_acceleration : float
+        Largest change of the turn rate per second, rad/s^2.
+    drive : DifferentialDrive or None
+        The wheels and their limits; None for a robot commanded by its body speeds alone.
+    """
+
+    max_speed: float = math.inf
+    max_turn_rate: float = math.inf
+    max_acceleration: float = math.inf
+    max_turn_acceleration: float = math.inf
+    drive: DifferentialDrive | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"):
+            object.__setattr__(self, name, _limit(name, getattr(self, name)))
+
+    @property
+    def body_limited(self) -> bool:
+        """Whether any body limit is finite (else the body stage is skipped)."""
+        return not all(
+            math.isinf(v)
+            for v in (
+                self.max_speed,
+                self.max_turn_rate,
+                self.max_acceleration,
+                self.max_turn_acceleration,
+            )
+        )
+
+    def body(
+        self, command: tuple[float, float], previous: tuple[float, float], period: float
+    ) -> tuple[float, float]:
+        """The body speeds ``(v, omega)`` (m/s, rad/s) the robot can carry out after
+        ``previous`` (the body speeds sent over the last period): the speed limits first, both
+        scaled by one factor so that the curvature is kept; then the change from ``previous``
+        limited, the change of both scaled by one factor.  ``previous`` lies within the speed
+        limits, so the result does too (the box is convex).
+
+        Raises ValueError for a non-finite command, which no limit can scale.
+        """
+        v, omega = command
+        if not (math.isfinite(v) and math.isfinite(omega)):
+            raise ValueError(f"the controller commanded a non-finite (v, omega) = ({v}, {omega})")
+        scale = max(1.0, abs(v) / self.max_speed, abs(omega) / self.max_turn_rate)
+        v, omega = v / scale, omega / scale
+        dv, domega = v - previous[0], omega - previous[1]
+        change = max(
+            1.0,
+            abs(dv) / (self.max_acceleration * period),
+            abs(domega) / (self.max_turn_acceleration * period),
+        )
+        return previous[0] + dv / change, previous[1] + domega / change
+
+    def deliver(
+        self,
+        command: tuple[float, float],
+        previous: tuple[float, float],
+        wheels: tuple[float, float],
+        period: float,
+    ) -> Delivery:
+        """What the robot carries out for ``command`` ``(v, omega)``, after the body speeds
+        ``previous`` and the wheel speeds ``wheels`` (rad/s) of the last period."""
+        v, omega = command
+        limited = False
+        if self.body_limited:
+            v, omega = self.body(command, previous, period)
+            limited = (v, omega) != command
+        drive = self.drive
+        if drive is None:
+            return Delivery(v, omega, 0.0, 0.0, limited)
+        (left, right), (v, omega), wheel_limited = drive.deliver(v, omega, wheels, period)
+        return Delivery(v, omega, left, right, limited or wheel_limited)

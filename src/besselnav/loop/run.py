@@ -1,0 +1,396 @@
+"""The one per-sample loop: sense, command, move, check for contact.
+
+At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) :meth:`LoopRun.step`
+
+1. lets the plant apply what acts before the sensors read (kicks: :meth:`.plants.Plant.disturb`);
+2. has every sensor of the run read the plant's true state and the world (:mod:`.sensors`) into
+   the sample's readings;
+3. calls the controller (:meth:`.protocols.Controller.compute_command`), timing that call alone
+   (``time.perf_counter_ns``); a controller that sets its own ``ending`` ends the run with that
+   status before its command is applied;
+4. has the plant carry out the command over one period: the limits of
+   :class:`.limits.MotionLimits`, then any slip (:meth:`.plants.Plant.actuate`); tells a controller
+   that asks (:class:`.protocols.Notified`) what was carried out;
+5. keeps the sample's row (every ``record_every``-th sample, and at a switch of the controller's
+   segment the row before it as well), moves the plant over the period (:meth:`.plants.Plant.move`),
+   and checks the arc it drove for a collision *between* the samples
+   (:mod:`.collision`: deferred or immediate, to the depth tolerance).
+
+Before every sample the run's endings (:mod:`.endings`) are asked in order; after it, an
+immediate collision check that found an entry ends the run ``collision`` where the settings say
+so, and a state that left double precision's range ends it ``precision_lost`` on the last state
+in range (``guard_range``: re-fits near ``theta = 0`` can ask for speeds without bound).
+
+A controller may offer a faster way through the samples (:class:`Schedule`: Bessel's controller
+computes whole stretches between events as arrays, from its closed form): :func:`run` then hands
+the run to it, and it takes the samples in which something happens by :meth:`LoopRun.step`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+
+from ..core.obstacles import RegionSet
+from .collision import ImmediateCheck, LowestClearance
+from .endings import Ending
+from .plants import Plant
+from .protocols import Controller, Task
+from .recorder import Rows
+from .result import LoopResult
+from .sensors import Readings, Sample, Sensor
+
+#: The lowest clearance of an immediate check is reported to this, m (the benchmark's).
+REPORT_TOLERANCE = 1e-4
+#: A state beyond this magnitude has left double precision's useful range (``guard_range``).
+STATE_LIMIT = 1e100
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """How a run goes through the loop.
+
+    Parameters
+    ----------
+    rate : float
+        Control rate, Hz.
+    endings : sequence of Ending
+        Asked in order at the top of every sample (:mod:`.endings`).
+    collision : {"deferred", "immediate"}
+        How the arcs are checked (:mod:`.collision`).
+    depth_tolerance : float
+        m: an entry shallower than this may go unseen between samples; the deferred check
+        resolves the lowest clearance to it too.
+    report_tolerance : float
+        m: the immediate check resolves the lowest clearance to this.
+    stop_on_collision : bool
+        End the run ``collision`` at the arc that entered a region (immediate check only).
+    record_every : int
+        Keep every this-many-th sample's row (and the rows at switches, with ``event_rows``).
+    event_rows : bool
+        At a sample where the controller's ``segment_index`` changes, keep the row before the change
+        too (the same time twice, with the speeds before and after).
+    guard_range : bool
+        End ``precision_lost`` on the last state in range when the state leaves it.
+    """
+
+    rate: float
+    endings: Sequence[Ending] = ()
+    collision: Literal["deferred", "immediate"] = "immediate"
+    depth_tolerance: float = 1e-9
+    report_tolerance: float = REPORT_TOLERANCE
+    stop_on_collision: bool = False
+    record_every: int = 1
+    event_rows: bool = False
+    guard_range: bool = False
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate
+
+
+class Schedule(Protocol):
+    """A faster way through a run's samples, offered by its controller (``controller.schedule``)."""
+
+    def applies(self, run: LoopRun) -> bool:
+        """Whether it can take this run (its plant, sensors and world)."""
+        ...
+
+    def __call__(self, run: LoopRun) -> str:
+        """Take the run to its end; the status it ends with."""
+        ...
+
+
+@dataclass
+class _Kept:
+    """A state to end on if the next advance leaves double precision's range."""
+
+    k: int
+    pose: tuple[float, float, float]
+    held: tuple[float, float]
+    sent: object
+    path_length: float
+    rows: int
+
+
+@dataclass
+class LoopRun:
+    """One run's state: the parts, the sample index, the rows, the metrics (module docstring)."""
+
+    plant: Plant
+    sensors: Sequence[Sensor]
+    controller: Controller
+    world: RegionSet
+    settings: LoopSettings
+    progress: Callable[[float], None] | None = None
+    k: int = 0
+    rows: Rows = field(default_factory=Rows)
+    path_length: float = 0.0
+    limited_steps: int = 0
+    near_time: float = 0.0
+    effort: float = 0.0
+    variation: float = 0.0
+    calls: list[int] = field(default_factory=list)
+    #: Whether the last step had an event (a disturbance, an active limit, the controller's).
+    eventful: bool = False
+    kept: _Kept | None = None
+
+    def __post_init__(self) -> None:
+        settings = self.settings
+        self.period = settings.period
+        self.has_regions = bool(self.world.regions)
+        self.check: ImmediateCheck | LowestClearance
+        if settings.collision == "deferred":
+            self.check = LowestClearance(
+                self.world.clearance, self.period, settings.depth_tolerance
+            )
+        else:
+            self.check = ImmediateCheck(
+                self.world.clearance,
+                self.period,
+                settings.report_tolerance,
+                settings.depth_tolerance,
+            )
+        self.notify = getattr(self.controller, "applied", None)
+        self.segment = float(getattr(self.controller, "segment_index", 0))
+        self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
+        if isinstance(self.check, ImmediateCheck):
+            self.check.start(self.clearance_here)
+
+    def clearance_at(self, x: float, y: float) -> float:
+        """The true clearance at ``(x, y)``, m (+inf without regions)."""
+        if not self.has_regions:
+            return math.inf
+        return float(self.world.clearance(np.array([x, y])))
+
+    # -- one sample ------------------------------------------------------------------------------
+
+    def step(self) -> str | None:
+        """Take sample ``k`` in full (module docstring); the status if the run ends here."""
+        k, period, plant, controller = self.k, self.period, self.plant, self.controller
+        t = k * period
+        disturbed = plant.disturb(k, t)
+        if disturbed:
+            self.clearance_here = self.clearance_at(plant.x, plant.y)
+        here = self.clearance_here
+        x, y, theta = plant.x, plant.y, plant.theta
+        readings = Readings(k, t, period, plant.held)
+        sample = Sample(k, t, x, y, theta, here, plant.sent, self.world)
+        for sensor in self.sensors:
+            sensor.read(sample, readings)
+        started = time.perf_counter_ns()
+        command = controller.compute_command(readings)
+        self.calls.append(time.perf_counter_ns() - started)
+        if controller.ending is not None:
+            return controller.ending
+        actuation = plant.actuate(k, command, period)
+        sent = actuation.sent
+        if sent.limited:
+            self.limited_steps += 1
+        if self.notify is not None:
+            self.notify(k, actuation.v, command[0])
+        v, omega = actuation.v, actuation.omega
+        settings = self.settings
+        segment = float(getattr(controller, "segment_index", 0))
+        switched = segment != self.segment
+        if switched and settings.event_rows:
+            # The row just before the switch, with what was applied until then.
+            held, previous = plant.held, plant.sent
+            self.rows.add(
+                (t, x, y, theta, held[0], held[1], here, self.segment, previous.left,
+                 previous.right, _or_nan(readings.heading_reading),
+                 _or_nan(readings.heading) if readings.heading_reading is not None else math.nan)
+            )  # fmt: skip
+        self.segment = segment
+        if k % settings.record_every == 0 or (switched and settings.event_rows):
+            self.rows.add(
+                (t, x, y, theta, v, omega, here, segment, sent.left, sent.right,
+                 _or_nan(readings.heading_reading),
+                 _or_nan(readings.heading) if readings.heading_reading is not None else math.nan)
+            )  # fmt: skip
+        plant.move(actuation, period)
+        after = self.clearance_at(plant.x, plant.y)
+        if self.has_regions:
+            self.check.note_arc(x, y, theta, v, omega, here, after)
+        length = abs(v) * period
+        self.path_length += length
+        if here < NEAR:
+            self.near_time += period
+        self.effort += (v * v + omega * omega) * period
+        self.variation += abs(v - readings.applied[0])
+        self.clearance_here = after
+        self.k = k + 1
+        self.eventful = disturbed or sent.limited or bool(getattr(controller, "eventful", False))
+        if settings.stop_on_collision and self.check.value < 0.0:
+            return "collision"
+        return None
+
+    def ending(self) -> str | None:
+        """What the run's endings say at the top of the current sample (None: go on)."""
+        for ending in self.settings.endings:
+            status = ending.check(self)
+            if status is not None:
+                return status
+        return None
+
+    # -- a run ----------------------------------------------------------------------------------
+
+    def every_sample(self) -> str:
+        """Take sample after sample until the run ends; its status."""
+        guard = self.settings.guard_range
+        while True:
+            status = self.ending()
+            if status is not None:
+                return status
+            if guard:
+                self.keep()
+            status = self.step()
+            if status is not None:
+                return status
+            if guard and self.lost():
+                return "precision_lost"
+
+    def keep(self) -> None:
+        """Remember the state, to end on it if the next advance leaves double precision's range."""
+        plant = self.plant
+        self.kept = _Kept(
+            self.k,
+            (plant.x, plant.y, plant.theta),
+            plant.held,
+            plant.sent,
+            self.path_length,
+            len(self.rows),
+        )
+
+    def lost(self) -> bool:
+        """True when the state has left double precision's range (re-fits near theta = 0 can ask
+        for coefficients, and speeds, without bound); the run then ends on the last state kept,
+        and its rows."""
+        plant = self.plant
+        values = (plant.x, plant.y, plant.theta, self.path_length)
+        if all(math.isfinite(v) and abs(v) <= STATE_LIMIT for v in values):
+            return False
+        kept = self.kept
+        assert kept is not None, "keep() before each advance with guard_range"
+        self.k = kept.k
+        plant.x, plant.y, plant.theta = kept.pose
+        plant.held, plant.sent = kept.held, kept.sent  # type: ignore[assignment]
+        self.path_length = kept.path_length
+        self.rows.truncate(kept.rows)
+        return True
+
+    def report(self) -> None:
+        """Tell the progress callback, if any, the time reached, s."""
+        if self.progress is not None:
+            self.progress(self.k * self.period)
+
+    def finish(self, status: str, name: str = "") -> LoopResult:
+        """The result of the run, ended with ``status``: the final row, the lowest clearance."""
+        plant = self.plant
+        here = self.clearance_at(plant.x, plant.y)
+        if self.has_regions:
+            self.check.finish(here)
+        sent = plant.sent
+        self.rows.add(
+            (self.k * self.period, plant.x, plant.y, plant.theta, plant.held[0], plant.held[1],
+             here, self.segment, sent.left, sent.right, math.nan, math.nan)
+        )  # fmt: skip
+        counters = self.controller.counters()
+        compute = np.asarray(self.calls, dtype=np.float64) / 1e3
+        total = self.k * self.period
+        return LoopResult(
+            controller=name or self.controller.name,
+            status=status,
+            time=total,
+            path_length=self.path_length,
+            min_clearance=float(self.check.value),
+            near_share=self.near_time / total if total else 0.0,
+            effort=self.effort,
+            mean_abs_dv=self.variation / total if total else 0.0,
+            compute_us_median=float(np.median(compute)) if compute.size else math.nan,
+            compute_us_p99=float(np.percentile(compute, 99)) if compute.size else math.nan,
+            steps=self.k,
+            final_distance=math.nan,
+            switches=counters.get("switches"),
+            qp_solves=counters.get("qp_solves"),
+            qp_infeasible=counters.get("qp_infeasible"),
+            counters=counters,
+            samples=self.rows.columns(),
+            limited_steps=self.limited_steps,
+        )
+
+
+#: "Near a region" for the share of time near one, m.
+NEAR = 0.1
+
+
+def _or_nan(value: float | None) -> float:
+    return math.nan if value is None else value
+
+
+def start(
+    plant: Plant,
+    sensors: Sequence[Sensor],
+    controller: Controller,
+    world: RegionSet,
+    settings: LoopSettings,
+    task: Task,
+    progress: Callable[[float], None] | None = None,
+) -> LoopRun:
+    """A run at its first sample: the plant at the task's start, the parts reset."""
+    plant.reset(task.start)
+    for sensor in sensors:
+        sensor.reset(task.start)
+    for ending in settings.endings:
+        ending.reset()
+    controller.reset(task)
+    return LoopRun(plant, sensors, controller, world, settings, progress)
+
+
+def run(
+    plant: Plant,
+    sensors: Sequence[Sensor],
+    controller: Controller,
+    world: RegionSet,
+    settings: LoopSettings,
+    task: Task,
+    progress: Callable[[float], None] | None = None,
+) -> LoopResult:
+    """Run ``controller`` on ``plant`` with ``sensors`` in ``world`` for ``task``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The robot's motion (:mod:`.plants`); placed at ``task.start``.
+    sensors : sequence of Sensor
+        What the controller is given (:mod:`.sensors`).
+    controller : Controller
+        Reset for ``task`` (:mod:`.protocols`).
+    world : RegionSet
+        The regions, in the frame of ``task``; the sensors and the collision check read them.
+    settings : LoopSettings
+    task : Task
+    progress : callable, optional
+        Called with the time reached (s) now and then, by a controller's schedule.
+
+    Returns
+    -------
+    LoopResult
+    """
+    loop = start(plant, sensors, controller, world, settings, task, progress)
+    if loop.settings.stop_on_collision and loop.clearance_here < 0.0:
+        return loop.finish("collision")
+    schedule: Schedule | None = getattr(controller, "schedule", None)
+    if schedule is not None and schedule.applies(loop):
+        status = schedule(loop)
+    else:
+        status = loop.every_sample()
+    return loop.finish(status)
+
+
+__all__ = ["NEAR", "LoopRun", "LoopSettings", "Schedule", "run", "start"]

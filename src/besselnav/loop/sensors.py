@@ -1,0 +1,458 @@
+"""What a controller is given: the sensors the loop reads at every sample.
+
+A sensor reads the plant's true state and the world at sample ``k`` (:class:`Sample`) and writes
+its reading into the sample's :class:`Readings`, which the controller gets.  A controller is given
+exactly the readings of the sensors a run was built with, nothing else: a distance-only controller
+never sees its position because no sensor writes it.
+
+* :class:`HeadingReader`: ``theta + bias + noise``, optionally through the Kalman filter of
+  :mod:`besselnav.core.heading_filter` (``readings.heading`` is then the estimate,
+  ``readings.heading_reading`` the raw reading);
+* :class:`DistanceReader`: the distance to the nearest region's boundary (the paper's one range
+  sensor: the true clearance plus bias and noise, out of range ``+inf``, dropout ``nan``);
+* :class:`PositionReader`: a position fix with noise, a rate and an odometry-like random walk
+  (the feedback re-fit's sensor);
+* :class:`PoseReader`: the true pose (the benchmark's baselines, and ``bessel-planned``);
+* :class:`SurroundingsReader`: every region within a sensing range (the benchmark's baselines);
+* :class:`OdometryReader`: the pose integrated from the body speeds sent to the wheels, on the
+  exact arc of eq. (2) (slip, which the wheels cannot know, is not in it).
+
+Every random number comes from a :class:`besselnav.core.sensors.SampleNoise` stream indexed by the
+sample, so a reading depends only on the seed, the stream and ``k``.  A new sensor is one class
+with ``reset`` and ``read`` (:class:`Sensor`) and one entry in :data:`SENSORS`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.basis import FloatArray
+from ..core.heading_filter import HeadingKalman
+from ..core.obstacles import Region, RegionSet, circle_clearance
+from ..core.sensors import (
+    DISTANCE_STREAM,
+    DROPOUT_STREAM,
+    HEADING_STREAM,
+    ODOMETRY_X_STREAM,
+    ODOMETRY_Y_STREAM,
+    POSITION_X_STREAM,
+    POSITION_Y_STREAM,
+    DistanceSensor,
+    HeadingSensor,
+    PositionSensor,
+    SampleNoise,
+)
+from .limits import Delivery
+
+Pose3 = tuple[float, float, float]
+
+
+class Readings:
+    """What a controller is given at one sample: the loop's own fields and each sensor's.
+
+    The loop sets ``k`` (sample index), ``t`` (s), ``period`` (s) and ``applied``, the body
+    speeds ``(v, omega)`` the robot moved with over the last period (m/s, rad/s; ``(0, 0)`` at the
+    first sample: it starts at rest).  The sensors set the others; a field no sensor of the run
+    writes stays None.
+    """
+
+    __slots__ = (
+        "applied",
+        "distance",
+        "heading",
+        "heading_reading",
+        "k",
+        "odometry",
+        "period",
+        "pose",
+        "position",
+        "surroundings",
+        "t",
+    )
+
+    def __init__(self, k: int, t: float, period: float, applied: tuple[float, float]) -> None:
+        self.k, self.t, self.period, self.applied = k, t, period, applied
+        #: The heading the controller uses, rad (the filter's estimate where there is one).
+        self.heading: float | None = None
+        #: The heading sensor's raw reading, rad, where a filter gives ``heading``.
+        self.heading_reading: float | None = None
+        #: The distance reading, m (+inf out of range or in an empty world, nan no reading).
+        self.distance: float | None = None
+        #: The true pose ``(x, y, theta)``, m, m, rad.
+        self.pose: Pose3 | None = None
+        #: A position fix ``(x, y)``, m, at the samples it is due.
+        self.position: tuple[float, float] | None = None
+        #: The regions within the sensing range.
+        self.surroundings: Surroundings | None = None
+        #: The odometry's pose ``(x, y, theta)``.
+        self.odometry: Pose3 | None = None
+
+
+@dataclass
+class Sample:
+    """What the sensors read from at sample ``k``: the plant's true state and the world.
+
+    ``clearance`` is the true clearance at the robot's position (m, +inf without regions), which
+    the loop computes once per sample for the sensors and its collision check; ``sent`` is what
+    the actuators carried out over the last period (the odometry's and the filter's input).
+    """
+
+    k: int
+    t: float
+    x: float
+    y: float
+    theta: float
+    clearance: float
+    sent: Delivery
+    world: RegionSet
+
+
+class Sensor(Protocol):
+    """One sensor of a run: it writes its reading of each sample into the readings."""
+
+    #: The name it is known by (:data:`SENSORS`).
+    name: str
+
+    def reset(self, start: Pose3) -> None:
+        """Prepare for a run starting at pose ``start`` (clears any state)."""
+        ...
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        """Write the reading of ``sample`` into ``readings``."""
+        ...
+
+
+class HeadingReader:
+    """The heading sensor (:class:`besselnav.core.sensors.HeadingSensor`), and its filter.
+
+    Parameters
+    ----------
+    sensor : HeadingSensor
+    seed : int
+        Seed of the noise stream.
+    period : float
+        Control period, s (the filter's model step).
+    """
+
+    name = "heading"
+
+    def __init__(self, sensor: HeadingSensor, seed: int = 0, period: float = 1.0) -> None:
+        self.sensor = sensor
+        self.noise = SampleNoise(seed, HEADING_STREAM)
+        self.period = period
+        self.kalman: HeadingKalman | None = None
+        self.reset((0.0, 0.0, 0.0))
+
+    def reset(self, start: Pose3) -> None:
+        sensor = self.sensor
+        self.kalman = (
+            HeadingKalman(sensor.noise, sensor.process_noise, self.period)
+            if sensor.filtered
+            else None
+        )
+
+    def draws(self, start: int, count: int) -> FloatArray:
+        """The noise of samples ``start .. start + count - 1``, rad (zeros without noise)."""
+        sensor = self.sensor
+        if not sensor.noise:
+            return np.zeros(count)
+        return sensor.noise * self.noise.draws(start, count)
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        measured = sample.theta + self.sensor.bias + float(self.draws(sample.k, 1)[0])
+        kalman = self.kalman
+        if kalman is None:
+            readings.heading = measured
+            return
+        # The turn sent over the last period (after the wheel limits, before any slip): the
+        # filter's model of the motion since its last estimate.
+        kalman.hold(sample.sent.omega)
+        readings.heading_reading = measured
+        readings.heading = kalman.update(sample.k, measured)
+
+
+class DistanceReader:
+    """The distance sensor (:class:`besselnav.core.sensors.DistanceSensor`): the true clearance
+    at the robot's position, plus bias and noise, with its range and dropout."""
+
+    name = "distance"
+
+    def __init__(self, sensor: DistanceSensor, seed: int = 0) -> None:
+        self.sensor = sensor
+        self.noise = SampleNoise(seed, DISTANCE_STREAM)
+        self.dropout = SampleNoise(seed, DROPOUT_STREAM, uniform=True)
+
+    def reset(self, start: Pose3) -> None:
+        """Nothing to clear: a reading depends on the sample alone."""
+
+    def readings(self, start: int, distance: FloatArray) -> FloatArray:
+        """Readings (m) of samples ``start ..`` for their true distances ``distance`` (m)."""
+        sensor = self.sensor
+        if sensor.ideal:
+            return distance
+        count = len(distance)
+        normal = self.noise.draws(start, count) if sensor.noise else distance
+        uniform = self.dropout.draws(start, count) if sensor.dropout else distance
+        return sensor.read(distance, normal, uniform)
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        if self.sensor.ideal:
+            readings.distance = sample.clearance
+        else:
+            readings.distance = float(self.readings(sample.k, np.array([sample.clearance]))[0])
+
+
+class PositionReader:
+    """A position fix (:class:`besselnav.core.sensors.PositionSensor`): the true position plus
+    the odometry-like random walk and noise, at the samples its rate gives.
+
+    Parameters
+    ----------
+    sensor : PositionSensor
+    seed : int
+    period : float
+        Control period, s (the walk grows by ``drift sqrt(T) N(0, I)`` every period).
+    """
+
+    name = "position"
+
+    def __init__(self, sensor: PositionSensor, seed: int = 0, period: float = 1.0) -> None:
+        self.sensor = sensor
+        self.noise_x = SampleNoise(seed, POSITION_X_STREAM)
+        self.noise_y = SampleNoise(seed, POSITION_Y_STREAM)
+        self.walk_x = SampleNoise(seed, ODOMETRY_X_STREAM)
+        self.walk_y = SampleNoise(seed, ODOMETRY_Y_STREAM)
+        self.ratio = 1.0 if sensor.rate is None else min(1.0, sensor.rate * period)
+        self.walk = sensor.drift * math.sqrt(period)
+        #: The random walk's error at the current sample, m.
+        self.odometry = (0.0, 0.0)
+
+    def reset(self, start: Pose3) -> None:
+        self.odometry = (0.0, 0.0)
+
+    def due(self, samples: np.ndarray[Any, Any]) -> np.ndarray[Any, Any]:
+        """Which of the samples (indices) have a reading."""
+        ratio = self.ratio
+        if ratio >= 1.0:
+            return np.ones(samples.shape, dtype=bool)
+        steps_up = np.floor(samples * ratio) != np.floor((samples - 1) * ratio)
+        return np.asarray(steps_up | (samples == 0), dtype=bool)
+
+    def walks(self, start: int, count: int) -> tuple[FloatArray, FloatArray]:
+        """The random walk's error at samples ``start .. start + count`` (``count + 1`` values)."""
+        wx, wy = self.odometry
+        if not self.walk:
+            return np.full(count + 1, wx), np.full(count + 1, wy)
+        out = []
+        for stream, w0 in ((self.walk_x, wx), (self.walk_y, wy)):
+            w = np.empty(count + 1)
+            w[0] = w0
+            np.cumsum(self.walk * stream.draws(start, count), out=w[1:])
+            w[1:] += w0
+            out.append(w)
+        return out[0], out[1]
+
+    def fixes(
+        self, start: int, x: FloatArray, y: FloatArray, walks: tuple[FloatArray, FloatArray]
+    ) -> tuple[FloatArray, FloatArray]:
+        """The readings of samples ``start ..`` at true positions ``x, y`` with the walk's
+        errors ``walks`` (from :meth:`walks`)."""
+        sensor = self.sensor
+        count = len(x)
+        mx, my = x + walks[0][:count], y + walks[1][:count]
+        if sensor.noise:
+            mx = mx + sensor.noise * self.noise_x.draws(start, count)
+            my = my + sensor.noise * self.noise_y.draws(start, count)
+        return mx, my
+
+    def advance(self, start: int, count: int) -> None:
+        """Move the random walk on over ``count`` samples from ``start``."""
+        if self.walk and count:
+            wx, wy = self.walks(start, count)
+            self.odometry = (float(wx[count]), float(wy[count]))
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        k = sample.k
+        if bool(self.due(np.array([k]))[0]):
+            mx, my = self.fixes(k, np.array([sample.x]), np.array([sample.y]), self.walks(k, 0))
+            readings.position = (float(mx[0]), float(my[0]))
+        self.advance(k, 1)
+
+
+class PoseReader:
+    """The true pose, as the benchmark gives it to the controllers that know their pose."""
+
+    name = "pose"
+
+    def reset(self, start: Pose3) -> None:
+        """Nothing to clear."""
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        readings.pose = (sample.x, sample.y, sample.theta)
+
+
+@dataclass(frozen=True, eq=False)
+class Surroundings:
+    """Regions near the robot: circles as arrays, other shapes as regions.
+
+    Parameters
+    ----------
+    centres : ndarray, shape (n, 2)
+        Centres of the circles, m.
+    radii : ndarray, shape (n,)
+        Their radii, m.
+    others : tuple of Region
+        The regions that are not circles (polygons, walls).
+    """
+
+    centres: FloatArray
+    radii: FloatArray
+    others: tuple[Region, ...] = ()
+
+    @classmethod
+    def around(cls, world: Any, point: ArrayLike, sensing_range: float) -> Surroundings:
+        """The regions of ``world`` (a :class:`besselnav.core.obstacles.RegionSet`, or anything
+        with one as ``packed``, as the benchmark's worlds) whose clearance from ``point`` (m) is
+        at most ``sensing_range`` (m), circles kept as arrays, the others in the world's order."""
+        world = getattr(world, "packed", world)
+        p = np.asarray(point, dtype=np.float64)
+        centres, radii = world.centres, world.radii
+        d = np.hypot(p[0] - centres[:, 0], p[1] - centres[:, 1]) - radii
+        seen = d <= sensing_range
+        others = tuple(r for r in world.others if float(r.clearance(p)) <= sensing_range)
+        return cls(centres[seen], radii[seen], others)
+
+    def __len__(self) -> int:
+        return len(self.radii) + len(self.others)
+
+    def near(self, point: ArrayLike, distance: float) -> Surroundings:
+        """The subset whose clearance from ``point`` is at most ``distance`` (m)."""
+        p = np.asarray(point, dtype=np.float64)
+        d = np.hypot(p[0] - self.centres[:, 0], p[1] - self.centres[:, 1]) - self.radii
+        keep = d <= distance
+        others = tuple(r for r in self.others if float(r.clearance(p)) <= distance)
+        return Surroundings(self.centres[keep], self.radii[keep], others)
+
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        """Smallest signed clearance (m) of points ``(..., 2)`` to these regions; +inf if none."""
+        p = np.asarray(points, dtype=np.float64)
+        best = circle_clearance(p, self.centres, self.radii)
+        for region in self.others:
+            best = np.minimum(best, region.clearance(p))
+        return np.asarray(best, dtype=np.float64)
+
+    def barriers(self, point: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Clearance of ``point`` to each region (m, shape ``(len(self),)``, circles first) and
+        its gradient, the unit vector pointing away from the nearest boundary point (shape
+        ``(len(self), 2)``).
+
+        For a circle the gradient is ``(p - c) / |p - c|``; for a wall its normal; for other
+        shapes central differences of the clearance (a signed distance, whose gradient has unit
+        length wherever it is differentiable), normalised.
+        """
+        p = np.asarray(point, dtype=np.float64)
+        offset = p - self.centres
+        norm = np.hypot(offset[:, 0], offset[:, 1])
+        h = [norm - self.radii]
+        safe = np.where(norm > 0.0, norm, 1.0)
+        grad = [offset / safe[:, None]]
+        for region in self.others:
+            h.append(np.atleast_1d(np.asarray(region.clearance(p), dtype=np.float64)))
+            grad.append(_gradient(region, p)[None, :])
+        return np.concatenate(h), np.concatenate(grad).reshape(-1, 2)
+
+
+#: Step of the central differences that give the gradient of a non-circular region's clearance, m.
+_GRADIENT_STEP = 1e-6
+
+
+def _gradient(region: Region, p: FloatArray) -> FloatArray:
+    # Central differences: exact for a wall's linear clearance, a 1e-12 m-order error elsewhere.
+    step = _GRADIENT_STEP
+    points = p + step * np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    d = np.asarray(region.clearance(points), dtype=np.float64)
+    g = np.array([d[0] - d[1], d[2] - d[3]]) / (2 * step)
+    length = math.hypot(g[0], g[1])
+    return g / length if length > 0.0 else g
+
+
+class SurroundingsReader:
+    """Every region whose clearance from the robot is within ``sensing_range`` (m), even behind
+    other regions (the benchmark's oracle for its baselines)."""
+
+    name = "surroundings"
+
+    def __init__(self, sensing_range: float) -> None:
+        self.sensing_range = sensing_range
+
+    def reset(self, start: Pose3) -> None:
+        """Nothing to clear."""
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        readings.surroundings = Surroundings.around(
+            sample.world, (sample.x, sample.y), self.sensing_range
+        )
+
+
+class OdometryReader:
+    """The pose integrated from what was sent to the wheels: each period's body speeds on the
+    exact arc of eq. (2), from the start pose (exact while the wheels do not slip)."""
+
+    name = "odometry"
+
+    def __init__(self) -> None:
+        self.pose: Pose3 = (0.0, 0.0, 0.0)
+
+    def reset(self, start: Pose3) -> None:
+        self.pose = start
+        self._first = True
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        if self._first:
+            self._first = False
+        else:
+            x, y, theta = self.pose
+            sent = sample.sent
+            self.pose = arc(x, y, theta, sent.v, sent.omega, readings.period)
+        readings.odometry = self.pose
+
+
+def arc(x: float, y: float, theta: float, v: float, omega: float, duration: float) -> Pose3:
+    """:func:`besselnav.core.drive.unicycle_arc` for one state, in plain floats (the same
+    arithmetic, without numpy's call overhead)."""
+    half = 0.5 * omega * duration
+    chord = v * duration * (math.sin(half) / half if half else 1.0)
+    middle = theta + half
+    return x + chord * math.cos(middle), y + chord * math.sin(middle), theta + omega * duration
+
+
+#: Every sensor by name: ``factory(**options)``.
+SENSORS: dict[str, Callable[..., Sensor]] = {
+    "heading": HeadingReader,
+    "distance": DistanceReader,
+    "position": PositionReader,
+    "pose": PoseReader,
+    "surroundings": SurroundingsReader,
+    "odometry": OdometryReader,
+}
+
+__all__ = [
+    "SENSORS",
+    "DistanceReader",
+    "HeadingReader",
+    "OdometryReader",
+    "PoseReader",
+    "PositionReader",
+    "Readings",
+    "Sample",
+    "Sensor",
+    "Surroundings",
+    "SurroundingsReader",
+    "arc",
+]
