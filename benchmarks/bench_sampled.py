@@ -25,7 +25,7 @@ a re-fit that never triggers (tolerance 1 km: the prediction at every sample), w
 position sensor at 1 Hz and the re-fit at 8 cm (the slip target's setting, re-fits triggered), and
 with a 2 mrad heading sensor and its Kalman filter (``process_noise = 1e-3``).  For that last case
 it also measures the first ``--baseline-steps`` samples taken by the compiled loop and by the
-Python steps alone (``_SampledRun.compiled = False``, as every filtered slip run was before the
+Python steps alone (``SampledRun.compiled = False``, as every filtered slip run was before the
 loop ran the filter), interleaved, their ratio as ``compiled_over_python_steps``.
 The compiled loop is compiled (or loaded from numba's cache) by a short run first.
 """
@@ -105,7 +105,7 @@ def _first_samples_rates(scenario: Scenario, steps: int, repeats: int) -> dict[s
     rates: dict[bool, list[float]] = {True: [], False: []}
     for _ in range(repeats):
         for compiled in (True, False):
-            run = sampled._SampledRun(scenario, None)
+            run = sampled.SampledRun(scenario, None)
             run.step_limit, run.compiled = min(run.step_limit, steps), compiled
             began = time.perf_counter()
             taken = int(run.run().steps or 0)
@@ -186,12 +186,12 @@ def main(argv: list[str] | None = None) -> int:
     short = scenario.replace_settings(samples=2)
     from besselnav.engines import sampled
 
-    run = sampled._SampledRun(short, None)
-    while run.k < args.baseline_steps:
-        _, reason = run.chunk(args.baseline_steps - run.k)
-        if reason is not None and run.k < args.baseline_steps:
-            run.step()
-    difference = math.hypot(run.x - end[0], run.y - end[1])
+    run = sampled.SampledRun(short, None)
+    while run.loop.k < args.baseline_steps:
+        _, reason = run.stretches.chunk(args.baseline_steps - run.loop.k)
+        if reason is not None and run.loop.k < args.baseline_steps:
+            run.loop.step()
+    difference = math.hypot(run.plant.x - end[0], run.plant.y - end[1])
 
     median = statistics.median(rates)
     report = {

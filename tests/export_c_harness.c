@@ -65,7 +65,7 @@ void h_bessel(long n, const bn_real *x, double *out)
 #endif
 
 /* The sampled engine's plant around bn_step, for circles (cx, cy, r; goal frame) and an ideal
- * distance sensor with a range: besselnav.engines.sampled._SampledRun.step's arc, sample by
+ * distance sensor with a range: besselnav.loop.LoopRun.step's arc, sample by
  * sample.  Returns the samples taken; switch samples go to switches[], the final state to
  * final[] (x, y, theta), bn_step's last code to *code. */
 long h_closed_loop(const double *circles, int count, double max_range, double x, double y,

@@ -21,7 +21,7 @@ from besselnav.core.disturbances import Disturbances, Kick, RandomKicks, Slip
 from besselnav.core.drive import DifferentialDrive
 from besselnav.core.feedback import Feedback
 from besselnav.core.sensors import PositionSensor, Sensors
-from besselnav.engines import sampled
+from besselnav.engines import stretches
 from besselnav.scenario import Scenario
 from helpers import run_in_process, to_toml
 
@@ -144,8 +144,8 @@ def test_random_kicks_do_not_depend_on_the_chunk_sizes(monkeypatch) -> None:
         disturbances=Disturbances(random_kicks=RandomKicks(rate=0.02, position=0.01)),
     )
     first = simulate(scenario)
-    monkeypatch.setattr(sampled, "MIN_CHUNK", 7)
-    monkeypatch.setattr(sampled, "MAX_CHUNK", 301)
+    monkeypatch.setattr(stretches, "MIN_CHUNK", 7)
+    monkeypatch.setattr(stretches, "MAX_CHUNK", 301)
     second = simulate(scenario)
     assert first.closed_loop["kicks"] == second.closed_loop["kicks"]
     assert first.closed_loop["kick_count"] == len(first.closed_loop["kicks"])

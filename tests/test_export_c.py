@@ -597,8 +597,9 @@ def test_closed_loop_in_c_repeats_the_python_sampled_run(tmp_path: Path, precisi
 
 
 def _python_loop(lib: ctypes.CDLL, scenario: Any) -> tuple[list[int], int, float, float, int]:
-    """The sampled engine's per-sample update (``_SampledRun.step``) with bn_step in the
-    controller's place: the package's clearance, sensor model and noise streams, the exact arc."""
+    """The sampled engine's per-sample update (the loop's step, ``besselnav.loop.LoopRun.step``)
+    with bn_step in the controller's place: the package's clearance, sensor model and noise
+    streams, the exact arc."""
     problem = LocalProblem.from_scenario(scenario)
     settings = scenario.settings
     distance, heading = scenario.sensors.distance, scenario.sensors.heading

@@ -25,7 +25,7 @@ from besselnav.core.frames import Pose
 from besselnav.core.heading_filter import HeadingKalman, kalman_gain
 from besselnav.core.obstacles import Circle
 from besselnav.core.sensors import HEADING_STREAM, HeadingSensor, SampleNoise, Sensors
-from besselnav.engines import sampled
+from besselnav.engines import stretches
 from besselnav.io.output import trajectory_columns, trajectory_rows
 from besselnav.scenario import Scenario, SimulationSettings
 
@@ -258,8 +258,8 @@ def test_chunk_sizes_do_not_change_the_filtered_run(monkeypatch) -> None:
     heading = HeadingSensor(0.002, 5e-4, "kalman", process_noise=0.001)
     scenario = robot(heading, theta_stop=1.5, seed=7)
     default = simulate(scenario)
-    monkeypatch.setattr(sampled, "MIN_CHUNK", 1)
-    monkeypatch.setattr(sampled, "MAX_CHUNK", 7)
+    monkeypatch.setattr(stretches, "MIN_CHUNK", 1)
+    monkeypatch.setattr(stretches, "MAX_CHUNK", 7)
     small = simulate(scenario)
     assert default.switches == 1
     assert [e.t for e in small.events] == [e.t for e in default.events]

@@ -22,7 +22,7 @@ from besselnav import BesselController, Circle, Goal, Pose, Scenario, Simulation
 from besselnav.core.disturbances import Disturbances, Kick, Slip
 from besselnav.core.drive import DifferentialDrive
 from besselnav.core.sensors import HEADING_STREAM, HeadingSensor, SampleNoise, Sensors
-from besselnav.engines import sampled
+from besselnav.engines import sampled, stretches
 
 REGION = Circle(0.3, -1.2, 0.3)
 RATE = 300.0
@@ -171,7 +171,7 @@ def per_sample(scenario: Scenario, dense: int = 0) -> dict:
 def simulate_by(scenario: Scenario, python_steps: bool):
     """The sampled run, with ``python_steps`` every single step by ``step()`` (the reference)
     instead of the compiled loop."""
-    run = sampled._SampledRun(scenario, None)
+    run = sampled.SampledRun(scenario, None)
     run.compiled = not python_steps
     return run.run()
 
@@ -323,7 +323,7 @@ def time_limit_cases() -> dict[str, Scenario]:
         "steps": held_off(20.0, drive=every_sample_limited),
         # A kick 10 samples before the limit: the chunk after it starts short of the limit.
         "kick": held_off(100.0, disturbances=Disturbances(kicks=(Kick(99.0, dx=1e-3),))),
-        # Wheel slip: every sample a step, without chunks (engines/closed_loop.py).
+        # Wheel slip: every sample a step, without chunks (engines/stretches.py).
         "slip": held_off(20.0, drive=wide, disturbances=Disturbances(slip=Slip(bias=0.01))),
         # The ideal time is a fifth of a sample: the limit counts it as one.
         "short": held_off(20.0, start=Pose(1.5, -5.0, 1.01e-4)),
@@ -427,20 +427,20 @@ def test_progress_of_a_run_of_single_steps_is_reported_throughout(
     """With wheel slip every sample is a step (the compiled loop's, or all step()'s); progress
     is still told every MAX_CHUNK samples (here 16, so that a short run shows it), not only at
     the start: the fraction of the ideal time covered in a whole number of such stretches."""
-    monkeypatch.setattr(sampled, "MAX_CHUNK", 16)
+    monkeypatch.setattr(stretches, "MAX_CHUNK", 16)
     scenario = paper_fast(
         regions=(),
         drive=DifferentialDrive(0.105, 0.5),
         disturbances=Disturbances(slip=Slip(bias=0.01)),
     ).replace_settings(rate=20.0)  # 198 samples
     fractions: list[float] = []
-    run = sampled._SampledRun(scenario, fractions.append)
+    run = sampled.SampledRun(scenario, fractions.append)
     run.compiled = not python_steps
     run.run()
     assert any(0.5 < f < 1.0 for f in fractions)
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
-    stretches = np.array([f for f in fractions if f < 1.0]) * ideal_time(scenario) * 20.0 / 16
-    np.testing.assert_allclose(stretches, np.rint(stretches), rtol=0, atol=1e-9)
+    covered = np.array([f for f in fractions if f < 1.0]) * ideal_time(scenario) * 20.0 / 16
+    np.testing.assert_allclose(covered, np.rint(covered), rtol=0, atol=1e-9)
 
 
 # -- the lowest clearance between the samples of single steps -------------------------------------

@@ -33,7 +33,7 @@ from besselnav.core.sensors import (
     SampleNoise,
     Sensors,
 )
-from besselnav.engines import sampled
+from besselnav.engines import sampled, stretches
 from besselnav.engines.forward_speed import ForwardSpeed
 from helpers import examples
 
@@ -267,8 +267,8 @@ def test_the_engine_is_the_plain_per_step_loop_with_noise_and_wheel_limits() -> 
 def test_chunk_sizes_do_not_change_the_result(monkeypatch) -> None:
     scenario = noisy_hardware(seed=11)
     default = simulate(scenario)
-    monkeypatch.setattr(sampled, "MIN_CHUNK", 1)
-    monkeypatch.setattr(sampled, "MAX_CHUNK", 7)
+    monkeypatch.setattr(stretches, "MIN_CHUNK", 1)
+    monkeypatch.setattr(stretches, "MAX_CHUNK", 7)
     small = simulate(scenario)
     assert [e.t for e in small.events] == [e.t for e in default.events]
     assert small.steps == default.steps

@@ -1,14 +1,14 @@
 """The sampled engine's compiled per-sample loop (engines/stepwise.py) against its reference.
 
-With wheel slip every sample is a step; the compiled loop takes the samples in which nothing
-needs Python and hands the others to ``_SampledRun.step``.  The reference is the same run with
-every sample taken by ``step`` (the Python path, ``run.compiled = False``): the two must agree to
-rounding in every field, on short runs that exercise what the loop takes itself (slip, the wheel
+With wheel slip every sample is a step; the compiled loop takes the samples in which nothing needs
+Python and hands the others to the loop's step (``LoopRun.step``). The reference is the same run
+with every sample taken by ``step`` (the Python path, ``run.compiled = False``): the two must agree
+to rounding in every field, on short runs that exercise what the loop takes itself (slip, the wheel
 limits, drift, heading, distance and position noise, the odometry walk, the contact rule while it
 decides nothing, the lowest clearance and its arcs in doubt, the Bessel closed form beyond the
 series' range, a polynomial basis) and what it hands back (kicks, re-fits, switches, reversals).
-Each test also counts the Python steps of the compiled run, so that a loop that handed every
-sample back would fail.
+Each test also counts the Python steps of the compiled run, so that a loop that handed every sample
+back would fail.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import types
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +31,8 @@ from besselnav.core.obstacles import Polygon, Wall
 from besselnav.core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from besselnav.engines import sampled, stepwise
 from besselnav.engines.stepwise_kernel import CLOSED_FORM_LIMIT, EVENT, FREE
+from besselnav.engines.stretches import ClosedFormStretches
+from besselnav.loop import LoopRun
 from besselnav.scenario import Scenario
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
@@ -61,22 +62,22 @@ def handed_back_at_most(result, python_steps: int) -> None:
 def both(scenario: Scenario, monkeypatch) -> tuple:
     """The run by the compiled loop, and by ``step`` alone; and the compiled run's Python steps."""
     calls = []
-    step = sampled._SampledRun.step
+    step = LoopRun.step
 
     def counted(self):
         # Steps the loop could have taken: not those at a heading beyond its closed form's range
         # (stepwise_kernel.CLOSED_FORM_LIMIT, 1e3 rad: only a run leaving double precision's
         # range gets there), which are Python's by design.
-        if abs(self.theta) <= CLOSED_FORM_LIMIT:
+        if abs(self.plant.theta) <= CLOSED_FORM_LIMIT:
             calls.append(self.k)
         return step(self)
 
-    monkeypatch.setattr(sampled._SampledRun, "step", counted)
-    fast = sampled._SampledRun(scenario, None)
-    assert stepwise.unsupported(fast) is None
+    monkeypatch.setattr(LoopRun, "step", counted)
+    fast = sampled.SampledRun(scenario, None)
+    assert stepwise.unsupported(fast.stretches) is None
     compiled = fast.run()
     python_steps = len(calls)
-    reference = sampled._SampledRun(scenario, None)
+    reference = sampled.SampledRun(scenario, None)
     reference.compiled = False
     return compiled, reference.run(), python_steps
 
@@ -227,14 +228,14 @@ def test_a_run_that_leaves_double_precisions_range_ends_on_the_same_finite_state
 
 
 def test_what_the_loop_does_not_know_goes_to_the_python_steps() -> None:
-    run = sampled._SampledRun(robot(disturbances=slipping()), None)
-    assert stepwise.unsupported(run) is None
-    run.heading_sensor = types.SimpleNamespace(noise=0.0, bias=0.0, filter="kalman", filtered=True)
-    assert stepwise.unsupported(run) is None  # a heading filter: the loop runs it (below)
-    run = sampled._SampledRun(robot(disturbances=slipping()), None)
-    assert run._compiled_steps() is not None
+    run = sampled.SampledRun(robot(disturbances=slipping()), None)
+    assert stepwise.unsupported(run.stretches) is None
+    kalman = sampled.SampledRun(robot(disturbances=slipping(), sensors=filtered()), None)
+    assert stepwise.unsupported(kalman.stretches) is None  # a heading filter: the loop runs it
+    run = sampled.SampledRun(robot(disturbances=slipping()), None)
+    assert run.stretches._compiled_steps() is not None
     run.compiled = False
-    assert run._compiled_steps() is None
+    assert run.stretches._compiled_steps() is None
 
 
 def filtered(noise: float = 2e-3, process_noise: float = 0.0, **sensors) -> Sensors:
@@ -328,15 +329,16 @@ while single[-1][0] != EVENT and len(single) < 100:
 run = hung_run(sys.argv[2], HUNG_STATE)
 reason = CompiledSteps(run).advance(run, HUNG_END)
 handed_back = state_of(run)
-ending = run._run_stepwise()
+ending = run._stepwise(run.run)
 pickle.dump((single, reason, handed_back, ending, state_of(run)), sys.stdout.buffer)
 """
 
 
-def hung_run(path: str, state: tuple) -> sampled._SampledRun:
+def hung_run(path: str, state: tuple) -> ClosedFormStretches:
     """The run of the scenario file at ``path`` put in ``state`` (:func:`state_of`), with the
-    coefficients of :data:`HUNG_COEFFICIENTS`."""
-    run = sampled._SampledRun(load_scenario(path), None)
+    coefficients of :data:`HUNG_COEFFICIENTS`: the run's state as the compiled loop sees it (the
+    sampled run's schedule, :class:`besselnav.engines.stretches.ClosedFormStretches`)."""
+    run = sampled.SampledRun(load_scenario(path), None).stretches
     (k, run.x, run.y, run.theta, v, turn, left, right, run.path_length), loop = state
     run.k, run.held, run.wheels = int(k), (v, turn), (left, right)
     odometry_x, odometry_y, run.loop.slip_sum, run.loop.slip_squares, slip_count = loop
@@ -346,7 +348,7 @@ def hung_run(path: str, state: tuple) -> sampled._SampledRun:
     return run
 
 
-def state_of(run: sampled._SampledRun) -> tuple:
+def state_of(run: ClosedFormStretches) -> tuple:
     """What a sample changes: the run's state and the closed loop's (odometry, slip sums)."""
     loop = run.loop
     return (
@@ -386,8 +388,9 @@ def test_the_state_on_which_the_loop_never_returned(tmp_path) -> None:
     assert [r for r, _ in single] == [None, FREE, FREE, FREE, FREE, EVENT]
     for (_, before), (_, after) in itertools.pairwise(single[:-1]):  # the samples taken
         reference = hung_run(str(path), before)
-        reference._keep()
-        assert reference.step() == (False, None) and not reference._lost()
+        reference.run.keep()
+        assert reference.run.step() is None and not reference.run.eventful
+        assert not reference.run.lost()
         assert_same_state(after, state_of(reference))
     assert single[-1][1] == single[-2][1]  # handed back: the state left as it was
     assert abs(single[-1][1][0][3]) > CLOSED_FORM_LIMIT  # the heading sensor here is exact
@@ -396,6 +399,6 @@ def test_the_state_on_which_the_loop_never_returned(tmp_path) -> None:
 
     reference = hung_run(str(path), HUNG_STATE)
     reference.compiled = False
-    assert (ending, final[0][0]) == (reference._run_stepwise(), reference.k)
+    assert (ending, final[0][0]) == (reference._stepwise(reference.run), reference.k)
     assert (ending, reference.k) == ("precision_lost", HUNG_STATE[0][0] + 6)
     assert all(math.isfinite(value) for value in final[0])

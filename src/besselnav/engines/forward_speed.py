@@ -1,6 +1,6 @@
 """The forward speed of eq. (3) and the position of eq. (1) for long arrays of headings, as power
 series: what makes the sampled engine's chunks (:mod:`.sampled`), its re-fit test
-(:mod:`.closed_loop`) and its compiled per-sample loop (:mod:`.stepwise`) cheap."""
+(:mod:`.stretches`) and its compiled per-sample loop (:mod:`.stepwise`) cheap."""
 
 from __future__ import annotations
 
@@ -175,7 +175,7 @@ class PositionSeries:
     summed by Horner's rule in ``theta^2`` with the term counts of ``L_x`` (the terms of ``L_y``
     are smaller).  Beyond :data:`.rules.SERIES_LIMIT` the controller's closed form (scipy) is used.
     The re-fit compares the position reading with this prediction at every reading
-    (:mod:`.closed_loop`): scipy's Bessel functions there cost several times the rest of a chunk.
+    (:mod:`.stretches`): scipy's Bessel functions there cost several times the rest of a chunk.
 
     Parameters
     ----------

@@ -3,13 +3,13 @@
 With wheel slip (:mod:`besselnav.core.disturbances`) the heading's recurrence
 ``theta_(k+1) = theta_k + omega_k T`` takes ``omega_k`` from the slipped wheel speeds, which
 depend on the commanded forward speed ``u1 = H(theta_m) C`` (eq. 3) at that sample: there is no
-closed form, and :meth:`besselnav.engines.sampled._SampledRun.step` (the reference, in Python)
+closed form, and :meth:`besselnav.loop.LoopRun.step` (the reference, in Python)
 takes every sample.  :func:`.stepwise_kernel.advance` is that step compiled (numba), for the
 samples in which nothing needs Python; it stops *before* a sample that does, leaves the state as
 it was at that sample, and the engine takes it by ``step`` and resumes:
 
 * the end (``|theta| <= theta_stop``) or the last sample it was given (the engine cuts that before
-  the next kick, :meth:`.closed_loop.ClosedLoop.first_kick`, and at the time limit);
+  the next kick, :meth:`besselnav.loop.Disturbed.first_kick`, and at the time limit);
 * a re-fit (the position reading off the prediction ``G(theta_m) C`` by more than the tolerance,
   :mod:`besselnav.core.feedback`), a contact decision that switches or stops
   (:class:`.contact.ContactRule`: the compiled loop follows its rule only while it decides
@@ -20,19 +20,19 @@ it was at that sample, and the engine takes it by ``step`` and resumes:
   heading off by thousands of radians and more in a sample, and such a run is about to leave that
   range: scipy's ``J_n`` in the Python step takes those samples).
 
-Within a sample the order is the reference's (:mod:`.closed_loop`): sensors, the re-fit test, the
-contact rule, the command, the wheel limits (:meth:`besselnav.core.drive.DifferentialDrive.deliver`,
-saturation and acceleration, taken here, not handed back), the slip, one exact arc plus the
-drift; the row of every ``stride``-th sample, the lowest clearance at the samples and the arcs in
-doubt about it (:class:`.arcs.LowestClearance`, which the engine resolves as before).  The random
-draws are the reference's: each stream's draws of the samples covered are drawn by
-:class:`besselnav.core.sensors.SampleNoise` (they depend only on seed, stream and sample) and
-handed in as one array.  The forward speed and the prediction are the power series of
-:mod:`.forward_speed` (the table lookups of :meth:`.forward_speed.ForwardSpeed.scalar`), and beyond
-:data:`.rules.SERIES_LIMIT` the closed form with the batch kernel's ``J_n``
-(:func:`.batch.basis.bessel_orders`); the clearance is the batch kernel's
-(:func:`.batch.obstacles.clearance`, circles, walls and polygons).  ``tests/test_stepwise.py``
-holds the whole run to the Python steps.
+Within a sample the order is the reference's (:meth:`besselnav.loop.LoopRun.step`): sensors, the
+re-fit test, the contact rule, the command, the wheel limits
+(:meth:`besselnav.core.drive.DifferentialDrive.deliver`, saturation and acceleration, taken here,
+not handed back), the slip, one exact arc plus the drift; the row of every ``stride``-th sample, the
+lowest clearance at the samples and the arcs in doubt about it (:class:`.arcs.LowestClearance`,
+which the engine resolves as before).  The random draws are the reference's: each stream's draws of
+the samples covered are drawn by :class:`besselnav.core.sensors.SampleNoise` (they depend only on
+seed, stream and sample) and handed in as one array.  The forward speed and the prediction are the
+power series of :mod:`.forward_speed` (the table lookups of
+:meth:`.forward_speed.ForwardSpeed.scalar`), and beyond :data:`.rules.SERIES_LIMIT` the closed form
+with the batch kernel's ``J_n`` (:func:`.batch.basis.bessel_orders`); the clearance is the batch
+kernel's (:func:`.batch.obstacles.clearance`, circles, walls and polygons).
+``tests/test_stepwise.py`` holds the whole run to the Python steps.
 
 With a heading filter (:class:`besselnav.core.heading_filter.HeadingKalman`) the loop runs its
 predict and update where the reading is taken, as the step does: the estimate and the turn sent
@@ -49,12 +49,11 @@ other than Bessel's.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.controller import BesselController
 from .forward_speed import ForwardSpeed, PositionSeries
 from .rules import SERIES_LIMIT
 from .stepwise_kernel import (
@@ -133,7 +132,12 @@ from .stepwise_kernel import (
     advance,
 )  # fmt: skip
 
-__all__ = ["EVENT", "CompiledSteps", "SteppedRun", "kernel_cached", "unsupported"]
+if TYPE_CHECKING:
+    # The run the compiled loop reads and writes: the sampled engine's schedule, whose properties
+    # are the state of the run's loop, plant, sensors and controller.
+    from .stretches import ClosedFormStretches
+
+__all__ = ["EVENT", "CompiledSteps", "kernel_cached", "unsupported"]
 
 #: After a re-fit the loop evaluates the closed form (as ``step`` does) until the new
 #: coefficients have lasted this many samples; then it builds their series (some milliseconds,
@@ -141,44 +145,7 @@ __all__ = ["EVENT", "CompiledSteps", "SteppedRun", "kernel_cached", "unsupported
 SERIES_AFTER = 2048
 
 
-class SteppedRun(Protocol):
-    """What the loop reads of a sampled run (:mod:`.sampled`) and writes back."""
-
-    scenario: Any
-    problem: Any
-    controller: BesselController
-    coefficients: FloatArray
-    speed: Any
-    speed_stale: bool
-    segment: int
-    k: int
-    x: float
-    y: float
-    theta: float
-    held: tuple[float, float]
-    wheels: tuple[float, float]
-    path_length: float
-    limited_steps: int
-    contact: Any
-    lowest: Any
-    loop: Any
-    rows: Any
-    heading_sensor: Any
-    heading_filter: Any
-    distance_sensor: Any
-    heading_noise: Any
-    distance_noise: Any
-    dropout_draws: Any
-    drive: Any
-    a: float
-    period: float
-    theta_stop: float
-    tolerance: float
-    stride: int
-    has_regions: bool
-
-
-def unsupported(run: SteppedRun) -> str | None:
+def unsupported(run: ClosedFormStretches) -> str | None:
     """Why the compiled loop cannot take ``run`` (None: it can)."""
     from .batch import KERNEL_SHAPES
 
@@ -205,7 +172,7 @@ def kernel_cached() -> bool | None:
 class CompiledSteps:
     """The compiled loop's constants for one run, and :meth:`advance`, which calls it."""
 
-    def __init__(self, run: SteppedRun) -> None:
+    def __init__(self, run: ClosedFormStretches) -> None:
         from .batch import pack_regions
 
         loop, drive = run.loop, run.drive
@@ -240,7 +207,7 @@ class CompiledSteps:
         self.nothing = np.zeros(1)
         self._coefficients, self._since = run.coefficients, run.k
 
-    def _series(self, run: SteppedRun) -> bool:
+    def _series(self, run: ClosedFormStretches) -> bool:
         """Whether the series of the run's coefficients are to be used (else the closed form);
         builds them once the coefficients have lasted :data:`SERIES_AFTER` samples."""
         if run.coefficients is not self._coefficients:
@@ -249,7 +216,7 @@ class CompiledSteps:
             run.speed, run.speed_stale = ForwardSpeed(run.controller, run.coefficients), False
         return not run.speed_stale
 
-    def advance(self, run: SteppedRun, end: int) -> int:
+    def advance(self, run: ClosedFormStretches, end: int) -> int:
         """Take the samples ``run.k .. end - 1`` in which nothing needs Python; returns why it
         stopped (:data:`FREE`, :data:`STOPPED`, :data:`EVENT`, :data:`DOUBTS_FULL`) with
         ``run`` at the first sample not taken."""
@@ -266,6 +233,7 @@ class CompiledSteps:
         params[P_POSITION_LIMIT] = -1.0
         if loop is not None and loop.refitting and series:
             position = loop.prediction(run.coefficients)
+            assert isinstance(position, PositionSeries)  # the Bessel basis: unsupported() else
             along, across, position_counts = position.along, position.across, position.counts
             params[P_POSITION_LEAST], params[P_POSITION_LIMIT] = position.least, SERIES_LIMIT
         draws = self._draws(run, k, count)
@@ -291,7 +259,7 @@ class CompiledSteps:
         return int(reason)
 
     @staticmethod
-    def _draws(run: SteppedRun, k: int, count: int) -> FloatArray:
+    def _draws(run: ClosedFormStretches, k: int, count: int) -> FloatArray:
         """Each stream's draws for samples ``k .. k + count - 1`` (:mod:`besselnav.core.sensors`:
         they depend only on the seed, the stream and the sample)."""
         draws = np.empty((DRAW_ROWS, count))
@@ -321,7 +289,7 @@ class CompiledSteps:
         return draws
 
     @staticmethod
-    def _state(run: SteppedRun) -> FloatArray:
+    def _state(run: ClosedFormStretches) -> FloatArray:
         state = np.zeros(STATE_SIZE)
         state[S_K], state[S_X], state[S_Y], state[S_THETA] = run.k, run.x, run.y, run.theta
         state[S_V], state[S_TURN] = run.held
@@ -341,7 +309,7 @@ class CompiledSteps:
 
     @staticmethod
     def _write_back(
-        run: SteppedRun, state: FloatArray, rows: FloatArray, doubts: FloatArray
+        run: ClosedFormStretches, state: FloatArray, rows: FloatArray, doubts: FloatArray
     ) -> None:
         run.k = int(state[S_K])
         run.x, run.y, run.theta = float(state[S_X]), float(state[S_Y]), float(state[S_THETA])
@@ -374,6 +342,6 @@ class CompiledSteps:
             if kalman is not None:
                 columns["reading"] = np.ascontiguousarray(rows[:, 9])
                 columns["estimate"] = np.ascontiguousarray(rows[:, 10])
-            run.rows.add(**columns)
+            run.rows.add_arrays(**columns)
         if len(doubts):
             run.lowest.doubt(*(np.ascontiguousarray(doubts[:, c]) for c in range(DOUBT_COLUMNS)))

@@ -1,5 +1,5 @@
 """The compiled loop of :mod:`.stepwise` (numba): one sampled-engine step per sample, as
-:meth:`besselnav.engines.sampled._SampledRun.step` takes it, for the samples in which nothing
+:meth:`besselnav.loop.LoopRun.step` takes it, for the samples in which nothing
 needs Python (the rules, and what stops the loop: :mod:`.stepwise`).
 
 The arrays it takes and gives back are laid out by the index constants below (numba takes
@@ -66,7 +66,7 @@ DOUBT_COLUMNS = 7
 #: Why :func:`advance` stopped: every sample given taken; the next has ``|theta| <= theta_stop``;
 #: the next needs the Python step; the arcs in doubt filled the room given (resolve, go on).
 FREE, STOPPED, EVENT, DOUBTS_FULL = 0, 1, 2, 3
-#: The largest magnitude the engine's state may reach (``_SampledRun._lost``).
+#: The largest magnitude the engine's state may reach (``besselnav.loop.LoopRun.lost``).
 STATE_RANGE = 1e100
 #: Top of the series' term-count tables (:mod:`.forward_speed`).
 GRID_TOP = SERIES_LIMIT
@@ -231,7 +231,8 @@ def advance(
         ):
             reason = EVENT  # beyond the closed form's range (or a NaN reading): Python's
             break
-        # The position reading and the re-fit test (ClosedLoop.refit): a re-fit is Python's.
+        # The position reading and the re-fit test (besselnav.controllers.fitted): a re-fit is
+        # Python's.
         if refitting and abs(measured) > theta_stop:
             read = ratio >= 1.0 or k == 0 or math.floor(k * ratio) != math.floor((k - 1) * ratio)
             if read:

@@ -38,6 +38,7 @@ class Rows:
     def __init__(self) -> None:
         self.pieces: list[dict[str, FloatArray]] = []
         self.pending: list[Row] = []
+        self._joined = 0  # rows in pieces
 
     def add(self, row: Row) -> None:
         """One row, in the order of :data:`COLUMNS`."""
@@ -50,15 +51,17 @@ class Rows:
         length = len(next(iter(columns.values())))
         piece = {name: columns.get(name, np.full(length, np.nan)) for name in COLUMNS}
         self.pieces.append({k: np.asarray(v, dtype=np.float64) for k, v in piece.items()})
+        self._joined += length
 
     def _flush(self) -> None:
         if self.pending:
             block = np.array(self.pending, dtype=np.float64).reshape(-1, len(COLUMNS))
             self.pieces.append({name: block[:, c] for c, name in enumerate(COLUMNS)})
+            self._joined += len(block)
             self.pending = []
 
     def __len__(self) -> int:
-        return sum(len(p["t"]) for p in self.pieces) + len(self.pending)
+        return self._joined + len(self.pending)
 
     def truncate(self, length: int) -> None:
         """Keep only the first ``length`` rows."""
@@ -72,6 +75,7 @@ class Rows:
                 kept.append({k: v[: length - total] for k, v in piece.items()})
             total += size
         self.pieces = kept
+        self._joined = min(total, length)
 
     def columns(self) -> dict[str, FloatArray]:
         """Every column, joined."""

@@ -34,7 +34,8 @@ class LoopResult:
     row the final state).  ``t, x, y, theta`` (shape ``(steps + 1,)``) are the states of every
     sample and ``v, omega`` (shape ``(steps,)``) the speeds applied over each period, where every
     sample was kept (the benchmark's runs); empty otherwise.  ``limited_steps`` counts the samples
-    at which a limit of the plant was active.
+    at which a limit of the plant was active; ``switch_states`` holds ``(k, x, y, theta)``, the
+    true state at every sample where the controller's segment changed.
     """
 
     controller: str
@@ -61,6 +62,7 @@ class LoopResult:
     omega: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     samples: dict[str, FloatArray] = field(default_factory=dict, repr=False)
     limited_steps: int = 0
+    switch_states: list[tuple[int, float, float, float]] = field(default_factory=list, repr=False)
 
     @property
     def success(self) -> bool:

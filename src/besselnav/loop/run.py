@@ -136,6 +136,8 @@ class LoopRun:
     effort: float = 0.0
     variation: float = 0.0
     calls: list[int] = field(default_factory=list)
+    #: ``(k, x, y, theta)``: the true state at every sample where the controller switched.
+    switch_states: list[tuple[int, float, float, float]] = field(default_factory=list)
     #: Whether the last step had an event (a disturbance, an active limit, the controller's).
     eventful: bool = False
     kept: _Kept | None = None
@@ -157,6 +159,7 @@ class LoopRun:
                 settings.depth_tolerance,
             )
         self.notify = getattr(self.controller, "applied", None)
+        self.noting = [s.note_sent for s in self.sensors if hasattr(s, "note_sent")]
         self.segment = float(getattr(self.controller, "segment_index", 0))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
         if isinstance(self.check, ImmediateCheck):
@@ -190,6 +193,8 @@ class LoopRun:
             return controller.ending
         actuation = plant.actuate(k, command, period)
         sent = actuation.sent
+        for note in self.noting:
+            note(sent)
         if sent.limited:
             self.limited_steps += 1
         if self.notify is not None:
@@ -198,6 +203,8 @@ class LoopRun:
         settings = self.settings
         segment = float(getattr(controller, "segment_index", 0))
         switched = segment != self.segment
+        if switched:
+            self.switch_states.append((k, x, y, theta))
         if switched and settings.event_rows:
             # The row just before the switch, with what was applied until then.
             held, previous = plant.held, plant.sent
@@ -322,6 +329,7 @@ class LoopRun:
             counters=counters,
             samples=self.rows.columns(),
             limited_steps=self.limited_steps,
+            switch_states=list(self.switch_states),
         )
 
 

@@ -114,7 +114,11 @@ class Sample:
 
 
 class Sensor(Protocol):
-    """One sensor of a run: it writes its reading of each sample into the readings."""
+    """One sensor of a run: it writes its reading of each sample into the readings.
+
+    A sensor that needs to know what the actuators were sent after each reading (a filter's
+    model input) has a method ``note_sent(delivery)``, which the loop calls then.
+    """
 
     #: The name it is known by (:data:`SENSORS`).
     name: str
@@ -170,11 +174,15 @@ class HeadingReader:
         if kalman is None:
             readings.heading = measured
             return
-        # The turn sent over the last period (after the wheel limits, before any slip): the
-        # filter's model of the motion since its last estimate.
-        kalman.hold(sample.sent.omega)
         readings.heading_reading = measured
         readings.heading = kalman.update(sample.k, measured)
+
+    def note_sent(self, sent: Delivery) -> None:
+        """What was sent to the actuators for the period after the last reading (after the wheel
+        limits, before any slip, which the robot cannot know): the filter's model of the motion
+        until the next."""
+        if self.kalman is not None:
+            self.kalman.hold(sent.omega)
 
 
 class DistanceReader:

@@ -1,0 +1,611 @@
+"""Bessel's controller through the loop a stretch at a time: the sampled engine's speed.
+
+A per-sample Python loop manages a few 10^4 samples per second; the paper's example needs about 5
+million at 50 Hz (``benchmarks/bench_sampled.py`` measures both).  Between contacts, with no wheel
+limit active, every sample of the recurrence is known in closed form or as a linear filter, so
+:class:`ClosedFormStretches`, the sampled engine's :class:`besselnav.loop.Schedule`, computes whole
+stretches of the loop (:meth:`besselnav.loop.LoopRun.step`, sample for sample) as arrays:
+
+* headings: ``theta_(k+1) = theta_k + a theta_m,k T``; without heading noise
+  ``theta_k + b = (theta_j + b) (1 + a T)^(k - j)`` (a geometric sequence), with noise a
+  first-order linear recurrence (``scipy.signal.lfilter``), through the Kalman filter its error
+  recurrence (:meth:`besselnav.core.heading_filter.HeadingKalman.stretch`);
+* forward speeds: ``u1 = a theta^3 sum_p c_p theta^(2p-2)``, the Bessel functions of eq. (3)
+  expanded once per segment into one power series in ``theta``
+  (:class:`.forward_speed.ForwardSpeed`);
+* positions: cumulative sums of the arcs' chords, plus the drift.
+
+Each stretch is computed on the assumption that nothing happens in it; the first sample where a
+contact, a wheel limit, a kick, a re-fit or the end occurs is then located, everything after it
+discarded, and that sample is taken by the loop's step before stretches resume.  The random draws
+of sample ``k`` depend only on the seed and ``k`` (:class:`besselnav.core.sensors.SampleNoise`),
+so the split into stretches does not change the result beyond rounding.  With wheel slip the
+heading's recurrence has no closed form: the compiled loop of :mod:`.stepwise` takes the samples
+in which nothing needs Python, the loop's step the others.
+
+The parts it computes for are the sampled engine's: the kinematic plant
+(:class:`besselnav.loop.KinematicPlant`), the heading, distance and position readers, and the
+controller :class:`.sampled.SampledBessel`; it reads and writes their state as the step would.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..core.basis import FloatArray
+from ..core.drive import DifferentialDrive, sinc
+from ..core.feedback import Feedback
+from ..core.heading_filter import HeadingKalman
+from ..core.obstacles import Region
+from ..loop import DistanceReader, HeadingReader, KinematicPlant, LoopRun, PositionReader
+from ..loop.limits import Delivery
+from .forward_speed import ForwardSpeed, PositionSeries
+
+if TYPE_CHECKING:
+    from .sampled import SampledBessel
+    from .stepwise import CompiledSteps
+
+#: Stretch sizes, in samples: stretches start small after an event and double up to the maximum.
+MIN_CHUNK = 64
+MAX_CHUNK = 1 << 16
+
+
+class ClosedLoopParts:
+    """The parts of a closed loop (slip, kicks, drift, position fixes, the re-fit) as the
+    compiled loop of :mod:`.stepwise` reads and writes them."""
+
+    def __init__(
+        self,
+        plant: KinematicPlant,
+        position: PositionReader | None,
+        feedback: Feedback,
+        controller: SampledBessel,
+    ) -> None:
+        disturbances = plant.disturbances
+        assert disturbances is not None, "a closed loop's plant has its disturbances"
+        self.disturbances, self.position, self.controller = disturbances, position, controller
+        self.slipping, self.slip = disturbances.slipping, disturbances.slip
+        self.slip_left, self.slip_right = disturbances.slip_left, disturbances.slip_right
+        self.drift_step, self.drifting = disturbances.drift_step, disturbances.drifting
+        self.first_kick = disturbances.first_kick
+        self.refitting, self.tolerance = feedback.refit, feedback.tolerance
+        self.sensor = None if position is None else position.sensor
+        self.reading_ratio = 1.0 if position is None else position.ratio
+        self.walk = 0.0 if position is None else position.walk
+        if position is not None:
+            self.noise_x, self.noise_y = position.noise_x, position.noise_y
+            self.odometry_x, self.odometry_y = position.walk_x, position.walk_y
+        self._series: PositionSeries | None = None
+
+    @property
+    def odometry(self) -> tuple[float, float]:
+        return (0.0, 0.0) if self.position is None else self.position.odometry
+
+    @odometry.setter
+    def odometry(self, value: tuple[float, float]) -> None:
+        if self.position is not None:
+            self.position.odometry = value
+
+    @property
+    def slip_sum(self) -> float:
+        return self.disturbances.slip_sum
+
+    @slip_sum.setter
+    def slip_sum(self, value: float) -> None:
+        self.disturbances.slip_sum = value
+
+    @property
+    def slip_squares(self) -> float:
+        return self.disturbances.slip_squares
+
+    @slip_squares.setter
+    def slip_squares(self, value: float) -> None:
+        self.disturbances.slip_squares = value
+
+    @property
+    def slip_count(self) -> int:
+        return self.disturbances.slip_count
+
+    @slip_count.setter
+    def slip_count(self, value: int) -> None:
+        self.disturbances.slip_count = value
+
+    def prediction(self, coefficients: FloatArray) -> Callable[[FloatArray], FloatArray]:
+        """``X(theta) = G(theta) C`` for arrays of headings: the power series of
+        :class:`.forward_speed.PositionSeries` (kept while ``C`` is the same array), or the
+        controller's closed form for a basis the series is not written for."""
+        controller = self.controller.controller
+        if not PositionSeries.available(controller):
+            return lambda theta: controller.position(theta, coefficients)
+        if self._series is None or self._series.coefficients is not coefficients:
+            self._series = PositionSeries(controller, coefficients)
+        return self._series
+
+    def first_refit(
+        self, start: int, x: FloatArray, y: FloatArray, measured: FloatArray, c: FloatArray
+    ) -> int:
+        """The offset of the first sample (of ``len(x)`` from ``start``) whose position fix is
+        off the prediction by more than the tolerance, or ``len(x)``."""
+        count, position = len(x), self.position
+        if not self.refitting or count == 0 or position is None:
+            return count
+        samples = start + np.arange(count)
+        theta_stop = self.controller.theta_stop
+        where = np.flatnonzero(position.due(samples) & (np.abs(measured) > theta_stop))
+        if not where.size:
+            return count
+        mx, my = position.fixes(start, x, y, position.walks(start, count - 1))
+        predicted = self.prediction(c)(measured[where])
+        off = np.hypot(mx[where] - predicted[:, 0], my[where] - predicted[:, 1]) > self.tolerance
+        return int(where[np.argmax(off)]) if off.any() else count
+
+
+class ClosedFormStretches:
+    """The sampled engine's schedule (module docstring).
+
+    Parameters
+    ----------
+    controller : SampledBessel
+    plant : KinematicPlant
+    heading, distance : HeadingReader, DistanceReader
+    position : PositionReader or None
+    feedback : Feedback
+    regions : tuple of Region
+        The run's regions (the compiled loop's geometry).
+    step_limit : int
+        The time limit, in samples.
+    closed_loop : bool
+        Disturbances, a position sensor or the re-fit are configured (:class:`ClosedLoopParts`;
+        the state is kept before each advance, and a state leaving double precision's range ends
+        the run ``precision_lost``).
+    """
+
+    def __init__(
+        self,
+        controller: SampledBessel,
+        plant: KinematicPlant,
+        heading: HeadingReader,
+        distance: DistanceReader,
+        position: PositionReader | None,
+        feedback: Feedback,
+        regions: tuple[Region, ...],
+        step_limit: int,
+        closed_loop: bool,
+    ) -> None:
+        self.owner, self.plant = controller, plant
+        self.heading, self.distance, self.position = heading, distance, position
+        self.regions, self.step_limit = regions, step_limit
+        self.loop = ClosedLoopParts(plant, position, feedback, controller) if closed_loop else None
+        #: Samples taken one by one go through the compiled loop of :mod:`.stepwise` where it
+        #: applies; False: all by the loop's step, the reference (the parity tests set it).
+        self.compiled = True
+        self.run: LoopRun | None = None
+
+    def applies(self, run: LoopRun) -> bool:
+        return run.plant is self.plant and run.controller is self.owner
+
+    # -- the run's state, as the compiled loop of engines/stepwise.py reads and writes it -------
+
+    @property
+    def _run(self) -> LoopRun:
+        assert self.run is not None
+        return self.run
+
+    @property
+    def controller(self) -> Any:
+        return self.owner.controller
+
+    @property
+    def coefficients(self) -> FloatArray:
+        return self.owner.coefficients
+
+    @coefficients.setter
+    def coefficients(self, value: FloatArray) -> None:
+        self.owner.coefficients = value
+
+    @property
+    def speed(self) -> ForwardSpeed:
+        return self.owner.speed
+
+    @speed.setter
+    def speed(self, value: ForwardSpeed) -> None:
+        self.owner.speed = value
+
+    @property
+    def speed_stale(self) -> bool:
+        return self.owner.speed_stale
+
+    @speed_stale.setter
+    def speed_stale(self, value: bool) -> None:
+        self.owner.speed_stale = value
+
+    @property
+    def segment(self) -> int:
+        return self.owner.segment_index
+
+    @property
+    def k(self) -> int:
+        return self._run.k
+
+    @k.setter
+    def k(self, value: int) -> None:
+        self._run.k = value
+
+    @property
+    def x(self) -> float:
+        return self.plant.x
+
+    @x.setter
+    def x(self, value: float) -> None:
+        self.plant.x = value
+        self._moved()
+
+    @property
+    def y(self) -> float:
+        return self.plant.y
+
+    @y.setter
+    def y(self, value: float) -> None:
+        self.plant.y = value
+        self._moved()
+
+    def _moved(self) -> None:
+        """The loop keeps the clearance of the state it is at: the state was written here."""
+        if self.run is not None:
+            self.run.clearance_here = self.run.clearance_at(self.plant.x, self.plant.y)
+
+    @property
+    def theta(self) -> float:
+        return self.plant.theta
+
+    @theta.setter
+    def theta(self, value: float) -> None:
+        self.plant.theta = value
+
+    @property
+    def held(self) -> tuple[float, float]:
+        return self.plant.held
+
+    @held.setter
+    def held(self, value: tuple[float, float]) -> None:
+        self.plant.held = value
+        self._sync_sent()
+
+    @property
+    def wheels(self) -> tuple[float, float]:
+        return self.plant.sent.left, self.plant.sent.right
+
+    @wheels.setter
+    def wheels(self, value: tuple[float, float]) -> None:
+        sent = self.plant.sent
+        self.plant.sent = Delivery(sent.v, sent.omega, value[0], value[1])
+        self._sync_sent()
+
+    def _sync_sent(self) -> None:
+        """What was sent over the last period as the compiled loop left it: the held body
+        speeds and the wheels' (the engine applies no body limits, for which the sent body speeds
+        would matter)."""
+        sent = self.plant.sent
+        self.plant.sent = Delivery(self.plant.held[0], self.plant.held[1], sent.left, sent.right)
+
+    @property
+    def path_length(self) -> float:
+        return self._run.path_length
+
+    @path_length.setter
+    def path_length(self, value: float) -> None:
+        self._run.path_length = value
+
+    @property
+    def limited_steps(self) -> int:
+        return self._run.limited_steps
+
+    @limited_steps.setter
+    def limited_steps(self, value: int) -> None:
+        self._run.limited_steps = value
+
+    @property
+    def contact(self) -> Any:
+        return self.owner.reflex.contact
+
+    @property
+    def lowest(self) -> Any:
+        return self._run.check
+
+    @property
+    def rows(self) -> Any:
+        return self._run.rows
+
+    @property
+    def heading_sensor(self) -> Any:
+        return self.heading.sensor
+
+    @property
+    def heading_filter(self) -> HeadingKalman | None:
+        return self.heading.kalman
+
+    @property
+    def distance_sensor(self) -> Any:
+        return self.distance.sensor
+
+    @property
+    def heading_noise(self) -> Any:
+        return self.heading.noise
+
+    @property
+    def distance_noise(self) -> Any:
+        return self.distance.noise
+
+    @property
+    def dropout_draws(self) -> Any:
+        return self.distance.dropout
+
+    @property
+    def drive(self) -> DifferentialDrive | None:
+        return self.plant.limits.drive
+
+    @property
+    def a(self) -> float:
+        return self.owner.controller.a
+
+    @property
+    def period(self) -> float:
+        return self._run.period
+
+    @property
+    def theta_stop(self) -> float:
+        return self.owner.theta_stop
+
+    @property
+    def tolerance(self) -> float:
+        return self._run.settings.depth_tolerance
+
+    @property
+    def stride(self) -> int:
+        return self._run.settings.record_every
+
+    @property
+    def has_regions(self) -> bool:
+        return self._run.has_regions
+
+    @property
+    def problem(self) -> Any:
+        return self
+
+    # -- many samples at once -------------------------------------------------------------------
+
+    def chunk(self, size: int) -> tuple[int, str | None]:
+        """Advance over up to ``size`` samples in which nothing happens (module docstring).
+
+        Returns the number of samples advanced and why it stopped: ``"stop"`` (the next sample
+        has ``|theta| <= theta_stop``), ``"event"`` (the next sample has a contact or an active
+        wheel limit and must be taken by the loop's step), or None (the whole chunk was free).
+        """
+        run, owner, plant = self._run, self.owner, self.plant
+        j, a, period = run.k, self.a, run.period
+        if owner.speed_stale:
+            owner.speed = ForwardSpeed(owner.controller, owner.coefficients)
+            owner.speed_stale = False
+        n = min(size, self.step_limit - j)
+        heading = self.heading.sensor
+        noise = self.heading.draws(j, n)
+        theta = np.empty(n + 1)
+        theta[0] = plant.theta
+        kalman = self.heading.kalman
+        if kalman is not None and heading.noise:
+            # The controller uses the estimate: theta_(k+1) = (1 + aT) theta_k - aT e_k.  (Without
+            # noise the gain is 1 and the estimate the reading: the lines below.)
+            theta, estimate = kalman.stretch(j, plant.theta, heading.bias + noise, a * period)
+        elif heading.noise:
+            # theta_(k+1) = (1 + aT) theta_k + aT (bias + noise_k): a first-order linear filter.
+            q = 1.0 + a * period
+            forcing = a * period * (heading.bias + noise)
+            from scipy.signal import lfilter  # here: scipy.signal costs ~0.5 s to import
+
+            theta[1:] = lfilter([1.0], [1.0, -q], forcing, zi=[q * plant.theta])[0]
+        else:
+            # theta_k + bias = (theta_j + bias) (1 + aT)^(k-j): a geometric sequence.
+            growth = np.exp(np.arange(n + 1) * math.log1p(a * period))
+            theta[:] = (plant.theta + heading.bias) * growth - heading.bias
+        measured = theta[:-1] + heading.bias + noise
+        if kalman is not None:
+            heading_reading = measured
+            if heading.noise:
+                measured = estimate
+        u1 = owner.speed(measured)
+        omega = a * measured  # eq. (3)
+        stop_at = n  # first sample of the chunk that is not free
+        reason: str | None = None
+
+        drive = self.drive
+        left = right = u1
+        if drive is not None:
+            left, right = drive.wheel_speeds(u1, omega)
+            if math.isfinite(drive.max_wheel_speed):
+                over = np.maximum(np.abs(left), np.abs(right)) > drive.max_wheel_speed
+                if over.any():
+                    stop_at = min(stop_at, int(np.argmax(over)))
+            if math.isfinite(drive.max_wheel_acceleration):
+                step = drive.max_wheel_acceleration * period
+                wheels = self.wheels
+                jump = np.maximum(
+                    np.abs(np.diff(left, prepend=wheels[0])),
+                    np.abs(np.diff(right, prepend=wheels[1])),
+                )
+                fast = jump > step
+                if fast.any():
+                    stop_at = min(stop_at, int(np.argmax(fast)))
+
+        # Positions at samples j .. j+n: chords of the arcs (drive.unicycle_arc), summed.
+        half = omega * (0.5 * period)
+        chord = u1 * period * sinc(half)
+        middle = theta[:-1] + half
+        x = np.empty(n + 1)
+        y = np.empty(n + 1)
+        x[0], y[0] = 0.0, 0.0
+        np.cumsum(chord * np.cos(middle), out=x[1:])
+        np.cumsum(chord * np.sin(middle), out=y[1:])
+        x += plant.x
+        y += plant.y
+        loop = self.loop
+        if loop is not None:
+            if loop.drifting:
+                steps = np.arange(n + 1)
+                x += loop.drift_step[0] * steps
+                y += loop.drift_step[1] * steps
+            stop_at = min(stop_at, loop.first_kick(j, stop_at))
+            stop_at = min(
+                stop_at,
+                loop.first_refit(
+                    j, x[:stop_at], y[:stop_at], measured[:stop_at], owner.coefficients
+                ),
+            )
+
+        rearm_at = -1
+        d = reading = np.empty(0)
+        contact = owner.reflex.contact
+        if run.has_regions:
+            d = run.world.clearance(np.stack([x, y], axis=-1))
+            reading = self.distance.readings(j, d[:-1])
+            first, rearm_at = contact.first_decision(reading)
+            stop_at = min(stop_at, first)
+
+        done = np.abs(theta[1:]) <= owner.theta_stop
+        end = int(np.argmax(done)) + 1 if done.any() else n + 1
+        if end <= stop_at:
+            count, reason = end, "stop"
+        elif stop_at < n:
+            count, reason = stop_at, "event"
+        else:
+            count = n
+
+        if count:
+            run.path_length += period * float(np.sum(np.abs(u1[:count])))
+            if run.has_regions:
+                run.check.note_arcs(  # type: ignore[union-attr]
+                    (x[:count], y[:count], theta[:count]),
+                    (u1[:count], omega[:count]),
+                    d[: count + 1],
+                )
+                contact.advance(reading[:count], rearm_at)
+            stride = run.settings.record_every
+            kept = np.arange((-j) % stride, count, stride)
+            if kept.size:
+                columns: dict[str, FloatArray] = {
+                    "t": np.asarray((j + kept) * period, dtype=np.float64),
+                    "x": x[kept],
+                    "y": y[kept],
+                    "theta": theta[kept],
+                    "u1": u1[kept],
+                    "u2": omega[kept],
+                    "clearance": d[kept] if run.has_regions else np.full(kept.size, np.inf),
+                    "segment": np.full(kept.size, float(owner.segment_index)),
+                }
+                if drive is not None:
+                    columns["left"], columns["right"] = left[kept], right[kept]
+                if kalman is not None:
+                    columns["reading"], columns["estimate"] = heading_reading[kept], measured[kept]
+                run.rows.add_arrays(**columns)
+            last = count - 1
+            if kalman is not None:
+                kalman.advance(float(measured[last]), float(omega[last]))
+            wheels = (float(left[last]), float(right[last])) if drive is not None else self.wheels
+            plant.held = (float(u1[last]), float(omega[last]))
+            plant.sent = Delivery(plant.held[0], plant.held[1], wheels[0], wheels[1])
+            plant.theta, plant.x, plant.y = float(theta[count]), float(x[count]), float(y[count])
+            if self.position is not None:
+                self.position.advance(j, count)
+            run.k += count
+            run.clearance_here = run.clearance_at(plant.x, plant.y)  # as the step computes it
+        return count, reason
+
+    # -- the whole run --------------------------------------------------------------------------
+
+    def __call__(self, run: LoopRun) -> str:
+        self.run = run
+        if self.loop is not None and self.loop.slipping:
+            return self._stepwise(run)
+        guard = run.settings.guard_range
+        size = MIN_CHUNK
+        while True:
+            status = run.ending()
+            if status is not None:
+                return status
+            if guard:
+                run.keep()
+            _, reason = self.chunk(size)
+            run.report()
+            if guard and run.lost():
+                return "precision_lost"
+            if reason == "event":
+                while True:  # single steps until a sample in which nothing happens
+                    if guard:
+                        run.keep()
+                    status = run.step()
+                    if status is not None:
+                        return status
+                    if abs(self.plant.theta) <= self.owner.theta_stop:
+                        break  # the run's endings take it
+                    if guard and run.lost():
+                        return "precision_lost"
+                    if not run.eventful or run.k >= self.step_limit:
+                        break
+                size = MIN_CHUNK
+            elif reason is None:
+                size = min(2 * size, MAX_CHUNK)
+
+    def _stepwise(self, run: LoopRun) -> str:
+        """Every sample one by one: with wheel slip, the heading's recurrence depends on the
+        speed and has no closed form.  The samples in which nothing needs Python are taken by the
+        compiled loop of :mod:`.stepwise`, the others (a kick, a re-fit, a contact that switches
+        or stops, a switch's reversal, leaving double precision's range, a heading reading
+        beyond the loop's closed form) by the loop's step, which stays the reference."""
+        compiled = self._compiled_steps()
+        loop = self.loop
+        assert loop is not None  # only a closed loop runs sample by sample
+        python_steps = False  # take the next sample by the step even where the loop could
+        size = MIN_CHUNK  # samples per call of the loop: small after an event, then doubling
+        while True:
+            status = run.ending()
+            if status is not None:
+                return status
+            if compiled is not None and not python_steps and not self.owner.reflex.braking:
+                from .stepwise import EVENT
+
+                # Up to the next progress report, the time limit or the next kick (Python's).
+                end = min(self.step_limit, run.k + size, (run.k // MAX_CHUNK + 1) * MAX_CHUNK)
+                end = run.k + loop.first_kick(run.k, end - run.k)
+                if end > run.k:
+                    reason = compiled.advance(self, end)
+                    run.clearance_here = run.clearance_at(self.plant.x, self.plant.y)
+                    if run.k % MAX_CHUNK == 0:
+                        run.report()
+                    if reason != EVENT:
+                        size = min(2 * size, MAX_CHUNK)
+                        continue
+                size = MIN_CHUNK
+            run.keep()
+            before = self.owner.coefficients
+            status = run.step()
+            if status is not None:
+                return status
+            if run.lost():
+                return "precision_lost"
+            if run.k % MAX_CHUNK == 0:
+                run.report()
+            # After a re-fit the next sample may well re-fit again (a tolerance near the noise):
+            # Python takes it, so that re-fits in a row cost no round trips.
+            python_steps = self.owner.coefficients is not before
+
+    def _compiled_steps(self) -> CompiledSteps | None:
+        """The compiled per-sample loop for this run, or None where it does not apply
+        (:func:`.stepwise.unsupported`) or the run asks for the loop's steps."""
+        if not self.compiled:
+            return None
+        from .stepwise import CompiledSteps, unsupported
+
+        return None if unsupported(self) else CompiledSteps(self)
