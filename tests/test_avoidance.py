@@ -15,9 +15,8 @@ from hypothesis import strategies as st
 import besselnav as bn
 from besselnav import cli
 from besselnav._validation import ParameterError
-from besselnav.engines import AVOIDANCE, rules
-from besselnav.engines.boundary import BoundaryRule
-from besselnav.engines.guarded import (
+from besselnav.avoidance.boundary import BoundaryRule
+from besselnav.avoidance.guarded import (
     CASCADE_BREAKS,
     CASCADE_SWITCHES,
     EQ6_POSITION,
@@ -26,6 +25,7 @@ from besselnav.engines.guarded import (
     GuardedRule,
     is_cascade,
 )
+from besselnav.engines import AVOIDANCE, rules
 from besselnav.io.scenario_file import load_scenario
 from helpers import examples, refused_by_check_and_run
 

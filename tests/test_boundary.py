@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import besselnav as bn
-from besselnav.engines import rules
-from besselnav.engines.boundary import BoundaryRule, closed_form_rounding
+from besselnav.avoidance.boundary import BoundaryRule, closed_form_rounding
+from besselnav.core import rules
 
 CONTROLLER = bn.BesselController()  # the paper's gains
 THETA = 0.7

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from besselnav.engines.contact import ContactRule
+from besselnav.avoidance.contact import ContactRule
 from helpers import examples
 
 

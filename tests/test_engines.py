@@ -21,6 +21,7 @@ from besselnav import (
     paper_scenario,
     simulate,
 )
+from besselnav.engines import check
 
 
 @pytest.fixture(scope="module")
@@ -303,8 +304,12 @@ def test_small_angle_controller_stops_short_of_the_goal() -> None:
 
 
 def test_small_angle_basis_is_refused_by_the_analytic_engine() -> None:
+    # The scenario's fields are valid; what the engine needs of it is asked when it runs.
+    scenario = paper_scenario("small-angle", "analytic")
     with pytest.raises(ValueError, match="engine: 'analytic' needs a basis"):
-        paper_scenario("small-angle", "analytic")
+        check(scenario)
+    with pytest.raises(ValueError, match="engine: 'analytic' needs a basis"):
+        simulate(scenario)
 
 
 def test_result_arrays_are_read_only(paper_runs) -> None:

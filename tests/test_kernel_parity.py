@@ -35,6 +35,7 @@ from besselnav import (
     load_scenario,
 )
 from besselnav import simulate as simulate_case
+from besselnav.core import rules
 from besselnav.core.hits import _polish
 from besselnav.core.switching import (
     SingularSwitchError,
@@ -42,7 +43,6 @@ from besselnav.core.switching import (
     minimum_norm_solution,
     switch_law,
 )
-from besselnav.engines import rules
 from besselnav.engines.analytic import trace_analytic
 from besselnav.engines.batch import _BatchEngine, _interval_bound_factors, pack_regions
 from besselnav.engines.batch import analytic as k_analytic

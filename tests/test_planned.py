@@ -12,8 +12,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from besselnav import _validation as check
-from besselnav.bench.controllers import make_controller
-from besselnav.bench.controllers.bessel_planned import BesselPlanned
+from besselnav.bench.controllers import BesselPlanned, make_controller
 from besselnav.bench.loop import run_case
 from besselnav.bench.world import Case, Limits, World
 from besselnav.core.basis import BESSEL

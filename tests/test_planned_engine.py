@@ -19,8 +19,9 @@ from besselnav import cli
 from besselnav._validation import ParameterError
 from besselnav.core.basis import get_basis
 from besselnav.core.obstacles import Circle
-from besselnav.engines import AVOIDANCE
+from besselnav.engines import AVOIDANCE, check
 from besselnav.engines.analytic import trace_analytic
+from besselnav.engines.modes import paper_rule
 from besselnav.engines.planned import run_planned
 from besselnav.io.scenario_file import load_scenario
 from besselnav.planning.planner import PlannerSettings
@@ -246,7 +247,8 @@ def test_a_region_the_map_lacks_is_met_by_the_papers_switch_and_the_run_plans_ar
     centre = np.array([ideal.x[k], ideal.y[k]]) + 0.1 * normal
     unknown = Circle(float(centre[0]), float(centre[1]), 0.2)
     world = dataclasses.replace(scenario, regions=(*scenario.regions, unknown))
-    result = run_planned(world, "analytic", trace_analytic, known=scenario.regions)
+    rule = paper_rule(world)
+    result = run_planned(world, "analytic", trace_analytic, rule, known=scenario.regions)
     assert result.switches >= 1 and {e.obstacle for e in result.events} == {2}
     assert result.status == "converged"
     assert result.planned["map_regions"] == 3  # the region met joined the map
@@ -318,7 +320,7 @@ CIRCLE = '[[obstacles]]\nshape = "circle"\nx = 0.3\ny = -1.2\nradius = 0.3\n'
         ),
         (
             '[controller]\navoidance = "planned"\nterms = 2\n' + CIRCLE,
-            r": controller\.terms: must be >= 3 for avoidance 'planned'",
+            r": controller\.terms: must be >= 3 ",
         ),
         (
             '[controller]\navoidance = "planed"\nterms = 4\n' + CIRCLE,
@@ -360,7 +362,7 @@ def test_three_terms_suffice_as_the_planner_and_the_docs_say() -> None:
         float(_circle_clearance(three.regions, x, y).min()) for _, x, y in _dense_world_path(result)
     )
     assert lowest > 0.0
-    with pytest.raises(ParameterError, match=r"^terms: must be >= 3 for avoidance 'planned'"):
+    with pytest.raises(ParameterError, match=r"^terms: must be >= 3 "):
         dataclasses.replace(scenario, controller=dataclasses.replace(scenario.controller, terms=2))
 
 
@@ -378,7 +380,7 @@ def test_a_basis_other_than_bessel_is_refused(basis: str) -> None:
     scenario = _planned("two-circles")
     controller = dataclasses.replace(scenario.controller, basis=get_basis(basis))
     with pytest.raises(ParameterError, match=r"^basis: avoidance 'planned' needs basis 'bessel'"):
-        dataclasses.replace(scenario, controller=controller).replace_settings(engine="ode")
+        check(dataclasses.replace(scenario, controller=controller).replace_settings(engine="ode"))
 
 
 def _convex_polygon_clearance(vertices: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -219,7 +219,7 @@ def test_sweep_draws_refused_starts_over_the_region_and_the_goal_on_top() -> Non
 
 
 def test_binned_maps_take_the_most_common_count_and_the_geometric_mean() -> None:
-    from besselnav.engines.rules import REJECTED
+    from besselnav.core.rules import REJECTED
     from besselnav.plots.sweep import binned_maps
 
     sweep = synthetic_sweep(30_000)
@@ -242,8 +242,8 @@ def test_binned_maps_take_the_most_common_count_and_the_geometric_mean() -> None
 def synthetic_sweep(count: int):
     """A sweep's result made up (no kernel): switches grow towards a region at (0.3, -1.2),
     starts inside it refused."""
+    from besselnav.core.rules import CONVERGED, REJECTED
     from besselnav.engines.batch import BatchResult
-    from besselnav.engines.rules import CONVERGED, REJECTED
     from besselnav.studies.sweep import Sweep
 
     scenario = paper_scenario("bessel", "analytic")

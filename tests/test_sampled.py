@@ -33,7 +33,7 @@ from besselnav.core.sensors import (
     SampleNoise,
     Sensors,
 )
-from besselnav.engines import sampled, stretches
+from besselnav.engines import check, sampled, stretches
 from besselnav.engines.forward_speed import ForwardSpeed
 from helpers import examples
 
@@ -301,10 +301,7 @@ def one_period_bound(run) -> float:
 def test_penetration_is_bounded_by_one_period_of_travel_in_every_example(example, a_period) -> None:
     scenario = load_scenario(example)
     if scenario.avoidance == "planned":
-        # The sampled engine does not run the planned mode (the benchmark's bessel-planned does):
-        # it refuses it by name, and the paper's mode of the same file is held to the bound.
-        with pytest.raises(ParameterError, match=r"^engine: avoidance 'planned' is not run by"):
-            scenario.replace_settings(engine="sampled")
+        # The bound is the paper's switching at a contact: the paper's mode of the same file.
         scenario = dataclasses.replace(scenario, avoidance="paper")
     run = sampled_run(scenario, -scenario.controller.a / a_period, every_sample=True)
     assert run.saturated_fraction in (None, 0.0)  # an acceleration limit would add its braking
@@ -558,8 +555,9 @@ def test_a_biased_heading_sensor_ends_at_the_time_limit() -> None:
     ],
 )
 def test_bad_settings_name_the_parameter(changes, message) -> None:
+    # A field's own range at construction; the sampled engine's need (rate > |a|) when it runs.
     with pytest.raises(ParameterError, match=message):
-        fast_paper().replace_settings(engine="sampled", **changes)
+        check(fast_paper().replace_settings(engine="sampled", **changes))
 
 
 def test_sampled_summary_is_json_with_the_hardware_keys() -> None:

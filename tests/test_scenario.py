@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import pytest
 
-from besselnav import BesselController, Circle, Goal, Pose, Scenario, SimulationSettings
+from besselnav import (
+    BesselController,
+    Circle,
+    Goal,
+    Pose,
+    Scenario,
+    SimulationSettings,
+    paper_scenario,
+)
+from besselnav.engines import check
 
 
 @pytest.mark.parametrize(
@@ -16,7 +25,8 @@ from besselnav import BesselController, Circle, Goal, Pose, Scenario, Simulation
         (lambda: Circle(0.0, 0.0, 0.0), r"obstacle.radius: must be > 0"),
         (lambda: Circle(float("nan"), 0.0, 1.0), "obstacle.x: must be a finite number"),
         (lambda: Goal(tolerance=0.0), "goal.tolerance: must be > 0"),
-        (lambda: SimulationSettings(engine="euler"), "engine: must be one of 'analytic', 'ode'"),
+        (lambda: SimulationSettings(engine=""), "engine: must be an engine's name"),
+        (lambda: check(paper_scenario("bessel", "euler")), "engine: must be one of 'analytic'"),
         (lambda: SimulationSettings(theta_stop=-1.0), "theta_stop: must be > 0"),
         (lambda: SimulationSettings(max_switches=-1), "max_switches: must be an integer >= 0"),
         (lambda: SimulationSettings(samples=1), "samples: must be an integer >= 2"),
@@ -45,10 +55,13 @@ from besselnav import BesselController, Circle, Goal, Pose, Scenario, Simulation
             "terms: must be >= 3 when there are avoidance regions",
         ),
         (
-            lambda: Scenario(
-                start=Pose(3.0, 0.0, 1.0),
-                controller=BesselController(basis="small-angle"),
-                settings=SimulationSettings(engine="analytic"),
+            # The fields are valid; what the engine needs of them is asked when it runs.
+            lambda: check(
+                Scenario(
+                    start=Pose(3.0, 0.0, 1.0),
+                    controller=BesselController(basis="small-angle"),
+                    settings=SimulationSettings(engine="analytic"),
+                )
             ),
             "engine: 'analytic' needs a basis",
         ),

@@ -9,16 +9,15 @@ import math
 import numpy as np
 import pytest
 
-from besselnav.bench.controllers import make_controller
-from besselnav.bench.controllers.bessel_guarded import BesselGuarded
-from besselnav.bench.loop import RunRecord, run_case
-from besselnav.bench.sensed import (
+from besselnav.avoidance.sensed_map import (
     CircleEstimate,
     SensedMap,
     WallEstimate,
     fit_circle,
     fit_wall,
 )
+from besselnav.bench.controllers import BesselGuarded, make_controller
+from besselnav.bench.loop import RunRecord, run_case
 from besselnav.bench.sensing import Readings
 from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Case, Limits, World

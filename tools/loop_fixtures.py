@@ -147,10 +147,11 @@ def example_runs(examples: Path) -> Iterable[tuple[str, Callable[[], dict[str, A
     def run(path: Path) -> dict[str, Any]:
         scenario = load_scenario(path)
         try:
-            scenario = scenario.replace_settings(engine="sampled")
+            # The engine and the mode are checked at construction or, since the redesign, by
+            # simulate (besselnav.engines.check).
+            return simulation_record(simulate(scenario.replace_settings(engine="sampled")))
         except ValueError as error:
             return {"refused": str(error)}
-        return simulation_record(simulate(scenario))
 
     for path in sorted(examples.glob("*.toml")):
         yield f"sampled/{path.stem}", partial(run, path)

@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from .core.basis import FloatArray
-from .engines import ENGINES
 from .scenario import Scenario
 
 
@@ -65,7 +64,7 @@ class SimulationResult:
         sampled engine only, ``"time_limit"`` (``theta_stop`` not reached within ten times the
         ideal controller's time, e.g. because a biased heading sensor holds the heading off) and
         ``"zeno"`` (the contacts with a region came faster than the samples could resolve them,
-        and the robot stopped rather than drive on into it; :mod:`besselnav.engines.contact`);
+        and the robot stopped rather than drive on into it; :mod:`besselnav.avoidance.contact`);
         with ``avoidance = "guarded"`` also ``"cascade"``, with ``avoidance = "planned"`` also
         ``"stuck"`` (no segment could be certified from the robot's pose;
         :mod:`besselnav.engines.planned`).
@@ -200,8 +199,9 @@ class SimulationResult:
         }
 
     def _hardware_summary(self) -> dict[str, Any]:
-        """The sampled engine's extra keys; the other engines' summaries keep their schema."""
-        if not ENGINES[self.engine].sampled:
+        """The sampled engine's extra keys (a run with steps); the other engines' summaries keep
+        their schema."""
+        if self.steps is None:
             return {}
         scenario = self.scenario
         closed_loop: dict[str, Any] = {}

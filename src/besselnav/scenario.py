@@ -1,12 +1,14 @@
 """A complete problem: start pose, goal, controller, avoidance regions and simulation settings.
 
-Everything is validated here, once, so the engines can trust what they are given.
+Every field is validated here, once, at construction; what an engine or an avoidance mode needs of
+a scenario on top (a basis that models its motion, a rate above ``|a|``, a map to plan over) is
+asked by :func:`besselnav.engines.check`, which :func:`besselnav.simulate` and the scenario-file
+reader call.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -14,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from . import _validation as check
-from .core.basis import BesselTypeBasis
 from .core.controller import BesselController
 from .core.disturbances import Disturbances
 from .core.drive import DifferentialDrive
@@ -22,7 +23,6 @@ from .core.feedback import Feedback
 from .core.frames import Goal, Pose
 from .core.obstacles import Region
 from .core.sensors import Sensors
-from .engines import AVOIDANCE, ENGINES
 
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
@@ -43,7 +43,8 @@ class SimulationSettings:
     ----------
     engine : str
         ``"analytic"`` (closed form, exact bases only), ``"ode"`` (integrates eq. 2) or
-        ``"sampled"`` (the controller run at ``rate`` with zero-order hold, sensors and wheels).
+        ``"sampled"`` (the controller run at ``rate`` with zero-order hold, sensors and wheels):
+        a name in :data:`besselnav.engines.ENGINES` (:func:`besselnav.engines.check` asks).
     theta_stop : float
         The run ends when ``|theta - theta_goal|`` has decayed to this, rad.
     max_switches : int
@@ -71,9 +72,8 @@ class SimulationSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.engine not in ENGINES:
-            known = ", ".join(repr(e) for e in ENGINES)
-            raise check.ParameterError("engine", f"must be one of {known}, got {self.engine!r}")
+        if not isinstance(self.engine, str) or not self.engine:
+            raise check.ParameterError("engine", f"must be an engine's name, got {self.engine!r}")
         object.__setattr__(self, "theta_stop", check.positive("theta_stop", self.theta_stop))
         if self.theta_stop < MIN_THETA_STOP:
             raise check.ParameterError(
@@ -149,7 +149,10 @@ class Scenario:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
-        self._check_avoidance()
+        if not isinstance(self.avoidance, str) or not self.avoidance:
+            raise check.ParameterError(
+                "avoidance", f"must be an avoidance mode's name, got {self.avoidance!r}"
+            )
         if self.feedback.refit and self.sensors.position is None:
             raise check.ParameterError(
                 "feedback",
@@ -160,15 +163,6 @@ class Scenario:
             raise check.ParameterError(
                 "disturbances.slip",
                 "needs a differential drive ([robot.drive]): slip acts on each wheel's speed",
-            )
-        engine = ENGINES[self.settings.engine]
-        if engine.sampled and not self.settings.rate > -self.controller.a:
-            # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
-            # turn rate overshoots theta = 0 within one period.
-            raise check.ParameterError(
-                "rate",
-                f"must be > |a| = {-self.controller.a:g} Hz (one sample period must not turn the "
-                f"robot past the goal heading), got {self.settings.rate}",
             )
         relative_heading = self.start.theta - self.goal.theta
         if relative_heading == 0.0:
@@ -198,61 +192,6 @@ class Scenario:
                     f"must lie outside every avoidance region, but it is {-clearance:.6g} m "
                     f"inside obstacles[{index}]",
                 )
-        if engine.needs_motion_model and not self.controller.basis.models_motion:
-            raise check.ParameterError(
-                "engine",
-                f"{engine.name!r} needs a basis whose G(theta) C is the path it drives; basis "
-                f"{self.controller.basis.name!r} is not (use engine 'ode')",
-            )
-
-    def _check_avoidance(self) -> None:
-        """The avoidance mode: known, available in this build, given the terms, the engine, the
-        regions and the basis it needs."""
-        name = self.avoidance
-        if not isinstance(name, str) or name not in AVOIDANCE:
-            close = difflib.get_close_matches(str(name), list(AVOIDANCE), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            known = ", ".join(repr(m) for m in AVOIDANCE)
-            raise check.ParameterError("avoidance", f"unknown mode {name!r}{hint}; known: {known}")
-        mode = AVOIDANCE[name]
-        if not mode.available:
-            ready = ", ".join(repr(m.name) for m in AVOIDANCE.values() if m.available)
-            raise check.ParameterError(
-                "avoidance", f"{name!r} is not available in this build (available: {ready})"
-            )
-        if self.controller.terms < mode.min_terms:
-            uses = (
-                "the freedom of the start fit, 2 equations in N unknowns"
-                if mode.needs_map
-                else "the freedom of eq. 6, 3 equations in N unknowns"
-            )
-            raise check.ParameterError(
-                "terms",
-                f"must be >= {mode.min_terms} for avoidance {name!r} (it uses {uses}), "
-                f"got {self.controller.terms}",
-            )
-        engine = self.settings.engine
-        if mode.engines is not None and engine not in mode.engines:
-            runs = " or ".join(repr(e) for e in mode.engines)
-            raise check.ParameterError(
-                "engine",
-                f"avoidance {name!r} is not run by the {engine!r} engine (use {runs}; a sampled "
-                "robot on planned segments is the benchmark's controller bessel-planned: "
-                "besselnav bench --controllers bessel-planned)",
-            )
-        if mode.needs_map and not self.regions:
-            raise check.ParameterError(
-                "regions",
-                f"avoidance {name!r} plans over the map of the regions to avoid: give at least "
-                "one [[obstacles]] region (or use avoidance 'paper')",
-            )
-        basis = self.controller.basis
-        if mode.needs_map and not (isinstance(basis, BesselTypeBasis) and basis.models_motion):
-            raise check.ParameterError(
-                "basis",
-                f"avoidance {name!r} needs basis 'bessel' (its planner screens and certifies "
-                f"eq. 1's closed form G(theta) C as the path driven), got {basis.name!r}",
-            )
 
     def _check_in_range(self, relative_heading: float) -> None:
         """Refuse numbers the run could not compute with (overflow, underflow), by name."""
@@ -299,9 +238,10 @@ class Scenario:
         robot: dict[str, Any] = {"x": self.start.x, "y": self.start.y, "theta": self.start.theta}
         if self.drive is not None:
             robot["drive"] = self.drive.to_dict()
-        # Sensors are shown where they matter: for the sampled engine, or when not ideal.
+        # Sensors are shown where they matter: for the sampled engine, which reads them, or
+        # when not ideal.
         shown = (
-            ENGINES[settings.engine].sampled
+            settings.engine == "sampled"
             or not self.sensors.ideal
             or self.sensors.position is not None
         )
@@ -342,7 +282,7 @@ class Scenario:
         }
 
     def replace_settings(self, **changes: Any) -> Scenario:
-        """A copy with some simulation settings changed (validated again)."""
+        """A copy with some simulation settings changed (its fields validated again)."""
         return dataclasses.replace(self, settings=dataclasses.replace(self.settings, **changes))
 
 

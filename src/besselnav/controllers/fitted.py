@@ -33,6 +33,8 @@ from ..loop.protocols import Task
 from ..loop.sensors import Readings
 from .reflex import ContactReflex, Rule
 
+#: Relative excess of a commanded speed over the limit counted as over it (rounding is not).
+SPEED_SLACK = 1e-9
 #: ``rule(controller, task)``: the boundary rule of one run, for the controller as it was reset.
 RuleFactory = Callable[[BesselController, Task], Rule]
 

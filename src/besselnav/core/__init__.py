@@ -9,8 +9,10 @@
   :class:`~.obstacles.RegionSet` for many of them;
 * :mod:`.hits`: the certified search for the first point where a path enters a region;
 * :mod:`.drive`, :mod:`.sensors`: the robot as hardware: the exact arc of eq. (2), the
-  differential drive, and the sensors' noise models.
+  differential drive, and the sensors' noise models;
+* :mod:`.rules`, :mod:`.statuses`: the rules every engine decides by (tolerances, precision
+  tests, the grid) and every status a run can end with, spelled once.
 
-Nothing here imports the engines' loops, the studies, the files or matplotlib; the one upward
-edge is :mod:`besselnav.engines.rules`, the tolerances every engine and the hit search share.
+Nothing here imports anything of the package above it (the import contract in ``pyproject.toml``
+holds it), nor matplotlib.
 """

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from ..engines.rules import MAX_LEVELS, MAX_PIECES, ROOT_RTOL, ROOT_XTOL, certified, entering
 from .basis import FloatArray
+from .rules import MAX_LEVELS, MAX_PIECES, ROOT_RTOL, ROOT_XTOL, certified, entering
 
 #: ``clearance(p)``: smallest signed clearance over all regions at parameters ``p`` (1-D array).
 ClearanceFunction = Callable[[FloatArray], FloatArray]

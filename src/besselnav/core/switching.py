@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from ..engines.rules import SINGULAR_CONDITION
 from .basis import Basis, FloatArray
+from .rules import SINGULAR_CONDITION
 
 
 class SingularSystemError(RuntimeError):
@@ -61,7 +61,7 @@ def minimum_norm_solution(matrix: FloatArray, rhs: FloatArray) -> Solution:
     ------
     SingularSystemError
         When a row or column of ``matrix`` vanishes, or its equilibrated condition number reaches
-        :data:`besselnav.engines.rules.SINGULAR_CONDITION`.
+        :data:`besselnav.core.rules.SINGULAR_CONDITION`.
     """
     rows = np.linalg.norm(matrix, axis=1)
     columns = np.linalg.norm(matrix, axis=0)

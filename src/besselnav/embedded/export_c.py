@@ -20,7 +20,7 @@ from pathlib import Path
 from .. import _validation as check
 from ..core.controller import BesselController
 from ..core.drive import DifferentialDrive
-from ..engines.rules import SINGULAR_CONDITION
+from ..core.rules import SINGULAR_CONDITION
 from ..scenario import Scenario, SimulationSettings
 
 #: The generated files, in the order they are written.
@@ -309,7 +309,7 @@ void bn_to_goal_frame(bn_real x, bn_real y, bn_real theta, bn_real *x_goal, bn_r
 void bn_to_world(bn_real x_goal, bn_real y_goal, bn_real *x, bn_real *y);
 
 /* The sampled controller of besselnav's sampled engine: switching on the distance reading with
- * its hysteresis (besselnav.engines.contact), wheel speeds with saturation (DifferentialDrive.
+ * its hysteresis (besselnav.avoidance.contact), wheel speeds with saturation (DifferentialDrive.
  * deliver).  All of its state; read v and omega for the body speeds the wheels give. */
 typedef struct bn_state bn_state;
 struct bn_state {

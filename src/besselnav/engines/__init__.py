@@ -1,41 +1,37 @@
-"""Simulation engines, and the one table of them, :data:`ENGINES`.
+"""Simulation engines, the one table of them, :data:`ENGINES`, and :func:`simulate`.
 
 * ``analytic`` (:mod:`.analytic`): the closed form ``X(theta) = G(theta) C``, no time stepping;
   only for bases whose position model is their motion.
 * ``ode`` (:mod:`.ode`): integrates eq. (2) with scipy's ``solve_ivp``; any basis.
 * ``sampled`` (:mod:`.sampled`): the controller at a sample rate with zero-order hold, sensors
-  and wheel limits, as a robot runs it; its own loop, not the hybrid one (it switches at the
-  *measured* heading and carries sensor and wheel state across switches).
+  and wheels, as a robot runs it, through the loop of :mod:`besselnav.loop`.
 
-The analytic and ode engines trace segments for the hybrid loop (:mod:`.hybrid`); the rules
-every engine follows (statuses, stopping and precision tests, tolerances) are in :mod:`.rules`.
+The analytic and ode engines trace segments for the hybrid loop (:mod:`.hybrid`) or, for a mode
+with planned segments, that mode's loop (:func:`.modes.run_traced`); the rules every engine
+follows (statuses, stopping and precision tests, tolerances) are in :mod:`besselnav.core.rules`.
 The batch engine (:mod:`.batch`) runs the analytic method for arrays of start poses; it takes
 arrays, not a scenario's start, so it is not in the table.
 
-An engine's module loads when the engine first runs: this package is imported by the scenario
-(which validates its engine against :data:`ENGINES`) and by the core modules (for
-:mod:`.rules`), so it must not import them back at import time.
-
-:data:`AVOIDANCE` is the table of avoidance modes (``[controller] avoidance``): each names the
-module and factory of the boundary rule (:class:`.boundary.BoundaryRule` and its kin) that the
-engines build for a run, loaded the same way, when first used.
+:data:`AVOIDANCE` (:mod:`.modes`) is the table of avoidance modes (``[controller] avoidance``).
+:func:`check` is what a scenario must satisfy for its engine and its mode, beyond the fields a
+:class:`besselnav.Scenario` validates itself; :func:`simulate` and the scenario-file reader ask it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import import_module
-from typing import TYPE_CHECKING, cast
 
-if TYPE_CHECKING:
-    from ..result import SimulationResult
-    from ..scenario import Scenario
-    from .boundary import Rule
-    from .hybrid import Tracer
+from .. import _validation as validation
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .analytic import simulate_analytic
+from .modes import AVOIDANCE, AvoidanceMode, ModeLoop, RuleFactory, check_mode, register_avoidance
+from .ode import simulate_ode
+from .sampled import simulate_sampled
 
 #: ``run(scenario, progress)``: what every engine's entry point is.
-EngineRun = Callable[["Scenario", "Callable[[float], None] | None"], "SimulationResult"]
+EngineRun = Callable[[Scenario, "Callable[[float], None] | None"], SimulationResult]
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,11 +44,11 @@ class Engine:
         The name scenarios use (``[simulation] engine``).
     summary : str
         One line on what it does.
-    module, function : str
-        Where its entry point, an :data:`EngineRun`, lives (module relative to this package).
+    run : callable
+        Its entry point, an :data:`EngineRun`.
     needs_motion_model : bool
         It traces ``X = G(theta) C``, so it needs a basis whose ``G`` is the path its ``H``
-        drives (``Basis.models_motion``); :class:`besselnav.Scenario` refuses other bases.
+        drives (``Basis.models_motion``); :func:`check` refuses other bases.
     sampled : bool
         It runs the controller at ``rate`` with sensors and wheels: commands are held between
         samples, so the rate must exceed ``|a|``, and its summary reports that hardware.
@@ -60,143 +56,57 @@ class Engine:
 
     name: str
     summary: str
-    module: str
-    function: str
+    run: EngineRun
     needs_motion_model: bool = False
     sampled: bool = False
 
-    def entry_point(self) -> EngineRun:
-        """The engine's run function (its module is imported on first use)."""
-        return cast(EngineRun, getattr(import_module(self.module, __name__), self.function))
 
-
-#: Every engine by name; :class:`besselnav.SimulationSettings` validates its ``engine`` here.
+#: Every engine by name; :func:`check` validates a scenario's ``engine`` here.
 ENGINES: dict[str, Engine] = {
     engine.name: engine
     for engine in (
         Engine(
             "analytic",
             "the closed form, no time stepping",
-            ".analytic",
-            "simulate_analytic",
+            simulate_analytic,
             needs_motion_model=True,
         ),
-        Engine("ode", "integrates eq. (2) with scipy's solve_ivp", ".ode", "simulate_ode"),
+        Engine("ode", "integrates eq. (2) with scipy's solve_ivp", simulate_ode),
         Engine(
             "sampled",
             "the controller at a sample rate, with sensors and wheels",
-            ".sampled",
-            "simulate_sampled",
+            simulate_sampled,
             sampled=True,
         ),
     )
 }
 
 
-#: ``factory(scenario)``: the boundary rule of one run (the interface :class:`.boundary.Rule`).
-RuleFactory = Callable[["Scenario"], "Rule"]
-#: ``loop(scenario, engine, trace, progress)``: a mode's own run loop over an engine's tracer
-#: (:class:`.hybrid.Tracer`), in place of the hybrid loop (``planned``: :mod:`.planned`).
-ModeLoop = Callable[
-    ["Scenario", str, "Tracer", "Callable[[float], None] | None"], "SimulationResult"
-]
-
-
-@dataclass(frozen=True, slots=True)
-class AvoidanceMode:
-    """One avoidance mode, ``[controller] avoidance`` (``docs/avoidance.md``).
-
-    Parameters
-    ----------
-    name : str
-        The name scenarios use.
-    summary : str
-        One line on what it does.
-    module, factory : str or None
-        Where its :data:`RuleFactory` lives (module relative to this package); ``module`` None
-        for a mode named but not available in this build (a scenario asking for it is refused).
-    min_terms : int
-        The fewest coefficients ``N`` it works with (a mode that uses the freedom of eq. 6
-        needs more than its 3 equations).
-    batch : bool
-        The batch kernel compiles its rule (only the paper's: :mod:`.batch` refuses the others).
-    loop : str
-        ``"module.function"`` of a run loop that replaces the hybrid loop for this mode (a
-        :data:`ModeLoop`; empty: the hybrid loop, with the rule at each hit).
-    engines : tuple of str or None
-        The engines that run the mode (None: every engine); :class:`besselnav.Scenario` refuses
-        the others.
-    needs_map : bool
-        It plans over the map of the regions with the Bessel basis's closed form: a scenario
-        without regions is refused, and so is a basis other than ``bessel`` (the planner screens
-        with eq. 1's ``J_n``, and certifies ``G(theta) C`` as the path driven).
-    """
-
-    name: str
-    summary: str
-    module: str | None
-    factory: str = ""
-    min_terms: int = 3
-    batch: bool = False
-    loop: str = ""
-    engines: tuple[str, ...] | None = None
-    needs_map: bool = False
-
-    @property
-    def available(self) -> bool:
-        return self.module is not None
-
-    def rule_factory(self) -> RuleFactory:
-        """The mode's rule factory (its module is imported on first use)."""
-        if self.module is None:
-            raise RuntimeError(f"avoidance {self.name!r} is not available in this build")
-        target: object = import_module(self.module, __name__)
-        for name in self.factory.split("."):  # "Class.method" as well as "function"
-            target = getattr(target, name)
-        return cast(RuleFactory, target)
-
-    def loop_function(self) -> ModeLoop:
-        """The mode's own run loop (its module is imported on first use)."""
-        module, _, function = self.loop.rpartition(".")
-        return cast(ModeLoop, getattr(import_module(module, __name__), function))
-
-
-#: Every avoidance mode by name; :class:`besselnav.Scenario` validates ``avoidance`` here.
-AVOIDANCE: dict[str, AvoidanceMode] = {
-    mode.name: mode
-    for mode in (
-        AvoidanceMode(
-            "paper",
-            "eq. (6) at every hit, beta as given (the paper's switching law)",
-            ".boundary",
-            "BoundaryRule.of",
-            min_terms=2,  # no regions, no switch: N = 2 fits a start (Scenario checks the rest)
-            batch=True,
-        ),
-        AvoidanceMode(
-            "guarded",
-            "eq. (6) with the speed after a switch capped and cascades broken (distance only)",
-            ".guarded",
-            "GuardedRule.of",
-        ),
-        AvoidanceMode(
-            "planned",
-            "segments certified clear on the map of the regions, chained along the shortest route",
-            ".boundary",  # a hit (a region the map lacks) takes the paper's switch
-            "BoundaryRule.of",
-            min_terms=3,  # the start fit's 2 equations leave N - 2 >= 1 free coordinates
-            loop=".planned.run_planned",
-            engines=("analytic", "ode"),
-            needs_map=True,
-        ),
-    )
-}
-
-
-def register_avoidance(mode: AvoidanceMode) -> None:
-    """Add ``mode`` to :data:`AVOIDANCE`, or replace the entry of its name (a mode's module
-    makes itself available this way; the table's entry keeps the name known before)."""
-    AVOIDANCE[mode.name] = mode
+def check(scenario: Scenario) -> Scenario:
+    """``scenario``, if its engine and its avoidance mode can run it; else a
+    :class:`besselnav._validation.ParameterError` naming the key (``engine``, ``rate``,
+    ``avoidance``, ``terms``, ``regions`` or ``basis``)."""
+    name = scenario.settings.engine
+    if name not in ENGINES:
+        known = ", ".join(repr(e) for e in ENGINES)
+        raise validation.ParameterError("engine", f"must be one of {known}, got {name!r}")
+    engine = ENGINES[name]
+    check_mode(scenario)
+    if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
+        # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
+        # turn rate overshoots theta = 0 within one period.
+        raise validation.ParameterError(
+            "rate",
+            f"must be > |a| = {-scenario.controller.a:g} Hz (one sample period must not turn the "
+            f"robot past the goal heading), got {scenario.settings.rate}",
+        )
+    if engine.needs_motion_model and not scenario.controller.basis.models_motion:
+        raise validation.ParameterError(
+            "engine",
+            f"{engine.name!r} needs a basis whose G(theta) C is the path it drives; basis "
+            f"{scenario.controller.basis.name!r} is not (use engine 'ode')",
+        )
+    return scenario
 
 
 def simulate(
@@ -209,7 +119,7 @@ def simulate(
     Parameters
     ----------
     scenario : Scenario
-        The problem, validated at its construction.
+        The problem, its fields validated at its construction.
     engine : str, optional
         ``"analytic"``, ``"ode"`` or ``"sampled"``; default the scenario's own.
     progress : callable, optional
@@ -222,16 +132,18 @@ def simulate(
 
     Raises
     ------
-    ValueError
-        For an unknown engine, or the analytic engine with a basis that does not model its motion.
+    ParameterError
+        A :class:`ValueError` naming the key, for an engine or avoidance mode that cannot run the
+        scenario (:func:`check`).
     RuntimeError
         When the ode integrator fails; :class:`besselnav.core.switching.SingularSwitchError` at a
         switch where ``[G; H]`` lost rank; :class:`besselnav.core.hits.ResolutionError` when the
         first segment cannot be resolved in double precision.
     """
     if engine is not None and engine != scenario.settings.engine:
-        scenario = scenario.replace_settings(engine=engine)  # validates the combination
-    return ENGINES[scenario.settings.engine].entry_point()(scenario, progress)
+        scenario = scenario.replace_settings(engine=engine)
+    check(scenario)
+    return ENGINES[scenario.settings.engine].run(scenario, progress)
 
 
 __all__ = [
@@ -242,6 +154,7 @@ __all__ = [
     "EngineRun",
     "ModeLoop",
     "RuleFactory",
+    "check",
     "register_avoidance",
     "simulate",
 ]

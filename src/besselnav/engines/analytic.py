@@ -26,10 +26,11 @@ from scipy.optimize import brentq
 from ..core.basis import Basis, BesselTypeBasis, FloatArray
 from ..core.controller import BesselController
 from ..core.hits import first_hit, lowest_clearance
+from ..core.rules import CUSP_XTOL, GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, ROOT_RTOL
 from ..result import SimulationResult
 from ..scenario import Scenario
-from .hybrid import LocalProblem, Segment, run_hybrid
-from .rules import CUSP_XTOL, GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, ROOT_RTOL
+from .hybrid import LocalProblem, Segment
+from .modes import run_traced
 
 
 def canonical_grid(s_top: float, s_stop: float) -> FloatArray:
@@ -50,7 +51,7 @@ def simulate_analytic(
     scenario: Scenario, progress: Callable[[float], None] | None = None
 ) -> SimulationResult:
     """Run ``scenario`` with the analytic engine: the hybrid loop over :func:`trace_analytic`."""
-    return run_hybrid(scenario, "analytic", trace_analytic, progress)
+    return run_traced(scenario, "analytic", trace_analytic, progress)
 
 
 def trace_analytic(

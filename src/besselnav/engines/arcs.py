@@ -1,5 +1,6 @@
-"""Moved to :mod:`besselnav.loop.collision` (the loop's continuous collision check)."""
+"""Moved: the lowest clearance between samples is :mod:`besselnav.loop.collision` (the old name
+warns)."""
 
-from ..loop.collision import LowestClearance, lowest_on_arcs
+from .._moved import moved
 
-__all__ = ["LowestClearance", "lowest_on_arcs"]
+__getattr__ = moved(__name__, "besselnav.loop.collision")

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from ..core.basis import FloatArray
 from ..core.controller import BesselController
-from .rules import EPS, SERIES_LIMIT
+from ..core.rules import EPS, SERIES_LIMIT
 
 #: Terms of the power series kept beyond the controller's N (far more than |theta| <= 4 needs).
 _SERIES_EXTRA = 40

@@ -20,15 +20,14 @@ from typing import Protocol
 
 import numpy as np
 
+from ..avoidance.boundary import Rule
 from ..core.basis import FloatArray
 from ..core.frames import Goal
 from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
+from ..core.rules import PRECISION_LOST, STATUS_NAMES, end_status
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from . import AVOIDANCE
-from .boundary import rule_for
-from .rules import PRECISION_LOST, STATUS_NAMES, end_status
 
 
 def _in_goal_frame(regions: tuple[Region, ...], goal: Goal) -> tuple[Region, ...]:
@@ -122,22 +121,20 @@ def run_hybrid(
     scenario: Scenario,
     engine: str,
     trace: Tracer,
+    rule: Rule,
     progress: Callable[[float], None] | None = None,
 ) -> SimulationResult:
-    """Simulate ``scenario`` with segments traced by ``trace``; ``progress`` gets fractions done.
+    """Simulate ``scenario`` with segments traced by ``trace`` and ``rule`` at every hit (a fresh
+    one: a rule may remember the run's switches); ``progress`` gets fractions done.
 
-    A mode with a run loop of its own (``AVOIDANCE[...].loop``: ``planned``) runs that loop over
-    the same tracer instead.
+    A mode with a run loop of its own (``planned``) runs that loop over the same tracer instead
+    (:func:`.modes.run_traced` decides).
     """
-    mode = AVOIDANCE[scenario.avoidance]
-    if mode.loop:
-        return mode.loop_function()(scenario, engine, trace, progress)
     problem = LocalProblem.from_scenario(scenario, None if progress is None else Rising(progress))
     controller, goal = scenario.controller, scenario.goal
 
     x0, y0 = problem.start_position
     coefficients = controller.fit(float(x0), float(y0), problem.start_theta)
-    rule = rule_for(scenario)  # what happens at a hit: engines/boundary.py
     t, theta, position = 0.0, problem.start_theta, problem.start_position
     segments: list[Segment] = []
     events: list[SwitchEvent] = []

@@ -24,10 +24,11 @@ from scipy.integrate import solve_ivp
 from ..core.basis import FloatArray
 from ..core.hits import first_hit, lowest_clearance
 from ..core.obstacles import Region
+from ..core.rules import ODE_ROOT_TOLERANCE
 from ..result import SimulationResult
 from ..scenario import Scenario
-from .hybrid import LocalProblem, Segment, run_hybrid
-from .rules import ODE_ROOT_TOLERANCE
+from .hybrid import LocalProblem, Segment
+from .modes import run_traced
 
 _SUBSTEPS = 4
 _INTERPOLANT_MARGIN = 1.05
@@ -37,7 +38,7 @@ def simulate_ode(
     scenario: Scenario, progress: Callable[[float], None] | None = None
 ) -> SimulationResult:
     """Run ``scenario`` with the ode engine: the hybrid loop over :func:`trace_ode`."""
-    return run_hybrid(scenario, "ode", trace_ode, progress)
+    return run_traced(scenario, "ode", trace_ode, progress)
 
 
 def trace_ode(

@@ -35,21 +35,23 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..avoidance.boundary import Rule
 from ..core.basis import FloatArray
 from ..core.frames import Goal, Pose
 from ..core.hits import ResolutionError
 from ..core.obstacles import Region, RegionSet
-from ..planning.planner import Planner, PlannerSettings
-from ..planning.planner import Segment as Plan
+from ..core.rules import PRECISION_LOST, STATUS_NAMES, STUCK, end_status
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .boundary import rule_for
 from .hybrid import LocalProblem, Rising, Segment, Tracer, sample_counts
-from .rules import PRECISION_LOST, STATUS_NAMES, STUCK, end_status
+
+if TYPE_CHECKING:
+    from ..planning.planner import Planner
+    from ..planning.planner import Segment as Plan
 
 #: Samples along a switched path at which its clearance is read, to plan again once it has the
 #: planner's margin back (the benchmark's controller plans again at the first such reading).
@@ -74,6 +76,7 @@ def run_planned(
     scenario: Scenario,
     engine: str,
     trace: Tracer,
+    rule: Rule,
     progress: Callable[[float], None] | None = None,
     known: tuple[Region, ...] | None = None,
 ) -> SimulationResult:
@@ -87,13 +90,15 @@ def run_planned(
         The engine's name, for the result.
     trace : Tracer
         The engine's tracer (``analytic``: the closed form; ``ode``: eq. 2 integrated).
+    rule : Rule
+        What happens at a hit (the mode's: the paper's switch).
     progress : callable, optional
         Gets the share of the route covered after each piece (rising, 1 at the end).
     known : tuple of Region, optional
         The planner's map; default the scenario's regions.  A map that lacks a region is how a
         hit (and the paper's switch at it) comes about: the tracer always meets every region.
     """
-    run = _PlannedRun(scenario, trace, progress, known)
+    run = _PlannedRun(scenario, trace, rule, progress, known)
     run.drive()
     return _assemble(scenario, engine, run.status, run.pieces, run.events, run.plans, run.planner)
 
@@ -105,12 +110,17 @@ class _PlannedRun:
         self,
         scenario: Scenario,
         trace: Tracer,
+        rule: Rule,
         progress: Callable[[float], None] | None,
         known: tuple[Region, ...] | None,
     ) -> None:
         goal = scenario.goal
         self.scenario, self.trace = scenario, trace
         self.report = None if progress is None else Rising(progress)
+        # Here, when a planned run starts: the planner's screening is compiled (numba), which
+        # `import besselnav` and the command line's start should not load.
+        from ..planning.planner import Planner, PlannerSettings
+
         self.planner = Planner(
             scenario.regions if known is None else tuple(known),
             (goal.x, goal.y),
@@ -119,7 +129,7 @@ class _PlannedRun:
             PlannerSettings(exact_goal_heading=True),  # the goal pose's heading, not the lattice's
             basis=scenario.controller.basis,
         )
-        self.rule = rule_for(scenario)  # the mode's rule at a hit: the paper's switch
+        self.rule = rule  # the mode's rule at a hit: the paper's switch
         self.plans: list[Plan] = []
         self.pieces: list[_Piece] = []
         self.events: list[SwitchEvent] = []

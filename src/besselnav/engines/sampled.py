@@ -21,7 +21,7 @@ after ten times the ideal controller's time (``time_limit``).
 Contacts.  A sample is a *contact* when the distance reading is ``<= 0``: the robot is at or
 inside a region's boundary.  Whether a contact switches by eq. (6), is ignored, or ends the run
 (``zeno``) is decided by the reflex of :mod:`besselnav.controllers.reflex` (the contact rule of
-:mod:`besselnav.engines.contact` and the scenario's avoidance mode's boundary rule).
+:mod:`besselnav.avoidance.contact` and the scenario's avoidance mode's boundary rule).
 
 Speed.  Between contacts the controller computes whole stretches of samples as arrays from its
 closed form (:mod:`.stretches`, the loop's :class:`besselnav.loop.Schedule`); with wheel slip a
@@ -66,9 +66,9 @@ from ..loop import (
 from ..loop.plants import LISTED
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .boundary import rule_for
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
+from .modes import rule_for
 from .stretches import ClosedFormStretches
 
 #: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.

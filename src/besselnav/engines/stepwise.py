@@ -54,8 +54,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core.basis import FloatArray
+from ..core.rules import SERIES_LIMIT
 from .forward_speed import ForwardSpeed, PositionSeries
-from .rules import SERIES_LIMIT
 from .stepwise_kernel import (
     D_DISTANCE,
     D_DROPOUT,

@@ -14,16 +14,17 @@ from pathlib import Path
 from numba import njit
 
 from ..core.basis import FloatArray
+from ..core.rules import SERIES_LIMIT
 from .batch.basis import bessel_orders
 from .batch.obstacles import clearance
 from .compiled_cache import drop_stale
-from .rules import SERIES_LIMIT
 
 # numba stamps a cached function by its own file only; this loop inlines the batch kernel's
 # clearance and calls its J_n, so the cache is dropped when any of these files changes.
 _HERE = Path(__file__).resolve().parent
 drop_stale(
-    [_HERE / "stepwise_kernel.py", _HERE / "rules.py", _HERE / "batch" / "obstacles.py",
+    [_HERE / "stepwise_kernel.py", _HERE.parent / "core" / "rules.py",
+     _HERE.parent / "core" / "statuses.py", _HERE / "batch" / "obstacles.py",
      _HERE / "batch" / "basis.py"],
     _HERE / "__pycache__",
     "stepwise-sources.sha256",

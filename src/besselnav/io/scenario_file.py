@@ -31,6 +31,7 @@ from ..core.feedback import Feedback
 from ..core.frames import Goal, Pose
 from ..core.obstacles import SHAPES, Region
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
+from ..engines import ENGINES, check
 from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
@@ -179,11 +180,14 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             else reader.get(simulation, key, kind, "simulation")
         )
     settings = reader.build(lambda: SimulationSettings(**settings_args), "simulation")
+    if settings.engine not in ENGINES:
+        known = ", ".join(repr(e) for e in ENGINES)
+        raise reader.error("simulation.engine", f"must be one of {known}, got {settings.engine!r}")
     regions = tuple(reader.obstacles(data.get("obstacles", [])))
     name = reader.get(data, "name", str, "") if "name" in data else default_name
     drive, sensors = _hardware(reader, robot, tables["sensors"])
     disturbances = _disturbances(reader, tables["disturbances"])
-    return reader.build(
+    scenario = reader.build(
         lambda: Scenario(
             start,
             bessel,
@@ -199,6 +203,8 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
         ),
         "",
     )
+    # What its engine and its avoidance mode need of it (besselnav.engines.check).
+    return reader.build(lambda: check(scenario), "")
 
 
 def _hardware(

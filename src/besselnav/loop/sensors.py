@@ -51,6 +51,10 @@ from ..core.sensors import (
 from .limits import Delivery
 
 Pose3 = tuple[float, float, float]
+#: What the controllers that know their pose read (the benchmark's baselines).
+POSE_AND_REGIONS = ("pose", "surroundings", "distance")
+#: What a distance-only controller reads (the paper's robot).
+DISTANCE_ONLY = ("heading", "distance")
 
 
 class Readings:

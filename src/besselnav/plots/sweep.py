@@ -16,7 +16,7 @@ from matplotlib.colors import BoundaryNorm, LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ..engines.rules import REJECTED
+from ..core.rules import REJECTED
 from ..studies.sweep import Sweep
 from .plane import draw_regions, region_handle
 from .style import (

@@ -10,13 +10,17 @@ import difflib
 from collections.abc import Callable
 
 from ... import _validation as check
+from ...controllers.planned import PlannedBessel
+from ...controllers.sensed import SensedBessel
 from .base import Controller, Pose3
 from .bessel import BesselNav
-from .bessel_guarded import BesselGuarded
-from .bessel_planned import BesselPlanned
 from .dwa import DynamicWindow, WindowSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
+
+#: The library's controllers under the benchmark's names for them.
+BesselPlanned = PlannedBessel
+BesselGuarded = SensedBessel
 
 #: Name -> factory (each with its default gains).
 CONTROLLERS: dict[str, Callable[[], Controller]] = {

@@ -6,9 +6,9 @@ import math
 from typing import Protocol
 
 from ...loop.protocols import Task
-from ...loop.sensors import Pose3, Readings
+from ...loop.sensors import DISTANCE_ONLY, POSE_AND_REGIONS, Pose3, Readings
 
-__all__ = ["Controller", "Pose3", "Readings", "Task", "wrap"]
+__all__ = ["DISTANCE_ONLY", "POSE_AND_REGIONS", "Controller", "Pose3", "Readings", "Task", "wrap"]
 
 
 class Controller(Protocol):
@@ -52,12 +52,6 @@ class Controller(Protocol):
     def counters(self) -> dict[str, int]:
         """The controller's own counts for the run so far (e.g. ``{"switches": 2}``)."""
         ...
-
-
-#: What the controllers that know their pose read.
-POSE_AND_REGIONS = ("pose", "surroundings", "distance")
-#: What a distance-only controller reads.
-DISTANCE_ONLY = ("heading", "distance")
 
 
 def wrap(angle: float) -> float:

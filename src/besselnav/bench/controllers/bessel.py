@@ -7,13 +7,13 @@ sensing: it sees its heading and the distance reading, never its position.
 start
   pose (:meth:`besselnav.BesselController.fit`): ``G(theta0) C = X0`` (eq. 1).
 * **Each sample** ``k``: the contact rule of the sampled engine
-  (:class:`besselnav.engines.contact.ContactRule`, ideal sensor, no hysteresis) judges the reading:
-  the first contact switches by eq. (6) (Theorem 1, Corollary 1) at the sensed heading, contacts
-  are ignored while the reversal is carried out, a contact still approaching switches again, and
-  switches faster than the samples end the run ``zeno``.  A switch whose ``C`` double precision
-  cannot resolve ends it ``precision_lost`` (the engines' test), and a switch beyond
-  ``max_switches`` ends it ``max_switches``.  Then it commands eq. (3),
-  ``(u1, u2) = (H(theta) C, a theta)``.
+  (:class:`besselnav.avoidance.contact.ContactRule`, ideal sensor, no hysteresis) judges the
+  reading: the first contact switches by eq. (6) (Theorem 1, Corollary 1) at the sensed heading,
+  contacts are ignored while the reversal is carried out, a contact still approaching switches
+  again, and switches faster than the samples end the run ``zeno``.  A switch whose ``C`` double
+  precision cannot resolve ends it ``precision_lost`` (the engines' test), and a switch beyond
+  ``max_switches`` ends it ``max_switches``.  Then it commands eq. (3), ``(u1, u2) = (H(theta) C, a
+  theta)``.
 * **Margin.**  A sampled robot sees the boundary only after crossing it, and then needs to brake
   before the reversed command takes effect: switching at the inflated regions' boundary would
   make every contact a collision.  So the law avoids the regions grown by ``contact_margin``
@@ -55,15 +55,13 @@ import math
 import numpy as np
 
 from ... import _validation as check
-from ...controllers.fitted import FittedBessel
+from ...avoidance.boundary import BoundaryRule, Rule
+from ...controllers.fitted import SPEED_SLACK, FittedBessel
 from ...core.basis import FloatArray
 from ...core.controller import BesselController
-from ...engines.boundary import BoundaryRule, Rule
 from ..sensing import Readings
 from .base import DISTANCE_ONLY, Task
 
-#: Relative excess of a commanded speed over the limit counted as over it (rounding is not).
-SPEED_SLACK = 1e-9
 #: Headings at which the first segment's speed and length are evaluated, per unit of log|theta|.
 _GRID_PER_E = 200
 

@@ -34,12 +34,13 @@ from ...core.basis import BESSEL, FACTORIALS, FloatArray
 from ...core.frames import Pose
 from ...core.hits import ResolutionError
 from ...core.obstacles import Region
+from ...core.rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
+from ...core.rules import GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, PRECISION_LOST, SINGULAR
 from ...core.switching import SingularSystemError
 from ...scenario import Scenario
-from .. import AVOIDANCE, simulate
+from .. import simulate
 from ..analytic import canonical_grid
-from ..rules import BATCH_STATUS_NAMES as STATUS_NAMES  # the batch engine's statuses
-from ..rules import GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, PRECISION_LOST, SINGULAR
+from ..modes import AVOIDANCE
 from . import _cache  # noqa: F401  (first: drops a stale compiled kernel before it loads)
 from .hybrid import trace_cases
 from .layout import Geometry

@@ -1,6 +1,6 @@
 """Compiled twin of :mod:`besselnav.core.basis` for the batch kernel: ``J_n`` and the closed form.
 
-``J_0 .. J_n`` at one argument by their power series (``x <=`` :data:`~besselnav.engines.rules.
+``J_0 .. J_n`` at one argument by their power series (``x <=`` :data:`~besselnav.core.rules.
 SERIES_LIMIT`) or Miller's backward recurrence, where the numpy basis calls scipy's ``jv``; from
 them the closed form of eqs. (1) and (3) at one heading (:func:`evaluate`, :func:`closed_form`:
 :meth:`besselnav.core.basis.BesselTypeBasis.closed_form_at` and ``position_and_velocity``) and the
@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from ...core.basis import FloatArray
-from ..rules import SERIES_LIMIT
+from ...core.rules import SERIES_LIMIT
 
 _RESCALE = 1e250
 

@@ -16,9 +16,9 @@ import math
 
 from numba import njit
 
+from ...core import rules
 from ...core.basis import FloatArray
-from .. import rules
-from ..rules import CUSP_XTOL, ROOT_RTOL, ROOT_XTOL
+from ...core.rules import CUSP_XTOL, ROOT_RTOL, ROOT_XTOL
 from .basis import speed_bounds
 from .layout import Geometry, SharedGrid, Workspace
 from .obstacles import clear_at

@@ -18,9 +18,9 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from ...core import rules
 from ...core.basis import FloatArray
-from .. import rules
-from ..rules import (
+from ...core.rules import (
     KERNEL_REGULAR,
     KERNEL_SINGULAR,
     MAX_LEVELS,

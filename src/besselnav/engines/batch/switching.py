@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from ...core.basis import FloatArray
-from ..rules import KERNEL_SINGULAR
+from ...core.rules import KERNEL_SINGULAR
 from .basis import closed_form
 from .layout import Solver
 

@@ -1,0 +1,305 @@
+"""Bessel's controller on segments planned over a map it is given: ``bessel-planned``.
+
+It is given the map at the start (``task.regions``) and its pose at every sample (the ``pose``
+sensor), sees the regions within its sensing range (``surroundings``), and drives the segments of
+:class:`besselnav.planning.planner.Planner`: each a closed-form path of eqs. (1) and (3) to a
+via-pose, chosen from the start fit's family of solutions and certified clear of every region by
+the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, segments
+**planned**, the **paper's** reflex (:class:`.reflex.ContactReflex`).
+
+* **Reset.**  The route over the map and the first segment from the start pose.
+* **Each sample**, at heading ``theta = heading - psi`` (``psi`` the via heading):
+  1. a region in sensing range that the map lacks is added to it, and the segment re-planned;
+  2. the segment's ``C`` is corrected to the measured position with the least change
+     (``G(theta) dC = X_measured - G(theta) C``, minimum norm): the drift of zero-order hold and
+     of the acceleration limits (which change ``v`` and ``omega`` by one factor, and so the
+     path's curvature) is taken out as it arises; a correction beyond half the margin re-plans;
+  3. **hand-over**: once ``|theta|`` falls to the segment's hand-over heading (the predicted
+     path left to the via-pose is the planner's ``handover``), the next segment is planned from
+     the measured pose; the last segment, to the goal, runs until the loop's goal tolerance;
+  4. **contact fallback**: a distance reading below ``contact_margin`` (the margin was lost, as
+     certification for the kinematic model does not cover everything the loop does) switches by
+     the paper's law, eq. (6), under the contact rule
+     (:class:`besselnav.avoidance.contact.ContactRule`) and the paper's boundary rule; once the
+     reading is back above the margin, the next segment is planned;
+  5. the command of eq. (3), ``(u1, u2) = (a H(theta) C, a theta)``.
+* **Time scale** per segment, unless fixed (``gain``): as ``bessel`` chooses
+  it for its first segment and with the acceleration limits: ``|a| = min(v_max / max|w|,
+  omega_max / |theta0|, rate / 2, sqrt(acc_max / max|dw/ds|), sqrt(turn_acc_max / |theta0|))``
+  over the segment (``w = (H/a) C``, ``s = log|theta|``; ``du1/dt = a^2 dw/ds``,
+  ``du2/dt = a^2 theta``).
+
+Planning time per segment is recorded (``plan_ms``, the median in the counters as
+``plan_us_median``); a segment that cannot be planned leaves the robot on its current one (or at
+rest), trying again every ``retry`` samples.
+
+Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults
+(:class:`besselnav.planning.planner.PlannerSettings`); ``contact_margin`` a quarter of the
+planner's margin.  Not tuned on the held-out cases.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .. import _validation as check
+from ..avoidance.boundary import BoundaryRule
+from ..core.basis import FloatArray
+from ..core.controller import BesselController
+from ..core.obstacles import Circle, Region
+from ..core.switching import SingularSystemError, minimum_norm_solution
+from ..loop.limits import MotionLimits
+from ..loop.protocols import Task
+from ..loop.sensors import POSE_AND_REGIONS, Pose3, Readings
+from ..planning.planner import Planner, PlannerSettings, Segment
+from .reflex import ContactReflex
+
+#: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
+_PROFILE_POINTS = 400
+
+
+class PlannedBessel:
+    """Planned segments of Bessel's controller (see the module docstring).
+
+    Parameters
+    ----------
+    terms : int
+        ``N``, >= 3.
+    beta : float
+        eq. (6)'s factor at a contact fallback, < 0.
+    settings : PlannerSettings or None
+    contact_margin : float or None
+        Reading (m) below which the fallback switches; None for a quarter of the margin.
+    retry : int
+        Samples between attempts when no segment could be planned.
+    max_switches : int
+    depth_tolerance : float
+    gain : float or None
+        A fixed heading gain ``a`` (1/s, < 0) for every segment; None: each segment's from the
+        limits.
+    """
+
+    name = "bessel-planned"
+    sensors = POSE_AND_REGIONS
+    map_given = True
+
+    def __init__(
+        self,
+        terms: int = 4,
+        beta: float = -5.0,
+        settings: PlannerSettings | None = None,
+        contact_margin: float | None = None,
+        retry: int = 5,
+        max_switches: int = 200,
+        depth_tolerance: float = 1e-9,
+        gain: float | None = None,
+    ) -> None:
+        self.terms = check.integer_at_least("terms", terms, 3)
+        self.fixed_gain = None if gain is None else check.negative("gain", gain)
+        self.beta = check.negative("beta", beta)
+        self.settings = settings or PlannerSettings()
+        margin = self.settings.margin / 4 if contact_margin is None else contact_margin
+        self.contact_margin = check.positive("contact_margin", margin)
+        self.retry = check.integer_at_least("retry", retry, 1)
+        self.max_switches = max_switches
+        self.depth_tolerance = depth_tolerance
+        self.ending: str | None = None
+        self.controller = BesselController(a=-1.0, beta=beta, terms=terms)
+        self.planner: Planner | None = None
+        self.segment: Segment | None = None
+        self.coefficients: FloatArray = np.zeros(terms)
+        self.psi = 0.0
+        self.limits = MotionLimits()
+        self.rate = 1.0
+        self.reflex = ContactReflex(BoundaryRule(self.controller, max_switches, depth_tolerance))
+        self.switches = 0
+        self.appeared = 0
+        #: Planning time of every segment, s.
+        self.plan_seconds: list[float] = []
+        #: Every segment driven, in order.
+        self.segments: list[Segment] = []
+        #: ``(theta, C before, C after, beta)`` of every fallback switch (eq. 6).
+        self.switch_log: list[tuple[float, FloatArray, FloatArray, float]] = []
+        self._known: set[tuple[float, float, float]] = set()
+        self._known_others: list[Region] = []
+        self._recovering = False
+        self._wait = 0
+        self._u1 = 0.0
+        self._drift = 0.0
+        self._progress = 0.0
+
+    def reset(self, task: Task) -> None:
+        case = task
+        self.ending = None
+        self.limits, self.rate = task.limits, task.rate
+        self.reflex.forget()
+        self.switches = self.appeared = 0
+        self.plan_seconds, self.segments, self.switch_log = [], [], []
+        self._recovering, self._wait, self._u1 = False, 0, 0.0
+        self._drift, self._progress = 0.0, 0.0
+        regions = task.regions or ()
+        self._known = {(c.x, c.y, c.radius) for c in regions if isinstance(c, Circle)}
+        self._known_others = [r for r in regions if not isinstance(r, Circle)]
+        self.planner = Planner(regions, case.goal, case.goal_theta, self.terms, self.settings)
+        self.segment = None
+        self._plan(case.start, 0.0)
+
+    @property
+    def final(self) -> bool:
+        """Whether it drives the last segment, the one to the goal (or none yet)."""
+        return self.segment is None or self.segment.final
+
+    def applied(self, k: int, v: float, command_v: float) -> None:
+        """The speed the robot moved at over sample ``k`` (the contact rule's braking)."""
+        self.reflex.applied(k, v, self._u1)
+
+    def compute_command(self, sensing: Readings) -> tuple[float, float]:
+        k = sensing.k
+        pose = sensing.pose
+        assert pose is not None and sensing.distance is not None
+        if sensing.surroundings is not None and self._new_regions(sensing):
+            self._progress = 0.0
+            self._plan(pose, 0.0)
+        segment = self.segment
+        if segment is None:
+            self._wait -= 1
+            if self._wait <= 0:
+                self._plan(pose, None)
+            if self.segment is None:
+                return 0.0, 0.0
+            segment = self.segment
+        theta = pose[2] - self.psi
+        reading = sensing.distance
+        # The paper's law, eq. (6), where the certified margin was lost.
+        reaction = self.reflex.judge(k, reading - self.contact_margin, theta, self.coefficients,
+                                     self.switches, sensing.applied[0])  # fmt: skip
+        if reaction.ending is not None:
+            self.ending = reaction.ending
+            return 0.0, 0.0
+        if reaction.solution is not None:
+            after = reaction.solution.coefficients
+            self.switch_log.append((theta, self.coefficients, after, self.beta))
+            self.coefficients = after
+            self.switches += 1
+            self._recovering = True
+        elif self._recovering:
+            if reading > self.settings.margin and self._plan(pose, None):
+                self._recovering = False
+        else:
+            self._drift += self._refit(theta, pose)
+            if self._drift > 0.5 * self.settings.margin:
+                self._plan(pose, None)
+            elif not segment.final and abs(theta) <= segment.handover:
+                self._plan(pose, None)
+            theta = pose[2] - self.psi
+        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        self._u1 = u1
+        return u1, u2
+
+    def _plan(self, pose: Pose3, progress: float | None) -> bool:
+        """Plan the next segment from ``pose``, beyond ``progress`` on the route (None: where the
+        robot is on it, no farther back than the last plan's); keep the current segment if none
+        is found."""
+        assert self.planner is not None
+        started = time.perf_counter()
+        if progress is None:
+            progress = self.planner.progress_at((pose[0], pose[1]), self._progress)
+        self._progress = progress
+        segment = self.planner.plan((pose[0], pose[1], pose[2]), progress)
+        self.plan_seconds.append(time.perf_counter() - started)
+        if segment is None:
+            self._wait = self.retry
+            return False
+        self.segment = segment
+        self._drift = 0.0
+        self.segments.append(segment)
+        self.coefficients = segment.coefficients.copy()
+        self.psi = segment.via[2]
+        a = self._gain(segment) if self.fixed_gain is None else self.fixed_gain
+        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        self.reflex.rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
+        return True
+
+    def _gain(self, segment: Segment) -> float:
+        """The segment's ``a`` (1/s, < 0): the limits hold along its whole path (docstring)."""
+        limits = self.limits
+        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
+        theta = segment.theta0 * np.exp(-s)
+        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
+        w = np.abs(shape.forward_speed(theta, segment.coefficients))  # |H C / a| = |w|
+        slope = float(np.max(np.abs(np.gradient(w, s))))
+        theta0 = abs(segment.theta0)
+        bounds = [
+            limits.max_speed / max(float(w.max()), 1e-12),
+            limits.max_turn_rate / theta0,
+            self.rate / 2,
+            math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
+            math.sqrt(limits.max_turn_acceleration / theta0),
+        ]
+        return -min(bounds)
+
+    def _refit(self, theta: float, pose: Pose3) -> float:
+        """Correct ``C`` to the measured position with the least change; the correction, m."""
+        via = self.segment.via if self.segment else (0.0, 0.0, 0.0)
+        self.coefficients, size = corrected_to(
+            self.controller, self.terms, self.coefficients, via, theta, (pose[0], pose[1])
+        )
+        return size
+
+    def _new_regions(self, sensing: Readings) -> bool:
+        """Add the sensed regions the map lacks; whether there were any."""
+        seen = sensing.surroundings
+        assert seen is not None and self.planner is not None
+        new: list[Region] = []
+        for (x, y), r in zip(seen.centres.tolist(), seen.radii.tolist(), strict=True):
+            if (x, y, r) not in self._known:
+                self._known.add((x, y, r))
+                new.append(Circle(x, y, r))
+        for region in seen.others:
+            if all(region is not other and region != other for other in self._known_others):
+                self._known_others.append(region)
+                new.append(region)
+        if new:
+            self.appeared += len(new)
+            self.planner.add_regions(tuple(new))
+        return bool(new)
+
+    def counters(self) -> dict[str, int]:
+        plans = np.asarray(self.plan_seconds) * 1e6
+        return {
+            "switches": self.switches,
+            "segments": len(self.segments),
+            "plans": len(self.plan_seconds),
+            "appeared": self.appeared,
+            "plan_us_median": int(np.median(plans)) if plans.size else 0,
+            "plan_us_max": int(plans.max()) if plans.size else 0,
+        }
+
+
+def corrected_to(
+    controller: BesselController,
+    terms: int,
+    coefficients: FloatArray,
+    via: tuple[float, float, float],
+    theta: float,
+    position: tuple[float, float],
+) -> tuple[FloatArray, float]:
+    """``C`` corrected with the least change (minimum norm) so that ``G(theta) C`` is
+    ``position`` (world frame, m) in the frame of the segment's via-pose ``via``; with the
+    correction's size, m (``inf``, and ``C`` unchanged, where ``G`` has lost rank)."""
+    qx, qy, psi = via
+    c, s = math.cos(psi), math.sin(psi)
+    dx, dy = position[0] - qx, position[1] - qy
+    measured = np.array([c * dx + s * dy, -s * dx + c * dy])
+    g = controller.basis.position_matrix(theta, terms)
+    residual = measured - g @ coefficients
+    size = float(np.hypot(*residual))
+    if size > 0.0:
+        try:
+            return coefficients + minimum_norm_solution(g, residual).coefficients, size
+        except SingularSystemError:
+            return coefficients, math.inf
+    return coefficients, size
