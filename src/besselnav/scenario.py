@@ -23,6 +23,7 @@ from .core.feedback import Feedback
 from .core.frames import Goal, Pose
 from .core.obstacles import Region
 from .core.sensors import Sensors
+from .loop.limits import BodyLimits
 
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
@@ -131,8 +132,12 @@ class Scenario:
         ``[controller] avoidance``: what happens at a boundary, a name in
         :data:`besselnav.engines.AVOIDANCE` (``docs/avoidance.md``): ``"paper"`` (eq. 6 as the
         paper states it, default), ``"guarded"`` (the speed after a switch capped, cascades
-        broken) or ``"planned"`` (segments certified clear on the map of ``regions``, chained
-        along the shortest route; analytic and ode engines).
+        broken), ``"planned"`` (segments certified clear on the map of ``regions``, chained
+        along the shortest route) or ``"sensed"`` (segments planned over a map the robot senses
+        with its distance sensor: the benchmark's ``bessel-guarded``; sampled engine).
+    limits : BodyLimits
+        ``[robot.limits]``: the body's speed, turn-rate and acceleration limits, which the
+        sampled engine applies before the drive's (none by default).
     """
 
     start: Pose
@@ -146,6 +151,7 @@ class Scenario:
     disturbances: Disturbances = field(default_factory=Disturbances)
     feedback: Feedback = field(default_factory=Feedback)
     avoidance: str = "paper"
+    limits: BodyLimits = field(default_factory=BodyLimits)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
@@ -238,6 +244,8 @@ class Scenario:
         robot: dict[str, Any] = {"x": self.start.x, "y": self.start.y, "theta": self.start.theta}
         if self.drive is not None:
             robot["drive"] = self.drive.to_dict()
+        if self.limits.any:
+            robot["limits"] = self.limits.to_dict()
         # Sensors are shown where they matter: for the sampled engine, which reads them, or
         # when not ideal.
         shown = (

@@ -55,10 +55,50 @@ from ..loop.limits import MotionLimits
 from ..loop.protocols import Task
 from ..loop.sensors import POSE_AND_REGIONS, Pose3, Readings
 from ..planning.planner import Planner, PlannerSettings, Segment
+from .fitted import SwitchRecord
 from .reflex import ContactReflex
 
 #: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
 _PROFILE_POINTS = 400
+
+
+class Pieces:
+    """What a planned controller drove, piece by piece: every segment it planned and every
+    switch it made, in order (what the sampled engine's result lists).  ``index`` counts the
+    pieces less one: the controller's ``segment_index``, which the loop follows."""
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.index = 0
+        #: ``C`` of every piece, in the frame of its segment's via-pose.
+        self.coefficients: list[FloatArray] = []
+        #: Every switch of eq. (6).
+        self.switches: list[SwitchRecord] = []
+        #: ``(segment, planning time in s, index of its first piece)`` of every segment driven.
+        self.plans: list[tuple[Segment, float, int]] = []
+
+    def planned(self, segment: Segment, seconds: float) -> None:
+        if self.coefficients:
+            self.index += 1
+        self.plans.append((segment, seconds, self.index))
+        self.coefficients.append(segment.coefficients)
+
+    def switched(
+        self,
+        k: int,
+        theta: float,
+        controller: BesselController,
+        before: FloatArray,
+        after: FloatArray,
+        condition: float,
+    ) -> None:
+        self.index += 1
+        self.coefficients.append(after)
+        u1_before = float(controller.forward_speed(theta, before))
+        u1_after = float(controller.forward_speed(theta, after))
+        self.switches.append(SwitchRecord(k, theta, u1_before, u1_after, condition))
 
 
 class PlannedBessel:
@@ -123,6 +163,7 @@ class PlannedBessel:
         self.segments: list[Segment] = []
         #: ``(theta, C before, C after, beta)`` of every fallback switch (eq. 6).
         self.switch_log: list[tuple[float, FloatArray, FloatArray, float]] = []
+        self.pieces = Pieces()
         self._known: set[tuple[float, float, float]] = set()
         self._known_others: list[Region] = []
         self._recovering = False
@@ -138,6 +179,7 @@ class PlannedBessel:
         self.reflex.forget()
         self.switches = self.appeared = 0
         self.plan_seconds, self.segments, self.switch_log = [], [], []
+        self.pieces.clear()
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
         regions = task.regions or ()
@@ -146,6 +188,11 @@ class PlannedBessel:
         self.planner = Planner(regions, case.goal, case.goal_theta, self.terms, self.settings)
         self.segment = None
         self._plan(case.start, 0.0)
+
+    @property
+    def segment_index(self) -> int:
+        """The pieces driven less one (a new segment or a switch starts the next)."""
+        return self.pieces.index
 
     @property
     def final(self) -> bool:
@@ -174,14 +221,19 @@ class PlannedBessel:
         theta = pose[2] - self.psi
         reading = sensing.distance
         # The paper's law, eq. (6), where the certified margin was lost.
-        reaction = self.reflex.judge(k, reading - self.contact_margin, theta, self.coefficients,
-                                     self.switches, sensing.applied[0])  # fmt: skip
+        judged = reading - self.contact_margin
+        reaction = self.reflex.judge(
+            k, judged, theta, self.coefficients, self.switches, sensing.applied[0]
+        )
         if reaction.ending is not None:
             self.ending = reaction.ending
             return 0.0, 0.0
         if reaction.solution is not None:
             after = reaction.solution.coefficients
             self.switch_log.append((theta, self.coefficients, after, self.beta))
+            self.pieces.switched(
+                k, theta, self.controller, self.coefficients, after, reaction.solution.condition
+            )
             self.coefficients = after
             self.switches += 1
             self._recovering = True
@@ -209,10 +261,12 @@ class PlannedBessel:
             progress = self.planner.progress_at((pose[0], pose[1]), self._progress)
         self._progress = progress
         segment = self.planner.plan((pose[0], pose[1], pose[2]), progress)
-        self.plan_seconds.append(time.perf_counter() - started)
+        seconds = time.perf_counter() - started
+        self.plan_seconds.append(seconds)
         if segment is None:
             self._wait = self.retry
             return False
+        self.pieces.planned(segment, seconds)
         self.segment = segment
         self._drift = 0.0
         self.segments.append(segment)

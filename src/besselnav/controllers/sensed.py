@@ -73,7 +73,7 @@ from ..loop.protocols import Task
 from ..loop.sensors import Pose3, Readings
 from ..planning.planner import Planner, PlannerSettings, Segment
 from .fitted import SPEED_SLACK
-from .planned import corrected_to
+from .planned import Pieces, corrected_to
 from .reflex import ContactReflex
 
 #: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
@@ -171,6 +171,7 @@ class SensedBessel:
         self.plans = 0
         #: Every segment driven, in order.
         self.segments: list[Segment] = []
+        self.pieces = Pieces()
         self._heading = 0.0
         self._previous_reading = math.inf
         self._recovering = False
@@ -194,6 +195,7 @@ class SensedBessel:
         self.sensed = SensedMap()
         self.switches = self.over_speed = self.plans = 0
         self.segments = []
+        self.pieces.clear()
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._failures, self._retreat_to, self.retreats, self.stops = 0, None, 0, 0
         self._drift, self._progress = 0.0, 0.0
@@ -210,6 +212,11 @@ class SensedBessel:
         rule = self.reflex.rule
         assert isinstance(rule, GuardedRule)
         return rule
+
+    @property
+    def segment_index(self) -> int:
+        """The pieces driven less one (a new segment or a switch starts the next)."""
+        return self.pieces.index
 
     @property
     def final(self) -> bool:
@@ -277,6 +284,14 @@ class SensedBessel:
             if reaction.solution is None:
                 self.ending = reaction.ending
                 return 0.0, 0.0
+            self.pieces.switched(
+                k,
+                theta,
+                self.controller,
+                self.coefficients,
+                reaction.solution.coefficients,
+                reaction.solution.condition,
+            )
             self.coefficients = reaction.solution.coefficients
             self.switches += 1
             self._recovering = True
@@ -471,6 +486,7 @@ class SensedBessel:
         self.segment = segment
         self._drift = 0.0
         self.segments.append(segment)
+        self.pieces.planned(segment, math.nan)
         self.coefficients = segment.coefficients.copy()
         self.psi = segment.via[2]
         self._set_gain(segment.theta0, segment.coefficients, same_frame=False)

@@ -94,6 +94,9 @@ class AvoidanceMode:
     needs_map : bool
         It plans over the map of the regions with the Bessel basis's closed form: a scenario
         without regions is refused, and so is a basis other than ``bessel``.
+    needs_limits : bool
+        It keeps a speed from which it can brake within what it senses free: a scenario without
+        a speed and an acceleration limit (``[robot.limits]``) is refused.
     """
 
     name: str
@@ -107,6 +110,7 @@ class AvoidanceMode:
     loop: ModeLoop | None = None
     engines: tuple[str, ...] | None = None
     needs_map: bool = False
+    needs_limits: bool = False
 
     @property
     def available(self) -> bool:
@@ -144,8 +148,18 @@ AVOIDANCE: dict[str, AvoidanceMode] = {
             rule=paper_rule,
             min_terms=3,  # the start fit's 2 equations leave N - 2 >= 1 free coordinates
             loop=run_planned,
-            engines=("analytic", "ode"),
             needs_map=True,
+        ),
+        AvoidanceMode(
+            "sensed",
+            "segments planned over a map the robot senses with its distance sensor "
+            "(the benchmark's bessel-guarded)",
+            map="sensed",
+            segments="planned",
+            reflex="guarded",
+            rule=guarded_rule,
+            engines=("sampled",),
+            needs_limits=True,
         ),
     )
 }
@@ -214,8 +228,19 @@ def check_mode(scenario: Scenario) -> None:
             f"avoidance {name!r} plans over the map of the regions to avoid: give at least "
             "one [[obstacles]] region (or use avoidance 'paper')",
         )
+    limits = scenario.limits
+    if mode.needs_limits and not (
+        math.isfinite(limits.max_speed) and math.isfinite(limits.max_acceleration)
+    ):
+        raise check.ParameterError(
+            "limits",
+            f"avoidance {name!r} needs the robot's max_speed and max_acceleration "
+            "([robot.limits]): it drives only as fast as it can brake within what it senses free",
+        )
     basis = scenario.controller.basis
-    if mode.needs_map and not (isinstance(basis, BesselTypeBasis) and basis.models_motion):
+    if (mode.needs_map or mode.segments == "planned") and not (
+        isinstance(basis, BesselTypeBasis) and basis.models_motion
+    ):
         raise check.ParameterError(
             "basis",
             f"avoidance {name!r} needs basis 'bessel' (its planner screens and certifies "

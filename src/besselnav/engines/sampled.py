@@ -44,8 +44,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import numpy as np
-
 from ..controllers.fitted import FittedBessel
 from ..core.basis import FloatArray
 from ..loop import (
@@ -56,7 +54,6 @@ from ..loop import (
     KinematicPlant,
     LoopResult,
     LoopSettings,
-    MotionLimits,
     PositionReader,
     Sensor,
     Task,
@@ -64,15 +61,14 @@ from ..loop import (
     start,
 )
 from ..loop.plants import LISTED
-from ..result import SimulationResult, SwitchEvent
+from ..result import SimulationResult
 from ..scenario import Scenario
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
-from .modes import rule_for
+from .modes import AVOIDANCE, rule_for
+from .sampled_planned import simulate_planned_sampled
+from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 from .stretches import ClosedFormStretches
-
-#: The run ends, ``time_limit``, after this many times the ideal controller's time to theta_stop.
-TIME_LIMIT_FACTOR = 10.0
 
 
 class SampledBessel(FittedBessel):
@@ -140,7 +136,8 @@ class SampledRun:
             if closed_loop
             else None
         )
-        self.plant = plant = KinematicPlant(MotionLimits(drive=scenario.drive), self.disturbed)
+        limits = scenario.limits.with_drive(scenario.drive)
+        self.plant = plant = KinematicPlant(limits, self.disturbed)
         self.heading = HeadingReader(scenario.sensors.heading, settings.seed, period)
         self.distance = DistanceReader(scenario.sensors.distance, settings.seed)
         self.position = (
@@ -213,8 +210,10 @@ class SampledRun:
         self.stretches.compiled = value
 
     def run(self) -> SimulationResult:
-        """Take the run to its end (the loop with the controller's schedule)."""
-        record = self.loop.finish(self.stretches(self.loop))
+        """Take the run to its end (the loop with the controller's schedule where it applies)."""
+        loop = self.loop
+        status = self.stretches(loop) if self.stretches.applies(loop) else loop.every_sample()
+        record = loop.finish(status)
         self.problem.report(self.problem.t_stop)
         return _result(self, record)
 
@@ -225,36 +224,17 @@ def simulate_sampled(
     """Run ``scenario`` with the sampled engine (see the module docstring).
 
     ``progress``, if given, is called with the fraction of the ideal controller's time covered.
+    A mode with planned segments runs its controller sample by sample
+    (:mod:`.sampled_planned`).
     """
+    if AVOIDANCE[scenario.avoidance].segments == "planned":
+        return simulate_planned_sampled(scenario, progress)
     return SampledRun(scenario, progress).run()
 
 
 def _result(sampled: SampledRun, record: LoopResult) -> SimulationResult:
     """The run as a :class:`besselnav.SimulationResult` (world frame)."""
-    scenario, problem, plant = sampled.scenario, sampled.problem, sampled.plant
-    controller, heading, disturbed = sampled.controller, sampled.heading, sampled.disturbed
-    goal, period = scenario.goal, 1.0 / scenario.settings.rate
-    rows = record.samples
-    world = goal.to_world(np.stack([rows["x"], rows["y"]], axis=-1))
-    final_world = goal.to_world(np.array([plant.x, plant.y]))
-    drive = scenario.drive
-    filtered = heading.kalman is not None
-    events = []
-    for switch, (k, x, y, _theta) in zip(controller.switches, record_switches(record), strict=True):
-        point = np.array([x, y])
-        hit = goal.to_world(point)
-        events.append(
-            SwitchEvent(
-                t=k * period,
-                theta=_theta + goal.theta,
-                x=float(hit[0]),
-                y=float(hit[1]),
-                u1_before=switch.u1_before,
-                u1_after=switch.u1_after,
-                obstacle=problem.nearest_region(point),
-                condition=switch.condition,
-            )
-        )
+    controller, disturbed = sampled.controller, sampled.disturbed
     closed_loop = None
     if disturbed is not None:
         closed_loop = {
@@ -262,40 +242,21 @@ def _result(sampled: SampledRun, record: LoopResult) -> SimulationResult:
             "refits": len(controller.refit_times),
             "refit_times": controller.refit_times[:LISTED],
         }
-    return SimulationResult(
-        scenario=scenario,
-        engine="sampled",
-        status=record.status,
-        t=rows["t"],
-        x=np.ascontiguousarray(world[:, 0]),
-        y=np.ascontiguousarray(world[:, 1]),
-        theta=rows["theta"] + goal.theta,
-        u1=rows["u1"],
-        u2=rows["u2"],
-        clearance=rows["clearance"],
-        segment=rows["segment"].astype(np.int_),
-        events=tuple(events),
-        coefficients=tuple(controller.all_coefficients),
-        final_t=record.steps * period,
-        final_x=float(final_world[0]),
-        final_y=float(final_world[1]),
-        final_theta=plant.theta + goal.theta,
-        final_distance=math.hypot(plant.x, plant.y),
-        min_clearance=record.min_clearance,
-        path_length=record.path_length,
-        saturated_fraction=(None if drive is None else record.limited_steps / max(1, record.steps)),
-        wheel_left=None if drive is None else rows["left"],
-        wheel_right=None if drive is None else rows["right"],
-        steps=record.steps,
+    return sampled_result(
+        sampled.scenario,
+        sampled.problem,
+        record,
+        sampled.plant,
+        controller.switches,
+        controller.all_coefficients,
+        filtered=sampled.heading.kalman is not None,
         closed_loop=closed_loop,
-        heading_reading=rows["reading"] + goal.theta if filtered else None,
-        heading_estimate=rows["estimate"] + goal.theta if filtered else None,
     )
 
 
-def record_switches(record: LoopResult) -> list[tuple[int, float, float, float]]:
-    """``(k, x, y, theta)`` of the true state at every sample where the controller switched."""
-    return list(record.switch_states)
-
-
-__all__ = ["TIME_LIMIT_FACTOR", "SampledBessel", "SampledRun", "simulate_sampled"]
+__all__ = [
+    "TIME_LIMIT_FACTOR",
+    "SampledBessel",
+    "SampledRun",
+    "simulate_sampled",
+]

@@ -186,7 +186,12 @@ class ClosedFormStretches:
         self.run: LoopRun | None = None
 
     def applies(self, run: LoopRun) -> bool:
-        return run.plant is self.plant and run.controller is self.owner
+        # The stretches know the drive's limits, not the body's: with those, sample by sample.
+        return (
+            run.plant is self.plant
+            and run.controller is self.owner
+            and not self.plant.limits.body_limited
+        )
 
     # -- the run's state, as the compiled loop of engines/stepwise.py reads and writes it -------
 

@@ -32,6 +32,7 @@ from ..core.frames import Goal, Pose
 from ..core.obstacles import SHAPES, Region
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from ..engines import ENGINES, check
+from ..loop.limits import BodyLimits
 from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
@@ -45,7 +46,7 @@ class ScenarioError(ValueError):
 
 _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
-    "robot": ({"x", "y", "theta"}, {"drive"}),
+    "robot": ({"x", "y", "theta"}, {"drive", "limits"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (
         set(),
@@ -61,6 +62,10 @@ _TOP_LEVEL = (
 )
 # Sub-tables of the hardware (docs/hardware.md): (required keys, optional keys).
 _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel_acceleration"})
+_LIMIT_KEYS: tuple[set[str], set[str]] = (
+    set(),
+    {"max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"},
+)
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
@@ -86,6 +91,7 @@ _CORE_NAMES = {
     "avoidance": "controller.avoidance",
     "basis": "controller.basis",
     "regions": "obstacles",
+    "limits": "robot.limits",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",
@@ -186,6 +192,11 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     regions = tuple(reader.obstacles(data.get("obstacles", [])))
     name = reader.get(data, "name", str, "") if "name" in data else default_name
     drive, sensors = _hardware(reader, robot, tables["sensors"])
+    limits = BodyLimits()
+    table = _subtable(reader, robot, "robot", "limits", *_LIMIT_KEYS)
+    if table is not None:
+        limit_args = {k: reader.number(table, k, "robot.limits") for k in table}
+        limits = reader.build(partial(BodyLimits, **limit_args), "robot.limits")
     disturbances = _disturbances(reader, tables["disturbances"])
     scenario = reader.build(
         lambda: Scenario(
@@ -200,6 +211,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             disturbances,
             feedback,
             avoidance,
+            limits,
         ),
         "",
     )

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from .. import _validation as check
 from ..core.drive import DifferentialDrive
@@ -46,6 +47,54 @@ def _limit(name: str, value: float) -> float:
     if not number > 0.0:  # also refuses nan
         raise check.ParameterError(name, f"must be > 0 (inf for none), got {value!r}")
     return number
+
+
+@dataclass(frozen=True, slots=True)
+class BodyLimits:
+    """The robot body's limits, ``[robot.limits]`` of a scenario file (``inf``: none).
+
+    Parameters
+    ----------
+    max_speed : float
+        Largest forward speed in either direction, m/s.
+    max_turn_rate : float
+        Largest turn rate in either direction, rad/s.
+    max_acceleration : float
+        Largest change of the forward speed per second, m/s^2.
+    max_turn_acceleration : float
+        Largest change of the turn rate per second, rad/s^2.
+    """
+
+    max_speed: float = math.inf
+    max_turn_rate: float = math.inf
+    max_acceleration: float = math.inf
+    max_turn_acceleration: float = math.inf
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"):
+            object.__setattr__(self, name, _limit(name, getattr(self, name)))
+
+    @property
+    def any(self) -> bool:
+        """Whether any limit is finite."""
+        return not all(math.isinf(getattr(self, n)) for n in _BODY)
+
+    def with_drive(self, drive: DifferentialDrive | None) -> MotionLimits:
+        """These limits and ``drive``'s, as a plant applies them."""
+        return MotionLimits(
+            self.max_speed,
+            self.max_turn_rate,
+            self.max_acceleration,
+            self.max_turn_acceleration,
+            drive,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The limits set, as ``[robot.limits]`` (an infinite one is left out)."""
+        return {n: getattr(self, n) for n in _BODY if math.isfinite(getattr(self, n))}
+
+
+_BODY = ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration")
 
 
 @dataclass(frozen=True, slots=True)

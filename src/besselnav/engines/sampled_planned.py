@@ -1,0 +1,161 @@
+"""The sampled engine for the modes with planned segments: ``planned`` and ``sensed``.
+
+A robot on planned segments re-plans, hands over and corrects its coefficients at every sample,
+so the loop (:mod:`besselnav.loop`) takes every sample in Python; its controller is the
+library's (:mod:`besselnav.controllers`), the one the benchmark runs under its names:
+
+* ``planned``: :class:`besselnav.controllers.planned.PlannedBessel` (``bessel-planned``), given the
+  scenario's regions as its map and its true pose (the ``pose`` sensor) and the distance reading
+  for its contact fallback (eq. 6);
+* ``sensed``: :class:`besselnav.controllers.sensed.SensedBessel` (``bessel-guarded``), given no map:
+  the heading and distance sensors of the scenario and its odometry (the pose integrated from what
+  was sent to the wheels), the map built from its readings.
+
+The segments are timed from the robot's limits (``[robot.limits]``, as the benchmark times them)
+where a speed limit is given, else at the scenario's ``a`` (as the analytic and ode engines run
+the planned mode); ``sensed`` needs the speed and acceleration limits (its speed within the free
+space it senses is a braking distance).  The run ends when the last segment's heading settles at
+``theta_stop`` (``converged`` within the goal tolerance, else ``stopped``), at ``time_limit``, or
+at the controller's own ending.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..controllers.planned import Pieces, PlannedBessel
+from ..controllers.sensed import SensedBessel
+from ..loop import (
+    DistanceReader,
+    Disturbed,
+    HeadingReader,
+    HeadingSettled,
+    KinematicPlant,
+    LoopSettings,
+    OdometryReader,
+    PoseReader,
+    Sensor,
+    Task,
+    TimeLimit,
+    run,
+)
+from ..planning.planner import PlannerSettings
+from ..result import SimulationResult
+from ..scenario import Scenario
+from .hybrid import LocalProblem
+from .modes import AVOIDANCE
+from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
+
+
+def simulate_planned_sampled(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run ``scenario`` (``avoidance`` ``planned`` or ``sensed``) with the sampled engine."""
+    problem = LocalProblem.from_scenario(scenario, progress)
+    settings, goal = scenario.settings, scenario.goal
+    rate = settings.rate
+    period = 1.0 / rate
+    nominal = max(1, math.ceil(problem.t_stop * rate))
+    step_limit = math.ceil(TIME_LIMIT_FACTOR * nominal) + 1
+    disturbed = (
+        Disturbed(scenario.disturbances, settings.seed, period, rate, goal.theta)
+        if scenario.disturbances.active
+        else None
+    )
+    plant = KinematicPlant(scenario.limits.with_drive(scenario.drive), disturbed)
+    distance = DistanceReader(scenario.sensors.distance, settings.seed)
+    planner = PlannerSettings(exact_goal_heading=True)  # the goal pose's heading
+    bessel = scenario.controller
+    sensors: list[Sensor]
+    controller: PlannedBessel | SensedBessel
+    if AVOIDANCE[scenario.avoidance].map == "sensed":
+        controller = SensedBessel(
+            terms=bessel.terms,
+            beta=bessel.beta,
+            settings=planner,
+            max_switches=settings.max_switches,
+            depth_tolerance=settings.depth_tolerance,
+            theta_stop=settings.theta_stop,
+        )
+        heading = HeadingReader(scenario.sensors.heading, settings.seed, period)
+        sensors = [heading, distance, OdometryReader()]
+        regions = None
+    else:
+        controller = PlannedBessel(
+            terms=bessel.terms,
+            beta=bessel.beta,
+            settings=planner,
+            max_switches=settings.max_switches,
+            depth_tolerance=settings.depth_tolerance,
+            gain=None if math.isfinite(scenario.limits.max_speed) else bessel.a,
+        )
+        sensors = [PoseReader(), distance]
+        regions = problem.regions
+    loop_settings = LoopSettings(
+        rate=rate,
+        endings=(
+            HeadingSettled((0.0, 0.0), 0.0, settings.theta_stop, goal.tolerance),
+            TimeLimit(step_limit, "time_limit"),
+        ),
+        collision="deferred",
+        depth_tolerance=settings.depth_tolerance,
+        record_every=max(1, nominal // settings.samples),
+        event_rows=True,
+    )
+    x0, y0 = problem.start_position
+    task = Task(
+        start=(float(x0), float(y0), problem.start_theta),
+        goal=(0.0, 0.0),
+        goal_theta=0.0,
+        limits=plant.limits,
+        rate=rate,
+        regions=regions,
+        goal_tolerance=goal.tolerance,
+    )
+    record = run(plant, sensors, controller, problem.packed, loop_settings, task, problem.report)
+    problem.report(problem.t_stop)
+    pieces = controller.pieces
+    return sampled_result(
+        scenario,
+        problem,
+        record,
+        plant,
+        pieces.switches,
+        pieces.coefficients,
+        planned=_summary(pieces, controller),
+    )
+
+
+def _summary(pieces: Pieces, controller: PlannedBessel | SensedBessel) -> dict[str, Any]:
+    """The summary's ``planned`` entry, as the analytic and ode engines give it: each segment as
+    planned (via-pose goal frame) and the planning times."""
+    milliseconds = [1e3 * seconds for _, seconds, _ in pieces.plans]
+    timed = [ms for ms in milliseconds if math.isfinite(ms)]
+    planner = controller.planner
+    assert planner is not None
+    return {
+        "map_regions": len(planner.map.regions),
+        "route_length": None if planner.route is None else planner.route.length,
+        "segments": [
+            {
+                "via": list(plan.via),
+                "theta0": plan.theta0,
+                "handover": plan.handover,
+                "final": plan.final,
+                "certified_clearance": plan.bound if math.isfinite(plan.bound) else None,
+                "predicted_length": plan.length,
+                "first_piece": first,
+                "planning_ms": ms if math.isfinite(ms) else None,
+            }
+            for (plan, _, first), ms in zip(pieces.plans, milliseconds, strict=True)
+        ],
+        "planning_ms": {
+            "median": float(np.median(timed)) if timed else None,
+            "max": max(timed, default=None),
+            "total": float(sum(timed)),
+        },
+    }
