@@ -62,8 +62,8 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
     [
         (["random-circle", "--controllers", "polar"], "did you mean 'random-circles'"),
         (["random-circles", "--controllers", "polr"], "did you mean 'polar'"),
-        (["random-circles", "--max-speed", "0"], "max_speed: must be > 0"),
-        (["random-circles", "--rate", "-5"], "rate: must be > 0"),
+        (["random-circles", "--max-speed", "0"], "--max-speed: must be > 0"),
+        (["random-circles", "--rate", "-5"], "--rate: must be > 0"),
         (["random-circles", "--cases", "0"], "cases"),
         (["random-circles", "--workers", "0"], "--workers"),
         (["WORLD", "--controllers", "polar"], "needs --start"),

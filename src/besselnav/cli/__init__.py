@@ -17,11 +17,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .._validation import ParameterError
 from .._version import __version__
 from .bench import add_parser as add_bench
 from .check import REGIONS_LISTED, check_scenario
 from .commands import (
     FIGURE_FORMATS,
+    STUDY_OPTIONS,
     run_compare,
     run_paper,
     run_scenario,
@@ -63,13 +65,29 @@ def _names(text: str) -> list[str]:
     return names
 
 
+class _Commands:
+    """The sub-command parsers, each made without abbreviations (see :func:`_parser`)."""
+
+    def __init__(self, actions: Any) -> None:
+        self.actions = actions
+
+    def add_parser(self, name: str, **options: Any) -> argparse.ArgumentParser:
+        parser: argparse.ArgumentParser = self.actions.add_parser(
+            name, allow_abbrev=False, **options
+        )
+        return parser
+
+
 def _parser() -> argparse.ArgumentParser:
+    # No abbreviations anywhere (allow_abbrev=False on every parser): a prefix of one option
+    # (`--robot` of `--robot-radius`) would otherwise be read as that option.
     parser = argparse.ArgumentParser(
         prog="besselnav",
         description="Bessel's controller for unicycle robots with obstacle avoidance.",
+        allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"besselnav {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    commands = _Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
 
     paper = commands.add_parser(
         "paper",
@@ -174,7 +192,7 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument(
         "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
     )
-    study.set_defaults(handler=run_study_rate)
+    study.set_defaults(handler=run_study_rate, options={"rates": "--rates"})
 
     disturbance = commands.add_parser(
         "study-disturbance",
@@ -226,7 +244,7 @@ def _parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=os.cpu_count() or 1, help="local processes (one per core)"
     )
     _common(disturbance, "<scenario name>-disturbance-study")
-    disturbance.set_defaults(handler=run_study_disturbance)
+    disturbance.set_defaults(handler=run_study_disturbance, options=STUDY_OPTIONS)
 
     add_bench(commands, _common)
     add_export(commands, _common)
@@ -259,19 +277,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         # ValueError: bad input (scenario files, parameters, output directories, ...);
         # OSError: anything the output layer did not already name (stdout closed, ...).
-        print(f"besselnav: error: {_one_line(error)}", file=sys.stderr)
+        print(f"besselnav: error: {_one_line(_as_typed(error, args))}", file=sys.stderr)
         return 2
     except RuntimeError as error:
         print(f"besselnav: failed: {_one_line(error)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("besselnav: interrupted", file=sys.stderr)
+        print(f"besselnav: interrupted{_continued(args)}", file=sys.stderr)
         return 130
     except _Terminated:
-        print("besselnav: interrupted (terminated)", file=sys.stderr)
+        print(f"besselnav: interrupted (terminated){_continued(args)}", file=sys.stderr)
         return 143
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _continued(args: argparse.Namespace) -> str:
+    """What continues an interrupted command, where one can (``bench --resume``): the handler
+    sets ``args.resumable`` to it."""
+    how: str | None = getattr(args, "resumable", None)
+    return f"; {how}" if how else ""
+
+
+def _as_typed(error: Exception, args: argparse.Namespace) -> Exception:
+    """A library's parameter error named by the option the user typed (``cases`` is
+    ``--cases``): each command's ``options`` maps the library's names to its options."""
+    options: dict[str, str] = getattr(args, "options", {})
+    if isinstance(error, ParameterError) and error.parameter in options:
+        return error.renamed(options[error.parameter])
+    return error
 
 
 def _one_line(error: Exception) -> str:

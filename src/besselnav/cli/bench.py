@@ -70,7 +70,53 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "--examples-dir", default="examples", help="scenario files of the examples suite"
     )
     common(bench, "bench-output")
-    bench.set_defaults(handler=run)
+    bench.set_defaults(handler=run, options=OPTIONS)
+
+
+#: The options of ``bench``, by the name of the parameter the library's errors carry.
+OPTIONS = {
+    "controllers": "--controllers",
+    "controller": "--controllers",
+    "cases": "--cases",
+    "seed": "--seed",
+    "robot_radius": "--robot-radius",
+    "max_speed": "--max-speed",
+    "max_turn_rate": "--max-turn-rate",
+    "rate": "--rate",
+    "goal_tolerance": "--goal-tolerance",
+    "time_limit": "--time-limit",
+    "start": "--start",
+    "goal": "--goal",
+    "resume": "--resume",
+}
+
+#: How the optional part of the benchmark is installed, from an index and from a checkout.
+BENCH_EXTRA = "pip install 'besselnav[bench]' (from a checkout: pip install '.[bench]')"
+
+
+def check_dependencies(args: argparse.Namespace) -> None:
+    """Refuse, in one line naming the install, a run whose libraries are missing: Dask for
+    ``--scheduler`` (the ``bench`` extra), Clarabel for ``polar-cbf`` (a dependency of
+    besselnav, so missing only from a broken or an older install)."""
+    from .. import _validation as check
+
+    if args.scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise check.ParameterError(
+                "--scheduler", f"running on a Dask cluster needs Dask: {BENCH_EXTRA}"
+            ) from None
+    if "polar-cbf" in args.controllers:
+        try:
+            import clarabel  # noqa: F401
+        except ImportError:
+            raise check.ParameterError(
+                "--controllers",
+                "polar-cbf needs the Clarabel QP solver, which besselnav's install brings: "
+                "pip install clarabel (or install besselnav again: pip install besselnav, from a "
+                "checkout pip install .)",
+            ) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
+    check_dependencies(args)
     limits = Limits(
         robot_radius=args.robot_radius,
         max_speed=args.max_speed,
@@ -105,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)
     out = args.out if args.out is not None else Path("bench-output")
+    # Printed by main() on Ctrl-C or SIGTERM: the finished cases stay in OUT/chunks.
+    args.resumable = f"the finished cases are kept in {out / 'chunks'}: --resume continues"
     with output_directory(out, "bench", args.force, state="chunks") as outputs:
         with progress.bar("benchmark") as bar:
             results = run_bench(

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from collections import Counter
 from collections.abc import Sequence
 
 from ..core.obstacles import Region
 from ..engines import AVOIDANCE, ENGINES
 from ..io.scenario_file import load_scenario
-from ..scenario import goal_warnings
+from .commands import warn_of_the_goal
 
 #: Above this many regions, ``check`` summarises them (``--verbose`` lists them all).
 REGIONS_LISTED = 20
@@ -57,6 +56,5 @@ def check_scenario(args: argparse.Namespace) -> int:
         + (f" (process noise {heading.process_noise:g} rad/s^0.5)" if heading.filtered else "")
     )
     print("\n".join(lines))
-    for warning in goal_warnings(scenario):
-        print(f"besselnav: warning: {args.scenario}: {warning}", file=sys.stderr)
+    warn_of_the_goal(args.scenario, scenario)
     return 0

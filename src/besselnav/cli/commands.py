@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -22,7 +23,7 @@ from ..engines import simulate
 from ..io.output import output_directory
 from ..io.scenario_file import load_scenario
 from ..result import SimulationResult
-from ..scenario import Scenario
+from ..scenario import Scenario, goal_warnings
 from ..studies.paper import PAPER_RUNS, paper_scenario
 from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
@@ -60,6 +61,13 @@ def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
     return "\n".join(
         "  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)) for line in lines
     )
+
+
+def warn_of_the_goal(path: Path, scenario: Scenario) -> None:
+    """The goal's warnings (inside a region, or within reach of one), on stderr before the run,
+    as ``check`` prints them."""
+    for warning in goal_warnings(scenario):
+        print(f"besselnav: warning: {path}: {warning}", file=sys.stderr)
 
 
 def _timed(scenario: Scenario, bar: Callable[[float], None]) -> tuple[SimulationResult, float]:
@@ -120,6 +128,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
 def run_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
+    warn_of_the_goal(args.scenario, scenario)
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-run")
     with output_directory(out, "run", args.force) as outputs:
@@ -159,6 +168,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     from ..studies.sweep import kernel_cached, run_sweep
 
     scenario = load_scenario(args.scenario)
+    warn_of_the_goal(args.scenario, scenario)
     grid = tuple(args.grid) if args.grid is not None else None
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-sweep")
@@ -220,6 +230,7 @@ def run_study_rate(args: argparse.Namespace) -> int:
     from ..studies.rate_study import DEFAULT_RATES, study_rate
 
     scenario = load_scenario(args.scenario)
+    warn_of_the_goal(args.scenario, scenario)
     rates = DEFAULT_RATES if args.rates is None else tuple(args.rates)
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-rate-study")
@@ -264,7 +275,8 @@ def run_study_rate(args: argparse.Namespace) -> int:
 
 
 #: Options of study-disturbance, by the parameter name the study's errors carry.
-_STUDY_OPTIONS = {
+STUDY_OPTIONS = {
+    "kinds": "--kinds",
     "sizes.slip": "--slip",
     "sizes.kick": "--kick",
     "sizes.drift": "--drift",
@@ -276,10 +288,10 @@ _STUDY_OPTIONS = {
 
 
 def run_study_disturbance(args: argparse.Namespace) -> int:
-    from .. import _validation as check
     from ..studies.disturbance import study_disturbance
 
     scenario = load_scenario(args.scenario)
+    warn_of_the_goal(args.scenario, scenario)
     sizes = {
         kind: values
         for kind in ("slip", "kick", "drift", "heading")
@@ -290,20 +302,17 @@ def run_study_disturbance(args: argparse.Namespace) -> int:
     with output_directory(out, "study-disturbance", args.force) as outputs:
         began = time.perf_counter()
         with progress.bar("disturbance study") as bar:
-            try:
-                study = study_disturbance(
-                    scenario,
-                    kinds=args.kinds,
-                    sizes=sizes,
-                    seeds=args.seeds,
-                    tolerance=args.refit_tolerance,
-                    workers=args.workers,
-                    progress=bar,
-                    stage=bar.describe,
-                )
-            except check.ParameterError as error:
-                # Name the option the user typed, not the library's parameter.
-                raise error.renamed(_STUDY_OPTIONS.get(error.parameter, error.parameter)) from None
+            # A ParameterError names the library's parameter; main() names the option typed.
+            study = study_disturbance(
+                scenario,
+                kinds=args.kinds,
+                sizes=sizes,
+                seeds=args.seeds,
+                tolerance=args.refit_tolerance,
+                workers=args.workers,
+                progress=bar,
+                stage=bar.describe,
+            )
         seconds = time.perf_counter() - began
 
         from ..plots.disturbance import disturbance_figure  # matplotlib loads only for figures
