@@ -513,6 +513,24 @@ def test_error_codes(builds: Builds) -> None:
         assert code[0] == expected
 
 
+def test_every_return_code_has_its_name(builds: Builds) -> None:
+    """bn_code_name gives each code the name the header defines it by (read from the header)."""
+    import re
+
+    lib = builds[("bessel", 3, "double")]
+    lib.bn_code_name.restype = ctypes.c_char_p
+    lib.bn_code_name.argtypes = [ctypes.c_int]
+    header = render(export_spec(_scenario()))["besselnav_ctrl.h"]
+    codes = re.findall(
+        r"^#define (BN_(?:OK|RUNNING|SWITCHED|ARRIVED|ERR_\w+)) \(?(-?\d+)\)?", header, re.M
+    )
+    assert len(codes) == 10  # BN_OK and BN_RUNNING share 0
+    for name, value in codes:
+        shown = lib.bn_code_name(int(value)).decode()
+        assert shown == ("BN_OK" if name == "BN_RUNNING" else name)
+    assert lib.bn_code_name(7).decode() == "unknown"
+
+
 def test_a_singular_switch_is_a_return_code_where_python_raises(tmp_path: Path) -> None:
     """Corollary 1 fails for N = 3 at theta = 6.69009 (docs/paper-verification.md): at the double
     nearest the root of det [G; H], Python raises SingularSwitchError and C returns
@@ -726,7 +744,7 @@ def test_the_example_program_runs(tmp_path: Path) -> None:
     _write(export_spec(_scenario(), basis="polynomial", a=-0.01, precision="float"), tmp_path)
     done = subprocess.run(["make", "-s", "run"], cwd=tmp_path, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert done.stdout.startswith("code 2 after ")  # BN_ARRIVED
+    assert done.stdout.startswith("code 2 (BN_ARRIVED) after "), done.stdout
 
 
 def test_clang_compiles_without_warnings(tmp_path: Path) -> None:
@@ -764,6 +782,35 @@ def test_export_c_writes_the_four_files(tmp_path: Path) -> None:
     header = (tmp_path / "c" / "besselnav_ctrl.h").read_text()
     assert "#define BN_TERMS 4\n" in header and "#define BN_A (-0.0001)" in header
     assert "#define BN_WHEEL_RADIUS (0.0525)" in header
+
+
+def test_export_c_into_its_own_built_directory_replaces_the_build(tmp_path: Path) -> None:
+    """After `make`, the objects and program of the Makefile it wrote do not stop a new export;
+    they are removed with the files they were built from, and `make` builds the new ones."""
+    out = tmp_path / "c"
+    args = ["export-c", str(EXAMPLE), "--basis", "polynomial", "--a", "-0.01", "--out", str(out)]
+    assert run_in_process(*args).returncode == 0
+    built = subprocess.run(["make", "-s"], cwd=out, capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    assert {"example", "example_main.o", "besselnav_ctrl.o"} <= {p.name for p in out.iterdir()}
+    again = run_in_process(*args[:-2], "--terms", "4", "--out", str(out))
+    assert again.returncode == 0, again.stderr
+    names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    assert names == ["Makefile", "besselnav_ctrl.c", "besselnav_ctrl.h", "example_main.c"]
+    ran = subprocess.run(["make", "-s", "run"], cwd=out, capture_output=True, text=True)
+    assert ran.stdout.startswith("code 2 (BN_ARRIVED) after "), ran.stdout + ran.stderr
+    # A file the Makefile does not make is still someone else's.
+    (out / "notes.txt").write_text("mine")
+    refused = run_in_process(*args)
+    assert refused.returncode == 2 and "notes.txt" in refused.stderr
+
+
+def test_the_build_products_are_what_make_clean_removes() -> None:
+    from besselnav.embedded.export_c import BUILD_PRODUCTS
+
+    makefile = render(export_spec(_scenario()))["Makefile"]
+    (clean,) = [line for line in makefile.splitlines() if line.startswith("\trm -f ")]
+    assert sorted(clean.split()[2:]) == sorted(BUILD_PRODUCTS)
 
 
 def _refused(capsys: pytest.CaptureFixture[str], out: Path, *args: str) -> str:

@@ -25,6 +25,9 @@ from ..scenario import Scenario, SimulationSettings
 
 #: The generated files, in the order they are written.
 FILES = ("besselnav_ctrl.h", "besselnav_ctrl.c", "example_main.c", "Makefile")
+#: What the generated Makefile builds from them (``make clean`` removes these): a new export into
+#: the same directory removes them too, since they were built from the files it replaces.
+BUILD_PRODUCTS = ("example", "example_main.o", "besselnav_ctrl.o")
 #: Fewest terms: the switching law (eq. 6) has three equations.
 MIN_TERMS = 3
 #: Most terms the C export offers: the test suite checks N = 3..8; beyond 20 the fixed-size
@@ -281,7 +284,8 @@ def render_header(spec: ExportSpec) -> str:
 
 _HEADER_API = """
 /* Return codes.  >= 0: the controller runs (bn_step); < 0: an error, and bn_step has set both
- * outputs to 0 (stop the robot). */
+ * outputs to 0 (stop the robot).  bn_code_name names them; besselnav's docs/statuses.md
+ * explains each beside the Python statuses. */
 #define BN_OK 0
 #define BN_RUNNING 0          /* bn_step: nothing special at this sample */
 #define BN_SWITCHED 1         /* bn_step: a switch by eq. (6) at this sample */
@@ -292,6 +296,9 @@ _HEADER_API = """
 #define BN_ERR_RANGE (-4)     /* |theta| > BN_THETA_MAX, or nan */
 #define BN_ERR_MAX_SWITCHES (-5)
 #define BN_ERR_PRECISION (-6) /* C(k+1) is beyond what bn_real resolves (precision_lost) */
+
+/* The name of a return code ("BN_ARRIVED"), "unknown" for another number. */
+const char *bn_code_name(int code);
 
 /* The minimum-norm C(0) with G(theta) C = (x, y) (eq. 1); 0 = ok. */
 int bn_fit(bn_real x, bn_real y, bn_real theta, bn_real c[BN_TERMS]);
@@ -354,10 +361,18 @@ def write_export(spec: ExportSpec, out: Path, force: bool = False) -> list[Path]
     from ..io.output import output_directory
 
     texts = render(spec)
-    with output_directory(out, "export-c", force) as outputs:
+    with output_directory(out, "export-c", force, products=BUILD_PRODUCTS) as outputs:
         for name in FILES:
             outputs.add_text(name, texts[name])
     return outputs.written
 
 
-__all__ = ["FILES", "ExportError", "ExportSpec", "export_spec", "render", "write_export"]
+__all__ = [
+    "BUILD_PRODUCTS",
+    "FILES",
+    "ExportError",
+    "ExportSpec",
+    "export_spec",
+    "render",
+    "write_export",
+]

@@ -19,7 +19,7 @@ import json
 import os
 import re
 import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -71,18 +71,19 @@ def _ours(name: str, previous: set[str]) -> bool:
     )
 
 
-def _read_manifest(directory: Path) -> set[str] | None:
-    """The files a previous besselnav run wrote into ``directory``, or None without a manifest."""
+def _read_manifest(directory: Path) -> tuple[str, set[str]] | None:
+    """The command of a previous besselnav run into ``directory`` and the files it wrote, or
+    None without a manifest."""
     try:
         data = json.loads((directory / MANIFEST).read_text(encoding="utf-8"))
-        files = data["files"]
+        command, files = data["command"], data["files"]
     except FileNotFoundError:
         return None
     except (OSError, ValueError, KeyError, TypeError):
         return None  # unreadable or not ours: treated as a foreign file
     if not isinstance(files, list) or not all(isinstance(f, str) and "/" not in f for f in files):
         return None
-    return set(files)
+    return str(command), set(files)
 
 
 @contextmanager
@@ -184,14 +185,21 @@ class OutputSet:
 
 @contextmanager
 def output_directory(
-    directory: Path, command: str, force: bool = False, state: str | None = None
+    directory: Path,
+    command: str,
+    force: bool = False,
+    state: str | None = None,
+    products: Collection[str] = (),
 ) -> Iterator[OutputSet]:
     """Check ``directory`` for ``command``'s output, then stage files there; they appear only if
     the block completes.
 
     ``state`` names a sub-directory that the command keeps across runs and interrupts (the
     benchmark's finished chunks, from which ``--resume`` continues): it counts as the package's
-    own and is never removed here.
+    own and is never removed here.  ``products`` names the files that what the command wrote
+    makes (the objects and program of the Makefile ``export-c`` writes): in a directory whose
+    manifest is this command's they count as its own, and a new run removes them, since they
+    were built from the files it replaces.
 
     Enter this before computing: the directory is created (with its parents) and probed for
     writing at once, and an existing directory holding files besselnav did not write (no entry
@@ -213,7 +221,11 @@ def output_directory(
         if created:
             directory.mkdir(parents=True)
         else:
-            previous = _read_manifest(directory) or set()
+            manifest = _read_manifest(directory)
+            if manifest is not None:
+                previous = set(manifest[1])
+                if manifest[0] == command:
+                    previous |= {name for name in products if (directory / name).is_file()}
             foreign = sorted(
                 p.name
                 for p in directory.iterdir()

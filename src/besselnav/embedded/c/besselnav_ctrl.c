@@ -625,3 +625,30 @@ int bn_step(bn_state *s, bn_real theta_measured, bn_real distance_measured, bn_r
     *wheel_right = right;
     return code;
 }
+
+/* The name of a return code, as the header defines it (docs/statuses.md explains each). */
+const char *bn_code_name(int code)
+{
+    switch (code) {
+    case BN_OK:
+        return "BN_OK"; /* BN_RUNNING for bn_step */
+    case BN_SWITCHED:
+        return "BN_SWITCHED";
+    case BN_ARRIVED:
+        return "BN_ARRIVED";
+    case BN_ERR_HEADING:
+        return "BN_ERR_HEADING";
+    case BN_ERR_SINGULAR:
+        return "BN_ERR_SINGULAR";
+    case BN_ERR_ZENO:
+        return "BN_ERR_ZENO";
+    case BN_ERR_RANGE:
+        return "BN_ERR_RANGE";
+    case BN_ERR_MAX_SWITCHES:
+        return "BN_ERR_MAX_SWITCHES";
+    case BN_ERR_PRECISION:
+        return "BN_ERR_PRECISION";
+    default:
+        return "unknown";
+    }
+}

@@ -3,7 +3,8 @@
  * On the robot, replace the four functions marked HARDWARE with your drivers and call
  * control_period() from a timer at BN_RATE Hz.  As shipped, they simulate the unicycle of
  * eq. (2) under zero-order hold without obstacles, so that `make run` shows the loop working on
- * a desktop: it prints the final pose and the number of samples.
+ * a desktop: it prints the last return code with its name (BN_ARRIVED), the number of samples
+ * and the final pose.
  */
 #include <math.h>
 #include <stdio.h>
@@ -68,14 +69,15 @@ int main(void)
                      &theta_goal);
     code = bn_init(&state, x_goal, y_goal, theta_goal);
     if (code != BN_OK) {
-        fprintf(stderr, "bn_init failed: %d\n", code);
+        fprintf(stderr, "bn_init failed: code %d (%s)\n", code, bn_code_name(code));
         return 1;
     }
     do {
         code = control_period(&state, &robot);
         ++samples;
     } while (code >= 0 && code != BN_ARRIVED && samples < limit);
-    printf("code %d after %ld samples (%.1f s): x = %.9g m, y = %.9g m, theta = %.9g rad\n", code,
-           samples, (double)samples / (double)BN_RATE, robot.x, robot.y, robot.theta);
+    printf("code %d (%s) after %ld samples (%.1f s): x = %.9g m, y = %.9g m, theta = %.9g rad\n",
+           code, bn_code_name(code), samples, (double)samples / (double)BN_RATE, robot.x, robot.y,
+           robot.theta);
     return code == BN_ARRIVED ? 0 : 1;
 }
