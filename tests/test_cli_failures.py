@@ -4,6 +4,7 @@ and output directories shared between runs."""
 from __future__ import annotations
 
 import errno
+import json
 import os
 import signal
 import subprocess
@@ -16,7 +17,7 @@ import pytest
 
 from besselnav import cli
 from besselnav.io.output import MANIFEST
-from helpers import run_besselnav
+from helpers import run_besselnav, run_in_process
 from hostile_scenarios import hostile_files
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
@@ -45,6 +46,8 @@ def no_computation(monkeypatch):
     monkeypatch.setattr(cli.commands, "simulate", computed)
     monkeypatch.setattr(comparison, "compare_controllers", computed)
     monkeypatch.setattr(sweep, "run_sweep", computed)
+    monkeypatch.setattr(sweep, "load_kernel", computed)
+    monkeypatch.setattr(sweep, "sweep_from", computed)
     monkeypatch.setattr(rate_study, "study_rate", computed)
     monkeypatch.setattr(disturbance, "study_disturbance", computed)
 
@@ -309,12 +312,57 @@ def test_sweep_announces_a_cold_kernel_cache(monkeypatch, capsys) -> None:
     monkeypatch.setattr(sweep, "kernel_cached", lambda: False)
     monkeypatch.setattr(
         sweep,
-        "run_sweep",
+        "load_kernel",
         lambda *_a, **_k: (_ for _ in ()).throw(ValueError("sweep: stopped here")),
     )
     assert cli.main(["sweep", PAPER, "--grid", "2", "2", "--progress", "--out", "x"]) == 2
     err = capsys.readouterr().err
-    assert cli.commands.COMPILING in err and "stopped here" in err
+    assert cli.commands.KERNEL_STAGES[False] in err and "stopped here" in err
+
+
+def _stages(err: str) -> list[str]:
+    """The stages a command's bars showed on stderr (``--progress``), in order: each bar's
+    description, once per change (tqdm redraws a bar after a carriage return)."""
+    import re
+
+    stages: list[str] = []
+    for frame in err.replace("\r", "\n").splitlines():
+        bar = re.match(r"(.*?): +\d+%\|", frame)  # the bars' format: "{desc}: {percentage}%|"
+        if bar and (not stages or stages[-1] != bar.group(1)):
+            stages.append(bar.group(1))
+    return stages
+
+
+def test_sweep_shows_the_kernel_as_a_stage_and_reports_its_time(tmp_path, monkeypatch) -> None:
+    """The compilation (or the cache's load) is a stage of its own before the cases, with its
+    elapsed time, and the result line reports it beside the cases' time."""
+    from besselnav.studies import sweep
+
+    real = sweep.load_kernel
+
+    def slow(scenario):
+        began = time.perf_counter()
+        time.sleep(1.2)  # as a compilation would, a minute on a cold cache
+        real(scenario)
+        return time.perf_counter() - began
+
+    monkeypatch.setattr(sweep, "kernel_cached", lambda: False)
+    monkeypatch.setattr(sweep, "load_kernel", slow)
+    args = ["sweep", PAPER, "--grid", "3", "3", "--progress", "--out", str(tmp_path / "o")]
+    done = run_in_process(*args)
+    assert done.returncode == 0, done.stderr
+    stages = _stages(done.stderr)
+    assert stages[:2] == [cli.commands.KERNEL_STAGES[False], "sweep"], stages
+    assert stages[2].startswith("drawing")
+    kernel_frames = [f for f in done.stderr.replace("\r", "\n").splitlines() if "kernel" in f]
+    assert any("00:01<" in frame for frame in kernel_frames)  # its elapsed time is shown
+    import re
+
+    line = done.stdout.splitlines()[0]
+    shown = re.search(r"^9 cases in \S+ s \(\d+ cases/s\), after (\S+) s compiling the ", line)
+    assert shown is not None and "kernel (first use; cached now): converged 9" in line, line
+    kernel_time = json.loads((tmp_path / "o" / "sweep.json").read_text())["kernel_time"]
+    assert kernel_time >= 1.2 and shown.group(1) == f"{kernel_time:.1f}"
 
 
 def test_missing_parents_are_created_and_removed_again_after_an_interrupt(

@@ -31,6 +31,8 @@ from .commands import (
     run_study_rate,
     run_sweep_command,
 )
+from .examples import add_parser as add_examples
+from .examples import scenario_path
 from .export import add_parser as add_export
 
 
@@ -63,6 +65,13 @@ def _names(text: str) -> list[str]:
     if not names:
         raise argparse.ArgumentTypeError("name at least one")
     return names
+
+
+#: What SCENARIO may be, in every command's help.
+SCENARIO_HELP = (
+    "a scenario file (TOML, docs/scenarios.md), or the name of an example that ships with "
+    "besselnav (paper, two-circles, ...: `besselnav examples` lists them)"
+)
 
 
 class _Commands:
@@ -106,7 +115,7 @@ def _parser() -> argparse.ArgumentParser:
         "summary.json, trajectory.csv, trajectory.FORMAT, timeseries.FORMAT and, with "
         "--animate, trajectory.gif.",
     )
-    run.add_argument("scenario", type=Path, metavar="SCENARIO")
+    run.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     _common(run, "<scenario name>-run")
     run.add_argument("--animate", action="store_true", help="also write trajectory.gif")
     run.add_argument(
@@ -136,7 +145,7 @@ def _parser() -> argparse.ArgumentParser:
         "first sweep after installation compiles the engine's kernel (about a minute); later "
         "ones load it from numba's cache.",
     )
-    sweep.add_argument("scenario", type=Path, metavar="SCENARIO")
+    sweep.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     sweep.add_argument(
         "--grid", type=int, nargs=2, metavar=("NX", "NY"), help="start positions on an NX x NY grid"
     )
@@ -164,7 +173,7 @@ def _parser() -> argparse.ArgumentParser:
         "accepts, `run` does not refuse for its input. Warns when the goal lies inside a region "
         "or within reach of one.",
     )
-    check.add_argument("scenario", type=Path, metavar="SCENARIO")
+    check.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     check.add_argument(
         "--verbose",
         action="store_true",
@@ -179,7 +188,7 @@ def _parser() -> argparse.ArgumentParser:
         "apply) and once with the ideal controller, and write rate-study.json, rate-study.csv "
         "and rate-study.FORMAT (penetration depth and final error against the rate).",
     )
-    study.add_argument("scenario", type=Path, metavar="SCENARIO")
+    study.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     study.add_argument(
         "--rates",
         type=float,
@@ -206,7 +215,7 @@ def _parser() -> argparse.ArgumentParser:
         "examples/paper-diffdrive.toml (5 million steps) a run takes a few seconds, one with "
         "hundreds of re-fits longer.",
     )
-    disturbance.add_argument("scenario", type=Path, metavar="SCENARIO")
+    disturbance.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     disturbance.add_argument(
         "--kinds",
         type=_names,
@@ -248,6 +257,7 @@ def _parser() -> argparse.ArgumentParser:
 
     add_bench(commands, _common)
     add_export(commands, _common)
+    add_examples(commands, _common)
     return parser
 
 
@@ -268,6 +278,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        if getattr(args, "scenario", None) is not None:
+            # A file of that path, or an example that ships with besselnav by its name.
+            args.scenario = scenario_path(args.scenario)
         return int(args.handler(args))
     except BrokenPipeError:
         # stdout closed early (`besselnav check big.toml | head`): not an error to report; stdout

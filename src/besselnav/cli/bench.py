@@ -67,7 +67,11 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "--resume", action="store_true", help="run only the cases --out has no results for"
     )
     bench.add_argument(
-        "--examples-dir", default="examples", help="scenario files of the examples suite"
+        "--examples-dir",
+        default=None,
+        metavar="DIR",
+        help="scenario files of the examples suite (default: the examples that ship with "
+        "besselnav, as `besselnav examples` lists them)",
     )
     common(bench, "bench-output")
     bench.set_defaults(handler=run, options=OPTIONS)
@@ -125,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.runner import BenchSettings, check_worlds, run_bench
     from ..bench.world import Limits
     from ..io.output import output_directory
+    from .commands import STATUSES_POINTER
+    from .examples import examples_directory
     from .figures import write_drawings
     from .progress import Progress
 
@@ -147,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         limits=limits,
         start=tuple(args.start) if args.start else None,
         goal=tuple(args.goal) if args.goal else None,
-        examples_dir=args.examples_dir,
+        examples_dir=args.examples_dir or str(examples_directory()),
     )
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)
@@ -168,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
 
         outputs.add_text("bench.json", bench_json(results))
         outputs.add_text("bench.csv", bench_csv(results))
-        table = bench_md(results)
+        table = bench_md(results) + f"\n{STATUSES_POINTER}\n"
         outputs.add_text("bench.md", table)
         drawings = [
             (name, partial(draw, results))
@@ -177,5 +183,6 @@ def run(args: argparse.Namespace) -> int:
         ]
         write_drawings(outputs, progress, drawings)
     print(table.split("\n\n")[0])
+    print(f"other: a controller's own ending; {STATUSES_POINTER}")
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0

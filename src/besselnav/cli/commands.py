@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-import threading
 import time
 from collections.abc import Callable
 from functools import partial
@@ -29,6 +28,8 @@ from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
+#: Under every table or line that prints a status: where the statuses are explained.
+STATUSES_POINTER = "statuses: docs/statuses.md"
 
 
 def _table(rows: list[tuple[str, SimulationResult, float]]) -> str:
@@ -103,6 +104,7 @@ def run_paper(args: argparse.Namespace) -> int:
             figures.finish(*figure)
         outputs.add_json("summary.json", {key: result.to_dict() for key, result, _ in rows})
     print(_table(rows))
+    print(STATUSES_POINTER)
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
 
@@ -122,6 +124,7 @@ def run_compare(args: argparse.Namespace) -> int:
         outputs.add_text("compare.md", table + "\n")
         write_figures(outputs, progress, [("compare.png", partial(comparison_figure, result))])
     print(comparison_table(result, markdown=False))
+    print(f"* precision_lost; {STATUSES_POINTER}")
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
 
@@ -160,12 +163,13 @@ def run_scenario(args: argparse.Namespace) -> int:
             with progress.bar("animation") as bar:
                 outputs.add("trajectory.gif", partial(write_gif, result, progress=bar))
     print(_table([(scenario.name, result, seconds)]))
+    print(STATUSES_POINTER)
     print(f"wrote {len(outputs.written)} files to {out}")
     return 0
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from ..studies.sweep import kernel_cached, run_sweep
+    from ..studies import sweep as sweeps
 
     scenario = load_scenario(args.scenario)
     warn_of_the_goal(args.scenario, scenario)
@@ -173,29 +177,16 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-sweep")
     with output_directory(out, "sweep", args.force) as outputs:
-        cached = kernel_cached()
-        # With numba's cache unreadable (None) the message comes only if loading is slow.
-        compiling = threading.Timer(0.0 if cached is False else 2.0, progress.note, [COMPILING])
-        if cached is not True:
-            compiling.start()
-        try:
-            with progress.bar("loading the batch kernel") as bar:
-
-                def warmed() -> None:
-                    compiling.cancel()
-                    bar.describe("sweep")
-
-                sweep = run_sweep(
-                    scenario,
-                    grid=grid,
-                    theta=args.theta,
-                    random=args.random,
-                    seed=args.seed,
-                    progress=bar,
-                    warmed=warmed,
-                )
-        finally:
-            compiling.cancel()
+        starts = sweeps.sweep_starts(  # bad counts refused before a minute of compiling
+            scenario, grid=grid, theta=args.theta, random=args.random, seed=args.seed
+        )
+        # A stage of its own, with its time: on a cold cache the compilation takes a minute.
+        kernel = KERNEL_STAGES[sweeps.kernel_cached()]
+        with progress.bar(kernel) as bar:
+            kernel_seconds = sweeps.load_kernel(scenario)
+            bar(1.0)
+        with progress.bar("sweep") as bar:
+            sweep = sweeps.sweep_from(scenario, starts, progress=bar, kernel_seconds=kernel_seconds)
 
         from ..plots.sweep import sweep_figure  # matplotlib loads only when figures are asked for
 
@@ -206,13 +197,25 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     counts = ", ".join(f"{name} {n}" for name, n in summary["counts"].items() if n)
     print(
         f"{summary['cases']} cases in {sweep.seconds:.2f} s "
-        f"({summary['cases_per_second']:.0f} cases/s): {counts}"
+        f"({summary['cases_per_second']:.0f} cases/s), after {kernel_seconds:.1f} s "
+        f"{KERNEL_DONE[kernel]}: {counts} ({STATUSES_POINTER})"
     )
     print(f"wrote {out / 'sweep.json'}, {out / 'sweep.npz'}, {out / 'sweep.png'}")
     return 0
 
 
-COMPILING = "compiling the batch kernel: first use only, about a minute; cached afterwards"
+#: The stage before a sweep's cases, by whether numba's cache holds the kernel (None: unknown).
+KERNEL_STAGES = {
+    False: "compiling the batch kernel (first use only, about a minute; cached afterwards)",
+    True: "loading the batch kernel",
+    None: "loading the batch kernel (compiling it, about a minute, if it is not cached)",
+}
+#: How the result line names that stage.
+KERNEL_DONE = {
+    KERNEL_STAGES[False]: "compiling the batch kernel (first use; cached now)",
+    KERNEL_STAGES[True]: "loading the batch kernel",
+    KERNEL_STAGES[None]: "loading or compiling the batch kernel",
+}
 COMPILING_STEPWISE = (
     "compiling the sampled engine's per-sample loop (wheel slip): first use only, "
     "about half a minute; cached afterwards"
@@ -266,6 +269,7 @@ def run_study_rate(args: argparse.Namespace) -> int:
     widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
     for line in lines:
         print("  ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)))
+    print(STATUSES_POINTER)
     print(
         f"ideal ({study.reference.engine}): final dist {study.reference.final_distance:.3e} m; "
         f"{sum(p.steps for p in study.points)} sampled steps in {seconds:.1f} s"
@@ -317,7 +321,7 @@ def run_study_disturbance(args: argparse.Namespace) -> int:
 
         from ..plots.disturbance import disturbance_figure  # matplotlib loads only for figures
 
-        table = study.table()
+        table = study.table() + f"\n\n{STATUSES_POINTER}"
         outputs.add_json("study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
         outputs.add_text("study.md", table + "\n")
         write_figures(outputs, progress, [("study.png", partial(disturbance_figure, study))])

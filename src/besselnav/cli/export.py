@@ -21,7 +21,13 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "Bessel's controller in C99 with the values of SCENARIO (or the defaults) compiled in, "
         "in the goal's frame. The options override the scenario's values.",
     )
-    export.add_argument("scenario", type=Path, nargs="?", metavar="SCENARIO")
+    export.add_argument(
+        "scenario",
+        type=Path,
+        nargs="?",
+        metavar="SCENARIO",
+        help="a scenario file or an example's name (default: the controller's defaults)",
+    )
     # Checked by the export itself (not argparse's choices), so that a bad value is one line.
     export.add_argument("--basis", help="bessel, polynomial or small-angle (the scenario's)")
     export.add_argument("--terms", type=int, help="number of coefficients N, >= 3 (the scenario's)")

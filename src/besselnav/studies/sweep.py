@@ -37,12 +37,14 @@ def scenario_window(scenario: Scenario, margin: float = 0.3) -> Window:
 
 @dataclass(frozen=True, slots=True)
 class Sweep:
-    """A finished sweep: its settings, the batch result, and the wall time (s)."""
+    """A finished sweep: its settings, the batch result, the wall time of the cases (s) and the
+    time it took before them to compile or load the kernel (s)."""
 
     scenario: Scenario
     settings: dict[str, Any]
     result: BatchResult
     seconds: float
+    kernel_seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         counts = self.result.counts()
@@ -54,7 +56,19 @@ class Sweep:
             "fallback": int(np.count_nonzero(self.result.fallback)),
             "wall_time": self.seconds,
             "cases_per_second": len(self.result.x) / self.seconds if self.seconds > 0 else None,
+            "kernel_time": self.kernel_seconds,
         }
+
+
+@dataclass(frozen=True, slots=True)
+class Starts:
+    """The start poses of a sweep (world frame, m and rad, each shape ``(n,)``) and the
+    settings that made them (for ``sweep.json``)."""
+
+    x: FloatArray
+    y: FloatArray
+    theta: FloatArray
+    settings: dict[str, Any]
 
 
 def grid_starts(window: Window, nx: int, ny: int, theta: float) -> tuple[FloatArray, ...]:
@@ -76,6 +90,61 @@ def random_starts(window: Window, count: int, seed: int) -> tuple[FloatArray, ..
     )
 
 
+def sweep_starts(
+    scenario: Scenario,
+    grid: tuple[int, int] | None = None,
+    theta: float | None = None,
+    random: int | None = None,
+    seed: int = 0,
+) -> Starts:
+    """The start poses of a sweep of ``scenario``: a grid of positions over
+    :func:`scenario_window` (``grid = (nx, ny)``, heading ``theta``, default the scenario's) or
+    ``random`` random poses (uniform over the window, heading uniform in [-pi, pi)).
+
+    Raises
+    ------
+    ParameterError
+        For neither or both of ``grid`` and ``random``, or a count below 1 (named by the
+        command line's options).
+    """
+    window = scenario_window(scenario)
+    if (grid is None) == (random is None):
+        raise check.ParameterError("sweep", "give either --grid NX NY or --random N")
+    heading = scenario.start.theta if theta is None else theta
+    if grid is not None:
+        xs, ys, ths = grid_starts(window, grid[0], grid[1], heading)
+        settings: dict[str, Any] = {"mode": "grid", "grid": list(grid), "theta": heading}
+    else:
+        assert random is not None
+        xs, ys, ths = random_starts(window, random, seed)
+        settings = {"mode": "random", "random": random, "seed": seed}
+    settings["window"] = list(window)
+    return Starts(xs, ys, ths, settings)
+
+
+def load_kernel(scenario: Scenario) -> float:
+    """Compile the batch kernel (its first use after installation, about a minute) or load it
+    from numba's cache, by a run of the scenario's own start; returns the seconds it took."""
+    began = time.perf_counter()
+    start = scenario.start
+    simulate_batch(scenario, np.array([start.x]), np.array([start.y]), np.array([start.theta]))
+    return time.perf_counter() - began
+
+
+def sweep_from(
+    scenario: Scenario,
+    starts: Starts,
+    progress: Callable[[float], None] | None = None,
+    kernel_seconds: float = 0.0,
+) -> Sweep:
+    """Run ``scenario`` from ``starts`` with the batch engine, timed: call :func:`load_kernel`
+    first, so that the wall time, and so the cases per second, are the cases' alone;
+    ``kernel_seconds`` (what that took) is recorded beside them."""
+    began = time.perf_counter()
+    result = simulate_batch(scenario, starts.x, starts.y, starts.theta, progress=progress)
+    return Sweep(scenario, starts.settings, result, time.perf_counter() - began, kernel_seconds)
+
+
 def run_sweep(
     scenario: Scenario,
     grid: tuple[int, int] | None = None,
@@ -85,12 +154,8 @@ def run_sweep(
     progress: Callable[[float], None] | None = None,
     warmed: Callable[[], None] | None = None,
 ) -> Sweep:
-    """Sweep ``scenario`` over a grid of start positions (``grid = (nx, ny)``, heading ``theta``,
-    default the scenario's) or over ``random`` random poses (uniform heading in [-pi, pi)).
-
-    The kernel is compiled (first use) or loaded from numba's cache before the clock starts, by a
-    run of the scenario's own start; ``warmed`` is called once that is done.  The wall time, and
-    so the cases per second, are the sweep's alone.
+    """Sweep ``scenario`` over a grid of start positions or random poses
+    (:func:`sweep_starts`), the kernel compiled or loaded first (:func:`load_kernel`).
 
     Parameters
     ----------
@@ -112,27 +177,13 @@ def run_sweep(
     Returns
     -------
     Sweep
-        The settings, the :class:`BatchResult` and the wall time.
+        The settings, the :class:`BatchResult`, the wall time of the cases and the kernel's.
     """
-    window = scenario_window(scenario)
-    if (grid is None) == (random is None):
-        raise check.ParameterError("sweep", "give either --grid NX NY or --random N")
-    heading = scenario.start.theta if theta is None else theta
-    if grid is not None:
-        xs, ys, ths = grid_starts(window, grid[0], grid[1], heading)
-        settings: dict[str, Any] = {"mode": "grid", "grid": list(grid), "theta": heading}
-    else:
-        assert random is not None
-        xs, ys, ths = random_starts(window, random, seed)
-        settings = {"mode": "random", "random": random, "seed": seed}
-    settings["window"] = list(window)
-    start = scenario.start
-    simulate_batch(scenario, np.array([start.x]), np.array([start.y]), np.array([start.theta]))
+    starts = sweep_starts(scenario, grid=grid, theta=theta, random=random, seed=seed)
+    kernel_seconds = load_kernel(scenario)
     if warmed is not None:
         warmed()
-    began = time.perf_counter()
-    result = simulate_batch(scenario, xs, ys, ths, progress=progress)
-    return Sweep(scenario, settings, result, time.perf_counter() - began)
+    return sweep_from(scenario, starts, progress=progress, kernel_seconds=kernel_seconds)
 
 
 def kernel_cached() -> bool | None:
@@ -151,4 +202,14 @@ def kernel_cached() -> bool | None:
     return os.path.exists(index)
 
 
-__all__ = ["STATUS_NAMES", "Sweep", "kernel_cached", "run_sweep", "scenario_window"]
+__all__ = [
+    "STATUS_NAMES",
+    "Starts",
+    "Sweep",
+    "kernel_cached",
+    "load_kernel",
+    "run_sweep",
+    "scenario_window",
+    "sweep_from",
+    "sweep_starts",
+]
