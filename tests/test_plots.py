@@ -145,7 +145,7 @@ def test_time_axes_are_logarithmic_from_the_first_sample_after_the_start(paper_r
     panels = [*figures[0].axes, *figures[1].axes[1:]]
     # The paper's figure leaves out u2, which is a theta there: named in the heading's label.
     assert len(panels) == 4 + 3
-    assert "u2 = -0.0001 theta" in figures[1].axes[2].get_ylabel()
+    assert "u2 = -0.0001 θ" in figures[1].axes[2].get_ylabel()
     for ax in panels:
         assert ax.get_xscale() == "log"
         assert ax.get_xlim()[0] == pytest.approx(first)
@@ -303,7 +303,11 @@ def test_comparison_marks_the_floor_and_precision_lost_and_counts_switches_in_in
     free, region, switches = fig.axes[:3]
     below = [line for line in free.get_lines() if line.get_marker() == "v"]
     assert len(below) == 1 and list(below[0].get_ydata()) == [DISTANCE_FLOOR]
-    rings = [line for line in region.get_lines() if line.get_markerfacecolor() == "none"]
+    rings = [
+        line
+        for line in region.get_lines()
+        if line.get_markerfacecolor() == "none" and line.get_linestyle() == "None"
+    ]
     assert len(rings) == 1 and list(rings[0].get_xdata()) == [0.5]
     locator = switches.yaxis.get_major_locator()
     assert isinstance(locator, MaxNLocator)
@@ -388,3 +392,211 @@ def test_gif_keeps_its_text_and_legend_off_the_scene(tmp_path, paper_run) -> Non
     for text in fig.texts:
         text.set_text("t = 99999.9 s   switches 1/1   SWITCH 1: u1 x -5")
         assert not text.get_window_extent(renderer).overlaps(scene)
+
+
+# -- what a reader needs (issue #30) ---------------------------------------------------------
+
+
+def test_the_paper_figures_read_u1_in_mm_per_s_headings_as_theta_and_name_the_obstacle(
+    paper_run,
+) -> None:
+    from besselnav.plots.trajectory import run_figure
+    from besselnav.studies.paper import OBSTACLE_NOTE
+
+    fig = run_figure(paper_run, "Fig. 5 (exact)", note=OBSTACLE_NOTE)
+    fig.canvas.draw()
+    u1, heading = fig.axes[1], fig.axes[2]
+    assert u1.get_ylabel() == "u1 [mm/s]"
+    # The paper's forward speed peaks at 7.8 mm/s: ticks in mm/s, no "1e-3" offset above them.
+    assert u1.yaxis.get_offset_text().get_text() == ""
+    low, high = u1.get_ylim()
+    assert 5.0 < max(-low, high) < 20.0
+    assert heading.get_ylabel().startswith("θ [rad]") and "theta" not in heading.get_ylabel()
+    assert OBSTACLE_NOTE in [text.get_text() for text in fig.texts]
+    assert "besselnav's choice" in OBSTACLE_NOTE and "paper" in OBSTACLE_NOTE
+
+
+def test_readable_units_put_the_peak_at_a_tenth_or_more() -> None:
+    from besselnav.plots.trajectory import readable
+
+    for values, label, scale in (
+        (np.array([0.5, -2.0]), "u1 [m/s]", 1.0),
+        (np.array([0.0038, -0.0078]), "u1 [mm/s]", 1e-3),
+        (np.array([0.05]), "u1 [mm/s]", 1e-3),
+        (np.array([2e-5]), "u1 [µm/s]", 1e-6),
+        (np.zeros(3), "u1 [m/s]", 1.0),
+    ):
+        shown, name = readable("u1", values, "m/s")
+        assert name == label and np.allclose(shown, values / scale)
+
+
+def test_bessel_and_polynomial_lines_of_the_comparison_differ_in_style() -> None:
+    from besselnav.plots.comparison import comparison_figure
+
+    fig = comparison_figure(synthetic_comparison())
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    bessel, polynomial = lines["bessel, start 3 m"], lines["polynomial, start 3 m"]
+    assert bessel.get_linestyle() != polynomial.get_linestyle()
+    assert bessel.get_markerfacecolor() == "none" != polynomial.get_markerfacecolor()
+    assert bessel.get_markersize() > polynomial.get_markersize()  # the filled one shows inside
+    assert fig.axes[0].get_xlabel() == "start heading θ0 [rad]"
+
+
+def synthetic_bench() -> dict:
+    """A benchmark's results as the figures read them: two controllers on random circles, one
+    succeeding everywhere (markers at 100 %), and two gallery worlds with their paths."""
+    runs = []
+    for case, density in enumerate((0.05, 0.1, 0.2)):
+        for controller, status in (("bessel-planned", "success"), ("dwa", "collision")):
+            runs.append(
+                {
+                    "suite": "random-circles",
+                    "case": case,
+                    "controller": controller,
+                    "status": status,
+                    "density": density,
+                    "path_ratio": 1.1,
+                }
+            )
+    worlds, paths = [], []
+    for case in range(2):
+        regions = [{"shape": "circle", "x": 2.0 + k, "y": 0.3 * k, "radius": 0.4} for k in range(4)]
+        worlds.append(
+            {
+                "suite": "random-circles",
+                "case": case,
+                "name": f"w{case}",
+                "bounds": [-1.0, 7.0, -3.0, 3.0],
+                "regions": regions,
+                "start": [0.0, 0.0, 0.0],
+                "goal": [6.0, 0.0],
+            }
+        )
+        for controller in ("bessel-planned", "dwa"):
+            x = np.linspace(0.0, 6.0, 50)
+            paths.append(
+                {
+                    "suite": "random-circles",
+                    "case": case,
+                    "controller": controller,
+                    "status": "success",
+                    "path": [x.tolist(), np.sin(x).tolist()],
+                }
+            )
+    settings = {"controllers": ["bessel-planned", "dwa"]}
+    return {"settings": settings, "runs": runs, "_gallery": {"worlds": worlds, "paths": paths}}
+
+
+def test_success_markers_at_100_percent_are_whole() -> None:
+    from besselnav.plots.bench import success_by_density_figure
+
+    fig = success_by_density_figure(synthetic_bench())
+    fig.canvas.draw()
+    (ax,) = fig.axes[:1]
+    top = ax.get_ylim()[1]
+    pixels_per_unit = ax.bbox.height / (top - ax.get_ylim()[0])
+    whole = [line for line in ax.get_lines() if max(line.get_ydata()) == 100.0]
+    assert whole  # bessel-planned succeeded everywhere
+    for line in whole:
+        radius = 0.5 * line.get_markersize() * fig.dpi / 72.0 + line.get_markeredgewidth()
+        assert top - 100.0 >= radius / pixels_per_unit, line.get_label()
+
+
+def test_the_gallery_has_axes_in_metres_and_legends_off_the_worlds() -> None:
+    from besselnav.plots.bench import gallery_figure
+
+    fig = gallery_figure(synthetic_bench())
+    fig.canvas.draw()
+    shown = [ax for ax in fig.axes if ax.axison]
+    assert len(shown) == 2
+    renderer = fig.canvas.get_renderer()
+    for ax in shown:
+        assert (ax.get_xlabel(), ax.get_ylabel()) == ("x [m]", "y [m]")
+        legend = ax.get_legend()
+        assert legend is not None and len(legend.get_texts()) == 2
+        box, world = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert box.y1 <= world.y0  # under the world, covering none of it
+        for other in shown:  # nor another panel
+            assert not box.overlaps(other.get_window_extent(renderer))
+
+
+def synthetic_study(kinds: tuple[str, ...]):
+    """A disturbance study's records: two variants, one seed, one run of the re-fit ending
+    ``precision_lost`` 191 m from the goal."""
+    from besselnav.studies.disturbance import (
+        VARIANTS,
+        DisturbanceStudy,
+        StudyRun,
+    )
+    from besselnav.studies.disturbance_records import KINDS
+
+    scenario = paper_scenario("bessel", "analytic")
+    variants = VARIANTS[:2]
+
+    def run(kind: str, size: float, variant, distance: float, status: str) -> StudyRun:
+        return StudyRun(
+            kind,
+            size,
+            variant.feedback,
+            variant.heading_filter,
+            0,
+            status,
+            distance,
+            distance,
+            0.0,
+            99000.0,
+            5_000_000,
+            1,
+            0,
+            3.0,
+        )
+
+    sizes = {kind: KINDS[kind].default_sizes[:3] for kind in kinds}
+    runs = [
+        run(kind, size, v, 0.01 + size, "converged")
+        for kind in kinds
+        for size in sizes[kind]
+        for v in variants
+    ]
+    runs[-1] = dataclasses.replace(runs[-1], status="precision_lost", final_distance=191.0)
+    return DisturbanceStudy(
+        scenario=scenario,
+        sizes=sizes,
+        variants=variants,
+        seeds=(0,),
+        position_sensor=__import__(
+            "besselnav.studies.disturbance"
+        ).studies.disturbance.DEFAULT_POSITION_SENSOR,
+        refit_tolerance=0.08,
+        kick_time=49500.0,
+        undisturbed=tuple(run("none", 0.0, v, 1e-4, "converged") for v in variants),
+        runs=tuple(runs),
+    )
+
+
+@pytest.mark.parametrize("kinds", [("kick", "drift", "heading"), ("kick", "drift"), ("kick",)])
+def test_the_study_figure_has_no_empty_panel_and_marks_odd_ends_apart(kinds) -> None:
+    from besselnav.plots.disturbance import disturbance_figure
+
+    fig = disturbance_figure(synthetic_study(kinds))
+    panels = [ax for ax in fig.axes if ax.axison]
+    assert sorted(ax.get_title() for ax in panels) == sorted(kinds)
+    for ax in fig.axes:
+        if not ax.axison:  # a spare place of the grid holds the legend, not an empty panel
+            assert ax.get_legend() is not None
+    for ax in panels:
+        assert all(len(line.get_xdata()) for line in ax.get_lines() if line.get_label()[0] != "_")
+        # Filled circles are the medians; the mark of an odd end is another shape.
+        open_circles = [
+            line
+            for line in ax.get_lines()
+            if line.get_marker() == "o" and line.get_markerfacecolor() == "none"
+        ]
+        assert open_circles == []
+    marked = [
+        line
+        for ax in panels
+        for line in ax.get_lines()
+        if line.get_marker() == "s" and len(line.get_xdata())
+    ]
+    assert len(marked) == 1  # the precision_lost run's point

@@ -8,6 +8,7 @@ wheel-slip runs, a Python step per sample, take a fraction of a second.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -142,16 +143,26 @@ def _table_rows(table: str) -> dict[tuple[str, str, str, str], list[str]]:
 
 
 def test_the_table_is_the_median_min_and_max_of_the_direct_runs(study, direct) -> None:
-    _, runs = direct
+    free, runs = direct
     rows = _table_rows(study.table())
-    units = {"none": "", "slip": "", "kick": " m", "drift": " m/s", "heading": " rad"}
+    # The sizes as a reader reads them: SI prefixes, and a drift with what it carries the robot
+    # over the undisturbed run (0.01 m/s for about 3.8 s here: tens of millimetres).
+    carried = SIZES["drift"][0] * free.final_t * 1e3
+    assert 1.0 <= carried < 1000.0
+    shown = {
+        ("none", 0.0): "0",
+        ("slip", 0.02): "0.02",
+        ("kick", 0.05): "50 mm",
+        ("drift", 0.01): f"10 mm/s ({carried:.3g} mm over the run)",
+        ("heading", 1e-3): "1 mrad",
+    }
     assert len(rows) == len(VARIANT_PAIRS) * (1 + len(SIZES))
     for kind, sizes in [("none", [0.0]), *SIZES.items()]:
         for size in sizes:
             for feedback, heading_filter in VARIANT_PAIRS:
                 results = [runs[kind, size, feedback, heading_filter, seed] for seed in (3, 4)]
                 finals = [r.final_distance for r in results]
-                cell = (kind, f"{size:g}{units[kind]}", feedback, heading_filter)
+                cell = (kind, shown[kind, size], feedback, heading_filter)
                 median, low, high, refits, statuses = rows[cell]
                 assert median == f"{np.median(finals):.3g}"
                 assert (low, high) == (f"{min(finals):.3g}", f"{max(finals):.3g}")
@@ -230,7 +241,7 @@ def test_the_command_writes_the_table_the_runs_and_the_figure(tmp_path, capsys, 
         (["--seeds", "0"], "--seeds: must be an integer >= 1, got 0"),
         (["--workers", "0"], "--workers: must be an integer >= 1, got 0"),
         (["--refit-tolerance", "-1"], "--refit-tolerance: must be > 0"),
-        (["--kinds", "kik"], "kinds: unknown disturbance 'kik' (did you mean 'kick'?)"),
+        (["--kinds", "kik"], "--kinds: unknown disturbance 'kik' (did you mean 'kick'?)"),
     ],
 )
 def test_bad_options_are_one_line_exit_2_and_nothing_written(
@@ -257,5 +268,47 @@ def test_slip_without_a_drive_is_refused(tmp_path, capsys) -> None:
         cli.main(["study-disturbance", str(path), "--kinds", "slip", "--out", str(tmp_path / "o")])
         == 2
     )
-    assert "kinds: slip needs a differential drive" in capsys.readouterr().err
+    assert "--kinds: slip needs a differential drive" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nodrive.toml"]
+
+
+def test_sizes_read_with_si_prefixes() -> None:
+    from besselnav.studies.disturbance_records import readable_size
+
+    # The default drift grid on the paper's run (1 mm over 99,036 s): once "1.00975e-08 m/s".
+    assert readable_size(1e-3 / 99036.0, "m/s") == "10.1 nm/s"
+    assert readable_size(0.3, "m") == "300 mm" and readable_size(2.5, "m") == "2.5 m"
+    assert readable_size(5e-4, "rad") == "500 µrad" and readable_size(0.1, "") == "0.1"
+
+
+def test_runs_that_end_farther_than_they_started_are_named_in_a_warning(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    """A re-fit run that ends precision_lost 191 m from the goal (as on the paper's robot under
+    5 mrad of heading noise) is said on stderr and in study.md, not only counted."""
+    from besselnav.studies import disturbance
+
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST.format(controller="", seed=0, sections=""))
+    real = disturbance.study_disturbance
+
+    def astray(*args, **kwargs):
+        study = real(*args, **kwargs)
+        runs = list(study.runs)
+        runs[-1] = dataclasses.replace(runs[-1], status="precision_lost", final_distance=191.0)
+        return dataclasses.replace(study, runs=tuple(runs))
+
+    monkeypatch.setattr(disturbance, "study_disturbance", astray)
+    out = tmp_path / "out"
+    args = ["--kinds", "kick", "--kick", "0.1", "--seeds", "1", "--workers", "1", "--quiet"]
+    assert cli.main(["study-disturbance", str(path), *args, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    (line,) = err.strip().splitlines()
+    assert line.startswith("besselnav: warning: 1 of 8 runs ended farther from the goal than")
+    assert "precision_lost 1" in line and "191 m (kick 100 mm, feedback refit" in line
+    assert "docs/hardware.md" in line  # why a re-fit can do that
+    assert line.removeprefix("besselnav: warning: ") in (out / "study.md").read_text()
+    # Without such a run: no warning.
+    monkeypatch.setattr(disturbance, "study_disturbance", real)
+    assert cli.main(["study-disturbance", str(path), *args, "--out", str(out)]) == 0
+    assert capsys.readouterr().err == ""

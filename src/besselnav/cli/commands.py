@@ -23,7 +23,7 @@ from ..io.output import output_directory
 from ..io.scenario_file import load_scenario
 from ..result import SimulationResult
 from ..scenario import Scenario, goal_warnings
-from ..studies.paper import PAPER_RUNS, paper_scenario
+from ..studies.paper import OBSTACLE_NOTE, PAPER_RUNS, paper_scenario
 from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
 
@@ -97,7 +97,9 @@ def run_paper(args: argparse.Namespace) -> int:
                     bar(1.0)
                 figure = (
                     f"{figure_name}.png",
-                    figure_writer(partial(plotting.run_figure, rows[-1][1], title)),
+                    figure_writer(
+                        partial(plotting.run_figure, rows[-1][1], title, note=OBSTACLE_NOTE)
+                    ),
                 )
                 if number < len(PAPER_RUNS) - 1:
                     figures.fork(*figure)
@@ -321,11 +323,16 @@ def run_study_disturbance(args: argparse.Namespace) -> int:
 
         from ..plots.disturbance import disturbance_figure  # matplotlib loads only for figures
 
+        astray = study.astray_note()
         table = study.table() + f"\n\n{STATUSES_POINTER}"
+        if astray is not None:
+            table += f"\n\nNote: {astray}"
         outputs.add_json("study.json", {**study.to_dict(), "scenario": scenario.to_dict()})
         outputs.add_text("study.md", table + "\n")
         write_figures(outputs, progress, [("study.png", partial(disturbance_figure, study))])
     runs = len(study.runs) + len(study.undisturbed)
     print(table)
+    if astray is not None:
+        print(f"besselnav: warning: {astray}", file=sys.stderr)
     print(f"{runs} runs in {seconds:.1f} s; wrote {len(outputs.written)} files to {out}")
     return 0

@@ -44,7 +44,11 @@ def _colour(name: str) -> str:
     return COLOURS.get(name, "#000000")
 
 
-def success_by_density(results: dict[str, Any], path: Path) -> None:
+#: Room above 100 % on the success axis, as a share of the axis: a marker at 100 % stays whole.
+SUCCESS_HEADROOM = 0.06
+
+
+def success_by_density_figure(results: dict[str, Any]) -> Any:
     """Share of successes against the world's density, one panel per suite with densities."""
     runs = [r for r in results["runs"] if r.get("density") is not None]
     suites = list(dict.fromkeys(r["suite"] for r in runs))
@@ -78,11 +82,22 @@ def success_by_density(results: dict[str, Any], path: Path) -> None:
             )
         ax.set_title(f"{suite} ({sum(counts)} runs per controller)", fontsize=10)
         ax.set_xlabel("density [% of area or of grid cells]")
-        ax.set_ylim(-3, 103)
+        # Symmetric room below 0 and above 100 %, enough for a whole marker at either end.
+        pad = 100 * SUCCESS_HEADROOM / (1 - 2 * SUCCESS_HEADROOM)
+        ax.set_ylim(-pad, 100 + pad)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success [%]")
     axes[0][-1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
     figure.tight_layout()
+    return figure
+
+
+def success_by_density(results: dict[str, Any], path: Path) -> None:
+    """Write :func:`success_by_density_figure` to ``path``."""
+    _save(success_by_density_figure(results), path)
+
+
+def _save(figure: Any, path: Path) -> None:
     figure.savefig(path, dpi=110)
     plt.close(figure)
 
@@ -119,8 +134,7 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("path length / shortest path")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    _save(figure, path)
 
 
 def _half_plane(wall: dict[str, Any], bounds: list[float]) -> np.ndarray:
@@ -176,16 +190,19 @@ def _draw_regions(ax: Any, regions: list[dict[str, Any]], bounds: list[float]) -
         ax.add_collection(PatchCollection(polygons, facecolor="#d9d9d9", edgecolor="#999999"))
 
 
-def gallery(results: dict[str, Any], path: Path) -> None:
+def gallery_figure(results: dict[str, Any]) -> Any:
     """The first worlds of every suite with every controller's path (regions grown by the
-    robot's radius: the robot is the point at the path's head)."""
+    robot's radius: the robot is the point at the path's head), in metres; each panel's legend
+    (controller: status) under it, where it covers nothing."""
     worlds = results["_gallery"]["worlds"]
     paths = results["_gallery"]["paths"]
-    if not worlds:
-        return
-    columns = min(3, len(worlds))
-    rows = math.ceil(len(worlds) / columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 4.0 * rows), squeeze=False)
+    columns = min(3, max(1, len(worlds)))
+    rows = math.ceil(max(1, len(worlds)) / columns)
+    controllers = len(results["settings"]["controllers"])
+    legend_rows = math.ceil(controllers / 2)
+    figure, axes = plt.subplots(
+        rows, columns, figsize=(4.2 * columns, (4.0 + 0.16 * legend_rows) * rows), squeeze=False
+    )
     for ax in axes.ravel()[len(worlds) :]:
         ax.axis("off")
     for ax, world in zip(axes.ravel(), worlds, strict=False):
@@ -207,17 +224,31 @@ def gallery(results: dict[str, Any], path: Path) -> None:
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
+        ax.set_xlabel("x [m]", fontsize=8, labelpad=1)
+        ax.set_ylabel("y [m]", fontsize=8, labelpad=1)
+        ax.tick_params(labelsize=7)
         ax.set_title(f"{world['suite']} #{world['case']}: {world['name']}", fontsize=9)
-        if y1 - y0 > 1.5 * (x1 - x0):  # a tall world (a course): the legend beside it, not on it
-            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), framealpha=0.8)
-        else:  # where it covers the least of the paths, start and goal
-            ax.legend(fontsize=7, loc="best", framealpha=0.8)
+        # Under the panel, outside the world: a legend inside covered regions and paths.
+        ax.legend(
+            fontsize=7,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.13),
+            ncol=2,
+            frameon=False,
+            handlelength=1.5,
+            columnspacing=1.0,
+        )
     figure.suptitle(
         "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
     )
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    return figure
+
+
+def gallery(results: dict[str, Any], path: Path) -> None:
+    """Write :func:`gallery_figure` to ``path`` (nothing without worlds to show)."""
+    if results["_gallery"]["worlds"]:
+        _save(gallery_figure(results), path)
 
 
 #: The figures, by file name, in the order they are written.

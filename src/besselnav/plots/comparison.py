@@ -20,11 +20,17 @@ from .style import LEGEND_FONT, TITLE_FONT, Z_MARKER, figure_options
 
 #: Colour of each controller, by key.
 CONTROLLER_COLOURS = {"bessel": "#1f77b4", "small-angle": "#d62728", "polynomial": "#2ca02c"}
-#: Line width and opacity by key: the Bessel and polynomial curves nearly coincide, so the Bessel
-#: one is drawn wide and pale underneath.
-_WIDTHS = {"bessel": (3.5, 0.45), "small-angle": (1.2, 1.0), "polynomial": (1.2, 1.0)}
+#: Each controller's line: style, width, opacity, marker size and whether its markers are
+#: filled.  The Bessel and polynomial curves nearly coincide, so they differ in every way a
+#: reader can see where they overlap: the Bessel one a wide pale solid line with large open
+#: markers, the polynomial one a thin dashed line with small filled markers inside them.
+_LINES: dict[str, tuple[str, float, float, float, bool]] = {
+    "bessel": ("-", 3.2, 0.5, 8.0, False),
+    "small-angle": ("-.", 1.2, 1.0, 4.5, True),
+    "polynomial": ("--", 1.2, 1.0, 3.5, True),
+}
+#: One marker per start distance, the same for every controller.
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-_LINESTYLES = ("-", "--", ":", "-.")
 #: Status whose runs are ringed: they ended at the last switch double precision could resolve.
 MARKED_STATUS = "precision_lost"
 _RING: dict[str, Any] = {
@@ -44,19 +50,25 @@ def _mark_sqrt2(ax: Axes, label: bool) -> None:
         math.sqrt(2.0),
         color="black",
         lw=1.0,
-        ls="--",
+        ls=(0, (6, 3)),
         alpha=0.7,
-        label="theta = sqrt(2) (Corollary 2: theta << sqrt(2))" if label else None,
+        label="θ = √2 (Corollary 2: θ << √2)" if label else None,
     )
 
 
 def _style(key: str, d_index: int) -> dict[str, Any]:
-    width, alpha = _WIDTHS.get(key, (1.2, 1.0))
+    """The line of controller ``key`` from start distance number ``d_index``: the controller
+    by colour, line style and marker fill (:data:`_LINES`), the distance by marker shape."""
+    style, width, alpha, size, filled = _LINES.get(key, ("-", 1.2, 1.0, 4.5, True))
+    colour = CONTROLLER_COLOURS.get(key, "black")
     return {
-        "color": CONTROLLER_COLOURS.get(key, None),
-        "ls": _LINESTYLES[d_index % len(_LINESTYLES)],
+        "color": colour,
+        "ls": style,
         "marker": _MARKERS[d_index % len(_MARKERS)],
-        "ms": 6 if key == "bessel" else 4,
+        "ms": size,
+        "mfc": colour if filled else "none",
+        "mec": colour,
+        "mew": 1.4 if not filled else 1.0,
         "lw": width,
         "alpha": alpha,
     }
@@ -103,7 +115,7 @@ def plot_final_distance(result: ComparisonResult, case: str, ax: Axes) -> None:
     ax.axhline(DISTANCE_FLOOR, color="grey", lw=0.8, ls="-.", alpha=0.8)
     _mark_sqrt2(ax, label=True)
     ax.set_yscale("log")
-    ax.set_xlabel("start heading theta0 [rad]")
+    ax.set_xlabel("start heading θ0 [rad]")
     ax.set_ylabel("final distance to goal [m]")
     title = "free space" if case == "free" else "region in the way"
     ax.set_title(title, fontsize=TITLE_FONT)
@@ -130,7 +142,7 @@ def plot_switches(result: ComparisonResult, case: str, ax: Axes) -> None:
     _mark_sqrt2(ax, label=False)
     # Switches are counts: ticks on the integers only.
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("start heading theta0 [rad]")
+    ax.set_xlabel("start heading θ0 [rad]")
     ax.set_ylabel(f"switches ({'region' if case == 'region' else case})")
     ax.grid(True, alpha=0.3)
 

@@ -9,6 +9,7 @@ only when a figure is asked for.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from matplotlib.artist import Artist
@@ -31,8 +32,11 @@ from .style import (
 
 #: A colour per variant, in the study's order (open loop, re-fit, then the filtered pairs).
 VARIANT_COLOURS = (PATH_COLOUR, SECONDARY_COLOUR, START_COLOUR, END_COLOUR, "#8c564b", "#e377c2")
-#: The statuses a sampled run ends with normally: anything else is ringed on the figure.
+#: The statuses a sampled run ends with normally: anything else is marked on the figure.
 NORMAL_ENDS = ("converged", "stopped")
+#: The mark of a point where some seed ended otherwise: a square around the median's dot, so
+#: that it is not one more circle beside the filled ones of the medians.
+ODD_MARK: dict[str, Any] = {"marker": "s", "ls": "none", "ms": 12, "mfc": "none", "mew": 1.5}
 
 
 def disturbance_figure(study: DisturbanceStudy) -> Figure:
@@ -47,14 +51,16 @@ def disturbance_figure(study: DisturbanceStudy) -> Figure:
     kinds = study.kinds
     columns = 1 if len(kinds) == 1 else 2
     rows = math.ceil(len(kinds) / columns)
-    width, height = 5.6 * columns + 0.4, 3.7 * rows + 1.5
+    # Room above the panels for the legend, unless the grid has a spare place for it.
+    above = 0.7 if rows * columns > len(kinds) else 1.25
+    width, height = 5.6 * columns + 0.4, 3.7 * rows + 0.25 + above
     fig = Figure(figsize=(width, height), **figure_options())
     axes = fig.subplots(rows, columns, squeeze=False)
     fig.subplots_adjust(
         left=0.85 / width,
         right=1 - 0.2 / width,
         bottom=0.55 / height,
-        top=1 - 1.25 / height,
+        top=1 - above / height,
         wspace=0.28,
         hspace=0.38,
     )
@@ -87,9 +93,11 @@ def disturbance_figure(study: DisturbanceStudy) -> Figure:
         ax.set_ylabel("final distance to the goal [m]")
         ax.set_title(kind, fontsize=TITLE_FONT)
         ax.grid(True, which="both", alpha=0.3)
-    for ax in list(axes.flat)[len(kinds) :]:
-        ax.set_visible(False)
-    _legend(fig, axes.flat[0], study)
+    spare = list(axes.flat)[len(kinds) :]
+    for ax in spare:
+        ax.axis("off")
+    # The legend in the grid's spare place (three kinds on a 2 x 2 grid), else above the panels.
+    _legend(fig, axes.flat[0], study, spare[0] if spare else None)
     seeds = len(study.seeds)
     fig.suptitle(
         f"{study.scenario.name}: final error against disturbance size "
@@ -122,33 +130,25 @@ def _variant_line(
     )
     odd = [k for k, p in enumerate(points) if set(p.statuses) - set(NORMAL_ENDS)]
     if odd:
-        ax.plot(
-            sizes[odd],
-            median[odd],
-            "o",
-            ms=11,
-            mfc="none",
-            mec=colour,
-            mew=1.3,
-            zorder=Z_MARKER,
-        )
+        ax.plot(sizes[odd], median[odd], zorder=Z_MARKER, **{**ODD_MARK, "mec": colour})
 
 
-def _legend(fig: Figure, ax: Axes, study: DisturbanceStudy) -> None:
-    """One legend for every panel, above them: the variants and what the other lines are."""
+def _legend(fig: Figure, ax: Axes, study: DisturbanceStudy, place: Axes | None) -> None:
+    """One legend for every panel, in ``place`` (a spare place of the grid) or above the
+    panels: the variants and what the other lines are."""
     shown, labels = ax.get_legend_handles_labels()
     handles: list[Artist] = list(shown)
     extras: list[Artist] = [
         ax.plot([], [], "--", color=LIMIT_COLOUR, lw=0.9)[0],
         ax.plot([], [], ":", color=GOAL_COLOUR, lw=0.9)[0],
         ax.plot([], [], "-.", color=LIMIT_COLOUR, lw=0.9, alpha=0.7)[0],
-        ax.plot([], [], "o", ms=11, mfc="none", mec=LIMIT_COLOUR)[0],
+        ax.plot([], [], **{**ODD_MARK, "mec": LIMIT_COLOUR})[0],
     ]
     texts = [
         "undisturbed (median, variant's colour)",
         f"goal tolerance {study.scenario.goal.tolerance:g} m",
         "kick / drift x time carried to the end",
-        "some seed ended neither converged nor stopped",
+        "some seed ended neither converged nor stopped (study.md: statuses)",
     ]
     sensor = study.position_sensor
     rate = f" at {sensor.rate:g} Hz" if sensor.rate is not None else ""
@@ -156,6 +156,11 @@ def _legend(fig: Figure, ax: Axes, study: DisturbanceStudy) -> None:
     labels.append(
         f"re-fit: position noise {sensor.noise:g} m{rate}, tolerance {study.refit_tolerance:g} m"
     )
+    if place is not None:
+        place.legend(
+            handles + extras, labels + texts, loc="center", fontsize=LEGEND_FONT + 1, frameon=False
+        )
+        return
     fig.legend(
         handles + extras,
         labels + texts,

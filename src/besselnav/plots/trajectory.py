@@ -270,13 +270,13 @@ def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
     """
     a = result.scenario.controller.a
     series = [
-        (result.u1, "u1 [m/s]"),
-        (result.u2, "u2 [rad/s]"),
-        (result.theta, "theta [rad]"),
+        readable("u1", result.u1, "m/s"),
+        readable("u2", result.u2, "rad/s"),
+        (result.theta, "θ [rad]"),
         (result.clearance, "clearance [m]"),
     ]
     if len(axes) == 3:
-        series = [series[0], (result.theta, f"theta [rad]\n(u2 = {a:g} theta)"), series[3]]
+        series = [series[0], (result.theta, f"θ [rad]\n(u2 = {a:g} θ)"), series[3]]
     switch_times = [event.t for event in result.events]
     log = early_action(result)
     for ax, (values, label) in zip(axes, series, strict=True):
@@ -291,6 +291,24 @@ def plot_timeseries(result: SimulationResult, axes: Sequence[Axes]) -> None:
         axes[0].legend(handles=[switch_handle(len(switch_times))], loc="best", fontsize=LEGEND_FONT)
     axes[-1].axhline(0.0, color="black", lw=0.8)
     axes[-1].set_xlabel(time_label)
+
+
+#: Prefixes a speed is shown with, so that its axis needs no offset ("1e-3" under the title).
+_PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"))
+
+
+def readable(
+    name: str, values: np.ndarray[Any, Any], unit: str
+) -> tuple[np.ndarray[Any, Any], str]:
+    """``values`` (in ``unit``) and their axis label, in the unit with a prefix (m, µ) that puts
+    their largest magnitude at 0.1 or more: the paper's forward speeds, a few mm/s, read
+    ``u1 [mm/s]`` with plain tick labels."""
+    finite = np.abs(values[np.isfinite(values)])
+    peak = float(finite.max()) if finite.size else 0.0
+    # The largest unit that shows the peak as 0.1 or more; no prefix for a zero series.
+    fitting = [(s, p) for s, p in _PREFIXES if peak >= 0.1 * s] or [_PREFIXES[-1]]
+    scale, prefix = fitting[0] if peak > 0.0 else _PREFIXES[0]
+    return values / scale, f"{name} [{prefix}{unit}]"
 
 
 def turn_rate_is_a_theta(result: SimulationResult) -> bool:
@@ -416,21 +434,26 @@ def timeseries_figure(result: SimulationResult) -> Figure:
     return fig
 
 
-def run_figure(result: SimulationResult, title: str) -> Figure:
+def run_figure(result: SimulationResult, title: str, note: str | None = None) -> Figure:
     """A figure with the path on the left and the time series on the right.
 
     The figure's width follows the path's shape, so the time panels sit beside the path without
     an empty band between them.  ``u2`` gets no panel of its own when it is ``a theta``: a fifth
-    axes would cost a fifth of the figure's drawing time and show the heading again.
+    axes would cost a fifth of the figure's drawing time and show the heading again.  ``note``,
+    if given, is a line at the foot of the figure (the paper's figures say there that their
+    region is besselnav's choice).
     """
     column = 5.9
     width, height = _plane_size(result, 7.5, column - LEGEND_SPACE + 0.55)
     series = 5.6
-    fig = Figure(figsize=(0.8 + width + 1.15 + series + 0.2, column + 1.0), **figure_options())
+    foot = 0.0 if note is None else 0.3  # inches under everything for the note
+    total = column + 1.0 + foot
+    fig = Figure(figsize=(0.8 + width + 1.15 + series + 0.2, total), **figure_options())
     room = column + 0.55 - LEGEND_SPACE  # the plane's part of the column above its legend
-    plot_path(result, _place(fig, 0.8, LEGEND_SPACE + 0.5 * (room - height), width, height))
+    bottom = foot + LEGEND_SPACE + 0.5 * (room - height)
+    plot_path(result, _place(fig, 0.8, bottom, width, height))
     panels = 3 if turn_rate_is_a_theta(result) else 4
-    axes = _stack(fig, 0.8 + width + 1.15, 0.55, series, column, panels)
+    axes = _stack(fig, 0.8 + width + 1.15, foot + 0.55, series, column, panels)
     plot_timeseries(result, axes)
     thin_time_axes(axes)
     pin_labels(fig.axes[:1], left=0.45)
@@ -439,6 +462,17 @@ def run_figure(result: SimulationResult, title: str) -> Figure:
         f"{title}: basis {result.basis}, {result.engine} engine, {result.status}, "
         f"final distance {result.final_distance:.3g} m",
         fontsize=TITLE_FONT + 1,
-        y=1 - 0.12 / (column + 1.0),
+        y=1 - 0.12 / total,
     )
+    if note is not None:
+        fig.text(
+            0.5,
+            0.08 / total,
+            note,
+            ha="center",
+            va="bottom",
+            fontsize=LEGEND_FONT,
+            style="italic",
+            color="#555555",
+        )
     return fig

@@ -9,6 +9,7 @@ and the JSON layout.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -69,6 +70,21 @@ KINDS = {
     "drift": Kind("drift", "drift speed", "m/s", (0.001, 0.003, 0.01, 0.03, 0.1, 0.3)),
     "heading": Kind("heading", "heading noise, std", "rad", (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3)),
 }
+
+
+#: Prefixes of the sizes in the table, largest first.
+_PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"))
+
+
+def readable_size(value: float, unit: str) -> str:
+    """``value`` in ``unit`` to three digits, with the prefix that puts it at 1 or more
+    (``1.00975e-08`` m/s reads ``10.1 nm/s``, ``0.005`` rad ``5 mrad``); plain without a unit."""
+    if not unit:
+        return f"{value:.3g}"
+    if value == 0.0:
+        return f"0 {unit}"
+    scale, prefix = next(((s, p) for s, p in _PREFIXES if abs(value) >= s), _PREFIXES[-1])
+    return f"{value / scale:.3g} {prefix}{unit}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -184,6 +200,48 @@ class DisturbanceStudy:
         """Per variant: the undisturbed runs over the seeds (the floor of its curves)."""
         return [summarise("none", 0.0, v, self.runs_of("none", 0.0, v)) for v in self.variants]
 
+    def astray(self) -> list[StudyRun]:
+        """The runs that ended farther from the goal than the robot started: a re-fit late in
+        a run, near ``theta = 0``, fits huge coefficients, and the robot can be sent hundreds
+        of metres off before the run ends (``precision_lost``, ``time_limit``; docs/hardware.md)."""
+        start, goal = self.scenario.start, self.scenario.goal
+        away = math.hypot(start.x - goal.x, start.y - goal.y)
+        return [r for r in self.undisturbed + self.runs if r.final_distance > away]
+
+    def astray_note(self) -> str | None:
+        """One sentence on :meth:`astray`'s runs (None without any): how many, their statuses,
+        the farthest, and the points they belong to."""
+        runs = sorted(self.astray(), key=lambda r: -r.final_distance)
+        if not runs:
+            return None
+        start, goal = self.scenario.start, self.scenario.goal
+        away = math.hypot(start.x - goal.x, start.y - goal.y)
+        statuses: dict[str, int] = {}
+        for run in runs:
+            statuses[run.status] = statuses.get(run.status, 0) + 1
+        ended = ", ".join(f"{name} {count}" for name, count in sorted(statuses.items()))
+        where = "; ".join(
+            f"{r.final_distance:.3g} m ({r.kind} {self._size(r)}, feedback {r.feedback}, "
+            f"filter {r.heading_filter}, seed {r.seed}, {r.status})"
+            for r in runs[:3]
+        )
+        more = f"; {len(runs) - 3} more in study.json" if len(runs) > 3 else ""
+        refits = sum(r.feedback == "refit" for r in runs)
+        why = (
+            " A re-fit late in a run, near theta = 0, fits huge coefficients and can send the "
+            "robot far off (docs/hardware.md)."
+            if refits
+            else ""
+        )
+        return (
+            f"{len(runs)} of {len(self.runs) + len(self.undisturbed)} runs ended farther from "
+            f"the goal than the start ({away:.3g} m): {ended}; {where}{more}.{why}"
+        )
+
+    def _size(self, run: StudyRun) -> str:
+        kind = KINDS.get(run.kind)
+        return readable_size(run.size, kind.unit) if kind else "0"
+
     def to_dict(self) -> dict[str, Any]:
         """The study as JSON-ready data (SI units): settings, every run, the points."""
         return {
@@ -217,9 +275,12 @@ class DisturbanceStudy:
             "statuses",
         )
         rows = [header, ("---",) * len(header)]
+        duration = 2.0 * self.kick_time  # the undisturbed run's time, s
         for point in self.baselines() + self.points():
             kind = KINDS.get(point.kind)
-            size = f"{point.size:g} {kind.unit}".strip() if kind else "0"
+            size = readable_size(point.size, kind.unit) if kind else "0"
+            if point.kind == "drift":
+                size += f" ({readable_size(point.size * duration, 'm')} over the run)"
             rows.append(
                 (
                     point.kind if kind else "none",

@@ -15,6 +15,11 @@ from ..scenario import Scenario, SimulationSettings
 
 PAPER_START = Pose(1.5, -5.0, 2.0)
 PAPER_OBSTACLE = Circle(0.3, -1.2, 0.3)
+#: Said on every figure of ``besselnav paper``: the region drawn is not the paper's.
+OBSTACLE_NOTE = (
+    "The avoidance region (radius 0.3 m at (0.3, -1.2)) is besselnav's choice: the paper draws "
+    "one but states neither its centre nor its radius."
+)
 
 
 def paper_scenario(basis: str = "bessel", engine: str = "analytic") -> Scenario:
