@@ -241,7 +241,8 @@ def gallery_figure(results: dict[str, Any]) -> Any:
     figure.suptitle(
         "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
     )
-    figure.tight_layout()
+    # The title's own band at the top, so that the first row's titles stay clear of it.
+    figure.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.3 / figure.get_size_inches()[1]))
     return figure
 
 

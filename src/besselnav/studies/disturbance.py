@@ -30,9 +30,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from .. import _validation as check
 from ..core.disturbances import Disturbances, Kick, Slip
@@ -56,6 +59,7 @@ __all__ = [
     "configured",
     "disturbed",
     "refit_tolerance",
+    "relative_cost",
     "study_disturbance",
 ]
 
@@ -84,6 +88,32 @@ DEFAULT_SEEDS = 5
 #: the open loop's 5.9 million in whole stretches (``benchmarks/bench_sampled.py --closed-loop``,
 #: an idle machine).
 SLIP_COST = 1.2
+#: What a run costs against the undisturbed open loop, by kind and variant (feedback, heading
+#: filter), at sizes between which it is interpolated (log-log; flat beyond them); a pair not
+#: listed costs 1 (slip :data:`SLIP_COST`).  For the progress bar and the order of the runs only.
+#: Measured on ``examples/paper-diffdrive.toml`` (its 5-million-step run takes 0.9 s): the README's
+#: study (kick, drift, heading; 3 seeds; 2026-12-23, the mean over the seeds).  The re-fit under
+#: heading noise without the filter dominates: at 5 mrad nearly every position reading (one a
+#: second, 99,000 over the run) re-fits, at 13 ms a re-fit, and one run takes 11 to 23 minutes,
+#: more than the 225 other runs together; the filtered runs at 5 mrad take 8 times the open loop.
+RELATIVE_COST: dict[tuple[str, str, str], tuple[tuple[float, float], ...]] = {
+    ("heading", "refit", "none"): ((5e-4, 0.9), (1e-3, 1.5), (2e-3, 5.4), (5e-3, 1235.0)),
+    ("heading", "none", "kalman"): ((2e-3, 1.0), (5e-3, 8.4)),
+    ("heading", "refit", "kalman"): ((2e-3, 1.0), (5e-3, 8.0)),
+}
+
+
+def relative_cost(kind: str, size: float, variant: Variant) -> float:
+    """The cost of a run of ``kind`` and ``size`` as ``variant`` against the undisturbed open
+    loop, from :data:`RELATIVE_COST` (a measurement on the paper's run, not a bound)."""
+    if kind == "slip":
+        return SLIP_COST
+    table = RELATIVE_COST.get((kind, variant.feedback, variant.heading_filter))
+    if table is None or size <= 0.0:
+        return 1.0
+    sizes = np.log([point[0] for point in table])
+    costs = np.log([point[1] for point in table])
+    return float(np.exp(np.interp(math.log(size), sizes, costs)))
 
 
 def refit_tolerance(
@@ -154,11 +184,12 @@ class Case:
     scenario: Scenario
 
 
-def run_case(case: Case) -> StudyRun:
+def run_case(case: Case, progress: Callable[[float], None] | None = None) -> StudyRun:
     """Simulate one case (in a worker process) and keep only its end: a result holds every
-    sample, 5 million rows on the paper's run, which must not travel back to the caller."""
+    sample, 5 million rows on the paper's run, which must not travel back to the caller.
+    ``progress`` is the run's (the fraction of the ideal controller's time covered)."""
     began = time.perf_counter()
-    result = simulate(case.scenario)
+    result = simulate(case.scenario, progress=progress)
     return ended(case, result, time.perf_counter() - began)
 
 
@@ -287,15 +318,16 @@ def study_disturbance(
             if (variant, seed) != (reference_variant, first_seed):
                 setup = configured(base.replace_settings(seed=seed), variant, sensor, tolerance)
                 cases.append(Case("none", 0.0, variant, seed, setup))
-    runs_per_size = len(variants) * seeds
-    total = 1.0 + len(cases)
-    for kind, given in chosen.items():
-        cost = SLIP_COST if kind == "slip" else 1.0
-        total += cost * runs_per_size * len(given or KINDS[kind].default_sizes)
 
     def report(done: float) -> None:
         if progress is not None:
+            # Until the cases exist, the reference run's share of the default grids' cost.
             progress(min(1.0, done / total))
+
+    total = 1.0 + len(cases)
+    for kind, given in chosen.items():
+        for size in given or KINDS[kind].default_sizes:  # drift's: a close enough proxy
+            total += seeds * sum(relative_cost(kind, size, variant) for variant in variants)
 
     if stage is not None:
         stage("undisturbed run")
@@ -318,17 +350,28 @@ def study_disturbance(
                     setup = disturbed(base.replace_settings(seed=seed), kind, size, kick_time)
                     setup = configured(setup, variant, sensor, tolerance)
                     cases.append(Case(kind, size, variant, seed, setup))
-    # The slowest first (a stable sort), so that the workers finish together.
-    cases.sort(key=lambda case: case.kind != "slip")
+
+    # The slowest first (a stable sort), so that the workers finish together; the bar counts
+    # each run by its cost.
+    def cost(case: Case) -> float:
+        return relative_cost(case.kind, case.size, case.variant)
+
+    cases.sort(key=lambda case: -cost(case))
+    total = 1.0 + sum(cost(case) for case in cases)
     done = 1.0
     report(done)
     if stage is not None:
         processes = min(workers, len(cases)) if len(cases) > 1 else 1
         stage(f"{len(cases)} runs in {processes} process{'es' if processes > 1 else ''}")
+
+    def running(fractions: dict[int, float]) -> None:
+        # The runs under way count by the share of their run done (their progress reports).
+        report(done + sum(cost(cases[i]) * min(1.0, f) for i, f in fractions.items()))
+
     runs: list[StudyRun] = []
-    for index, run in run_in_processes(run_case, cases, workers):
+    for index, run in run_in_processes(run_case, cases, workers, running=running):
         runs.append(run)
-        done += SLIP_COST if cases[index].kind == "slip" else 1.0
+        done += cost(cases[index])
         report(done)
     if reference_variant in variants:
         runs.append(reference)
