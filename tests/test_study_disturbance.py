@@ -312,3 +312,49 @@ def test_runs_that_end_farther_than_they_started_are_named_in_a_warning(
     monkeypatch.setattr(disturbance, "study_disturbance", real)
     assert cli.main(["study-disturbance", str(path), *args, "--out", str(out)]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_the_bar_follows_the_measured_cost_of_the_readmes_study() -> None:
+    """The README's study on the paper's robot, as measured (tests/fixtures/disturbance-costs.json:
+    every run's seconds, 34.6 minutes; three re-fit runs under 5 mrad of heading noise took 94 %
+    of it): replayed on two workers in the study's order, with the bar's weights and each run
+    under way counted by the share of its time gone (its progress reports), the bar stays within
+    15 % of the share of the wall time elapsed.  The cost table summarises this same
+    measurement, so what is held here is the bar's use of it (order, weights, runs under way);
+    with one unit per run, as before, the bar read 96 % at a tenth of the time.
+    """
+    from pathlib import Path
+
+    from besselnav.studies.disturbance import VARIANTS, relative_cost
+
+    path = Path(__file__).parent / "fixtures" / "disturbance-costs.json"
+    measured = json.loads(path.read_text())
+    runs = [(k, s, Variant(f, h), seed, sec) for k, s, f, h, seed, sec in measured["runs"]]
+    assert len(runs) == 228 and sum(r[4] for r in runs) > 1.5 * measured["wall_time"]
+    # The undisturbed open loop of the first seed runs first, alone (it places the kick).
+    (first,) = [r for r in runs if r[0] == "none" and r[2] == Variant("none") and r[3] == 0]
+    kinds = ["none", "kick", "drift", "heading"]
+    rank = {variant: n for n, variant in enumerate(VARIANTS)}
+    made = sorted(
+        (r for r in runs if r is not first),
+        key=lambda r: (kinds.index(r[0]), r[1], rank[r[2]], r[3]),
+    )
+
+    def cost(run) -> float:
+        return relative_cost(run[0], run[1], run[2])
+
+    order = sorted(made, key=lambda r: -cost(r))  # the costliest first, as the study runs them
+    free, spans = [first[4], first[4]], []
+    for run in order:  # each of the two workers takes the next run when it is free
+        worker = int(np.argmin(free))
+        spans.append((free[worker], free[worker] + run[4], cost(run)))
+        free[worker] += run[4]
+    end, total = max(free), 1.0 + sum(weight for *_, weight in spans)
+    worst = 0.0
+    for t in np.linspace(first[4], end, 2000):
+        done = 1.0 + sum(
+            weight * min(1.0, max(0.0, (t - start) / (stop - start)))
+            for start, stop, weight in spans
+        )
+        worst = max(worst, abs(done / total - t / end))
+    assert worst < 0.15
