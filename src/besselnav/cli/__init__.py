@@ -131,7 +131,7 @@ def _parser() -> argparse.ArgumentParser:
         help="compare the bessel, small-angle and polynomial controllers over start headings",
         description="Run the bessel, small-angle and polynomial controllers over a grid of start "
         "headings (0.1 to 3 rad) and distances, with and without a region in the way, and write "
-        "compare.json, compare.md (the table) and compare.png.",
+        "compare.json, compare.md (the table) and compare.png. Cost: 198 runs, about 10 s.",
     )
     _common(compare, "compare-output")
     compare.set_defaults(handler=run_compare)
@@ -143,7 +143,7 @@ def _parser() -> argparse.ArgumentParser:
         "heading) or from random poses, with the compiled batch engine, and write sweep.json "
         "(settings, counts per status, wall time), sweep.npz (the arrays) and sweep.png. The "
         "first sweep after installation compiles the engine's kernel (about a minute); later "
-        "ones load it from numba's cache.",
+        "ones load it from numba's cache. Cost: about 100,000 cases a second on 2 cores.",
     )
     sweep.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     sweep.add_argument(
@@ -186,7 +186,8 @@ def _parser() -> argparse.ArgumentParser:
         help="penetration and final error of the sampled engine against the sample rate",
         description="Run SCENARIO with the sampled engine at each rate (its drive and sensors "
         "apply) and once with the ideal controller, and write rate-study.json, rate-study.csv "
-        "and rate-study.FORMAT (penetration depth and final error against the rate).",
+        "and rate-study.FORMAT (penetration depth and final error against the rate). Cost: "
+        "grows with the rate; the default rates on paper-diffdrive, 94 s on 2 loaded cores.",
     )
     study.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     study.add_argument(
@@ -211,9 +212,11 @@ def _parser() -> argparse.ArgumentParser:
         "grid of sizes, for feedback none and refit, several seeds per point, and write "
         "study.json (every run), study.md (median, min and max final distance per point) and "
         "study.png (error against size, log-log). The re-fit reads [sensors.position], or 1 cm "
-        "noise at 1 Hz. Cost: one full sampled run per size, variant and seed; on "
-        "examples/paper-diffdrive.toml (5 million steps) a run takes a few seconds, one with "
-        "hundreds of re-fits longer.",
+        "noise at 1 Hz. Cost: one full sampled run per size, variant and seed (4 variants); on "
+        "paper-diffdrive (5 million steps) a run takes about a second, but a re-fit at nearly "
+        "every position reading (5 mrad of heading noise, no filter) 10 to 25 minutes: the "
+        "default study takes most of an hour on 2 cores, --kinds kick,drift,heading --heading "
+        "1e-4 1e-3 --seeds 1 under two minutes (README, 'What each command costs').",
     )
     disturbance.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     disturbance.add_argument(

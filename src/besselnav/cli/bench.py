@@ -33,7 +33,8 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         description="Run every controller on every case of every SUITE through one sampled loop "
         f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
-        f"{', '.join(CONTROLLER_NAMES)}.",
+        f"{', '.join(CONTROLLER_NAMES)}. Cost: about 1.3 s of a core per case and controller "
+        "(random-circles' 20 cases with the six controllers: 79 s on 2 loaded cores).",
     )
     bench.add_argument("suites", nargs="+", metavar="SUITE")
     bench.add_argument(
