@@ -112,12 +112,12 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch) -> None:
     real_figure = plotting.run_figure
     second_title = PAPER_RUNS[1][4]
 
-    def broken_figure(result, title):
+    def broken_figure(result, title, **options):
         # By name, not by a count of calls: the figures may be drawn in forked processes
         # (besselnav.cli.figures), and the first one is staged on disk by then either way.
         if title == second_title:
             raise ValueError("figure: simulated failure")
-        return real_figure(result, title)
+        return real_figure(result, title, **options)
 
     monkeypatch.setattr(plotting, "run_figure", broken_figure)
     out = tmp_path / "out"

@@ -279,7 +279,7 @@ def test_paper_and_running_the_paper_file_do_not_collide(tmp_path, capsys, monke
         def savefig(self, path: Path) -> None:
             Path(path).write_bytes(b"figure")
 
-    monkeypatch.setattr(plotting, "run_figure", lambda *_a: Blank())
+    monkeypatch.setattr(plotting, "run_figure", lambda *_a, **_k: Blank())
     assert cli.main(["paper"]) == 0
     assert _files(tmp_path) == ["paper-output", "paper-run"]
 

@@ -303,7 +303,7 @@ def test_what_prints_a_status_points_to_the_statuses_page(tmp_path, monkeypatch)
         def savefig(self, path: Path) -> None:
             Path(path).write_bytes(b"figure")
 
-    monkeypatch.setattr(plotting, "run_figure", lambda *_a: Blank())
+    monkeypatch.setattr(plotting, "run_figure", lambda *_a, **_k: Blank())
     small = partial(comparison.compare_controllers, headings=(0.5,), distances=(5.22,))
     monkeypatch.setattr(comparison, "compare_controllers", small)
     # The paper's start with a = -2 at 400 Hz: a sampled run of some 1,500 steps.
