@@ -121,6 +121,8 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 def run(args: argparse.Namespace) -> int:
     known = example_files()
+    if not known:
+        raise ExampleError(f"no example files in {examples_directory()}: a broken install?")
     if args.copy is None:
         width = max(len(name) for name in known)
         for name, path in known.items():
