@@ -8,6 +8,7 @@ wheel-slip runs, a Python step per sample, take a fraction of a second.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -142,16 +143,26 @@ def _table_rows(table: str) -> dict[tuple[str, str, str, str], list[str]]:
 
 
 def test_the_table_is_the_median_min_and_max_of_the_direct_runs(study, direct) -> None:
-    _, runs = direct
+    free, runs = direct
     rows = _table_rows(study.table())
-    units = {"none": "", "slip": "", "kick": " m", "drift": " m/s", "heading": " rad"}
+    # The sizes as a reader reads them: SI prefixes, and a drift with what it carries the robot
+    # over the undisturbed run (0.01 m/s for about 3.8 s here: tens of millimetres).
+    carried = SIZES["drift"][0] * free.final_t * 1e3
+    assert 1.0 <= carried < 1000.0
+    shown = {
+        ("none", 0.0): "0",
+        ("slip", 0.02): "0.02",
+        ("kick", 0.05): "50 mm",
+        ("drift", 0.01): f"10 mm/s ({carried:.3g} mm over the run)",
+        ("heading", 1e-3): "1 mrad",
+    }
     assert len(rows) == len(VARIANT_PAIRS) * (1 + len(SIZES))
     for kind, sizes in [("none", [0.0]), *SIZES.items()]:
         for size in sizes:
             for feedback, heading_filter in VARIANT_PAIRS:
                 results = [runs[kind, size, feedback, heading_filter, seed] for seed in (3, 4)]
                 finals = [r.final_distance for r in results]
-                cell = (kind, f"{size:g}{units[kind]}", feedback, heading_filter)
+                cell = (kind, shown[kind, size], feedback, heading_filter)
                 median, low, high, refits, statuses = rows[cell]
                 assert median == f"{np.median(finals):.3g}"
                 assert (low, high) == (f"{min(finals):.3g}", f"{max(finals):.3g}")
@@ -230,7 +241,7 @@ def test_the_command_writes_the_table_the_runs_and_the_figure(tmp_path, capsys, 
         (["--seeds", "0"], "--seeds: must be an integer >= 1, got 0"),
         (["--workers", "0"], "--workers: must be an integer >= 1, got 0"),
         (["--refit-tolerance", "-1"], "--refit-tolerance: must be > 0"),
-        (["--kinds", "kik"], "kinds: unknown disturbance 'kik' (did you mean 'kick'?)"),
+        (["--kinds", "kik"], "--kinds: unknown disturbance 'kik' (did you mean 'kick'?)"),
     ],
 )
 def test_bad_options_are_one_line_exit_2_and_nothing_written(
@@ -257,5 +268,93 @@ def test_slip_without_a_drive_is_refused(tmp_path, capsys) -> None:
         cli.main(["study-disturbance", str(path), "--kinds", "slip", "--out", str(tmp_path / "o")])
         == 2
     )
-    assert "kinds: slip needs a differential drive" in capsys.readouterr().err
+    assert "--kinds: slip needs a differential drive" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nodrive.toml"]
+
+
+def test_sizes_read_with_si_prefixes() -> None:
+    from besselnav.studies.disturbance_records import readable_size
+
+    # The default drift grid on the paper's run (1 mm over 99,036 s): once "1.00975e-08 m/s".
+    assert readable_size(1e-3 / 99036.0, "m/s") == "10.1 nm/s"
+    assert readable_size(0.3, "m") == "300 mm" and readable_size(2.5, "m") == "2.5 m"
+    assert readable_size(5e-4, "rad") == "500 µrad" and readable_size(0.1, "") == "0.1"
+
+
+def test_runs_that_end_farther_than_they_started_are_named_in_a_warning(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    """A re-fit run that ends precision_lost 191 m from the goal (as on the paper's robot under
+    5 mrad of heading noise) is said on stderr and in study.md, not only counted."""
+    from besselnav.studies import disturbance
+
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST.format(controller="", seed=0, sections=""))
+    real = disturbance.study_disturbance
+
+    def astray(*args, **kwargs):
+        study = real(*args, **kwargs)
+        runs = list(study.runs)
+        runs[-1] = dataclasses.replace(runs[-1], status="precision_lost", final_distance=191.0)
+        return dataclasses.replace(study, runs=tuple(runs))
+
+    monkeypatch.setattr(disturbance, "study_disturbance", astray)
+    out = tmp_path / "out"
+    args = ["--kinds", "kick", "--kick", "0.1", "--seeds", "1", "--workers", "1", "--quiet"]
+    assert cli.main(["study-disturbance", str(path), *args, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    (line,) = err.strip().splitlines()
+    assert line.startswith("besselnav: warning: 1 of 8 runs ended farther from the goal than")
+    assert "precision_lost 1" in line and "191 m (kick 100 mm, feedback refit" in line
+    assert "docs/hardware.md" in line  # why a re-fit can do that
+    assert line.removeprefix("besselnav: warning: ") in (out / "study.md").read_text()
+    # Without such a run: no warning.
+    monkeypatch.setattr(disturbance, "study_disturbance", real)
+    assert cli.main(["study-disturbance", str(path), *args, "--out", str(out)]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_the_bar_follows_the_measured_cost_of_the_readmes_study() -> None:
+    """The README's study on the paper's robot, as measured (tests/fixtures/disturbance-costs.json:
+    every run's seconds, 34.6 minutes; three re-fit runs under 5 mrad of heading noise took 94 %
+    of it): replayed on two workers in the study's order, with the bar's weights and each run
+    under way counted by the share of its time gone (its progress reports), the bar stays within
+    15 % of the share of the wall time elapsed.  The cost table summarises this same
+    measurement, so what is held here is the bar's use of it (order, weights, runs under way);
+    with one unit per run, as before, the bar read 96 % at a tenth of the time.
+    """
+    from pathlib import Path
+
+    from besselnav.studies.disturbance import VARIANTS, relative_cost
+
+    path = Path(__file__).parent / "fixtures" / "disturbance-costs.json"
+    measured = json.loads(path.read_text())
+    runs = [(k, s, Variant(f, h), seed, sec) for k, s, f, h, seed, sec in measured["runs"]]
+    assert len(runs) == 228 and sum(r[4] for r in runs) > 1.5 * measured["wall_time"]
+    # The undisturbed open loop of the first seed runs first, alone (it places the kick).
+    (first,) = [r for r in runs if r[0] == "none" and r[2] == Variant("none") and r[3] == 0]
+    kinds = ["none", "kick", "drift", "heading"]
+    rank = {variant: n for n, variant in enumerate(VARIANTS)}
+    made = sorted(
+        (r for r in runs if r is not first),
+        key=lambda r: (kinds.index(r[0]), r[1], rank[r[2]], r[3]),
+    )
+
+    def cost(run) -> float:
+        return relative_cost(run[0], run[1], run[2])
+
+    order = sorted(made, key=lambda r: -cost(r))  # the costliest first, as the study runs them
+    free, spans = [first[4], first[4]], []
+    for run in order:  # each of the two workers takes the next run when it is free
+        worker = int(np.argmin(free))
+        spans.append((free[worker], free[worker] + run[4], cost(run)))
+        free[worker] += run[4]
+    end, total = max(free), 1.0 + sum(weight for *_, weight in spans)
+    worst = 0.0
+    for t in np.linspace(first[4], end, 2000):
+        done = 1.0 + sum(
+            weight * min(1.0, max(0.0, (t - start) / (stop - start)))
+            for start, stop, weight in spans
+        )
+        worst = max(worst, abs(done / total - t / end))
+    assert worst < 0.15

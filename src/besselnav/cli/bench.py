@@ -33,7 +33,8 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         description="Run every controller on every case of every SUITE through one sampled loop "
         f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
-        f"{', '.join(CONTROLLER_NAMES)}.",
+        f"{', '.join(CONTROLLER_NAMES)}. Cost: about 1.3 s of a core per case and controller "
+        "(random-circles' 20 cases with the six controllers: 79 s on 2 loaded cores).",
     )
     bench.add_argument("suites", nargs="+", metavar="SUITE")
     bench.add_argument(
@@ -67,10 +68,60 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "--resume", action="store_true", help="run only the cases --out has no results for"
     )
     bench.add_argument(
-        "--examples-dir", default="examples", help="scenario files of the examples suite"
+        "--examples-dir",
+        default=None,
+        metavar="DIR",
+        help="scenario files of the examples suite (default: the examples that ship with "
+        "besselnav, as `besselnav examples` lists them)",
     )
     common(bench, "bench-output")
-    bench.set_defaults(handler=run)
+    bench.set_defaults(handler=run, options=OPTIONS)
+
+
+#: The options of ``bench``, by the name of the parameter the library's errors carry.
+OPTIONS = {
+    "controllers": "--controllers",
+    "controller": "--controllers",
+    "cases": "--cases",
+    "seed": "--seed",
+    "robot_radius": "--robot-radius",
+    "max_speed": "--max-speed",
+    "max_turn_rate": "--max-turn-rate",
+    "rate": "--rate",
+    "goal_tolerance": "--goal-tolerance",
+    "time_limit": "--time-limit",
+    "start": "--start",
+    "goal": "--goal",
+    "resume": "--resume",
+}
+
+#: How the optional part of the benchmark is installed, from an index and from a checkout.
+BENCH_EXTRA = "pip install 'besselnav[bench]' (from a checkout: pip install '.[bench]')"
+
+
+def check_dependencies(args: argparse.Namespace) -> None:
+    """Refuse, in one line naming the install, a run whose libraries are missing: Dask for
+    ``--scheduler`` (the ``bench`` extra), Clarabel for ``polar-cbf`` (a dependency of
+    besselnav, so missing only from a broken or an older install)."""
+    from .. import _validation as check
+
+    if args.scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise check.ParameterError(
+                "--scheduler", f"running on a Dask cluster needs Dask: {BENCH_EXTRA}"
+            ) from None
+    if "polar-cbf" in args.controllers:
+        try:
+            import clarabel  # noqa: F401
+        except ImportError:
+            raise check.ParameterError(
+                "--controllers",
+                "polar-cbf needs the Clarabel QP solver, which besselnav's install brings: "
+                "pip install clarabel (or install besselnav again: pip install besselnav, from a "
+                "checkout pip install .)",
+            ) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -79,11 +130,14 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.runner import BenchSettings, check_worlds, run_bench
     from ..bench.world import Limits
     from ..io.output import output_directory
+    from .commands import STATUSES_POINTER
+    from .examples import examples_directory
     from .figures import write_drawings
     from .progress import Progress
 
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
+    check_dependencies(args)
     limits = Limits(
         robot_radius=args.robot_radius,
         max_speed=args.max_speed,
@@ -100,11 +154,13 @@ def run(args: argparse.Namespace) -> int:
         limits=limits,
         start=tuple(args.start) if args.start else None,
         goal=tuple(args.goal) if args.goal else None,
-        examples_dir=args.examples_dir,
+        examples_dir=args.examples_dir or str(examples_directory()),
     )
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)
     out = args.out if args.out is not None else Path("bench-output")
+    # Printed by main() on Ctrl-C or SIGTERM: the finished cases stay in OUT/chunks.
+    args.resumable = f"the finished cases are kept in {out / 'chunks'}: --resume continues"
     with output_directory(out, "bench", args.force, state="chunks") as outputs:
         with progress.bar("benchmark") as bar:
             results = run_bench(
@@ -119,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
 
         outputs.add_text("bench.json", bench_json(results))
         outputs.add_text("bench.csv", bench_csv(results))
-        table = bench_md(results)
+        table = bench_md(results) + f"\n{STATUSES_POINTER}\n"
         outputs.add_text("bench.md", table)
         drawings = [
             (name, partial(draw, results))
@@ -128,5 +184,6 @@ def run(args: argparse.Namespace) -> int:
         ]
         write_drawings(outputs, progress, drawings)
     print(table.split("\n\n")[0])
+    print(f"other: a controller's own ending; {STATUSES_POINTER}")
     print(f"wrote {', '.join(str(p) for p in outputs.written)}")
     return 0
