@@ -232,7 +232,7 @@ def test_guarded_sampled_ends_nearer_the_goal_of_the_zeno_trap() -> None:
 
 def test_the_default_is_the_paper_and_the_table_names_every_mode() -> None:
     assert bn.Scenario(bn.Pose(1.5, -5.0, 2.0)).avoidance == "paper"
-    assert list(AVOIDANCE) == ["paper", "guarded", "planned"]
+    assert list(AVOIDANCE) == ["paper", "guarded", "planned", "sensed"]
     assert "avoidance" not in bn.Scenario(bn.Pose(1.5, -5.0, 2.0)).to_dict()["controller"]
 
 

@@ -36,8 +36,12 @@ def _tool() -> Any:
 
 TOOL = _tool()
 RECORDED: dict[str, Any] = json.loads(RECORD.read_text())
-#: Runs whose record a stated fix of the redesign changed on purpose: key -> the fix.
-CHANGED_ON_PURPOSE: dict[str, str] = {}
+#: Runs whose record a stated change of the redesign made on purpose (recorded again since):
+#: ``sampled/planned-clutter``, refused by the sampled engine before, is a planned run on it now.
+#: Runs CI leaves to the tool: key -> why.
+LEFT_TO_THE_TOOL: dict[str, str] = {
+    "sampled/planned-clutter": "a sampled robot on planned segments at 50 Hz (36 s of Python steps)",
+}
 
 
 def _runs() -> dict[str, Any]:
@@ -58,8 +62,8 @@ def test_the_record_holds_every_run_the_tool_makes() -> None:
 
 @pytest.mark.parametrize("key", sorted(RUNS))
 def test_a_run_is_as_recorded(key: str) -> None:
-    if key in CHANGED_ON_PURPOSE:
-        pytest.skip(CHANGED_ON_PURPOSE[key])
+    if key in LEFT_TO_THE_TOOL:
+        pytest.skip(LEFT_TO_THE_TOOL[key] + ": python tools/loop_fixtures.py check runs it")
     now = TOOL._plain(RUNS[key]())
     found = TOOL.differences(RECORDED[key], now, key)
     assert not found, "\n".join(found[:12])

@@ -327,18 +327,12 @@ CIRCLE = '[[obstacles]]\nshape = "circle"\nx = 0.3\ny = -1.2\nradius = 0.3\n'
             r": controller\.avoidance: unknown mode 'planed' \(did you mean 'planned'\?\)",
         ),
         (
-            '[controller]\navoidance = "planned"\nterms = 4\n[simulation]\nengine = "sampled"\n'
-            "rate = 50.0\n" + CIRCLE,
-            r": simulation\.engine: avoidance 'planned' is not run by the 'sampled' engine .*"
-            r"bessel-planned",
-        ),
-        (
             '[controller]\navoidance = "planned"\nterms = 4\nbasis = "small-angle"\n'
             '[simulation]\nengine = "ode"\n' + CIRCLE,
             r": controller\.basis: avoidance 'planned' needs basis 'bessel'",
         ),
     ],
-    ids=["no-regions", "terms-2", "unknown", "sampled", "small-angle"],
+    ids=["no-regions", "terms-2", "unknown", "small-angle"],
 )
 def test_bad_planned_input_is_one_line_exit_2_for_check_and_run(
     tmp_path: Path, capsys, monkeypatch, text: str, message: str

@@ -66,7 +66,6 @@ from ..scenario import Scenario
 from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE, rule_for
-from .sampled_planned import simulate_planned_sampled
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 from .stretches import ClosedFormStretches
 
@@ -228,6 +227,10 @@ def simulate_sampled(
     (:mod:`.sampled_planned`).
     """
     if AVOIDANCE[scenario.avoidance].segments == "planned":
+        # Here: the planner's screening is compiled (numba), which `import besselnav` and the
+        # command line's start should not load.
+        from .sampled_planned import simulate_planned_sampled
+
         return simulate_planned_sampled(scenario, progress)
     return SampledRun(scenario, progress).run()
 

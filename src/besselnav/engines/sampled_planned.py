@@ -95,6 +95,7 @@ def simulate_planned_sampled(
         )
         sensors = [PoseReader(), distance]
         regions = problem.regions
+    timed_by_limits = math.isfinite(scenario.limits.max_speed)
     loop_settings = LoopSettings(
         rate=rate,
         endings=(
@@ -103,7 +104,8 @@ def simulate_planned_sampled(
         ),
         collision="deferred",
         depth_tolerance=settings.depth_tolerance,
-        record_every=max(1, nominal // settings.samples),
+        # Timed by the limits, the run's length is not the ideal controller's: every sample.
+        record_every=1 if timed_by_limits else max(1, nominal // settings.samples),
         event_rows=True,
     )
     x0, y0 = problem.start_position
