@@ -40,7 +40,7 @@ RECORDED: dict[str, Any] = json.loads(RECORD.read_text())
 #: ``sampled/planned-clutter``, refused by the sampled engine before, is a planned run on it now.
 #: Runs CI leaves to the tool: key -> why.
 LEFT_TO_THE_TOOL: dict[str, str] = {
-    "sampled/planned-clutter": "a sampled robot on planned segments at 50 Hz (36 s of Python steps)",
+    "sampled/planned-clutter": "a sampled robot on planned segments at 50 Hz (36 s in Python)",
 }
 
 
