@@ -73,6 +73,7 @@ from ..loop.protocols import Task
 from ..loop.sensors import Pose3, Readings
 from ..planning.planner import Planner, PlannerSettings, Segment
 from .fitted import SPEED_SLACK
+from .free_space import free_length, stopping_speed
 from .planned import Pieces, corrected_to
 from .reflex import ContactReflex
 
@@ -84,9 +85,6 @@ SWITCH_MIN_BETA = 1.0
 #: Share of the speed limit a segment's time scale aims at (the grid's maximum can miss the
 #: true one, and the re-fit changes ``C`` a little).
 SPEED_SHARE = 0.97
-#: How far along the predicted path the certified free space is looked for, m (beyond the
-#: braking distance at the speed limit, 0.5 m).
-LOOKAHEAD = 1.0
 #: Share of the certified length ahead counted for braking: a braking robot (a reflex switch,
 #: the loop's acceleration limits) leaves the predicted path.
 AHEAD_SHARE = 0.5
@@ -98,8 +96,6 @@ SPREAD_GROWTH = 0.01
 RETREAT_AFTER = 3
 RETREAT = 0.6
 RETREAT_REACHED = 0.1
-#: Samples of the path ahead for the free-space test (a few mm apart over LOOKAHEAD).
-_FINE_POINTS = 300
 
 
 class SensedBessel:
@@ -370,48 +366,23 @@ class SensedBessel:
         free = max(0.0, reading - self.contact_margin)
         ahead = self._free_ahead(theta)
         reach = max(free, AHEAD_SHARE * ahead)
-        acc, period = limits.max_acceleration, 1.0 / self.rate
-        return acc * (-period + math.sqrt(period * period + 2.0 * reach / acc))
+        return stopping_speed(reach, limits.max_acceleration, 1.0 / self.rate)
 
     def _free_ahead(self, theta: float) -> float:
         """Length (m) of the predicted path from heading ``theta`` (via frame) that stays within
-        the free disks of the readings, up to :data:`LOOKAHEAD` m."""
+        the free disks of the readings, up to :data:`.free_space.LOOKAHEAD` m."""
         if self.segment is None or theta == 0.0:
             return 0.0
-        basis, terms, c_now = self.controller.basis, self.terms, self.coefficients
-        # A coarse grid finds where the path has run LOOKAHEAD m; a fine one (steps of a few
-        # mm) samples that stretch.
-        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
-        coarse = basis.position_matrix(theta * np.exp(-s), terms) @ c_now
-        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(coarse, axis=0).T))])
-        end = int(np.searchsorted(run, LOOKAHEAD))
-        s = np.linspace(0.0, float(s[min(end + 1, len(s) - 1)]), _FINE_POINTS)
-        local = basis.position_matrix(theta * np.exp(-s), terms) @ c_now  # (n, 2), via frame
-        qx, qy, psi = self.segment.via  # a reflex switch keeps the frame of its segment
-        c, si = math.cos(psi), math.sin(psi)
-        world = np.column_stack(
-            [qx + c * local[:, 0] - si * local[:, 1], qy + si * local[:, 0] + c * local[:, 1]]
+        return free_length(
+            self.controller.basis,
+            self.terms,
+            self.coefficients,
+            theta,
+            self.segment.via,  # a reflex switch keeps the frame of its segment
+            self.position,
+            (np.asarray(self.sensed.points), np.asarray(self.sensed.readings)),
+            self.contact_margin,
         )
-        steps = np.hypot(*np.diff(world, axis=0).T)
-        along = np.concatenate([[0.0], np.cumsum(steps)])
-        keep = along <= LOOKAHEAD
-        world, along = world[keep], along[keep]
-        centres = np.asarray(self.sensed.points)
-        radii = np.asarray(self.sensed.readings) - self.contact_margin
-        here = np.asarray(self.position)
-        near = (np.hypot(*(centres - here).T) <= LOOKAHEAD + radii) & (radii > 0.0)
-        centres, radii = centres[near], radii[near]
-        if radii.size == 0:
-            return 0.0
-        gap = np.hypot(
-            world[:, None, 0] - centres[None, :, 0], world[:, None, 1] - centres[None, :, 1]
-        )
-        inside = np.any(gap <= radii[None, :], axis=1)
-        outside = np.flatnonzero(~inside)
-        if outside.size == 0:
-            return float(along[-1])
-        # The last sample inside: between it and the first outside the path may leave.
-        return float(along[outside[0] - 1]) if outside[0] > 0 else 0.0
 
     def _closing(self, sensing: Readings) -> float:
         """How fast the reading fell over the last period, m/s (clipped to ``[0, |v|]``: the

@@ -44,8 +44,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from ..controllers.fitted import FittedBessel
-from ..core.basis import FloatArray
 from ..loop import (
     DistanceReader,
     Disturbed,
@@ -63,48 +61,11 @@ from ..loop import (
 from ..loop.plants import LISTED
 from ..result import SimulationResult
 from ..scenario import Scenario
-from .forward_speed import ForwardSpeed
 from .hybrid import LocalProblem
-from .modes import AVOIDANCE, rule_for
+from .modes import AVOIDANCE
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
+from .stepped_run import SampledBessel
 from .stretches import ClosedFormStretches
-
-
-class SampledBessel(FittedBessel):
-    """The sampled engine's controller: :class:`besselnav.controllers.fitted.FittedBessel` with
-    the scenario's gain and boundary rule, its forward speed from the power series the stretches
-    use (:class:`.forward_speed.ForwardSpeed`), and the coefficients of every segment kept."""
-
-    def __init__(self, scenario: Scenario) -> None:
-        sensors, settings = scenario.sensors, scenario.settings
-        super().__init__(
-            scenario.controller,
-            lambda controller, task: rule_for(scenario),
-            hysteresis=sensors.distance.hysteresis,
-            theta_stop=settings.theta_stop,
-            feedback=scenario.feedback,
-        )
-        self.speed = ForwardSpeed(self.controller, self.coefficients)
-        # After a re-fit the series of ForwardSpeed (about 10 ms to build) is rebuilt only when a
-        # stretch needs it; single steps use the controller's closed form meanwhile.
-        self.speed_stale = False
-        self.all_coefficients: list[FloatArray] = []
-
-    def started(self, task: Task) -> None:
-        self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
-        self.all_coefficients = [self.coefficients]
-
-    def forward_speed(self, theta: float) -> float:
-        if self.speed_stale:
-            return float(self.controller.command(theta, self.coefficients)[0])
-        return self.speed.scalar(theta)
-
-    def switched(self, theta: float) -> None:
-        self.all_coefficients.append(self.coefficients)
-        self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
-
-    def refitted(self) -> None:
-        self.speed_stale = True
 
 
 class SampledRun:

@@ -49,13 +49,13 @@ other than Bessel's.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.basis import FloatArray
 from ..core.rules import SERIES_LIMIT
 from .forward_speed import ForwardSpeed, PositionSeries
+from .stepped_run import SteppedRun
 from .stepwise_kernel import (
     D_DISTANCE,
     D_DROPOUT,
@@ -132,11 +132,6 @@ from .stepwise_kernel import (
     advance,
 )  # fmt: skip
 
-if TYPE_CHECKING:
-    # The run the compiled loop reads and writes: the sampled engine's schedule, whose properties
-    # are the state of the run's loop, plant, sensors and controller.
-    from .stretches import ClosedFormStretches
-
 __all__ = ["EVENT", "CompiledSteps", "kernel_cached", "unsupported"]
 
 #: After a re-fit the loop evaluates the closed form (as ``step`` does) until the new
@@ -145,7 +140,7 @@ __all__ = ["EVENT", "CompiledSteps", "kernel_cached", "unsupported"]
 SERIES_AFTER = 2048
 
 
-def unsupported(run: ClosedFormStretches) -> str | None:
+def unsupported(run: SteppedRun) -> str | None:
     """Why the compiled loop cannot take ``run`` (None: it can)."""
     from .batch import KERNEL_SHAPES
 
@@ -172,7 +167,7 @@ def kernel_cached() -> bool | None:
 class CompiledSteps:
     """The compiled loop's constants for one run, and :meth:`advance`, which calls it."""
 
-    def __init__(self, run: ClosedFormStretches) -> None:
+    def __init__(self, run: SteppedRun) -> None:
         from .batch import pack_regions
 
         loop, drive = run.loop, run.drive
@@ -207,7 +202,7 @@ class CompiledSteps:
         self.nothing = np.zeros(1)
         self._coefficients, self._since = run.coefficients, run.k
 
-    def _series(self, run: ClosedFormStretches) -> bool:
+    def _series(self, run: SteppedRun) -> bool:
         """Whether the series of the run's coefficients are to be used (else the closed form);
         builds them once the coefficients have lasted :data:`SERIES_AFTER` samples."""
         if run.coefficients is not self._coefficients:
@@ -216,7 +211,7 @@ class CompiledSteps:
             run.speed, run.speed_stale = ForwardSpeed(run.controller, run.coefficients), False
         return not run.speed_stale
 
-    def advance(self, run: ClosedFormStretches, end: int) -> int:
+    def advance(self, run: SteppedRun, end: int) -> int:
         """Take the samples ``run.k .. end - 1`` in which nothing needs Python; returns why it
         stopped (:data:`FREE`, :data:`STOPPED`, :data:`EVENT`, :data:`DOUBTS_FULL`) with
         ``run`` at the first sample not taken."""
@@ -259,7 +254,7 @@ class CompiledSteps:
         return int(reason)
 
     @staticmethod
-    def _draws(run: ClosedFormStretches, k: int, count: int) -> FloatArray:
+    def _draws(run: SteppedRun, k: int, count: int) -> FloatArray:
         """Each stream's draws for samples ``k .. k + count - 1`` (:mod:`besselnav.core.sensors`:
         they depend only on the seed, the stream and the sample)."""
         draws = np.empty((DRAW_ROWS, count))
@@ -289,7 +284,7 @@ class CompiledSteps:
         return draws
 
     @staticmethod
-    def _state(run: ClosedFormStretches) -> FloatArray:
+    def _state(run: SteppedRun) -> FloatArray:
         state = np.zeros(STATE_SIZE)
         state[S_K], state[S_X], state[S_Y], state[S_THETA] = run.k, run.x, run.y, run.theta
         state[S_V], state[S_TURN] = run.held
@@ -309,7 +304,7 @@ class CompiledSteps:
 
     @staticmethod
     def _write_back(
-        run: ClosedFormStretches, state: FloatArray, rows: FloatArray, doubts: FloatArray
+        run: SteppedRun, state: FloatArray, rows: FloatArray, doubts: FloatArray
     ) -> None:
         run.k = int(state[S_K])
         run.x, run.y, run.theta = float(state[S_X]), float(state[S_Y]), float(state[S_THETA])

@@ -25,28 +25,27 @@ in which nothing needs Python, the loop's step the others.
 
 The parts it computes for are the sampled engine's: the kinematic plant
 (:class:`besselnav.loop.KinematicPlant`), the heading, distance and position readers, and the
-controller :class:`.sampled.SampledBessel`; it reads and writes their state as the step would.
+controller :class:`.stepped_run.SampledBessel`; it reads and writes their state as the step
+would, through :class:`.stepped_run.SteppedRun`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.drive import DifferentialDrive, sinc
+from ..core.drive import sinc
 from ..core.feedback import Feedback
-from ..core.heading_filter import HeadingKalman
 from ..core.obstacles import Region
 from ..loop import DistanceReader, HeadingReader, KinematicPlant, LoopRun, PositionReader
 from ..loop.limits import Delivery
-from .forward_speed import ForwardSpeed, PositionSeries
+from .forward_speed import ForwardSpeed
+from .stepped_run import SampledBessel, SteppedRun
 
 if TYPE_CHECKING:
-    from .sampled import SampledBessel
     from .stepwise import CompiledSteps
 
 #: Stretch sizes, in samples: stretches start small after an event and double up to the maximum.
@@ -54,97 +53,7 @@ MIN_CHUNK = 64
 MAX_CHUNK = 1 << 16
 
 
-class ClosedLoopParts:
-    """The parts of a closed loop (slip, kicks, drift, position fixes, the re-fit) as the
-    compiled loop of :mod:`.stepwise` reads and writes them."""
-
-    def __init__(
-        self,
-        plant: KinematicPlant,
-        position: PositionReader | None,
-        feedback: Feedback,
-        controller: SampledBessel,
-    ) -> None:
-        disturbances = plant.disturbances
-        assert disturbances is not None, "a closed loop's plant has its disturbances"
-        self.disturbances, self.position, self.controller = disturbances, position, controller
-        self.slipping, self.slip = disturbances.slipping, disturbances.slip
-        self.slip_left, self.slip_right = disturbances.slip_left, disturbances.slip_right
-        self.drift_step, self.drifting = disturbances.drift_step, disturbances.drifting
-        self.first_kick = disturbances.first_kick
-        self.refitting, self.tolerance = feedback.refit, feedback.tolerance
-        self.sensor = None if position is None else position.sensor
-        self.reading_ratio = 1.0 if position is None else position.ratio
-        self.walk = 0.0 if position is None else position.walk
-        if position is not None:
-            self.noise_x, self.noise_y = position.noise_x, position.noise_y
-            self.odometry_x, self.odometry_y = position.walk_x, position.walk_y
-        self._series: PositionSeries | None = None
-
-    @property
-    def odometry(self) -> tuple[float, float]:
-        return (0.0, 0.0) if self.position is None else self.position.odometry
-
-    @odometry.setter
-    def odometry(self, value: tuple[float, float]) -> None:
-        if self.position is not None:
-            self.position.odometry = value
-
-    @property
-    def slip_sum(self) -> float:
-        return self.disturbances.slip_sum
-
-    @slip_sum.setter
-    def slip_sum(self, value: float) -> None:
-        self.disturbances.slip_sum = value
-
-    @property
-    def slip_squares(self) -> float:
-        return self.disturbances.slip_squares
-
-    @slip_squares.setter
-    def slip_squares(self, value: float) -> None:
-        self.disturbances.slip_squares = value
-
-    @property
-    def slip_count(self) -> int:
-        return self.disturbances.slip_count
-
-    @slip_count.setter
-    def slip_count(self, value: int) -> None:
-        self.disturbances.slip_count = value
-
-    def prediction(self, coefficients: FloatArray) -> Callable[[FloatArray], FloatArray]:
-        """``X(theta) = G(theta) C`` for arrays of headings: the power series of
-        :class:`.forward_speed.PositionSeries` (kept while ``C`` is the same array), or the
-        controller's closed form for a basis the series is not written for."""
-        controller = self.controller.controller
-        if not PositionSeries.available(controller):
-            return lambda theta: controller.position(theta, coefficients)
-        if self._series is None or self._series.coefficients is not coefficients:
-            self._series = PositionSeries(controller, coefficients)
-        return self._series
-
-    def first_refit(
-        self, start: int, x: FloatArray, y: FloatArray, measured: FloatArray, c: FloatArray
-    ) -> int:
-        """The offset of the first sample (of ``len(x)`` from ``start``) whose position fix is
-        off the prediction by more than the tolerance, or ``len(x)``."""
-        count, position = len(x), self.position
-        if not self.refitting or count == 0 or position is None:
-            return count
-        samples = start + np.arange(count)
-        theta_stop = self.controller.theta_stop
-        where = np.flatnonzero(position.due(samples) & (np.abs(measured) > theta_stop))
-        if not where.size:
-            return count
-        mx, my = position.fixes(start, x, y, position.walks(start, count - 1))
-        predicted = self.prediction(c)(measured[where])
-        off = np.hypot(mx[where] - predicted[:, 0], my[where] - predicted[:, 1]) > self.tolerance
-        return int(where[np.argmax(off)]) if off.any() else count
-
-
-class ClosedFormStretches:
+class ClosedFormStretches(SteppedRun):
     """The sampled engine's schedule (module docstring).
 
     Parameters
@@ -176,14 +85,13 @@ class ClosedFormStretches:
         step_limit: int,
         closed_loop: bool,
     ) -> None:
-        self.owner, self.plant = controller, plant
-        self.heading, self.distance, self.position = heading, distance, position
-        self.regions, self.step_limit = regions, step_limit
-        self.loop = ClosedLoopParts(plant, position, feedback, controller) if closed_loop else None
+        super().__init__(
+            controller, plant, heading, distance, position, feedback, regions, step_limit,
+            closed_loop,
+        )  # fmt: skip
         #: Samples taken one by one go through the compiled loop of :mod:`.stepwise` where it
         #: applies; False: all by the loop's step, the reference (the parity tests set it).
         self.compiled = True
-        self.run: LoopRun | None = None
 
     def applies(self, run: LoopRun) -> bool:
         # The stretches know the drive's limits, not the body's: with those, sample by sample.
@@ -192,194 +100,6 @@ class ClosedFormStretches:
             and run.controller is self.owner
             and not self.plant.limits.body_limited
         )
-
-    # -- the run's state, as the compiled loop of engines/stepwise.py reads and writes it -------
-
-    @property
-    def _run(self) -> LoopRun:
-        assert self.run is not None
-        return self.run
-
-    @property
-    def controller(self) -> Any:
-        return self.owner.controller
-
-    @property
-    def coefficients(self) -> FloatArray:
-        return self.owner.coefficients
-
-    @coefficients.setter
-    def coefficients(self, value: FloatArray) -> None:
-        self.owner.coefficients = value
-
-    @property
-    def speed(self) -> ForwardSpeed:
-        return self.owner.speed
-
-    @speed.setter
-    def speed(self, value: ForwardSpeed) -> None:
-        self.owner.speed = value
-
-    @property
-    def speed_stale(self) -> bool:
-        return self.owner.speed_stale
-
-    @speed_stale.setter
-    def speed_stale(self, value: bool) -> None:
-        self.owner.speed_stale = value
-
-    @property
-    def segment(self) -> int:
-        return self.owner.segment_index
-
-    @property
-    def k(self) -> int:
-        return self._run.k
-
-    @k.setter
-    def k(self, value: int) -> None:
-        self._run.k = value
-
-    @property
-    def x(self) -> float:
-        return self.plant.x
-
-    @x.setter
-    def x(self, value: float) -> None:
-        self.plant.x = value
-        self._moved()
-
-    @property
-    def y(self) -> float:
-        return self.plant.y
-
-    @y.setter
-    def y(self, value: float) -> None:
-        self.plant.y = value
-        self._moved()
-
-    def _moved(self) -> None:
-        """The loop keeps the clearance of the state it is at: the state was written here."""
-        if self.run is not None:
-            self.run.clearance_here = self.run.clearance_at(self.plant.x, self.plant.y)
-
-    @property
-    def theta(self) -> float:
-        return self.plant.theta
-
-    @theta.setter
-    def theta(self, value: float) -> None:
-        self.plant.theta = value
-
-    @property
-    def held(self) -> tuple[float, float]:
-        return self.plant.held
-
-    @held.setter
-    def held(self, value: tuple[float, float]) -> None:
-        self.plant.held = value
-        self._sync_sent()
-
-    @property
-    def wheels(self) -> tuple[float, float]:
-        return self.plant.sent.left, self.plant.sent.right
-
-    @wheels.setter
-    def wheels(self, value: tuple[float, float]) -> None:
-        sent = self.plant.sent
-        self.plant.sent = Delivery(sent.v, sent.omega, value[0], value[1])
-        self._sync_sent()
-
-    def _sync_sent(self) -> None:
-        """What was sent over the last period as the compiled loop left it: the held body
-        speeds and the wheels' (the engine applies no body limits, for which the sent body speeds
-        would matter)."""
-        sent = self.plant.sent
-        self.plant.sent = Delivery(self.plant.held[0], self.plant.held[1], sent.left, sent.right)
-
-    @property
-    def path_length(self) -> float:
-        return self._run.path_length
-
-    @path_length.setter
-    def path_length(self, value: float) -> None:
-        self._run.path_length = value
-
-    @property
-    def limited_steps(self) -> int:
-        return self._run.limited_steps
-
-    @limited_steps.setter
-    def limited_steps(self, value: int) -> None:
-        self._run.limited_steps = value
-
-    @property
-    def contact(self) -> Any:
-        return self.owner.reflex.contact
-
-    @property
-    def lowest(self) -> Any:
-        return self._run.check
-
-    @property
-    def rows(self) -> Any:
-        return self._run.rows
-
-    @property
-    def heading_sensor(self) -> Any:
-        return self.heading.sensor
-
-    @property
-    def heading_filter(self) -> HeadingKalman | None:
-        return self.heading.kalman
-
-    @property
-    def distance_sensor(self) -> Any:
-        return self.distance.sensor
-
-    @property
-    def heading_noise(self) -> Any:
-        return self.heading.noise
-
-    @property
-    def distance_noise(self) -> Any:
-        return self.distance.noise
-
-    @property
-    def dropout_draws(self) -> Any:
-        return self.distance.dropout
-
-    @property
-    def drive(self) -> DifferentialDrive | None:
-        return self.plant.limits.drive
-
-    @property
-    def a(self) -> float:
-        return self.owner.controller.a
-
-    @property
-    def period(self) -> float:
-        return self._run.period
-
-    @property
-    def theta_stop(self) -> float:
-        return self.owner.theta_stop
-
-    @property
-    def tolerance(self) -> float:
-        return self._run.settings.depth_tolerance
-
-    @property
-    def stride(self) -> int:
-        return self._run.settings.record_every
-
-    @property
-    def has_regions(self) -> bool:
-        return self._run.has_regions
-
-    @property
-    def problem(self) -> Any:
-        return self
 
     # -- many samples at once -------------------------------------------------------------------
 

@@ -11,10 +11,33 @@ at the goal's (:class:`HeadingSettled`) or at ten times the ideal controller's t
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
-if TYPE_CHECKING:
-    from .run import LoopRun
+from .plants import Plant
+
+
+class RunState(Protocol):
+    """What an ending reads of a run (:class:`besselnav.loop.LoopRun`)."""
+
+    @property
+    def k(self) -> int:
+        """The sample the run is at."""
+        ...
+
+    @property
+    def period(self) -> float:
+        """s."""
+        ...
+
+    @property
+    def plant(self) -> Plant:
+        """The robot's true state."""
+        ...
+
+    @property
+    def controller(self) -> object:
+        """The run's controller (:class:`HeadingSettled` asks whether it is ``final``)."""
+        ...
 
 
 class Ending(Protocol):
@@ -24,7 +47,7 @@ class Ending(Protocol):
         """Prepare for a new run."""
         ...
 
-    def check(self, run: LoopRun) -> str | None:
+    def check(self, run: RunState) -> str | None:
         """The status the run ends with at its current sample, or None."""
         ...
 
@@ -39,7 +62,7 @@ class GoalReached:
     def reset(self) -> None:
         """Nothing to clear."""
 
-    def check(self, run: LoopRun) -> str | None:
+    def check(self, run: RunState) -> str | None:
         plant = run.plant
         distance = math.hypot(self.goal[0] - plant.x, self.goal[1] - plant.y)
         return "success" if distance <= self.tolerance else None
@@ -54,7 +77,7 @@ class TimeLimit:
     def reset(self) -> None:
         """Nothing to clear."""
 
-    def check(self, run: LoopRun) -> str | None:
+    def check(self, run: RunState) -> str | None:
         return self.status if run.k >= self.steps else None
 
 
@@ -70,7 +93,7 @@ class Stuck:
     def reset(self) -> None:
         self.anchor_distance, self.anchor_k = math.inf, 0
 
-    def check(self, run: LoopRun) -> str | None:
+    def check(self, run: RunState) -> str | None:
         plant = run.plant
         distance = math.hypot(self.goal[0] - plant.x, self.goal[1] - plant.y)
         if run.k == 0:
@@ -96,7 +119,7 @@ class HeadingSettled:
     def reset(self) -> None:
         """Nothing to clear."""
 
-    def check(self, run: LoopRun) -> str | None:
+    def check(self, run: RunState) -> str | None:
         plant = run.plant
         if abs(plant.theta - self.goal_theta) > self.theta_stop:
             return None

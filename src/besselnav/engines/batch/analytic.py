@@ -15,8 +15,9 @@ from numba import njit
 
 from ...core.basis import FloatArray
 from .basis import evaluate
-from .hits import CLEAR, FALLBACK, brent_root, first_hit, lowest_clearance
+from .hits import CLEAR, FALLBACK, brent_root, first_hit
 from .layout import Geometry, SharedGrid, Workspace
+from .lowest import lowest_clearance
 from .obstacles import clear_at, clearance, clearances
 
 

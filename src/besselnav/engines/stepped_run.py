@@ -1,0 +1,382 @@
+"""The sampled engine's controller and its run's state as the stretches and the compiled loop
+see it.
+
+:class:`SampledBessel` is the sampled engine's Bessel controller (the start fit, the scenario's
+gain and rule, the re-fit, its forward speed as the power series the stretches use).
+:class:`SteppedRun` is the state of one sampled run (the loop's sample index, rows and collision
+check; the plant's pose and speeds; the readers; the controller's coefficients and contact rule)
+under the names the stretches (:mod:`.stretches`) and the compiled loop (:mod:`.stepwise`) read
+and write; :class:`ClosedLoopParts` the closed loop's parts (slip, kicks, drift, position fixes,
+the re-fit) under theirs.  Nothing here decides anything: each property reads or writes one part.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..controllers.fitted import FittedBessel
+from ..core.basis import FloatArray
+from ..core.drive import DifferentialDrive
+from ..core.feedback import Feedback
+from ..core.heading_filter import HeadingKalman
+from ..core.obstacles import Region
+from ..loop import DistanceReader, HeadingReader, KinematicPlant, LoopRun, PositionReader, Task
+from ..loop.limits import Delivery
+from ..scenario import Scenario
+from .forward_speed import ForwardSpeed, PositionSeries
+from .modes import rule_for
+
+
+class SampledBessel(FittedBessel):
+    """The sampled engine's controller: :class:`besselnav.controllers.fitted.FittedBessel` with
+    the scenario's gain and boundary rule, its forward speed from the power series the stretches
+    use (:class:`.forward_speed.ForwardSpeed`), and the coefficients of every segment kept."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        sensors, settings = scenario.sensors, scenario.settings
+        super().__init__(
+            scenario.controller,
+            lambda controller, task: rule_for(scenario),
+            hysteresis=sensors.distance.hysteresis,
+            theta_stop=settings.theta_stop,
+            feedback=scenario.feedback,
+        )
+        self.speed = ForwardSpeed(self.controller, self.coefficients)
+        # After a re-fit the series of ForwardSpeed (about 10 ms to build) is rebuilt only when a
+        # stretch needs it; single steps use the controller's closed form meanwhile.
+        self.speed_stale = False
+        self.all_coefficients: list[FloatArray] = []
+
+    def started(self, task: Task) -> None:
+        self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
+        self.all_coefficients = [self.coefficients]
+
+    def forward_speed(self, theta: float) -> float:
+        if self.speed_stale:
+            return float(self.controller.command(theta, self.coefficients)[0])
+        return self.speed.scalar(theta)
+
+    def switched(self, theta: float) -> None:
+        self.all_coefficients.append(self.coefficients)
+        self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
+
+    def refitted(self) -> None:
+        self.speed_stale = True
+
+
+class ClosedLoopParts:
+    """The parts of a closed loop (slip, kicks, drift, position fixes, the re-fit) as the
+    compiled loop of :mod:`.stepwise` reads and writes them."""
+
+    def __init__(
+        self,
+        plant: KinematicPlant,
+        position: PositionReader | None,
+        feedback: Feedback,
+        controller: SampledBessel,
+    ) -> None:
+        disturbances = plant.disturbances
+        assert disturbances is not None, "a closed loop's plant has its disturbances"
+        self.disturbances, self.position, self.controller = disturbances, position, controller
+        self.slipping, self.slip = disturbances.slipping, disturbances.slip
+        self.slip_left, self.slip_right = disturbances.slip_left, disturbances.slip_right
+        self.drift_step, self.drifting = disturbances.drift_step, disturbances.drifting
+        self.first_kick = disturbances.first_kick
+        self.refitting, self.tolerance = feedback.refit, feedback.tolerance
+        self.sensor = None if position is None else position.sensor
+        self.reading_ratio = 1.0 if position is None else position.ratio
+        self.walk = 0.0 if position is None else position.walk
+        if position is not None:
+            self.noise_x, self.noise_y = position.noise_x, position.noise_y
+            self.odometry_x, self.odometry_y = position.walk_x, position.walk_y
+        self._series: PositionSeries | None = None
+
+    @property
+    def odometry(self) -> tuple[float, float]:
+        return (0.0, 0.0) if self.position is None else self.position.odometry
+
+    @odometry.setter
+    def odometry(self, value: tuple[float, float]) -> None:
+        if self.position is not None:
+            self.position.odometry = value
+
+    @property
+    def slip_sum(self) -> float:
+        return self.disturbances.slip_sum
+
+    @slip_sum.setter
+    def slip_sum(self, value: float) -> None:
+        self.disturbances.slip_sum = value
+
+    @property
+    def slip_squares(self) -> float:
+        return self.disturbances.slip_squares
+
+    @slip_squares.setter
+    def slip_squares(self, value: float) -> None:
+        self.disturbances.slip_squares = value
+
+    @property
+    def slip_count(self) -> int:
+        return self.disturbances.slip_count
+
+    @slip_count.setter
+    def slip_count(self, value: int) -> None:
+        self.disturbances.slip_count = value
+
+    def prediction(self, coefficients: FloatArray) -> Callable[[FloatArray], FloatArray]:
+        """``X(theta) = G(theta) C`` for arrays of headings: the power series of
+        :class:`.forward_speed.PositionSeries` (kept while ``C`` is the same array), or the
+        controller's closed form for a basis the series is not written for."""
+        controller = self.controller.controller
+        if not PositionSeries.available(controller):
+            return lambda theta: controller.position(theta, coefficients)
+        if self._series is None or self._series.coefficients is not coefficients:
+            self._series = PositionSeries(controller, coefficients)
+        return self._series
+
+    def first_refit(
+        self, start: int, x: FloatArray, y: FloatArray, measured: FloatArray, c: FloatArray
+    ) -> int:
+        """The offset of the first sample (of ``len(x)`` from ``start``) whose position fix is
+        off the prediction by more than the tolerance, or ``len(x)``."""
+        count, position = len(x), self.position
+        if not self.refitting or count == 0 or position is None:
+            return count
+        samples = start + np.arange(count)
+        theta_stop = self.controller.theta_stop
+        where = np.flatnonzero(position.due(samples) & (np.abs(measured) > theta_stop))
+        if not where.size:
+            return count
+        mx, my = position.fixes(start, x, y, position.walks(start, count - 1))
+        predicted = self.prediction(c)(measured[where])
+        off = np.hypot(mx[where] - predicted[:, 0], my[where] - predicted[:, 1]) > self.tolerance
+        return int(where[np.argmax(off)]) if off.any() else count
+
+
+class SteppedRun:
+    """The state of one sampled run, under the names the stretches and the compiled loop use.
+
+    Parameters
+    ----------
+    controller : SampledBessel
+    plant : KinematicPlant
+    heading, distance : HeadingReader, DistanceReader
+    position : PositionReader or None
+    feedback : Feedback
+    regions : tuple of Region
+        The run's regions (the compiled loop's geometry).
+    step_limit : int
+        The time limit, in samples.
+    closed_loop : bool
+        Disturbances, a position sensor or the re-fit are configured (:class:`ClosedLoopParts`).
+    """
+
+    def __init__(
+        self,
+        controller: SampledBessel,
+        plant: KinematicPlant,
+        heading: HeadingReader,
+        distance: DistanceReader,
+        position: PositionReader | None,
+        feedback: Feedback,
+        regions: tuple[Region, ...],
+        step_limit: int,
+        closed_loop: bool,
+    ) -> None:
+        self.owner, self.plant = controller, plant
+        self.heading, self.distance, self.position = heading, distance, position
+        self.regions, self.step_limit = regions, step_limit
+        self.loop = ClosedLoopParts(plant, position, feedback, controller) if closed_loop else None
+        self.run: LoopRun | None = None
+
+    # -- the run's state, as the compiled loop of engines/stepwise.py reads and writes it -------
+
+    @property
+    def _run(self) -> LoopRun:
+        assert self.run is not None
+        return self.run
+
+    @property
+    def controller(self) -> Any:
+        return self.owner.controller
+
+    @property
+    def coefficients(self) -> FloatArray:
+        return self.owner.coefficients
+
+    @coefficients.setter
+    def coefficients(self, value: FloatArray) -> None:
+        self.owner.coefficients = value
+
+    @property
+    def speed(self) -> ForwardSpeed:
+        return self.owner.speed
+
+    @speed.setter
+    def speed(self, value: ForwardSpeed) -> None:
+        self.owner.speed = value
+
+    @property
+    def speed_stale(self) -> bool:
+        return self.owner.speed_stale
+
+    @speed_stale.setter
+    def speed_stale(self, value: bool) -> None:
+        self.owner.speed_stale = value
+
+    @property
+    def segment(self) -> int:
+        return self.owner.segment_index
+
+    @property
+    def k(self) -> int:
+        return self._run.k
+
+    @k.setter
+    def k(self, value: int) -> None:
+        self._run.k = value
+
+    @property
+    def x(self) -> float:
+        return self.plant.x
+
+    @x.setter
+    def x(self, value: float) -> None:
+        self.plant.x = value
+        self._moved()
+
+    @property
+    def y(self) -> float:
+        return self.plant.y
+
+    @y.setter
+    def y(self, value: float) -> None:
+        self.plant.y = value
+        self._moved()
+
+    def _moved(self) -> None:
+        """The loop keeps the clearance of the state it is at: the state was written here."""
+        if self.run is not None:
+            self.run.clearance_here = self.run.clearance_at(self.plant.x, self.plant.y)
+
+    @property
+    def theta(self) -> float:
+        return self.plant.theta
+
+    @theta.setter
+    def theta(self, value: float) -> None:
+        self.plant.theta = value
+
+    @property
+    def held(self) -> tuple[float, float]:
+        return self.plant.held
+
+    @held.setter
+    def held(self, value: tuple[float, float]) -> None:
+        self.plant.held = value
+        self._sync_sent()
+
+    @property
+    def wheels(self) -> tuple[float, float]:
+        return self.plant.sent.left, self.plant.sent.right
+
+    @wheels.setter
+    def wheels(self, value: tuple[float, float]) -> None:
+        sent = self.plant.sent
+        self.plant.sent = Delivery(sent.v, sent.omega, value[0], value[1])
+        self._sync_sent()
+
+    def _sync_sent(self) -> None:
+        """What was sent over the last period as the compiled loop left it: the held body
+        speeds and the wheels' (the engine applies no body limits, for which the sent body speeds
+        would matter)."""
+        sent = self.plant.sent
+        self.plant.sent = Delivery(self.plant.held[0], self.plant.held[1], sent.left, sent.right)
+
+    @property
+    def path_length(self) -> float:
+        return self._run.path_length
+
+    @path_length.setter
+    def path_length(self, value: float) -> None:
+        self._run.path_length = value
+
+    @property
+    def limited_steps(self) -> int:
+        return self._run.limited_steps
+
+    @limited_steps.setter
+    def limited_steps(self, value: int) -> None:
+        self._run.limited_steps = value
+
+    @property
+    def contact(self) -> Any:
+        return self.owner.reflex.contact
+
+    @property
+    def lowest(self) -> Any:
+        return self._run.check
+
+    @property
+    def rows(self) -> Any:
+        return self._run.rows
+
+    @property
+    def heading_sensor(self) -> Any:
+        return self.heading.sensor
+
+    @property
+    def heading_filter(self) -> HeadingKalman | None:
+        return self.heading.kalman
+
+    @property
+    def distance_sensor(self) -> Any:
+        return self.distance.sensor
+
+    @property
+    def heading_noise(self) -> Any:
+        return self.heading.noise
+
+    @property
+    def distance_noise(self) -> Any:
+        return self.distance.noise
+
+    @property
+    def dropout_draws(self) -> Any:
+        return self.distance.dropout
+
+    @property
+    def drive(self) -> DifferentialDrive | None:
+        return self.plant.limits.drive
+
+    @property
+    def a(self) -> float:
+        return self.owner.controller.a
+
+    @property
+    def period(self) -> float:
+        return self._run.period
+
+    @property
+    def theta_stop(self) -> float:
+        return self.owner.theta_stop
+
+    @property
+    def tolerance(self) -> float:
+        return self._run.settings.depth_tolerance
+
+    @property
+    def stride(self) -> int:
+        return self._run.settings.record_every
+
+    @property
+    def has_regions(self) -> bool:
+        return self._run.has_regions
+
+    @property
+    def problem(self) -> Any:
+        return self
