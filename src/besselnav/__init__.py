@@ -8,6 +8,7 @@ The numerical core imports neither matplotlib nor anything else for plotting; se
 :mod:`besselnav.plots.trajectory` for figures.
 """
 
+from ._moved import install as _install_moved_modules
 from ._version import __version__
 from .core.basis import BESSEL, SMALL_ANGLE, Basis, get_basis
 from .core.controller import BesselController
@@ -22,6 +23,8 @@ from .result import SimulationResult, SwitchEvent
 from .scenario import Scenario, SimulationSettings
 from .studies.comparison import ComparisonResult, compare_controllers, comparison_table
 from .studies.paper import paper_scenario
+
+_install_moved_modules()  # old module paths keep working, with a DeprecationWarning
 
 __all__ = [
     "BESSEL",

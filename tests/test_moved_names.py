@@ -1,0 +1,77 @@
+"""Every module path and name the package once had keeps working, with a DeprecationWarning that
+names where it is now (``besselnav._moved``): ``from besselnav.batch import simulate_batch``, the
+flat layout's modules, and what the one-loop redesign moved."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import pytest
+
+import besselnav
+from besselnav._moved import MOVED_MODULES
+
+
+@pytest.mark.parametrize(("old", "new"), sorted(MOVED_MODULES.items()))
+def test_an_old_module_path_is_the_new_module_with_a_warning(old: str, new: str) -> None:
+    sys.modules.pop(old, None)  # an earlier import of the old path would answer without a word
+    with pytest.warns(DeprecationWarning, match=rf"^{old} moved to {new}; import it from there$"):
+        module = importlib.import_module(old)
+    assert module is importlib.import_module(new)
+    sys.modules.pop(old, None)
+
+
+def test_the_readmes_old_batch_import() -> None:
+    sys.modules.pop("besselnav.batch", None)
+    with pytest.warns(DeprecationWarning, match="besselnav.batch moved to besselnav.engines.batch"):
+        from besselnav.batch import simulate_batch
+    from besselnav.engines.batch import simulate_batch as now
+
+    assert simulate_batch is now
+
+
+@pytest.mark.parametrize(
+    ("old", "name", "new"),
+    [
+        ("besselnav.engines.boundary", "BoundaryRule", "besselnav.avoidance.boundary"),
+        ("besselnav.engines.boundary", "Rule", "besselnav.avoidance.boundary"),
+        ("besselnav.engines.boundary", "rule_for", "besselnav.engines.modes"),
+        (
+            "besselnav.bench.controllers.bessel_planned",
+            "corrected_to",
+            "besselnav.controllers.planned",
+        ),
+        (
+            "besselnav.bench.controllers.bessel_planned",
+            "BesselPlanned",
+            "besselnav.bench.controllers",
+        ),
+        (
+            "besselnav.bench.controllers.bessel_guarded",
+            "BesselGuarded",
+            "besselnav.bench.controllers",
+        ),
+        (
+            "besselnav.bench.controllers.bessel_guarded",
+            "SPREAD_GROWTH",
+            "besselnav.controllers.sensed",
+        ),
+    ],
+)
+def test_an_old_name_of_a_module_that_gave_it_up_warns(old: str, name: str, new: str) -> None:
+    module = importlib.import_module(old)
+    with pytest.warns(DeprecationWarning, match=rf"^{old}\.{name} moved to {new}\.{name}"):
+        value = getattr(module, name)
+    assert value is getattr(importlib.import_module(new), name)
+    with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
+        module.nothing  # noqa: B018
+
+
+def test_the_public_api_is_where_it_was() -> None:
+    from besselnav.engines.batch import simulate_batch
+
+    for name in ("simulate", "Scenario", "BesselController", "Circle", "Polygon", "Wall"):
+        assert hasattr(besselnav, name)
+    assert set(besselnav.engines.ENGINES) == {"analytic", "ode", "sampled"}
+    assert callable(simulate_batch)
