@@ -94,7 +94,7 @@ def bare_seconds(case: Case, limits: Limits) -> float:
         v, omega = motion.body((0.1, 0.0), applied, limits.period)
         x, y, theta = arc(x, y, theta, v, omega, limits.period)
         if has_regions:
-            float(case.world.clearance(np.array([x, y])))
+            case.world.packed.clearance_at(x, y)
         applied = (v, omega)
     return time.perf_counter() - began
 

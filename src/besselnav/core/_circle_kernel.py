@@ -27,3 +27,14 @@ def nearest_circle(points: FloatArray, centres: FloatArray, radii: FloatArray) -
             best = min(best, math.sqrt(dx * dx + dy * dy) - radii[j])
         out[i] = best
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def nearest_circle_at(px: float, py: float, centres: FloatArray, radii: FloatArray) -> float:
+    """``min_j |p - c_j| - r_j`` for one point ``(px, py)``: :func:`nearest_circle`'s arithmetic
+    (the same value to the bit), without an array of points."""
+    best = np.inf
+    for j in range(len(radii)):
+        dx, dy = px - centres[j, 0], py - centres[j, 1]
+        best = min(best, math.sqrt(dx * dx + dy * dy) - radii[j])
+    return best

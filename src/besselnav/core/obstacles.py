@@ -11,6 +11,7 @@ Circles, polygons grown by a margin and walls (half-planes) all are.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal, Protocol, TypeVar, runtime_checkable
@@ -438,6 +439,25 @@ class RegionSet:
         for region in self.others:
             nearest = np.minimum(nearest, region.clearance(p))
         return np.asarray(nearest, dtype=np.float64)
+
+    def clearance_at(self, x: float, y: float) -> float:
+        """Smallest signed clearance (m) at the one point ``(x, y)``; +inf if none: the value
+        :meth:`clearance` gives for it, to the bit, at a per-sample loop's cost (no culling, no
+        arrays for the circles)."""
+        count = len(self.radii)
+        if count > 1:
+            from ._circle_kernel import nearest_circle_at  # numba: only for several circles
+
+            best = float(nearest_circle_at(x, y, self.centres, self.radii))
+        elif count == 1:  # as clearance(): numpy's hypot
+            best = float(np.hypot(x - self.centres[0, 0], y - self.centres[0, 1]) - self.radii[0])
+        else:
+            best = math.inf
+        if self.others:
+            point = np.array([x, y])
+            for region in self.others:
+                best = min(best, float(region.clearance(point)))
+        return best
 
     def nearest(self, point: ArrayLike) -> int:
         """Index in ``regions`` of the region nearest to ``point`` (the lowest clearance; the

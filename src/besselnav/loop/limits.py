@@ -19,16 +19,16 @@ straight to the wheels, and one without a drive (the benchmark's point robot) st
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 from .. import _validation as check
 from ..core.drive import DifferentialDrive
 
 
-@dataclass(frozen=True, slots=True)
-class Delivery:
-    """What the actuators carry out for one command over one period.
+class Delivery(NamedTuple):
+    """What the actuators carry out for one command over one period (a named tuple: one is made
+    at every sample).
 
     ``v, omega``: the body speeds sent (m/s, rad/s), after every limit; ``left, right``: the wheel
     speeds sent (rad/s; 0 without a drive); ``limited``: whether a limit was active.
@@ -121,22 +121,14 @@ class MotionLimits:
     max_turn_acceleration: float = math.inf
     drive: DifferentialDrive | None = None
 
-    def __post_init__(self) -> None:
-        for name in ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"):
-            object.__setattr__(self, name, _limit(name, getattr(self, name)))
+    #: Whether any body limit is finite (else the body stage is skipped); set at construction.
+    body_limited: bool = field(init=False, repr=False, compare=False)
 
-    @property
-    def body_limited(self) -> bool:
-        """Whether any body limit is finite (else the body stage is skipped)."""
-        return not all(
-            math.isinf(v)
-            for v in (
-                self.max_speed,
-                self.max_turn_rate,
-                self.max_acceleration,
-                self.max_turn_acceleration,
-            )
-        )
+    def __post_init__(self) -> None:
+        for name in _BODY:
+            object.__setattr__(self, name, _limit(name, getattr(self, name)))
+        limited = not all(math.isinf(getattr(self, name)) for name in _BODY)
+        object.__setattr__(self, "body_limited", limited)
 
     def body(
         self, command: tuple[float, float], previous: tuple[float, float], period: float

@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -36,8 +35,7 @@ from .sensors import Pose3, arc
 LISTED = 1000
 
 
-@dataclass(frozen=True, slots=True)
-class Actuation:
+class Actuation(NamedTuple):
     """One period's motion: what the actuators were sent (:class:`.limits.Delivery`) and the
     body speeds over the ground ``v, omega`` (m/s, rad/s; the sent ones unless the wheels slip)."""
 

@@ -158,8 +158,11 @@ class LoopRun:
                 settings.report_tolerance,
                 settings.depth_tolerance,
             )
+        # What the controller and the sensors ask of the loop, looked up once.
         self.notify = getattr(self.controller, "applied", None)
         self.noting = [s.note_sent for s in self.sensors if hasattr(s, "note_sent")]
+        self.segmented = hasattr(self.controller, "segment_index")
+        self.reports_events = hasattr(self.controller, "eventful")
         self.segment = float(getattr(self.controller, "segment_index", 0))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
         if isinstance(self.check, ImmediateCheck):
@@ -169,7 +172,7 @@ class LoopRun:
         """The true clearance at ``(x, y)``, m (+inf without regions)."""
         if not self.has_regions:
             return math.inf
-        return float(self.world.clearance(np.array([x, y])))
+        return self.world.clearance_at(x, y)
 
     # -- one sample ------------------------------------------------------------------------------
 
@@ -183,9 +186,10 @@ class LoopRun:
         here = self.clearance_here
         x, y, theta = plant.x, plant.y, plant.theta
         readings = Readings(k, t, period, plant.held)
-        sample = Sample(k, t, x, y, theta, here, plant.sent, self.world)
-        for sensor in self.sensors:
-            sensor.read(sample, readings)
+        if self.sensors:
+            sample = Sample(k, t, x, y, theta, here, plant.sent, self.world)
+            for sensor in self.sensors:
+                sensor.read(sample, readings)
         started = time.perf_counter_ns()
         command = controller.compute_command(readings)
         self.calls.append(time.perf_counter_ns() - started)
@@ -201,25 +205,32 @@ class LoopRun:
             self.notify(k, actuation.v, command[0])
         v, omega = actuation.v, actuation.omega
         settings = self.settings
-        segment = float(getattr(controller, "segment_index", 0))
-        switched = segment != self.segment
+        segment = self.segment
+        switched = False
+        if self.segmented:
+            segment = float(controller.segment_index)  # type: ignore[attr-defined]
+            switched = segment != self.segment
+        # The heading sensor's reading and the estimate the controller used, where a filter
+        # gives the one from the other (nan otherwise).
+        reading = readings.heading_reading
+        if reading is None:
+            reading = estimate = math.nan
+        else:
+            estimate = readings.heading  # type: ignore[assignment]
         if switched:
             self.switch_states.append((k, x, y, theta))
-        if switched and settings.event_rows:
-            # The row just before the switch, with what was applied until then.
-            held, previous = plant.held, plant.sent
-            self.rows.add(
-                (t, x, y, theta, held[0], held[1], here, self.segment, previous.left,
-                 previous.right, _or_nan(readings.heading_reading),
-                 _or_nan(readings.heading) if readings.heading_reading is not None else math.nan)
-            )  # fmt: skip
-        self.segment = segment
+            if settings.event_rows:
+                # The row just before the switch, with what was applied until then.
+                held, previous = plant.held, plant.sent
+                self.rows.add(
+                    (t, x, y, theta, held[0], held[1], here, self.segment, previous.left,
+                     previous.right, reading, estimate)
+                )  # fmt: skip
+            self.segment = segment
         if k % settings.record_every == 0 or (switched and settings.event_rows):
             self.rows.add(
-                (t, x, y, theta, v, omega, here, segment, sent.left, sent.right,
-                 _or_nan(readings.heading_reading),
-                 _or_nan(readings.heading) if readings.heading_reading is not None else math.nan)
-            )  # fmt: skip
+                (t, x, y, theta, v, omega, here, segment, sent.left, sent.right, reading, estimate)
+            )
         plant.move(actuation, period)
         after = self.clearance_at(plant.x, plant.y)
         if self.has_regions:
@@ -232,7 +243,9 @@ class LoopRun:
         self.variation += abs(v - readings.applied[0])
         self.clearance_here = after
         self.k = k + 1
-        self.eventful = disturbed or sent.limited or bool(getattr(controller, "eventful", False))
+        self.eventful = (
+            disturbed or sent.limited or (self.reports_events and controller.eventful)  # type: ignore[attr-defined]
+        )
         if settings.stop_on_collision and self.check.value < 0.0:
             return "collision"
         return None
@@ -335,10 +348,6 @@ class LoopRun:
 
 #: "Near a region" for the share of time near one, m.
 NEAR = 0.1
-
-
-def _or_nan(value: float | None) -> float:
-    return math.nan if value is None else value
 
 
 def start(
