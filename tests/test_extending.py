@@ -1,9 +1,11 @@
 """docs/extending.md's examples, run as written: a user-defined region (a capsule) and a
 user-defined basis (the Bessel basis with weighted columns), with the analytic, ode and sampled
-engines."""
+engines; a controller (a pure-pursuit follower), a sensor (a compass) and a plant (motors with a
+lag), each registered by one line and run through the loop in the benchmark's runs."""
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -13,8 +15,12 @@ import numpy as np
 import pytest
 
 import besselnav as bn
+from besselnav.bench.controllers import CONTROLLERS, make_controller
+from besselnav.bench.loop import run_case
+from besselnav.bench.world import Case, Limits, World
 from besselnav.core.obstacles import SHAPES, Region
 from besselnav.engines.batch import simulate_batch
+from besselnav.loop import PLANTS, SENSORS
 from helpers import nearest_sample_distance
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
@@ -30,7 +36,11 @@ def doc() -> Iterator[SimpleNamespace]:
         # the ClassVar annotations into strings that dataclasses cannot resolve outside a module.
         exec(compile(block, str(DOC), "exec", dont_inherit=True), namespace)
     yield SimpleNamespace(**namespace)
-    SHAPES.pop("capsule", None)  # registered by the document's decorator
+    # Registered by the document's decorator and lines.
+    SHAPES.pop("capsule", None)
+    CONTROLLERS.pop("pure-pursuit", None)
+    SENSORS.pop("compass", None)
+    PLANTS.pop("lagged", None)
 
 
 @pytest.fixture(scope="module")
@@ -144,3 +154,74 @@ def test_weights_change_the_fit_but_not_the_dynamics(doc: SimpleNamespace, capsu
         [ode.events[0].x, ode.events[0].y], [analytic.events[0].x, analytic.events[0].y], atol=1e-8
     )
     assert analytic.path_length == pytest.approx(ode.path_length, rel=1e-7)
+
+
+# -- a controller, a sensor, a plant ---------------------------------------------------------------
+
+EMPTY = World((), (-1.0, 10.0, -2.0, 2.0))
+
+
+def test_the_pure_pursuit_follower_is_a_controller_of_the_benchmark(doc: SimpleNamespace) -> None:
+    assert CONTROLLERS["pure-pursuit"] is doc.PurePursuit
+    # On the line, heading along it: it never turns.  From rest at 4 m/s^2 and 20 Hz the speed
+    # is 0.2, 0.4, 0.6, 0.8, then 1 m/s: after n >= 4 periods x = 0.1 + 0.05 (n - 4), and the
+    # goal at x = 8.02 (tolerance 0.25 m) is reached at x >= 7.77: n = 158, x = 7.8.
+    on_line = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (8.02, 0.0))
+    record = run_case(make_controller("pure-pursuit"), on_line, Limits())
+    assert record.status == "success" and record.steps == 158
+    assert np.all(record.y == 0.0) and np.all(record.omega == 0.0)
+    assert record.x[-1] == pytest.approx(7.8)
+    # Half a metre off the line, it joins it: within 2 cm over the last metres.
+    off_line = Case("t", 1, EMPTY, (0.0, 0.5, 0.0), (8.0, 0.0))
+    record = run_case(make_controller("pure-pursuit"), off_line, Limits())
+    assert record.status == "success"
+    assert np.max(np.abs(record.y[record.x > 6.0])) < 0.02
+
+
+class _Reads:
+    """A controller that keeps what it is given and drives straight ahead."""
+
+    name, map_given, ending = "reads", False, None
+
+    def __init__(self, sensors):
+        self.sensors, self.given = sensors, []
+
+    def reset(self, task):
+        self.ending = None
+
+    def compute_command(self, readings):
+        self.given.append(readings)
+        return 1.0, 0.4
+
+    def counters(self):
+        return {}
+
+
+def test_the_compass_gives_the_heading_to_its_resolution(doc: SimpleNamespace) -> None:
+    assert SENSORS["compass"] is doc.Compass
+    controller = _Reads(("compass", "pose"))
+    run_case(controller, Case("t", 0, EMPTY, (0.0, 0.0, 0.3), (8.0, 0.0)), Limits(time_limit=2.0))
+    resolution = doc.Compass().resolution
+    for readings in controller.given:
+        true = readings.pose[2]
+        assert readings.heading == resolution * round(true / resolution)
+        assert abs(readings.heading - true) <= 0.5 * resolution + 1e-15
+    assert len({r.heading for r in controller.given}) > 3  # it turned through several steps
+
+
+def test_the_lagged_plant_follows_the_command_with_its_lag(doc: SimpleNamespace) -> None:
+    assert PLANTS["lagged"] is doc.LaggedPlant
+    free = Limits(max_acceleration=1e9, max_turn_acceleration=1e9, time_limit=1.0)
+    controller = _Reads(())
+    case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (8.0, 0.0))
+    record = run_case(controller, case, free, plant="lagged")
+    # From rest, v_k = (1 - q^(k+1)) u with q = exp(-T / tau): by hand, for u = (1, 0.4).
+    q = math.exp(-0.05 / 0.2)
+    k = np.arange(record.steps)
+    np.testing.assert_allclose(record.v, 1.0 - q ** (k + 1), rtol=1e-12)
+    np.testing.assert_allclose(record.omega, 0.4 * (1.0 - q ** (k + 1)), rtol=1e-12)
+    kinematic = run_case(_Reads(()), case, free)
+    assert np.all(kinematic.v == 1.0)
+    assert record.path_length < kinematic.path_length
+    with pytest.raises(ValueError, match="no plant 'nothing'"):
+        run_case(_Reads(()), case, free, plant="nothing")

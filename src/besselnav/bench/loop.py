@@ -28,13 +28,15 @@ from ``bessel-guarded``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from ..core.statuses import BENCH_STATUSES
 from ..loop import (
+    PLANTS,
+    SENSORS,
     DistanceReader,
     GoalReached,
     HeadingReader,
-    KinematicPlant,
     LoopResult,
     LoopSettings,
     OdometryReader,
@@ -80,21 +82,27 @@ def apply_limits(
 
 
 def sensors_for(controller: Controller, limits: Limits) -> list[Sensor]:
-    """The sensors ``controller`` names, as the benchmark builds them (ideal: the readings are
-    exact; the distance sensor's range is unlimited)."""
+    """The sensors ``controller`` names, as the benchmark builds them: ideal (the readings are
+    exact; the distance sensor's range is unlimited), the regions within ``sensing_range``; a
+    sensor the benchmark does not build itself is the registry's (:data:`SENSORS`), made with
+    its defaults."""
     from ..core.sensors import DistanceSensor, HeadingSensor
 
-    built: dict[str, Sensor] = {
-        "pose": PoseReader(),
-        "heading": HeadingReader(HeadingSensor(), period=limits.period),
-        "distance": DistanceReader(DistanceSensor()),
-        "surroundings": SurroundingsReader(limits.sensing_range),
-        "odometry": OdometryReader(),
+    built: dict[str, Callable[[], Sensor]] = {
+        "pose": PoseReader,
+        "heading": lambda: HeadingReader(HeadingSensor(), period=limits.period),
+        "distance": lambda: DistanceReader(DistanceSensor()),
+        "surroundings": lambda: SurroundingsReader(limits.sensing_range),
+        "odometry": OdometryReader,
     }
-    unknown = [name for name in controller.sensors if name not in built]
-    if unknown:
-        raise ValueError(f"{controller.name}: the benchmark has no sensor {unknown[0]!r}")
-    return [built[name] for name in controller.sensors]
+    sensors = []
+    for name in controller.sensors:
+        make = built.get(name) or SENSORS.get(name)
+        if make is None:
+            known = ", ".join(sorted({*built, *SENSORS}))
+            raise ValueError(f"{controller.name}: no sensor {name!r} (known: {known})")
+        sensors.append(make())
+    return sensors
 
 
 def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
@@ -111,8 +119,11 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
     )
 
 
-def run_case(controller: Controller, case: Case, limits: Limits) -> RunRecord:
-    """Run ``controller`` on ``case`` under ``limits`` (see the module docstring)."""
+def run_case(
+    controller: Controller, case: Case, limits: Limits, plant: str = "kinematic"
+) -> RunRecord:
+    """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
+    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -125,14 +136,16 @@ def run_case(controller: Controller, case: Case, limits: Limits) -> RunRecord:
         report_tolerance=METRIC_TOLERANCE,
         stop_on_collision=True,
     )
-    plant = KinematicPlant(limits.motion)
+    if plant not in PLANTS:
+        raise ValueError(f"no plant {plant!r} (known: {', '.join(PLANTS)})")
+    robot = PLANTS[plant](limits.motion)
     record = run(
-        plant,
+        robot,
         sensors_for(controller, limits),
         controller,
         case.world.packed,
         settings,
         task_for(controller, case, limits),
     )
-    record.final_distance = math.hypot(case.goal[0] - plant.x, case.goal[1] - plant.y)
+    record.final_distance = math.hypot(case.goal[0] - robot.x, case.goal[1] - robot.y)
     return record.with_path(limits.period)

@@ -63,22 +63,8 @@ class Readings:
     The loop sets ``k`` (sample index), ``t`` (s), ``period`` (s) and ``applied``, the body
     speeds ``(v, omega)`` the robot moved with over the last period (m/s, rad/s; ``(0, 0)`` at the
     first sample: it starts at rest).  The sensors set the others; a field no sensor of the run
-    writes stays None.
+    writes stays None, and a new sensor may write a reading of its own under a new name.
     """
-
-    __slots__ = (
-        "applied",
-        "distance",
-        "heading",
-        "heading_reading",
-        "k",
-        "odometry",
-        "period",
-        "pose",
-        "position",
-        "surroundings",
-        "t",
-    )
 
     def __init__(self, k: int, t: float, period: float, applied: tuple[float, float]) -> None:
         self.k, self.t, self.period, self.applied = k, t, period, applied
