@@ -171,11 +171,12 @@ def test_the_pure_pursuit_follower_is_a_controller_of_the_benchmark(doc: SimpleN
     assert record.status == "success" and record.steps == 158
     assert np.all(record.y == 0.0) and np.all(record.omega == 0.0)
     assert record.x[-1] == pytest.approx(7.8)
-    # Half a metre off the line, it joins it: within 2 cm over the last metres.
-    off_line = Case("t", 1, EMPTY, (0.0, 0.5, 0.0), (8.0, 0.0))
-    record = run_case(make_controller("pure-pursuit"), off_line, Limits())
+    # Heading 0.6 rad off the line, it leaves it and comes back: within 2 cm over the last metres.
+    turned = Case("t", 1, EMPTY, (0.0, 0.0, 0.6), (8.02, 0.0))
+    record = run_case(make_controller("pure-pursuit"), turned, Limits())
     assert record.status == "success"
-    assert np.max(np.abs(record.y[record.x > 6.0])) < 0.02
+    assert np.max(np.abs(record.y)) > 0.05  # it did leave the line
+    assert np.max(np.abs(record.y[record.x > 5.0])) < 0.02
 
 
 class _Reads:
