@@ -25,7 +25,8 @@ from besselnav.avoidance.guarded import (
     GuardedRule,
     is_cascade,
 )
-from besselnav.engines import AVOIDANCE, rules
+from besselnav.core import rules
+from besselnav.engines import AVOIDANCE
 from besselnav.io.scenario_file import load_scenario
 from helpers import examples, refused_by_check_and_run
 

@@ -29,8 +29,9 @@ from ..core.hits import first_hit, lowest_clearance
 from ..core.rules import CUSP_XTOL, GRID_SPACING, PANEL_NODES, PANEL_WEIGHTS, ROOT_RTOL
 from ..result import SimulationResult
 from ..scenario import Scenario
-from .hybrid import LocalProblem, Segment
+from .hybrid import LocalProblem
 from .modes import run_traced
+from .traced_result import Segment
 
 
 def canonical_grid(s_top: float, s_stop: float) -> FloatArray:

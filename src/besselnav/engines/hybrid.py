@@ -28,6 +28,7 @@ from ..core.obstacles import Region, RegionSet
 from ..core.rules import PRECISION_LOST, STATUS_NAMES, end_status
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
+from .traced_result import Piece, Segment, traced_result
 
 
 def _in_goal_frame(regions: tuple[Region, ...], goal: Goal) -> tuple[Region, ...]:
@@ -83,25 +84,6 @@ class LocalProblem:
 
     def nearest_region(self, point: FloatArray) -> int:
         return self.packed.nearest(point)
-
-
-@dataclass(frozen=True, slots=True)
-class Segment:
-    """One trajectory piece with constant coefficients, from a start (or switch) to its end.
-
-    ``evaluate(t)`` gives goal-frame positions ``(n, 2)`` and headings ``(n,)`` at times in
-    ``[t_start, t_end]``.
-    """
-
-    coefficients: FloatArray
-    t_start: float
-    t_end: float
-    end_position: FloatArray
-    end_theta: float
-    hit: bool
-    path_length: float
-    min_clearance: float
-    evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray]]
 
 
 class Tracer(Protocol):
@@ -182,7 +164,10 @@ def run_hybrid(
     problem.report(problem.t_stop)
     if not status:
         status = STATUS_NAMES[end_status(final_distance, goal.tolerance)]
-    return _assemble(problem, engine, status, segments, events, final_distance)
+    frame = scenario.goal
+    return traced_result(
+        scenario, engine, status, [Piece(s, frame) for s in segments], events, final_distance
+    )
 
 
 class Rising:
@@ -195,62 +180,3 @@ class Rising:
         if fraction > self.best:
             self.best = fraction
             self.report(fraction)
-
-
-def sample_counts(segments: list[Segment], total: int) -> list[int]:
-    """Output samples per segment, ``total`` shared by duration (at least 2 each)."""
-    # Samples follow time, which is uniform in log|theta|: where the heading decays.
-    durations = np.array([s.t_end - s.t_start for s in segments])
-    share = durations / durations.sum() if durations.sum() > 0 else np.ones(len(segments))
-    return [max(2, round(total * f)) for f in share]
-
-
-def _assemble(
-    problem: LocalProblem,
-    engine: str,
-    status: str,
-    segments: list[Segment],
-    events: list[SwitchEvent],
-    final_distance: float,
-) -> SimulationResult:
-    scenario = problem.scenario
-    controller, goal = scenario.controller, scenario.goal
-    pieces: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "d", "k")}
-    for index, (segment, count) in enumerate(
-        zip(segments, sample_counts(segments, scenario.settings.samples), strict=True)
-    ):
-        times = np.linspace(segment.t_start, segment.t_end, count)
-        local, theta = segment.evaluate(times)
-        world = goal.to_world(local)
-        pieces["t"].append(times)
-        pieces["x"].append(world[:, 0])
-        pieces["y"].append(world[:, 1])
-        pieces["th"].append(theta + goal.theta)
-        pieces["u1"].append(controller.forward_speed(theta, segment.coefficients))
-        pieces["d"].append(problem.clearance(local))
-        pieces["k"].append(np.full(count, index))
-    theta_all = np.concatenate(pieces["th"])
-    last = segments[-1]
-    final_world = goal.to_world(last.end_position)
-    return SimulationResult(
-        scenario=scenario,
-        engine=engine,
-        status=status,
-        t=np.concatenate(pieces["t"]),
-        x=np.concatenate(pieces["x"]),
-        y=np.concatenate(pieces["y"]),
-        theta=theta_all,
-        u1=np.concatenate(pieces["u1"]),
-        u2=controller.a * (theta_all - goal.theta),
-        clearance=np.concatenate(pieces["d"]),
-        segment=np.concatenate(pieces["k"]).astype(np.int_),
-        events=tuple(events),
-        coefficients=tuple(s.coefficients for s in segments),
-        final_t=last.t_end,
-        final_x=float(final_world[0]),
-        final_y=float(final_world[1]),
-        final_theta=last.end_theta + goal.theta,
-        final_distance=final_distance,
-        min_clearance=min(s.min_clearance for s in segments),
-        path_length=float(sum(s.path_length for s in segments)),
-    )

@@ -27,8 +27,9 @@ from ..core.obstacles import Region
 from ..core.rules import ODE_ROOT_TOLERANCE
 from ..result import SimulationResult
 from ..scenario import Scenario
-from .hybrid import LocalProblem, Segment
+from .hybrid import LocalProblem
 from .modes import run_traced
+from .traced_result import Segment
 
 _SUBSTEPS = 4
 _INTERPOLANT_MARGIN = 1.05

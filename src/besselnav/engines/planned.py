@@ -34,20 +34,19 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..avoidance.boundary import Rule
-from ..core.basis import FloatArray
 from ..core.frames import Goal, Pose
 from ..core.hits import ResolutionError
-from ..core.obstacles import Region, RegionSet
+from ..core.obstacles import Region
 from ..core.rules import PRECISION_LOST, STATUS_NAMES, STUCK, end_status
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-from .hybrid import LocalProblem, Rising, Segment, Tracer, sample_counts
+from .hybrid import LocalProblem, Rising, Tracer
+from .traced_result import Piece, Segment, final_distance_of, traced_result
 
 if TYPE_CHECKING:
     from ..planning.planner import Planner
@@ -61,15 +60,6 @@ BACK_SAMPLES = 512
 RETRY_STEP = 0.1
 #: Most segments one run plans: a run that has not reached the goal by then ends ``stuck``.
 MAX_PLANS = 1000
-
-
-@dataclass(frozen=True, slots=True)
-class _Piece:
-    """One traced piece: a segment's path up to its end or its first hit, or a switched path."""
-
-    traced: Segment  # in the frame of its via-pose
-    frame: Goal  # the via-pose
-    plan: int  # index of the plan it belongs to
 
 
 def run_planned(
@@ -100,7 +90,15 @@ def run_planned(
     """
     run = _PlannedRun(scenario, trace, rule, progress, known)
     run.drive()
-    return _assemble(scenario, engine, run.status, run.pieces, run.events, run.plans, run.planner)
+    return traced_result(
+        scenario,
+        engine,
+        run.status,
+        run.pieces,
+        run.events,
+        final_distance_of(scenario, run.pieces),
+        _summary(run.pieces, run.plans, run.planner),
+    )
 
 
 class _PlannedRun:
@@ -131,7 +129,7 @@ class _PlannedRun:
         )
         self.rule = rule  # the mode's rule at a hit: the paper's switch
         self.plans: list[Plan] = []
-        self.pieces: list[_Piece] = []
+        self.pieces: list[Piece] = []
         self.events: list[SwitchEvent] = []
         self.status = ""
         self.t = 0.0
@@ -222,7 +220,7 @@ class _PlannedRun:
                     self.events.pop()
                 self.status = STATUS_NAMES[PRECISION_LOST]
                 return False
-            self.pieces.append(_Piece(traced, self.frame, len(self.plans) - 1))
+            self.pieces.append(Piece(traced, self.frame, len(self.plans) - 1))
             self.t, self.theta, self.position = traced.t_end, traced.end_theta, traced.end_position
             if back is not None:
                 return True
@@ -296,87 +294,12 @@ def _until(problem: LocalProblem, t_end: float, t: float, theta: float) -> Local
     )
 
 
-def _assemble(
-    scenario: Scenario,
-    engine: str,
-    status: str,
-    pieces: list[_Piece],
-    events: list[SwitchEvent],
-    plans: list[Plan],
-    planner: Planner,
-) -> SimulationResult:
-    controller, goal = scenario.controller, scenario.goal
-    world_map = RegionSet(scenario.regions)
-    columns: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "u2", "d")}
-    index: list[FloatArray] = []
-    counts = sample_counts([p.traced for p in pieces], scenario.settings.samples) if pieces else []
-    for k, (piece, count) in enumerate(zip(pieces, counts, strict=True)):
-        traced = piece.traced
-        times = np.linspace(traced.t_start, traced.t_end, count)
-        local, theta = traced.evaluate(times)
-        world = piece.frame.to_world(local)
-        columns["t"].append(times)
-        columns["x"].append(world[:, 0])
-        columns["y"].append(world[:, 1])
-        columns["th"].append(theta + piece.frame.theta)
-        columns["u1"].append(controller.forward_speed(theta, traced.coefficients))
-        columns["u2"].append(controller.a * theta)
-        columns["d"].append(world_map.clearance(world))
-        index.append(np.full(count, k))
-    if pieces:
-        last = pieces[-1]
-        end = last.frame.to_world(last.traced.end_position)
-        final = (last.traced.t_end, float(end[0]), float(end[1]))
-        final_theta = last.traced.end_theta + last.frame.theta
-    else:  # no segment from the start: the robot stays where it is
-        start = scenario.start
-        final, final_theta = (0.0, start.x, start.y), start.theta
-        rest = {
-            "t": np.zeros(2),
-            "x": np.full(2, start.x),
-            "y": np.full(2, start.y),
-            "th": np.full(2, start.theta),
-            "u1": np.zeros(2),
-            "u2": np.zeros(2),
-            "d": world_map.clearance(np.tile(start.position, (2, 1))),
-        }
-        for key, values in rest.items():
-            columns[key].append(np.asarray(values, dtype=np.float64))
-        index.append(np.zeros(2))
-    return SimulationResult(
-        scenario=scenario,
-        engine=engine,
-        status=status,
-        t=np.concatenate(columns["t"]),
-        x=np.concatenate(columns["x"]),
-        y=np.concatenate(columns["y"]),
-        theta=np.concatenate(columns["th"]),
-        u1=np.concatenate(columns["u1"]),
-        u2=np.concatenate(columns["u2"]),
-        clearance=np.concatenate(columns["d"]),
-        segment=np.concatenate(index).astype(np.int_),
-        events=tuple(events),
-        coefficients=tuple(p.traced.coefficients for p in pieces),
-        final_t=final[0],
-        final_x=final[1],
-        final_y=final[2],
-        final_theta=final_theta,
-        final_distance=float(math.hypot(final[1] - goal.x, final[2] - goal.y)),
-        min_clearance=min(
-            (p.traced.min_clearance for p in pieces),
-            default=float(world_map.clearance(scenario.start.position)),  # it never moved
-        ),
-        path_length=float(sum(p.traced.path_length for p in pieces)),
-        planned=_summary(pieces, plans, planner),
-    )
-
-
 def _finite(value: float) -> float | None:
     # JSON has no infinity: a segment with no region within its reach has no clearance bound.
     return value if math.isfinite(value) else None
 
 
-def _summary(pieces: list[_Piece], plans: list[Plan], planner: Planner) -> dict[str, Any]:
+def _summary(pieces: list[Piece], plans: list[Plan], planner: Planner) -> dict[str, Any]:
     """The summary's ``planned`` entry: each segment as planned, and the planning times."""
     first_piece: dict[int, int] = {}
     for k, piece in enumerate(pieces):
