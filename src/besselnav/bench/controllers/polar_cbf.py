@@ -25,7 +25,7 @@ The QP, solved by Clarabel (an interior-point conic solver) at every sample::
 
 where ``(v_p, omega_p)`` is :func:`.polar.polar_law`'s command and the box is the speed limits
 intersected with what the acceleration limits reach from the applied command within one period,
-so that the loop's limits (:func:`besselnav.bench.loop.apply_limits`) leave the solution as it is.
+so that the loop's limits (:meth:`besselnav.loop.MotionLimits.body`) leave the solution as it is.
 ``w`` (m^2) weighs turning against slowing.  An infeasible QP (or a solver failure) commands a
 stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) and is counted; a
 robot that stays stopped ends ``stuck``.
@@ -59,7 +59,8 @@ def _clarabel() -> Any:
         import clarabel
     except ImportError:  # pragma: no cover - depends on the installation
         raise ImportError(
-            "the polar-cbf controller needs the Clarabel QP solver: pip install 'besselnav[bench]'"
+            "the polar-cbf controller needs the Clarabel QP solver, which besselnav's install "
+            "brings: pip install clarabel (or install besselnav again)"
         ) from None
     return clarabel
 
