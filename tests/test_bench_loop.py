@@ -220,3 +220,18 @@ def test_surroundings_are_the_regions_within_range_with_their_gradients() -> Non
     assert n[2] == pytest.approx([0.0, 1.0])
     points = np.array([[0.5, 0.0], [3.0, 1.5], [1.0, -2.5]])
     assert seen.clearance(points) == pytest.approx(world.clearance(points))
+
+
+def test_a_dip_past_an_arc_ending_near_a_boundary_is_found() -> None:
+    # Samples at x = 0.0, 0.1, 0.2, 0.3, ...: a circle of radius 1e-5 on the path, 6e-5 m before
+    # the sample at x = 0.3, which it leaves 5e-5 m from its boundary (within the reporting
+    # tolerance).  The arc from 0.2 to 0.3 runs through it (1e-5 m deep), and its Lipschitz
+    # bound, (0.09993 + 5e-5 - 0.1) / 2 = -1e-5, is above the reporting tolerance's threshold
+    # (5e-5 - 1e-4): only the entry test, bound < -depth tolerance, sends it to the search.
+    world = World((Circle(0.3 - 6e-5, 0.0, 1e-5),), (-1, 5, -1, 1))
+    record = run_case(straight(), Case("t", 0, world, (0.0, 0.0, 0.0), (4.0, 0.0)), FAST)
+    assert record.status == "collision"
+    assert record.steps == 3  # ends with the arc from x = 0.2 to x = 0.3
+    assert record.min_clearance == pytest.approx(-1e-5, abs=1e-9)
+    samples = world.clearance(np.stack([record.x, record.y], axis=-1))
+    assert np.all(samples > 0.0) and samples[-1] == pytest.approx(5e-5, abs=1e-9)

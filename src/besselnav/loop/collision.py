@@ -209,7 +209,12 @@ class ImmediateCheck:
         """Note one arc from ``(x, y, theta)`` with inputs ``(v, omega)`` and end clearances
         ``d0, d1``."""
         lowest = self.value
-        if 0.5 * (d0 + d1 - abs(v) * self.period) < min(lowest, d1) - self.report_tolerance:
+        bound = 0.5 * (d0 + d1 - abs(v) * self.period)
+        # Searched where the arc may dip below the lowest so far (by more than the reporting
+        # tolerance), and wherever it may enter a region deeper than the depth tolerance: an arc
+        # ending within the reporting tolerance of a boundary could otherwise dip into a region
+        # unseen (by up to that tolerance).
+        if bound < min(lowest, d1) - self.report_tolerance or bound < -self.depth_tolerance:
             lowest = self._search((x, y, theta), (v, omega), (d0, d1), lowest)
         self.value = min(lowest, d1)
 
