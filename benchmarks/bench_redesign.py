@@ -10,7 +10,7 @@ run, and reports both medians and their ratio (now over before; a speed above 1 
 * the benchmark's loop with a controller that commands a constant and reads nothing, in an empty
   world, 2,000 samples: microseconds a sample (target: at most 10 us);
 * the batch engine on 20,000 random starts of the paper's example (one thread): seconds
-  (target: unchanged).
+  (target: unchanged), and whether the two give the same statuses and final distances.
 
     python benchmarks/bench_redesign.py --before DIR [--repeats 5]
 """
@@ -51,13 +51,16 @@ def load_before(checkout: Path, into: Path) -> ModuleType:
 
 
 def alternate(measures: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
-    """Each measure once as a warm-up, then ``repeats`` rounds, the measures in turn; medians."""
+    """Each measure once as a warm-up, then ``repeats`` rounds, the measures in turn (the order
+    reversed every other round: the one measured first after the other pays its caches); the
+    medians."""
     for measure in measures.values():
         measure()
     values: dict[str, list[float]] = {name: [] for name in measures}
-    for _ in range(repeats):
-        for name, measure in measures.items():
-            values[name].append(measure())
+    names = list(measures)
+    for round_ in range(repeats):
+        for name in names if round_ % 2 == 0 else names[::-1]:
+            values[name].append(measures[name]())
     return {name: statistics.median(v) for name, v in values.items()}
 
 
