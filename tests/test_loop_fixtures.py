@@ -1,12 +1,13 @@
 """The runs the one-loop redesign must keep: what ``tools/loop_fixtures.py`` recorded from the
 code before it (``tests/fixtures/loop-runs.json``), run again now.
 
-Each run must match its record: arrays to the bit, or, where the bits differ, their samples and
-every number of the summary to 1e-12 (relative, absolute below 1).  The record is the earlier
-code's output, so this test shows that a change kept the runs, not that they are right; the rest
-of the suite says that.  CI runs the paper's three runs, the sampled engine on every example file
-and the first cases of the benchmark's two suites; ``python tools/loop_fixtures.py check
-tests/fixtures/loop-runs.json`` runs all 251.
+Each run must match its record: arrays to the bit (the runs are deterministic) and every number
+of the summary to 1e-12 (relative, absolute below 1).  The record is the earlier code's output, so
+this test shows that a change kept the runs, not that they are right; the rest of the suite says
+that.  CI runs the paper's three runs, the sampled engine on every example file, the first cases
+of the benchmark's two suites and every probe file (``tests/fixtures/loop-probes``, recorded by
+the code before the redesign); ``python tools/loop_fixtures.py check
+tests/fixtures/loop-runs.json`` runs all 272.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORD = ROOT / "tests" / "fixtures" / "loop-runs.json"
+PROBES = ROOT / "tests" / "fixtures" / "loop-probes"
 #: Benchmark cases of each suite run in CI (all controllers on each).
 CI_BENCH_CASES = 5
 
@@ -48,6 +50,7 @@ def _runs() -> dict[str, Any]:
     runs = dict(TOOL.paper_runs())
     runs.update(TOOL.example_runs(ROOT / "examples"))
     runs.update(TOOL.bench_runs(cases=CI_BENCH_CASES))
+    runs.update(TOOL.probe_runs(PROBES))
     return runs
 
 
@@ -57,7 +60,8 @@ RUNS = _runs()
 def test_the_record_holds_every_run_the_tool_makes() -> None:
     # The CI selection is a subset of the record (a renamed example would drop out silently).
     assert set(RUNS) <= set(RECORDED)
-    assert len(RECORDED) == 3 + len(list((ROOT / "examples").glob("*.toml"))) + 2 * 20 * 6
+    examples = len(list((ROOT / "examples").glob("*.toml")))
+    assert len(RECORDED) == 3 + examples + 2 * 20 * 6 + len(list(PROBES.glob("*.toml")))
 
 
 @pytest.mark.parametrize("key", sorted(RUNS))
@@ -78,7 +82,10 @@ def test_the_comparison_sees_a_changed_number_and_a_changed_array() -> None:
     moved["arrays"]["x"]["sha256"] = "0" * 64
     moved["arrays"]["x"]["samples"][3] += 1e-9
     assert TOOL.differences(recorded, moved)
+    # Other bits are a difference even where the kept samples are the same.
+    bits = json.loads(json.dumps(recorded))
+    bits["arrays"]["theta"]["sha256"] = "0" * 64
+    assert TOOL.differences(recorded, bits)
     within = json.loads(json.dumps(recorded))
-    within["arrays"]["x"]["sha256"] = "0" * 64
-    within["arrays"]["x"]["samples"][3] *= 1 + 1e-14
+    within["summary"]["path_length"] *= 1 + 1e-14
     assert not TOOL.differences(recorded, within)

@@ -7,15 +7,25 @@ from the code as it stands, the runs of
 * the sampled engine on every example file (``examples/*.toml``, engine set to ``sampled``; a
   file the sampled engine refuses is recorded with its refusal), and
 * ``besselnav bench random-circles cylinder-course --cases 20 --seed 1`` (every controller),
+  and
+* every probe file (``tests/fixtures/loop-probes/*.toml``, run as written): scenarios made to
+  reach what the examples do not (position fixes at rates that do not divide the control rate,
+  filters with wheel limits and slip, kicks with noisy distance and dropout, re-fits that lose
+  precision, controllers at 0.5 to 3 Hz),
 
 and later compares the code as it stands with that record.  Each run is kept as its summary
 (every field but the measured compute times) and, for every array of samples, its SHA-256 (the
-bits) and 17 samples spread over it (the numbers, for a comparison to 1e-12 where the bits
-differ).  ``tests/test_loop_fixtures.py`` holds part of the record in CI; this script checks the
+bits) and 17 samples spread over it (what moved, for the report).  The runs are deterministic, so
+a check asks for the same bits; the summary's numbers must be equal to 1e-12 (relative, absolute
+below 1).  ``tests/test_loop_fixtures.py`` holds part of the record in CI; this script checks the
 whole of it::
 
     python tools/loop_fixtures.py record tests/fixtures/loop-runs.json   # before a change
     python tools/loop_fixtures.py check tests/fixtures/loop-runs.json    # after it
+
+``record --only PREFIX`` records the runs with keys starting with ``PREFIX`` into the record,
+keeping the others (run it with the code before a change on the path to add runs the record
+lacks).
 
 A record is the code's own output: it shows that a change kept the runs, not that they are right
 (the rest of the suite says that).
@@ -179,25 +189,37 @@ def bench_runs(
             yield f"bench/{task.suite}/{task.index}/{name}", partial(run, task, name)
 
 
-def all_runs(examples: Path) -> Iterable[tuple[str, Callable[[], dict[str, Any]]]]:
+def probe_runs(probes: Path) -> Iterable[tuple[str, Callable[[], dict[str, Any]]]]:
+    from besselnav import load_scenario, simulate
+
+    def run(path: Path) -> dict[str, Any]:
+        return simulation_record(simulate(load_scenario(path)))
+
+    for path in sorted(probes.glob("*.toml")):
+        yield f"probe/{path.stem}", partial(run, path)
+
+
+def all_runs(examples: Path, probes: Path) -> Iterable[tuple[str, Callable[[], dict[str, Any]]]]:
     yield from paper_runs()
     yield from example_runs(examples)
     yield from bench_runs()
+    yield from probe_runs(probes)
 
 
 # -- comparison -----------------------------------------------------------------------------------
 
 
 def differences(recorded: Any, now: Any, where: str = "") -> list[str]:
-    """Where ``now`` differs from ``recorded``: bit-equal arrays and numbers within
-    :data:`TOLERANCE` (relative, absolute below 1) are equal."""
+    """Where ``now`` differs from ``recorded``: arrays must have the same bits, numbers of the
+    summary be within :data:`TOLERANCE` (relative, absolute below 1)."""
     if isinstance(recorded, dict) and isinstance(now, dict):
         if "sha256" in recorded and "sha256" in now:
             if recorded["sha256"] == now["sha256"]:
                 return []
             if recorded["length"] != now["length"]:
                 return [f"{where}: {now['length']} samples, recorded {recorded['length']}"]
-            return differences(recorded["samples"], now["samples"], where + "[samples]")
+            moved = differences(recorded["samples"], now["samples"], where + "[samples]")
+            return [f"{where}: other bits"] + moved[:2]
         out = []
         for key in sorted(set(recorded) | set(now)):
             if key not in now:
@@ -223,44 +245,33 @@ def differences(recorded: Any, now: Any, where: str = "") -> list[str]:
     return [] if recorded == now else [f"{where}: {now!r}, recorded {recorded!r}"]
 
 
-def bit_differences(recorded: Any, now: Any, where: str = "") -> list[str]:
-    """The arrays whose bits differ from the record's (their numbers may still be within 1e-12)."""
-    if isinstance(recorded, dict) and isinstance(now, dict):
-        if "sha256" in recorded:
-            return [] if recorded["sha256"] == now.get("sha256") else [where]
-        out = []
-        for key in sorted(set(recorded) & set(now)):
-            out += bit_differences(recorded[key], now[key], f"{where}.{key}")
-        return out
-    return []
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("action", choices=("record", "check"))
     parser.add_argument("path", type=Path)
     parser.add_argument("--examples", type=Path, default=Path("examples"))
+    parser.add_argument("--probes", type=Path, default=Path("tests/fixtures/loop-probes"))
     parser.add_argument("--only", default="", help="run only the keys starting with this")
     args = parser.parse_args(argv)
-    recorded = json.loads(args.path.read_text()) if args.action == "check" else {}
+    merging = args.action == "record" and args.only and args.path.exists()
+    recorded = json.loads(args.path.read_text()) if args.action == "check" or merging else {}
     runs: dict[str, Any] = {}
     failed = 0
-    for key, run in all_runs(args.examples):
+    for key, run in all_runs(args.examples, args.probes):
         if not key.startswith(args.only):
             continue
         runs[key] = _plain(run())
         if args.action == "check":
             found = differences(recorded.get(key), runs[key], key)
-            bits = bit_differences(recorded.get(key), runs[key], key)
             if found:
                 failed += 1
                 print(f"DIFFERS {key}:", *found[:8], sep="\n  ")
-            elif bits:
-                print(f"within {TOLERANCE:g} {key}: bits differ in", ", ".join(bits[:4]))
             else:
                 print(f"same    {key}")
             sys.stdout.flush()
     if args.action == "record":
+        if merging:
+            runs = {**recorded, **runs}
         args.path.parent.mkdir(parents=True, exist_ok=True)
         # One run a line: a change shows as the lines of the runs it changed.
         lines = (f"{json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in runs.items())

@@ -103,7 +103,7 @@ class SampledRun:
         self.position = (
             None
             if scenario.sensors.position is None
-            else PositionReader(scenario.sensors.position, settings.seed, period)
+            else PositionReader(scenario.sensors.position, settings.seed, rate)
         )
         sensors: list[Sensor] = [self.heading]
         if self.position is not None:

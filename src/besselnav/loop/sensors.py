@@ -214,19 +214,22 @@ class PositionReader:
     ----------
     sensor : PositionSensor
     seed : int
-    period : float
-        Control period, s (the walk grows by ``drift sqrt(T) N(0, I)`` every period).
+    rate : float
+        Control rate, Hz (the walk grows by ``drift sqrt(T) N(0, I)`` every period ``T = 1 /
+        rate``; the fixes come when ``floor(k sensor.rate / rate)`` steps up, the ratio divided,
+        not multiplied by ``T``, which can differ from it by an ulp and move a fix by a sample).
     """
 
     name = "position"
 
-    def __init__(self, sensor: PositionSensor, seed: int = 0, period: float = 1.0) -> None:
+    def __init__(self, sensor: PositionSensor, seed: int = 0, rate: float = 1.0) -> None:
+        period = 1.0 / rate
         self.sensor = sensor
         self.noise_x = SampleNoise(seed, POSITION_X_STREAM)
         self.noise_y = SampleNoise(seed, POSITION_Y_STREAM)
         self.walk_x = SampleNoise(seed, ODOMETRY_X_STREAM)
         self.walk_y = SampleNoise(seed, ODOMETRY_Y_STREAM)
-        self.ratio = 1.0 if sensor.rate is None else min(1.0, sensor.rate * period)
+        self.ratio = 1.0 if sensor.rate is None else min(1.0, sensor.rate / rate)
         self.walk = sensor.drift * math.sqrt(period)
         #: The random walk's error at the current sample, m.
         self.odometry = (0.0, 0.0)
