@@ -49,6 +49,15 @@ def _limit(name: str, value: float) -> float:
     return number
 
 
+#: The four body limits, by name.
+_BODY = ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration")
+
+
+def _any_finite(limits: BodyLimits | MotionLimits) -> bool:
+    """Whether any of the four body limits is finite."""
+    return not all(math.isinf(getattr(limits, name)) for name in _BODY)
+
+
 @dataclass(frozen=True, slots=True)
 class BodyLimits:
     """The robot body's limits, ``[robot.limits]`` of a scenario file (``inf``: none).
@@ -71,13 +80,13 @@ class BodyLimits:
     max_turn_acceleration: float = math.inf
 
     def __post_init__(self) -> None:
-        for name in ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"):
+        for name in _BODY:
             object.__setattr__(self, name, _limit(name, getattr(self, name)))
 
     @property
     def any(self) -> bool:
         """Whether any limit is finite."""
-        return not all(math.isinf(getattr(self, n)) for n in _BODY)
+        return _any_finite(self)
 
     def with_drive(self, drive: DifferentialDrive | None) -> MotionLimits:
         """These limits and ``drive``'s, as a plant applies them."""
@@ -92,9 +101,6 @@ class BodyLimits:
     def to_dict(self) -> dict[str, Any]:
         """The limits set, as ``[robot.limits]`` (an infinite one is left out)."""
         return {n: getattr(self, n) for n in _BODY if math.isfinite(getattr(self, n))}
-
-
-_BODY = ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration")
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,8 +133,7 @@ class MotionLimits:
     def __post_init__(self) -> None:
         for name in _BODY:
             object.__setattr__(self, name, _limit(name, getattr(self, name)))
-        limited = not all(math.isinf(getattr(self, name)) for name in _BODY)
-        object.__setattr__(self, "body_limited", limited)
+        object.__setattr__(self, "body_limited", _any_finite(self))
 
     def body(
         self, command: tuple[float, float], previous: tuple[float, float], period: float
@@ -137,22 +142,32 @@ class MotionLimits:
         ``previous`` (the body speeds sent over the last period): the speed limits first, both
         scaled by one factor so that the curvature is kept; then the change from ``previous``
         limited, the change of both scaled by one factor.  ``previous`` lies within the speed
-        limits, so the result does too (the box is convex).
+        limits, so the result does too (the box is convex).  A command within every limit is
+        returned as it is (``previous + (v - previous)`` need not round back to ``v``).
 
         Raises ValueError for a non-finite command, which no limit can scale.
         """
+        return self._body(command, previous, period)[:2]
+
+    def _body(
+        self, command: tuple[float, float], previous: tuple[float, float], period: float
+    ) -> tuple[float, float, bool]:
+        """:meth:`body` and whether a limit changed the command."""
         v, omega = command
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"the controller commanded a non-finite (v, omega) = ({v}, {omega})")
         scale = max(1.0, abs(v) / self.max_speed, abs(omega) / self.max_turn_rate)
-        v, omega = v / scale, omega / scale
+        if scale > 1.0:
+            v, omega = v / scale, omega / scale
         dv, domega = v - previous[0], omega - previous[1]
         change = max(
             1.0,
             abs(dv) / (self.max_acceleration * period),
             abs(domega) / (self.max_turn_acceleration * period),
         )
-        return previous[0] + dv / change, previous[1] + domega / change
+        if change > 1.0:
+            return previous[0] + dv / change, previous[1] + domega / change, True
+        return v, omega, scale > 1.0
 
     def deliver(
         self,
@@ -166,8 +181,7 @@ class MotionLimits:
         v, omega = command
         limited = False
         if self.body_limited:
-            v, omega = self.body(command, previous, period)
-            limited = (v, omega) != command
+            v, omega, limited = self._body(command, previous, period)
         drive = self.drive
         if drive is None:
             return Delivery(v, omega, 0.0, 0.0, limited)
