@@ -161,7 +161,8 @@ def test_polar_cbf_never_enters_a_region_while_its_qp_is_feasible(drawn) -> None
         assert record.min_clearance >= 0.0
 
 
-def test_polar_cbf_without_the_solver_names_the_extra(monkeypatch) -> None:
+def test_polar_cbf_without_the_solver_says_how_to_install_it(monkeypatch) -> None:
+    # Clarabel is a dependency of besselnav (no extra): the message names the package.
     import builtins
 
     real = builtins.__import__
@@ -172,7 +173,7 @@ def test_polar_cbf_without_the_solver_names_the_extra(monkeypatch) -> None:
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", refuse)
-    with pytest.raises(ImportError, match=r"besselnav\[bench\]"):
+    with pytest.raises(ImportError, match=r"polar-cbf .* Clarabel .* pip install clarabel"):
         PolarCBF()
 
 

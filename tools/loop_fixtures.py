@@ -219,7 +219,7 @@ def differences(recorded: Any, now: Any, where: str = "") -> list[str]:
             if recorded["length"] != now["length"]:
                 return [f"{where}: {now['length']} samples, recorded {recorded['length']}"]
             moved = differences(recorded["samples"], now["samples"], where + "[samples]")
-            return [f"{where}: other bits"] + moved[:2]
+            return [f"{where}: other bits", *moved[:2]]
         out = []
         for key in sorted(set(recorded) | set(now)):
             if key not in now:

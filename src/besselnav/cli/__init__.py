@@ -317,10 +317,21 @@ def _continued(args: argparse.Namespace) -> str:
 
 def _as_typed(error: Exception, args: argparse.Namespace) -> Exception:
     """A library's parameter error named by the option the user typed (``cases`` is
-    ``--cases``): each command's ``options`` maps the library's names to its options."""
+    ``--cases``): each command's ``options`` maps the library's names to its options; a name of
+    the scenario, of a command that read a scenario file, is the file's key (``avoidance`` is
+    ``FILE: controller.avoidance``)."""
     options: dict[str, str] = getattr(args, "options", {})
-    if isinstance(error, ParameterError) and error.parameter in options:
+    if not isinstance(error, ParameterError):
+        return error
+    if error.parameter in options:
         return error.renamed(options[error.parameter])
+    scenario = getattr(args, "scenario", None)
+    if isinstance(scenario, str | Path):
+        from ..io.scenario_file import file_key
+
+        key = file_key(error.parameter)
+        if key is not None:
+            return error.renamed(f"{scenario}: {key}")
     return error
 
 

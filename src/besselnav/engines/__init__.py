@@ -85,13 +85,19 @@ ENGINES: dict[str, Engine] = {
 def check(scenario: Scenario) -> Scenario:
     """``scenario``, if its engine and its avoidance mode can run it; else a
     :class:`besselnav._validation.ParameterError` naming the key (``engine``, ``rate``,
-    ``avoidance``, ``terms``, ``regions`` or ``basis``)."""
+    ``avoidance``, ``terms``, ``regions``, ``basis``, ``limits``, ``feedback`` or a sensor)."""
     name = scenario.settings.engine
     if name not in ENGINES:
         known = ", ".join(repr(e) for e in ENGINES)
         raise validation.ParameterError("engine", f"must be one of {known}, got {name!r}")
     engine = ENGINES[name]
     check_mode(scenario)
+    if not engine.sampled and scenario.limits.any:
+        raise validation.ParameterError(
+            "limits",
+            f"the body's limits are applied by the sampled engine only; the {name!r} engine "
+            "drives the closed form's own speeds (use engine 'sampled')",
+        )
     if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
         # turn rate overshoots theta = 0 within one period.

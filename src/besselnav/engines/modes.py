@@ -27,6 +27,7 @@ from .. import _validation as check
 from ..avoidance.boundary import BoundaryRule, Rule
 from ..avoidance.guarded import GuardedRule, peak_speed
 from ..core.basis import BesselTypeBasis
+from ..core.sensors import HeadingSensor
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import Tracer, run_hybrid
@@ -245,6 +246,33 @@ def check_mode(scenario: Scenario) -> None:
             "basis",
             f"avoidance {name!r} needs basis 'bessel' (its planner screens and certifies "
             f"eq. 1's closed form G(theta) C as the path driven), got {basis.name!r}",
+        )
+    if engine == "sampled" and mode.segments == "planned":
+        _check_planned_inputs(scenario, mode)
+
+
+def _check_planned_inputs(scenario: Scenario, mode: AvoidanceMode) -> None:
+    """Refuse what a sampled robot on planned segments would not read: it re-plans where the
+    paper's controller re-fits, and the ``planned`` mode is given its true pose with the map."""
+    name = mode.name
+    pose = "is given its true pose" if mode.map == "given" else "integrates its odometry"
+    if scenario.feedback.refit:
+        raise check.ParameterError(
+            "feedback",
+            f"avoidance {name!r} on the sampled engine re-plans (it {pose}); it has no re-fit "
+            "(use feedback 'none')",
+        )
+    if scenario.sensors.position is not None:
+        raise check.ParameterError(
+            "sensors.position",
+            f"avoidance {name!r} on the sampled engine {pose}: it reads no position sensor "
+            "(remove [sensors.position])",
+        )
+    if mode.map == "given" and scenario.sensors.heading != HeadingSensor():
+        raise check.ParameterError(
+            "sensors.heading",
+            f"avoidance {name!r} on the sampled engine is given its true pose with the map: it "
+            "reads no heading sensor (remove [sensors.heading], or use avoidance 'sensed')",
         )
 
 

@@ -16,7 +16,12 @@ where a speed limit is given, else at the scenario's ``a`` (as the analytic and 
 the planned mode); ``sensed`` needs the speed and acceleration limits (its speed within the free
 space it senses is a braking distance).  The run ends when the last segment's heading settles at
 ``theta_stop`` (``converged`` within the goal tolerance, else ``stopped``), at ``time_limit``, or
-at the controller's own ending.
+at the controller's own ending.  The time limit is ten times the ideal time to ``theta_stop``
+(:data:`TIME_LIMIT_FACTOR`) at the gain that times the run: the scenario's ``a``, or, for a run
+timed by the limits, the gain of its first planned segment (:class:`FirstPlanTimeLimit`).
+
+Neither re-fits (they re-plan), and ``planned`` reads its true pose: :func:`.modes.check_mode`
+refuses a position sensor, ``feedback = "refit"`` and, for ``planned``, a heading sensor.
 """
 
 from __future__ import annotations
@@ -43,12 +48,48 @@ from ..loop import (
     TimeLimit,
     run,
 )
+from ..loop.endings import RunState
 from ..planning.planner import PlannerSettings
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
+
+
+class FirstPlanTimeLimit:
+    """``time_limit`` at :data:`TIME_LIMIT_FACTOR` times the time the gain of the first planned
+    segment takes from its start heading to ``theta_stop`` (a run timed by the limits is not
+    timed by the scenario's ``a``); ``fallback`` samples while no segment has been planned.
+
+    Parameters
+    ----------
+    rate : float
+        Control rate, Hz.
+    theta_stop : float
+        rad.
+    fallback : int
+        Samples, until a first segment is planned.
+    """
+
+    def __init__(self, rate: float, theta_stop: float, fallback: int) -> None:
+        self.rate, self.theta_stop, self.fallback = rate, theta_stop, fallback
+        self.steps: int | None = None
+
+    def reset(self) -> None:
+        self.steps = None
+
+    def check(self, run: RunState) -> str | None:
+        if self.steps is None:
+            controller = run.controller
+            plans = controller.pieces.plans  # type: ignore[attr-defined]
+            if plans:
+                theta0 = abs(plans[0][0].theta0)
+                gain = abs(controller.controller.a)  # type: ignore[attr-defined]
+                ideal = max(0.0, math.log(theta0 / self.theta_stop)) / gain
+                self.steps = math.ceil(TIME_LIMIT_FACTOR * max(1, ideal * self.rate)) + 1
+        limit = self.fallback if self.steps is None else self.steps
+        return "time_limit" if run.k >= limit else None
 
 
 def simulate_planned_sampled(
@@ -96,11 +137,16 @@ def simulate_planned_sampled(
         sensors = [PoseReader(), distance]
         regions = problem.regions
     timed_by_limits = math.isfinite(scenario.limits.max_speed)
+    time_limit = (
+        FirstPlanTimeLimit(rate, settings.theta_stop, step_limit)
+        if timed_by_limits
+        else TimeLimit(step_limit, "time_limit")
+    )
     loop_settings = LoopSettings(
         rate=rate,
         endings=(
             HeadingSettled((0.0, 0.0), 0.0, settings.theta_stop, goal.tolerance),
-            TimeLimit(step_limit, "time_limit"),
+            time_limit,
         ),
         collision="deferred",
         depth_tolerance=settings.depth_tolerance,
@@ -121,6 +167,10 @@ def simulate_planned_sampled(
     record = run(plant, sensors, controller, problem.packed, loop_settings, task, problem.report)
     problem.report(problem.t_stop)
     pieces = controller.pieces
+    closed_loop = None
+    if disturbed is not None:
+        # The sampled engine's entry, with no re-fit (these modes re-plan).
+        closed_loop = {**disturbed.summary(record.steps), "refits": 0, "refit_times": []}
     return sampled_result(
         scenario,
         problem,
@@ -128,6 +178,7 @@ def simulate_planned_sampled(
         plant,
         pieces.switches,
         pieces.coefficients,
+        closed_loop=closed_loop,
         planned=_summary(pieces, controller),
     )
 

@@ -99,6 +99,17 @@ _CORE_NAMES = {
 }
 
 
+def file_key(parameter: str) -> str | None:
+    """The scenario file's key path of a library parameter's name (``avoidance`` is
+    ``controller.avoidance``, ``sensors.heading`` is itself); None for a name that is not a
+    scenario's (a study's ``rates``)."""
+    if parameter in _CORE_NAMES:
+        return _CORE_NAMES[parameter]
+    if parameter.split(".")[0].split("[")[0] in _TOP_LEVEL[0] | _TOP_LEVEL[1]:
+        return parameter
+    return None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file.
 

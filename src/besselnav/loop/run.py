@@ -47,6 +47,9 @@ from .sensors import Readings, Sample, Sensor
 
 #: The lowest clearance of an immediate check is reported to this, m (the benchmark's).
 REPORT_TOLERANCE = 1e-4
+#: Samples between two progress reports of a run stepped sample by sample (about 0.1 s of
+#: Python's work; the closed-form stretches report at their own chunks).
+PROGRESS_EVERY = 1 << 12
 #: A state beyond this magnitude has left double precision's useful range (``guard_range``).
 STATE_LIMIT = 1e100
 
@@ -261,9 +264,13 @@ class LoopRun:
     # -- a run ----------------------------------------------------------------------------------
 
     def every_sample(self) -> str:
-        """Take sample after sample until the run ends; its status."""
+        """Take sample after sample until the run ends; its status.  The progress callback hears
+        every :data:`PROGRESS_EVERY` samples."""
         guard = self.settings.guard_range
+        reporting = self.progress is not None
         while True:
+            if reporting and self.k % PROGRESS_EVERY == 0 and self.k:
+                self.report()
             status = self.ending()
             if status is not None:
                 return status

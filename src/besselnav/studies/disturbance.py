@@ -41,7 +41,9 @@ from .. import _validation as check
 from ..core.disturbances import Disturbances, Kick, Slip
 from ..core.feedback import DEFAULT_REFIT_TOLERANCE, Feedback
 from ..core.sensors import PositionSensor
+from ..engines import check as check_scenario
 from ..engines import simulate
+from ..engines.modes import AVOIDANCE
 from ..result import SimulationResult
 from ..scenario import Scenario
 from .disturbance_records import KINDS, DisturbanceStudy, Kind, StudyPoint, StudyRun, Variant
@@ -304,8 +306,17 @@ def study_disturbance(
     )
     first_seed = base.settings.seed
     seed_list = tuple(range(first_seed, first_seed + seeds))
-    for variant in variants:  # a variant this sensor cannot run: refused before any run
-        configured(base, variant, sensor, tolerance)
+    replans = (
+        AVOIDANCE[base.avoidance].segments == "planned" if base.avoidance in AVOIDANCE else False
+    )
+    if replans and any(variant.feedback == "refit" for variant in variants):
+        raise check.ParameterError(
+            "avoidance",
+            "the disturbance study compares the open loop with the re-fit (feedback 'refit'), "
+            f"which avoidance {base.avoidance!r} does not have on the sampled engine (it re-plans)",
+        )
+    for variant in variants:  # a variant the engine cannot run: refused before any run
+        check_scenario(configured(base, variant, sensor, tolerance))
 
     # The undisturbed open loop first, here: its time places the kick and scales the drift.
     reference_variant = Variant("none", "none")

@@ -12,6 +12,7 @@ This module is numerical only; the figure is in :mod:`besselnav.plots.hardware`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -21,6 +22,8 @@ import numpy as np
 
 from .. import _validation as check
 from ..engines import simulate
+from ..engines.modes import AVOIDANCE
+from ..loop.limits import BodyLimits
 from ..result import SimulationResult
 from ..scenario import Scenario
 
@@ -167,7 +170,8 @@ def study_rate(
     Raises
     ------
     ParameterError
-        For a rate out of range, before anything is run.
+        For a rate out of range, or a mode the ideal engines do not run, before anything is
+        run.
     """
     if not len(rates):
         raise check.ParameterError("rates", "must name at least one rate")
@@ -187,9 +191,18 @@ def study_rate(
         return lambda fraction: report(min(1.0, done + weight * fraction))
 
     ideal = "analytic" if scenario.controller.basis.models_motion else "ode"
+    engines = AVOIDANCE[scenario.avoidance].engines if scenario.avoidance in AVOIDANCE else None
+    if engines is not None and ideal not in engines:
+        raise check.ParameterError(
+            "avoidance",
+            f"the rate study compares sampled runs with the ideal controller's ({ideal} engine), "
+            f"which avoidance {scenario.avoidance!r} does not have",
+        )
     if stage is not None:
         stage(f"ideal run ({ideal})")
-    reference = simulate(scenario, engine=ideal, progress=part(float(weights[0])))
+    # The ideal controller: the body's limits belong to the sampled robot.
+    unlimited = dataclasses.replace(scenario, limits=BodyLimits())
+    reference = simulate(unlimited, engine=ideal, progress=part(float(weights[0])))
     done += float(weights[0])
     points = []
     for rate, weight in zip(checked, weights[1:], strict=True):

@@ -40,7 +40,7 @@ from ...core.switching import SingularSystemError
 from ...scenario import Scenario
 from .. import simulate
 from ..analytic import canonical_grid
-from ..modes import AVOIDANCE
+from ..modes import AVOIDANCE, check_mode
 from . import _cache  # noqa: F401  (first: drops a stale compiled kernel before it loads)
 from .hybrid import trace_cases
 from .layout import Geometry
@@ -137,6 +137,7 @@ def simulate_batch(
             "the batch engine is analytic: it needs engine 'analytic' "
             f"(got {scenario.settings.engine!r})",
         )
+    check_mode(scenario)  # an unknown mode's name is refused, with the closest known one
     if not AVOIDANCE[scenario.avoidance].batch:
         raise check.ParameterError(
             "avoidance",
