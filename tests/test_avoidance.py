@@ -15,9 +15,8 @@ from hypothesis import strategies as st
 import besselnav as bn
 from besselnav import cli
 from besselnav._validation import ParameterError
-from besselnav.engines import AVOIDANCE, rules
-from besselnav.engines.boundary import BoundaryRule
-from besselnav.engines.guarded import (
+from besselnav.avoidance.boundary import BoundaryRule
+from besselnav.avoidance.guarded import (
     CASCADE_BREAKS,
     CASCADE_SWITCHES,
     EQ6_POSITION,
@@ -26,6 +25,8 @@ from besselnav.engines.guarded import (
     GuardedRule,
     is_cascade,
 )
+from besselnav.core import rules
+from besselnav.engines import AVOIDANCE
 from besselnav.io.scenario_file import load_scenario
 from helpers import examples, refused_by_check_and_run
 
@@ -232,7 +233,7 @@ def test_guarded_sampled_ends_nearer_the_goal_of_the_zeno_trap() -> None:
 
 def test_the_default_is_the_paper_and_the_table_names_every_mode() -> None:
     assert bn.Scenario(bn.Pose(1.5, -5.0, 2.0)).avoidance == "paper"
-    assert list(AVOIDANCE) == ["paper", "guarded", "planned"]
+    assert list(AVOIDANCE) == ["paper", "guarded", "planned", "sensed"]
     assert "avoidance" not in bn.Scenario(bn.Pose(1.5, -5.0, 2.0)).to_dict()["controller"]
 
 
@@ -293,14 +294,14 @@ def test_bessel_guarded_commands_stay_within_the_speed_limit_where_bessels_do_no
     for name in ("bessel", "bessel-guarded"):
         controller = make_controller(name)
         commands: list[float] = []
-        command = controller.command
+        command = controller.compute_command
 
-        def recorded(t, pose, sensing, command=command, commands=commands):
-            v, omega = command(t, pose, sensing)
+        def recorded(readings, command=command, commands=commands):
+            v, omega = command(readings)
             commands.append(abs(v))
             return v, omega
 
-        controller.command = recorded  # type: ignore[method-assign]
+        controller.compute_command = recorded  # type: ignore[method-assign]
         record = run_case(controller, case, limits)
         if name == "bessel":
             assert record.switches >= 1  # the circle is met (bessel-guarded plans round it)

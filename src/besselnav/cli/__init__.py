@@ -17,11 +17,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .._validation import ParameterError
 from .._version import __version__
 from .bench import add_parser as add_bench
 from .check import REGIONS_LISTED, check_scenario
 from .commands import (
     FIGURE_FORMATS,
+    STUDY_OPTIONS,
     run_compare,
     run_paper,
     run_scenario,
@@ -29,6 +31,8 @@ from .commands import (
     run_study_rate,
     run_sweep_command,
 )
+from .examples import add_parser as add_examples
+from .examples import scenario_path
 from .export import add_parser as add_export
 
 
@@ -63,13 +67,36 @@ def _names(text: str) -> list[str]:
     return names
 
 
+#: What SCENARIO may be, in every command's help.
+SCENARIO_HELP = (
+    "a scenario file (TOML, docs/scenarios.md), or the name of an example that ships with "
+    "besselnav (paper, two-circles, ...: `besselnav examples` lists them)"
+)
+
+
+class _Commands:
+    """The sub-command parsers, each made without abbreviations (see :func:`_parser`)."""
+
+    def __init__(self, actions: Any) -> None:
+        self.actions = actions
+
+    def add_parser(self, name: str, **options: Any) -> argparse.ArgumentParser:
+        parser: argparse.ArgumentParser = self.actions.add_parser(
+            name, allow_abbrev=False, **options
+        )
+        return parser
+
+
 def _parser() -> argparse.ArgumentParser:
+    # No abbreviations anywhere (allow_abbrev=False on every parser): a prefix of one option
+    # (`--robot` of `--robot-radius`) would otherwise be read as that option.
     parser = argparse.ArgumentParser(
         prog="besselnav",
         description="Bessel's controller for unicycle robots with obstacle avoidance.",
+        allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"besselnav {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    commands = _Commands(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
 
     paper = commands.add_parser(
         "paper",
@@ -88,7 +115,7 @@ def _parser() -> argparse.ArgumentParser:
         "summary.json, trajectory.csv, trajectory.FORMAT, timeseries.FORMAT and, with "
         "--animate, trajectory.gif.",
     )
-    run.add_argument("scenario", type=Path, metavar="SCENARIO")
+    run.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     _common(run, "<scenario name>-run")
     run.add_argument("--animate", action="store_true", help="also write trajectory.gif")
     run.add_argument(
@@ -104,7 +131,7 @@ def _parser() -> argparse.ArgumentParser:
         help="compare the bessel, small-angle and polynomial controllers over start headings",
         description="Run the bessel, small-angle and polynomial controllers over a grid of start "
         "headings (0.1 to 3 rad) and distances, with and without a region in the way, and write "
-        "compare.json, compare.md (the table) and compare.png.",
+        "compare.json, compare.md (the table) and compare.png. Cost: 198 runs, about 10 s.",
     )
     _common(compare, "compare-output")
     compare.set_defaults(handler=run_compare)
@@ -116,9 +143,9 @@ def _parser() -> argparse.ArgumentParser:
         "heading) or from random poses, with the compiled batch engine, and write sweep.json "
         "(settings, counts per status, wall time), sweep.npz (the arrays) and sweep.png. The "
         "first sweep after installation compiles the engine's kernel (about a minute); later "
-        "ones load it from numba's cache.",
+        "ones load it from numba's cache. Cost: about 100,000 cases a second on 2 cores.",
     )
-    sweep.add_argument("scenario", type=Path, metavar="SCENARIO")
+    sweep.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     sweep.add_argument(
         "--grid", type=int, nargs=2, metavar=("NX", "NY"), help="start positions on an NX x NY grid"
     )
@@ -146,7 +173,7 @@ def _parser() -> argparse.ArgumentParser:
         "accepts, `run` does not refuse for its input. Warns when the goal lies inside a region "
         "or within reach of one.",
     )
-    check.add_argument("scenario", type=Path, metavar="SCENARIO")
+    check.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     check.add_argument(
         "--verbose",
         action="store_true",
@@ -159,9 +186,10 @@ def _parser() -> argparse.ArgumentParser:
         help="penetration and final error of the sampled engine against the sample rate",
         description="Run SCENARIO with the sampled engine at each rate (its drive and sensors "
         "apply) and once with the ideal controller, and write rate-study.json, rate-study.csv "
-        "and rate-study.FORMAT (penetration depth and final error against the rate).",
+        "and rate-study.FORMAT (penetration depth and final error against the rate). Cost: "
+        "grows with the rate; the default rates on paper-diffdrive, 94 s on 2 loaded cores.",
     )
-    study.add_argument("scenario", type=Path, metavar="SCENARIO")
+    study.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     study.add_argument(
         "--rates",
         type=float,
@@ -174,7 +202,7 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument(
         "--format", choices=FIGURE_FORMATS, default="png", help="format of the figure"
     )
-    study.set_defaults(handler=run_study_rate)
+    study.set_defaults(handler=run_study_rate, options={"rates": "--rates"})
 
     disturbance = commands.add_parser(
         "study-disturbance",
@@ -184,11 +212,13 @@ def _parser() -> argparse.ArgumentParser:
         "grid of sizes, for feedback none and refit, several seeds per point, and write "
         "study.json (every run), study.md (median, min and max final distance per point) and "
         "study.png (error against size, log-log). The re-fit reads [sensors.position], or 1 cm "
-        "noise at 1 Hz. Cost: one full sampled run per size, variant and seed; on "
-        "examples/paper-diffdrive.toml (5 million steps) a run takes a few seconds, one with "
-        "hundreds of re-fits longer.",
+        "noise at 1 Hz. Cost: one full sampled run per size, variant and seed (4 variants); on "
+        "paper-diffdrive (5 million steps) a run takes about a second, but a re-fit at nearly "
+        "every position reading (5 mrad of heading noise, no filter) 10 to 25 minutes: the "
+        "default study takes most of an hour on 2 cores, --kinds kick,drift,heading --heading "
+        "1e-4 1e-3 --seeds 1 under two minutes (README, 'What each command costs').",
     )
-    disturbance.add_argument("scenario", type=Path, metavar="SCENARIO")
+    disturbance.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     disturbance.add_argument(
         "--kinds",
         type=_names,
@@ -226,10 +256,11 @@ def _parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=os.cpu_count() or 1, help="local processes (one per core)"
     )
     _common(disturbance, "<scenario name>-disturbance-study")
-    disturbance.set_defaults(handler=run_study_disturbance)
+    disturbance.set_defaults(handler=run_study_disturbance, options=STUDY_OPTIONS)
 
     add_bench(commands, _common)
     add_export(commands, _common)
+    add_examples(commands, _common)
     return parser
 
 
@@ -250,6 +281,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        if getattr(args, "scenario", None) is not None:
+            # A file of that path, or an example that ships with besselnav by its name.
+            args.scenario = scenario_path(args.scenario)
         return int(args.handler(args))
     except BrokenPipeError:
         # stdout closed early (`besselnav check big.toml | head`): not an error to report; stdout
@@ -259,19 +293,46 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as error:
         # ValueError: bad input (scenario files, parameters, output directories, ...);
         # OSError: anything the output layer did not already name (stdout closed, ...).
-        print(f"besselnav: error: {_one_line(error)}", file=sys.stderr)
+        print(f"besselnav: error: {_one_line(_as_typed(error, args))}", file=sys.stderr)
         return 2
     except RuntimeError as error:
         print(f"besselnav: failed: {_one_line(error)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("besselnav: interrupted", file=sys.stderr)
+        print(f"besselnav: interrupted{_continued(args)}", file=sys.stderr)
         return 130
     except _Terminated:
-        print("besselnav: interrupted (terminated)", file=sys.stderr)
+        print(f"besselnav: interrupted (terminated){_continued(args)}", file=sys.stderr)
         return 143
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _continued(args: argparse.Namespace) -> str:
+    """What continues an interrupted command, where one can (``bench --resume``): the handler
+    sets ``args.resumable`` to it."""
+    how: str | None = getattr(args, "resumable", None)
+    return f"; {how}" if how else ""
+
+
+def _as_typed(error: Exception, args: argparse.Namespace) -> Exception:
+    """A library's parameter error named by the option the user typed (``cases`` is
+    ``--cases``): each command's ``options`` maps the library's names to its options; a name of
+    the scenario, of a command that read a scenario file, is the file's key (``avoidance`` is
+    ``FILE: controller.avoidance``)."""
+    options: dict[str, str] = getattr(args, "options", {})
+    if not isinstance(error, ParameterError):
+        return error
+    if error.parameter in options:
+        return error.renamed(options[error.parameter])
+    scenario = getattr(args, "scenario", None)
+    if isinstance(scenario, str | Path):
+        from ..io.scenario_file import file_key
+
+        key = file_key(error.parameter)
+        if key is not None:
+            return error.renamed(f"{scenario}: {key}")
+    return error
 
 
 def _one_line(error: Exception) -> str:

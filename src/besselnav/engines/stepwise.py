@@ -3,13 +3,13 @@
 With wheel slip (:mod:`besselnav.core.disturbances`) the heading's recurrence
 ``theta_(k+1) = theta_k + omega_k T`` takes ``omega_k`` from the slipped wheel speeds, which
 depend on the commanded forward speed ``u1 = H(theta_m) C`` (eq. 3) at that sample: there is no
-closed form, and :meth:`besselnav.engines.sampled._SampledRun.step` (the reference, in Python)
+closed form, and :meth:`besselnav.loop.LoopRun.step` (the reference, in Python)
 takes every sample.  :func:`.stepwise_kernel.advance` is that step compiled (numba), for the
 samples in which nothing needs Python; it stops *before* a sample that does, leaves the state as
 it was at that sample, and the engine takes it by ``step`` and resumes:
 
 * the end (``|theta| <= theta_stop``) or the last sample it was given (the engine cuts that before
-  the next kick, :meth:`.closed_loop.ClosedLoop.first_kick`, and at the time limit);
+  the next kick, :meth:`besselnav.loop.Disturbed.first_kick`, and at the time limit);
 * a re-fit (the position reading off the prediction ``G(theta_m) C`` by more than the tolerance,
   :mod:`besselnav.core.feedback`), a contact decision that switches or stops
   (:class:`.contact.ContactRule`: the compiled loop follows its rule only while it decides
@@ -20,19 +20,19 @@ it was at that sample, and the engine takes it by ``step`` and resumes:
   heading off by thousands of radians and more in a sample, and such a run is about to leave that
   range: scipy's ``J_n`` in the Python step takes those samples).
 
-Within a sample the order is the reference's (:mod:`.closed_loop`): sensors, the re-fit test, the
-contact rule, the command, the wheel limits (:meth:`besselnav.core.drive.DifferentialDrive.deliver`,
-saturation and acceleration, taken here, not handed back), the slip, one exact arc plus the
-drift; the row of every ``stride``-th sample, the lowest clearance at the samples and the arcs in
-doubt about it (:class:`.arcs.LowestClearance`, which the engine resolves as before).  The random
-draws are the reference's: each stream's draws of the samples covered are drawn by
-:class:`besselnav.core.sensors.SampleNoise` (they depend only on seed, stream and sample) and
-handed in as one array.  The forward speed and the prediction are the power series of
-:mod:`.forward_speed` (the table lookups of :meth:`.forward_speed.ForwardSpeed.scalar`), and beyond
-:data:`.rules.SERIES_LIMIT` the closed form with the batch kernel's ``J_n``
-(:func:`.batch.basis.bessel_orders`); the clearance is the batch kernel's
-(:func:`.batch.obstacles.clearance`, circles, walls and polygons).  ``tests/test_stepwise.py``
-holds the whole run to the Python steps.
+Within a sample the order is the reference's (:meth:`besselnav.loop.LoopRun.step`): sensors, the
+re-fit test, the contact rule, the command, the wheel limits
+(:meth:`besselnav.core.drive.DifferentialDrive.deliver`, saturation and acceleration, taken here,
+not handed back), the slip, one exact arc plus the drift; the row of every ``stride``-th sample, the
+lowest clearance at the samples and the arcs in doubt about it (:class:`.arcs.LowestClearance`,
+which the engine resolves as before).  The random draws are the reference's: each stream's draws of
+the samples covered are drawn by :class:`besselnav.core.sensors.SampleNoise` (they depend only on
+seed, stream and sample) and handed in as one array.  The forward speed and the prediction are the
+power series of :mod:`.forward_speed` (the table lookups of
+:meth:`.forward_speed.ForwardSpeed.scalar`), and beyond :data:`.rules.SERIES_LIMIT` the closed form
+with the batch kernel's ``J_n`` (:func:`.batch.basis.bessel_orders`); the clearance is the batch
+kernel's (:func:`.batch.obstacles.clearance`, circles, walls and polygons).
+``tests/test_stepwise.py`` holds the whole run to the Python steps.
 
 With a heading filter (:class:`besselnav.core.heading_filter.HeadingKalman`) the loop runs its
 predict and update where the reading is taken, as the step does: the estimate and the turn sent
@@ -49,14 +49,13 @@ other than Bessel's.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Protocol
 
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.controller import BesselController
+from ..core.rules import SERIES_LIMIT
 from .forward_speed import ForwardSpeed, PositionSeries
-from .rules import SERIES_LIMIT
+from .stepped_run import SteppedRun
 from .stepwise_kernel import (
     D_DISTANCE,
     D_DROPOUT,
@@ -133,49 +132,12 @@ from .stepwise_kernel import (
     advance,
 )  # fmt: skip
 
-__all__ = ["EVENT", "CompiledSteps", "SteppedRun", "kernel_cached", "unsupported"]
+__all__ = ["EVENT", "CompiledSteps", "kernel_cached", "unsupported"]
 
 #: After a re-fit the loop evaluates the closed form (as ``step`` does) until the new
 #: coefficients have lasted this many samples; then it builds their series (some milliseconds,
 #: which re-fits at every few samples would pay again and again).
 SERIES_AFTER = 2048
-
-
-class SteppedRun(Protocol):
-    """What the loop reads of a sampled run (:mod:`.sampled`) and writes back."""
-
-    scenario: Any
-    problem: Any
-    controller: BesselController
-    coefficients: FloatArray
-    speed: Any
-    speed_stale: bool
-    segment: int
-    k: int
-    x: float
-    y: float
-    theta: float
-    held: tuple[float, float]
-    wheels: tuple[float, float]
-    path_length: float
-    limited_steps: int
-    contact: Any
-    lowest: Any
-    loop: Any
-    rows: Any
-    heading_sensor: Any
-    heading_filter: Any
-    distance_sensor: Any
-    heading_noise: Any
-    distance_noise: Any
-    dropout_draws: Any
-    drive: Any
-    a: float
-    period: float
-    theta_stop: float
-    tolerance: float
-    stride: int
-    has_regions: bool
 
 
 def unsupported(run: SteppedRun) -> str | None:
@@ -266,6 +228,7 @@ class CompiledSteps:
         params[P_POSITION_LIMIT] = -1.0
         if loop is not None and loop.refitting and series:
             position = loop.prediction(run.coefficients)
+            assert isinstance(position, PositionSeries)  # the Bessel basis: unsupported() else
             along, across, position_counts = position.along, position.across, position.counts
             params[P_POSITION_LEAST], params[P_POSITION_LIMIT] = position.least, SERIES_LIMIT
         draws = self._draws(run, k, count)
@@ -374,6 +337,6 @@ class CompiledSteps:
             if kalman is not None:
                 columns["reading"] = np.ascontiguousarray(rows[:, 9])
                 columns["estimate"] = np.ascontiguousarray(rows[:, 10])
-            run.rows.add(**columns)
+            run.rows.add_arrays(**columns)
         if len(doubts):
             run.lowest.doubt(*(np.ascontiguousarray(doubts[:, c]) for c in range(DOUBT_COLUMNS)))

@@ -1,5 +1,5 @@
 """The compiled loop of :mod:`.stepwise` (numba): one sampled-engine step per sample, as
-:meth:`besselnav.engines.sampled._SampledRun.step` takes it, for the samples in which nothing
+:meth:`besselnav.loop.LoopRun.step` takes it, for the samples in which nothing
 needs Python (the rules, and what stops the loop: :mod:`.stepwise`).
 
 The arrays it takes and gives back are laid out by the index constants below (numba takes
@@ -14,16 +14,17 @@ from pathlib import Path
 from numba import njit
 
 from ..core.basis import FloatArray
+from ..core.rules import SERIES_LIMIT
 from .batch.basis import bessel_orders
 from .batch.obstacles import clearance
 from .compiled_cache import drop_stale
-from .rules import SERIES_LIMIT
 
 # numba stamps a cached function by its own file only; this loop inlines the batch kernel's
 # clearance and calls its J_n, so the cache is dropped when any of these files changes.
 _HERE = Path(__file__).resolve().parent
 drop_stale(
-    [_HERE / "stepwise_kernel.py", _HERE / "rules.py", _HERE / "batch" / "obstacles.py",
+    [_HERE / "stepwise_kernel.py", _HERE.parent / "core" / "rules.py",
+     _HERE.parent / "core" / "statuses.py", _HERE / "batch" / "obstacles.py",
      _HERE / "batch" / "basis.py"],
     _HERE / "__pycache__",
     "stepwise-sources.sha256",
@@ -66,7 +67,7 @@ DOUBT_COLUMNS = 7
 #: Why :func:`advance` stopped: every sample given taken; the next has ``|theta| <= theta_stop``;
 #: the next needs the Python step; the arcs in doubt filled the room given (resolve, go on).
 FREE, STOPPED, EVENT, DOUBTS_FULL = 0, 1, 2, 3
-#: The largest magnitude the engine's state may reach (``_SampledRun._lost``).
+#: The largest magnitude the engine's state may reach (``besselnav.loop.LoopRun.lost``).
 STATE_RANGE = 1e100
 #: Top of the series' term-count tables (:mod:`.forward_speed`).
 GRID_TOP = SERIES_LIMIT
@@ -231,7 +232,8 @@ def advance(
         ):
             reason = EVENT  # beyond the closed form's range (or a NaN reading): Python's
             break
-        # The position reading and the re-fit test (ClosedLoop.refit): a re-fit is Python's.
+        # The position reading and the re-fit test (besselnav.controllers.fitted): a re-fit is
+        # Python's.
         if refitting and abs(measured) > theta_stop:
             read = ratio >= 1.0 or k == 0 or math.floor(k * ratio) != math.floor((k - 1) * ratio)
             if read:

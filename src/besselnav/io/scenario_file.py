@@ -31,6 +31,8 @@ from ..core.feedback import Feedback
 from ..core.frames import Goal, Pose
 from ..core.obstacles import SHAPES, Region
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
+from ..engines import ENGINES, check
+from ..loop.limits import BodyLimits
 from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
@@ -44,7 +46,7 @@ class ScenarioError(ValueError):
 
 _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
-    "robot": ({"x", "y", "theta"}, {"drive"}),
+    "robot": ({"x", "y", "theta"}, {"drive", "limits"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (
         set(),
@@ -60,6 +62,10 @@ _TOP_LEVEL = (
 )
 # Sub-tables of the hardware (docs/hardware.md): (required keys, optional keys).
 _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel_acceleration"})
+_LIMIT_KEYS: tuple[set[str], set[str]] = (
+    set(),
+    {"max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"},
+)
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
@@ -85,11 +91,23 @@ _CORE_NAMES = {
     "avoidance": "controller.avoidance",
     "basis": "controller.basis",
     "regions": "obstacles",
+    "limits": "robot.limits",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",
     "position_sensor.drift": "sensors.position.drift",
 }
+
+
+def file_key(parameter: str) -> str | None:
+    """The scenario file's key path of a library parameter's name (``avoidance`` is
+    ``controller.avoidance``, ``sensors.heading`` is itself); None for a name that is not a
+    scenario's (a study's ``rates``)."""
+    if parameter in _CORE_NAMES:
+        return _CORE_NAMES[parameter]
+    if parameter.split(".")[0].split("[")[0] in _TOP_LEVEL[0] | _TOP_LEVEL[1]:
+        return parameter
+    return None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -179,11 +197,19 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             else reader.get(simulation, key, kind, "simulation")
         )
     settings = reader.build(lambda: SimulationSettings(**settings_args), "simulation")
+    if settings.engine not in ENGINES:
+        known = ", ".join(repr(e) for e in ENGINES)
+        raise reader.error("simulation.engine", f"must be one of {known}, got {settings.engine!r}")
     regions = tuple(reader.obstacles(data.get("obstacles", [])))
     name = reader.get(data, "name", str, "") if "name" in data else default_name
     drive, sensors = _hardware(reader, robot, tables["sensors"])
+    limits = BodyLimits()
+    table = _subtable(reader, robot, "robot", "limits", *_LIMIT_KEYS)
+    if table is not None:
+        limit_args = {k: reader.number(table, k, "robot.limits") for k in table}
+        limits = reader.build(partial(BodyLimits, **limit_args), "robot.limits")
     disturbances = _disturbances(reader, tables["disturbances"])
-    return reader.build(
+    scenario = reader.build(
         lambda: Scenario(
             start,
             bessel,
@@ -196,9 +222,12 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             disturbances,
             feedback,
             avoidance,
+            limits,
         ),
         "",
     )
+    # What its engine and its avoidance mode need of it (besselnav.engines.check).
+    return reader.build(lambda: check(scenario), "")
 
 
 def _hardware(

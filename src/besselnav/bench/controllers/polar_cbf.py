@@ -25,7 +25,7 @@ The QP, solved by Clarabel (an interior-point conic solver) at every sample::
 
 where ``(v_p, omega_p)`` is :func:`.polar.polar_law`'s command and the box is the speed limits
 intersected with what the acceleration limits reach from the applied command within one period,
-so that the loop's limits (:func:`besselnav.bench.loop.apply_limits`) leave the solution as it is.
+so that the loop's limits (:meth:`besselnav.loop.MotionLimits.body`) leave the solution as it is.
 ``w`` (m^2) weighs turning against slowing.  An infeasible QP (or a solver failure) commands a
 stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) and is counted; a
 robot that stays stopped ends ``stuck``.
@@ -44,14 +44,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from ... import _validation as check
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from ...loop.limits import MotionLimits
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 from .polar import PolarGains, goal_pose, polar_law, start_direction
 
 
@@ -60,7 +59,8 @@ def _clarabel() -> Any:
         import clarabel
     except ImportError:  # pragma: no cover - depends on the installation
         raise ImportError(
-            "the polar-cbf controller needs the Clarabel QP solver: pip install 'besselnav[bench]'"
+            "the polar-cbf controller needs the Clarabel QP solver, which besselnav's install "
+            "brings: pip install clarabel (or install besselnav again)"
         ) from None
     return clarabel
 
@@ -89,7 +89,8 @@ class PolarCBF:
     """The polar law through a CBF quadratic program (see the module docstring)."""
 
     name = "polar-cbf"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = False
 
     def __init__(self, gains: PolarGains | None = None, barrier: BarrierGains | None = None):
         self.gains = gains or PolarGains()
@@ -100,30 +101,32 @@ class PolarCBF:
         self.solves = self.infeasible = 0
         _clarabel()  # fail here, naming the extra, if the solver is missing
         self._settings: Any = None  # the solver's settings, made when first needed
-        self._limits = Limits()
+        self._limits = MotionLimits()
 
     def __getstate__(self) -> dict[str, Any]:
         # The solver's settings object does not pickle; the runner may send controllers to
         # other processes.
         return {**self.__dict__, "_settings": None}
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        if self.barrier.gamma * limits.period > 1.0:
+    def reset(self, task: Task) -> None:
+        if self.barrier.gamma * task.period > 1.0:
             raise check.ParameterError(
-                "gamma", f"gamma T must be <= 1 (T = {limits.period} s), got {self.barrier.gamma}"
+                "gamma", f"gamma T must be <= 1 (T = {task.period} s), got {self.barrier.gamma}"
             )
         self.ending = None
-        self.goal = goal_pose(case)
-        self.direction = start_direction(case)
+        self.goal = goal_pose(task)
+        self.direction = start_direction(task)
         self.solves = self.infeasible = 0
-        self._limits = limits
+        self._limits = task.limits
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        pose = readings.pose
+        assert pose is not None
         nominal = polar_law(pose, self.goal, self.gains, self.direction)
-        return self.filter(pose, nominal, sensing)
+        return self.filter(pose, nominal, readings)
 
     def filter(
-        self, pose: Pose3, nominal: tuple[float, float], sensing: Sensing
+        self, pose: Pose3, nominal: tuple[float, float], sensing: Readings
     ) -> tuple[float, float]:
         """The QP's ``(v, omega)`` closest to ``nominal``, or ``(0, 0)`` if infeasible."""
         limits, barrier = self._limits, self.barrier

@@ -1,5 +1,19 @@
-"""The lowest clearance between samples: along the arcs a sampled robot drives, certified to a
-tolerance (:mod:`.sampled`, and the benchmark's loop)."""
+"""The continuous collision check: the lowest clearance along the arcs a sampled robot drives,
+certified to a tolerance, between the samples as well as at them.
+
+The clearance is 1-Lipschitz, so an arc of length ``L = |v| T`` between clearances ``d_a`` and
+``d_b`` stays above ``(d_a + d_b - L) / 2``.  An arc whose bound could fall below what is looked
+for is bisected (:func:`lowest_on_arcs`) until the minimum is known to the tolerance.  Two ways to
+ask, for the two needs of a run (:class:`CollisionCheck` holds both):
+
+* **deferred** (:class:`LowestClearance`): the arcs in doubt about the lowest clearance are kept
+  and searched in batches; the lowest clearance is known at the end of the run (the sampled
+  engine, which goes on through a contact: the switching law of eq. 6 acts there);
+* **immediate** (:meth:`CollisionCheck.note_arc`): each arc is searched as it is driven, so that a
+  run that entered a region ends at the end of that arc (the benchmark's ``collision``): to a
+  reporting tolerance for the lowest clearance, and to the depth tolerance wherever the arc may
+  dip below zero.
+"""
 
 from __future__ import annotations
 
@@ -112,6 +126,21 @@ class LowestClearance:
         if doubtful.size:
             self.doubt(*(a[doubtful] for a in (*start, *speeds, d[:-1], d[1:])))
 
+    def note_arc(
+        self, x: float, y: float, theta: float, v: float, omega: float, d0: float, d1: float
+    ) -> None:
+        """Note one arc from ``(x, y, theta)`` with inputs ``(v, omega)`` and end clearances
+        ``d0, d1`` (the per-sample form of :meth:`note_arcs`)."""
+        self.sample_min = min(self.sample_min, d0, d1)
+        if 0.5 * (d0 + d1 - abs(v) * self.period) < self.sample_min - self.tolerance:
+            self.doubt(*(np.array([c]) for c in (x, y, theta, v, omega, d0, d1)))
+
+    def finish(self, final: float) -> None:
+        """Note the final state's clearance ``final`` (m) and resolve the arcs still in doubt:
+        :attr:`value` is then the run's lowest clearance."""
+        self.sample_min = min(self.sample_min, final)
+        self.resolve()
+
     def doubt(self, *arc: FloatArray) -> None:
         """Keep arcs ``(x, y, theta, v, omega, d_start, d_end)`` that may dip below the samples."""
         self.doubtful.append(arc)
@@ -141,3 +170,85 @@ class LowestClearance:
     def value(self) -> float:
         """The lowest clearance so far, m (call :meth:`resolve` first for the final one)."""
         return float(min(self.sample_min, self.resolved_min))
+
+
+class ImmediateCheck:
+    """The lowest clearance of a run, each arc searched as it is driven (see the module
+    docstring): to ``report_tolerance`` for the lowest clearance, and to ``depth_tolerance``
+    wherever an arc may dip below zero, so that an entry into a region is found at the arc that
+    made it unless shallower than ``depth_tolerance``.
+
+    Parameters
+    ----------
+    clearance : callable
+        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+    period : float
+        Duration of every arc, s.
+    report_tolerance, depth_tolerance : float
+        m.
+    """
+
+    def __init__(
+        self,
+        clearance: Callable[[FloatArray], FloatArray],
+        period: float,
+        report_tolerance: float,
+        depth_tolerance: float,
+    ) -> None:
+        self.clearance, self.period = clearance, period
+        self.report_tolerance, self.depth_tolerance = report_tolerance, depth_tolerance
+        self.value = math.inf
+
+    def start(self, clearance: float) -> None:
+        """The clearance at the start of the run, m."""
+        self.value = clearance
+
+    def note_arc(
+        self, x: float, y: float, theta: float, v: float, omega: float, d0: float, d1: float
+    ) -> None:
+        """Note one arc from ``(x, y, theta)`` with inputs ``(v, omega)`` and end clearances
+        ``d0, d1``."""
+        lowest = self.value
+        bound = 0.5 * (d0 + d1 - abs(v) * self.period)
+        # Searched where the arc may dip below the lowest so far (by more than the reporting
+        # tolerance), and wherever it may enter a region deeper than the depth tolerance: an arc
+        # ending within the reporting tolerance of a boundary could otherwise dip into a region
+        # unseen (by up to that tolerance).
+        if bound < min(lowest, d1) - self.report_tolerance or bound < -self.depth_tolerance:
+            lowest = self._search((x, y, theta), (v, omega), (d0, d1), lowest)
+        self.value = min(lowest, d1)
+
+    def finish(self, final: float) -> None:
+        """Nothing is left in doubt: each arc was searched as it was noted (``final``, the final
+        state's clearance, was its last end)."""
+
+    def _search(
+        self,
+        start: tuple[float, float, float],
+        speeds: tuple[float, float],
+        ends: tuple[float, float],
+        lowest: float,
+    ) -> float:
+        def one(values: tuple[float, ...]) -> tuple[FloatArray, ...]:
+            return tuple(np.array([c], dtype=np.float64) for c in values)
+
+        x, y, theta = one(start)
+        v, omega = one(speeds)
+        d_start, d_end = one(ends)
+
+        def search(best: float, tolerance: float) -> float:
+            return lowest_on_arcs(
+                self.clearance,
+                (x, y, theta),
+                (v, omega),
+                self.period,
+                (d_start, d_end),
+                best,
+                tolerance,
+            )
+
+        best = search(min(lowest, *ends), self.report_tolerance)
+        if best < self.report_tolerance:
+            # Whether the path entered a region: search below zero with the depth tolerance.
+            best = min(best, search(0.0, self.depth_tolerance))
+        return best

@@ -50,10 +50,9 @@ from scipy.linalg import null_space
 
 from ..core.basis import FloatArray
 from ..core.controller import BesselController
+from ..core.rules import CASCADE, GRID_SPACING, STATUS_NAMES, SWITCH, after_switch, before_switch
 from ..core.switching import Solution, minimum_norm_solution, switch_law
-from ..scenario import Scenario
 from .boundary import BoundaryRule, Outcome, closed_form_rounding
-from .rules import CASCADE, GRID_SPACING, STATUS_NAMES, SWITCH, after_switch, before_switch
 
 #: The smallest ``|beta|`` the speed cap may shrink to: a reversal at a tenth of the speed.
 MIN_BETA = 0.1
@@ -106,23 +105,6 @@ class GuardedRule:
     #: Switches whose ``|beta|`` was shrunk, and cascades broken (for summaries and tests).
     capped: int = 0
     broken: int = 0
-
-    @classmethod
-    def of(cls, scenario: Scenario) -> GuardedRule:
-        """The rule for one run of ``scenario`` (the speed limit as the module docstring says)."""
-        settings, controller = scenario.settings, scenario.controller
-        limit = math.inf
-        drive = scenario.drive
-        if drive is not None:
-            limit = drive.max_wheel_speed * drive.wheel_radius
-        if not math.isfinite(limit):
-            local = scenario.goal.to_goal_frame(scenario.start.position)
-            theta0 = scenario.start.theta - scenario.goal.theta
-            c = controller.fit(float(local[0]), float(local[1]), theta0)
-            limit = peak_speed(controller, theta0, c, settings.theta_stop)
-        return cls(
-            controller, settings.max_switches, settings.depth_tolerance, limit, settings.theta_stop
-        )
 
     def root_uncertainty(self, theta: float, coefficients: FloatArray) -> float:
         """As :meth:`.boundary.BoundaryRule.root_uncertainty`."""
