@@ -46,7 +46,7 @@ from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
 from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
-from .visibility import RegionMap, shortest_path
+from .visibility import RegionMap, ShortestPath, shortest_path
 
 #: ``|theta0|`` values of the general grid (rad), each taken with both signs.
 THETA0_GRID = (0.3, 0.7, 1.2, 1.8, 2.6)
@@ -236,18 +236,9 @@ class Planner:
     def plan_route(self, start: tuple[float, float]) -> Route | None:
         """The route from ``start`` (see the module docstring), or None if none exists."""
         assert self.regions is not None
-        margin = self.settings.route_margin
-        for grow in (margin, margin / 2, margin / 4, 0.0):
-            grown = RegionMap(tuple(r.grown(grow) for r in self.regions) if grow else self.regions)
-            try:
-                path = shortest_path(grown, start, self.goal)
-            except ValueError:  # the start (or goal) lies within the grown margin
-                continue
-            if path.connected:
-                self.route = _resample(path.points, self.settings.spacing)
-                return self.route
-        self.route = None
-        return None
+        found = route_path(self.regions, start, self.goal, self.settings.route_margin)
+        self.route = None if found is None else _resample(found[0].points, self.settings.spacing)
+        return self.route
 
     def plan(self, pose: tuple[float, float, float], progress: float = 0.0) -> Segment | None:
         """The best certified segment from ``pose`` (m, m, rad) to a target beyond ``progress``
@@ -459,6 +450,33 @@ def _with_handover(segment: Segment, grid: Headings, handover: float) -> Segment
     target = min(handover, 0.5 * segment.length)
     k = int(np.argmax(left <= target))
     return Segment(**{**segment.__dict__, "handover": float(abs(grid.theta[k]))})
+
+
+def route_path(
+    regions: tuple[Region, ...],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    margin: float,
+) -> tuple[ShortestPath, RegionMap, float] | None:
+    """The route's shortest path (module docstring, step 1) from ``start`` to ``goal`` (m): among
+    ``regions`` grown by ``margin`` (m), then by half, a quarter of it and none while that closes
+    the way (or puts the start or the goal inside a grown region).
+
+    Returns
+    -------
+    (ShortestPath, RegionMap, float) or None
+        The path, the grown map it was found on and the growth used (m); None if no path joins
+        them even with no growth.
+    """
+    for grow in (margin, margin / 2, margin / 4, 0.0):
+        grown = RegionMap(tuple(r.grown(grow) for r in regions) if grow else regions)
+        try:
+            path = shortest_path(grown, start, goal)
+        except ValueError:  # the start (or goal) lies within the grown margin
+            continue
+        if path.connected:
+            return path, grown, grow
+    return None
 
 
 def _resample(points: FloatArray, spacing: float) -> Route:

@@ -84,8 +84,10 @@ class RegionMap:
         return self.packed.clearance(points)
 
 
-def _discs(world: Obstacles) -> tuple[FloatArray, FloatArray]:
-    """Centres ``(n, 2)`` and radii ``(n,)`` of every disc a shortest path may bend around."""
+def discs(world: Obstacles) -> tuple[FloatArray, FloatArray]:
+    """Centres ``(n, 2)`` and radii ``(n,)`` (m) of every disc a shortest path may bend around:
+    the circles, then each polygon's corners with its margin as radius.  A path's vertices lie
+    on these discs' boundaries, and between two of them on one disc it follows the boundary."""
     centres, radii = world.circles
     pieces_c, pieces_r = [centres], [radii]
     for region in world.regions:
@@ -253,7 +255,7 @@ def shortest_path(
     for name, point in (("start", start), ("goal", goal)):
         if float(world.clearance(np.asarray(point, dtype=float))) < -TOLERANCE:
             raise ValueError(f"{name} {tuple(point)} lies inside a region")
-    centres, radii = _discs(world)
+    centres, radii = discs(world)
     count = len(radii)
     # Discs of radius 0 (corners of polygons without a margin) and the two end points are nodes.
     points = np.vstack([centres, np.asarray([start, goal], dtype=float)])
