@@ -116,6 +116,7 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
         regions=case.world.regions if getattr(controller, "map_given", False) else None,
         goal_tolerance=limits.goal_tolerance,
         sensing_range=limits.sensing_range if "surroundings" in controller.sensors else math.inf,
+        robot_radius=limits.robot_radius,
     )
 
 

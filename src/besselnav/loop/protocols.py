@@ -42,6 +42,10 @@ class Task:
         m: how near the goal position a run counts as there.
     sensing_range : float
         m: how far the run's region sensor reaches (``inf``: no such sensor).
+    robot_radius : float
+        m: by how much the regions the controller is given (the map, the surroundings, the
+        distance reading) were already grown, the robot's radius (0: a point robot), for a
+        controller whose costs are distances to the obstacles themselves (nav2's inflation).
     """
 
     start: Pose3
@@ -52,6 +56,7 @@ class Task:
     regions: tuple[Region, ...] | None = None
     goal_tolerance: float = 0.0
     sensing_range: float = math.inf
+    robot_radius: float = 0.0
 
     @property
     def period(self) -> float:
