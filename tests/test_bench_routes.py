@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from besselnav import Circle, Wall
-from besselnav.bench.controllers import DwaPlanned, MppiPlanned, RegulatedPurePursuit
+from besselnav.bench.controllers import DwaPlanned, Mppi, MppiPlanned, RegulatedPurePursuit
 from besselnav.bench.controllers.dwa_planned import path_terms
-from besselnav.bench.loop import run_case
+from besselnav.bench.loop import run_case, task_for
 from besselnav.bench.routes import (
     ROUTE_MARGIN,
     PathHandler,
@@ -33,22 +33,26 @@ PLANNED = (MppiPlanned, RegulatedPurePursuit, DwaPlanned)
 
 def test_every_planned_controller_of_a_case_gets_the_same_route_object() -> None:
     case = random_circles(0, 1, Limits())
-    route = route_for(case)
-    assert route_for(case) is route
+    route = route_for(task_for(MppiPlanned(), case, Limits()))
     for controller in (factory() for factory in PLANNED):
-        controller.reset(case, Limits())
+        assert controller.map_given
+        controller.reset(task_for(controller, case, Limits()))
         assert controller.route is route
     # Another case (even with equal contents but another world object) has its own.
-    assert route_for(random_circles(0, 1, Limits())) is not route
+    other = random_circles(0, 1, Limits())
+    assert route_for(task_for(MppiPlanned(), other, Limits())) is not route
+    # A controller not given the map has no route.
+    with pytest.raises(ValueError, match="needs the map"):
+        route_for(task_for(Mppi(), case, Limits()))
 
 
 def test_the_runner_gives_every_controller_of_a_case_one_route(monkeypatch) -> None:
     seen: list[tuple[int, Route]] = []
     for cls in PLANNED:
 
-        def spy(self, case, limits, reset=cls.reset):
-            reset(self, case, limits)
-            seen.append((case.index, self.route))
+        def spy(self, task, reset=cls.reset):
+            reset(self, task)
+            seen.append((len(seen) // 3, self.route))
 
         monkeypatch.setattr(cls, "reset", spy)
     names = ("mppi-planned", "rpp", "dwa-planned")
@@ -66,7 +70,7 @@ def test_the_runner_gives_every_controller_of_a_case_one_route(monkeypatch) -> N
 @pytest.mark.parametrize("index", [0, 1, 2])
 def test_the_route_is_the_shortest_path_at_the_margin_with_its_arcs(build, index) -> None:
     case = build(index, 1, Limits())
-    route = route_for(case)
+    route = route_for(task_for(RegulatedPurePursuit(), case, Limits()))
     grown = RegionMap(tuple(r.grown(route.margin) for r in case.world.regions))
     path = shortest_path(grown, case.start[:2], case.goal)
     assert route.margin == ROUTE_MARGIN
@@ -85,7 +89,7 @@ def test_the_route_is_the_shortest_path_at_the_margin_with_its_arcs(build, index
 def test_the_arcs_are_drawn_where_chords_would_cut_into_the_margin() -> None:
     # Round one circle: the shortest path is tangent, arc, tangent.
     world = World((Circle(2.0, 0.0, 0.5),), (-1.0, 5.0, -2.0, 2.0))
-    route = build_route(world, (0.0, 0.0), (4.0, 0.0))
+    route = build_route(world.regions, (0.0, 0.0), (4.0, 0.0))
     radius = 0.5 + ROUTE_MARGIN
     assert len(route.vertices) == 4  # start, two tangent points, goal
     tangent = math.sqrt(2.0**2 - radius**2)
@@ -105,7 +109,7 @@ def test_the_route_falls_back_to_smaller_margins_when_the_way_closes() -> None:
     # A corridor 0.16 m wide: closed (the start within the margin) at 0.1 m, open at 0.05 m.
     walls = (Wall((0.0, 0.08), (0.0, -1.0)), Wall((0.0, -0.08), (0.0, 1.0)))
     world = World(walls, (-1.0, 5.0, -1.0, 1.0))
-    route = build_route(world, (0.0, 0.0), (4.0, 0.0))
+    route = build_route(world.regions, (0.0, 0.0), (4.0, 0.0))
     assert route.margin == pytest.approx(ROUTE_MARGIN / 2)
     assert route.length == pytest.approx(4.0)
 

@@ -1,40 +1,46 @@
 """The global route of a case, shared by every controller that is given the map.
 
 ``rpp``, ``mppi-planned`` and ``dwa-planned`` are given what ``bessel-planned`` is given, the
-case's whole map at the start, and follow a global route over it, as a robot running the ROS 2
-navigation stack follows the path of its global planner.  The route is the benchmark's exact
-shortest path (:func:`.shortest.shortest_path`, the tangent visibility graph) among the regions
-grown by a further :data:`ROUTE_MARGIN` (0.1 m), tried at half, a quarter of it and none if that
-closes the way: the rule of ``bessel-planned``'s planner
-(:meth:`besselnav.planning.planner.Planner.plan_route`), whose route the same shortest path is.
+case's whole map at the start (``task.regions``), and follow a global route over it, as a robot
+running the ROS 2 navigation stack follows the path of its global planner.  The route is the
+benchmark's exact shortest path (:func:`besselnav.planning.visibility.shortest_path`, the tangent
+visibility graph) among the regions grown by a further :data:`ROUTE_MARGIN` (0.1 m), tried at
+half, a quarter of it and none if that closes the way: ``bessel-planned``'s planner's rule,
+called here (:func:`besselnav.planning.planner.route_path`, which
+:meth:`besselnav.planning.planner.Planner.plan_route` calls), so both follow the same shortest
+path.
 A path at the margin of 0 would touch the inflated regions at every tangent point, where any
 tracking error is a collision; nav2's planners likewise keep off obstacles by the costmap's
 inflation.
 
 The shortest path's vertices are tangent points; between two of them on one disc it follows the
 disc's boundary.  :func:`build_route` draws those arcs out (a chord would cut into the disc by its
-sagitta) and samples the whole path every :data:`ROUTE_SPACING` (0.05 m, the resolution of nav2's
-default costmaps, at which its planners give one pose per cell).
+sagitta; ``bessel-planned``'s planner resamples the chords, which its certified segments leave)
+and samples the whole path every :data:`ROUTE_SPACING` (0.05 m, the resolution of nav2's default
+costmaps, at which its planners give one pose per cell).
 
-:func:`route_for` builds one :class:`Route` per case and returns that same object to every
-controller of the case (a small cache keyed by the case: the runner builds a case once and runs
-every controller on it in one process).
+:func:`route_for` builds one :class:`Route` per map, start and goal and returns that same object
+to every controller of the case (a small cache keyed by the map's tuple of regions, the one
+object the benchmark gives every controller of a case, and the start and goal: the runner builds
+a case once and runs every controller on it in one process).
 """
 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..planning.visibility import RegionMap, ShortestPath, _discs, shortest_path
-from .world import Case, World
+from ..core.obstacles import Region
+from ..loop.protocols import Task
+from ..planning.planner import PlannerSettings, route_path
+from ..planning.visibility import RegionMap, ShortestPath, discs
 
-#: Extra growth of the regions for the route, m (``PlannerSettings.route_margin``).
-ROUTE_MARGIN = 0.1
+#: Extra growth of the regions for the route, m (``bessel-planned``'s planner's).
+ROUTE_MARGIN = PlannerSettings().route_margin
 #: Spacing of the route's samples, m.
 ROUTE_SPACING = 0.05
 #: A point lies on a disc's boundary to this, m; a chord is tangent to a disc to this (cosine).
@@ -101,41 +107,63 @@ def straight_route(
 
 
 def build_route(
-    world: World,
+    regions: tuple[Region, ...],
     start: tuple[float, float],
     goal: tuple[float, float],
     margin: float = ROUTE_MARGIN,
     spacing: float = ROUTE_SPACING,
 ) -> Route:
-    """The route of the module docstring from ``start`` to ``goal`` over ``world``.
+    """The route of the module docstring from ``start`` to ``goal`` (m) among ``regions`` (grown
+    by the robot's radius already).
 
     Raises
     ------
     ValueError
         If no path joins them even at a margin of 0.
     """
-    for grow in (margin, margin / 2, margin / 4, 0.0):
-        grown = RegionMap(tuple(r.grown(grow) for r in world.regions) if grow else world.regions)
-        try:
-            path = shortest_path(grown, start, goal)
-        except ValueError:  # the start or the goal lies within the grown margin
-            continue
-        if path.connected:
-            return _sampled(path, grown, grow, spacing)
-    raise ValueError(f"no free path from {start} to {goal}")
+    found = route_path(regions, start, goal, margin)
+    if found is None:
+        raise ValueError(f"no free path from {start} to {goal}")
+    path, grown, grow = found
+    return _sampled(path, grown, grow, spacing)
 
 
-@lru_cache(maxsize=8)
-def route_for(case: Case) -> Route:
-    """The route of ``case`` (:func:`build_route` from its start to its goal), one object per
-    case: every controller of the case gets this same object."""
-    return build_route(case.world, (case.start[0], case.start[1]), case.goal)
+#: The last few routes built: key -> (the map's regions, the route).
+_ROUTES: OrderedDict[tuple[int, tuple[float, ...]], tuple[tuple[Region, ...], Route]] = (
+    OrderedDict()
+)
+_CACHED_ROUTES = 8
+
+
+def route_for(task: Task) -> Route:
+    """The route of ``task`` (:func:`build_route` over its map from its start to its goal), one
+    object per map, start and goal: every controller of a case gets this same object.
+
+    Raises
+    ------
+    ValueError
+        If the task gives no map (``task.regions`` is None), or no path joins start and goal.
+    """
+    regions = task.regions
+    if regions is None:
+        raise ValueError("a route needs the map: this task gives none (task.regions is None)")
+    start = (float(task.start[0]), float(task.start[1]))
+    key = (id(regions), (*start, *task.goal))
+    hit = _ROUTES.get(key)
+    if hit is not None and hit[0] is regions:  # the id of a map no longer held may be reused
+        _ROUTES.move_to_end(key)
+        return hit[1]
+    route = build_route(regions, start, task.goal)
+    _ROUTES[key] = (regions, route)
+    while len(_ROUTES) > _CACHED_ROUTES:
+        _ROUTES.popitem(last=False)
+    return route
 
 
 def _sampled(path: ShortestPath, grown: RegionMap, margin: float, spacing: float) -> Route:
     """``path``'s polyline with its arcs drawn out, sampled every ``spacing`` m or less."""
     vertices = np.asarray(path.points, dtype=np.float64)
-    centres, radii = _discs(grown)
+    centres, radii = discs(grown)
     pieces = [vertices[:1]]
     for i in range(1, len(vertices)):
         a, b = vertices[i - 1], vertices[i]
