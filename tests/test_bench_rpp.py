@@ -16,14 +16,33 @@ from besselnav.bench.controllers.rpp import (
     curvature_constraint,
     lookahead_point,
 )
-from besselnav.bench.loop import run_case
+from besselnav.bench.loop import run_case, task_for
 from besselnav.bench.routes import Route, straight_route
-from besselnav.bench.sensing import Sensing, Surroundings
+from besselnav.bench.sensing import Readings, Surroundings
 from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Case, Limits, World
 
 EMPTY = World((), (-10.0, 10.0, -10.0, 10.0))
 S = RppSettings()
+
+
+def _readings(
+    pose: tuple[float, float, float],
+    applied: tuple[float, float],
+    distance: float,
+    seen: Surroundings,
+    period: float = 0.05,
+) -> Readings:
+    """What the benchmark's loop gives a controller at a sample."""
+    readings = Readings(0, 0.0, period, applied)
+    readings.pose, readings.distance, readings.surroundings = pose, distance, seen
+    return readings
+
+
+def _ready(controller: RegulatedPurePursuit) -> RegulatedPurePursuit:
+    """``controller`` with the benchmark's limits and robot radius, as a reset gives them."""
+    controller.limits, controller.robot_radius = Limits().motion, Limits().robot_radius
+    return controller
 
 
 def _circle_route(radius: float, turn: float) -> Route:
@@ -102,8 +121,7 @@ def test_the_regulation_rules_by_hand() -> None:
     assert approach_constraint(2.0, 0.7, 0.3, S) == 2.0
     assert approach_constraint(0.02, 0.3, 0.3, S) == 0.02  # never above the speed given
     # The controller takes the lower of curvature and proximity, then at least 0.25 m/s.
-    controller = RegulatedPurePursuit()
-    controller.limits = Limits()
+    controller = _ready(RegulatedPurePursuit())
     assert controller.regulated(1 / 0.45, 0.1, 5.0, 5.0) == pytest.approx(1.0)
     assert controller.regulated(1 / 0.45, 0.0, 5.0, 5.0) == pytest.approx(2.0 / 3.0)
     assert controller.regulated(1 / 0.05, 0.3, 5.0, 5.0) == pytest.approx(0.25)
@@ -121,22 +139,22 @@ def test_it_turns_in_place_towards_a_path_behind_it() -> None:
     case = Case("t", 0, EMPTY, (0.0, 0.0, 0.3), (-6.0, 0.0))
     controller = RegulatedPurePursuit(route=lambda _: route)
     limits = Limits()
-    controller.reset(case, limits)
-    sensing = Sensing(0, limits.period, (0.0, 0.0), math.inf, Surroundings.around(EMPTY, (0, 0), 5))
-    v, w = controller.command(0.0, (0.0, 0.0, 0.3), sensing)
+    controller.reset(task_for(controller, case, limits))
+    seen = Surroundings.around(EMPTY, (0, 0), 5)
+    v, w = controller.compute_command(_readings((0.0, 0.0, 0.3), (0.0, 0.0), math.inf, seen))
     # Carrot behind on the left (bearing pi - 0.3): from rest, 8 rad/s^2 * 0.05 s = 0.4 rad/s.
     assert (v, w) == (0.0, pytest.approx(0.4))
     # Turning at 1.8 rad/s with 0.8 rad to go and 2 rad/s^2 to stop with: no faster than
     # sqrt(2 * 2 * 0.8) = 1.79 rad/s; to the right as to the left.
     slow = Limits(max_turn_acceleration=2.0)
-    controller.reset(case, slow)
+    controller.reset(task_for(controller, case, slow))
     for side in (1.0, -1.0):
-        sensing = Sensing(1, slow.period, (0.0, 1.8 * side), math.inf, sensing.surroundings)
-        v, w = controller.command(0.05, (0.0, 0.0, side * (math.pi - 0.8)), sensing)
+        pose = (0.0, 0.0, side * (math.pi - 0.8))
+        v, w = controller.compute_command(_readings(pose, (0.0, 1.8 * side), math.inf, seen))
         assert (v, w) == (0.0, pytest.approx(side * math.sqrt(3.2)))
     # Far from the heading, at 1.8 rad/s, within 0.1 rad/s of the applied turn rate.
-    sensing = Sensing(1, slow.period, (0.0, 1.0), math.inf, sensing.surroundings)
-    assert controller.command(0.05, (0.0, 0.0, 0.3), sensing) == (0.0, pytest.approx(1.1))
+    readings = _readings((0.0, 0.0, 0.3), (0.0, 1.0), math.inf, seen)
+    assert controller.compute_command(readings) == (0.0, pytest.approx(1.1))
     record = run_case(RegulatedPurePursuit(route=lambda _: route), case, limits)
     assert record.status == "success" and record.counters["rotating"] > 0
 
@@ -149,18 +167,16 @@ def test_it_stops_for_a_region_ahead_within_the_carrot() -> None:
     case = Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0))
     controller = RegulatedPurePursuit(route=lambda _: route)
     limits = Limits()
-    controller.reset(case, limits)
+    controller.reset(task_for(controller, case, limits))
     seen = Surroundings.around(world, (0.0, 0.0), 5.0)
-    sensing = Sensing(0, limits.period, (0.6, 0.0), 0.4, seen)
-    assert controller.command(0.0, (0.0, 0.0, 0.0), sensing) == (0.0, 0.0)
+    readings = _readings((0.0, 0.0, 0.0), (0.6, 0.0), 0.4, seen)
+    assert controller.compute_command(readings) == (0.0, 0.0)
     assert controller.counters()["collision_ahead"] == 1
     # 0.5 m ahead, beyond the carrot: not checked (nav2 stops the projection at the carrot).
     world = World((Circle(0.8, 0.0, 0.3),), (-1.0, 7.0, -2.0, 2.0))
-    controller.reset(Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0)), limits)
+    controller.reset(task_for(controller, Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0)), limits))
     seen = Surroundings.around(world, (0.0, 0.0), 5.0)
-    v, _ = controller.command(
-        0.0, (0.0, 0.0, 0.0), Sensing(0, limits.period, (0.6, 0.0), 0.5, seen)
-    )
+    v, _ = controller.compute_command(_readings((0.0, 0.0, 0.0), (0.6, 0.0), 0.5, seen))
     assert v == pytest.approx(2.0) and controller.counters()["collision_ahead"] == 0
 
 
@@ -168,8 +184,7 @@ def test_the_collision_check_follows_the_commanded_arc() -> None:
     # The arc of (1.5 m/s, 3 rad/s) turns left, through (0.28, 0.08) at 0.3 m in the robot's
     # frame; a small circle there is hit, its mirror image to the right is not. The robot stands
     # at (1, 2) facing 0.7 rad.
-    controller = RegulatedPurePursuit()
-    controller.limits = Limits()
+    controller = _ready(RegulatedPurePursuit())
     pose = (1.0, 2.0, 0.7)
     c, s = math.cos(0.7), math.sin(0.7)
 
@@ -195,10 +210,9 @@ def test_it_slows_by_its_approach_rule_near_the_end_of_the_route() -> None:
     route = straight_route((0.0, 0.0), (3.0, 0.0))
     controller = RegulatedPurePursuit(route=lambda _: route)
     limits = Limits()
-    controller.reset(Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (3.0, 0.0)), limits)
+    controller.reset(task_for(controller, Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (3.0, 0.0)), limits))
     seen = Surroundings.around(EMPTY, (2.7, 0.04), 5.0)
-    sensing = Sensing(0, limits.period, (2.0, 0.0), math.inf, seen)
-    v, w = controller.command(0.0, (2.7, 0.04, 0.0), sensing)
+    v, w = controller.compute_command(_readings((2.7, 0.04, 0.0), (2.0, 0.0), math.inf, seen))
     assert v == pytest.approx(2.0 * math.hypot(0.3, 0.04) / 0.6)
     assert w == pytest.approx(v * 2.0 * -0.04 / (0.3**2 + 0.04**2))
 
@@ -227,4 +241,4 @@ def test_an_inflation_inside_the_robot_is_refused_by_name() -> None:
     controller = RegulatedPurePursuit(RppSettings(inflation_radius=0.1))
     case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0))
     with pytest.raises(ParameterError, match=r"^inflation_radius:"):
-        controller.reset(case, Limits())
+        controller.reset(task_for(controller, case, Limits()))

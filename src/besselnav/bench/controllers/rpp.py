@@ -4,7 +4,7 @@ for robot path tracking", Autonomous Robots 2023), as nav2's
 
 At every sample, with the local path (:class:`besselnav.bench.routes.PathHandler`, nav2's path
 handler over :func:`besselnav.bench.routes.route_for`, the same route object as every planned
-controller of the case) in the robot's frame:
+controller of the case, built at reset over the map it is given) in the robot's frame:
 
 1. **Lookahead** (``getLookAheadDistance``): ``L = clip(|v| lookahead_time, min_lookahead,
    max_lookahead)`` with ``v`` the applied speed (nav2's adaptive, velocity-scaled lookahead).
@@ -16,7 +16,8 @@ controller of the case) in the robot's frame:
    rotate_to_heading_angular_vel`` within one period's turn acceleration of the applied turn
    rate, and at most ``sqrt(2 a_w |alpha|)`` (so as to stop at the heading).
 5. **Regulation** (:func:`curvature_constraint`, :func:`cost_constraint`,
-   :func:`approach_constraint`, nav2's ``heuristics``): ``v = max(min(v_curvature, v_cost),
+   :func:`approach_constraint`, nav2's ``heuristics``; the cost rule reads the distance reading,
+   the robot's clearance): ``v = max(min(v_curvature, v_cost),
    min_speed)`` from the top speed, then ``min(v, max(v d_end / approach_dist,
    min_approach_speed))`` within ``approach_dist`` of the path's end (``d_end`` the straight
    distance to it), then ``omega = v kappa``.
@@ -29,8 +30,9 @@ controller of the case) in the robot's frame:
 **Proximity to obstacles on exact clearance.**  nav2 reads the costmap's cost at the robot's
 centre and inverts the inflation law, ``d = r_inscribed + (ln 253 - ln cost) / k``, for the
 distance ``d`` from the centre to the nearest obstacle, where the cost is neither free nor
-unknown (within the inflation radius).  Here the regions are grown by the robot's radius, so that
-distance is exactly ``r + c``, ``c`` the centre's clearance to the regions in range, and it is
+unknown (within the inflation radius).  Here the regions are grown by the robot's radius
+(``task.robot_radius``), so that distance is exactly ``r + c``, ``c`` the centre's clearance to
+the regions (the distance reading), and it is
 used directly: ``v_cost = v cost_scaling_gain d / cost_scaling_dist`` where ``d <
 cost_scaling_dist`` and ``c < inflation_radius - r`` (nav2's 253 for the inscribed cost, against
 the law's 252, is an offset of 1.3 mm that is left out).
@@ -57,8 +59,9 @@ were 0.983 0.700 0.583 / 0.967 0.517 0.333 (nav2's 1.5 s, 0.9 m: 0.517).  A long
 cuts the route's corners by more than its 0.1 m margin at 2 m/s.  The winner lies at the grid's
 edge (the shortest lookahead); beyond it was not tried.
 
-Given: the true pose, the regions within sensing range, and the whole map at the start (the
-route), as ``bessel-planned``.
+Given: the true pose, the regions within sensing range and the distance reading
+(``POSE_AND_REGIONS``), and the whole map at the start (``map_given``: the route), as
+``bessel-planned``.
 """
 
 from __future__ import annotations
@@ -66,15 +69,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from ... import _validation as check
+from ...loop.limits import MotionLimits
 from ..routes import PathHandler, Route, route_for
-from ..sensing import Sensing, Surroundings
-from ..world import Case, Limits
-from .base import Pose3
+from ..sensing import Surroundings
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 
 #: nav2's ``calculateCurvature``: a carrot nearer than this (m^2) gives no curvature.
 _NEAREST_CARROT2 = 0.001
@@ -208,40 +210,43 @@ class RegulatedPurePursuit:
     ----------
     settings : RppSettings or None
     route : callable or None
-        The route of a case (default :func:`besselnav.bench.routes.route_for`).
+        The route of a task (default :func:`besselnav.bench.routes.route_for`, over the map it
+        gives).
     """
 
     name = "rpp"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = True
 
     def __init__(
-        self, settings: RppSettings | None = None, route: Callable[[Case], Route] | None = None
+        self, settings: RppSettings | None = None, route: Callable[[Task], Route] | None = None
     ) -> None:
         self.settings = settings or RppSettings()
         self.route_of = route or route_for
         self.ending: str | None = None
-        self.limits = Limits()
+        self.limits = MotionLimits()
+        self.robot_radius = 0.0
         self.route: Route | None = None
         self.handler: PathHandler | None = None
         self.rotating = self.collision_ahead = 0
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        if self.settings.inflation_radius <= limits.robot_radius:
+    def reset(self, task: Task) -> None:
+        if self.settings.inflation_radius <= task.robot_radius:
             raise check.ParameterError(
                 "inflation_radius",
-                f"must exceed the robot's radius {limits.robot_radius} m, "
+                f"must exceed the robot's radius {task.robot_radius} m, "
                 f"got {self.settings.inflation_radius}",
             )
         self.ending = None
-        self.limits = limits
-        self.route = self.route_of(case)
-        window = limits.sensing_range
+        self.limits, self.robot_radius = task.limits, task.robot_radius
+        self.route = self.route_of(task)
+        window = task.sensing_range
         self.handler = PathHandler(self.route, window, self.settings.prune_distance, window)
         self.rotating = self.collision_ahead = 0
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        s = self.settings
-        assert self.handler is not None
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        s, sensing, pose = self.settings, readings, readings.pose
+        assert self.handler is not None and pose is not None and sensing.distance is not None
         local = self.handler.local((pose[0], pose[1]))
         rel = robot_frame(local.points, pose)
         v0, w0 = sensing.applied
@@ -255,7 +260,7 @@ class RegulatedPurePursuit:
             v, w = 0.0, self._rotate(angle, w0, sensing.period)
         else:
             to_end = math.hypot(float(rel[-1, 0]), float(rel[-1, 1]))
-            v = self.regulated(curvature, sensing.reading, local.length, to_end)
+            v = self.regulated(curvature, sensing.distance, local.length, to_end)
             w = v * curvature
         seen = sensing.surroundings
         if seen is not None and self._collision_ahead(pose, (v, w), math.hypot(cx, cy), seen):
@@ -271,7 +276,7 @@ class RegulatedPurePursuit:
         its end."""
         s, top = self.settings, self.limits.max_speed
         by_curvature = curvature_constraint(top, curvature, s.min_radius)
-        by_cost = cost_constraint(top, clearance, self.limits.robot_radius, s)
+        by_cost = cost_constraint(top, clearance, self.robot_radius, s)
         v = max(min(by_curvature, by_cost), s.min_speed)
         v = approach_constraint(v, remaining, to_end, s)
         return min(max(v, 0.0), top)
@@ -298,8 +303,10 @@ class RegulatedPurePursuit:
         if float(seen.clearance(np.array([x, y]))) <= 0.0:
             return True
         if abs(v) < _SLOW and abs(w) > _SLOW:
+            if self.robot_radius <= 0.0:
+                return False  # a point turning in place does not move
             # Rotating: the step that moves the robot's rim by one cell (its position is fixed).
-            step = 2.0 * math.sin(0.5 * s.resolution / self.limits.robot_radius) / abs(w)
+            step = 2.0 * math.sin(0.5 * s.resolution / self.robot_radius) / abs(w)
         elif v != 0.0:
             step = s.resolution / abs(v)
         else:
