@@ -29,8 +29,8 @@ distances to the route's samples, which the route already takes around the map's
 other critics (obstacle cost, oscillation, rotate to goal) are ``dwa``'s own clearance and
 velocity terms or have no part here (no goal heading is judged).
 
-Given: the true pose, the regions within sensing range, and the whole map at the start (the
-route), as ``bessel-planned``.
+Given: the true pose, the regions within sensing range and the distance reading, as ``dwa``,
+and the whole map at the start (``map_given``: the route), as ``bessel-planned``.
 
 Weights: ``alpha, beta, gamma = 0.4, 0.3, 0.3`` (route, clearance, velocity) and ``dwa``'s 1.5 s
 horizon, chosen by :mod:`besselnav.bench.tuning` (the 60 held-out cases of ``random-circles`` at
@@ -50,9 +50,7 @@ import numpy as np
 from ... import _validation as check
 from ...core.drive import unicycle_arc
 from ..routes import LocalPath, PathHandler, Route, route_for
-from ..sensing import Sensing
-from ..world import Case, Limits
-from .base import Pose3
+from .base import Pose3, Readings, Task
 from .dwa import DynamicWindow, WindowSettings
 
 
@@ -104,16 +102,18 @@ class DwaPlanned(DynamicWindow):
         ``dwa``'s, by default with the weights of the module docstring.
     critics : PathCritics or None
     route : callable or None
-        The route of a case (default :func:`besselnav.bench.routes.route_for`).
+        The route of a task (default :func:`besselnav.bench.routes.route_for`, over the map it
+        gives).
     """
 
     name = "dwa-planned"
+    map_given = True
 
     def __init__(
         self,
         settings: WindowSettings | None = None,
         critics: PathCritics | None = None,
-        route: Callable[[Case], Route] | None = None,
+        route: Callable[[Task], Route] | None = None,
     ) -> None:
         super().__init__(settings or WindowSettings(alpha=0.4, beta=0.3, gamma=0.3))
         self.critics = critics or PathCritics()
@@ -123,20 +123,21 @@ class DwaPlanned(DynamicWindow):
         self.local: LocalPath | None = None
         self._dist = np.zeros(0)
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        super().reset(case, limits)
-        self.route = self.route_of(case)
-        window = limits.sensing_range
+    def reset(self, task: Task) -> None:
+        super().reset(task)
+        self.route = self.route_of(task)
+        window = task.sensing_range
         self.handler = PathHandler(self.route, window, self.critics.prune_distance, window)
         self.local = None
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        assert self.handler is not None
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        pose = readings.pose
+        assert self.handler is not None and pose is not None
         self.local = self.handler.local((pose[0], pose[1]))
-        return super().command(t, pose, sensing)
+        return super().compute_command(readings)
 
     def _distances(
-        self, pose: Pose3, v: np.ndarray, w: np.ndarray, sensing: Sensing, v_hi: float
+        self, pose: Pose3, v: np.ndarray, w: np.ndarray, sensing: Readings, v_hi: float
     ) -> np.ndarray:
         """``dwa``'s ``dist(v, omega)``, kept for :meth:`_heading`'s rejection of the arcs that
         meet a region within the horizon."""
