@@ -24,19 +24,34 @@ from besselnav.bench.controllers.mppi import (
     SAVITZKY_GOLAY,
     constrained,
     savitzky_golay,
+    task_generator,
     weighted_update,
 )
 from besselnav.bench.controllers.mppi_critics import CriticSettings
-from besselnav.bench.loop import run_case
-from besselnav.bench.sensing import Sensing, Surroundings
+from besselnav.bench.loop import run_case, task_for
+from besselnav.bench.sensing import Readings, Surroundings
 from besselnav.bench.world import Case, Limits, World
 from besselnav.core.drive import unicycle_arc
 from besselnav.core.obstacles import circle_clearance
+from besselnav.loop import MotionLimits, Task
 
 EMPTY = World((), (-10.0, 10.0, -10.0, 10.0))
 #: One circle on the straight line from the start to the goal (inflated radius 0.6 m).
 ONE = World((Circle(4.0, 0.0, 0.6),), (-1.0, 9.0, -4.0, 4.0))
 S = CriticSettings()
+
+
+def _readings(
+    pose: tuple[float, float, float],
+    applied: tuple[float, float],
+    distance: float,
+    seen: Surroundings,
+    period: float = 0.05,
+) -> Readings:
+    """What the benchmark's loop gives a controller at its first sample."""
+    readings = Readings(0, 0.0, period, applied)
+    readings.pose, readings.distance, readings.surroundings = pose, distance, seen
+    return readings
 
 
 # -- in the loop ----------------------------------------------------------------------------------
@@ -70,9 +85,13 @@ def test_a_run_is_reproducible_by_seed() -> None:
     assert np.array_equal(first.x, again.x) and np.array_equal(first.x, fresh.x)
     other = run_case(Mppi(MppiSettings(batch_size=400, seed=1)), case, limits)
     assert not np.array_equal(first.x, other.x)
-    # The case, not the order of runs, seeds it: another index draws other samples.
-    elsewhere = run_case(Mppi(small), Case("t", 4, ONE, (0.0, 0.0, 0.0), (8.0, 0.0)), limits)
-    assert not np.array_equal(first.x, elsewhere.x)
+    # The task, not the order of runs, seeds it: its start and goal, and the seed.
+    task = task_for(controller, case, limits)
+    controller.reset(task)
+    draws = task_generator(task, 0).standard_normal(4)
+    assert np.array_equal(controller.rng.standard_normal(4), draws)
+    moved = task_for(controller, Case("t", 3, ONE, (0.0, 0.0, 0.0), (8.0, 0.01)), limits)
+    assert not np.array_equal(task_generator(moved, 0).standard_normal(4), draws)
 
 
 def test_when_every_sample_collides_it_resets_retries_once_and_stops() -> None:
@@ -81,11 +100,10 @@ def test_when_every_sample_collides_it_resets_retries_once_and_stops() -> None:
     case = Case("t", 0, ONE, (0.0, 0.0, 0.0), (8.0, 0.0))
     controller = Mppi(MppiSettings(batch_size=50))
     limits = Limits()
-    controller.reset(case, limits)
+    controller.reset(task_for(controller, case, limits))
     pose = (3.5, 0.0, 0.0)  # 0.1 m inside the circle
     seen = Surroundings.around(ONE, pose[:2], limits.sensing_range)
-    sensing = Sensing(0, limits.period, (1.0, 0.0), -0.1, seen)
-    assert controller.command(0.0, pose, sensing) == (0.0, 0.0)
+    assert controller.compute_command(_readings(pose, (1.0, 0.0), -0.1, seen)) == (0.0, 0.0)
     assert controller.counters() == {"fallbacks": 2, "failures": 1}
 
 
@@ -93,7 +111,7 @@ def test_the_validator_refuses_a_sequence_that_enters_a_region_within_two_second
     # nav2's default validator: the optimal sequence's first 2 s, from the pose and speed now.
     controller = Mppi()
     limits = Limits()
-    controller.reset(Case("t", 0, ONE, (0.0, 0.0, 0.0), (8.0, 0.0)), limits)
+    controller.reset(task_for(controller, Case("t", 0, ONE, (0.0, 0.0, 0.0), (8.0, 0.0)), limits))
     seen = Surroundings.around(ONE, (0.0, 0.0), limits.sensing_range)
     controller.sequence = np.stack([np.full(56, 1.5), np.zeros(56)])
     # Towards the circle (its boundary 3.4 m ahead): reached after 2.27 s at 1.5 m/s.
@@ -201,7 +219,7 @@ def test_the_filter_is_nav2s_savitzky_golay_window() -> None:
 
 
 def test_the_sequence_is_kept_within_the_limits_step_by_step() -> None:
-    limits = Limits()  # 2 m/s, 3 rad/s, 4 m/s^2, 8 rad/s^2
+    limits = Limits().motion  # 2 m/s, 3 rad/s, 4 m/s^2, 8 rad/s^2
     sequence = np.array([[2.5, 2.5, -3.0, 2.0], [5.0, -5.0, 0.0, 0.0]])
     out = constrained(sequence, (0.0, 0.0), limits, -1.4, 0.05)
     assert np.allclose(out[0], [0.2, 0.4, 0.2, 0.4])  # 0.2 m/s per step either way
@@ -285,7 +303,7 @@ def test_the_critics_turn_on_and_off_with_the_local_path_length() -> None:
     # (>= 0.5) score; goal angle (<= 0.5) and path follow (>= 1.4) do not.
     controller = Mppi()
     case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0))
-    controller.reset(case, Limits())
+    controller.reset(task_for(controller, case, Limits()))
     local = controller._local((0.0, 0.0, 0.0))
     assert local.length == pytest.approx(1.0)
     rng = np.random.default_rng(0)
@@ -337,5 +355,10 @@ def test_bad_critic_settings_and_inflation_are_refused_by_name() -> None:
     with pytest.raises(ParameterError, match=r"^cost_power:"):
         CriticSettings(cost_power=0)
     controller = Mppi(MppiSettings(inflation_radius=0.15))
+    case = Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0))
     with pytest.raises(ParameterError, match=r"^inflation_radius:"):
-        controller.reset(Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (1.0, 0.0)), Limits())
+        controller.reset(task_for(controller, case, Limits()))
+    # Its deviations and clamps are shares of the limits: a robot without them is refused.
+    unlimited = Task((0.0, 0.0, 0.0), (1.0, 0.0), None, MotionLimits(max_speed=2.0), 20.0)
+    with pytest.raises(ParameterError, match=r"^max_turn_rate:"):
+        Mppi().reset(unlimited)

@@ -30,12 +30,13 @@ every sample, with ``u`` the control sequence (``T`` steps of ``model_dt``) kept
    stops the robot), counted as ``failures`` (each reset as ``fallbacks``).
 7. **Command** ``u[0]``; ``u`` shifted one step (its last element repeated) for the next call.
 
-**Given.**  ``mppi``: what ``dwa`` is given (``senses = "regions"``: the true pose and the regions
-within sensing range); with no map there is no route, and the path critics follow the straight
-line from the robot to the goal, made again at every sample (what nav2's planner, which re-plans
-every second, gives on a map without obstacles).  ``mppi-planned``: also the whole map at the
-start, as ``bessel-planned``: its path is the case's route
-(:func:`besselnav.bench.routes.route_for`, the same object for every controller of the case).
+**Given.**  ``mppi``: what ``dwa`` is given (``POSE_AND_REGIONS``: the true pose, the regions
+within sensing range and the distance reading); with no map there is no route, and the path
+critics follow the straight line from the robot to the goal, made again at every sample (what
+nav2's planner, which re-plans every second, gives on a map without obstacles).
+``mppi-planned``: also the whole map at the start (``map_given``), as ``bessel-planned``: its
+path is the route over it (:func:`besselnav.bench.routes.route_for`, the same object for every
+controller of the case).
 
 **Kept from nav2**: the optimiser (batch 2000, 56 steps of 0.05 s, one iteration, gamma 0.015),
 the motion model's clamps, the critics, their order, weights, powers and thresholds, the softmax
@@ -57,8 +58,10 @@ throughout (where the plugin's own default differs: batch 1000, see
   loop (nav2: forward Euler with the heading at the start of the step), at the same cost.
 * *Exact clearance instead of a costmap*: the cost critic's cost is the inflation layer's as a
   function of the exact clearance to the regions in sensing range (:mod:`.mppi_critics`), the
-  inflation radius and scaling of nav2_bringup's local costmap (0.70 m from the centre, 3.0/m);
-  the regions are the costmap, the sensing range its extent, and points beyond it are free.
+  inflation radius and scaling of nav2_bringup's local costmap (0.70 m from the centre, 3.0/m;
+  the regions are grown by the robot's radius, ``task.robot_radius``, so the inflation reaches
+  0.70 m less that beyond them); the regions are the costmap, the sensing range its extent, and
+  points beyond it are free.
 * *Scaled to the benchmark's robot*: the speed and turn limits and accelerations are the loop's
   (:class:`besselnav.bench.world.Limits`: 2 m/s, 3 rad/s, 4 m/s^2, 8 rad/s^2; nav2's 0.5 m/s,
   1.9 rad/s, 3, 3.5), the sampling deviations the same shares of them as nav2's (0.4 of the top
@@ -80,9 +83,11 @@ weight 3.81, for both, from temperature 0.15, 0.3, 0.6 at weight 3.81 and weight
 8.80 s); ``mppi-planned``'s: 1.000 1.000 1.000 0.983 (11.25, 11.03, 9.95 s).  The winner lies at
 the grid's edge (the highest temperature); beyond it was not tried.
 
-Randomness: a :class:`numpy.random.Generator` seeded at reset from ``seed``, the case's suite and
-index, and its start and goal (:func:`case_generator`): a run depends on nothing else, so it is
-the same with any number of workers.
+Randomness: a :class:`numpy.random.Generator` seeded at reset from ``seed`` and the task's start
+and goal (:func:`task_generator`): a run depends on nothing else, so it is the same with any
+number of workers.  (Two cases with the same start and goal draw the same noise; the
+benchmark's suites draw both at random.  Before the one-loop redesign the case's suite and index
+were mixed in too, which the controller is no longer told: the tuning below drew other noise.)
 
 Its time per step is measured by ``benchmarks/bench_mppi.py`` (``docs/benchmark.md``).
 """
@@ -92,18 +97,17 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
 from ... import _validation as check
 from ...core.basis import FloatArray
 from ...core.obstacles import Polygon, Wall
+from ...loop.limits import MotionLimits
 from ..routes import LocalPath, PathHandler, Route, route_for, straight_route
-from ..sensing import Sensing, Surroundings
-from ..world import Case, Limits
+from ..sensing import Surroundings
 from . import mppi_critics as critics
-from .base import Pose3
+from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 from .mppi_critics import CriticSettings
 
 #: nav2's Savitzky-Golay windows (``utils::savitskyGolayFilter``): quadratic and linear fits.
@@ -198,12 +202,10 @@ class MppiSettings:
             raise check.ParameterError("critics", "must be a CriticSettings")
 
 
-def case_generator(case: Case, seed: int) -> np.random.Generator:
-    """The generator of one run: seeded by ``seed``, the case's suite, index, start and goal."""
-    where = np.array([*case.start, *case.goal], dtype=np.float64).tobytes()
-    return np.random.default_rng(
-        [seed, zlib.crc32(case.suite.encode()), case.index, zlib.crc32(where)]
-    )
+def task_generator(task: Task, seed: int) -> np.random.Generator:
+    """The generator of one run: seeded by ``seed`` and the task's start and goal."""
+    where = np.array([*task.start, *task.goal], dtype=np.float64).tobytes()
+    return np.random.default_rng([seed, zlib.crc32(where)])
 
 
 def clamp_by_accel(last: float, value: float, down: float, up: float) -> float:
@@ -276,7 +278,7 @@ def savitzky_golay(
 def constrained(
     sequence: FloatArray,
     speed: tuple[float, float],
-    limits: Limits,
+    limits: MotionLimits,
     vx_min: float,
     dt: float,
 ) -> FloatArray:
@@ -298,14 +300,18 @@ class Mppi:
     """nav2's MPPI controller on the straight line to the goal (module docstring)."""
 
     name = "mppi"
-    senses: Literal["regions", "distance"] = "regions"
+    sensors = POSE_AND_REGIONS
+    map_given = False
 
     def __init__(self, settings: MppiSettings | None = None) -> None:
         self.settings = settings or MppiSettings()
         s = self.settings
         self.ending: str | None = None
-        self.limits = Limits()
-        self.dt = self.limits.period
+        # Until reset: the task's limits, period, sensing range and inflation's reach.
+        self.limits = MotionLimits()
+        self.dt = 1.0
+        self.window = math.inf
+        self.reach = s.inflation_radius
         self.goal = (0.0, 0.0)
         self.goal_theta: float | None = None
         self.route: Route | None = None
@@ -314,34 +320,34 @@ class Mppi:
         self.sequence = np.zeros((2, s.time_steps))
         self.history = np.zeros((4, 2))
         self.last = (0.0, 0.0)
-        self.vx_min = -s.reverse_share * self.limits.max_speed
+        self.vx_min = 0.0
         self.accel = np.zeros(3)
-        self.reach = s.inflation_radius - self.limits.robot_radius
-        self.stds = (
-            s.vx_std_share * self.limits.max_speed,
-            s.wz_std_share * self.limits.max_turn_rate,
-        )
+        self.stds = (0.0, 0.0)
         self.fallbacks = self.failures = 0
 
-    def _route(self, case: Case) -> Route | None:
+    def _route(self, task: Task) -> Route | None:
         """The global route (None: the straight line to the goal at every sample)."""
         return None
 
-    def reset(self, case: Case, limits: Limits) -> None:
-        s = self.settings
-        self.reach = s.inflation_radius - limits.robot_radius
+    def reset(self, task: Task) -> None:
+        s, limits = self.settings, task.limits
+        self.reach = s.inflation_radius - task.robot_radius
         if self.reach <= 0.0:
             raise check.ParameterError(
                 "inflation_radius",
-                f"must exceed the robot's radius {limits.robot_radius} m, got {s.inflation_radius}",
+                f"must exceed the robot's radius {task.robot_radius} m, got {s.inflation_radius}",
             )
+        for name in ("max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"):
+            if not math.isfinite(getattr(limits, name)):
+                # The sampling deviations and the sequence's clamps are shares of them.
+                raise check.ParameterError(name, f"{self.name} needs a finite {name}, got inf")
         self.ending = None
         self.limits = limits
-        self.dt = limits.period  # model_dt: nav2 requires the controller's period
-        self.goal, self.goal_theta = case.goal, case.goal_theta
-        self.rng = case_generator(case, s.seed)
-        self.route = self._route(case)
-        window = limits.sensing_range
+        self.dt = task.period  # model_dt: nav2 requires the controller's period
+        self.goal, self.goal_theta = task.goal, task.goal_theta
+        self.rng = task_generator(task, s.seed)
+        self.route = self._route(task)
+        self.window = window = task.sensing_range
         self.handler = (
             None
             if self.route is None
@@ -361,8 +367,10 @@ class Mppi:
         self.history = np.zeros((4, 2))
         self.last = (0.0, 0.0)
 
-    def command(self, t: float, pose: Pose3, sensing: Sensing) -> tuple[float, float]:
-        s, limits, period = self.settings, self.limits, sensing.period
+    def compute_command(self, readings: Readings) -> tuple[float, float]:
+        s, limits, sensing, pose = self.settings, self.limits, readings, readings.pose
+        assert pose is not None
+        period = sensing.period
         v0, w0 = sensing.applied
         up, turn = limits.max_acceleration * period, limits.max_turn_acceleration * period
         speed = (
@@ -393,7 +401,7 @@ class Mppi:
         position = (pose[0], pose[1])
         if self.handler is not None:
             return self.handler.local(position)
-        window = self.limits.sensing_range
+        window = self.window
         line = straight_route(position, self.goal)
         return PathHandler(line, window, self.settings.prune_distance, window).local(position)
 
@@ -532,6 +540,7 @@ class MppiPlanned(Mppi):
     """``mppi`` on the case's route (module docstring)."""
 
     name = "mppi-planned"
+    map_given = True
 
-    def _route(self, case: Case) -> Route:
-        return route_for(case)
+    def _route(self, task: Task) -> Route:
+        return route_for(task)
