@@ -520,6 +520,14 @@ def test_the_gallery_has_axes_in_metres_and_legends_off_the_worlds() -> None:
             assert not box.overlaps(other.get_window_extent(renderer))
 
 
+def test_every_benchmark_controller_has_its_own_colour_and_style() -> None:
+    from besselnav.bench.names import CONTROLLER_NAMES
+    from besselnav.plots.bench import COLOURS, STYLES
+
+    assert set(CONTROLLER_NAMES) <= set(COLOURS) and set(CONTROLLER_NAMES) <= set(STYLES)
+    assert len({COLOURS[name] for name in CONTROLLER_NAMES}) == len(CONTROLLER_NAMES)
+
+
 def synthetic_study(kinds: tuple[str, ...]):
     """A disturbance study's records: two variants, one seed, one run of the re-fit ending
     ``precision_lost`` 191 m from the goal."""

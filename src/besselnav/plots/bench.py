@@ -25,6 +25,10 @@ COLOURS = {
     "polar": "#7f7f7f",
     "polar-cbf": "#2ca02c",
     "dwa": "#d62728",
+    "mppi": "#ff7f0e",
+    "mppi-planned": "#8c564b",
+    "rpp": "#e377c2",
+    "dwa-planned": "#bcbd22",
 }
 
 
@@ -37,6 +41,10 @@ STYLES = {
     "polar": ("v", "-"),
     "polar-cbf": ("^", "-"),
     "dwa": ("o", "-"),
+    "mppi": ("P", "-"),
+    "mppi-planned": ("X", "--"),
+    "rpp": ("<", "-"),
+    "dwa-planned": (">", "--"),
 }
 
 
