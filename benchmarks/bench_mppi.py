@@ -37,19 +37,19 @@ class Timed:
 
     def __init__(self, inner: Any) -> None:
         self.inner = inner
-        self.name, self.senses = inner.name, inner.senses
+        self.name, self.sensors, self.map_given = inner.name, inner.sensors, inner.map_given
         self.calls: list[int] = []
 
     @property
     def ending(self) -> str | None:
         return self.inner.ending  # type: ignore[no-any-return]
 
-    def reset(self, case: Any, limits: Limits) -> None:
-        self.inner.reset(case, limits)
+    def reset(self, task: Any) -> None:
+        self.inner.reset(task)
 
-    def command(self, t: float, pose: Any, sensing: Any) -> tuple[float, float]:
+    def compute_command(self, readings: Any) -> tuple[float, float]:
         started = time.perf_counter_ns()
-        out = self.inner.command(t, pose, sensing)
+        out = self.inner.compute_command(readings)
         self.calls.append(time.perf_counter_ns() - started)
         return out  # type: ignore[no-any-return]
 
