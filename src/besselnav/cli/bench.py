@@ -29,12 +29,14 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
     bench = commands.add_parser(
         "bench",
-        help="benchmark controllers on suites of worlds (Bessel's against DWA, polar, polar-cbf)",
+        help="benchmark controllers on suites of worlds "
+        "(Bessel's against DWA, polar, polar-cbf, MPPI, RPP)",
         description="Run every controller on every case of every SUITE through one sampled loop "
         f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
-        f"{', '.join(CONTROLLER_NAMES)}. Cost: about 1.3 s of a core per case and controller "
-        "(random-circles' 20 cases with the six controllers: 79 s on 2 loaded cores).",
+        f"{', '.join(CONTROLLER_NAMES)}. Cost: about 5 s of a core per case for each of mppi "
+        "and mppi-planned, up to 1.3 s for each of the others (random-circles' 20 cases with "
+        "all ten: 2 min 28 s on 2 cores; with the six before mppi, rpp and dwa-planned: 79 s).",
     )
     bench.add_argument("suites", nargs="+", metavar="SUITE")
     bench.add_argument(
