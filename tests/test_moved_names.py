@@ -5,12 +5,16 @@ flat layout's modules, and what the one-loop redesign moved."""
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import json
 import sys
+import warnings
+from pathlib import Path
 
 import pytest
 
 import besselnav
-from besselnav._moved import MOVED_MODULES
+from besselnav._moved import GONE, MOVED_MODULES
 
 
 @pytest.mark.parametrize(("old", "new"), sorted(MOVED_MODULES.items()))
@@ -75,3 +79,39 @@ def test_the_public_api_is_where_it_was() -> None:
         assert hasattr(besselnav, name)
     assert set(besselnav.engines.ENGINES) == {"analytic", "ode", "sampled"}
     assert callable(simulate_batch)
+
+
+_BEFORE = json.loads(
+    (Path(__file__).parent / "fixtures" / "public-names-before-redesign.json").read_text()
+)
+
+
+@pytest.mark.parametrize("old", sorted(_BEFORE))
+def test_every_public_name_before_the_redesign_is_still_reachable(old: str) -> None:
+    """Every module of the package before the one-loop redesign (the fixture:
+    ``python tools/public_names.py 51edcc1``) still imports, and each of its public names is
+    reachable from it (with a DeprecationWarning where it moved) or raises saying what replaced
+    it (``besselnav._moved.GONE``)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        module = importlib.import_module(old)
+        for name in _BEFORE[old]:
+            if f"{old}.{name}" in GONE:
+                with pytest.raises(AttributeError, match=rf"{old}\.{name} is gone: "):
+                    getattr(module, name)
+            else:
+                assert hasattr(module, name), f"{old}.{name}"
+
+
+@pytest.mark.parametrize(("old", "new"), sorted(MOVED_MODULES.items()))
+def test_an_old_module_path_leaves_the_new_modules_spec_as_it_was(old: str, new: str) -> None:
+    """An import of the old path does not leave the new module named by it: a relative import
+    inside the new module would warn that ``__package__ != __spec__.parent``."""
+    sys.modules.pop(old, None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        module = importlib.import_module(old)
+    assert module.__spec__ is not None and module.__spec__.name == new
+    spec = importlib.util.find_spec(new)
+    assert spec is not None and spec.name == new
+    sys.modules.pop(old, None)

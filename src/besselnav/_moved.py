@@ -4,7 +4,8 @@ naming the new place.
 :data:`MOVED_MODULES` maps every module path the package once had to where its contents are
 now; :class:`_MovedModules`, on ``sys.meta_path`` from ``import besselnav`` on, answers an import
 of an old path with the new module (``from besselnav.batch import simulate_batch`` is
-``besselnav.engines.batch``'s).  :func:`moved` is the same for single names a module gave up.
+``besselnav.engines.batch``'s).  :func:`moved` is the same for single names a module gave up, and
+:data:`GONE` says what replaced a name that has no one successor.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import importlib.util
 import sys
 import types
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 #: Old module path -> new module path.
@@ -57,8 +58,30 @@ MOVED_MODULES: dict[str, str] = {
 }
 
 
+#: Names that have no one successor: ``"module.name"`` -> what replaced it (an access raises
+#: AttributeError saying so).
+GONE: dict[str, str] = {
+    "besselnav.engines.closed_loop.ClosedLoop": (
+        "the one-loop redesign split it: the disturbances are besselnav.loop.Disturbed, the "
+        "position fixes besselnav.loop.PositionReader, the re-fit "
+        "besselnav.controllers.fitted.FittedBessel"
+    ),
+    "besselnav.bench.sensing.Sensing": (
+        "a controller is given besselnav.loop.Readings now (the distance reading is "
+        ".distance, the pose .pose, the regions in range .surroundings)"
+    ),
+    "besselnav.cli.commands.COMPILING": (
+        "the sweep's kernel stage is named by besselnav.cli.commands.KERNEL_STAGES"
+    ),
+}
+
+
 class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     """Answers an import of an old module path with the module now holding its contents."""
+
+    def __init__(self) -> None:
+        # The new module's own spec, put back after the import machinery gave it the old one.
+        self._specs: dict[str, importlib.machinery.ModuleSpec | None] = {}
 
     def find_spec(
         self,
@@ -75,10 +98,16 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         warnings.warn(
             f"{spec.name} moved to {new}; import it from there", DeprecationWarning, stacklevel=2
         )
-        return importlib.import_module(new)
+        module = importlib.import_module(new)
+        self._specs[spec.name] = module.__spec__
+        return module
 
     def exec_module(self, module: types.ModuleType) -> None:
-        """The module is the new one, already run."""
+        """The module is the new one, already run: only its own spec is put back (the import
+        machinery set ``__spec__`` to the old path's)."""
+        old = module.__spec__.name if module.__spec__ is not None else ""
+        if old in self._specs:
+            module.__spec__ = self._specs.pop(old)
 
 
 def install() -> None:
@@ -87,15 +116,17 @@ def install() -> None:
         sys.meta_path.append(_MovedModules())
 
 
-def moved(old: str, new: str, names: Iterable[str] | None = None) -> Callable[[str], Any]:
-    """A module ``__getattr__`` for ``old`` that gives each of ``names`` (default: every public
-    name) from module ``new``, warning (DeprecationWarning) that it moved there."""
-    if names is None:
-        names = [n for n in vars(importlib.import_module(new)) if not n.startswith("_")]
-    known = frozenset(names)
+def moved(old: str, routes: Mapping[str, str], rest: str | None = None) -> Callable[[str], Any]:
+    """A module ``__getattr__`` for module ``old``: each name of ``routes`` comes from the module
+    it names, any other public name from module ``rest`` (None: no other), with a
+    DeprecationWarning that it moved there; a name in :data:`GONE` raises AttributeError saying
+    what replaced it."""
 
     def __getattr__(name: str) -> Any:
-        if name not in known:
+        if f"{old}.{name}" in GONE:
+            raise AttributeError(f"{old}.{name} is gone: {GONE[f'{old}.{name}']}")
+        new = routes.get(name, rest if not name.startswith("_") else None)
+        if new is None or not hasattr(importlib.import_module(new), name):
             raise AttributeError(f"module {old!r} has no attribute {name!r}")
         warnings.warn(
             f"{old}.{name} moved to {new}.{name}; import it from there",

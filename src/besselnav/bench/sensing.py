@@ -13,6 +13,13 @@ The benchmark's runs give every controller the readings of the sensors it names
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from .._moved import moved
 from ..loop.sensors import Readings, Surroundings
 
 __all__ = ["Readings", "Surroundings"]
+
+
+if not TYPE_CHECKING:  # Sensing is gone: besselnav._moved.GONE says what replaced it
+    __getattr__ = moved(__name__, {})

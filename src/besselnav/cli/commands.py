@@ -16,8 +16,9 @@ import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from .._moved import moved
 from ..engines import simulate
 from ..io.output import output_directory
 from ..io.scenario_file import load_scenario
@@ -336,3 +337,7 @@ def run_study_disturbance(args: argparse.Namespace) -> int:
         print(f"besselnav: warning: {astray}", file=sys.stderr)
     print(f"{runs} runs in {seconds:.1f} s; wrote {len(outputs.written)} files to {out}")
     return 0
+
+
+if not TYPE_CHECKING:  # COMPILING is gone: besselnav._moved.GONE says what replaced it
+    __getattr__ = moved(__name__, {})

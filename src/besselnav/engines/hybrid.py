@@ -16,10 +16,11 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from .._moved import moved
 from ..avoidance.boundary import Rule
 from ..core.basis import FloatArray
 from ..core.frames import Goal
@@ -180,3 +181,7 @@ class Rising:
         if fraction > self.best:
             self.best = fraction
             self.report(fraction)
+
+
+if not TYPE_CHECKING:  # moved with the one assembly of the traced engines' results
+    __getattr__ = moved(__name__, {"sample_counts": "besselnav.engines.traced_result"})

@@ -43,7 +43,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
+from .._moved import moved
 from ..loop import (
     DistanceReader,
     Disturbed,
@@ -224,3 +226,9 @@ __all__ = [
     "SampledRun",
     "simulate_sampled",
 ]
+
+
+if not TYPE_CHECKING:  # the chunk sizes moved with the closed-form stretches
+    __getattr__ = moved(
+        __name__, {name: "besselnav.engines.stretches" for name in ("MIN_CHUNK", "MAX_CHUNK")}
+    )

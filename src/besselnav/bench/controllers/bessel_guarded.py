@@ -1,13 +1,13 @@
-"""Moved: ``bessel-guarded`` is :class:`besselnav.controllers.sensed.SensedBessel` (the old
-names warn)."""
-
-from typing import Any
+"""Moved: ``bessel-guarded`` is :class:`besselnav.controllers.sensed.SensedBessel`, its
+free-space reading :mod:`besselnav.controllers.free_space` (the old names warn)."""
 
 from ..._moved import moved
 
-_sensed = moved(__name__, "besselnav.controllers.sensed")
-_named = moved(__name__, "besselnav.bench.controllers", ["BesselGuarded"])
-
-
-def __getattr__(name: str) -> Any:
-    return _named(name) if name == "BesselGuarded" else _sensed(name)
+__getattr__ = moved(
+    __name__,
+    {
+        "BesselGuarded": "besselnav.bench.controllers",
+        "LOOKAHEAD": "besselnav.controllers.free_space",
+    },
+    rest="besselnav.controllers.sensed",
+)

@@ -13,9 +13,11 @@ scipy's ``brentq`` and ``minimize_scalar`` run them for the numpy twin.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..._moved import moved
 from ...core import rules
 from ...core.basis import FloatArray
 from ...core.rules import CUSP_XTOL, ROOT_RTOL, ROOT_XTOL
@@ -265,3 +267,13 @@ def first_hit(
         if outcome == CLEAR:  # cannot happen: the last interval ends inside, at the root
             return FALLBACK, s0
     return FALLBACK, s0
+
+
+if not TYPE_CHECKING:  # the lowest-clearance searches have a module of their own
+    __getattr__ = moved(
+        __name__,
+        {
+            name: "besselnav.engines.batch.lowest"
+            for name in ("lowest_between", "lowest_within", "lowest_clearance")
+        },
+    )
