@@ -190,7 +190,9 @@ def time_optimal(
     # exactly).
     series = slope_series(basis, terms, c, start, end)
     points = np.concatenate((theta, 0.5 * (theta[:-1] + theta[1:])))
-    along = _Limits(series(points), series.deriv()(points), sign, limits)
+    f = series(points)
+    f[points == 0.0] = 0.0  # w = O(theta^3): the goal, where the series leaves a rounding error
+    along = _Limits(f, series.deriv()(points), sign, limits)
     margin = MARGIN
     for _ in range(_MARGIN_TRIES):
         x, top, status = along.solve(knots, steps, margin, rate0**2, top_end**2)
