@@ -568,9 +568,9 @@ def test_compiled_passes_match_their_python() -> None:
             assert np.array_equal(left, right)
         k, bound = np.abs(rng.normal(size=(2 * knots + 1, 2))), np.array([2.0, 3.0])
         aa, bb = rng.normal(size=(2 * knots + 1, m)), rng.normal(size=(2 * knots + 1, m))
-        x = compiled[0]
-        assert worst_excess(x, steps, k, bound, aa, bb, c) == worst_excess.py_func(
-            x, steps, k, bound, aa, bb, c
+        x, inner = compiled[0], rng.uniform(0.3, 0.7, knots)
+        assert worst_excess(x, steps, inner, k, bound, aa, bb, c) == worst_excess.py_func(
+            x, steps, inner, k, bound, aa, bb, c
         )
 
 
@@ -649,3 +649,26 @@ def test_a_start_at_the_turn_rate_limit_is_accepted() -> None:
     c = paper_coefficients()
     schedule = time_optimal(BESSEL, 3, c, 0.08, 0.02, BENCH, start_rate=-3.0, end_rate=None)
     assert abs(float(schedule.rates[0])) == pytest.approx(3.0, rel=2 * schedule.margin)
+
+
+@pytest.mark.parametrize("start", [2.0, -2.0])
+def test_the_slope_at_the_knots_by_cosine_transforms_is_the_series(start: float) -> None:
+    """The knots are the series' Chebyshev-Lobatto points: f and f' there (and at the inner
+    points) by DCTs equal the series evaluated by numpy, and f agrees with the basis itself."""
+    from besselnav.core.timing.build import _slope_at_knots, knot_progress, slope_series
+
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    knots, end = 300, math.copysign(0.1, start)
+    series = slope_series(BESSEL, 3, c, start, end)
+    f, fp, inner = _slope_at_knots(series, knots, math.copysign(1.0, start))
+    progress = knot_progress(abs(start) - abs(end), knots)
+    theta = math.copysign(1.0, start) * (abs(start) - progress)
+    inside = theta[:-1] + inner * (theta[1:] - theta[:-1])
+    points = np.concatenate((theta, inside))
+    scale = np.abs(series.coef).sum()
+    assert np.allclose(f, series(points), rtol=0, atol=1e-13 * scale)
+    assert np.allclose(fp, series.deriv()(points), rtol=0, atol=1e-11 * scale)
+    exact_f, exact_fp = slope_exact(c, points)
+    assert np.allclose(f, exact_f, rtol=0, atol=1e-12 * scale)
+    assert np.allclose(fp, exact_fp, rtol=0, atol=1e-10 * scale)
+    assert np.all((0.24 < inner) & (inner < 0.76))  # 1/4 and 3/4 in the end intervals

@@ -85,19 +85,27 @@ def _half_planes(
 
 
 @njit(cache=True)
-def _largest_x(n: int, alpha: FloatArray, beta: FloatArray, gamma: FloatArray) -> float:
-    """The largest ``x >= 0`` of the polygon: Fourier-Motzkin elimination of ``y``."""
+def _largest_x(
+    n: int, alpha: FloatArray, beta: FloatArray, gamma: FloatArray, order: np.ndarray
+) -> float:
+    """The largest ``x >= 0`` of the polygon: Fourier-Motzkin elimination of ``y``.  ``order``
+    is scratch space for ``n`` indices."""
     best = math.inf
-    for k in range(n):
-        if beta[k] == 0.0:
-            if alpha[k] > 0.0:
-                best = min(best, gamma[k] / alpha[k])
-            continue
-        if beta[k] < 0.0:
-            continue
-        for j in range(n):
-            if beta[j] >= 0.0:
-                continue
+    uppers = 0
+    lowers = n
+    for k in range(n):  # the upper bounds of y first in order, the lower ones last
+        if beta[k] > 0.0:
+            order[uppers] = k
+            uppers += 1
+        elif beta[k] < 0.0:
+            lowers -= 1
+            order[lowers] = k
+        elif alpha[k] > 0.0:
+            best = min(best, gamma[k] / alpha[k])
+    for upper in range(uppers):
+        k = order[upper]
+        for lower in range(lowers, n):
+            j = order[lower]
             # y <= (gamma_k - alpha_k x) / beta_k and y >= (gamma_j - alpha_j x) / beta_j,
             # beta_j = -m < 0: compatible iff (beta_k alpha_j + m alpha_k) x <= m gamma_k +
             # beta_k gamma_j (multiplied out, so a tiny beta divides nothing).
@@ -161,11 +169,12 @@ def passes(
     knots = x_max.shape[0]
     size = 4 * c.shape[0] + 3
     alpha, beta, gamma = np.empty(size), np.empty(size), np.empty(size)
+    order = np.empty(size, dtype=np.int64)
     top = np.empty(knots)
     top[-1] = min(x_end, x_max[-1])
     for i in range(knots - 2, -1, -1):
         n = _half_planes(i, delta, a, b, c, x_max, top[i + 1], alpha, beta, gamma)
-        top[i] = _largest_x(n, alpha, beta, gamma)
+        top[i] = _largest_x(n, alpha, beta, gamma, order)
     x = np.zeros(knots)
     if x_start > top[0] * (1.0 + start_slack):
         return x, top, START_TOO_FAST
@@ -181,11 +190,11 @@ def passes(
 
 
 @njit(cache=True)
-def _parabola_top(start: float, middle: float, end: float) -> float:
-    """The largest value on ``[0, 1]`` of the parabola through ``(0, start)``, ``(1/2, middle)``
-    and ``(1, end)``."""
-    slope = -3.0 * start + 4.0 * middle - end
-    curvature = 2.0 * start - 4.0 * middle + 2.0 * end
+def _parabola_top(start: float, inner: float, end: float, at: float) -> float:
+    """The largest value on ``[0, 1]`` of the parabola through ``(0, start)``, ``(at, inner)``
+    and ``(1, end)``, ``0 < at < 1``."""
+    curvature = (inner - start - (end - start) * at) / (at * (at - 1.0))
+    slope = end - start - curvature
     top = max(start, end)
     if curvature < 0.0:
         vertex = -slope / (2.0 * curvature)
@@ -198,6 +207,7 @@ def _parabola_top(start: float, middle: float, end: float) -> float:
 def worst_excess(
     x: FloatArray,
     delta: FloatArray,
+    inner: FloatArray,
     k: FloatArray,
     k_bound: FloatArray,
     a: FloatArray,
@@ -207,30 +217,35 @@ def worst_excess(
     """The largest relative excess of the profile ``x`` over a limit inside its intervals.
 
     ``k (2M + 1, n)`` are the speed-type limits' ``|k| q <= k_bound``, ``a, b (2M + 1, m)`` the
-    acceleration-type limits' ``|A x + B u| <= c``, at the ``M + 1`` knots and then at the ``M``
-    intervals' midpoints.  On each interval ``x`` is linear and ``u`` constant; a limit's share
-    is taken on the parabola through its values at the ends and the midpoint (exact for a share
-    quadratic across the interval, as it is to leading order in the spacing).
+    acceleration-type limits' ``|A x + B u| <= c``, at the ``M + 1`` knots and then at one point
+    inside each of the ``M`` intervals, at the share ``inner`` of its length.  On each interval
+    ``x`` is linear and ``u`` constant; a limit's share is taken on the parabola through its
+    values at the two ends and the inner point (exact for a share quadratic across the interval,
+    as it is to leading order in the spacing).
     """
     knots = x.shape[0]
     worst = -math.inf
     for i in range(knots - 1):
         mid = knots + i
-        x_mid = 0.5 * (x[i] + x[i + 1])
-        q0, q1, qm = math.sqrt(x[i]), math.sqrt(x[i + 1]), math.sqrt(x_mid)
+        at = inner[i]
+        x_in = x[i] + (x[i + 1] - x[i]) * at
+        q0, q1, qm = math.sqrt(x[i]), math.sqrt(x[i + 1]), math.sqrt(x_in)
         u = (x[i + 1] - x[i]) / (2.0 * delta[i])
         for j in range(k_bound.shape[0]):
             share = _parabola_top(
                 abs(k[i, j]) * q0 / k_bound[j],
                 abs(k[mid, j]) * qm / k_bound[j],
                 abs(k[i + 1, j]) * q1 / k_bound[j],
+                at,
             )
             worst = max(worst, share)
         for j in range(c.shape[0]):
             low = (a[i, j] * x[i] + b[i, j] * u) / c[j]
-            middle = (a[mid, j] * x_mid + b[mid, j] * u) / c[j]
+            middle = (a[mid, j] * x_in + b[mid, j] * u) / c[j]
             high = (a[i + 1, j] * x[i + 1] + b[i + 1, j] * u) / c[j]
             worst = max(
-                worst, _parabola_top(low, middle, high), _parabola_top(-low, -middle, -high)
+                worst,
+                _parabola_top(low, middle, high, at),
+                _parabola_top(-low, -middle, -high, at),
             )
     return worst - 1.0

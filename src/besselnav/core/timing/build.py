@@ -34,11 +34,13 @@ the commands evaluate ``f`` exactly.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
 from numpy.polynomial import Chebyshev
 from numpy.typing import ArrayLike
+from scipy.fft import dct
 
 from ... import _validation as check
 from ..basis import Basis, FloatArray, get_basis
@@ -185,14 +187,11 @@ def time_optimal(
     theta[-1] = end
     theta.setflags(write=False)
     steps = np.diff(progress)
-    # f and f' at the knots and the intervals' midpoints from the interpolant: to rounding level
-    # of max|f|, at a fraction of the cost of the basis at each point (the commands evaluate f
-    # exactly).
     series = slope_series(basis, terms, c, start, end)
-    points = np.concatenate((theta, 0.5 * (theta[:-1] + theta[1:])))
-    f = series(points)
-    f[points == 0.0] = 0.0  # w = O(theta^3): the goal, where the series leaves a rounding error
-    along = _Limits(f, series.deriv()(points), sign, limits)
+    f, fp, inner = _slope_at_knots(series, knots, sign)
+    if end == 0.0:
+        f[knots] = 0.0  # w = O(theta^3): f(0) is 0, where the series leaves a rounding error
+    along = _Limits(f, fp, sign, limits, inner)
     margin = MARGIN
     for _ in range(_MARGIN_TRIES):
         x, top, status = along.solve(knots, steps, margin, rate0**2, top_end**2)
@@ -231,6 +230,48 @@ def time_optimal(
     return Schedule(basis, terms, c, limits, theta, rates, times, path_length, margin)
 
 
+def _slope_at_knots(
+    series: Chebyshev, knots: int, sign: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``f`` and ``f'`` from ``series`` at the ``knots + 1`` knots and then at one point inside
+    each interval, and where that point lies in its interval (share of its length).
+
+    The knots (:func:`knot_progress`) are the Chebyshev-Lobatto points ``cos(pi j / M)`` of the
+    series' window, and the inner points are taken at ``cos(pi (j + 1/2) / M)``, so both are sums
+    ``sum_n c_n cos(pi n j / M)`` and ``sum_n c_n cos(pi n (2j + 1) / (2M))``: a type-I and a
+    type-III discrete cosine transform of the coefficients, ``O(M log M)`` for all the points at
+    once instead of Clenshaw's recurrence at each.
+    """
+    out = []
+    for coefficients in (series.coef, series.deriv().coef):
+        c = np.zeros(knots + 1)
+        c[: min(coefficients.size, knots + 1)] = coefficients[: knots + 1]
+        if sign < 0:  # theta_start is the window's -1: T_n(-y) = (-1)^n T_n(y)
+            c[1::2] *= -1.0
+        at_knots = 0.5 * (dct(c, type=1) + c[0])  # scipy's DCT-I doubles the inner terms
+        inside = 0.5 * (dct(c[:knots], type=3) + c[0])  # and DCT-III all but the first
+        out.append(np.concatenate((at_knots, inside)))
+    return out[0], out[1], _inner_share(knots)
+
+
+@lru_cache(maxsize=8)
+def _inner_share(knots: int) -> FloatArray:
+    """Where ``cos(pi (j + 1/2) / M)`` lies in the interval between knots ``j`` and ``j + 1``,
+    as a share of its length (1/2 in the middle, 1/4 and 3/4 in the end intervals)."""
+    share = 0.5 * (1.0 - np.cos(np.pi * (np.arange(knots) + 0.5) / knots))
+    low, high = _unit_progress(knots)[:-1], _unit_progress(knots)[1:]
+    out = (share - low) / (high - low)
+    out.setflags(write=False)
+    return np.asarray(out)
+
+
+@lru_cache(maxsize=8)
+def _unit_progress(knots: int) -> FloatArray:
+    out = 0.5 * (1.0 - np.cos(np.pi * np.arange(knots + 1) / knots))
+    out.setflags(write=False)
+    return np.asarray(out)
+
+
 def knot_progress(span: float, knots: int) -> FloatArray:
     """``|theta_start| - |theta|`` (rad) at the ``knots + 1`` knots of a segment whose heading
     runs ``span`` rad: ``span (1 - cos(pi j / knots)) / 2``, ``j = 0..knots``.
@@ -240,15 +281,19 @@ def knot_progress(span: float, knots: int) -> FloatArray:
     this halves to thirds the time lost to the grid on the paper's example and planned
     segments, against even spacing (docs/timing.md).
     """
-    return np.asarray(0.5 * span * (1.0 - np.cos(np.pi * np.arange(knots + 1) / knots)))
+    return np.asarray(span * _unit_progress(knots))
 
 
 class _Limits:
     """The limits along a segment as coefficients of ``q = |theta'|``, ``x = q^2`` and
-    ``u = dq/dt`` (module docstring), at the knots and then the intervals' midpoints:
-    ``|k| q <= k_bound`` (speeds), ``|A x + B u| <= c`` (accelerations)."""
+    ``u = dq/dt`` (module docstring), at the knots and then at one point inside each interval:
+    ``|k| q <= k_bound`` (speeds), ``|A x + B u| <= c`` (accelerations); ``inner`` is where
+    each interval's inner point lies in it."""
 
-    def __init__(self, f: FloatArray, fp: FloatArray, sign: float, limits: TimingLimits) -> None:
+    def __init__(
+        self, f: FloatArray, fp: FloatArray, sign: float, limits: TimingLimits, inner: FloatArray
+    ) -> None:
+        self.inner = inner
         ones = np.ones_like(f)
         speeds: list[tuple[FloatArray, float]] = []
         accelerations: list[tuple[FloatArray, FloatArray, float]] = []
@@ -294,7 +339,8 @@ class _Limits:
 
     def excess(self, x: FloatArray, steps: FloatArray) -> float:
         """The largest relative excess over a limit inside the intervals (:func:`worst_excess`)."""
-        return float(worst_excess(x, steps, self.k, self.k_bound, self.a, self.b, self.c))
+        limits = (self.k, self.k_bound, self.a, self.b, self.c)
+        return float(worst_excess(x, steps, self.inner, *limits))
 
 
 def segment_schedule(

@@ -24,7 +24,6 @@ from numpy.typing import ArrayLike
 from ..basis import Basis, get_basis
 from .build import slope_series
 from .limits import TimingLimits
-from .schedule import path_slope
 
 #: Headings at which the segment's speed and its slope are evaluated for the gain.
 _SAMPLES = 4000
@@ -45,8 +44,8 @@ def exponential_gain(
         basis = get_basis(basis)
     c = np.asarray(coefficients, dtype=np.float64)
     theta = np.linspace(theta_start, theta_end, _SAMPLES)
-    f = path_slope(basis, terms, c, theta)
-    fp = slope_series(basis, terms, c, theta_start, theta_end).deriv()(theta)
+    series = slope_series(basis, terms, c, theta_start, theta_end)  # f to rounding level
+    f, fp = series(theta), series.deriv()(theta)
     w = theta * f
     dw = theta * f + theta**2 * fp  # dw/ds, s = log|theta|
     top = abs(theta_start)
