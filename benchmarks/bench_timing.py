@@ -16,6 +16,10 @@ heading with a free end, or to the goal at rest), all under the benchmark's limi
 * ``toppra``: toppra's TOPP-RA (seidel solver) on the same knots and limits, ``--toppra-repeats``
   timings (it takes about a hundred times longer).
 
+``--convergence`` prints instead, per segment, the travel time's excess over its limit for a
+fine grid (Richardson's extrapolation of 16,000 and 32,000 intervals, the error being first order
+in the spacing) for 500, 1,000, 2,000 and 4,000 intervals: what ``DEFAULT_KNOTS`` costs.
+
 It prints one markdown table (the median over segments of each segment's median, and their
 ratios), the time-optimal and exponential travel times, and with ``--json`` writes the numbers.
 ``--check`` exits with status 1 when the time-optimal median exceeds 2 ms.  numba's kernel is
@@ -152,6 +156,36 @@ def toppra_solver(segment: Segment, schedule: Schedule) -> Callable[[], float]:
     return solve
 
 
+def convergence(chosen: list[Segment]) -> None:
+    """The grid's share of each segment's travel time (see the module docstring)."""
+    grids = (500, 1000, 2000, 4000)
+    print("| segment | " + " | ".join(f"{m} intervals" for m in grids) + " |")
+    print("| --- |" + " ---: |" * len(grids))
+    worst = dict.fromkeys(grids, 0.0)
+    for segment in chosen:
+        c = segment.coefficients
+
+        def total(knots: int, segment: Segment = segment, c: np.ndarray = c) -> float:
+            end_rate = 0.0 if segment.final else None
+            return time_optimal(
+                "bessel",
+                c.size,
+                c,
+                segment.theta_start,
+                segment.theta_end,
+                LIMITS,
+                end_rate=end_rate,
+                knots=knots,
+            ).total_time
+
+        limit = 2.0 * total(32_000) - total(16_000)
+        excess = {m: total(m) / limit - 1.0 for m in grids}
+        for m in grids:
+            worst[m] = max(worst[m], excess[m])
+        print(f"| {segment.name} | " + " | ".join(f"{excess[m]:.1e}" for m in grids) + " |")
+    print("| largest | " + " | ".join(f"{worst[m]:.1e}" for m in grids) + " |")
+
+
 def timed(run: Callable[[], object]) -> float:
     began = time.perf_counter()
     run()
@@ -167,8 +201,12 @@ def main() -> None:
     parser.add_argument("--toppra-repeats", type=int, default=3)
     parser.add_argument("--check", action="store_true")
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--convergence", action="store_true")
     args = parser.parse_args()
 
+    if args.convergence:
+        convergence(segments(args.cases, args.seed, args.knots))
+        return
     chosen = segments(args.cases, args.seed, args.knots)
     rows: list[dict[str, Any]] = []
     for segment in chosen:
