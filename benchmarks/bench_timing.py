@@ -1,7 +1,7 @@
 """Cost of the time-optimal timing of one segment (issue 24's target: median <= 2 ms), against
 baselines measured in this same process on the same segments.
 
-    python benchmarks/bench_timing.py [--cases 20] [--seed 1] [--repeats 15] [--knots 2000]
+    python benchmarks/bench_timing.py [--cases 20] [--seed 1] [--repeats 15] [--intervals 2000]
                                       [--toppra-repeats 3] [--check] [--json PATH]
 
 The segments: the paper's example (``X(0) = [1.5, -5]``, ``theta(0) = 2``, N = 3, to the goal
@@ -18,7 +18,7 @@ heading with a free end, or to the goal at rest), all under the benchmark's limi
 
 ``--convergence`` prints instead, per segment, the travel time's excess over its limit for a
 fine grid (Richardson's extrapolation of 16,000 and 32,000 intervals, the error being first order
-in the spacing) for 500, 1,000, 2,000 and 4,000 intervals: what ``DEFAULT_KNOTS`` costs.
+in the spacing) for 500, 1,000, 2,000 and 4,000 intervals: what ``DEFAULT_INTERVALS`` costs.
 
 It prints one markdown table (the median over segments of each segment's median, and their
 ratios), the time-optimal and exponential travel times, and with ``--json`` writes the numbers.
@@ -45,7 +45,7 @@ import numpy as np
 
 from besselnav.core.controller import BesselController
 from besselnav.core.timing import (
-    DEFAULT_KNOTS,
+    DEFAULT_INTERVALS,
     Schedule,
     TimingLimits,
     exponential_gain,
@@ -71,7 +71,7 @@ class Segment:
     build: Callable[[], Schedule]
 
 
-def segments(cases: int, seed: int, knots: int) -> list[Segment]:
+def segments(cases: int, seed: int, intervals: int) -> list[Segment]:
     from besselnav.bench import suites
     from besselnav.bench.world import Limits
     from besselnav.planning.planner import Planner, PlannerSettings
@@ -84,7 +84,7 @@ def segments(cases: int, seed: int, knots: int) -> list[Segment]:
             2.0,
             0.0,
             True,
-            lambda: time_optimal("bessel", 3, c, 2.0, 0.0, LIMITS, knots=knots),
+            lambda: time_optimal("bessel", 3, c, 2.0, 0.0, LIMITS, intervals=intervals),
         )
     ]
     for index in range(cases):
@@ -98,7 +98,7 @@ def segments(cases: int, seed: int, knots: int) -> list[Segment]:
         end = 0.0 if planned.final else math.copysign(planned.handover, planned.theta0)
 
         def build(segment: Any = planned) -> Schedule:
-            return segment_schedule(segment, LIMITS, knots=knots)
+            return segment_schedule(segment, LIMITS, intervals=intervals)
 
         out.append(
             Segment(
@@ -165,7 +165,7 @@ def convergence(chosen: list[Segment]) -> None:
     for segment in chosen:
         c = segment.coefficients
 
-        def total(knots: int, segment: Segment = segment, c: np.ndarray = c) -> float:
+        def total(intervals: int, segment: Segment = segment, c: np.ndarray = c) -> float:
             end_rate = 0.0 if segment.final else None
             return time_optimal(
                 "bessel",
@@ -175,7 +175,7 @@ def convergence(chosen: list[Segment]) -> None:
                 segment.theta_end,
                 LIMITS,
                 end_rate=end_rate,
-                knots=knots,
+                intervals=intervals,
             ).total_time
 
         limit = 2.0 * total(32_000) - total(16_000)
@@ -197,7 +197,7 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--knots", type=int, default=DEFAULT_KNOTS)
+    parser.add_argument("--intervals", type=int, default=DEFAULT_INTERVALS)
     parser.add_argument("--toppra-repeats", type=int, default=3)
     parser.add_argument("--check", action="store_true")
     parser.add_argument("--json", type=Path)
@@ -205,9 +205,9 @@ def main() -> None:
     args = parser.parse_args()
 
     if args.convergence:
-        convergence(segments(args.cases, args.seed, args.knots))
+        convergence(segments(args.cases, args.seed, args.intervals))
         return
-    chosen = segments(args.cases, args.seed, args.knots)
+    chosen = segments(args.cases, args.seed, args.intervals)
     rows: list[dict[str, Any]] = []
     for segment in chosen:
         schedule = segment.build()  # compiles (or loads) the kernel on the first segment

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -123,7 +124,7 @@ def integrate_eq2(schedule: Schedule, pose: tuple[float, float, float]) -> float
 
 def test_eq2_under_the_schedule_follows_the_paper_path() -> None:
     c = paper_coefficients()
-    schedule = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, WHEELED, knots=150)
+    schedule = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, WHEELED, intervals=150)
     assert integrate_eq2(schedule, PAPER) < 1e-9
     assert schedule.theta_end == 0.0
 
@@ -133,12 +134,12 @@ def test_eq2_under_the_schedule_follows_random_and_planned_paths() -> None:
     for terms in (3, 4):
         c, theta0 = random_fit(rng, terms)
         x, y = BesselController(a=-1.0, terms=terms).position(theta0, c)
-        schedule = time_optimal(BESSEL, terms, c, theta0, 0.0, BENCH, knots=120)
+        schedule = time_optimal(BESSEL, terms, c, theta0, 0.0, BENCH, intervals=120)
         assert integrate_eq2(schedule, (float(x), float(y), theta0)) < 1e-9
     segment = planned_segments()[0]
     c = segment.coefficients
     x, y = BesselController(a=-1.0, terms=4).position(segment.theta0, c)
-    schedule = segment_schedule(segment, BENCH, knots=120)
+    schedule = segment_schedule(segment, BENCH, intervals=120)
     assert schedule.theta_end == pytest.approx(math.copysign(segment.handover, segment.theta0))
     assert integrate_eq2(schedule, (float(x), float(y), segment.theta0)) < 1e-9
 
@@ -317,6 +318,15 @@ def toppra_time(
     return float(np.sum(2.0 * np.diff(grid) / (rate[:-1] + rate[1:])))
 
 
+def assert_close_to_toppra(schedule: Schedule, same: float) -> None:
+    """On the same knots toppra solves the same discrete problem without a margin: the schedule
+    is slower by at most its margin's effect.  toppra can be slower: where its seidel step
+    fails numerically it lowers ``x`` by 0.1 % and goes on (its documented fallback), which it
+    did on ill-conditioned segments (``C`` of order 1e3 to 1e11) by up to 3.4e-4 of the time;
+    the schedule keeps the limits there all the same (the dense checks above)."""
+    assert same * (1 - 5e-4) <= schedule.total_time <= same * (1 + 2.5 * schedule.margin)
+
+
 def grid_of(schedule: Schedule) -> np.ndarray:
     return np.asarray(abs(schedule.theta_start) - np.abs(schedule.thetas))
 
@@ -326,8 +336,7 @@ def test_total_time_against_toppra_on_the_paper_example(limits: TimingLimits) ->
     c = paper_coefficients()
     schedule = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, limits)
     same = toppra_time(c, PAPER[2], 0.0, limits, grid_of(schedule))
-    # The same discretisation: toppra's optimum is a lower bound, and the margin is all we lose.
-    assert same * (1 - 1e-9) <= schedule.total_time <= same * (1 + 2.5 * schedule.margin)
+    assert_close_to_toppra(schedule, same)
     fine = toppra_time(c, PAPER[2], 0.0, limits, np.linspace(0.0, PAPER[2], 8001))
     assert schedule.total_time == pytest.approx(fine, rel=1e-3)
 
@@ -339,7 +348,7 @@ def test_total_time_against_toppra_on_planned_segments() -> None:
         # The free end: toppra pinned to the schedule's end rate (the largest the path allows).
         end_rate = abs(float(schedule.rates[-1]))
         same = toppra_time(c, start, end, BENCH, grid_of(schedule), end_rate)
-        assert same * (1 - 1e-9) <= schedule.total_time <= same * (1 + 2.5 * schedule.margin)
+        assert_close_to_toppra(schedule, same)
         fine = toppra_time(c, start, end, BENCH, np.linspace(0.0, abs(start - end), 8001), end_rate)
         assert schedule.total_time == pytest.approx(fine, rel=1e-3)
 
@@ -353,9 +362,11 @@ def test_total_time_against_toppra_on_planned_segments() -> None:
 def test_total_time_against_toppra_on_random_segments(seed: int, terms: int, wheels: bool) -> None:
     c, theta0 = random_fit(np.random.default_rng(seed), terms)
     limits = WHEELED if wheels else BENCH
-    schedule = time_optimal(BESSEL, terms, c, theta0, 0.0, limits, knots=1000)
+    schedule = time_optimal(BESSEL, terms, c, theta0, 0.0, limits, intervals=1000)
+    for name, share_max in dense_usage_exact(schedule, per=4).items():
+        assert share_max <= 1.0 + 1e-12, name
     same = toppra_time(c, theta0, 0.0, limits, grid_of(schedule))
-    assert same * (1 - 1e-9) <= schedule.total_time <= same * (1 + 2.5 * schedule.margin)
+    assert_close_to_toppra(schedule, same)
     fine = toppra_time(c, theta0, 0.0, limits, np.linspace(0.0, abs(theta0), 4001))
     assert schedule.total_time == pytest.approx(fine, rel=1e-3)
 
@@ -621,7 +632,10 @@ def test_a_drive_alone_bounds_the_turn_rate() -> None:
         ({"start_rate": 1.0}, "start_rate"),  # away from 0
         ({"start_rate": -50.0}, "start_rate"),  # too fast for the limits
         ({"end_rate": -1.0}, "end_rate"),
-        ({"knots": 1}, "knots"),
+        ({"intervals": 15}, "intervals"),
+        ({"terms": 0, "coefficients": []}, "terms"),
+        ({"theta_end": 2.0}, "theta_end"),
+        ({"basis": 3}, "basis"),
         ({"coefficients": [1.0, 2.0]}, "coefficients"),
         ({"coefficients": [1.0, math.nan, 2.0]}, "coefficients"),
         ({"basis": "bessell"}, "basis"),
@@ -672,3 +686,168 @@ def test_the_slope_at_the_knots_by_cosine_transforms_is_the_series(start: float)
     assert np.allclose(f, exact_f, rtol=0, atol=1e-12 * scale)
     assert np.allclose(fp, exact_fp, rtol=0, atol=1e-10 * scale)
     assert np.all((0.24 < inner) & (inner < 0.76))  # 1/4 and 3/4 in the end intervals
+
+
+# -- what the mutation run of tools/mutate.py showed untested ---------------------------------
+
+
+@pytest.mark.parametrize("limits", [BENCH, WHEELED], ids=["bench", "wheels"])
+@pytest.mark.parametrize("start", [2.0, -2.0])
+def test_limit_usage_is_what_the_commands_use(limits: TimingLimits, start: float) -> None:
+    """``limit_usage`` (per interval, the larger share at its two ends) against the commands'
+    differences at the two ends of each interval."""
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    schedule = time_optimal(BESSEL, 3, c, start, 0.0, limits, intervals=300)
+    starts, ends = schedule.times[:-1], schedule.times[1:]
+    inset = 1e-4 * (ends - starts)
+    measured: dict[str, np.ndarray] = {}
+    for t in (starts + inset, ends - inset):
+        for name, share in usage_at(schedule, t, 0.25 * inset).items():
+            measured[name] = np.maximum(measured.get(name, 0.0), share)
+    usage = schedule.limit_usage()
+    assert set(usage) == set(measured)
+    for name, share in usage.items():
+        assert np.allclose(share, measured[name], rtol=0, atol=2e-3), name
+
+
+def handover_schedule() -> tuple[Schedule, Any]:
+    """A planned segment to its hand-over heading, free end (negative heading in case 2)."""
+    segment = planned_segments()[1]
+    assert segment.theta0 < 0 and not segment.final
+    return segment_schedule(segment, BENCH), segment
+
+
+def test_the_table_of_a_handover_with_a_negative_heading() -> None:
+    schedule, segment = handover_schedule()
+    end = -segment.handover
+    theta = np.concatenate((np.linspace(segment.theta0, end, 5001), schedule.thetas))
+    table = schedule.table()
+    assert table[0] == segment.theta0 and table[1] == end
+    assert np.allclose(table_rate(table, theta), np.abs(schedule.rate_at(theta)), atol=1e-12)
+    assert np.all(schedule.rate_at(theta) >= 0.0)  # towards 0 from a negative heading
+    assert table_rate(table, end) == pytest.approx(abs(float(schedule.rates[-1])), rel=1e-12)
+    assert table_rate(table, end + 0.3) == table_rate(table, end)  # past the end: clipped
+
+
+def test_mean_commands_past_a_free_end_hold_the_end_command() -> None:
+    """Within a period of a hand-over the mean command continues the end's command past it,
+    against the distance along the path by quadrature of the exact slope."""
+    schedule, segment = handover_schedule()
+    period = 1.0 / RATE
+    c, end = segment.coefficients, schedule.theta_end
+    end_u1, end_u2 = (float(v) for v in schedule.commands(end))
+    assert end_u2 > 0.0  # a free end: still turning
+    for before in (0.3, 0.7):  # shares of the period left to the end
+        now = schedule.total_time - before * period
+        theta = float(schedule.theta_at(now))
+        u1, u2 = schedule.sample_command(theta, period)
+        beyond = (1 - before) * period
+        along, _ = quad(lambda th: float(slope_exact(c, np.array(th))[0]), theta, end)
+        assert u2 == pytest.approx((end - theta + end_u2 * beyond) / period, rel=1e-9)
+        assert u1 == pytest.approx((along + end_u1 * beyond) / period, rel=1e-7)
+
+
+def test_the_previous_command_scales_the_change_to_the_binding_limit() -> None:
+    """Off schedule, the change from the previous command is scaled by the one factor that
+    brings the most constrained of the forward, turn and wheel accelerations to its limit."""
+    period = 1.0 / RATE
+    slow_wheels = DifferentialDrive(0.2, 0.5, max_wheel_speed=22.0, max_wheel_acceleration=20.0)
+    for drive in (None, slow_wheels):
+        limits = TimingLimits(2.0, 3.0, 4.0, 8.0, drive=drive)
+        schedule = time_optimal(BESSEL, 3, paper_coefficients(), PAPER[2], 0.0, limits)
+        binding = set()
+        for previous, theta in (((0.0, 0.0), 1.2), ((1.9, -0.2), 0.4), ((2.0, -1.5), 0.3)):
+            target = np.array(schedule.sample_command(theta, period))
+            change = target - previous
+            bounds = {
+                "forward": 4.0 * period / abs(change[0]),
+                "turn": 8.0 * period / abs(change[1]),
+            }
+            if drive is not None:
+                wheels = np.subtract(drive.wheel_speeds(*target), drive.wheel_speeds(*previous))
+                bounds["wheels"] = float(np.min(20.0 * period / np.abs(wheels)))
+            factor = min(1.0, *bounds.values())
+            if factor < 1.0:
+                binding.add(min(bounds, key=bounds.__getitem__))
+            limited = schedule.sample_command(theta, period, previous)
+            assert np.allclose(limited, np.add(previous, factor * change), rtol=1e-12, atol=1e-15)
+        assert binding >= ({"forward", "turn"} if drive is None else {"wheels"}), binding
+
+
+def test_the_goal_command_is_a_turn_on_the_spot() -> None:
+    """At theta = 0 the slope w / theta is 0 (w = O(theta^3)): with a free end at the goal the
+    robot still turns there, at omega_max, but does not move."""
+    free = time_optimal(BESSEL, 3, paper_coefficients(), 2.0, 0.0, BENCH, end_rate=None)
+    u1, u2 = free.commands(0.0)
+    assert u1 == 0.0 and u2 == pytest.approx(-3.0 * (1 - free.margin), rel=1e-12)
+
+
+def test_an_end_rate_bounds_the_end() -> None:
+    c = paper_coefficients()
+    free = time_optimal(BESSEL, 3, c, 0.08, 0.02, BENCH, start_rate=-1.0, end_rate=None)
+    assert abs(float(free.rates[-1])) > 1.3
+    capped = time_optimal(BESSEL, 3, c, 0.08, 0.02, BENCH, start_rate=-1.0, end_rate=1.2)
+    assert abs(float(capped.rates[-1])) == pytest.approx(1.2, rel=1e-12)
+    assert capped.total_time > free.total_time
+
+
+def test_a_start_just_above_the_limit_is_refused() -> None:
+    c = paper_coefficients()
+    with pytest.raises(ParameterError, match=r"^start_rate: must be at most 3 rad/s"):
+        time_optimal(BESSEL, 3, c, 0.08, 0.02, BENCH, start_rate=-3.0 * (1 + 2e-5), end_rate=None)
+
+
+def test_planned_final_segments_and_start_rates_pass_through() -> None:
+    @dataclass(frozen=True)
+    class Final:
+        theta0: float
+        coefficients: np.ndarray
+        handover: float = 0.0
+        final: bool = True
+
+    c = paper_coefficients()
+    schedule = segment_schedule(Final(PAPER[2], c), BENCH, intervals=500)
+    direct = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, BENCH, intervals=500)
+    assert schedule.theta_end == 0.0 and schedule.rates[-1] == 0.0
+    assert schedule.total_time == direct.total_time
+    moving = segment_schedule(Final(0.08, c), BENCH, start_rate=-1.0, intervals=500)
+    assert moving.rates[0] == -1.0 and moving.knot_count == 501
+
+
+def test_a_schedule_is_read_only() -> None:
+    schedule = time_optimal(BESSEL, 3, paper_coefficients(), PAPER[2], 0.0, BENCH, intervals=50)
+    for array in (schedule.thetas, schedule.rates, schedule.times, schedule.coefficients):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 1.0
+
+
+@pytest.mark.parametrize("intervals", [16, 24, 40])
+def test_few_intervals_still_keep_every_limit(intervals: int) -> None:
+    """With few knots the limits curve away from the profile between them by more than the
+    default margin (which is then raised), and with fewer knots than the series has terms its
+    values come from the series itself."""
+    c = paper_coefficients()
+    schedule = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, BENCH, intervals=intervals)
+    assert schedule.knot_count == intervals + 1
+    for name, share_max in dense_usage_exact(schedule, per=200).items():
+        assert share_max <= 1.0 + 1e-12, name
+    if intervals == 40:
+        assert schedule.margin > 5e-5
+
+
+def test_a_long_turn_needs_a_longer_series_and_keeps_the_limits() -> None:
+    c = BesselController(a=-1.0, terms=8).fit(2.0, -3.0, 15.0)
+    from besselnav.core.timing import slope_series
+
+    assert slope_series(BESSEL, 8, c, 15.0, 0.0).coef.size > 33
+    schedule = time_optimal(BESSEL, 8, c, 15.0, 0.0, BENCH)
+    for name, share_max in dense_usage_exact(schedule, per=4).items():
+        assert share_max <= 1.0 + 1e-12, name
+
+
+def test_the_passes_refuse_mismatched_shapes() -> None:
+    ones = np.ones((5, 1))
+    with pytest.raises(ValueError, match="passes"):
+        passes(np.ones(4), ones[:4], ones[:4], np.ones(1), np.ones(5), 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="passes"):
+        passes(np.ones(5), ones, ones, np.ones(1), np.ones(5), 0.0, 0.0, 0.0)

@@ -16,13 +16,21 @@ parameter (docs/timing.md).
 * :func:`exponential_gain`: the paper's law's ``a`` that respects the same limits (the baseline).
 """
 
-from .build import DEFAULT_KNOTS, PlannedSegment, segment_schedule, slope_series, time_optimal
+from .build import (
+    DEFAULT_INTERVALS,
+    MIN_INTERVALS,
+    PlannedSegment,
+    segment_schedule,
+    slope_series,
+    time_optimal,
+)
 from .exponential import exponential_gain, exponential_time
 from .limits import Drive, TimingLimits
 from .schedule import Schedule, path_slope, table_rate
 
 __all__ = [
-    "DEFAULT_KNOTS",
+    "DEFAULT_INTERVALS",
+    "MIN_INTERVALS",
     "Drive",
     "PlannedSegment",
     "Schedule",

@@ -167,6 +167,8 @@ def passes(
         ``OK``, ``START_TOO_FAST`` or ``UNBOUNDED``.
     """
     knots = x_max.shape[0]
+    if a.shape != (knots, c.shape[0]) or b.shape != a.shape or delta.shape[0] != knots - 1:
+        raise ValueError("passes: a, b must be (M + 1, m), x_max (M + 1,) and delta (M,)")
     size = 4 * c.shape[0] + 3
     alpha, beta, gamma = np.empty(size), np.empty(size), np.empty(size)
     order = np.empty(size, dtype=np.int64)

@@ -49,11 +49,14 @@ from .limits import TimingLimits
 from .schedule import Schedule, path_slope
 
 #: Intervals per segment by default (docs/timing.md: the time lost to the grid against it).
-DEFAULT_KNOTS = 2000
+DEFAULT_INTERVALS = 2000
 #: Every limit is imposed at the knots reduced by this share, so that between knots, where the
 #: limits curve away from the profile's interpolation, they hold too (raised if they do not).
 MARGIN = 5e-5
-_MARGIN_TRIES = 4
+_MARGIN_TRIES = 6
+#: Fewest intervals: the check between knots takes each limit as a parabola across an interval,
+#: which is sound only for intervals short against the path's features.
+MIN_INTERVALS = 16
 #: Chebyshev degrees tried for ``f``, until its trailing coefficients reach rounding level.
 _DEGREES = (32, 64, 128, 256, 512)
 _TAIL = 1e-14
@@ -107,7 +110,7 @@ def time_optimal(
     *,
     start_rate: float = 0.0,
     end_rate: float | None = 0.0,
-    knots: int = DEFAULT_KNOTS,
+    intervals: int = DEFAULT_INTERVALS,
 ) -> Schedule:
     """The time-optimal heading motion along one segment's path.
 
@@ -135,8 +138,8 @@ def time_optimal(
         taken at the limit less :data:`MARGIN`.
     end_rate : float or None
         Largest ``|theta'|`` at the end, rad/s: 0 (arrive at rest, the default), or None (free).
-    knots : int
-        Number of intervals ``M`` of the table (``M + 1`` knots), >= 2.
+    intervals : int
+        Number of intervals ``M`` of the table (``M + 1`` knots), >= :data:`MIN_INTERVALS`.
 
     Returns
     -------
@@ -150,6 +153,8 @@ def time_optimal(
     """
     if isinstance(basis, str):
         basis = get_basis(basis)
+    elif not isinstance(basis, Basis):
+        raise check.ParameterError("basis", f"must be a basis name or a Basis, got {basis!r}")
     check.integer_at_least("terms", terms, 1)
     c = np.array(coefficients, dtype=np.float64)
     if c.shape != (terms,) or not np.all(np.isfinite(c)):
@@ -177,40 +182,40 @@ def time_optimal(
             f"got {rate0}",
         )
     top_end = math.inf if end_rate is None else check.non_negative("end_rate", end_rate)
-    check.integer_at_least("knots", knots, 2)
+    check.integer_at_least("intervals", intervals, MIN_INTERVALS)
     if not isinstance(limits, TimingLimits):
         raise check.ParameterError("limits", f"must be a TimingLimits, got {limits!r}")
 
     sign = math.copysign(1.0, start)
-    progress = knot_progress(abs(start) - abs(end), knots)
+    progress = knot_progress(abs(start) - abs(end), intervals)
     theta = sign * (abs(start) - progress)
     theta[-1] = end
     theta.setflags(write=False)
     steps = np.diff(progress)
     series = slope_series(basis, terms, c, start, end)
-    f, fp, inner = _slope_at_knots(series, knots, sign)
+    f, fp, inner = _slope_at_knots(series, intervals, sign)
     if end == 0.0:
-        f[knots] = 0.0  # w = O(theta^3): f(0) is 0, where the series leaves a rounding error
+        f[intervals] = 0.0  # w = O(theta^3): f(0) is 0, where the series leaves a rounding error
     along = _Limits(f, fp, sign, limits, inner)
     margin = MARGIN
     for _ in range(_MARGIN_TRIES):
-        x, top, status = along.solve(knots, steps, margin, rate0**2, top_end**2)
+        x, top, status = along.solve(intervals, steps, margin, rate0**2, top_end**2)
         if status != OK:
             break
         excess = along.excess(x, steps)
         if excess <= 0.0:
             break
-        margin += 2.0 * excess
+        margin = 1.0 - (1.0 - margin) / (1.0 + 2.0 * excess)  # the limits shrunk by 1 + 2 excess
     else:
         raise RuntimeError(
             f"the timing exceeds a limit between its knots by {excess:.2g} relative even with a "
-            f"margin of {margin:.2g}: use more knots"
+            f"margin of {margin:.2g}: use more intervals"
         )
     if status == START_TOO_FAST:
         raise check.ParameterError(
             "start_rate",
-            f"must be at most {math.sqrt(top[0]):.6g} rad/s in magnitude for this segment: "
-            f"from {abs(rate0):.6g} rad/s its limits cannot be kept",
+            f"must be at most {math.sqrt(top[0]) / (1.0 - margin):.6g} rad/s in magnitude for "
+            f"this segment: from {abs(rate0):.6g} rad/s its limits cannot be kept",
         )
     if status != OK:
         raise check.ParameterError(
@@ -231,9 +236,9 @@ def time_optimal(
 
 
 def _slope_at_knots(
-    series: Chebyshev, knots: int, sign: float
+    series: Chebyshev, intervals: int, sign: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``f`` and ``f'`` from ``series`` at the ``knots + 1`` knots and then at one point inside
+    """``f`` and ``f'`` from ``series`` at the ``intervals + 1`` knots and then at one point inside
     each interval, and where that point lies in its interval (share of its length).
 
     The knots (:func:`knot_progress`) are the Chebyshev-Lobatto points ``cos(pi j / M)`` of the
@@ -242,46 +247,52 @@ def _slope_at_knots(
     type-III discrete cosine transform of the coefficients, ``O(M log M)`` for all the points at
     once instead of Clenshaw's recurrence at each.
     """
+    if series.coef.size > intervals + 1:  # fewer knots than terms: the transforms would alias
+        unit = _unit_progress(intervals)
+        share = np.concatenate((unit, unit[:-1] + _inner_share(intervals) * np.diff(unit)))
+        low, high = (float(v) for v in series.domain)
+        points = high - share * (high - low) if sign > 0 else low + share * (high - low)
+        return series(points), series.deriv()(points), _inner_share(intervals)
     out = []
     for coefficients in (series.coef, series.deriv().coef):
-        c = np.zeros(knots + 1)
-        c[: min(coefficients.size, knots + 1)] = coefficients[: knots + 1]
+        c = np.zeros(intervals + 1)
+        c[: coefficients.size] = coefficients
         if sign < 0:  # theta_start is the window's -1: T_n(-y) = (-1)^n T_n(y)
             c[1::2] *= -1.0
         at_knots = 0.5 * (dct(c, type=1) + c[0])  # scipy's DCT-I doubles the inner terms
-        inside = 0.5 * (dct(c[:knots], type=3) + c[0])  # and DCT-III all but the first
+        inside = 0.5 * (dct(c[:intervals], type=3) + c[0])  # and DCT-III all but the first
         out.append(np.concatenate((at_knots, inside)))
-    return out[0], out[1], _inner_share(knots)
+    return out[0], out[1], _inner_share(intervals)
 
 
 @lru_cache(maxsize=8)
-def _inner_share(knots: int) -> FloatArray:
+def _inner_share(intervals: int) -> FloatArray:
     """Where ``cos(pi (j + 1/2) / M)`` lies in the interval between knots ``j`` and ``j + 1``,
     as a share of its length (1/2 in the middle, 1/4 and 3/4 in the end intervals)."""
-    share = 0.5 * (1.0 - np.cos(np.pi * (np.arange(knots) + 0.5) / knots))
-    low, high = _unit_progress(knots)[:-1], _unit_progress(knots)[1:]
+    share = 0.5 * (1.0 - np.cos(np.pi * (np.arange(intervals) + 0.5) / intervals))
+    low, high = _unit_progress(intervals)[:-1], _unit_progress(intervals)[1:]
     out = (share - low) / (high - low)
     out.setflags(write=False)
     return np.asarray(out)
 
 
 @lru_cache(maxsize=8)
-def _unit_progress(knots: int) -> FloatArray:
-    out = 0.5 * (1.0 - np.cos(np.pi * np.arange(knots + 1) / knots))
+def _unit_progress(intervals: int) -> FloatArray:
+    out = 0.5 * (1.0 - np.cos(np.pi * np.arange(intervals + 1) / intervals))
     out.setflags(write=False)
     return np.asarray(out)
 
 
-def knot_progress(span: float, knots: int) -> FloatArray:
-    """``|theta_start| - |theta|`` (rad) at the ``knots + 1`` knots of a segment whose heading
-    runs ``span`` rad: ``span (1 - cos(pi j / knots)) / 2``, ``j = 0..knots``.
+def knot_progress(span: float, intervals: int) -> FloatArray:
+    """``|theta_start| - |theta|`` (rad) at the ``intervals + 1`` knots of a segment whose heading
+    runs ``span`` rad: ``span (1 - cos(pi j / intervals)) / 2``, ``j = 0..intervals``.
 
     Closer at the two ends, where a profile starting or arriving at rest varies fastest
     (``theta'`` grows like the square root of the heading run); for the same number of knots
     this halves to thirds the time lost to the grid on the paper's example and planned
     segments, against even spacing (docs/timing.md).
     """
-    return np.asarray(span * _unit_progress(knots))
+    return np.asarray(span * _unit_progress(intervals))
 
 
 class _Limits:
@@ -326,13 +337,13 @@ class _Limits:
         self.c = np.array([c for _, _, c in accelerations], dtype=np.float64)
 
     def solve(
-        self, knots: int, steps: FloatArray, margin: float, x_start: float, x_end: float
+        self, intervals: int, steps: FloatArray, margin: float, x_start: float, x_end: float
     ) -> tuple[FloatArray, FloatArray, int]:
         """The passes at the knots with every limit reduced by the relative ``margin``."""
         scale = 1.0 - margin
         with np.errstate(divide="ignore"):
-            x_max = np.min((scale * self.k_bound / self.k[: knots + 1]) ** 2, axis=1)
-        a, b = self.a[: knots + 1], self.b[: knots + 1]
+            x_max = np.min((scale * self.k_bound / self.k[: intervals + 1]) ** 2, axis=1)
+        a, b = self.a[: intervals + 1], self.b[: intervals + 1]
         # A start at a limit is within K[0] but for the margin: taken at K[0] (2 margin in x).
         slack = 1.0 / scale**2 - 1.0 + 1e-12
         return passes(steps, a, b, scale * self.c, x_max, x_start, x_end, slack)
@@ -350,7 +361,7 @@ def segment_schedule(
     basis: Basis | str = "bessel",
     theta_start: float | None = None,
     start_rate: float = 0.0,
-    knots: int = DEFAULT_KNOTS,
+    intervals: int = DEFAULT_INTERVALS,
 ) -> Schedule:
     """The time-optimal schedule of a planned segment (:class:`besselnav.planning.planner.Segment`):
     from ``theta_start`` (default its ``theta0``; the heading relative to the via heading) to its
@@ -370,5 +381,5 @@ def segment_schedule(
         limits,
         start_rate=start_rate,
         end_rate=end_rate,
-        knots=knots,
+        intervals=intervals,
     )
