@@ -629,7 +629,7 @@ def test_a_drive_alone_bounds_the_turn_rate() -> None:
         ({"theta_start": 0.0}, "theta_start"),
         ({"theta_end": -0.5}, "theta_end"),
         ({"theta_end": 2.5}, "theta_end"),
-        ({"start_rate": 1.0}, "start_rate"),  # away from 0
+        ({"start_rate": 0.05}, "start_rate"),  # away from 0 (slower than the limits allow)
         ({"start_rate": -50.0}, "start_rate"),  # too fast for the limits
         ({"end_rate": -1.0}, "end_rate"),
         ({"intervals": 15}, "intervals"),
@@ -756,7 +756,9 @@ def test_the_previous_command_scales_the_change_to_the_binding_limit() -> None:
         limits = TimingLimits(2.0, 3.0, 4.0, 8.0, drive=drive)
         schedule = time_optimal(BESSEL, 3, paper_coefficients(), PAPER[2], 0.0, limits)
         binding = set()
-        for previous, theta in (((0.0, 0.0), 1.2), ((1.9, -0.2), 0.4), ((2.0, -1.5), 0.3)):
+        near = tuple(np.subtract(schedule.sample_command(1.5, period), (0.01, -0.02)))
+        cases = (((0.0, 0.0), 1.2), ((1.9, -0.2), 0.4), ((2.0, -1.5), 0.3), (near, 1.5))
+        for previous, theta in cases:
             target = np.array(schedule.sample_command(theta, period))
             change = target - previous
             bounds = {
@@ -767,6 +769,7 @@ def test_the_previous_command_scales_the_change_to_the_binding_limit() -> None:
                 wheels = np.subtract(drive.wheel_speeds(*target), drive.wheel_speeds(*previous))
                 bounds["wheels"] = float(np.min(20.0 * period / np.abs(wheels)))
             factor = min(1.0, *bounds.values())
+            assert (factor == 1.0) == (previous is near)  # the last case is within the limits
             if factor < 1.0:
                 binding.add(min(bounds, key=bounds.__getitem__))
             limited = schedule.sample_command(theta, period, previous)
@@ -816,21 +819,31 @@ def test_planned_final_segments_and_start_rates_pass_through() -> None:
 
 def test_a_schedule_is_read_only() -> None:
     schedule = time_optimal(BESSEL, 3, paper_coefficients(), PAPER[2], 0.0, BENCH, intervals=50)
+    from besselnav.core.timing.build import _inner_share, _unit_progress
+
     for array in (schedule.thetas, schedule.rates, schedule.times, schedule.coefficients):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 1.0
+    for cached in (_inner_share(50), _unit_progress(50)):  # shared between schedules
+        with pytest.raises(ValueError, match="read-only"):
+            cached[0] = 1.0
+    assert schedule.path_length(schedule.theta_start) == 0.0  # S is measured from the start
 
 
 @pytest.mark.parametrize("intervals", [16, 24, 40])
-def test_few_intervals_still_keep_every_limit(intervals: int) -> None:
+@pytest.mark.parametrize("start", [2.0, -2.0])
+def test_few_intervals_still_keep_every_limit(intervals: int, start: float) -> None:
     """With few knots the limits curve away from the profile between them by more than the
     default margin (which is then raised), and with fewer knots than the series has terms its
     values come from the series itself."""
-    c = paper_coefficients()
-    schedule = time_optimal(BESSEL, 3, c, PAPER[2], 0.0, BENCH, intervals=intervals)
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    end = math.copysign(0.3, start)
+    fine = time_optimal(BESSEL, 3, c, start, end, BENCH, end_rate=None)
+    schedule = time_optimal(BESSEL, 3, c, start, end, BENCH, end_rate=None, intervals=intervals)
     assert schedule.knot_count == intervals + 1
     for name, share_max in dense_usage_exact(schedule, per=200).items():
         assert share_max <= 1.0 + 1e-12, name
+    assert schedule.total_time < 1.3 * fine.total_time  # coarse, not absurd
     if intervals == 40:
         assert schedule.margin > 5e-5
 
