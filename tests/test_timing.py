@@ -429,6 +429,32 @@ def test_the_goal_is_reached_in_finite_time_under_the_turn_limits() -> None:
         assert left == pytest.approx(theta / (3.0 * (1 - free.margin)), rel=1e-9)
 
 
+@pytest.mark.parametrize("limits", [BENCH, WHEELED, TimingLimits(0.5, 0.3, 0.2, 0.1)])
+def test_the_exponential_gain_is_the_least_of_its_bounds(limits: TimingLimits) -> None:
+    """``|a|`` is the least of the speed, turn, acceleration and wheel bounds of eq. (3) with
+    theta = theta0 exp(a t) (du1/dt = a^2 dw/ds, du2/dt = a^2 theta, s = log|theta|), each
+    computed here from the exact w and dw/ds on a finer grid."""
+    c = paper_coefficients()
+    theta = np.linspace(PAPER[2], 0.0, 40_001)
+    f, fp = slope_exact(c, theta)
+    w, dw = theta * f, theta * f + theta**2 * fp
+    bounds = [
+        limits.max_speed / np.abs(w).max(),
+        limits.max_turn_rate / PAPER[2],
+        math.sqrt(limits.max_acceleration / np.abs(dw).max()),
+        math.sqrt(limits.max_turn_acceleration / PAPER[2]),
+    ]
+    drive = limits.drive
+    if isinstance(drive, DifferentialDrive):
+        r, b = drive.wheel_radius, drive.track_width
+        for side in (-1.0, 1.0):
+            bounds.append(r * drive.max_wheel_speed / np.abs(w + side * b / 2 * theta).max())
+            wheel = np.abs(dw + side * b / 2 * theta).max()
+            bounds.append(math.sqrt(r * drive.max_wheel_acceleration / wheel))
+    a = exponential_gain(BESSEL, 3, c, PAPER[2], 0.0, limits)
+    assert a == pytest.approx(-min(bounds), rel=1e-6)
+
+
 def test_the_exponential_timing_respects_the_limits_and_never_arrives() -> None:
     c = paper_coefficients()
     a = exponential_gain(BESSEL, 3, c, PAPER[2], 0.0, BENCH)
@@ -615,6 +641,39 @@ def test_bad_limits_name_the_parameter(kwargs: dict[str, Any], parameter: str) -
     with pytest.raises(ParameterError, match=f"^{parameter}: ") as raised:
         TimingLimits(**kwargs)
     assert raised.value.parameter == parameter
+
+
+@dataclass(frozen=True)
+class LooseDrive:
+    """A drive by duck typing only (TimingLimits reads four attributes)."""
+
+    wheel_radius: Any = 0.1
+    track_width: Any = 0.5
+    max_wheel_speed: Any = 20.0
+    max_wheel_acceleration: Any = math.inf
+
+
+@pytest.mark.parametrize(
+    ("drive", "parameter"),
+    [
+        (LooseDrive(wheel_radius=0.0), "drive.wheel_radius"),
+        (LooseDrive(wheel_radius="big"), "drive.wheel_radius"),
+        (LooseDrive(track_width=math.inf), "drive.track_width"),
+        (LooseDrive(max_wheel_speed=-1.0), "drive.max_wheel_speed"),
+        (LooseDrive(max_wheel_acceleration=0.0), "drive.max_wheel_acceleration"),
+    ],
+)
+def test_a_bad_drive_names_its_attribute(drive: LooseDrive, parameter: str) -> None:
+    with pytest.raises(ParameterError, match=f"^{parameter}: ") as raised:
+        TimingLimits(max_speed=2.0, drive=drive)
+    assert raised.value.parameter == parameter
+
+
+def test_small_limits_and_a_duck_typed_drive_are_accepted() -> None:
+    limits = TimingLimits(0.5, 0.3, 0.2, 0.1, drive=LooseDrive())
+    assert (limits.max_speed, limits.max_turn_acceleration) == (0.5, 0.1)
+    assert limits.wheel_limits() == (0.1, 0.5, 20.0, math.inf)
+    assert TimingLimits(max_speed=None, max_turn_rate=3.0).max_speed == math.inf
 
 
 def test_a_drive_alone_bounds_the_turn_rate() -> None:
