@@ -429,20 +429,43 @@ def test_the_goal_is_reached_in_finite_time_under_the_turn_limits() -> None:
         assert left == pytest.approx(theta / (3.0 * (1 - free.margin)), rel=1e-9)
 
 
-@pytest.mark.parametrize("limits", [BENCH, WHEELED, TimingLimits(0.5, 0.3, 0.2, 0.1)])
-def test_the_exponential_gain_is_the_least_of_its_bounds(limits: TimingLimits) -> None:
+FAST = 1e3  # a limit that does not bind
+
+
+@pytest.mark.parametrize("start", [2.0, -2.0])
+@pytest.mark.parametrize(
+    ("limits", "binding"),
+    [
+        (BENCH, (0, 0)),
+        (WHEELED, (0, 0)),
+        (TimingLimits(FAST, 0.01), (1, 1)),
+        (TimingLimits(FAST, FAST, 1e-3), (2, 2)),
+        (TimingLimits(FAST, FAST, FAST, 1e-4), (3, 3)),
+        (TimingLimits(FAST, FAST, drive=DifferentialDrive(0.2, 0.5, max_wheel_speed=0.05)), (4, 6)),
+        (
+            TimingLimits(
+                FAST, FAST, drive=DifferentialDrive(0.2, 0.5, max_wheel_acceleration=1e-3)
+            ),
+            (5, 7),
+        ),
+    ],
+    ids=["bench", "wheels", "turn", "acceleration", "turn-acceleration", "wheel", "wheel-acc"],
+)
+def test_the_exponential_gain_is_the_least_of_its_bounds(
+    limits: TimingLimits, binding: tuple[int, int], start: float
+) -> None:
     """``|a|`` is the least of the speed, turn, acceleration and wheel bounds of eq. (3) with
     theta = theta0 exp(a t) (du1/dt = a^2 dw/ds, du2/dt = a^2 theta, s = log|theta|), each
-    computed here from the exact w and dw/ds on a finer grid."""
-    c = paper_coefficients()
-    theta = np.linspace(PAPER[2], 0.0, 40_001)
+    computed here from the exact w and dw/ds on a finer grid; each bound binds in one case."""
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], PAPER[1] * math.copysign(1.0, start), start)
+    theta = np.linspace(start, 0.0, 40_001)
     f, fp = slope_exact(c, theta)
     w, dw = theta * f, theta * f + theta**2 * fp
     bounds = [
         limits.max_speed / np.abs(w).max(),
-        limits.max_turn_rate / PAPER[2],
+        limits.max_turn_rate / abs(start),
         math.sqrt(limits.max_acceleration / np.abs(dw).max()),
-        math.sqrt(limits.max_turn_acceleration / PAPER[2]),
+        math.sqrt(limits.max_turn_acceleration / abs(start)),
     ]
     drive = limits.drive
     if isinstance(drive, DifferentialDrive):
@@ -451,8 +474,9 @@ def test_the_exponential_gain_is_the_least_of_its_bounds(limits: TimingLimits) -
             bounds.append(r * drive.max_wheel_speed / np.abs(w + side * b / 2 * theta).max())
             wheel = np.abs(dw + side * b / 2 * theta).max()
             bounds.append(math.sqrt(r * drive.max_wheel_acceleration / wheel))
-    a = exponential_gain(BESSEL, 3, c, PAPER[2], 0.0, limits)
+    a = exponential_gain(BESSEL, 3, c, start, 0.0, limits)
     assert a == pytest.approx(-min(bounds), rel=1e-6)
+    assert int(np.argmin(bounds)) == binding[0 if start > 0 else 1]  # the one meant to bind
 
 
 def test_the_exponential_timing_respects_the_limits_and_never_arrives() -> None:
@@ -730,7 +754,7 @@ def test_the_slope_at_the_knots_by_cosine_transforms_is_the_series(start: float)
     points) by DCTs equal the series evaluated by numpy, and f agrees with the basis itself."""
     from besselnav.core.timing.build import _slope_at_knots, knot_progress, slope_series
 
-    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], PAPER[1] * math.copysign(1.0, start), start)
     knots, end = 300, math.copysign(0.1, start)
     series = slope_series(BESSEL, 3, c, start, end)
     f, fp, inner = _slope_at_knots(series, knots, math.copysign(1.0, start))
@@ -755,7 +779,7 @@ def test_the_slope_at_the_knots_by_cosine_transforms_is_the_series(start: float)
 def test_limit_usage_is_what_the_commands_use(limits: TimingLimits, start: float) -> None:
     """``limit_usage`` (per interval, the larger share at its two ends) against the commands'
     differences at the two ends of each interval."""
-    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], PAPER[1] * math.copysign(1.0, start), start)
     schedule = time_optimal(BESSEL, 3, c, start, 0.0, limits, intervals=300)
     starts, ends = schedule.times[:-1], schedule.times[1:]
     inset = 1e-4 * (ends - starts)
@@ -895,7 +919,7 @@ def test_few_intervals_still_keep_every_limit(intervals: int, start: float) -> N
     """With few knots the limits curve away from the profile between them by more than the
     default margin (which is then raised), and with fewer knots than the series has terms its
     values come from the series itself."""
-    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], math.copysign(PAPER[1], start), start)
+    c = BesselController(a=-1.0, terms=3).fit(PAPER[0], PAPER[1] * math.copysign(1.0, start), start)
     end = math.copysign(0.3, start)
     fine = time_optimal(BESSEL, 3, c, start, end, BENCH, end_rate=None)
     schedule = time_optimal(BESSEL, 3, c, start, end, BENCH, end_rate=None, intervals=intervals)
