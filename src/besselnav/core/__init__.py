@@ -10,6 +10,8 @@
 * :mod:`.hits`: the certified search for the first point where a path enters a region;
 * :mod:`.drive`, :mod:`.sensors`: the robot as hardware: the exact arc of eq. (2), the
   differential drive, and the sensors' noise models;
+* :mod:`.timing`: the time-optimal timing of a closed-form segment (how fast the path of
+  ``X(theta) = G(theta) C`` can be travelled within a robot's limits; not yet used by the engines);
 * :mod:`.rules`, :mod:`.statuses`: the rules every engine decides by (tolerances, precision
   tests, the grid) and every status a run can end with, spelled once.
 
