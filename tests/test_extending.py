@@ -6,6 +6,7 @@ lag), each registered by one line and run through the loop in the benchmark's ru
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,13 +29,20 @@ START = bn.Pose(1.5, -5.0, 2.0)  # the paper's start
 
 
 @pytest.fixture(scope="module")
-def doc() -> Iterator[SimpleNamespace]:
-    """The namespace the document's Python blocks define, executed in order."""
+def doc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SimpleNamespace]:
+    """The namespace the document's Python blocks define, executed in order (in a directory of
+    their own: one writes a benchmark's output)."""
     namespace: dict[str, object] = {}
-    for block in re.findall(r"```python\n(.*?)```", DOC.read_text(), re.DOTALL):
-        # dont_inherit: not this module's `from __future__ import annotations`, which would turn
-        # the ClassVar annotations into strings that dataclasses cannot resolve outside a module.
-        exec(compile(block, str(DOC), "exec", dont_inherit=True), namespace)
+    here = Path.cwd()
+    os.chdir(tmp_path_factory.mktemp("extending"))
+    try:
+        for block in re.findall(r"```python\n(.*?)```", DOC.read_text(), re.DOTALL):
+            # dont_inherit: not this module's `from __future__ import annotations`, which would
+            # turn the ClassVar annotations into strings dataclasses cannot resolve outside a
+            # module.
+            exec(compile(block, str(DOC), "exec", dont_inherit=True), namespace)
+    finally:
+        os.chdir(here)
     yield SimpleNamespace(**namespace)
     # Registered by the document's decorator and lines.
     SHAPES.pop("capsule", None)
@@ -163,6 +171,10 @@ EMPTY = World((), (-1.0, 10.0, -2.0, 2.0))
 
 def test_the_pure_pursuit_follower_is_a_controller_of_the_benchmark(doc: SimpleNamespace) -> None:
     assert CONTROLLERS["pure-pursuit"] is doc.PurePursuit
+    # The document's run of a suite: every case ran it, each to one of the benchmark's endings.
+    runs = [run for run in doc.results["runs"] if run["controller"] == "pure-pursuit"]
+    assert len(runs) == 3
+    assert doc.results["summary"]["pure-pursuit"]["random-circles"]["runs"] == 3
     # On the line, heading along it: it never turns.  From rest at 4 m/s^2 and 20 Hz the speed
     # is 0.2, 0.4, 0.6, 0.8, then 1 m/s: after n >= 4 periods x = 0.1 + 0.05 (n - 4), and the
     # goal at x = 8.02 (tolerance 0.25 m) is reached at x >= 7.77: n = 158, x = 7.8.
