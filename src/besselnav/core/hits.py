@@ -40,6 +40,13 @@ SpeedBound = Callable[[FloatArray, FloatArray], FloatArray]
 _FIRST_STRETCH = 16  # grid points searched before the rest of a long grid
 
 
+#: Why a speed bound beyond floating point (an overflowed ``C``) ends the search.
+_UNBOUNDED = (
+    "hit detection cannot resolve the path: its speed bound is beyond floating point "
+    "(inf or nan), so no stretch of it can be certified"
+)
+
+
 class ResolutionError(RuntimeError):
     """The path moves farther than the depth tolerance within one floating-point step of its
     parameter, so hits can no longer be resolved (coefficients grown huge after many switches)."""
@@ -81,7 +88,8 @@ def first_hit(
     Raises
     ------
     ResolutionError
-        When the parameter's floating-point resolution is too coarse to certify the path.
+        When the parameter's floating-point resolution is too coarse to certify the path, or
+        its speed bound is beyond floating point (inf or nan).
 
     Notes
     -----
@@ -124,7 +132,10 @@ def _search(
 
     def slack_of(a: FloatArray, b: FloatArray) -> FloatArray:
         """How far the clearance can fall below the chord on each interval (times two)."""
-        return np.asarray(speed_bound(a, b) * np.abs(b - a))
+        slack = np.asarray(speed_bound(a, b) * np.abs(b - a))
+        if not np.all(np.isfinite(slack)):  # no interval could ever be certified
+            raise ResolutionError(_UNBOUNDED)
+        return slack
 
     slack = slack_of(lo, hi)  # kept per interval: only new intervals need their bound
     for _ in range(MAX_LEVELS):
@@ -208,6 +219,8 @@ def _pieces(speed_bound: SpeedBound, start: float, end: float, depth: float) -> 
     Closer than ``depth / L`` no certificate needs a point; rounding noise lives there.
     """
     reach = float(speed_bound(np.array([start]), np.array([end]))[0]) * abs(end - start)
+    if not math.isfinite(reach):
+        raise ResolutionError(_UNBOUNDED)
     return int(np.clip(math.ceil(math.log2(max(reach / depth, 1.0))) + 1, 1, MAX_PIECES))
 
 
