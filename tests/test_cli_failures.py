@@ -88,15 +88,45 @@ def test_an_io_error_while_writing_is_one_line_and_leaves_nothing(tmp_path, caps
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
-    """Start a command with its progress on a pipe and return once ``marker`` has appeared."""
+#: Printed by :data:`HOLD` once the command is held inside its stage.
+HELD = "besselnav-test: held inside the stage"
+#: The command line, run as ``python -c HOLD MARKER ARGS...``, with one test hook: the first
+#: progress update (fraction above 0) of a bar whose description holds MARKER, in the command's
+#: own process (not a forked child, not a worker), prints :data:`HELD` and then waits for a
+#: signal.  So the signal arrives inside the stage, whatever the machine's load: after the first
+#: part of the stage has been done (a figure drawn by the command while its forked children draw
+#: the others, a run of a study back from its worker processes, a frame of an animation), never
+#: after the stage has ended.  A fixed delay after the marker (0.1 s) let a loaded machine finish
+#: the paper's figures first, and the test failed by chance.
+HOLD = """
+import os, sys, time
+from besselnav import cli
+from besselnav.cli import progress
+marker, command = sys.argv[1], os.getpid()
+update = progress.Bar.__call__
+def held(bar, fraction):
+    update(bar, fraction)
+    if bar._bar is not None and fraction > 0 and marker in bar._bar.desc and os.getpid() == command:
+        sys.stderr.write("%s\\n" % HELD)
+        sys.stderr.flush()
+        time.sleep(600)  # until the signal: KeyboardInterrupt, or the CLI's SIGTERM handler
+        raise SystemExit("no signal came")
+progress.Bar.__call__ = held
+sys.exit(cli.main(sys.argv[2:]))
+""".replace("HELD", repr(HELD))
+
+
+def _start(args: list[str], cwd: Path, marker: str, held: bool = False) -> subprocess.Popen[bytes]:
+    """Start a command with its progress on a pipe and return once ``marker`` has appeared (with
+    ``held``, under :data:`HOLD`: once the command is held inside the stage ``marker`` names)."""
     # Started as from a terminal: a test run started in the background (`.ci/run &`) has SIGINT
     # ignored, a child would inherit that, and Python would then never raise KeyboardInterrupt.
     # A handled signal is reset to its default at exec, an ignored one is not.
     ignoring = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        launch = ["-c", HOLD, marker] if held else ["-m", "besselnav"]
         process = subprocess.Popen(
-            [sys.executable, "-m", "besselnav", *args, "--progress"],
+            [sys.executable, *launch, *args, "--progress"],
             cwd=cwd,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -105,6 +135,7 @@ def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
         signal.signal(signal.SIGINT, ignoring)
     seen = threading.Event()
     captured = bytearray()
+    marker = HELD if held else marker
 
     def read() -> None:
         assert process.stderr is not None
@@ -141,9 +172,8 @@ def _start(args: list[str], cwd: Path, marker: str) -> subprocess.Popen[bytes]:
 )
 def test_an_interrupt_leaves_nothing_behind(tmp_path, args, marker, signum, code) -> None:
     out = tmp_path / "out"
-    process = _start([*args, "--out", str(out)], tmp_path, marker)
-    # Inside the stage, not at its first line (the paper's figures take about a second).
-    time.sleep(0.1 if args == ["paper"] else 0.5)
+    # Held inside the stage until the signal comes (HOLD): a state, not a delay.
+    process = _start([*args, "--out", str(out)], tmp_path, marker, held=True)
     process.send_signal(signum)
     assert process.wait(120) == code
     process.reader.join(10)  # type: ignore[attr-defined]
