@@ -217,7 +217,13 @@ class Polygon(Shape):
         array.flags.writeable = False
         object.__setattr__(self, "vertices", array)
         object.__setattr__(self, "margin", check.non_negative("obstacle.margin", margin))
-        object.__setattr__(self, "_edges", np.stack([array, np.roll(array, -1, 0)], 1))
+        # Each edge walked from its lexicographically lesser end: the clearance is then the same
+        # to the bit for every writing of the polygon (either orientation, any first vertex).
+        ends = np.stack([array, np.roll(array, -1, 0)], 1)
+        forward = (ends[:, 0, 0] < ends[:, 1, 0]) | (
+            (ends[:, 0, 0] == ends[:, 1, 0]) & (ends[:, 0, 1] < ends[:, 1, 1])
+        )
+        object.__setattr__(self, "_edges", np.where(forward[:, None, None], ends, ends[:, ::-1]))
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         pts = np.asarray(points, dtype=np.float64)
@@ -429,10 +435,10 @@ class RegionSet:
         elif len(self.radii) > 1:
             nearest = circle_clearance(p, self.centres, self.radii)
         elif len(self.radii) == 1:  # one circle: numpy is as fast and needs no compilation
-            nearest = np.asarray(
-                np.hypot(p[..., 0] - self.centres[0, 0], p[..., 1] - self.centres[0, 1])
-                - self.radii[0]
-            )
+            # The kernel's arithmetic (not hypot's), so that a circle listed once gives the same
+            # clearance to the bit as the same circle listed twice.
+            dx, dy = p[..., 0] - self.centres[0, 0], p[..., 1] - self.centres[0, 1]
+            nearest = np.asarray(np.sqrt(dx * dx + dy * dy) - self.radii[0])
         else:
             nearest = np.full(p.shape[:-1], np.inf)
         for region in self.others:

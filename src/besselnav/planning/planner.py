@@ -45,6 +45,7 @@ from .. import _validation as check
 from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
+from .canonical import canonical_regions
 from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
 from .visibility import RegionMap, shortest_path
 
@@ -54,6 +55,10 @@ THETA0_GRID = (0.3, 0.7, 1.2, 1.8, 2.6)
 DIRECT_FACTORS = (1.0, 0.7, 1.4, 0.45, 2.0)
 #: ``theta0`` lattice: magnitudes per sign, log-spaced from ``smallest_theta0`` to pi.
 LATTICE_PER_SIGN = 64
+#: A route vertex whose turn is below this (rad) is no corner: the route goes straight on.
+STRAIGHT = 1e-9
+#: Route vertices closer than this (m) to the previous one are the same point.
+SAME_POINT = 1e-9
 #: Null-space coordinates per dimension, in units of the start's distance to the target.
 NULL_GRID = (-0.5, 0.0, 0.5)
 
@@ -204,7 +209,9 @@ class Planner:
         if isinstance(self.basis, str):
             self.basis = get_basis(self.basis)
         self.goal = check.finite_pair("goal", self.goal)
-        self._map = RegionSet(tuple(self.regions))
+        # The map's one writing (.canonical): duplicates and nested circles dropped, the rest
+        # in a fixed order, so that the plan does not depend on how the map was listed.
+        self._map = RegionSet(canonical_regions(self.regions))
         self._packed = PackedMap.of(self._map)
         self._lattice = Lattice.build(
             self.basis, self.terms, self.settings.smallest_theta0, LATTICE_PER_SIGN
@@ -218,7 +225,7 @@ class Planner:
         """Regions the map lacked: added, and the route dropped (the next plan routes again)."""
         assert self.regions is not None
         self.regions = (*self.regions, *regions)
-        self._map = RegionSet(self.regions)
+        self._map = RegionSet(canonical_regions(self.regions))
         self._packed = PackedMap.of(self._map)
         self.route = None
 
@@ -237,8 +244,9 @@ class Planner:
         """The route from ``start`` (see the module docstring), or None if none exists."""
         assert self.regions is not None
         margin = self.settings.route_margin
+        regions = self._map.regions
         for grow in (margin, margin / 2, margin / 4, 0.0):
-            grown = RegionMap(tuple(r.grown(grow) for r in self.regions) if grow else self.regions)
+            grown = RegionMap(tuple(r.grown(grow) for r in regions) if grow else regions)
             try:
                 path = shortest_path(grown, start, self.goal)
             except ValueError:  # the start (or goal) lies within the grown margin
@@ -462,8 +470,10 @@ def _with_handover(segment: Segment, grid: Headings, handover: float) -> Segment
 
 
 def _resample(points: FloatArray, spacing: float) -> Route:
-    """The polyline through ``points`` sampled every ``spacing`` m (its vertices kept)."""
-    pts = np.asarray(points, dtype=np.float64)
+    """The polyline through ``points`` sampled every ``spacing`` m (its corners kept: vertices
+    where it goes straight on are dropped first, so that a route along a boundary written in
+    pieces, with a vertex where two touch, is sampled as the same route written in one)."""
+    pts = _corners(np.asarray(points, dtype=np.float64))
     out = [pts[:1]]
     along = [np.zeros(1)]
     total = 0.0
@@ -477,6 +487,28 @@ def _resample(points: FloatArray, spacing: float) -> Route:
         along.append(total + t * length)
         total += length
     return Route(np.vstack(out), np.concatenate(along), total)
+
+
+def _corners(points: FloatArray) -> FloatArray:
+    """``points (n, 2)`` less repeated points (within :data:`SAME_POINT` m of the last one
+    kept: the feet of two tangents on one disc can be a rounding apart) and the vertices where
+    the polyline goes straight on (a turn below :data:`STRAIGHT` rad)."""
+    kept = [points[0]]
+    for p in points[1:]:
+        if float(np.hypot(*(p - kept[-1]))) > SAME_POINT:
+            kept.append(p)
+    if len(kept) > 1 and float(np.hypot(*(points[-1] - kept[-1]))) > 0.0:
+        kept[-1] = points[-1]  # the goal itself, not a point a rounding from it
+    out = [kept[0]]
+    for b, c in itertools.pairwise(kept[1:]):
+        ab, bc = b - out[-1], c - b
+        cross = float(ab[0] * bc[1] - ab[1] * bc[0])
+        scale = float(np.hypot(*ab) * np.hypot(*bc))
+        if float(np.dot(ab, bc)) <= 0.0 or abs(cross) > STRAIGHT * scale:
+            out.append(b)
+    if len(kept) > 1:
+        out.append(kept[-1])
+    return np.array(out).reshape(-1, 2)
 
 
 def _wrap(angle: float) -> float:

@@ -17,6 +17,7 @@ bound of the clearance.  A tolerance of 1e-9 m lets paths touch boundaries.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -26,11 +27,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core.basis import FloatArray
 from ..core.obstacles import Polygon, Region, RegionSet, Wall
+from .canonical import canonical_regions
 
 #: Clearance at or above -TOLERANCE (m) counts as free: shortest paths touch boundaries.
 TOLERANCE = 1e-9
 #: Spacing (m) of the samples that check an arc against polygons and walls.
 ARC_SAMPLING = 0.002
+#: Weight (1/m) of a path's signed area (m^2) beside its length in the search: it decides exact
+#: ties only (see shortest_path), and no chosen path is longer than the shortest by more than
+#: this times the area between them (1e-8 m for 100 m^2).
+TIE_BREAK = 1e-10
 #: Segments checked against all circles at once, at most (bounds the temporary arrays).
 _BLOCK = 4096
 
@@ -85,14 +91,23 @@ class RegionMap:
 
 
 def _discs(world: Obstacles) -> tuple[FloatArray, FloatArray]:
-    """Centres ``(n, 2)`` and radii ``(n,)`` of every disc a shortest path may bend around."""
+    """Centres ``(n, 2)`` and radii ``(n,)`` of every disc a shortest path may bend around: the
+    world's circles (first, in their order), then the polygons' corners, each once (a vertex
+    that two polygons share with the same margin is one disc) and sorted by ``(x, y, r)``, so
+    that neither the polygons' order nor their vertices' does."""
     centres, radii = world.circles
-    pieces_c, pieces_r = [centres], [radii]
-    for region in world.regions:
-        if isinstance(region, Polygon):
-            pieces_c.append(np.asarray(region.vertices, dtype=float))
-            pieces_r.append(np.full(len(region.vertices), region.margin))
-    return np.concatenate(pieces_c).reshape(-1, 2), np.concatenate(pieces_r)
+    corners = sorted(
+        {
+            (float(x), float(y), float(region.margin))
+            for region in world.regions
+            if isinstance(region, Polygon)
+            for x, y in region.vertices
+        }
+    )
+    extra = np.array(corners, dtype=np.float64).reshape(-1, 3)
+    return np.concatenate([centres, extra[:, :2]]).reshape(-1, 2), np.concatenate(
+        [radii, extra[:, 2]]
+    )
 
 
 def _tangents(
@@ -253,6 +268,9 @@ def shortest_path(
     for name, point in (("start", start), ("goal", goal)):
         if float(world.clearance(np.asarray(point, dtype=float))) < -TOLERANCE:
             raise ValueError(f"{name} {tuple(point)} lies inside a region")
+    # The graph of the map's one writing: the same path whatever the order of the regions, the
+    # orientation of the polygons, or duplicates and nested circles (see .canonical).
+    world = RegionMap(canonical_regions(world.regions))
     centres, radii = _discs(world)
     count = len(radii)
     # Discs of radius 0 (corners of polygons without a margin) and the two end points are nodes.
@@ -343,17 +361,27 @@ def shortest_path(
     row, col, weight = row[order], col[order], weight[order]
     first = np.ones(len(row), dtype=bool)
     first[1:] = (row[1:] != row[:-1]) | (col[1:] != col[:-1])
+    row, col, weight = row[first], col[first], weight[first]
+    # Ties between shortest paths (a world symmetric about the line from start to goal) go to
+    # the one that passes its regions on the right, i.e. the least signed area between it and
+    # that line: each directed edge a -> b adds TIE_BREAK times its share of the shoelace sum,
+    # (a - s) x (b - s) / 2, which no rotation or translation of the world changes, so the same
+    # path is found in every frame.  (Rounding, which does change, decided such ties before.)
+    rel_a, rel_b = xy[row] - xy[source], xy[col] - xy[source]
+    area = 0.5 * (rel_a[:, 0] * rel_b[:, 1] - rel_a[:, 1] * rel_b[:, 0])
     from scipy.sparse import coo_matrix  # here: scipy.sparse costs ~0.3 s to import
     from scipy.sparse.csgraph import dijkstra
 
     graph = coo_matrix(
-        (np.maximum(weight[first], 1e-300), (row[first], col[first])), shape=(len(xy), len(xy))
+        (np.maximum(weight + TIE_BREAK * area, 1e-300), (row, col)), shape=(len(xy), len(xy))
     ).tocsr()
     distances, predecessors = dijkstra(graph, indices=source, return_predecessors=True)
-    length = float(distances[target])
-    if not math.isfinite(length):
+    if not math.isfinite(float(distances[target])):
         return ShortestPath(math.inf, np.empty((0, 2)))
     path = [target]
     while path[-1] != source:
         path.append(int(predecessors[path[-1]]))
-    return ShortestPath(length, xy[path[::-1]])
+    path.reverse()
+    edge = {(int(r), int(c)): float(w) for r, c, w in zip(row, col, weight, strict=True)}
+    length = math.fsum(edge[(a, b)] for a, b in itertools.pairwise(path))
+    return ShortestPath(length, xy[path])
