@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core.basis import Basis, FloatArray
-from ..core.hits import first_hit
+from ..core.hits import ResolutionError, first_hit
 from ..core.obstacles import Region, RegionSet, Wall
 
 #: Grid of the screening, in ``s = log(theta0 / theta)``: ``s_k = S (k / (M - 1))^2``, dense
@@ -307,7 +307,10 @@ def certify(
     margin: float,
 ) -> bool:
     """Whether the path of ``coefficients`` from ``theta0`` to the via-pose keeps ``margin`` (m)
-    from every region, by the certified search (:func:`besselnav.core.hits.first_hit`)."""
+    from every region, by the certified search (:func:`besselnav.core.hits.first_hit`).
+
+    A path the search cannot resolve (:class:`besselnav.core.hits.ResolutionError`: a start
+    already within the margin, a path too fast for floating point) is not certified."""
     qx, qy, psi = via
     c, s = math.cos(psi), math.sin(psi)
 
@@ -322,7 +325,10 @@ def certify(
 
     end = theta0 * math.exp(-SCREEN_SPAN)
     grid = theta0 * np.exp(-np.linspace(0.0, SCREEN_SPAN, 8 * SCREEN_POINTS))
-    if first_hit(clearance, speed_bound, grid, REFINE_DEPTH) is not None:
+    try:
+        if first_hit(clearance, speed_bound, grid, REFINE_DEPTH) is not None:
+            return False
+    except ResolutionError:
         return False
     tail = float(basis.slope_bound(coefficients, abs(end))) * abs(end)
     return float(clearance(np.array([end]))[0]) - tail >= -REFINE_DEPTH
