@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import besselnav as bn
@@ -418,25 +418,19 @@ def worlds(draw: st.DrawFn, polygons: bool = False) -> bn.Scenario:
         cx = start[0] + share * (goal.x - start[0])
         cy = start[1] + share * (goal.y - start[1])
         count = draw(st.integers(3, 6))
-        angles = np.sort(
-            draw(st.lists(st.floats(0, 2 * math.pi), min_size=count, max_size=count, unique=True))
-        )
-        sizes = draw(st.lists(st.floats(0.2, 0.6), min_size=count, max_size=count))
+        # Vertices around a centre, each in its own sector of the turn: a simple polygon, never
+        # a sliver (slivers are tests/test_degenerate.py's).
+        turn = draw(st.floats(0.0, 2 * math.pi))
+        jitter = st.floats(-0.3, 0.3)
+        angles = [turn + (k + draw(jitter)) * 2 * math.pi / count for k in range(count)]
+        sizes = [draw(st.floats(0.2, 0.6)) for _ in range(count)]
         vertices = [
             (cx + r * math.cos(t), cy + r * math.sin(t)) for t, r in zip(angles, sizes, strict=True)
         ]
-        try:
-            regions.append(Polygon(vertices, draw(st.sampled_from([0.0, 0.05]))))
-        except bn.ScenarioError:
-            pass
-        except ValueError:  # a degenerate polygon (crossing itself, no area): draw no polygon
-            pass
+        regions.append(Polygon(vertices, draw(st.sampled_from([0.0, 0.05]))))
     clear = RegionSet(tuple(regions))
-    assume_clear = float(clear.clearance(np.array(start))) > 0.1
-    assume_clear &= float(clear.clearance(np.array([goal.x, goal.y]))) > 0.1
-    from hypothesis import assume
-
-    assume(assume_clear)
+    assume(float(clear.clearance(np.array(start))) > 0.1)
+    assume(float(clear.clearance(np.array([goal.x, goal.y]))) > 0.1)
     return bn.Scenario(start=bn.Pose(*start, heading), regions=tuple(regions), goal=goal)
 
 

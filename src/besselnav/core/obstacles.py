@@ -213,7 +213,9 @@ class Polygon(Shape):
     _edges: FloatArray = field(repr=False, compare=False)
 
     def __init__(self, vertices: ArrayLike, margin: float = 0.0) -> None:
-        array = _vertex_array(vertices)
+        self._set(_vertex_array(vertices), margin)
+
+    def _set(self, array: FloatArray, margin: float) -> None:
         array.flags.writeable = False
         object.__setattr__(self, "vertices", array)
         object.__setattr__(self, "margin", check.non_negative("obstacle.margin", margin))
@@ -230,8 +232,11 @@ class Polygon(Shape):
         start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
         edge = end - start
         offset = pts[..., None, :] - start  # (..., E, 2)
+        # An edge that rounding shrank to a point (a sliver moved into another frame) has its
+        # end as its nearest point, not 0 / 0.
+        length2 = np.einsum("ek,ek->e", edge, edge)
         along = np.clip(
-            np.einsum("...ek,ek->...e", offset, edge) / np.einsum("ek,ek->e", edge, edge), 0, 1
+            np.einsum("...ek,ek->...e", offset, edge) / np.where(length2 > 0.0, length2, 1.0), 0, 1
         )
         nearest = offset - along[..., None] * edge
         distance = np.sqrt(np.min(np.einsum("...ek,...ek->...e", nearest, nearest), axis=-1))
@@ -244,7 +249,11 @@ class Polygon(Shape):
         return np.asarray(np.where(inside, -distance, distance) - self.margin)
 
     def in_goal_frame(self, goal: Goal) -> Polygon:
-        return Polygon(goal.to_goal_frame(self.vertices), self.margin)
+        # A rigid motion keeps a simple polygon simple; only its rounding could make a sliver
+        # (a valid polygon of almost no area) fail the crossing test again, mid-run.
+        moved = object.__new__(Polygon)
+        moved._set(np.array(goal.to_goal_frame(self.vertices), dtype=np.float64), self.margin)
+        return moved
 
     def grown(self, by: float) -> Polygon:
         return Polygon(self.vertices, self.margin + check.non_negative("by", by))

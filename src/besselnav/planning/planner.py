@@ -316,14 +316,14 @@ class Planner:
         for j, q in enumerate(points):
             rel = start - q
             distance = float(np.hypot(*rel))
-            if distance < 1e-6:
-                continue
+            final = bool(np.hypot(*(q - goal)) < 1e-9)
+            if distance < 1e-6 and not final:
+                continue  # a target where the robot already is: no segment to it makes progress
             # Paths whose extent (|p - start| + |p - q| along them) is at most ``longest`` only:
             # the circles beyond that ellipse, grown by the margin, are not screened
             # (``PackedMap.within``), so a path beyond it is not certified.
             longest[j] = s.detour * distance + s.handover
             seen[j] = self._packed.within(start, q, longest[j] + 2.0 * margin)
-            final = bool(np.hypot(*(q - goal)) < 1e-9)
             chosen = {lattice.nearest(t) for t in self._offsets(heading, rel, final)}
             blocks += [(j, g) for g in sorted(chosen)]
         if not blocks:

@@ -268,6 +268,8 @@ def shortest_path(
     for name, point in (("start", start), ("goal", goal)):
         if float(world.clearance(np.asarray(point, dtype=float))) < -TOLERANCE:
             raise ValueError(f"{name} {tuple(point)} lies inside a region")
+    if tuple(map(float, start)) == tuple(map(float, goal)):
+        return ShortestPath(0.0, np.array([start, start], dtype=float))  # no segment to find
     # The graph of the map's one writing: the same path whatever the order of the regions, the
     # orientation of the polygons, or duplicates and nested circles (see .canonical).
     world = RegionMap(canonical_regions(world.regions))
