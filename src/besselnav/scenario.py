@@ -193,10 +193,13 @@ class Scenario:
         for index, region in enumerate(self.regions):
             clearance = float(region.clearance(self.start.position))
             if not clearance > 0.0:
+                where = (
+                    f"on the boundary of obstacles[{index}]"
+                    if clearance == 0.0
+                    else f"{-clearance:.6g} m inside obstacles[{index}]"
+                )
                 raise check.ParameterError(
-                    "start",
-                    f"must lie outside every avoidance region, but it is {-clearance:.6g} m "
-                    f"inside obstacles[{index}]",
+                    "start", f"must lie outside every avoidance region, but it is {where}"
                 )
         if engine.needs_motion_model and not self.controller.basis.models_motion:
             raise check.ParameterError(
@@ -349,17 +352,26 @@ class Scenario:
 def goal_warnings(scenario: Scenario) -> list[str]:
     """What a scenario's regions will do near its goal, one sentence each (empty: nothing).
 
-    A goal inside a region (or on its boundary) is Theorem 1's infinite-switching case: every
-    approach to the goal hits the region, so the switches never end and the run ends at
-    ``max_switches`` or ``precision_lost``, far from the goal (the excursions between switches
-    grow; see docs/paper-verification.md).  A goal outside but within its tolerance of a region
-    is reached only by touching the region, with the same risk.
+    A goal inside a region is Theorem 1's infinite-switching case: every approach to the goal
+    hits the region, so the switches never end and the run ends at ``max_switches`` or
+    ``precision_lost``, far from the goal (the excursions between switches grow; see
+    docs/paper-verification.md).  A goal on a region's boundary, or outside but within its
+    tolerance of one, is reached only by touching the region, with the same risk (a path that
+    reaches the boundary point from outside still converges).
     """
     goal = scenario.goal.position
     warnings = []
     for index, region in enumerate(scenario.regions):
         clearance = float(region.clearance(goal))
-        if clearance <= 0.0:
+        if clearance == 0.0:
+            warnings.append(
+                f"the goal lies on the boundary of obstacles[{index}]: the robot reaches it only "
+                "by touching the region; the switching law may switch without end (Theorem 1's "
+                "infinite-switching case) and the run end at max_switches "
+                f"({scenario.settings.max_switches}) or precision_lost; the planned mode cannot "
+                "keep its margin there and ends stuck"
+            )
+        elif clearance < 0.0:
             warnings.append(
                 f"the goal lies inside obstacles[{index}] ({-clearance:.3g} m deep): the robot "
                 "cannot reach it; the switching law switches without end (Theorem 1's "
