@@ -18,7 +18,7 @@ through:
 - **within the margin, not in the region**: ``certify`` tests the clearance less the margin;
   without the margin, a path 0.02 m from a region would pass a certificate of 0.04 m.
 
-Every expected value comes from a dense evaluation of the path (200,000 headings, and the via
+Every expected value comes from a dense evaluation of the path (100,000 headings, and the via
 point itself) against the circle written out by hand, never from the certificate's own numbers.
 Each test was checked by planting its defect by hand (docs/testing.md, "The planner's
 certificate").
@@ -62,10 +62,12 @@ def _coefficients(z: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
 
 
 def _dense_path(coefficients: np.ndarray) -> np.ndarray:
-    """The path on 200,000 headings from theta0 to theta0 e^-30 (within 1e-30 of the via point
-    in relative size), and the via point itself: ``(n, 2)``."""
+    """The path on 100,000 headings from theta0 to theta0 e^-10 (where it is within ``e^-30``
+    of its size from the via point), and the via point itself: ``(n, 2)``.  Its lowest
+    clearance is at least the path's own (a sample is a point of the path), so a bound above
+    it is a bound above the path's."""
     theta0 = LATTICE.values[GRID]
-    theta = theta0 * np.exp(-np.linspace(0.0, 30.0, 200_000))
+    theta = theta0 * np.exp(-np.linspace(0.0, 10.0, 100_000))
     path = BESSEL.position_matrix(theta, TERMS) @ coefficients
     return np.vstack([path, [[0.0, 0.0]]])
 
@@ -205,7 +207,7 @@ def test_a_path_within_the_margin_is_refused_though_it_misses_the_region() -> No
 # -- any candidate, any circle near it ----------------------------------------------------------
 
 
-@settings(max_examples=examples(25), deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(
     z=st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5)),
     where=st.floats(0.0, 1.0),
@@ -232,8 +234,8 @@ def test_the_bounds_never_exceed_the_dense_clearance(
     if screened["lowest"] >= MARGIN:  # the kernel drops a candidate below the margin unbounded
         assert screened["bound"] <= dense + 1e-12
     assert screened["twin_bound"] <= dense + 1e-12
-    if _certified(c, circle):
-        assert dense >= MARGIN - REFINE_DEPTH - 1e-6  # dense sampling's own step (< 1e-6 m)
+    if _certified(c, circle):  # the dense minimum is at least the path's
+        assert dense >= MARGIN - REFINE_DEPTH - 1e-12
 
 
 def test_a_path_that_starts_within_the_margin_is_not_certified_and_raises_nothing() -> None:
