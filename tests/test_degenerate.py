@@ -276,3 +276,22 @@ def test_the_cli_runs_a_degenerate_world_to_a_clear_status(
     assert ran.returncode == 0 and "Traceback" not in ran.stderr, ran.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] in statuses
+
+
+def test_a_polygon_the_map_lacks_is_met_switched_at_and_added() -> None:
+    # The planned engine asks whether the region it met is on the map (``in``): a Polygon's
+    # dataclass equality compared vertex arrays with ``==`` and raised (ValueError: operands
+    # could not be broadcast) for a map holding another polygon.
+    from besselnav.engines.analytic import trace_analytic
+    from besselnav.engines.planned import run_planned
+
+    far = Polygon([(5.0, 5.0), (6.0, 5.0), (6.0, 6.0)])
+    across = Polygon([(-0.8, -2.6), (0.9, -2.6), (0.9, -2.2), (-0.8, -2.2)])
+    scenario = Scenario(start=Pose(0.25, -4.0, 2.2), regions=(far, across), avoidance="planned")
+    with at_most(SECONDS):
+        run = run_planned(scenario, "analytic", trace_analytic, known=(far,))
+    assert len(run.events) == 1 and run.planned["map_regions"] == 2
+    assert_clear(run)
+    # Equal polygons are equal, any others not, and both can be hashed.
+    assert far == Polygon([(5.0, 5.0), (6.0, 5.0), (6.0, 6.0)]) and far != across
+    assert len({far, across, Polygon([(5.0, 5.0), (6.0, 5.0), (6.0, 6.0)])}) == 2

@@ -64,6 +64,14 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "src" / "besselnav"
 DOCS = ROOT / "docs" / "testing.md"
 
+#: The planner's and its certificate's tests, fastest first.
+_PLANNING = (
+    "tests/test_certificate.py",
+    "tests/test_planned.py",
+    "tests/test_planned_engine.py",
+    "tests/test_reference_planning.py",
+)
+
 #: Module -> the tests that must catch its mutants: fast, and the most discriminating first (the
 #: run stops at the first failure).  Slow end-to-end tests are left out on purpose; a mutant
 #: that only they would catch shows up as a survivor, and gets a fast test of its own.
@@ -95,6 +103,32 @@ MODULES: dict[str, tuple[str, ...]] = {
     "core/obstacles.py": ("tests/test_regions.py", "tests/test_reference_regions.py"),
     "core/hits.py": ("tests/test_hits.py", "tests/test_reference_hits.py"),
     "core/controller.py": ("tests/test_controller.py", "tests/test_reference_switching.py"),
+    # The planned mode's certificate and planner (issue #32): the certificate's own tests first.
+    "planning/segment.py": _PLANNING,
+    "planning/_kernel.py": _PLANNING,
+    "planning/planner.py": (
+        *_PLANNING,
+        "tests/test_degenerate.py::test_a_start_on_the_goal_turns_there_and_converges",
+        "tests/test_invariance.py::test_the_clutter_example_is_planned_the_same_however_it_is_written",
+        "tests/test_invariance.py::test_a_polygon_written_as_two_that_touch_is_the_same_region",
+        "tests/test_invariance.py::test_a_tie_between_two_routes_goes_to_the_one_passing_on_the_right",
+    ),
+    "planning/visibility.py": (
+        "tests/test_bench_shortest.py",
+        "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
+        "tests/test_invariance.py::test_a_tie_between_two_routes_goes_to_the_one_passing_on_the_right",
+        "tests/test_invariance.py::test_a_polygon_written_as_two_that_touch_is_the_same_region",
+        "tests/test_degenerate.py::test_a_start_on_the_goal_turns_there_and_converges",
+        "tests/test_degenerate.py::test_a_world_with_no_free_route_ends_without_converging",
+    ),
+    "planning/canonical.py": (
+        "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
+        "tests/test_invariance.py::test_a_map_has_the_same_clearance_to_the_bit_however_it_is_written",
+        "tests/test_invariance.py::test_the_clutter_example_is_planned_the_same_however_it_is_written",
+        "tests/test_invariance.py::test_a_polygon_written_clockwise_is_the_same_polygon",
+        "tests/test_degenerate.py::test_hundreds_of_regions_on_one_point_run_as_the_outermost_alone",
+        "tests/test_reference_planning.py",
+    ),
 }
 
 #: A child's exit code when the tests would not import the package copy.

@@ -227,6 +227,16 @@ class Polygon(Shape):
         )
         object.__setattr__(self, "_edges", np.where(forward[:, None, None], ends, ends[:, ::-1]))
 
+    def __eq__(self, other: object) -> bool:
+        # The dataclass's own would compare the vertex arrays with ``==``: an array of booleans
+        # (ValueError in a test of truth), or a broadcasting error for another vertex count.
+        if not isinstance(other, Polygon):
+            return NotImplemented
+        return self.margin == other.margin and np.array_equal(self.vertices, other.vertices)
+
+    def __hash__(self) -> int:
+        return hash((self.vertices.shape, self.vertices.tobytes(), self.margin))
+
     def clearance(self, points: ArrayLike) -> FloatArray:
         pts = np.asarray(points, dtype=np.float64)
         start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
