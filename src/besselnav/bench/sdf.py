@@ -17,7 +17,9 @@ without Gazebo's model database:
 
 Refused, with one line naming the file and the model: meshes, heightmaps and other geometries
 (their footprint is not known without the mesh), tilted cylinders and boxes (roll or pitch), poses
-``relative_to`` another frame than the parent, includes that cannot be resolved, malformed XML.
+``relative_to`` another frame than the parent, includes that cannot be resolved, malformed XML,
+positions or sizes beyond :data:`REACH` (1e6 m: no world of a robot, and the distances' squares
+would overflow), and shapes the regions refuse (a box too thin to have an area).
 """
 
 from __future__ import annotations
@@ -31,11 +33,14 @@ from xml.etree.ElementTree import Element
 import defusedxml.ElementTree as SafeTree
 from defusedxml import DefusedXmlException
 
+from .._validation import ParameterError
 from ..core.obstacles import Circle, Polygon, Region
 
 #: Includes that worlds almost always carry and that are no obstacle.
 HARMLESS_INCLUDES = ("ground_plane", "sun")
 _ANGLE_TOLERANCE = 1e-6
+#: Largest position (from the world's origin) and size accepted, m.
+REACH = 1e6
 
 
 class SdfError(ValueError):
@@ -56,7 +61,7 @@ class Pose2:
         return Pose2(
             self.x + c * other.x - s * other.y,
             self.y + s * other.x + c * other.y,
-            self.yaw + other.yaw,
+            math.remainder(self.yaw + other.yaw, 2.0 * math.pi),  # finite however deep
         )
 
 
@@ -70,7 +75,9 @@ class SdfWorld:
 
 
 def _fail(path: Path, message: str) -> SdfError:
-    return SdfError(f"{path}: {message}")
+    # One line, whatever the file's names and text hold (a line break kept by a character
+    # reference in a name, a pose's text over several lines).
+    return SdfError(f"{path}: {' '.join(message.split())}")
 
 
 def _parse(path: Path) -> Element:
@@ -82,6 +89,8 @@ def _parse(path: Path) -> Element:
         raise _fail(path, f"not well-formed XML: {error}") from None
     except OSError as error:
         raise _fail(path, f"cannot read: {error.strerror or error}") from None
+    except (LookupError, ValueError) as error:  # an unknown encoding declared, bytes not in it
+        raise _fail(path, f"not readable XML: {error}") from None
     if not isinstance(root, Element):
         raise _fail(path, "not an XML element tree")
     return root
@@ -107,7 +116,7 @@ def _pose(path: Path, element: Element, owner: str) -> Pose2:
     x, y, _, roll, pitch, yaw = values
     if abs(roll) > _ANGLE_TOLERANCE or abs(pitch) > _ANGLE_TOLERANCE:
         raise _fail(path, f"{owner}: tilted (roll {roll:g}, pitch {pitch:g}): not a planar shape")
-    return Pose2(x, y, yaw)
+    return Pose2(x, y, math.remainder(yaw, 2.0 * math.pi))
 
 
 def _number(path: Path, element: Element, tag: str, owner: str, count: int = 1) -> list[float]:
@@ -118,6 +127,8 @@ def _number(path: Path, element: Element, tag: str, owner: str, count: int = 1) 
         values = []
     if len(values) != count or not all(math.isfinite(v) and v > 0 for v in values):
         raise _fail(path, f"{owner}: <{tag}> must hold {count} positive number(s)")
+    if max(values) > REACH:
+        raise _fail(path, f"{owner}: <{tag}> beyond {REACH:g} m")
     return values
 
 
@@ -134,20 +145,32 @@ def _geometry(path: Path, collision: Element, pose: Pose2, owner: str) -> Region
     if len(shapes) != 1:
         raise _fail(path, f"{owner}: a collision needs exactly one geometry")
     shape = shapes[0]
-    if shape.tag in ("cylinder", "sphere"):
-        (radius,) = _number(path, shape, "radius", owner)
-        return Circle(pose.x, pose.y, radius)
-    if shape.tag == "box":
-        sx, sy, _ = _number(path, shape, "size", owner, count=3)
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        corners = [(-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2)]
-        return Polygon([(pose.x + c * u - s * v, pose.y + s * u + c * v) for u, v in corners])
+    if not math.hypot(pose.x, pose.y) <= REACH:  # nan too
+        raise _fail(path, f"{owner}: placed beyond {REACH:g} m (its poses composed)")
+    try:
+        if shape.tag in ("cylinder", "sphere"):
+            (radius,) = _number(path, shape, "radius", owner)
+            return Circle(pose.x, pose.y, radius)
+        if shape.tag == "box":
+            sx, sy, _ = _number(path, shape, "size", owner, count=3)
+            c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+            corners = [(-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2)]
+            return Polygon([(pose.x + c * u - s * v, pose.y + s * u + c * v) for u, v in corners])
+    except ParameterError as error:  # e.g. a box too thin for its corners to enclose an area
+        raise _fail(path, f"{owner}: <{shape.tag}> is no region: {error}") from None
     if shape.tag == "plane":
         return None
     raise _fail(path, f"{owner}: geometry <{shape.tag}> is not supported (cylinder, box, sphere)")
 
 
 def _resolve(path: Path, uri: str) -> Path | None:
+    try:
+        return _find(path, uri)
+    except (OSError, ValueError, RuntimeError) as error:  # a name too long, a symlink loop
+        raise _fail(path, f"cannot resolve <include> {uri!r}: {error}") from None
+
+
+def _find(path: Path, uri: str) -> Path | None:
     name = uri.removeprefix("model://").removeprefix("file://")
     for base in (path.parent, path.parent / "models"):
         folder = (base / name).resolve()
