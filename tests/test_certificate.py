@@ -53,7 +53,15 @@ LATTICE = Lattice.build(BESSEL, TERMS, 0.05, 64)
 #: and ends 1.4e-8 m from the via point at the last one.
 GRID = 55
 START = np.array([-3.0, -1.0])  # in the via-pose's frame, m
-VIA = (0.0, 0.0, 0.0)
+#: The via-pose in the world (m, m, rad): the paths and circles below are built in its frame
+#: and moved into the world, written out with cos and sin, for the certificate.
+VIA = (1.3, -0.7, 0.9)
+
+
+def _to_world(circle: Circle) -> Circle:
+    qx, qy, psi = VIA
+    c, s = math.cos(psi), math.sin(psi)
+    return Circle(qx + c * circle.x - s * circle.y, qy + s * circle.x + c * circle.y, circle.radius)
 
 
 def _coefficients(z: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
@@ -106,13 +114,13 @@ def _past_the_end(coefficients: np.ndarray, radius: float = 0.05) -> tuple[Circl
 
 
 def _screen(coefficients: np.ndarray, circle: Circle) -> dict[str, float]:
-    """The compiled screening and its numpy twin on one candidate against one circle."""
-    regions = RegionSet((circle,))
-    twin = evaluate_numpy(
-        LATTICE.grids[GRID], coefficients[None, :], np.zeros((1, 2)), 0.0, regions
-    )
+    """The compiled screening and its numpy twin on one candidate against one circle (given in
+    the via-pose's frame), in the world."""
+    regions = RegionSet((_to_world(circle),))
+    origin, psi = np.array([VIA[:2]]), VIA[2]
+    twin = evaluate_numpy(LATTICE.grids[GRID], coefficients[None, :], origin, psi, regions)
     lowest, bound, _, _, _, found = evaluate(
-        LATTICE, coefficients[None, :], np.array([GRID]), np.zeros(1), np.zeros((1, 2)),
+        LATTICE, coefficients[None, :], np.array([GRID]), np.full(1, psi), origin,
         np.zeros(1, dtype=np.int64), START, PackedMap.of(regions), np.ones((1, 1), dtype=bool),
         MARGIN, np.zeros(1, dtype=np.int64), np.full(1, np.inf),
     )  # fmt: skip
@@ -125,9 +133,11 @@ def _screen(coefficients: np.ndarray, circle: Circle) -> dict[str, float]:
     }
 
 
-def _certified(coefficients: np.ndarray, circle: Circle) -> bool:
+def _certified(coefficients: np.ndarray, circle: Circle, margin: float = MARGIN) -> bool:
+    """``certify`` of the path against ``circle`` (given in the via-pose's frame), in the world."""
+    theta0 = float(LATTICE.values[GRID])
     return certify(
-        BESSEL, TERMS, float(LATTICE.values[GRID]), coefficients, VIA, RegionSet((circle,)), MARGIN
+        BESSEL, TERMS, theta0, coefficients, VIA, RegionSet((_to_world(circle),)), margin
     )
 
 
@@ -248,3 +258,25 @@ def test_a_path_that_starts_within_the_margin_is_not_certified_and_raises_nothin
         circle = Circle(float(start[0]), float(start[1] - 0.3 - gap), 0.3)
         assert _circle_clearance(circle, start[None, :])[0] == pytest.approx(gap, abs=1e-12)
         assert not _certified(c, circle)
+
+
+def test_a_point_like_region_on_the_path_late_in_it_is_refused() -> None:
+    # Where |theta| is small the slope bound is nearly the path's speed (one term leads, and
+    # |J_1(x)| <= |x| / 2 is tight), so it must be taken at the interval's larger |theta|: a
+    # region of 5e-9 m on the path halfway between two of certify's headings near |theta| =
+    # 0.03, with a margin of 5e-9 m, lies 1e-8 m inside the margin where the samples beside it
+    # are 1.5e-6 m clear; a bound 2.4 % low (the smaller |theta|'s) would certify the interval.
+    c = _coefficients()
+    theta0 = float(LATTICE.values[GRID])
+    grid = theta0 * np.exp(-np.linspace(0.0, 7.0, 8 * 72))  # certify's headings
+    k = int(np.argmin(np.abs(np.abs(grid) - 0.03)))
+    middle = theta0 * math.exp(-0.5 * (math.log(theta0 / grid[k]) + math.log(theta0 / grid[k + 1])))
+    point = BESSEL.position_matrix(np.array(middle), TERMS) @ c
+    ends = BESSEL.position_matrix(grid[k : k + 2], TERMS) @ c
+    tiny = Circle(float(point[0]), float(point[1]), 5e-9)
+    assert _circle_clearance(tiny, ends).min() > 1e-6  # the samples beside it are clear
+    assert not _certified(c, tiny, margin=5e-9)
+    # Moved off the path by a few of its own sizes: certified.
+    away = Circle(float(point[0]), float(point[1]) + 3e-8, 5e-9)
+    assert _circle_clearance(away, _dense_path(c)).min() > 1e-8
+    assert _certified(c, away, margin=5e-9)

@@ -9,8 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from besselnav.core.obstacles import Circle, Polygon, Wall
+from besselnav.core.basis import BESSEL
+from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall
 from besselnav.planning.canonical import canonical_regions, polygon_key, wall_key
+from besselnav.planning.segment import Lattice, PackedMap, evaluate, evaluate_numpy, headings
 
 # -- the map's one writing (planning/canonical.py) ---------------------------------------------
 
@@ -153,3 +155,127 @@ def test_other_shapes_keep_their_order_and_are_listed_once() -> None:
     circle = Circle(0.0, 0.0, 1.0)
     out = canonical_regions((two, circle, one, two))  # type: ignore[arg-type]
     assert out == (circle, two, one)
+
+
+# -- the screening grids and the lattice (planning/segment.py) -----------------------------------
+
+TERMS = 4
+
+
+def test_a_grid_carries_the_start_fit_and_its_null_space_at_theta0() -> None:
+    # G(theta0) P X0 = X0 and G(theta0) Z = 0, with G from the basis at theta0 itself; P X0 is
+    # the least-norm solution (numpy's lstsq, another route to it).
+    for theta0 in (1.86, -0.4, 3.0):
+        grid = headings(BESSEL, TERMS, theta0)
+        g0 = BESSEL.position_matrix(np.array(theta0), TERMS)
+        assert grid.theta[0] == theta0
+        np.testing.assert_allclose(grid.position[0], g0, rtol=1e-14, atol=1e-15)
+        x0 = np.array([-3.0, -1.0])
+        np.testing.assert_allclose(g0 @ (grid.fit @ x0), x0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(g0 @ grid.null, 0.0, atol=1e-12)
+        assert np.linalg.matrix_rank(grid.null) == TERMS - 2
+        least = np.linalg.lstsq(g0, x0, rcond=None)[0]
+        np.testing.assert_allclose(grid.fit @ x0, least, rtol=1e-10, atol=1e-12)
+
+
+def test_the_lattice_gives_the_nearest_value_of_the_same_sign_in_log_theta() -> None:
+    lattice = Lattice.build(BESSEL, TERMS, 0.05, 64)
+    half = len(lattice.values) // 2
+    assert np.all(lattice.values[:half] > 0) and np.all(lattice.values[half:] < 0)
+    rng = np.random.default_rng(2)
+    for theta0 in [*rng.uniform(-math.pi, math.pi, 200), 0.05, -0.05, math.pi, 0.5, 0.99, 1.0]:
+        same_sign = np.flatnonzero(np.sign(lattice.values) == np.sign(theta0))
+        gap = np.abs(np.log(np.abs(lattice.values[same_sign])) - math.log(abs(theta0)))
+        assert lattice.nearest(theta0) == same_sign[int(np.argmin(gap))]
+    # Beyond the lattice's range: its end of the same sign.
+    assert lattice.nearest(0.001) == 0 and lattice.nearest(-0.001) == half
+    assert lattice.nearest(10.0) == half - 1 and lattice.nearest(-10.0) == 2 * half - 1
+
+
+def _candidates(count: int, seed: int) -> tuple[Lattice, int, np.ndarray, np.ndarray, float]:
+    lattice = Lattice.build(BESSEL, TERMS, 0.05, 8)
+    g = 5
+    grid = lattice.grids[g]
+    rng = np.random.default_rng(seed)
+    start = np.array([-2.5, -1.0])
+    z = rng.uniform(-1.5, 1.5, (count, TERMS - 2))
+    coefficients = (grid.fit @ start)[None, :] + z @ grid.null.T
+    # Via points 0.3 m apart along a line: paths side by side, each its own.
+    origins = np.array([[1.3 + 0.1 * k, -0.7 + 0.3 * k] for k in range(count)])
+    return lattice, g, coefficients, origins, 0.9
+
+
+def _evaluate(lattice, g, coefficients, origins, psi, regions, margin):  # type: ignore[no-untyped-def]
+    count = len(coefficients)
+    packed = PackedMap.of(RegionSet(regions))
+    start = origins[0] + np.array(
+        [[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]]
+    ) @ (lattice.grids[g].position[0] @ coefficients[0])
+    return evaluate(
+        lattice, coefficients, np.full(count, g), np.full(count, psi), origins,
+        np.zeros(count, dtype=np.int64), start, packed,
+        np.ones((1, len(packed.radii)), dtype=bool), margin, np.arange(count), np.full(1, np.inf),
+    )  # fmt: skip
+
+
+def test_the_screening_against_circles_and_a_polygon_is_its_twin_on_every_region() -> None:
+    # A far circle (so that the kernel has one) and a polygon across some of the paths: the
+    # kernel certifies in order against the circle, the polygon undoes what it crosses, and
+    # the screening goes on.  The first certified must be the first in order that the numpy
+    # twin, on every region, bounds above the margin; every candidate the kernel reached keeps
+    # its values; the polygon's own lowest clearance counts.
+    lattice, g, coefficients, origins, psi = _candidates(40, 3)
+    twin_paths = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(()))
+    # A square on the first candidates' paths, a third of the way along the first.
+    centre = twin_paths.points[len(lattice.grids[g].theta) // 3, 0]
+    polygon = Polygon(centre + np.array([[-0.4, -0.2], [0.4, -0.2], [0.4, 0.2], [-0.4, 0.2]]))
+    regions = (Circle(40.0, 40.0, 1.0), polygon)
+    margin = 0.04
+    lowest, bound, length, fastest, _, found = _evaluate(
+        lattice, g, coefficients, origins, psi, regions, margin
+    )
+    twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(regions))
+    good = np.flatnonzero((twin.lowest >= margin) & (twin.bound >= margin))
+    crossing = np.flatnonzero(twin.lowest < margin)
+    assert crossing.size and crossing[0] < good[0]  # the polygon undoes an earlier choice
+    assert found == good[0]
+    for k in range(found + 1):  # each reached: dropped by the polygon, or the one found
+        assert lowest[k] == pytest.approx(twin.lowest[k], abs=1e-12)
+        if twin.lowest[k] < margin:
+            assert bound[k] == -np.inf and length[k] == np.inf
+    np.testing.assert_allclose(bound[found], twin.bound[found], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(length[found], twin.length[found], rtol=1e-12)
+    np.testing.assert_allclose(fastest[found], twin.top_speed[found], rtol=1e-12)
+
+
+def test_the_screening_certifies_none_when_a_polygon_undoes_every_choice() -> None:
+    lattice, g, coefficients, origins, psi = _candidates(12, 4)
+    # A polygon across every path's end (the via points lie on a line): none keeps the margin.
+    low, high = origins.min(axis=0) - 0.5, origins.max(axis=0) + 0.5
+    polygon = Polygon([(low[0], low[1]), (high[0], low[1]), (high[0], high[1]), (low[0], high[1])])
+    twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet((polygon,)))
+    assert np.all(twin.lowest < 0.04) and twin.lowest.max() > -np.inf
+    *_, found = _evaluate(
+        lattice, g, coefficients, origins, psi, (Circle(40.0, 40.0, 1.0), polygon), 0.04
+    )
+    assert found == -1
+
+
+def test_the_numpy_twin_and_the_kernel_agree_on_every_candidate() -> None:
+    # Lowest clearance, bound, length and top speed, candidate by candidate (a margin of -inf:
+    # none is dropped, and the kernel stops at the first; so each is screened on its own).
+    lattice, g, coefficients, origins, psi = _candidates(25, 5)
+    regions = (Circle(1.0, 0.5, 0.3), Circle(-0.5, -1.5, 0.4))
+    twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(regions))
+    for k in range(len(coefficients)):
+        lowest, bound, length, fastest, _, found = _evaluate(
+            lattice, g, coefficients[k : k + 1], origins[k : k + 1], psi, regions, -np.inf
+        )
+        assert found == 0
+        assert lowest[0] == pytest.approx(twin.lowest[k], abs=1e-12)
+        assert bound[0] == pytest.approx(twin.bound[k], abs=1e-9)
+        assert length[0] == pytest.approx(twin.length[k], rel=1e-12)
+        assert fastest[0] == pytest.approx(twin.top_speed[k], rel=1e-12)
+        # The top speed is the largest |w| on the grid, by hand.
+        w = np.abs(lattice.grids[g].velocity @ coefficients[k])
+        assert twin.top_speed[k] == pytest.approx(w.max(), rel=1e-12)
