@@ -12,7 +12,14 @@ import pytest
 from besselnav.core.basis import BESSEL
 from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall
 from besselnav.planning.canonical import canonical_regions, polygon_key, wall_key
-from besselnav.planning.segment import Lattice, PackedMap, evaluate, evaluate_numpy, headings
+from besselnav.planning.segment import (
+    SCREEN_SPAN,
+    Lattice,
+    PackedMap,
+    evaluate,
+    evaluate_numpy,
+    headings,
+)
 
 # -- the map's one writing (planning/canonical.py) ---------------------------------------------
 
@@ -279,3 +286,61 @@ def test_the_numpy_twin_and_the_kernel_agree_on_every_candidate() -> None:
         # The top speed is the largest |w| on the grid, by hand.
         w = np.abs(lattice.grids[g].velocity @ coefficients[k])
         assert twin.top_speed[k] == pytest.approx(w.max(), rel=1e-12)
+
+
+def test_a_grid_runs_from_theta0_to_theta0_e_minus_the_span_quadratically_in_s() -> None:
+    grid = headings(BESSEL, TERMS, 1.2)
+    m = len(grid.theta)
+    np.testing.assert_allclose(grid.s, SCREEN_SPAN * (np.arange(m) / (m - 1)) ** 2, rtol=1e-15)
+    np.testing.assert_allclose(grid.theta, 1.2 * np.exp(-grid.s), rtol=1e-15)
+    assert grid.theta[-1] == pytest.approx(1.2 * math.exp(-SCREEN_SPAN), rel=1e-15)
+
+
+def test_the_null_space_is_in_metres_at_the_start() -> None:
+    # Its columns, scaled back by each column's length of G(theta0), are orthonormal: a unit of
+    # z moves the path's coefficients by one equilibrated unit (docs of segment.py).
+    for theta0 in (0.3, 1.86, -2.6):
+        grid = headings(BESSEL, TERMS, theta0)
+        g0 = BESSEL.position_matrix(np.array(theta0), TERMS)
+        lengths = np.linalg.norm(g0, axis=0)
+        scaled = lengths[:, None] * grid.null
+        np.testing.assert_allclose(scaled.T @ scaled, np.eye(TERMS - 2), atol=1e-12)
+
+
+def test_the_screening_reads_walls_with_their_margin() -> None:
+    # The kernel's rows (n_x, n_y, n . p + margin) against the Wall's own clearance (the twin).
+    lattice, g, coefficients, origins, psi = _candidates(15, 6)
+    twin_paths = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(()))
+    lowest_y = float(twin_paths.points[..., 1].min())
+    wall = Wall((0.0, lowest_y - 0.3), (0.3, 1.0), 0.1)  # below every path, tilted, grown
+    regions = (Circle(40.0, 40.0, 1.0), wall)
+    twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(regions))
+    assert np.isfinite(twin.lowest).all() and twin.lowest.max() < 10.0  # the wall is nearest
+    for k in range(len(coefficients)):
+        lowest, bound, *_ = _evaluate(
+            lattice, g, coefficients[k : k + 1], origins[k : k + 1], psi, regions, -np.inf
+        )
+        assert lowest[0] == pytest.approx(twin.lowest[k], abs=1e-12)
+        assert bound[0] == pytest.approx(twin.bound[k], abs=1e-9)
+
+
+def test_the_circles_a_short_path_can_meet_are_all_kept() -> None:
+    # Brute force: points on each disc whose distances to start and end sum to at most the
+    # length are points a path of that length can reach; their circles must be kept.  Radii
+    # above and below 1 m (2 r against 2 / r).
+    rng = np.random.default_rng(8)
+    centres = rng.uniform(-4.0, 4.0, (300, 2))
+    radii = rng.choice([0.2, 0.6, 1.5, 2.5], 300)
+    packed = PackedMap.of(
+        RegionSet(tuple(Circle(*c, r) for c, r in zip(centres, radii, strict=True)))
+    )
+    start, end = np.array([-1.0, 0.5]), np.array([2.0, -0.5])
+    angles = np.linspace(0.0, 2 * math.pi, 180, endpoint=False)
+    for length in (3.3, 4.0, 6.0):
+        kept = packed.within(start, end, length)
+        for c, r, keep in zip(centres, radii, kept, strict=True):
+            disc = c + r * np.stack([np.cos(angles), np.sin(angles)], 1)
+            reach = np.hypot(*(disc - start).T) + np.hypot(*(disc - end).T)
+            if reach.min() <= length:
+                assert keep
+        assert 0 < kept.sum() < len(kept)  # and some are left out
