@@ -344,3 +344,61 @@ def test_the_circles_a_short_path_can_meet_are_all_kept() -> None:
             if reach.min() <= length:
                 assert keep
         assert 0 < kept.sum() < len(kept)  # and some are left out
+
+
+def test_the_screening_over_two_grids_with_circles_and_a_polygon() -> None:
+    # Candidates of two lattice grids, interleaved in order; a circle on some of their paths
+    # (the kernel drops those at the sample where they come within the margin) and a polygon
+    # on others (numpy undoes the kernel's choice).  The first certified is the first in order
+    # that its twin, on its own grid and every region, bounds above the margin; every candidate
+    # before it was reached and keeps a finite lowest clearance below the margin.
+    lattice, g, coefficients, origins, psi = _candidates(30, 7)
+    other_g = 3
+    other_grid = lattice.grids[other_g]
+    start = np.array([-2.5, -1.0])
+    rng = np.random.default_rng(9)
+    other = (other_grid.fit @ start)[None, :] + rng.uniform(-1.5, 1.5, (30, 2)) @ other_grid.null.T
+    grids = np.array([g, other_g] * 30)
+    both = np.empty((60, TERMS))
+    both[0::2], both[1::2] = coefficients, other
+    places = np.repeat(origins, 2, axis=0)
+    paths = [
+        evaluate_numpy(
+            lattice.grids[grids[k]], both[k : k + 1], places[k : k + 1], psi, RegionSet(())
+        )
+        for k in range(60)
+    ]
+    third = len(lattice.grids[g].theta) // 3
+    on_1 = paths[1].points[third, 0]
+    on_0 = paths[0].points[third, 0]
+    circle = Circle(float(on_1[0]), float(on_1[1]), 0.1)  # drops candidate 1 (and neighbours)
+    polygon = Polygon(on_0 + np.array([[-0.3, -0.15], [0.3, -0.15], [0.3, 0.15], [-0.3, 0.15]]))
+    regions = (circle, polygon)
+    twin = [
+        evaluate_numpy(
+            lattice.grids[grids[k]], both[k : k + 1], places[k : k + 1], psi, RegionSet(regions)
+        )
+        for k in range(60)
+    ]
+    twin_lowest = np.array([t.lowest[0] for t in twin])
+    twin_bound = np.array([t.bound[0] for t in twin])
+    packed = PackedMap.of(RegionSet(regions))
+    lowest, bound, length, _, _, found = evaluate(
+        lattice, both, grids.astype(np.int64), np.full(60, psi), places,
+        np.zeros(60, dtype=np.int64), places[0], packed, np.ones((1, 1), dtype=bool), 0.04,
+        np.arange(60), np.full(1, np.inf),
+    )  # fmt: skip
+    good = np.flatnonzero((twin_lowest >= 0.04) & (twin_bound >= 0.04))
+    assert found == good[0] and found >= 3
+    by_circle = [k for k in range(found) if circle.clearance(twin[k].points[:, 0]).min() < 0.04]
+    by_polygon = [k for k in range(found) if k not in by_circle]
+    assert by_circle and by_polygon  # both ways of losing a candidate happen before it
+    for k in by_circle:  # dropped at a sample: that sample's clearance, no bound, no length
+        assert -np.inf < lowest[k] < 0.04 and bound[k] == -np.inf and length[k] == np.inf
+    for k in by_polygon:  # screened whole: the twin's numbers, or dropped by the polygon
+        assert lowest[k] == pytest.approx(twin_lowest[k], abs=1e-12)
+        if twin_lowest[k] < 0.04:
+            assert bound[k] == -np.inf and length[k] == np.inf
+        else:
+            assert bound[k] == pytest.approx(twin_bound[k], abs=1e-9) and bound[k] < 0.04
+    assert bound[found] == pytest.approx(twin_bound[found], abs=1e-9)

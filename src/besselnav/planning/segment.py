@@ -242,7 +242,9 @@ def evaluate(
         if not lowest.size:
             lowest, bound, length, fastest, extent = part[:5]
         else:  # keep what earlier screenings found for the candidates this one did not reach
-            reached = np.isfinite(part[2]) | (part[1] > -np.inf)
+            # Every candidate this screening processed has its lowest sample set, kept or
+            # dropped (a bound or a length would miss those dropped at a circle).
+            reached = part[0] > -np.inf
             merged = (lowest, bound, length, fastest, extent)
             for mine, theirs in zip(merged, part[:5], strict=True):
                 mine[reached] = theirs[reached]
