@@ -214,19 +214,40 @@ class Polygon(Shape):
     _edges: FloatArray = field(repr=False, compare=False)
 
     def __init__(self, vertices: ArrayLike, margin: float = 0.0) -> None:
-        array = _vertex_array(vertices)
+        self._set(_vertex_array(vertices), margin)
+
+    def _set(self, array: FloatArray, margin: float) -> None:
         array.flags.writeable = False
         object.__setattr__(self, "vertices", array)
         object.__setattr__(self, "margin", check.non_negative("obstacle.margin", margin))
-        object.__setattr__(self, "_edges", np.stack([array, np.roll(array, -1, 0)], 1))
+        # Each edge walked from its lexicographically lesser end: the clearance is then the same
+        # to the bit for every writing of the polygon (either orientation, any first vertex).
+        ends = np.stack([array, np.roll(array, -1, 0)], 1)
+        forward = (ends[:, 0, 0] < ends[:, 1, 0]) | (
+            (ends[:, 0, 0] == ends[:, 1, 0]) & (ends[:, 0, 1] < ends[:, 1, 1])
+        )
+        object.__setattr__(self, "_edges", np.where(forward[:, None, None], ends, ends[:, ::-1]))
+
+    def __eq__(self, other: object) -> bool:
+        # The dataclass's own would compare the vertex arrays with ``==``: an array of booleans
+        # (ValueError in a test of truth), or a broadcasting error for another vertex count.
+        if not isinstance(other, Polygon):
+            return NotImplemented
+        return self.margin == other.margin and np.array_equal(self.vertices, other.vertices)
+
+    def __hash__(self) -> int:
+        return hash((self.vertices.shape, self.vertices.tobytes(), self.margin))
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         pts = np.asarray(points, dtype=np.float64)
         start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
         edge = end - start
         offset = pts[..., None, :] - start  # (..., E, 2)
+        # An edge that rounding shrank to a point (a sliver moved into another frame) has its
+        # end as its nearest point, not 0 / 0.
+        length2 = np.einsum("ek,ek->e", edge, edge)
         along = np.clip(
-            np.einsum("...ek,ek->...e", offset, edge) / np.einsum("ek,ek->e", edge, edge), 0, 1
+            np.einsum("...ek,ek->...e", offset, edge) / np.where(length2 > 0.0, length2, 1.0), 0, 1
         )
         nearest = offset - along[..., None] * edge
         distance = np.sqrt(np.min(np.einsum("...ek,...ek->...e", nearest, nearest), axis=-1))
@@ -239,7 +260,11 @@ class Polygon(Shape):
         return np.asarray(np.where(inside, -distance, distance) - self.margin)
 
     def in_goal_frame(self, goal: Goal) -> Polygon:
-        return Polygon(goal.to_goal_frame(self.vertices), self.margin)
+        # A rigid motion keeps a simple polygon simple; only its rounding could make a sliver
+        # (a valid polygon of almost no area) fail the crossing test again, mid-run.
+        moved = object.__new__(Polygon)
+        moved._set(np.array(goal.to_goal_frame(self.vertices), dtype=np.float64), self.margin)
+        return moved
 
     def grown(self, by: float) -> Polygon:
         return Polygon(self.vertices, self.margin + check.non_negative("by", by))
@@ -430,10 +455,10 @@ class RegionSet:
         elif len(self.radii) > 1:
             nearest = circle_clearance(p, self.centres, self.radii)
         elif len(self.radii) == 1:  # one circle: numpy is as fast and needs no compilation
-            nearest = np.asarray(
-                np.hypot(p[..., 0] - self.centres[0, 0], p[..., 1] - self.centres[0, 1])
-                - self.radii[0]
-            )
+            # The kernel's arithmetic (not hypot's), so that a circle listed once gives the same
+            # clearance to the bit as the same circle listed twice.
+            dx, dy = p[..., 0] - self.centres[0, 0], p[..., 1] - self.centres[0, 1]
+            nearest = np.asarray(np.sqrt(dx * dx + dy * dy) - self.radii[0])
         else:
             nearest = np.full(p.shape[:-1], np.inf)
         for region in self.others:
