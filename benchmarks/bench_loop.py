@@ -12,7 +12,9 @@ over their samples, the median of ``--repeats`` runs, in
 
 each against a baseline in the same process: the bare per-sample arithmetic of the same run (the
 arc and the limits in plain floats, the clearance where there are regions), so that the ratio is
-the loop's own share.  Target (issue #23): at most 10 us per sample, median.
+the loop's own share.  Target (issue #23): the loop's overhead per sample with a controller
+that returns a constant at most 10 us, median; ``met`` holds the whole time per sample to it
+(the overhead above the bare arithmetic, ``loop_overhead_us``, is smaller: the stricter test).
 
     python benchmarks/bench_loop.py [--repeats 7]
 """

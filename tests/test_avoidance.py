@@ -1,5 +1,5 @@
 """Avoidance modes (issue #15): the table, the scenario key, and the guarded rule
-(engines/guarded.py) held to eq. (6), to its speed cap and to the trap examples."""
+(avoidance/guarded.py) held to eq. (6), to its speed cap and to the trap examples."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The contact rule of the sampled robot (engines/contact.py): its cases, and its two forms."""
+"""The contact rule of the sampled robot (avoidance/contact.py): its cases, and its two forms."""
 
 from __future__ import annotations
 

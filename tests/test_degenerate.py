@@ -24,7 +24,7 @@ import pytest
 import besselnav as bn
 from besselnav import Circle, Polygon, Pose, Scenario
 from besselnav._validation import ParameterError
-from besselnav.engines.rules import STATUS_NAMES
+from besselnav.core.rules import STATUS_NAMES
 from besselnav.planning.planner import Planner
 from besselnav.planning.visibility import RegionMap, shortest_path
 from helpers import refused_by_check_and_run, run_in_process
@@ -283,13 +283,14 @@ def test_a_polygon_the_map_lacks_is_met_switched_at_and_added() -> None:
     # dataclass equality compared vertex arrays with ``==`` and raised (ValueError: operands
     # could not be broadcast) for a map holding another polygon.
     from besselnav.engines.analytic import trace_analytic
+    from besselnav.engines.modes import rule_for
     from besselnav.engines.planned import run_planned
 
     far = Polygon([(5.0, 5.0), (6.0, 5.0), (6.0, 6.0)])
     across = Polygon([(-0.8, -2.6), (0.9, -2.6), (0.9, -2.2), (-0.8, -2.2)])
     scenario = Scenario(start=Pose(0.25, -4.0, 2.2), regions=(far, across), avoidance="planned")
     with at_most(SECONDS):
-        run = run_planned(scenario, "analytic", trace_analytic, known=(far,))
+        run = run_planned(scenario, "analytic", trace_analytic, rule_for(scenario), known=(far,))
     assert len(run.events) == 1 and run.planned["map_regions"] == 2
     assert_clear(run)
     # Equal polygons are equal, any others not, and both can be hashed.

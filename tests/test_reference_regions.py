@@ -370,3 +370,33 @@ def test_a_region_class_needs_a_shape_name_and_a_polygon_keeps_its_vertices() ->
     polygon = Polygon([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)])
     with pytest.raises(ValueError):  # read-only: its edges were computed from these
         polygon.vertices[0, 0] = 5.0
+
+
+@pytest.mark.parametrize("circles", [0, 1, 2, 7])
+@pytest.mark.parametrize("with_others", [False, True])
+def test_the_clearance_at_one_point_is_the_region_sets_clearance_to_the_bit(
+    circles: int, with_others: bool
+) -> None:
+    """``RegionSet.clearance_at`` (the per-sample loop's) gives what ``clearance`` gives, to the
+    bit, at finite points: one circle, several (the compiled kernel), and with a polygon and a
+    wall beside them; the points include the circles' centres and points far away."""
+    rng = np.random.default_rng(circles + 10 * with_others)
+    regions: list[Shape] = [
+        Circle(float(x), float(y), float(r))
+        for x, y, r in rng.uniform((-3, -3, 0.1), (3, 3, 1), (circles, 3))
+    ]
+    if with_others:
+        regions += [Polygon([(4, 4), (5, 4), (4.5, 5.5)]), Wall((0, -6), (0.3, 1))]
+    packed = RegionSet(regions)
+    points = np.concatenate(
+        [
+            rng.uniform(-6, 6, (200, 2)),
+            rng.uniform(-1e6, 1e6, (20, 2)),
+            np.array(
+                [(region.x, region.y) for region in regions if isinstance(region, Circle)]
+            ).reshape(-1, 2),
+        ]
+    )
+    expected = packed.clearance(points)
+    got = np.array([packed.clearance_at(float(x), float(y)) for x, y in points])
+    assert np.array_equal(got, expected)

@@ -1,5 +1,6 @@
-"""The benchmark's ``bessel-guarded``: its map from distance readings (bench/sensed.py) held to
-the true circles and walls, and the controller held to what a distance-only robot senses."""
+"""The benchmark's ``bessel-guarded``: its map from distance readings (avoidance/sensed_map.py)
+held to the true circles and walls, and the controller held to what a distance-only robot
+senses."""
 
 from __future__ import annotations
 

@@ -88,8 +88,9 @@ class SimulationResult:
     path_length : float
         Distance travelled, m.
     saturated_fraction : float or None
-        Sampled engine with a drive: fraction of the controller steps in which a wheel limit
-        (speed or acceleration) was active; None otherwise.
+        Sampled engine with a drive: fraction of the controller steps in which a limit bound (a
+        wheel limit, speed or acceleration, or a body limit of the robot's ``limits``); None
+        otherwise.
     wheel_left, wheel_right : ndarray, shape (n,), or None
         Sampled engine with a drive: the wheel speeds applied from each sample on, rad/s.
     steps : int or None

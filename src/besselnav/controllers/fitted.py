@@ -11,10 +11,11 @@ and chooses its heading gain ``a``; at every sample, at the heading it reads
    eq. (6) under the run's boundary rule, the paper's or the guarded one);
 3. it commands eq. (3), ``(u1, u2) = (H(theta) C, a theta)``.
 
-Two configurations are the package's: the sampled engine's robot (:func:`for_engine`; the
-scenario's gain and rule, its sensors' hysteresis, the run ended by the loop when the true
-heading settles) and the benchmark's ``bessel`` (:mod:`besselnav.bench.controllers.bessel`: a
-goal-heading rule, a gain from the limits, a contact margin, its own ending at ``theta_stop``).
+Two configurations are the package's: the sampled engine's robot
+(:class:`besselnav.engines.sampled.SampledBessel`; the scenario's gain and rule, its sensors'
+hysteresis, the run ended by the loop when the true heading settles) and the benchmark's ``bessel``
+(:mod:`besselnav.bench.controllers.bessel`: a goal-heading rule, a gain from the limits, a contact
+margin, its own ending at ``theta_stop``).
 """
 
 from __future__ import annotations

@@ -318,7 +318,11 @@ class Wall(Shape):
 
     def clearance(self, points: ArrayLike) -> FloatArray:
         offset = np.asarray(points, dtype=np.float64) - np.asarray(self.point)
-        return np.asarray(offset @ np.asarray(self.normal) - self.margin)
+        # Written out, not ``offset @ normal``: a matrix product rounds one point and a batch of
+        # them differently (BLAS), and the per-sample loop's clearance of a point must be the
+        # batch's to the bit.
+        nx, ny = self.normal
+        return np.asarray(offset[..., 0] * nx + offset[..., 1] * ny - self.margin)
 
     def in_goal_frame(self, goal: Goal) -> Wall:
         px, py = goal.to_goal_frame(np.asarray(self.point))
@@ -466,16 +470,17 @@ class RegionSet:
         return np.asarray(nearest, dtype=np.float64)
 
     def clearance_at(self, x: float, y: float) -> float:
-        """Smallest signed clearance (m) at the one point ``(x, y)``; +inf if none: the value
-        :meth:`clearance` gives for it, to the bit, at a per-sample loop's cost (no culling, no
-        arrays for the circles)."""
+        """Smallest signed clearance (m) at the one point ``(x, y)``; +inf if none: for a finite
+        point, the value :meth:`clearance` gives for it, to the bit, at a per-sample loop's cost
+        (no culling, no arrays for the circles; at a non-finite point the two may differ)."""
         count = len(self.radii)
         if count > 1:
             from ._circle_kernel import nearest_circle_at  # numba: only for several circles
 
             best = float(nearest_circle_at(x, y, self.centres, self.radii))
-        elif count == 1:  # as clearance(): numpy's hypot
-            best = float(np.hypot(x - self.centres[0, 0], y - self.centres[0, 1]) - self.radii[0])
+        elif count == 1:  # as clearance(): the kernel's arithmetic
+            dx, dy = x - float(self.centres[0, 0]), y - float(self.centres[0, 1])
+            best = math.sqrt(dx * dx + dy * dy) - float(self.radii[0])
         else:
             best = math.inf
         if self.others:

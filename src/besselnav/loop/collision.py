@@ -4,12 +4,12 @@ certified to a tolerance, between the samples as well as at them.
 The clearance is 1-Lipschitz, so an arc of length ``L = |v| T`` between clearances ``d_a`` and
 ``d_b`` stays above ``(d_a + d_b - L) / 2``.  An arc whose bound could fall below what is looked
 for is bisected (:func:`lowest_on_arcs`) until the minimum is known to the tolerance.  Two ways to
-ask, for the two needs of a run (:class:`CollisionCheck` holds both):
+ask, for the two needs of a run:
 
 * **deferred** (:class:`LowestClearance`): the arcs in doubt about the lowest clearance are kept
   and searched in batches; the lowest clearance is known at the end of the run (the sampled
   engine, which goes on through a contact: the switching law of eq. 6 acts there);
-* **immediate** (:meth:`CollisionCheck.note_arc`): each arc is searched as it is driven, so that a
+* **immediate** (:class:`ImmediateCheck`): each arc is searched as it is driven, so that a
   run that entered a region ends at the end of that arc (the benchmark's ``collision``): to a
   reporting tolerance for the lowest clearance, and to the depth tolerance wherever the arc may
   dip below zero.
