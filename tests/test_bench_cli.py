@@ -48,6 +48,7 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
         "bench.csv",
         "bench.md",
         "path_ratio.png",
+        "time_ratio.png",
         "gallery.png",
         "chunks",
     }

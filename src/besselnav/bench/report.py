@@ -22,6 +22,8 @@ CSV_COLUMNS = (
     "path_length",
     "shortest",
     "path_ratio",
+    "time_ratio",
+    "score",
     "min_clearance",
     "near_share",
     "effort",
@@ -67,8 +69,8 @@ def bench_md(results: dict[str, Any]) -> str:
     limits = settings["limits"]
     lines = [
         "| controller | suite | runs | success | collision | timeout | stuck | other "
-        "| time to goal [s] | path ratio | compute [us/step] |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| time to goal [s] | path ratio | time ratio | score | compute [us/step] |",
+        "| --- | --- " + "| ---: " * 11 + "|",
     ]
     for controller, suites in summary.items():
         for suite, row in suites.items():
@@ -77,6 +79,8 @@ def bench_md(results: dict[str, Any]) -> str:
                 f"| {_share(row['collision'])} | {_share(row['timeout'])} "
                 f"| {_share(row['stuck'])} | {_share(row['other'])} "
                 f"| {_number(row['time_median'], 1)} | {_number(row['path_ratio_median'])} "
+                f"| {_number(row.get('time_ratio_median'))} "
+                f"| {_number(row.get('score_mean'), 3)} "
                 f"| {_number(row['compute_us_median'], 0)} |"
             )
     caption = (
@@ -88,8 +92,11 @@ def bench_md(results: dict[str, Any]) -> str:
         "of runs: success (within the goal tolerance before the time limit, no collision), "
         "collision, timeout, stuck (no progress), other (a controller's own stop: bessel's "
         "zeno, precision_lost or stopped away from the goal). Time to goal and path ratio "
-        "(path length over the shortest collision-free path) are medians over successes; "
-        "compute is the median time per control step, measured on this machine."
+        "(path length over the shortest collision-free path) are medians over successes, as "
+        "is the time ratio (time to goal over the optimal time t_opt, the shortest path at "
+        "the speed limit); score is the mean over every run of the BARN Challenge's "
+        "success x t_opt / clip(t, 2 t_opt, 8 t_opt), at most 0.5; compute is the median "
+        "time per control step, measured on this machine."
     )
     skipped = settings.get("skipped") or []
     note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)

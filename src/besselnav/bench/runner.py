@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..studies.parallel import run_in_processes
+from . import metrics
 from .controllers import CONTROLLERS, make_controller
 from .loop import run_case
 from .sdf import SdfError, load_sdf
@@ -220,6 +221,9 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
         # and exactly that when the last stretch is straight: the denominator of the ratio.
         reach = case.shortest - settings.limits.goal_tolerance
         ratio = record.path_length / reach if reach > 0 else math.nan
+        speed = settings.limits.max_speed
+        taken = metrics.time_ratio(record.time, case.shortest, speed)
+        scored = metrics.score(record.success, record.time, case.shortest, speed)
         run.update(
             {
                 "suite": task.suite,
@@ -228,6 +232,8 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
                 "density": None if math.isnan(case.density) else case.density,
                 "shortest": case.shortest if math.isfinite(case.shortest) else None,
                 "path_ratio": ratio if record.success and math.isfinite(ratio) else None,
+                "time_ratio": taken if record.success and math.isfinite(taken) else None,
+                "score": scored if math.isfinite(scored) else None,
             }
         )
         if keep_path:
@@ -352,14 +358,21 @@ def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:
     }
 
 
-def _median(values: list[float]) -> float | None:
+def _median(values: list[float | None]) -> float | None:
     finite = [v for v in values if v is not None and math.isfinite(v)]
     return float(np.median(finite)) if finite else None
 
 
+def _mean(values: list[float | None]) -> float | None:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.mean(finite)) if finite else None
+
+
 def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
     """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
-    path_ratio_median, compute_us_median, runs}}}``, shares as fractions."""
+    path_ratio_median, time_ratio_median, score_mean, compute_us_median, runs}}}``, shares as
+    fractions; the medians over successes, the score's mean over every run that has one
+    (:mod:`.metrics`)."""
     summary: dict[str, Any] = {}
     for controller in settings.controllers:
         summary[controller] = {}
@@ -378,6 +391,8 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                 **shares,
                 "time_median": _median([r["time"] for r in successes]),
                 "path_ratio_median": _median([r["path_ratio"] for r in successes]),
+                "time_ratio_median": _median([r.get("time_ratio") for r in successes]),
+                "score_mean": _mean([r.get("score") for r in mine]),
                 "compute_us_median": _median([r["compute_us_median"] for r in mine]),
                 "runs": count,
             }

@@ -102,9 +102,10 @@ def _save(figure: Any, path: Path) -> None:
     plt.close(figure)
 
 
-def path_ratios(results: dict[str, Any], path: Path) -> None:
-    """Distributions of the path ratio of successful runs, per suite and controller."""
-    runs = [r for r in results["runs"] if r.get("path_ratio") is not None]
+def _ratio_boxes(results: dict[str, Any], key: str, ylabel: str, marks: dict[float, str]) -> Any:
+    """Distributions of the ratio ``key`` of successful runs, per suite and controller, with a
+    dotted line at each of ``marks`` (value -> label)."""
+    runs = [r for r in results["runs"] if r.get(key) is not None]
     suites = list(dict.fromkeys(r["suite"] for r in results["runs"]))
     controllers = results["settings"]["controllers"]
     width = 4.2 if len(controllers) <= 4 else 0.9 * len(controllers)  # room for the labels
@@ -114,11 +115,7 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
     for ax, suite in zip(axes[0], suites, strict=False):
         data, labels, colours = [], [], []
         for controller in controllers:
-            values = [
-                r["path_ratio"]
-                for r in runs
-                if r["suite"] == suite and r["controller"] == controller
-            ]
+            values = [r[key] for r in runs if r["suite"] == suite and r["controller"] == controller]
             data.append(values if values else [math.nan])
             name = controller.replace("-", "-\n")  # bessel-\nguarded: no label runs into the next
             labels.append(f"{name}\n(n={len(values)})")
@@ -128,13 +125,37 @@ def path_ratios(results: dict[str, Any], path: Path) -> None:
             patch.set_facecolor(colour)
             patch.set_alpha(0.5)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
-        ax.axhline(1.0, color="black", lw=0.8, ls=":")
+        for value in marks:
+            ax.axhline(value, color="black", lw=0.8, ls=":")
         ax.set_ylim(bottom=0.95)
         ax.set_title(f"{suite}: successful runs", fontsize=10)
         ax.grid(alpha=0.3, axis="y")
-    axes[0][0].set_ylabel("path length / shortest path")
+    axes[0][0].set_ylabel(ylabel)
     figure.tight_layout()
-    _save(figure, path)
+    return figure
+
+
+def path_ratios(results: dict[str, Any], path: Path) -> None:
+    """Distributions of the path ratio of successful runs, per suite and controller."""
+    _save(
+        _ratio_boxes(results, "path_ratio", "path length / shortest path", (1.0,)),
+        path,
+    )
+
+
+def time_ratios(results: dict[str, Any], path: Path) -> None:
+    """Distributions of the time ratio of successful runs (time to goal over the shortest path
+    at the speed limit), per suite and controller; the score is full below 2."""
+    _save(
+        _ratio_boxes(
+            results,
+            "time_ratio",
+            "time to goal / optimal time\n(1: the shortest path at full speed;\n"
+            "full score below 2)",
+            (1.0, 2.0),
+        ),
+        path,
+    )
 
 
 def _half_plane(wall: dict[str, Any], bounds: list[float]) -> np.ndarray:
@@ -256,6 +277,7 @@ def gallery(results: dict[str, Any], path: Path) -> None:
 FIGURES = (
     ("success_by_density.png", success_by_density),
     ("path_ratio.png", path_ratios),
+    ("time_ratio.png", time_ratios),
     ("gallery.png", gallery),
 )
 
