@@ -28,8 +28,6 @@ class Reaction:
 
     solution: Solution | None = None
     ending: str | None = None
-    #: The contact rule judged ``zeno``: the switches came faster than the samples.
-    zeno: bool = False
 
 
 NOTHING = Reaction()
@@ -67,7 +65,7 @@ class ContactReflex:
         if decision is None:
             return NOTHING
         if decision == "zeno":
-            return Reaction(ending="zeno", zeno=True)
+            return Reaction(ending="zeno")  # the switches came faster than the samples
         return self.switch(reading, theta, coefficients, switches, applied_speed)
 
     def decide(self, k: int, reading: float) -> Decision:

@@ -102,9 +102,9 @@ def _save(figure: Any, path: Path) -> None:
     plt.close(figure)
 
 
-def _ratio_boxes(results: dict[str, Any], key: str, ylabel: str, marks: dict[float, str]) -> Any:
+def _ratio_boxes(results: dict[str, Any], key: str, ylabel: str, marks: tuple[float, ...]) -> Any:
     """Distributions of the ratio ``key`` of successful runs, per suite and controller, with a
-    dotted line at each of ``marks`` (value -> label)."""
+    dotted line at each of ``marks`` (the y label says what they are)."""
     runs = [r for r in results["runs"] if r.get(key) is not None]
     suites = list(dict.fromkeys(r["suite"] for r in results["runs"]))
     controllers = results["settings"]["controllers"]
