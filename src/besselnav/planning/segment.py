@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core.basis import Basis, FloatArray
-from ..core.hits import first_hit
+from ..core.hits import ResolutionError, first_hit
 from ..core.obstacles import Region, RegionSet, Wall
 
 #: Grid of the screening, in ``s = log(theta0 / theta)``: ``s_k = S (k / (M - 1))^2``, dense
@@ -242,7 +242,9 @@ def evaluate(
         if not lowest.size:
             lowest, bound, length, fastest, extent = part[:5]
         else:  # keep what earlier screenings found for the candidates this one did not reach
-            reached = np.isfinite(part[2]) | (part[1] > -np.inf)
+            # Every candidate this screening processed has its lowest sample set, kept or
+            # dropped (a bound or a length would miss those dropped at a circle).
+            reached = part[0] > -np.inf
             merged = (lowest, bound, length, fastest, extent)
             for mine, theirs in zip(merged, part[:5], strict=True):
                 mine[reached] = theirs[reached]
@@ -307,7 +309,10 @@ def certify(
     margin: float,
 ) -> bool:
     """Whether the path of ``coefficients`` from ``theta0`` to the via-pose keeps ``margin`` (m)
-    from every region, by the certified search (:func:`besselnav.core.hits.first_hit`)."""
+    from every region, by the certified search (:func:`besselnav.core.hits.first_hit`).
+
+    A path the search cannot resolve (:class:`besselnav.core.hits.ResolutionError`: a start
+    already within the margin, a path too fast for floating point) is not certified."""
     qx, qy, psi = via
     c, s = math.cos(psi), math.sin(psi)
 
@@ -322,7 +327,10 @@ def certify(
 
     end = theta0 * math.exp(-SCREEN_SPAN)
     grid = theta0 * np.exp(-np.linspace(0.0, SCREEN_SPAN, 8 * SCREEN_POINTS))
-    if first_hit(clearance, speed_bound, grid, REFINE_DEPTH) is not None:
+    try:
+        if first_hit(clearance, speed_bound, grid, REFINE_DEPTH) is not None:
+            return False
+    except ResolutionError:
         return False
     tail = float(basis.slope_bound(coefficients, abs(end))) * abs(end)
     return float(clearance(np.array([end]))[0]) - tail >= -REFINE_DEPTH
