@@ -36,6 +36,7 @@ import numpy as np
 from ..core.basis import FloatArray
 from ..core.obstacles import Region
 from ..loop.protocols import Task
+from ..planning.canonical import canonical_regions
 from ..planning.planner import PlannerSettings, route_path
 from ..planning.visibility import RegionMap, ShortestPath, discs
 
@@ -121,7 +122,9 @@ def build_route(
     ValueError
         If no path joins them even at a margin of 0.
     """
-    found = route_path(regions, start, goal, margin)
+    # The map's one writing, as bessel-planned's planner passes it: the same route whatever the
+    # listing (the shortest path is found on it in any case; the arcs' discs are its own).
+    found = route_path(canonical_regions(regions), start, goal, margin)
     if found is None:
         raise ValueError(f"no free path from {start} to {goal}")
     path, grown, grow = found
