@@ -86,6 +86,17 @@ def test_the_route_is_the_shortest_path_at_the_margin_with_its_arcs(build, index
     assert route.points[-1] == pytest.approx(case.goal)
 
 
+def test_the_route_does_not_depend_on_how_the_map_is_listed() -> None:
+    # bessel-planned's planner reads the map's one writing; so does the route: the regions
+    # reversed, and a circle listed twice, give the same samples.
+    case = random_circles(1, 1, Limits())
+    regions = case.world.regions
+    route = build_route(regions, case.start[:2], case.goal)
+    for listing in (regions[::-1], (*regions, regions[0])):
+        again = build_route(listing, case.start[:2], case.goal)
+        assert np.array_equal(again.points, route.points)
+
+
 def test_the_arcs_are_drawn_where_chords_would_cut_into_the_margin() -> None:
     # Round one circle: the shortest path is tangent, arc, tangent.
     world = World((Circle(2.0, 0.0, 0.5),), (-1.0, 5.0, -2.0, 2.0))
