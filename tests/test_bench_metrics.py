@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from besselnav.bench import metrics
@@ -74,3 +75,68 @@ def _settings_dict(settings: BenchSettings) -> dict[str, object]:
     data = asdict(settings)
     data["skipped"] = []
     return data
+
+
+@pytest.mark.parametrize(("successes", "runs"), [(0, 6), (5, 6), (6, 6), (43, 200), (1, 1)])
+def test_the_success_interval_is_wilsons_worked_by_hand(successes, runs) -> None:
+    z = 1.959963984540054  # the normal's 97.5 % quantile
+    p = successes / runs
+    centre = (p + z * z / (2 * runs)) / (1 + z * z / runs)
+    half = z / (1 + z * z / runs) * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs))
+    low, high = metrics.success_interval(successes, runs)
+    assert low == pytest.approx(max(0.0, centre - half), abs=1e-12)
+    assert high == pytest.approx(min(1.0, centre + half), abs=1e-12)
+    assert metrics.success_interval(0, 0) is None
+
+
+def test_the_median_interval_has_the_width_the_medians_normal_limit_gives() -> None:
+    # The median of n normal draws is asymptotically normal with standard deviation
+    # sqrt(pi / 2) sigma / sqrt(n): a 95 % interval about 2 x 1.96 x 1.2533 sigma / sqrt(n) wide.
+    rng = np.random.default_rng(3)
+    values = list(rng.normal(10.0, 2.0, 400))
+    low, high = metrics.median_interval(values, seed=1)
+    expected = 2 * 1.959964 * math.sqrt(math.pi / 2) * 2.0 / math.sqrt(400)
+    assert low < float(np.median(values)) < high
+    assert high - low == pytest.approx(expected, rel=0.25)
+    assert metrics.median_interval(values, seed=1) == (low, high)  # seeded: the same again
+    assert metrics.median_interval([1.0], seed=1) is None
+    assert metrics.median_interval([2.0, 2.0, 2.0]) == (2.0, 2.0)
+
+
+def _run(controller: str, case: int, status: str, ratio: float) -> dict[str, object]:
+    success = status == "success"
+    return {
+        "suite": "s",
+        "case": case,
+        "controller": controller,
+        "status": status,
+        "path_ratio": ratio if success else None,
+        "time_ratio": 2 * ratio if success else None,
+        "score": 0.5 / ratio if success else 0.0,
+    }
+
+
+def test_the_paired_medians_are_over_the_cases_every_compared_controller_solved() -> None:
+    # a solves cases 0-3, b solves 1-3 and c only case 0 (less than half: not compared).
+    runs = [
+        _run("a", 0, "success", 1.0),
+        _run("a", 1, "success", 1.1),
+        _run("a", 2, "success", 1.2),
+        _run("a", 3, "success", 1.9),
+        _run("b", 0, "collision", 0.0),
+        _run("b", 1, "success", 1.5),
+        _run("b", 2, "success", 1.3),
+        _run("b", 3, "success", 1.4),
+        _run("c", 0, "success", 1.0),
+        _run("c", 1, "stuck", 0.0),
+        _run("c", 2, "stuck", 0.0),
+        _run("c", 3, "stuck", 0.0),
+    ]
+    table = metrics.paired(runs, ("a", "b", "c"))["s"]
+    assert table["cases"] == 3 and table["left_out"] == ["c"]  # cases 1, 2, 3
+    a, b = table["controllers"]["a"], table["controllers"]["b"]
+    assert a["path_ratio_median"] == pytest.approx(1.2) and b["path_ratio_median"] == 1.4
+    assert a["time_ratio_median"] == pytest.approx(2.4) and b["time_ratio_median"] == 2.8
+    assert a["score_mean"] == pytest.approx((0.5 / 1.1 + 0.5 / 1.2 + 0.5 / 1.9) / 3)
+    low, high = a["path_ratio_ci"]
+    assert 1.1 <= low <= 1.2 <= high <= 1.9

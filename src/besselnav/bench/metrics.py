@@ -6,13 +6,35 @@
 * ``score``: the BARN Challenge's navigation score (ICRA BARN Challenge, since 2024),
   ``success x t_opt / clip(t, 2 t_opt, 8 t_opt)``: 0 for a failed run, 0.5 (its largest value)
   for a success within twice the optimal time, falling to 0.125 at eight times it and beyond.
+* 95 % intervals: Wilson's for a success rate, the bootstrap's (percentile) for a median; and
+  :func:`paired`, the medians over the cases every compared controller solved.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+from collections.abc import Sequence
+from typing import Any
 
-__all__ = ["SCORE_BEST", "optimal_time", "score", "time_ratio"]
+import numpy as np
+from scipy.stats import binomtest, bootstrap
+
+__all__ = [
+    "CONFIDENCE",
+    "PAIRED_SUCCESS",
+    "RESAMPLES",
+    "SCORE_BEST",
+    "median_interval",
+    "optimal_time",
+    "paired",
+    "score",
+    "success_interval",
+    "time_ratio",
+]
+
+# scipy 1.15 named the bootstrap's generator ``rng`` (``random_state`` before, since deprecated).
+_SEED_KEYWORD = "rng" if "rng" in inspect.signature(bootstrap).parameters else "random_state"
 
 #: The largest score a run can have (a success within twice the optimal time).
 SCORE_BEST = 0.5
@@ -40,3 +62,91 @@ def score(success: bool, time: float, shortest: float, max_speed: float) -> floa
     if not success:
         return 0.0
     return best / min(max(time, 2.0 * best), 8.0 * best)
+
+
+#: The confidence of every interval the benchmark reports.
+CONFIDENCE = 0.95
+#: Bootstrap resamples per interval of a median.
+RESAMPLES = 2000
+
+
+def success_interval(successes: int, runs: int) -> tuple[float, float] | None:
+    """The Wilson score interval (95 %) of a success rate: ``successes`` of ``runs``; None
+    without runs (scipy's ``binomtest``)."""
+    if runs == 0:
+        return None
+    interval = binomtest(successes, runs).proportion_ci(CONFIDENCE, method="wilson")
+    return float(interval.low), float(interval.high)
+
+
+def median_interval(values: Sequence[float | None], seed: int = 0) -> tuple[float, float] | None:
+    """The bootstrap percentile interval (95 %, :data:`RESAMPLES` resamples, seeded) of the
+    median of ``values``; None for fewer than two values (scipy's ``bootstrap``)."""
+    data = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if data.size < 2:
+        return None
+    if np.all(data == data[0]):  # no spread: bootstrap's interval would be degenerate (nan)
+        return float(data[0]), float(data[0])
+    result = bootstrap(
+        (data,),
+        np.median,
+        n_resamples=RESAMPLES,
+        confidence_level=CONFIDENCE,
+        method="percentile",
+        **{_SEED_KEYWORD: np.random.default_rng(seed)},
+    )
+    interval = result.confidence_interval
+    return float(interval.low), float(interval.high)
+
+
+#: A controller solving less than this share of a suite's cases is left out of its paired table
+#: (with it, the table would hold only the few cases it solved).
+PAIRED_SUCCESS = 0.5
+
+
+def paired(runs: list[dict[str, Any]], controllers: Sequence[str], seed: int = 0) -> dict[str, Any]:
+    """The medians and means over the cases *every* compared controller solved, per suite:
+    ``{suite: {"cases": n, "left_out": [name, ...], "controllers": {name: {"path_ratio_median",
+    "path_ratio_ci", "time_ratio_median", "time_ratio_ci", "score_mean"}}}}``.  The compared
+    controllers are those of ``controllers`` that solved at least :data:`PAIRED_SUCCESS` of the
+    suite's cases.  A controller that solves only the easy cases is compared there on the cases
+    the others solved too (the medians of the summary are over each controller's own
+    successes)."""
+    out: dict[str, Any] = {}
+    for suite in dict.fromkeys(r["suite"] for r in runs):
+        by_case: dict[int, dict[str, dict[str, Any]]] = {}
+        for run in runs:
+            if run["suite"] == suite and run["controller"] in controllers:
+                by_case.setdefault(run["case"], {})[run["controller"]] = run
+
+        def share(name: str, cases: dict[int, dict[str, dict[str, Any]]] = by_case) -> float:
+            mine = [c[name] for c in cases.values() if name in c]
+            return float(sum(r["status"] == "success" for r in mine)) / max(1, len(mine))
+
+        compared = [name for name in controllers if share(name) >= PAIRED_SUCCESS]
+        solved = sorted(
+            case
+            for case, mine in by_case.items()
+            if all(name in mine and mine[name]["status"] == "success" for name in compared)
+        )
+        rows: dict[str, Any] = {}
+        for name in compared:
+            mine = [by_case[case][name] for case in solved]
+            path = [r.get("path_ratio") for r in mine]
+            time = [r.get("time_ratio") for r in mine]
+            scores = [r["score"] for r in mine if r.get("score") is not None]
+            rows[name] = {
+                "path_ratio_median": _median(path),
+                "path_ratio_ci": median_interval(path, seed),
+                "time_ratio_median": _median(time),
+                "time_ratio_ci": median_interval(time, seed),
+                "score_mean": float(np.mean(scores)) if scores else None,
+            }
+        left_out = [name for name in controllers if name not in compared]
+        out[suite] = {"cases": len(solved), "left_out": left_out, "controllers": rows}
+    return out
+
+
+def _median(values: list[float | None]) -> float | None:
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(finite)) if finite else None

@@ -63,6 +63,31 @@ def _number(value: float | None, digits: int = 2) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
+def _share_interval(interval: list[float] | None) -> str:
+    return "" if interval is None else f" [{100 * interval[0]:.0f}, {100 * interval[1]:.0f}]"
+
+
+def _interval(interval: list[float] | None) -> str:
+    return "" if interval is None else f" [{interval[0]:.2f}, {interval[1]:.2f}]"
+
+
+def _paired_md(paired: dict[str, Any]) -> list[str]:
+    """The paired table: each controller over the cases every controller solved."""
+    lines = [
+        "| suite | cases all solved | controller | path ratio | time ratio | score |",
+        "| --- | ---: | --- | ---: | ---: | ---: |",
+    ]
+    for suite, table in paired.items():
+        for controller, row in table["controllers"].items():
+            lines.append(
+                f"| {suite} | {table['cases']} | {controller} "
+                f"| {_number(row['path_ratio_median'])}{_interval(row['path_ratio_ci'])} "
+                f"| {_number(row['time_ratio_median'])}{_interval(row['time_ratio_ci'])} "
+                f"| {_number(row['score_mean'], 3)} |"
+            )
+    return lines
+
+
 def bench_md(results: dict[str, Any]) -> str:
     """The summary as a markdown table, with a caption that says what each column means."""
     settings, summary = results["settings"], results["summary"]
@@ -75,11 +100,13 @@ def bench_md(results: dict[str, Any]) -> str:
     for controller, suites in summary.items():
         for suite, row in suites.items():
             lines.append(
-                f"| {controller} | {suite} | {row['runs']} | {_share(row['success'])} "
+                f"| {controller} | {suite} | {row['runs']} "
+                f"| {_share(row['success'])}{_share_interval(row.get('success_ci'))} "
                 f"| {_share(row['collision'])} | {_share(row['timeout'])} "
                 f"| {_share(row['stuck'])} | {_share(row['other'])} "
-                f"| {_number(row['time_median'], 1)} | {_number(row['path_ratio_median'])} "
-                f"| {_number(row.get('time_ratio_median'))} "
+                f"| {_number(row['time_median'], 1)} "
+                f"| {_number(row['path_ratio_median'])}{_interval(row.get('path_ratio_ci'))} "
+                f"| {_number(row.get('time_ratio_median'))}{_interval(row.get('time_ratio_ci'))} "
                 f"| {_number(row.get('score_mean'), 3)} "
                 f"| {_number(row['compute_us_median'], 0)} |"
             )
@@ -96,8 +123,25 @@ def bench_md(results: dict[str, Any]) -> str:
         "is the time ratio (time to goal over the optimal time t_opt, the shortest path at "
         "the speed limit); score is the mean over every run of the BARN Challenge's "
         "success x t_opt / clip(t, 2 t_opt, 8 t_opt), at most 0.5; compute is the median "
-        "time per control step, measured on this machine."
+        "time per control step, measured on this machine. In brackets: 95 % intervals, "
+        "Wilson's for a success rate and the bootstrap's (percentile, 2,000 resamples) for a "
+        "median."
     )
     skipped = settings.get("skipped") or []
     note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)
+    paired = results.get("paired")
+    if paired:
+        note += (
+            "\n\n" + "\n".join(_paired_md(paired)) + "\n\nPaired: the medians of the path and "
+            "time ratios (with their 95 % bootstrap intervals) and the mean score over only the "
+            "cases every compared controller solved, so that none is compared on easier cases "
+            "than the others; a controller that solved fewer than half of a suite's cases is "
+            "not compared there ("
+            + "; ".join(
+                f"{suite}: {', '.join(table['left_out'])}"
+                for suite, table in paired.items()
+                if table["left_out"]
+            )
+            + ")."
+        )
     return "\n".join(lines) + "\n\n" + caption + note + "\n"

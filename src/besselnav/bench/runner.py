@@ -354,6 +354,7 @@ def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:
         "settings": {**settings.to_dict(), "skipped": skipped},
         "runs": [{k: v for k, v in r.items() if k != "path"} for r in runs],
         "summary": summarise(runs, settings),
+        "paired": metrics.paired(runs, settings.controllers, settings.seed),
         "_gallery": {"worlds": worlds, "paths": [r for r in runs if "path" in r]},
     }
 
@@ -370,9 +371,10 @@ def _mean(values: list[float | None]) -> float | None:
 
 def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
     """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
-    path_ratio_median, time_ratio_median, score_mean, compute_us_median, runs}}}``, shares as
-    fractions; the medians over successes, the score's mean over every run that has one
-    (:mod:`.metrics`)."""
+    path_ratio_median, time_ratio_median, score_mean, compute_us_median, runs, success_ci,
+    path_ratio_ci, time_ratio_ci}}}``, shares as fractions; the medians over successes, the
+    score's mean over every run that has one, 95 % intervals (Wilson's for the success rate, the
+    bootstrap's for the medians; :mod:`.metrics`)."""
     summary: dict[str, Any] = {}
     for controller in settings.controllers:
         summary[controller] = {}
@@ -393,6 +395,13 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                 "path_ratio_median": _median([r["path_ratio"] for r in successes]),
                 "time_ratio_median": _median([r.get("time_ratio") for r in successes]),
                 "score_mean": _mean([r.get("score") for r in mine]),
+                "success_ci": metrics.success_interval(len(successes), count),
+                "path_ratio_ci": metrics.median_interval(
+                    [r["path_ratio"] for r in successes], settings.seed
+                ),
+                "time_ratio_ci": metrics.median_interval(
+                    [r.get("time_ratio") for r in successes], settings.seed
+                ),
                 "compute_us_median": _median([r["compute_us_median"] for r in mine]),
                 "runs": count,
             }
