@@ -81,7 +81,7 @@ def test_resume_refuses_chunks_of_other_settings(tmp_path) -> None:
 
 def test_the_files_hold_every_run_and_the_summary(serial) -> None:
     data = json.loads(bench_json(serial))
-    assert set(data) == {"settings", "runs", "summary"}
+    assert set(data) == {"settings", "runs", "summary", "paired"}
     for run in data["runs"]:
         assert {
             "suite",

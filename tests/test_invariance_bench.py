@@ -22,14 +22,7 @@ from besselnav.core.obstacles import Circle
 
 LIMITS = Limits()
 #: Controllers whose runs a rewriting still changes, and why (for the lead's fix).
-NOT_YET = {
-    "polar-cbf": (
-        "one QP constraint per region in range, in the order given: a duplicate or a nested "
-        "circle adds a row, another order reorders them, and the interior-point solver's "
-        "answer moves by 1e-6 m (the fix: build the constraints from "
-        "besselnav.planning.canonical.canonical_regions of the regions in range)"
-    ),
-}
+NOT_YET: dict[str, str] = {}
 
 
 def rewritten(case: Case) -> Case:

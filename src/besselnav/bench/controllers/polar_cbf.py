@@ -49,7 +49,10 @@ from typing import Any
 import numpy as np
 
 from ... import _validation as check
+from ...core.obstacles import Circle
 from ...loop.limits import MotionLimits
+from ...loop.sensors import Surroundings
+from ...planning.canonical import canonical_regions
 from .base import POSE_AND_REGIONS, Pose3, Readings, Task
 from .polar import PolarGains, goal_pose, polar_law, start_direction
 
@@ -143,7 +146,7 @@ class PolarCBF:
         rows: list[Any] = []
         bounds: list[Any] = []
         if sensing.surroundings is not None and len(sensing.surroundings):
-            h, n = sensing.surroundings.barriers(point)
+            h, n = canonical(sensing.surroundings).barriers(point)
             # n' J = [n . (c, s), l n . (-s, c)]
             along, across = n[:, 0] * c + n[:, 1] * s, ahead * (n[:, 1] * c - n[:, 0] * s)
             rows.append(-np.stack([along, across], axis=1))
@@ -180,3 +183,19 @@ class PolarCBF:
 
     def counters(self) -> dict[str, int]:
         return {"qp_solves": self.solves, "qp_infeasible": self.infeasible}
+
+
+def canonical(seen: Surroundings) -> Surroundings:
+    """The regions in range in their canonical writing (:mod:`besselnav.planning.canonical`:
+    duplicates and circles inside circles dropped, the rest sorted): one QP row per region of
+    the set, in an order no rewriting of the world changes, so that the solver's answer does
+    not depend on how the world is listed."""
+    pairs = zip(seen.centres.tolist(), seen.radii.tolist(), strict=True)
+    circles = [Circle(x, y, r) for (x, y), r in pairs]
+    regions = canonical_regions([*circles, *seen.others])
+    kept = [r for r in regions if isinstance(r, Circle)]
+    return Surroundings(
+        np.array([(c.x, c.y) for c in kept], dtype=np.float64).reshape(-1, 2),
+        np.array([c.radius for c in kept], dtype=np.float64),
+        tuple(r for r in regions if not isinstance(r, Circle)),
+    )
