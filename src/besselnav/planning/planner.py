@@ -34,7 +34,6 @@ the caller chooses ``a`` per segment (the drive's limits).
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -46,6 +45,7 @@ from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
 from .canonical import canonical_regions
+from .route import Route, resampled
 from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
 from .visibility import RegionMap, shortest_path
 
@@ -55,10 +55,6 @@ THETA0_GRID = (0.3, 0.7, 1.2, 1.8, 2.6)
 DIRECT_FACTORS = (1.0, 0.7, 1.4, 0.45, 2.0)
 #: ``theta0`` lattice: magnitudes per sign, log-spaced from ``smallest_theta0`` to pi.
 LATTICE_PER_SIGN = 64
-#: A route vertex whose turn is below this (rad) is no corner: the route goes straight on.
-STRAIGHT = 1e-9
-#: Route vertices closer than this (m) to the previous one are the same point.
-SAME_POINT = 1e-9
 #: Null-space coordinates per dimension, in units of the start's distance to the target.
 NULL_GRID = (-0.5, 0.0, 0.5)
 
@@ -162,16 +158,6 @@ class Segment:
 
 
 @dataclass
-class Route:
-    """The route's samples ``points (n, 2)``, their route length from the start ``along (n,)``
-    and the total ``length``."""
-
-    points: FloatArray
-    along: FloatArray
-    length: float
-
-
-@dataclass
 class Planner:
     """Plans certified segments over a known map (see the module docstring).
 
@@ -252,7 +238,7 @@ class Planner:
             except ValueError:  # the start (or goal) lies within the grown margin
                 continue
             if path.connected:
-                self.route = _resample(path.points, self.settings.spacing)
+                self.route = resampled(path.points, self.settings.spacing)
                 return self.route
         self.route = None
         return None
@@ -467,48 +453,6 @@ def _with_handover(segment: Segment, grid: Headings, handover: float) -> Segment
     target = min(handover, 0.5 * segment.length)
     k = int(np.argmax(left <= target))
     return Segment(**{**segment.__dict__, "handover": float(abs(grid.theta[k]))})
-
-
-def _resample(points: FloatArray, spacing: float) -> Route:
-    """The polyline through ``points`` sampled every ``spacing`` m (its corners kept: vertices
-    where it goes straight on are dropped first, so that a route along a boundary written in
-    pieces, with a vertex where two touch, is sampled as the same route written in one)."""
-    pts = _corners(np.asarray(points, dtype=np.float64))
-    out = [pts[:1]]
-    along = [np.zeros(1)]
-    total = 0.0
-    for a, b in itertools.pairwise(pts):
-        length = float(np.hypot(*(b - a)))
-        if length == 0.0:
-            continue
-        steps = max(1, math.ceil(length / spacing))
-        t = np.arange(1, steps + 1) / steps
-        out.append(a + t[:, None] * (b - a))
-        along.append(total + t * length)
-        total += length
-    return Route(np.vstack(out), np.concatenate(along), total)
-
-
-def _corners(points: FloatArray) -> FloatArray:
-    """``points (n, 2)`` less repeated points (within :data:`SAME_POINT` m of the last one
-    kept: the feet of two tangents on one disc can be a rounding apart) and the vertices where
-    the polyline goes straight on (a turn below :data:`STRAIGHT` rad)."""
-    kept = [points[0]]
-    for p in points[1:]:
-        if float(np.hypot(*(p - kept[-1]))) > SAME_POINT:
-            kept.append(p)
-    if len(kept) > 1 and float(np.hypot(*(points[-1] - kept[-1]))) > 0.0:
-        kept[-1] = points[-1]  # the goal itself, not a point a rounding from it
-    out = [kept[0]]
-    for b, c in itertools.pairwise(kept[1:]):
-        ab, bc = b - out[-1], c - b
-        cross = float(ab[0] * bc[1] - ab[1] * bc[0])
-        scale = float(np.hypot(*ab) * np.hypot(*bc))
-        if float(np.dot(ab, bc)) <= 0.0 or abs(cross) > STRAIGHT * scale:
-            out.append(b)
-    if len(kept) > 1:
-        out.append(kept[-1])
-    return np.array(out).reshape(-1, 2)
 
 
 def _wrap(angle: float) -> float:
