@@ -13,9 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import signal
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -27,27 +25,11 @@ from besselnav._validation import ParameterError
 from besselnav.core.rules import STATUS_NAMES
 from besselnav.planning.planner import Planner
 from besselnav.planning.visibility import RegionMap, shortest_path
-from helpers import refused_by_check_and_run, run_in_process
+from helpers import at_most, refused_by_check_and_run, run_in_process
 
 START = Pose(1.5, -5.0, 2.0)
 #: No run of these worlds may take longer (s): a hang fails the test instead of the suite.
 SECONDS = 120
-
-
-@contextmanager
-def at_most(seconds: int) -> Iterator[None]:
-    """Fail (TimeoutError) if the block takes longer than ``seconds`` (POSIX alarm)."""
-
-    def expired(*_: object) -> None:
-        raise TimeoutError(f"still running after {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def _hand_clearance(regions: tuple[bn.Region, ...], x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -14,10 +14,7 @@ from __future__ import annotations
 import copy
 import json
 import math
-import signal
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +24,7 @@ from hypothesis import strategies as st
 
 from besselnav.bench.sdf import REACH, SdfError, load_sdf
 from besselnav.io.scenario_file import ScenarioError, load_scenario
-from helpers import examples, run_in_process
+from helpers import at_most, examples, run_in_process
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,20 +40,6 @@ FUZZ = settings(
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
-
-
-@contextmanager
-def at_most(seconds: int) -> Iterator[None]:
-    def expired(*_: object) -> None:
-        raise TimeoutError(f"still reading after {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def assert_one_line_naming(error: Exception, path: Path) -> None:
