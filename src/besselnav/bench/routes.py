@@ -6,7 +6,7 @@ running the ROS 2 navigation stack follows the path of its global planner.  The 
 benchmark's exact shortest path (:func:`besselnav.planning.visibility.shortest_path`, the tangent
 visibility graph) among the regions grown by a further :data:`ROUTE_MARGIN` (0.1 m), tried at
 half, a quarter of it and none if that closes the way: ``bessel-planned``'s planner's rule,
-called here (:func:`besselnav.planning.planner.route_path`, which
+called here (:func:`besselnav.planning.route.route_path`, which
 :meth:`besselnav.planning.planner.Planner.plan_route` calls), so both follow the same shortest
 path.
 A path at the margin of 0 would touch the inflated regions at every tangent point, where any
@@ -37,7 +37,8 @@ from ..core.basis import FloatArray
 from ..core.obstacles import Region
 from ..loop.protocols import Task
 from ..planning.canonical import canonical_regions
-from ..planning.planner import PlannerSettings, route_path
+from ..planning.planner import PlannerSettings
+from ..planning.route import route_path
 from ..planning.visibility import RegionMap, ShortestPath, discs
 
 #: Extra growth of the regions for the route, m (``bessel-planned``'s planner's).
