@@ -20,14 +20,14 @@ from besselnav.bench.controllers._mppi_kernel import (
     path_align,
     rollout,
 )
-from besselnav.bench.controllers.mppi import (
+from besselnav.bench.controllers.mppi import task_generator
+from besselnav.bench.controllers.mppi_critics import CriticSettings
+from besselnav.bench.controllers.mppi_update import (
     SAVITZKY_GOLAY,
     constrained,
     savitzky_golay,
-    task_generator,
     weighted_update,
 )
-from besselnav.bench.controllers.mppi_critics import CriticSettings
 from besselnav.bench.loop import run_case, task_for
 from besselnav.bench.sensing import Readings, Surroundings
 from besselnav.bench.world import Case, Limits, World
