@@ -45,9 +45,8 @@ from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
 from .canonical import canonical_regions
-from .route import Route, resampled
+from .route import Route, resampled, route_path
 from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
-from .visibility import RegionMap, shortest_path
 
 #: ``|theta0|`` values of the general grid (rad), each taken with both signs.
 THETA0_GRID = (0.3, 0.7, 1.2, 1.8, 2.6)
@@ -229,19 +228,10 @@ class Planner:
     def plan_route(self, start: tuple[float, float]) -> Route | None:
         """The route from ``start`` (see the module docstring), or None if none exists."""
         assert self.regions is not None
-        margin = self.settings.route_margin
-        regions = self._map.regions
-        for grow in (margin, margin / 2, margin / 4, 0.0):
-            grown = RegionMap(tuple(r.grown(grow) for r in regions) if grow else regions)
-            try:
-                path = shortest_path(grown, start, self.goal)
-            except ValueError:  # the start (or goal) lies within the grown margin
-                continue
-            if path.connected:
-                self.route = resampled(path.points, self.settings.spacing)
-                return self.route
-        self.route = None
-        return None
+        # The map's one writing (.canonical), as every search of the planner reads it.
+        found = route_path(self._map.regions, start, self.goal, self.settings.route_margin)
+        self.route = None if found is None else resampled(found[0].points, self.settings.spacing)
+        return self.route
 
     def plan(self, pose: tuple[float, float, float], progress: float = 0.0) -> Segment | None:
         """The best certified segment from ``pose`` (m, m, rad) to a target beyond ``progress``

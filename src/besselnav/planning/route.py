@@ -1,5 +1,6 @@
-"""The route the planner follows: the shortest path's polyline, its corners, sampled along its
-length (:func:`resampled`), so that its targets and the robot's progress are read along it."""
+"""The route the planner follows: the shortest path among the regions grown by the route's
+margin (:func:`route_path`), its polyline, its corners, sampled along its length
+(:func:`resampled`), so that its targets and the robot's progress are read along it."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.basis import FloatArray
+from ..core.obstacles import Region
+from .visibility import RegionMap, ShortestPath, shortest_path
 
-__all__ = ["SAME_POINT", "STRAIGHT", "Route", "corners", "resampled"]
+__all__ = ["SAME_POINT", "STRAIGHT", "Route", "corners", "resampled", "route_path"]
 
 #: A route vertex whose turn is below this (rad) is no corner: the route goes straight on.
 STRAIGHT = 1e-9
@@ -27,6 +30,34 @@ class Route:
     points: FloatArray
     along: FloatArray
     length: float
+
+
+def route_path(
+    regions: tuple[Region, ...],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    margin: float,
+) -> tuple[ShortestPath, RegionMap, float] | None:
+    """The route's shortest path from ``start`` to ``goal`` (m): among ``regions`` grown by
+    ``margin`` (m), then by half, a quarter of it and none while that closes the way (or puts the
+    start or the goal inside a grown region).  The planner passes its map's one writing
+    (:func:`.canonical.canonical_regions`), on which the shortest path is found in any case.
+
+    Returns
+    -------
+    (ShortestPath, RegionMap, float) or None
+        The path, the grown map it was found on and the growth used (m); None if no path joins
+        them even with no growth.
+    """
+    for grow in (margin, margin / 2, margin / 4, 0.0):
+        grown = RegionMap(tuple(r.grown(grow) for r in regions) if grow else regions)
+        try:
+            path = shortest_path(grown, start, goal)
+        except ValueError:  # the start (or goal) lies within the grown margin
+            continue
+        if path.connected:
+            return path, grown, grow
+    return None
 
 
 def resampled(points: FloatArray, spacing: float) -> Route:

@@ -90,11 +90,12 @@ class RegionMap:
         return self.packed.clearance(points)
 
 
-def _discs(world: Obstacles) -> tuple[FloatArray, FloatArray]:
-    """Centres ``(n, 2)`` and radii ``(n,)`` of every disc a shortest path may bend around: the
+def discs(world: Obstacles) -> tuple[FloatArray, FloatArray]:
+    """Centres ``(n, 2)`` and radii ``(n,)`` (m) of every disc a shortest path may bend around: the
     world's circles (first, in their order), then the polygons' corners, each once (a vertex
     that two polygons share with the same margin is one disc) and sorted by ``(x, y, r)``, so
-    that neither the polygons' order nor their vertices' does."""
+    that neither the polygons' order nor their vertices' does.  A path's vertices lie on these
+    discs' boundaries, and between two of them on one disc it follows the boundary."""
     centres, radii = world.circles
     corners = sorted(
         {
@@ -273,7 +274,7 @@ def shortest_path(
     # The graph of the map's one writing: the same path whatever the order of the regions, the
     # orientation of the polygons, or duplicates and nested circles (see .canonical).
     world = RegionMap(canonical_regions(world.regions))
-    centres, radii = _discs(world)
+    centres, radii = discs(world)
     count = len(radii)
     # Discs of radius 0 (corners of polygons without a margin) and the two end points are nodes.
     points = np.vstack([centres, np.asarray([start, goal], dtype=float)])

@@ -15,8 +15,11 @@ from ...controllers.sensed import SensedBessel
 from .base import Controller, Pose3
 from .bessel import BesselNav
 from .dwa import DynamicWindow, WindowSettings
+from .dwa_planned import DwaPlanned, PathCritics
+from .mppi import Mppi, MppiPlanned, MppiSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
+from .rpp import RegulatedPurePursuit, RppSettings
 
 #: The library's controllers under the benchmark's names for them.
 BesselPlanned = PlannedBessel
@@ -30,6 +33,10 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "polar": Polar,
     "polar-cbf": PolarCBF,
     "dwa": DynamicWindow,
+    "mppi": Mppi,
+    "mppi-planned": MppiPlanned,
+    "rpp": RegulatedPurePursuit,
+    "dwa-planned": DwaPlanned,
 }
 
 
@@ -54,11 +61,18 @@ __all__ = [
     "BesselNav",
     "BesselPlanned",
     "Controller",
+    "DwaPlanned",
     "DynamicWindow",
+    "Mppi",
+    "MppiPlanned",
+    "MppiSettings",
+    "PathCritics",
     "Polar",
     "PolarCBF",
     "PolarGains",
     "Pose3",
+    "RegulatedPurePursuit",
+    "RppSettings",
     "WindowSettings",
     "make_controller",
     "polar_law",
