@@ -140,3 +140,24 @@ def test_the_paired_medians_are_over_the_cases_every_compared_controller_solved(
     assert a["score_mean"] == pytest.approx((0.5 / 1.1 + 0.5 / 1.2 + 0.5 / 1.9) / 3)
     low, high = a["path_ratio_ci"]
     assert 1.1 <= low <= 1.2 <= high <= 1.9
+
+
+def test_bench_md_has_a_table_for_the_controllers_given_the_map_and_one_for_the_others() -> None:
+    row = {
+        "runs": 1, "success": 1.0, "collision": 0.0, "timeout": 0.0, "stuck": 0.0, "other": 0.0,
+        "time_median": 5.0, "path_ratio_median": 1.1, "compute_us_median": 10.0,
+        "clearance_median": 0.25, "effort_median": 3.0, "jerk_median": 0.5,
+    }  # fmt: skip
+    summary = {name: {"s": dict(row)} for name in ("dwa", "bessel-planned", "rpp", "bessel")}
+    settings = _settings_dict(
+        BenchSettings(
+            suites=("random-circles",), controllers=("dwa", "bessel-planned", "rpp", "bessel")
+        )
+    )
+    given, rest = bench_md({"settings": settings, "summary": summary}).split("**Map not given.**")
+    assert given.startswith("**Map given.** Each controller is given the whole map at the start")
+    assert "| bessel-planned | s |" in given and "| rpp | s |" in given and "| dwa |" not in given
+    assert "| dwa | s |" in rest and "| bessel | s |" in rest and "| rpp |" not in rest
+    assert "; bessel: the heading, the distance to the nearest region." in rest
+    assert "dwa: the true pose, the regions within 5 m" in rest
+    assert "| 0.250 | 3.0 | 0.50 | 10 |" in given  # clearance, effort, mean |dv/dt|, compute

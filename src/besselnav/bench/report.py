@@ -10,6 +10,8 @@ import io
 import json
 from typing import Any
 
+from .controllers import CONTROLLERS
+
 #: Columns of ``bench.csv``, in order (a run's other keys follow).
 CSV_COLUMNS = (
     "suite",
@@ -88,17 +90,33 @@ def _paired_md(paired: dict[str, Any]) -> list[str]:
     return lines
 
 
-def bench_md(results: dict[str, Any]) -> str:
-    """The summary as a markdown table, with a caption that says what each column means."""
-    settings, summary = results["settings"], results["summary"]
-    limits = settings["limits"]
+#: What each sensor gives a controller, in the tables' captions.
+_SENSOR_WORDS = {
+    "pose": "the true pose",
+    "surroundings": "the regions within {range:g} m",
+    "distance": "the distance to the nearest region",
+    "heading": "the heading",
+    "odometry": "wheel odometry",
+}
+
+
+def _given(name: str, sensing_range: float) -> tuple[bool, str]:
+    """Whether controller ``name`` is given the map, and what it reads, in words."""
+    kind = CONTROLLERS.get(name)
+    sensors = tuple(getattr(kind, "sensors", ()))
+    words = [_SENSOR_WORDS.get(s, s).format(range=sensing_range) for s in sensors]
+    return bool(getattr(kind, "map_given", False)), ", ".join(words) or "nothing"
+
+
+def _table(summary: dict[str, Any], controllers: list[str]) -> list[str]:
     lines = [
         "| controller | suite | runs | success | collision | timeout | stuck | other "
-        "| time to goal [s] | path ratio | time ratio | score | compute [us/step] |",
-        "| --- | --- " + "| ---: " * 11 + "|",
+        "| time to goal [s] | path ratio | time ratio | score | clearance [m] | effort "
+        "| mean abs dv/dt [m/s^2] | compute [us/step] |",
+        "| --- | --- " + "| ---: " * 14 + "|",
     ]
-    for controller, suites in summary.items():
-        for suite, row in suites.items():
+    for controller in controllers:
+        for suite, row in summary[controller].items():
             lines.append(
                 f"| {controller} | {suite} | {row['runs']} "
                 f"| {_share(row['success'])}{_share_interval(row.get('success_ci'))} "
@@ -108,8 +126,33 @@ def bench_md(results: dict[str, Any]) -> str:
                 f"| {_number(row['path_ratio_median'])}{_interval(row.get('path_ratio_ci'))} "
                 f"| {_number(row.get('time_ratio_median'))}{_interval(row.get('time_ratio_ci'))} "
                 f"| {_number(row.get('score_mean'), 3)} "
+                f"| {_number(row.get('clearance_median'), 3)} "
+                f"| {_number(row.get('effort_median'), 1)} "
+                f"| {_number(row.get('jerk_median'), 2)} "
                 f"| {_number(row['compute_us_median'], 0)} |"
             )
+    return lines
+
+
+def bench_md(results: dict[str, Any]) -> str:
+    """The summary as markdown tables, one for the controllers given the map and one for the
+    others, each with a caption that says what every controller in it is given."""
+    settings, summary = results["settings"], results["summary"]
+    limits = settings["limits"]
+    sensing_range = float(limits.get("sensing_range", 5.0))
+    given = {name: _given(name, sensing_range) for name in summary}
+    parts: list[str] = []
+    for map_given, title in ((True, "Map given"), (False, "Map not given")):
+        names = [name for name in summary if given[name][0] is map_given]
+        if not names:
+            continue
+        told = "; ".join(f"{name}: {given[name][1]}" for name in names)
+        start = "the whole map at the start, and" if map_given else "no map;"
+        parts.append(
+            f"**{title}.** Each controller is given {start} at each sample: {told}.\n\n"
+            + "\n".join(_table(summary, names))
+        )
+    lines = ["\n\n".join(parts)]
     caption = (
         f"Benchmark of {', '.join(settings['controllers'])} on {', '.join(settings['suites'])} "
         f"({settings['cases']} cases per random suite, seed {settings['seed']}); robot radius "
@@ -120,12 +163,13 @@ def bench_md(results: dict[str, Any]) -> str:
         "collision, timeout, stuck (no progress), other (a controller's own stop: bessel's "
         "zeno, precision_lost or stopped away from the goal). Time to goal and path ratio "
         "(path length over the shortest collision-free path) are medians over successes, as "
-        "is the time ratio (time to goal over the optimal time t_opt, the shortest path at "
-        "the speed limit); score is the mean over every run of the BARN Challenge's "
-        "success x t_opt / clip(t, 2 t_opt, 8 t_opt), at most 0.5; compute is the median "
-        "time per control step, measured on this machine. In brackets: 95 % intervals, "
-        "Wilson's for a success rate and the bootstrap's (percentile, 2,000 resamples) for a "
-        "median."
+        "are the time ratio (time to goal over the optimal time t_opt, the shortest path at "
+        "the speed limit), the clearance (the run's lowest, m), the effort (the integral of "
+        "v^2 + omega^2) and the mean |dv/dt| (how hard it speeds up and brakes); score is the "
+        "mean over every run of the BARN Challenge's success x t_opt / clip(t, 2 t_opt, 8 "
+        "t_opt), at most 0.5; compute is the median time per control step, measured on this "
+        "machine. In brackets: 95 % intervals, Wilson's for a success rate and the "
+        "bootstrap's (percentile, 2,000 resamples) for a median."
     )
     skipped = settings.get("skipped") or []
     note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)

@@ -371,8 +371,9 @@ def _mean(values: list[float | None]) -> float | None:
 
 def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
     """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
-    path_ratio_median, time_ratio_median, score_mean, compute_us_median, runs, success_ci,
-    path_ratio_ci, time_ratio_ci}}}``, shares as fractions; the medians over successes, the
+    path_ratio_median, time_ratio_median, score_mean, clearance_median, effort_median,
+    jerk_median, compute_us_median, runs, success_ci, path_ratio_ci, time_ratio_ci}}}``, shares
+    as fractions; the medians over successes (``jerk_median`` is the runs' mean ``|dv/dt|``), the
     score's mean over every run that has one, 95 % intervals (Wilson's for the success rate, the
     bootstrap's for the medians; :mod:`.metrics`)."""
     summary: dict[str, Any] = {}
@@ -395,6 +396,9 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                 "path_ratio_median": _median([r["path_ratio"] for r in successes]),
                 "time_ratio_median": _median([r.get("time_ratio") for r in successes]),
                 "score_mean": _mean([r.get("score") for r in mine]),
+                "clearance_median": _median([r["min_clearance"] for r in successes]),
+                "effort_median": _median([r["effort"] for r in successes]),
+                "jerk_median": _median([r["mean_abs_dv"] for r in successes]),
                 "success_ci": metrics.success_interval(len(successes), count),
                 "path_ratio_ci": metrics.median_interval(
                     [r["path_ratio"] for r in successes], settings.seed
