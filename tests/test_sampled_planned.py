@@ -31,21 +31,24 @@ LIMITS = "[robot.limits]\nmax_speed = 2.0\nmax_turn_rate = 3.0\nmax_acceleration
 )
 
 
-def _dense_lowest(result: bn.SimulationResult, every: int = 16) -> float:
+def _dense_lowest(result: bn.SimulationResult, every: int = 16) -> tuple[float, float]:
     """The lowest true clearance along the driven path: every row's arc (its held speeds over the
-    time to the next row) sampled at ``every`` points, against each region one by one."""
+    time to the next row) sampled at ``every`` points, against each region one by one; and the
+    largest spacing of those points (m), within half of which the true lowest lies below it (the
+    clearance is 1-Lipschitz)."""
     x, y, theta = result.x, result.y, result.theta
-    lowest = math.inf
+    lowest, spacing = math.inf, 0.0
     for i in range(len(x) - 1):
         duration = result.t[i + 1] - result.t[i]
         if duration <= 0.0:  # a switch's row pair
             continue
+        spacing = max(spacing, abs(result.u1[i]) * duration / (every - 1))
         for f in np.linspace(0.0, 1.0, every):
             px, py, _ = arc(x[i], y[i], theta[i], result.u1[i], result.u2[i], f * duration)
             lowest = min(
                 lowest, *(float(r.clearance(np.array([px, py]))) for r in result.scenario.regions)
             )
-    return lowest
+    return lowest, spacing
 
 
 def _fast(scenario: bn.Scenario, a: float, rate: float) -> bn.Scenario:
@@ -66,10 +69,11 @@ def test_a_planned_scenario_runs_on_the_sampled_engine_along_the_analytic_route(
     assert sampled.path_length == pytest.approx(analytic.path_length, rel=0.03)
     assert math.hypot(sampled.final_x, sampled.final_y) <= planned.goal.tolerance
     # Clear of every region between the samples too, and the engine's lowest clearance agrees.
-    dense = _dense_lowest(sampled)
+    dense, spacing = _dense_lowest(sampled)
     assert dense > 0.0
-    assert sampled.min_clearance == pytest.approx(dense, abs=2e-3)
-    assert sampled.min_clearance <= dense + 1e-9
+    # The engine's lowest is certified to its depth tolerance (1e-9 m); the dense sampling can
+    # miss at most half its spacing below it.
+    assert dense - 0.5 * spacing - 1e-9 <= sampled.min_clearance <= dense + 1e-9
 
 
 def test_the_sensed_mode_from_a_file_is_the_benchmarks_bessel_guarded(
@@ -94,7 +98,7 @@ def test_the_sensed_mode_from_a_file_is_the_benchmarks_bessel_guarded(
     result = bn.simulate(scenario)
     assert [task.regions for task in given] == [None]
     assert result.status == "converged"
-    assert _dense_lowest(result) > 0.0
+    assert _dense_lowest(result)[0] > 0.0
     # Its limits held at every sample (the plant applies them: [robot.limits]).  One row per
     # sample: where a new segment or a switch starts, the time's second row (what was applied
     # over the period after it); the final row is the state after the last.
