@@ -88,7 +88,8 @@ class FittedBessel:
         stops: bool = False,
         feedback: Feedback | None = None,
     ) -> None:
-        self.shape = controller
+        # Fits C: the path the start pose leaves on, whatever gain time_scale gives it later.
+        self.path_model = controller
         self.controller = controller
         self.rule = rule
         self.hysteresis, self.margin = hysteresis, margin
@@ -131,7 +132,8 @@ class FittedBessel:
             return
         self.goal = Goal(task.goal[0], task.goal[1], goal_theta)
         local = self.goal.to_goal_frame(np.array(task.start[:2]))
-        self.coefficients = self.shape.fit(float(local[0]), float(local[1]), theta - goal_theta)
+        x, y = float(local[0]), float(local[1])
+        self.coefficients = self.path_model.fit(x, y, theta - goal_theta)
         self.controller = self.time_scale(task, theta - goal_theta, self.coefficients)
         self.reflex = ContactReflex(self.rule(self.controller, task), self.hysteresis)
         self.started(task)

@@ -134,7 +134,7 @@ class BesselNav(FittedBessel):
             self.margin = task.limits.max_speed * task.period
         else:
             self.margin = self.fixed_margin
-        self.controller = self.shape
+        self.controller = self.path_model
         super().reset(task)
 
     def goal_heading(self, task: Task) -> float:
@@ -149,8 +149,8 @@ class BesselNav(FittedBessel):
 
             goal = Goal(task.goal[0], task.goal[1], goal_theta)
             local = goal.to_goal_frame(np.array([task.start[0], task.start[1]]))
-            c = self.shape.fit(float(local[0]), float(local[1]), theta - goal_theta)
-            length, _ = first_segment(self.shape, theta - goal_theta, c, self.theta_stop)
+            c = self.path_model.fit(float(local[0]), float(local[1]), theta - goal_theta)
+            length, _ = first_segment(self.path_model, theta - goal_theta, c, self.theta_stop)
             if best is None or length < best[0]:
                 best = (length, goal_theta)
         assert best is not None
@@ -161,7 +161,7 @@ class BesselNav(FittedBessel):
         segment (module docstring), unless fixed."""
         a = self.fixed_a
         if a is None:
-            _, top_speed = first_segment(self.shape, theta0, coefficients, self.theta_stop)
+            _, top_speed = first_segment(self.path_model, theta0, coefficients, self.theta_stop)
             limits = task.limits
             a = -min(
                 limits.max_speed / top_speed, limits.max_turn_rate / abs(theta0), task.rate / 2
