@@ -107,6 +107,20 @@ def test_polar_cbf_avoids_the_circle_that_polar_drives_into() -> None:
     assert record.qp_solves == record.steps and record.qp_infeasible == 0
 
 
+@pytest.mark.parametrize("world", ["open", "one circle"])
+def test_polar_cbf_reaches_a_goal_behind_it_driving_backwards(world) -> None:
+    # The goal straight behind the start: the polar law drives the whole way backwards (Corke's
+    # rule), so the barrier's point must lead on that side. With it ahead of the axle (the
+    # defect of issue #31) this circle's run ends stuck 0.03 m from it: turning to pass swings
+    # the trailing point towards the circle, which the filter forbids.
+    regions = () if world == "open" else (Circle(-3.0, 0.3, 0.8),)
+    case = Case("t", 0, World(regions, (-10.0, 10.0, -10.0, 10.0)), (0.0, 0.0, 0.0), (-8.0, 0.0))
+    recorder = Recording(PolarCBF())
+    record = run_case(recorder, case, Limits())
+    assert record.status == "success" and record.min_clearance > 0.0
+    assert all(v <= 1e-12 for v, _ in recorder.commands)  # backwards the whole way
+
+
 def test_polar_cbf_commands_are_applied_as_solved() -> None:
     # Its box is the speed limits within what the acceleration limits reach: the loop's limits
     # leave every solution as it is, so the barrier holds for what the robot does.

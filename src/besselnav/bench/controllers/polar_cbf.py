@@ -1,11 +1,17 @@
 """``polar-cbf``: the polar law filtered by a control-barrier-function QP at every sample.
 
 The unicycle's clearance has relative degree 2 in ``omega`` (the turn rate does not move the
-axle), so the barrier is put on a point ``l`` ahead of the axle (the usual way round it)::
+axle), so the barrier is put on a point ``l`` from the axle on the side the robot drives to (the
+usual way round it; ``d = +1`` when the polar law drives forwards, ``-1`` when it drives the whole
+way backwards to a goal behind the start, Corke's rule)::
 
-    p      = (x + l cos theta, y + l sin theta)
-    p'     = J(theta) u,   J = [[cos theta, -l sin theta], [sin theta, l cos theta]],
+    p      = (x + d l cos theta, y + d l sin theta)
+    p'     = J(theta) u,   J = [[cos theta, -d l sin theta], [sin theta, d l cos theta]],
     u      = (v, omega)
+
+With the point always ahead (``d = +1``, as before issue #31), a robot driving backwards had it
+trailing: the filter held the point while the axle backed into the region, or halted it (at
+seed 1, 41 of 100 random-circles cases with the goal ahead succeeded, 2 of 100 behind).
 
 For each region ``i`` within sensing range, ``h_i = clearance_i(p) - margin`` and its gradient
 ``n_i`` (the unit vector away from the nearest boundary point; ``(p - c) / |p - c|`` for a circle),
@@ -32,12 +38,13 @@ robot that stays stopped ends ``stuck``.
 
 Gains: the polar law's (3, 8, -1.5); ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 2`` /s and
 ``w = 0.1`` m^2, chosen by the procedure of :mod:`besselnav.bench.tuning` (60 held-out cases of
-``random-circles``, seed 0, success share first, then the median time of the successes):
+``random-circles``, seed 0, success share first, then the median time of the successes), run
+again after the point was put on the side of motion (issue #31; the same choice):
 ``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at ``l = 0.1`` gave success shares
-0.167 0.150 0.133 / 0.250 0.250 0.117 / 0.017 0.017 0.017, and ``l = 0.3`` with ``w = 0.02``
-gave 0.067, 0.117, 0.000; of the two at 0.250, ``w = 0.1`` had the lower median time (6.15 s
-against 6.50 s).  The failures are mostly ``stuck``: the filter slows the robot to a halt in
-front of a region (the known deadlock of CBF-QP filters).
+0.450 0.383 0.283 / 0.517 0.533 0.267 / 0.067 0.067 0.067, and ``l = 0.3`` with ``w = 0.02``
+gave 0.183, 0.200, 0.017 (with the point always ahead the best had been 0.250).  The failures
+are mostly ``stuck``: the filter slows the robot to a halt in front of a region (the known
+deadlock of CBF-QP filters).
 """
 
 from __future__ import annotations
@@ -141,7 +148,10 @@ class PolarCBF:
 
         x, y, theta = pose
         c, s = math.cos(theta), math.sin(theta)
-        ahead = barrier.look_ahead
+        # The point leads the motion: ahead of the axle when the polar law drives forwards,
+        # behind it when it drives backwards (Corke's rule for a goal behind the robot); a point
+        # trailing the motion would be held by the filter while the axle drives into a region.
+        ahead = barrier.look_ahead * self.direction
         point = np.array([x + ahead * c, y + ahead * s])
         rows: list[Any] = []
         bounds: list[Any] = []
