@@ -157,7 +157,15 @@ def test_bench_md_has_a_table_for_the_controllers_given_the_map_and_one_for_the_
     given, rest = bench_md({"settings": settings, "summary": summary}).split("**Map not given.**")
     assert given.startswith("**Map given.** Each controller is given the whole map at the start")
     assert "| bessel-planned | s |" in given and "| rpp | s |" in given and "| dwa |" not in given
+    assert "at each sample: bessel-planned, rpp: the true pose, the regions within 5 m" in given
     assert "| dwa | s |" in rest and "| bessel | s |" in rest and "| rpp |" not in rest
     assert "; bessel: the heading, the distance to the nearest region." in rest
     assert "dwa: the true pose, the regions within 5 m" in rest
     assert "| 0.250 | 3.0 | 0.50 | 10 |" in given  # clearance, effort, mean |dv/dt|, compute
+
+
+def test_a_share_is_not_rounded_to_all_or_none() -> None:
+    from besselnav.bench.report import _share
+
+    assert _share(199 / 200) == "99.5 %" and _share(1 / 200) == "0.5 %"
+    assert _share(1.0) == "100 %" and _share(0.0) == "0 %" and _share(0.5) == "50 %"

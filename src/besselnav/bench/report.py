@@ -58,7 +58,12 @@ def bench_csv(results: dict[str, Any]) -> str:
 
 
 def _share(value: float | None) -> str:
-    return "" if value is None else f"{100 * value:.0f} %"
+    if value is None:
+        return ""
+    text = f"{100 * value:.0f}"
+    if text in ("0", "100") and 0.0 < value < 1.0:  # 199 of 200 is not 100 %, 1 of 200 not 0 %
+        text = f"{100 * value:.1f}"
+    return f"{text} %"
 
 
 def _number(value: float | None, digits: int = 2) -> str:
@@ -146,7 +151,11 @@ def bench_md(results: dict[str, Any]) -> str:
         names = [name for name in summary if given[name][0] is map_given]
         if not names:
             continue
-        told = "; ".join(f"{name}: {given[name][1]}" for name in names)
+        # Controllers that read the same are named together: "a, b: the true pose, ...".
+        reads: dict[str, list[str]] = {}
+        for name in names:
+            reads.setdefault(given[name][1], []).append(name)
+        told = "; ".join(f"{', '.join(them)}: {words}" for words, them in reads.items())
         start = "the whole map at the start, and" if map_given else "no map;"
         parts.append(
             f"**{title}.** Each controller is given {start} at each sample: {told}.\n\n"

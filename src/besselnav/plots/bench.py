@@ -229,8 +229,14 @@ def gallery_figure(results: dict[str, Any]) -> Any:
     rows = math.ceil(max(1, len(worlds)) / columns)
     controllers = len(results["settings"]["controllers"])
     legend_rows = math.ceil(controllers / 2)
+    # Constrained layout makes room for each panel's legend under it (tight_layout let a long
+    # legend run into the next row's titles).
     figure, axes = plt.subplots(
-        rows, columns, figsize=(4.2 * columns, (4.0 + 0.16 * legend_rows) * rows), squeeze=False
+        rows,
+        columns,
+        figsize=(4.2 * columns, (4.0 + 0.16 * legend_rows) * rows),
+        squeeze=False,
+        layout="constrained",
     )
     for ax in axes.ravel()[len(worlds) :]:
         ax.axis("off")
@@ -270,8 +276,6 @@ def gallery_figure(results: dict[str, Any]) -> Any:
     figure.suptitle(
         "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
     )
-    # The title's own band at the top, so that the first row's titles stay clear of it.
-    figure.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.3 / figure.get_size_inches()[1]))
     return figure
 
 
