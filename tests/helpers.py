@@ -168,3 +168,32 @@ def at_most(seconds: int) -> Iterator[None]:
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
+
+
+#: A Gazebo world of a post (a cylinder) and a crate (a box turned by 0.4 rad).
+HALL_SDF = """<?xml version="1.0"?>
+<sdf version="1.7"><world name="hall">
+  <model name="post"><static>true</static><pose>2 0 0 0 0 0</pose>
+    <link name="l"><collision name="c"><geometry><cylinder><radius>0.3</radius>
+      <length>1</length></cylinder></geometry></collision></link></model>
+  <model name="crate"><static>true</static><pose>4 1 0 0 0 0.4</pose>
+    <link name="l"><collision name="c"><geometry><box><size>0.6 0.4 0.5</size></box>
+      </geometry></collision></link></model>
+</world></sdf>
+"""
+
+
+def readings_at(
+    pose: tuple[float, float, float],
+    applied: tuple[float, float],
+    distance: float,
+    seen: Any,
+    period: float = 0.05,
+) -> Any:
+    """What the benchmark's loop gives a controller at its first sample: the pose, the last
+    command, the distance reading and the regions in range (``seen``)."""
+    from besselnav.loop.sensors import Readings
+
+    readings = Readings(0, 0.0, period, applied)
+    readings.pose, readings.distance, readings.surroundings = pose, distance, seen
+    return readings

@@ -6,22 +6,11 @@ import json
 
 import pytest
 
-from helpers import run_in_process
-
-WORLD = """<?xml version="1.0"?>
-<sdf version="1.7"><world name="hall">
-  <model name="post"><static>true</static><pose>2 0 0 0 0 0</pose>
-    <link name="l"><collision name="c"><geometry><cylinder><radius>0.3</radius>
-      <length>1</length></cylinder></geometry></collision></link></model>
-  <model name="crate"><static>true</static><pose>4 1 0 0 0 0.4</pose>
-    <link name="l"><collision name="c"><geometry><box><size>0.6 0.4 0.5</size></box>
-      </geometry></collision></link></model>
-</world></sdf>
-"""
+from helpers import HALL_SDF, run_in_process
 
 
 def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
-    (tmp_path / "hall.sdf").write_text(WORLD)
+    (tmp_path / "hall.sdf").write_text(HALL_SDF)
     out = tmp_path / "out"
     done = run_in_process(
         "bench",
@@ -73,7 +62,7 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:
-    (tmp_path / "hall.sdf").write_text(WORLD)
+    (tmp_path / "hall.sdf").write_text(HALL_SDF)
     out = tmp_path / "out"
     arguments = [str(tmp_path / "hall.sdf") if a == "WORLD" else a for a in arguments]
     done = run_in_process("bench", *arguments, "--out", str(out))

@@ -29,29 +29,17 @@ from besselnav.bench.controllers.mppi_update import (
     weighted_update,
 )
 from besselnav.bench.loop import run_case, task_for
-from besselnav.bench.sensing import Readings, Surroundings
+from besselnav.bench.sensing import Surroundings
 from besselnav.bench.world import Case, Limits, World
 from besselnav.core.drive import unicycle_arc
 from besselnav.core.obstacles import circle_clearance
 from besselnav.loop import MotionLimits, Task
+from helpers import readings_at
 
 EMPTY = World((), (-10.0, 10.0, -10.0, 10.0))
 #: One circle on the straight line from the start to the goal (inflated radius 0.6 m).
 ONE = World((Circle(4.0, 0.0, 0.6),), (-1.0, 9.0, -4.0, 4.0))
 S = CriticSettings()
-
-
-def _readings(
-    pose: tuple[float, float, float],
-    applied: tuple[float, float],
-    distance: float,
-    seen: Surroundings,
-    period: float = 0.05,
-) -> Readings:
-    """What the benchmark's loop gives a controller at its first sample."""
-    readings = Readings(0, 0.0, period, applied)
-    readings.pose, readings.distance, readings.surroundings = pose, distance, seen
-    return readings
 
 
 # -- in the loop ----------------------------------------------------------------------------------
@@ -103,7 +91,7 @@ def test_when_every_sample_collides_it_resets_retries_once_and_stops() -> None:
     controller.reset(task_for(controller, case, limits))
     pose = (3.5, 0.0, 0.0)  # 0.1 m inside the circle
     seen = Surroundings.around(ONE, pose[:2], limits.sensing_range)
-    assert controller.compute_command(_readings(pose, (1.0, 0.0), -0.1, seen)) == (0.0, 0.0)
+    assert controller.compute_command(readings_at(pose, (1.0, 0.0), -0.1, seen)) == (0.0, 0.0)
     assert controller.counters() == {"fallbacks": 2, "failures": 1}
 
 

@@ -26,7 +26,7 @@ from besselnav.bench.runner import BenchSettings, Task, run_task
 from besselnav.bench.suites import cylinder_course, random_circles
 from besselnav.bench.world import Case, Limits, World
 from besselnav.planning.visibility import RegionMap, shortest_path
-from helpers import run_in_process
+from helpers import HALL_SDF, run_in_process
 
 PLANNED = (MppiPlanned, RegulatedPurePursuit, DwaPlanned)
 
@@ -160,22 +160,10 @@ def test_a_planned_controller_reaches_the_goal_round_a_circle(controller) -> Non
     assert record.status == "success" and record.min_clearance > 0.0
 
 
-HALL = """<?xml version="1.0"?>
-<sdf version="1.7"><world name="hall">
-  <model name="post"><static>true</static><pose>2 0 0 0 0 0</pose>
-    <link name="l"><collision name="c"><geometry><cylinder><radius>0.3</radius>
-      <length>1</length></cylinder></geometry></collision></link></model>
-  <model name="crate"><static>true</static><pose>4 1 0 0 0 0.4</pose>
-    <link name="l"><collision name="c"><geometry><box><size>0.6 0.4 0.5</size></box>
-      </geometry></collision></link></model>
-</world></sdf>
-"""
-
-
 def test_the_command_line_runs_the_new_controllers_round_a_post_and_a_crate(tmp_path) -> None:
     # A Gazebo world: a cylinder (a circle) and a box (a polygon, whose grown corners the route
     # bends round).
-    (tmp_path / "hall.sdf").write_text(HALL)
+    (tmp_path / "hall.sdf").write_text(HALL_SDF)
     out = tmp_path / "out"
     names = "rpp,mppi-planned,dwa-planned,mppi"
     done = run_in_process(

@@ -18,25 +18,13 @@ from besselnav.bench.controllers.rpp import (
 )
 from besselnav.bench.loop import run_case, task_for
 from besselnav.bench.routes import Route, straight_route
-from besselnav.bench.sensing import Readings, Surroundings
+from besselnav.bench.sensing import Surroundings
 from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Case, Limits, World
+from helpers import readings_at
 
 EMPTY = World((), (-10.0, 10.0, -10.0, 10.0))
 S = RppSettings()
-
-
-def _readings(
-    pose: tuple[float, float, float],
-    applied: tuple[float, float],
-    distance: float,
-    seen: Surroundings,
-    period: float = 0.05,
-) -> Readings:
-    """What the benchmark's loop gives a controller at a sample."""
-    readings = Readings(0, 0.0, period, applied)
-    readings.pose, readings.distance, readings.surroundings = pose, distance, seen
-    return readings
 
 
 def _ready(controller: RegulatedPurePursuit) -> RegulatedPurePursuit:
@@ -141,7 +129,7 @@ def test_it_turns_in_place_towards_a_path_behind_it() -> None:
     limits = Limits()
     controller.reset(task_for(controller, case, limits))
     seen = Surroundings.around(EMPTY, (0, 0), 5)
-    v, w = controller.compute_command(_readings((0.0, 0.0, 0.3), (0.0, 0.0), math.inf, seen))
+    v, w = controller.compute_command(readings_at((0.0, 0.0, 0.3), (0.0, 0.0), math.inf, seen))
     # Carrot behind on the left (bearing pi - 0.3): from rest, 8 rad/s^2 * 0.05 s = 0.4 rad/s.
     assert (v, w) == (0.0, pytest.approx(0.4))
     # Turning at 1.8 rad/s with 0.8 rad to go and 2 rad/s^2 to stop with: no faster than
@@ -150,10 +138,10 @@ def test_it_turns_in_place_towards_a_path_behind_it() -> None:
     controller.reset(task_for(controller, case, slow))
     for side in (1.0, -1.0):
         pose = (0.0, 0.0, side * (math.pi - 0.8))
-        v, w = controller.compute_command(_readings(pose, (0.0, 1.8 * side), math.inf, seen))
+        v, w = controller.compute_command(readings_at(pose, (0.0, 1.8 * side), math.inf, seen))
         assert (v, w) == (0.0, pytest.approx(side * math.sqrt(3.2)))
     # Far from the heading, at 1.8 rad/s, within 0.1 rad/s of the applied turn rate.
-    readings = _readings((0.0, 0.0, 0.3), (0.0, 1.0), math.inf, seen)
+    readings = readings_at((0.0, 0.0, 0.3), (0.0, 1.0), math.inf, seen)
     assert controller.compute_command(readings) == (0.0, pytest.approx(1.1))
     record = run_case(RegulatedPurePursuit(route=lambda _: route), case, limits)
     assert record.status == "success" and record.counters["rotating"] > 0
@@ -169,14 +157,14 @@ def test_it_stops_for_a_region_ahead_within_the_carrot() -> None:
     limits = Limits()
     controller.reset(task_for(controller, case, limits))
     seen = Surroundings.around(world, (0.0, 0.0), 5.0)
-    readings = _readings((0.0, 0.0, 0.0), (0.6, 0.0), 0.4, seen)
+    readings = readings_at((0.0, 0.0, 0.0), (0.6, 0.0), 0.4, seen)
     assert controller.compute_command(readings) == (0.0, 0.0)
     assert controller.counters()["collision_ahead"] == 1
     # 0.5 m ahead, beyond the carrot: not checked (nav2 stops the projection at the carrot).
     world = World((Circle(0.8, 0.0, 0.3),), (-1.0, 7.0, -2.0, 2.0))
     controller.reset(task_for(controller, Case("t", 0, world, (0.0, 0.0, 0.0), (6.0, 0.0)), limits))
     seen = Surroundings.around(world, (0.0, 0.0), 5.0)
-    v, _ = controller.compute_command(_readings((0.0, 0.0, 0.0), (0.6, 0.0), 0.5, seen))
+    v, _ = controller.compute_command(readings_at((0.0, 0.0, 0.0), (0.6, 0.0), 0.5, seen))
     assert v == pytest.approx(2.0) and controller.counters()["collision_ahead"] == 0
 
 
@@ -212,7 +200,7 @@ def test_it_slows_by_its_approach_rule_near_the_end_of_the_route() -> None:
     limits = Limits()
     controller.reset(task_for(controller, Case("t", 0, EMPTY, (0.0, 0.0, 0.0), (3.0, 0.0)), limits))
     seen = Surroundings.around(EMPTY, (2.7, 0.04), 5.0)
-    v, w = controller.compute_command(_readings((2.7, 0.04, 0.0), (2.0, 0.0), math.inf, seen))
+    v, w = controller.compute_command(readings_at((2.7, 0.04, 0.0), (2.0, 0.0), math.inf, seen))
     assert v == pytest.approx(2.0 * math.hypot(0.3, 0.04) / 0.6)
     assert w == pytest.approx(v * 2.0 * -0.04 / (0.3**2 + 0.04**2))
 
