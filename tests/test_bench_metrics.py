@@ -169,3 +169,35 @@ def test_a_share_is_not_rounded_to_all_or_none() -> None:
 
     assert _share(199 / 200) == "99.5 %" and _share(1 / 200) == "0.5 %"
     assert _share(1.0) == "100 %" and _share(0.0) == "0 %" and _share(0.5) == "50 %"
+
+
+def test_holms_correction_worked_by_hand() -> None:
+    # Sorted 0.01, 0.02, 0.03, 0.04 against 0.05/4 = 0.0125, 0.05/3 = 0.0167, ...: the first
+    # passes, the second (0.02 > 0.0167) stops the procedure; 0.01, 0.015, 0.02 against 0.0167,
+    # 0.025, 0.05 all pass.
+    assert metrics.holm([0.03, 0.01, 0.04, 0.02]) == [False, True, False, False]
+    assert metrics.holm([0.02, 0.01, 0.015]) == [True, True, True]
+    assert metrics.holm([]) == []
+
+
+def test_the_paired_tests_against_the_reference_worked_by_hand() -> None:
+    # Ten cases both solve, "a" slower on every one: Wilcoxon's exact two-sided p for ten
+    # differences of one sign is 2 / 2^10. The reference alone solves 9 more cases and "a" alone
+    # one: McNemar's exact p is that of 1 success in 10 fair tosses, 2 (1 + 10) / 2^10. Holm
+    # over the two: 0.00195 <= 0.05 / 2 and 0.0215 <= 0.05, both significant.
+    runs = []
+    for case in range(10):
+        runs.append(_run("bessel-planned", case, "success", 1.0 + 0.01 * case))
+        runs.append(_run("a", case, "success", 1.5 + 0.02 * case))
+    for case in range(10, 19):
+        runs.append(_run("bessel-planned", case, "success", 1.0))
+        runs.append(_run("a", case, "stuck", 0.0))
+    runs.append(_run("bessel-planned", 19, "stuck", 0.0))
+    runs.append(_run("a", 19, "success", 1.2))
+    table = metrics.paired(runs, ("bessel-planned", "a"))["s"]
+    assert table["reference"] == "bessel-planned" and table["cases"] == 10
+    row = table["controllers"]["a"]
+    assert row["time_ratio_p"] == pytest.approx(2 / 2**10, rel=1e-12)
+    assert row["success_p"] == pytest.approx(2 * 11 / 2**10, rel=1e-12)
+    assert row["time_ratio_significant"] and row["success_significant"]
+    assert table["controllers"]["bessel-planned"]["time_ratio_p"] is None

@@ -18,13 +18,16 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.stats import binomtest, bootstrap
+from scipy.stats import binomtest, bootstrap, wilcoxon
 
 __all__ = [
     "CONFIDENCE",
     "PAIRED_SUCCESS",
+    "REFERENCE",
     "RESAMPLES",
     "SCORE_BEST",
+    "SIGNIFICANCE",
+    "holm",
     "median_interval",
     "optimal_time",
     "paired",
@@ -99,6 +102,11 @@ def median_interval(values: Sequence[float | None], seed: int = 0) -> tuple[floa
     return float(interval.low), float(interval.high)
 
 
+#: The controller the others are tested against in the paired table, where it is compared.
+REFERENCE = "bessel-planned"
+#: The family-wise significance level of those tests (Holm's correction).
+SIGNIFICANCE = 0.05
+
 #: A controller solving less than this share of a suite's cases is left out of its paired table
 #: (with it, the table would hold only the few cases it solved).
 PAIRED_SUCCESS = 0.5
@@ -142,8 +150,64 @@ def paired(runs: list[dict[str, Any]], controllers: Sequence[str], seed: int = 0
                 "time_ratio_ci": median_interval(time, seed),
                 "score_mean": float(np.mean(scores)) if scores else None,
             }
+        reference = REFERENCE if REFERENCE in compared else (compared[0] if compared else None)
+        if reference is not None:
+            _against(rows, by_case, solved, reference)
         left_out = [name for name in controllers if name not in compared]
-        out[suite] = {"cases": len(solved), "left_out": left_out, "controllers": rows}
+        out[suite] = {
+            "cases": len(solved),
+            "left_out": left_out,
+            "reference": reference,
+            "controllers": rows,
+        }
+    return out
+
+
+def _against(
+    rows: dict[str, Any],
+    by_case: dict[int, dict[str, dict[str, Any]]],
+    solved: list[int],
+    reference: str,
+) -> None:
+    """Each compared controller against ``reference``, case by case: the Wilcoxon signed-rank
+    test of their time ratios over the cases all solved, and the exact McNemar test of their
+    successes over the cases both ran (a binomial test of the cases only one of them solved);
+    two-sided p-values, and whether each is significant at :data:`SIGNIFICANCE` after Holm's
+    correction over the suite's comparisons."""
+    tests: list[tuple[str, str, float]] = []
+    for name, row in rows.items():
+        row["time_ratio_p"] = row["success_p"] = None
+        if name == reference:
+            continue
+        ours = np.array([by_case[c][name]["time_ratio"] for c in solved], dtype=float)
+        theirs = np.array([by_case[c][reference]["time_ratio"] for c in solved], dtype=float)
+        if ours.size and np.any(ours != theirs):
+            row["time_ratio_p"] = float(wilcoxon(ours, theirs).pvalue)
+            tests.append((name, "time_ratio", row["time_ratio_p"]))
+        both = [c for c, runs in by_case.items() if name in runs and reference in runs]
+        ours_ok = [by_case[c][name]["status"] == "success" for c in both]
+        theirs_ok = [by_case[c][reference]["status"] == "success" for c in both]
+        only_ours = sum(a and not b for a, b in zip(ours_ok, theirs_ok, strict=True))
+        only_theirs = sum(b and not a for a, b in zip(ours_ok, theirs_ok, strict=True))
+        if only_ours + only_theirs:
+            row["success_p"] = float(binomtest(only_ours, only_ours + only_theirs).pvalue)
+            tests.append((name, "success", row["success_p"]))
+    significant = holm([p for _, _, p in tests], SIGNIFICANCE)
+    for row in rows.values():
+        row["time_ratio_significant"] = row["success_significant"] = False
+    for (name, what, _), flag in zip(tests, significant, strict=True):
+        rows[name][f"{what}_significant"] = flag
+
+
+def holm(p_values: Sequence[float], level: float = 0.05) -> list[bool]:
+    """Holm's step-down correction: which of the ``p_values`` are significant at ``level``
+    with the family-wise error rate held to it."""
+    order = sorted(range(len(p_values)), key=lambda k: p_values[k])
+    out = [False] * len(p_values)
+    for rank, k in enumerate(order):
+        if p_values[k] > level / (len(p_values) - rank):
+            break
+        out[k] = True
     return out
 
 

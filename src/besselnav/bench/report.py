@@ -78,19 +78,30 @@ def _interval(interval: list[float] | None) -> str:
     return "" if interval is None else f" [{interval[0]:.2f}, {interval[1]:.2f}]"
 
 
+def _p(value: float | None, significant: bool) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.2g}" + (" *" if significant else "")
+
+
 def _paired_md(paired: dict[str, Any]) -> list[str]:
-    """The paired table: each controller over the cases every controller solved."""
+    """The paired table: each controller over the cases every controller solved, and its
+    tests against the suite's reference controller."""
     lines = [
-        "| suite | cases all solved | controller | path ratio | time ratio | score |",
-        "| --- | ---: | --- | ---: | ---: | ---: |",
+        "| suite | cases all solved | controller | path ratio | time ratio | score "
+        "| time ratio: p | success: p |",
+        "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     for suite, table in paired.items():
         for controller, row in table["controllers"].items():
+            reference = controller == table.get("reference")
             lines.append(
-                f"| {suite} | {table['cases']} | {controller} "
+                f"| {suite} | {table['cases']} | {controller}{' (reference)' if reference else ''} "
                 f"| {_number(row['path_ratio_median'])}{_interval(row['path_ratio_ci'])} "
                 f"| {_number(row['time_ratio_median'])}{_interval(row['time_ratio_ci'])} "
-                f"| {_number(row['score_mean'], 3)} |"
+                f"| {_number(row['score_mean'], 3)} "
+                f"| {_p(row.get('time_ratio_p'), row.get('time_ratio_significant', False))} "
+                f"| {_p(row.get('success_p'), row.get('success_significant', False))} |"
             )
     return lines
 
@@ -184,17 +195,21 @@ def bench_md(results: dict[str, Any]) -> str:
     note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)
     paired = results.get("paired")
     if paired:
+        left_out = "; ".join(
+            f"{suite}: {', '.join(table['left_out'])}"
+            for suite, table in paired.items()
+            if table["left_out"]
+        )
         note += (
             "\n\n" + "\n".join(_paired_md(paired)) + "\n\nPaired: the medians of the path and "
             "time ratios (with their 95 % bootstrap intervals) and the mean score over only the "
             "cases every compared controller solved, so that none is compared on easier cases "
-            "than the others; a controller that solved fewer than half of a suite's cases is "
-            "not compared there ("
-            + "; ".join(
-                f"{suite}: {', '.join(table['left_out'])}"
-                for suite, table in paired.items()
-                if table["left_out"]
-            )
-            + ")."
+            "than the others. Against the reference (bessel-planned where it is compared), "
+            "two-sided p-values: the Wilcoxon signed-rank test of the time ratios over those "
+            "cases, and the exact McNemar test of the successes over every case both ran; * "
+            "marks a difference significant at 5 % after Holm's correction over the suite's "
+            "tests. A controller that solved fewer than half of a suite's cases is "
+            "not compared there"
+            + (f" ({left_out})." if left_out else ".")
         )
     return "\n".join(lines) + "\n\n" + caption + note + "\n"
