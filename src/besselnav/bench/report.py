@@ -209,7 +209,6 @@ def bench_md(results: dict[str, Any]) -> str:
             "cases, and the exact McNemar test of the successes over every case both ran; * "
             "marks a difference significant at 5 % after Holm's correction over the suite's "
             "tests. A controller that solved fewer than half of a suite's cases is "
-            "not compared there"
-            + (f" ({left_out})." if left_out else ".")
+            "not compared there" + (f" ({left_out})." if left_out else ".")
         )
     return "\n".join(lines) + "\n\n" + caption + note + "\n"
