@@ -41,22 +41,16 @@ known length ``|v| T``, and the clearance is 1-Lipschitz: the loop's deferred co
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from .._moved import moved
 from ..loop import (
     DistanceReader,
-    Disturbed,
     HeadingReader,
-    HeadingSettled,
-    KinematicPlant,
     LoopResult,
-    LoopSettings,
     PositionReader,
     Sensor,
-    Task,
     TimeLimit,
     start,
 )
@@ -65,6 +59,7 @@ from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
+from .sampled_parts import SampleClock, goal_frame_plant, goal_frame_task, loop_settings
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 from .stepped_run import SampledBessel
 from .stretches import ClosedFormStretches
@@ -83,29 +78,21 @@ class SampledRun:
     def __init__(self, scenario: Scenario, progress: Callable[[float], None] | None = None) -> None:
         self.scenario = scenario
         self.problem = problem = LocalProblem.from_scenario(scenario, progress)
-        settings, goal = scenario.settings, scenario.goal
-        rate = settings.rate
-        period = 1.0 / rate
-        nominal = max(1, math.ceil(problem.t_stop * rate))
-        step_limit = math.ceil(TIME_LIMIT_FACTOR * nominal) + 1
+        settings = scenario.settings
+        clock = SampleClock.of(scenario, problem)
         closed_loop = (
             scenario.disturbances.active
             or scenario.sensors.position is not None
             or scenario.feedback.refit
         )
-        self.disturbed = (
-            Disturbed(scenario.disturbances, settings.seed, period, rate, goal.theta)
-            if closed_loop
-            else None
-        )
-        limits = scenario.limits.with_drive(scenario.drive)
-        self.plant = plant = KinematicPlant(limits, self.disturbed)
-        self.heading = HeadingReader(scenario.sensors.heading, settings.seed, period)
+        plant, self.disturbed = goal_frame_plant(scenario, clock, closed_loop)
+        self.plant = plant
+        self.heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
         self.distance = DistanceReader(scenario.sensors.distance, settings.seed)
         self.position = (
             None
             if scenario.sensors.position is None
-            else PositionReader(scenario.sensors.position, settings.seed, rate)
+            else PositionReader(scenario.sensors.position, settings.seed, clock.rate)
         )
         sensors: list[Sensor] = [self.heading]
         if self.position is not None:
@@ -120,31 +107,18 @@ class SampledRun:
             self.position,
             scenario.feedback,
             problem.regions,
-            step_limit,
+            clock.step_limit,
             closed_loop,
         )
         controller.schedule = self.stretches  # type: ignore[attr-defined]
-        self.settings = LoopSettings(
-            rate=rate,
-            endings=(
-                HeadingSettled((0.0, 0.0), 0.0, settings.theta_stop, goal.tolerance),
-                TimeLimit(step_limit, "time_limit"),
-            ),
-            collision="deferred",
-            depth_tolerance=settings.depth_tolerance,
-            record_every=max(1, nominal // settings.samples),
-            event_rows=True,
+        self.settings = loop_settings(
+            scenario,
+            clock,
+            TimeLimit(clock.step_limit, "time_limit"),
+            record_every=max(1, clock.nominal // settings.samples),
             guard_range=closed_loop,
         )
-        x0, y0 = problem.start_position
-        task = Task(
-            start=(float(x0), float(y0), problem.start_theta),
-            goal=(0.0, 0.0),
-            goal_theta=0.0,
-            limits=plant.limits,
-            rate=rate,
-            goal_tolerance=goal.tolerance,
-        )
+        task = goal_frame_task(scenario, problem, plant)
         self.loop = start(plant, sensors, controller, problem.packed, self.settings, task)
         self.loop.progress = problem.report
         self.stretches.run = self.loop
@@ -153,14 +127,6 @@ class SampledRun:
     def step_limit(self) -> int:
         """The time limit, in samples (``time_limit`` at ten times the ideal time)."""
         return self.stretches.step_limit
-
-    @step_limit.setter
-    def step_limit(self, value: int) -> None:
-        # The run's ending and its schedule's stretches both stop there.
-        self.stretches.step_limit = value
-        for ending in self.settings.endings:
-            if isinstance(ending, TimeLimit):
-                ending.steps = value
 
     @property
     def compiled(self) -> bool:

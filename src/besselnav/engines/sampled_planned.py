@@ -36,15 +36,10 @@ from ..controllers.planned import Pieces, PlannedBessel
 from ..controllers.sensed import SensedBessel
 from ..loop import (
     DistanceReader,
-    Disturbed,
     HeadingReader,
-    HeadingSettled,
-    KinematicPlant,
-    LoopSettings,
     OdometryReader,
     PoseReader,
     Sensor,
-    Task,
     TimeLimit,
     run,
 )
@@ -54,6 +49,7 @@ from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
+from .sampled_parts import SampleClock, goal_frame_plant, goal_frame_task, loop_settings
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 
 
@@ -97,17 +93,9 @@ def simulate_planned_sampled(
 ) -> SimulationResult:
     """Run ``scenario`` (``avoidance`` ``planned`` or ``sensed``) with the sampled engine."""
     problem = LocalProblem.from_scenario(scenario, progress)
-    settings, goal = scenario.settings, scenario.goal
-    rate = settings.rate
-    period = 1.0 / rate
-    nominal = max(1, math.ceil(problem.t_stop * rate))
-    step_limit = math.ceil(TIME_LIMIT_FACTOR * nominal) + 1
-    disturbed = (
-        Disturbed(scenario.disturbances, settings.seed, period, rate, goal.theta)
-        if scenario.disturbances.active
-        else None
-    )
-    plant = KinematicPlant(scenario.limits.with_drive(scenario.drive), disturbed)
+    settings = scenario.settings
+    clock = SampleClock.of(scenario, problem)
+    plant, disturbed = goal_frame_plant(scenario, clock, scenario.disturbances.active)
     distance = DistanceReader(scenario.sensors.distance, settings.seed)
     planner = PlannerSettings(exact_goal_heading=True)  # the goal pose's heading
     bessel = scenario.controller
@@ -122,7 +110,7 @@ def simulate_planned_sampled(
             depth_tolerance=settings.depth_tolerance,
             theta_stop=settings.theta_stop,
         )
-        heading = HeadingReader(scenario.sensors.heading, settings.seed, period)
+        heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
         sensors = [heading, distance, OdometryReader()]
         regions = None
     else:
@@ -138,33 +126,15 @@ def simulate_planned_sampled(
         regions = problem.regions
     timed_by_limits = math.isfinite(scenario.limits.max_speed)
     time_limit = (
-        FirstPlanTimeLimit(rate, settings.theta_stop, step_limit)
+        FirstPlanTimeLimit(clock.rate, settings.theta_stop, clock.step_limit)
         if timed_by_limits
-        else TimeLimit(step_limit, "time_limit")
+        else TimeLimit(clock.step_limit, "time_limit")
     )
-    loop_settings = LoopSettings(
-        rate=rate,
-        endings=(
-            HeadingSettled((0.0, 0.0), 0.0, settings.theta_stop, goal.tolerance),
-            time_limit,
-        ),
-        collision="deferred",
-        depth_tolerance=settings.depth_tolerance,
-        # Timed by the limits, the run's length is not the ideal controller's: every sample.
-        record_every=1 if timed_by_limits else max(1, nominal // settings.samples),
-        event_rows=True,
-    )
-    x0, y0 = problem.start_position
-    task = Task(
-        start=(float(x0), float(y0), problem.start_theta),
-        goal=(0.0, 0.0),
-        goal_theta=0.0,
-        limits=plant.limits,
-        rate=rate,
-        regions=regions,
-        goal_tolerance=goal.tolerance,
-    )
-    record = run(plant, sensors, controller, problem.packed, loop_settings, task, problem.report)
+    # Timed by the limits, the run's length is not the ideal controller's: every sample.
+    record_every = 1 if timed_by_limits else max(1, clock.nominal // settings.samples)
+    run_settings = loop_settings(scenario, clock, time_limit, record_every)
+    task = goal_frame_task(scenario, problem, plant, regions)
+    record = run(plant, sensors, controller, problem.packed, run_settings, task, problem.report)
     problem.report(problem.t_stop)
     pieces = controller.pieces
     closed_loop = None

@@ -38,12 +38,10 @@ import numpy as np
 
 from ..core.basis import FloatArray
 from ..core.drive import sinc
-from ..core.feedback import Feedback
-from ..core.obstacles import Region
-from ..loop import DistanceReader, HeadingReader, KinematicPlant, LoopRun, PositionReader
+from ..loop import LoopRun
 from ..loop.limits import Delivery
 from .forward_speed import ForwardSpeed
-from .stepped_run import SampledBessel, SteppedRun
+from .stepped_run import SteppedRun
 
 if TYPE_CHECKING:
     from .stepwise import CompiledSteps
@@ -54,44 +52,13 @@ MAX_CHUNK = 1 << 16
 
 
 class ClosedFormStretches(SteppedRun):
-    """The sampled engine's schedule (module docstring).
+    """The sampled engine's schedule (module docstring); its parameters are
+    :class:`.stepped_run.SteppedRun`'s (with ``closed_loop``, the state is kept before each
+    advance, and a state leaving double precision's range ends the run ``precision_lost``)."""
 
-    Parameters
-    ----------
-    controller : SampledBessel
-    plant : KinematicPlant
-    heading, distance : HeadingReader, DistanceReader
-    position : PositionReader or None
-    feedback : Feedback
-    regions : tuple of Region
-        The run's regions (the compiled loop's geometry).
-    step_limit : int
-        The time limit, in samples.
-    closed_loop : bool
-        Disturbances, a position sensor or the re-fit are configured (:class:`ClosedLoopParts`;
-        the state is kept before each advance, and a state leaving double precision's range ends
-        the run ``precision_lost``).
-    """
-
-    def __init__(
-        self,
-        controller: SampledBessel,
-        plant: KinematicPlant,
-        heading: HeadingReader,
-        distance: DistanceReader,
-        position: PositionReader | None,
-        feedback: Feedback,
-        regions: tuple[Region, ...],
-        step_limit: int,
-        closed_loop: bool,
-    ) -> None:
-        super().__init__(
-            controller, plant, heading, distance, position, feedback, regions, step_limit,
-            closed_loop,
-        )  # fmt: skip
-        #: Samples taken one by one go through the compiled loop of :mod:`.stepwise` where it
-        #: applies; False: all by the loop's step, the reference (the parity tests set it).
-        self.compiled = True
+    #: Samples taken one by one go through the compiled loop of :mod:`.stepwise` where it
+    #: applies; False: all by the loop's step, the reference (the parity tests set it).
+    compiled: bool = True
 
     def applies(self, run: LoopRun) -> bool:
         # The stretches know the drive's limits, not the body's: with those, sample by sample.

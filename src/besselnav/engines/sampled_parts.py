@@ -1,0 +1,99 @@
+"""What the sampled engine's two kinds of run set up alike: the paper's and the guarded mode's
+(:mod:`.sampled`) and the planned and sensed modes' (:mod:`.sampled_planned`).
+
+Both run a robot in the goal's frame (:class:`.hybrid.LocalProblem`) through
+:func:`besselnav.loop.run`: the samples and the time limit of the ideal run, the plant with the
+drive's limits and the scenario's disturbances, the loop's settings and the task.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..core.obstacles import Region
+from ..loop import Disturbed, HeadingSettled, KinematicPlant, LoopSettings, Task
+from ..loop.endings import Ending
+from ..scenario import Scenario
+from .hybrid import LocalProblem
+from .sampled_result import TIME_LIMIT_FACTOR
+
+
+@dataclass(frozen=True)
+class SampleClock:
+    """The run's control rate (Hz) and period (s), the samples of the ideal run (``nominal``,
+    its ``t_stop``) and the time limit in samples (:data:`TIME_LIMIT_FACTOR` times it)."""
+
+    rate: float
+    period: float
+    nominal: int
+    step_limit: int
+
+    @classmethod
+    def of(cls, scenario: Scenario, problem: LocalProblem) -> SampleClock:
+        rate = scenario.settings.rate
+        nominal = max(1, math.ceil(problem.t_stop * rate))
+        return cls(rate, 1.0 / rate, nominal, math.ceil(TIME_LIMIT_FACTOR * nominal) + 1)
+
+
+def goal_frame_plant(
+    scenario: Scenario, clock: SampleClock, disturbed: bool
+) -> tuple[KinematicPlant, Disturbed | None]:
+    """The kinematic plant with the drive's limits, and the scenario's disturbances on it where
+    ``disturbed`` (their kicks and drift in the goal's frame)."""
+    disturbances = (
+        Disturbed(
+            scenario.disturbances,
+            scenario.settings.seed,
+            clock.period,
+            clock.rate,
+            scenario.goal.theta,
+        )
+        if disturbed
+        else None
+    )
+    return KinematicPlant(scenario.limits.with_drive(scenario.drive), disturbances), disturbances
+
+
+def loop_settings(
+    scenario: Scenario,
+    clock: SampleClock,
+    time_limit: Ending,
+    record_every: int,
+    guard_range: bool = False,
+) -> LoopSettings:
+    """The loop's settings of a sampled run: it ends when the true heading settles within the
+    goal tolerance or at ``time_limit``; the lowest clearance is searched at the end."""
+    settings = scenario.settings
+    return LoopSettings(
+        rate=clock.rate,
+        endings=(
+            HeadingSettled((0.0, 0.0), 0.0, settings.theta_stop, scenario.goal.tolerance),
+            time_limit,
+        ),
+        collision="deferred",
+        depth_tolerance=settings.depth_tolerance,
+        record_every=record_every,
+        event_rows=True,
+        guard_range=guard_range,
+    )
+
+
+def goal_frame_task(
+    scenario: Scenario,
+    problem: LocalProblem,
+    plant: KinematicPlant,
+    regions: tuple[Region, ...] | None = None,
+) -> Task:
+    """The task of a run in the goal's frame: from the problem's start to the origin at heading
+    0, under the plant's limits; ``regions`` where the controller is given the map."""
+    x0, y0 = problem.start_position
+    return Task(
+        start=(float(x0), float(y0), problem.start_theta),
+        goal=(0.0, 0.0),
+        goal_theta=0.0,
+        limits=plant.limits,
+        rate=scenario.settings.rate,
+        regions=regions,
+        goal_tolerance=scenario.goal.tolerance,
+    )
