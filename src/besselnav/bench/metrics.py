@@ -27,7 +27,10 @@ __all__ = [
     "RESAMPLES",
     "SCORE_BEST",
     "SIGNIFICANCE",
+    "finite",
     "holm",
+    "mean",
+    "median",
     "median_interval",
     "optimal_time",
     "paired",
@@ -85,7 +88,7 @@ def success_interval(successes: int, runs: int) -> tuple[float, float] | None:
 def median_interval(values: Sequence[float | None], seed: int = 0) -> tuple[float, float] | None:
     """The bootstrap percentile interval (95 %, :data:`RESAMPLES` resamples, seeded) of the
     median of ``values``; None for fewer than two values (scipy's ``bootstrap``)."""
-    data = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    data = np.asarray(finite(values), dtype=float)
     if data.size < 2:
         return None
     if np.all(data == data[0]):  # no spread: bootstrap's interval would be degenerate (nan)
@@ -142,13 +145,12 @@ def paired(runs: list[dict[str, Any]], controllers: Sequence[str], seed: int = 0
             mine = [by_case[case][name] for case in solved]
             path = [r.get("path_ratio") for r in mine]
             time = [r.get("time_ratio") for r in mine]
-            scores = [r["score"] for r in mine if r.get("score") is not None]
             rows[name] = {
-                "path_ratio_median": _median(path),
+                "path_ratio_median": median(path),
                 "path_ratio_ci": median_interval(path, seed),
-                "time_ratio_median": _median(time),
+                "time_ratio_median": median(time),
                 "time_ratio_ci": median_interval(time, seed),
-                "score_mean": float(np.mean(scores)) if scores else None,
+                "score_mean": mean([r.get("score") for r in mine]),
             }
         reference = REFERENCE if REFERENCE in compared else (compared[0] if compared else None)
         if reference is not None:
@@ -211,6 +213,19 @@ def holm(p_values: Sequence[float], level: float = 0.05) -> list[bool]:
     return out
 
 
-def _median(values: list[float | None]) -> float | None:
-    finite = [v for v in values if v is not None and math.isfinite(v)]
-    return float(np.median(finite)) if finite else None
+def finite(values: Sequence[float | None]) -> list[float]:
+    """The values that are numbers and finite (a run without one, e.g. a failed run's ratio,
+    gives None)."""
+    return [v for v in values if v is not None and math.isfinite(v)]
+
+
+def median(values: Sequence[float | None]) -> float | None:
+    """The median of the finite ``values``; None if there are none."""
+    kept = finite(values)
+    return float(np.median(kept)) if kept else None
+
+
+def mean(values: Sequence[float | None]) -> float | None:
+    """The mean of the finite ``values``; None if there are none."""
+    kept = finite(values)
+    return float(np.mean(kept)) if kept else None

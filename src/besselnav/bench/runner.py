@@ -359,16 +359,6 @@ def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:
     }
 
 
-def _median(values: list[float | None]) -> float | None:
-    finite = [v for v in values if v is not None and math.isfinite(v)]
-    return float(np.median(finite)) if finite else None
-
-
-def _mean(values: list[float | None]) -> float | None:
-    finite = [v for v in values if v is not None and math.isfinite(v)]
-    return float(np.mean(finite)) if finite else None
-
-
 def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
     """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
     path_ratio_median, time_ratio_median, score_mean, clearance_median, effort_median,
@@ -392,13 +382,13 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
             successes = [r for r in mine if r["status"] == "success"]
             summary[controller][suite] = {
                 **shares,
-                "time_median": _median([r["time"] for r in successes]),
-                "path_ratio_median": _median([r["path_ratio"] for r in successes]),
-                "time_ratio_median": _median([r.get("time_ratio") for r in successes]),
-                "score_mean": _mean([r.get("score") for r in mine]),
-                "clearance_median": _median([r["min_clearance"] for r in successes]),
-                "effort_median": _median([r["effort"] for r in successes]),
-                "jerk_median": _median([r["mean_abs_dv"] for r in successes]),
+                "time_median": metrics.median([r["time"] for r in successes]),
+                "path_ratio_median": metrics.median([r["path_ratio"] for r in successes]),
+                "time_ratio_median": metrics.median([r.get("time_ratio") for r in successes]),
+                "score_mean": metrics.mean([r.get("score") for r in mine]),
+                "clearance_median": metrics.median([r["min_clearance"] for r in successes]),
+                "effort_median": metrics.median([r["effort"] for r in successes]),
+                "jerk_median": metrics.median([r["mean_abs_dv"] for r in successes]),
                 "success_ci": metrics.success_interval(len(successes), count),
                 "path_ratio_ci": metrics.median_interval(
                     [r["path_ratio"] for r in successes], settings.seed
@@ -406,7 +396,7 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                 "time_ratio_ci": metrics.median_interval(
                     [r.get("time_ratio") for r in successes], settings.seed
                 ),
-                "compute_us_median": _median([r["compute_us_median"] for r in mine]),
+                "compute_us_median": metrics.median([r["compute_us_median"] for r in mine]),
                 "runs": count,
             }
     return summary
