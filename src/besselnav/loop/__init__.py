@@ -18,6 +18,7 @@ both run through it.  A new plant, sensor or ending is one class and one registr
 from .collision import ImmediateCheck, LowestClearance, lowest_on_arcs
 from .endings import Ending, GoalReached, HeadingSettled, Stuck, TimeLimit
 from .limits import Delivery, MotionLimits
+from .onboard import LidarReader
 from .plants import PLANTS, Actuation, Disturbed, KinematicPlant, Plant
 from .protocols import Controller, Notified, SpeedLimited, Task
 from .result import LoopResult
@@ -50,6 +51,7 @@ __all__ = [
     "HeadingSettled",
     "ImmediateCheck",
     "KinematicPlant",
+    "LidarReader",
     "LoopResult",
     "LoopRun",
     "LoopSettings",

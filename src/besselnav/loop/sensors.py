@@ -14,8 +14,10 @@ never sees its position because no sensor writes it.
   (the feedback re-fit's sensor);
 * :class:`PoseReader`: the true pose (the benchmark's baselines, and ``bessel-planned``);
 * :class:`SurroundingsReader`: every region within a sensing range (the benchmark's baselines);
-* :class:`OdometryReader`: the pose integrated from the body speeds sent to the wheels, on the
-  exact arc of eq. (2) (slip, which the wheels cannot know, is not in it).
+* :class:`OdometryReader` and :class:`LidarReader` (:mod:`.onboard`): wheel odometry, exact or
+  drifting, with or without a gyro, and the laser scanner.
+
+The types they share are in :mod:`.readings`.
 
 Every random number comes from a :class:`besselnav.core.sensors.SampleNoise` stream indexed by the
 sample, so a reading depends only on the seed, the stream and ``k``.  A new sensor is one class
@@ -27,14 +29,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.basis import FloatArray
 from ..core.heading_filter import HeadingKalman
-from ..core.obstacles import Region, RegionSet, circle_clearance
+from ..core.obstacles import Region, circle_clearance
 from ..core.sensors import (
     DISTANCE_STREAM,
     DROPOUT_STREAM,
@@ -49,77 +51,13 @@ from ..core.sensors import (
     SampleNoise,
 )
 from .limits import Delivery
+from .onboard import LidarReader, OdometryReader
+from .readings import Pose3, Readings, Sample, Sensor, arc
 
-Pose3 = tuple[float, float, float]
 #: What the controllers that know their pose read (the benchmark's baselines).
 POSE_AND_REGIONS = ("pose", "surroundings", "distance")
 #: What a distance-only controller reads (the paper's robot).
 DISTANCE_ONLY = ("heading", "distance")
-
-
-class Readings:
-    """What a controller is given at one sample: the loop's own fields and each sensor's.
-
-    The loop sets ``k`` (sample index), ``t`` (s), ``period`` (s) and ``applied``, the body
-    speeds ``(v, omega)`` the robot moved with over the last period (m/s, rad/s; ``(0, 0)`` at the
-    first sample: it starts at rest).  The sensors set the others; a field no sensor of the run
-    writes stays None, and a new sensor may write a reading of its own under a new name.
-    """
-
-    def __init__(self, k: int, t: float, period: float, applied: tuple[float, float]) -> None:
-        self.k, self.t, self.period, self.applied = k, t, period, applied
-        #: The heading the controller uses, rad (the filter's estimate where there is one).
-        self.heading: float | None = None
-        #: The heading sensor's raw reading, rad, where a filter gives ``heading``.
-        self.heading_reading: float | None = None
-        #: The distance reading, m (+inf out of range or in an empty world, nan no reading).
-        self.distance: float | None = None
-        #: The true pose ``(x, y, theta)``, m, m, rad.
-        self.pose: Pose3 | None = None
-        #: A position fix ``(x, y)``, m, at the samples it is due.
-        self.position: tuple[float, float] | None = None
-        #: The regions within the sensing range.
-        self.surroundings: Surroundings | None = None
-        #: The odometry's pose ``(x, y, theta)``.
-        self.odometry: Pose3 | None = None
-
-
-@dataclass
-class Sample:
-    """What the sensors read from at sample ``k``: the plant's true state and the world.
-
-    ``clearance`` is the true clearance at the robot's position (m, +inf without regions), which
-    the loop computes once per sample for the sensors and its collision check; ``sent`` is what
-    the actuators carried out over the last period (the odometry's and the filter's input).
-    """
-
-    k: int
-    t: float
-    x: float
-    y: float
-    theta: float
-    clearance: float
-    sent: Delivery
-    world: RegionSet
-
-
-class Sensor(Protocol):
-    """One sensor of a run: it writes its reading of each sample into the readings.
-
-    A sensor that needs to know what the actuators were sent after each reading (a filter's
-    model input) has a method ``note_sent(delivery)``, which the loop calls then.
-    """
-
-    #: The name it is known by (:data:`SENSORS`).
-    name: str
-
-    def reset(self, start: Pose3) -> None:
-        """Prepare for a run starting at pose ``start`` (clears any state)."""
-        ...
-
-    def read(self, sample: Sample, readings: Readings) -> None:
-        """Write the reading of ``sample`` into ``readings``."""
-        ...
 
 
 class HeadingReader:
@@ -401,38 +339,6 @@ class SurroundingsReader:
         )
 
 
-class OdometryReader:
-    """The pose integrated from what was sent to the wheels: each period's body speeds on the
-    exact arc of eq. (2), from the start pose (exact while the wheels do not slip)."""
-
-    name = "odometry"
-
-    def __init__(self) -> None:
-        self.pose: Pose3 = (0.0, 0.0, 0.0)
-
-    def reset(self, start: Pose3) -> None:
-        self.pose = start
-        self._first = True
-
-    def read(self, sample: Sample, readings: Readings) -> None:
-        if self._first:
-            self._first = False
-        else:
-            x, y, theta = self.pose
-            sent = sample.sent
-            self.pose = arc(x, y, theta, sent.v, sent.omega, readings.period)
-        readings.odometry = self.pose
-
-
-def arc(x: float, y: float, theta: float, v: float, omega: float, duration: float) -> Pose3:
-    """:func:`besselnav.core.drive.unicycle_arc` for one state, in plain floats (the same
-    arithmetic, without numpy's call overhead)."""
-    half = 0.5 * omega * duration
-    chord = v * duration * (math.sin(half) / half if half else 1.0)
-    middle = theta + half
-    return x + chord * math.cos(middle), y + chord * math.sin(middle), theta + omega * duration
-
-
 #: Every sensor by name: ``factory(**options)``.
 SENSORS: dict[str, Callable[..., Sensor]] = {
     "heading": HeadingReader,
@@ -441,13 +347,16 @@ SENSORS: dict[str, Callable[..., Sensor]] = {
     "pose": PoseReader,
     "surroundings": SurroundingsReader,
     "odometry": OdometryReader,
+    "scan": LidarReader,
 }
 
 __all__ = [
     "SENSORS",
     "DistanceReader",
     "HeadingReader",
+    "LidarReader",
     "OdometryReader",
+    "Pose3",
     "PoseReader",
     "PositionReader",
     "Readings",

@@ -1,0 +1,139 @@
+"""The sensors a robot carries: a laser scanner, wheel odometry and a gyro.
+
+* :class:`LidarReader` writes ``readings.scan``: the :class:`besselnav.core.lidar.LaserScanner`'s
+  scan of the world from the robot's true pose, at the scanner's rate (between scans the last
+  one stays, with the sample it was taken at);
+* :class:`OdometryReader` writes ``readings.odometry``: the pose integrated from what was sent to
+  the wheels, exact (the default) or with the drift of :class:`besselnav.core.odometry.
+  OdometryNoise`, its heading increments from a :class:`besselnav.core.odometry.Gyro` where the
+  robot has one; with ``as_pose`` it also writes the estimate as ``readings.pose``, so that a
+  controller written for a known pose runs on the estimate, never the truth.
+
+Their random numbers, like every sensor's, depend only on the seed and the sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..core.lidar import LaserScanner, Scan
+from ..core.odometry import (
+    GYRO_STREAM,
+    ODOMETRY_ROTATION_STREAM,
+    ODOMETRY_TRANSLATION_STREAM,
+    Gyro,
+    OdometryNoise,
+)
+from ..core.sensors import SampleNoise
+from .readings import Pose3, Readings, Sample, arc
+
+
+def due(k: int, ratio: float) -> bool:
+    """Whether a sensor reading ``ratio`` times per control sample (``<= 1``) reads at sample
+    ``k``: when ``floor(k ratio)`` steps up there, and at ``k = 0`` (as
+    :meth:`besselnav.loop.sensors.PositionReader.due`)."""
+    return ratio >= 1.0 or k == 0 or math.floor(k * ratio) != math.floor((k - 1) * ratio)
+
+
+class LidarReader:
+    """The laser scanner.
+
+    Parameters
+    ----------
+    scanner : LaserScanner
+    seed : int
+        Seed of its noise.
+    rate : float
+        Control rate, Hz (the scanner's own ``rate`` is compared with it).
+    """
+
+    name = "scan"
+
+    def __init__(self, scanner: LaserScanner | None = None, seed: int = 0, rate: float = 1.0):
+        self.scanner = scanner or LaserScanner()
+        self.seed = seed
+        self.ratio = 1.0 if self.scanner.rate is None else min(1.0, self.scanner.rate / rate)
+        self.angles = self.scanner.angles()
+        self.last: Scan | None = None
+
+    def reset(self, start: Pose3) -> None:
+        self.last = None
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        if due(sample.k, self.ratio):
+            scanner = self.scanner
+            exact = scanner.true_ranges(sample.world, sample.x, sample.y, sample.theta)
+            ranges = scanner.read(exact, *scanner.draws(self.seed, sample.k))
+            self.last = Scan(sample.k, self.angles, ranges, scanner.offset, scanner.max_range)
+        readings.scan = self.last
+
+
+class OdometryReader:
+    """The pose integrated from what was sent to the wheels, on the exact arc of eq. (2) of each
+    period's travel and turn, from the start pose: exact while the wheels do not slip and
+    ``noise`` is None, drifting as :class:`OdometryNoise` says otherwise.
+
+    Parameters
+    ----------
+    noise : OdometryNoise or None
+        The wheels' errors; None: exact.
+    gyro : Gyro or None
+        Where the robot has one, the heading increments are the gyro's (the true turn, slip
+        included, with its bias and noise), not the wheels'.
+    seed : int
+    as_pose : bool
+        Also write the estimate as ``readings.pose`` (the benchmark's robots without an oracle).
+    """
+
+    name = "odometry"
+
+    def __init__(
+        self,
+        noise: OdometryNoise | None = None,
+        gyro: Gyro | None = None,
+        seed: int = 0,
+        as_pose: bool = False,
+    ) -> None:
+        self.noise = None if noise is None or noise.ideal else noise
+        self.gyro = gyro
+        self.as_pose = as_pose
+        self.translation = SampleNoise(seed, ODOMETRY_TRANSLATION_STREAM)
+        self.rotation = SampleNoise(seed, ODOMETRY_ROTATION_STREAM)
+        self.gyro_noise = SampleNoise(seed, GYRO_STREAM)
+        self.pose: Pose3 = (0.0, 0.0, 0.0)
+        self._true_theta = 0.0
+        self._first = True
+
+    def reset(self, start: Pose3) -> None:
+        self.pose = start
+        self._true_theta = start[2]
+        self._first = True
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        if self._first:
+            self._first = False
+        else:
+            self.pose = self._advance(sample, readings.period)
+        self._true_theta = sample.theta
+        readings.odometry = self.pose
+        if self.as_pose:
+            readings.pose = self.pose
+
+    def _advance(self, sample: Sample, period: float) -> Pose3:
+        x, y, theta = self.pose
+        sent = sample.sent
+        ds, dtheta = sent.v * period, sent.omega * period
+        # The period that ended at sample k was driven after sample k - 1: its draws are k - 1's.
+        k = sample.k - 1
+        if self.noise is not None:
+            z1 = float(self.translation.draws(k, 1)[0])
+            z2 = float(self.rotation.draws(k, 1)[0])
+            ds, dtheta = self.noise.step(ds, dtheta, z1, z2)
+        if self.gyro is not None:
+            z = float(self.gyro_noise.draws(k, 1)[0])
+            dtheta = self.gyro.turn(sample.theta - self._true_theta, period, z)
+        # The arc of travel ds turning dtheta: arc() with v = ds / T and omega = dtheta / T.
+        return arc(x, y, theta, ds / period, dtheta / period, period)
+
+
+__all__ = ["LidarReader", "OdometryReader", "due"]
