@@ -59,6 +59,13 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
         (["WORLD", "--controllers", "polar"], "needs --start"),
         (["WORLD", "--start", "2", "0", "0", "--goal", "6", "0"], "start (2.0, 0.0) lies inside"),
         (["WORLD", "--start", "0", "0", "0", "--goal", "4", "1"], "goal (4.0, 1.0) lies inside"),
+        (["random-circles", "--sensing", "sonar"], "--sensing: must be one of oracle, lidar"),
+        (["random-circles", "--sensing", "lidar", "--lidar-fov", "0"], "--lidar-fov: must be in"),
+        (["random-circles", "--sensing", "lidar", "--lidar-fov", "361"], "--lidar-fov"),
+        (["random-circles", "--sensing", "lidar", "--lidar-beams", "0"], "--lidar-beams"),
+        (["random-circles", "--sensing", "lidar", "--lidar-noise", "-0.1"], "--lidar-noise"),
+        (["random-circles", "--sensing", "lidar", "--lidar-range", "-1"], "--lidar-range"),
+        (["random-circles", "--sensing", "lidar", "--odometry", "gps"], "--odometry: must be"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from ..core.obstacles import RegionSet
 from ..core.statuses import BENCH_STATUSES
 from ..loop import (
     PLANTS,
@@ -48,9 +49,13 @@ from ..loop import (
     TimeLimit,
     run,
 )
+from ..loop.onboard import LidarReader
 from ..loop.run import NEAR, REPORT_TOLERANCE
+from ..loop.scan_map import ScanMapReader
 from .controllers.base import Controller
+from .sensing import SensingSettings
 from .world import Case, Limits
+from .world import physical as physical_obstacle
 
 #: Every status a benchmark run can end with.
 STATUSES = BENCH_STATUSES
@@ -81,11 +86,24 @@ def apply_limits(
     return limits.motion.body(command, previous, limits.period)
 
 
-def sensors_for(controller: Controller, limits: Limits) -> list[Sensor]:
-    """The sensors ``controller`` names, as the benchmark builds them: ideal (the readings are
-    exact; the distance sensor's range is unlimited), the regions within ``sensing_range``; a
-    sensor the benchmark does not build itself is the registry's (:data:`SENSORS`), made with
-    its defaults."""
+def sensors_for(
+    controller: Controller,
+    limits: Limits,
+    sensing: SensingSettings | None = None,
+    case: Case | None = None,
+) -> list[Sensor]:
+    """The sensors ``controller`` names, as the benchmark builds them.
+
+    Oracle sensing (the default): ideal (the readings are exact; the distance sensor's range is
+    unlimited), the regions within ``sensing_range``; a sensor the benchmark does not build
+    itself is the registry's (:data:`SENSORS`), made with its defaults.  Lidar sensing
+    (:mod:`.sensing`): whatever it names, the odometry (its estimate as the pose), the scanner
+    of ``case``'s physical obstacles and the readings built from them, seeded by the case.
+    """
+    if sensing is not None and sensing.mode == "lidar":
+        if case is None:
+            raise ValueError("lidar sensing scans a case's world: give the case")
+        return lidar_sensors(sensing, limits, case)
     from ..core.sensors import DistanceSensor, HeadingSensor
 
     built: dict[str, Callable[[], Sensor]] = {
@@ -105,6 +123,20 @@ def sensors_for(controller: Controller, limits: Limits) -> list[Sensor]:
     return sensors
 
 
+def lidar_sensors(sensing: SensingSettings, limits: Limits, case: Case) -> list[Sensor]:
+    """The odometry, the scanner of the case's physical obstacles (its regions less the robot's
+    radius) and the readings built from them (:mod:`.sensing`), seeded by the case's index."""
+    scanner = sensing.scanner
+    physical = RegionSet(
+        tuple(physical_obstacle(r, limits.robot_radius) for r in case.world.regions)
+    )
+    return [
+        OdometryReader(sensing.odometry_noise, sensing.gyro, seed=case.index, as_pose=True),
+        LidarReader(scanner, seed=case.index, rate=limits.rate, world=physical),
+        ScanMapReader(scanner, limits.robot_radius, limits.sensing_range),
+    ]
+
+
 def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
     """What ``controller`` is told of ``case`` at the start of its run."""
     return Task(
@@ -121,10 +153,15 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
 
 
 def run_case(
-    controller: Controller, case: Case, limits: Limits, plant: str = "kinematic"
+    controller: Controller,
+    case: Case,
+    limits: Limits,
+    plant: str = "kinematic",
+    sensing: SensingSettings | None = None,
 ) -> RunRecord:
     """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
-    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits)."""
+    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits), sensing as
+    ``sensing`` says (None: the oracle)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -142,7 +179,7 @@ def run_case(
     robot = PLANTS[plant](limits.motion)
     record = run(
         robot,
-        sensors_for(controller, limits),
+        sensors_for(controller, limits, sensing, case),
         controller,
         case.world.packed,
         settings,

@@ -157,6 +157,11 @@ def bench_md(results: dict[str, Any]) -> str:
     limits = settings["limits"]
     sensing_range = float(limits.get("sensing_range", 5.0))
     given = {name: _given(name, sensing_range) for name in summary}
+    sensing = settings.get("sensing")
+    if sensing is not None:  # lidar: every controller reads the same scan and estimate
+        given = {
+            name: (map_given, sensing["description"]) for name, (map_given, _) in given.items()
+        }
     parts: list[str] = []
     for map_given, title in ((True, "Map given"), (False, "Map not given")):
         names = [name for name in summary if given[name][0] is map_given]

@@ -29,6 +29,7 @@ from . import metrics
 from .controllers import CONTROLLERS, make_controller
 from .loop import run_case
 from .sdf import SdfError, load_sdf
+from .sensing import SensingSettings
 from .shortest import shortest_path
 from .suites import BUILT_IN, SuiteError, cylinder_course, example_case, random_circles
 from .world import Case, Limits, World, inflate
@@ -60,6 +61,9 @@ class BenchSettings:
         ``(x, y, theta)``.
     examples_dir : str
         Where the ``examples`` suite reads its scenario files.
+    sensing : SensingSettings
+        What the controllers sense (:mod:`.sensing`): the oracle (default) or a laser scanner
+        and odometry.
     """
 
     suites: tuple[str, ...]
@@ -70,6 +74,7 @@ class BenchSettings:
     start: tuple[float, float, float] | None = None
     goal: tuple[float, ...] | None = None
     examples_dir: str = "examples"
+    sensing: SensingSettings = field(default_factory=SensingSettings)
 
     def __post_init__(self) -> None:
         if not self.suites:
@@ -104,6 +109,17 @@ class BenchSettings:
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data["suites"], data["controllers"] = list(self.suites), list(self.controllers)
+        # The oracle's settings are written as before lidar sensing existed: their fingerprint,
+        # and so --resume into an older run's chunks, is unchanged.
+        if self.sensing.mode == "oracle":
+            del data["sensing"]
+        else:
+            data["sensing"] = {
+                "mode": self.sensing.mode,
+                "odometry": self.sensing.odometry,
+                "scanner": self.sensing.scanner.to_dict(),
+                "description": self.sensing.describe(),
+            }
         return data
 
     def fingerprint(self) -> str:
@@ -214,7 +230,7 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     runs = []
     keep_path = task.index < GALLERY_CASES
     for name in settings.controllers:
-        record = run_case(make_controller(name), case, settings.limits)
+        record = run_case(make_controller(name), case, settings.limits, sensing=settings.sensing)
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have
         # taken is at least the shortest path to the goal less the tolerance (triangle inequality),

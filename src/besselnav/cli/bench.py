@@ -58,6 +58,28 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
     ]
     for name, default, unit in numbers:
         bench.add_argument(f"--{name}", type=float, default=default, help=f"{unit} ({default})")
+    bench.add_argument(
+        "--sensing",
+        default="oracle",
+        metavar="oracle|lidar",
+        help="what the controllers sense: the oracle (the true pose; the regions within 5 m, or "
+        "the exact distance), or a laser scan and the odometry's estimate (default: oracle)",
+    )
+    bench.add_argument(
+        "--odometry",
+        default="fused",
+        metavar="fused|wheels|exact",
+        help="--sensing lidar: wheel odometry with a gyro's heading, the wheels alone, or exact "
+        "(default: fused)",
+    )
+    lidar_numbers: list[tuple[str, float, str]] = [
+        ("lidar-fov", 270.0, "field of view, degrees"),
+        ("lidar-range", 30.0, "range, m"),
+        ("lidar-noise", 0.01, "range noise, m"),
+    ]
+    for name, default, unit in lidar_numbers:
+        bench.add_argument(f"--{name}", type=float, default=default, help=f"{unit} ({default})")
+    bench.add_argument("--lidar-beams", type=int, default=720, help="beams of a scan (720)")
     bench.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "THETA"))
     bench.add_argument(
         "--goal", type=float, nargs="+", metavar="X Y [THETA]", help="goal position (and heading)"
@@ -95,6 +117,12 @@ OPTIONS = {
     "start": "--start",
     "goal": "--goal",
     "resume": "--resume",
+    "sensing": "--sensing",
+    "odometry": "--odometry",
+    "lidar.field_of_view": "--lidar-fov",
+    "lidar.beams": "--lidar-beams",
+    "lidar.max_range": "--lidar-range",
+    "lidar.noise": "--lidar-noise",
 }
 
 #: How the optional part of the benchmark is installed, from an index and from a checkout.
@@ -130,7 +158,9 @@ def run(args: argparse.Namespace) -> int:
     from .. import _validation as check
     from ..bench.report import bench_csv, bench_json, bench_md
     from ..bench.runner import BenchSettings, check_worlds, run_bench
+    from ..bench.sensing import SensingSettings
     from ..bench.world import Limits
+    from ..core.lidar import LaserScanner
     from ..io.output import output_directory
     from .commands import STATUSES_POINTER
     from .examples import examples_directory
@@ -148,7 +178,18 @@ def run(args: argparse.Namespace) -> int:
         goal_tolerance=args.goal_tolerance,
         time_limit=args.time_limit,
     )
+    sensing = SensingSettings(
+        args.sensing,
+        LaserScanner(
+            field_of_view=args.lidar_fov,
+            beams=args.lidar_beams,
+            max_range=args.lidar_range,
+            noise=args.lidar_noise,
+        ),
+        args.odometry,
+    )
     settings = BenchSettings(
+        sensing=sensing,
         suites=tuple(args.suites),
         controllers=args.controllers,
         cases=args.cases,

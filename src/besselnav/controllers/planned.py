@@ -9,7 +9,8 @@ the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, seg
 
 * **Reset.**  The route over the map and the first segment from the start pose.
 * **Each sample**, at heading ``theta = heading - psi`` (``psi`` the via heading):
-  1. a region in sensing range that the map lacks is added to it, and the segment re-planned;
+  1. a region in sensing range that the map lacks is added to it, and the segment re-planned (a
+     circle centred inside the known map, a laser return on a mapped region, is not lacking);
   2. the segment's ``C`` is corrected to the measured position with the least change
      (``G(theta) dC = X_measured - G(theta) C``, minimum norm): the drift of zero-order hold and
      of the acceleration limits (which change ``v`` and ``omega`` by one factor, and so the
@@ -308,8 +309,16 @@ class PlannedBessel:
         seen = sensing.surroundings
         assert seen is not None and self.planner is not None
         new: list[Region] = []
-        for (x, y), r in zip(seen.centres.tolist(), seen.radii.tolist(), strict=True):
-            if (x, y, r) not in self._known:
+        # A seen circle whose centre lies inside the known map is of an obstacle the map holds
+        # (a laser return on a mapped region's boundary): nothing to add.  The oracle's circles
+        # are the map's own, which the set of known circles already skips.
+        centres = seen.centres
+        known_map = self.planner.known_map
+        inside = known_map.clearance(centres) < 0.0 if len(centres) else np.zeros(0, dtype=bool)
+        for (x, y), r, explained in zip(
+            centres.tolist(), seen.radii.tolist(), inside.tolist(), strict=True
+        ):
+            if not explained and (x, y, r) not in self._known:
                 self._known.add((x, y, r))
                 new.append(Circle(x, y, r))
         for region in seen.others:

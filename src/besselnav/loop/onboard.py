@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 from ..core.lidar import LaserScanner, Scan
+from ..core.obstacles import RegionSet
 from ..core.odometry import (
     GYRO_STREAM,
     ODOMETRY_ROTATION_STREAM,
@@ -45,13 +46,23 @@ class LidarReader:
         Seed of its noise.
     rate : float
         Control rate, Hz (the scanner's own ``rate`` is compared with it).
+    world : RegionSet or None
+        What it scans; None: the run's regions (``sample.world``).  The benchmark's regions are
+        inflated by the robot's radius, so it gives the physical obstacles here.
     """
 
     name = "scan"
 
-    def __init__(self, scanner: LaserScanner | None = None, seed: int = 0, rate: float = 1.0):
+    def __init__(
+        self,
+        scanner: LaserScanner | None = None,
+        seed: int = 0,
+        rate: float = 1.0,
+        world: RegionSet | None = None,
+    ) -> None:
         self.scanner = scanner or LaserScanner()
         self.seed = seed
+        self.world = world
         self.ratio = 1.0 if self.scanner.rate is None else min(1.0, self.scanner.rate / rate)
         self.angles = self.scanner.angles()
         self.last: Scan | None = None
@@ -62,7 +73,8 @@ class LidarReader:
     def read(self, sample: Sample, readings: Readings) -> None:
         if due(sample.k, self.ratio):
             scanner = self.scanner
-            exact = scanner.true_ranges(sample.world, sample.x, sample.y, sample.theta)
+            world = sample.world if self.world is None else self.world
+            exact = scanner.true_ranges(world, sample.x, sample.y, sample.theta)
             ranges = scanner.read(exact, *scanner.draws(self.seed, sample.k))
             self.last = Scan(sample.k, self.angles, ranges, scanner.offset, scanner.max_range)
         readings.scan = self.last

@@ -100,6 +100,8 @@ class RollingCostmap:
         self.settings = settings or CostmapSettings()
         n = self.settings.cells
         self.grid = np.full((n, n), UNKNOWN, dtype=np.int8)
+        #: Where the last return marked in each occupied cell fell, m (nan elsewhere).
+        self.returns: FloatArray = np.full((n, n, 2), np.nan)
         #: Grid coordinates (cells) of the window's lower-left corner: the window is always a
         #: whole number of cells from the world's origin, so cells never change their boundaries.
         self.corner = (0, 0)
@@ -119,13 +121,16 @@ class RollingCostmap:
         sx, sy = corner[0] - self.corner[0], corner[1] - self.corner[1]
         if sx or sy:
             moved = np.full_like(self.grid, UNKNOWN)
+            moved_returns = np.full_like(self.returns, np.nan)
             keep_x = slice(max(0, -sx), min(n, n - sx))
             keep_y = slice(max(0, -sy), min(n, n - sy))
             from_x = slice(max(0, sx), min(n, n + sx))
             from_y = slice(max(0, sy), min(n, n + sy))
             if keep_x.start < keep_x.stop and keep_y.start < keep_y.stop:
                 moved[keep_y, keep_x] = self.grid[from_y, from_x]
+                moved_returns[keep_y, keep_x] = self.returns[from_y, from_x]
             self.grid = moved
+            self.returns = moved_returns
             self.corner = corner
 
     def update(self, scan: Scan, pose: tuple[float, float, float]) -> None:
@@ -152,6 +157,7 @@ class RollingCostmap:
         n = settings.cells
         inside = (col >= 0) & (col < n) & (row >= 0) & (row < n)
         self.grid[row[inside], col[inside]] = OCCUPIED
+        self.returns[row[inside], col[inside]] = np.stack([ex[marked], ey[marked]], -1)[inside]
         self._inflate()
 
     def _inflate(self) -> None:
@@ -206,6 +212,17 @@ class RollingCostmap:
         out = np.zeros(row.shape, dtype=bool)
         out[inside] = self.grid[row[inside], col[inside]] != UNKNOWN
         return out
+
+    def returns_near(self, around: tuple[float, float], within: float) -> FloatArray:
+        """The returns the occupied cells hold (each cell the last return marked in it, where
+        it fell, not the cell's centre) within ``within`` (m) of ``around`` (m), shape
+        ``(n, 2)``, in the cells' row-major order."""
+        occupied = self.grid == OCCUPIED
+        points = self.returns[occupied]
+        if len(points):
+            near = np.hypot(points[:, 0] - around[0], points[:, 1] - around[1]) <= within
+            points = points[near]
+        return np.asarray(points, dtype=np.float64).reshape(-1, 2)
 
     def occupied_points(self) -> FloatArray:
         """Centres of the occupied cells, m, shape ``(n, 2)``."""

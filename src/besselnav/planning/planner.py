@@ -206,6 +206,11 @@ class Planner:
     def map(self) -> RegionSet:
         return self._map
 
+    @property
+    def known_map(self) -> RegionSet:
+        """The map as the planner holds it (canonical: duplicates and nested circles dropped)."""
+        return self._map
+
     def add_regions(self, regions: tuple[Region, ...]) -> None:
         """Regions the map lacked: added, and the route dropped (the next plan routes again)."""
         assert self.regions is not None
