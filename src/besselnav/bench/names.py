@@ -10,6 +10,7 @@ CONTROLLER_NAMES = (
     "bessel",
     "bessel-guarded",
     "bessel-planned",
+    "bessel-lidar",
     "polar",
     "polar-cbf",
     "dwa",

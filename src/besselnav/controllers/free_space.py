@@ -24,19 +24,16 @@ _PROFILE_POINTS = 400
 _FINE_POINTS = 300
 
 
-def free_length(
+def path_ahead(
     basis: Basis,
     terms: int,
     coefficients: FloatArray,
     theta: float,
     via: tuple[float, float, float],
-    here: tuple[float, float],
-    disks: tuple[FloatArray, FloatArray],
-    margin: float,
-) -> float:
-    """Length (m) of the predicted path from heading ``theta`` (the via-pose's frame, ``via``
-    in the world) that stays within the free disks ``(centres (n, 2), radii (n,))`` shrunk by
-    ``margin``, up to :data:`LOOKAHEAD` m; ``here`` is the robot's position (m)."""
+) -> tuple[FloatArray, FloatArray]:
+    """Samples (a few mm apart) of the predicted path ``X(theta) = G(theta) C`` from heading
+    ``theta`` (the via-pose's frame, ``via`` in the world) over its first :data:`LOOKAHEAD` m:
+    the points ``(n, 2)`` in the world and their distance along the path ``(n,)``, m."""
     # A coarse grid finds where the path has run LOOKAHEAD m; a fine one (steps of a few mm)
     # samples that stretch.
     s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
@@ -53,7 +50,23 @@ def free_length(
     steps = np.hypot(*np.diff(world, axis=0).T)
     along = np.concatenate([[0.0], np.cumsum(steps)])
     keep = along <= LOOKAHEAD
-    world, along = world[keep], along[keep]
+    return world[keep], along[keep]
+
+
+def free_length(
+    basis: Basis,
+    terms: int,
+    coefficients: FloatArray,
+    theta: float,
+    via: tuple[float, float, float],
+    here: tuple[float, float],
+    disks: tuple[FloatArray, FloatArray],
+    margin: float,
+) -> float:
+    """Length (m) of the predicted path from heading ``theta`` (the via-pose's frame, ``via``
+    in the world) that stays within the free disks ``(centres (n, 2), radii (n,))`` shrunk by
+    ``margin``, up to :data:`LOOKAHEAD` m; ``here`` is the robot's position (m)."""
+    world, along = path_ahead(basis, terms, coefficients, theta, via)
     centres, readings = disks
     radii = readings - margin
     near = (np.hypot(*(centres - np.asarray(here)).T) <= LOOKAHEAD + radii) & (radii > 0.0)
@@ -62,11 +75,16 @@ def free_length(
         return 0.0
     gap = np.hypot(world[:, None, 0] - centres[None, :, 0], world[:, None, 1] - centres[None, :, 1])
     inside = np.any(gap <= radii[None, :], axis=1)
-    outside = np.flatnonzero(~inside)
-    if outside.size == 0:
+    return run_until(~inside, along)
+
+
+def run_until(stop: np.ndarray, along: FloatArray) -> float:
+    """The distance along the path (m, ``along``) to the last sample before the first one
+    where ``stop`` holds (all of it if none does; 0 if the first does)."""
+    first = np.flatnonzero(stop)
+    if first.size == 0:
         return float(along[-1])
-    # The last sample inside: between it and the first outside the path may leave.
-    return float(along[outside[0] - 1]) if outside[0] > 0 else 0.0
+    return float(along[first[0] - 1]) if first[0] > 0 else 0.0
 
 
 def stopping_speed(reach: float, acceleration: float, period: float) -> float:

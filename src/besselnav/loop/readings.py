@@ -18,6 +18,7 @@ from ..core.obstacles import RegionSet
 from .limits import Delivery
 
 if TYPE_CHECKING:
+    from ..mapping.costmap import RollingCostmap
     from .sensors import Surroundings
 
 Pose3 = tuple[float, float, float]
@@ -51,6 +52,8 @@ class Readings:
         self.odometry: Pose3 | None = None
         #: The laser scanner's latest scan (taken at sample ``scan.k``, which may be earlier).
         self.scan: Scan | None = None
+        #: The rolling costmap of the scans, in the odometry's frame.
+        self.costmap: RollingCostmap | None = None
 
 
 @dataclass

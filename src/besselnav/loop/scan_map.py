@@ -14,7 +14,9 @@ updates a :class:`besselnav.mapping.costmap.RollingCostmap` in the odometry's fr
   the benchmark's 0.2 m radius);
 * ``readings.distance``: the clearance of the robot's centre from the nearest return, less the
   robot's radius (the point robot's distance reading; ``+inf`` without a return);
-* ``readings.heading``: the estimate's heading (the distance-only controllers' heading sensor).
+* ``readings.heading``: the estimate's heading (the distance-only controllers' heading sensor);
+* ``readings.costmap``: the costmap itself (``bessel-lidar`` drives only as fast as lets it stop
+  within what it shows free).
 
 Between scans (a scanner slower than the control rate) the map is the last scan's, and the
 readings are recomputed from it and the current estimate.
@@ -89,6 +91,7 @@ class ScanMapReader:
         readings.surroundings = Surroundings(centres, np.full(len(centres), self.grow))
         readings.distance = nearest_return(scan, self.robot_radius)
         readings.heading = theta
+        readings.costmap = self.costmap
 
 
 def nearest_return(scan: Scan, robot_radius: float) -> float:

@@ -161,13 +161,7 @@ class RollingCostmap:
         self._inflate()
 
     def _inflate(self) -> None:
-        occupied = self.grid == OCCUPIED
-        if occupied.any():
-            self.distance = np.asarray(
-                ndimage.distance_transform_edt(~occupied, sampling=self.settings.resolution)
-            )
-        else:
-            self.distance = np.full(self.grid.shape, np.inf)
+        self.distance = _distance_to(self.grid == OCCUPIED, self.settings.resolution)
 
     def cost(self) -> np.ndarray[Any, Any]:
         """nav2's cost of every cell (0 .. 255, ``uint8``), from the last update."""
@@ -203,6 +197,35 @@ class RollingCostmap:
         out[inside] = self.distance[row[inside], col[inside]]
         return out - math.sqrt(2.0) * self.settings.resolution
 
+    def unseen_within(
+        self, points: ArrayLike, radius: float, here: tuple[float, float]
+    ) -> np.ndarray[Any, Any]:
+        """Whether space the scans have not shown lies within ``radius`` (m) of each of
+        ``points (n, 2)``: an unknown cell (or the outside of the window) whose centre is
+        within ``radius`` of the centre of the point's cell, the cells within ``radius`` and a
+        cell's diagonal of ``here`` (the robot's position, m) excepted (where the robot stands
+        there is nothing, seen or not: the scanner does not see the rear of its own disc)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        r, n = self.settings.resolution, self.settings.cells
+        row, col = self.cell_of(p)
+        pad = math.ceil(radius / r) + 1
+        top, left = int(row.min()) - pad, int(col.min()) - pad
+        bottom, right = int(row.max()) + pad + 1, int(col.max()) + pad + 1
+        # The local window, unknown outside the map's.
+        unknown = np.ones((bottom - top, right - left), dtype=bool)
+        rows = slice(max(top, 0), min(bottom, n))
+        cols = slice(max(left, 0), min(right, n))
+        if rows.start < rows.stop and cols.start < cols.stop:
+            unknown[rows.start - top : rows.stop - top, cols.start - left : cols.stop - left] = (
+                self.grid[rows, cols] == UNKNOWN
+            )
+        ys = (np.arange(top, bottom) + self.corner[1] + 0.5) * r
+        xs = (np.arange(left, right) + self.corner[0] + 0.5) * r
+        under = np.hypot(xs[None, :] - here[0], ys[:, None] - here[1]) <= radius + math.sqrt(2) * r
+        unknown &= ~under
+        distance = _distance_to(unknown, r)
+        return np.asarray(distance[row - top, col - left] < radius, dtype=bool)
+
     def known(self, points: ArrayLike) -> np.ndarray[Any, Any]:
         """Whether the cells of ``points (..., 2)`` are in the window and seen (free or
         occupied)."""
@@ -229,6 +252,14 @@ class RollingCostmap:
         rows, cols = np.nonzero(self.grid == OCCUPIED)
         r = self.settings.resolution
         return np.stack([(cols + self.corner[0] + 0.5) * r, (rows + self.corner[1] + 0.5) * r], -1)
+
+
+def _distance_to(cells: np.ndarray[Any, Any], resolution: float) -> FloatArray:
+    """The distance (m) from every cell's centre to the nearest of ``cells`` (True) centre;
+    ``+inf`` everywhere when there is none."""
+    if not cells.any():
+        return np.full(cells.shape, np.inf)
+    return np.asarray(ndimage.distance_transform_edt(~cells, sampling=resolution))
 
 
 __all__ = [

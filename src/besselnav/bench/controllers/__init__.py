@@ -10,6 +10,7 @@ import difflib
 from collections.abc import Callable
 
 from ... import _validation as check
+from ...controllers.lidar import LidarBessel
 from ...controllers.planned import PlannedBessel
 from ...controllers.sensed import SensedBessel
 from .base import Controller, Pose3
@@ -30,6 +31,7 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "bessel": BesselNav,
     "bessel-guarded": BesselGuarded,
     "bessel-planned": BesselPlanned,
+    "bessel-lidar": LidarBessel,
     "polar": Polar,
     "polar-cbf": PolarCBF,
     "dwa": DynamicWindow,
@@ -63,6 +65,7 @@ __all__ = [
     "Controller",
     "DwaPlanned",
     "DynamicWindow",
+    "LidarBessel",
     "Mppi",
     "MppiPlanned",
     "MppiSettings",

@@ -1,0 +1,197 @@
+"""Bessel's controller on planned segments over the map its laser scans build: ``bessel-lidar``.
+
+It is given no map.  It reads what a robot with a laser scanner and odometry has (the benchmark's
+``--sensing lidar``, :mod:`besselnav.bench.sensing`): its pose as the odometry estimates it, the
+circles about the scan's returns within the sensing range (the robot's radius plus two sigma of
+the range noise about each return a rolling costmap holds), the distance to the nearest return,
+and the costmap.  Its parts (``docs/avoidance.md``): the map **sensed** (from scans), segments
+**planned** (:class:`.planned.PlannedBessel`'s: each certified clear of the map by the planner's
+margin), the **paper's** reflex (eq. 6) at a contact, and:
+
+* **The map, from the returns.**  A return's circle joins the map unless its centre lies deeper
+  than ``spacing`` inside a circle already there, so that the map's circles stand at most
+  ``spacing`` apart along what was seen and their union holds the inflated obstacle's boundary
+  between them to the sagitta of that spacing (0.6 mm at 5 cm with the benchmark's radius,
+  :data:`SAGITTA_ALLOWANCE` added to every radius).  A circle that joins re-plans the segment
+  only if it breaks the current certificate: it comes within the planner's margin of the
+  predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the current heading).
+* **Unseen space is not free for the speed.**  The command of eq. (3) is scaled down (``u1`` and
+  ``u2`` by one factor: the same path, travelled more slowly) so that the robot can stop, after
+  one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
+  along which the robot's whole disc lies in space its scans have shown (no unknown cell's centre
+  within the robot's radius of the point's cell: :meth:`RollingCostmap.unseen_within`; only the
+  start pose's disc counts as seen without a scan, where the robot stands at the start) and
+  which keeps half the planner's margin from every circle of the map:
+  ``v T + v^2 / (2 a_max) <= l``.  The planner plans through unseen space (the route to a goal
+  not yet seen must go somewhere); the robot drives into it only as fast as its scans let it
+  stop short of what they have not shown.
+* **A look.**  Held at rest by unseen space (the 90 degrees a 270-degree scanner leaves behind
+  the robot, into which a segment of the closed form often starts, backwards), it turns in place
+  by :data:`LOOK_ANGLE` at half the turn-rate limit, which sweeps that space into view, and plans
+  again from there.
+
+Gains: :class:`.planned.PlannedBessel`'s (``N = 4``, ``beta = -5``, the planner's defaults),
+``spacing`` 0.05 m (the costmap's cell).  Not tuned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core.obstacles import Circle, Region
+from ..loop.protocols import Task
+from ..loop.sensors import Readings
+from ..mapping.costmap import RollingCostmap
+from ..planning.planner import PlannerSettings
+from .free_space import path_ahead, run_until, stopping_speed
+from .planned import PlannedBessel
+
+#: Below this speed (m/s), held back by space it has not seen, it turns in place to look.
+LOOK_BELOW = 0.05
+#: How far it turns to look, rad (what a 270-degree scanner leaves unseen behind, and as much
+#: again: the turn sweeps the rear into view).
+LOOK_ANGLE = math.pi
+#: The planner's margin, m: twice bessel-planned's, so that the lowest of a scan's noisy returns
+#: (some two sigma low, 2 cm with the benchmark's scanner) does not read as a contact where the
+#: certified path keeps its margin.
+LIDAR_MARGIN = 0.08
+#: Added to every return circle's radius: the sagitta, with the spacing's default and the
+#: benchmark's radius, of the chord between two neighbouring circles, rounded up, m.
+SAGITTA_ALLOWANCE = 0.002
+
+
+class LidarBessel(PlannedBessel):
+    """Planned segments of Bessel's controller over the map of its scans (module docstring).
+
+    Parameters
+    ----------
+    spacing : float
+        How far apart (m, ``> 0``) the map's return circles may stand: a return whose circle's
+        centre lies deeper than this inside a circle of the map adds nothing.
+    **options
+        :class:`.planned.PlannedBessel`'s.
+    """
+
+    name = "bessel-lidar"
+    map_given = False
+
+    def __init__(
+        self, spacing: float = 0.05, margin: float = LIDAR_MARGIN, **options: object
+    ) -> None:
+        if "settings" not in options:
+            options["settings"] = PlannerSettings(margin=margin)
+        super().__init__(**options)  # type: ignore[arg-type]
+        self.spacing = spacing
+        self.speed_capped = 0
+        self.looks = 0
+        self._start = (0.0, 0.0)
+        self._costmap: RollingCostmap | None = None
+        self._look_left = 0.0
+        self._look_turn = 0.0
+        self._blocked_by_unseen = False
+
+    def reset(self, task: Task) -> None:
+        self._start = (task.start[0], task.start[1])
+        self.speed_capped = self.looks = 0
+        self._look_left = 0.0
+        super().reset(task)
+
+    def compute_command(self, sensing: Readings) -> tuple[float, float]:
+        self._costmap = sensing.costmap
+        pose = sensing.pose
+        if self._look_left > 0.0 and pose is not None:
+            return self._look(sensing)
+        u1, u2 = super().compute_command(sensing)
+        if u1 == 0.0 or self.segment is None or pose is None or self.ending is not None:
+            return u1, u2
+        safe = self._safe_speed(pose[2] - self.psi)
+        if abs(u1) <= safe:
+            return u1, u2
+        self.speed_capped += 1
+        if safe < LOOK_BELOW and self._blocked_by_unseen and abs(sensing.applied[0]) < LOOK_BELOW:
+            # At rest before space it has not seen: turn in place to scan it (the rear of a
+            # 270-degree scanner's view), then plan again from there.
+            self.looks += 1
+            self._look_left = LOOK_ANGLE
+            self._look_turn = math.copysign(0.5 * self.limits.max_turn_rate, u2 or 1.0)
+            return self._look(sensing)
+        factor = safe / abs(u1)
+        return u1 * factor, u2 * factor
+
+    def _look(self, sensing: Readings) -> tuple[float, float]:
+        """One sample of the look: turning in place; at its end, a new plan."""
+        self._look_left -= abs(self._look_turn) / self.rate
+        if self._look_left <= 0.0:
+            assert sensing.pose is not None
+            self._look_left = 0.0
+            self._progress = 0.0
+            self._plan(sensing.pose, 0.0)
+            return 0.0, 0.0
+        return 0.0, self._look_turn
+
+    def _new_regions(self, sensing: Readings) -> bool:
+        """Add the return circles the map lacks (module docstring); True when one breaks the
+        current segment's certificate (or there is no segment), so that it is re-planned."""
+        seen = sensing.surroundings
+        assert seen is not None and self.planner is not None
+        centres, radii = seen.centres, seen.radii
+        if not len(centres):
+            return False
+        depth = self.planner.known_map.clearance(centres) if self.planner.regions else None
+        fresh = np.ones(len(centres), dtype=bool) if depth is None else depth > -self.spacing
+        kept: list[tuple[float, float]] = []
+        new: list[Region] = []
+        for (x, y), r in zip(centres[fresh].tolist(), radii[fresh].tolist(), strict=True):
+            # Among the fresh ones too: one every ``spacing``.
+            if any(math.hypot(x - kx, y - ky) < r - self.spacing for kx, ky in kept):
+                continue
+            kept.append((x, y))
+            new.append(Circle(x, y, r + SAGITTA_ALLOWANCE))
+        if not new:
+            return False
+        self.appeared += len(new)
+        self.planner.add_regions(tuple(new))
+        return self._breaks_certificate(new, sensing)
+
+    def _breaks_certificate(self, new: list[Region], sensing: Readings) -> bool:
+        if self.segment is None or sensing.pose is None:
+            return True
+        theta = sensing.pose[2] - self.psi
+        if theta == 0.0:
+            return True
+        ahead, _ = path_ahead(
+            self.controller.basis, self.terms, self.coefficients, theta, self.segment.via
+        )
+        centres = np.array([(c.x, c.y) for c in new if isinstance(c, Circle)])
+        radii = np.array([c.radius for c in new if isinstance(c, Circle)])
+        gap = np.hypot(
+            ahead[:, None, 0] - centres[None, :, 0], ahead[:, None, 1] - centres[None, :, 1]
+        )
+        return bool((gap - radii[None, :]).min() < self.settings.margin)
+
+    def _safe_speed(self, theta: float) -> float:
+        """The largest speed (m/s) from which the robot stops within the seen-free length of its
+        predicted path (module docstring)."""
+        costmap = self._costmap
+        if costmap is None or theta == 0.0 or self.segment is None:
+            return math.inf
+        assert self.planner is not None
+        ahead, along = path_ahead(
+            self.controller.basis, self.terms, self.coefficients, theta, self.segment.via
+        )
+        unseen = costmap.unseen_within(ahead, costmap.settings.robot_radius, self._start)
+        blocked = unseen.copy()
+        if self.planner.regions:
+            blocked |= self.planner.known_map.clearance(ahead) < 0.5 * self.settings.margin
+        reach = run_until(blocked, along)
+        first = np.flatnonzero(blocked)
+        self._blocked_by_unseen = bool(first.size and unseen[first[0]])
+        return stopping_speed(reach, self.limits.max_acceleration, 1.0 / self.rate)
+
+    def counters(self) -> dict[str, int]:
+        return {**super().counters(), "speed_capped": self.speed_capped}
+
+
+__all__ = ["SAGITTA_ALLOWANCE", "LidarBessel"]
