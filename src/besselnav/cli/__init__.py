@@ -33,6 +33,7 @@ from .commands import (
 )
 from .examples import add_parser as add_examples
 from .examples import scenario_path
+from .explore import add_parser as add_explore
 from .export import add_parser as add_export
 
 
@@ -261,6 +262,7 @@ def _parser() -> argparse.ArgumentParser:
     add_bench(commands, _common)
     add_export(commands, _common)
     add_examples(commands, _common)
+    add_explore(commands)
     return parser
 
 

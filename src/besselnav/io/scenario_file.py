@@ -136,13 +136,19 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(
             f"{path}: not a text file in UTF-8 (byte {error.start}: {error.reason})"
         ) from None
+    return loads_scenario(text, source=str(path), default_name=path.stem)
+
+
+def loads_scenario(text: str, source: str, default_name: str) -> Scenario:
+    """Read and validate a scenario file's text (see :func:`load_scenario`); ``source`` begins
+    every message (``besselnav explore`` gives the name of the file a browser uploaded)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+        raise ScenarioError(f"{source}: not valid TOML: {error}") from None
     except RecursionError:
-        raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deep") from None
-    return parse_scenario(data, source=str(path), default_name=path.stem)
+        raise ScenarioError(f"{source}: not valid TOML: arrays or tables nested too deep") from None
+    return parse_scenario(data, source=source, default_name=default_name)
 
 
 def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> Scenario:
