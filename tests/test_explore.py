@@ -31,7 +31,8 @@ EXAMPLES = ROOT / "examples"
 @pytest.fixture
 def explorer() -> Iterator[ExploreServer]:
     running = ExploreServer(load_scenario(EXAMPLES / "paper.toml"))
-    thread = threading.Thread(target=running.serve_forever, daemon=True)
+    # A short poll: shutdown() waits for serve_forever to look.
+    thread = threading.Thread(target=running.serve_forever, args=(0.02,), daemon=True)
     thread.start()
     yield running
     running.shutdown()

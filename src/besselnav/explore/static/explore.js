@@ -261,7 +261,7 @@ function renderSummary() {
   message.textContent = state.error || "";
   const answer = state.answer;
   $("scene-name").textContent = state.scene.name || "";
-  document.body.dataset.state = state.pending ? "busy" : state.error ? "error" : answer ? "idle" : "empty";
+  document.body.dataset.state = state.pending || state.frame ? "busy" : state.error ? "error" : answer ? "idle" : "empty";
   if (!answer) return;
   const summary = answer.summary;
   const status = $("status");
@@ -358,6 +358,8 @@ function renderSeries() {
 // Talking to the server.
 
 function scheduleCompute() {
+  // One request per frame at most, however fast the pointer moves; the page is busy from now.
+  document.body.dataset.state = "busy";
   if (!state.frame) state.frame = requestAnimationFrame(() => { state.frame = 0; compute(); });
 }
 
@@ -402,7 +404,7 @@ function finish() {
 function showBusy() {
   clearInterval(state.busyTimer);
   const busy = $("busy");
-  document.body.dataset.state = state.pending ? "busy" : state.error ? "error" : state.answer ? "idle" : "empty";
+  document.body.dataset.state = state.pending || state.frame ? "busy" : state.error ? "error" : state.answer ? "idle" : "empty";
   if (!state.pending) { busy.hidden = true; return; }
   const tell = () => {
     if (!state.pending) return;
@@ -437,6 +439,7 @@ async function saveScene() {
 }
 
 async function loadScene(file) {
+  document.body.dataset.state = "busy"; // until the loaded scene's run is drawn
   try {
     const response = await post("api/load", await file.text(), {
       "Content-Type": "application/toml", "X-Explore-Filename": encodeURIComponent(file.name),
@@ -448,7 +451,9 @@ async function loadScene(file) {
     fillForm();
     fitView();
     render();
-    compute();
+    await compute();
+    fitView(); // the view holds the path too, now that it is known
+    render();
   } catch (error) {
     state.error = error.message;
     render();
@@ -456,11 +461,11 @@ async function loadScene(file) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Figures for download: the SVG as drawn, handles left out; a PNG drawn from it at twice the size.
+// Figures for download: the SVG as drawn, the round handles left out; a PNG drawn from it at twice the size.
 
 function figure(svg) {
   const copy = svg.cloneNode(true);
-  copy.querySelectorAll(".handle, .handle-tip").forEach((node) => node.remove());
+  copy.querySelectorAll(".handle").forEach((node) => node.remove());
   copy.setAttribute("xmlns", NS);
   copy.removeAttribute("style");
   return new XMLSerializer().serializeToString(copy);
