@@ -350,7 +350,9 @@ def test_a_newer_edit_stops_a_run_under_way(
     monkeypatch.setattr(scene, "run", slow_run)
     answers: dict[int, Any] = {}
     older = threading.Thread(
-        target=lambda: answers.setdefault(1, post_json(explorer, "/api/simulate", tables("paper"), 1))
+        target=lambda: answers.setdefault(
+            1, post_json(explorer, "/api/simulate", tables("paper"), 1)
+        )
     )
     older.start()
     assert started.wait(30)

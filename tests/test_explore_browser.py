@@ -75,7 +75,9 @@ def page(explorer: ExploreServer) -> Iterator[Any]:
     with playwright_api.sync_playwright() as driver:
         # --no-sandbox: CI runs as root, where Chromium's sandbox refuses to start.
         browser = driver.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        context = browser.new_context(accept_downloads=True, viewport={"width": 1400, "height": 950})
+        context = browser.new_context(
+            accept_downloads=True, viewport={"width": 1400, "height": 950}
+        )
         opened = context.new_page()
         errors: list[str] = []
         opened.on("pageerror", lambda error: errors.append(str(error)))
@@ -83,9 +85,11 @@ def page(explorer: ExploreServer) -> Iterator[Any]:
         refused = "Failed to load resource: the server responded with a status of 400"
         opened.on(
             "console",
-            lambda message: errors.append(message.text)
-            if message.type == "error" and not message.text.startswith(refused)
-            else None,
+            lambda message: (
+                errors.append(message.text)
+                if message.type == "error" and not message.text.startswith(refused)
+                else None
+            ),
         )
         opened.goto(explorer.url)
         settled(opened)

@@ -62,7 +62,11 @@ def test_a_wheel_built_from_the_checkout_runs_its_examples_and_bench_elsewhere(t
     (wheel,) = (source / "dist").glob("besselnav-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         shipped = {Path(n).name for n in archive.namelist() if n.startswith("besselnav/examples/")}
+        page = {n for n in archive.namelist() if n.startswith("besselnav/explore/static/")}
     assert shipped == {p.name for p in (ROOT / "examples").glob("*.toml")}
+    # besselnav explore's page ships in the package: nothing is fetched at run time.
+    static = ROOT / "src" / "besselnav" / "explore" / "static"
+    assert page == {f"besselnav/explore/static/{p.name}" for p in static.iterdir()}
     venv = tmp_path / "venv"
     run(python, "-m", "venv", str(venv))
     run(str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(wheel))

@@ -62,7 +62,9 @@ def run(args: argparse.Namespace) -> int:
     from .examples import scenario_path
 
     # main() has made SCENARIO a file's path already (an example's name found).
-    scenario = load_scenario(args.scenario if args.scenario is not None else scenario_path(Path("paper")))
+    scenario = load_scenario(
+        args.scenario if args.scenario is not None else scenario_path(Path("paper"))
+    )
     try:
         server = ExploreServer(scenario, args.port, log=args.log)
     except OSError as error:
@@ -75,4 +77,3 @@ def run(args: argparse.Namespace) -> int:
     finally:
         server.server_close()
     return 0  # pragma: no cover - serve_forever returns only when interrupted
-
