@@ -280,6 +280,21 @@ def test_a_client_off_the_loopback_address_is_refused(address: str) -> None:
     )
 
 
+def test_a_client_gone_before_the_answer_is_no_error(capsys: pytest.CaptureFixture[str]) -> None:
+    """The page aborts a request when a newer edit comes (AbortController): the server finds the
+    connection closed when it answers, and lets it go, printing nothing."""
+    running = ExploreServer(load_scenario(EXAMPLES / "paper.toml"))
+    ours, theirs = socket.socketpair()
+    try:
+        theirs.sendall(f"GET /api/initial HTTP/1.1\r\nHost: {running.url[7:-1]}\r\n\r\n".encode())
+        theirs.close()  # gone before the answer
+        server.Handler(ours, ("127.0.0.1", 40000), running)
+    finally:
+        ours.close()
+        running.server_close()
+    assert capsys.readouterr().err == ""
+
+
 def test_loopback_addresses() -> None:
     assert server.loopback("127.0.0.1") and server.loopback("127.3.2.1")
     assert server.loopback("::1") and server.loopback("::ffff:127.0.0.1")

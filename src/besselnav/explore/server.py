@@ -159,14 +159,20 @@ class Handler(BaseHTTPRequestHandler):
 
     def _answer(self, handle: Any) -> None:
         try:
-            self._check_client()
-            handle()
-        except Refused as refused:
-            self._send_json(refused.status, {"error": refused.message})
-        except Exception as error:  # a defect of the server: one line, no traceback to the page
-            message = " ".join(f"{type(error).__name__}: {error}".split())
-            sys.stderr.write(f"besselnav explore: internal error: {message}\n")
-            self._send_json(HTTPStatus.INTERNAL_SERVER_ERROR, {"error": f"internal: {message}"})
+            try:
+                self._check_client()
+                handle()
+            except Refused as refused:
+                self._send_json(refused.status, {"error": refused.message})
+            except (BrokenPipeError, ConnectionResetError):
+                raise
+            except Exception as error:  # a defect of the server: one line, no traceback
+                message = " ".join(f"{type(error).__name__}: {error}".split())
+                sys.stderr.write(f"besselnav explore: internal error: {message}\n")
+                self._send_json(HTTPStatus.INTERNAL_SERVER_ERROR, {"error": f"internal: {message}"})
+        except (BrokenPipeError, ConnectionResetError):
+            # The page gave up on the request (a newer edit aborted it): nobody to answer.
+            self.close_connection = True
 
     def _check_client(self) -> None:
         address = str(self.client_address[0])

@@ -273,7 +273,8 @@ function renderSummary() {
   $("min-clearance").textContent = summary.min_clearance === null ? "no regions" : `${fmt(summary.min_clearance)} m`;
   $("compute").textContent = `${fmt(answer.compute_ms, 3)} ms on the server, ${fmt(answer.round_trip_ms, 3)} ms round trip`;
   $("warnings").replaceChildren(...answer.warnings.map((text) => Object.assign(document.createElement("li"), { textContent: text })));
-  $("events").replaceChildren(...answer.events.map((event) => Object.assign(document.createElement("li"), {
+  $("events").replaceChildren(...(answer.events.length ? [] : [Object.assign(document.createElement("li"),
+    { textContent: "none", className: "none" })]), ...answer.events.map((event) => Object.assign(document.createElement("li"), {
     textContent: `t ${fmt(event.t)} s, heading ${fmt(event.theta)} rad, at (${fmt(event.x)}, ${fmt(event.y)}), ` +
       `obstacles[${event.obstacle}], u1 ${fmt(event.u1_before)} -> ${fmt(event.u1_after)} m/s`,
   })));
