@@ -378,19 +378,28 @@ def test_a_newer_edit_stops_a_run_under_way(
     assert newer[0] == 200
 
 
-def test_the_engine_stops_when_its_progress_callback_raises() -> None:
-    """What the server relies on: the planned mode's engine lets the exception of its progress
-    callback through, at its first report, without finishing the run."""
+@pytest.mark.parametrize(
+    ("example", "engine"),
+    [
+        ("planned-clutter", "analytic"),
+        ("paper", "analytic"),
+        ("paper", "ode"),
+        ("paper-diffdrive", "sampled"),
+    ],
+)
+def test_the_engine_stops_when_its_progress_callback_raises(example: str, engine: str) -> None:
+    """What the server relies on: each engine (and the planned mode) reports progress and lets
+    the exception of its progress callback through, at its first report, unfinished."""
     calls = []
 
     def stop(fraction: float) -> None:
         calls.append(fraction)
         raise server.Superseded("newer edit")
 
-    planned = load_scenario(EXAMPLES / "planned-clutter.toml")
+    chosen = load_scenario(EXAMPLES / f"{example}.toml").replace_settings(engine=engine)
     with pytest.raises(server.Superseded):
-        scene.run(planned, stop)
-    assert len(calls) == 1
+        scene.run(chosen, stop)
+    assert len(calls) == 1 and calls[0] < 1
 
 
 # The command ----------------------------------------------------------------------------------

@@ -37,6 +37,7 @@ from importlib import resources
 from typing import Any
 from urllib.parse import unquote
 
+from .._validation import ParameterError
 from ..scenario import Scenario
 from . import scene
 
@@ -263,7 +264,7 @@ class Handler(BaseHTTPRequestHandler):
                 edits.check(edit)
             except Superseded as superseded:
                 raise Refused(HTTPStatus.CONFLICT, str(superseded)) from None
-            except ValueError as error:  # what an engine asks of a scene (engines.check)
+            except ParameterError as error:  # what an engine asks of a scene (engines.check)
                 raise Refused(HTTPStatus.BAD_REQUEST, f"{scene.SOURCE}: {error}") from None
             except RuntimeError as error:
                 message = " ".join(str(error).split())
