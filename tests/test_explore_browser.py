@@ -70,32 +70,36 @@ def explorer(tmp_path: Path) -> Iterator[ExploreServer]:
     thread.join(timeout=10)
 
 
-@pytest.fixture
-def page(explorer: ExploreServer) -> Iterator[Any]:
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """One Chromium for the module's tests (its start is most of a test's time)."""
     with playwright_api.sync_playwright() as driver:
         # --no-sandbox: CI runs as root, where Chromium's sandbox refuses to start.
-        browser = driver.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        context = browser.new_context(
-            accept_downloads=True, viewport={"width": 1400, "height": 950}
-        )
-        opened = context.new_page()
-        errors: list[str] = []
-        opened.on("pageerror", lambda error: errors.append(str(error)))
-        # The browser logs each refused request (a 400 the test asks for) as an error too.
-        refused = "Failed to load resource: the server responded with a status of 400"
-        opened.on(
-            "console",
-            lambda message: (
-                errors.append(message.text)
-                if message.type == "error" and not message.text.startswith(refused)
-                else None
-            ),
-        )
-        opened.goto(explorer.url)
-        settled(opened)
-        yield opened
-        context.close()
-        browser.close()
+        launched = driver.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield launched
+        launched.close()
+
+
+@pytest.fixture
+def page(browser: Any, explorer: ExploreServer) -> Iterator[Any]:
+    context = browser.new_context(accept_downloads=True, viewport={"width": 1400, "height": 950})
+    opened = context.new_page()
+    errors: list[str] = []
+    opened.on("pageerror", lambda error: errors.append(str(error)))
+    # The browser logs each refused request (a 400 the test asks for) as an error too.
+    refused = "Failed to load resource: the server responded with a status of 400"
+    opened.on(
+        "console",
+        lambda message: (
+            errors.append(message.text)
+            if message.type == "error" and not message.text.startswith(refused)
+            else None
+        ),
+    )
+    opened.goto(explorer.url)
+    settled(opened)
+    yield opened
+    context.close()
     assert errors == []
 
 

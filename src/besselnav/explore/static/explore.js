@@ -307,7 +307,7 @@ function renderSeries() {
   if (!answer) return;
   const { t } = answer.samples;
   const rows = [["u1", "m/s"], ["u2", "rad/s"], ["theta", "rad"], ["clearance", "m"]];
-  const left = 78, right = 12, top = 8, bottom = 24, gap = 10;
+  const left = 100, right = 12, top = 8, bottom = 24, gap = 10;
   const band = (h - top - bottom - gap * (rows.length - 1)) / rows.length;
   const t0 = t[0], t1 = t[t.length - 1] > t0 ? t[t.length - 1] : t0 + 1;
   const X = (ti) => left + (w - left - right) * (ti - t0) / (t1 - t0);
