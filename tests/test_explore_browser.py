@@ -5,7 +5,7 @@ the path and see the status, the number of switches and the path become what
 see the same run; download the plane's figure; write a screenshot (``explore.png`` in the test's
 ``tmp_path``).
 
-Skipped, saying why, without Playwright (``pip install -e '.[explore-test]'``) or without a
+Skipped, saying why, without Playwright (``pip install -e '.[test]'``) or without a
 Chromium (``apt-get install chromium``; or name one in ``BESSELNAV_CHROMIUM``).
 """
 
@@ -27,7 +27,7 @@ from besselnav.explore import ExploreServer, scene
 
 playwright_api = pytest.importorskip(
     "playwright.sync_api",
-    reason="the browser test needs Playwright: pip install -e '.[explore-test]'",
+    reason="the browser test needs Playwright: pip install -e '.[test]'",
 )
 
 ROOT = Path(__file__).resolve().parents[1]
