@@ -1,0 +1,79 @@
+"""bessel-lidar (besselnav.controllers.lidar) and the costmap's unseen space it drives by: it never
+enters a region, on random worlds it has to discover through its scans (the loop's continuous
+collision check judges), and it is given nothing but the scan and the odometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from besselnav.bench.controllers import make_controller
+from besselnav.bench.loop import run_case
+from besselnav.bench.sensing import SensingSettings
+from besselnav.bench.world import Case, Limits, World
+from besselnav.controllers.lidar import LidarBessel
+from besselnav.core.lidar import LaserScanner, Scan
+from besselnav.core.obstacles import Circle
+from besselnav.mapping.costmap import RollingCostmap
+from helpers import examples
+
+LIMITS = Limits(time_limit=25.0)
+
+
+def random_case(seed: int) -> Case:
+    """Up to six cylinders (0.1 to 0.4 m, inflated by the robot's 0.2 m) between a start at the
+    origin and a goal 5 m away, none within 0.6 m of either."""
+    rng = np.random.default_rng(seed)
+    goal = (5.0, float(rng.uniform(-1.5, 1.5)))
+    regions = []
+    for _ in range(int(rng.integers(2, 7))):
+        c = rng.uniform([0.8, -1.8], [4.2, 1.8])
+        if min(np.hypot(*c), np.hypot(c[0] - goal[0], c[1] - goal[1])) < 0.6 + 0.6:
+            continue
+        regions.append(Circle(float(c[0]), float(c[1]), float(rng.uniform(0.1, 0.4)) + 0.2))
+    start = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+    return Case("random", seed, World(tuple(regions), (-1.0, 6.0, -3.0, 3.0)), start, goal)
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=examples(4), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_it_never_enters_a_region(seed: int) -> None:
+    case = random_case(seed)
+    record = run_case(
+        make_controller("bessel-lidar"), case, LIMITS, sensing=SensingSettings("lidar")
+    )
+    assert record.status != "collision"
+    assert record.min_clearance > 0.0
+
+
+def test_it_reaches_a_goal_behind_a_cylinder_it_could_not_see_from_the_start() -> None:
+    # Facing away from the goal: the cylinder and the goal are in the scanner's blind quarter.
+    world = World((Circle(2.5, 0.0, 0.5),), (-1.0, 6.0, -3.0, 3.0))
+    case = Case("behind", 0, world, (0.0, 0.0, math.pi), (5.0, 0.0))
+    controller = make_controller("bessel-lidar")
+    assert isinstance(controller, LidarBessel)
+    record = run_case(controller, case, LIMITS, sensing=SensingSettings("lidar"))
+    assert record.status == "success", record.status
+    assert record.min_clearance > 0.0
+
+
+def test_unseen_space_is_what_no_scan_has_shown() -> None:
+    # One beam along +x from the origin, 2 m to a wall: the cells it crossed are seen.
+    scanner = LaserScanner(field_of_view=1.0, beams=1, noise=0.0)
+    scan = Scan(0, scanner.angles(), np.array([2.0]), (0.0, 0.0), 30.0)
+    costmap = RollingCostmap()
+    costmap.update(scan, (0.0, 0.0, 0.0))
+    here = (0.0, 0.0)
+    # On the beam, a point 1 m out has unknown cells beside it (a beam is one cell wide): its
+    # disc of 0.2 m is not seen; a disc of a hundredth of a millimetre is.
+    on_beam = np.array([[1.0, 0.025]])
+    assert costmap.unseen_within(on_beam, 0.2, here)[0]
+    assert not costmap.unseen_within(on_beam, 1e-5, here)[0]
+    # The start's own disc counts as seen; just beyond it does not.
+    assert not costmap.unseen_within(np.array([[0.0, 0.0]]), 0.2, here)[0]
+    assert costmap.unseen_within(np.array([[-0.2, 0.0]]), 0.2, here)[0]
+    # Outside the window, everything is unseen.
+    assert costmap.unseen_within(np.array([[40.0, 0.0]]), 0.01, here)[0]
