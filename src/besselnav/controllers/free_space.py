@@ -30,17 +30,19 @@ def path_ahead(
     coefficients: FloatArray,
     theta: float,
     via: tuple[float, float, float],
+    coarse_points: int = _PROFILE_POINTS,
+    fine_points: int = _FINE_POINTS,
 ) -> tuple[FloatArray, FloatArray]:
-    """Samples (a few mm apart) of the predicted path ``X(theta) = G(theta) C`` from heading
-    ``theta`` (the via-pose's frame, ``via`` in the world) over its first :data:`LOOKAHEAD` m:
-    the points ``(n, 2)`` in the world and their distance along the path ``(n,)``, m."""
-    # A coarse grid finds where the path has run LOOKAHEAD m; a fine one (steps of a few mm)
-    # samples that stretch.
-    s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
+    """Samples of the predicted path ``X(theta) = G(theta) C`` from heading ``theta`` (the
+    via-pose's frame, ``via`` in the world) over its first :data:`LOOKAHEAD` m: the points
+    ``(n, 2)`` in the world and their distance along the path ``(n,)``, m; ``fine_points`` of
+    them over the stretch (a few mm apart by default), found on ``coarse_points`` headings."""
+    # A coarse grid finds where the path has run LOOKAHEAD m; a fine one samples that stretch.
+    s = np.linspace(0.0, 7.0, coarse_points)
     coarse = basis.position_matrix(theta * np.exp(-s), terms) @ coefficients
     run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(coarse, axis=0).T))])
     end = int(np.searchsorted(run, LOOKAHEAD))
-    s = np.linspace(0.0, float(s[min(end + 1, len(s) - 1)]), _FINE_POINTS)
+    s = np.linspace(0.0, float(s[min(end + 1, len(s) - 1)]), fine_points)
     local = basis.position_matrix(theta * np.exp(-s), terms) @ coefficients  # (n, 2), via frame
     qx, qy, psi = via
     c, si = math.cos(psi), math.sin(psi)

@@ -48,6 +48,8 @@ from ..planning.planner import PlannerSettings
 from .free_space import path_ahead, run_until, stopping_speed
 from .planned import PlannedBessel
 
+#: Headings and samples of the predicted path ahead (its first metre about 1 cm apart).
+AHEAD_COARSE, AHEAD_FINE = 120, 100
 #: Below this speed (m/s), held back by space it has not seen, it turns in place to look.
 LOOK_BELOW = 0.05
 #: How far it turns to look, rad (what a 270-degree scanner leaves unseen behind, and as much
@@ -91,6 +93,8 @@ class LidarBessel(PlannedBessel):
         self._look_left = 0.0
         self._look_turn = 0.0
         self._blocked_by_unseen = False
+        self._ahead_key: tuple[float, bytes, int] | None = None
+        self._ahead_cache: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
 
     def reset(self, task: Task) -> None:
         self._start = (task.start[0], task.start[1])
@@ -152,7 +156,12 @@ class LidarBessel(PlannedBessel):
         if not new:
             return False
         self.appeared += len(new)
+        route = self.planner.route
         self.planner.add_regions(tuple(new))
+        if route is not None and _route_clear(route.points, new, self.settings.route_margin):
+            # The route stands: searching it again among hundreds of return circles is the
+            # planner's dearest step, and would give it back.
+            self.planner.route = route
         return self._breaks_certificate(new, sensing)
 
     def _breaks_certificate(self, new: list[Region], sensing: Readings) -> bool:
@@ -161,15 +170,31 @@ class LidarBessel(PlannedBessel):
         theta = sensing.pose[2] - self.psi
         if theta == 0.0:
             return True
-        ahead, _ = path_ahead(
-            self.controller.basis, self.terms, self.coefficients, theta, self.segment.via
-        )
+        ahead, _ = self._ahead(theta)
         centres = np.array([(c.x, c.y) for c in new if isinstance(c, Circle)])
         radii = np.array([c.radius for c in new if isinstance(c, Circle)])
         gap = np.hypot(
             ahead[:, None, 0] - centres[None, :, 0], ahead[:, None, 1] - centres[None, :, 1]
         )
         return bool((gap - radii[None, :]).min() < self.settings.margin)
+
+    def _ahead(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """The predicted path ahead (:func:`.free_space.path_ahead`, 1 cm apart over its first
+        metre), kept while the heading, the coefficients and the segment are the same."""
+        assert self.segment is not None
+        key = (theta, self.coefficients.tobytes(), id(self.segment))
+        if self._ahead_key != key:
+            self._ahead_key = key
+            self._ahead_cache = path_ahead(
+                self.controller.basis,
+                self.terms,
+                self.coefficients,
+                theta,
+                self.segment.via,
+                coarse_points=AHEAD_COARSE,
+                fine_points=AHEAD_FINE,
+            )
+        return self._ahead_cache
 
     def _safe_speed(self, theta: float) -> float:
         """The largest speed (m/s) from which the robot stops within the seen-free length of its
@@ -178,9 +203,7 @@ class LidarBessel(PlannedBessel):
         if costmap is None or theta == 0.0 or self.segment is None:
             return math.inf
         assert self.planner is not None
-        ahead, along = path_ahead(
-            self.controller.basis, self.terms, self.coefficients, theta, self.segment.via
-        )
+        ahead, along = self._ahead(theta)
         unseen = costmap.unseen_within(ahead, costmap.settings.robot_radius, self._start)
         blocked = unseen.copy()
         if self.planner.regions:
@@ -192,6 +215,24 @@ class LidarBessel(PlannedBessel):
 
     def counters(self) -> dict[str, int]:
         return {**super().counters(), "speed_capped": self.speed_capped}
+
+
+def _route_clear(points: np.ndarray, new: list[Region], margin: float) -> bool:
+    """Whether the route's polyline ``points (n, 2)`` keeps ``margin`` (m) from the new circles
+    (checked on samples 1 cm apart)."""
+    circles = [c for c in new if isinstance(c, Circle)]
+    if not circles:
+        return True
+    steps = np.hypot(*np.diff(points, axis=0).T)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    fine = np.arange(0.0, along[-1] + 0.01, 0.01)
+    path = np.column_stack(
+        [np.interp(fine, along, points[:, 0]), np.interp(fine, along, points[:, 1])]
+    )
+    centres = np.array([(c.x, c.y) for c in circles])
+    radii = np.array([c.radius for c in circles])
+    near = np.hypot(path[:, None, 0] - centres[None, :, 0], path[:, None, 1] - centres[None, :, 1])
+    return bool((near - radii[None, :]).min() >= margin)
 
 
 __all__ = ["SAGITTA_ALLOWANCE", "LidarBessel"]

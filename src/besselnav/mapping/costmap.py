@@ -105,7 +105,7 @@ class RollingCostmap:
         #: Grid coordinates (cells) of the window's lower-left corner: the window is always a
         #: whole number of cells from the world's origin, so cells never change their boundaries.
         self.corner = (0, 0)
-        self.distance: FloatArray = np.full((n, n), np.inf)
+        self._distance: FloatArray | None = None
 
     @property
     def origin(self) -> tuple[float, float]:
@@ -144,14 +144,17 @@ class RollingCostmap:
         c, s = math.cos(theta), math.sin(theta)
         ox, oy = x + c * mx - s * my, y + s * mx + c * my
         returned = scan.returns()
-        reach = np.where(returned, scan.ranges, scan.max_range)
+        # Beyond the window's half diagonal from its centre a beam is outside it: traced only
+        # that far (the scanner is within a cell of the centre).
+        window = math.sqrt(0.5) * settings.width + 2.0 * r
+        reach = np.minimum(np.where(returned, scan.ranges, scan.max_range), window)
         angle = theta + scan.angles
         ex, ey = ox + reach * np.cos(angle), oy + reach * np.sin(angle)
         cx, cy = self.corner
         from ._trace_kernel import clear_beams  # numba: only once a scan comes
 
         clear_beams(self.grid, ox / r - cx, oy / r - cy, ex / r - cx, ey / r - cy)
-        marked = returned & (scan.ranges <= settings.obstacle_range)
+        marked = returned & (scan.ranges <= min(settings.obstacle_range, window))
         col = np.floor(ex[marked] / r).astype(np.int64) - cx
         row = np.floor(ey[marked] / r).astype(np.int64) - cy
         n = settings.cells
@@ -160,8 +163,17 @@ class RollingCostmap:
         self.returns[row[inside], col[inside]] = np.stack([ex[marked], ey[marked]], -1)[inside]
         self._inflate()
 
+    @property
+    def distance(self) -> FloatArray:
+        """The distance (m) from every cell's centre to the nearest occupied cell's centre
+        (``+inf`` without one), of the last update: computed when first asked for (a
+        controller that reads only the returns never pays for it)."""
+        if self._distance is None:
+            self._distance = _distance_to(self.grid == OCCUPIED, self.settings.resolution)
+        return self._distance
+
     def _inflate(self) -> None:
-        self.distance = _distance_to(self.grid == OCCUPIED, self.settings.resolution)
+        self._distance = None
 
     def cost(self) -> np.ndarray[Any, Any]:
         """nav2's cost of every cell (0 .. 255, ``uint8``), from the last update."""
