@@ -34,6 +34,7 @@ from .commands import (
 from .examples import add_parser as add_examples
 from .examples import scenario_path
 from .export import add_parser as add_export
+from .record import add_run_option as add_record_option
 
 
 def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -124,6 +125,7 @@ def _parser() -> argparse.ArgumentParser:
         default="png",
         help="format of the figures (default: png)",
     )
+    add_record_option(run)
     run.set_defaults(handler=run_scenario)
 
     compare = commands.add_parser(

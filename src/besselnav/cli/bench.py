@@ -26,6 +26,7 @@ def _controllers(text: str) -> tuple[str, ...]:
 def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
     """Register ``bench`` with the sub-command parsers ``commands``."""
     from ..bench.names import CONTROLLER_NAMES, SUITE_NAMES
+    from .record import add_bench_option as add_record_option
 
     bench = commands.add_parser(
         "bench",
@@ -77,6 +78,7 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "besselnav, as `besselnav examples` lists them)",
     )
     common(bench, "bench-output")
+    add_record_option(bench)
     bench.set_defaults(handler=run, options=OPTIONS)
 
 
@@ -136,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
     from .examples import examples_directory
     from .figures import write_drawings
     from .progress import Progress
+    from .record import bench_bags
 
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
@@ -163,7 +166,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("bench-output")
     # Printed by main() on Ctrl-C or SIGTERM: the finished cases stay in OUT/chunks.
     args.resumable = f"the finished cases are kept in {out / 'chunks'}: --resume continues"
-    with output_directory(out, "bench", args.force, state="chunks") as outputs:
+    bags = bench_bags(args, out)  # --record: its directory checked before computing
+    with output_directory(out, "bench", args.force, state="chunks") as outputs, bags as record:
         with progress.bar("benchmark") as bar:
             results = run_bench(
                 settings,
@@ -173,6 +177,8 @@ def run(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=lambda done, total: bar(done / max(1, total)),
             )
+        if record is not None:
+            record.record(settings, progress)
         from ..plots import bench as bench_plots  # matplotlib only for the figures
 
         outputs.add_text("bench.json", bench_json(results))

@@ -27,6 +27,7 @@ from ..scenario import Scenario, goal_warnings
 from ..studies.paper import OBSTACLE_NOTE, PAPER_RUNS, paper_scenario
 from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
+from .record import bag_file
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
 #: Under every table or line that prints a status: where the statuses are explained.
@@ -137,7 +138,8 @@ def run_scenario(args: argparse.Namespace) -> int:
     warn_of_the_goal(args.scenario, scenario)
     progress = Progress.from_args(args)
     out = _out(args, f"{scenario.name}-run")
-    with output_directory(out, "run", args.force) as outputs:
+    # The bag (--record) is checked now and renamed into place after the directory's files.
+    with bag_file(args.record) as bag, output_directory(out, "run", args.force) as outputs:
         if scenario.settings.engine == "sampled" and scenario.disturbances.slip.active:
             from ..engines.stepwise import kernel_cached  # numba loads only for this loop
 
@@ -165,6 +167,12 @@ def run_scenario(args: argparse.Namespace) -> int:
 
             with progress.bar("animation") as bar:
                 outputs.add("trajectory.gif", partial(write_gif, result, progress=bar))
+        if bag is not None:
+            from ..ros import from_simulation
+
+            with progress.bar("ROS 2 bag") as bar:
+                bag.write(from_simulation(result))
+                bar(1.0)
     print(_table([(scenario.name, result, seconds)]))
     print(STATUSES_POINTER)
     print(f"wrote {len(outputs.written)} files to {out}")

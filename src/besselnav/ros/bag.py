@@ -1,0 +1,345 @@
+"""A :class:`~.recording.Recording` written as a ROS 2 bag: one MCAP file of standard messages.
+
+The topics (frames ``map``, ``odom``, ``base_link``; every stamp the run's own time, from 0):
+
+==================  ===================================  ==========================================
+topic               type                                 what, how many
+==================  ===================================  ==========================================
+``/ground_truth``   ``nav_msgs/msg/Odometry``            the true pose and body speeds, frame
+                                                         ``map``: one per sample
+``/odom``           ``nav_msgs/msg/Odometry``            the pose the controller had (the estimate
+                                                         where there is one, else the true pose),
+                                                         frame ``odom``: one per sample
+``/tf``             ``tf2_msgs/msg/TFMessage``           ``map -> odom`` (the estimate's error;
+                                                         identity without one) and ``odom ->
+                                                         base_link``: one per sample
+``/cmd_vel``        ``geometry_msgs/msg/Twist``          the speeds carried out over each period:
+                                                         one per sample but the last
+``/scan``           ``sensor_msgs/msg/LaserScan``        frame ``base_link``: one per scan, if any
+``/plan``           ``nav_msgs/msg/Path``                the route, once, if there is one
+``/local_plan``     ``nav_msgs/msg/Path``                each planned segment's predicted path,
+                                                         when it was planned
+``/regions``        ``visualization_msgs/msg/MarkerArray``  the map, once at 0: a cylinder per
+                                                         circle, a closed line per polygon, a line
+                                                         per wall
+``/goal_pose``      ``geometry_msgs/msg/PoseStamped``    the goal with its heading, once at 0
+``/goal_point``     ``geometry_msgs/msg/PointStamped``   instead, a goal given by position only
+==================  ===================================  ==========================================
+
+The bag is written with ``rosbags`` (the ``ros`` extra), its message definitions (ROS 2 Humble's)
+inside, so any MCAP reader decodes it without ROS.  :func:`write_bag` writes a whole file or
+nothing: the bag is made in a temporary directory beside ``path`` and renamed into place.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.basis import FloatArray
+from ..core.obstacles import Circle
+from .extra import typestore
+from .recording import PathRecord, Recording
+
+#: Topics by role (see the module docstring).
+TOPICS = {
+    "truth": "/ground_truth",
+    "odom": "/odom",
+    "tf": "/tf",
+    "cmd_vel": "/cmd_vel",
+    "scan": "/scan",
+    "plan": "/plan",
+    "local_plan": "/local_plan",
+    "regions": "/regions",
+    "goal_pose": "/goal_pose",
+    "goal_point": "/goal_point",
+}
+TYPES = {
+    "truth": "nav_msgs/msg/Odometry",
+    "odom": "nav_msgs/msg/Odometry",
+    "tf": "tf2_msgs/msg/TFMessage",
+    "cmd_vel": "geometry_msgs/msg/Twist",
+    "scan": "sensor_msgs/msg/LaserScan",
+    "plan": "nav_msgs/msg/Path",
+    "local_plan": "nav_msgs/msg/Path",
+    "regions": "visualization_msgs/msg/MarkerArray",
+    "goal_pose": "geometry_msgs/msg/PoseStamped",
+    "goal_point": "geometry_msgs/msg/PointStamped",
+}
+MAP, ODOM, BASE = "map", "odom", "base_link"
+#: Height of the cylinders and the width of the lines that draw the regions, m.
+REGION_HEIGHT = 0.5
+LINE_WIDTH = 0.05
+#: The regions' colour (RGBA, 0 to 1): the figures' grey.
+REGION_RGBA = (0.45, 0.45, 0.45, 0.8)
+
+
+def nanoseconds(t: float) -> int:
+    """A run's time ``t`` (s) as a bag's timestamp, ns."""
+    return round(t * 1e9)
+
+
+class _Messages:
+    """Builds the messages of one bag from rosbags' types (``ts.types``)."""
+
+    def __init__(self, ts: Any) -> None:
+        self.ts = ts
+        self.T = ts.types
+
+    def time(self, ns: int) -> Any:
+        return self.T["builtin_interfaces/msg/Time"](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
+        )
+
+    def header(self, ns: int, frame: str) -> Any:
+        return self.T["std_msgs/msg/Header"](stamp=self.time(ns), frame_id=frame)
+
+    def vector(self, x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
+        return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
+
+    def quaternion(self, yaw: float) -> Any:
+        # A rotation about z by the heading: (0, 0, sin(yaw / 2), cos(yaw / 2)).
+        return self.T["geometry_msgs/msg/Quaternion"](
+            x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)
+        )
+
+    def pose(self, x: float, y: float, yaw: float, z: float = 0.0) -> Any:
+        point = self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
+        return self.T["geometry_msgs/msg/Pose"](position=point, orientation=self.quaternion(yaw))
+
+    def twist(self, v: float, omega: float) -> Any:
+        return self.T["geometry_msgs/msg/Twist"](
+            linear=self.vector(v), angular=self.vector(z=omega)
+        )
+
+    def odometry(self, ns: int, frame: str, pose: FloatArray, velocity: FloatArray) -> Any:
+        covariance = np.zeros(36, dtype=np.float64)
+        return self.T["nav_msgs/msg/Odometry"](
+            header=self.header(ns, frame),
+            child_frame_id=BASE,
+            pose=self.T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=self.pose(*pose), covariance=covariance
+            ),
+            twist=self.T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=self.twist(*velocity), covariance=covariance.copy()
+            ),
+        )
+
+    def transform(self, ns: int, parent: str, child: str, x: float, y: float, yaw: float) -> Any:
+        return self.T["geometry_msgs/msg/TransformStamped"](
+            header=self.header(ns, parent),
+            child_frame_id=child,
+            transform=self.T["geometry_msgs/msg/Transform"](
+                translation=self.vector(x, y), rotation=self.quaternion(yaw)
+            ),
+        )
+
+    def path(self, record: PathRecord) -> Any:
+        ns = nanoseconds(record.t)
+        stamped = self.T["geometry_msgs/msg/PoseStamped"]
+        poses = [stamped(header=self.header(ns, MAP), pose=self.pose(*p)) for p in record.poses]
+        return self.T["nav_msgs/msg/Path"](header=self.header(ns, MAP), poses=poses)
+
+    def scan(self, scan: Any) -> Any:
+        ranges = np.asarray(scan.ranges, dtype=np.float32)
+        return self.T["sensor_msgs/msg/LaserScan"](
+            header=self.header(nanoseconds(scan.t), BASE),
+            angle_min=float(scan.angle_min),
+            angle_max=float(scan.angle_min + scan.angle_increment * max(0, len(ranges) - 1)),
+            angle_increment=float(scan.angle_increment),
+            time_increment=0.0,  # every beam at once: the loop reads a scan at one instant
+            scan_time=0.0,
+            range_min=float(scan.range_min),
+            range_max=float(scan.range_max),
+            ranges=ranges,
+            intensities=np.zeros(0, dtype=np.float32),
+        )
+
+    def markers(self, recording: Recording, reach: float) -> Any:
+        Marker = self.T["visualization_msgs/msg/Marker"]
+        colour = self.T["std_msgs/msg/ColorRGBA"](*REGION_RGBA)
+        point = self.T["geometry_msgs/msg/Point"]
+        out = []
+        for index, region in enumerate(recording.regions):
+            common = {
+                "header": self.header(0, MAP),
+                "ns": "regions",
+                "id": index,
+                "action": Marker.ADD,
+                "color": colour,
+                "lifetime": self.T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+                "frame_locked": False,
+                "colors": [],
+                "texture_resource": "",
+                "texture": self.T["sensor_msgs/msg/CompressedImage"](
+                    header=self.header(0, ""), format="", data=np.zeros(0, dtype=np.uint8)
+                ),
+                "uv_coordinates": [],
+                "text": region.describe(),
+                "mesh_resource": "",
+                "mesh_file": self.T["visualization_msgs/msg/MeshFile"](
+                    filename="", data=np.zeros(0, dtype=np.uint8)
+                ),
+                "mesh_use_embedded_materials": False,
+            }
+            if isinstance(region, Circle):
+                # A cylinder of the circle's diameter standing on the plane.
+                size = 2.0 * region.radius
+                out.append(
+                    Marker(
+                        type=Marker.CYLINDER,
+                        pose=self.pose(region.x, region.y, 0.0, z=REGION_HEIGHT / 2),
+                        scale=self.vector(size, size, REGION_HEIGHT),
+                        points=[],
+                        **common,
+                    )
+                )
+                continue
+            outline = region.outline(reach)
+            if outline is None:
+                continue  # a shape with no outline to draw
+            out.append(
+                Marker(
+                    type=Marker.LINE_STRIP,
+                    pose=self.pose(0.0, 0.0, 0.0),
+                    scale=self.vector(LINE_WIDTH),
+                    points=[point(x=float(x), y=float(y), z=0.0) for x, y in outline],
+                    **common,
+                )
+            )
+        return self.T["visualization_msgs/msg/MarkerArray"](markers=out)
+
+
+def _reach(recording: Recording) -> float:
+    """How far a wall's line is drawn each way, m: twice the extent of the run and its goal."""
+    xs = np.append(recording.pose[:, 0], recording.goal[0])
+    ys = np.append(recording.pose[:, 1], recording.goal[1])
+    return 2.0 * max(float(np.ptp(xs)), float(np.ptp(ys)), 5.0)
+
+
+def messages(recording: Recording, ts: Any) -> Iterator[tuple[str, int, Any]]:
+    """Every message of the bag of ``recording`` as ``(role, ns, message)``, in time order
+    within each role."""
+    build = _Messages(ts)
+    gx, gy, gtheta = recording.goal
+    if math.isfinite(gtheta):
+        yield (
+            "goal_pose",
+            0,
+            build.T["geometry_msgs/msg/PoseStamped"](
+                header=build.header(0, MAP), pose=build.pose(gx, gy, gtheta)
+            ),
+        )
+    else:
+        yield (
+            "goal_point",
+            0,
+            build.T["geometry_msgs/msg/PointStamped"](
+                header=build.header(0, MAP),
+                point=build.T["geometry_msgs/msg/Point"](x=float(gx), y=float(gy), z=0.0),
+            ),
+        )
+    yield "regions", 0, build.markers(recording, _reach(recording))
+    if recording.route is not None:
+        yield "plan", nanoseconds(recording.route.t), build.path(recording.route)
+    for segment in recording.segments:
+        yield "local_plan", nanoseconds(segment.t), build.path(segment)
+    known = recording.pose if recording.estimate is None else recording.estimate
+    for k, t in enumerate(recording.t.tolist()):
+        ns = nanoseconds(t)
+        true, had, velocity = recording.pose[k], known[k], recording.velocity[k]
+        yield "truth", ns, build.odometry(ns, MAP, true, velocity)
+        yield "odom", ns, build.odometry(ns, ODOM, had, velocity)
+        # map -> odom is what takes the pose the controller had to the true one (the
+        # localisation's correction): truth = (map -> odom) o (odom -> base_link).
+        correction = float(true[2] - had[2])
+        c, s = math.cos(correction), math.sin(correction)
+        dx = float(true[0] - (c * had[0] - s * had[1]))
+        dy = float(true[1] - (s * had[0] + c * had[1]))
+        yield (
+            "tf",
+            ns,
+            build.T["tf2_msgs/msg/TFMessage"](
+                transforms=[
+                    build.transform(ns, MAP, ODOM, dx, dy, correction),
+                    build.transform(ns, ODOM, BASE, *had),
+                ]
+            ),
+        )
+        if k < len(recording.t) - 1:
+            yield "cmd_vel", ns, build.twist(*velocity)
+    for scan in recording.scans:
+        yield "scan", nanoseconds(scan.t), build.scan(scan)
+
+
+def write_bag(recording: Recording, path: Path, option: str = "--record") -> Path:
+    """Write ``recording`` to ``path`` (an ``.mcap`` file; see the module docstring).
+
+    The file appears whole or not at all: it is written in a temporary directory beside
+    ``path`` and renamed into place.
+
+    Parameters
+    ----------
+    recording : Recording
+    path : Path
+        The bag's file; its directory must exist.  An existing file is replaced.
+    option : str
+        What asked for the bag, named by the error when ``rosbags`` is missing.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    ts = typestore(option)
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    path = Path(path)
+    roles = sorted({role for role, _, _ in _roles(recording)}, key=list(TOPICS).index)
+    with tempfile.TemporaryDirectory(prefix=f".{path.stem}.", dir=path.parent) as scratch:
+        bag = Path(scratch) / "bag"
+        writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+        with writer:
+            connections = {
+                role: writer.add_connection(TOPICS[role], TYPES[role], typestore=ts)
+                for role in roles
+            }
+            # One time order over every topic, as a recorder would have written them.
+            stream = sorted(
+                ((ns, order, role, message) for order, (role, ns, message) in
+                 enumerate(messages(recording, ts))),
+                key=lambda item: (item[0], item[1]),
+            )  # fmt: skip
+            for ns, _order, role, message in stream:
+                data = ts.serialize_cdr(message, TYPES[role])
+                writer.write(connections[role], ns, data)
+        (written,) = bag.glob("*.mcap")
+        staged = Path(scratch) / path.name
+        shutil.move(written, staged)
+        os.replace(staged, path)
+    return path
+
+
+def _roles(recording: Recording) -> Iterator[tuple[str, int, None]]:
+    """The roles the bag of ``recording`` has, without building its messages."""
+    yield ("goal_pose" if math.isfinite(recording.goal[2]) else "goal_point"), 0, None
+    yield "regions", 0, None
+    if recording.route is not None:
+        yield "plan", 0, None
+    if recording.segments:
+        yield "local_plan", 0, None
+    yield from (("truth", 0, None), ("odom", 0, None), ("tf", 0, None))
+    if len(recording.t) > 1:
+        yield "cmd_vel", 0, None
+    if recording.scans:
+        yield "scan", 0, None
+
+
+__all__ = ["TOPICS", "TYPES", "messages", "nanoseconds", "write_bag"]
