@@ -35,6 +35,7 @@ from .examples import add_parser as add_examples
 from .examples import scenario_path
 from .export import add_parser as add_export
 from .record import add_run_option as add_record_option
+from .replay import add_parser as add_replay
 
 
 def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -263,6 +264,7 @@ def _parser() -> argparse.ArgumentParser:
     add_bench(commands, _common)
     add_export(commands, _common)
     add_examples(commands, _common)
+    add_replay(commands, _common)
     return parser
 
 

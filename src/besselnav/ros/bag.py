@@ -37,7 +37,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -86,7 +86,7 @@ def nanoseconds(t: float) -> int:
     return round(t * 1e9)
 
 
-class _Messages:
+class Messages:
     """Builds the messages of one bag from rosbags' types (``ts.types``)."""
 
     def __init__(self, ts: Any) -> None:
@@ -227,7 +227,7 @@ def _reach(recording: Recording) -> float:
 def messages(recording: Recording, ts: Any) -> Iterator[tuple[str, int, Any]]:
     """Every message of the bag of ``recording`` as ``(role, ns, message)``, in time order
     within each role."""
-    build = _Messages(ts)
+    build = Messages(ts)
     gx, gy, gtheta = recording.goal
     if math.isfinite(gtheta):
         yield (
@@ -299,27 +299,42 @@ def write_bag(recording: Recording, path: Path, option: str = "--record") -> Pat
         ``path``.
     """
     ts = typestore(option)
+    roles = sorted({role for role, _, _ in _roles(recording)}, key=list(TOPICS).index)
+    return write_messages(
+        path,
+        [(TOPICS[role], TYPES[role]) for role in roles],
+        ((TOPICS[role], ns, message) for role, ns, message in messages(recording, ts)),
+        ts,
+    )
+
+
+def write_messages(
+    path: Path,
+    channels: Sequence[tuple[str, str]],
+    stream: Iterable[tuple[str, int, Any]],
+    ts: Any,
+) -> Path:
+    """Write the messages ``stream`` (``(topic, ns, message)``) on ``channels`` (``(topic,
+    type)``) to the MCAP file ``path``, in one time order over every topic, as a recorder would
+    have written them; whole or not at all (see :func:`write_bag`)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     path = Path(path)
-    roles = sorted({role for role, _, _ in _roles(recording)}, key=list(TOPICS).index)
+    types = dict(channels)
     with tempfile.TemporaryDirectory(prefix=f".{path.stem}.", dir=path.parent) as scratch:
         bag = Path(scratch) / "bag"
         writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         with writer:
             connections = {
-                role: writer.add_connection(TOPICS[role], TYPES[role], typestore=ts)
-                for role in roles
+                topic: writer.add_connection(topic, msgtype, typestore=ts)
+                for topic, msgtype in channels
             }
-            # One time order over every topic, as a recorder would have written them.
-            stream = sorted(
-                ((ns, order, role, message) for order, (role, ns, message) in
-                 enumerate(messages(recording, ts))),
+            ordered = sorted(
+                ((ns, order, topic, message) for order, (topic, ns, message) in enumerate(stream)),
                 key=lambda item: (item[0], item[1]),
-            )  # fmt: skip
-            for ns, _order, role, message in stream:
-                data = ts.serialize_cdr(message, TYPES[role])
-                writer.write(connections[role], ns, data)
+            )
+            for ns, _order, topic, message in ordered:
+                writer.write(connections[topic], ns, ts.serialize_cdr(message, types[topic]))
         (written,) = bag.glob("*.mcap")
         staged = Path(scratch) / path.name
         shutil.move(written, staged)
@@ -342,4 +357,4 @@ def _roles(recording: Recording) -> Iterator[tuple[str, int, None]]:
         yield "scan", 0, None
 
 
-__all__ = ["TOPICS", "TYPES", "messages", "nanoseconds", "write_bag"]
+__all__ = ["TOPICS", "TYPES", "Messages", "messages", "nanoseconds", "write_bag", "write_messages"]

@@ -61,7 +61,9 @@ class Scan:
     @property
     def angles(self) -> FloatArray:
         """The beams' bearings, rad, shape ``(beams,)``."""
-        return self.angle_min + self.angle_increment * np.arange(len(self.ranges))
+        return np.asarray(
+            self.angle_min + self.angle_increment * np.arange(len(self.ranges)), dtype=np.float64
+        )
 
 
 @dataclass(frozen=True)
