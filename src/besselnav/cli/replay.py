@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
                 csv.writer(stream).writerows(csv_rows(replayed))
 
         outputs.add("replay.csv", write_csv)
+
         def write_bag(path: Path) -> None:
             write_replay_bag(replayed, path)
 

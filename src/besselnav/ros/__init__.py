@@ -6,6 +6,16 @@ extra, imported only when a bag is); :class:`Nav2Controller` takes and returns p
 types, for a ROS 2 node to wrap (``examples/ros2/bessel_controller_node.py``).
 """
 
+from .nav2 import ControllerException, Nav2Controller, Nav2Parameters
 from .recording import PathRecord, Recording, Scan, from_loop, from_simulation
 
-__all__ = ["PathRecord", "Recording", "Scan", "from_loop", "from_simulation"]
+__all__ = [
+    "ControllerException",
+    "Nav2Controller",
+    "Nav2Parameters",
+    "PathRecord",
+    "Recording",
+    "Scan",
+    "from_loop",
+    "from_simulation",
+]
