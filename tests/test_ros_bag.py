@@ -322,3 +322,42 @@ def test_bench_record_into_its_out_directory_is_refused(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert done.stderr.strip() == "besselnav: error: --record: give a directory other than --out"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_bench_bag_leaves_no_bags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import besselnav.ros.bench_record as bench_record
+
+    written: list[Path] = []
+
+    def failing(recording: Recording, path: Path, option: str = "--record") -> Path:
+        if written:
+            raise OSError(28, "No space left on device")
+        written.append(write_bag(recording, path, option))  # the first bag, whole
+        return path
+
+    monkeypatch.setattr(bench_record, "write_bag", failing)
+    done = run_in_process(
+        "bench", "random-circles", "--cases", "1", "--controllers", "polar,dwa", "--workers", "1",
+        "--out", str(tmp_path / "out"), "--record", str(tmp_path / "bags"), "--quiet",
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        "besselnav: error: --record: cannot write random-circles-00000-dwa.mcap: "
+        "No space left on device"
+    )
+    assert written and not written[0].exists()  # the bag written first is gone too
+    assert not (tmp_path / "bags").exists()
+    assert not (tmp_path / "out" / "bench.json").exists()
+
+
+def test_importing_the_package_loads_neither_rosbags_nor_matplotlib() -> None:
+    import subprocess
+
+    code = (
+        "import sys, besselnav, besselnav.ros, besselnav.cli\n"
+        "heavy = ('rosbags', 'matplotlib', 'mcap')\n"
+        "loaded = [m for m in sys.modules if m.split('.')[0] in heavy]\n"
+        "print(loaded)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"

@@ -17,6 +17,7 @@ from pathlib import Path
 from ..bench.controllers import make_controller
 from ..bench.loop import run_case
 from ..bench.runner import BenchSettings, Task, build_case, tasks
+from ..io.output import OutputError
 from ..studies.parallel import run_in_processes
 from .bag import write_bag
 from .recording import from_loop
@@ -57,7 +58,10 @@ def record_one(job: BagJob, settings: BenchSettings) -> str:
         return "skipped"  # the benchmark skips it too (runner.run_task)
     controller = make_controller(job.controller)
     record = run_case(controller, case, settings.limits)
-    write_bag(from_loop(record, case, controller), job.path)
+    try:
+        write_bag(from_loop(record, case, controller), job.path)
+    except OSError as error:  # one line naming the bag (OutputError pickles from a worker)
+        raise OutputError(f"--record: cannot write {job.name}: {error.strerror or error}") from None
     return record.status
 
 
