@@ -30,7 +30,7 @@ x = 1.5
 y = -5.0
 theta = 2.0
 [controller]
-a = -0.5
+a = -2.0
 beta = -5.0
 terms = 4
 [simulation]
@@ -88,6 +88,20 @@ def compose(parent: Any, child: Any) -> tuple[float, float, float]:
     )
 
 
+@pytest.fixture
+def blank_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``run``'s figures, drawn blank: the bag is what these tests read."""
+    from besselnav.plots import trajectory as plotting
+
+    class Blank:
+        def savefig(self, path: Path) -> None:
+            Path(path).write_bytes(b"figure")
+
+    monkeypatch.setattr(plotting, "trajectory_figure", lambda _result: Blank())
+    monkeypatch.setattr(plotting, "timeseries_figure", lambda _result: Blank())
+
+
+@pytest.mark.usefixtures("blank_figures")
 def test_a_run_bag_holds_the_trajectory_message_by_message(tmp_path: Path) -> None:
     bag = tmp_path / "two.mcap"
     done = run_in_process(
@@ -133,6 +147,7 @@ def test_a_run_bag_holds_the_trajectory_message_by_message(tmp_path: Path) -> No
     assert (goal.pose.position.x, goal.pose.position.y, yaw(goal.pose.orientation)) == (0, 0, 0)
 
 
+@pytest.mark.usefixtures("blank_figures")
 def test_an_estimate_is_the_odometry_and_the_tree_still_gives_the_truth(tmp_path: Path) -> None:
     scenario = tmp_path / "kalman.toml"
     scenario.write_text(KALMAN)
@@ -276,6 +291,7 @@ def test_missing_rosbags_is_one_line_naming_the_extra(
     assert list(tmp_path.iterdir()) == []  # refused before the run: nothing written
 
 
+@pytest.mark.usefixtures("blank_figures")
 def test_a_failed_bag_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import besselnav.ros.bag as bag_module
 
