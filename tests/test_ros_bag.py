@@ -200,7 +200,7 @@ def test_scans_regions_and_paths_of_a_recording(tmp_path: Path) -> None:
         assert scan.angle_max == pytest.approx(-0.5 + 2 * 0.5)
         # LaserScan holds float32.
         assert (scan.range_min, scan.range_max) == (np.float32(0.05), 8.0)
-        assert scan.header.frame_id == "base_link"
+        assert scan.header.frame_id == "laser"
     ((_, kind, plan),) = topics["/plan"]
     assert kind == "nav_msgs/msg/Path"
     assert [(p.pose.position.x, p.pose.position.y) for p in plan.poses] == [(0, 0), (1, 1)]
@@ -377,3 +377,72 @@ def test_importing_the_package_loads_neither_rosbags_nor_matplotlib() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
+
+
+class FakeScan:
+    """Shaped as the loop's laser scan (``readings.scan``): sample, beam angles, ranges, the
+    scanner's offset on the robot and its range."""
+
+    def __init__(self, k: int, ranges: np.ndarray) -> None:
+        self.k, self.ranges = k, ranges
+        self.angles = np.linspace(-1.0, 1.0, 5)
+        self.offset = (0.1, 0.0)
+        self.max_range = 8.0
+
+
+class FakeScanner:
+    """A sensor writing a scan every 4th sample (the last one between), and the pose 1 cm off
+    in x, as an odometry standing in for the pose would."""
+
+    name = "fake-scanner"
+
+    def reset(self, start: tuple[float, float, float]) -> None:
+        self.last: FakeScan | None = None
+
+    def read(self, sample: Any, readings: Any) -> None:
+        if sample.k % 4 == 0:
+            self.last = FakeScan(sample.k, np.full(5, min(sample.clearance, 8.0)) + sample.k)
+        readings.scan = self.last
+        readings.pose = (sample.x + 0.01, sample.y, sample.theta)
+
+
+def test_a_benchmark_run_with_scans_and_an_estimate(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What the controller was given, kept by :class:`besselnav.ros.recording.Listening` as
+    the benchmark re-runs a case: its scans on /scan, its pose as the odometry's estimate."""
+    from besselnav.bench.controllers import make_controller
+    from besselnav.bench.loop import run_case
+    from besselnav.bench.suites import random_circles
+    from besselnav.bench.world import Limits
+    from besselnav.loop import SENSORS
+    from besselnav.ros.recording import Listening, from_loop
+
+    monkeypatch.setitem(SENSORS, "fake-scanner", FakeScanner)
+    limits = Limits()
+    case = random_circles(0, 0, limits)
+    inner = make_controller("polar")
+    inner.sensors = (*inner.sensors, "fake-scanner")  # type: ignore[misc]
+    listening = Listening(inner)
+    record = run_case(listening, case, limits)  # type: ignore[arg-type]
+    topics = read_bag(write_bag(from_loop(record, case, listening), tmp_path / "scan.mcap"))
+    steps = record.steps
+    calls = len(listening.poses)  # the samples the controller was asked at
+    assert calls in (steps, steps + 1)
+    scanned = [k for k in range(calls) if k % 4 == 0]
+    assert [m[0] for m in topics["/scan"]] == [round(k * limits.period * 1e9) for k in scanned]
+    for (_, _, scan), k in zip(topics["/scan"], scanned, strict=True):
+        assert scan.header.frame_id == "laser"
+        assert (scan.angle_min, scan.angle_max) == pytest.approx((-1.0, 1.0))
+        assert scan.angle_increment == pytest.approx(0.5)
+        assert np.asarray(scan.ranges)[0] >= k  # the ranges of sample k
+    ((_, _, static),) = topics["/tf_static"]
+    (link,) = static.transforms
+    assert (link.header.frame_id, link.child_frame_id) == ("base_link", "laser")
+    assert (link.transform.translation.x, link.transform.translation.y) == (0.1, 0.0)
+    truth = np.array([pose_of(m[2]) for m in topics["/ground_truth"]])
+    odom = np.array([pose_of(m[2]) for m in topics["/odom"]])
+    np.testing.assert_allclose(odom[:calls, 0], truth[:calls, 0] + 0.01, atol=1e-12)
+    np.testing.assert_allclose(odom[:calls, 1], truth[:calls, 1], atol=1e-12)
+    # The controller's counters and ending are the wrapped one's.
+    assert record.controller == "polar"

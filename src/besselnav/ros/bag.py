@@ -15,7 +15,8 @@ topic               type                                 what, how many
                                                          base_link``: one per sample
 ``/cmd_vel``        ``geometry_msgs/msg/Twist``          the speeds carried out over each period:
                                                          one per sample but the last
-``/scan``           ``sensor_msgs/msg/LaserScan``        frame ``base_link``: one per scan, if any
+``/scan``           ``sensor_msgs/msg/LaserScan``        frame ``laser``: one per scan, if any
+``/tf_static``      ``tf2_msgs/msg/TFMessage``           ``base_link -> laser``, once, with scans
 ``/plan``           ``nav_msgs/msg/Path``                the route, once, if there is one
 ``/local_plan``     ``nav_msgs/msg/Path``                each planned segment's predicted path,
                                                          when it was planned
@@ -53,6 +54,7 @@ TOPICS = {
     "truth": "/ground_truth",
     "odom": "/odom",
     "tf": "/tf",
+    "tf_static": "/tf_static",
     "cmd_vel": "/cmd_vel",
     "scan": "/scan",
     "plan": "/plan",
@@ -65,6 +67,7 @@ TYPES = {
     "truth": "nav_msgs/msg/Odometry",
     "odom": "nav_msgs/msg/Odometry",
     "tf": "tf2_msgs/msg/TFMessage",
+    "tf_static": "tf2_msgs/msg/TFMessage",
     "cmd_vel": "geometry_msgs/msg/Twist",
     "scan": "sensor_msgs/msg/LaserScan",
     "plan": "nav_msgs/msg/Path",
@@ -73,7 +76,7 @@ TYPES = {
     "goal_pose": "geometry_msgs/msg/PoseStamped",
     "goal_point": "geometry_msgs/msg/PointStamped",
 }
-MAP, ODOM, BASE = "map", "odom", "base_link"
+MAP, ODOM, BASE, LASER = "map", "odom", "base_link", "laser"
 #: Height of the cylinders and the width of the lines that draw the regions, m.
 REGION_HEIGHT = 0.5
 LINE_WIDTH = 0.05
@@ -150,7 +153,7 @@ class Messages:
     def scan(self, scan: Any) -> Any:
         ranges = np.asarray(scan.ranges, dtype=np.float32)
         return self.T["sensor_msgs/msg/LaserScan"](
-            header=self.header(nanoseconds(scan.t), BASE),
+            header=self.header(nanoseconds(scan.t), LASER),
             angle_min=float(scan.angle_min),
             angle_max=float(scan.angle_min + scan.angle_increment * max(0, len(ranges) - 1)),
             angle_increment=float(scan.angle_increment),
@@ -275,6 +278,16 @@ def messages(recording: Recording, ts: Any) -> Iterator[tuple[str, int, Any]]:
         )
         if k < len(recording.t) - 1:
             yield "cmd_vel", ns, build.twist(*velocity)
+    if recording.scans:
+        # Where the scanner sits on the robot, once: base_link -> laser.
+        mx, my = recording.scans[0].offset
+        yield (
+            "tf_static",
+            0,
+            build.T["tf2_msgs/msg/TFMessage"](
+                transforms=[build.transform(0, BASE, LASER, mx, my, 0.0)]
+            ),
+        )
     for scan in recording.scans:
         yield "scan", nanoseconds(scan.t), build.scan(scan)
 
@@ -355,6 +368,7 @@ def _roles(recording: Recording) -> Iterator[tuple[str, int, None]]:
         yield "cmd_vel", 0, None
     if recording.scans:
         yield "scan", 0, None
+        yield "tf_static", 0, None
 
 
 __all__ = ["TOPICS", "TYPES", "Messages", "messages", "nanoseconds", "write_bag", "write_messages"]

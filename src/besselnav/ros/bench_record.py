@@ -20,7 +20,7 @@ from ..bench.runner import BenchSettings, Task, build_case, tasks
 from ..io.output import OutputError
 from ..studies.parallel import run_in_processes
 from .bag import write_bag
-from .recording import from_loop
+from .recording import Listening, from_loop
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,12 @@ def record_one(job: BagJob, settings: BenchSettings) -> str:
         case = build_case(job.task, settings)
     except ValueError:
         return "skipped"  # the benchmark skips it too (runner.run_task)
-    controller = make_controller(job.controller)
-    record = run_case(controller, case, settings.limits)
+    controller = Listening(make_controller(job.controller))
+    # The benchmark's sensing where its settings have one (a laser scanner and odometry), as
+    # runner.run_task runs the case.
+    sensing = getattr(settings, "sensing", None)
+    options = {} if sensing is None else {"sensing": sensing}
+    record = run_case(controller, case, settings.limits, **options)
     try:
         write_bag(from_loop(record, case, controller), job.path)
     except OSError as error:  # one line naming the bag (OutputError pickles from a worker)

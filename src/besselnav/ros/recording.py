@@ -49,6 +49,8 @@ class Scan:
         The ranges the scanner reports, m (a beam that meets nothing reads ``inf``).
     ranges : ndarray, shape (beams,)
         m.
+    offset : (x, y)
+        The scanner's position in the robot's frame, m (the bag's ``base_link -> laser``).
     """
 
     t: float
@@ -57,6 +59,26 @@ class Scan:
     range_min: float
     range_max: float
     ranges: FloatArray
+    offset: tuple[float, float] = (0.0, 0.0)
+
+    @classmethod
+    def of(cls, scan: Any, period: float) -> Scan:
+        """A scan as the loop's laser scanner gives it (``readings.scan``: its sample ``k``,
+        evenly spaced beam ``angles``, ``ranges``, ``offset`` and ``max_range``), at
+        ``k * period`` s."""
+        angles = np.asarray(scan.angles, dtype=np.float64)
+        step = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
+        if len(angles) > 2 and not np.allclose(np.diff(angles), step, rtol=0.0, atol=1e-9):
+            raise ParameterError("scan.angles", "a LaserScan needs evenly spaced beams")
+        return cls(
+            t=scan.k * period,
+            angle_min=float(angles[0]) if len(angles) else 0.0,
+            angle_increment=step,
+            range_min=0.0,
+            range_max=float(scan.max_range),
+            ranges=np.asarray(scan.ranges, dtype=np.float64),
+            offset=(float(scan.offset[0]), float(scan.offset[1])),
+        )
 
     @property
     def angles(self) -> FloatArray:
@@ -213,10 +235,51 @@ def segment_path(
     return np.column_stack([x, y, psi + theta])
 
 
+class Listening:
+    """A controller that keeps what the loop gives it: at each sample the pose it is given
+    (``readings.pose``, else ``readings.odometry``) and the laser scan (``readings.scan``), for
+    the estimate and the scans of a recording.  Everything else is the wrapped controller's."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.poses: list[tuple[float, float, float] | None] = []
+        self.scans: list[Any] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.__dict__["inner"], name)
+
+    def reset(self, task: Any) -> None:
+        self.poses, self.scans = [], []
+        self.inner.reset(task)
+
+    def compute_command(self, readings: Any) -> tuple[float, float]:
+        given = readings.pose if readings.pose is not None else readings.odometry
+        self.poses.append(
+            None if given is None else (float(given[0]), float(given[1]), float(given[2]))
+        )
+        scan = getattr(readings, "scan", None)
+        if scan is not None and (not self.scans or self.scans[-1] is not scan):
+            self.scans.append(scan)  # between scans the loop gives the last one again
+        command: tuple[float, float] = self.inner.compute_command(readings)
+        return command
+
+    def estimate(self, truth: FloatArray) -> FloatArray | None:
+        """The poses it was given, shape of ``truth`` ``(n, 3)`` (the last one given held to
+        the end), or None where they were the truth or none."""
+        if not self.poses or any(p is None for p in self.poses):
+            return None
+        given = np.array(self.poses[: len(truth)], dtype=np.float64)
+        if len(given) < len(truth):
+            given = np.vstack([given, np.repeat(given[-1:], len(truth) - len(given), axis=0)])
+        same = np.array_equal(given[: len(self.poses)], truth[: len(self.poses)])
+        return None if same else given
+
+
 def from_loop(record: LoopResult, case: Case, controller: Any = None) -> Recording:
     """The recording of one controller's run of a benchmark case (``record`` with every sample
     kept, as :func:`besselnav.bench.loop.run_case` returns it), with the route and the planned
-    segments of ``controller`` where it has a planner (``bessel-planned``)."""
+    segments of ``controller`` where it has a planner (``bessel-planned``), and where it is a
+    :class:`Listening` the pose it was given (an estimate, where not the truth) and its scans."""
     samples = record.samples
     if not samples or len(samples["t"]) != record.steps + 1:
         raise ParameterError("record", "needs every sample of the run (steps + 1 rows)")
@@ -226,6 +289,13 @@ def from_loop(record: LoopResult, case: Case, controller: Any = None) -> Recordi
     goal_theta = math.nan if case.goal_theta is None else float(case.goal_theta)
     segments: tuple[PathRecord, ...] = ()
     route = None
+    estimate: FloatArray | None = None
+    scans: tuple[Scan, ...] = ()
+    if isinstance(controller, Listening):
+        estimate = controller.estimate(pose)
+        period = float(samples["t"][1] - samples["t"][0]) if record.steps else 0.0
+        scans = tuple(Scan.of(scan, period) for scan in controller.scans)
+        controller = controller.inner
     planner = getattr(controller, "planner", None)
     pieces = getattr(controller, "pieces", None)
     if planner is not None and getattr(planner, "route", None) is not None:
@@ -250,6 +320,8 @@ def from_loop(record: LoopResult, case: Case, controller: Any = None) -> Recordi
         velocity=velocity,
         goal=(float(case.goal[0]), float(case.goal[1]), goal_theta),
         regions=tuple(case.world.regions),
+        estimate=estimate,
+        scans=scans,
         segments=segments,
         route=route,
         name=record.controller,
@@ -257,4 +329,12 @@ def from_loop(record: LoopResult, case: Case, controller: Any = None) -> Recordi
     )
 
 
-__all__ = ["PathRecord", "Recording", "Scan", "from_loop", "from_simulation", "segment_path"]
+__all__ = [
+    "Listening",
+    "PathRecord",
+    "Recording",
+    "Scan",
+    "from_loop",
+    "from_simulation",
+    "segment_path",
+]
