@@ -292,3 +292,20 @@ def test_a_bag_without_a_goal_needs_one(tmp_path: Path) -> None:
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert len(rows(tmp_path / "given" / "replay.csv")) == 3
+
+
+def test_the_figure_shows_where_a_replay_ended() -> None:
+    """A controller that ends the replay itself (its own status): the replayed part of the path
+    is drawn apart from the rest, and the pose where it ended marked."""
+    from besselnav.plots.replay import replay_figure
+
+    pose = np.column_stack([np.linspace(0, 1, 10), np.zeros(10), np.zeros(10)])
+    t = np.arange(4) * 0.1
+    figure = replay_figure(t, pose, np.ones((4, 2)), None, (), (1.0, 0.0), "ended")
+    plane = figure.axes[0]
+    labels = [line.get_label() for line in plane.get_lines()]
+    assert labels[:3] == ["recorded", "replayed", "replay ended"]
+    ended = plane.get_lines()[2]
+    assert (ended.get_xdata()[0], ended.get_ydata()[0]) == (pose[3, 0], pose[3, 1])
+    whole = replay_figure(np.arange(10) * 0.1, pose, np.ones((10, 2)), None, (), None, "whole")
+    assert [line.get_label() for line in whole.axes[0].get_lines()][0] == "recorded path"

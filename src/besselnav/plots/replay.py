@@ -65,7 +65,15 @@ def replay_figure(
     window = (min(xs) - pad, max(xs) + pad, min(ys) - pad, max(ys) + pad)
     plane_axes(plane, window)
     draw_regions(plane, list(regions), window)
-    plane.plot(x, y, color=PATH_COLOUR, lw=1.5, zorder=Z_PATH, label="recorded path")
+    shown = len(t)
+    if shown < len(x):
+        # The controller ended the replay itself: the rest of the recorded path, faint.
+        plane.plot(x, y, color=PATH_COLOUR, lw=1.0, alpha=0.35, zorder=Z_PATH, label="recorded")
+        plane.plot(x[:shown], y[:shown], color=PATH_COLOUR, lw=1.8, zorder=Z_PATH, label="replayed")
+        plane.plot(x[shown - 1 : shown], y[shown - 1 : shown], "x", color=SECONDARY_COLOUR,
+                   ms=9, mew=2, zorder=Z_MARKER, label="replay ended")  # fmt: skip
+    else:
+        plane.plot(x, y, color=PATH_COLOUR, lw=1.5, zorder=Z_PATH, label="recorded path")
     plane.plot(x[:1], y[:1], "o", color=START_COLOUR, zorder=Z_MARKER, label="start")
     if goal is not None:
         plane.plot(*goal, "*", ms=12, color=GOAL_COLOUR, zorder=Z_MARKER, label="goal")
