@@ -308,4 +308,4 @@ def test_the_figure_shows_where_a_replay_ended() -> None:
     ended = plane.get_lines()[2]
     assert (ended.get_xdata()[0], ended.get_ydata()[0]) == (pose[3, 0], pose[3, 1])
     whole = replay_figure(np.arange(10) * 0.1, pose, np.ones((10, 2)), None, (), None, "whole")
-    assert [line.get_label() for line in whole.axes[0].get_lines()][0] == "recorded path"
+    assert whole.axes[0].get_lines()[0].get_label() == "recorded path"
