@@ -35,6 +35,8 @@ from .examples import add_parser as add_examples
 from .examples import scenario_path
 from .explore import add_parser as add_explore
 from .export import add_parser as add_export
+from .record import add_run_option as add_record_option
+from .replay import add_parser as add_replay
 
 
 def _common(command: argparse.ArgumentParser, default_out: str | None) -> None:
@@ -125,6 +127,7 @@ def _parser() -> argparse.ArgumentParser:
         default="png",
         help="format of the figures (default: png)",
     )
+    add_record_option(run)
     run.set_defaults(handler=run_scenario)
 
     compare = commands.add_parser(
@@ -263,6 +266,7 @@ def _parser() -> argparse.ArgumentParser:
     add_export(commands, _common)
     add_examples(commands, _common)
     add_explore(commands)
+    add_replay(commands, _common)
     return parser
 
 
