@@ -1,12 +1,12 @@
 """What happens when the robot reaches a region's boundary: one decision, for every engine and
 controller.
 
-:class:`BoundaryRule` is the paper's rule (Theorem 1): at a hit, switch by eq. (6), unless the
-run must end there, and then with which status: ``max_switches`` when the switches allowed are
-used up, ``precision_lost`` when the hit's place or the closed form after the switch is no
-longer resolved to the depth tolerance.  The hybrid loop (:mod:`.hybrid`, for the analytic and
-ode engines) and the sampled engine (:mod:`.sampled`) ask it; the batch kernel
-(:mod:`.batch.hybrid`) compiles the same two tests, :func:`.rules.before_switch` and
+:class:`BoundaryRule` is the paper's rule (Theorem 1): at a hit, switch by eq. (6), unless the run
+must end there, and then with which status: ``max_switches`` when the switches allowed are used up,
+``precision_lost`` when the hit's place or the closed form after the switch is no longer resolved to
+the depth tolerance.  The hybrid loop (:mod:`besselnav.engines.hybrid`, for the analytic and ode
+engines) and the sampled engine (:mod:`.sampled`) ask it; the batch kernel (:mod:`.batch.hybrid`)
+compiles the same two tests, :func:`.rules.before_switch` and
 :func:`.rules.after_switch`, so the three decide alike (``tests/test_kernel_parity.py``).
 
 *When* a sampled robot is at a boundary (a distance reading, with hysteresis and braking) is the

@@ -65,7 +65,7 @@ class CircleEstimate:
 
 @dataclass(frozen=True)
 class WallEstimate:
-    """A wall (half-plane) fitted to readings: ``clearance = normal . (p - point)``."""
+    """A wall (half-plane) fitted to readings: ``clearance = dot(normal, p - point)``."""
 
     point: tuple[float, float]
     normal: tuple[float, float]
@@ -172,7 +172,7 @@ def _refine(
 
 
 def fit_wall(points: ArrayLike, readings: ArrayLike, noise: float = 1e-6) -> WallEstimate | None:
-    """The half-plane whose clearance ``n . p - b`` best matches ``readings`` at ``points``
+    """The half-plane whose clearance ``dot(n, p) - b`` best matches ``readings`` at ``points``
     (linear least squares, then ``n`` normalised); None if fewer than 3 readings, points on one
     line (the fit is then not determined) or a gradient far from unit length (not a wall)."""
     p = np.asarray(points, dtype=np.float64)

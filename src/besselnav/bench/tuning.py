@@ -139,7 +139,7 @@ def _case(index: int, seed: int) -> Case:
 
 
 def tuning_cases(count: int = TUNING_CASES, seed: int = TUNING_SEED) -> list[Case]:
-    """Step 1 of the module's procedure: cases ``0 .. count - 1`` of ``random-circles`` at
+    """Step 1 of the module's procedure: cases ``0`` to ``count - 1`` of ``random-circles`` at
     ``seed``, as the runner builds them under the default limits."""
     return [_case(i, seed) for i in range(count)]
 

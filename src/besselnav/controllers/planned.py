@@ -9,6 +9,7 @@ the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, seg
 
 * **Reset.**  The route over the map and the first segment from the start pose.
 * **Each sample**, at heading ``theta = heading - psi`` (``psi`` the via heading):
+
   1. a region in sensing range that the map lacks is added to it, and the segment re-planned;
   2. the segment's ``C`` is corrected to the measured position with the least change
      (``G(theta) dC = X_measured - G(theta) C``, minimum norm): the drift of zero-order hold and
@@ -23,6 +24,7 @@ the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, seg
      (:class:`besselnav.avoidance.contact.ContactRule`) and the paper's boundary rule; once the
      reading is back above the margin, the next segment is planned;
   5. the command of eq. (3), ``(u1, u2) = (a H(theta) C, a theta)``.
+
 * **Time scale** per segment, unless fixed (``gain``): as ``bessel`` chooses
   it for its first segment and with the acceleration limits: ``|a| = min(v_max / max|w|,
   omega_max / |theta0|, rate / 2, sqrt(acc_max / max|dw/ds|), sqrt(turn_acc_max / |theta0|))``

@@ -19,7 +19,7 @@ the robot on that same arc, so without slip the integrated position is the true 
   :data:`SPREAD_GROWTH`).  At an unexplained contact where no such fit exists (a path too
   straight: both a circle and its mirror image across the path explain the readings) both mirror
   circles that enter no free disk join it.
-* **Segments** (as ``bessel-planned``, :mod:`.planned`): the
+* **Segments** (as ``bessel-planned``, :mod:`besselnav.controllers.planned`): the
   :class:`besselnav.planning.planner.Planner` plans over the sensed map (empty at the start: the
   first route is the straight line to the goal), each segment certified clear of every estimate
   by the planner's margin; a segment's ``C`` is corrected every sample to the odometry position
@@ -79,7 +79,7 @@ from .reflex import ContactReflex
 
 #: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
 _PROFILE_POINTS = 400
-#: The least |beta| of a reflex switch, a full reversal: with less the new segment turns back
+#: The least ``|beta|`` of a reflex switch, a full reversal: with less the new segment turns back
 #: into the region within a few samples, which the contact rule stops as ``zeno``.
 SWITCH_MIN_BETA = 1.0
 #: Share of the speed limit a segment's time scale aims at (the grid's maximum can miss the

@@ -2,7 +2,7 @@
 precision, the tolerances behind those tests, and the grid the analytic engines sample.
 
 The numpy engines (:mod:`besselnav.engines.hybrid`, :mod:`~besselnav.engines.analytic`,
-:mod:`~besselnav.engines.ode`, :mod:`.hits`) import these names; the batch kernel
+:mod:`~besselnav.engines.ode`, :mod:`besselnav.core.hits`) import these names; the batch kernel
 (:mod:`besselnav.engines.batch`) compiles the same functions with numba, for which the
 module-level numbers here are compile-time constants.  A rule changed here therefore changes in
 every engine at once (the kernel recompiles: :mod:`besselnav.engines.batch._cache` watches this

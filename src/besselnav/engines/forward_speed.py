@@ -162,11 +162,12 @@ class PositionSeries:
     """``X(theta) = G(theta) C`` of eq. (1) for arrays of headings, the Bessel basis only.
 
     Column ``i`` of ``G`` is ``R(theta)' [theta^(i+1) J_i, -theta^(i+1) J_(i+1)]``, so with
-    ``L_x = sum_i C_i theta^(i+1) J_i(theta)`` and ``L_y = sum_i C_i theta^(i+1) J_(i+1)(theta)``
+    ``L_x = sum_i C_i theta^(i+1) J_i(theta)`` and ``L_y = sum_i C_i theta^(i+1) J_(i+1)(theta)``,
+    ::
 
         X = (cos theta L_x + sin theta L_y,  sin theta L_x - cos theta L_y),
 
-    and the power series of ``J_n`` (as in :class:`ForwardSpeed`, without the ``(2i+1)``) give
+    and the power series of ``J_n`` (as in :class:`ForwardSpeed`, without the ``(2i+1)``) give::
 
         L_x = sum_(p >= 1) d_p theta^(2p+1),   d_p = sum_(i=1..min(p, N)) C_i (-1)^(p-i)
                                                       / (2^(2p-i) (p-i)! p!),

@@ -1,5 +1,6 @@
 """The traced engines' runs as a :class:`besselnav.SimulationResult`: the hybrid loop's segments
-(:mod:`.hybrid`) and the planned mode's pieces (:mod:`.planned`), assembled in one place.
+(:mod:`besselnav.engines.hybrid`) and the planned mode's pieces
+(:mod:`besselnav.engines.planned`), assembled in one place.
 
 Each piece is a traced :class:`.hybrid.Segment` in its own frame (the goal's, or a planned
 segment's via-pose), sampled uniformly in time (``samples`` shared by duration, at least 2 a

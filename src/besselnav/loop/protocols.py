@@ -5,7 +5,7 @@
 and, where it is given one, the map), asked for a command at every sample from the readings of the
 run's sensors (:meth:`Controller.compute_command`), may have its speed limit set while it runs, and
 reports its own ending and its counters.  The plant and the sensors are :mod:`.plants` and
-:mod:`.sensors`.
+:mod:`besselnav.loop.sensors`.
 """
 
 from __future__ import annotations

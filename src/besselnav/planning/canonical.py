@@ -53,7 +53,7 @@ def polygon_key(polygon: Polygon) -> tuple[float, ...]:
 
 
 def wall_key(wall: Wall) -> tuple[float, ...]:
-    """``(n_x, n_y, n . point + margin, margin)``: walls with equal keys are the same
+    """``(n_x, n_y, dot(n, point) + margin, margin)``: walls with equal keys are the same
     half-plane (grown by the same margin)."""
     nx, ny = wall.normal
     offset = nx * wall.point[0] + ny * wall.point[1] + wall.margin

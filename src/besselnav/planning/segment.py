@@ -98,7 +98,7 @@ def headings_many(basis: Basis, terms: int, theta0s: list[float]) -> list[Headin
 @dataclass(frozen=True)
 class PackedMap:
     """A map as the compiled screening reads it: circles ``centres (n, 2)``, ``radii (n,)``,
-    walls ``(w, 3)`` rows ``(n_x, n_y, offset)`` (clearance ``n . p - offset``) and the other
+    walls ``(w, 3)`` rows ``(n_x, n_y, offset)`` (clearance ``dot(n, p) - offset``) and the other
     regions, whose clearance numpy adds afterwards."""
 
     regions: RegionSet

@@ -1,9 +1,10 @@
 """The plane a path is drawn on: its window, the regions to scale, the axes, pose markers.
 
-Shared by every figure that shows the plane (:mod:`.trajectory`, :mod:`.sweep`,
-:mod:`.comparison`, :mod:`.bench`).  Regions are drawn by what the :class:`Region` protocol
-gives: circles as one collection (a figure of 10,000 circles would take minutes patch by
-patch), any other shape as the set where its clearance is negative, with its ``outline`` on top.
+Shared by every figure that shows the plane (:mod:`.trajectory`, :mod:`besselnav.plots.sweep`,
+:mod:`besselnav.plots.comparison`, :mod:`besselnav.plots.bench`).  Regions are drawn by what the
+:class:`Region` protocol gives: circles as one collection (a figure of 10,000 circles would take
+minutes patch by patch), any other shape as the set where its clearance is negative, with its
+``outline`` on top.
 """
 
 from __future__ import annotations

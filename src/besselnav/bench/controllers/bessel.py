@@ -4,8 +4,7 @@ It runs as the sampled engine (:mod:`besselnav.engines.sampled`) runs it, with d
 sensing: it sees its heading and the distance reading, never its position.
 
 * **Reset.**  In the goal's frame (:class:`besselnav.core.frames.Goal`) it fits ``C(0)`` to the
-start
-  pose (:meth:`besselnav.BesselController.fit`): ``G(theta0) C = X0`` (eq. 1).
+  start pose (:meth:`besselnav.BesselController.fit`): ``G(theta0) C = X0`` (eq. 1).
 * **Each sample** ``k``: the contact rule of the sampled engine
   (:class:`besselnav.avoidance.contact.ContactRule`, ideal sensor, no hysteresis) judges the
   reading: the first contact switches by eq. (6) (Theorem 1, Corollary 1) at the sensed heading,

@@ -3,8 +3,9 @@ path length by Gauss-Legendre quadrature split at cusps.
 
 What is shared by all cases comes in precomputed (by scipy) on the canonical grid of ``s =
 log|theta|`` (:data:`.layout.SharedGrid`): ``G``, ``H / a`` and ``H / a`` at each panel's Gauss
-nodes, and the per-interval factors of the speed bounds.  Off the grid (a case's own start and
-end, bisection points, roots, minima) the closed form is evaluated by :mod:`.basis`.
+nodes, and the per-interval factors of the speed bounds.  Off the grid (a case's own start and end,
+bisection points, roots, minima) the closed form is evaluated by
+:mod:`besselnav.engines.batch.basis`.
 """
 
 from __future__ import annotations

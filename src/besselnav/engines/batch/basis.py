@@ -51,7 +51,7 @@ def _bessel_pair_series(x: float, n: int) -> tuple[float, float]:
 
 @njit(cache=True)
 def bessel_orders(x: float, top: int, out: FloatArray) -> None:
-    """``J_0(x) .. J_top(x)`` into ``out[0 .. top]`` for ``x > 0``, ``top >= 3``.
+    """``J_0(x)`` to ``J_top(x)`` into ``out[0:top + 1]`` for ``x > 0``, ``top >= 3``.
 
     Downwards, ``J_n`` is the dominant solution of ``J_(n-1) = (2n/x) J_n - J_(n+1)``, so
     rounding errors do not grow when the recurrence runs that way.  For ``x <= 4`` it starts

@@ -2,12 +2,12 @@
 once (numba, one thread per core).
 
 Each case is run as :func:`besselnav.engines.hybrid.run_hybrid` runs it: the start fit (eq. 1),
-segments (:func:`.analytic.trace_segment`), the switch of eq. (6) (:mod:`.switching`) and the
-statuses, written as scalar loops that numba compiles, so that a case costs microseconds
-instead of the hundreds of numpy calls a vectorised search makes.  It is an independent
-implementation of the same rules, not a copy of the same calls: ``tests/test_batch.py`` holds
-the two to 1e-9 on thousands of cases, ``tests/test_kernel_parity.py`` each kernel file to its
-twin.
+segments (:func:`.analytic.trace_segment`), the switch of eq. (6)
+(:mod:`besselnav.engines.batch.switching`) and the statuses, written as scalar loops that numba
+compiles, so that a case costs microseconds instead of the hundreds of numpy calls a vectorised
+search makes.  It is an independent implementation of the same rules, not a copy of the same calls:
+``tests/test_batch.py`` holds the two to 1e-9 on thousands of cases, ``tests/test_kernel_parity.py``
+each kernel file to its twin.
 """
 
 from __future__ import annotations

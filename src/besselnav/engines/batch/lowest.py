@@ -1,9 +1,10 @@
 """Compiled twin of :func:`besselnav.core.hits.lowest_clearance` for the batch kernel: the lowest
 clearance of a segment, every sampled valley that could hold a lower value polished.
 
-Split from :mod:`.hits` (the first-hit search and the root polish) so that each file holds one
-job; the two share the bounds of :mod:`.basis` and the clearance of :mod:`.obstacles`.  Minima
-are polished by Brent's minimisation, as scipy's ``minimize_scalar`` runs it for the numpy twin.
+Split from :mod:`besselnav.engines.batch.hits` (the first-hit search and the root polish) so that
+each file holds one job; the two share the bounds of :mod:`besselnav.engines.batch.basis` and the
+clearance of :mod:`besselnav.engines.batch.obstacles`.  Minima are polished by Brent's minimisation,
+as scipy's ``minimize_scalar`` runs it for the numpy twin.
 """
 
 from __future__ import annotations
