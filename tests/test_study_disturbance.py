@@ -315,7 +315,7 @@ def test_runs_that_end_farther_than_they_started_are_named_in_a_warning(
 
 
 def test_the_bar_follows_the_measured_cost_of_the_readmes_study() -> None:
-    """The README's study on the paper's robot, as measured (tests/fixtures/disturbance-costs.json:
+    """The guide's study on the paper's robot, as measured (tests/fixtures/disturbance-costs.json:
     every run's seconds, 34.6 minutes; three re-fit runs under 5 mrad of heading noise took 94 %
     of it): replayed on two workers in the study's order, with the bar's weights and each run
     under way counted by the share of its time gone (its progress reports), the bar stays within

@@ -4,8 +4,9 @@ Each mutant is one small change to one module (an operator swapped, a comparison
 constant moved, a minus dropped, a keyword argument left out, ...).  The module's test selection
 (``MODULES`` below) is run against it; a mutant that no test fails on *survived*.  A survivor is
 either a hole in the tests or *equivalent* (no input can tell it from the original); the
-equivalent ones are listed, with the reason, in ``docs/testing.md`` under their ``id``, and this
-tool reports them as such.  Anything else that survives is a hole: the exit code is 1.
+equivalent ones are listed, with the reason, in ``docs/dev/mutation-log.md`` under their
+``id``, and this tool reports them as such.  Anything else that survives is a hole: the exit
+code is 1.
 
 Usage (from the repository root, with the project installed with its ``test`` extra)::
 
@@ -62,7 +63,7 @@ TraceFunction = Callable[[FrameType, str, object], Any]
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "src" / "besselnav"
-DOCS = ROOT / "docs" / "testing.md"
+DOCS = ROOT / "docs" / "dev" / "mutation-log.md"
 
 #: The planner's and its certificate's tests, fastest first.
 _PLANNING = (
@@ -383,7 +384,7 @@ def mutants(module: str) -> list[Mutant]:
 
 
 def documented_equivalents() -> dict[str, str]:
-    """``id -> the rest of its row`` from the table of equivalent mutants in docs/testing.md."""
+    """``id -> the rest of its row`` from the table of equivalent mutants (``DOCS``)."""
     if not DOCS.exists():
         return {}
     rows = re.findall(r"^\| `([0-9a-f]{8})` \|(.*)\|$", DOCS.read_text(), re.MULTILINE)

@@ -216,7 +216,7 @@ def _parser() -> argparse.ArgumentParser:
         "paper-diffdrive (5 million steps) a run takes about a second, but a re-fit at nearly "
         "every position reading (5 mrad of heading noise, no filter) 10 to 25 minutes: the "
         "default study takes most of an hour on 2 cores, --kinds kick,drift,heading --heading "
-        "1e-4 1e-3 --seeds 1 under two minutes (README, 'What each command costs').",
+        "1e-4 1e-3 --seeds 1 under two minutes (docs/performance.md, 'What each command costs').",
     )
     disturbance.add_argument("scenario", type=Path, metavar="SCENARIO", help=SCENARIO_HELP)
     disturbance.add_argument(

@@ -4,7 +4,7 @@ The package holds the files of the repository's ``examples/`` folder (package da
 source tree ``src/besselnav/examples`` is a link to that folder, so that there is one copy of
 each file).  A command given ``SCENARIO`` reads a file of that path when there is one; otherwise
 a bare name (``paper``, ``paper.toml``) is the example of that name, and so is a path
-``examples/NAME.toml`` that does not exist where the command runs (the README's paths, outside
+``examples/NAME.toml`` that does not exist where the command runs (the user guide's paths, outside
 a checkout), with a note saying which file was read.  ``besselnav examples`` lists them and
 copies them into a directory.
 """
@@ -21,7 +21,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
-#: Where the command copies the examples unless told (so that the README's ``examples/NAME.toml``
+#: Where the command copies the examples unless told (so that the guide's ``examples/NAME.toml``
 #: paths work from the directory above it).
 DEFAULT_COPY = Path("examples")
 

@@ -93,7 +93,7 @@ SLIP_COST = 1.2
 #: What a run costs against the undisturbed open loop, by kind and variant (feedback, heading
 #: filter), at sizes between which it is interpolated (log-log; flat beyond them); a pair not
 #: listed costs 1 (slip :data:`SLIP_COST`).  For the progress bar and the order of the runs only.
-#: Measured on ``examples/paper-diffdrive.toml`` (its 5-million-step run takes 0.9 s): the README's
+#: Measured on ``examples/paper-diffdrive.toml`` (its 5-million-step run takes 0.9 s): the guide's
 #: study (kick, drift, heading; 3 seeds; 2026-12-23, the mean over the seeds).  The re-fit under
 #: heading noise without the filter dominates: at 5 mrad nearly every position reading (one a
 #: second, 99,000 over the run) re-fits, at 13 ms a re-fit, and one run takes 11 to 23 minutes,
