@@ -47,6 +47,19 @@ def bench_json(results: dict[str, Any]) -> str:
 
 
 def bench_csv(results: dict[str, Any]) -> str:
+    """``bench.csv``: one row per run, the standard columns (``CSV_COLUMNS``) first and then any
+    other key a run has, in name order; a missing value is an empty cell.
+
+    Parameters
+    ----------
+    results : dict
+        The benchmark's results (:func:`besselnav.bench.runner.run_bench`), with ``runs``.
+
+    Returns
+    -------
+    str
+        The CSV text, with its header row.
+    """
     runs = results["runs"]
     extra = sorted({k for r in runs for k in r} - set(CSV_COLUMNS) - {"counters"})
     out = io.StringIO()

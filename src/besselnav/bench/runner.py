@@ -175,6 +175,9 @@ def sdf_case_world(task: Task, settings: BenchSettings) -> World:
 
 
 def sdf_case(task: Task, settings: BenchSettings) -> Case:
+    """The case of an SDF task: its inflated world, the start and goal of ``settings`` (m, m, rad;
+    checked free) and the exact shortest path's length (m) for the ratios.
+    """
     world = sdf_case_world(task, settings)
     assert settings.start is not None and settings.goal is not None
     start, goal = settings.start, settings.goal
@@ -403,4 +406,5 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
 
 
 def controller_names() -> list[str]:
+    """The names ``--controllers`` takes, in the benchmark's order."""
     return list(CONTROLLERS)

@@ -127,6 +127,15 @@ def check_dependencies(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav bench``: run the suites and write ``bench.json``, ``bench.csv``, ``bench.md``
+    and the figures.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from .. import _validation as check
     from ..bench.report import bench_csv, bench_json, bench_md
     from ..bench.runner import BenchSettings, check_worlds, run_bench

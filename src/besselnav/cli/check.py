@@ -26,6 +26,15 @@ def _describe_regions(regions: Sequence[Region], verbose: bool) -> list[str]:
 
 
 def check_scenario(args: argparse.Namespace) -> int:
+    """``besselnav check``: read a scenario file as ``run`` reads it and print what it holds and
+    its warnings.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     scenario = load_scenario(args.scenario)
     c, g, s, start = scenario.controller, scenario.goal, scenario.settings, scenario.start
     lines = [

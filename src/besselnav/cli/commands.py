@@ -83,6 +83,15 @@ def _out(args: argparse.Namespace, default: str) -> Path:
 
 
 def run_paper(args: argparse.Namespace) -> int:
+    """``besselnav paper``: the paper's example three times (Figs. 4 and 5, and the polynomial
+    basis), its figures and ``summary.json``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     progress = Progress.from_args(args)
     with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
         from ..plots import trajectory as plotting  # matplotlib: before the children fork
@@ -113,6 +122,15 @@ def run_paper(args: argparse.Namespace) -> int:
 
 
 def run_compare(args: argparse.Namespace) -> int:
+    """``besselnav compare``: the three controllers over start headings, ``compare.md``,
+    ``compare.json`` and ``compare.png``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.comparison import compare_controllers, comparison_table
 
     progress = Progress.from_args(args)
@@ -133,6 +151,15 @@ def run_compare(args: argparse.Namespace) -> int:
 
 
 def run_scenario(args: argparse.Namespace) -> int:
+    """``besselnav run``: one run of a scenario file, its summary, trajectory, figures and, with
+    ``--animate``, the GIF.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     scenario = load_scenario(args.scenario)
     warn_of_the_goal(args.scenario, scenario)
     progress = Progress.from_args(args)
@@ -172,6 +199,15 @@ def run_scenario(args: argparse.Namespace) -> int:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
+    """``besselnav sweep``: a scenario from a grid or a random set of start poses, by the batch
+    engine; ``sweep.json``, ``sweep.npz`` and ``sweep.png``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies import sweep as sweeps
 
     scenario = load_scenario(args.scenario)
@@ -233,6 +269,15 @@ def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
 
 
 def run_study_rate(args: argparse.Namespace) -> int:
+    """``besselnav study-rate``: the sampled engine at each rate against the ideal controller;
+    ``study.md``, ``study.json`` and the figure.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.rate_study import DEFAULT_RATES, study_rate
 
     scenario = load_scenario(args.scenario)
@@ -295,6 +340,15 @@ STUDY_OPTIONS = {
 
 
 def run_study_disturbance(args: argparse.Namespace) -> int:
+    """``besselnav study-disturbance``: the final error against each disturbance's size, open
+    loop and re-fit; ``study.md``, ``study.json`` and the figure.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.disturbance import study_disturbance
 
     scenario = load_scenario(args.scenario)

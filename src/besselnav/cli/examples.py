@@ -120,6 +120,15 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav examples``: list the example scenarios that ship with the package, or copy
+    them (``--copy [DIR]``).
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     known = example_files()
     if not known:
         raise ExampleError(f"no example files in {examples_directory()}: a broken install?")

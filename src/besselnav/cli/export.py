@@ -39,6 +39,15 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav export-c``: write the controller as C99 (header, source, example loop,
+    Makefile) into ``--out``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..embedded.export_c import export_spec, write_export
     from ..io.scenario_file import load_scenario
 

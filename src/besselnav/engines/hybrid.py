@@ -88,6 +88,10 @@ class LocalProblem:
 
 
 class Tracer(Protocol):
+    """What traces one segment of the hybrid loop: the analytic engine's closed form or the ode
+    engine's integration, from a state to the segment's first boundary hit or its end.
+    """
+
     def __call__(
         self,
         problem: LocalProblem,

@@ -186,6 +186,9 @@ def fit_window(window: Window, aspect: float) -> Window:
 
 
 def pose_arrow(ax: Axes, x: float, y: float, theta: float, length: float, **style: Any) -> None:
+    """An arrow of ``length`` (data units, m) from ``(x, y)`` along the heading ``theta`` (rad);
+    ``style`` goes to matplotlib's ``arrowprops``.
+    """
     ax.annotate(
         "",
         xy=(x + length * np.cos(theta), y + length * np.sin(theta)),

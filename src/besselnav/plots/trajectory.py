@@ -405,6 +405,9 @@ def thin_time_axes(axes: Sequence[Axes]) -> None:
 
 
 def trajectory_figure(result: SimulationResult) -> Figure:
+    """The path in the plane (``trajectory.png``): regions, start and goal poses, the path and its
+    switches (:func:`plot_path`), sized to the path, with the run's status in the title.
+    """
     width, height = _plane_size(result, 9.0, 7.0, min_side=4.0)
     total = height + LEGEND_SPACE + 0.5
     # Wide enough for the title; a narrow path is centred.

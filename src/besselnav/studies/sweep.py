@@ -72,6 +72,9 @@ class Starts:
 
 
 def grid_starts(window: Window, nx: int, ny: int, theta: float) -> tuple[FloatArray, ...]:
+    """Start poses on an ``nx`` by ``ny`` grid over ``window = (x_min, x_max, y_min, y_max)`` (m),
+    all at heading ``theta`` (rad): ``(x, y, theta)``, each of shape ``(nx * ny,)``.
+    """
     check.integer_at_least("--grid NX", nx, 1)
     check.integer_at_least("--grid NY", ny, 1)
     gx, gy = np.meshgrid(
@@ -81,6 +84,10 @@ def grid_starts(window: Window, nx: int, ny: int, theta: float) -> tuple[FloatAr
 
 
 def random_starts(window: Window, count: int, seed: int) -> tuple[FloatArray, ...]:
+    """``count`` start poses drawn uniformly over ``window`` (m) with headings uniform in
+    ``[-pi, pi)`` (rad), from ``numpy.random.default_rng(seed)``: ``(x, y, theta)``, each of shape
+    ``(count,)``.
+    """
     check.integer_at_least("--random", count, 1)
     rng = np.random.default_rng(seed)
     return (

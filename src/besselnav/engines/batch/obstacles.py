@@ -90,5 +90,9 @@ def clearances(
 def clear_at(
     s: float, c: FloatArray, mirror: float, j: FloatArray, geometry: Geometry
 ) -> tuple[float, float]:
+    """Clearance (m) of the closed-form position at ``s = log|theta|``, and the speed factor
+    ``w = (H/a) C`` there (:func:`besselnav.engines.batch.basis.evaluate`; ``j`` is its scratch
+    array of Bessel values).
+    """
     x, y, w = evaluate(s, c, mirror, j)
     return clearance(x, y, geometry), w
