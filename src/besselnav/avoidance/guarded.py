@@ -58,6 +58,7 @@ from .boundary import BoundaryRule, Outcome, closed_form_rounding
 MIN_BETA = 0.1
 #: A cascade: this many switches within :data:`CASCADE_WINDOW` of ``log|theta|``...
 CASCADE_SWITCHES = 4
+#: The window of ``log|theta|`` in which :data:`CASCADE_SWITCHES` switches make a cascade.
 CASCADE_WINDOW = 0.1
 #: ... or a return to within this share of the last hop of the place two switches back, twice.
 PING_PONG = 0.25
@@ -66,9 +67,11 @@ CASCADE_BREAKS = 8
 #: Share of the speed limit the cap holds the grid to, and the grid's spacing in ``log|theta|``:
 #: between grid points the speed, smooth, exceeds its grid values by far less than the rest.
 CAP_SHARE = 0.999
+#: The cap's grid spacing in ``log|theta|`` (a fifth of the hit search's).
 CAP_SPACING = GRID_SPACING / 5
 #: How exactly a returned ``C`` meets eq. (6): the precision the switch tests hold the law to.
 EQ6_POSITION = 1e-12
+#: How exactly a returned ``C`` meets eq. (6)'s speed equation (relative).
 EQ6_SPEED = 1e-12
 
 

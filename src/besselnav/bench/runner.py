@@ -35,6 +35,7 @@ from .world import Case, Limits, World, inflate
 
 #: Paths kept (downsampled to this many points) for the gallery, for the first cases of a suite.
 GALLERY_CASES = 3
+#: Points each gallery path is downsampled to.
 GALLERY_POINTS = 400
 #: Fields that are measured (time on this machine), not computed: they differ between runs.
 MEASURED = ("compute_us_median", "compute_us_p99")

@@ -31,9 +31,12 @@ from .names import SUITE_NAMES
 from .shortest import shortest_path
 from .world import Case, Limits, World, inflate
 
+#: Share of the ``random-circles`` area its circles cover; case ``i`` takes entry ``i mod 3``.
 RANDOM_CIRCLE_DENSITIES = (0.05, 0.10, 0.20)
+#: Share of the ``cylinder-course`` grid cells holding a cylinder; case ``i`` takes ``i mod 3``.
 COURSE_FILLS = (0.05, 0.10, 0.15)
 COURSE_WIDTH, COURSE_LENGTH, COURSE_GRID, CYLINDER_RADIUS = 4.5, 10.0, 0.15, 0.0375
+#: The suites ``besselnav bench`` knows by name (others are SDF files or folders of them).
 BUILT_IN = SUITE_NAMES
 #: A world is drawn again at most this many times before the suite gives up (it never has).
 _ATTEMPTS = 100

@@ -28,6 +28,7 @@ from ..studies.paper import OBSTACLE_NOTE, PAPER_RUNS, paper_scenario
 from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
 
+#: The formats ``--format`` writes the figures in.
 FIGURE_FORMATS = ("png", "svg", "pdf")
 #: Under every table or line that prints a status: where the statuses are explained.
 STATUSES_POINTER = "statuses: docs/statuses.md"
@@ -255,6 +256,7 @@ KERNEL_DONE = {
     KERNEL_STAGES[True]: "loading the batch kernel",
     KERNEL_STAGES[None]: "loading or compiling the batch kernel",
 }
+#: The stage shown while the per-sample loop of the slip runs compiles.
 COMPILING_STEPWISE = (
     "compiling the sampled engine's per-sample loop (wheel slip): first use only, "
     "about half a minute; cached afterwards"

@@ -30,6 +30,7 @@ class Reaction:
     ending: str | None = None
 
 
+#: The reaction that changes nothing: no new coefficients, no end of the run.
 NOTHING = Reaction()
 
 

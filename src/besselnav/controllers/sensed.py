@@ -94,7 +94,9 @@ SPREAD_GROWTH = 0.01
 #: Failed attempts to plan, at rest, before a retreat; how far back along its own path the
 #: robot retreats, m; within what distance of that point the retreat is done, m.
 RETREAT_AFTER = 3
+#: How far back along its own path the robot retreats, m.
 RETREAT = 0.6
+#: Within what distance of the retreat's point the retreat is done, m.
 RETREAT_REACHED = 0.1
 
 

@@ -228,10 +228,13 @@ class BesselTypeBasis:
         return np.asarray(np.sum(per_term * _ODD[1 : terms + 1] * np.abs(coefficients), axis=-1))
 
 
+#: The paper's exact basis: Bessel functions in ``G`` and ``H`` (eqs. 1 and 3).
 BESSEL = BesselTypeBasis("bessel", exact=True)
+#: Corollary 2's small-angle basis, ``J_i(theta) ~ (theta/2)^i / i!`` in ``G`` and ``H``.
 SMALL_ANGLE = BesselTypeBasis("small-angle", exact=False)
 
 # The polynomial basis (Corollary 2's speed with its exact position) lives in polynomial.py.
+#: Every basis by the name a scenario gives it (``basis = NAME``).
 BASES: dict[str, Basis] = {basis.name: basis for basis in (BESSEL, SMALL_ANGLE, POLYNOMIAL)}
 
 

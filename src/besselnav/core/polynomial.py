@@ -210,4 +210,5 @@ class PolynomialBasis:
         return np.asarray(np.sum(terms, axis=-1), dtype=np.float64)
 
 
+#: The polynomial basis: Corollary 2's speed with its exact position model.
 POLYNOMIAL = PolynomialBasis()

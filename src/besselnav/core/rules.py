@@ -45,6 +45,7 @@ def end_status(final_distance: float, tolerance: float) -> int:
 
 # -- precision: when double precision no longer resolves the path ---------------------------------
 
+#: Double precision's machine epsilon, ``numpy.finfo(float).eps``.
 EPS = 2.220446049250313e-16  # numpy.finfo(float).eps, as a literal that numba folds
 #: Units of rounding in one evaluation of the closed form ``G(theta) C`` (Bessel functions and the
 #: sum of the terms).
@@ -54,7 +55,9 @@ PRECISION_SHARE = 0.25
 #: Brent's tolerances for a boundary hit in ``s = log|theta|`` (absolute, relative), and for a
 #: cusp (a zero of the speed), which only splits a quadrature panel.
 ROOT_XTOL = 1e-15
+#: Brent's relative tolerance for a boundary hit in ``s = log|theta|``.
 ROOT_RTOL = 4 * EPS
+#: Brent's absolute tolerance for a cusp (a zero of the speed) in ``s = log|theta|``.
 CUSP_XTOL = 1e-14
 
 
@@ -173,6 +176,7 @@ SINGULAR_CONDITION = 1e13
 #: the second certainly singular; in between, and wherever its estimate is in doubt, the case
 #: goes to the case-by-case engine.
 KERNEL_REGULAR = SINGULAR_CONDITION / 100
+#: Condition estimate above which the batch kernel takes a switch to be certainly singular.
 KERNEL_SINGULAR = SINGULAR_CONDITION * 100
 
 #: Absolute tolerance (s) of a hit's time in the ode engine's dense output.

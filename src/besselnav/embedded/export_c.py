@@ -38,6 +38,7 @@ DEFAULT_THETA_MAX = 2.0 * math.pi
 #: Largest heading range the C export compiles: its Bessel table grows with it (one order per
 #: radian), and no start beyond ten turns from the goal heading is a sensible one.
 LARGEST_THETA_MAX = 64.0
+#: The C types the export computes in (``--precision``).
 PRECISIONS = ("float", "double")
 #: A float build cannot resolve a system of condition beyond about 1/eps = 8e6: it calls one
 #: of 1e6 singular (its solution would carry no correct digit beyond the first).

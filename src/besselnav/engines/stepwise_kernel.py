@@ -37,6 +37,7 @@ drop_stale(
     S_ODOMETRY_X, S_ODOMETRY_Y, S_ARMED, S_PEAK, S_LIMITED, S_SLIP_SUM, S_SLIP_SQUARES,
     S_SLIP_COUNT, S_ESTIMATE, S_ESTIMATE_TURN,
 ) = range(20)  # fmt: skip
+#: Length of the compiled loop's state vector (the ``S_*`` indices above).
 STATE_SIZE = 20
 #: ``params``: the run's constants (and the sample to stop at, ``P_END``).
 (
@@ -48,6 +49,7 @@ STATE_SIZE = 20
     P_HYSTERESIS, P_DEPTH_TOLERANCE, P_SPEED_LEAST, P_SPEED_LIMIT, P_POSITION_LEAST,
     P_POSITION_LIMIT, P_FILTERED, P_FILTER_EXACT,
 ) = range(36)  # fmt: skip
+#: Length of the compiled loop's parameter vector (the ``P_*`` indices above).
 PARAMS_SIZE = 36
 #: Rows of ``draws``, each a stream's draws for the samples covered (the heading's already times
 #: the sensor's noise, as the reference adds it), and the heading filter's gains ``K_k`` (which
@@ -57,6 +59,7 @@ PARAMS_SIZE = 36
     D_HEADING, D_DISTANCE, D_DROPOUT, D_SLIP_LEFT, D_SLIP_RIGHT, D_POSITION_X, D_POSITION_Y,
     D_ODOMETRY_X, D_ODOMETRY_Y, D_GAIN,
 ) = range(10)  # fmt: skip
+#: Rows of ``draws`` (the ``D_*`` indices above).
 DRAW_ROWS = 10
 #: Columns of ``rows``: t, x, y, theta, u1, u2, clearance, left, right, and the heading's reading
 #: and estimate (with a heading filter); the segment is constant.

@@ -48,6 +48,7 @@ if TYPE_CHECKING:
 
 #: Stretch sizes, in samples: stretches start small after an event and double up to the maximum.
 MIN_CHUNK = 64
+#: The largest stretch, in samples.
 MAX_CHUNK = 1 << 16
 
 

@@ -28,6 +28,7 @@ from ..result import SimulationResult
 
 Writer = Callable[[Path], None]
 
+#: The columns of ``trajectory.csv``: s, m, m, rad, m/s, rad/s, m, and the segment's index.
 TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "u1", "u2", "clearance", "segment")
 #: Added (after ``segment``) when the run filtered its heading: the raw reading and the estimate.
 HEADING_FILTER_COLUMNS = ("heading_reading", "heading_estimate")

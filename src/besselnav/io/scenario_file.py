@@ -35,6 +35,7 @@ from ..engines import ENGINES, check
 from ..loop.limits import BodyLimits
 from ..scenario import Scenario, SimulationSettings
 
+#: The scenario file format's ``version`` this reader takes.
 FORMAT_VERSION = 1
 
 T = TypeVar("T")

@@ -32,6 +32,7 @@ from .style import (
     mark_switches,
 )
 
+#: The left and right wheels' colours.
 LEFT_COLOUR = PATH_COLOUR
 RIGHT_COLOUR = SECONDARY_COLOUR
 

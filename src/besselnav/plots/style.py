@@ -10,15 +10,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+#: Avoidance regions: outline, and fill at :data:`REGION_ALPHA`.
 REGION_COLOUR = "#d62728"
+#: The robot's path and the first of the time series.
 PATH_COLOUR = "#1f77b4"
+#: The start pose.
 START_COLOUR = "#2ca02c"
 #: Where a run ended short of the goal.
 END_COLOUR = "#9467bd"
 #: Starts a sweep refused (inside a region), drawn over the region's patch.
 REFUSED_COLOUR = "#7f7f7f"
+#: The goal pose.
 GOAL_COLOUR = "black"
+#: Reference lines drawn over the data (a bound, what a disturbance alone would give).
 LIMIT_COLOUR = "black"
+#: A second colour beside the path's (the robot in the animation, a second series).
 SECONDARY_COLOUR = "#ff7f0e"
 #: matplotlib's default grid colour, for grid lines drawn as collections.
 GRID_COLOUR = "#b0b0b0"
@@ -28,7 +34,9 @@ REGION_ALPHA = 0.22
 #: Raster resolution of saved figures, dots per inch.  Text and lines stay crisp at 100 dpi on a
 #: screen; every extra dot costs rasterising and PNG compression in each figure.
 DPI = 100
+#: Font size of legends, points.
 LEGEND_FONT = 8
+#: Font size of titles, points.
 TITLE_FONT = 10
 
 #: Drawing order: data under regions, regions under the refused starts, markers on top.

@@ -13,7 +13,9 @@ from ..core.frames import Pose
 from ..core.obstacles import Circle
 from ..scenario import Scenario, SimulationSettings
 
+#: The paper's start pose: ``X(0) = (1.5, -5)`` m, ``theta(0) = 2`` rad.
 PAPER_START = Pose(1.5, -5.0, 2.0)
+#: The avoidance region: our choice, as the paper states neither centre nor radius (m).
 PAPER_OBSTACLE = Circle(0.3, -1.2, 0.3)
 #: Said on every figure of ``besselnav paper``: the region drawn is not the paper's.
 OBSTACLE_NOTE = (

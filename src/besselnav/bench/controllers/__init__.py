@@ -21,8 +21,10 @@ from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
 from .rpp import RegulatedPurePursuit, RppSettings
 
-#: The library's controllers under the benchmark's names for them.
+#: ``bessel-planned``: the library's :class:`besselnav.controllers.planned.PlannedBessel` under
+#: the benchmark's name for it.
 BesselPlanned = PlannedBessel
+#: ``bessel-guarded``: :class:`besselnav.controllers.sensed.SensedBessel`.
 BesselGuarded = SensedBessel
 
 #: Name -> factory (each with its default gains).
