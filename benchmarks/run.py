@@ -1,8 +1,13 @@
 """besselnav benchmarks: one entry point, a markdown table on stdout, the figures as JSON.
 
     python benchmarks/run.py            # the standard set (a few minutes)
-    python benchmarks/run.py --quick    # smaller counts, for a smoke test
+    python benchmarks/run.py --quick    # smaller counts, for a smoke test (writes no page)
     python benchmarks/run.py --full     # adds the 10^6-case batch run and its peak memory
+
+Besides the table and ``results.json``, a standard or full run writes the measurements into
+``docs/performance.md`` (``--page PATH``; ``--page ''`` writes none): the section between its
+two ``MARKERS`` is replaced by the table under the date, the machine and the command that
+measured it, and the rest of the page, the other scripts' measurements, is kept.
 
 Every figure is a median over repeated runs; every comparison is a ratio of medians measured in
 this same process, so that a loaded machine slows both sides alike.  The accuracy reference for
@@ -14,10 +19,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import datetime
 import json
 import math
 import os
 import platform
+import shlex
 import statistics
 import subprocess
 import sys
@@ -33,6 +40,12 @@ import besselnav as bn
 from besselnav.engines.batch import simulate_batch
 
 HERE = Path(__file__).resolve().parent
+PAGE = HERE.parent / "docs" / "performance.md"
+#: The lines that bound the section of ``docs/performance.md`` this script writes.
+MARKERS = (
+    "<!-- benchmarks/run.py writes from here: do not edit by hand -->",
+    "<!-- benchmarks/run.py writes up to here -->",
+)
 
 
 def median_seconds(
@@ -288,18 +301,75 @@ def table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def processor() -> str:
+    """The processor's model name where the system tells it (Linux), else the architecture."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def section(results: dict[str, Any]) -> str:
+    """The page's generated section: when, where and how it was measured, then the table."""
+    m = results["machine"]
+    load, end = m.get("load_average"), m.get("load_average_end")
+    lines = [
+        MARKERS[0],
+        "",
+        f"Measured {results['date']} by `{results['command']}`, on {m['processor']} "
+        f"({m['cpus']} cores, {m['system']}), Python {m['python']}, numpy {m['numpy']}, "
+        f"besselnav {m['besselnav']}"
+        + (f"; load average (1 minute) {load[0]:.1f} at the start" if load else "")
+        + (f", {end[0]:.1f} at the end." if load and end else "."),
+        "",
+        table(results),
+        "",
+        MARKERS[1],
+    ]
+    return "\n".join(lines)
+
+
+def write_page(results: dict[str, Any], page: Path) -> None:
+    """Replace the generated section of ``page`` (a new page holds only it)."""
+    generated = section(results)
+    if not page.exists():
+        page.write_text(f"# Performance\n\n{generated}\n")
+        return
+    text = page.read_text()
+    begin, end = text.find(MARKERS[0]), text.find(MARKERS[1])
+    if begin < 0 or end < begin:
+        raise SystemExit(f"{page}: no section between the markers {MARKERS} to replace")
+    page.write_text(text[:begin] + generated + text[end + len(MARKERS[1]) :])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="smaller counts (a smoke test)")
     parser.add_argument("--full", action="store_true", help="add 10^6 batch cases and memory")
     parser.add_argument("--json", type=Path, default=HERE / "results.json")
+    parser.add_argument(
+        "--page", type=str, default=None, help=f"the page to write (default {PAGE.name}; '' none)"
+    )
     args = parser.parse_args()
     quick = args.quick
+    if args.page is None:
+        page = None if quick else PAGE  # a smoke test's numbers are not the page's
+    else:
+        page = Path(args.page) if args.page else None
     repeats = 5 if quick else 30
     results: dict[str, Any] = {
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "command": shlex.join(["python", "benchmarks/run.py", *sys.argv[1:]]),
         "machine": {
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
+            "processor": processor(),
+            "system": f"{platform.system()} {platform.machine()}",
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
             "numpy": np.__version__,
             "besselnav": bn.__version__,
         },
@@ -317,7 +387,11 @@ def main() -> None:
     if args.full:
         results["peak_memory_cases"] = 1_000_000
         results["peak_memory_mib"] = peak_memory_mib(1_000_000)
+    if hasattr(os, "getloadavg"):  # the machine may have been shared: how much, at the end
+        results["machine"]["load_average_end"] = list(os.getloadavg())
     args.json.write_text(json.dumps(results, indent=2) + "\n")
+    if page is not None:
+        write_page(results, page)
     print(table(results))
 
 

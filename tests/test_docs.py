@@ -1,0 +1,140 @@
+"""The documents around the code: the dated performance page and the script that writes it, the
+licence, the citation, the changelog, the version the command line reports, and the mutation
+log that ``tools/mutate.py`` reads."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+import json
+import re
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+import yaml  # PyYAML, which dask (the test extra) requires
+
+import besselnav
+from helpers import run_in_process
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
+
+ROOT = Path(__file__).parent.parent
+PAPER_TITLE = "Unicycle Robot's Navigation Control with Obstacle Avoidance and Asymptotic Stability"
+
+
+def load(path: Path, name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def bench_run() -> ModuleType:
+    return load(ROOT / "benchmarks" / "run.py", "bench_run")
+
+
+def test_the_performance_page_is_what_run_py_wrote_from_its_results(bench_run) -> None:
+    results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+    page = (ROOT / "docs" / "performance.md").read_text()
+    assert bench_run.section(results) in page
+    # When, where and how: the date, the machine and the command that measured it.
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", results["date"])
+    assert results["command"].startswith("python benchmarks/run.py")
+    line = f"Measured {results['date']} by `{results['command']}`, on "
+    assert line + results["machine"]["processor"] in page
+
+
+def test_run_py_replaces_only_its_section_of_the_page(bench_run, tmp_path) -> None:
+    results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+    begin, end = bench_run.MARKERS
+    page = tmp_path / "performance.md"
+    page.write_text(f"# Before\n\n{begin}\nold numbers\n{end}\n\n## After\n\nkept\n")
+    bench_run.write_page(results, page)
+    text = page.read_text()
+    assert "old numbers" not in text
+    assert text == f"# Before\n\n{bench_run.section(results)}\n\n## After\n\nkept\n"
+    # A page without the markers is refused, unchanged, rather than overwritten.
+    page.write_text("# Hand-written\n")
+    with pytest.raises(SystemExit, match="markers"):
+        bench_run.write_page(results, page)
+    assert page.read_text() == "# Hand-written\n"
+
+
+def test_the_licence_is_apache_2_and_the_metadata_says_so() -> None:
+    licence = (ROOT / "LICENSE").read_text()
+    assert "Apache License" in licence and "Version 2.0, January 2004" in licence
+    assert "END OF TERMS AND CONDITIONS" in licence
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "Apache-2.0"
+    assert project["license-files"] == ["LICENSE"]
+
+
+def test_the_citation_cites_the_software_and_the_paper() -> None:
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
+    assert cff["version"] == besselnav.__version__
+    assert cff["license"] == "Apache-2.0"
+    paper = cff["preferred-citation"]
+    assert paper["type"] == "article" and paper["year"] == 2024
+    assert paper["title"] == PAPER_TITLE
+    assert [a["family-names"] for a in paper["authors"]] == ["Roteta Lannes", "Garcia"]
+    # The package cites the same paper by the same title.
+    assert PAPER_TITLE in (besselnav.__doc__ or "")
+
+
+def test_the_changelog_has_the_version_and_what_is_unreleased() -> None:
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    assert "## [Unreleased]" in changelog
+    assert f"## [{besselnav.__version__}]" in changelog
+
+
+def test_version_is_the_installed_distributions() -> None:
+    done = run_in_process("--version")
+    assert done.returncode == 0 and done.stderr == ""
+    assert done.stdout == f"besselnav {importlib.metadata.version('besselnav')}\n"
+
+
+def test_the_mutation_log_is_where_the_tool_reads_its_equivalents() -> None:
+    mutate = load(ROOT / "tools" / "mutate.py", "mutate_tool")
+    assert mutate.DOCS == ROOT / "docs" / "dev" / "mutation-log.md"
+    # The table of equivalent survivors moved with the log, every row of it.
+    assert len(mutate.documented_equivalents()) >= 196
+    testing = (ROOT / "docs" / "testing.md").read_text()
+    assert "dev/mutation-log.md" in testing
+    assert "## Equivalent survivors" not in testing
+
+
+def test_every_public_module_function_and_class_has_a_docstring() -> None:
+    """What the API reference shows of each (docs/api.rst: every module's public names): a
+    module, or a function or class at a module's top level, without one would be a bare
+    signature. Methods are not held to it yet (a protocol's implementations say what the
+    protocol does)."""
+    import ast
+
+    missing = []
+    for path in sorted((ROOT / "src" / "besselnav").rglob("*.py")):
+        parts = path.relative_to(ROOT / "src").with_suffix("").parts
+        if any(p.startswith("_") and p != "__init__" for p in parts):
+            continue
+        tree = ast.parse(path.read_text())
+        name = ".".join(p for p in parts if p != "__init__")
+        if not ast.get_docstring(tree):
+            missing.append(name)
+        for node in tree.body:
+            if not isinstance(node, ast.FunctionDef | ast.ClassDef) or node.name.startswith("_"):
+                continue
+            overload = any(
+                getattr(d, "id", getattr(d, "attr", None)) == "overload"
+                for d in node.decorator_list
+            )
+            if not overload and not ast.get_docstring(node):
+                missing.append(f"{name}.{node.name}")
+    assert missing == []
