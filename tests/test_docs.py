@@ -138,3 +138,13 @@ def test_every_public_module_function_and_class_has_a_docstring() -> None:
             if not overload and not ast.get_docstring(node):
                 missing.append(f"{name}.{node.name}")
     assert missing == []
+
+
+def test_importing_the_main_module_runs_nothing(monkeypatch) -> None:
+    """Sphinx's autosummary imports every module of the package, ``besselnav.__main__`` too,
+    with sphinx-build's own arguments in ``sys.argv``: the command line must not start."""
+    import importlib
+
+    monkeypatch.setattr(sys, "argv", ["sphinx-build", "-W", "docs", "docs/_build/html"])
+    monkeypatch.delitem(sys.modules, "besselnav.__main__", raising=False)
+    importlib.import_module("besselnav.__main__")  # no SystemExit
