@@ -36,6 +36,7 @@ from .world import Case, Limits, World, inflate
 
 #: Paths kept (downsampled to this many points) for the gallery, for the first cases of a suite.
 GALLERY_CASES = 3
+#: Points each gallery path is downsampled to.
 GALLERY_POINTS = 400
 #: Fields that are measured (time on this machine), not computed: they differ between runs.
 MEASURED = ("compute_us_median", "compute_us_p99")
@@ -191,6 +192,9 @@ def sdf_case_world(task: Task, settings: BenchSettings) -> World:
 
 
 def sdf_case(task: Task, settings: BenchSettings) -> Case:
+    """The case of an SDF task: its inflated world, the start and goal of ``settings`` (m, m, rad;
+    checked free) and the exact shortest path's length (m) for the ratios.
+    """
     world = sdf_case_world(task, settings)
     assert settings.start is not None and settings.goal is not None
     start, goal = settings.start, settings.goal
@@ -419,4 +423,5 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
 
 
 def controller_names() -> list[str]:
+    """The names ``--controllers`` takes, in the benchmark's order."""
     return list(CONTROLLERS)

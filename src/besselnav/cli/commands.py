@@ -29,6 +29,7 @@ from .figures import SideBySide, figure_writer, write_figures
 from .progress import Progress
 from .record import bag_file
 
+#: The formats ``--format`` writes the figures in.
 FIGURE_FORMATS = ("png", "svg", "pdf")
 #: Under every table or line that prints a status: where the statuses are explained.
 STATUSES_POINTER = "statuses: docs/statuses.md"
@@ -84,6 +85,15 @@ def _out(args: argparse.Namespace, default: str) -> Path:
 
 
 def run_paper(args: argparse.Namespace) -> int:
+    """``besselnav paper``: the paper's example three times (Figs. 4 and 5, and the polynomial
+    basis), its figures and ``summary.json``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     progress = Progress.from_args(args)
     with output_directory(_out(args, "paper-output"), "paper", args.force) as outputs:
         from ..plots import trajectory as plotting  # matplotlib: before the children fork
@@ -114,6 +124,15 @@ def run_paper(args: argparse.Namespace) -> int:
 
 
 def run_compare(args: argparse.Namespace) -> int:
+    """``besselnav compare``: the three controllers over start headings, ``compare.md``,
+    ``compare.json`` and ``compare.png``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.comparison import compare_controllers, comparison_table
 
     progress = Progress.from_args(args)
@@ -134,6 +153,15 @@ def run_compare(args: argparse.Namespace) -> int:
 
 
 def run_scenario(args: argparse.Namespace) -> int:
+    """``besselnav run``: one run of a scenario file, its summary, trajectory, figures and, with
+    ``--animate``, the GIF.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     scenario = load_scenario(args.scenario)
     warn_of_the_goal(args.scenario, scenario)
     progress = Progress.from_args(args)
@@ -180,6 +208,15 @@ def run_scenario(args: argparse.Namespace) -> int:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
+    """``besselnav sweep``: a scenario from a grid or a random set of start poses, by the batch
+    engine; ``sweep.json``, ``sweep.npz`` and ``sweep.png``.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies import sweep as sweeps
 
     scenario = load_scenario(args.scenario)
@@ -227,6 +264,7 @@ KERNEL_DONE = {
     KERNEL_STAGES[True]: "loading the batch kernel",
     KERNEL_STAGES[None]: "loading or compiling the batch kernel",
 }
+#: The stage shown while the per-sample loop of the slip runs compiles.
 COMPILING_STEPWISE = (
     "compiling the sampled engine's per-sample loop (wheel slip): first use only, "
     "about half a minute; cached afterwards"
@@ -241,6 +279,15 @@ def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
 
 
 def run_study_rate(args: argparse.Namespace) -> int:
+    """``besselnav study-rate``: the sampled engine at each rate against the ideal controller;
+    ``study.md``, ``study.json`` and the figure.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.rate_study import DEFAULT_RATES, study_rate
 
     scenario = load_scenario(args.scenario)
@@ -303,6 +350,15 @@ STUDY_OPTIONS = {
 
 
 def run_study_disturbance(args: argparse.Namespace) -> int:
+    """``besselnav study-disturbance``: the final error against each disturbance's size, open
+    loop and re-fit; ``study.md``, ``study.json`` and the figure.
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     from ..studies.disturbance import study_disturbance
 
     scenario = load_scenario(args.scenario)

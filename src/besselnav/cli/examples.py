@@ -4,7 +4,7 @@ The package holds the files of the repository's ``examples/`` folder (package da
 source tree ``src/besselnav/examples`` is a link to that folder, so that there is one copy of
 each file).  A command given ``SCENARIO`` reads a file of that path when there is one; otherwise
 a bare name (``paper``, ``paper.toml``) is the example of that name, and so is a path
-``examples/NAME.toml`` that does not exist where the command runs (the README's paths, outside
+``examples/NAME.toml`` that does not exist where the command runs (the user guide's paths, outside
 a checkout), with a note saying which file was read.  ``besselnav examples`` lists them and
 copies them into a directory.
 """
@@ -21,7 +21,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
-#: Where the command copies the examples unless told (so that the README's ``examples/NAME.toml``
+#: Where the command copies the examples unless told (so that the guide's ``examples/NAME.toml``
 #: paths work from the directory above it).
 DEFAULT_COPY = Path("examples")
 
@@ -120,6 +120,15 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav examples``: list the example scenarios that ship with the package, or copy
+    them (``--copy [DIR]``).
+
+    Returns
+    -------
+    int
+        0 when done: bad input and failures raise, and :func:`besselnav.cli.main` maps them to
+    the exit codes 2 and 1.
+    """
     known = example_files()
     if not known:
         raise ExampleError(f"no example files in {examples_directory()}: a broken install?")

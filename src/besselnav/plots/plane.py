@@ -1,9 +1,10 @@
 """The plane a path is drawn on: its window, the regions to scale, the axes, pose markers.
 
-Shared by every figure that shows the plane (:mod:`.trajectory`, :mod:`.sweep`,
-:mod:`.comparison`, :mod:`.bench`).  Regions are drawn by what the :class:`Region` protocol
-gives: circles as one collection (a figure of 10,000 circles would take minutes patch by
-patch), any other shape as the set where its clearance is negative, with its ``outline`` on top.
+Shared by every figure that shows the plane (:mod:`.trajectory`, :mod:`besselnav.plots.sweep`,
+:mod:`besselnav.plots.comparison`, :mod:`besselnav.plots.bench`).  Regions are drawn by what the
+:class:`Region` protocol gives: circles as one collection (a figure of 10,000 circles would take
+minutes patch by patch), any other shape as the set where its clearance is negative, with its
+``outline`` on top.
 """
 
 from __future__ import annotations
@@ -185,6 +186,9 @@ def fit_window(window: Window, aspect: float) -> Window:
 
 
 def pose_arrow(ax: Axes, x: float, y: float, theta: float, length: float, **style: Any) -> None:
+    """An arrow of ``length`` (data units, m) from ``(x, y)`` along the heading ``theta`` (rad);
+    ``style`` goes to matplotlib's ``arrowprops``.
+    """
     ax.annotate(
         "",
         xy=(x + length * np.cos(theta), y + length * np.sin(theta)),
