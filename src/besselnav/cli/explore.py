@@ -57,6 +57,7 @@ def _port(text: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav explore``: serve the page on 127.0.0.1 until Ctrl-C (exit 130)."""
     from ..explore.server import ExploreServer
     from ..io.scenario_file import load_scenario
     from .examples import scenario_path

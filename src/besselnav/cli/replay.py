@@ -50,6 +50,7 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
 
 
 def run(args: argparse.Namespace) -> int:
+    """``besselnav replay``: feed the bag to the controller; write the CSV, the bag, the figure."""
     from .. import _validation as check
     from ..bench.controllers import make_controller
     from ..io.output import output_directory
