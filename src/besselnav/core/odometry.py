@@ -4,7 +4,7 @@ Wheel odometry integrates the speeds the wheels were driven at; its error grows 
 driven and the angle turned, never shrinks, and the heading's error bends every later metre.  The
 model here, per control period of travel ``ds = v T`` and turn ``dtheta = omega T`` (the speeds
 sent to the wheels, after their limits), is a random walk in the distance driven, so that it does
-not depend on the control rate:
+not depend on the control rate::
 
     ds'     = (1 + scale) ds + translation sqrt(|ds|) z1
     dtheta' = dtheta + sqrt(rotation^2 |ds| + turn^2 |dtheta|) z2

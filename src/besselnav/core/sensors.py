@@ -29,6 +29,8 @@ import numpy as np
 from .. import _validation as check
 from .basis import FloatArray
 from .heading_filter import heading_filter_name
+from .lidar import LaserScanner
+from .odometry import OdometryNoise
 
 #: Samples per block of random numbers (a generator is created per block).
 NOISE_BLOCK = 1 << 15
@@ -219,22 +221,41 @@ class PositionSensor:
 
 @dataclass(frozen=True, slots=True)
 class Sensors:
-    """The sensors of a robot; the defaults are ideal (every reading exact), no position sensor."""
+    """The sensors of a robot; the defaults are ideal (every reading exact), no position sensor,
+    no laser scanner, exact odometry.
+
+    ``lidar``: a laser scanner, whose nearest return is then the distance reading (the sampled
+    engine; :mod:`besselnav.core.lidar`).  ``odometry``: the wheel odometry's drift (the sampled
+    engine's ``sensed`` mode reads its odometry; with it, ``planned`` reads the odometry's
+    estimate of its pose instead of the true pose; :mod:`besselnav.core.odometry`).
+    """
 
     distance: DistanceSensor = field(default_factory=DistanceSensor)
     heading: HeadingSensor = field(default_factory=HeadingSensor)
     position: PositionSensor | None = None
+    lidar: LaserScanner | None = None
+    odometry: OdometryNoise | None = None
 
     @property
     def ideal(self) -> bool:
         position_ideal = self.position is None or self.position.ideal
-        return self.distance.ideal and self.heading.ideal and position_ideal
+        return (
+            self.distance.ideal
+            and self.heading.ideal
+            and position_ideal
+            and self.lidar is None
+            and (self.odometry is None or self.odometry.ideal)
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The sensors in the layout of a scenario file's ``[sensors]`` tables."""
         data = {"distance": self.distance.to_dict(), "heading": self.heading.to_dict()}
         if self.position is not None:
             data["position"] = self.position.to_dict()
+        if self.lidar is not None:
+            data["lidar"] = self.lidar.to_dict()
+        if self.odometry is not None:
+            data["odometry"] = self.odometry.to_dict()
         return data
 
 

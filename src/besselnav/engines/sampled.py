@@ -59,7 +59,13 @@ from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
-from .sampled_parts import SampleClock, goal_frame_plant, goal_frame_task, loop_settings
+from .sampled_parts import (
+    SampleClock,
+    goal_frame_plant,
+    goal_frame_task,
+    loop_settings,
+    scan_distance,
+)
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 from .stepped_run import SampledBessel
 from .stretches import ClosedFormStretches
@@ -97,7 +103,8 @@ class SampledRun:
         sensors: list[Sensor] = [self.heading]
         if self.position is not None:
             sensors.append(self.position)
-        sensors.append(self.distance)
+        lidar = scenario.sensors.lidar
+        sensors += scan_distance(lidar, settings.seed, clock.rate) if lidar else [self.distance]
         self.controller = controller = SampledBessel(scenario)
         self.stretches = ClosedFormStretches(
             controller,
@@ -110,7 +117,8 @@ class SampledRun:
             clock.step_limit,
             closed_loop,
         )
-        controller.schedule = self.stretches  # type: ignore[attr-defined]
+        if lidar is None:  # a scan is read sample by sample: no closed-form stretches
+            controller.schedule = self.stretches  # type: ignore[attr-defined]
         self.settings = loop_settings(
             scenario,
             clock,

@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..core.lidar import LaserScanner
 from ..core.obstacles import Region
-from ..loop import Disturbed, HeadingSettled, KinematicPlant, LoopSettings, Task
+from ..loop import Disturbed, HeadingSettled, KinematicPlant, LoopSettings, Sensor, Task
 from ..loop.endings import Ending
+from ..loop.onboard import LidarReader, NearestReturnReader
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .sampled_result import TIME_LIMIT_FACTOR
@@ -97,3 +99,9 @@ def goal_frame_task(
         regions=regions,
         goal_tolerance=scenario.goal.tolerance,
     )
+
+
+def scan_distance(lidar: LaserScanner, seed: int, rate: float) -> list[Sensor]:
+    """The sensors whose distance reading is a laser scanner's nearest return (a scenario's
+    ``[sensors.lidar]``): the scanner, of the run's regions, and the nearest return."""
+    return [LidarReader(lidar, seed, rate), NearestReturnReader()]

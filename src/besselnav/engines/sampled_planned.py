@@ -49,7 +49,13 @@ from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
-from .sampled_parts import SampleClock, goal_frame_plant, goal_frame_task, loop_settings
+from .sampled_parts import (
+    SampleClock,
+    goal_frame_plant,
+    goal_frame_task,
+    loop_settings,
+    scan_distance,
+)
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
 
 
@@ -96,7 +102,13 @@ def simulate_planned_sampled(
     settings = scenario.settings
     clock = SampleClock.of(scenario, problem)
     plant, disturbed = goal_frame_plant(scenario, clock, scenario.disturbances.active)
-    distance = DistanceReader(scenario.sensors.distance, settings.seed)
+    lidar = scenario.sensors.lidar
+    odometry = scenario.sensors.odometry
+    distance: list[Sensor] = (
+        scan_distance(lidar, settings.seed, clock.rate)
+        if lidar
+        else [DistanceReader(scenario.sensors.distance, settings.seed)]
+    )
     planner = PlannerSettings(exact_goal_heading=True)  # the goal pose's heading
     bessel = scenario.controller
     sensors: list[Sensor]
@@ -111,7 +123,7 @@ def simulate_planned_sampled(
             theta_stop=settings.theta_stop,
         )
         heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
-        sensors = [heading, distance, OdometryReader()]
+        sensors = [heading, *distance, OdometryReader(odometry, seed=settings.seed)]
         regions = None
     else:
         controller = PlannedBessel(
@@ -122,7 +134,13 @@ def simulate_planned_sampled(
             depth_tolerance=settings.depth_tolerance,
             gain=None if math.isfinite(scenario.limits.max_speed) else bessel.a,
         )
-        sensors = [PoseReader(), distance]
+        # With [sensors.odometry], the pose it is given is the odometry's estimate.
+        pose: Sensor = (
+            PoseReader()
+            if odometry is None
+            else OdometryReader(odometry, seed=settings.seed, as_pose=True)
+        )
+        sensors = [pose, *distance]
         regions = problem.regions
     timed_by_limits = math.isfinite(scenario.limits.max_speed)
     time_limit = (

@@ -29,7 +29,9 @@ from ..core.disturbances import Disturbances, Kick, RandomKicks, Slip
 from ..core.drive import DifferentialDrive
 from ..core.feedback import Feedback
 from ..core.frames import Goal, Pose
+from ..core.lidar import LaserScanner
 from ..core.obstacles import SHAPES, Region
+from ..core.odometry import OdometryNoise
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from ..engines import ENGINES, check
 from ..loop.limits import BodyLimits
@@ -54,7 +56,7 @@ _TABLES: dict[str, tuple[set[str], set[str]]] = {
         {"a", "beta", "terms", "basis", "feedback", "refit_tolerance", "avoidance"},
     ),
     "simulation": (set(), {setting.name for setting in dataclasses.fields(SimulationSettings)}),
-    "sensors": (set(), {"distance", "heading", "position"}),
+    "sensors": (set(), {"distance", "heading", "position", "lidar", "odometry"}),
     "disturbances": (set(), {"drift", "slip", "kicks", "random_kicks"}),
 }
 _TOP_LEVEL = (
@@ -71,6 +73,21 @@ _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
     "position": (set(), {"noise", "rate", "drift"}),
+    "lidar": (
+        set(),
+        {
+            "field_of_view",
+            "beams",
+            "max_range",
+            "noise",
+            "dropout",
+            "no_return",
+            "rate",
+            "offset",
+            "yaw",
+        },
+    ),
+    "odometry": (set(), {"translation", "rotation", "turn", "scale"}),
 }
 _DISTURBANCE_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "slip": (set(), {"noise", "bias"}),
@@ -265,7 +282,27 @@ def _hardware(
     if table is not None:
         args = {k: reader.number(table, k, "sensors.position") for k in table}
         position = reader.build(partial(PositionSensor, **args), "sensors.position")
-    return drive, Sensors(distance, heading, position)
+    lidar = None
+    table = _subtable(reader, sensors, "sensors", "lidar", *_SENSOR_KEYS["lidar"])
+    if table is not None:
+        where = "sensors.lidar"
+        lidar_args: dict[str, Any] = {}
+        for k in table:
+            if k == "no_return":
+                lidar_args[k] = reader.get(table, k, str, where)
+            elif k == "beams":
+                lidar_args[k] = reader.get(table, k, int, where)
+            elif k == "offset":
+                lidar_args[k] = reader.pair(table[k], f"{where}.offset")
+            else:
+                lidar_args[k] = reader.number(table, k, where)
+        lidar = reader.build(partial(LaserScanner, **lidar_args), where)
+    odometry = None
+    table = _subtable(reader, sensors, "sensors", "odometry", *_SENSOR_KEYS["odometry"])
+    if table is not None:
+        args = {k: reader.number(table, k, "sensors.odometry") for k in table}
+        odometry = reader.build(partial(OdometryNoise, **args), "sensors.odometry")
+    return drive, Sensors(distance, heading, position, lidar, odometry)
 
 
 def _disturbances(reader: _Reader, table: Mapping[str, Any]) -> Disturbances:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..core.lidar import LaserScanner, Scan
 from ..core.obstacles import RegionSet
 from ..core.odometry import (
@@ -148,4 +150,35 @@ class OdometryReader:
         return arc(x, y, theta, ds / period, dtheta / period, period)
 
 
-__all__ = ["LidarReader", "OdometryReader", "due"]
+class NearestReturnReader:
+    """The distance reading from the scan (after :class:`LidarReader`): the distance from the
+    robot's centre to the scan's nearest return, less ``robot_radius`` (m; ``+inf`` without a
+    return), what the paper's one range sensor reads when the robot has a laser scanner."""
+
+    name = "scan-distance"
+
+    def __init__(self, robot_radius: float = 0.0) -> None:
+        self.robot_radius = robot_radius
+
+    def reset(self, start: Pose3) -> None:
+        """Nothing to clear."""
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        scan = readings.scan
+        if scan is None:
+            raise RuntimeError("scan-distance reads after the scanner")
+        readings.distance = nearest_return(scan, self.robot_radius)
+
+
+def nearest_return(scan: Scan, robot_radius: float) -> float:
+    """The distance (m) from the robot's centre to the nearest return of ``scan``, less
+    ``robot_radius``; ``+inf`` without a return."""
+    hit = scan.returns()
+    if not hit.any():
+        return math.inf
+    mx, my = scan.offset
+    a, r = scan.angles[hit], scan.ranges[hit]
+    return float(np.min(np.hypot(mx + r * np.cos(a), my + r * np.sin(a)))) - robot_radius
+
+
+__all__ = ["LidarReader", "NearestReturnReader", "OdometryReader", "due", "nearest_return"]

@@ -2,9 +2,9 @@
 
 :class:`Sample` is what the sensors read from (the plant's true state and the world),
 :class:`Readings` what they write and the controller gets, :class:`Sensor` the protocol of a
-sensor.  The sensors are in :mod:`.sensors` (the ones the paper's controllers and the benchmark's
-oracle use) and :mod:`.onboard` (the ones a robot carries: a laser scanner, wheel odometry, a
-gyro).
+sensor.  The sensors are in :mod:`besselnav.loop.sensors` (the ones the paper's controllers
+and the benchmark's oracle use) and :mod:`besselnav.loop.onboard` (the ones a robot carries:
+a laser scanner, wheel odometry, a gyro).
 """
 
 from __future__ import annotations

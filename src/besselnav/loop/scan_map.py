@@ -24,12 +24,11 @@ readings are recomputed from it and the current estimate.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..core.lidar import LaserScanner, Scan
+from ..core.lidar import LaserScanner
 from ..mapping.costmap import CostmapSettings, RollingCostmap
+from .onboard import nearest_return
 from .readings import Pose3, Readings, Sample
 from .sensors import Surroundings
 
@@ -92,17 +91,6 @@ class ScanMapReader:
         readings.distance = nearest_return(scan, self.robot_radius)
         readings.heading = theta
         readings.costmap = self.costmap
-
-
-def nearest_return(scan: Scan, robot_radius: float) -> float:
-    """The distance (m) from the robot's centre to the nearest return of ``scan``, less
-    ``robot_radius``; ``+inf`` without a return."""
-    hit = scan.returns()
-    if not hit.any():
-        return math.inf
-    mx, my = scan.offset
-    a, r = scan.angles[hit], scan.ranges[hit]
-    return float(np.min(np.hypot(mx + r * np.cos(a), my + r * np.sin(a)))) - robot_radius
 
 
 __all__ = ["NOISE_SIGMAS", "ScanMapReader", "nearest_return"]

@@ -2,30 +2,32 @@
 
 The topics (frames ``map``, ``odom``, ``base_link``; every stamp the run's own time, from 0):
 
-==================  ===================================  ==========================================
-topic               type                                 what, how many
-==================  ===================================  ==========================================
-``/ground_truth``   ``nav_msgs/msg/Odometry``            the true pose and body speeds, frame
-                                                         ``map``: one per sample
-``/odom``           ``nav_msgs/msg/Odometry``            the pose the controller had (the estimate
-                                                         where there is one, else the true pose),
-                                                         frame ``odom``: one per sample
-``/tf``             ``tf2_msgs/msg/TFMessage``           ``map -> odom`` (the estimate's error;
-                                                         identity without one) and ``odom ->
-                                                         base_link``: one per sample
-``/cmd_vel``        ``geometry_msgs/msg/Twist``          the speeds carried out over each period:
-                                                         one per sample but the last
-``/scan``           ``sensor_msgs/msg/LaserScan``        frame ``laser``: one per scan, if any
-``/tf_static``      ``tf2_msgs/msg/TFMessage``           ``base_link -> laser``, once, with scans
-``/plan``           ``nav_msgs/msg/Path``                the route, once, if there is one
-``/local_plan``     ``nav_msgs/msg/Path``                each planned segment's predicted path,
-                                                         when it was planned
-``/regions``        ``visualization_msgs/msg/MarkerArray``  the map, once at 0: a cylinder per
-                                                         circle, a closed line per polygon, a line
-                                                         per wall
-``/goal_pose``      ``geometry_msgs/msg/PoseStamped``    the goal with its heading, once at 0
-``/goal_point``     ``geometry_msgs/msg/PointStamped``   instead, a goal given by position only
-==================  ===================================  ==========================================
+==================  ========================================  ======================================
+topic               type                                      what, how many
+==================  ========================================  ======================================
+``/ground_truth``   ``nav_msgs/msg/Odometry``                 the true pose and body speeds, frame
+                                                              ``map``: one per sample
+``/odom``           ``nav_msgs/msg/Odometry``                 the pose the controller had (the
+                                                              estimate where there is one, else the
+                                                              true pose), frame ``odom``: one per
+                                                              sample
+``/tf``             ``tf2_msgs/msg/TFMessage``                ``map -> odom`` (the estimate's error;
+                                                              identity without one) and ``odom ->
+                                                              base_link``: one per sample
+``/cmd_vel``        ``geometry_msgs/msg/Twist``               the speeds carried out over each
+                                                              period: one per sample but the last
+``/scan``           ``sensor_msgs/msg/LaserScan``             frame ``laser``: one per scan, if any
+``/tf_static``      ``tf2_msgs/msg/TFMessage``                ``base_link -> laser``, once, with
+                                                              scans
+``/plan``           ``nav_msgs/msg/Path``                     the route, once, if there is one
+``/local_plan``     ``nav_msgs/msg/Path``                     each planned segment's predicted path,
+                                                              when it was planned
+``/regions``        ``visualization_msgs/msg/MarkerArray``    the map, once at 0: a cylinder per
+                                                              circle, a closed line per polygon, a
+                                                              line per wall
+``/goal_pose``      ``geometry_msgs/msg/PoseStamped``         the goal with its heading, once at 0
+``/goal_point``     ``geometry_msgs/msg/PointStamped``        instead, a goal given by position only
+==================  ========================================  ======================================
 
 The bag is written with ``rosbags`` (the ``ros`` extra), its message definitions (ROS 2 Humble's)
 inside, so any MCAP reader decodes it without ROS.  :func:`write_bag` writes a whole file or
