@@ -28,15 +28,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..core.basis import FloatArray
 from ..core.heading_filter import HeadingKalman
-from ..core.obstacles import Region, circle_clearance
 from ..core.sensors import (
     DISTANCE_STREAM,
     DROPOUT_STREAM,
@@ -52,7 +49,7 @@ from ..core.sensors import (
 )
 from .limits import Delivery
 from .onboard import LidarReader, OdometryReader
-from .readings import Pose3, Readings, Sample, Sensor, arc
+from .readings import Pose3, Readings, Sample, Sensor, Surroundings, arc
 
 #: What the controllers that know their pose read (the benchmark's baselines).
 POSE_AND_REGIONS = ("pose", "surroundings", "distance")
@@ -234,91 +231,6 @@ class PoseReader:
 
     def read(self, sample: Sample, readings: Readings) -> None:
         readings.pose = (sample.x, sample.y, sample.theta)
-
-
-@dataclass(frozen=True, eq=False)
-class Surroundings:
-    """Regions near the robot: circles as arrays, other shapes as regions.
-
-    Parameters
-    ----------
-    centres : ndarray, shape (n, 2)
-        Centres of the circles, m.
-    radii : ndarray, shape (n,)
-        Their radii, m.
-    others : tuple of Region
-        The regions that are not circles (polygons, walls).
-    """
-
-    centres: FloatArray
-    radii: FloatArray
-    others: tuple[Region, ...] = ()
-
-    @classmethod
-    def around(cls, world: Any, point: ArrayLike, sensing_range: float) -> Surroundings:
-        """The regions of ``world`` (a :class:`besselnav.core.obstacles.RegionSet`, or anything
-        with one as ``packed``, as the benchmark's worlds) whose clearance from ``point`` (m) is
-        at most ``sensing_range`` (m), circles kept as arrays, the others in the world's order."""
-        world = getattr(world, "packed", world)
-        p = np.asarray(point, dtype=np.float64)
-        centres, radii = world.centres, world.radii
-        d = np.hypot(p[0] - centres[:, 0], p[1] - centres[:, 1]) - radii
-        seen = d <= sensing_range
-        others = tuple(r for r in world.others if float(r.clearance(p)) <= sensing_range)
-        return cls(centres[seen], radii[seen], others)
-
-    def __len__(self) -> int:
-        return len(self.radii) + len(self.others)
-
-    def near(self, point: ArrayLike, distance: float) -> Surroundings:
-        """The subset whose clearance from ``point`` is at most ``distance`` (m)."""
-        p = np.asarray(point, dtype=np.float64)
-        d = np.hypot(p[0] - self.centres[:, 0], p[1] - self.centres[:, 1]) - self.radii
-        keep = d <= distance
-        others = tuple(r for r in self.others if float(r.clearance(p)) <= distance)
-        return Surroundings(self.centres[keep], self.radii[keep], others)
-
-    def clearance(self, points: ArrayLike) -> FloatArray:
-        """Smallest signed clearance (m) of points ``(..., 2)`` to these regions; +inf if none."""
-        p = np.asarray(points, dtype=np.float64)
-        best = circle_clearance(p, self.centres, self.radii)
-        for region in self.others:
-            best = np.minimum(best, region.clearance(p))
-        return np.asarray(best, dtype=np.float64)
-
-    def barriers(self, point: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Clearance of ``point`` to each region (m, shape ``(len(self),)``, circles first) and
-        its gradient, the unit vector pointing away from the nearest boundary point (shape
-        ``(len(self), 2)``).
-
-        For a circle the gradient is ``(p - c) / |p - c|``; for a wall its normal; for other
-        shapes central differences of the clearance (a signed distance, whose gradient has unit
-        length wherever it is differentiable), normalised.
-        """
-        p = np.asarray(point, dtype=np.float64)
-        offset = p - self.centres
-        norm = np.hypot(offset[:, 0], offset[:, 1])
-        h = [norm - self.radii]
-        safe = np.where(norm > 0.0, norm, 1.0)
-        grad = [offset / safe[:, None]]
-        for region in self.others:
-            h.append(np.atleast_1d(np.asarray(region.clearance(p), dtype=np.float64)))
-            grad.append(_gradient(region, p)[None, :])
-        return np.concatenate(h), np.concatenate(grad).reshape(-1, 2)
-
-
-#: Step of the central differences that give the gradient of a non-circular region's clearance, m.
-_GRADIENT_STEP = 1e-6
-
-
-def _gradient(region: Region, p: FloatArray) -> FloatArray:
-    # Central differences: exact for a wall's linear clearance, a 1e-12 m-order error elsewhere.
-    step = _GRADIENT_STEP
-    points = p + step * np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-    d = np.asarray(region.clearance(points), dtype=np.float64)
-    g = np.array([d[0] - d[1], d[2] - d[3]]) / (2 * step)
-    length = math.hypot(g[0], g[1])
-    return g / length if length > 0.0 else g
 
 
 class SurroundingsReader:
