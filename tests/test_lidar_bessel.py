@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -14,9 +15,10 @@ from besselnav.bench.controllers import make_controller
 from besselnav.bench.loop import run_case
 from besselnav.bench.sensing import SensingSettings
 from besselnav.bench.world import Case, Limits, World
-from besselnav.controllers.lidar import LidarBessel
+from besselnav.controllers.lidar import SPACING, LidarBessel, _route_clear, sagitta
 from besselnav.core.lidar import LaserScanner, Scan
 from besselnav.core.obstacles import Circle
+from besselnav.loop import Readings, Surroundings
 from besselnav.mapping.costmap import RollingCostmap
 from helpers import examples
 
@@ -77,3 +79,68 @@ def test_unseen_space_is_what_no_scan_has_shown() -> None:
     assert costmap.unseen_within(np.array([[-0.2, 0.0]]), 0.2, here)[0]
     # Outside the window, everything is unseen.
     assert costmap.unseen_within(np.array([[40.0, 0.0]]), 0.01, here)[0]
+
+
+def fresh_controller() -> LidarBessel:
+    """bessel-lidar told a task from the origin to (5, 0) in an empty world, its first segment
+    planned."""
+    from besselnav.loop import MotionLimits, Task
+
+    controller = LidarBessel()
+    controller.reset(
+        Task((0.0, 0.0, 0.0), (5.0, 0.0), None, MotionLimits(2.0, 3.0, 4.0, 8.0), 20.0)
+    )
+    return controller
+
+
+def readings_with(centres: np.ndarray, radius: float, pose=(0.0, 0.0, 0.0)) -> Readings:
+    readings = Readings(1, 0.05, 0.05, (0.0, 0.0))
+    readings.pose = pose
+    readings.surroundings = Surroundings(centres, np.full(len(centres), radius))
+    return readings
+
+
+def test_the_map_keeps_one_return_circle_within_the_spacing_of_every_return() -> None:
+    # 201 returns 1 cm apart along a 2 m wall at y = 1.5.
+    controller = fresh_controller()
+    wall = np.column_stack([np.linspace(1.0, 3.0, 201), np.full(201, 1.5)])
+    controller._new_regions(readings_with(wall, 0.22))
+    kept = np.array([(c.x, c.y) for c in controller.planner.regions])
+    gaps = np.diff(np.sort(kept[:, 0]))
+    # Every return within the spacing of a kept centre; the centres the spacing apart, give or
+    # take the returns' own 1 cm.
+    nearest = np.min(np.hypot(*(wall[:, None] - kept[None]).transpose(2, 0, 1)), axis=1)
+    assert nearest.max() < SPACING
+    assert gaps.min() >= SPACING - 1e-9 and gaps.max() <= SPACING + 0.01 + 1e-9
+    # Each grown by the sagitta of twice the spacing: then the union of the discs holds the wall
+    # grown by 0.22 m (the returns' own radius), checked on a dense grid beside it.
+    grown = 0.22 + sagitta(0.22, 2 * SPACING)
+    assert all(c.radius == pytest.approx(grown) for c in controller.planner.regions)
+    xs = np.linspace(1.0 + SPACING, 3.0 - SPACING, 400)
+    for offset in (0.0, 0.1, 0.2, 0.22 - 1e-9):
+        points = np.column_stack([xs, np.full_like(xs, 1.5 + offset)])
+        inside = np.min(np.hypot(*(points[:, None] - kept[None]).transpose(2, 0, 1)), axis=1)
+        assert inside.max() <= grown
+    # The same returns again add nothing.
+    before = len(controller.planner.regions)
+    controller._new_regions(readings_with(wall, 0.22))
+    assert len(controller.planner.regions) == before
+
+
+def test_a_new_circle_on_the_path_ahead_breaks_the_certificate_one_aside_does_not() -> None:
+    controller = fresh_controller()
+    assert controller.segment is not None
+    ahead, _ = controller._ahead(0.0 - controller.psi)
+    on_path = ahead[len(ahead) // 2]
+    readings = readings_with(np.zeros((0, 2)), 0.22)
+    assert controller._breaks_certificate([Circle(on_path[0], on_path[1], 0.22)], readings)
+    assert not controller._breaks_certificate(
+        [Circle(on_path[0], on_path[1] + 3.0, 0.22)], readings
+    )
+
+
+def test_the_route_stands_only_while_it_keeps_its_margin() -> None:
+    route = np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
+    assert _route_clear(route, [Circle(3.0, 0.5, 0.3)], 0.1)
+    assert not _route_clear(route, [Circle(3.0, 0.35, 0.3)], 0.1)
+    assert not _route_clear(route, [Circle(1.0, -0.2, 0.3)], 0.1)

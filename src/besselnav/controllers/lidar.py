@@ -8,13 +8,15 @@ and the costmap.  Its parts (``docs/avoidance.md``): the map **sensed** (from sc
 **planned** (:class:`.planned.PlannedBessel`'s: each certified clear of the map by the planner's
 margin), the **paper's** reflex (eq. 6) at a contact, and:
 
-* **The map, from the returns.**  A return's circle joins the map unless its centre lies deeper
-  than ``spacing`` inside a circle already there, so that the map's circles stand at most
-  ``spacing`` apart along what was seen and their union holds the inflated obstacle's boundary
-  between them to the sagitta of that spacing (0.6 mm at 5 cm with the benchmark's radius,
-  :data:`SAGITTA_ALLOWANCE` added to every radius).  A circle that joins re-plans the segment
-  only if it breaks the current certificate: it comes within the planner's margin of the
-  predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the current heading).
+* **The map, from the returns.**  A return's circle joins the map unless one is centred within
+  ``spacing`` of it (:class:`CentreGrid`): every return then has a circle within ``spacing``,
+  neighbouring circles stand at most about twice ``spacing`` apart (the returns themselves are
+  closer: 3.3 cm at 5 m), and the union of their discs holds the inflated obstacle between two of
+  them once each radius is grown by the sagitta of a chord of twice ``spacing``
+  (:func:`sagitta`: 1.1 cm with the default spacing, 7 cm, and the benchmark's radius).  A circle
+  that joins re-plans the segment only if it breaks the current certificate: it comes within the
+  planner's margin of the predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the
+  current heading).  The route is kept while the new circles keep the route margin from it.
 * **Unseen space is not free for the speed.**  The command of eq. (3) is scaled down (``u1`` and
   ``u2`` by one factor: the same path, travelled more slowly) so that the robot can stop, after
   one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
@@ -31,7 +33,7 @@ margin), the **paper's** reflex (eq. 6) at a contact, and:
   again from there.
 
 Gains: :class:`.planned.PlannedBessel`'s (``N = 4``, ``beta = -5``, the planner's defaults),
-``spacing`` 0.05 m (the costmap's cell).  Not tuned.
+``spacing`` 0.07 m (a third of the robot's radius).  Not tuned.
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ from ..planning.planner import PlannerSettings
 from .free_space import path_ahead, run_until, stopping_speed
 from .planned import PlannedBessel
 
+#: A return adds a circle to the map unless one is centred within this of it, m.
+SPACING = 0.07
 #: Headings and samples of the predicted path ahead (its first metre about 1 cm apart).
 AHEAD_COARSE, AHEAD_FINE = 120, 100
 #: Below this speed (m/s), held back by space it has not seen, it turns in place to look.
@@ -59,9 +63,6 @@ LOOK_ANGLE = math.pi
 #: (some two sigma low, 2 cm with the benchmark's scanner) does not read as a contact where the
 #: certified path keeps its margin.
 LIDAR_MARGIN = 0.08
-#: Added to every return circle's radius: the sagitta, with the spacing's default and the
-#: benchmark's radius, of the chord between two neighbouring circles, rounded up, m.
-SAGITTA_ALLOWANCE = 0.002
 
 
 class LidarBessel(PlannedBessel):
@@ -80,13 +81,14 @@ class LidarBessel(PlannedBessel):
     map_given = False
 
     def __init__(
-        self, spacing: float = 0.05, margin: float = LIDAR_MARGIN, **options: object
+        self, spacing: float = SPACING, margin: float = LIDAR_MARGIN, **options: object
     ) -> None:
         if "settings" not in options:
             options["settings"] = PlannerSettings(margin=margin)
         super().__init__(**options)  # type: ignore[arg-type]
         self.spacing = spacing
         self.speed_capped = 0
+        self._centres = CentreGrid(spacing)
         self.looks = 0
         self._start = (0.0, 0.0)
         self._costmap: RollingCostmap | None = None
@@ -98,6 +100,7 @@ class LidarBessel(PlannedBessel):
 
     def reset(self, task: Task) -> None:
         self._start = (task.start[0], task.start[1])
+        self._centres = CentreGrid(self.spacing)
         self.speed_capped = self.looks = 0
         self._look_left = 0.0
         super().reset(task)
@@ -143,16 +146,15 @@ class LidarBessel(PlannedBessel):
         centres, radii = seen.centres, seen.radii
         if not len(centres):
             return False
-        depth = self.planner.known_map.clearance(centres) if self.planner.regions else None
-        fresh = np.ones(len(centres), dtype=bool) if depth is None else depth > -self.spacing
-        kept: list[tuple[float, float]] = []
+        spacing = self.spacing
         new: list[Region] = []
-        for (x, y), r in zip(centres[fresh].tolist(), radii[fresh].tolist(), strict=True):
-            # Among the fresh ones too: one every ``spacing``.
-            if any(math.hypot(x - kx, y - ky) < r - self.spacing for kx, ky in kept):
+        for (x, y), r in zip(centres.tolist(), radii.tolist(), strict=True):
+            if self._centres.near((x, y), spacing):
                 continue
-            kept.append((x, y))
-            new.append(Circle(x, y, r + SAGITTA_ALLOWANCE))
+            self._centres.add((x, y))
+            # Neighbouring centres stand at most the spacing plus the returns' own spacing apart,
+            # below twice the spacing: the union of their discs dips by that chord's sagitta.
+            new.append(Circle(x, y, r + sagitta(r, 2.0 * spacing)))
         if not new:
             return False
         self.appeared += len(new)
@@ -217,6 +219,38 @@ class LidarBessel(PlannedBessel):
         return {**super().counters(), "speed_capped": self.speed_capped}
 
 
+def sagitta(radius: float, chord: float) -> float:
+    """How far (m) the union of two discs of ``radius`` (m) whose centres are ``chord`` (m)
+    apart falls short of ``radius`` from the line joining the centres, midway between them."""
+    return radius - math.sqrt(max(radius * radius - 0.25 * chord * chord, 0.0))
+
+
+class CentreGrid:
+    """The centres of the map's return circles, hashed by cells of the spacing's side, so that
+    whether a centre stands within the spacing of a point is found among 9 cells."""
+
+    def __init__(self, spacing: float) -> None:
+        self.spacing = spacing
+        self.cells: dict[tuple[int, int], list[tuple[float, float]]] = {}
+
+    def _cell(self, point: tuple[float, float]) -> tuple[int, int]:
+        return math.floor(point[0] / self.spacing), math.floor(point[1] / self.spacing)
+
+    def add(self, point: tuple[float, float]) -> None:
+        self.cells.setdefault(self._cell(point), []).append(point)
+
+    def near(self, point: tuple[float, float], distance: float) -> bool:
+        """Whether a centre stands within ``distance`` (m, at most the spacing) of ``point``."""
+        i, j = self._cell(point)
+        x, y = point
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                for cx, cy in self.cells.get((i + di, j + dj), ()):
+                    if math.hypot(x - cx, y - cy) < distance:
+                        return True
+        return False
+
+
 def _route_clear(points: np.ndarray, new: list[Region], margin: float) -> bool:
     """Whether the route's polyline ``points (n, 2)`` keeps ``margin`` (m) from the new circles
     (checked on samples 1 cm apart)."""
@@ -235,4 +269,4 @@ def _route_clear(points: np.ndarray, new: list[Region], margin: float) -> bool:
     return bool((near - radii[None, :]).min() >= margin)
 
 
-__all__ = ["SAGITTA_ALLOWANCE", "LidarBessel"]
+__all__ = ["CentreGrid", "LidarBessel", "sagitta"]
