@@ -144,3 +144,56 @@ def test_the_route_stands_only_while_it_keeps_its_margin() -> None:
     assert _route_clear(route, [Circle(3.0, 0.5, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(3.0, 0.35, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(1.0, -0.2, 0.3)], 0.1)
+    # Between the route's vertices and at its very end, not only at its samples.
+    assert not _route_clear(route, [Circle(3.5, 0.35, 0.3)], 0.1)
+    assert not _route_clear(route, [Circle(4.0, 0.35, 0.3)], 0.1)
+
+
+def test_the_sagitta_by_hand() -> None:
+    # Discs of 0.22 m whose centres are 0.14 m apart: midway, their union reaches
+    # sqrt(0.22^2 - 0.07^2) = 0.208567 m from the line, 0.011433 m short of 0.22.
+    assert sagitta(0.22, 0.14) == pytest.approx(0.22 - math.sqrt(0.0484 - 0.0049), abs=1e-12)
+    assert sagitta(0.22, 0.14) == pytest.approx(0.011433, abs=1e-6)
+    assert sagitta(0.3, 0.0) == 0.0
+
+
+def test_the_map_thins_returns_in_every_direction() -> None:
+    # An L of returns 1 cm apart, along x and then along y: no two centres closer than the
+    # spacing, whichever way the wall runs.
+    controller = fresh_controller()
+    along_x = np.column_stack([np.linspace(1.0, 2.0, 101), np.full(101, 1.5)])
+    along_y = np.column_stack([np.full(101, 2.0), np.linspace(1.5, 2.5, 101)])
+    controller._new_regions(readings_with(np.concatenate([along_x, along_y]), 0.22))
+    kept = np.array([(c.x, c.y) for c in controller.planner.regions])
+    apart = np.hypot(*(kept[:, None] - kept[None]).transpose(2, 0, 1))
+    np.fill_diagonal(apart, np.inf)
+    assert apart.min() >= SPACING - 1e-9
+
+
+def test_the_speed_lets_it_stop_short_of_a_mapped_circle_on_its_path() -> None:
+    # A circle of the map across the predicted path halfway along what is checked of it: the
+    # speed is the one from which
+    # it stops, braking at 4 m/s^2 after one 0.05 s period, within the path's length to where
+    # the circle comes within half the margin of it (by hand: v T + v^2 / (2 a) = l).
+    controller = fresh_controller()
+    theta = -controller.psi
+    ahead, along = controller._ahead(theta)
+    at = len(along) // 2
+    cx, cy = ahead[at]
+    controller.planner.add_regions((Circle(float(cx), float(cy), 0.02),))
+    controller._costmap = seen_everywhere()
+    margin = controller.settings.margin
+    clearance = np.hypot(ahead[:, 0] - cx, ahead[:, 1] - cy) - 0.02
+    first = int(np.flatnonzero(clearance < 0.5 * margin)[0])
+    reach = along[first - 1]
+    speed = 4.0 * (-0.05 + math.sqrt(0.05**2 + 2.0 * reach / 4.0))
+    assert controller._safe_speed(theta) == pytest.approx(speed, rel=1e-12)
+    assert 0.0 < reach < along[at]
+
+
+def seen_everywhere() -> RollingCostmap:
+    """A costmap whose every cell a scan has shown free."""
+    costmap = RollingCostmap()
+    costmap.centre_on(0.0, 0.0)
+    costmap.grid[:] = 0
+    return costmap
