@@ -40,6 +40,7 @@ from ..loop import (
     LoopResult,
     LoopSettings,
     OdometryReader,
+    Plant,
     PoseReader,
     Sensor,
     Stuck,
@@ -49,6 +50,7 @@ from ..loop import (
     run,
 )
 from ..loop.run import NEAR, REPORT_TOLERANCE
+from ..physics import PLANTS as _PHYSICS  # noqa: F401  (registers the physics plant)
 from .controllers.base import Controller
 from .world import Case, Limits
 
@@ -120,11 +122,43 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
     )
 
 
+def check_plant(plant: str, robot: str) -> None:
+    """Refuse, naming the parameter, a plant that is not registered or a robot it cannot move:
+    the kinematic plant moves the ``point`` robot, a physics plant one of
+    :data:`besselnav.physics.ROBOTS`."""
+    from .. import _validation as check
+    from ..physics import ROBOTS
+
+    if plant not in PLANTS:
+        raise check.ParameterError("plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")
+    robots = ("point",) if plant == "kinematic" else tuple(ROBOTS)
+    if robot not in robots:
+        raise check.ParameterError(
+            "robot", f"the {plant} plant moves {' or '.join(robots)}, got {robot!r}"
+        )
+
+
+def make_plant(plant: str, robot: str, case: Case, limits: Limits) -> Plant:
+    """The plant called ``plant`` with the case's limits; a physics plant with ``robot`` among
+    the case's obstacles (its regions with the inflation by the robot radius taken back)."""
+    check_plant(plant, robot)
+    if plant == "kinematic":
+        return PLANTS[plant](limits.motion)
+    return PLANTS[plant](
+        limits.motion, robot=robot, regions=case.world.regions, inflation=limits.robot_radius
+    )
+
+
 def run_case(
-    controller: Controller, case: Case, limits: Limits, plant: str = "kinematic"
+    controller: Controller,
+    case: Case,
+    limits: Limits,
+    plant: str = "kinematic",
+    robot: str = "point",
 ) -> RunRecord:
     """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
-    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits)."""
+    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits) moving
+    ``robot`` (:func:`make_plant`)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -137,16 +171,14 @@ def run_case(
         report_tolerance=METRIC_TOLERANCE,
         stop_on_collision=True,
     )
-    if plant not in PLANTS:
-        raise ValueError(f"no plant {plant!r} (known: {', '.join(PLANTS)})")
-    robot = PLANTS[plant](limits.motion)
+    moved = make_plant(plant, robot, case, limits)
     record = run(
-        robot,
+        moved,
         sensors_for(controller, limits),
         controller,
         case.world.packed,
         settings,
         task_for(controller, case, limits),
     )
-    record.final_distance = math.hypot(case.goal[0] - robot.x, case.goal[1] - robot.y)
+    record.final_distance = math.hypot(case.goal[0] - moved.x, case.goal[1] - moved.y)
     return record.with_path(limits.period)

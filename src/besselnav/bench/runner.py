@@ -27,7 +27,7 @@ from .. import _validation as check
 from ..studies.parallel import run_in_processes
 from . import metrics
 from .controllers import CONTROLLERS, make_controller
-from .loop import run_case
+from .loop import check_plant, run_case
 from .sdf import SdfError, load_sdf
 from .shortest import shortest_path
 from .suites import BUILT_IN, SuiteError, cylinder_course, example_case, random_circles
@@ -60,6 +60,12 @@ class BenchSettings:
         ``(x, y, theta)``.
     examples_dir : str
         Where the ``examples`` suite reads its scenario files.
+    plant : str
+        The plant every run moves (:data:`besselnav.loop.PLANTS`): ``"kinematic"`` (the exact
+        unicycle) or ``"mujoco"`` (:mod:`besselnav.physics`).
+    robot : str
+        ``"point"`` (the kinematic plant's robot), or a physics robot's name
+        (:data:`besselnav.physics.ROBOTS`).
     """
 
     suites: tuple[str, ...]
@@ -70,8 +76,11 @@ class BenchSettings:
     start: tuple[float, float, float] | None = None
     goal: tuple[float, ...] | None = None
     examples_dir: str = "examples"
+    plant: str = "kinematic"
+    robot: str = "point"
 
     def __post_init__(self) -> None:
+        check_plant(self.plant, self.robot)
         if not self.suites:
             raise check.ParameterError("suites", "name at least one suite")
         for name in self.controllers:
@@ -214,7 +223,9 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     runs = []
     keep_path = task.index < GALLERY_CASES
     for name in settings.controllers:
-        record = run_case(make_controller(name), case, settings.limits)
+        record = run_case(
+            make_controller(name), case, settings.limits, settings.plant, settings.robot
+        )
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have
         # taken is at least the shortest path to the goal less the tolerance (triangle inequality),

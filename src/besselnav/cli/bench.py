@@ -49,15 +49,34 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
     bench.add_argument("--cases", type=int, default=20, help="cases per random suite (20)")
     bench.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")
     numbers: list[tuple[str, float, str]] = [
-        ("robot-radius", 0.2, "m, by which every region is grown"),
         ("max-speed", 2.0, "m/s"),
         ("max-turn-rate", 3.0, "rad/s"),
         ("rate", 20.0, "control rate, Hz"),
         ("goal-tolerance", 0.25, "m"),
         ("time-limit", 100.0, "s"),
     ]
+    bench.add_argument(
+        "--robot-radius",
+        type=float,
+        default=None,
+        help="m, by which every region is grown (0.2; a physics robot's footprint radius)",
+    )
     for name, default, unit in numbers:
         bench.add_argument(f"--{name}", type=float, default=default, help=f"{unit} ({default})")
+    bench.add_argument(
+        "--plant",
+        choices=("kinematic", "mujoco"),
+        default="kinematic",
+        help="what moves the robot: the exact unicycle (kinematic) or MuJoCo's physics (mujoco, "
+        "the physics extra; see docs/physics.md)",
+    )
+    bench.add_argument(
+        "--robot",
+        choices=("point", "jackal", "turtlebot3"),
+        default=None,
+        help="the robot: point (kinematic plant) or jackal, turtlebot3 (mujoco plant; default "
+        "jackal); a physics robot's footprint radius is the default --robot-radius",
+    )
     bench.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "THETA"))
     bench.add_argument(
         "--goal", type=float, nargs="+", metavar="X Y [THETA]", help="goal position (and heading)"
@@ -95,6 +114,8 @@ OPTIONS = {
     "start": "--start",
     "goal": "--goal",
     "resume": "--resume",
+    "plant": "--plant",
+    "robot": "--robot",
 }
 
 #: How the optional part of the benchmark is installed, from an index and from a checkout.
@@ -114,6 +135,10 @@ def check_dependencies(args: argparse.Namespace) -> None:
             raise check.ParameterError(
                 "--scheduler", f"running on a Dask cluster needs Dask: {BENCH_EXTRA}"
             ) from None
+    if args.plant == "mujoco":
+        from ..physics import require
+
+        require()  # the physics extra, in one line
     if "polar-cbf" in args.controllers:
         try:
             import clarabel  # noqa: F401
@@ -124,6 +149,21 @@ def check_dependencies(args: argparse.Namespace) -> None:
                 "pip install clarabel (or install besselnav again: pip install besselnav, from a "
                 "checkout pip install .)",
             ) from None
+
+
+def _robot(args: argparse.Namespace) -> tuple[str, float]:
+    """The robot of ``--plant`` and ``--robot`` and the robot radius: ``--robot-radius`` if
+    given, else a physics robot's footprint radius (rounded up to the centimetre), else 0.2 m."""
+    import math
+
+    robot = args.robot or ("point" if args.plant == "kinematic" else "jackal")
+    if args.robot_radius is not None:
+        return robot, args.robot_radius
+    if robot == "point":
+        return robot, 0.2
+    from ..physics import ROBOTS
+
+    return robot, math.ceil(ROBOTS[robot].footprint_radius * 100.0) / 100.0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -140,8 +180,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
     check_dependencies(args)
+    robot, robot_radius = _robot(args)
     limits = Limits(
-        robot_radius=args.robot_radius,
+        robot_radius=robot_radius,
         max_speed=args.max_speed,
         max_turn_rate=args.max_turn_rate,
         rate=args.rate,
@@ -157,6 +198,8 @@ def run(args: argparse.Namespace) -> int:
         start=tuple(args.start) if args.start else None,
         goal=tuple(args.goal) if args.goal else None,
         examples_dir=args.examples_dir or str(examples_directory()),
+        plant=args.plant,
+        robot=robot,
     )
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)

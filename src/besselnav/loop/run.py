@@ -167,6 +167,9 @@ class LoopRun:
         self.segmented = hasattr(self.controller, "segment_index")
         self.reports_events = hasattr(self.controller, "eventful")
         self.segment = float(getattr(self.controller, "segment_index", 0))
+        # A plant that reports its own contacts (a physics plant's body against the obstacles'
+        # geometry) decides the collision: the first contact it reports.
+        self.contacts = bool(getattr(self.plant, "reports_contact", False))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
         if isinstance(self.check, ImmediateCheck):
             self.check.start(self.clearance_here)
@@ -249,8 +252,12 @@ class LoopRun:
         self.eventful = (
             disturbed or sent.limited or (self.reports_events and controller.eventful)  # type: ignore[attr-defined]
         )
-        if settings.stop_on_collision and self.check.value < 0.0:
-            return "collision"
+        if settings.stop_on_collision:
+            if self.contacts:
+                if plant.contact is not None:  # type: ignore[attr-defined]
+                    return "collision"
+            elif self.check.value < 0.0:
+                return "collision"
         return None
 
     def ending(self) -> str | None:
@@ -407,7 +414,7 @@ def run(
     LoopResult
     """
     loop = start(plant, sensors, controller, world, settings, task, progress)
-    if loop.settings.stop_on_collision and loop.clearance_here < 0.0:
+    if loop.settings.stop_on_collision and not loop.contacts and loop.clearance_here < 0.0:
         return loop.finish("collision")
     schedule: Schedule | None = getattr(controller, "schedule", None)
     if schedule is not None and schedule.applies(loop):
