@@ -12,7 +12,8 @@
   mu1 = mu2 = 0.5).
 
   Not in the description, assumed (and stated in besselnav.physics.robots): each wheel's
-  velocity servo (gain kv, N m s/rad) and its torque limit (N m).  The chassis frame (the body
+  velocity servo (gain kv, N m s/rad), its torque limit (N m) and the motor's inertia seen at
+  the wheel through its gearbox (armature, kg m^2).  The chassis frame (the body
   "chassis") sits 0.098 - 0.0345 = 0.0635 m above the ground when the wheels touch it; the pose
   a run reports is that frame's: the centre of the four wheels.
 
@@ -25,7 +26,7 @@
   <option timestep="0.002" integrator="implicitfast" cone="elliptic"/>
   <default>
     <geom contype="1" conaffinity="1" condim="3" friction="0.5 0.005 0.0001"/>
-    <joint damping="0.0" armature="0.0"/>
+    <joint armature="0.05"/>
     <default class="wheel">
       <geom type="cylinder" size="0.098 0.020" euler="1.5707963267948966 0 0"/>
     </default>

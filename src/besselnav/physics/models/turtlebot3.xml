@@ -17,7 +17,7 @@
   of radius 0.0055 m touching the ground (condim 1); the laser's housing carries its mass and a
   solid cylinder's inertia, and no contact (it lies inside the base box's footprint).  Not in
   the description, assumed (stated in besselnav.physics.robots): each wheel's velocity servo
-  (gain kv) and its torque limit, the Dynamixel XL430-W250's stall torque (1.4 N m at 11.1 V,
+  (gain kv), the motor's inertia seen at the wheel (armature) and its torque limit, the Dynamixel XL430-W250's stall torque (1.4 N m at 11.1 V,
   ROBOTIS e-manual).  The pose a run reports is the base frame's: the middle of the wheel axle.
 
   Collision classes as in jackal.xml.
@@ -27,6 +27,7 @@
   <option timestep="0.002" integrator="implicitfast" cone="elliptic"/>
   <default>
     <geom contype="1" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"/>
+    <joint armature="0.0005"/>
     <default class="wheel">
       <geom type="cylinder" size="0.033 0.009" euler="1.5707963267948966 0 0"/>
     </default>
