@@ -24,6 +24,7 @@ from .core.frames import Goal, Pose
 from .core.obstacles import Region
 from .core.sensors import Sensors
 from .loop.limits import BodyLimits
+from .physics.robots import PlantSettings
 
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
@@ -138,6 +139,9 @@ class Scenario:
     limits : BodyLimits
         ``[robot.limits]``: the body's speed, turn-rate and acceleration limits, which the
         sampled engine applies before the drive's (none by default).
+    plant : PlantSettings
+        ``[robot.plant]``: what moves the robot in the sampled engine, the exact unicycle
+        (default) or a physics robot (:mod:`besselnav.physics`, ``docs/physics.md``).
     """
 
     start: Pose
@@ -152,6 +156,7 @@ class Scenario:
     feedback: Feedback = field(default_factory=Feedback)
     avoidance: str = "paper"
     limits: BodyLimits = field(default_factory=BodyLimits)
+    plant: PlantSettings = field(default_factory=PlantSettings)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
@@ -164,6 +169,12 @@ class Scenario:
                 "feedback",
                 "'refit' needs a position sensor ([sensors.position]): the re-fit compares a "
                 "measured position with the controller's prediction",
+            )
+        if self.plant.physics and self.disturbances.active:
+            raise check.ParameterError(
+                "disturbances",
+                "the physics plant has its own slip; kicks, slip and drift are the kinematic "
+                'plant\'s ([robot.plant] name = "kinematic")',
             )
         if self.disturbances.slip.active and self.drive is None:
             raise check.ParameterError(
@@ -249,6 +260,8 @@ class Scenario:
             robot["drive"] = self.drive.to_dict()
         if self.limits.any:
             robot["limits"] = self.limits.to_dict()
+        if self.plant.physics:
+            robot["plant"] = self.plant.to_dict()
         # Sensors are shown where they matter: for the sampled engine, which reads them, or
         # when not ideal.
         shown = (

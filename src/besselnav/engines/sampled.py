@@ -85,7 +85,7 @@ class SampledRun:
             or scenario.sensors.position is not None
             or scenario.feedback.refit
         )
-        plant, self.disturbed = goal_frame_plant(scenario, clock, closed_loop)
+        plant, self.disturbed = goal_frame_plant(scenario, clock, closed_loop, problem.regions)
         self.plant = plant
         self.heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
         self.distance = DistanceReader(scenario.sensors.distance, settings.seed)

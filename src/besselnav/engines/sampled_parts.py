@@ -37,10 +37,29 @@ class SampleClock:
 
 
 def goal_frame_plant(
-    scenario: Scenario, clock: SampleClock, disturbed: bool
+    scenario: Scenario,
+    clock: SampleClock,
+    disturbed: bool,
+    regions: tuple[Region, ...] = (),
 ) -> tuple[KinematicPlant, Disturbed | None]:
     """The kinematic plant with the drive's limits, and the scenario's disturbances on it where
-    ``disturbed`` (their kicks and drift in the goal's frame)."""
+    ``disturbed`` (their kicks and drift in the goal's frame); with ``[robot.plant]`` naming a
+    physics plant, that plant (:mod:`besselnav.physics`) with the same limits among ``regions``
+    (the goal's frame), and no disturbances (the scenario refuses them)."""
+    limits = scenario.limits.with_drive(scenario.drive)
+    choice = scenario.plant
+    if choice.physics:
+        from ..physics.plant import MujocoPlant
+
+        physics = MujocoPlant(
+            limits,
+            choice.robot,
+            regions,
+            timestep=choice.timestep,
+            friction=choice.friction,
+        )
+        # The sampled engine's runs read the plant's pose and limits as the kinematic plant's.
+        return physics, None  # type: ignore[return-value]
     disturbances = (
         Disturbed(
             scenario.disturbances,
@@ -52,7 +71,7 @@ def goal_frame_plant(
         if disturbed
         else None
     )
-    return KinematicPlant(scenario.limits.with_drive(scenario.drive), disturbances), disturbances
+    return KinematicPlant(limits, disturbances), disturbances
 
 
 def loop_settings(

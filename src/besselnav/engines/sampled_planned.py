@@ -95,7 +95,9 @@ def simulate_planned_sampled(
     problem = LocalProblem.from_scenario(scenario, progress)
     settings = scenario.settings
     clock = SampleClock.of(scenario, problem)
-    plant, disturbed = goal_frame_plant(scenario, clock, scenario.disturbances.active)
+    plant, disturbed = goal_frame_plant(
+        scenario, clock, scenario.disturbances.active, problem.regions
+    )
     distance = DistanceReader(scenario.sensors.distance, settings.seed)
     planner = PlannerSettings(exact_goal_heading=True)  # the goal pose's heading
     bessel = scenario.controller

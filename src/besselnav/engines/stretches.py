@@ -38,7 +38,7 @@ import numpy as np
 
 from ..core.basis import FloatArray
 from ..core.drive import sinc
-from ..loop import LoopRun
+from ..loop import KinematicPlant, LoopRun
 from ..loop.limits import Delivery
 from .forward_speed import ForwardSpeed
 from .stepped_run import SteppedRun
@@ -62,8 +62,10 @@ class ClosedFormStretches(SteppedRun):
 
     def applies(self, run: LoopRun) -> bool:
         # The stretches know the drive's limits, not the body's: with those, sample by sample.
+        # A physics plant moves the robot by its own steps: sample by sample.
         return (
             run.plant is self.plant
+            and isinstance(self.plant, KinematicPlant)
             and run.controller is self.owner
             and not self.plant.limits.body_limited
         )

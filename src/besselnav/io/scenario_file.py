@@ -33,6 +33,7 @@ from ..core.obstacles import SHAPES, Region
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from ..engines import ENGINES, check
 from ..loop.limits import BodyLimits
+from ..physics.robots import PlantSettings
 from ..scenario import Scenario, SimulationSettings
 
 FORMAT_VERSION = 1
@@ -46,7 +47,7 @@ class ScenarioError(ValueError):
 
 _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
-    "robot": ({"x", "y", "theta"}, {"drive", "limits"}),
+    "robot": ({"x", "y", "theta"}, {"drive", "limits", "plant"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (
         set(),
@@ -66,6 +67,7 @@ _LIMIT_KEYS: tuple[set[str], set[str]] = (
     set(),
     {"max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"},
 )
+_PLANT_KEYS: tuple[set[str], set[str]] = (set(), {"name", "robot", "friction", "timestep"})
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
@@ -208,6 +210,16 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     if table is not None:
         limit_args = {k: reader.number(table, k, "robot.limits") for k in table}
         limits = reader.build(partial(BodyLimits, **limit_args), "robot.limits")
+    plant = PlantSettings()
+    table = _subtable(reader, robot, "robot", "plant", *_PLANT_KEYS)
+    if table is not None:
+        plant_args: dict[str, Any] = {
+            k: reader.get(table, k, str, "robot.plant")
+            if k in ("name", "robot")
+            else reader.number(table, k, "robot.plant")
+            for k in table
+        }
+        plant = reader.build(partial(PlantSettings, **plant_args), "robot.plant")
     disturbances = _disturbances(reader, tables["disturbances"])
     scenario = reader.build(
         lambda: Scenario(
@@ -223,6 +235,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             feedback,
             avoidance,
             limits,
+            plant,
         ),
         "",
     )

@@ -41,6 +41,23 @@ def _mujoco_plant(*args: object, **options: object) -> object:
 
 PLANTS.setdefault("mujoco", _mujoco_plant)  # type: ignore[arg-type]
 
-from .robots import JACKAL, ROBOTS, TURTLEBOT3, RobotModel  # noqa: E402
+from .robots import (  # noqa: E402
+    JACKAL,
+    PLANT_NAMES,
+    ROBOTS,
+    TURTLEBOT3,
+    PlantSettings,
+    RobotModel,
+)
 
-__all__ = ["JACKAL", "PHYSICS_EXTRA", "PLANTS", "ROBOTS", "TURTLEBOT3", "RobotModel", "require"]
+__all__ = [
+    "JACKAL",
+    "PHYSICS_EXTRA",
+    "PLANTS",
+    "PLANT_NAMES",
+    "ROBOTS",
+    "TURTLEBOT3",
+    "PlantSettings",
+    "RobotModel",
+    "require",
+]

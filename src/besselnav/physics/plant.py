@@ -7,8 +7,10 @@
 2. the robot's drive turns them into wheel speed targets, ``(v -+ omega b / 2) / r`` on its
    effective track ``b`` (:meth:`.robots.RobotModel.wheel_speeds`),
    held over the period (zero-order hold) by velocity servos with the motors' torque limits;
-3. MuJoCo steps the model at its own time step (:data:`TIMESTEP`, 500 Hz: 25 steps per period at
-   the benchmark's 20 Hz) with the wheels' friction on the ground and the obstacles' contacts;
+3. MuJoCo steps the model at its own time step, the one its MJCF file states (the Jackal's
+   2 ms, 500 Hz: 25 steps per period at the benchmark's 20 Hz; the Burger's 1 ms, 1 kHz: its
+   5 g caster on a 5.5 mm sphere needs it, see ``docs/physics.md``) with the wheels' friction on
+   the ground and the obstacles' contacts;
 4. the pose the loop reads is the chassis body's: its position and its yaw, unwrapped (the
    heading is continuous, as the loop's state always is).
 
@@ -42,9 +44,6 @@ from ..loop.plants import Actuation
 from ..loop.sensors import Pose3
 from .robots import ROBOTS, RobotModel
 from .world import add_obstacles, shrunk
-
-#: The physics time step, s (500 Hz), unless a plant is given another.
-TIMESTEP = 0.002
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,8 +102,9 @@ class MujocoPlant:
     inflation : float
         m: by how much ``regions`` were inflated (the benchmark's robot radius), taken back
         (:func:`.world.shrunk`): the body meets the obstacles themselves.
-    timestep : float
-        The physics step, s; the control period must be a whole number of them.
+    timestep : float or None
+        The physics step, s (None: the model's); the control period must be a whole number of
+        them.
     friction : float or None
         The wheels' sliding friction coefficient (None: the model's).
     """
@@ -119,7 +119,7 @@ class MujocoPlant:
         robot: str | RobotModel = "jackal",
         regions: RegionSet | Sequence[Region] = (),
         inflation: float = 0.0,
-        timestep: float = TIMESTEP,
+        timestep: float | None = None,
         friction: float | None = None,
     ) -> None:
         from . import require
@@ -131,9 +131,10 @@ class MujocoPlant:
         listed = regions.regions if isinstance(regions, RegionSet) else tuple(regions)
         inflation = check.non_negative("inflation", inflation)
         self.regions = tuple(shrunk(r, inflation) for r in listed)
-        self.timestep = check.positive("timestep", timestep)
         spec = mujoco.MjSpec.from_file(str(self.robot.path))
-        spec.option.timestep = self.timestep
+        if timestep is not None:
+            spec.option.timestep = check.positive("timestep", timestep)
+        self.timestep = float(spec.option.timestep)
         if friction is not None:
             mu = check.positive("friction", friction)
             for geom in spec.geoms:
@@ -173,6 +174,8 @@ class MujocoPlant:
         self.sent = Delivery(0.0, 0.0)
         self.contact: Contact | None = None
         self._end: Pose3 = (x, y, theta)
+        #: The gyro's yaw rate integrated at every physics step since the reset, rad.
+        self.gyro_turn = 0.0
 
     def disturb(self, k: int, t: float) -> bool:
         return False
@@ -219,8 +222,11 @@ class MujocoPlant:
         mujoco, model, data = self._mujoco, self.model, self.data
         watching = self.contact is None and bool(self.regions)
         theta = self.theta
+        gyro, dt, sensed = self._gyro + 2, self.timestep, data.sensordata
+        turn = self.gyro_turn
         for _ in range(self.steps(period)):
             mujoco.mj_step(model, data)
+            turn += float(sensed[gyro]) * dt
             if watching and data.ncon:
                 hit = self._obstacle_contact()
                 if hit is not None:
@@ -230,6 +236,7 @@ class MujocoPlant:
                         k, float(data.time), float(point[0]), float(point[1]), region, pose
                     )
                     watching = False
+        self.gyro_turn = turn
         self._end = self._pose(theta)
 
     def _obstacle_contact(self) -> tuple[np.ndarray[Any, Any], int] | None:
@@ -270,4 +277,4 @@ class MujocoPlant:
         return float(self.data.time)
 
 
-__all__ = ["TIMESTEP", "Contact", "MujocoPlant"]
+__all__ = ["Contact", "MujocoPlant"]

@@ -27,6 +27,9 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
+
+from .. import _validation as check
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,4 +134,56 @@ TURTLEBOT3 = RobotModel(
 #: Every robot by name.
 ROBOTS: dict[str, RobotModel] = {"jackal": JACKAL, "turtlebot3": TURTLEBOT3}
 
-__all__ = ["JACKAL", "ROBOTS", "TURTLEBOT3", "RobotModel"]
+
+#: The plants a scenario file may name (``[robot.plant] name``).
+PLANT_NAMES = ("kinematic", "mujoco")
+
+
+@dataclass(frozen=True, slots=True)
+class PlantSettings:
+    """``[robot.plant]`` of a scenario file: what moves the robot in the sampled engine.
+
+    Parameters
+    ----------
+    name : str
+        ``"kinematic"`` (the exact unicycle, the default) or ``"mujoco"`` (the physics plant).
+    robot : str
+        A physics robot (:data:`ROBOTS`), with ``name = "mujoco"``.
+    friction : float or None
+        The wheels' sliding friction coefficient, > 0 (None: the model's).
+    timestep : float or None
+        The physics step, s, > 0 (None: the robot's MJCF file's).
+    """
+
+    name: str = "kinematic"
+    robot: str = "jackal"
+    friction: float | None = None
+    timestep: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in PLANT_NAMES:
+            raise check.ParameterError(
+                "plant.name", f"must be one of {', '.join(PLANT_NAMES)}, got {self.name!r}"
+            )
+        if self.robot not in ROBOTS:
+            raise check.ParameterError(
+                "plant.robot", f"must be one of {', '.join(ROBOTS)}, got {self.robot!r}"
+            )
+        for name in ("friction", "timestep"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check.positive(f"plant.{name}", value))
+
+    @property
+    def physics(self) -> bool:
+        """Whether a physics plant moves the robot."""
+        return self.name != "kinematic"
+
+    def to_dict(self) -> dict[str, Any]:
+        """As ``[robot.plant]`` (what is None left out)."""
+        data: dict[str, Any] = {"name": self.name, "robot": self.robot}
+        data.update({k: getattr(self, k) for k in ("friction", "timestep") if getattr(self, k)})
+        return data
+
+
+__all__ = ["JACKAL", "PLANT_NAMES", "ROBOTS", "TURTLEBOT3", "PlantSettings", "RobotModel"]

@@ -5,13 +5,12 @@ Every obstacle is a vertical prism :data:`HEIGHT` tall standing on the ground, i
 
 * a :class:`~besselnav.core.obstacles.Circle` is a cylinder of its radius;
 * a :class:`~besselnav.core.obstacles.Polygon` grown by its margin ``m`` (the polygon's Minkowski
-  sum with a disc of radius ``m``: a rounded shape) is the union of, for each edge, a box along
-  the edge whose outer face lies ``m`` beyond it (and whose inner face ``max(m, BAND)`` inside it),
-  and, for each vertex, a cylinder of radius ``m``.  The union of the edges' stadia is exactly the
-  boundary grown by ``m``, and its outer surface the rounded polygon's: the shape is exact outside
-  the polygon, and the polygon's interior is left hollow beyond a band at least :data:`BAND`
-  thick.  A robot cannot cross that band between two physics steps (at 2 m/s and 2 ms it moves
-  4 mm), and a run ends at its first contact, so the hollow is never reached;
+  sum with a disc of radius ``m``: a rounded shape) is exact, as a union of convex pieces (MuJoCo
+  collides a mesh as its convex hull): the polygon's triangles (ear clipping, :func:`triangles`)
+  as prisms, and, when ``m > 0``, for each edge a box from the edge to ``m`` beyond it and for
+  each vertex a cylinder of radius ``m``.  The polygon with the edges' stadia is the Minkowski
+  sum; each stadium is its edge's box, the half-box inside the polygon (already covered) and the
+  two end discs;
 * a :class:`~besselnav.core.obstacles.Wall` (a half-plane behind a line, grown by its margin) is
   a box :data:`WALL_LENGTH` long and :data:`WALL_THICKNESS` thick whose front face lies on the
   grown line.
@@ -33,8 +32,6 @@ from ..core.obstacles import Circle, Polygon, Region, Wall
 
 #: Height of every obstacle, m (above every robot's top).
 HEIGHT = 1.0
-#: Smallest thickness of a polygon's band inside its outline, m.
-BAND = 0.02
 #: A wall's length along its line, m (a wall is infinite; the worlds are tens of metres).
 WALL_LENGTH = 1000.0
 #: A wall's thickness behind its face, m.
@@ -87,29 +84,69 @@ def _box(
     }
 
 
-def polygon_geoms(vertices: np.ndarray[Any, Any], margin: float) -> list[dict[str, Any]]:
-    """The boxes and cylinders of a polygon grown by ``margin`` (module docstring)."""
+def triangles(vertices: np.ndarray[Any, Any]) -> list[np.ndarray[Any, Any]]:
+    """A simple polygon's triangles by ear clipping, each ``(3, 2)`` and counter-clockwise."""
     points = np.asarray(vertices, dtype=np.float64)
-    x, y = points[:, 0], points[:, 1]
-    # Counter-clockwise: the outward normal of edge (a, b) is (dy, -dx) / |b - a|.
-    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-    if area < 0.0:
+    if _area(points) < 0.0:
         points = points[::-1]
-    half_width = 0.5 * (margin + max(margin, BAND))
-    geoms = []
+
+    def cross(o: np.ndarray[Any, Any], a: np.ndarray[Any, Any], b: np.ndarray[Any, Any]) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    left = list(range(len(points)))
+    out = []
+    while len(left) > 3:
+        n = len(left)
+        for i in range(n):
+            corner = (left[i - 1], left[i], left[(i + 1) % n])
+            a, b, c = (points[j] for j in corner)
+            if cross(a, b, c) <= 0.0:  # a reflex (or flat) corner is no ear
+                continue
+            if any(
+                cross(a, b, points[j]) >= 0.0
+                and cross(b, c, points[j]) >= 0.0
+                and cross(c, a, points[j]) >= 0.0
+                for j in left
+                if j not in corner
+            ):
+                continue
+            out.append(np.array([a, b, c]))
+            del left[i]
+            break
+        else:  # rounding left no ear (a sliver of a polygon): the rest as a fan
+            break
+    rest = [points[j] for j in left]
+    out.extend(np.array([rest[0], rest[k], rest[k + 1]]) for k in range(1, len(rest) - 1))
+    return out
+
+
+def _area(points: np.ndarray[Any, Any]) -> float:
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def polygon_geoms(vertices: np.ndarray[Any, Any], margin: float) -> list[dict[str, Any]]:
+    """The prisms, boxes and cylinders of a polygon grown by ``margin`` (module docstring)."""
+    points = np.asarray(vertices, dtype=np.float64)
+    if _area(points) < 0.0:
+        points = points[::-1]
+    geoms: list[dict[str, Any]] = [
+        {"type": "mesh", "triangle": triangle} for triangle in triangles(points)
+    ]
+    if margin <= 0.0:
+        return geoms
     for a, b in zip(points, np.roll(points, -1, axis=0), strict=True):
         dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
         length = math.hypot(dx, dy)
         if length == 0.0:
             continue
+        # Counter-clockwise: the outward normal is (dy, -dx) / length; the box spans the edge
+        # and the margin beyond it.
         nx, ny = dy / length, -dx / length
-        # The box's mid-plane: the outer face at +margin, the inner one at -max(margin, BAND).
-        offset = margin - half_width
-        cx = 0.5 * float(a[0] + b[0]) + nx * offset
-        cy = 0.5 * float(a[1] + b[1]) + ny * offset
-        geoms.append(_box(cx, cy, math.atan2(dy, dx), 0.5 * length, half_width))
-    if margin > 0.0:
-        geoms.extend(_cylinder(float(px), float(py), margin) for px, py in points)
+        cx = 0.5 * float(a[0] + b[0]) + nx * 0.5 * margin
+        cy = 0.5 * float(a[1] + b[1]) + ny * 0.5 * margin
+        geoms.append(_box(cx, cy, math.atan2(dy, dx), 0.5 * length, 0.5 * margin))
+    geoms.extend(_cylinder(float(px), float(py), margin) for px, py in points)
     return geoms
 
 
@@ -135,11 +172,22 @@ def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
     the index in ``regions`` of each geom added, by the geom's name."""
     import mujoco
 
-    kinds = {"cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "box": mujoco.mjtGeom.mjGEOM_BOX}
+    kinds = {
+        "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+        "box": mujoco.mjtGeom.mjGEOM_BOX,
+        "mesh": mujoco.mjtGeom.mjGEOM_MESH,
+    }
     owners = {}
     for index, region in enumerate(regions):
         for number, geom in enumerate(region_geoms(region)):
             name = f"obstacle_{index}_{number}"
+            if geom["type"] == "mesh":
+                # A triangle's prism, from the ground to HEIGHT (a mesh collides as its convex
+                # hull: a triangle's prism is its own).
+                triangle = geom.pop("triangle")
+                prism = [[float(x), float(y), z] for z in (0.0, HEIGHT) for x, y in triangle]
+                spec.add_mesh(name=name, uservert=np.ravel(prism).tolist())
+                geom["meshname"] = name
             spec.worldbody.add_geom(
                 name=name,
                 type=kinds[geom.pop("type")],
@@ -152,4 +200,4 @@ def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
     return owners
 
 
-__all__ = ["BAND", "HEIGHT", "add_obstacles", "polygon_geoms", "region_geoms", "shrunk"]
+__all__ = ["HEIGHT", "add_obstacles", "polygon_geoms", "region_geoms", "shrunk", "triangles"]

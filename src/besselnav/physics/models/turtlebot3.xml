@@ -24,7 +24,7 @@
 -->
 <mujoco model="turtlebot3">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic"/>
   <default>
     <geom contype="1" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"/>
     <joint armature="0.0005"/>
