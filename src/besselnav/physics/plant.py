@@ -18,12 +18,12 @@ The body speeds the loop records for the period (``Actuation.v, omega``) are tho
 eq. (2) that joins the period's first pose to its last: ``omega = (theta_1 - theta_0) / T`` and
 ``v`` the chord's projection on the mean heading over ``T sinc(omega T / 2)``.
 
-**Contacts.**  After every physics step the plant looks for a contact between an obstacle's geom
-and any of the robot's; the first is kept (:class:`Contact`: the sample whose period it fell in,
-the time, the contact point, the region).  A plant that reports contacts has
-``reports_contact = True``: the loop then ends a run ``collision`` at the end of the period of the
-first contact (with ``stop_on_collision``), instead of asking whether the pose's point entered an
-inflated region.
+**Contacts.**  After every physics step the plant reads MuJoCo's contact sensor between the
+robot's bodies and the obstacles' (:func:`.world.add_obstacles`); the first contact is kept
+(:class:`Contact`: the sample whose period it fell in, the time, the contact point, the region).
+A plant that reports contacts has ``reports_contact = True``: the loop then ends a run
+``collision`` at the end of the period of the first contact (with ``stop_on_collision``), instead
+of asking whether the pose's point entered an inflated region.
 
 MuJoCo loads only when a plant is built (the ``physics`` extra: :func:`besselnav.physics.require`).
 """
@@ -43,7 +43,7 @@ from ..loop.limits import Delivery, MotionLimits
 from ..loop.plants import Actuation
 from ..loop.sensors import Pose3
 from .robots import ROBOTS, RobotModel
-from .world import add_obstacles, shrunk
+from .world import OBSTACLES, add_obstacles, shrunk
 
 
 @dataclass(frozen=True, slots=True)
@@ -141,6 +141,17 @@ class MujocoPlant:
                 if geom.name.endswith("wheel") or geom.name.startswith("wheel"):
                     geom.friction = [mu, geom.friction[1], geom.friction[2]]
         owners = add_obstacles(spec, self.regions)
+        # MuJoCo's contact sensor counts the contacts between the robot and the obstacles at
+        # every step (the wheels' contacts with the ground are always there; it leaves them out).
+        spec.add_sensor(
+            name="obstacle_contact",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_XBODY,  # the chassis' subtree: the whole robot
+            objname="chassis",
+            reftype=mujoco.mjtObj.mjOBJ_BODY,
+            refname=OBSTACLES,
+            intprm=[1, 0, 1],  # data "found", no reduction, one slot
+        )
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
         # Geom id -> region index (-1: not an obstacle), and which geoms are the robot's.
@@ -159,6 +170,8 @@ class MujocoPlant:
         ]
         gyro = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "gyro")
         self._gyro = int(model.sensor_adr[gyro])
+        found = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "obstacle_contact")
+        self._found = int(model.sensor_adr[found])
         self.reset((0.0, 0.0, 0.0))
 
     # -- the protocol ---------------------------------------------------------------------------
@@ -222,12 +235,12 @@ class MujocoPlant:
         mujoco, model, data = self._mujoco, self.model, self.data
         watching = self.contact is None and bool(self.regions)
         theta = self.theta
-        gyro, dt, sensed = self._gyro + 2, self.timestep, data.sensordata
+        gyro, found, dt, sensed = self._gyro + 2, self._found, self.timestep, data.sensordata
         turn = self.gyro_turn
         for _ in range(self.steps(period)):
             mujoco.mj_step(model, data)
             turn += float(sensed[gyro]) * dt
-            if watching and data.ncon:
+            if watching and sensed[found]:
                 hit = self._obstacle_contact()
                 if hit is not None:
                     point, region = hit

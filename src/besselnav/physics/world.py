@@ -1,7 +1,8 @@
 """The world's regions as MuJoCo's static geometry, added to a robot's model.
 
-Every obstacle is a vertical prism :data:`HEIGHT` tall standing on the ground, in the world body
-(``contype`` 2, ``conaffinity`` 1: it touches the robot's geoms and nothing else):
+Every obstacle is a vertical prism :data:`HEIGHT` tall standing on the ground, in one static body
+(:data:`OBSTACLES`; ``contype`` 2, ``conaffinity`` 1: it touches the robot's geoms and nothing
+else):
 
 * a :class:`~besselnav.core.obstacles.Circle` is a cylinder of its radius;
 * a :class:`~besselnav.core.obstacles.Polygon` grown by its margin ``m`` (the polygon's Minkowski
@@ -36,6 +37,8 @@ HEIGHT = 1.0
 WALL_LENGTH = 1000.0
 #: A wall's thickness behind its face, m.
 WALL_THICKNESS = 0.2
+#: The static body that holds the obstacles' geoms.
+OBSTACLES = "obstacles"
 #: Obstacles' collision class (they touch the robot's class 1, not one another).
 OBSTACLE_CONTYPE = 2
 
@@ -168,10 +171,13 @@ def region_geoms(region: Region) -> list[dict[str, Any]]:
 
 
 def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
-    """Add ``regions`` to the world body of the MuJoCo model ``spec`` (a ``mujoco.MjSpec``);
-    the index in ``regions`` of each geom added, by the geom's name."""
+    """Add ``regions`` to the MuJoCo model ``spec`` (a ``mujoco.MjSpec``), as the geoms of a
+    static body :data:`OBSTACLES` (a body without joints, welded to the world: its geoms never
+    collide with the ground, the world's); the index in ``regions`` of each geom added, by the
+    geom's name."""
     import mujoco
 
+    body = spec.worldbody.add_body(name=OBSTACLES)
     kinds = {
         "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
         "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -188,7 +194,7 @@ def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
                 prism = [[float(x), float(y), z] for z in (0.0, HEIGHT) for x, y in triangle]
                 spec.add_mesh(name=name, uservert=np.ravel(prism).tolist())
                 geom["meshname"] = name
-            spec.worldbody.add_geom(
+            body.add_geom(
                 name=name,
                 type=kinds[geom.pop("type")],
                 contype=OBSTACLE_CONTYPE,
