@@ -156,6 +156,7 @@ def test_scenario_file_names_the_plant(tmp_path: Path):
         ('name = "gazebo"', "robot.plant.name: must be one of kinematic, mujoco"),
         ('name = "mujoco"\nfriction = -1', "robot.plant.friction"),
         ('name = "mujoco"\nwheels = 4', "wheels"),
+        ('position = "odometry"', "robot.plant.position: 'odometry' reads a physics plant's"),
     ],
 )
 def test_scenario_file_refuses_a_bad_plant(tmp_path: Path, plant: str, message: str):
@@ -185,3 +186,38 @@ def test_bench_refuses_a_robot_the_plant_cannot_move(tmp_path: Path):
     )
     assert result.returncode == 2
     assert "--robot" in result.stderr and "kinematic plant moves point" in result.stderr
+
+
+def test_refit_on_the_wheel_odometry_corrects_the_skid_steers_slip():
+    """The paper's example on the Jackal (a = -0.1 1/s, 0.5 m/s): the open loop, which knows
+    nothing of the skid-steer's slip, ends 0.69 m from the goal; the re-fit on position fixes
+    at 5 Hz from the wheel odometry (Clearpath's 1.5 track multiplier) ends 0.077 m away
+    (measured: 8.9 times closer; with the true position, 0.031 m).  The tests hold the factor
+    to 5 and the open loop's error above the goal tolerance, so that the comparison means
+    something."""
+    from besselnav.core.feedback import Feedback
+    from besselnav.core.sensors import PositionSensor
+
+    paper = besselnav.paper_scenario()
+    scenario = dataclasses.replace(
+        paper,
+        controller=dataclasses.replace(paper.controller, a=-0.1),
+        regions=(),
+        limits=BodyLimits(
+            max_speed=0.5, max_turn_rate=1.0, max_acceleration=1.0, max_turn_acceleration=2.0
+        ),
+    ).replace_settings(engine="sampled", rate=20.0, theta_stop=0.01)
+    open_loop = besselnav.simulate(
+        dataclasses.replace(scenario, plant=PlantSettings("mujoco", "jackal"))
+    )
+    refit = besselnav.simulate(
+        dataclasses.replace(
+            scenario,
+            plant=PlantSettings("mujoco", "jackal", position="odometry"),
+            feedback=Feedback("refit", 0.05),
+            sensors=dataclasses.replace(scenario.sensors, position=PositionSensor(rate=5.0)),
+        )
+    )
+    assert open_loop.final_distance > 0.5
+    assert refit.refits > 0
+    assert refit.final_distance * 5.0 < open_loop.final_distance

@@ -170,6 +170,12 @@ class Scenario:
                 "'refit' needs a position sensor ([sensors.position]): the re-fit compares a "
                 "measured position with the controller's prediction",
             )
+        if self.plant.position == "odometry" and not self.plant.physics:
+            raise check.ParameterError(
+                "plant.position",
+                "'odometry' reads a physics plant's wheel encoders ([robot.plant] name = "
+                '"mujoco")',
+            )
         if self.plant.physics and self.disturbances.active:
             raise check.ParameterError(
                 "disturbances",

@@ -94,6 +94,15 @@ class SampledRun:
             if scenario.sensors.position is None
             else PositionReader(scenario.sensors.position, settings.seed, clock.rate)
         )
+        if self.position is not None and scenario.plant.position == "odometry":
+            from ..physics.sensors import OdometryPosition  # a physics plant's encoders
+
+            self.position = OdometryPosition(
+                plant,  # type: ignore[arg-type]
+                scenario.sensors.position,  # type: ignore[arg-type]
+                settings.seed,
+                clock.rate,
+            )
         sensors: list[Sensor] = [self.heading]
         if self.position is not None:
             sensors.append(self.position)

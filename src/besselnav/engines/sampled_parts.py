@@ -48,18 +48,6 @@ def goal_frame_plant(
     (the goal's frame), and no disturbances (the scenario refuses them)."""
     limits = scenario.limits.with_drive(scenario.drive)
     choice = scenario.plant
-    if choice.physics:
-        from ..physics.plant import MujocoPlant
-
-        physics = MujocoPlant(
-            limits,
-            choice.robot,
-            regions,
-            timestep=choice.timestep,
-            friction=choice.friction,
-        )
-        # The sampled engine's runs read the plant's pose and limits as the kinematic plant's.
-        return physics, None  # type: ignore[return-value]
     disturbances = (
         Disturbed(
             scenario.disturbances,
@@ -71,6 +59,21 @@ def goal_frame_plant(
         if disturbed
         else None
     )
+    if choice.physics:
+        from ..physics.plant import MujocoPlant
+
+        physics = MujocoPlant(
+            limits,
+            choice.robot,
+            regions,
+            timestep=choice.timestep,
+            friction=choice.friction,
+        )
+        # A closed loop's bookkeeping (the re-fit's) reads the plant's disturbances: none here
+        # (the scenario refuses them with a physics plant), the physics has its own slip.
+        physics.disturbances = disturbances
+        # The sampled engine's runs read the plant's pose and limits as the kinematic plant's.
+        return physics, disturbances  # type: ignore[return-value]
     return KinematicPlant(limits, disturbances), disturbances
 
 

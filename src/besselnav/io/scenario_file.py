@@ -67,7 +67,10 @@ _LIMIT_KEYS: tuple[set[str], set[str]] = (
     set(),
     {"max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"},
 )
-_PLANT_KEYS: tuple[set[str], set[str]] = (set(), {"name", "robot", "friction", "timestep"})
+_PLANT_KEYS: tuple[set[str], set[str]] = (
+    set(),
+    {"name", "robot", "friction", "timestep", "position"},
+)
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
     "heading": (set(), {"noise", "bias", "filter", "process_noise"}),
@@ -94,6 +97,7 @@ _CORE_NAMES = {
     "basis": "controller.basis",
     "regions": "obstacles",
     "limits": "robot.limits",
+    "plant.position": "robot.plant.position",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",
@@ -215,7 +219,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     if table is not None:
         plant_args: dict[str, Any] = {
             k: reader.get(table, k, str, "robot.plant")
-            if k in ("name", "robot")
+            if k in ("name", "robot", "position")
             else reader.number(table, k, "robot.plant")
             for k in table
         }

@@ -40,7 +40,7 @@ import numpy as np
 from .. import _validation as check
 from ..core.obstacles import Region, RegionSet
 from ..loop.limits import Delivery, MotionLimits
-from ..loop.plants import Actuation
+from ..loop.plants import Actuation, Disturbed
 from ..loop.sensors import Pose3
 from .robots import ROBOTS, RobotModel
 from .world import OBSTACLES, add_obstacles, shrunk
@@ -112,6 +112,9 @@ class MujocoPlant:
     name = "mujoco"
     #: The loop ends a run at the first contact this plant reports (module docstring).
     reports_contact = True
+    #: Kicks, slip and drift are the kinematic plant's; a closed loop's bookkeeping may set an
+    #: empty :class:`besselnav.loop.Disturbed` here (the sampled engine's re-fit).
+    disturbances: Disturbed | None = None
 
     def __init__(
         self,

@@ -153,14 +153,23 @@ class PlantSettings:
         The wheels' sliding friction coefficient, > 0 (None: the model's).
     timestep : float or None
         The physics step, s, > 0 (None: the robot's MJCF file's).
+    position : str
+        What the position sensor (``[sensors.position]``) reads: ``"true"`` (the true
+        position, the default) or ``"odometry"`` (the wheel encoders' odometry,
+        :class:`besselnav.physics.sensors.OdometryPosition`).
     """
 
     name: str = "kinematic"
     robot: str = "jackal"
     friction: float | None = None
     timestep: float | None = None
+    position: str = "true"
 
     def __post_init__(self) -> None:
+        if self.position not in ("true", "odometry"):
+            raise check.ParameterError(
+                "plant.position", f"must be 'true' or 'odometry', got {self.position!r}"
+            )
         if self.name not in PLANT_NAMES:
             raise check.ParameterError(
                 "plant.name", f"must be one of {', '.join(PLANT_NAMES)}, got {self.name!r}"
@@ -183,6 +192,8 @@ class PlantSettings:
         """As ``[robot.plant]`` (what is None left out)."""
         data: dict[str, Any] = {"name": self.name, "robot": self.robot}
         data.update({k: getattr(self, k) for k in ("friction", "timestep") if getattr(self, k)})
+        if self.position != "true":
+            data["position"] = self.position
         return data
 
 

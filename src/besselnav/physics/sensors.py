@@ -15,11 +15,20 @@ Each is a loop sensor (:class:`besselnav.loop.Sensor`) built on the plant it rea
   ``readings.imu_heading``, from the start heading.
 
 Both are exact readings of the simulated hardware (no noise of their own).
+
+:class:`OdometryPosition` is the position sensor of a scenario (``[sensors.position]``) read from
+the wheel odometry instead of the true position (``[robot.plant] position = "odometry"``): the
+sampled engine's re-fit (``feedback = "refit"``) then closes the loop on what the robot's own
+encoders say, at the sensor's rate and with its noise (its random walk is left out: the
+odometry's drift is the physics').
 """
 
 from __future__ import annotations
 
-from ..loop.sensors import Pose3, Readings, Sample, arc
+import numpy as np
+
+from ..core.sensors import PositionSensor
+from ..loop.sensors import Pose3, PositionReader, Readings, Sample, arc
 from .plant import MujocoPlant
 
 
@@ -68,4 +77,38 @@ class Gyro:
         readings.imu_heading = self.start + self.plant.gyro_turn  # type: ignore[attr-defined]
 
 
-__all__ = ["Gyro", "WheelOdometry"]
+class OdometryPosition(PositionReader):
+    """The position fixes of ``sensor`` taken from the wheel odometry of ``plant``.
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+    sensor : PositionSensor
+        Its rate and noise (its drift is not added: the odometry drifts by itself).
+    seed : int
+    rate : float
+        Control rate, Hz.
+    """
+
+    def __init__(
+        self, plant: MujocoPlant, sensor: PositionSensor, seed: int = 0, rate: float = 1.0
+    ) -> None:
+        super().__init__(PositionSensor(noise=sensor.noise, rate=sensor.rate), seed, rate)
+        self.wheels = WheelOdometry(plant)
+
+    def reset(self, start: Pose3) -> None:
+        super().reset(start)
+        self.wheels.reset(start)
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        own = Readings(readings.k, readings.t, readings.period, readings.applied)
+        self.wheels.read(sample, own)
+        assert own.odometry is not None
+        x, y, _ = own.odometry
+        k = sample.k
+        if bool(self.due(np.array([k]))[0]):
+            mx, my = self.fixes(k, np.array([x]), np.array([y]), self.walks(k, 0))
+            readings.position = (float(mx[0]), float(my[0]))
+
+
+__all__ = ["Gyro", "OdometryPosition", "WheelOdometry"]
