@@ -13,12 +13,13 @@ for them, which the tests check against the compiled models.
   the Burger's specification (ROBOTIS e-manual): 0.22 m/s, 2.84 rad/s; its Dynamixel XL430-W250
   wheel motors stall at 1.4 N m (11.1 V, the same manual).
 
-What the descriptions do not give, and is assumed here: the wheel servos' gain ``kv`` (the torque
-per rad/s of speed error, N m s/rad) and, for the Jackal, the torque limit (5 N m per wheel,
-about twice what the wheel's friction can pass to the ground, 0.5 x 45 N x 0.098 m = 2.2 N m, so
-that the wheels, not the motors, limit a turn).  The gains give velocity loops of a few
-milliseconds: 10 N m s/rad on the Jackal's 0.047 kg m^2 (each wheel's share of the robot's mass
-at its radius, and its own inertia) is 4.7 ms; 0.1 on the Burger's 5.6e-4 kg m^2 is 5.6 ms.
+What the descriptions do not give, and is assumed here (``docs/physics.md``): the wheel servos'
+gain ``kv`` (the torque per rad/s of speed error: 100 and 2 N m s/rad, velocity loops of about a
+millisecond on each wheel's share of the robot's inertia, so that a wheel tracks its target until
+its torque limit), the Jackal's torque limit (5 N m per wheel, about twice what the wheel's
+friction passes to the ground, 0.5 x 45 N x 0.098 m = 2.2 N m: the wheels, not the motors, limit
+a turn) and the motors' inertia seen at the wheels through their gearboxes (armature: 0.05 and
+0.0005 kg m^2; without it MuJoCo's skid-steer turn depends on the time step).
 """
 
 from __future__ import annotations
