@@ -60,6 +60,8 @@ STATUSES = BENCH_STATUSES
 METRIC_TOLERANCE = REPORT_TOLERANCE
 #: A collision shallower than this may go unseen between samples, m (the engines' depth tolerance).
 DEPTH_TOLERANCE = 1e-9
+#: The plant that moves a physics robot among the case's obstacles (:mod:`besselnav.physics`).
+PHYSICS = "mujoco"
 #: One record per run (the loop's result type).
 RunRecord = LoopResult
 
@@ -124,14 +126,14 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
 
 def check_plant(plant: str, robot: str) -> None:
     """Refuse, naming the parameter, a plant that is not registered or a robot it cannot move:
-    the kinematic plant moves the ``point`` robot, a physics plant one of
-    :data:`besselnav.physics.ROBOTS`."""
+    the physics plant (``"mujoco"``) moves one of :data:`besselnav.physics.ROBOTS`, every other
+    plant the ``point`` robot."""
     from .. import _validation as check
     from ..physics import ROBOTS
 
     if plant not in PLANTS:
-        raise check.ParameterError("plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")
-    robots = ("point",) if plant == "kinematic" else tuple(ROBOTS)
+        raise check.ParameterError("plant", f"no plant {plant!r} (known: {', '.join(PLANTS)})")
+    robots = tuple(ROBOTS) if plant == PHYSICS else ("point",)
     if robot not in robots:
         raise check.ParameterError(
             "robot", f"the {plant} plant moves {' or '.join(robots)}, got {robot!r}"
@@ -142,7 +144,7 @@ def make_plant(plant: str, robot: str, case: Case, limits: Limits) -> Plant:
     """The plant called ``plant`` with the case's limits; a physics plant with ``robot`` among
     the case's obstacles (its regions with the inflation by the robot radius taken back)."""
     check_plant(plant, robot)
-    if plant == "kinematic":
+    if plant != PHYSICS:
         return PLANTS[plant](limits.motion)
     return PLANTS[plant](
         limits.motion, robot=robot, regions=case.world.regions, inflation=limits.robot_radius
