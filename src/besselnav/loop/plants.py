@@ -49,7 +49,9 @@ class Plant(Protocol):
 
     Attributes ``x, y, theta`` are the true pose (m, m, rad; the heading is not wrapped);
     ``held`` the body speeds over the ground of the last period and ``sent`` what was sent to the
-    actuators over it (the robot starts at rest).
+    actuators over it (the robot starts at rest).  A plant that detects its own contacts with
+    the obstacles has ``reports_contact = True`` and ``contact`` (None until the first): the
+    loop's collision is then its contact (:mod:`.run`).
     """
 
     x: float

@@ -14,7 +14,9 @@ At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) :meth:`LoopRun.step`
 5. keeps the sample's row (every ``record_every``-th sample, and at a switch of the controller's
    segment the row before it as well), moves the plant over the period (:meth:`.plants.Plant.move`),
    and checks the arc it drove for a collision *between* the samples
-   (:mod:`.collision`: deferred or immediate, to the depth tolerance).
+   (:mod:`.collision`: deferred or immediate, to the depth tolerance); a plant that reports its
+   own contacts (``reports_contact``: :class:`besselnav.physics.plant.MujocoPlant`, whose body
+   meets the obstacles' geometry) decides the collision instead, at its first ``contact``.
 
 Before every sample the run's endings (:mod:`.endings`) are asked in order; after it, an
 immediate collision check that found an entry ends the run ``collision`` where the settings say
