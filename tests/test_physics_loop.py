@@ -221,3 +221,17 @@ def test_refit_on_the_wheel_odometry_corrects_the_skid_steers_slip():
     assert open_loop.final_distance > 0.5
     assert refit.refits > 0
     assert refit.final_distance * 5.0 < open_loop.final_distance
+
+
+def test_bench_settings_name_the_plant_only_when_it_is_not_the_kinematic_one():
+    """The kinematic runs' settings, and so the fingerprint their chunks resume by, are those
+    of before the physics plant; a physics run's carry its plant and robot."""
+    from besselnav.bench.runner import BenchSettings
+
+    kinematic = BenchSettings(("random-circles",), ("bessel",))
+    physics = BenchSettings(("random-circles",), ("bessel",), plant="mujoco", robot="jackal")
+    assert "plant" not in kinematic.to_dict() and "robot" not in kinematic.to_dict()
+    assert physics.to_dict()["plant"] == "mujoco" and physics.to_dict()["robot"] == "jackal"
+    assert kinematic.fingerprint() != physics.fingerprint()
+    with pytest.raises(ValueError, match="robot: the mujoco plant moves jackal or turtlebot3"):
+        BenchSettings(("random-circles",), ("bessel",), plant="mujoco")

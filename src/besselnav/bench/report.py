@@ -173,9 +173,17 @@ def bench_md(results: dict[str, Any]) -> str:
             + "\n".join(_table(summary, names))
         )
     lines = ["\n\n".join(parts)]
+    # A physics plant is named (the kinematic plant's settings do not carry one).
+    physics = (
+        f" on the {settings['plant']} plant's {settings['robot']} (collision: the body's first "
+        "contact; docs/physics.md)"
+        if settings.get("plant", "kinematic") != "kinematic"
+        else ""
+    )
     caption = (
         f"Benchmark of {', '.join(settings['controllers'])} on {', '.join(settings['suites'])} "
-        f"({settings['cases']} cases per random suite, seed {settings['seed']}); robot radius "
+        f"({settings['cases']} cases per random suite, seed {settings['seed']}){physics}; robot "
+        "radius "
         f"{limits['robot_radius']} m, |v| <= {limits['max_speed']} m/s, "
         f"|omega| <= {limits['max_turn_rate']} rad/s, control at {limits['rate']} Hz, goal "
         f"tolerance {limits['goal_tolerance']} m, time limit {limits['time_limit']} s. Shares "

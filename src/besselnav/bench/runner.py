@@ -113,6 +113,10 @@ class BenchSettings:
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data["suites"], data["controllers"] = list(self.suites), list(self.controllers)
+        # The kinematic plant's point robot is left out: the settings (and the fingerprint that
+        # resumes chunks) of every run before the physics plant stay what they were.
+        if self.plant == "kinematic" and self.robot == "point":
+            del data["plant"], data["robot"]
         return data
 
     def fingerprint(self) -> str:
