@@ -342,3 +342,37 @@ def test_a_plant_reset_runs_again_to_the_bit():
         drive(plant, (0.2, 0.1), 30)
         runs.append((plant.x, plant.y, plant.theta, plant.encoders, plant.gyro_turn))
     assert runs[0] == runs[1]
+
+
+# -- the laser ------------------------------------------------------------------------------------
+
+
+def test_ray_laser_ranges_are_the_analytic_distances_to_the_geometry():
+    """Rays from (0.3, -0.2) at heading 0.4 against two cylinders and a wall: each range is the
+    ray's analytic first intersection (a quadratic for a circle, a line for the wall's face), or
+    inf beyond the maximum range; the robot's own body and the ground are not seen."""
+    from besselnav.physics.laser import RayLaser
+
+    circles = [Circle(2.0, 0.5, 0.4), Circle(-1.0, 1.5, 0.3)]
+    wall = Wall((0.0, -3.0), (0.0, 1.0), margin=0.1)  # its face on y = -2.9
+    plant = MujocoPlant(MotionLimits(), "jackal", [*circles, wall])
+    pose = (0.3, -0.2, 0.4)
+    plant.reset(pose)
+    laser = RayLaser(plant, beams=90, max_range=8.0)
+    ranges = laser.ranges(pose)
+    expected = np.full(90, math.inf)
+    for i, angle in enumerate(pose[2] + laser.angles):
+        d = np.array([math.cos(angle), math.sin(angle)])
+        best = math.inf
+        for c in circles:
+            f = np.array([pose[0] - c.x, pose[1] - c.y])
+            b, q = float(f @ d), float(f @ f) - c.radius**2
+            if b * b - q >= 0.0 and -b - math.sqrt(b * b - q) > 0.0:
+                best = min(best, -b - math.sqrt(b * b - q))
+        if d[1] < 0.0:
+            best = min(best, (-2.9 - pose[1]) / d[1])
+        expected[i] = best if best <= 8.0 else math.inf
+    assert np.isfinite(expected).sum() > 20 and np.isinf(expected).sum() > 10
+    np.testing.assert_array_equal(np.isinf(ranges), np.isinf(expected))
+    finite = np.isfinite(expected)
+    np.testing.assert_allclose(ranges[finite], expected[finite], atol=1e-9)

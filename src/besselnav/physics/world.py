@@ -39,6 +39,8 @@ WALL_LENGTH = 1000.0
 WALL_THICKNESS = 0.2
 #: The static body that holds the obstacles' geoms.
 OBSTACLES = "obstacles"
+#: Obstacles' geom group (what the laser's rays see: :mod:`.laser`).
+OBSTACLE_GROUP = 1
 #: Obstacles' collision class (they touch the robot's class 1, not one another).
 OBSTACLE_CONTYPE = 2
 
@@ -198,6 +200,7 @@ def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
                 name=name,
                 type=kinds[geom.pop("type")],
                 contype=OBSTACLE_CONTYPE,
+                group=OBSTACLE_GROUP,
                 conaffinity=1,
                 rgba=[0.6, 0.3, 0.3, 1.0],
                 **geom,
@@ -206,4 +209,13 @@ def add_obstacles(spec: Any, regions: Sequence[Region]) -> dict[str, int]:
     return owners
 
 
-__all__ = ["HEIGHT", "add_obstacles", "polygon_geoms", "region_geoms", "shrunk", "triangles"]
+__all__ = [
+    "HEIGHT",
+    "OBSTACLES",
+    "OBSTACLE_GROUP",
+    "add_obstacles",
+    "polygon_geoms",
+    "region_geoms",
+    "shrunk",
+    "triangles",
+]

@@ -1,0 +1,109 @@
+"""A planar laser scanner by MuJoCo's ray casting against the physics plant's own geometry.
+
+:class:`RayLaser` casts ``beams`` horizontal rays from the scanner's point on the chassis
+(``height`` above the ground, ``offset`` ahead of the pose's point) at the sample's pose, evenly
+spread over the field of view ``fov`` about the heading (from ``-fov / 2``, counter-clockwise;
+the last beam short of ``+fov / 2`` for a full turn), against the obstacles' geoms only (they
+are in geom group :data:`besselnav.physics.world.OBSTACLE_GROUP`: the ground and the robot's own
+body are not seen), with MuJoCo's ``mj_multiRay``.  It writes ``readings.scan``: the ranges, m,
+shape ``(beams,)``, ``inf`` where no obstacle lies within ``max_range``, and
+``readings.scan_angles``, the beams' angles in the robot's frame, rad.
+
+A ray meets the geoms as MuJoCo models them: a polygon's margin as its rounded outline, a
+wall's box; the scan is exact for that geometry (a test holds it to the analytic distance to a
+cylinder).  No noise of its own.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import _validation as check
+from ..loop.sensors import Pose3, Readings, Sample
+from .plant import MujocoPlant
+from .world import OBSTACLE_GROUP
+
+
+class RayLaser:
+    """The scan of ``plant``'s obstacles from its chassis (module docstring).
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+    beams : int
+        Rays per scan, >= 1.
+    fov : float
+        Field of view, rad, in ``(0, 2 pi]``.
+    max_range : float
+        m, > 0.
+    height : float
+        The scanner's height above the ground, m (the Jackal's deck, the Burger's laser).
+    offset : float
+        How far ahead of the pose's point the scanner sits, m.
+    """
+
+    name = "scan"
+
+    def __init__(
+        self,
+        plant: MujocoPlant,
+        beams: int = 360,
+        fov: float = 2.0 * math.pi,
+        max_range: float = 10.0,
+        height: float = 0.25,
+        offset: float = 0.0,
+    ) -> None:
+        self.plant = plant
+        self.beams = check.integer_at_least("beams", beams, 1)
+        fov = check.positive("fov", fov)
+        if fov > 2.0 * math.pi + 1e-12:
+            raise check.ParameterError("fov", f"must be at most 2 pi, got {fov}")
+        self.max_range = check.positive("max_range", max_range)
+        self.height = check.positive("height", height)
+        self.offset = check.finite("offset", offset)
+        full = fov >= 2.0 * math.pi - 1e-12
+        step = fov / self.beams if full else (fov / (self.beams - 1) if self.beams > 1 else 0.0)
+        self.angles = -0.5 * fov + step * np.arange(self.beams, dtype=np.float64)
+        self._groups = np.zeros(6, dtype=np.uint8)
+        self._groups[OBSTACLE_GROUP] = 1
+        self._ids = np.empty(self.beams, dtype=np.int32)
+        self._dist = np.empty(self.beams, dtype=np.float64)
+
+    def reset(self, start: Pose3) -> None:
+        """Nothing to clear."""
+
+    def ranges(self, pose: Pose3) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """The ranges from ``pose`` (m, shape ``(beams,)``, inf beyond ``max_range``)."""
+        x, y, theta = pose
+        c, s = math.cos(theta), math.sin(theta)
+        point = np.array([x + self.offset * c, y + self.offset * s, self.height])
+        heading = theta + self.angles
+        vectors = np.stack([np.cos(heading), np.sin(heading), np.zeros(self.beams)], axis=1)
+        plant = self.plant
+        plant._mujoco.mj_multiRay(
+            plant.model,
+            plant.data,
+            point,
+            vectors.ravel(),
+            self._groups,
+            1,  # the obstacles are static
+            -1,  # no body excluded: the groups leave the robot out
+            self._ids,
+            self._dist,
+            None,
+            self.beams,
+            self.max_range,
+        )
+        out = self._dist.copy()
+        out[(self._ids < 0) | (out > self.max_range)] = math.inf
+        return out
+
+    def read(self, sample: Sample, readings: Readings) -> None:
+        readings.scan = self.ranges((sample.x, sample.y, sample.theta))  # type: ignore[attr-defined]
+        readings.scan_angles = self.angles  # type: ignore[attr-defined]
+
+
+__all__ = ["RayLaser"]
