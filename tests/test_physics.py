@@ -376,3 +376,13 @@ def test_ray_laser_ranges_are_the_analytic_distances_to_the_geometry():
     np.testing.assert_array_equal(np.isinf(ranges), np.isinf(expected))
     finite = np.isfinite(expected)
     np.testing.assert_allclose(ranges[finite], expected[finite], atol=1e-9)
+
+
+def test_friction_is_set_on_the_wheels_only():
+    for name, robot in ROBOTS.items():
+        model = MujocoPlant(MotionLimits(), name, friction=0.77).model
+        driven = {int(model.jnt_bodyid[model.actuator_trnid[a, 0]]) for a in range(model.nu)}
+        for geom in range(model.ngeom):
+            wheel = model.geom_bodyid[geom] in driven
+            assert (model.geom_friction[geom, 0] == 0.77) == wheel, (name, geom)
+        assert robot.name == name

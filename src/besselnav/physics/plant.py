@@ -140,8 +140,8 @@ class MujocoPlant:
         self.timestep = float(spec.option.timestep)
         if friction is not None:
             mu = check.positive("friction", friction)
-            for geom in spec.geoms:
-                if geom.name.endswith("wheel") or geom.name.startswith("wheel"):
+            for geom in spec.geoms:  # the models name their wheels' geoms "...wheel..."
+                if "wheel" in geom.name:
                     geom.friction = [mu, geom.friction[1], geom.friction[2]]
         owners = add_obstacles(spec, self.regions)
         # MuJoCo's contact sensor counts the contacts between the robot and the obstacles at
@@ -157,7 +157,7 @@ class MujocoPlant:
         )
         self.model = model = spec.compile()
         self.data = mujoco.MjData(model)
-        # Geom id -> region index (-1: not an obstacle), and which geoms are the robot's.
+        # Geom id -> region index (-1: not an obstacle).
         self._owner = np.full(model.ngeom, -1, dtype=np.int64)
         for geom, index in owners.items():
             self._owner[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, geom)] = index
