@@ -101,9 +101,10 @@ def test_no_parser_takes_an_abbreviation() -> None:
 
 
 def test_a_prefix_of_an_option_is_not_that_option(tmp_path) -> None:
-    """`--robot jackal` once ran as `--robot-radius jackal` (and failed on the number)."""
-    done = run_in_process("bench", "random-circles", "--robot", "jackal", "--out", str(tmp_path))
-    assert done.returncode == 2 and "unrecognized arguments: --robot jackal" in done.stderr
+    """`--robot jackal` once ran as `--robot-radius jackal` (and failed on the number); `--robot`
+    is an option now (the physics plant's robot), and `--robot-rad` is still no `--robot-radius`."""
+    done = run_in_process("bench", "random-circles", "--robot-rad", "0.3", "--out", str(tmp_path))
+    assert done.returncode == 2 and "unrecognized arguments: --robot-rad 0.3" in done.stderr
     done = run_in_process("sweep", PAPER, "--rand", "5", "--out", str(tmp_path / "o"))
     assert done.returncode == 2 and "unrecognized arguments: --rand" in done.stderr
 
