@@ -273,9 +273,14 @@ def gallery_figure(results: dict[str, Any]) -> Any:
             handlelength=1.5,
             columnspacing=1.0,
         )
-    figure.suptitle(
-        "Regions grown by the robot's radius (the robot is a point); ^ start, * goal", fontsize=9
-    )
+    settings = results["settings"]
+    title = "Regions grown by the robot's radius (the robot is a point); ^ start, * goal"
+    if settings.get("plant", "kinematic") != "kinematic":  # a physics robot (docs/physics.md)
+        title = (
+            "Regions grown by the robot's radius; ^ start, * goal\n"
+            f"the paths of the {settings['robot']}'s centre (its body collides)"
+        )
+    figure.suptitle(title, fontsize=9)
     return figure
 
 
