@@ -235,3 +235,21 @@ def test_bench_settings_name_the_plant_only_when_it_is_not_the_kinematic_one():
     assert kinematic.fingerprint() != physics.fingerprint()
     with pytest.raises(ValueError, match="robot: the mujoco plant moves jackal or turtlebot3"):
         BenchSettings(("random-circles",), ("bessel",), plant="mujoco")
+
+
+def test_the_benchmarks_odometry_on_a_physics_plant_is_its_encoders():
+    """bessel-guarded reads odometry: on the physics plant it is the wheels' (integrating what
+    was sent, its odometry ran ahead of a Jackal that could not keep up, and it stopped short of
+    the goal believing it there: 42 of 47 cylinder-course cases ended stuck)."""
+    from besselnav.bench.controllers import make_controller
+    from besselnav.bench.loop import sensors_for
+    from besselnav.bench.world import Limits
+    from besselnav.loop import OdometryReader
+    from besselnav.physics.sensors import WheelOdometry
+
+    controller = make_controller("bessel-guarded")
+    assert "odometry" in controller.sensors
+    plant = MujocoPlant(MotionLimits(), "jackal")
+    kinds = [type(s) for s in sensors_for(controller, Limits(), plant)]
+    assert WheelOdometry in kinds and OdometryReader not in kinds
+    assert OdometryReader in [type(s) for s in sensors_for(controller, Limits())]

@@ -85,11 +85,12 @@ def apply_limits(
     return limits.motion.body(command, previous, limits.period)
 
 
-def sensors_for(controller: Controller, limits: Limits) -> list[Sensor]:
+def sensors_for(controller: Controller, limits: Limits, plant: Plant | None = None) -> list[Sensor]:
     """The sensors ``controller`` names, as the benchmark builds them: ideal (the readings are
     exact; the distance sensor's range is unlimited), the regions within ``sensing_range``; a
     sensor the benchmark does not build itself is the registry's (:data:`SENSORS`), made with
-    its defaults."""
+    its defaults.  On a physics ``plant`` the odometry is its wheel encoders'
+    (:class:`besselnav.physics.sensors.WheelOdometry`), not the integral of what was sent."""
     from ..core.sensors import DistanceSensor, HeadingSensor
 
     built: dict[str, Callable[[], Sensor]] = {
@@ -99,6 +100,10 @@ def sensors_for(controller: Controller, limits: Limits) -> list[Sensor]:
         "surroundings": lambda: SurroundingsReader(limits.sensing_range),
         "odometry": OdometryReader,
     }
+    if plant is not None and getattr(plant, "name", "") == PHYSICS:
+        from ..physics.sensors import WheelOdometry
+
+        built["odometry"] = lambda: WheelOdometry(plant)  # type: ignore[arg-type]
     sensors = []
     for name in controller.sensors:
         make = built.get(name) or SENSORS.get(name)
@@ -176,7 +181,7 @@ def run_case(
     moved = make_plant(plant, robot, case, limits)
     record = run(
         moved,
-        sensors_for(controller, limits),
+        sensors_for(controller, limits, moved),
         controller,
         case.world.packed,
         settings,
