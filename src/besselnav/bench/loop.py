@@ -41,6 +41,7 @@ from ..loop import (
     LoopResult,
     LoopSettings,
     OdometryReader,
+    Plant,
     PoseReader,
     Sensor,
     Stuck,
@@ -52,6 +53,7 @@ from ..loop import (
 from ..loop.onboard import LidarReader
 from ..loop.run import NEAR, REPORT_TOLERANCE
 from ..loop.scan_map import ScanMapReader
+from ..physics import PLANTS as _PHYSICS  # noqa: F401  (registers the physics plant)
 from .controllers.base import Controller
 from .sensing import SensingSettings
 from .world import Case, Limits
@@ -63,6 +65,8 @@ STATUSES = BENCH_STATUSES
 METRIC_TOLERANCE = REPORT_TOLERANCE
 #: A collision shallower than this may go unseen between samples, m (the engines' depth tolerance).
 DEPTH_TOLERANCE = 1e-9
+#: The plant that moves a physics robot among the case's obstacles (:mod:`besselnav.physics`).
+PHYSICS = "mujoco"
 #: One record per run (the loop's result type).
 RunRecord = LoopResult
 
@@ -91,14 +95,17 @@ def sensors_for(
     limits: Limits,
     sensing: SensingSettings | None = None,
     case: Case | None = None,
+    plant: Plant | None = None,
 ) -> list[Sensor]:
     """The sensors ``controller`` names, as the benchmark builds them.
 
     Oracle sensing (the default): ideal (the readings are exact; the distance sensor's range is
     unlimited), the regions within ``sensing_range``; a sensor the benchmark does not build
-    itself is the registry's (:data:`SENSORS`), made with its defaults.  Lidar sensing
-    (:mod:`.sensing`): whatever it names, the odometry (its estimate as the pose), the scanner
-    of ``case``'s physical obstacles and the readings built from them, seeded by the case.
+    itself is the registry's (:data:`SENSORS`), made with its defaults; on a physics ``plant``
+    the odometry is its wheel encoders' (:class:`besselnav.physics.sensors.WheelOdometry`), not
+    the integral of what was sent.  Lidar sensing (:mod:`.sensing`): whatever it names, the
+    odometry (its estimate as the pose), the scanner of ``case``'s physical obstacles and the
+    readings built from them, seeded by the case.
     """
     if sensing is not None and sensing.mode == "lidar":
         if case is None:
@@ -113,6 +120,10 @@ def sensors_for(
         "surroundings": lambda: SurroundingsReader(limits.sensing_range),
         "odometry": OdometryReader,
     }
+    if plant is not None and getattr(plant, "name", "") == PHYSICS:
+        from ..physics.sensors import WheelOdometry
+
+        built["odometry"] = lambda: WheelOdometry(plant)  # type: ignore[arg-type]
     sensors = []
     for name in controller.sensors:
         make = built.get(name) or SENSORS.get(name)
@@ -152,16 +163,44 @@ def task_for(controller: Controller, case: Case, limits: Limits) -> Task:
     )
 
 
+def check_plant(plant: str, robot: str) -> None:
+    """Refuse, naming the parameter, a plant that is not registered or a robot it cannot move:
+    the physics plant (``"mujoco"``) moves one of :data:`besselnav.physics.ROBOTS`, every other
+    plant the ``point`` robot."""
+    from .. import _validation as check
+    from ..physics import ROBOTS
+
+    if plant not in PLANTS:
+        raise check.ParameterError("plant", f"no plant {plant!r} (known: {', '.join(PLANTS)})")
+    robots = tuple(ROBOTS) if plant == PHYSICS else ("point",)
+    if robot not in robots:
+        raise check.ParameterError(
+            "robot", f"the {plant} plant moves {' or '.join(robots)}, got {robot!r}"
+        )
+
+
+def make_plant(plant: str, robot: str, case: Case, limits: Limits) -> Plant:
+    """The plant called ``plant`` with the case's limits; a physics plant with ``robot`` among
+    the case's obstacles (its regions with the inflation by the robot radius taken back)."""
+    check_plant(plant, robot)
+    if plant != PHYSICS:
+        return PLANTS[plant](limits.motion)
+    return PLANTS[plant](
+        limits.motion, robot=robot, regions=case.world.regions, inflation=limits.robot_radius
+    )
+
+
 def run_case(
     controller: Controller,
     case: Case,
     limits: Limits,
     plant: str = "kinematic",
+    robot: str = "point",
     sensing: SensingSettings | None = None,
 ) -> RunRecord:
     """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
-    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits), sensing as
-    ``sensing`` says (None: the oracle)."""
+    called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits) moving
+    ``robot`` (:func:`make_plant`), sensing as ``sensing`` says (None: the oracle)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -174,16 +213,14 @@ def run_case(
         report_tolerance=METRIC_TOLERANCE,
         stop_on_collision=True,
     )
-    if plant not in PLANTS:
-        raise ValueError(f"no plant {plant!r} (known: {', '.join(PLANTS)})")
-    robot = PLANTS[plant](limits.motion)
+    moved = make_plant(plant, robot, case, limits)
     record = run(
-        robot,
-        sensors_for(controller, limits, sensing, case),
+        moved,
+        sensors_for(controller, limits, sensing, case, moved),
         controller,
         case.world.packed,
         settings,
         task_for(controller, case, limits),
     )
-    record.final_distance = math.hypot(case.goal[0] - robot.x, case.goal[1] - robot.y)
+    record.final_distance = math.hypot(case.goal[0] - moved.x, case.goal[1] - moved.y)
     return record.with_path(limits.period)

@@ -27,7 +27,7 @@ from .. import _validation as check
 from ..studies.parallel import run_in_processes
 from . import metrics
 from .controllers import CONTROLLERS, make_controller
-from .loop import run_case
+from .loop import check_plant, run_case
 from .sdf import SdfError, load_sdf
 from .sensing import SensingSettings
 from .shortest import shortest_path
@@ -65,6 +65,12 @@ class BenchSettings:
     sensing : SensingSettings
         What the controllers sense (:mod:`.sensing`): the oracle (default) or a laser scanner
         and odometry.
+    plant : str
+        The plant every run moves (:data:`besselnav.loop.PLANTS`): ``"kinematic"`` (the exact
+        unicycle) or ``"mujoco"`` (:mod:`besselnav.physics`).
+    robot : str
+        ``"point"`` (the kinematic plant's robot), or a physics robot's name
+        (:data:`besselnav.physics.ROBOTS`).
     """
 
     suites: tuple[str, ...]
@@ -76,8 +82,17 @@ class BenchSettings:
     goal: tuple[float, ...] | None = None
     examples_dir: str = "examples"
     sensing: SensingSettings = field(default_factory=SensingSettings)
+    plant: str = "kinematic"
+    robot: str = "point"
 
     def __post_init__(self) -> None:
+        check_plant(self.plant, self.robot)
+        if self.sensing.mode == "lidar" and self.plant != "kinematic":
+            # The physics plant has its own encoders and ray-cast laser (besselnav.physics),
+            # which the lidar sensing does not read yet: a run would mix the two robots.
+            raise check.ParameterError(
+                "sensing", "lidar sensing runs on the kinematic plant only, for now"
+            )
         if not self.suites:
             raise check.ParameterError("suites", "name at least one suite")
         for name in self.controllers:
@@ -121,6 +136,10 @@ class BenchSettings:
                 "scanner": self.sensing.scanner.to_dict(),
                 "description": self.sensing.describe(),
             }
+        # The kinematic plant's point robot is left out: the settings (and the fingerprint that
+        # resumes chunks) of every run before the physics plant stay what they were.
+        if self.plant == "kinematic" and self.robot == "point":
+            del data["plant"], data["robot"]
         return data
 
     def fingerprint(self) -> str:
@@ -234,7 +253,14 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     runs = []
     keep_path = task.index < GALLERY_CASES
     for name in settings.controllers:
-        record = run_case(make_controller(name), case, settings.limits, sensing=settings.sensing)
+        record = run_case(
+            make_controller(name),
+            case,
+            settings.limits,
+            settings.plant,
+            settings.robot,
+            sensing=settings.sensing,
+        )
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have
         # taken is at least the shortest path to the goal less the tolerance (triangle inequality),

@@ -91,7 +91,7 @@ class SampledRun:
             or scenario.sensors.position is not None
             or scenario.feedback.refit
         )
-        plant, self.disturbed = goal_frame_plant(scenario, clock, closed_loop)
+        plant, self.disturbed = goal_frame_plant(scenario, clock, closed_loop, problem.regions)
         self.plant = plant
         self.heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
         self.distance = DistanceReader(scenario.sensors.distance, settings.seed)
@@ -100,6 +100,15 @@ class SampledRun:
             if scenario.sensors.position is None
             else PositionReader(scenario.sensors.position, settings.seed, clock.rate)
         )
+        if self.position is not None and scenario.plant.position == "odometry":
+            from ..physics.sensors import OdometryPosition  # a physics plant's encoders
+
+            self.position = OdometryPosition(
+                plant,  # type: ignore[arg-type]
+                scenario.sensors.position,  # type: ignore[arg-type]
+                settings.seed,
+                clock.rate,
+            )
         sensors: list[Sensor] = [self.heading]
         if self.position is not None:
             sensors.append(self.position)

@@ -39,10 +39,17 @@ class SampleClock:
 
 
 def goal_frame_plant(
-    scenario: Scenario, clock: SampleClock, disturbed: bool
+    scenario: Scenario,
+    clock: SampleClock,
+    disturbed: bool,
+    regions: tuple[Region, ...] = (),
 ) -> tuple[KinematicPlant, Disturbed | None]:
     """The kinematic plant with the drive's limits, and the scenario's disturbances on it where
-    ``disturbed`` (their kicks and drift in the goal's frame)."""
+    ``disturbed`` (their kicks and drift in the goal's frame); with ``[robot.plant]`` naming a
+    physics plant, that plant (:mod:`besselnav.physics`) with the same limits among ``regions``
+    (the goal's frame), and no disturbances (the scenario refuses them)."""
+    limits = scenario.limits.with_drive(scenario.drive)
+    choice = scenario.plant
     disturbances = (
         Disturbed(
             scenario.disturbances,
@@ -54,7 +61,22 @@ def goal_frame_plant(
         if disturbed
         else None
     )
-    return KinematicPlant(scenario.limits.with_drive(scenario.drive), disturbances), disturbances
+    if choice.physics:
+        from ..physics.plant import MujocoPlant
+
+        physics = MujocoPlant(
+            limits,
+            choice.robot,
+            regions,
+            timestep=choice.timestep,
+            friction=choice.friction,
+        )
+        # A closed loop's bookkeeping (the re-fit's) reads the plant's disturbances: none here
+        # (the scenario refuses them with a physics plant), the physics has its own slip.
+        physics.disturbances = disturbances
+        # The sampled engine's runs read the plant's pose and limits as the kinematic plant's.
+        return physics, disturbances  # type: ignore[return-value]
+    return KinematicPlant(limits, disturbances), disturbances
 
 
 def loop_settings(

@@ -101,7 +101,9 @@ def simulate_planned_sampled(
     problem = LocalProblem.from_scenario(scenario, progress)
     settings = scenario.settings
     clock = SampleClock.of(scenario, problem)
-    plant, disturbed = goal_frame_plant(scenario, clock, scenario.disturbances.active)
+    plant, disturbed = goal_frame_plant(
+        scenario, clock, scenario.disturbances.active, problem.regions
+    )
     lidar = scenario.sensors.lidar
     odometry = scenario.sensors.odometry
     distance: list[Sensor] = (

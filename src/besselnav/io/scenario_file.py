@@ -35,6 +35,7 @@ from ..core.odometry import OdometryNoise
 from ..core.sensors import DistanceSensor, HeadingSensor, PositionSensor, Sensors
 from ..engines import ENGINES, check
 from ..loop.limits import BodyLimits
+from ..physics.robots import PlantSettings
 from ..scenario import Scenario, SimulationSettings
 
 #: The scenario file format's ``version`` this reader takes.
@@ -49,7 +50,7 @@ class ScenarioError(ValueError):
 
 _TABLES: dict[str, tuple[set[str], set[str]]] = {
     # table: (required keys, optional keys)
-    "robot": ({"x", "y", "theta"}, {"drive", "limits"}),
+    "robot": ({"x", "y", "theta"}, {"drive", "limits", "plant"}),
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (
         set(),
@@ -68,6 +69,10 @@ _DRIVE_KEYS = ({"wheel_diameter", "track_width"}, {"max_wheel_speed", "max_wheel
 _LIMIT_KEYS: tuple[set[str], set[str]] = (
     set(),
     {"max_speed", "max_turn_rate", "max_acceleration", "max_turn_acceleration"},
+)
+_PLANT_KEYS: tuple[set[str], set[str]] = (
+    set(),
+    {"name", "robot", "friction", "timestep", "position"},
 )
 _SENSOR_KEYS: dict[str, tuple[set[str], set[str]]] = {
     "distance": (set(), {"noise", "bias", "max_range", "dropout", "hysteresis"}),
@@ -110,6 +115,7 @@ _CORE_NAMES = {
     "basis": "controller.basis",
     "regions": "obstacles",
     "limits": "robot.limits",
+    "plant.position": "robot.plant.position",
     "refit_tolerance": "controller.refit_tolerance",
     "position_sensor.noise": "sensors.position.noise",
     "position_sensor.rate": "sensors.position.rate",
@@ -232,6 +238,16 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     if table is not None:
         limit_args = {k: reader.number(table, k, "robot.limits") for k in table}
         limits = reader.build(partial(BodyLimits, **limit_args), "robot.limits")
+    plant = PlantSettings()
+    table = _subtable(reader, robot, "robot", "plant", *_PLANT_KEYS)
+    if table is not None:
+        plant_args: dict[str, Any] = {
+            k: reader.get(table, k, str, "robot.plant")
+            if k in ("name", "robot", "position")
+            else reader.number(table, k, "robot.plant")
+            for k in table
+        }
+        plant = reader.build(partial(PlantSettings, **plant_args), "robot.plant")
     disturbances = _disturbances(reader, tables["disturbances"])
     scenario = reader.build(
         lambda: Scenario(
@@ -247,6 +263,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             feedback,
             avoidance,
             limits,
+            plant,
         ),
         "",
     )

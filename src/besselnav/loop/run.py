@@ -14,7 +14,9 @@ At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) :meth:`LoopRun.step`
 5. keeps the sample's row (every ``record_every``-th sample, and at a switch of the controller's
    segment the row before it as well), moves the plant over the period (:meth:`.plants.Plant.move`),
    and checks the arc it drove for a collision *between* the samples
-   (:mod:`.collision`: deferred or immediate, to the depth tolerance).
+   (:mod:`.collision`: deferred or immediate, to the depth tolerance); a plant that reports its
+   own contacts (``reports_contact``: :class:`besselnav.physics.plant.MujocoPlant`, whose body
+   meets the obstacles' geometry) decides the collision instead, at its first ``contact``.
 
 Before every sample the run's endings (:mod:`.endings`) are asked in order; after it, an
 immediate collision check that found an entry ends the run ``collision`` where the settings say
@@ -167,6 +169,9 @@ class LoopRun:
         self.segmented = hasattr(self.controller, "segment_index")
         self.reports_events = hasattr(self.controller, "eventful")
         self.segment = float(getattr(self.controller, "segment_index", 0))
+        # A plant that reports its own contacts (a physics plant's body against the obstacles'
+        # geometry) decides the collision: the first contact it reports.
+        self.contacts = bool(getattr(self.plant, "reports_contact", False))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
         if isinstance(self.check, ImmediateCheck):
             self.check.start(self.clearance_here)
@@ -249,8 +254,12 @@ class LoopRun:
         self.eventful = (
             disturbed or sent.limited or (self.reports_events and controller.eventful)  # type: ignore[attr-defined]
         )
-        if settings.stop_on_collision and self.check.value < 0.0:
-            return "collision"
+        if settings.stop_on_collision:
+            if self.contacts:
+                if plant.contact is not None:  # type: ignore[attr-defined]
+                    return "collision"
+            elif self.check.value < 0.0:
+                return "collision"
         return None
 
     def ending(self) -> str | None:
@@ -407,7 +416,7 @@ def run(
     LoopResult
     """
     loop = start(plant, sensors, controller, world, settings, task, progress)
-    if loop.settings.stop_on_collision and loop.clearance_here < 0.0:
+    if loop.settings.stop_on_collision and not loop.contacts and loop.clearance_here < 0.0:
         return loop.finish("collision")
     schedule: Schedule | None = getattr(controller, "schedule", None)
     if schedule is not None and schedule.applies(loop):
