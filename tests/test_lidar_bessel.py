@@ -131,12 +131,14 @@ def test_a_new_circle_on_the_path_ahead_breaks_the_certificate_one_aside_does_no
     controller = fresh_controller()
     assert controller.segment is not None
     ahead, _ = controller._ahead(0.0 - controller.psi)
+    # A small circle (2 cm) on the path's middle: the path's ends stay clear of it, only its
+    # middle comes within the margin; the same circle 3 m aside, either way, does not.
     on_path = ahead[len(ahead) // 2]
     readings = readings_with(np.zeros((0, 2)), 0.22)
-    assert controller._breaks_certificate([Circle(on_path[0], on_path[1], 0.22)], readings)
-    assert not controller._breaks_certificate(
-        [Circle(on_path[0], on_path[1] + 3.0, 0.22)], readings
-    )
+    assert controller._breaks_certificate([Circle(on_path[0], on_path[1], 0.02)], readings)
+    for dx, dy in ((0.0, 3.0), (3.0, 0.0)):
+        aside = Circle(on_path[0] + dx, on_path[1] + dy, 0.02)
+        assert not controller._breaks_certificate([aside], readings)
 
 
 def test_the_route_stands_only_while_it_keeps_its_margin() -> None:
@@ -144,7 +146,8 @@ def test_the_route_stands_only_while_it_keeps_its_margin() -> None:
     assert _route_clear(route, [Circle(3.0, 0.5, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(3.0, 0.35, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(1.0, -0.2, 0.3)], 0.1)
-    # Between the route's vertices and at its very end, not only at its samples.
+    # Between the route's vertices, near its start and at its very end, not only at its samples.
+    assert not _route_clear(route, [Circle(0.5, 0.35, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(3.5, 0.35, 0.3)], 0.1)
     assert not _route_clear(route, [Circle(4.0, 0.35, 0.3)], 0.1)
 
@@ -163,11 +166,14 @@ def test_the_map_thins_returns_in_every_direction() -> None:
     controller = fresh_controller()
     along_x = np.column_stack([np.linspace(1.0, 2.0, 101), np.full(101, 1.5)])
     along_y = np.column_stack([np.full(101, 2.0), np.linspace(1.5, 2.5, 101)])
-    controller._new_regions(readings_with(np.concatenate([along_x, along_y]), 0.22))
-    kept = np.array([(c.x, c.y) for c in controller.planner.regions])
-    apart = np.hypot(*(kept[:, None] - kept[None]).transpose(2, 0, 1))
-    np.fill_diagonal(apart, np.inf)
-    assert apart.min() >= SPACING - 1e-9
+    returns = np.concatenate([along_x, along_y])
+    for order in (returns, returns[::-1]):  # the grid's neighbours on either side
+        controller = fresh_controller()
+        controller._new_regions(readings_with(order, 0.22))
+        kept = np.array([(c.x, c.y) for c in controller.planner.regions])
+        apart = np.hypot(*(kept[:, None] - kept[None]).transpose(2, 0, 1))
+        np.fill_diagonal(apart, np.inf)
+        assert apart.min() >= SPACING - 1e-9
 
 
 def test_the_speed_lets_it_stop_short_of_a_mapped_circle_on_its_path() -> None:
