@@ -70,11 +70,8 @@ def test_the_runner_reports_each_runs_ratio_and_score_and_the_summary_their_medi
 
 
 def _settings_dict(settings: BenchSettings) -> dict[str, object]:
-    from dataclasses import asdict
-
-    data = asdict(settings)
-    data["skipped"] = []
-    return data
+    """The settings as bench.json holds them (the runner's ``to_dict``, and what was skipped)."""
+    return {**settings.to_dict(), "skipped": []}
 
 
 @pytest.mark.parametrize(("successes", "runs"), [(0, 6), (5, 6), (6, 6), (43, 200), (1, 1)])

@@ -250,6 +250,6 @@ def test_the_benchmarks_odometry_on_a_physics_plant_is_its_encoders():
     controller = make_controller("bessel-guarded")
     assert "odometry" in controller.sensors
     plant = MujocoPlant(MotionLimits(), "jackal")
-    kinds = [type(s) for s in sensors_for(controller, Limits(), plant)]
+    kinds = [type(s) for s in sensors_for(controller, Limits(), plant=plant)]
     assert WheelOdometry in kinds and OdometryReader not in kinds
     assert OdometryReader in [type(s) for s in sensors_for(controller, Limits())]
