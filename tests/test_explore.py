@@ -442,3 +442,20 @@ def test_the_command_refuses_a_bad_scenario_before_listening(tmp_path: Path) -> 
     assert done.returncode == 2
     assert done.stderr == f"besselnav: error: {bad}: robot.theta: missing (required)\n"
     assert done.stdout == ""
+
+
+@pytest.mark.parametrize("dropped", [ConnectionResetError, BrokenPipeError])
+def test_a_dropped_connection_is_let_go_quietly_and_other_errors_are_not(
+    explorer: ExploreServer, capsys: pytest.CaptureFixture[str], dropped: type[OSError]
+) -> None:
+    # As socketserver calls it: inside the except clause of the request's failure.
+    try:
+        raise dropped(104, "Connection reset by peer")
+    except OSError:
+        explorer.handle_error(None, ("127.0.0.1", 1))
+    assert capsys.readouterr().err == ""
+    try:
+        raise ValueError("a defect")
+    except ValueError:
+        explorer.handle_error(None, ("127.0.0.1", 1))
+    assert "ValueError: a defect" in capsys.readouterr().err

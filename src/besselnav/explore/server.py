@@ -130,6 +130,14 @@ class ExploreServer(ThreadingHTTPServer):
     def allowed_hosts(self) -> set[str]:
         return {f"{HOST}:{self.port}", f"localhost:{self.port}"}
 
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        """A connection the page dropped (a newer edit aborts the older request, or the tab
+        closed) is let go quietly; anything else is reported as the standard library does."""
+        error = sys.exc_info()[1]
+        if isinstance(error, (BrokenPipeError, ConnectionResetError)):
+            return
+        super().handle_error(request, client_address)
+
 
 def loopback(address: str) -> bool:
     """Whether a client's address is the loopback interface's (``127.0.0.0/8``, ``::1``)."""

@@ -309,6 +309,8 @@ function renderSeries() {
   const rows = [["u1", "m/s"], ["u2", "rad/s"], ["theta", "rad"], ["clearance", "m"]];
   const left = 100, right = 12, top = 8, bottom = 24, gap = 10;
   const band = (h - top - bottom - gap * (rows.length - 1)) / rows.length;
+  // Before the panel is laid out it has no room: nothing to draw (the next render does).
+  if (w - left - right <= 0 || band <= 0) return;
   const t0 = t[0], t1 = t[t.length - 1] > t0 ? t[t.length - 1] : t0 + 1;
   const X = (ti) => left + (w - left - right) * (ti - t0) / (t1 - t0);
   rows.forEach(([name, unitName], row) => {
