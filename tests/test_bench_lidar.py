@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from besselnav._validation import ParameterError
 from besselnav.bench.controllers import make_controller
 from besselnav.bench.loop import run_case, sensors_for
 from besselnav.bench.runner import BenchSettings, build_case, tasks
 from besselnav.bench.sensing import SensingSettings
-from besselnav.bench.world import Limits, physical
+from besselnav.bench.world import Limits
 from besselnav.core.lidar import LaserScanner
-from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall
+from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall, shrunk
 from besselnav.loop import Readings
 
 
@@ -60,7 +61,7 @@ def test_the_circles_given_are_about_laser_returns_on_the_physical_obstacles() -
     case, limits = first_case(), Limits(time_limit=6.0)
     spy = Spy()
     run_case(spy, case, limits, sensing=SensingSettings("lidar", odometry="exact"))
-    obstacles = RegionSet(tuple(physical(r, limits.robot_radius) for r in case.world.regions))
+    obstacles = RegionSet(tuple(shrunk(r, limits.robot_radius) for r in case.world.regions))
     for k in (0, len(spy.seen) // 2, len(spy.seen) - 1):
         seen = spy.seen[k].surroundings
         assert seen is not None and len(seen) > 0 and not seen.others
@@ -89,13 +90,14 @@ def test_a_run_on_lidar_repeats_to_the_bit() -> None:
 
 
 def test_the_physical_obstacle_is_the_region_less_the_radius() -> None:
-    assert physical(Circle(1.0, 2.0, 0.5), 0.2) == Circle(1.0, 2.0, 0.3)
+    assert shrunk(Circle(1.0, 2.0, 0.5), 0.2) == Circle(1.0, 2.0, 0.3)
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    assert physical(Polygon(square, 0.3), 0.2) == Polygon(square, 0.3 - 0.2)
-    # A wall grown by 0.2 stands for the half-plane behind its line; one grown by 0.1 less.
-    assert physical(Wall((0.0, 0.0), (1.0, 0.0), 0.2), 0.2) == Wall((0.0, 0.0), (1.0, 0.0), 0.0)
-    moved = physical(Wall((0.0, 0.0), (1.0, 0.0), 0.1), 0.2)
-    assert moved.point == pytest.approx((-0.1, 0.0)) and moved.margin == 0.0
+    assert shrunk(Polygon(square, 0.3), 0.2) == Polygon(square, 0.3 - 0.2)
+    # A wall grown by 0.2 stands for the half-plane behind its line; one grown by less than the
+    # radius was not grown by it, and is refused.
+    assert shrunk(Wall((0.0, 0.0), (1.0, 0.0), 0.2), 0.2) == Wall((0.0, 0.0), (1.0, 0.0), 0.0)
+    with pytest.raises(ParameterError, match="robot_radius"):
+        shrunk(Wall((0.0, 0.0), (1.0, 0.0), 0.1), 0.2)
 
 
 def test_the_settings_describe_what_every_controller_is_given() -> None:

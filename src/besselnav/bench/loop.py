@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from ..core.obstacles import RegionSet
+from ..core.obstacles import RegionSet, shrunk
 from ..core.statuses import BENCH_STATUSES
 from ..loop import (
     PLANTS,
@@ -57,7 +57,6 @@ from ..physics import PLANTS as _PHYSICS  # noqa: F401  (registers the physics p
 from .controllers.base import Controller
 from .sensing import SensingSettings
 from .world import Case, Limits
-from .world import physical as physical_obstacle
 
 #: Every status a benchmark run can end with.
 STATUSES = BENCH_STATUSES
@@ -138,9 +137,7 @@ def lidar_sensors(sensing: SensingSettings, limits: Limits, case: Case) -> list[
     """The odometry, the scanner of the case's physical obstacles (its regions less the robot's
     radius) and the readings built from them (:mod:`.sensing`), seeded by the case's index."""
     scanner = sensing.scanner
-    physical = RegionSet(
-        tuple(physical_obstacle(r, limits.robot_radius) for r in case.world.regions)
-    )
+    physical = RegionSet(tuple(shrunk(r, limits.robot_radius) for r in case.world.regions))
     return [
         OdometryReader(sensing.odometry_noise, sensing.gyro, seed=case.index, as_pose=True),
         LidarReader(scanner, seed=case.index, rate=limits.rate, world=physical),

@@ -17,29 +17,13 @@ from numpy.typing import ArrayLike
 
 from .. import _validation as check
 from ..core.basis import FloatArray
-from ..core.obstacles import Circle, Polygon, Region, RegionSet, Wall
+from ..core.obstacles import Region, RegionSet
 from ..loop.limits import MotionLimits
 
 
 def inflate(region: Region, radius: float) -> Region:
     """``region`` grown by ``radius`` (m): the region a point robot must avoid."""
     return region.grown(radius)
-
-
-def physical(region: Region, radius: float) -> Region:
-    """The obstacle a region inflated by ``radius`` (m) stands for, what a laser scanner sees:
-    a circle ``radius`` smaller (never below 1 mm), a polygon's margin or a wall's less
-    ``radius`` (a wall's line moving back where its margin is smaller; a polygon's margin stops at
-    0, which leaves it larger than the obstacle only if it was inflated by less than ``radius``)."""
-    if isinstance(region, Circle):
-        return Circle(region.x, region.y, max(region.radius - radius, 1e-3))
-    if isinstance(region, Polygon):
-        return Polygon(region.vertices, max(region.margin - radius, 0.0))
-    if isinstance(region, Wall):
-        back = max(radius - region.margin, 0.0)
-        (px, py), (nx, ny) = region.point, region.normal
-        return Wall((px - back * nx, py - back * ny), region.normal, max(region.margin - radius, 0))
-    raise TypeError(f"no physical obstacle for {type(region).__name__}")
 
 
 @dataclass(frozen=True, eq=False)

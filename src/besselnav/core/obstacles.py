@@ -365,6 +365,37 @@ def _vertex_array(vertices: ArrayLike) -> FloatArray:
     return array
 
 
+def shrunk(region: Region, by: float) -> Region:
+    """``region`` shrunk by ``by`` (m): the obstacle a region grown by ``by`` came from (the
+    inverse of :meth:`Region.grown`; the benchmark grows its regions by the robot's radius, whose
+    name the errors carry).
+
+    Raises ParameterError when the region is not that large (a circle's radius, a polygon's or a
+    wall's margin below ``by``).
+    """
+    if by == 0.0:
+        return region
+    if isinstance(region, Circle):
+        if not region.radius > by:
+            raise check.ParameterError(
+                "robot_radius", f"{by:g} m is not below the radius of {region.describe()}"
+            )
+        return Circle(region.x, region.y, region.radius - by)
+    if isinstance(region, Polygon):
+        if region.margin < by:
+            raise check.ParameterError(
+                "robot_radius", f"{by:g} m exceeds the margin of {region.describe()}"
+            )
+        return Polygon(region.vertices, region.margin - by)
+    if isinstance(region, Wall):
+        if region.margin < by:
+            raise check.ParameterError(
+                "robot_radius", f"{by:g} m exceeds the margin of {region.describe()}"
+            )
+        return Wall(region.point, region.normal, region.margin - by)
+    raise check.ParameterError("regions", f"no physical obstacle for {region.describe()}")
+
+
 def circle_clearance(points: ArrayLike, centres: FloatArray, radii: FloatArray) -> FloatArray:
     """Smallest ``|p - c_j| - r_j`` (m) over the circles ``(centres (n, 2), radii (n,))`` for
     points ``(..., 2)``; +inf without circles.

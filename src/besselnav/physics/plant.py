@@ -101,7 +101,7 @@ class MujocoPlant:
         The obstacles, in the run's frame.
     inflation : float
         m: by how much ``regions`` were inflated (the benchmark's robot radius), taken back
-        (:func:`.world.shrunk`): the body meets the obstacles themselves.
+        (:func:`besselnav.core.obstacles.shrunk`): the body meets the obstacles themselves.
     timestep : float or None
         The physics step, s (None: the model's); the control period must be a whole number of
         them.

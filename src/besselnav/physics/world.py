@@ -17,7 +17,8 @@ else):
   grown line.
 
 The benchmark's regions are inflated by the robot's radius for its point robot; the body of a
-physics robot meets the obstacles themselves: :func:`shrunk` takes the inflation back.
+physics robot meets the obstacles themselves: :func:`besselnav.core.obstacles.shrunk` takes the
+inflation back.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .. import _validation as check
-from ..core.obstacles import Circle, Polygon, Region, Wall
+from ..core.obstacles import Circle, Polygon, Region, Wall, shrunk
 
 #: Height of every obstacle, m (above every robot's top).
 HEIGHT = 1.0
@@ -43,35 +44,6 @@ OBSTACLES = "obstacles"
 OBSTACLE_GROUP = 1
 #: Obstacles' collision class (they touch the robot's class 1, not one another).
 OBSTACLE_CONTYPE = 2
-
-
-def shrunk(region: Region, by: float) -> Region:
-    """``region`` shrunk by ``by`` (m): the obstacle a region inflated by ``by`` came from.
-
-    Raises ParameterError when the region is not that large (a circle's radius, a polygon's or a
-    wall's margin below ``by``).
-    """
-    if by == 0.0:
-        return region
-    if isinstance(region, Circle):
-        if not region.radius > by:
-            raise check.ParameterError(
-                "robot_radius", f"{by:g} m is not below the radius of {region.describe()}"
-            )
-        return Circle(region.x, region.y, region.radius - by)
-    if isinstance(region, Polygon):
-        if region.margin < by:
-            raise check.ParameterError(
-                "robot_radius", f"{by:g} m exceeds the margin of {region.describe()}"
-            )
-        return Polygon(region.vertices, region.margin - by)
-    if isinstance(region, Wall):
-        if region.margin < by:
-            raise check.ParameterError(
-                "robot_radius", f"{by:g} m exceeds the margin of {region.describe()}"
-            )
-        return Wall(region.point, region.normal, region.margin - by)
-    raise check.ParameterError("regions", f"no physical obstacle for {region.describe()}")
 
 
 def _cylinder(x: float, y: float, radius: float) -> dict[str, Any]:
