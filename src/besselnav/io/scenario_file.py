@@ -271,55 +271,57 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
     return reader.build(lambda: check(scenario), "")
 
 
+#: How a key of a table is read, by key: ``read(table, key, where)`` (numbers otherwise).
+_Kinds = dict[str, Callable[[Mapping[str, Any], str, str], Any]]
+
+
+def _of_kind(reader: _Reader, kind: type) -> Callable[[Mapping[str, Any], str, str], Any]:
+    """A key read as ``kind`` (``reader.get``), for :data:`_Kinds`."""
+    return lambda table, key, where: reader.get(table, key, kind, where)
+
+
 def _hardware(
     reader: _Reader, robot: Mapping[str, Any], sensors: Mapping[str, Any]
 ) -> tuple[DifferentialDrive | None, Sensors]:
-    """``[robot.drive]``, ``[sensors.distance]`` and ``[sensors.heading]``, each optional."""
-    drive = None
-    table = _subtable(reader, robot, "robot", "drive", *_DRIVE_KEYS)
-    if table is not None:
-        drive_args = {k: reader.number(table, k, "robot.drive") for k in table}
-        drive = reader.build(partial(DifferentialDrive, **drive_args), "robot.drive")
-    distance, heading = DistanceSensor(), HeadingSensor()
-    table = _subtable(reader, sensors, "sensors", "distance", *_SENSOR_KEYS["distance"])
-    if table is not None:
-        args = {k: reader.number(table, k, "sensors.distance") for k in table}
-        distance = reader.build(partial(DistanceSensor, **args), "sensors.distance")
-    table = _subtable(reader, sensors, "sensors", "heading", *_SENSOR_KEYS["heading"])
-    if table is not None:
-        heading_args: dict[str, Any] = {
-            k: reader.get(table, k, str, "sensors.heading")
-            if k == "filter"
-            else reader.number(table, k, "sensors.heading")
-            for k in table
-        }
-        heading = reader.build(partial(HeadingSensor, **heading_args), "sensors.heading")
-    position = None
-    table = _subtable(reader, sensors, "sensors", "position", *_SENSOR_KEYS["position"])
-    if table is not None:
-        args = {k: reader.number(table, k, "sensors.position") for k in table}
-        position = reader.build(partial(PositionSensor, **args), "sensors.position")
-    lidar = None
-    table = _subtable(reader, sensors, "sensors", "lidar", *_SENSOR_KEYS["lidar"])
-    if table is not None:
-        where = "sensors.lidar"
-        lidar_args: dict[str, Any] = {}
-        for k in table:
-            if k == "no_return":
-                lidar_args[k] = reader.get(table, k, str, where)
-            elif k == "beams":
-                lidar_args[k] = reader.get(table, k, int, where)
-            elif k == "offset":
-                lidar_args[k] = reader.pair(table[k], f"{where}.offset")
-            else:
-                lidar_args[k] = reader.number(table, k, where)
-        lidar = reader.build(partial(LaserScanner, **lidar_args), where)
-    odometry = None
-    table = _subtable(reader, sensors, "sensors", "odometry", *_SENSOR_KEYS["odometry"])
-    if table is not None:
-        args = {k: reader.number(table, k, "sensors.odometry") for k in table}
-        odometry = reader.build(partial(OdometryNoise, **args), "sensors.odometry")
-    return drive, Sensors(distance, heading, position, lidar, odometry)
+    """``[robot.drive]`` and the ``[sensors.*]`` tables, each optional."""
+    drive = _built(reader, robot, "robot", "drive", _DRIVE_KEYS, DifferentialDrive)
+    text = _of_kind(reader, str)
+
+    def table(name: str, make: Callable[..., T], kinds: _Kinds | None = None) -> T | None:
+        return _built(reader, sensors, "sensors", name, _SENSOR_KEYS[name], make, kinds)
+
+    lidar_kinds: _Kinds = {
+        "no_return": text,
+        "beams": _of_kind(reader, int),
+        "offset": lambda table, key, where: reader.pair(table[key], f"{where}.{key}"),
+    }
+    return drive, Sensors(
+        table("distance", DistanceSensor) or DistanceSensor(),
+        table("heading", HeadingSensor, {"filter": text}) or HeadingSensor(),
+        table("position", PositionSensor),
+        table("lidar", LaserScanner, lidar_kinds),
+        table("odometry", OdometryNoise),
+    )
+
+
+def _built(
+    reader: _Reader,
+    parent: Mapping[str, Any],
+    where: str,
+    name: str,
+    keys: tuple[set[str], set[str]],
+    make: Callable[..., T],
+    kinds: _Kinds | None = None,
+) -> T | None:
+    """The table ``where.name`` (its ``keys``: required, optional) built by ``make`` from its
+    keys, read as numbers unless ``kinds`` says otherwise; None when it is absent."""
+    table = _subtable(reader, parent, where, name, *keys)
+    if table is None:
+        return None
+    at = _join(where, name)
+    kinds = kinds or {}
+    args = {k: kinds[k](table, k, at) if k in kinds else reader.number(table, k, at) for k in table}
+    return reader.build(partial(make, **args), at)
 
 
 def _disturbances(reader: _Reader, table: Mapping[str, Any]) -> Disturbances:
@@ -327,16 +329,10 @@ def _disturbances(reader: _Reader, table: Mapping[str, Any]) -> Disturbances:
     ``[disturbances.random_kicks]``, each optional."""
     where = "disturbances"
     drift = reader.pair(table["drift"], f"{where}.drift") if "drift" in table else (0.0, 0.0)
-    slip = None
-    sub = _subtable(reader, table, where, "slip", *_DISTURBANCE_KEYS["slip"])
-    if sub is not None:
-        args = {k: reader.number(sub, k, f"{where}.slip") for k in sub}
-        slip = reader.build(partial(Slip, **args), f"{where}.slip")
-    random_kicks = None
-    sub = _subtable(reader, table, where, "random_kicks", *_DISTURBANCE_KEYS["random_kicks"])
-    if sub is not None:
-        args = {k: reader.number(sub, k, f"{where}.random_kicks") for k in sub}
-        random_kicks = reader.build(partial(RandomKicks, **args), f"{where}.random_kicks")
+    slip = _built(reader, table, where, "slip", _DISTURBANCE_KEYS["slip"], Slip)
+    random_kicks = _built(
+        reader, table, where, "random_kicks", _DISTURBANCE_KEYS["random_kicks"], RandomKicks
+    )
     kicks: list[Kick] = []
     entries = table.get("kicks", [])
     if not isinstance(entries, list):
