@@ -33,8 +33,9 @@ from .readings import Pose3, Readings, Sample, arc
 
 def due(k: int, ratio: float) -> bool:
     """Whether a sensor reading ``ratio`` times per control sample (``<= 1``) reads at sample
-    ``k``: when ``floor(k ratio)`` steps up there, and at ``k = 0`` (as
-    :meth:`besselnav.loop.sensors.PositionReader.due`)."""
+    ``k``: when ``floor(k ratio)`` steps up there, and at ``k = 0`` (the position fix's and the
+    scanner's clock; :meth:`besselnav.loop.sensors.PositionReader.due` is its form for an array
+    of samples, which the closed-form stretches read)."""
     return ratio >= 1.0 or k == 0 or math.floor(k * ratio) != math.floor((k - 1) * ratio)
 
 

@@ -48,7 +48,7 @@ from ..core.sensors import (
     SampleNoise,
 )
 from .limits import Delivery
-from .onboard import LidarReader, OdometryReader
+from .onboard import LidarReader, OdometryReader, due
 from .readings import Pose3, Readings, Sample, Sensor, Surroundings, arc
 
 #: What the controllers that know their pose read (the benchmark's baselines).
@@ -215,7 +215,7 @@ class PositionReader:
 
     def read(self, sample: Sample, readings: Readings) -> None:
         k = sample.k
-        if bool(self.due(np.array([k]))[0]):
+        if due(k, self.ratio):  # the scalar form of due(), as the scanner's clock reads it
             mx, my = self.fixes(k, np.array([sample.x]), np.array([sample.y]), self.walks(k, 0))
             readings.position = (float(mx[0]), float(my[0]))
         self.advance(k, 1)
