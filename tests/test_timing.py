@@ -883,6 +883,24 @@ def test_a_start_just_above_the_limit_is_refused() -> None:
         time_optimal(BESSEL, 3, c, 0.08, 0.02, BENCH, start_rate=-3.0 * (1 + 2e-5), end_rate=None)
 
 
+def test_a_clipped_start_is_the_fastest_the_refusal_names_and_keeps_every_limit() -> None:
+    """A robot handed over faster than the segment can take: with ``clip_start_rate`` the start
+    is lowered to the largest rate the refusal states (its independent witness: the same
+    request without the clip is refused above it and accepted just below it)."""
+    c = paper_coefficients()
+    heading = 1.2  # next to the cusp (1.185 rad), where |f'| theta'^2 <= a_max bounds the rate
+    with pytest.raises(ParameterError, match=r"^start_rate: must be at most ") as refused:
+        time_optimal(BESSEL, 3, c, heading, 0.0, BENCH, start_rate=-2.9)
+    fastest = float(str(refused.value).split("at most ")[1].split(" rad/s")[0])
+    assert 0.0 < fastest < 2.9
+    clipped = time_optimal(BESSEL, 3, c, heading, 0.0, BENCH, start_rate=-2.9, clip_start_rate=True)
+    assert abs(float(clipped.rates[0])) == pytest.approx(fastest * (1 - clipped.margin), rel=1e-5)
+    below = time_optimal(BESSEL, 3, c, heading, 0.0, BENCH, start_rate=-0.999 * fastest)
+    assert clipped.total_time == pytest.approx(below.total_time, rel=1e-3)
+    for name, share_max in dense_usage_exact(clipped).items():
+        assert share_max <= 1.0 + 1e-12, name
+
+
 def test_planned_final_segments_and_start_rates_pass_through() -> None:
     @dataclass(frozen=True)
     class Final:

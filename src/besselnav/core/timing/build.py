@@ -111,6 +111,7 @@ def time_optimal(
     start_rate: float = 0.0,
     end_rate: float | None = 0.0,
     intervals: int = DEFAULT_INTERVALS,
+    clip_start_rate: bool = False,
 ) -> Schedule:
     """The time-optimal heading motion along one segment's path.
 
@@ -140,6 +141,10 @@ def time_optimal(
         Largest ``|theta'|`` at the end, rad/s: 0 (arrive at rest, the default), or None (free).
     intervals : int
         Number of intervals ``M`` of the table (``M + 1`` knots), >= :data:`MIN_INTERVALS`.
+    clip_start_rate : bool
+        If True, a ``start_rate`` faster than the limits can be kept from is lowered to the
+        fastest they can (a moving robot handed over to a segment that cannot take its turn
+        rate: the loop then brakes towards the schedule); if False, the default, it is an error.
 
     Returns
     -------
@@ -148,8 +153,9 @@ def time_optimal(
     Raises
     ------
     ParameterError
-        Naming the bad parameter; ``start_rate`` too fast for the limits; ``max_turn_rate``
-        when no limit bounds the rate somewhere (a speed limit alone where ``w = 0``).
+        Naming the bad parameter; ``start_rate`` too fast for the limits (unless clipped);
+        ``max_turn_rate`` when no limit bounds the rate somewhere (a speed limit alone where
+        ``w = 0``).
     """
     if isinstance(basis, str):
         basis = get_basis(basis)
@@ -200,6 +206,10 @@ def time_optimal(
     margin = MARGIN
     for _ in range(_MARGIN_TRIES):
         x, top, status = along.solve(intervals, steps, margin, rate0**2, top_end**2)
+        if status == START_TOO_FAST and clip_start_rate:
+            # The fastest start from which the rest can be driven: the backward pass's bound.
+            rate0 = math.copysign(math.sqrt(top[0]), rate0)
+            x, top, status = along.solve(intervals, steps, margin, rate0**2, top_end**2)
         if status != OK:
             break
         excess = along.excess(x, steps)
@@ -362,10 +372,12 @@ def segment_schedule(
     theta_start: float | None = None,
     start_rate: float = 0.0,
     intervals: int = DEFAULT_INTERVALS,
+    clip_start_rate: bool = False,
 ) -> Schedule:
     """The time-optimal schedule of a planned segment (:class:`besselnav.planning.planner.Segment`):
     from ``theta_start`` (default its ``theta0``; the heading relative to the via heading) to its
-    hand-over heading with a free end, or, for the final segment, to 0 at rest."""
+    hand-over heading with a free end, or, for the final segment, to 0 at rest (``start_rate``,
+    ``intervals`` and ``clip_start_rate`` as :func:`time_optimal` takes them)."""
     start = segment.theta0 if theta_start is None else theta_start
     c = np.asarray(segment.coefficients, dtype=np.float64)
     if segment.final:
@@ -382,4 +394,5 @@ def segment_schedule(
         start_rate=start_rate,
         end_rate=end_rate,
         intervals=intervals,
+        clip_start_rate=clip_start_rate,
     )

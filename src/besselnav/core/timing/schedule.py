@@ -220,12 +220,15 @@ class Schedule:
         travelled += end_u1 * beyond
         u1, u2 = travelled / period, turned / period
         if previous is not None:
-            u1, u2 = self._limit_change(previous, (u1, u2), period)
+            u1, u2 = self.limited_change(previous, (u1, u2), period)
         return u1, u2
 
-    def _limit_change(
+    def limited_change(
         self, previous: tuple[float, float], target: tuple[float, float], period: float
     ) -> tuple[float, float]:
+        """``target`` ``(u1, u2)`` (m/s, rad/s) with its change from ``previous`` scaled down, one
+        factor for both components, to every acceleration limit (the wheels' too) times
+        ``period`` (s): what :meth:`sample_command` does with its ``previous``."""
         limits = self.limits
         d1, d2 = target[0] - previous[0], target[1] - previous[1]
         scale = 1.0
