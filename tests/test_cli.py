@@ -161,10 +161,10 @@ def test_building_the_parser_leaves_numba_and_the_benchmark_out() -> None:
 
 def test_the_benchmark_names_are_its_registries() -> None:
     from besselnav.bench.controllers import CONTROLLERS
-    from besselnav.bench.names import CONTROLLER_NAMES, SUITE_NAMES
+    from besselnav.bench.names import CONTROLLER_NAMES, SUITE_NAMES, VARIANT_NAMES
     from besselnav.bench.suites import BUILT_IN
 
-    assert tuple(CONTROLLERS) == CONTROLLER_NAMES
+    assert tuple(CONTROLLERS) == CONTROLLER_NAMES + VARIANT_NAMES
     assert BUILT_IN == SUITE_NAMES
 
 

@@ -25,7 +25,7 @@ def _controllers(text: str) -> tuple[str, ...]:
 
 def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], None]) -> None:
     """Register ``bench`` with the sub-command parsers ``commands``."""
-    from ..bench.names import CONTROLLER_NAMES, SUITE_NAMES
+    from ..bench.names import CONTROLLER_NAMES, SUITE_NAMES, VARIANT_NAMES
     from .record import add_bench_option as add_record_option
 
     bench = commands.add_parser(
@@ -35,9 +35,11 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         description="Run every controller on every case of every SUITE through one sampled loop "
         f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
-        f"{', '.join(CONTROLLER_NAMES)}. Cost: about 5 s of a core per case for each of mppi "
-        "and mppi-planned, up to 1.3 s for each of the others (random-circles' 20 cases with "
-        "all ten: 2 min 28 s on 2 cores; with the six before mppi, rpp and dwa-planned: 79 s).",
+        f"{', '.join(CONTROLLER_NAMES)} (and, only when named, {', '.join(VARIANT_NAMES)}: "
+        "the Bessel controllers on the time-optimal timing). Cost: about 5 s of a core per "
+        "case for each of mppi and mppi-planned, up to 1.3 s for each of the others "
+        "(random-circles' 20 cases with all ten: 2 min 28 s on 2 cores; with the six before "
+        "mppi, rpp and dwa-planned: 79 s).",
     )
     bench.add_argument("suites", nargs="+", metavar="SUITE")
     bench.add_argument(

@@ -24,10 +24,16 @@ the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, seg
      the paper's law, eq. (6), under the contact rule
      (:class:`besselnav.avoidance.contact.ContactRule`) and the paper's boundary rule; once the
      reading is back above the margin, the next segment is planned;
-  5. the command of eq. (3), ``(u1, u2) = (a H(theta) C, a theta)``.
+  5. the command: on the **time-optimal** timing, the segment's schedule held for
+     the period (:class:`.timed.HeldSchedule`: the fastest heading motion along the path the
+     limits allow, to the hand-over heading at speed or to the goal at rest, each segment
+     starting from the robot's turn rate); on the paper's **exponential** timing (the
+     default: docs/timing.md says why), eq. (3),
+     ``(u1, u2) = (a H(theta) C, a theta)``.  After a contact fallback's switch, eq. (3) with
+     the segment's ``a``, the paper's law.
 
-* **Time scale** per segment, unless fixed (``gain``): as ``bessel`` chooses
-  it for its first segment and with the acceleration limits: ``|a| = min(v_max / max|w|,
+* **Time scale** of the exponential timing per segment, unless fixed (``gain``): as ``bessel``
+  chooses it for its first segment and with the acceleration limits: ``|a| = min(v_max / max|w|,
   omega_max / |theta0|, rate / 2, sqrt(acc_max / max|dw/ds|), sqrt(turn_acc_max / |theta0|))``
   over the segment (``w = (H/a) C``, ``s = log|theta|``; ``du1/dt = a^2 dw/ds``,
   ``du2/dt = a^2 theta``).
@@ -54,15 +60,20 @@ from ..core.basis import FloatArray
 from ..core.controller import BesselController
 from ..core.obstacles import Circle, Region
 from ..core.switching import SingularSystemError, minimum_norm_solution
+from ..core.timing import TimingLimits
 from ..loop.limits import MotionLimits
 from ..loop.protocols import Task
 from ..loop.sensors import POSE_AND_REGIONS, Pose3, Readings
 from ..planning.planner import Planner, PlannerSettings, Segment
 from .fitted import SwitchRecord
 from .reflex import ContactReflex
-
-#: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
-_PROFILE_POINTS = 400
+from .timed import (
+    ACCELERATION_RESERVE,
+    HeldSchedule,
+    checked_timing,
+    exponential_scale,
+    timing_limits,
+)
 
 
 class Pieces:
@@ -123,6 +134,9 @@ class PlannedBessel:
     gain : float or None
         A fixed heading gain ``a`` (1/s, < 0) for every segment; None: each segment's from the
         limits.
+    timing : {"time-optimal", "exponential"}
+        How fast each segment's path is driven (module docstring); ``gain`` applies to the
+        exponential timing and to the pieces after a fallback switch.
     """
 
     name = "bessel-planned"
@@ -139,8 +153,12 @@ class PlannedBessel:
         max_switches: int = 200,
         depth_tolerance: float = 1e-9,
         gain: float | None = None,
+        timing: str = "exponential",
     ) -> None:
         self.terms = check.integer_at_least("terms", terms, 3)
+        self.timing = checked_timing(timing)
+        #: The time-optimal schedule of the segment driven (None on the exponential timing).
+        self.held: HeldSchedule | None = None
         self.fixed_gain = None if gain is None else check.negative("gain", gain)
         self.beta = check.negative("beta", beta)
         self.settings = settings or PlannerSettings()
@@ -174,6 +192,8 @@ class PlannedBessel:
         self._u1 = 0.0
         self._drift = 0.0
         self._progress = 0.0
+        self._turn_rate = 0.0
+        self._timing_limits: TimingLimits | None = None
 
     def reset(self, task: Task) -> None:
         case = task
@@ -185,6 +205,9 @@ class PlannedBessel:
         self.pieces.clear()
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
+        self._turn_rate = 0.0
+        self.held = None
+        self._timing_limits = timing_limits(task.limits) if self.timing == "time-optimal" else None
         regions = task.regions or ()
         self._known = {(c.x, c.y, c.radius) for c in regions if isinstance(c, Circle)}
         self._known_others = [r for r in regions if not isinstance(r, Circle)]
@@ -210,6 +233,7 @@ class PlannedBessel:
         k = sensing.k
         pose = sensing.pose
         assert pose is not None and sensing.distance is not None
+        self._turn_rate = sensing.applied[1]
         if sensing.surroundings is not None and self._new_regions(sensing):
             self._progress = 0.0
             self._plan(pose, 0.0)
@@ -248,9 +272,13 @@ class PlannedBessel:
             if self._drift > 0.5 * self.settings.margin:
                 self._plan(pose, None)
             elif not segment.final and abs(theta) <= segment.handover:
-                self._plan(pose, None)
+                if not self._plan(pose, None):
+                    self._to_via(theta)
             theta = pose[2] - self.psi
-        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        if self.held is not None and not self._recovering:
+            u1, u2 = self.held.command(theta, self.coefficients, sensing.period, sensing.applied)
+        else:
+            u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
         self._u1 = u1
         return u1, u2
 
@@ -277,26 +305,28 @@ class PlannedBessel:
         self.psi = segment.via[2]
         a = self._gain(segment) if self.fixed_gain is None else self.fixed_gain
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        if self._timing_limits is not None:
+            self.held = HeldSchedule(
+                segment,
+                self._timing_limits,
+                self.controller.basis,
+                self._turn_rate,
+                ACCELERATION_RESERVE,
+            )
         self.reflex.rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
         return True
 
+    def _to_via(self, theta: float) -> None:
+        """No next segment at the hand-over: time the rest of this one's certified path to its
+        via-pose, arriving at rest (its schedule ended at the hand-over heading at speed)."""
+        if self.held is not None:
+            self.held = self.held.to_via(theta, self.coefficients, self._turn_rate) or self.held
+
     def _gain(self, segment: Segment) -> float:
         """The segment's ``a`` (1/s, < 0): the limits hold along its whole path (docstring)."""
-        limits = self.limits
-        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
-        theta = segment.theta0 * np.exp(-s)
-        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
-        w = np.abs(shape.forward_speed(theta, segment.coefficients))  # |H C / a| = |w|
-        slope = float(np.max(np.abs(np.gradient(w, s))))
-        theta0 = abs(segment.theta0)
-        bounds = [
-            limits.max_speed / max(float(w.max()), 1e-12),
-            limits.max_turn_rate / theta0,
-            self.rate / 2,
-            math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
-            math.sqrt(limits.max_turn_acceleration / theta0),
-        ]
-        return -min(bounds)
+        return exponential_scale(
+            segment.theta0, segment.coefficients, self.terms, self.limits, self.rate
+        )
 
     def _refit(self, theta: float, pose: Pose3) -> float:
         """Correct ``C`` to the measured position with the least change; the correction, m."""

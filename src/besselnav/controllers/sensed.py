@@ -46,10 +46,15 @@ the robot on that same arc, so without slip the integrated position is the true 
 * **Retreat.**  At rest, after :data:`RETREAT_AFTER` failed plans, a segment (planned over the
   same sensed map) back to the point :data:`RETREAT` m behind along its own path, then the goal
   is planned again from there.
-* **Time scale** per segment, as ``bessel-planned`` chooses it (speed, turn and acceleration
-  limits along the segment's whole path, at :data:`SPEED_SHARE` of the speed limit), and again
-  for the rest of the path at a sample whose command would exceed the speed limit (the re-fit's
-  corrections change the path's speed).
+* **Timing.**  On the **time-optimal** timing, each segment's schedule held for
+  the period (:class:`.timed.HeldSchedule`, as ``bessel-planned``), within the limits with the
+  speed limit at :data:`SPEED_SHARE`, then slowed to the certified free space as above.  On the
+  paper's **exponential** timing (the default), and for the pieces after a reflex switch on
+  either: the time
+  scale per segment, as ``bessel-planned`` chooses it (speed, turn and acceleration limits along
+  the segment's whole path, at :data:`SPEED_SHARE` of the speed limit), and again for the rest of
+  the path at a sample whose command would exceed the speed limit (the re-fit's corrections
+  change the path's speed).
 
 Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``detect_range`` 2 m,
 ``estimate_growth`` 0.005 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
@@ -60,6 +65,7 @@ seed), not on held-out cases.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -68,6 +74,7 @@ from ..avoidance.guarded import GuardedRule
 from ..avoidance.sensed_map import Estimate, SensedMap, regions_of
 from ..core.basis import FloatArray
 from ..core.controller import BesselController
+from ..core.timing import TimingLimits
 from ..loop.limits import MotionLimits
 from ..loop.protocols import Task
 from ..loop.sensors import Pose3, Readings
@@ -76,9 +83,14 @@ from .fitted import SPEED_SLACK
 from .free_space import free_length, stopping_speed
 from .planned import Pieces, corrected_to
 from .reflex import ContactReflex
+from .timed import (
+    ACCELERATION_RESERVE,
+    HeldSchedule,
+    checked_timing,
+    exponential_scale,
+    timing_limits,
+)
 
-#: Headings per segment at which its speed and slope are evaluated (``s`` from 0 to 7).
-_PROFILE_POINTS = 400
 #: The least ``|beta|`` of a reflex switch, a full reversal: with less the new segment turns back
 #: into the region within a few samples, which the contact rule stops as ``zeno``.
 SWITCH_MIN_BETA = 1.0
@@ -123,6 +135,8 @@ class SensedBessel:
     depth_tolerance : float
     theta_stop : float
         rad, where a reflex segment's speed profile ends.
+    timing : {"time-optimal", "exponential"}
+        How fast each segment's path is driven (module docstring).
     """
 
     name = "bessel-guarded"
@@ -141,8 +155,14 @@ class SensedBessel:
         max_switches: int = 200,
         depth_tolerance: float = 1e-9,
         theta_stop: float = 1e-4,
+        timing: str = "exponential",
     ) -> None:
         self.terms = check.integer_at_least("terms", terms, 3)
+        self.timing = checked_timing(timing)
+        #: The time-optimal schedule of the segment driven (None on the exponential timing).
+        self.held: HeldSchedule | None = None
+        self._timing_limits: TimingLimits | None = None
+        self._turn_rate = 0.0
         self.beta = check.negative("beta", beta)
         self.settings = settings or PlannerSettings()
         self.detect_range = check.positive("detect_range", detect_range)
@@ -198,6 +218,12 @@ class SensedBessel:
         self._failures, self._retreat_to, self.retreats, self.stops = 0, None, 0, 0
         self._drift, self._progress = 0.0, 0.0
         self._previous_reading = math.inf
+        self.held, self._turn_rate = None, 0.0
+        if self.timing == "time-optimal":
+            limits = task.limits
+            self._timing_limits = timing_limits(
+                replace(limits, max_speed=SPEED_SHARE * limits.max_speed)
+            )
         x, y, heading = (float(c) for c in case.start)
         self.position, self._heading = (x, y), heading
         self.planner = Planner((), case.goal, case.goal_theta, self.terms, self.settings)
@@ -230,6 +256,7 @@ class SensedBessel:
         assert sensing.heading is not None and sensing.odometry is not None
         assert sensing.distance is not None
         self.position = sensing.odometry[:2]
+        self._turn_rate = sensing.applied[1]
         heading = sensing.heading
         self._heading = heading
         here = (self.position[0], self.position[1], heading)
@@ -314,10 +341,17 @@ class SensedBessel:
             elif self._drift > 0.5 * self.settings.margin:
                 self._plan(here, None)
             elif not self.segment.final and abs(theta) <= self.segment.handover:
-                self._plan(here, None)
+                if not self._plan(here, None) and self.held is not None:
+                    # No next segment: the rest of this one's certified path, to rest.
+                    theta = heading - self.psi
+                    rest = self.held.to_via(theta, self.coefficients, self._turn_rate)
+                    self.held = rest or self.held
         theta = heading - self.psi
-        u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
-        if abs(u1) > self.limits.max_speed:
+        if self.held is not None and not self._recovering:
+            u1, u2 = self.held.command(theta, self.coefficients, period, sensing.applied)
+        else:
+            u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
+        if self.held is None and abs(u1) > self.limits.max_speed:
             # The re-fit's corrections raised the path's speed past the time scale's 3 % of
             # room: time the rest of the path again (the path, a function of theta, is kept).
             self._set_gain(theta, self.coefficients, same_frame=True)
@@ -463,27 +497,22 @@ class SensedBessel:
         self.coefficients = segment.coefficients.copy()
         self.psi = segment.via[2]
         self._set_gain(segment.theta0, segment.coefficients, same_frame=False)
+        if self._timing_limits is not None:
+            self.held = HeldSchedule(
+                segment,
+                self._timing_limits,
+                self.controller.basis,
+                self._turn_rate,
+                ACCELERATION_RESERVE,
+            )
 
     def _set_gain(self, theta0: float, coefficients: FloatArray, same_frame: bool) -> None:
         """The time scale ``a`` (1/s, < 0) of the path from heading ``theta0`` (via frame) on:
         the limits hold along it (module docstring).  The boundary rule follows the controller;
         it keeps its switches' history within one via frame (after a reflex switch) only, since
         it compares their positions."""
-        limits = self.limits
-        s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
-        theta = theta0 * np.exp(-s)
-        shape = BesselController(a=-1.0, beta=self.beta, terms=self.terms)
-        w = np.abs(shape.forward_speed(theta, coefficients))  # |H C / a| = |w|
-        slope = float(np.max(np.abs(np.gradient(w, s))))
-        turn = abs(theta0)
-        bounds = [
-            SPEED_SHARE * limits.max_speed / max(float(w.max()), 1e-12),
-            limits.max_turn_rate / turn,
-            self.rate / 2,
-            math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
-            math.sqrt(limits.max_turn_acceleration / turn),
-        ]
-        self.controller = BesselController(a=-min(bounds), beta=self.beta, terms=self.terms)
+        a = exponential_scale(theta0, coefficients, self.terms, self.limits, self.rate, SPEED_SHARE)
+        self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
         previous = self.boundary
         rule = self._rule()
         if same_frame:

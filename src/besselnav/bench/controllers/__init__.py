@@ -21,6 +21,7 @@ from .mppi import Mppi, MppiPlanned, MppiSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
 from .rpp import RegulatedPurePursuit, RppSettings
+from .variants import GuardedTimeOptimal, PlannedTimeOptimal
 
 #: ``bessel-planned``: the library's :class:`besselnav.controllers.planned.PlannedBessel` under
 #: the benchmark's name for it.
@@ -41,6 +42,8 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "mppi-planned": MppiPlanned,
     "rpp": RegulatedPurePursuit,
     "dwa-planned": DwaPlanned,
+    "bessel-planned-time-optimal": PlannedTimeOptimal,
+    "bessel-guarded-time-optimal": GuardedTimeOptimal,
 }
 
 
@@ -67,11 +70,13 @@ __all__ = [
     "Controller",
     "DwaPlanned",
     "DynamicWindow",
+    "GuardedTimeOptimal",
     "LidarBessel",
     "Mppi",
     "MppiPlanned",
     "MppiSettings",
     "PathCritics",
+    "PlannedTimeOptimal",
     "Polar",
     "PolarCBF",
     "PolarGains",

@@ -1,0 +1,256 @@
+"""How fast a planned controller drives its segment's path: the paper's timing or the fastest.
+
+A segment's closed-form path ``X(theta) = G(theta) C`` depends on the heading alone; the timing
+chooses how the heading moves along it (docs/timing.md):
+
+* ``"exponential"``, the paper's ``theta' = a theta`` with one ``a`` per segment within the
+  limits (eq. 3);
+* ``"time-optimal"``, the schedule of :func:`besselnav.core.timing.segment_schedule`: the fastest
+  heading motion the robot's limits allow, to the segment's hand-over heading (free end) or, on
+  the last segment, to the goal at rest.
+
+:class:`HeldSchedule` is what a sampled controller holds for one period on the time-optimal
+timing: the schedule's mean turn rate over the period from the measured heading
+(:meth:`besselnav.core.timing.Schedule.sample_command`), and the forward speed that moves the
+robot along the path of the coefficients it drives *now*, which the controllers correct to the
+measured position at every sample (the schedule was built on the segment's planned ``C``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validation as check
+from ..core.basis import Basis, FloatArray
+from ..core.controller import BesselController
+from ..core.timing import PlannedSegment, Schedule, TimingLimits, path_slope, segment_schedule
+from ..loop.limits import MotionLimits
+
+#: Headings per segment at which the exponential timing's speed and slope are evaluated.
+_PROFILE_POINTS = 400
+#: The timings a planned controller drives by.
+TIMINGS = ("exponential", "time-optimal")
+#: Share of the acceleration limits (forward and turn) a segment's schedule leaves unused, so
+#: that a held command can take up the next segment at speed and stay on its path (a hand-over
+#: changes the path's curvature, which at speed needs a change of the turn rate).  Chosen by
+#: the benchmark's tuning rule (:mod:`besselnav.bench.tuning`) on its held-out cases among 0.25,
+#: 0.5 and 0.75 (docs/timing.md).
+ACCELERATION_RESERVE = 0.5
+
+
+def checked_timing(timing: str) -> str:
+    """``timing`` if it is one of :data:`TIMINGS`; else a ParameterError naming ``timing``."""
+    if timing not in TIMINGS:
+        raise check.ParameterError(
+            "timing", f"must be one of {', '.join(map(repr, TIMINGS))}, got {timing!r}"
+        )
+    return timing
+
+
+def exponential_scale(
+    theta0: float,
+    coefficients: FloatArray,
+    terms: int,
+    limits: MotionLimits,
+    rate: float,
+    speed_share: float = 1.0,
+) -> float:
+    """The exponential timing's ``a`` (1/s, < 0) of the path from heading ``theta0`` (rad, via
+    frame) on, within the limits along its whole path: ``|a| = min(speed_share v_max / max|w|,
+    omega_max / |theta0|, rate / 2, sqrt(acc_max / max|dw/ds|), sqrt(turn_acc_max / |theta0|))``
+    over ``_PROFILE_POINTS`` headings (``w = (H/a) C``, ``s = log|theta|`` from 0 to 7;
+    ``du1/dt = a^2 dw/ds``, ``du2/dt = a^2 theta``)."""
+    s = np.linspace(0.0, 7.0, _PROFILE_POINTS)
+    theta = theta0 * np.exp(-s)
+    shape = BesselController(a=-1.0, terms=terms)
+    w = np.abs(shape.forward_speed(theta, coefficients))  # |H C / a| = |w|
+    slope = float(np.max(np.abs(np.gradient(w, s))))
+    turn = abs(theta0)
+    bounds = [
+        speed_share * limits.max_speed / max(float(w.max()), 1e-12),
+        limits.max_turn_rate / turn,
+        rate / 2,
+        math.sqrt(limits.max_acceleration / max(slope, 1e-12)),
+        math.sqrt(limits.max_turn_acceleration / turn),
+    ]
+    return -min(bounds)
+
+
+def timing_limits(limits: MotionLimits) -> TimingLimits:
+    """The loop's limits (body and wheels) as the timing takes them; a ParameterError naming
+    ``max_speed`` if none bounds the speed or the turn rate."""
+    return TimingLimits(
+        limits.max_speed,
+        limits.max_turn_rate,
+        limits.max_acceleration,
+        limits.max_turn_acceleration,
+        limits.drive,
+    )
+
+
+class HeldSchedule:
+    """The time-optimal schedule of the segment driven, and the command held for each period.
+
+    Parameters
+    ----------
+    segment : PlannedSegment
+        ``theta0`` (rad, relative to the via heading), ``coefficients``, ``handover``, ``final``.
+    limits : TimingLimits
+    basis : Basis
+    turn_rate : float
+        The robot's turn rate when the segment starts, rad/s: the schedule starts from it if it
+        turns towards the via heading (lowered to the fastest the segment can take), else from
+        rest.
+    """
+
+    def __init__(
+        self,
+        segment: PlannedSegment,
+        limits: TimingLimits,
+        basis: Basis,
+        turn_rate: float,
+        reserve: float = 0.0,
+    ) -> None:
+        towards = turn_rate * segment.theta0 < 0.0
+        self.limits = limits
+        self.reserve = reserve
+        share = 1.0 - reserve
+        planned = TimingLimits(
+            limits.max_speed,
+            limits.max_turn_rate,
+            share * limits.max_acceleration,
+            share * limits.max_turn_acceleration,
+            limits.drive,
+        )
+        self.schedule: Schedule = segment_schedule(
+            segment,
+            planned,
+            basis=basis,
+            start_rate=turn_rate if towards else 0.0,
+            clip_start_rate=True,
+        )
+        self.basis = basis
+        self.terms = int(np.asarray(segment.coefficients).size)
+
+    def command(
+        self,
+        theta: float,
+        coefficients: FloatArray,
+        period: float,
+        previous: tuple[float, float],
+    ) -> tuple[float, float]:
+        """``(u1, u2)`` (m/s, rad/s) to hold for ``period`` (s) from the heading ``theta`` (rad,
+        relative to the via heading), along the path of ``coefficients`` (the segment's ``C`` as
+        corrected), after the command ``previous`` applied over the last period.
+
+        The command stays on the path, ``u1 = f u2`` with the slope ``f = w / theta`` of
+        ``coefficients`` at the period's middle heading, so that no limit of the loop need scale
+        it (a scaling of the change from ``previous``, one factor for both components, would
+        change the curvature and leave the certified path).  ``u2`` is the schedule's mean turn
+        rate over the period, or, where that breaks a limit from ``previous`` (off schedule: a
+        hand-over to a segment of another slope, a disturbed heading), the nearest rate that
+        keeps them all (:func:`rate_on_path`).
+        """
+        schedule = self.schedule
+        _, target = schedule.sample_command(theta, period)
+        middle = theta + 0.5 * target * period
+        slope = float(path_slope(self.basis, self.terms, coefficients, middle))
+        rate = rate_on_path(slope, target, theta, previous, period, self.limits)
+        return slope * rate, rate
+
+    def to_via(
+        self, theta: float, coefficients: FloatArray, turn_rate: float
+    ) -> HeldSchedule | None:
+        """The rest of this segment's path from ``theta`` (rad) to its via-pose, arriving at
+        rest: where no next segment was planned at the hand-over heading, at which this
+        schedule ended at speed.  None if this schedule already ends at rest, or ``theta`` is
+        past the via heading."""
+        schedule = self.schedule
+        if schedule.theta_end == 0.0 or theta * schedule.theta_start <= 0.0:
+            return None
+        rest = _ToVia(theta, coefficients)
+        return HeldSchedule(rest, self.limits, self.basis, turn_rate, self.reserve)
+
+
+@dataclass(frozen=True, slots=True)
+class _ToVia:
+    """The rest of a segment's path, to its via-pose at rest, as the timing reads a segment."""
+
+    theta0: float
+    coefficients: FloatArray
+    handover: float = 0.0
+    final: bool = True
+
+
+def rate_on_path(
+    slope: float,
+    target: float,
+    theta: float,
+    previous: tuple[float, float],
+    period: float,
+    limits: TimingLimits,
+) -> float:
+    """The turn rate ``theta'`` (rad/s) nearest ``target`` whose command ``(slope theta',
+    theta')`` keeps every limit after ``previous`` over ``period`` (s): the speeds, the changes
+    within the accelerations times ``period``, the wheels' too; and turns towards 0 (the
+    heading's motion is monotone).  Each limit is ``|c theta' - p| <= b``, an interval of
+    ``theta'``; where they leave none, the rate with the least largest excess, each excess
+    relative to its bound.
+
+    Parameters
+    ----------
+    slope : float
+        ``f = dS/dtheta`` of the path, m/rad.
+    target : float
+        The schedule's rate, rad/s.
+    theta : float
+        The heading, rad (0: any sign of rate is towards it).
+    previous : (u1, u2)
+        The command applied over the last period, m/s and rad/s.
+    period : float
+        s, > 0.
+    limits : TimingLimits
+    """
+    u1, u2 = previous
+    rows: list[tuple[float, float, float]] = [  # (c, p, b): |c theta' - p| <= b
+        (slope, 0.0, limits.max_speed),
+        (1.0, 0.0, limits.max_turn_rate),
+        (slope, u1, limits.max_acceleration * period),
+        (1.0, u2, limits.max_turn_acceleration * period),
+    ]
+    wheels = limits.wheel_limits()
+    if wheels is not None:
+        radius, track, wheel_speed, wheel_acceleration = wheels
+        for side in (-0.5 * track, 0.5 * track):
+            rows.append((slope + side, 0.0, radius * wheel_speed))
+            rows.append((slope + side, u1 + side * u2, radius * wheel_acceleration * period))
+    towards = -math.copysign(1.0, theta) if theta != 0.0 else 0.0
+    low, high = (0.0, math.inf) if towards > 0 else (-math.inf, 0.0)
+    if towards == 0.0:
+        low, high = -math.inf, math.inf
+    bounded = [(c, p, b) for c, p, b in rows if math.isfinite(b)]
+    for c, p, b in bounded:
+        if abs(c) > 1e-12:
+            ends = sorted(((p - b) / c, (p + b) / c))
+            low, high = max(low, ends[0]), min(high, ends[1])
+    if low <= high:
+        return min(max(target, low), high)
+    # No rate keeps every limit: the least largest excess.  The excess is the largest of the
+    # lines +-(c theta' - p) / b - 1, convex and piecewise linear: its least value on the
+    # half-line is where two of the lines cross, or at its end, rest.
+    lines = [(sign * c / b, -sign * p / b) for c, p, b in bounded for sign in (-1.0, 1.0)]
+    candidates = [0.0]
+    for i, (m1, q1) in enumerate(lines):
+        for m2, q2 in lines[i + 1 :]:
+            if m1 != m2:
+                crossing = (q2 - q1) / (m1 - m2)
+                if crossing * towards >= 0.0:
+                    candidates.append(crossing)
+
+    def excess(rate: float) -> float:
+        return max(m * rate + q for m, q in lines)
+
+    return min(candidates, key=excess)

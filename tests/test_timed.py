@@ -1,0 +1,166 @@
+"""The time-optimal timing in the planned controllers (besselnav.controllers.timed): the held
+command keeps the path and every limit, against a brute force and the closed form; and
+``bessel-planned`` / ``bessel-guarded`` drive by it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from besselnav._validation import ParameterError
+from besselnav.bench.controllers import make_controller
+from besselnav.bench.loop import run_case
+from besselnav.bench.suites import random_circles
+from besselnav.bench.world import Limits
+from besselnav.controllers.planned import PlannedBessel
+from besselnav.controllers.sensed import SensedBessel
+from besselnav.controllers.timed import HeldSchedule, rate_on_path
+from besselnav.core.basis import get_basis
+from besselnav.core.controller import BesselController
+from besselnav.core.drive import DifferentialDrive, unicycle_arc
+from besselnav.core.timing import TimingLimits
+
+BENCH = TimingLimits(2.0, 3.0, 4.0, 8.0)
+DRIVE = DifferentialDrive(
+    wheel_diameter=0.2, track_width=0.5, max_wheel_speed=22.0, max_wheel_acceleration=50.0
+)
+WHEELED = TimingLimits(2.0, 3.0, 4.0, 8.0, drive=DRIVE)
+PAPER = (1.5, -5.0, 2.0)
+PERIOD = 0.05
+
+
+def excesses(rate: np.ndarray, slope: float, previous: tuple[float, float], limits) -> np.ndarray:
+    """Each limit's relative excess of the command ``(slope r, r)`` after ``previous``, from the
+    wheel speeds of the drive itself (an independent writing of the limits); shape (K, m)."""
+    u1, u2 = slope * rate, rate
+    rows = [
+        np.abs(u1) / limits.max_speed,
+        np.abs(u2) / limits.max_turn_rate,
+        np.abs(u1 - previous[0]) / (limits.max_acceleration * PERIOD),
+        np.abs(u2 - previous[1]) / (limits.max_turn_acceleration * PERIOD),
+    ]
+    if limits.drive is not None:
+        drive = limits.drive
+        wheels = np.stack(drive.wheel_speeds(u1, u2))
+        before = np.stack(drive.wheel_speeds(np.full_like(u1, previous[0]), previous[1]))
+        rows += list(np.abs(wheels) / drive.max_wheel_speed)
+        rows += list(np.abs(wheels - before) / (drive.max_wheel_acceleration * PERIOD))
+    return np.stack(rows, axis=-1) - 1.0
+
+
+@pytest.mark.parametrize("limits", [BENCH, WHEELED], ids=["body", "wheels"])
+def test_the_rate_on_the_path_is_the_nearest_that_keeps_every_limit(limits) -> None:
+    """Against a brute force over a fine grid of rates towards 0: where some rate keeps every
+    limit, the chosen one keeps them and is the grid's nearest to the target (to the grid's
+    step); where none does, its largest excess is the grid's least."""
+    rng = np.random.default_rng(7)
+    grid = np.linspace(-4.0, 4.0, 160_001)
+    step = grid[1] - grid[0]
+    feasible_seen = infeasible_seen = 0
+    for _ in range(300):
+        slope = float(rng.normal(0.0, 1.5))
+        theta = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.05, 2.5))
+        if rng.random() < 0.5:  # anywhere
+            previous = (float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-3.0, 3.0)))
+        else:  # near the path: a command on it, disturbed
+            r0 = float(-math.copysign(1.0, theta) * rng.uniform(0.0, 1.0))
+            previous = (slope * r0 + float(rng.normal(0.0, 0.1)), r0 + float(rng.normal(0.0, 0.2)))
+        target = float(-math.copysign(1.0, theta) * rng.uniform(0.0, 3.0))
+        rate = rate_on_path(slope, target, theta, previous, PERIOD, limits)
+        assert rate * theta <= 0.0  # towards 0
+        towards = grid[grid * theta <= 0.0]
+        worst = excesses(towards, slope, previous, limits).max(axis=1)
+        mine = float(excesses(np.array([rate]), slope, previous, limits).max())
+        if np.any(worst <= 0.0):
+            feasible_seen += 1
+            assert mine <= 1e-9
+            nearest = towards[worst <= 0.0][np.argmin(np.abs(towards[worst <= 0.0] - target))]
+            assert abs(rate - target) <= abs(nearest - target) + step
+        else:
+            infeasible_seen += 1
+            assert mine <= worst.min() + 1e-9
+    assert feasible_seen > 60 and infeasible_seen > 60  # both branches exercised
+
+
+def held_run(held: HeldSchedule, c: np.ndarray, limits: TimingLimits) -> tuple[np.ndarray, ...]:
+    """The paper's example at 20 Hz on the exact arc under the held commands; commands
+    ``(n, 2)`` and poses ``(n + 1, 3)``."""
+    x, y, theta = PAPER
+    commands, poses, previous = [], [PAPER], (0.0, 0.0)
+    for _ in range(400):
+        u1, u2 = held.command(theta, c, PERIOD, previous)
+        commands.append((u1, u2))
+        previous = (u1, u2)
+        x, y, theta = (float(v) for v in unicycle_arc(x, y, theta, u1, u2, PERIOD))
+        poses.append((x, y, theta))
+        if theta == 0.0 and u1 == 0.0 and u2 == 0.0:
+            break
+    return np.array(commands), np.array(poses)
+
+
+@pytest.mark.parametrize("limits", [BENCH, WHEELED], ids=["body", "wheels"])
+@pytest.mark.parametrize("reserve", [0.0, 0.5])
+def test_held_commands_keep_the_path_and_every_limit_and_arrive(limits, reserve) -> None:
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+
+    class Final:
+        theta0, coefficients, handover, final = PAPER[2], c, 0.0, True
+
+    held = HeldSchedule(Final(), limits, get_basis("bessel"), 0.0, reserve)
+    commands, poses = held_run(held, c, limits)
+    u1, u2 = commands.T
+    previous = np.vstack([[0.0, 0.0], commands[:-1]])
+    for k in range(len(commands)):
+        share = excesses(np.array([u2[k]]), 0.0, tuple(previous[k]), limits)
+        # The forward speed's limits, from the command itself.
+        assert abs(u1[k]) <= limits.max_speed * (1 + 1e-9)
+        assert abs(u1[k] - previous[k, 0]) <= limits.max_acceleration * PERIOD * (1 + 1e-9)
+        assert share[0, 1] <= 1e-9 and share[0, 3] <= 1e-9  # turn rate and turn acceleration
+        if limits.drive is not None:
+            wheels = np.array(DRIVE.wheel_speeds(u1[k], u2[k]))
+            before = np.array(DRIVE.wheel_speeds(previous[k, 0], previous[k, 1]))
+            assert np.max(np.abs(wheels)) <= 22.0 * (1 + 1e-9)
+            assert np.max(np.abs(wheels - before)) <= 50.0 * PERIOD * (1 + 1e-9)
+    # It arrives at the goal heading, in about the schedule's time (a period of slack either way
+    # for the hold, and the reserve's schedule is the slower one).
+    arrival = PERIOD * int(np.argmax(np.abs(poses[:, 2]) <= 1e-12))
+    assert np.abs(poses[-1, 2]) <= 1e-12
+    assert abs(arrival - held.schedule.total_time) <= 2 * PERIOD
+    # On the closed-form path: the positions against G(theta) C (the arcs' curvature only).
+    closed = BesselController(a=-1.0, terms=3).position(poses[:, 2], c)
+    assert np.max(np.hypot(*(closed - poses[:, :2]).T)) < 2e-3
+    # The time-optimal arrival against the paper's timing within the same limits: 4 s, not 200.
+    assert arrival < 6.0
+
+
+def test_the_reserve_makes_the_schedule_slower_not_the_path_different() -> None:
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+
+    class Final:
+        theta0, coefficients, handover, final = PAPER[2], c, 0.0, True
+
+    full = HeldSchedule(Final(), BENCH, get_basis("bessel"), 0.0)
+    half = HeldSchedule(Final(), BENCH, get_basis("bessel"), 0.0, 0.5)
+    assert half.schedule.total_time > full.schedule.total_time
+    assert half.schedule.limits.max_acceleration == 2.0
+    assert half.limits.max_acceleration == 4.0  # the command may use the whole limit
+
+
+def test_an_unknown_timing_names_the_parameter() -> None:
+    for kind in (PlannedBessel, SensedBessel):
+        with pytest.raises(ParameterError, match=r"^timing: must be one of") as raised:
+            kind(timing="fast")
+        assert raised.value.parameter == "timing"
+
+
+def test_bessel_planned_drives_faster_on_the_time_optimal_timing() -> None:
+    """One benchmark case where the paper's timing is slow: the same success, in less time."""
+    limits = Limits()
+    case = random_circles(0, 1, limits)
+    fast = run_case(make_controller("bessel-planned-time-optimal"), case, limits)
+    slow = run_case(make_controller("bessel-planned"), case, limits)
+    assert fast.status == slow.status == "success"
+    assert fast.time < 0.85 * slow.time
+    assert fast.min_clearance > 0.0
