@@ -63,6 +63,8 @@ class GoalReached:
         """Nothing to clear."""
 
     def check(self, run: RunState) -> str | None:
+        """``"success"`` if the plant's true position is within ``tolerance`` of the goal, else
+        None."""
         plant = run.plant
         distance = math.hypot(self.goal[0] - plant.x, self.goal[1] - plant.y)
         return "success" if distance <= self.tolerance else None
@@ -78,6 +80,7 @@ class TimeLimit:
         """Nothing to clear."""
 
     def check(self, run: RunState) -> str | None:
+        """``status`` once the run is at sample ``steps`` or later, else None."""
         return self.status if run.k >= self.steps else None
 
 
@@ -91,9 +94,12 @@ class Stuck:
         self.reset()
 
     def reset(self) -> None:
+        """Forget the distance and the sample progress was last measured from."""
         self.anchor_distance, self.anchor_k = math.inf, 0
 
     def check(self, run: RunState) -> str | None:
+        """``"stuck"`` once ``time`` (s) has passed since the distance to the goal last fell by
+        ``progress`` (m) (measured from sample 0), else None."""
         plant = run.plant
         distance = math.hypot(self.goal[0] - plant.x, self.goal[1] - plant.y)
         if run.k == 0:
@@ -120,6 +126,7 @@ class HeadingSettled:
         """Nothing to clear."""
 
     def check(self, run: RunState) -> str | None:
+        """``"converged"`` or ``"stopped"`` at the first settled sample (see the class), else None."""
         plant = run.plant
         if abs(plant.theta - self.goal_theta) > self.theta_stop:
             return None

@@ -71,9 +71,12 @@ class LidarReader:
         self.last: Scan | None = None
 
     def reset(self, start: Pose3) -> None:
+        """Forget the last scan."""
         self.last = None
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.scan``: a new scan of the world from the true pose at the scanner's
+        samples (:func:`due`), else the last scan, which keeps the sample it was taken at."""
         if due(sample.k, self.ratio):
             scanner = self.scanner
             world = sample.world if self.world is None else self.world
@@ -120,11 +123,16 @@ class OdometryReader:
         self._first = True
 
     def reset(self, start: Pose3) -> None:
+        """Start the estimate at the pose ``start`` (m, m, rad)."""
         self.pose = start
         self._true_theta = start[2]
         self._first = True
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write the estimate (m, m, rad) as ``readings.odometry`` (and ``readings.pose`` with
+        ``as_pose``): the start pose at the first sample, then the last estimate moved by the arc of
+        what was sent over the period that ended at this sample, with the wheels' drift and the
+        gyro's heading where there are."""
         if self._first:
             self._first = False
         else:
@@ -165,6 +173,14 @@ class NearestReturnReader:
         """Nothing to clear."""
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write :func:`nearest_return` of ``readings.scan`` as ``readings.distance``, m.
+
+        Raises
+        ------
+        RuntimeError
+            If no scan has been written before it (the scanner must come first in the run's
+            sensors).
+        """
         scan = readings.scan
         if scan is None:
             raise RuntimeError("scan-distance reads after the scanner")

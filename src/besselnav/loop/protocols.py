@@ -81,10 +81,14 @@ class Controller(Protocol):
     """
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The name it is known by (the benchmark's ``"dwa"``, ``"bessel-planned"``, ...)."""
+        ...
 
     @property
-    def sensors(self) -> tuple[str, ...]: ...
+    def sensors(self) -> tuple[str, ...]:
+        """The names of the sensors it reads (keys of :data:`besselnav.loop.sensors.SENSORS`)."""
+        ...
 
     ending: str | None
 

@@ -79,6 +79,8 @@ class HeadingReader:
         self.reset((0.0, 0.0, 0.0))
 
     def reset(self, start: Pose3) -> None:
+        """A new filter (:class:`besselnav.core.heading_filter.HeadingKalman`) when the sensor is
+        filtered; the start pose is not read."""
         sensor = self.sensor
         self.kalman = (
             HeadingKalman(sensor.noise, sensor.process_noise, self.period)
@@ -94,6 +96,8 @@ class HeadingReader:
         return sensor.noise * self.noise.draws(start, count)
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.heading``: the true heading plus bias and noise, rad, or with a filter
+        the filter's estimate, the raw reading then in ``readings.heading_reading``."""
         measured = sample.theta + self.sensor.bias + float(self.draws(sample.k, 1)[0])
         kalman = self.kalman
         if kalman is None:
@@ -135,6 +139,8 @@ class DistanceReader:
         return sensor.read(distance, normal, uniform)
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.distance``, m: the true clearance, or with the sensor's errors as
+        :meth:`readings` (``+inf`` out of range, ``nan`` on a dropout)."""
         if self.sensor.ideal:
             readings.distance = sample.clearance
         else:
@@ -170,6 +176,7 @@ class PositionReader:
         self.odometry = (0.0, 0.0)
 
     def reset(self, start: Pose3) -> None:
+        """Set the random walk's error back to zero."""
         self.odometry = (0.0, 0.0)
 
     def due(self, samples: np.ndarray[Any, Any]) -> np.ndarray[Any, Any]:
@@ -214,6 +221,9 @@ class PositionReader:
             self.odometry = (float(wx[count]), float(wy[count]))
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.position`` (m, m) at the samples the rate gives
+        (:func:`besselnav.loop.onboard.due`; None at the others), and move the walk on by one
+        sample."""
         k = sample.k
         if due(k, self.ratio):  # the scalar form of due(), as the scanner's clock reads it
             mx, my = self.fixes(k, np.array([sample.x]), np.array([sample.y]), self.walks(k, 0))
@@ -230,6 +240,7 @@ class PoseReader:
         """Nothing to clear."""
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write the true pose ``(x, y, theta)`` (m, m, rad) as ``readings.pose``."""
         readings.pose = (sample.x, sample.y, sample.theta)
 
 
@@ -246,6 +257,8 @@ class SurroundingsReader:
         """Nothing to clear."""
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.surroundings``: the regions within ``sensing_range`` of the true
+        position."""
         readings.surroundings = Surroundings.around(
             sample.world, (sample.x, sample.y), self.sensing_range
         )
