@@ -126,7 +126,7 @@ class HeadingSettled:
         """Nothing to clear."""
 
     def check(self, run: RunState) -> str | None:
-        """``"converged"`` or ``"stopped"`` at the first settled sample (see the class), else None."""
+        """``"converged"`` or ``"stopped"`` at the first settled sample (the class), else None."""
         plant = run.plant
         if abs(plant.theta - self.goal_theta) > self.theta_stop:
             return None

@@ -224,6 +224,8 @@ class KinematicPlant:
         self.reset((0.0, 0.0, 0.0))
 
     def reset(self, pose: Pose3) -> None:
+        """Place the robot at ``pose`` (m, m, rad), at rest, and clear what the disturbances
+        applied."""
         self.x, self.y, self.theta = pose
         self.held: tuple[float, float] = (0.0, 0.0)
         self.sent = Delivery(0.0, 0.0)
@@ -231,6 +233,7 @@ class KinematicPlant:
             self.disturbances.reset()
 
     def disturb(self, k: int, t: float) -> bool:
+        """Add the kick due at sample ``k`` (time ``t``, s) to the pose; whether there was one."""
         disturbances = self.disturbances
         if disturbances is None:
             return False
@@ -241,6 +244,9 @@ class KinematicPlant:
         return False
 
     def actuate(self, k: int, command: tuple[float, float], period: float) -> Actuation:
+        """What the limits deliver of ``command`` ``(v, omega)`` (m/s, rad/s) from the last period's
+        sent speeds over ``period`` (s), and the body speeds over the ground: the delivered ones, or
+        with slip and a drive the speeds of the slipping wheels."""
         sent = self.limits.deliver(
             command, (self.sent.v, self.sent.omega), (self.sent.left, self.sent.right), period
         )
@@ -256,6 +262,8 @@ class KinematicPlant:
         return Actuation(sent, sent.v, sent.omega)
 
     def move(self, actuation: Actuation, period: float) -> None:
+        """Move the pose along the exact arc of ``actuation``'s ground speeds over ``period`` (s),
+        plus the drift where there is one, and hold the speeds for the next period."""
         x1, y1, theta1 = arc(self.x, self.y, self.theta, actuation.v, actuation.omega, period)
         disturbances = self.disturbances
         if disturbances is not None and disturbances.drifting:

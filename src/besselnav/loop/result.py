@@ -66,6 +66,7 @@ class LoopResult:
 
     @property
     def success(self) -> bool:
+        """Whether the run ended ``success``."""
         return self.status == "success"
 
     def with_path(self, period: float) -> LoopResult:

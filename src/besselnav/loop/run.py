@@ -96,6 +96,7 @@ class LoopSettings:
 
     @property
     def period(self) -> float:
+        """The control period ``1 / rate``, s."""
         return 1.0 / self.rate
 
 

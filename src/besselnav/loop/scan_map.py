@@ -74,10 +74,22 @@ class ScanMapReader:
         self._scan_k = -1
 
     def reset(self, start: Pose3) -> None:
+        """An empty costmap for the new run."""
         self.costmap = RollingCostmap(self.settings)
         self._scan_k = -1
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Update the costmap with each new scan at the odometry's estimate, and write
+        ``readings.surroundings`` (a circle of radius ``grow``, m, about each return the costmap
+        holds within ``sensing_range`` of the estimate), ``readings.distance`` (the scan's nearest
+        return less the robot's radius, m), ``readings.heading`` (the estimate's, rad) and
+        ``readings.costmap``.
+
+        Raises
+        ------
+        RuntimeError
+            If the odometry or the scan has not been written before it.
+        """
         estimate = readings.odometry
         scan = readings.scan
         if estimate is None or scan is None:
