@@ -136,6 +136,8 @@ class BesselTypeBasis:
     @property
     def models_motion(self) -> bool:
         # Only the true Bessel functions satisfy the recurrences that make G the integral of H.
+        """Whether ``X = G(theta) C`` is the path ``u1 = H(theta) C`` drives: True for the exact
+        Bessel functions only (the small-angle stand-in breaks the recurrences behind it)."""
         return self.exact
 
     def bessel(self, orders: NDArray[np.int_], theta: FloatArray | float) -> FloatArray:
@@ -148,6 +150,8 @@ class BesselTypeBasis:
         return np.asarray(jv(orders, theta), dtype=np.float64)
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:
+        """``G(theta)`` of eq. (1), shape ``theta.shape + (2, terms)``, m per unit coefficient
+        (:meth:`position_and_velocity`'s first half)."""
         return self.position_and_velocity(theta, terms)[0]
 
     def position_and_velocity(self, theta: ArrayLike, terms: int) -> tuple[FloatArray, FloatArray]:
@@ -191,6 +195,8 @@ class BesselTypeBasis:
         return x, y, w
 
     def velocity_row(self, theta: ArrayLike, terms: int) -> FloatArray:
+        """``H(theta) / a`` of eq. (3), entry ``i`` ``(2i+1) j_i(theta) theta^(i+1)``, shape
+        ``theta.shape + (terms,)``; a float or int ``theta`` gives shape ``(terms,)``."""
         if isinstance(theta, float | int):  # the controller's per-sample call: keep it lean
             th: Any = float(theta)
         else:
@@ -202,6 +208,14 @@ class BesselTypeBasis:
         # |dX/dtheta| = |sum (2i+1) C_i j_i(theta) theta^i|.  For real x and n >= 0,
         # |J_n(x)| <= min(1, |x/2|^n / n!); the small-angle j_n is that monomial itself.
         # Every term grows with |theta|, so evaluating at theta_max bounds the whole interval.
+        """Upper bound of ``|dX/dtheta| = |sum_i (2i+1) C_i j_i(theta) theta^i|`` (m/rad) over
+        ``|theta| <= theta_max``.
+
+        ``coefficients (..., N)`` broadcasts against ``theta_max``; the result has their broadcast
+        shape without the last axis.  Each term is bounded at ``|theta_max|`` with ``|J_n(x)| <=
+        min(1, |x/2|^n / n!)`` (the small-angle ``j_n`` is the monomial itself), so the bound holds
+        on the whole interval.
+        """
         terms = coefficients.shape[-1]
         top = np.abs(np.asarray(theta_max, dtype=np.float64))[..., None]
         power = top ** _ORDERS[1 : terms + 1]
@@ -216,6 +230,9 @@ class BesselTypeBasis:
         # dw/ds = theta dw/dtheta = sum (2i+1) C_i (theta^(i+1) J_i + theta^(i+2) J_(i-1)), from
         # d/dx [x^n J_n] = x^n J_(n-1); each term grows with |theta| once J_n is replaced by
         # min(1, |x/2|^n / n!).  The identity fails for the small-angle stand-in: no bound.
+        """Upper bound of ``|dw/ds|`` (``w = (H/a)(theta) C``, ``s = log|theta|``) over ``|theta|
+        <= theta_max``, broadcast as in :meth:`slope_bound`; None for the small-angle basis, for
+        which the identity ``d/dx [x^n J_n] = x^n J_(n-1)`` behind it fails."""
         if not self.exact:
             return None
         terms = coefficients.shape[-1]

@@ -56,9 +56,11 @@ class Slip:
 
     @property
     def active(self) -> bool:
+        """Whether any slip is applied (a non-zero noise or bias)."""
         return self.noise != 0.0 or self.bias != 0.0
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[disturbances.slip]`` table."""
         return {"noise": self.noise, "bias": self.bias}
 
 
@@ -78,6 +80,8 @@ class Kick:
             object.__setattr__(self, name, check.finite(f"kick.{name}", getattr(self, name)))
 
     def to_dict(self) -> dict[str, Any]:
+        """One ``[[disturbances.kicks]]`` entry of a scenario file: ``t, dx, dy, dtheta`` (s, m,
+        m, rad)."""
         return {"t": self.t, "dx": self.dx, "dy": self.dy, "dtheta": self.dtheta}
 
 
@@ -104,6 +108,7 @@ class RandomKicks:
 
     @property
     def active(self) -> bool:
+        """Whether any kick can come: a positive rate and a positive position or heading spread."""
         return self.rate > 0.0 and (self.position > 0.0 or self.heading > 0.0)
 
     def probability(self, period: float) -> float:
@@ -111,6 +116,7 @@ class RandomKicks:
         return -math.expm1(-self.rate * period)
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[disturbances.random_kicks]`` table."""
         return {"rate": self.rate, "position": self.position, "heading": self.heading}
 
 

@@ -51,6 +51,7 @@ class Feedback:
 
     @property
     def refit(self) -> bool:
+        """Whether the controller re-fits on position readings (``mode == "refit"``)."""
         return self.mode == "refit"
 
     def to_dict(self) -> dict[str, Any]:

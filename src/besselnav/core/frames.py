@@ -33,6 +33,7 @@ class Pose:
 
     @property
     def position(self) -> FloatArray:
+        """``(x, y)``, m, shape ``(2,)``."""
         return np.array([self.x, self.y], dtype=np.float64)
 
 
@@ -62,6 +63,7 @@ class Goal:
 
     @property
     def position(self) -> FloatArray:
+        """``(x, y)``, m, shape ``(2,)``."""
         return np.array([self.x, self.y], dtype=np.float64)
 
     def _rotation(self) -> FloatArray:

@@ -162,6 +162,8 @@ class LaserScanner:
         return generator.standard_normal(self.beams), generator.random(self.beams)
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[sensors.lidar]`` table (angles in degrees; ``rate``
+        only when set)."""
         data: dict[str, Any] = {
             "field_of_view": self.field_of_view,
             "beams": self.beams,

@@ -69,6 +69,7 @@ class OdometryNoise:
 
     @property
     def ideal(self) -> bool:
+        """Whether the odometry is exact (every error zero)."""
         return not (self.translation or self.rotation or self.turn or self.scale)
 
     def step(self, ds: float, dtheta: float, z1: float, z2: float) -> tuple[float, float]:
@@ -80,6 +81,7 @@ class OdometryNoise:
         return measured_ds, dtheta + spread * z2
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[sensors.odometry]`` table."""
         return {
             "translation": self.translation,
             "rotation": self.rotation,
@@ -118,6 +120,7 @@ class Gyro:
         return true_turn + self.bias * period + self.noise * math.sqrt(period) * z
 
     def to_dict(self) -> dict[str, Any]:
+        """Its ``noise`` (rad per square root of second) and ``bias`` (rad/s) as a plain dict."""
         return {"noise": self.noise, "bias": self.bias}
 
 

@@ -160,10 +160,12 @@ class PolynomialBasis:
 
     @property
     def name(self) -> str:
+        """``"polynomial"``, the name scenarios use for it."""
         return "polynomial"
 
     @property
     def models_motion(self) -> bool:
+        """True: ``X = K(theta) C`` is exactly the path its speed drives."""
         return True
 
     def position_matrix(self, theta: ArrayLike, terms: int) -> FloatArray:

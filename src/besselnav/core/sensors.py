@@ -124,6 +124,8 @@ class DistanceSensor:
         return np.asarray(reading, dtype=np.float64)
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[sensors.distance]`` table (``max_range`` only when
+        finite)."""
         data: dict[str, Any] = {"noise": self.noise, "bias": self.bias}
         if math.isfinite(self.max_range):
             data["max_range"] = self.max_range
@@ -164,13 +166,17 @@ class HeadingSensor:
 
     @property
     def ideal(self) -> bool:
+        """Whether every reading is the true heading (no noise, no bias)."""
         return self.noise == 0.0 and self.bias == 0.0
 
     @property
     def filtered(self) -> bool:
+        """Whether the readings go through a filter (``filter != "none"``)."""
         return self.filter != "none"
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[sensors.heading]`` table (the filter's only when
+        filtered)."""
         data: dict[str, Any] = {"noise": self.noise, "bias": self.bias}
         if self.filtered:  # shown only when configured: the paper's summaries keep their layout
             data["filter"] = self.filter
@@ -210,9 +216,12 @@ class PositionSensor:
 
     @property
     def ideal(self) -> bool:
+        """Whether every fix is the true position (no noise, no drift; the rate may still thin
+        them)."""
         return self.noise == 0.0 and self.drift == 0.0
 
     def to_dict(self) -> dict[str, Any]:
+        """The keys of a scenario file's ``[sensors.position]`` table (``rate`` only when set)."""
         data: dict[str, Any] = {"noise": self.noise, "drift": self.drift}
         if self.rate is not None:
             data["rate"] = self.rate
@@ -238,6 +247,8 @@ class Sensors:
 
     @property
     def ideal(self) -> bool:
+        """Whether every reading is exact: ideal distance, heading, position (or none) and
+        odometry (or none) sensors, and no laser scanner."""
         position_ideal = self.position is None or self.position.ideal
         return (
             self.distance.ideal
