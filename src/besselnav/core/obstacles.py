@@ -90,18 +90,24 @@ class Shape:
     PARAMETERS: ClassVar[Mapping[str, ParameterKind]]
 
     def to_dict(self) -> dict[str, Any]:
+        """``{"shape": SHAPE, parameter: value, ...}`` for every name of ``PARAMETERS``, arrays
+        and tuples as lists: what a scenario file would hold."""
         values = {name: getattr(self, name) for name in self.PARAMETERS}
         return {"shape": self.SHAPE, **{k: _plain(v) for k, v in values.items()}}
 
     def describe(self) -> str:
+        """One line for people: the shape's name and its parameters (``besselnav check``)."""
         values = self.to_dict()
         del values["shape"]
         return f"{self.SHAPE} " + ", ".join(f"{k} {_short(v)}" for k, v in values.items())
 
     def bounds(self) -> Bounds | None:
+        """None: unbounded unless a subclass says otherwise."""
         return None
 
     def outline(self, reach: float) -> FloatArray | None:
+        """None: nothing to draw but the clearance's zero level set unless a subclass says
+        otherwise."""
         return None
 
 
@@ -168,9 +174,12 @@ class Circle(Shape):
 
     @property
     def centre(self) -> FloatArray:
+        """``(x, y)``, m, shape ``(2,)``."""
         return np.array([self.x, self.y], dtype=np.float64)
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """``|X - centre| - radius`` (m) for points ``(..., 2)`` (m), shape ``(...)``; negative
+        inside."""
         offset = np.asarray(points, dtype=np.float64) - self.centre
         return np.asarray(np.hypot(offset[..., 0], offset[..., 1]) - self.radius)
 
@@ -179,17 +188,27 @@ class Circle(Shape):
         return -self.clearance(points)
 
     def in_goal_frame(self, goal: Goal) -> Circle:
+        """The same disc with its centre in ``goal``'s frame."""
         cx, cy = goal.to_goal_frame(self.centre)
         return Circle(float(cx), float(cy), self.radius)
 
     def grown(self, by: float) -> Circle:
+        """The disc of radius ``radius + by`` (``by`` m).
+
+        Raises
+        ------
+        ParameterError
+            If ``by`` is negative or not finite.
+        """
         return Circle(self.x, self.y, self.radius + check.non_negative("by", by))
 
     def bounds(self) -> Bounds:
+        """``(xmin, xmax, ymin, ymax)`` of the disc, m."""
         r = self.radius
         return (self.x - r, self.x + r, self.y - r, self.y + r)
 
     def describe(self) -> str:
+        """One line for people: centre and radius."""
         return f"circle centre ({self.x:g}, {self.y:g}) radius {self.radius:g} m"
 
 
@@ -240,6 +259,9 @@ class Polygon(Shape):
         return hash((self.vertices.shape, self.vertices.tobytes(), self.margin))
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """Signed distance (m) from points ``(..., 2)`` (m) to the polygon's edges, less
+        ``margin``, shape ``(...)``: negative inside by the even-odd rule, the same to the bit
+        for either orientation and any first vertex."""
         pts = np.asarray(points, dtype=np.float64)
         start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
         edge = end - start
@@ -263,22 +285,35 @@ class Polygon(Shape):
     def in_goal_frame(self, goal: Goal) -> Polygon:
         # A rigid motion keeps a simple polygon simple; only its rounding could make a sliver
         # (a valid polygon of almost no area) fail the crossing test again, mid-run.
+        """The same polygon with its vertices in ``goal``'s frame (not checked for simplicity
+        again: a rigid motion keeps it simple)."""
         moved = object.__new__(Polygon)
         moved._set(np.array(goal.to_goal_frame(self.vertices), dtype=np.float64), self.margin)
         return moved
 
     def grown(self, by: float) -> Polygon:
+        """The same vertices with ``margin + by`` (``by`` m).
+
+        Raises
+        ------
+        ParameterError
+            If ``by`` is negative or not finite.
+        """
         return Polygon(self.vertices, self.margin + check.non_negative("by", by))
 
     def bounds(self) -> Bounds:
+        """``(xmin, xmax, ymin, ymax)`` of the vertices widened by ``margin``, m."""
         low = self.vertices.min(axis=0) - self.margin
         high = self.vertices.max(axis=0) + self.margin
         return (float(low[0]), float(high[0]), float(low[1]), float(high[1]))
 
     def outline(self, reach: float) -> FloatArray:
+        """The vertices, shape ``(n + 1, 2)``, the first repeated last (the margin is not drawn;
+        ``reach`` is not used)."""
         return np.vstack([self.vertices, self.vertices[:1]])
 
     def describe(self) -> str:
+        """One line for people: the vertex count and the margin."""
         return f"polygon of {len(self.vertices)} vertices, margin {self.margin:g} m"
 
 
@@ -318,6 +353,8 @@ class Wall(Shape):
         object.__setattr__(self, "margin", check.non_negative("obstacle.margin", self.margin))
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """The distance (m) of points ``(..., 2)`` (m) in front of the line along ``normal``,
+        less ``margin``, shape ``(...)``; negative behind."""
         offset = np.asarray(points, dtype=np.float64) - np.asarray(self.point)
         # Written out, not ``offset @ normal``: a matrix product rounds one point and a batch of
         # them differently (BLAS), and the per-sample loop's clearance of a point must be the
@@ -326,19 +363,30 @@ class Wall(Shape):
         return np.asarray(offset[..., 0] * nx + offset[..., 1] * ny - self.margin)
 
     def in_goal_frame(self, goal: Goal) -> Wall:
+        """The same wall with its point and normal in ``goal``'s frame."""
         px, py = goal.to_goal_frame(np.asarray(self.point))
         # A direction rotates like a point about the origin of the frame change.
         nx, ny = goal.to_goal_frame(np.asarray(self.normal) + goal.position)
         return Wall((float(px), float(py)), (float(nx), float(ny)), self.margin)
 
     def grown(self, by: float) -> Wall:
+        """The same line with ``margin + by`` (``by`` m).
+
+        Raises
+        ------
+        ParameterError
+            If ``by`` is negative or not finite.
+        """
         return Wall(self.point, self.normal, self.margin + check.non_negative("by", by))
 
     def outline(self, reach: float) -> FloatArray:
+        """The wall's line from ``reach`` m on one side of ``point`` to ``reach`` m on the other,
+        shape ``(2, 2)`` (the margin is not drawn)."""
         (px, py), (nx, ny) = self.point, self.normal
         return np.array([(px - ny * reach, py + nx * reach), (px + ny * reach, py - nx * reach)])
 
     def describe(self) -> str:
+        """One line for people: the point, the normal and the margin."""
         (px, py), (nx, ny) = self.point, self.normal
         return (
             f"wall through ({px:g}, {py:g}) facing ({nx:.3g}, {ny:.3g}), margin {self.margin:g} m"
