@@ -51,9 +51,16 @@ class Rule(Protocol):
 
     def at_hit(
         self, theta: float, coefficients: FloatArray, switches: int, hit_uncertainty: float = 0.0
-    ) -> Outcome: ...
+    ) -> Outcome:
+        """The outcome of a hit at heading ``theta`` (rad, goal frame) with coefficients
+        ``coefficients`` (shape ``(N,)``) after ``switches`` switches, ``hit_uncertainty`` (m)
+        the hit's own (:meth:`BoundaryRule.at_hit`)."""
+        ...
 
-    def root_uncertainty(self, theta: float, coefficients: FloatArray) -> float: ...
+    def root_uncertainty(self, theta: float, coefficients: FloatArray) -> float:
+        """How far (m) the place of a polished root at ``theta`` (rad) is unknown
+        (:meth:`BoundaryRule.root_uncertainty`)."""
+        ...
 
 
 @dataclass(frozen=True, slots=True)

@@ -59,6 +59,8 @@ class CircleEstimate:
         return Circle(self.x, self.y, self.radius + grow)
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """``|p - centre| - radius`` (m) for points ``(..., 2)`` (m), shape ``(...)``; negative
+        inside."""
         p = np.asarray(points, dtype=np.float64)
         return np.asarray(np.hypot(p[..., 0] - self.x, p[..., 1] - self.y) - self.radius)
 
@@ -73,9 +75,12 @@ class WallEstimate:
     spread: float
 
     def region(self, grow: float) -> Wall:
+        """The estimate as a region, grown by ``grow`` m (the wall's margin)."""
         return Wall(self.point, self.normal, grow)
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """``dot(normal, p - point)`` (m) for points ``(..., 2)`` (m), shape ``(...)``; negative
+        behind."""
         p = np.asarray(points, dtype=np.float64) - np.asarray(self.point)
         return np.asarray(p @ np.asarray(self.normal))
 

@@ -31,13 +31,19 @@ class Controller(Protocol):
     """
 
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The name the benchmark knows it by."""
+        ...
 
     @property
-    def sensors(self) -> tuple[str, ...]: ...
+    def sensors(self) -> tuple[str, ...]:
+        """The names of the sensors it reads."""
+        ...
 
     @property
-    def map_given(self) -> bool: ...
+    def map_given(self) -> bool:
+        """Whether it is given the whole map at the start (``task.regions``)."""
+        ...
 
     ending: str | None
 

@@ -100,12 +100,16 @@ class DynamicWindow:
         self._times = np.arange(1, math.ceil(s.horizon / s.step - 1e-9) + 1) * s.step
 
     def reset(self, task: Task) -> None:
+        """Take the goal and the limits of ``task``; clear the ending and the counter."""
         self.ending = None
         self.goal = task.goal
         self.limits = task.limits
         self.no_admissible = 0
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The best-scoring ``(v, omega)`` (m/s, rad/s) of the window's grid around the applied
+        speeds, among those that can stop within their arc's clearance; without one, the hardest
+        braking along the applied curvature (counted ``no_admissible``)."""
         pose, sensing = readings.pose, readings
         assert pose is not None
         s, limits, period = self.settings, self.limits, sensing.period
@@ -180,4 +184,5 @@ class DynamicWindow:
         return np.asarray(np.pi - bearing, dtype=np.float64)
 
     def counters(self) -> dict[str, int]:
+        """``{"no_admissible": n}``: the samples with no admissible velocity."""
         return {"no_admissible": self.no_admissible}

@@ -124,6 +124,8 @@ class DwaPlanned(DynamicWindow):
         self._dist = np.zeros(0)
 
     def reset(self, task: Task) -> None:
+        """``dwa``'s reset, and the task's route with its path handler (the local path's window
+        the sensing range)."""
         super().reset(task)
         self.route = self.route_of(task)
         window = task.sensing_range
@@ -131,6 +133,7 @@ class DwaPlanned(DynamicWindow):
         self.local = None
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """``dwa``'s command scored with the path critics on the local path at the current pose."""
         pose = readings.pose
         assert self.handler is not None and pose is not None
         self.local = self.handler.local((pose[0], pose[1]))

@@ -244,6 +244,15 @@ class Mppi:
         return None
 
     def reset(self, task: Task) -> None:
+        """Take the task's limits, goal, route and period (nav2's ``model_dt``), seed the run's
+        generator (:func:`task_generator`) and clear the sequence and the counters.
+
+        Raises
+        ------
+        ParameterError
+            If ``inflation_radius`` does not exceed the task's robot radius, or a speed, turn-rate
+            or acceleration limit is infinite (the sampling spreads are shares of them).
+        """
         s, limits = self.settings, task.limits
         self.reach = s.inflation_radius - task.robot_radius
         if self.reach <= 0.0:
@@ -282,6 +291,10 @@ class Mppi:
         self.last = (0.0, 0.0)
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The first ``(v, omega)`` (m/s, rad/s) of the sequence after ``iteration_count`` MPPI
+        iterations from the reachable speeds; an invalid sequence is restarted (counted
+        ``fallbacks``) up to ``retry_attempt_limit`` times, after which the robot stops (counted
+        ``failures``)."""
         s, limits, sensing, pose = self.settings, self.limits, readings, readings.pose
         assert pose is not None
         period = sensing.period
@@ -447,6 +460,8 @@ class Mppi:
         return bool((seen.clearance(np.stack([x[0], y[0]], axis=-1)) > 0.0).all())
 
     def counters(self) -> dict[str, int]:
+        """``{"fallbacks": n, "failures": m}``: restarts of the sequence and samples it gave up
+        on."""
         return {"fallbacks": self.fallbacks, "failures": self.failures}
 
 

@@ -119,13 +119,17 @@ class Polar:
         self.direction = 1.0
 
     def reset(self, task: Task) -> None:
+        """Take the goal pose (:func:`goal_pose`) and the start direction
+        (:func:`start_direction`) of ``task``."""
         self.ending = None
         self.goal = goal_pose(task)
         self.direction = start_direction(task)
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """:func:`polar_law` at the true pose: ``(v, omega)``, m/s and rad/s."""
         assert readings.pose is not None
         return polar_law(readings.pose, self.goal, self.gains, self.direction)
 
     def counters(self) -> dict[str, int]:
+        """No counters: ``{}``."""
         return {}

@@ -119,6 +119,13 @@ class PolarCBF:
         return {**self.__dict__, "_settings": None}
 
     def reset(self, task: Task) -> None:
+        """Take the goal pose, the start direction and the limits of ``task``; clear the counters.
+
+        Raises
+        ------
+        ParameterError
+            If ``gamma T > 1`` for the task's period ``T``.
+        """
         if self.barrier.gamma * task.period > 1.0:
             raise check.ParameterError(
                 "gamma", f"gamma T must be <= 1 (T = {task.period} s), got {self.barrier.gamma}"
@@ -130,6 +137,8 @@ class PolarCBF:
         self._limits = task.limits
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The polar law's command at the true pose through the barrier's QP (:meth:`filter`;
+        ``(0, 0)`` where it fails): ``(v, omega)``, m/s and rad/s."""
         pose = readings.pose
         assert pose is not None
         nominal = polar_law(pose, self.goal, self.gains, self.direction)
@@ -192,6 +201,8 @@ class PolarCBF:
         return min(max(v, v_lo), v_hi), min(max(w, w_lo), w_hi)
 
     def counters(self) -> dict[str, int]:
+        """``{"qp_solves": n, "qp_infeasible": m}``: the QPs solved and those that failed (the
+        robot then stopped)."""
         return {"qp_solves": self.solves, "qp_infeasible": self.infeasible}
 
 

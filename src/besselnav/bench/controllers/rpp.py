@@ -231,6 +231,14 @@ class RegulatedPurePursuit:
         self.rotating = self.collision_ahead = 0
 
     def reset(self, task: Task) -> None:
+        """Take the task's limits, robot radius and route, with its path handler; clear the
+        counters.
+
+        Raises
+        ------
+        ParameterError
+            If ``inflation_radius`` does not exceed the task's robot radius.
+        """
         if self.settings.inflation_radius <= task.robot_radius:
             raise check.ParameterError(
                 "inflation_radius",
@@ -245,6 +253,11 @@ class RegulatedPurePursuit:
         self.rotating = self.collision_ahead = 0
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The pure-pursuit command ``(v, omega)`` (m/s, rad/s) to the look-ahead point of the
+        local path: a turn on the spot while the point's bearing exceeds
+        ``rotate_to_heading_min_angle`` (counted ``rotating``), else the regulated speed along
+        the arc through it; ``(0, 0)`` where that arc meets a region within the look-ahead
+        (counted ``collision_ahead``)."""
         s, sensing, pose = self.settings, readings, readings.pose
         assert self.handler is not None and pose is not None and sensing.distance is not None
         local = self.handler.local((pose[0], pose[1]))
@@ -327,4 +340,6 @@ class RegulatedPurePursuit:
         return bool((seen.clearance(np.array(points)) <= 0.0).any())
 
     def counters(self) -> dict[str, int]:
+        """``{"rotating": n, "collision_ahead": m}``: the samples turning on the spot and stopped
+        for a collision ahead."""
         return {"rotating": self.rotating, "collision_ahead": self.collision_ahead}
