@@ -239,6 +239,7 @@ class LocalPath:
 
     @property
     def length(self) -> float:
+        """The local path's length along it, m."""
         return float(self.along[-1])
 
 

@@ -29,6 +29,8 @@ class Progress:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace, stream: TextIO | None = None) -> Progress:
+        """Shown unless ``--quiet``, when ``--progress`` asks or ``stream`` (default stderr) is a
+        terminal."""
         stream = stream if stream is not None else sys.stderr
         return cls(not args.quiet and (args.progress or stream.isatty()), stream)
 
@@ -85,6 +87,7 @@ class Bar:
             self._bar.set_description_str(label)
 
     def close(self) -> None:
+        """Stop the clock and close the bar (nothing to do when it is not shown)."""
         if self._bar is not None:
             self._stop.set()
             self._ticker.join()

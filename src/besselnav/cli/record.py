@@ -52,6 +52,13 @@ class BagFile:
         self.written = False
 
     def write(self, recording: Any) -> None:
+        """Write ``recording`` (:func:`besselnav.ros.bag.write_bag`) to the temporary name.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``--record`` when the file cannot be written.
+        """
         from ..ros.bag import write_bag
 
         try:
@@ -63,10 +70,12 @@ class BagFile:
         self.written = True
 
     def commit(self) -> None:
+        """Rename the temporary bag to ``path``, if one was written."""
         if self.written:
             os.replace(self.temporary, self.path)
 
     def discard(self) -> None:
+        """Remove the temporary bag, if there is one (errors ignored)."""
         with contextlib.suppress(OSError):
             self.temporary.unlink(missing_ok=True)
 

@@ -88,6 +88,7 @@ class Edits:
         self.running = threading.Lock()
 
     def arrived(self, edit: int) -> None:
+        """Note that edit number ``edit`` has arrived (the newest seen is kept)."""
         with self._seen:
             self.latest = max(self.latest, edit)
 
@@ -121,13 +122,16 @@ class ExploreServer(ThreadingHTTPServer):
 
     @property
     def port(self) -> int:
+        """The TCP port it listens on (the one chosen when it was started with 0)."""
         return int(self.server_address[1])
 
     @property
     def url(self) -> str:
+        """The page's address, ``http://127.0.0.1:PORT/``."""
         return f"http://{HOST}:{self.port}/"
 
     def allowed_hosts(self) -> set[str]:
+        """The ``Host`` values a request may carry: ``127.0.0.1:PORT`` and ``localhost:PORT``."""
         return {f"{HOST}:{self.port}", f"localhost:{self.port}"}
 
     def handle_error(self, request: Any, client_address: Any) -> None:
@@ -157,13 +161,18 @@ class Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
 
     def log_message(self, format: str, *args: Any) -> None:
+        """Print one line per request on stderr, only when the server was started with ``log``."""
         if self.server.log:
             sys.stderr.write(f"besselnav explore: {format % args}\n")
 
     def do_GET(self) -> None:
+        """Answer a GET: the page's files and ``/api/initial`` (the module docstring), refusals
+        as JSON."""
         self._answer(self._get)
 
     def do_POST(self) -> None:
+        """Answer a POST: ``/api/simulate``, ``/api/save`` and ``/api/load`` (the module
+        docstring), refusals as JSON."""
         self._answer(self._post)
 
     def _answer(self, handle: Any) -> None:
