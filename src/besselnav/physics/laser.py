@@ -103,6 +103,8 @@ class RayLaser:
         return out
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.scan``: a new scan from the true pose at every sample
+        (:meth:`ranges`)."""
         ranges = self.ranges((sample.x, sample.y, sample.theta))
         readings.scan = Scan(sample.k, self.angles, ranges, (self.offset, 0.0), self.max_range)
 

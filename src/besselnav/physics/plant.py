@@ -63,6 +63,7 @@ class Contact:
     pose: Pose3
 
     def to_dict(self) -> dict[str, Any]:
+        """Its fields as plain JSON values (the pose as a list)."""
         return {
             "k": self.k,
             "t": self.t,
@@ -180,6 +181,8 @@ class MujocoPlant:
     # -- the protocol ---------------------------------------------------------------------------
 
     def reset(self, pose: Pose3) -> None:
+        """Place the robot's body at ``pose`` (m, m, rad), at rest (MuJoCo's data
+        reset), with no contact and the gyro's integral at zero."""
         mujoco, model, data = self._mujoco, self.model, self.data
         mujoco.mj_resetData(model, data)
         x, y, theta = (float(c) for c in pose)
@@ -194,9 +197,20 @@ class MujocoPlant:
         self.gyro_turn = 0.0
 
     def disturb(self, k: int, t: float) -> bool:
+        """Nothing: the physics plant applies no kicks (False)."""
         return False
 
     def actuate(self, k: int, command: tuple[float, float], period: float) -> Actuation:
+        """Send the limits' delivery of ``command`` ``(v, omega)`` (m/s, rad/s) to the wheels as
+        speeds and step the physics over ``period`` (s), keeping the end pose and the first contact;
+        the body speeds returned are those of the arc from the pose to the end pose (its turn over
+        ``period``, its chord), which slip and contact may make differ from what was sent.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``timestep`` when ``period`` is not a whole number of physics steps.
+        """
         sent = self.limits.deliver(
             command, (self.sent.v, self.sent.omega), (self.sent.left, self.sent.right), period
         )
@@ -216,6 +230,7 @@ class MujocoPlant:
         return Actuation(sent, v, omega)
 
     def move(self, actuation: Actuation, period: float) -> None:
+        """Take the end pose the physics reached in :meth:`actuate`, and hold its speeds."""
         self.x, self.y, self.theta = self._end
         self.held, self.sent = (actuation.v, actuation.omega), actuation.sent
 

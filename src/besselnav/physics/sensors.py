@@ -43,10 +43,15 @@ class WheelOdometry:
         self._angles = (0.0, 0.0)
 
     def reset(self, start: Pose3) -> None:
+        """Start the estimate at ``start`` (m, m, rad) and the encoders' count from their angles
+        now."""
         self.pose = start
         self._angles = self.plant.encoders
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.odometry`` (m, m, rad): the estimate moved along the arc of the
+        encoders' increments since the last reading (the model's wheel radius and effective
+        track)."""
         left, right = self.plant.encoders
         d_left, d_right = left - self._angles[0], right - self._angles[1]
         self._angles = (left, right)
@@ -70,9 +75,13 @@ class Gyro:
         self.start = 0.0
 
     def reset(self, start: Pose3) -> None:
+        """The integrated heading starts at the heading of ``start``, rad."""
         self.start = float(start[2])
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.yaw_rate`` (rad/s, the IMU's at the sample) and
+        ``readings.imu_heading`` (rad, the start heading plus the yaw rate integrated at every
+        physics step)."""
         readings.yaw_rate = self.plant.yaw_rate  # type: ignore[attr-defined]
         readings.imu_heading = self.start + self.plant.gyro_turn  # type: ignore[attr-defined]
 
@@ -97,10 +106,14 @@ class OdometryPosition(PositionReader):
         self.wheels = WheelOdometry(plant)
 
     def reset(self, start: Pose3) -> None:
+        """:meth:`PositionReader.reset`, and the wheel odometry started at ``start``."""
         super().reset(start)
         self.wheels.reset(start)
 
     def read(self, sample: Sample, readings: Readings) -> None:
+        """Write ``readings.position`` (m, m) at the samples the rate gives: the wheel odometry's
+        position with the sensor's noise (no added walk).  The odometry's own estimate is kept
+        apart: ``readings.odometry`` is not written."""
         own = Readings(readings.k, readings.t, readings.period, readings.applied)
         self.wheels.read(sample, own)
         assert own.odometry is not None
