@@ -204,6 +204,7 @@ class Planner:
 
     @property
     def map(self) -> RegionSet:
+        """The map it plans over (:attr:`known_map`)."""
         return self._map
 
     @property

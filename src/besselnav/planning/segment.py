@@ -109,6 +109,8 @@ class PackedMap:
 
     @classmethod
     def of(cls, regions: RegionSet) -> PackedMap:
+        """``regions`` packed: its circles, its walls as rows ``(n_x, n_y, dot(n, point) +
+        margin)`` and its other regions kept as they are."""
         walls = [r for r in regions.others if isinstance(r, Wall)]
         rows = np.array(
             [[*w.normal, float(np.dot(w.normal, w.point)) + w.margin] for w in walls],
@@ -169,6 +171,9 @@ class Lattice:
 
     @classmethod
     def build(cls, basis: Basis, terms: int, smallest: float, per_sign: int) -> Lattice:
+        """The lattice of ``per_sign`` magnitudes of ``theta0`` (rad), log-spaced from
+        ``smallest`` to ``pi``, of each sign, with the screening grids of ``basis`` at ``terms``
+        terms for each (:func:`headings_many`)."""
         magnitudes = np.geomspace(smallest, math.pi, per_sign)
         values = np.concatenate([magnitudes, -magnitudes])
         grids = tuple(headings_many(basis, terms, [float(v) for v in values]))

@@ -55,6 +55,7 @@ class ShortestPath:
 
     @property
     def connected(self) -> bool:
+        """Whether the goal can be reached (the length is finite)."""
         return math.isfinite(self.length)
 
 
@@ -63,12 +64,19 @@ class Obstacles(Protocol):
     clearance (:class:`RegionMap`, or the benchmark's ``World``)."""
 
     @property
-    def regions(self) -> tuple[Region, ...]: ...
+    def regions(self) -> tuple[Region, ...]:
+        """Every region of the map."""
+        ...
 
     @property
-    def circles(self) -> tuple[FloatArray, FloatArray]: ...
+    def circles(self) -> tuple[FloatArray, FloatArray]:
+        """The circles' centres ``(n, 2)`` and radii ``(n,)``, m."""
+        ...
 
-    def clearance(self, points: ArrayLike) -> FloatArray: ...
+    def clearance(self, points: ArrayLike) -> FloatArray:
+        """The map's clearance (m) at points ``(..., 2)`` (m), shape ``(...)``: the least over
+        its regions, negative inside one."""
+        ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,9 +92,12 @@ class RegionMap:
 
     @property
     def circles(self) -> tuple[FloatArray, FloatArray]:
+        """The circles' centres ``(n, 2)`` and radii ``(n,)``, m."""
         return self.packed.centres, self.packed.radii
 
     def clearance(self, points: ArrayLike) -> FloatArray:
+        """The regions' clearance (m) at points ``(..., 2)`` (m), shape ``(...)``
+        (:meth:`besselnav.core.obstacles.RegionSet.clearance`)."""
         return self.packed.clearance(points)
 
 
