@@ -33,6 +33,7 @@ class SwitchEvent:
     condition: float
 
     def to_dict(self) -> dict[str, Any]:
+        """Its fields as JSON holds them, without ``condition``."""
         return {
             "t": self.t,
             "theta": self.theta,
@@ -157,10 +158,12 @@ class SimulationResult:
 
     @property
     def basis(self) -> str:
+        """The name of the scenario's basis (``"bessel"``, ``"small-angle"``, ``"polynomial"``)."""
         return self.scenario.controller.basis.name
 
     @property
     def switches(self) -> int:
+        """The number of switches of eq. (6) (one per event)."""
         return len(self.events)
 
     @property

@@ -99,32 +99,43 @@ class Messages:
         self.T = ts.types
 
     def time(self, ns: int) -> Any:
+        """``builtin_interfaces/msg/Time`` of ``ns`` nanoseconds."""
         return self.T["builtin_interfaces/msg/Time"](
             sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000
         )
 
     def header(self, ns: int, frame: str) -> Any:
+        """``std_msgs/msg/Header`` stamped ``ns`` (nanoseconds) in frame ``frame``."""
         return self.T["std_msgs/msg/Header"](stamp=self.time(ns), frame_id=frame)
 
     def vector(self, x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
+        """``geometry_msgs/msg/Vector3`` ``(x, y, z)``."""
         return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
 
     def quaternion(self, yaw: float) -> Any:
         # A rotation about z by the heading: (0, 0, sin(yaw / 2), cos(yaw / 2)).
+        """``geometry_msgs/msg/Quaternion`` of a rotation by ``yaw`` (rad) about z: ``(0, 0,
+        sin(yaw/2), cos(yaw/2))``."""
         return self.T["geometry_msgs/msg/Quaternion"](
             x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)
         )
 
     def pose(self, x: float, y: float, yaw: float, z: float = 0.0) -> Any:
+        """``geometry_msgs/msg/Pose`` at ``(x, y, z)`` (m) facing ``yaw`` (rad)."""
         point = self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z))
         return self.T["geometry_msgs/msg/Pose"](position=point, orientation=self.quaternion(yaw))
 
     def twist(self, v: float, omega: float) -> Any:
+        """``geometry_msgs/msg/Twist`` of forward speed ``v`` (m/s, linear x) and turn rate
+        ``omega`` (rad/s, angular z)."""
         return self.T["geometry_msgs/msg/Twist"](
             linear=self.vector(v), angular=self.vector(z=omega)
         )
 
     def odometry(self, ns: int, frame: str, pose: FloatArray, velocity: FloatArray) -> Any:
+        """``nav_msgs/msg/Odometry`` stamped ``ns`` in ``frame``, child ``base_link``: ``pose``
+        ``(x, y, theta)`` (m, m, rad) and ``velocity`` ``(v, omega)`` (m/s, rad/s), with zero
+        covariances."""
         covariance = np.zeros(36, dtype=np.float64)
         return self.T["nav_msgs/msg/Odometry"](
             header=self.header(ns, frame),
@@ -138,6 +149,8 @@ class Messages:
         )
 
     def transform(self, ns: int, parent: str, child: str, x: float, y: float, yaw: float) -> Any:
+        """``geometry_msgs/msg/TransformStamped`` of ``child`` in ``parent`` at ``(x, y)`` (m)
+        turned by ``yaw`` (rad), stamped ``ns``."""
         return self.T["geometry_msgs/msg/TransformStamped"](
             header=self.header(ns, parent),
             child_frame_id=child,
@@ -147,12 +160,15 @@ class Messages:
         )
 
     def path(self, record: PathRecord) -> Any:
+        """``nav_msgs/msg/Path`` of ``record``'s poses in the map frame, stamped at ``record.t``."""
         ns = nanoseconds(record.t)
         stamped = self.T["geometry_msgs/msg/PoseStamped"]
         poses = [stamped(header=self.header(ns, MAP), pose=self.pose(*p)) for p in record.poses]
         return self.T["nav_msgs/msg/Path"](header=self.header(ns, MAP), poses=poses)
 
     def scan(self, scan: Any) -> Any:
+        """``sensor_msgs/msg/LaserScan`` of ``scan`` (a :class:`besselnav.ros.recording.Scan`) in
+        the laser frame, every beam at the scan's instant, no intensities."""
         ranges = np.asarray(scan.ranges, dtype=np.float32)
         return self.T["sensor_msgs/msg/LaserScan"](
             header=self.header(nanoseconds(scan.t), LASER),
@@ -168,6 +184,9 @@ class Messages:
         )
 
     def markers(self, recording: Recording, reach: float) -> Any:
+        """``visualization_msgs/msg/MarkerArray`` of the recording's regions in the map frame: a
+        cylinder for a circle, a line strip of its outline for another shape (a wall's line
+        ``reach`` m each way), none for a shape without an outline."""
         Marker = self.T["visualization_msgs/msg/Marker"]
         colour = self.T["std_msgs/msg/ColorRGBA"](*REGION_RGBA)
         point = self.T["geometry_msgs/msg/Point"]
