@@ -140,10 +140,13 @@ class Nav2Parameters:
 
     @property
     def limits(self) -> MotionLimits:
+        """The limits model of ``max_vel_x``, ``max_vel_theta``, ``acc_lim_x`` and
+        ``acc_lim_theta``."""
         return MotionLimits(self.max_vel_x, self.max_vel_theta, self.acc_lim_x, self.acc_lim_theta)
 
     @property
     def period(self) -> float:
+        """The control period ``1 / controller_frequency``, s."""
         return 1.0 / self.controller_frequency
 
 
@@ -155,6 +158,8 @@ class PlanRoute(Planner):
     given: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def plan_route(self, start: tuple[float, float]) -> Route | None:
+        """The route from ``start`` (m): straight to the plan's point nearest it, then along the
+        plan from there, resampled at ``settings.spacing`` (m); never None."""
         points = np.asarray(self.given, dtype=np.float64)
         here = np.asarray(start, dtype=np.float64)
         nearest = int(np.argmin(np.hypot(*(points - here).T)))

@@ -257,10 +257,13 @@ class Listening:
         return getattr(self.__dict__["inner"], name)
 
     def reset(self, task: Any) -> None:
+        """Forget the poses and scans kept, and reset the wrapped controller for ``task``."""
         self.poses, self.scans = [], []
         self.inner.reset(task)
 
     def compute_command(self, readings: Any) -> tuple[float, float]:
+        """Keep the sample's pose (the given, else the odometry's; None without either) and a new
+        scan, and return the wrapped controller's command ``(v, omega)`` (m/s, rad/s)."""
         given = readings.pose if readings.pose is not None else readings.odometry
         self.poses.append(
             None if given is None else (float(given[0]), float(given[1]), float(given[2]))

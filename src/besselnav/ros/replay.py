@@ -284,6 +284,7 @@ class Replayed:
 
     @property
     def t(self) -> FloatArray:
+        """The times of the replayed odometry messages, s, shape ``(k,)``."""
         return self.recorded.t[: len(self.commands)]
 
     def recorded_commands(self) -> FloatArray | None:
