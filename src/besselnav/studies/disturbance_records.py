@@ -46,9 +46,11 @@ class Variant:
 
     @property
     def label(self) -> str:
+        """One line for people, e.g. ``"feedback refit, filter kalman"``."""
         return f"feedback {self.feedback}, filter {self.heading_filter}"
 
     def to_dict(self) -> dict[str, str]:
+        """``{"feedback": ..., "filter": ...}``."""
         return {"feedback": self.feedback, "filter": self.heading_filter}
 
 
@@ -112,9 +114,11 @@ class StudyRun:
 
     @property
     def variant(self) -> Variant:
+        """The run's :class:`Variant` (its feedback and heading filter)."""
         return Variant(self.feedback, self.heading_filter)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field by name, ``heading_filter`` as ``filter`` (SI units)."""
         data = {field.name: getattr(self, field.name) for field in dataclasses.fields(self)}
         data["filter"] = data.pop("heading_filter")
         return data
@@ -134,6 +138,8 @@ class StudyPoint:
     statuses: dict[str, int]
 
     def to_dict(self) -> dict[str, Any]:
+        """Its fields as JSON-ready data, the variant's keys inline, ``minimum`` and ``maximum``
+        as ``min`` and ``max`` (m)."""
         return {
             "kind": self.kind,
             "size": self.size,
@@ -180,6 +186,7 @@ class DisturbanceStudy:
 
     @property
     def kinds(self) -> tuple[str, ...]:
+        """The names of the kinds of disturbance run, in the order of ``sizes``."""
         return tuple(self.sizes)
 
     def runs_of(self, kind: str, size: float, variant: Variant) -> list[StudyRun]:

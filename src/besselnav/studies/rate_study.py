@@ -81,6 +81,7 @@ class RatePoint:
     saturated_fraction: float | None
 
     def to_dict(self) -> dict[str, Any]:
+        """The point's values under the names of :data:`CSV_COLUMNS` (SI units)."""
         return {name: getattr(self, name) for name in CSV_COLUMNS}
 
 
@@ -94,6 +95,7 @@ class RateStudy:
 
     @property
     def rates(self) -> np.ndarray[Any, np.dtype[np.float64]]:
+        """The points' rates, Hz, shape ``(n,)``."""
         return np.array([p.rate for p in self.points])
 
     def column(self, name: str) -> np.ndarray[Any, np.dtype[np.float64]]:

@@ -47,6 +47,9 @@ class Sweep:
     kernel_seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
+        """The sweep's summary as JSON-ready data: the scenario, the settings, the number of
+        cases, the count of each status, the number of fallbacks, and the times (s;
+        ``cases_per_second`` None when no time was measured)."""
         counts = self.result.counts()
         return {
             "scenario": self.scenario.to_dict(),
