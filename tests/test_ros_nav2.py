@@ -209,3 +209,45 @@ def test_bad_parameters_and_plans_are_named() -> None:
     controller.set_plan(STRAIGHT)
     with pytest.raises(ParameterError, match=r"^pose: must be a finite number"):
         controller.compute_velocity_commands((math.inf, 0.0, 0.0), (0.0, 0.0))
+
+
+def test_the_distance_reading_is_the_clearance_at_the_pose_it_is_given(monkeypatch) -> None:
+    """What the wrapped controller reads as its distance (its contact fallback's input): at each
+    call, the clearance of the pose nav2 gave from the obstacles it was told of, here worked
+    out by hand for each shape (a disc, a square with a margin, a wall), and ``inf`` without
+    obstacles."""
+    from besselnav.controllers.planned import PlannedBessel
+    from besselnav.core.obstacles import Polygon, Wall
+
+    read: list[float] = []
+    compute = PlannedBessel.compute_command
+
+    def spy(self: PlannedBessel, readings: Any) -> tuple[float, float]:
+        read.append(readings.distance)
+        return compute(self, readings)
+
+    monkeypatch.setattr(PlannedBessel, "compute_command", spy)
+
+    def by_hand(x: float, y: float) -> list[float]:
+        disc = math.hypot(x - 1.0, y + 0.7) - 0.3
+        dx, dy = max(2.5 - x, 0.0, x - 3.0), max(0.6 - y, 0.0, y - 1.1)
+        inside = -min(x - 2.5, 3.0 - x, y - 0.6, 1.1 - y)
+        square = (math.hypot(dx, dy) if dx or dy else inside) - 0.05
+        wall = (2.9 - y) - 0.1  # the line y = 2.9, free space below it
+        return [disc, square, wall]
+
+    obstacles = (
+        Circle(1.0, -0.7, 0.3),
+        Polygon([(2.5, 0.6), (3.0, 0.6), (3.0, 1.1), (2.5, 1.1)], margin=0.05),
+        Wall((0.0, 2.9), (0.0, -2.0), margin=0.1),
+    )
+    poses, _ = drive(ready({"obstacles": obstacles}, plan=CORNER), (0.0, 0.0, 0.0), 400)
+    assert len(read) == 400
+    expected = np.array([by_hand(x, y) for x, y, _ in poses[:-1]])
+    assert np.array(read) == pytest.approx(expected.min(axis=1), abs=1e-12)
+    # Each shape was the nearest somewhere along the run: each formula was compared.
+    assert set(np.argmin(expected, axis=1)) == {0, 1, 2}
+
+    read.clear()
+    drive(ready({}, plan=CORNER), (0.0, 0.0, 0.0), 5)
+    assert read == [math.inf] * 5
