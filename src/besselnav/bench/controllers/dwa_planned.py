@@ -124,8 +124,8 @@ class DwaPlanned(DynamicWindow):
         self._dist = np.zeros(0)
 
     def reset(self, task: Task) -> None:
-        """``dwa``'s reset, and the task's route with its path handler (the local path's window
-        the sensing range)."""
+        """``dwa``'s reset, and the task's route with its path handler (whose window is the
+        task's sensing range)."""
         super().reset(task)
         self.route = self.route_of(task)
         window = task.sensing_range
