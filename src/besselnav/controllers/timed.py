@@ -214,28 +214,9 @@ def rate_on_path(
         s, > 0.
     limits : TimingLimits
     """
-    u1, u2 = previous
-    rows: list[tuple[float, float, float]] = [  # (c, p, b): |c theta' - p| <= b
-        (slope, 0.0, limits.max_speed),
-        (1.0, 0.0, limits.max_turn_rate),
-        (slope, u1, limits.max_acceleration * period),
-        (1.0, u2, limits.max_turn_acceleration * period),
-    ]
-    wheels = limits.wheel_limits()
-    if wheels is not None:
-        radius, track, wheel_speed, wheel_acceleration = wheels
-        for side in (-0.5 * track, 0.5 * track):
-            rows.append((slope + side, 0.0, radius * wheel_speed))
-            rows.append((slope + side, u1 + side * u2, radius * wheel_acceleration * period))
+    bounded = _limit_rows(slope, previous, period, limits)
     towards = -math.copysign(1.0, theta) if theta != 0.0 else 0.0
-    low, high = (0.0, math.inf) if towards > 0 else (-math.inf, 0.0)
-    if towards == 0.0:
-        low, high = -math.inf, math.inf
-    bounded = [(c, p, b) for c, p, b in rows if math.isfinite(b)]
-    for c, p, b in bounded:
-        if abs(c) > 1e-12:
-            ends = sorted(((p - b) / c, (p + b) / c))
-            low, high = max(low, ends[0]), min(high, ends[1])
+    low, high, _ = _rates_within(bounded, towards)
     if low <= high:
         return min(max(target, low), high)
     # No rate keeps every limit: the least largest excess.  The excess is the largest of the
@@ -254,3 +235,42 @@ def rate_on_path(
         return max(m * rate + q for m, q in lines)
 
     return min(candidates, key=excess)
+
+
+def _limit_rows(
+    slope: float, previous: tuple[float, float], period: float, limits: TimingLimits
+) -> list[tuple[float, float, float]]:
+    """Every finite limit of the command ``(slope theta', theta')`` after ``previous`` as
+    ``(c, p, b)``: ``|c theta' - p| <= b``."""
+    u1, u2 = previous
+    rows: list[tuple[float, float, float]] = [
+        (slope, 0.0, limits.max_speed),
+        (1.0, 0.0, limits.max_turn_rate),
+        (slope, u1, limits.max_acceleration * period),
+        (1.0, u2, limits.max_turn_acceleration * period),
+    ]
+    wheels = limits.wheel_limits()
+    if wheels is not None:
+        radius, track, wheel_speed, wheel_acceleration = wheels
+        for side in (-0.5 * track, 0.5 * track):
+            rows.append((slope + side, 0.0, radius * wheel_speed))
+            rows.append((slope + side, u1 + side * u2, radius * wheel_acceleration * period))
+    return [(c, p, b) for c, p, b in rows if math.isfinite(b)]
+
+
+def _rates_within(
+    rows: list[tuple[float, float, float]], towards: float
+) -> tuple[float, float, bool]:
+    """The interval ``[low, high]`` of rates of the sign ``towards`` (0: either) within every
+    row, and whether the rows that do not depend on the rate (``c = 0``) hold."""
+    low, high = (0.0, math.inf) if towards > 0 else (-math.inf, 0.0)
+    if towards == 0.0:
+        low, high = -math.inf, math.inf
+    kept = True
+    for c, p, b in rows:
+        if abs(c) > 1e-12:
+            ends = sorted(((p - b) / c, (p + b) / c))
+            low, high = max(low, ends[0]), min(high, ends[1])
+        else:
+            kept = kept and abs(p) <= b
+    return low, high, kept
