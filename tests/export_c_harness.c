@@ -110,3 +110,21 @@ long h_closed_loop(const double *circles, int count, double max_range, double x,
     final[2] = theta;
     return k;
 }
+
+#if BN_HAS_SCHEDULE
+/* The schedule at many headings: |theta'| (bn_schedule_rate), time_at, the held command with
+ * and without a previous command (previous: n x 2, or NULL). */
+void h_schedule(long n, const bn_real *theta, const bn_real *previous, bn_real *rate,
+                bn_real *time, bn_real *u1, bn_real *u2)
+{
+    long i;
+    int index;
+    for (i = 0; i < n; ++i) {
+        rate[i] = bn_schedule_rate(theta[i]);
+        time[i] = bn_time_at(theta[i], &index);
+        bn_schedule_command(theta[i], previous != 0 ? previous + 2 * i : 0, u1 + i, u2 + i);
+    }
+}
+
+int h_scheduled(const bn_state *s) { return s->scheduled; }
+#endif

@@ -42,6 +42,7 @@ from scipy.special import jv
 from besselnav import cli
 from besselnav.core.basis import get_basis
 from besselnav.core.controller import BesselController
+from besselnav.core.drive import DifferentialDrive, unicycle_arc
 from besselnav.core.sensors import (
     DISTANCE_STREAM,
     DROPOUT_STREAM,
@@ -50,10 +51,12 @@ from besselnav.core.sensors import (
     SampleNoise,
 )
 from besselnav.core.switching import SingularSwitchError, minimum_norm_solution
+from besselnav.core.timing import table_rate
 from besselnav.embedded.export_c import ExportSpec, export_spec, render
 from besselnav.engines import simulate
 from besselnav.engines.hybrid import LocalProblem
 from besselnav.io.scenario_file import load_scenario
+from besselnav.loop.limits import BodyLimits
 from helpers import run_in_process
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "paper-diffdrive.toml"
@@ -721,13 +724,16 @@ def _objects_of(spec: ExportSpec, directory: Path, command: list[str]) -> Path:
     return directory / "besselnav_ctrl.o"
 
 
+@pytest.mark.parametrize("timing", ("exponential", "time-optimal"))
 @pytest.mark.parametrize("precision", ("double", "float"))
 def test_the_generated_files_compile_cleanly_and_use_only_the_allowed_functions(
-    tmp_path: Path, precision: str
+    tmp_path: Path, precision: str, timing: str
 ) -> None:
     """gcc with -Wconversion (float: every constant and function in float); the object has no
-    writable data (no global mutable state) and calls nothing but sqrt, sin, cos, exp, fabs."""
-    spec = export_spec(_scenario(), precision=precision)
+    writable data (no global mutable state; the schedule's arrays are read-only) and calls
+    nothing but sqrt, sin, cos, exp, fabs, and asin with the schedule."""
+    scenario = _scenario() if timing == "exponential" else _timed_scenario()
+    spec = export_spec(scenario, precision=precision, timing=timing)
     obj = _objects_of(spec, tmp_path, [*GCC, "-Wconversion"])
     symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
     kinds = {line.split()[-2]: line.split()[-1] for line in symbols.splitlines() if line.strip()}
@@ -735,6 +741,9 @@ def test_the_generated_files_compile_cleanly_and_use_only_the_allowed_functions(
     undefined = {line.split()[-1] for line in symbols.splitlines() if line.split()[-2] == "U"}
     # gcc merges a sin and a cos of one angle into glibc's (and newlib's) sincos.
     allowed = {"sqrt", "sin", "cos", "exp", "fabs", "sincos"}
+    if timing == "time-optimal":
+        allowed.add("asin")
+        assert "asin" in {name.rstrip("f") for name in undefined}
     if precision == "float":
         allowed = {name + "f" for name in allowed}
     assert undefined <= allowed, undefined
@@ -759,9 +768,10 @@ def test_clang_compiles_without_warnings(tmp_path: Path) -> None:
 def test_cortex_m4_compiles_without_warnings(tmp_path: Path) -> None:
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc is not installed (Debian: gcc-arm-none-eabi)")
-    for basis in BASES:
-        spec = export_spec(_scenario(), basis=basis, precision="float")
-        directory = _write(spec, tmp_path / basis)
+    timed = export_spec(_timed_scenario(), precision="float", timing="time-optimal")
+    builds = [(basis, export_spec(_scenario(), basis=basis, precision="float")) for basis in BASES]
+    for name, spec in [*builds, ("time-optimal", timed)]:
+        directory = _write(spec, tmp_path / name)
         done = subprocess.run(
             ["arm-none-eabi-gcc", *GCC[1:], *ARM_WARNINGS, *CORTEX_M4, "-c", "besselnav_ctrl.c"],
             cwd=directory,
@@ -830,6 +840,10 @@ def _refused(capsys: pytest.CaptureFixture[str], out: Path, *args: str) -> str:
         (["--terms", "2"], "--terms"),
         (["--precision", "half"], "--precision"),
         (["--a", "0.5"], "--a"),
+        (["--timing", "fastest"], "--timing"),
+        (["--timing", "time-optimal", "--intervals", "8"], "--intervals"),
+        (["--timing", "time-optimal", "--intervals", "70000"], "--intervals"),
+        (["--intervals", "500"], "--intervals"),
     ],
 )
 def test_export_c_refuses_bad_options_in_one_line(
@@ -863,3 +877,264 @@ def test_export_c_names_the_part_of_a_scenario_it_cannot_represent(
     planned = EXAMPLE.parent / "planned-clutter.toml"
     assert 'avoidance = "planned"' in planned.read_text()
     assert "controller.avoidance" in _refused(capsys, tmp_path / "g", str(planned))
+
+
+# -- the time-optimal schedule (--timing time-optimal, docs/embedded.md) -----------------------
+
+#: The benchmark's limits (docs/timing.md) on a drive whose wheels bind along the paper's example.
+BENCH_LIMITS = BodyLimits(
+    max_speed=2.0, max_turn_rate=3.0, max_acceleration=4.0, max_turn_acceleration=8.0
+)
+BENCH_DRIVE = DifferentialDrive(
+    wheel_diameter=0.2, track_width=0.5, max_wheel_speed=22.0, max_wheel_acceleration=50.0
+)
+BENCH_RATE = 20.0  # Hz
+
+
+@functools.cache
+def _timed_scenario() -> Any:
+    """The paper's example without its obstacle, at 20 Hz, under the benchmark's limits."""
+    base = _scenario()
+    return dataclasses.replace(
+        base,
+        regions=(),
+        drive=BENCH_DRIVE,
+        limits=BENCH_LIMITS,
+        settings=dataclasses.replace(base.settings, rate=BENCH_RATE),
+    )
+
+
+def _declare_schedule(lib: ctypes.CDLL, precision: str = "double") -> ctypes.CDLL:
+    pointer = ctypes.c_void_p
+    real = ctypes.c_float if precision == "float" else ctypes.c_double
+    lib.h_schedule.argtypes = [ctypes.c_long] + [pointer] * 6
+    lib.bn_init.argtypes = [pointer] + [real] * 3
+    lib.bn_step.argtypes = [pointer, real, real, pointer, pointer]
+    lib.h_body.argtypes = [pointer, pointer]
+    lib.h_scheduled.argtypes = [pointer]
+    return lib
+
+
+def c_schedule(
+    lib: ctypes.CDLL, theta: FloatArray, previous: FloatArray | None, dtype: type
+) -> tuple[FloatArray, ...]:
+    """``bn_schedule_rate``, the time at each heading and ``bn_schedule_command``."""
+    n = len(theta)
+    heading = np.ascontiguousarray(theta, dtype=dtype)
+    before = None if previous is None else np.ascontiguousarray(previous, dtype=dtype)
+    outs = [np.zeros(n, dtype=dtype) for _ in range(4)]
+    lib.h_schedule(n, _p(heading), None if before is None else _p(before), *map(_p, outs))
+    return tuple(out.astype(np.float64) for out in outs)
+
+
+def _headings(schedule: Any, rng: np.random.Generator, n: int) -> FloatArray:
+    """Headings over the schedule and a little beyond both ends, dense at its ends and on its
+    knots (where the arccos index may land one off)."""
+    start = schedule.theta_start
+    return np.concatenate(
+        [
+            rng.uniform(-0.01, start + 0.01, n),
+            10.0 ** rng.uniform(-8, 0, n // 4),
+            start - 10.0 ** rng.uniform(-8, 0, n // 4),
+            schedule.thetas,
+        ]
+    )
+
+
+@pytest.mark.parametrize("precision", ("double", "float"))
+def test_the_schedule_in_c_is_the_schedules_rate_time_and_held_command(
+    tmp_path: Path, precision: str
+) -> None:
+    """bn_schedule_rate against table_rate, the time against Schedule.time_at and
+    bn_schedule_command against Schedule.sample_command (with and without the previous command,
+    perturbed so that the change limit acts in about half of the cases), at 12,000 headings:
+    each to 1e-12 of its limit (or total time) in double; in float to 2e-6 (rate), 1e-6 (time)
+    and 1e-4 (commands: a difference of two nearby path lengths and headings over one period,
+    in float's 6e-8, divided by 0.05 s)."""
+    spec = export_spec(_timed_scenario(), precision=precision, timing="time-optimal")
+    assert spec.schedule is not None
+    built = _build_all({("timed", precision): spec}, tmp_path)[("timed", precision)]
+    lib = _declare_schedule(built, precision)
+    schedule, period = spec.schedule.schedule, 1.0 / BENCH_RATE
+    dtype = np.float32 if precision == "float" else np.float64
+    rng = np.random.default_rng(24)
+    theta = _headings(schedule, rng, 8_000).astype(dtype).astype(np.float64)
+
+    mean = np.array([schedule.sample_command(t, period) for t in theta])
+    previous = mean + rng.normal(0.0, 0.3, mean.shape) * (rng.uniform(size=(len(theta), 1)) < 0.5)
+    previous = previous.astype(dtype).astype(np.float64)
+    limited = np.array(
+        [
+            schedule.sample_command(t, period, (p[0], p[1]))
+            for t, p in zip(theta, previous, strict=True)
+        ]
+    )
+    assert np.mean(np.any(np.abs(limited - mean) > 1e-6, axis=1)) > 0.3  # the limit acts
+
+    rate, time, u1, u2 = c_schedule(lib, theta, None, dtype)
+    _, _, v1, v2 = c_schedule(lib, theta, previous, dtype)
+    tolerances = (1e-12, 1e-12, 1e-12) if precision == "double" else (2e-6, 1e-6, 1e-4)
+    assert np.max(np.abs(rate - table_rate(schedule.table(), theta))) <= tolerances[0] * 3.0
+    assert np.max(np.abs(rate - np.abs(schedule.rate_at(theta)))) <= tolerances[0] * 3.0
+    assert np.max(np.abs(time - schedule.time_at(theta))) <= tolerances[1] * schedule.total_time
+    for got, want in (((u1, u2), mean), ((v1, v2), limited)):
+        assert np.max(np.abs(got[0] - want[:, 0])) <= tolerances[2] * 2.0
+        assert np.max(np.abs(got[1] - want[:, 1])) <= tolerances[2] * 3.0
+
+
+def _timed_loop(
+    lib: ctypes.CDLL, pose: tuple[float, float, float], samples: int, precision: str = "double"
+) -> Any:
+    """bn_step at 20 Hz, without obstacles, on the exact arc (unicycle_arc, as the zero-order
+    hold test of tests/test_timing.py): the body commands (n, 2) until bn_step stops, the poses
+    (n + 1, 3), the last code and whether the schedule was followed."""
+    state = ctypes.create_string_buffer(lib.h_state_size())
+    real = ctypes.c_float if precision == "float" else ctypes.c_double
+    left, right, body = real(), real(), np.zeros(2)
+    x, y, theta = pose
+    assert lib.bn_init(state, x, y, theta) == OK
+    scheduled = bool(lib.h_scheduled(state))
+    commands, poses, code = [], [pose], OK
+    for _ in range(samples):
+        code = lib.bn_step(state, theta, math.inf, ctypes.byref(left), ctypes.byref(right))
+        if code != OK:
+            break
+        lib.h_body(state, _p(body))
+        commands.append((float(body[0]), float(body[1])))
+        x, y, theta = (float(v) for v in unicycle_arc(x, y, theta, *commands[-1], 1.0 / BENCH_RATE))
+        poses.append((x, y, theta))
+    return np.array(commands), np.array(poses), code, scheduled
+
+
+@pytest.mark.parametrize("precision", ("double", "float"))
+def test_the_c_loop_on_the_schedule_keeps_every_limit_at_20_hz_and_arrives(
+    tmp_path: Path, precision: str
+) -> None:
+    """The paper's example under the benchmark's limits and the drive: bn_step at 20 Hz keeps
+    every speed and every change per period (wheels too; the stop at arrival included) within
+    its limit, and stops with BN_ARRIVED at the goal heading in finite time, at the sample the
+    Python loop of Schedule.sample_command arrives (tests/test_timing.py's zero-order hold
+    test), with the same commands (1e-12 in double, 1e-4 of the limits in float)."""
+    scenario = _timed_scenario()
+    spec = export_spec(scenario, precision=precision, timing="time-optimal")
+    assert spec.schedule is not None
+    built = _build_all({("loop", precision): spec}, tmp_path)[("loop", precision)]
+    lib = _declare_schedule(built, precision)
+    schedule, period = spec.schedule.schedule, 1.0 / BENCH_RATE
+    pose = (1.5, -5.0, 2.0)  # the goal is the origin: the goal frame is the world's
+    commands, poses, code, scheduled = _timed_loop(lib, pose, 1000, precision)
+    assert scheduled and code == ARRIVED
+    assert abs(poses[-1, 2]) <= scenario.settings.theta_stop
+    samples = len(commands)
+    assert samples <= math.ceil(schedule.total_time * BENCH_RATE) + 1  # 4.14 s: 83 samples
+
+    # The Python loop: the held mean command at each heading, on the same plant.
+    expected, theta = [], pose[2]
+    state = pose
+    while abs(theta) > scenario.settings.theta_stop:
+        expected.append(schedule.sample_command(theta, period))
+        state = tuple(float(v) for v in unicycle_arc(*state, *expected[-1], period))
+        theta = state[2]
+    tolerance = 1e-12 if precision == "double" else 1e-4
+    assert len(expected) == samples
+    assert np.max(np.abs(commands - np.array(expected)) / [2.0, 3.0]) <= tolerance
+
+    held = np.vstack([commands, [0.0, 0.0]])  # bn_step's outputs are 0 once it has arrived
+    u1, u2 = held.T
+    slack = 1 + (1e-9 if precision == "double" else 1e-5)
+    assert np.max(np.abs(u1)) <= 2.0 * slack and np.max(np.abs(u2)) <= 3.0 * slack
+    assert np.max(np.abs(np.diff(u1))) <= 4.0 * period * slack
+    assert np.max(np.abs(np.diff(u2))) <= 8.0 * period * slack
+    wheels = np.stack(BENCH_DRIVE.wheel_speeds(u1, u2))
+    assert np.max(np.abs(wheels)) <= 22.0 * slack
+    assert np.max(np.abs(np.diff(wheels, axis=1))) <= 50.0 * period * slack
+    # The limits bind: the schedule is not merely admissible.
+    assert np.max(np.abs(u1)) > 2.0 * 0.999 and np.max(np.abs(np.diff(u2))) > 8.0 * period * 0.99
+    # On the path: within the arcs' drift of one period's curvature (0.7 mm in Python).
+    closed = BesselController(a=-1.0, terms=3).position(poses[:, 2], schedule.coefficients)
+    assert np.max(np.hypot(*(closed - poses[:, :2]).T)) < 1e-3
+
+
+def test_the_schedule_is_used_only_from_its_start_and_until_a_switch(tmp_path: Path) -> None:
+    """From another start the table is not the robot's path's: bn_step drives the paper's law
+    (u2 = a theta). With the example's obstacle, the first contact switches (eq. 6) and the
+    new segment, whose schedule the export does not have, gets the paper's law too."""
+    scenario = dataclasses.replace(_timed_scenario(), regions=_scenario().regions)
+    spec = export_spec(scenario, timing="time-optimal")
+    lib = _declare_schedule(_build_all({("switch",): spec}, tmp_path)[("switch",)])
+    commands, _, _, scheduled = _timed_loop(lib, (1.5, -5.0, 1.9), 3)
+    assert not scheduled
+    assert commands[0, 1] == pytest.approx(scenario.controller.a * 1.9, rel=1e-12)
+
+    problem = LocalProblem.from_scenario(scenario)
+    circle = problem.regions[0]
+    state = ctypes.create_string_buffer(lib.h_state_size())
+    left, right, body = ctypes.c_double(), ctypes.c_double(), np.zeros(2)
+    x, y, theta = 1.5, -5.0, 2.0
+    assert lib.bn_init(state, x, y, theta) == OK and lib.h_scheduled(state)
+    samples = 0
+    while True:
+        d = math.hypot(x - circle.x, y - circle.y) - circle.radius
+        code = lib.bn_step(state, theta, d, ctypes.byref(left), ctypes.byref(right))
+        if code == SWITCHED or samples >= 200:
+            break
+        assert code == OK and lib.h_scheduled(state)
+        lib.h_body(state, _p(body))
+        x, y, theta = (float(v) for v in unicycle_arc(x, y, theta, *body, 1.0 / BENCH_RATE))
+        samples += 1
+    # The contact comes on the schedule (within its 83 samples), and ends it.
+    assert code == SWITCHED and 0 < samples < 83 and not lib.h_scheduled(state)
+
+
+def test_export_c_time_optimal_writes_the_schedule(tmp_path: Path) -> None:
+    """--timing time-optimal: a fifth file with the arrays, their size as stated in
+    ScheduleTable.size_bytes (here M = 500, float), and `make run` arrives."""
+    scenario = tmp_path / "timed.toml"
+    text = EXAMPLE.read_text().replace("rate = 50.0", "rate = 20.0")
+    scenario.write_text(text.replace("[robot.drive]", _BENCH_TOML + "\n[robot.drive]"))
+    out = tmp_path / "c"
+    args = ["--timing", "time-optimal", "--intervals", "500", "--precision", "float"]
+    done = run_in_process("export-c", str(scenario), *args, "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    assert names == [
+        "Makefile", "besselnav_ctrl.c", "besselnav_ctrl.h", "besselnav_schedule.h",
+        "example_main.c",
+    ]  # fmt: skip
+    header = (out / "besselnav_ctrl.h").read_text()
+    assert "#define BN_HAS_SCHEDULE 1\n" in header
+    assert "#define BN_SCHEDULE_INTERVALS 500\n" in header
+    built = subprocess.run(["make", "-s"], cwd=out, capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    section = subprocess.run(
+        ["objdump", "-h", str(out / "besselnav_ctrl.o")], capture_output=True, text=True
+    ).stdout
+    rodata = [line.split() for line in section.splitlines() if ".rodata" in line]
+    spec = export_spec(
+        load_scenario(scenario), precision="float", timing="time-optimal", intervals=500
+    )
+    assert spec.schedule is not None
+    expected = spec.schedule.size_bytes("float")
+    assert expected == 4 * (2 * 501 + spec.schedule.path_coefficients.size) + 2 * 501
+    assert sum(int(r[2], 16) for r in rodata) >= expected  # the arrays are in read-only data
+    ran = subprocess.run(["make", "-s", "run"], cwd=out, capture_output=True, text=True)
+    assert ran.stdout.startswith("code 2 (BN_ARRIVED) after "), ran.stdout + ran.stderr
+
+
+_BENCH_TOML = """[robot.limits]
+max_speed = 2.0
+max_turn_rate = 3.0
+max_acceleration = 4.0
+max_turn_acceleration = 8.0
+"""
+
+
+def test_export_c_time_optimal_needs_a_scenario_and_a_speed_limit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert "--timing" in _refused(capsys, tmp_path / "c", "--timing", "time-optimal")
+    # examples/paper.toml has neither [robot.limits] nor a drive: nothing bounds the rate.
+    paper = EXAMPLE.parent / "paper.toml"
+    assert "[robot" not in paper.read_text().replace("[robot]", "")
+    err = _refused(capsys, tmp_path / "d", str(paper), "--timing", "time-optimal")
+    assert "robot.limits.max_speed" in err

@@ -17,7 +17,8 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
     export = commands.add_parser(
         "export-c",
         help="the controller as C99 (header, source, example loop, Makefile) for a robot",
-        description="Write besselnav_ctrl.h, besselnav_ctrl.c, example_main.c and a Makefile: "
+        description="Write besselnav_ctrl.h, besselnav_ctrl.c, example_main.c and a Makefile (and "
+        "besselnav_schedule.h with --timing time-optimal): "
         "Bessel's controller in C99 with the values of SCENARIO (or the defaults) compiled in, "
         "in the goal's frame. The options override the scenario's values.",
     )
@@ -34,6 +35,18 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
     export.add_argument("--a", type=float, help="heading gain, 1/s, < 0 (the scenario's)")
     export.add_argument("--beta", type=float, help="speed factor at a switch, < 0 (the scenario's)")
     export.add_argument("--precision", default="double", help="float or double (double)")
+    export.add_argument(
+        "--timing",
+        default="exponential",
+        help="exponential (the paper's u2 = a theta) or time-optimal: the first segment's "
+        "time-optimal schedule under the scenario's [robot.limits] and drive, as a table "
+        "(exponential)",
+    )
+    export.add_argument(
+        "--intervals",
+        type=int,
+        help="the time-optimal table's intervals M (M + 1 knots; 2000)",
+    )
     common(export, "besselnav-c")
     export.set_defaults(handler=run)
 
@@ -59,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
         a=args.a,
         beta=args.beta,
         precision=args.precision,
+        timing=args.timing,
+        intervals=args.intervals,
     )
     out = args.out if args.out is not None else Path("besselnav-c")
     written = write_export(spec, out, args.force)

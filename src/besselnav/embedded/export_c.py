@@ -7,6 +7,11 @@ the scenario's values as constants: the basis, ``N``, ``a``, ``beta`` (eqs. 3 an
 engine's rate, ``theta_stop``, switch limit, the distance sensor's hysteresis and the depth
 tolerance behind ``precision_lost``, the goal pose (the change of frame), and the drive.
 
+With ``timing="time-optimal"`` the export also carries the time-optimal schedule of the
+scenario's first segment (:mod:`besselnav.core.timing`, under the scenario's ``[robot.limits]``
+and drive) in a fifth file, ``besselnav_schedule.h`` (:mod:`.schedule_table`), and the header
+says ``BN_HAS_SCHEDULE 1``.
+
 Nothing here imports matplotlib: the numerical core and this generator stay light.
 """
 
@@ -21,10 +26,23 @@ from .. import _validation as check
 from ..core.controller import BesselController
 from ..core.drive import DifferentialDrive
 from ..core.rules import SINGULAR_CONDITION
+from ..core.timing import DEFAULT_INTERVALS, MIN_INTERVALS, TimingLimits, time_optimal
 from ..scenario import Scenario, SimulationSettings
+from .schedule_table import (
+    MAX_INDEX,
+    ScheduleTable,
+    render_schedule_header,
+    schedule_macros,
+    schedule_table,
+)
 
 #: The generated files, in the order they are written.
 FILES = ("besselnav_ctrl.h", "besselnav_ctrl.c", "example_main.c", "Makefile")
+#: The fifth file, written with the time-optimal timing: the schedule's arrays.
+SCHEDULE_FILE = "besselnav_schedule.h"
+#: The heading laws the export offers (``--timing``): the paper's ``u2 = a theta``, or the
+#: time-optimal schedule of the first segment (docs/timing.md).
+TIMINGS = ("exponential", "time-optimal")
 #: What the generated Makefile builds from them (``make clean`` removes these): a new export into
 #: the same directory removes them too, since they were built from the files it replaces.
 BUILD_PRODUCTS = ("example", "example_main.o", "besselnav_ctrl.o")
@@ -73,6 +91,7 @@ class ExportSpec:
     goal: tuple[float, float, float]
     start: tuple[float, float, float]
     drive: DifferentialDrive | None
+    schedule: ScheduleTable | None = None
 
 
 def export_spec(
@@ -83,8 +102,15 @@ def export_spec(
     a: float | None = None,
     beta: float | None = None,
     precision: str = "double",
+    timing: str = "exponential",
+    intervals: int | None = None,
 ) -> ExportSpec:
     """The export of ``scenario`` (or of the defaults) with the given values overriding its own.
+
+    ``timing`` is ``"exponential"`` (the paper's ``u2 = a theta``) or ``"time-optimal"``: the
+    time-optimal schedule of the first segment, from the scenario's start to its goal at rest,
+    under its ``[robot.limits]`` and drive, with ``intervals`` knots' intervals (default
+    :data:`besselnav.core.timing.DEFAULT_INTERVALS`).
 
     Raises
     ------
@@ -93,6 +119,15 @@ def export_spec(
     """
     if precision not in PRECISIONS:
         raise ExportError(f"--precision: must be 'float' or 'double', got {precision!r}")
+    if timing not in TIMINGS:
+        raise ExportError(f"--timing: must be 'exponential' or 'time-optimal', got {timing!r}")
+    if intervals is not None and timing != "time-optimal":
+        raise ExportError("--intervals: only with --timing time-optimal")
+    if intervals is not None and not MIN_INTERVALS <= intervals <= MAX_INDEX:
+        raise ExportError(
+            f"--intervals: must be between {MIN_INTERVALS} and {MAX_INDEX} (the C index table's "
+            f"range), got {intervals}"
+        )
     base = scenario.controller if scenario is not None else BesselController()
     chosen_terms = base.terms if terms is None else terms
     if chosen_terms < MIN_TERMS:
@@ -113,6 +148,11 @@ def export_spec(
         # Only an option can be wrong here: the scenario's own values were checked on loading.
         raise error.renamed(f"--{error.parameter}") from None
     if scenario is None:
+        if timing == "time-optimal":
+            raise ExportError(
+                "--timing: time-optimal needs a scenario, whose [robot.limits] and start it "
+                "is computed for"
+            )
         settings = SimulationSettings()
         return ExportSpec(
             name="besselnav",
@@ -162,6 +202,9 @@ def export_spec(
             'with filter = "none"'
         )
     goal, start = scenario.goal, scenario.start
+    schedule = None
+    if timing == "time-optimal":
+        schedule = _first_schedule(scenario, controller, intervals or DEFAULT_INTERVALS)
     return ExportSpec(
         name=scenario.name,
         basis=controller.basis.name,
@@ -179,7 +222,42 @@ def export_spec(
         goal=(goal.x, goal.y, goal.theta),
         start=(start.x, start.y, start.theta),
         drive=scenario.drive,
+        schedule=schedule,
     )
+
+
+def _first_schedule(
+    scenario: Scenario, controller: BesselController, intervals: int
+) -> ScheduleTable:
+    """The time-optimal schedule of the scenario's first segment: C(0) fitted at its start (goal
+    frame), from the start heading to the goal at rest, under ``[robot.limits]`` and the drive."""
+    body = scenario.limits
+    try:
+        limits = TimingLimits(
+            max_speed=body.max_speed,
+            max_turn_rate=body.max_turn_rate,
+            max_acceleration=body.max_acceleration,
+            max_turn_acceleration=body.max_turn_acceleration,
+            drive=scenario.drive,
+        )
+    except check.ParameterError as error:
+        # The only refusal left after the file's own checks: no speed or turn-rate limit at all.
+        raise ExportError(
+            f"robot.limits.{error.parameter}: the time-optimal timing needs max_speed, "
+            "max_turn_rate or the drive's max_wheel_speed"
+        ) from None
+    goal = scenario.goal
+    x, y = (float(v) for v in goal.to_goal_frame(scenario.start.position))
+    theta = scenario.start.theta - goal.theta
+    coefficients = controller.fit(x, y, theta)
+    try:
+        schedule = time_optimal(
+            controller.basis, controller.terms, coefficients, theta, 0.0, limits,
+            intervals=intervals,
+        )  # fmt: skip
+    except check.ParameterError as error:
+        raise ExportError(f"robot.limits: {error.parameter}: {error.requirement}") from None
+    return schedule_table(schedule, 1.0 / scenario.settings.rate, (x, y))
 
 
 def _literal(value: float, precision: str) -> str:
@@ -279,6 +357,11 @@ def render_header(spec: ExportSpec) -> str:
                 f"#define BN_MAX_WHEEL_ACCELERATION {real(drive.max_wheel_acceleration)}"
                 "  /* rad/s^2 */"
             )
+    lines.append("")
+    if spec.schedule is None:
+        lines.append("#define BN_HAS_SCHEDULE 0  /* the paper's u2 = a theta (--timing) */")
+    else:
+        lines += schedule_macros(spec.schedule, real)
     lines.append(_HEADER_API)
     return "\n".join(lines)
 
@@ -330,14 +413,28 @@ struct bn_state {
     long reversed_at;     /* sample at which the last reversal took effect */
     int switches;
     int armed;            /* contact rule: the next contact switches */
+    int scheduled;        /* on the schedule (BN_HAS_SCHEDULE): started at its start, no switch */
 };
-/* Start at the goal-frame pose (x, y, theta), at rest; the codes of bn_fit. */
+/* Start at the goal-frame pose (x, y, theta), at rest; the codes of bn_fit.  With a schedule,
+ * bn_step follows it if this is its start (BN_SCHEDULE_X, _Y, _THETA_START), else the paper's
+ * law u2 = a theta. */
 int bn_init(bn_state *s, bn_real x, bn_real y, bn_real theta);
 /* One sample: theta_measured (rad, goal frame), distance_measured (m, to the nearest region
  * boundary; <= 0 at or inside it; INFINITY out of range or without regions; NAN for no
  * reading).  Writes the wheel speeds to hold until the next sample. */
 int bn_step(bn_state *s, bn_real theta_measured, bn_real distance_measured, bn_real *wheel_left,
             bn_real *wheel_right);
+
+#if BN_HAS_SCHEDULE
+/* The schedule (besselnav.core.timing.Schedule), at a heading theta (rad, goal frame; clipped to
+ * the schedule's headings).  |theta'| (rad/s) there, as besselnav.core.timing.table_rate: */
+bn_real bn_schedule_rate(bn_real theta);
+/* The schedule's mean (u1, u2) (m/s, rad/s) over the coming BN_PERIOD from heading theta, as
+ * Schedule.sample_command: held for the period, it keeps every limit the schedule keeps.
+ * previous: the command (u1, u2) applied over the last period, or NULL; if given, the change
+ * from it is scaled down to the acceleration limits times BN_PERIOD (off schedule only). */
+void bn_schedule_command(bn_real theta, const bn_real previous[2], bn_real *u1, bn_real *u2);
+#endif
 
 #endif
 """
@@ -349,12 +446,15 @@ def _source(name: str) -> str:
 
 def render(spec: ExportSpec) -> dict[str, str]:
     """The generated files: name to text."""
-    return {
+    texts = {
         "besselnav_ctrl.h": render_header(spec),
         "besselnav_ctrl.c": _source("besselnav_ctrl.c"),
         "example_main.c": _source("example_main.c"),
         "Makefile": _source("Makefile"),
     }
+    if spec.schedule is not None:
+        texts[SCHEDULE_FILE] = render_schedule_header(spec.schedule, spec.precision)
+    return texts
 
 
 def write_export(spec: ExportSpec, out: Path, force: bool = False) -> list[Path]:
@@ -363,14 +463,16 @@ def write_export(spec: ExportSpec, out: Path, force: bool = False) -> list[Path]
 
     texts = render(spec)
     with output_directory(out, "export-c", force, products=BUILD_PRODUCTS) as outputs:
-        for name in FILES:
-            outputs.add_text(name, texts[name])
+        for name, text in texts.items():
+            outputs.add_text(name, text)
     return outputs.written
 
 
 __all__ = [
     "BUILD_PRODUCTS",
     "FILES",
+    "SCHEDULE_FILE",
+    "TIMINGS",
     "ExportError",
     "ExportSpec",
     "export_spec",

@@ -10,7 +10,7 @@ example: example_main.o besselnav_ctrl.o
 	$(CC) $(CFLAGS) -o $@ example_main.o besselnav_ctrl.o $(LDLIBS)
 
 example_main.o: example_main.c besselnav_ctrl.h
-besselnav_ctrl.o: besselnav_ctrl.c besselnav_ctrl.h
+besselnav_ctrl.o: besselnav_ctrl.c besselnav_ctrl.h $(wildcard besselnav_schedule.h)
 
 run: example
 	./example

@@ -5,7 +5,8 @@
  *
  * No dynamic memory and no global mutable state: everything a call needs is on its stack or in
  * the caller's bn_state.  From libm only sqrt, sin, cos and fabs (their float versions in a
- * float build); the Bessel functions J_n are computed here, since jn is not C99.
+ * float build), and asin with the time-optimal schedule; the Bessel functions J_n are computed
+ * here, since jn is not C99.
  */
 #include "besselnav_ctrl.h"
 
@@ -18,6 +19,7 @@
 #define bn_sin sinf
 #define bn_cos cosf
 #define bn_fabs fabsf
+#define bn_asin asinf
 #define BN_EPSILON FLT_EPSILON
 #define BN_REAL_MAX FLT_MAX
 #else
@@ -26,6 +28,7 @@
 #define bn_sin sin
 #define bn_cos cos
 #define bn_fabs fabs
+#define bn_asin asin
 #define BN_EPSILON DBL_EPSILON
 #define BN_REAL_MAX DBL_MAX
 #endif
@@ -455,6 +458,200 @@ void bn_to_world(bn_real x_goal, bn_real y_goal, bn_real *x, bn_real *y)
     *y = s * x_goal + c * y_goal + BN_GOAL_Y;
 }
 
+/* ---- the time-optimal schedule (besselnav.core.timing.Schedule; besselnav_schedule.h) ---- */
+
+#if BN_HAS_SCHEDULE
+#include "besselnav_schedule.h"
+
+#define BN_PI BN_R(3.14159265358979323846)
+#define BN_SCHEDULE_SIGN (BN_SCHEDULE_THETA_START < BN_R(0.0) ? BN_R(-1.0) : BN_R(1.0))
+/* |theta_start| - |theta_end|: the heading the schedule runs, rad */
+#define BN_SCHEDULE_SPAN (BN_SCHEDULE_SIGN * (BN_SCHEDULE_THETA_START - BN_SCHEDULE_THETA_END))
+
+/* The share of the run done at knot j, (1 - cos(pi j / M)) / 2 (besselnav.core.timing.build.
+ * knot_progress), as sin^2(pi j / 2M), and the share left, sin^2(pi (M - j) / 2M): each exact
+ * to rounding of itself, so that near the goal (and near the start) the knots and the heading's
+ * place among them are as accurate as the heading itself; computed as 1 minus the other, a
+ * float build would lose the last interval (1.2e-6 rad wide at M = 2000) to the rounding of
+ * theta_start (2.4e-7 rad for 2 rad). */
+static bn_real bn_knot_share(int j, int left)
+{
+    const bn_real angle = BN_PI * (bn_real)(left ? BN_SCHEDULE_INTERVALS - j : j) /
+                          (bn_real)(2 * BN_SCHEDULE_INTERVALS);
+    const bn_real sine = bn_sin(angle);
+    return sine * sine;
+}
+
+/* The heading at knot j, rad, from its nearer end. */
+static bn_real bn_knot_theta(int j)
+{
+    if (2 * j >= BN_SCHEDULE_INTERVALS) {
+        return BN_SCHEDULE_THETA_END + BN_SCHEDULE_SIGN * BN_SCHEDULE_SPAN * bn_knot_share(j, 1);
+    }
+    return BN_SCHEDULE_THETA_START - BN_SCHEDULE_SIGN * BN_SCHEDULE_SPAN * bn_knot_share(j, 0);
+}
+
+/* The heading between knots j and j + 1, rad (> 0). */
+static bn_real bn_knot_step(int j)
+{
+    if (2 * j >= BN_SCHEDULE_INTERVALS) {
+        return BN_SCHEDULE_SPAN * (bn_knot_share(j, 1) - bn_knot_share(j + 1, 1));
+    }
+    return BN_SCHEDULE_SPAN * (bn_knot_share(j + 1, 0) - bn_knot_share(j, 0));
+}
+
+/* Where heading theta lies: its interval (the knot index from an arcsine, no search), the
+ * heading run into it (rad, >= 0) and |theta'| there, theta'^2 linear in theta on the
+ * interval (Schedule._progress; table_rate).  The index is table_rate's
+ * M acos(1 - 2 s) / pi = (2 M / pi) asin(sqrt(s)), taken from the nearer end (s <= 1/2). */
+static int bn_schedule_at(bn_real theta, bn_real *offset, bn_real *rate)
+{
+    const bn_real span = BN_SCHEDULE_SPAN;
+    bn_real done = BN_SCHEDULE_SIGN * (BN_SCHEDULE_THETA_START - theta);
+    bn_real left = BN_SCHEDULE_SIGN * (theta - BN_SCHEDULE_THETA_END);
+    bn_real position, into, step, x_low, x_high, x;
+    int index;
+    done = done < BN_R(0.0) ? BN_R(0.0) : (done > span ? span : done);
+    left = left < BN_R(0.0) ? BN_R(0.0) : (left > span ? span : left);
+    position = BN_R(2.0) / BN_PI * (bn_real)BN_SCHEDULE_INTERVALS *
+               bn_asin(bn_sqrt((done <= left ? done : left) / span));
+    if (!(done <= left)) {
+        position = (bn_real)BN_SCHEDULE_INTERVALS - position;
+    }
+    index = (int)position;
+    index = index < 0 ? 0 : (index > BN_SCHEDULE_INTERVALS - 1 ? BN_SCHEDULE_INTERVALS - 1 : index);
+    step = bn_knot_step(index);
+    into = 2 * index >= BN_SCHEDULE_INTERVALS ? span * bn_knot_share(index, 1) - left
+                                              : done - span * bn_knot_share(index, 0);
+    /* The arcsine may land one knot off by rounding at a knot: the offset is then 0 or the step. */
+    *offset = into < BN_R(0.0) ? BN_R(0.0) : (into > step ? step : into);
+    x_low = bn_schedule_rates[index] * bn_schedule_rates[index];
+    x_high = bn_schedule_rates[index + 1] * bn_schedule_rates[index + 1];
+    x = x_low + (x_high - x_low) * (*offset / step);
+    *rate = bn_sqrt(x > BN_R(0.0) ? x : BN_R(0.0));
+    return index;
+}
+
+bn_real bn_schedule_rate(bn_real theta)
+{
+    bn_real offset, rate;
+    (void)bn_schedule_at(theta, &offset, &rate);
+    return rate;
+}
+
+/* Schedule.time_at: the time (s) at which the heading is theta; its interval in *index.  Exact
+ * for a rate linear in time: the mean rate across the piece is (|theta'_j| + |theta'|) / 2. */
+static bn_real bn_time_at(bn_real theta, int *index)
+{
+    bn_real offset, rate, pace;
+    const int j = bn_schedule_at(theta, &offset, &rate);
+    pace = bn_schedule_rates[j] + rate;
+    *index = j;
+    return bn_schedule_times[j] + (pace > BN_R(0.0) ? BN_R(2.0) * offset / pace : BN_R(0.0));
+}
+
+/* Schedule.theta_at: the heading (rad) at time t (s, clipped to the schedule), whose interval is
+ * `from` or at most `span` intervals later (the index table says which `from`: no search). */
+static bn_real bn_theta_at(bn_real t, int from, int span)
+{
+    const bn_real tt = t < BN_R(0.0) ? BN_R(0.0) : (t > BN_SCHEDULE_TOTAL_TIME ? BN_SCHEDULE_TOTAL_TIME : t);
+    bn_real step, since, low, high, gain, moved, theta_j;
+    int j = from, n;
+    for (n = 0; n < span && j < BN_SCHEDULE_INTERVALS - 1 && bn_schedule_times[j + 1] <= tt; ++n) {
+        ++j;
+    }
+    /* (only where float rounds the times differently from the double they were indexed in) */
+    for (n = 0; n < 2 && j > 0 && bn_schedule_times[j] > tt; ++n) {
+        --j;
+    }
+    theta_j = bn_knot_theta(j);
+    step = bn_knot_step(j);
+    since = tt - bn_schedule_times[j];
+    low = bn_schedule_rates[j];
+    high = bn_schedule_rates[j + 1];
+    gain = (high * high - low * low) / (BN_R(2.0) * step); /* d|theta'|/dt on the interval */
+    moved = low * since + BN_R(0.5) * gain * since * since;
+    moved = moved < BN_R(0.0) ? BN_R(0.0) : (moved > step ? step : moved);
+    return theta_j - BN_SCHEDULE_SIGN * moved;
+}
+
+/* S(theta) = int f dtheta from theta_start (m), the signed distance along the path: the
+ * schedule's Chebyshev series, by Clenshaw's recurrence as numpy's chebval. */
+static bn_real bn_path_length(bn_real theta)
+{
+    const bn_real x = BN_SCHEDULE_PATH_OFFSET + BN_SCHEDULE_PATH_SCALE * theta;
+    const bn_real x2 = BN_R(2.0) * x;
+    bn_real c0 = bn_schedule_path[BN_SCHEDULE_PATH_TERMS - 2];
+    bn_real c1 = bn_schedule_path[BN_SCHEDULE_PATH_TERMS - 1], keep;
+    int i;
+    for (i = BN_SCHEDULE_PATH_TERMS - 3; i >= 0; --i) {
+        keep = c0;
+        c0 = bn_schedule_path[i] - c1;
+        c1 = keep + c1 * x2;
+    }
+    return c0 + c1 * x;
+}
+
+void bn_schedule_command(bn_real theta, const bn_real previous[2], bn_real *u1, bn_real *u2)
+{
+    int index;
+    const bn_real now = bn_time_at(theta, &index);
+    const bn_real later = now + BN_PERIOD;
+    const bn_real theta_now = bn_theta_at(now, index, 1);
+    const bn_real theta_later = bn_theta_at(later, (int)bn_schedule_later[index],
+                                            BN_SCHEDULE_LATER_SPAN + 1);
+    const bn_real beyond = later > BN_SCHEDULE_TOTAL_TIME ? later - BN_SCHEDULE_TOTAL_TIME
+                                                          : BN_R(0.0);
+    const bn_real turned = theta_later - theta_now + BN_SCHEDULE_END_U2 * beyond;
+    const bn_real travelled =
+        bn_path_length(theta_later) - bn_path_length(theta_now) + BN_SCHEDULE_END_U1 * beyond;
+    bn_real v = travelled / BN_PERIOD, omega = turned / BN_PERIOD;
+    if (previous != 0) {
+        /* Schedule._limit_change: the change from the last command scaled down by one factor
+         * to the acceleration limits times the period (acts only off schedule). */
+        const bn_real d1 = v - previous[0], d2 = omega - previous[1];
+        bn_real scale = BN_R(1.0);
+#if BN_SCHEDULE_HAS_MAX_ACCELERATION
+        if (bn_fabs(d1) * scale > BN_SCHEDULE_MAX_ACCELERATION * BN_PERIOD) {
+            scale = BN_SCHEDULE_MAX_ACCELERATION * BN_PERIOD / bn_fabs(d1);
+        }
+#endif
+#if BN_SCHEDULE_HAS_MAX_TURN_ACCELERATION
+        if (bn_fabs(d2) * scale > BN_SCHEDULE_MAX_TURN_ACCELERATION * BN_PERIOD) {
+            scale = BN_SCHEDULE_MAX_TURN_ACCELERATION * BN_PERIOD / bn_fabs(d2);
+        }
+#endif
+#if BN_HAS_DRIVE && BN_HAS_ACCELERATION_LIMIT
+        {
+            int side;
+            for (side = -1; side <= 1; side += 2) {
+                const bn_real change =
+                    bn_fabs(d1 + (bn_real)side * BN_R(0.5) * BN_TRACK_WIDTH * d2) / BN_WHEEL_RADIUS;
+                if (change * scale > BN_MAX_WHEEL_ACCELERATION * BN_PERIOD) {
+                    scale = BN_MAX_WHEEL_ACCELERATION * BN_PERIOD / change;
+                }
+            }
+        }
+#endif
+        v = previous[0] + scale * d1;
+        omega = previous[1] + scale * d2;
+    }
+    *u1 = v;
+    *u2 = omega;
+}
+
+/* Whether a start (goal frame) is the one the schedule was computed for: its C(0), hence its
+ * path, is then the schedule's (to the precision's rounding of the pose). */
+static int bn_schedule_starts_at(bn_real x, bn_real y, bn_real theta)
+{
+    const bn_real tolerance = BN_PRECISION_FLOAT ? BN_R(1e-6) : BN_R(1e-12);
+    return bn_fabs(x - BN_SCHEDULE_X) <= tolerance * (BN_R(1.0) + bn_fabs(BN_SCHEDULE_X)) &&
+           bn_fabs(y - BN_SCHEDULE_Y) <= tolerance * (BN_R(1.0) + bn_fabs(BN_SCHEDULE_Y)) &&
+           bn_fabs(theta - BN_SCHEDULE_THETA_START) <=
+               tolerance * (BN_R(1.0) + bn_fabs(BN_SCHEDULE_THETA_START));
+}
+#endif
+
 /* ---- the sampled controller (besselnav.engines.sampled, contact rule of engines/contact.py) */
 
 int bn_init(bn_state *s, bn_real x, bn_real y, bn_real theta)
@@ -472,6 +669,11 @@ int bn_init(bn_state *s, bn_real x, bn_real y, bn_real theta)
     for (i = 0; i < BN_TERMS; ++i) {
         s->c[i] = BN_R(0.0);
     }
+#if BN_HAS_SCHEDULE
+    s->scheduled = bn_schedule_starts_at(x, y, theta);
+#else
+    s->scheduled = 0;
+#endif
     return bn_fit(x, y, theta, s->c);
 }
 
@@ -565,6 +767,7 @@ int bn_step(bn_state *s, bn_real theta_measured, bn_real distance_measured, bn_r
             s->c[i] = next[i];
         }
         s->switches += 1;
+        s->scheduled = 0; /* the schedule is the first segment's: the new one has the paper's law */
         /* ContactRule.switched: the reversal of the applied speed's sign is awaited */
         s->armed = 0;
         s->braking = bn_sign(s->v);
@@ -572,7 +775,18 @@ int bn_step(bn_state *s, bn_real theta_measured, bn_real distance_measured, bn_r
         s->peak = distance_measured;
         code = BN_SWITCHED;
     }
+#if BN_HAS_SCHEDULE
+    if (s->scheduled) {
+        bn_real previous[2];
+        previous[0] = s->v;
+        previous[1] = s->omega;
+        bn_schedule_command(theta_measured, previous, &u1, &u2);
+    } else {
+        bn_command(theta_measured, s->c, &u1, &u2);
+    }
+#else
     bn_command(theta_measured, s->c, &u1, &u2);
+#endif
 #if BN_HAS_DRIVE
     {
         /* DifferentialDrive.deliver: both wheels scaled by one factor to the speed limit (which
