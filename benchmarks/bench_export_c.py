@@ -206,8 +206,9 @@ int main(int argc, char **argv)
 
 # The bare-metal Cortex-M4 programs (--cortex-m4): headings.h holds 64 of the schedule's
 # headings at equal times.
-M4_PROGRAM = r"""/* Bare-metal Cortex-M4 program for QEMU (mps2-an386): counts with SysTick under -icount how
- * long bn_schedule_command, bn_step and bn_command take, prints by semihosting, exits. */
+M4_PROGRAM = r"""
+/* Bare-metal Cortex-M4 program for QEMU (mps2-an386): counts with SysTick under -icount
+ * how long bn_schedule_command, bn_step and bn_command take, prints by semihosting, exits. */
 #include "besselnav_ctrl.h"
 #include "headings.h"
 
@@ -445,9 +446,7 @@ def measure_schedule(
     flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic"]
     _run(["gcc", *flags, "-c", "besselnav_ctrl.c"], directory)
     _run(["gcc", *flags, "-o", "timing", "timing.c", "besselnav_ctrl.o", "-lm"], directory)
-    output = _run(
-        ["./timing", str(args.calls), str(args.repeats), "headings.txt"], directory
-    )
+    output = _run(["./timing", str(args.calls), str(args.repeats), "headings.txt"], directory)
     runs: dict[str, list[float]] = {"command": [], "step": []}
     for line in output.splitlines():
         name, value = line.split()
