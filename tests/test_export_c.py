@@ -947,7 +947,7 @@ def test_the_schedule_in_c_is_the_schedules_rate_time_and_held_command(
 ) -> None:
     """bn_schedule_rate against table_rate, the time against Schedule.time_at and
     bn_schedule_command against Schedule.sample_command (with and without the previous command,
-    perturbed so that the change limit acts in about half of the cases), at 12,000 headings:
+    perturbed so that the change limit acts in about half of the cases), at 14,001 headings:
     each to 1e-12 of its limit (or total time) in double; in float to 2e-6 (rate), 1e-6 (time)
     and 1e-4 (commands: a difference of two nearby path lengths and headings over one period,
     in float's 6e-8, divided by 0.05 s)."""
