@@ -904,6 +904,18 @@ def _timed_scenario() -> Any:
     )
 
 
+@pytest.fixture(scope="module")
+def timed_builds(tmp_path_factory: pytest.TempPathFactory) -> dict[str, ctypes.CDLL]:
+    """The harness for the time-optimal export of :func:`_timed_scenario`, double and float,
+    compiled at once (the obstacles are not in the header: one build serves every test)."""
+    specs = {
+        (precision,): export_spec(_timed_scenario(), precision=precision, timing="time-optimal")
+        for precision in ("double", "float")
+    }
+    built = _build_all(specs, tmp_path_factory.mktemp("timed"))
+    return {key[0]: _declare_schedule(lib, key[0]) for key, lib in built.items()}
+
+
 def _declare_schedule(lib: ctypes.CDLL, precision: str = "double") -> ctypes.CDLL:
     pointer = ctypes.c_void_p
     real = ctypes.c_float if precision == "float" else ctypes.c_double
@@ -943,36 +955,38 @@ def _headings(schedule: Any, rng: np.random.Generator, n: int) -> FloatArray:
 
 @pytest.mark.parametrize("precision", ("double", "float"))
 def test_the_schedule_in_c_is_the_schedules_rate_time_and_held_command(
-    tmp_path: Path, precision: str
+    timed_builds: dict[str, ctypes.CDLL], precision: str
 ) -> None:
     """bn_schedule_rate against table_rate, the time against Schedule.time_at and
     bn_schedule_command against Schedule.sample_command (with and without the previous command,
-    perturbed so that the change limit acts in about half of the cases), at 14,001 headings:
+    perturbed so that the change limit acts in about half of the cases), at 14,001 headings
+    (the commands at every sixth):
     each to 1e-12 of its limit (or total time) in double; in float to 2e-6 (rate), 1e-6 (time)
     and 1e-4 (commands: a difference of two nearby path lengths and headings over one period,
     in float's 6e-8, divided by 0.05 s)."""
     spec = export_spec(_timed_scenario(), precision=precision, timing="time-optimal")
     assert spec.schedule is not None
-    built = _build_all({("timed", precision): spec}, tmp_path)[("timed", precision)]
-    lib = _declare_schedule(built, precision)
+    lib = timed_builds[precision]
     schedule, period = spec.schedule.schedule, 1.0 / BENCH_RATE
     dtype = np.float32 if precision == "float" else np.float64
     rng = np.random.default_rng(24)
     theta = _headings(schedule, rng, 8_000).astype(dtype).astype(np.float64)
-
-    mean = np.array([schedule.sample_command(t, period) for t in theta])
-    previous = mean + rng.normal(0.0, 0.3, mean.shape) * (rng.uniform(size=(len(theta), 1)) < 0.5)
+    # sample_command is not vectorised (0.2 ms a call): the commands at one heading in six.
+    sampled = theta[::6]
+    mean = np.array([schedule.sample_command(t, period) for t in sampled])
+    previous = mean + rng.normal(0.0, 0.3, mean.shape) * (rng.uniform(size=(len(sampled), 1)) < 0.5)
     previous = previous.astype(dtype).astype(np.float64)
     limited = np.array(
         [
             schedule.sample_command(t, period, (p[0], p[1]))
-            for t, p in zip(theta, previous, strict=True)
+            for t, p in zip(sampled, previous, strict=True)
         ]
     )
     assert np.mean(np.any(np.abs(limited - mean) > 1e-6, axis=1)) > 0.3  # the limit acts
 
-    rate, time, u1, u2 = c_schedule(lib, theta, None, dtype)
-    _, _, v1, v2 = c_schedule(lib, theta, previous, dtype)
+    rate, time, _, _ = c_schedule(lib, theta, None, dtype)
+    _, _, u1, u2 = c_schedule(lib, sampled, None, dtype)
+    _, _, v1, v2 = c_schedule(lib, sampled, previous, dtype)
     tolerances = (1e-12, 1e-12, 1e-12) if precision == "double" else (2e-6, 1e-6, 1e-4)
     assert np.max(np.abs(rate - table_rate(schedule.table(), theta))) <= tolerances[0] * 3.0
     assert np.max(np.abs(rate - np.abs(schedule.rate_at(theta)))) <= tolerances[0] * 3.0
@@ -1008,7 +1022,7 @@ def _timed_loop(
 
 @pytest.mark.parametrize("precision", ("double", "float"))
 def test_the_c_loop_on_the_schedule_keeps_every_limit_at_20_hz_and_arrives(
-    tmp_path: Path, precision: str
+    timed_builds: dict[str, ctypes.CDLL], precision: str
 ) -> None:
     """The paper's example under the benchmark's limits and the drive: bn_step at 20 Hz keeps
     every speed and every change per period (wheels too; the stop at arrival included) within
@@ -1018,8 +1032,7 @@ def test_the_c_loop_on_the_schedule_keeps_every_limit_at_20_hz_and_arrives(
     scenario = _timed_scenario()
     spec = export_spec(scenario, precision=precision, timing="time-optimal")
     assert spec.schedule is not None
-    built = _build_all({("loop", precision): spec}, tmp_path)[("loop", precision)]
-    lib = _declare_schedule(built, precision)
+    lib = timed_builds[precision]
     schedule, period = spec.schedule.schedule, 1.0 / BENCH_RATE
     pose = (1.5, -5.0, 2.0)  # the goal is the origin: the goal frame is the world's
     commands, poses, code, scheduled = _timed_loop(lib, pose, 1000, precision)
@@ -1055,13 +1068,16 @@ def test_the_c_loop_on_the_schedule_keeps_every_limit_at_20_hz_and_arrives(
     assert np.max(np.hypot(*(closed - poses[:, :2]).T)) < 1e-3
 
 
-def test_the_schedule_is_used_only_from_its_start_and_until_a_switch(tmp_path: Path) -> None:
+def test_the_schedule_is_used_only_from_its_start_and_until_a_switch(
+    timed_builds: dict[str, ctypes.CDLL],
+) -> None:
     """From another start the table is not the robot's path's: bn_step drives the paper's law
     (u2 = a theta). With the example's obstacle, the first contact switches (eq. 6) and the
     new segment, whose schedule the export does not have, gets the paper's law too."""
     scenario = dataclasses.replace(_timed_scenario(), regions=_scenario().regions)
-    spec = export_spec(scenario, timing="time-optimal")
-    lib = _declare_schedule(_build_all({("switch",): spec}, tmp_path)[("switch",)])
+    with_obstacle = render(export_spec(scenario, timing="time-optimal"))
+    assert with_obstacle == render(export_spec(_timed_scenario(), timing="time-optimal"))
+    lib = timed_builds["double"]
     commands, _, _, scheduled = _timed_loop(lib, (1.5, -5.0, 1.9), 3)
     assert not scheduled
     assert commands[0, 1] == pytest.approx(scenario.controller.a * 1.9, rel=1e-12)
