@@ -16,7 +16,7 @@ from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Limits
 from besselnav.controllers.planned import PlannedBessel
 from besselnav.controllers.sensed import SensedBessel
-from besselnav.controllers.timed import HeldSchedule, rate_on_path
+from besselnav.controllers.timed import HeldSchedule, handover_rate, rate_on_path
 from besselnav.core.basis import get_basis
 from besselnav.core.controller import BesselController
 from besselnav.core.drive import DifferentialDrive, unicycle_arc
@@ -82,6 +82,35 @@ def test_the_rate_on_the_path_is_the_nearest_that_keeps_every_limit(limits) -> N
             infeasible_seen += 1
             assert mine <= worst.min() + 1e-9
     assert feasible_seen > 60 and infeasible_seen > 60  # both branches exercised
+
+
+def test_the_handover_rate_is_the_fastest_a_brute_force_finds() -> None:
+    """The largest |q| before a hand-over from which some rate r after it makes the commands
+    (f q, q) and (f' r, r) differ by at most a_max T and alpha_max T, each rate towards its
+    segment's via heading: against a grid of (q, r) pairs."""
+    rng = np.random.default_rng(3)
+    q = np.linspace(0.0, 3.0, 1501)[:, None]
+    r = np.linspace(0.0, 3.0, 1501)[None, :]
+    for _ in range(60):
+        before, after = (float(rng.normal(0.0, 1.0)) for _ in range(2))
+        theta_b, theta_a = (
+            float(rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 2.0)) for _ in range(2)
+        )
+        fastest = handover_rate(before, theta_b, after, theta_a, BENCH, PERIOD)
+        sign_b, sign_a = -math.copysign(1.0, theta_b), -math.copysign(1.0, theta_a)
+        qs, rs = sign_b * q, sign_a * r  # rates towards 0 in each frame
+        ok = (np.abs(after * rs - before * qs) <= 4.0 * PERIOD) & (np.abs(rs - qs) <= 8.0 * PERIOD)
+        largest = float(np.max(np.where(ok.any(axis=1), q[:, 0], 0.0)))
+        assert largest <= fastest + 1e-9, (before, after, theta_b, theta_a)  # none faster
+        # ... and the rate it gives hands over: at q, each limit is an interval of r.
+        at = sign_b * fastest
+        lows, highs = [0.0 if sign_a > 0 else -np.inf], [np.inf if sign_a > 0 else 0.0]
+        for centre, half in ((before * at / after, 4.0 * PERIOD / abs(after)), (at, 8.0 * PERIOD)):
+            lows.append(centre - half)
+            highs.append(centre + half)
+        assert max(lows) <= min(highs) + 1e-9, (before, after, theta_b, theta_a)
+    # Without acceleration limits any rate hands over, up to the turn-rate limit.
+    assert handover_rate(0.3, 1.0, -2.0, -1.0, TimingLimits(2.0, 3.0), PERIOD) == 3.0
 
 
 def held_run(held: HeldSchedule, c: np.ndarray, limits: TimingLimits) -> tuple[np.ndarray, ...]:
@@ -159,8 +188,8 @@ def test_bessel_planned_drives_faster_on_the_time_optimal_timing() -> None:
     """One benchmark case where the paper's timing is slow: the same success, in less time."""
     limits = Limits()
     case = random_circles(0, 1, limits)
-    fast = run_case(make_controller("bessel-planned-time-optimal"), case, limits)
-    slow = run_case(make_controller("bessel-planned"), case, limits)
+    fast = run_case(make_controller("bessel-planned"), case, limits)
+    slow = run_case(make_controller("bessel-planned-exponential"), case, limits)
     assert fast.status == slow.status == "success"
     assert fast.time < 0.85 * slow.time
     assert fast.min_clearance > 0.0

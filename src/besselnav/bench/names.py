@@ -19,8 +19,8 @@ CONTROLLER_NAMES = (
     "rpp",
     "dwa-planned",
 )
-#: Variants run only when named: the Bessel controllers on the time-optimal timing, for the
-#: comparison with their default, the paper's exponential one (docs/timing.md).
-VARIANT_NAMES = ("bessel-planned-time-optimal", "bessel-guarded-time-optimal")
+#: Variants run only when named: the Bessel controllers on the paper's exponential timing, for the
+#: comparison with their default, the time-optimal one (docs/timing.md).
+VARIANT_NAMES = ("bessel-planned-exponential", "bessel-guarded-exponential")
 #: The built-in suites (a Gazebo SDF world is given by its path instead).
 SUITE_NAMES = ("random-circles", "cylinder-course", "examples")

@@ -36,7 +36,7 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         f"and write bench.json, bench.csv, bench.md and figures. Suites: {', '.join(SUITE_NAMES)}, "
         "or a Gazebo SDF world file or directory (with --start and --goal). Controllers: "
         f"{', '.join(CONTROLLER_NAMES)} (and, only when named, {', '.join(VARIANT_NAMES)}: "
-        "the Bessel controllers on the time-optimal timing). Cost: about 5 s of a core per "
+        "the Bessel controllers on the paper's exponential timing). Cost: about 5 s of a core per "
         "case for each of mppi and mppi-planned, up to 1.3 s for each of the others "
         "(random-circles' 20 cases with all ten: 2 min 28 s on 2 cores; with the six before "
         "mppi, rpp and dwa-planned: 79 s).",

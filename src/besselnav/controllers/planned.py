@@ -69,9 +69,11 @@ from .fitted import SwitchRecord
 from .reflex import ContactReflex
 from .timed import (
     ACCELERATION_RESERVE,
+    Ahead,
     HeldSchedule,
     checked_timing,
     exponential_scale,
+    plan_ahead,
     timing_limits,
 )
 
@@ -153,7 +155,7 @@ class PlannedBessel:
         max_switches: int = 200,
         depth_tolerance: float = 1e-9,
         gain: float | None = None,
-        timing: str = "exponential",
+        timing: str = "time-optimal",
     ) -> None:
         self.terms = check.integer_at_least("terms", terms, 3)
         self.timing = checked_timing(timing)
@@ -194,6 +196,8 @@ class PlannedBessel:
         self._progress = 0.0
         self._turn_rate = 0.0
         self._timing_limits: TimingLimits | None = None
+        #: The segment planned ahead for the hand-over (time-optimal timing).
+        self._next: Ahead | None = None
 
     def reset(self, task: Task) -> None:
         case = task
@@ -206,7 +210,7 @@ class PlannedBessel:
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
         self._turn_rate = 0.0
-        self.held = None
+        self.held, self._next = None, None
         self._timing_limits = timing_limits(task.limits) if self.timing == "time-optimal" else None
         regions = task.regions or ()
         self._known = {(c.x, c.y, c.radius) for c in regions if isinstance(c, Circle)}
@@ -272,7 +276,10 @@ class PlannedBessel:
             if self._drift > 0.5 * self.settings.margin:
                 self._plan(pose, None)
             elif not segment.final and abs(theta) <= segment.handover:
-                if not self._plan(pose, None):
+                if self._next is not None:
+                    # Planned ahead from the hand-over pose, its take-up within the limits.
+                    self._adopt(self._next.segment, self._next.seconds)
+                elif not self._plan(pose, None):
                     self._to_via(theta)
             theta = pose[2] - self.psi
         if self.held is not None and not self._recovering:
@@ -297,6 +304,12 @@ class PlannedBessel:
         if segment is None:
             self._wait = self.retry
             return False
+        self._adopt(segment, seconds)
+        return True
+
+    def _adopt(self, segment: Segment, seconds: float) -> None:
+        """Drive ``segment`` (planned in ``seconds``) from now on; on the time-optimal timing,
+        plan the next one ahead (:func:`.timed.plan_ahead`)."""
         self.pieces.planned(segment, seconds)
         self.segment = segment
         self._drift = 0.0
@@ -305,16 +318,29 @@ class PlannedBessel:
         self.psi = segment.via[2]
         a = self._gain(segment) if self.fixed_gain is None else self.fixed_gain
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
+        self._next = None
         if self._timing_limits is not None:
+            if not segment.final:
+                assert self.planner is not None
+                self._next = plan_ahead(
+                    self.planner,
+                    segment,
+                    self.controller.basis,
+                    self._progress,
+                    self._timing_limits,
+                    1.0 / self.rate,
+                )
+                if self._next is not None:
+                    self.plan_seconds.append(self._next.seconds)
             self.held = HeldSchedule(
                 segment,
                 self._timing_limits,
                 self.controller.basis,
                 self._turn_rate,
                 ACCELERATION_RESERVE,
+                None if self._next is None else self._next.end_rate,
             )
         self.reflex.rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
-        return True
 
     def _to_via(self, theta: float) -> None:
         """No next segment at the hand-over: time the rest of this one's certified path to its

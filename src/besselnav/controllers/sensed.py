@@ -47,7 +47,8 @@ the robot on that same arc, so without slip the integrated position is the true 
   same sensed map) back to the point :data:`RETREAT` m behind along its own path, then the goal
   is planned again from there.
 * **Timing.**  On the **time-optimal** timing, each segment's schedule held for
-  the period (:class:`.timed.HeldSchedule`, as ``bessel-planned``), within the limits with the
+  the period (:class:`.timed.HeldSchedule`, and the next segment planned ahead, as
+  ``bessel-planned``), within the limits with the
   speed limit at :data:`SPEED_SHARE`, then slowed to the certified free space as above.  On the
   paper's **exponential** timing (the default), and for the pieces after a reflex switch on
   either: the time
@@ -85,9 +86,11 @@ from .planned import Pieces, corrected_to
 from .reflex import ContactReflex
 from .timed import (
     ACCELERATION_RESERVE,
+    Ahead,
     HeldSchedule,
     checked_timing,
     exponential_scale,
+    plan_ahead,
     timing_limits,
 )
 
@@ -155,7 +158,7 @@ class SensedBessel:
         max_switches: int = 200,
         depth_tolerance: float = 1e-9,
         theta_stop: float = 1e-4,
-        timing: str = "exponential",
+        timing: str = "time-optimal",
     ) -> None:
         self.terms = check.integer_at_least("terms", terms, 3)
         self.timing = checked_timing(timing)
@@ -163,6 +166,8 @@ class SensedBessel:
         self.held: HeldSchedule | None = None
         self._timing_limits: TimingLimits | None = None
         self._turn_rate = 0.0
+        #: The segment planned ahead for the hand-over (time-optimal timing).
+        self._next: Ahead | None = None
         self.beta = check.negative("beta", beta)
         self.settings = settings or PlannerSettings()
         self.detect_range = check.positive("detect_range", detect_range)
@@ -218,7 +223,7 @@ class SensedBessel:
         self._failures, self._retreat_to, self.retreats, self.stops = 0, None, 0, 0
         self._drift, self._progress = 0.0, 0.0
         self._previous_reading = math.inf
-        self.held, self._turn_rate = None, 0.0
+        self.held, self._turn_rate, self._next = None, 0.0, None
         if self.timing == "time-optimal":
             limits = task.limits
             self._timing_limits = timing_limits(
@@ -270,7 +275,7 @@ class SensedBessel:
                 self._progress = 0.0
                 if not self._plan(here, 0.0):
                     # The segment driven is not certified over the new map: stop and retry.
-                    self.segment = None
+                    self.segment, self._next = None, None
         segment = self.segment
         if segment is None:
             self._wait -= 1
@@ -341,7 +346,9 @@ class SensedBessel:
             elif self._drift > 0.5 * self.settings.margin:
                 self._plan(here, None)
             elif not self.segment.final and abs(theta) <= self.segment.handover:
-                if not self._plan(here, None) and self.held is not None:
+                if self._next is not None:
+                    self._drive(self._next.segment)  # planned ahead from the hand-over pose
+                elif not self._plan(here, None) and self.held is not None:
                     # No next segment: the rest of this one's certified path, to rest.
                     theta = heading - self.psi
                     rest = self.held.to_via(theta, self.coefficients, self._turn_rate)
@@ -497,13 +504,24 @@ class SensedBessel:
         self.coefficients = segment.coefficients.copy()
         self.psi = segment.via[2]
         self._set_gain(segment.theta0, segment.coefficients, same_frame=False)
+        self._next = None
         if self._timing_limits is not None:
+            if not segment.final and self.planner is not None:
+                self._next = plan_ahead(
+                    self.planner,
+                    segment,
+                    self.controller.basis,
+                    self._progress,
+                    self._timing_limits,
+                    1.0 / self.rate,
+                )
             self.held = HeldSchedule(
                 segment,
                 self._timing_limits,
                 self.controller.basis,
                 self._turn_rate,
                 ACCELERATION_RESERVE,
+                None if self._next is None else self._next.end_rate,
             )
 
     def _set_gain(self, theta0: float, coefficients: FloatArray, same_frame: bool) -> None:

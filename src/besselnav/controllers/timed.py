@@ -19,6 +19,7 @@ measured position at every sample (the schedule was built on the segment's plann
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,17 +29,23 @@ from ..core.basis import Basis, FloatArray
 from ..core.controller import BesselController
 from ..core.timing import PlannedSegment, Schedule, TimingLimits, path_slope, segment_schedule
 from ..loop.limits import MotionLimits
+from ..planning.planner import Planner, Segment
 
 #: Headings per segment at which the exponential timing's speed and slope are evaluated.
 _PROFILE_POINTS = 400
 #: The timings a planned controller drives by.
 TIMINGS = ("exponential", "time-optimal")
-#: Share of the acceleration limits (forward and turn) a segment's schedule leaves unused, so
-#: that a held command can take up the next segment at speed and stay on its path (a hand-over
-#: changes the path's curvature, which at speed needs a change of the turn rate).  Chosen by
-#: the benchmark's tuning rule (:mod:`besselnav.bench.tuning`) on its held-out cases among 0.25,
-#: 0.5 and 0.75 (docs/timing.md).
-ACCELERATION_RESERVE = 0.5
+#: Share of the acceleration limits (forward and turn) a segment's schedule leaves unused, for
+#: the held command to take up the next segment at speed and keep to its path (a hand-over
+#: changes the path's curvature, which at speed needs a change of the turn rate).
+ACCELERATION_RESERVE = 0.0
+#: Periods over which a hand-over's take-up may spread: the end rate of a segment's schedule is
+#: the fastest from which the next segment's command is within this many periods' acceleration
+#: (:func:`handover_rate`).  It and :data:`ACCELERATION_RESERVE` were chosen by the benchmark's
+#: tuning rule (:mod:`besselnav.bench.tuning`: success first, then the median time) on its 60
+#: held-out ``random-circles`` cases, over reserves 0, 0.25, 0.5 and periods 1, 2, 4
+#: (docs/timing.md has the table).
+TAKE_UP_PERIODS = 1
 
 
 def checked_timing(timing: str) -> str:
@@ -104,6 +111,11 @@ class HeldSchedule:
         The robot's turn rate when the segment starts, rad/s: the schedule starts from it if it
         turns towards the via heading (lowered to the fastest the segment can take), else from
         rest.
+    reserve : float
+        Share of both acceleration limits the schedule leaves unused (:data:`ACCELERATION_RESERVE`
+        in the controllers); the held commands may use the whole limits.
+    end_rate : float or None
+        Largest ``|theta'|`` at a hand-over heading, rad/s (:func:`handover_rate`); None: free.
     """
 
     def __init__(
@@ -113,6 +125,7 @@ class HeldSchedule:
         basis: Basis,
         turn_rate: float,
         reserve: float = 0.0,
+        end_rate: float | None = None,
     ) -> None:
         towards = turn_rate * segment.theta0 < 0.0
         self.limits = limits
@@ -131,6 +144,7 @@ class HeldSchedule:
             basis=basis,
             start_rate=turn_rate if towards else 0.0,
             clip_start_rate=True,
+            end_rate=end_rate,
         )
         self.basis = basis
         self.terms = int(np.asarray(segment.coefficients).size)
@@ -274,3 +288,105 @@ def _rates_within(
         else:
             kept = kept and abs(p) <= b
     return low, high, kept
+
+
+def handover_rate(
+    slope_before: float,
+    theta_before: float,
+    slope_after: float,
+    theta_after: float,
+    limits: TimingLimits,
+    period: float,
+) -> float:
+    """The fastest turn rate (rad/s, magnitude) at which a robot on a path of slope
+    ``slope_before`` (m/rad) at the hand-over heading ``theta_before`` (rad, its segment's via
+    frame) can take up, within one period (s) and the whole acceleration limits, the next
+    segment's path of slope ``slope_after`` at its start heading ``theta_after``.
+
+    With ``q`` the rate before (towards 0 in the first frame) and ``r`` after (towards 0 in the
+    second), the commands ``(f q, q)`` and ``(f' r, r)`` must differ by at most ``a_max T`` and
+    ``alpha_max T``: a linear programme in ``(q, r)`` whose largest ``|q|`` is at a vertex of its
+    polygon, found among the crossings of its edges.  0 if only rest hands over (the forward
+    acceleration limit alone cannot take up a change of slope at speed).  The wheels' limits are
+    not imposed here (the held command still keeps them, :func:`rate_on_path`).
+    """
+    a, b = limits.max_acceleration * period, limits.max_turn_acceleration * period
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return limits.max_turn_rate  # a change of slope needs no time
+    top = limits.max_turn_rate if math.isfinite(limits.max_turn_rate) else 1e3
+    before = -math.copysign(1.0, theta_before)
+    after = -math.copysign(1.0, theta_after)
+    # Each row: (cq, cr, bound): cq q + cr r <= bound.
+    rows = [
+        (-slope_before, slope_after, a),
+        (slope_before, -slope_after, a),
+        (-1.0, 1.0, b),
+        (1.0, -1.0, b),
+        (-before, 0.0, 0.0),
+        (0.0, -after, 0.0),
+        (before, 0.0, top),  # the polygon closed (equal slopes leave q unbounded)
+        (0.0, after, top),
+    ]
+    best = 0.0
+    for i, (p1, r1, b1) in enumerate(rows):
+        for p2, r2, b2 in rows[i + 1 :]:
+            det = p1 * r2 - p2 * r1
+            if abs(det) < 1e-12:
+                continue
+            q = (b1 * r2 - b2 * r1) / det
+            r = (p1 * b2 - p2 * b1) / det
+            if all(pq * q + pr * r <= bound + 1e-12 for pq, pr, bound in rows):
+                best = max(best, before * q)
+    return best
+
+
+@dataclass(frozen=True, slots=True)
+class Ahead:
+    """The segment planned for a hand-over before the robot reaches it (:func:`plan_ahead`)."""
+
+    #: The next segment, planned from the predicted hand-over pose.
+    segment: Segment
+    #: Its planning time, s.
+    seconds: float
+    #: The fastest turn rate at the hand-over from which it can be taken up, rad/s: the end rate
+    #: of the current segment's schedule.
+    end_rate: float
+
+
+def plan_ahead(
+    planner: Planner,
+    segment: Segment,
+    basis: Basis,
+    progress: float,
+    limits: TimingLimits,
+    period: float,
+) -> Ahead | None:
+    """Plan the segment after ``segment`` from its predicted hand-over pose (its path at the
+    hand-over heading, where the robot will be if it keeps to it), beyond ``progress`` (m) on the
+    route, and the turn rate to reach the hand-over at (:func:`handover_rate` over
+    :data:`TAKE_UP_PERIODS` periods of ``period`` s).  None if no segment is found from there
+    (the hand-over then plans afresh).
+
+    Planned at the start of a segment, the next one is known before the robot must take it up:
+    braking towards a rate it can take up is then part of the current segment's schedule.  A
+    Bessel path turns one way only (``theta`` runs monotonically to 0 and ``u1 = f theta'``), so
+    a hand-over to a segment that turns the other way passes ``theta' = 0``: the robot slows to
+    a stop there, but for the take-up's spread.
+    """
+    theta_h = math.copysign(segment.handover, segment.theta0)
+    qx, qy, psi = segment.via
+    terms = int(np.asarray(segment.coefficients).size)
+    local = basis.position_matrix(theta_h, terms) @ segment.coefficients
+    c, s = math.cos(psi), math.sin(psi)
+    point = (qx + c * local[0] - s * local[1], qy + s * local[0] + c * local[1])
+    started = time.perf_counter()
+    following = planner.plan(
+        (point[0], point[1], psi + theta_h), planner.progress_at(point, progress)
+    )
+    seconds = time.perf_counter() - started
+    if following is None:
+        return None
+    before = float(path_slope(basis, terms, segment.coefficients, theta_h))
+    after = float(path_slope(basis, terms, following.coefficients, following.theta0))
+    rate = handover_rate(before, theta_h, after, following.theta0, limits, TAKE_UP_PERIODS * period)
+    return Ahead(following, seconds, rate)

@@ -21,7 +21,7 @@ from .mppi import Mppi, MppiPlanned, MppiSettings
 from .polar import Polar, PolarGains, polar_law
 from .polar_cbf import BarrierGains, PolarCBF
 from .rpp import RegulatedPurePursuit, RppSettings
-from .variants import GuardedTimeOptimal, PlannedTimeOptimal
+from .variants import GuardedExponential, PlannedExponential
 
 #: ``bessel-planned``: the library's :class:`besselnav.controllers.planned.PlannedBessel` under
 #: the benchmark's name for it.
@@ -42,8 +42,8 @@ CONTROLLERS: dict[str, Callable[[], Controller]] = {
     "mppi-planned": MppiPlanned,
     "rpp": RegulatedPurePursuit,
     "dwa-planned": DwaPlanned,
-    "bessel-planned-time-optimal": PlannedTimeOptimal,
-    "bessel-guarded-time-optimal": GuardedTimeOptimal,
+    "bessel-planned-exponential": PlannedExponential,
+    "bessel-guarded-exponential": GuardedExponential,
 }
 
 
@@ -70,13 +70,13 @@ __all__ = [
     "Controller",
     "DwaPlanned",
     "DynamicWindow",
-    "GuardedTimeOptimal",
+    "GuardedExponential",
     "LidarBessel",
     "Mppi",
     "MppiPlanned",
     "MppiSettings",
     "PathCritics",
-    "PlannedTimeOptimal",
+    "PlannedExponential",
     "Polar",
     "PolarCBF",
     "PolarGains",

@@ -1,6 +1,6 @@
-"""The Bessel controllers on the time-optimal timing (:mod:`besselnav.controllers.timed`): the
-benchmark runs them only when named, to compare the timings in one run (the controllers' default
-is the paper's exponential timing, ``theta' = a theta``, eq. 3; docs/timing.md says why)."""
+"""The Bessel controllers on the paper's exponential timing, ``theta' = a theta`` (eq. 3): the
+benchmark runs them only when named, to compare the timings in one run (the controllers'
+default is the time-optimal timing, :mod:`besselnav.controllers.timed`; docs/timing.md)."""
 
 from __future__ import annotations
 
@@ -10,19 +10,19 @@ from ...controllers.planned import PlannedBessel
 from ...controllers.sensed import SensedBessel
 
 
-class PlannedTimeOptimal(PlannedBessel):
-    """``bessel-planned-time-optimal``: ``bessel-planned`` on the time-optimal timing."""
+class PlannedExponential(PlannedBessel):
+    """``bessel-planned-exponential``: ``bessel-planned`` on the paper's exponential timing."""
 
-    name = "bessel-planned-time-optimal"
-
-    def __init__(self, **gains: Any) -> None:
-        super().__init__(timing="time-optimal", **gains)
-
-
-class GuardedTimeOptimal(SensedBessel):
-    """``bessel-guarded-time-optimal``: ``bessel-guarded`` on the time-optimal timing."""
-
-    name = "bessel-guarded-time-optimal"
+    name = "bessel-planned-exponential"
 
     def __init__(self, **gains: Any) -> None:
-        super().__init__(timing="time-optimal", **gains)
+        super().__init__(timing="exponential", **gains)
+
+
+class GuardedExponential(SensedBessel):
+    """``bessel-guarded-exponential``: ``bessel-guarded`` on the paper's exponential timing."""
+
+    name = "bessel-guarded-exponential"
+
+    def __init__(self, **gains: Any) -> None:
+        super().__init__(timing="exponential", **gains)

@@ -373,17 +373,19 @@ def segment_schedule(
     start_rate: float = 0.0,
     intervals: int = DEFAULT_INTERVALS,
     clip_start_rate: bool = False,
+    end_rate: float | None = None,
 ) -> Schedule:
     """The time-optimal schedule of a planned segment (:class:`besselnav.planning.planner.Segment`):
     from ``theta_start`` (default its ``theta0``; the heading relative to the via heading) to its
-    hand-over heading with a free end, or, for the final segment, to 0 at rest (``start_rate``,
-    ``intervals`` and ``clip_start_rate`` as :func:`time_optimal` takes them)."""
+    hand-over heading with a free end (or at most ``end_rate``, rad/s), or, for the final
+    segment, to 0 at rest (``start_rate``, ``intervals`` and ``clip_start_rate`` as
+    :func:`time_optimal` takes them)."""
     start = segment.theta0 if theta_start is None else theta_start
     c = np.asarray(segment.coefficients, dtype=np.float64)
     if segment.final:
         end, end_rate = 0.0, 0.0
     else:
-        end, end_rate = math.copysign(segment.handover, start), None
+        end = math.copysign(segment.handover, start)
     return time_optimal(
         basis,
         c.size,
