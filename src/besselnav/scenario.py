@@ -9,9 +9,10 @@ reader call.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from .core.sensors import Sensors
 from .loop.limits import BodyLimits
 from .physics.robots import PlantSettings
 
+if TYPE_CHECKING:
+    from .core.timing import TimingLimits
+
 #: Largest start or goal coordinate, m: beyond it, sums and squares along the path (clearances,
 #: speed bounds, path lengths) leave double precision's range before the fit's coefficients do.
 MAX_COORDINATE = 1e100
@@ -33,6 +37,9 @@ MAX_COORDINATE = 1e100
 MAX_SAMPLES = 10_000_000
 #: Smallest theta_stop, rad: the terms of G(theta) go like theta^(2i+1) and must stay in range.
 MIN_THETA_STOP = 1e-30
+#: The heading laws of ``[controller] timing`` (docs/timing.md): the paper's ``u2 = a theta``, or
+#: the path of each segment driven as fast as the robot's limits allow.
+TIMINGS = ("exponential", "time-optimal")
 #: Smallest depth_tolerance, m: below double precision's resolution of a position of 1 m.
 MIN_DEPTH_TOLERANCE = 1e-16
 
@@ -157,9 +164,18 @@ class Scenario:
     avoidance: str = "paper"
     limits: BodyLimits = field(default_factory=BodyLimits)
     plant: PlantSettings = field(default_factory=PlantSettings)
+    timing: str = "exponential"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "regions", tuple(self.regions))
+        if self.timing not in TIMINGS:
+            close = difflib.get_close_matches(str(self.timing), TIMINGS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise check.ParameterError(
+                "timing", f"must be 'exponential' or 'time-optimal', got {self.timing!r}{hint}"
+            )
+        if self.timing == "time-optimal":
+            self.timing_limits()  # a speed or turn-rate limit, or the timing cannot be computed
         if not isinstance(self.avoidance, str) or not self.avoidance:
             raise check.ParameterError(
                 "avoidance", f"must be an avoidance mode's name, got {self.avoidance!r}"
@@ -218,6 +234,35 @@ class Scenario:
                 raise check.ParameterError(
                     "start", f"must lie outside every avoidance region, but it is {where}"
                 )
+
+    def timing_limits(self) -> TimingLimits:
+        """The limits the time-optimal timing keeps: ``[robot.limits]`` and, with a drive, its
+        wheels' (``[robot.drive]``).
+
+        Raises
+        ------
+        ParameterError
+            Naming ``timing`` when none of ``max_speed``, ``max_turn_rate`` and the drive's
+            ``max_wheel_speed`` is finite (the heading would turn infinitely fast).
+        """
+        # Here: the timing's passes are compiled (numba), which `import besselnav` should not load.
+        from .core.timing import TimingLimits
+
+        limits = self.limits
+        try:
+            return TimingLimits(
+                limits.max_speed,
+                limits.max_turn_rate,
+                limits.max_acceleration,
+                limits.max_turn_acceleration,
+                self.drive,
+            )
+        except check.ParameterError:
+            raise check.ParameterError(
+                "timing",
+                "'time-optimal' needs a speed or turn-rate limit: [robot.limits] max_speed or "
+                "max_turn_rate, or [robot.drive] max_wheel_speed",
+            ) from None
 
     def _check_in_range(self, relative_heading: float) -> None:
         """Refuse numbers the run could not compute with (overflow, underflow), by name."""
@@ -288,6 +333,8 @@ class Scenario:
             controller.update(self.feedback.to_dict())
         if self.avoidance != "paper":
             controller["avoidance"] = self.avoidance
+        if self.timing != "exponential":
+            controller["timing"] = self.timing
         if self.disturbances.active:
             extra["disturbances"] = self.disturbances.to_dict()
         return {

@@ -92,11 +92,13 @@ def check(scenario: Scenario) -> Scenario:
         raise validation.ParameterError("engine", f"must be one of {known}, got {name!r}")
     engine = ENGINES[name]
     check_mode(scenario)
-    if not engine.sampled and scenario.limits.any:
+    if not engine.sampled and scenario.limits.any and scenario.timing == "exponential":
+        # The time-optimal timing keeps the limits in every engine; the paper's law does not.
         raise validation.ParameterError(
             "limits",
             f"the body's limits are applied by the sampled engine only; the {name!r} engine "
-            "drives the closed form's own speeds (use engine 'sampled')",
+            "drives the closed form's own speeds (use engine 'sampled', or [controller] "
+            "timing = 'time-optimal')",
         )
     if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held

@@ -6,7 +6,8 @@ Each piece is a traced :class:`.hybrid.Segment` in its own frame (the goal's, or
 segment's via-pose), sampled uniformly in time (``samples`` shared by duration, at least 2 a
 piece), turned into the world frame, with the forward speed of eq. (3) at its coefficients, the
 turn rate ``a theta`` (``theta`` in the piece's frame) and the clearance to the scenario's
-regions (world frame).  The sampled engine's runs through the loop are assembled by
+regions (world frame).  Under ``[controller] timing = "time-optimal"`` the pieces are first
+put on their schedules' time axis, with the schedules' commands (:mod:`.timed_pieces`).  The sampled engine's runs through the loop are assembled by
 :mod:`.sampled_result`.
 """
 
@@ -31,7 +32,9 @@ class Segment:
     """One trajectory piece with constant coefficients, from a start (or switch) to its end.
 
     ``evaluate(t)`` gives goal-frame positions ``(n, 2)`` and headings ``(n,)`` at times in
-    ``[t_start, t_end]``.
+    ``[t_start, t_end]``; ``commands(theta)``, if given, the commands ``(u1, u2)`` (m/s, rad/s)
+    at those headings (a time-optimal timing's, :mod:`.timed_pieces`), else eq. (3) at the
+    controller's ``a``.
     """
 
     coefficients: FloatArray
@@ -43,6 +46,7 @@ class Segment:
     path_length: float
     min_clearance: float
     evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray]]
+    commands: Callable[[FloatArray], tuple[FloatArray, FloatArray]] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +82,11 @@ def traced_result(
     piece (no segment could start) the robot stays at its start: two rows there, at rest.
     """
     controller = scenario.controller
+    if scenario.timing == "time-optimal" and pieces:
+        # Here: the timing's passes are compiled (numba), which the paper's runs do not load.
+        from .timed_pieces import time_optimal_pieces
+
+        pieces, events = time_optimal_pieces(scenario, pieces, events)
     world_map = RegionSet(scenario.regions)
     columns: dict[str, list[FloatArray]] = {k: [] for k in ("t", "x", "y", "th", "u1", "u2", "d")}
     index: list[FloatArray] = []
@@ -91,8 +100,13 @@ def traced_result(
         columns["x"].append(world[:, 0])
         columns["y"].append(world[:, 1])
         columns["th"].append(theta + piece.frame.theta)
-        columns["u1"].append(controller.forward_speed(theta, traced.coefficients))
-        columns["u2"].append(controller.a * theta)
+        if traced.commands is None:
+            columns["u1"].append(controller.forward_speed(theta, traced.coefficients))
+            columns["u2"].append(controller.a * theta)
+        else:
+            u1, u2 = traced.commands(theta)
+            columns["u1"].append(u1)
+            columns["u2"].append(u2)
         columns["d"].append(world_map.clearance(world))
         index.append(np.full(count, k))
     if pieces:

@@ -46,7 +46,7 @@ _TABLES: dict[str, tuple[set[str], set[str]]] = {
     "goal": (set(), {"x", "y", "theta", "tolerance"}),
     "controller": (
         set(),
-        {"a", "beta", "terms", "basis", "feedback", "refit_tolerance", "avoidance"},
+        {"a", "beta", "terms", "basis", "feedback", "refit_tolerance", "avoidance", "timing"},
     ),
     "simulation": (set(), {setting.name for setting in dataclasses.fields(SimulationSettings)}),
     "sensors": (set(), {"distance", "heading", "position", "lidar", "odometry"}),
@@ -151,6 +151,11 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
         if "avoidance" in controller
         else "paper"
     )
+    timing = (
+        reader.get(controller, "timing", str, "controller")
+        if "timing" in controller
+        else "exponential"
+    )
     settings_args: dict[str, Any] = {}
     for key in simulation:
         kind: type = {"engine": str, "max_switches": int, "samples": int, "seed": int}.get(
@@ -199,6 +204,7 @@ def parse_scenario(data: Mapping[str, Any], source: str, default_name: str) -> S
             avoidance,
             limits,
             plant,
+            timing,
         ),
         "",
     )

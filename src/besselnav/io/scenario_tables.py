@@ -76,6 +76,7 @@ CORE_NAMES = {
     "rate": "simulation.rate",
     "feedback": "controller.feedback",
     "avoidance": "controller.avoidance",
+    "timing": "controller.timing",
     "basis": "controller.basis",
     "regions": "obstacles",
     "limits": "robot.limits",
