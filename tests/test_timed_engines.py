@@ -220,3 +220,94 @@ def test_a_time_optimal_file_runs_with_its_limits_on_the_analytic_engine(tmp_pat
     run = simulate(scenario)
     assert run.status == "converged" and math.isfinite(run.final_t)
     assert np.max(np.abs(run.u1)) <= 2.0 * (1 + 1e-9)
+
+
+# -- the sampled engine ----------------------------------------------------------------------
+
+RATE = 20.0
+
+
+def sampled(regions: tuple[Circle, ...]) -> Scenario:
+    return dataclasses.replace(
+        timed(dataclasses.replace(PAPER, regions=regions), "sampled"),
+        settings=SimulationSettings(engine="sampled", rate=RATE, samples=100_000),
+    )
+
+
+def held_limits_excess(run) -> dict[str, float]:
+    """The largest share of each limit the held commands used (every sample is a row here)."""
+    period = 1.0 / RATE
+    v, omega = np.append(0.0, run.u1), np.append(0.0, run.u2)  # from rest
+    left, right = DRIVE.wheel_speeds(v, omega)
+    shares = {
+        "speed": np.max(np.abs(v)) / 2.0,
+        "turn rate": np.max(np.abs(omega)) / 3.0,
+        "acceleration": np.max(np.abs(np.diff(v))) / (4.0 * period),
+        "turn acceleration": np.max(np.abs(np.diff(omega))) / (8.0 * period),
+        "wheel speed": max(np.max(np.abs(left)), np.max(np.abs(right))) / 22.0,
+        "wheel acceleration": max(np.max(np.abs(np.diff(w))) for w in (left, right))
+        / (50.0 * period),
+    }
+    return {k: float(s) for k, s in shares.items()}
+
+
+def test_sampled_time_optimal_keeps_every_limit_and_arrives() -> None:
+    scenario = sampled(())
+    run = simulate(scenario)
+    period = 1.0 / RATE
+    assert run.status == "converged" and run.final_distance < 1e-3
+    assert np.allclose(np.diff(run.t), period)  # a row per sample
+    shares = held_limits_excess(run)
+    assert max(shares.values()) <= 1.0 + 1e-9, shares
+    assert shares["acceleration"] > 0.99 and shares["turn acceleration"] > 0.99
+    assert run.to_dict()["saturated_fraction"] == 0.0  # the plant's limiter never acted
+    # On schedule: the heading at every sample is the schedule's, the arrival its time.
+    c = run.coefficients[0]
+    schedule = time_optimal("bessel", 3, c, 2.0, 0.0, scenario.timing_limits())
+    np.testing.assert_allclose(run.theta, schedule.theta_at(run.t), rtol=0, atol=1e-9)
+    assert abs(run.final_t - schedule.time_at(1e-4)) <= period
+    # Held arcs leave the closed-form curve by the curvature of a period: under a millimetre.
+    closed = PAPER.controller.position(run.theta, c)
+    assert np.max(np.hypot(closed[:, 0] - run.x, closed[:, 1] - run.y)) < 1e-3
+
+
+def test_sampled_reversal_at_a_switch_keeps_every_limit() -> None:
+    # The paper's circle: the contact comes at full speed; the new schedule starts from rest and
+    # sample_command brakes from the applied command within the limits (the robot enters the
+    # region by its braking distance: docs/timing.md).
+    run = simulate(sampled(PAPER.regions))
+    assert len(run.events) >= 1
+    switch = run.events[0]
+    assert switch.u1_after == pytest.approx(PAPER.controller.beta * switch.u1_before, rel=1e-9)
+    after = np.flatnonzero(run.t > switch.t)[0]
+    # Braking at the acceleration limit towards the reversed path (u1 -> beta u1, eq. 6).
+    assert abs(run.u1[after]) == pytest.approx(abs(switch.u1_before) - 4.0 / RATE, abs=1e-9)
+    shares = held_limits_excess(run)
+    assert max(shares.values()) <= 1.0 + 1e-9, shares
+    assert run.to_dict()["saturated_fraction"] == 0.0
+
+
+def test_the_sampled_planned_modes_refuse_time_optimal_by_name() -> None:
+    from besselnav._validation import ParameterError
+
+    planned = dataclasses.replace(sampled(PAPER.regions), avoidance="planned")
+    with pytest.raises(ParameterError, match=r"^timing: 'time-optimal' is not yet taken"):
+        simulate(planned)
+
+
+def test_sampled_refits_after_a_kick_take_new_schedules_within_the_limits() -> None:
+    from besselnav.core.disturbances import Disturbances, Kick
+    from besselnav.core.feedback import Feedback
+    from besselnav.core.sensors import PositionSensor, Sensors
+
+    scenario = dataclasses.replace(
+        sampled(()),
+        disturbances=Disturbances(kicks=[Kick(t=1.0, dx=0.3, dy=-0.2)]),
+        sensors=Sensors(position=PositionSensor()),
+        feedback=Feedback(mode="refit", tolerance=0.01),
+    )
+    run = simulate(scenario)
+    assert run.to_dict()["applied"]["refits"] >= 1
+    assert run.status == "converged" and run.final_distance < 1e-3 and run.final_t < 5.0
+    assert max(held_limits_excess(run).values()) <= 1.0 + 1e-9
+    assert run.to_dict()["saturated_fraction"] == 0.0

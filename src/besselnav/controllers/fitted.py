@@ -177,9 +177,14 @@ class FittedBessel:
         if reaction.solution is not None:
             self._switch(readings.k, theta, reaction.solution.coefficients,
                          reaction.solution.condition)  # fmt: skip
-        u1 = self.forward_speed(theta)
+        u1, u2 = self.heading_law(theta, readings)
         self._u1 = u1
-        return u1, self.controller.a * theta  # eq. (3)
+        return u1, u2
+
+    def heading_law(self, theta: float, readings: Readings) -> tuple[float, float]:
+        """The command ``(u1, u2)`` (m/s, rad/s) at goal-frame heading ``theta`` (rad): eq. (3),
+        ``(H(theta) C, a theta)``; a configuration may drive the same path at another pace."""
+        return self.forward_speed(theta), self.controller.a * theta  # eq. (3)
 
     def forward_speed(self, theta: float) -> float:
         """``u1 = H(theta) C`` (eq. 3), m/s."""

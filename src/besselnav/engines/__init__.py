@@ -100,6 +100,18 @@ def check(scenario: Scenario) -> Scenario:
             "drives the closed form's own speeds (use engine 'sampled', or [controller] "
             "timing = 'time-optimal')",
         )
+    if (
+        engine.sampled
+        and scenario.timing == "time-optimal"
+        and AVOIDANCE[scenario.avoidance].segments == "planned"
+    ):
+        # Its planned controller (besselnav.controllers.planned) times its own segments.
+        raise validation.ParameterError(
+            "timing",
+            f"'time-optimal' is not yet taken by the sampled engine's {scenario.avoidance!r} "
+            "mode (its planned segments run at the paper's law; use engine 'analytic' or 'ode', "
+            "or avoidance 'paper' or 'guarded')",
+        )
     if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
         # turn rate overshoots theta = 0 within one period.

@@ -126,7 +126,10 @@ class SampledRun:
             clock.step_limit,
             closed_loop,
         )
-        if lidar is None:  # a scan is read sample by sample: no closed-form stretches
+        # A time-optimal timing is not the closed form's exponential law: no closed-form
+        # stretches under it, every sample taken by the loop's step.
+        self.stretched = scenario.timing == "exponential"
+        if lidar is None and self.stretched:  # a scan is read sample by sample
             controller.schedule = self.stretches  # type: ignore[attr-defined]
         self.settings = loop_settings(
             scenario,
@@ -157,7 +160,8 @@ class SampledRun:
     def run(self) -> SimulationResult:
         """Take the run to its end (the loop with the controller's schedule where it applies)."""
         loop = self.loop
-        status = self.stretches(loop) if self.stretches.applies(loop) else loop.every_sample()
+        stretched = self.stretched and self.stretches.applies(loop)
+        status = self.stretches(loop) if stretched else loop.every_sample()
         record = loop.finish(status)
         self.problem.report(self.problem.t_stop)
         return _result(self, record)

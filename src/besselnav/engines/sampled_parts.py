@@ -34,8 +34,29 @@ class SampleClock:
     @classmethod
     def of(cls, scenario: Scenario, problem: LocalProblem) -> SampleClock:
         rate = scenario.settings.rate
-        nominal = max(1, math.ceil(problem.t_stop * rate))
+        nominal = max(1, math.ceil(ideal_time(scenario, problem) * rate))
         return cls(rate, 1.0 / rate, nominal, math.ceil(TIME_LIMIT_FACTOR * nominal) + 1)
+
+
+def ideal_time(scenario: Scenario, problem: LocalProblem) -> float:
+    """The ideal controller's time to ``theta_stop``, s: the start fit's path without a switch,
+    at the paper's law (``problem.t_stop``) or on its time-optimal schedule."""
+    if scenario.timing == "exponential":
+        return problem.t_stop
+    from ..core.timing import time_optimal  # compiled passes (numba): loaded when timed
+
+    controller = scenario.controller
+    x, y = (float(v) for v in problem.start_position)
+    c = controller.fit(x, y, problem.start_theta)
+    schedule = time_optimal(
+        controller.basis,
+        controller.terms,
+        c,
+        problem.start_theta,
+        0.0,
+        scenario.timing_limits(),
+    )
+    return float(schedule.time_at(math.copysign(scenario.settings.theta_stop, problem.start_theta)))
 
 
 def goal_frame_plant(

@@ -12,11 +12,13 @@ the re-fit) under theirs.  Nothing here decides anything: each property reads or
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._validation import ParameterError
 from ..controllers.fitted import FittedBessel
 from ..core.basis import FloatArray
 from ..core.drive import DifferentialDrive
@@ -25,15 +27,32 @@ from ..core.heading_filter import HeadingKalman
 from ..core.obstacles import Region
 from ..loop import DistanceReader, HeadingReader, KinematicPlant, LoopRun, PositionReader, Task
 from ..loop.limits import Delivery
+from ..loop.sensors import Readings
 from ..scenario import Scenario
 from .forward_speed import ForwardSpeed, PositionSeries
 from .modes import rule_for
+
+if TYPE_CHECKING:
+    from ..core.timing import Schedule
 
 
 class SampledBessel(FittedBessel):
     """The sampled engine's controller: :class:`besselnav.controllers.fitted.FittedBessel` with
     the scenario's gain and boundary rule, its forward speed from the power series the stretches
-    use (:class:`.forward_speed.ForwardSpeed`), and the coefficients of every segment kept."""
+    use (:class:`.forward_speed.ForwardSpeed`), and the coefficients of every segment kept.
+
+    Under ``[controller] timing = "time-optimal"`` it drives each segment's path on its
+    time-optimal schedule (:func:`besselnav.core.timing.time_optimal`, within
+    :meth:`besselnav.Scenario.timing_limits`) to the goal heading at rest, commanding at every
+    sample the schedule's mean command over the coming period from the measured heading
+    (:meth:`besselnav.core.timing.Schedule.sample_command`, its change from the applied
+    command limited to the acceleration limits).  A new schedule starts at each switch of
+    eq. (6), from rest (``start_rate = 0``: eq. 6 scales ``u1 = f theta'`` by ``beta`` at the
+    switch heading, so at any turn rate the forward speed would jump; the robot, still moving
+    at the contact, brakes at the acceleration limits through ``previous``), and after each
+    re-fit, from the applied turn rate where the new path's limits admit it (a re-fit keeps
+    the path's slope nearly the same), else from rest.
+    """
 
     def __init__(self, scenario: Scenario) -> None:
         sensors, settings = scenario.sensors, scenario.settings
@@ -49,10 +68,39 @@ class SampledBessel(FittedBessel):
         # stretch needs it; single steps use the controller's closed form meanwhile.
         self.speed_stale = False
         self.all_coefficients: list[FloatArray] = []
+        self.timing_limits = scenario.timing_limits() if scenario.timing == "time-optimal" else None
+        #: The current segment's time-optimal schedule (None under the paper's law).
+        self.timing: Schedule | None = None
+        self._retime = False  # a re-fit since the last command: a new schedule is due
 
     def started(self, task: Task) -> None:
         self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
         self.all_coefficients = [self.coefficients]
+        if self.timing_limits is not None:
+            self.timing, self._retime = self._schedule(task.start[2] - self.goal.theta), False
+
+    def heading_law(self, theta: float, readings: Readings) -> tuple[float, float]:
+        if self.timing_limits is None:
+            return super().heading_law(theta, readings)
+        applied = readings.applied
+        if self._retime or self.timing is None:
+            self.timing, self._retime = self._schedule(theta, applied[1]), False
+        return self.timing.sample_command(theta, readings.period, applied)
+
+    def _schedule(self, theta: float, rate: float = 0.0) -> Schedule:
+        """The time-optimal schedule of the current path from ``theta`` (rad) to the goal at
+        rest, from the turn rate ``rate`` (rad/s) if its limits admit it, else from rest."""
+        from ..core.timing import time_optimal  # compiled passes (numba): loaded when timed
+
+        controller, limits = self.controller, self.timing_limits
+        assert limits is not None
+        args = (controller.basis, controller.terms, self.coefficients, theta, 0.0, limits)
+        if rate != 0.0:
+            try:
+                return time_optimal(*args, start_rate=rate)
+            except ParameterError:  # turning away from 0, or faster than the new path allows
+                pass
+        return time_optimal(*args)
 
     def forward_speed(self, theta: float) -> float:
         if self.speed_stale:
@@ -62,9 +110,19 @@ class SampledBessel(FittedBessel):
     def switched(self, theta: float) -> None:
         self.all_coefficients.append(self.coefficients)
         self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
+        if self.timing_limits is not None:
+            self.timing, self._retime = self._schedule(theta), False  # from rest (class docs)
+            # The record's speeds are eq. (3)'s at the gain a; the robot's were the schedule's,
+            # and eq. (6) scales them by the same ratio.
+            record = self.switches[-1]
+            ratio = record.u1_after / record.u1_before if record.u1_before != 0.0 else 0.0
+            self.switches[-1] = dataclasses.replace(
+                record, u1_before=self._u1, u1_after=self._u1 * ratio
+            )
 
     def refitted(self) -> None:
         self.speed_stale = True
+        self._retime = self.timing_limits is not None
 
 
 class ClosedLoopParts:

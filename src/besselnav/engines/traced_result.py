@@ -7,8 +7,8 @@ segment's via-pose), sampled uniformly in time (``samples`` shared by duration, 
 piece), turned into the world frame, with the forward speed of eq. (3) at its coefficients, the
 turn rate ``a theta`` (``theta`` in the piece's frame) and the clearance to the scenario's
 regions (world frame).  Under ``[controller] timing = "time-optimal"`` the pieces are first
-put on their schedules' time axis, with the schedules' commands (:mod:`.timed_pieces`).  The sampled engine's runs through the loop are assembled by
-:mod:`.sampled_result`.
+put on their schedules' time axis, with the schedules' commands (:mod:`.timed_pieces`).  The
+sampled engine's runs through the loop are assembled by :mod:`.sampled_result`.
 """
 
 from __future__ import annotations
