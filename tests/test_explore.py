@@ -82,8 +82,17 @@ def moved_circle() -> dict[str, Any]:
     return data
 
 
+def time_optimal() -> dict[str, Any]:
+    """The paper's scene under the panel's timing control, with its limits."""
+    data = tables("paper")
+    data["controller"]["timing"] = "time-optimal"
+    data["robot"]["limits"] = {"max_speed": 2.0, "max_acceleration": 4.0, "max_turn_rate": 3.0}
+    return data
+
+
 SCENES = {
     "paper": lambda: tables("paper"),
+    "time-optimal": time_optimal,
     "polygon-and-wall": lambda: tables("polygon-and-wall"),
     "two-circles": lambda: tables("two-circles"),
     "moved circle": moved_circle,
@@ -167,6 +176,7 @@ BAD_SCENES = {
     "unknown engine": lambda d: d["simulation"].update(engine="fast") or d,
     "positive a": lambda d: d["controller"].update(a=0.5) or d,
     "unknown shape": lambda d: d["obstacles"][0].update(shape="circel") or d,
+    "time-optimal without a limit": lambda d: d["controller"].update(timing="time-optimal") or d,
 }
 
 

@@ -192,3 +192,34 @@ def test_a_bad_edit_shows_the_scenario_files_message(page: Any, tmp_path: Path) 
     settled(page)
     assert not page.is_visible("#message")
     assert page.text_content("#switches") == "0"
+
+
+def test_the_timing_control_drives_the_path_as_fast_as_the_limits_allow(
+    page: Any, tmp_path: Path
+) -> None:
+    before = shown_path(page)
+    page.select_option("select[name=timing]", "time-optimal")
+    settled(page)
+    # Without a limit the scene is refused with the scenario file's message, naming the key.
+    assert "controller.timing: 'time-optimal' needs a speed or turn-rate limit" in (
+        page.text_content("#message") or ""
+    )
+    for name, value in (("max_speed", "2"), ("max_acceleration", "4"), ("max_turn_rate", "3")):
+        page.fill(f"input[name={name}]", value)
+    settled(page)
+    assert not page.is_visible("#message")
+    saved = save(page, tmp_path / "fast.toml")
+    assert saved.timing == "time-optimal" and saved.limits.max_speed == 2.0
+    expected = besselnav.simulate(saved)
+    assert expected.final_t < 10.0  # the paper's law takes 99,000 s on this scene
+    after = shown_path(page)
+    np.testing.assert_allclose(after, np.column_stack([expected.x, expected.y]), rtol=0, atol=1e-12)
+    # The same path (it depends on the heading alone), sampled on another time axis.
+    assert after.shape == before.shape and not np.allclose(after, before)
+    page.screenshot(path=str(tmp_path / "explore-timing.png"), full_page=True)
+    # Clearing the limits leaves no empty [robot.limits] behind.
+    page.select_option("select[name=timing]", "exponential")
+    for name in ("max_speed", "max_acceleration", "max_turn_rate"):
+        page.fill(f"input[name={name}]", "")
+    settled(page)
+    assert not save(page, tmp_path / "slow.toml").limits.any

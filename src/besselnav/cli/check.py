@@ -43,6 +43,7 @@ def check_scenario(args: argparse.Namespace) -> int:
         f"  goal        ({g.x:g}, {g.y:g}), heading {g.theta:g} rad, tolerance {g.tolerance:g} m",
         f"  controller  basis {c.basis.name}, a = {c.a:g} 1/s, beta = {c.beta:g}, N = {c.terms}",
         f"  avoidance   {scenario.avoidance} ({AVOIDANCE[scenario.avoidance].summary})",
+        f"  timing      {scenario.timing}",
         f"  simulation  engine {s.engine}, theta_stop {s.theta_stop:g} rad, "
         f"max_switches {s.max_switches}, samples {s.samples}",
         f"  obstacles   {len(scenario.regions)}",

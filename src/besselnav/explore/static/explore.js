@@ -636,10 +636,23 @@ function readField(input) {
   return input.tagName === "SELECT" ? input.value : text;
 }
 
+function sceneTable(path, create) {
+  // The scene's table at a dotted path ("robot.limits"), made if `create`; null if absent.
+  let table = state.scene;
+  for (const key of path.split(".")) {
+    if (table[key] === undefined) {
+      if (!create) return null;
+      table[key] = {};
+    }
+    table = table[key];
+  }
+  return table;
+}
+
 function fillForm() {
   for (const input of $("controller").querySelectorAll("[data-table]")) {
-    const table = state.scene[input.dataset.table] || {};
-    const fallback = { basis: "bessel", avoidance: "paper", engine: "analytic" }[input.name];
+    const table = sceneTable(input.dataset.table, false) || {};
+    const fallback = { basis: "bessel", avoidance: "paper", engine: "analytic", timing: "exponential" }[input.name];
     const value = table[input.name] ?? fallback ?? "";
     input.value = String(value);
   }
@@ -653,9 +666,12 @@ function fieldChanged(event) {
     const value = readField(input);
     if (value === undefined) delete region[input.dataset.key]; else region[input.dataset.key] = value;
   } else {
-    const table = state.scene[input.dataset.table] = state.scene[input.dataset.table] || {};
+    const table = sceneTable(input.dataset.table, true);
     const value = input.tagName === "SELECT" ? input.value : readField(input);
     if (value === undefined) delete table[input.name]; else table[input.name] = value;
+    const [parent, child] = input.dataset.table.split(".");
+    // A sub-table emptied ([robot.limits] without a limit) goes, as a file would leave it out.
+    if (child !== undefined && Object.keys(table).length === 0) delete state.scene[parent][child];
   }
   render();
   scheduleCompute();
