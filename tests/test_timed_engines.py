@@ -112,9 +112,10 @@ def test_no_limit_is_exceeded_and_the_binding_ones_are_reached(runs) -> None:
     assert max(np.max(np.abs(left)), np.max(np.abs(right))) <= 22.0 * slack
     dt = np.diff(fast.t)
     moving = dt > 0.0
-    # At the piece ends (repeated times) the robot is at rest on both sides: no jump.
+    # At the piece ends (repeated times) the robot is at rest on both sides: no jump (to the
+    # rounding of the test below, of planned pieces).
     for column in (fast.u1, fast.u2):
-        assert np.max(np.abs(np.diff(column)[~moving])) < 1e-9
+        assert np.max(np.abs(np.diff(column)[~moving])) < 1e-7
     worst: dict[str, float] = {}
     for name, column, bound in (
         ("acceleration", fast.u1, 4.0),
@@ -311,3 +312,40 @@ def test_sampled_refits_after_a_kick_take_new_schedules_within_the_limits() -> N
     assert run.status == "converged" and run.final_distance < 1e-3 and run.final_t < 5.0
     assert max(held_limits_excess(run).values()) <= 1.0 + 1e-9
     assert run.to_dict()["saturated_fraction"] == 0.0
+
+
+def test_planned_pieces_keep_their_paths_and_every_limit() -> None:
+    from pathlib import Path
+
+    from besselnav import load_scenario
+    from besselnav.core.frames import Goal
+
+    example = Path(__file__).parent.parent / "examples" / "planned-clutter.toml"
+    slow = simulate(load_scenario(example))
+    fast = simulate(
+        dataclasses.replace(load_scenario(example), limits=LIMITS, timing="time-optimal")
+    )
+    assert fast.status == slow.status == "converged"
+    assert len(fast.coefficients) == len(slow.coefficients) > 5  # 13 pieces, each from rest
+    assert fast.path_length == slow.path_length
+    assert fast.final_t < 1e-2 * slow.final_t  # 8.8 s against 1,557 s
+    # Each piece on G(theta) C in its segment's via frame (the summary's via poses).
+    segments = fast.planned["segments"]
+    controller = load_scenario(example).controller
+    for k, c in enumerate(fast.coefficients):
+        plan = max(j for j, s in enumerate(segments) if s["first_piece"] is not None
+                   and s["first_piece"] <= k)  # fmt: skip
+        via = Goal(*segments[plan]["via"])
+        rows = fast.segment == k
+        local = controller.position(fast.theta[rows] - via.theta, c)
+        world = via.to_world(local)
+        assert np.max(np.hypot(world[:, 0] - fast.x[rows], world[:, 1] - fast.y[rows])) < 1e-9
+    dt = np.diff(fast.t)
+    moving = dt > 0
+    assert np.max(np.abs(fast.u1)) <= 2.0 * (1 + 1e-9)
+    assert np.max(np.abs(fast.u2)) <= 3.0 * (1 + 1e-9)
+    assert np.max(np.abs(np.diff(fast.u1)[moving] / dt[moving])) <= 4.0 * (1 + 1e-9)
+    assert np.max(np.abs(np.diff(fast.u2)[moving] / dt[moving])) <= 8.0 * (1 + 1e-9)
+    # At rest at every hand-over, to rounding: near rest theta' = sqrt(2 alpha_max |dtheta|), so
+    # a heading an ulp (2e-16 rad) off the end reads as sqrt(2 * 8 * 2e-16) = 6e-8 rad/s.
+    assert np.max(np.abs(np.diff(fast.u1)[~moving])) < 1e-7
