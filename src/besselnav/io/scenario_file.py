@@ -12,13 +12,14 @@ import sys
 from collections.abc import Mapping
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # tomllib is new in 3.11; tomli is the package it was taken from, with the same API
     import tomli as tomllib
 
+from .._moved import moved
 from ..core.controller import BesselController
 from ..core.feedback import Feedback
 from ..core.frames import Goal, Pose
@@ -220,3 +221,7 @@ __all__ = [
     "loads_scenario",
     "parse_scenario",
 ]
+
+
+if not TYPE_CHECKING:  # moved with the table readers
+    __getattr__ = moved(__name__, {"T": "besselnav.io.scenario_tables"})
