@@ -80,6 +80,9 @@ class SampledBessel(FittedBessel):
             self.timing, self._retime = self._schedule(task.start[2] - self.goal.theta), False
 
     def heading_law(self, theta: float, readings: Readings) -> tuple[float, float]:
+        """Eq. (3) under the paper's law; under the time-optimal timing the schedule's mean
+        command over the coming period from ``theta`` (rad), its change from the applied
+        command within the acceleration limits (m/s, rad/s; class docstring)."""
         if self.timing_limits is None:
             return super().heading_law(theta, readings)
         applied = readings.applied
