@@ -349,3 +349,24 @@ def test_planned_pieces_keep_their_paths_and_every_limit() -> None:
     # At rest at every hand-over, to rounding: near rest theta' = sqrt(2 alpha_max |dtheta|), so
     # a heading an ulp (2e-16 rad) off the end reads as sqrt(2 * 8 * 2e-16) = 6e-8 rad/s.
     assert np.max(np.abs(np.diff(fast.u1)[~moving])) < 1e-7
+
+
+def test_a_piece_that_did_not_move_takes_no_time() -> None:
+    """A hit at a piece's start (nothing traced): at rest where it is, for no time."""
+    from besselnav.core.frames import Goal
+    from besselnav.engines.timed_pieces import time_optimal_pieces
+    from besselnav.engines.traced_result import Piece, Segment
+
+    def still(times):  # valid at its only time, 5 s, in the traced clock
+        shift = np.asarray(times) - 5.0
+        return np.c_[0.4 + shift, np.full(np.size(times), -1.0)], 1.2 + shift
+
+    traced = Segment(np.ones(3), 5.0, 5.0, np.array([0.4, -1.0]), 1.2, True, 0.0, 1.0, still)
+    (piece,), _ = time_optimal_pieces(timed(PAPER), [Piece(traced, Goal())], [])
+    moved = piece.traced
+    assert (moved.t_start, moved.t_end) == (0.0, 0.0)
+    position, heading = moved.evaluate(np.array([0.0, 0.0]))
+    np.testing.assert_array_equal(position, [[0.4, -1.0]] * 2)
+    assert moved.commands is not None
+    u1, u2 = moved.commands(heading)
+    assert not np.any(u1) and not np.any(u2)
