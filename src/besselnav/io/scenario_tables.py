@@ -189,6 +189,7 @@ class Reader:
         self.source = source
 
     def error(self, key_path: str, problem: str) -> ScenarioError:
+        """The error ``"<file>: <key path>: <problem>"``, to raise."""
         return ScenarioError(f"{self.source}: {key_path}: {problem}")
 
     def keys(
@@ -198,6 +199,8 @@ class Reader:
         required: AbstractSet[str],
         optional: AbstractSet[str],
     ) -> None:
+        """Refuse a key of ``table`` (at ``where``) that is not allowed, with the closest known
+        one, and a required key that is missing."""
         allowed = required | optional
         for key in table:
             if key not in allowed:
@@ -212,6 +215,8 @@ class Reader:
     def table(
         self, data: Mapping[str, Any], name: str, required: set[str], optional: set[str]
     ) -> dict[str, Any]:
+        """The top-level table ``name`` checked key by key (``{}`` when it is absent and has no
+        required key)."""
         if name not in data:
             if required:
                 raise self.error(name, "missing table (required)")
@@ -223,12 +228,14 @@ class Reader:
         return table
 
     def get(self, table: Mapping[str, Any], key: str, kind: type[T], where: str) -> T:
+        """``table[key]`` if it is of ``kind`` (a boolean is not an integer), else the error."""
         value = table[key]
         if (kind is int and isinstance(value, bool)) or not isinstance(value, kind):
             raise self.error(_join(where, key), f"must be {_KIND_NAMES[kind]}, got {_kind(value)}")
         return value
 
     def number(self, table: Mapping[str, Any], key: str, where: str) -> float:
+        """``table[key]`` as a float, if it is a number within double range."""
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(_join(where, key), f"must be a number, got {_kind(value)}")
@@ -242,6 +249,7 @@ class Reader:
             ) from None
 
     def pair(self, value: Any, key_path: str) -> tuple[float, float]:
+        """``value`` as a pair ``(x, y)`` of floats, if it is a list of two numbers."""
         if (
             not isinstance(value, list)
             or len(value) != 2
@@ -261,6 +269,7 @@ class Reader:
             raise self.error(name, error.requirement) from None
 
     def obstacles(self, entries: Any) -> list[Region]:
+        """The ``[[obstacles]]`` array as regions, each by its ``shape``'s class and keys."""
         if not isinstance(entries, list):
             raise self.error("obstacles", f"must be an array of tables, got {_kind(entries)}")
         regions: list[Region] = []
