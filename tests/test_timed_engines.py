@@ -288,6 +288,17 @@ def test_sampled_reversal_at_a_switch_keeps_every_limit() -> None:
     assert run.to_dict()["saturated_fraction"] == 0.0
 
 
+def test_the_gain_does_not_bound_the_rate_under_time_optimal() -> None:
+    from besselnav._validation import ParameterError
+    from besselnav.engines import check
+
+    fast = dataclasses.replace(sampled(()), controller=BesselController(a=-100.0, terms=3))
+    assert check(fast) is fast  # rate 20 Hz below |a|: the schedule, not a, sets the turn rate
+    assert simulate(fast).status == "converged"
+    with pytest.raises(ParameterError, match=r"^rate: must be > "):
+        check(dataclasses.replace(fast, timing="exponential"))
+
+
 def test_the_sampled_planned_modes_refuse_time_optimal_by_name() -> None:
     from besselnav._validation import ParameterError
 

@@ -112,9 +112,11 @@ def check(scenario: Scenario) -> Scenario:
             "mode (its planned segments run at the paper's law; use engine 'analytic' or 'ode', "
             "or avoidance 'paper' or 'guarded')",
         )
-    if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
+    exponential = scenario.timing == "exponential"
+    if engine.sampled and exponential and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
-        # turn rate overshoots theta = 0 within one period.
+        # turn rate overshoots theta = 0 within one period.  (A schedule's held mean command
+        # brings the heading exactly to the schedule's at the next sample, whatever a is.)
         raise validation.ParameterError(
             "rate",
             f"must be > |a| = {-scenario.controller.a:g} Hz (one sample period must not turn the "
