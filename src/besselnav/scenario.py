@@ -65,7 +65,8 @@ class SimulationSettings:
     rtol, atol : float
         Tolerances of the ode engine's integrator (``atol`` in metres and radians).
     rate : float
-        Sampled engine: controller rate, Hz, > 0 (and above ``|a|``, see :class:`Scenario`).
+        Sampled engine: controller rate, Hz, > 0 (and above ``|a|`` under the paper's timing,
+        see :func:`besselnav.engines.check`).
     seed : int
         Sampled engine: seed of every random number the sensors draw, ``>= 0``.
     """
