@@ -92,15 +92,31 @@ def check(scenario: Scenario) -> Scenario:
         raise validation.ParameterError("engine", f"must be one of {known}, got {name!r}")
     engine = ENGINES[name]
     check_mode(scenario)
-    if not engine.sampled and scenario.limits.any:
+    if not engine.sampled and scenario.limits.any and scenario.timing == "exponential":
+        # The time-optimal timing keeps the limits in every engine; the paper's law does not.
         raise validation.ParameterError(
             "limits",
             f"the body's limits are applied by the sampled engine only; the {name!r} engine "
-            "drives the closed form's own speeds (use engine 'sampled')",
+            "drives the closed form's own speeds (use engine 'sampled', or [controller] "
+            "timing = 'time-optimal')",
         )
-    if engine.sampled and not scenario.settings.rate > -scenario.controller.a:
+    if (
+        engine.sampled
+        and scenario.timing == "time-optimal"
+        and AVOIDANCE[scenario.avoidance].segments == "planned"
+    ):
+        # Its planned controller (besselnav.controllers.planned) times its own segments.
+        raise validation.ParameterError(
+            "timing",
+            f"'time-optimal' is not yet taken by the sampled engine's {scenario.avoidance!r} "
+            "mode (its planned segments run at the paper's law; use engine 'analytic' or 'ode', "
+            "or avoidance 'paper' or 'guarded')",
+        )
+    exponential = scenario.timing == "exponential"
+    if engine.sampled and exponential and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held
-        # turn rate overshoots theta = 0 within one period.
+        # turn rate overshoots theta = 0 within one period.  (A schedule's held mean command
+        # brings the heading exactly to the schedule's at the next sample, whatever a is.)
         raise validation.ParameterError(
             "rate",
             f"must be > |a| = {-scenario.controller.a:g} Hz (one sample period must not turn the "
