@@ -299,12 +299,19 @@ def test_the_gain_does_not_bound_the_rate_under_time_optimal() -> None:
         check(dataclasses.replace(fast, timing="exponential"))
 
 
-def test_the_sampled_planned_modes_refuse_time_optimal_by_name() -> None:
-    from besselnav._validation import ParameterError
-
+def test_the_sampled_planned_mode_drives_its_segments_on_the_time_optimal_timing() -> None:
+    """The planned controller takes the scenario's timing: it converges clear of the region, and
+    within the limits, on the time-optimal timing as on the paper's."""
     planned = dataclasses.replace(sampled(PAPER.regions), avoidance="planned")
-    with pytest.raises(ParameterError, match=r"^timing: 'time-optimal' is not yet taken"):
-        simulate(planned)
+    for timing in ("time-optimal", "exponential"):
+        result = simulate(dataclasses.replace(planned, timing=timing))
+        assert result.status == "converged" and result.min_clearance > 0.0, timing
+        u1, u2 = np.asarray(result.u1), np.asarray(result.u2)
+        assert np.max(np.abs(u1)) <= 2.0 * (1 + 1e-9) and np.max(np.abs(u2)) <= 3.0 * (1 + 1e-9)
+        steps = np.diff(result.t)[: u1.size - 1]
+        moved = steps > 0.0  # the run's last sample repeats its end
+        change = np.abs(np.diff(u1))[moved] / steps[moved]
+        assert np.max(change) <= 4.0 * (1 + 1e-6), timing
 
 
 def test_sampled_refits_after_a_kick_take_new_schedules_within_the_limits() -> None:

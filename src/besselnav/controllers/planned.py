@@ -282,8 +282,9 @@ class PlannedBessel:
                 elif not self._plan(pose, None):
                     self._to_via(theta)
             theta = pose[2] - self.psi
-        if self.held is not None and not self._recovering:
-            u1, u2 = self.held.command(theta, self.coefficients, sensing.period, sensing.applied)
+        held = self.held
+        if held is not None and not self._recovering and not held.past_end(theta):
+            u1, u2 = held.command(theta, self.coefficients, sensing.period, sensing.applied)
         else:
             u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
         self._u1 = u1

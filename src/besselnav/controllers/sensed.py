@@ -354,8 +354,9 @@ class SensedBessel:
                     rest = self.held.to_via(theta, self.coefficients, self._turn_rate)
                     self.held = rest or self.held
         theta = heading - self.psi
-        if self.held is not None and not self._recovering:
-            u1, u2 = self.held.command(theta, self.coefficients, period, sensing.applied)
+        held = self.held
+        if held is not None and not self._recovering and not held.past_end(theta):
+            u1, u2 = held.command(theta, self.coefficients, period, sensing.applied)
         else:
             u1, u2 = self.controller.command(theta, self.coefficients)  # eq. (3)
         if self.held is None and abs(u1) > self.limits.max_speed:

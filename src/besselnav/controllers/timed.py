@@ -175,6 +175,14 @@ class HeldSchedule:
         rate = rate_on_path(slope, target, theta, previous, period, self.limits)
         return slope * rate, rate
 
+    def past_end(self, theta: float) -> bool:
+        """Whether the heading ``theta`` (rad) has reached or crossed the schedule's end at the
+        goal (or via) heading, where its command is rest: a robot that is still off its goal
+        there (the hold's drift, an off-lattice goal heading) is driven on by eq. (3), which
+        turns back from either side."""
+        schedule = self.schedule
+        return schedule.theta_end == 0.0 and theta * schedule.theta_start <= 0.0
+
     def to_via(
         self, theta: float, coefficients: FloatArray, turn_rate: float
     ) -> HeldSchedule | None:

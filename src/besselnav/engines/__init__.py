@@ -100,18 +100,6 @@ def check(scenario: Scenario) -> Scenario:
             "drives the closed form's own speeds (use engine 'sampled', or [controller] "
             "timing = 'time-optimal')",
         )
-    if (
-        engine.sampled
-        and scenario.timing == "time-optimal"
-        and AVOIDANCE[scenario.avoidance].segments == "planned"
-    ):
-        # Its planned controller (besselnav.controllers.planned) times its own segments.
-        raise validation.ParameterError(
-            "timing",
-            f"'time-optimal' is not yet taken by the sampled engine's {scenario.avoidance!r} "
-            "mode (its planned segments run at the paper's law; use engine 'analytic' or 'ode', "
-            "or avoidance 'paper' or 'guarded')",
-        )
     exponential = scenario.timing == "exponential"
     if engine.sampled and exponential and not scenario.settings.rate > -scenario.controller.a:
         # theta_(k+1) = (1 + a / rate) theta_k under zero-order hold: at rate <= |a| the held

@@ -123,6 +123,7 @@ def simulate_planned_sampled(
             max_switches=settings.max_switches,
             depth_tolerance=settings.depth_tolerance,
             theta_stop=settings.theta_stop,
+            timing=scenario.timing,
         )
         heading = HeadingReader(scenario.sensors.heading, settings.seed, clock.period)
         sensors = [heading, *distance, OdometryReader(odometry, seed=settings.seed)]
@@ -135,6 +136,7 @@ def simulate_planned_sampled(
             max_switches=settings.max_switches,
             depth_tolerance=settings.depth_tolerance,
             gain=None if math.isfinite(scenario.limits.max_speed) else bessel.a,
+            timing=scenario.timing,
         )
         # With [sensors.odometry], the pose it is given is the odometry's estimate.
         pose: Sensor = (
