@@ -85,6 +85,9 @@ class LidarBessel(PlannedBessel):
     ) -> None:
         if "settings" not in options:
             options["settings"] = PlannerSettings(margin=margin)
+        # Its speed rule and margins were chosen on the paper's timing; the time-optimal one
+        # on a laser scan is not measured yet (docs/timing.md).
+        options.setdefault("timing", "exponential")
         super().__init__(**options)  # type: ignore[arg-type]
         self.spacing = spacing
         self.speed_capped = 0
