@@ -110,6 +110,7 @@ class FittedBessel:
 
     @property
     def sensors(self) -> tuple[str, ...]:
+        """The sensors it reads: heading and distance, and position with the feedback re-fit."""
         return ("heading", "distance", "position") if self.feedback else ("heading", "distance")
 
     @property
@@ -120,6 +121,17 @@ class FittedBessel:
     # -- a run ----------------------------------------------------------------------------------
 
     def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task``: the switches, re-fits and segment count cleared, the goal
+        (:meth:`goal_heading`) set, ``C(0)`` fitted to the start pose in the goal's frame (eq. 1),
+        the gain chosen (:meth:`time_scale`) and the reflex built with the run's boundary rule; then
+        :meth:`started`.  With ``stops``, a start heading within ``theta_stop`` (rad) of the goal's
+        ends the run ``stopped`` at once (eq. (3) could not turn it).
+
+        Parameters
+        ----------
+        task : Task
+            The run's start pose, goal (a goal heading is needed) and limits.
+        """
         self.ending = None
         self.switches, self.refit_times = [], []
         self.segment_index, self.eventful, self._u1 = 0, False, 0.0
@@ -157,6 +169,22 @@ class FittedBessel:
             self.eventful = True
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The command at the sample of ``readings`` (module docstring): a re-fit to a position fix
+        off the prediction, the reflex's judgement of ``distance - margin`` (a switch of eq. (6), or
+        an ending), then :meth:`heading_law`; ``(0, 0)`` once the run has an ending (``stopped`` at
+        ``|theta| <= theta_stop`` with ``stops``, or the reflex's).
+
+        Parameters
+        ----------
+        readings : Readings
+            The sample's readings: its heading (rad) and distance (m) are needed, its position fix
+            (m) is used with the feedback re-fit.
+
+        Returns
+        -------
+        tuple of float
+            ``(u1, u2)``: forward speed, m/s, and turn rate, rad/s.
+        """
         heading = readings.heading
         assert heading is not None and readings.distance is not None
         self.eventful = False
@@ -236,6 +264,7 @@ class FittedBessel:
         """Called after each re-fit (a configuration's hook)."""
 
     def counters(self) -> dict[str, int]:
+        """The run's switches and re-fits so far: ``{"switches": n, "refits": m}``."""
         return {"switches": len(self.switches), "refits": len(self.refit_times)}
 
 

@@ -72,7 +72,9 @@ class LidarBessel(PlannedBessel):
     ----------
     spacing : float
         How far apart (m, ``> 0``) the map's return circles may stand: a return whose circle's
-        centre lies deeper than this inside a circle of the map adds nothing.
+        centre lies within this of a circle's centre of the map adds nothing.
+    margin : float
+        The planner's margin, m (:data:`LIDAR_MARGIN`), when ``options`` gives no ``settings``.
     **options
         :class:`.planned.PlannedBessel`'s.
     """
@@ -99,6 +101,15 @@ class LidarBessel(PlannedBessel):
         self._ahead_cache: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
 
     def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task``: an empty map of return circles, the look and the speed-cap
+        count cleared, then :meth:`besselnav.controllers.planned.PlannedBessel.reset` (the first
+        segment, over the map the scans have not yet built).
+
+        Parameters
+        ----------
+        task : Task
+            The run's start pose, goal, limits and rate.
+        """
         self._start = (task.start[0], task.start[1])
         self._centres = CentreGrid(self.spacing)
         self.speed_capped = self.looks = 0
@@ -106,6 +117,22 @@ class LidarBessel(PlannedBessel):
         super().reset(task)
 
     def compute_command(self, sensing: Readings) -> tuple[float, float]:
+        """The command at the sample of ``sensing`` (module docstring): a look under way goes on;
+        else the command of :meth:`besselnav.controllers.planned.PlannedBessel.compute_command`,
+        scaled down to the speed from which the robot stops within the seen and clear length of its
+        predicted path, or a look started where that holds it at rest.
+
+        Parameters
+        ----------
+        sensing : Readings
+            The sample's readings: its pose (the odometry's estimate, m, m, rad), distance
+            reading (m), surroundings (the scan's return circles) and costmap.
+
+        Returns
+        -------
+        tuple of float
+            ``(u1, u2)``: forward speed, m/s, and turn rate, rad/s.
+        """
         self._costmap = sensing.costmap
         pose = sensing.pose
         if self._look_left > 0.0 and pose is not None:
@@ -216,6 +243,8 @@ class LidarBessel(PlannedBessel):
         return stopping_speed(reach, self.limits.max_acceleration, 1.0 / self.rate)
 
     def counters(self) -> dict[str, int]:
+        """:meth:`besselnav.controllers.planned.PlannedBessel.counters`, and the samples whose speed
+        was capped by the space seen (``speed_capped``)."""
         return {**super().counters(), "speed_capped": self.speed_capped}
 
 
@@ -237,6 +266,7 @@ class CentreGrid:
         return math.floor(point[0] / self.spacing), math.floor(point[1] / self.spacing)
 
     def add(self, point: tuple[float, float]) -> None:
+        """Add the centre ``point`` ``(x, y)``, m, to its cell."""
         self.cells.setdefault(self._cell(point), []).append(point)
 
     def near(self, point: tuple[float, float], distance: float) -> bool:

@@ -62,6 +62,28 @@ class BesselController:
         return self.fit_solution(x, y, theta).coefficients
 
     def fit_solution(self, x: float, y: float, theta: float) -> Solution:
+        """``C(0)`` placing the closed-form path at the start pose, ``G(theta) C = X0`` (eq. 1;
+        minimum norm when N > 2), with the condition number of the system solved.
+
+        Parameters
+        ----------
+        x, y : float
+            The start position in the goal's frame, m.
+        theta : float
+            The start heading relative to the goal's, rad, non-zero.
+
+        Returns
+        -------
+        Solution
+            ``C(0)``, shape ``(terms,)``, and the condition number.
+
+        Raises
+        ------
+        ParameterError
+            For ``theta == 0`` (eq. (3) cannot turn: ``u2 = a theta = 0``, ``G(0) = 0``).
+        SingularSystemError
+            Where ``G(theta)`` has lost rank.
+        """
         if theta == 0.0:
             raise check.ParameterError(
                 "theta",
@@ -115,6 +137,29 @@ class BesselController:
         return self.switch_solution(theta, coefficients).coefficients
 
     def switch_solution(self, theta: float, coefficients: FloatArray) -> Solution:
+        """``C(k+1)`` after a boundary hit at heading ``theta`` (eq. 6, Corollary 1): the same
+        position, ``G(theta) C(k+1) = G(theta) C(k)``, and the forward speed scaled by ``beta``,
+        ``H(theta) C(k+1) = beta H(theta) C(k)``; with the condition number of the system solved.
+
+        Parameters
+        ----------
+        theta : float
+            The heading relative to the goal's at the hit, rad.
+        coefficients : ndarray, shape (terms,)
+            ``C(k)``.
+
+        Returns
+        -------
+        Solution
+            ``C(k+1)``, shape ``(terms,)``, and the condition number.
+
+        Raises
+        ------
+        ParameterError
+            For ``terms < 3`` (eq. (6) has three equations).
+        SingularSwitchError
+            Where ``[G; H]`` has lost rank at ``theta``.
+        """
         if self.terms < 3:
             raise check.ParameterError("terms", "the switching law (eq. 6) needs terms >= 3")
         return switch_law(self.basis, self.terms, self.beta, theta, coefficients)

@@ -55,6 +55,17 @@ class LocalProblem:
     def from_scenario(
         cls, scenario: Scenario, progress: Callable[[float], None] | None = None
     ) -> LocalProblem:
+        """The scenario in its goal's frame: the start position and heading relative to the goal,
+        the regions moved into that frame, and ``t_stop``, s, the time at which ``|theta|`` falls to
+        ``theta_stop`` under eq. (3), ``theta(t) = theta0 exp(a t)``.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            The scenario to run.
+        progress : callable or None
+            Called with the fraction of ``t_stop`` done (:meth:`report`).
+        """
         goal = scenario.goal
         theta0 = scenario.start.theta - goal.theta
         # theta(t) = theta0 exp(a t) (eq. 3), so |theta| reaches theta_stop at a known time.
@@ -84,6 +95,8 @@ class LocalProblem:
         return RegionSet(self.regions)
 
     def nearest_region(self, point: FloatArray) -> int:
+        """The index in :attr:`regions` of the region nearest the goal-frame point ``point`` (shape
+        ``(2,)``, m): the lowest clearance, the first on a tie."""
         return self.packed.nearest(point)
 
 

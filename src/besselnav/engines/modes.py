@@ -115,6 +115,8 @@ class AvoidanceMode:
 
     @property
     def available(self) -> bool:
+        """Whether this build has the mode's rule (a scenario asking for one that has not is
+        refused)."""
         return self.rule is not None
 
 

@@ -33,6 +33,9 @@ class SampleClock:
 
     @classmethod
     def of(cls, scenario: Scenario, problem: LocalProblem) -> SampleClock:
+        """The clock of ``scenario``'s run: its control rate (Hz) and period (s), the ideal run's
+        samples (:func:`ideal_time` times the rate, rounded up, at least one) and the time limit,
+        :data:`TIME_LIMIT_FACTOR` times those, rounded up, plus one."""
         rate = scenario.settings.rate
         nominal = max(1, math.ceil(ideal_time(scenario, problem) * rate))
         return cls(rate, 1.0 / rate, nominal, math.ceil(TIME_LIMIT_FACTOR * nominal) + 1)

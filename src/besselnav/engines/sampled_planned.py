@@ -79,9 +79,16 @@ class FirstPlanTimeLimit:
         self.steps: int | None = None
 
     def reset(self) -> None:
+        """Forget the time limit of the last run (it is fixed again at its first planned
+        segment)."""
         self.steps = None
 
     def check(self, run: RunState) -> str | None:
+        """``"time_limit"`` once the run's sample reaches the limit, else None: ``fallback`` samples
+        until a first segment is planned, then (fixed at the first check that finds it)
+        ``ceil(TIME_LIMIT_FACTOR max(1, rate max(0, log(|theta0| / theta_stop)) / |a|)) + 1``
+        samples, with the first segment's start heading ``theta0`` (rad) and the controller's gain
+        ``a`` (1/s) at that check."""
         if self.steps is None:
             controller = run.controller
             plans = controller.pieces.plans  # type: ignore[attr-defined]

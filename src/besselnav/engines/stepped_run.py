@@ -74,6 +74,15 @@ class SampledBessel(FittedBessel):
         self._retime = False  # a re-fit since the last command: a new schedule is due
 
     def started(self, task: Task) -> None:
+        """At the end of a reset: the forward speed's power series of the start fit's ``C``, the
+        first entry of :attr:`all_coefficients`, and under the time-optimal timing the first
+        schedule, from the start heading (goal frame, rad) at rest.
+
+        Parameters
+        ----------
+        task : Task
+            The run being started.
+        """
         self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
         self.all_coefficients = [self.coefficients]
         if self.timing_limits is not None:
@@ -106,11 +115,18 @@ class SampledBessel(FittedBessel):
         return time_optimal(*args)
 
     def forward_speed(self, theta: float) -> float:
+        """``u1 = H(theta) C`` (eq. 3), m/s, at goal-frame heading ``theta`` (rad): from the power
+        series of :class:`.forward_speed.ForwardSpeed`, or from the controller's closed form while
+        the series is stale after a re-fit."""
         if self.speed_stale:
             return float(self.controller.command(theta, self.coefficients)[0])
         return self.speed.scalar(theta)
 
     def switched(self, theta: float) -> None:
+        """After a switch of eq. (6) at goal-frame heading ``theta`` (rad): keeps the new segment's
+        coefficients, builds its forward speed's series and, under the time-optimal timing, starts
+        its schedule from rest and rewrites the switch's record with the speeds the schedule drove
+        (eq. (6) scales them by the record's ratio ``u1_after / u1_before``)."""
         self.all_coefficients.append(self.coefficients)
         self.speed, self.speed_stale = ForwardSpeed(self.controller, self.coefficients), False
         if self.timing_limits is not None:
@@ -124,6 +140,8 @@ class SampledBessel(FittedBessel):
             )
 
     def refitted(self) -> None:
+        """After a re-fit: the forward speed's series is stale (rebuilt when a stretch needs it),
+        and under the time-optimal timing a new schedule is due at the next command."""
         self.speed_stale = True
         self._retime = self.timing_limits is not None
 
@@ -157,6 +175,8 @@ class ClosedLoopParts:
 
     @property
     def odometry(self) -> tuple[float, float]:
+        """The position sensor's random-walk error ``(x, y)`` at the current sample, m (``(0, 0)``
+        without a position sensor, where writing it does nothing)."""
         return (0.0, 0.0) if self.position is None else self.position.odometry
 
     @odometry.setter
@@ -166,6 +186,7 @@ class ClosedLoopParts:
 
     @property
     def slip_sum(self) -> float:
+        """The sum of the wheel slips' relative errors drawn so far (dimensionless; both wheels)."""
         return self.disturbances.slip_sum
 
     @slip_sum.setter
@@ -174,6 +195,8 @@ class ClosedLoopParts:
 
     @property
     def slip_squares(self) -> float:
+        """The sum of the squares of the wheel slips' relative errors drawn so far
+        (dimensionless)."""
         return self.disturbances.slip_squares
 
     @slip_squares.setter
@@ -182,6 +205,7 @@ class ClosedLoopParts:
 
     @property
     def slip_count(self) -> int:
+        """The number of wheel slip errors drawn so far (two per sample: one per wheel)."""
         return self.disturbances.slip_count
 
     @slip_count.setter
@@ -263,10 +287,13 @@ class SteppedRun:
 
     @property
     def controller(self) -> Any:
+        """The :class:`besselnav.core.controller.BesselController` of the current run (its basis,
+        terms, ``beta`` and gain ``a``)."""
         return self.owner.controller
 
     @property
     def coefficients(self) -> FloatArray:
+        """The current segment's coefficients ``C``, shape ``(terms,)``."""
         return self.owner.coefficients
 
     @coefficients.setter
@@ -275,6 +302,8 @@ class SteppedRun:
 
     @property
     def speed(self) -> ForwardSpeed:
+        """The current segment's forward speed as a power series
+        (:class:`.forward_speed.ForwardSpeed`)."""
         return self.owner.speed
 
     @speed.setter
@@ -283,6 +312,8 @@ class SteppedRun:
 
     @property
     def speed_stale(self) -> bool:
+        """Whether :attr:`speed` is out of date after a re-fit (the closed form is used until it is
+        rebuilt)."""
         return self.owner.speed_stale
 
     @speed_stale.setter
@@ -291,10 +322,12 @@ class SteppedRun:
 
     @property
     def segment(self) -> int:
+        """The index of the current segment (the number of switches so far)."""
         return self.owner.segment_index
 
     @property
     def k(self) -> int:
+        """The loop's sample index."""
         return self._run.k
 
     @k.setter
@@ -303,6 +336,7 @@ class SteppedRun:
 
     @property
     def x(self) -> float:
+        """The plant's true ``x``, m (goal frame); writing it updates the loop's clearance here."""
         return self.plant.x
 
     @x.setter
@@ -312,6 +346,7 @@ class SteppedRun:
 
     @property
     def y(self) -> float:
+        """The plant's true ``y``, m (goal frame); writing it updates the loop's clearance here."""
         return self.plant.y
 
     @y.setter
@@ -326,6 +361,7 @@ class SteppedRun:
 
     @property
     def theta(self) -> float:
+        """The plant's true heading, rad (goal frame, not wrapped)."""
         return self.plant.theta
 
     @theta.setter
@@ -334,6 +370,8 @@ class SteppedRun:
 
     @property
     def held(self) -> tuple[float, float]:
+        """The body speeds ``(v, omega)`` over the ground of the last period (m/s, rad/s); writing
+        them also writes them as the sent body speeds."""
         return self.plant.held
 
     @held.setter
@@ -343,6 +381,8 @@ class SteppedRun:
 
     @property
     def wheels(self) -> tuple[float, float]:
+        """The wheel speeds ``(left, right)`` sent over the last period, rad/s (0 without a
+        drive)."""
         return self.plant.sent.left, self.plant.sent.right
 
     @wheels.setter
@@ -360,6 +400,7 @@ class SteppedRun:
 
     @property
     def path_length(self) -> float:
+        """The path length driven so far, m."""
         return self._run.path_length
 
     @path_length.setter
@@ -368,6 +409,7 @@ class SteppedRun:
 
     @property
     def limited_steps(self) -> int:
+        """The number of samples so far at which a motion limit was active."""
         return self._run.limited_steps
 
     @limited_steps.setter
@@ -376,68 +418,91 @@ class SteppedRun:
 
     @property
     def contact(self) -> Any:
+        """The controller's contact rule (:class:`besselnav.avoidance.contact.ContactRule`)."""
         return self.owner.reflex.contact
 
     @property
     def lowest(self) -> Any:
+        """The loop's collision check (:class:`besselnav.loop.collision.LowestClearance` or
+        :class:`besselnav.loop.collision.ImmediateCheck`): the run's lowest clearance."""
         return self._run.check
 
     @property
     def rows(self) -> Any:
+        """The run's recorded rows (:class:`besselnav.loop.recorder.Rows`)."""
         return self._run.rows
 
     @property
     def heading_sensor(self) -> Any:
+        """The heading sensor's parameters (:class:`besselnav.core.sensors.HeadingSensor`)."""
         return self.heading.sensor
 
     @property
     def heading_filter(self) -> HeadingKalman | None:
+        """The heading sensor's Kalman filter, or None when the sensor is not filtered."""
         return self.heading.kalman
 
     @property
     def distance_sensor(self) -> Any:
+        """The distance sensor's parameters (:class:`besselnav.core.sensors.DistanceSensor`)."""
         return self.distance.sensor
 
     @property
     def heading_noise(self) -> Any:
+        """The heading sensor's normal draws by sample
+        (:class:`besselnav.core.sensors.SampleNoise`)."""
         return self.heading.noise
 
     @property
     def distance_noise(self) -> Any:
+        """The distance sensor's normal draws by sample
+        (:class:`besselnav.core.sensors.SampleNoise`)."""
         return self.distance.noise
 
     @property
     def dropout_draws(self) -> Any:
+        """The distance sensor's uniform dropout draws by sample
+        (:class:`besselnav.core.sensors.SampleNoise`)."""
         return self.distance.dropout
 
     @property
     def drive(self) -> DifferentialDrive | None:
+        """The plant's differential drive, or None when its limits have none."""
         return self.plant.limits.drive
 
     @property
     def a(self) -> float:
+        """The controller's heading gain ``a``, 1/s."""
         return self.owner.controller.a
 
     @property
     def period(self) -> float:
+        """The control period, s."""
         return self._run.period
 
     @property
     def theta_stop(self) -> float:
+        """rad: the controller's ``theta_stop``: the run ends where ``|theta|`` reaches it, and no
+        re-fit is made within it."""
         return self.owner.theta_stop
 
     @property
     def tolerance(self) -> float:
+        """m: the loop's depth tolerance (an entry into a region shallower than this may go unseen
+        between samples)."""
         return self._run.settings.depth_tolerance
 
     @property
     def stride(self) -> int:
+        """A row is kept every this many samples (the loop's ``record_every``)."""
         return self._run.settings.record_every
 
     @property
     def has_regions(self) -> bool:
+        """Whether the run's world has any regions."""
         return self._run.has_regions
 
     @property
     def problem(self) -> Any:
+        """The run itself, read as the problem of the compiled loop (its :attr:`regions`)."""
         return self

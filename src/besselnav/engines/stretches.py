@@ -62,6 +62,8 @@ class ClosedFormStretches(SteppedRun):
     compiled: bool = True
 
     def applies(self, run: LoopRun) -> bool:
+        """Whether it takes ``run``: the run of its own plant and controller, a kinematic plant
+        without body limits (the wheels' are the drive's, which the stretches know)."""
         # The stretches know the drive's limits, not the body's: with those, sample by sample.
         # A physics plant moves the robot by its own steps: sample by sample.
         return (

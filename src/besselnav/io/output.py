@@ -142,12 +142,31 @@ class OutputSet:
         return temporary, final
 
     def add_text(self, name: str, text: str) -> Path:
+        """Stage the text file ``name`` with ``text`` (UTF-8); its final path.
+
+        Raises
+        ------
+        OutputError
+            When the file cannot be written, naming it.
+        """
+
         def write(path: Path) -> None:
             path.write_text(text, encoding="utf-8")
 
         return self.add(name, write)
 
     def add_json(self, name: str, data: Any) -> Path:
+        """Stage the JSON file ``name`` with ``data`` (indented by 2, a newline at the end); its
+        final path.
+
+        Raises
+        ------
+        OutputError
+            When the file cannot be written, naming it.
+        ValueError
+            Where ``data`` holds a NaN or an infinity (strict JSON has neither).
+        """
+
         def write(path: Path) -> None:
             path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
 

@@ -67,16 +67,20 @@ class PlannedSegment(Protocol):
     (:class:`besselnav.planning.planner.Segment` carries it)."""
 
     @property
-    def theta0(self) -> float: ...
+    def theta0(self) -> float:
+        """The heading at the segment's start relative to its via-pose's, rad."""
 
     @property
-    def coefficients(self) -> FloatArray: ...
+    def coefficients(self) -> FloatArray:
+        """The segment's ``C``, shape ``(terms,)``, in its via-pose's frame."""
 
     @property
-    def handover(self) -> float: ...
+    def handover(self) -> float:
+        """The ``|theta|`` (rad) at which the segment hands over (0: never, the last one)."""
 
     @property
-    def final(self) -> bool: ...
+    def final(self) -> bool:
+        """Whether the segment's via-pose is the goal."""
 
 
 def slope_series(

@@ -15,16 +15,20 @@ class Drive(Protocol):
     m, wheel limits in rad/s and rad/s^2 (``math.inf`` for none)."""
 
     @property
-    def wheel_radius(self) -> float: ...
+    def wheel_radius(self) -> float:
+        """The wheel radius, m."""
 
     @property
-    def track_width(self) -> float: ...
+    def track_width(self) -> float:
+        """The distance between the wheels, m."""
 
     @property
-    def max_wheel_speed(self) -> float: ...
+    def max_wheel_speed(self) -> float:
+        """The limit of each wheel's speed, rad/s (``math.inf`` for none)."""
 
     @property
-    def max_wheel_acceleration(self) -> float: ...
+    def max_wheel_acceleration(self) -> float:
+        """The limit of each wheel's acceleration, rad/s^2 (``math.inf`` for none)."""
 
 
 def _limit(name: str, value: float | None) -> float:
