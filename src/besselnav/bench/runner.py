@@ -123,6 +123,10 @@ class BenchSettings:
             raise check.ParameterError("goal", "give X Y or X Y THETA")
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as a JSON-ready dictionary (what :meth:`fingerprint` hashes and the run
+        writes beside its chunks): every field, except the oracle's sensing and the kinematic
+        plant's point robot, which are left out so that the fingerprints of runs made before those
+        options existed are unchanged."""
         data = asdict(self)
         data["suites"], data["controllers"] = list(self.suites), list(self.controllers)
         # The oracle's settings are written as before lidar sensing existed: their fingerprint,
@@ -157,6 +161,8 @@ class Task:
 
     @property
     def key(self) -> str:
+        """The case's name, ``SUITE-INDEX`` with a five-digit index (for a file suite, the last part
+        of its path), e.g. ``random-circles-00042``."""
         return f"{Path(self.suite).name if self.source else self.suite}-{self.index:05d}"
 
 

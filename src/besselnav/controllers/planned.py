@@ -87,6 +87,7 @@ class Pieces:
         self.clear()
 
     def clear(self) -> None:
+        """Forget every piece, segment and switch (a new run): ``index`` back to 0."""
         self.index = 0
         #: ``C`` of every piece, in the frame of its segment's via-pose.
         self.coefficients: list[FloatArray] = []
@@ -96,6 +97,9 @@ class Pieces:
         self.plans: list[tuple[Segment, float, int]] = []
 
     def planned(self, segment: Segment, seconds: float) -> None:
+        """A segment adopted after ``seconds`` (s) of planning: its ``C`` starts a new piece (the
+        index moves on, except for the run's first piece) and the segment is listed with the index
+        of that piece."""
         if self.coefficients:
             self.index += 1
         self.plans.append((segment, seconds, self.index))
@@ -110,6 +114,22 @@ class Pieces:
         after: FloatArray,
         condition: float,
     ) -> None:
+        """A switch of eq. (6) at sample ``k``: the coefficients ``after`` start a new piece, and
+        the switch is recorded with the forward speeds of eq. (3) before and after.
+
+        Parameters
+        ----------
+        k : int
+            The sample of the switch.
+        theta : float
+            The heading at the switch, rad, in the frame of the segment's via-pose.
+        controller : BesselController
+            The segment's controller (its basis and gain give the forward speeds, m/s).
+        before, after : ndarray, shape (N,)
+            ``C`` before and after the switch.
+        condition : float
+            The condition number of the system eq. (6) solved.
+        """
         self.index += 1
         self.coefficients.append(after)
         u1_before = float(controller.forward_speed(theta, before))
@@ -200,6 +220,16 @@ class PlannedBessel:
         self._next: Ahead | None = None
 
     def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task``: its counts, logs and pieces cleared, the reflex's contact
+        rule started afresh, the planner built over the map it is given (``task.regions``) to the
+        goal, and the route and first segment planned from the start pose (module docstring,
+        *Reset*); on the time-optimal timing, the schedule's limits taken from ``task.limits``.
+
+        Parameters
+        ----------
+        task : Task
+            The run's start pose, goal, map, limits and rate.
+        """
         case = task
         self.ending = None
         self.limits, self.rate = task.limits, task.rate
@@ -234,6 +264,22 @@ class PlannedBessel:
         self.reflex.applied(k, v, self._u1)
 
     def compute_command(self, sensing: Readings) -> tuple[float, float]:
+        """The command at the sample of ``sensing``: the map's new regions, the correction to the
+        measured position, the hand-over, the contact fallback and the command of the segment's
+        timing (module docstring, *Each sample*).
+
+        Parameters
+        ----------
+        sensing : Readings
+            The sample's readings: its pose (m, m, rad) and distance reading (m) are needed, its
+            surroundings (the regions in sensing range) are used where given.
+
+        Returns
+        -------
+        tuple of float
+            ``(u1, u2)``: forward speed, m/s, and turn rate, rad/s; ``(0, 0)`` at an ending of the
+            reflex, or while no segment could be planned.
+        """
         k = sensing.k
         pose = sensing.pose
         assert pose is not None and sensing.distance is not None
@@ -390,6 +436,9 @@ class PlannedBessel:
         return bool(new)
 
     def counters(self) -> dict[str, int]:
+        """The run's counts so far: switches of the contact fallback, segments driven, planning
+        attempts, regions that appeared (added to the map), and the median and largest planning
+        time, µs."""
         plans = np.asarray(self.plan_seconds) * 1e6
         return {
             "switches": self.switches,

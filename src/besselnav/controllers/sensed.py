@@ -210,6 +210,17 @@ class SensedBessel:
     # -- the run --------------------------------------------------------------------------------
 
     def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task``, reading only its start pose, goal, limits and rate (it
+        is given no map): an empty sensed map, every count and the pieces cleared, the reflex's
+        contact rule started afresh, and the first segment planned from the start pose (the
+        straight route to the goal); on the time-optimal timing, the schedule's limits taken from
+        ``task.limits`` with the speed limit at :data:`SPEED_SHARE`.
+
+        Parameters
+        ----------
+        task : Task
+            The run's start pose, goal, limits and rate.
+        """
         # Only the start pose, the goal and the limits are read: it is given no map.
         case = task
         self.ending = None
@@ -257,6 +268,23 @@ class SensedBessel:
         self.reflex.applied(k, v, self._u1)
 
     def compute_command(self, sensing: Readings) -> tuple[float, float]:
+        """The command at the sample of ``sensing`` (module docstring): the reading recorded in the
+        sensed map and a new estimate planned around, the guarded reflex, the correction to the
+        odometry position, the retreat and the hand-over, then the segment's command slowed to the
+        certified free space.
+
+        Parameters
+        ----------
+        sensing : Readings
+            The sample's readings: its heading (rad), odometry pose (m, m, rad) and distance reading
+            (m) are needed.
+
+        Returns
+        -------
+        tuple of float
+            ``(u1, u2)``: forward speed, m/s, and turn rate, rad/s; ``(0, 0)`` at rest (no segment
+            certified, a ``zeno`` contact) or at an ending of the reflex.
+        """
         k, reflex = sensing.k, self.reflex
         assert sensing.heading is not None and sensing.odometry is not None
         assert sensing.distance is not None
@@ -376,6 +404,9 @@ class SensedBessel:
         return u1, u2
 
     def counters(self) -> dict[str, int]:
+        """The run's counts so far: reflex switches, samples whose commanded speed exceeded the
+        speed limit, planning attempts (a retreat's too), segments driven, estimates in the sensed
+        map, retreats, and stops at a ``zeno`` contact."""
         return {
             "switches": self.switches,
             "over_speed": self.over_speed,

@@ -128,6 +128,16 @@ class BesselNav(FittedBessel):
         return BoundaryRule(controller, self.max_switches, self.depth_tolerance)
 
     def reset(self, task: Task) -> None:
+        """Prepare for a run of ``task``: the over-speed count cleared, the contact margin
+        ``max_speed T`` (m; the task's speed limit and period) unless one was fixed, the path model
+        back as the controller, then :meth:`besselnav.controllers.fitted.FittedBessel.reset` (the
+        goal heading, the start fit, the gain of :meth:`time_scale`).
+
+        Parameters
+        ----------
+        task : Task
+            The run's start, goal, limits and rate.
+        """
         self.over_speed, self.max_speed = 0, task.limits.max_speed
         if self.fixed_margin is None:
             self.margin = task.limits.max_speed * task.period
@@ -168,6 +178,21 @@ class BesselNav(FittedBessel):
         return BesselController(a=-1.0 if a is None else a, beta=self.beta, terms=self.terms)
 
     def compute_command(self, readings: Readings) -> tuple[float, float]:
+        """The command ``(u1, u2)`` (m/s, rad/s) of
+        :meth:`besselnav.controllers.fitted.FittedBessel.compute_command`, counting the samples
+        whose ``|u1|`` exceeds the task's speed limit (the loop scales such a command down along its
+        path).
+
+        Parameters
+        ----------
+        readings : Readings
+            The sample's readings, with its distance reading (m).
+
+        Returns
+        -------
+        tuple of float
+            ``(u1, u2)``: forward speed, m/s, and turn rate, rad/s.
+        """
         u1, u2 = super().compute_command(readings)
         if abs(u1) > self.max_speed * (1.0 + SPEED_SLACK):
             self.over_speed += 1  # the loop scales (v, omega) down, keeping the path
