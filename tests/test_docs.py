@@ -112,91 +112,6 @@ def test_the_mutation_log_is_where_the_tool_reads_its_equivalents() -> None:
     assert "## Equivalent survivors" not in testing
 
 
-#: Public methods still without a docstring, in files other work was changing while the rest
-#: were written (issue #28): pending, to be written there; the test fails once one is written
-#: until it leaves this list, so that the list stays exact.
-PENDING_DOCSTRINGS = {
-    "bench.controllers.bessel.BesselNav.reset",
-    "bench.controllers.bessel.BesselNav.compute_command",
-    "bench.runner.BenchSettings.to_dict",
-    "bench.runner.Task.key",
-    "controllers.fitted.FittedBessel.sensors",
-    "controllers.fitted.FittedBessel.reset",
-    "controllers.fitted.FittedBessel.compute_command",
-    "controllers.fitted.FittedBessel.counters",
-    "controllers.lidar.LidarBessel.reset",
-    "controllers.lidar.LidarBessel.compute_command",
-    "controllers.lidar.LidarBessel.counters",
-    "controllers.lidar.CentreGrid.add",
-    "controllers.planned.Pieces.clear",
-    "controllers.planned.Pieces.planned",
-    "controllers.planned.Pieces.switched",
-    "controllers.planned.PlannedBessel.reset",
-    "controllers.planned.PlannedBessel.compute_command",
-    "controllers.planned.PlannedBessel.counters",
-    "controllers.sensed.SensedBessel.reset",
-    "controllers.sensed.SensedBessel.compute_command",
-    "controllers.sensed.SensedBessel.counters",
-    "core.controller.BesselController.fit_solution",
-    "core.controller.BesselController.switch_solution",
-    "core.timing.build.PlannedSegment.theta0",
-    "core.timing.build.PlannedSegment.coefficients",
-    "core.timing.build.PlannedSegment.handover",
-    "core.timing.build.PlannedSegment.final",
-    "core.timing.limits.Drive.wheel_radius",
-    "core.timing.limits.Drive.track_width",
-    "core.timing.limits.Drive.max_wheel_speed",
-    "core.timing.limits.Drive.max_wheel_acceleration",
-    "engines.hybrid.LocalProblem.from_scenario",
-    "engines.hybrid.LocalProblem.nearest_region",
-    "engines.modes.AvoidanceMode.available",
-    "engines.sampled_parts.SampleClock.of",
-    "engines.sampled_planned.FirstPlanTimeLimit.reset",
-    "engines.sampled_planned.FirstPlanTimeLimit.check",
-    "engines.stepped_run.SampledBessel.started",
-    "engines.stepped_run.SampledBessel.forward_speed",
-    "engines.stepped_run.SampledBessel.switched",
-    "engines.stepped_run.SampledBessel.refitted",
-    "engines.stepped_run.ClosedLoopParts.odometry",
-    "engines.stepped_run.ClosedLoopParts.slip_sum",
-    "engines.stepped_run.ClosedLoopParts.slip_squares",
-    "engines.stepped_run.ClosedLoopParts.slip_count",
-    "engines.stepped_run.SteppedRun.controller",
-    "engines.stepped_run.SteppedRun.coefficients",
-    "engines.stepped_run.SteppedRun.speed",
-    "engines.stepped_run.SteppedRun.speed_stale",
-    "engines.stepped_run.SteppedRun.segment",
-    "engines.stepped_run.SteppedRun.k",
-    "engines.stepped_run.SteppedRun.x",
-    "engines.stepped_run.SteppedRun.y",
-    "engines.stepped_run.SteppedRun.theta",
-    "engines.stepped_run.SteppedRun.held",
-    "engines.stepped_run.SteppedRun.wheels",
-    "engines.stepped_run.SteppedRun.path_length",
-    "engines.stepped_run.SteppedRun.limited_steps",
-    "engines.stepped_run.SteppedRun.contact",
-    "engines.stepped_run.SteppedRun.lowest",
-    "engines.stepped_run.SteppedRun.rows",
-    "engines.stepped_run.SteppedRun.heading_sensor",
-    "engines.stepped_run.SteppedRun.heading_filter",
-    "engines.stepped_run.SteppedRun.distance_sensor",
-    "engines.stepped_run.SteppedRun.heading_noise",
-    "engines.stepped_run.SteppedRun.distance_noise",
-    "engines.stepped_run.SteppedRun.dropout_draws",
-    "engines.stepped_run.SteppedRun.drive",
-    "engines.stepped_run.SteppedRun.a",
-    "engines.stepped_run.SteppedRun.period",
-    "engines.stepped_run.SteppedRun.theta_stop",
-    "engines.stepped_run.SteppedRun.tolerance",
-    "engines.stepped_run.SteppedRun.stride",
-    "engines.stepped_run.SteppedRun.has_regions",
-    "engines.stepped_run.SteppedRun.problem",
-    "engines.stretches.ClosedFormStretches.applies",
-    "io.output.OutputSet.add_text",
-    "io.output.OutputSet.add_json",
-}
-
-
 def undocumented() -> list[str]:
     """What the API reference would show bare (docs/api.rst: every public module's page, with
     its public functions and classes and their public methods and properties, as autodoc's
@@ -236,9 +151,7 @@ def undocumented() -> list[str]:
 def test_every_public_module_function_class_and_method_has_a_docstring() -> None:
     """A module, function, class, method or property of the API reference without a docstring
     would be a bare signature there (or, a member, left out)."""
-    assert sorted(set(undocumented()) - PENDING_DOCSTRINGS) == []
-    # The pending list names only what is still missing.
-    assert sorted(PENDING_DOCSTRINGS - set(undocumented())) == []
+    assert undocumented() == []
 
 
 def test_importing_the_main_module_runs_nothing(monkeypatch) -> None:
