@@ -265,12 +265,18 @@ def test_bench_bags_are_the_benchmarks_runs(tmp_path: Path) -> None:
     assert len(topics["/local_plan"]) == planned["counters"]["segments"]
     assert len(topics["/plan"]) == 1
     truth = {m[0]: pose_of(m[2]) for m in topics["/ground_truth"]}
+    gaps = []
     for ns, _, path in topics["/local_plan"]:
         # Each segment is fitted to the pose it was planned from: its predicted path starts
-        # there (eq. 1 at theta0), and the robot is there at the first sample it drives it.
+        # there (eq. 1 at theta0).  A fresh plan starts where the robot is at the first sample
+        # it drives it; one planned ahead (the time-optimal timing, controllers.timed.plan_ahead)
+        # starts at the predicted hand-over pose, which the robot passes within the sample at
+        # which it hands over: at most one period's travel at the speed limit before it.
         start = path.poses[0].pose
         x, y, _ = truth[ns]
-        assert math.hypot(start.position.x - x, start.position.y - y) < 1e-6
+        gaps.append(math.hypot(start.position.x - x, start.position.y - y))
+    assert max(gaps) <= 2.0 * period
+    assert min(gaps) < 1e-6  # the first segment, planned at the start pose
     route = topics["/plan"][0][2].poses
     goal = topics["/goal_point"][0][2].point
     assert (route[-1].pose.position.x, route[-1].pose.position.y) == pytest.approx((goal.x, goal.y))

@@ -196,11 +196,11 @@ class _ReadsTheMap(BesselGuarded):
         self.world_regions = task.regions
         super().reset(task)
 
-    def _plan(self, pose, progress):  # type: ignore[no-untyped-def]
+    def _plan(self, pose, progress, taking_up=None):  # type: ignore[no-untyped-def]
         if self.planner is not None and self.world_regions:
             self.planner.add_regions(tuple(self.world_regions))
             self.world_regions = ()
-        return super()._plan(pose, progress)
+        return super()._plan(pose, progress, taking_up)
 
 
 def test_bessel_guarded_odometry_is_the_true_position() -> None:

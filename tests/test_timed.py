@@ -16,7 +16,7 @@ from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Limits
 from besselnav.controllers.planned import PlannedBessel
 from besselnav.controllers.sensed import SensedBessel
-from besselnav.controllers.timed import HeldSchedule, handover_rate, rate_on_path
+from besselnav.controllers.timed import HeldSchedule, handover_rate, rate_on_path, takes_up
 from besselnav.core.basis import get_basis
 from besselnav.core.controller import BesselController
 from besselnav.core.drive import DifferentialDrive, unicycle_arc
@@ -111,6 +111,26 @@ def test_the_handover_rate_is_the_fastest_a_brute_force_finds() -> None:
         assert max(lows) <= min(highs) + 1e-9, (before, after, theta_b, theta_a)
     # Without acceleration limits any rate hands over, up to the turn-rate limit.
     assert handover_rate(0.3, 1.0, -2.0, -1.0, TimingLimits(2.0, 3.0), PERIOD) == 3.0
+
+
+def test_a_segment_turning_the_other_way_is_not_taken_up_at_speed() -> None:
+    """The robot on the paper's path, turning at 2 rad/s towards its via heading, takes up the
+    same path (a re-plan of it) at once, but not its mirror image, which turns the other way."""
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+
+    class Replanned:
+        theta0, coefficients = 1.0, c
+
+    class Mirrored:
+        theta0, coefficients = (
+            -1.0,
+            c * np.array([1.0, -1.0, 1.0]),
+        )  # any path turning the other way
+
+    basis = get_basis("bessel")
+    assert takes_up(Replanned(), basis, 1.0, c, -2.0, BENCH, PERIOD)
+    assert not takes_up(Mirrored(), basis, 1.0, c, -2.0, BENCH, PERIOD)
+    assert takes_up(Mirrored(), basis, 1.0, c, 0.0, BENCH, PERIOD)  # at rest, any
 
 
 def held_run(held: HeldSchedule, c: np.ndarray, limits: TimingLimits) -> tuple[np.ndarray, ...]:

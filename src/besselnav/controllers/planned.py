@@ -74,6 +74,7 @@ from .timed import (
     checked_timing,
     exponential_scale,
     plan_ahead,
+    takes_up,
     timing_limits,
 )
 
@@ -320,12 +321,16 @@ class PlannedBessel:
         else:
             self._drift += self._refit(theta, pose)
             if self._drift > 0.5 * self.settings.margin:
-                self._plan(pose, None)
+                # Within the margin the corrected path is still clear: a new segment the robot
+                # cannot take up at its speed waits, the robot braking along this one.
+                within = self._drift <= self.settings.margin
+                if not self._plan(pose, None, taking_up=theta if within else None):
+                    self._to_via(theta)
             elif not segment.final and abs(theta) <= segment.handover:
                 if self._next is not None:
                     # Planned ahead from the hand-over pose, its take-up within the limits.
                     self._adopt(self._next.segment, self._next.seconds)
-                elif not self._plan(pose, None):
+                elif not self._plan(pose, None, taking_up=theta):
                     self._to_via(theta)
             theta = pose[2] - self.psi
         held = self.held
@@ -336,10 +341,12 @@ class PlannedBessel:
         self._u1 = u1
         return u1, u2
 
-    def _plan(self, pose: Pose3, progress: float | None) -> bool:
+    def _plan(self, pose: Pose3, progress: float | None, taking_up: float | None = None) -> bool:
         """Plan the next segment from ``pose``, beyond ``progress`` on the route (None: where the
         robot is on it, no farther back than the last plan's); keep the current segment if none
-        is found."""
+        is found, or if, on the time-optimal timing and with ``taking_up`` (the heading on the
+        current segment: a hand-over, or a drift within the margin), the robot cannot take it up
+        at its speed (:func:`.timed.takes_up`)."""
         assert self.planner is not None
         started = time.perf_counter()
         if progress is None:
@@ -350,6 +357,21 @@ class PlannedBessel:
         self.plan_seconds.append(seconds)
         if segment is None:
             self._wait = self.retry
+            return False
+        held = self.held
+        if (
+            taking_up is not None
+            and held is not None
+            and not takes_up(
+                segment,
+                self.controller.basis,
+                taking_up,
+                self.coefficients,
+                self._turn_rate,
+                held.limits,
+                1.0 / self.rate,
+            )
+        ):
             return False
         self._adopt(segment, seconds)
         return True

@@ -91,6 +91,7 @@ from .timed import (
     checked_timing,
     exponential_scale,
     plan_ahead,
+    takes_up,
     timing_limits,
 )
 
@@ -372,15 +373,15 @@ class SensedBessel:
                 self.planner.route = None  # route again, from here
                 self._plan(here, 0.0)
             elif self._drift > 0.5 * self.settings.margin:
-                self._plan(here, None)
+                # As bessel-planned: within the margin a segment it cannot take up waits.
+                within = self._drift <= self.settings.margin
+                if not self._plan(here, None, taking_up=theta if within else None):
+                    self._brake_to_via(heading)
             elif not self.segment.final and abs(theta) <= self.segment.handover:
                 if self._next is not None:
                     self._drive(self._next.segment)  # planned ahead from the hand-over pose
-                elif not self._plan(here, None) and self.held is not None:
-                    # No next segment: the rest of this one's certified path, to rest.
-                    theta = heading - self.psi
-                    rest = self.held.to_via(theta, self.coefficients, self._turn_rate)
-                    self.held = rest or self.held
+                elif not self._plan(here, None, taking_up=theta):
+                    self._brake_to_via(heading)
         theta = heading - self.psi
         held = self.held
         if held is not None and not self._recovering and not held.past_end(theta):
@@ -480,10 +481,18 @@ class SensedBessel:
             whole_segment=False,
         )
 
-    def _plan(self, pose: Pose3, progress: float | None) -> bool:
+    def _brake_to_via(self, heading: float) -> None:
+        """No segment to take over (time-optimal timing): the rest of this one's certified
+        path, to rest at its via-pose."""
+        if self.held is not None:
+            theta = heading - self.psi
+            self.held = self.held.to_via(theta, self.coefficients, self._turn_rate) or self.held
+
+    def _plan(self, pose: Pose3, progress: float | None, taking_up: float | None = None) -> bool:
         """Plan the next segment over the sensed map from ``pose`` (odometry), beyond
         ``progress`` on the route (None: where the robot is on it); keep the current segment if
-        none is found."""
+        none is found, or if, with ``taking_up`` (as ``bessel-planned``'s), the robot cannot take
+        it up at its speed."""
         assert self.planner is not None
         self.plans += 1
         if progress is None:
@@ -498,6 +507,21 @@ class SensedBessel:
             segment = self.planner.plan((pose[0], pose[1], pose[2]), 0.0)
         if segment is None:
             self._wait = self.retry
+            return False
+        held = self.held
+        if (
+            taking_up is not None
+            and held is not None
+            and not takes_up(
+                segment,
+                self.controller.basis,
+                taking_up,
+                self.coefficients,
+                self._turn_rate,
+                held.limits,
+                1.0 / self.rate,
+            )
+        ):
             return False
         self._failures = 0
         self._retreat_to = None

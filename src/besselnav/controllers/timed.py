@@ -160,18 +160,29 @@ class HeldSchedule:
         relative to the via heading), along the path of ``coefficients`` (the segment's ``C`` as
         corrected), after the command ``previous`` applied over the last period.
 
-        The command stays on the path, ``u1 = f u2`` with the slope ``f = w / theta`` of
-        ``coefficients`` at the period's middle heading, so that no limit of the loop need scale
+        The command stays on the path, ``u1 = f u2``, so that no limit of the loop need scale
         it (a scaling of the change from ``previous``, one factor for both components, would
-        change the curvature and leave the certified path).  ``u2`` is the schedule's mean turn
-        rate over the period, or, where that breaks a limit from ``previous`` (off schedule: a
-        hand-over to a segment of another slope, a disturbed heading), the nearest rate that
-        keeps them all (:func:`rate_on_path`).
+        change the curvature and leave the certified path).  ``f`` is the secant slope of
+        ``coefficients``' path over the heading the schedule turns in the period, the chord from
+        ``G(theta) C`` to the path one period ahead projected on the middle heading: near the
+        goal, where a corrected ``C`` makes the slope vary fast (``G = O(theta^(3/2))``), the
+        chord still ends on the path (the goal itself, at ``theta = 0``), where the slope at one
+        heading would overshoot it.  At rest it is the slope ``w / theta`` at ``theta``.  ``u2``
+        is the schedule's mean turn rate over the period, or, where that breaks a limit from
+        ``previous`` (off schedule: a hand-over to a segment of another slope, a disturbed
+        heading), the nearest rate that keeps them all (:func:`rate_on_path`).
         """
         schedule = self.schedule
         _, target = schedule.sample_command(theta, period)
-        middle = theta + 0.5 * target * period
-        slope = float(path_slope(self.basis, self.terms, coefficients, middle))
+        turned = target * period
+        if turned != 0.0:
+            g = self.basis.position_matrix(np.array([theta, theta + turned]), self.terms)
+            chord = (g[1] - g[0]) @ coefficients
+            middle = theta + 0.5 * turned
+            along = float(chord[0] * math.cos(middle) + chord[1] * math.sin(middle))
+            slope = along / turned
+        else:
+            slope = float(path_slope(self.basis, self.terms, coefficients, theta))
         rate = rate_on_path(slope, target, theta, previous, period, self.limits)
         return slope * rate, rate
 
@@ -359,6 +370,27 @@ class Ahead:
     #: The fastest turn rate at the hand-over from which it can be taken up, rad/s: the end rate
     #: of the current segment's schedule.
     end_rate: float
+
+
+def takes_up(
+    segment: Segment,
+    basis: Basis,
+    theta: float,
+    coefficients: FloatArray,
+    turn_rate: float,
+    limits: TimingLimits,
+    period: float,
+) -> bool:
+    """Whether a robot at heading ``theta`` (rad) on the path of ``coefficients``, turning at
+    ``turn_rate`` (rad/s), can take up ``segment`` (planned from its pose) within
+    :data:`TAKE_UP_PERIODS` periods of ``period`` s: ``|turn_rate|`` at most the
+    :func:`handover_rate` between the two paths' slopes.  A fresh plan at a hand-over that fails
+    this is left for the current segment's certified path, braking, until one passes."""
+    terms = int(np.asarray(coefficients).size)
+    before = float(path_slope(basis, terms, coefficients, theta))
+    after = float(path_slope(basis, terms, segment.coefficients, segment.theta0))
+    fastest = handover_rate(before, theta, after, segment.theta0, limits, TAKE_UP_PERIODS * period)
+    return abs(turn_rate) <= fastest * (1.0 + 1e-9)
 
 
 def plan_ahead(

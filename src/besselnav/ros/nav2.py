@@ -172,10 +172,14 @@ class _OnPlan(PlannedBessel):
     :class:`PlanRoute` of the same map, goal and settings before the first segment is planned."""
 
     def __init__(self, plan: FloatArray, **options: Any) -> None:
+        # The paper's timing, which settles on the goal pose asymptotically; the time-optimal
+        # one comes to rest where its last schedule ends, millimetres off a pose-exact goal
+        # (docs/timing.md), and is not yet a nav2 parameter.
+        options.setdefault("timing", "exponential")
         super().__init__(**options)
         self.plan = plan
 
-    def _plan(self, pose: Pose, progress: float | None) -> bool:
+    def _plan(self, pose: Pose, progress: float | None, taking_up: float | None = None) -> bool:
         planner = self.planner
         if planner is not None and not isinstance(planner, PlanRoute):
             self.planner = PlanRoute(
@@ -186,7 +190,7 @@ class _OnPlan(PlannedBessel):
                 planner.settings,
                 given=self.plan,
             )
-        return super()._plan(pose, progress)
+        return super()._plan(pose, progress, taking_up)
 
 
 class Nav2Controller:
