@@ -66,6 +66,8 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
         (["random-circles", "--sensing", "lidar", "--lidar-noise", "-0.1"], "--lidar-noise"),
         (["random-circles", "--sensing", "lidar", "--lidar-range", "-1"], "--lidar-range"),
         (["random-circles", "--sensing", "lidar", "--odometry", "gps"], "--odometry: must be"),
+        (["random-circles", "--latency", "soon"], "--latency: must be measured, none or a time"),
+        (["random-circles", "--latency", "-0.01"], "--latency: must be a finite time >= 0 s"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:

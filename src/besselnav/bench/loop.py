@@ -38,6 +38,7 @@ from ..loop import (
     DistanceReader,
     GoalReached,
     HeadingReader,
+    Latency,
     LoopResult,
     LoopSettings,
     OdometryReader,
@@ -194,10 +195,12 @@ def run_case(
     plant: str = "kinematic",
     robot: str = "point",
     sensing: SensingSettings | None = None,
+    latency: Latency = None,
 ) -> RunRecord:
     """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
     called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits) moving
-    ``robot`` (:func:`make_plant`), sensing as ``sensing`` says (None: the oracle)."""
+    ``robot`` (:func:`make_plant`), sensing as ``sensing`` says (None: the oracle), each command
+    acting after ``latency`` (:class:`besselnav.loop.LoopSettings`; None: at once)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -209,6 +212,7 @@ def run_case(
         depth_tolerance=DEPTH_TOLERANCE,
         report_tolerance=METRIC_TOLERANCE,
         stop_on_collision=True,
+        latency=latency,
     )
     moved = make_plant(plant, robot, case, limits)
     record = run(

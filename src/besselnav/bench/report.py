@@ -32,6 +32,8 @@ CSV_COLUMNS = (
     "mean_abs_dv",
     "compute_us_median",
     "compute_us_p99",
+    "compute_us_max",
+    "deadline_misses",
     "switches",
     "qp_solves",
     "qp_infeasible",
@@ -163,6 +165,41 @@ def _table(summary: dict[str, Any], controllers: list[str]) -> list[str]:
     return lines
 
 
+def _deadlines(summary: dict[str, Any], settings: dict[str, Any]) -> str:
+    """One paragraph: how the compute time was treated (``latency``) and, per controller and
+    suite, the steps whose compute exceeded the control period and the longest step."""
+    period_ms = 1e3 / float(settings["limits"]["rate"])
+    latency = settings.get("latency")
+    if latency is None:
+        treated = "every command acted at once, whatever it cost (--latency none)"
+    elif latency == "measured":
+        treated = (
+            "every command acted from the first sample at or after its measured compute time, "
+            "the previous one held until then (--latency measured)"
+        )
+    else:
+        treated = (
+            f"every command acted from the first sample at or after {latency:g} s, the previous "
+            f"one held until then (--latency {latency:g})"
+        )
+    parts = []
+    for controller, suites in summary.items():
+        for suite, row in suites.items():
+            misses, longest = row.get("deadline_misses"), row.get("compute_us_max")
+            if misses is None:
+                continue
+            where = f" in {row['runs_missing']} of {row['runs']} runs" if misses else ""
+            most = f" ({_number(longest / 1e3, 1)} ms)" if longest is not None else ""
+            parts.append(f"{controller} on {suite} {misses}{where}{most}")
+    if not parts:
+        return ""
+    return (
+        f"Compute time: {treated}. Deadline misses, the steps whose compute exceeded the "
+        f"{period_ms:g} ms control period (measured on this machine; in brackets the longest "
+        f"step): {'; '.join(parts)}."
+    )
+
+
 def bench_md(results: dict[str, Any]) -> str:
     """The summary as markdown tables, one for the controllers given the map and one for the
     others, each with a caption that says what every controller in it is given."""
@@ -217,6 +254,9 @@ def bench_md(results: dict[str, Any]) -> str:
         "machine. In brackets: 95 % intervals, Wilson's for a success rate and the "
         "bootstrap's (percentile, 2,000 resamples) for a median."
     )
+    deadlines = _deadlines(summary, settings)
+    if deadlines:
+        caption += "\n\n" + deadlines
     skipped = settings.get("skipped") or []
     note = "" if not skipped else "\n\nSkipped cases:\n" + "\n".join(f"- {s}" for s in skipped)
     paired = results.get("paired")

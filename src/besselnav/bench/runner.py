@@ -5,8 +5,9 @@ start and goal, its shortest path) and runs every controller on it.  Each finish
 at once as a chunk (``chunks/SUITE-INDEX.json``, atomically), so a benchmark that is killed and
 started again with ``resume`` runs only the cases that have no chunk; the results and the summary
 are always computed from the chunks, in the order of the suites and cases, so they do not depend on
-how many workers ran them, or where.  Only the compute-time fields (``compute_us_*``) are measured
-on the machine and differ between runs.
+how many workers ran them, or where.  Only the compute-time fields (``compute_us_*``,
+``deadline_misses``) are measured on the machine and differ between runs, and with
+``latency="measured"`` the runs themselves.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .. import _validation as check
+from ..loop import Latency, check_latency
 from ..studies.parallel import run_in_processes
 from . import metrics
 from .controllers import CONTROLLERS, make_controller
@@ -39,7 +41,7 @@ GALLERY_CASES = 3
 #: Points each gallery path is downsampled to.
 GALLERY_POINTS = 400
 #: Fields that are measured (time on this machine), not computed: they differ between runs.
-MEASURED = ("compute_us_median", "compute_us_p99")
+MEASURED = ("compute_us_median", "compute_us_p99", "compute_us_max", "deadline_misses")
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,9 @@ class BenchSettings:
     robot : str
         ``"point"`` (the kinematic plant's robot), or a physics robot's name
         (:data:`besselnav.physics.ROBOTS`).
+    latency : None, "measured" or float
+        When each command acts (:class:`besselnav.loop.LoopSettings`): None (the default), at
+        once; ``"measured"``, after the call's measured time; a float, after that many seconds.
     """
 
     suites: tuple[str, ...]
@@ -84,8 +89,10 @@ class BenchSettings:
     sensing: SensingSettings = field(default_factory=SensingSettings)
     plant: str = "kinematic"
     robot: str = "point"
+    latency: Latency = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "latency", check_latency(self.latency))
         check_plant(self.plant, self.robot)
         if self.sensing.mode == "lidar" and self.plant != "kinematic":
             # The physics plant has its own encoders and ray-cast laser (besselnav.physics),
@@ -140,6 +147,9 @@ class BenchSettings:
         # resumes chunks) of every run before the physics plant stay what they were.
         if self.plant == "kinematic" and self.robot == "point":
             del data["plant"], data["robot"]
+        # Likewise commands that act at once (no latency): the settings of every run before it.
+        if self.latency is None:
+            del data["latency"]
         return data
 
     def fingerprint(self) -> str:
@@ -260,6 +270,7 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
             settings.plant,
             settings.robot,
             sensing=settings.sensing,
+            latency=settings.latency,
         )
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have
@@ -408,10 +419,12 @@ def collect(settings: BenchSettings, out: Path) -> dict[str, Any]:
 def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, Any]:
     """``{controller: {suite: {success, collision, timeout, stuck, other, time_median,
     path_ratio_median, time_ratio_median, score_mean, clearance_median, effort_median,
-    jerk_median, compute_us_median, runs, success_ci, path_ratio_ci, time_ratio_ci}}}``, shares
+    jerk_median, compute_us_median, compute_us_max, deadline_misses, runs_missing, runs, success_ci,
+    path_ratio_ci, time_ratio_ci}}}``, shares
     as fractions; the medians over successes (``jerk_median`` is the runs' mean ``|dv/dt|``), the
     score's mean over every run that has one, 95 % intervals (Wilson's for the success rate, the
-    bootstrap's for the medians; :mod:`.metrics`)."""
+    bootstrap's for the medians; :mod:`.metrics`); the deadline misses summed over every run,
+    the runs with at least one, and the longest call of any run (µs)."""
     summary: dict[str, Any] = {}
     for controller in settings.controllers:
         summary[controller] = {}
@@ -443,6 +456,12 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                     [r.get("time_ratio") for r in successes], settings.seed
                 ),
                 "compute_us_median": metrics.median([r["compute_us_median"] for r in mine]),
+                "compute_us_max": max(
+                    (r["compute_us_max"] for r in mine if r.get("compute_us_max") is not None),
+                    default=None,
+                ),
+                "deadline_misses": sum(r.get("deadline_misses", 0) for r in mine),
+                "runs_missing": sum(r.get("deadline_misses", 0) > 0 for r in mine),
                 "runs": count,
             }
     return summary

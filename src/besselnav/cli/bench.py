@@ -13,7 +13,10 @@ import os
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..loop import Latency
 
 
 def _controllers(text: str) -> tuple[str, ...]:
@@ -102,6 +105,14 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         help="the robot: point (kinematic plant) or jackal, turtlebot3 (mujoco plant; default "
         "jackal); a physics robot's footprint radius is the default --robot-radius",
     )
+    bench.add_argument(
+        "--latency",
+        default="none",
+        metavar="measured|none|SECONDS",
+        help="when each command acts: at once (none, the default), or from the first sample at "
+        "or after its measured compute time (measured) or a fixed time in s (SECONDS), the "
+        "previous command held until then",
+    )
     bench.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "THETA"))
     bench.add_argument(
         "--goal", type=float, nargs="+", metavar="X Y [THETA]", help="goal position (and heading)"
@@ -148,6 +159,7 @@ OPTIONS = {
     "lidar.noise": "--lidar-noise",
     "plant": "--plant",
     "robot": "--robot",
+    "latency": "--latency",
 }
 
 #: How the optional part of the benchmark is installed, from an index and from a checkout.
@@ -181,6 +193,24 @@ def check_dependencies(args: argparse.Namespace) -> None:
                 "pip install clarabel (or install besselnav again: pip install besselnav, from a "
                 "checkout pip install .)",
             ) from None
+
+
+def latency_option(text: str) -> Latency:
+    """``--latency``'s value: None for ``none``, ``"measured"``, else a number of seconds >= 0
+    (a :class:`besselnav._validation.ParameterError` naming ``--latency`` if it is none of
+    these)."""
+    from .. import _validation as check
+    from ..loop import check_latency
+
+    if text in ("none", "measured"):
+        return None if text == "none" else "measured"
+    try:
+        seconds = float(text)
+    except ValueError:
+        raise check.ParameterError(
+            "--latency", f"must be measured, none or a time in seconds, got {text!r}"
+        ) from None
+    return check_latency(seconds)
 
 
 def _robot(args: argparse.Namespace) -> tuple[str, float]:
@@ -255,6 +285,7 @@ def run(args: argparse.Namespace) -> int:
         examples_dir=args.examples_dir or str(examples_directory()),
         plant=args.plant,
         robot=robot,
+        latency=latency_option(args.latency),
     )
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)

@@ -22,7 +22,7 @@ from .onboard import LidarReader
 from .plants import PLANTS, Actuation, Disturbed, KinematicPlant, Plant
 from .protocols import Controller, Notified, SpeedLimited, Task
 from .result import LoopResult
-from .run import LoopRun, LoopSettings, Schedule, run, start
+from .run import Latency, LoopRun, LoopSettings, Schedule, check_latency, delay_samples, run, start
 from .sensors import (
     SENSORS,
     DistanceReader,
@@ -51,6 +51,7 @@ __all__ = [
     "HeadingSettled",
     "ImmediateCheck",
     "KinematicPlant",
+    "Latency",
     "LidarReader",
     "LoopResult",
     "LoopRun",
@@ -72,6 +73,8 @@ __all__ = [
     "SurroundingsReader",
     "Task",
     "TimeLimit",
+    "check_latency",
+    "delay_samples",
     "lowest_on_arcs",
     "run",
     "start",

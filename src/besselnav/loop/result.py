@@ -25,7 +25,9 @@ class LoopResult:
     as numbers); ``mean_abs_dv`` is the mean of ``|dv/dt|`` over the run, the total variation of
     the piecewise-constant applied speed (from rest) divided by ``time``, m/s^2.  ``near_share`` is
     the share of samples whose clearance is below :data:`besselnav.loop.run.NEAR`.
-    ``compute_us_median`` and ``compute_us_p99`` are the controller's time per call, µs.
+    ``compute_us_median``, ``compute_us_p99`` and ``compute_us_max`` are the controller's time per
+    call, µs; ``deadline_misses`` counts the calls longer than the control period (all measured on
+    the machine, as the settings' clock tells them).
     ``switches`` (Bessel's controllers), ``qp_solves`` and ``qp_infeasible`` (``polar-cbf``) are
     None for controllers without them.  ``final_distance`` is the distance to the goal (nan where
     the run was not given one).
@@ -53,6 +55,8 @@ class LoopResult:
     switches: int | None = None
     qp_solves: int | None = None
     qp_infeasible: int | None = None
+    compute_us_max: float = math.nan
+    deadline_misses: int = 0
     counters: dict[str, int] = field(default_factory=dict)
     t: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     x: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
@@ -92,6 +96,8 @@ class LoopResult:
             "mean_abs_dv",
             "compute_us_median",
             "compute_us_p99",
+            "compute_us_max",
+            "deadline_misses",
             "steps",
             "final_distance",
             "switches",

@@ -6,9 +6,10 @@ At sample ``k`` (time ``t_k = k T``, ``T = 1 / rate``) :meth:`LoopRun.step`
 2. has every sensor of the run read the plant's true state and the world (:mod:`.sensors`) into
    the sample's readings;
 3. calls the controller (:meth:`.protocols.Controller.compute_command`), timing that call alone
-   (``time.perf_counter_ns``); a controller that sets its own ``ending`` ends the run with that
-   status before its command is applied;
-4. has the plant carry out the command over one period: the limits of
+   (``time.perf_counter_ns``, or the settings' ``clock``); a controller that sets its own
+   ``ending`` ends the run with that status before its command is applied;
+4. has the plant carry out the command over one period (with a ``latency``, the command in force:
+   see below): the limits of
    :class:`.limits.MotionLimits`, then any slip (:meth:`.plants.Plant.actuate`); tells a controller
    that asks (:class:`.protocols.Notified`) what was carried out;
 5. keeps the sample's row (every ``record_every``-th sample, and at a switch of the controller's
@@ -23,9 +24,23 @@ immediate collision check that found an entry ends the run ``collision`` where t
 so, and a state that left double precision's range ends it ``precision_lost`` on the last state
 in range (``guard_range``: re-fits near ``theta = 0`` can ask for speeds without bound).
 
+**Compute time as a deadline.**  Every call's time is kept; a call longer than the period has
+missed its deadline (:attr:`.result.LoopResult.deadline_misses`).  With ``latency`` None (the
+default) each command acts at once, from its own sample, whatever it cost.  With a latency
+(``"measured"``: the call's own time ``c``; a number: that many seconds, for reproducible runs),
+the command computed from sample ``k``'s readings acts only from the first sample boundary at or
+after it is ready, sample ``k + ceil(c / T)`` (:func:`delay_samples`): a robot's base takes new
+set-points at its sample ticks, so a command ready between two ticks waits for the next one.  A
+call within the period therefore acts one sample late; one of 1.3 periods two samples late.  Until
+then the command in force before it is held (the robot at rest before the first one), carried out
+by the plant sample by sample as any command (limits, motion, the collision check of every arc);
+the controller, busy, is called again only at the sample its command acts, with that sample's
+readings (the sensors read every sample).  A latency of 0 gives the runs of None.
+
 A controller may offer a faster way through the samples (:class:`Schedule`: Bessel's controller
 computes whole stretches between events as arrays, from its closed form): :func:`run` then hands
-the run to it, and it takes the samples in which something happens by :meth:`LoopRun.step`.
+the run to it, and it takes the samples in which something happens by :meth:`LoopRun.step`
+(never with a latency: the schedules compute commands that act at once).
 """
 
 from __future__ import annotations
@@ -38,6 +53,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from .. import _validation as check
 from ..core.obstacles import RegionSet
 from .collision import ImmediateCheck, LowestClearance
 from .endings import Ending
@@ -54,6 +70,36 @@ REPORT_TOLERANCE = 1e-4
 PROGRESS_EVERY = 1 << 12
 #: A state beyond this magnitude has left double precision's useful range (``guard_range``).
 STATE_LIMIT = 1e100
+#: Below this share of a period a compute time counts as a whole number of periods: a fixed
+#: latency of exactly ``n`` periods, written in seconds, acts ``n`` samples late despite rounding.
+DELAY_ROUNDING = 1e-9
+
+#: What ``LoopSettings.latency`` takes: None (commands act at once), ``"measured"`` (each call's
+#: own time) or a fixed time, s.
+Latency = float | Literal["measured"] | None
+
+
+def check_latency(latency: object) -> Latency:
+    """``latency`` if it is None, ``"measured"`` or a finite number of seconds >= 0 (a float);
+    otherwise a :class:`besselnav._validation.ParameterError` naming ``latency``."""
+    if latency is None or latency == "measured":
+        return latency
+    if isinstance(latency, bool) or not isinstance(latency, int | float):
+        raise check.ParameterError(
+            "latency", f"must be 'measured', 'none' or a time in seconds, got {latency!r}"
+        )
+    if not math.isfinite(latency) or latency < 0.0:
+        raise check.ParameterError(
+            "latency", f"must be a finite time >= 0 s (or 'measured', 'none'), got {latency!r}"
+        )
+    return float(latency)
+
+
+def delay_samples(compute: float, period: float) -> int:
+    """Samples after its own at which a command that took ``compute`` s acts, for the period
+    ``period`` s: ``ceil(compute / period)``, the first sample boundary at or after it is ready
+    (module docstring); 0 for an instant computation."""
+    return max(0, math.ceil(compute / period - DELAY_ROUNDING))
 
 
 @dataclass(frozen=True)
@@ -82,6 +128,11 @@ class LoopSettings:
         too (the same time twice, with the speeds before and after).
     guard_range : bool
         End ``precision_lost`` on the last state in range when the state leaves it.
+    latency : None, "measured" or float
+        When a command acts (module docstring): None, at once; ``"measured"``, after the call's
+        measured time; a float, after that many seconds (>= 0) whatever the call took.
+    clock : callable
+        The clock that times the controller's calls, ns (an integer); a test injects its own.
     """
 
     rate: float
@@ -93,6 +144,11 @@ class LoopSettings:
     record_every: int = 1
     event_rows: bool = False
     guard_range: bool = False
+    latency: Latency = None
+    clock: Callable[[], int] = field(default=time.perf_counter_ns, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "latency", check_latency(self.latency))
 
     @property
     def period(self) -> float:
@@ -147,6 +203,10 @@ class LoopRun:
     #: Whether the last step had an event (a disturbance, an active limit, the controller's).
     eventful: bool = False
     kept: _Kept | None = None
+    #: With a latency: the command in force (held until the next one acts), and the next one with
+    #: the sample it acts at (None: the controller is free to be called).
+    in_force: tuple[float, float] = (0.0, 0.0)
+    pending: tuple[int, tuple[float, float]] | None = None
 
     def __post_init__(self) -> None:
         settings = self.settings
@@ -174,6 +234,12 @@ class LoopRun:
         # geometry) decides the collision: the first contact it reports.
         self.contacts = bool(getattr(self.plant, "reports_contact", False))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
+        self.clock = settings.clock
+        latency = settings.latency
+        self.fixed_delay = (
+            delay_samples(latency, self.period) if isinstance(latency, float) else None
+        )
+        self.in_force = self.plant.held
         if isinstance(self.check, ImmediateCheck):
             self.check.start(self.clearance_here)
 
@@ -188,6 +254,7 @@ class LoopRun:
     def step(self) -> str | None:
         """Take sample ``k`` in full (module docstring); the status if the run ends here."""
         k, period, plant, controller = self.k, self.period, self.plant, self.controller
+        settings = self.settings
         t = k * period
         disturbed = plant.disturb(k, t)
         if disturbed:
@@ -199,11 +266,31 @@ class LoopRun:
             sample = Sample(k, t, x, y, theta, here, plant.sent, self.world)
             for sensor in self.sensors:
                 sensor.read(sample, readings)
-        started = time.perf_counter_ns()
-        command = controller.compute_command(readings)
-        self.calls.append(time.perf_counter_ns() - started)
-        if controller.ending is not None:
-            return controller.ending
+        if settings.latency is None:
+            started = self.clock()
+            command = controller.compute_command(readings)
+            self.calls.append(self.clock() - started)
+            if controller.ending is not None:
+                return controller.ending
+        else:
+            pending = self.pending
+            if pending is not None and pending[0] <= k:
+                self.in_force, self.pending = pending[1], None
+            if self.pending is None:  # the controller is free: called on this sample's readings
+                started = self.clock()
+                computed = controller.compute_command(readings)
+                elapsed = self.clock() - started
+                self.calls.append(elapsed)
+                if controller.ending is not None:
+                    return controller.ending
+                delay = self.fixed_delay
+                if delay is None:
+                    delay = delay_samples(elapsed * 1e-9, period)
+                if delay == 0:
+                    self.in_force = computed
+                else:
+                    self.pending = (k + delay, computed)
+            command = self.in_force
         actuation = plant.actuate(k, command, period)
         sent = actuation.sent
         for note in self.noting:
@@ -213,7 +300,6 @@ class LoopRun:
         if self.notify is not None:
             self.notify(k, actuation.v, command[0])
         v, omega = actuation.v, actuation.omega
-        settings = self.settings
         segment = self.segment
         switched = False
         if self.segmented:
@@ -351,6 +437,8 @@ class LoopRun:
             mean_abs_dv=self.variation / total if total else 0.0,
             compute_us_median=float(np.median(compute)) if compute.size else math.nan,
             compute_us_p99=float(np.percentile(compute, 99)) if compute.size else math.nan,
+            compute_us_max=float(compute.max()) if compute.size else math.nan,
+            deadline_misses=int(np.count_nonzero(compute > self.period * 1e6)),
             steps=self.k,
             final_distance=math.nan,
             switches=counters.get("switches"),
@@ -420,11 +508,21 @@ def run(
     if loop.settings.stop_on_collision and not loop.contacts and loop.clearance_here < 0.0:
         return loop.finish("collision")
     schedule: Schedule | None = getattr(controller, "schedule", None)
-    if schedule is not None and schedule.applies(loop):
+    if schedule is not None and settings.latency is None and schedule.applies(loop):
         status = schedule(loop)
     else:
         status = loop.every_sample()
     return loop.finish(status)
 
 
-__all__ = ["NEAR", "LoopRun", "LoopSettings", "Schedule", "run", "start"]
+__all__ = [
+    "NEAR",
+    "Latency",
+    "LoopRun",
+    "LoopSettings",
+    "Schedule",
+    "check_latency",
+    "delay_samples",
+    "run",
+    "start",
+]
