@@ -9,7 +9,13 @@ import pytest
 
 from besselnav._validation import ParameterError
 from besselnav.bench.report import bench_csv, bench_json, bench_md
-from besselnav.bench.runner import MEASURED, BenchSettings, collect, run_bench
+from besselnav.bench.runner import (
+    MEASURED,
+    SUMMARY_MEASURED,
+    BenchSettings,
+    collect,
+    run_bench,
+)
 from besselnav.bench.world import Limits
 
 SMALL = BenchSettings(
@@ -22,14 +28,15 @@ SMALL = BenchSettings(
 
 
 def computed(results: dict) -> dict:
-    """The results without what is measured on the machine (compute times)."""
+    """The results without what is measured on the machine (compute times, deadline misses)."""
     data = json.loads(bench_json(results))
     for run in data["runs"]:
         for name in MEASURED:
             run.pop(name)
     for suites in data["summary"].values():
         for row in suites.values():
-            row.pop("compute_us_median")
+            for name in SUMMARY_MEASURED:
+                row.pop(name)
     return data
 
 

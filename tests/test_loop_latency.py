@@ -74,7 +74,8 @@ def straight(controller: Clocked, latency, world: RegionSet | None = None, steps
         ("measured", 1.3, 2, 6),  # 1.3 periods: the next boundary is two samples on
         ("measured", 0.3, 1, 0),  # within the period: acts at the next sample, no miss
         (0.13, 0.0, 3, 0),  # a fixed 2.6 periods, whatever the call took
-        (0.1, 2.5, 2, 6),  # exactly two periods (despite 0.1 / 0.05's rounding); misses measured
+        (0.1, 2.5, 2, 6),  # exactly two periods; the misses are the measured calls'
+        (3 * PERIOD, 0.0, 3, 0),  # 0.15000000000000002 s: three periods, despite the rounding
     ],
 )
 def test_commands_act_late_by_the_samples_their_compute_spans(latency, compute, delay, misses):

@@ -188,15 +188,15 @@ def _deadlines(summary: dict[str, Any], settings: dict[str, Any]) -> str:
             misses, longest = row.get("deadline_misses"), row.get("compute_us_max")
             if misses is None:
                 continue
-            where = f" in {row['runs_missing']} of {row['runs']} runs" if misses else ""
-            most = f" ({_number(longest / 1e3, 1)} ms)" if longest is not None else ""
-            parts.append(f"{controller} on {suite} {misses}{where}{most}")
+            where = f" (in {row['runs_missing']} of {row['runs']} runs)" if misses else ""
+            most = f", longest {_number(longest / 1e3, 1)} ms" if longest is not None else ""
+            parts.append(f"{controller} on {suite}: {misses}{where}{most}")
     if not parts:
         return ""
     return (
         f"Compute time: {treated}. Deadline misses, the steps whose compute exceeded the "
-        f"{period_ms:g} ms control period (measured on this machine; in brackets the longest "
-        f"step): {'; '.join(parts)}."
+        f"{period_ms:g} ms control period, and the longest step (measured on this machine): "
+        f"{'; '.join(parts)}."
     )
 
 

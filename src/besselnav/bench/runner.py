@@ -42,6 +42,8 @@ GALLERY_CASES = 3
 GALLERY_POINTS = 400
 #: Fields that are measured (time on this machine), not computed: they differ between runs.
 MEASURED = ("compute_us_median", "compute_us_p99", "compute_us_max", "deadline_misses")
+#: The summary's measured fields (per controller and suite).
+SUMMARY_MEASURED = ("compute_us_median", "compute_us_max", "deadline_misses", "runs_missing")
 
 
 @dataclass(frozen=True)
