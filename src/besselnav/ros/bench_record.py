@@ -61,6 +61,11 @@ def record_one(job: BagJob, settings: BenchSettings) -> str:
     # runner.run_task runs the case.
     sensing = getattr(settings, "sensing", None)
     options = {} if sensing is None else {"sensing": sensing}
+    # And its latency, so that a bag shows the run of bench.json (with --latency measured the
+    # recording's own compute times decide when its commands act: it may differ).
+    latency = getattr(settings, "latency", None)
+    if latency is not None:
+        options["latency"] = latency
     record = run_case(controller, case, settings.limits, **options)
     try:
         write_bag(from_loop(record, case, controller), job.path)
