@@ -182,21 +182,27 @@ def _deadlines(summary: dict[str, Any], settings: dict[str, Any]) -> str:
             f"every command acted from the first sample at or after {latency:g} s, the previous "
             f"one held until then (--latency {latency:g})"
         )
-    parts = []
+    parts, unrecorded = [], []
     for controller, suites in summary.items():
         for suite, row in suites.items():
             misses, longest = row.get("deadline_misses"), row.get("compute_us_max")
             if misses is None:
+                unrecorded.append(f"{controller} on {suite}")
                 continue
             where = f" (in {row['runs_missing']} of {row['runs']} runs)" if misses else ""
             most = f", longest {_number(longest / 1e3, 1)} ms" if longest is not None else ""
             parts.append(f"{controller} on {suite}: {misses}{where}{most}")
     if not parts:
         return ""
+    missing = (
+        f" Not recorded (runs from before they were measured): {', '.join(unrecorded)}."
+        if unrecorded
+        else ""
+    )
     return (
         f"Compute time: {treated}. Deadline misses, the steps whose compute exceeded the "
         f"{period_ms:g} ms control period, and the longest step (measured on this machine): "
-        f"{'; '.join(parts)}."
+        f"{'; '.join(parts)}.{missing}"
     )
 
 

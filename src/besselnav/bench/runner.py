@@ -468,7 +468,12 @@ def summarise(runs: list[dict[str, Any]], settings: BenchSettings) -> dict[str, 
                     (r["compute_us_max"] for r in mine if r.get("compute_us_max") is not None),
                     default=None,
                 ),
-                "deadline_misses": sum(r.get("deadline_misses", 0) for r in mine),
+                # None where no run recorded them (chunks written before they were measured).
+                "deadline_misses": (
+                    sum(r.get("deadline_misses", 0) for r in mine)
+                    if any("deadline_misses" in r for r in mine)
+                    else None
+                ),
                 "runs_missing": sum(r.get("deadline_misses", 0) > 0 for r in mine),
                 "runs": count,
             }
