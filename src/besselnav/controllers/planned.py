@@ -68,13 +68,11 @@ from ..planning.planner import Planner, PlannerSettings, Segment
 from .fitted import SwitchRecord
 from .reflex import ContactReflex
 from .timed import (
-    ACCELERATION_RESERVE,
     Ahead,
     HeldSchedule,
     checked_timing,
     exponential_scale,
-    plan_ahead,
-    takes_up,
+    timed_segment,
     timing_limits,
 )
 
@@ -359,20 +357,11 @@ class PlannedBessel:
             self._wait = self.retry
             return False
         held = self.held
-        if (
-            taking_up is not None
-            and held is not None
-            and not takes_up(
-                segment,
-                self.controller.basis,
-                taking_up,
-                self.coefficients,
-                self._turn_rate,
-                held.limits,
-                1.0 / self.rate,
-            )
-        ):
-            return False
+        if taking_up is not None and held is not None:
+            if not held.takes_up(
+                segment, taking_up, self.coefficients, self._turn_rate, 1.0 / self.rate
+            ):
+                return False
         self._adopt(segment, seconds)
         return True
 
@@ -389,26 +378,17 @@ class PlannedBessel:
         self.controller = BesselController(a=a, beta=self.beta, terms=self.terms)
         self._next = None
         if self._timing_limits is not None:
-            if not segment.final:
-                assert self.planner is not None
-                self._next = plan_ahead(
-                    self.planner,
-                    segment,
-                    self.controller.basis,
-                    self._progress,
-                    self._timing_limits,
-                    1.0 / self.rate,
-                )
-                if self._next is not None:
-                    self.plan_seconds.append(self._next.seconds)
-            self.held = HeldSchedule(
+            self.held, self._next = timed_segment(
                 segment,
-                self._timing_limits,
+                self.planner,
                 self.controller.basis,
+                self._progress,
+                self._timing_limits,
                 self._turn_rate,
-                ACCELERATION_RESERVE,
-                None if self._next is None else self._next.end_rate,
+                1.0 / self.rate,
             )
+            if self._next is not None:
+                self.plan_seconds.append(self._next.seconds)
         self.reflex.rule = BoundaryRule(self.controller, self.max_switches, self.depth_tolerance)
 
     def _to_via(self, theta: float) -> None:

@@ -85,13 +85,11 @@ from .free_space import free_length, stopping_speed
 from .planned import Pieces, corrected_to
 from .reflex import ContactReflex
 from .timed import (
-    ACCELERATION_RESERVE,
     Ahead,
     HeldSchedule,
     checked_timing,
     exponential_scale,
-    plan_ahead,
-    takes_up,
+    timed_segment,
     timing_limits,
 )
 
@@ -509,20 +507,11 @@ class SensedBessel:
             self._wait = self.retry
             return False
         held = self.held
-        if (
-            taking_up is not None
-            and held is not None
-            and not takes_up(
-                segment,
-                self.controller.basis,
-                taking_up,
-                self.coefficients,
-                self._turn_rate,
-                held.limits,
-                1.0 / self.rate,
-            )
-        ):
-            return False
+        if taking_up is not None and held is not None:
+            if not held.takes_up(
+                segment, taking_up, self.coefficients, self._turn_rate, 1.0 / self.rate
+            ):
+                return False
         self._failures = 0
         self._retreat_to = None
         self._drive(segment)
@@ -562,22 +551,14 @@ class SensedBessel:
         self._set_gain(segment.theta0, segment.coefficients, same_frame=False)
         self._next = None
         if self._timing_limits is not None:
-            if not segment.final and self.planner is not None:
-                self._next = plan_ahead(
-                    self.planner,
-                    segment,
-                    self.controller.basis,
-                    self._progress,
-                    self._timing_limits,
-                    1.0 / self.rate,
-                )
-            self.held = HeldSchedule(
+            self.held, self._next = timed_segment(
                 segment,
-                self._timing_limits,
+                self.planner,
                 self.controller.basis,
+                self._progress,
+                self._timing_limits,
                 self._turn_rate,
-                ACCELERATION_RESERVE,
-                None if self._next is None else self._next.end_rate,
+                1.0 / self.rate,
             )
 
     def _set_gain(self, theta0: float, coefficients: FloatArray, same_frame: bool) -> None:

@@ -186,6 +186,19 @@ class HeldSchedule:
         rate = rate_on_path(slope, target, theta, previous, period, self.limits)
         return slope * rate, rate
 
+    def takes_up(
+        self,
+        segment: Segment,
+        theta: float,
+        coefficients: FloatArray,
+        turn_rate: float,
+        period: float,
+    ) -> bool:
+        """:func:`takes_up` with this schedule's basis and whole limits: whether the robot at
+        ``theta`` on the path of ``coefficients``, turning at ``turn_rate``, can take up
+        ``segment`` at once."""
+        return takes_up(segment, self.basis, theta, coefficients, turn_rate, self.limits, period)
+
     def past_end(self, theta: float) -> bool:
         """Whether the heading ``theta`` (rad) has reached or crossed the schedule's end at the
         goal (or via) heading, where its command is rest: a robot that is still off its goal
@@ -430,3 +443,25 @@ def plan_ahead(
     after = float(path_slope(basis, terms, following.coefficients, following.theta0))
     rate = handover_rate(before, theta_h, after, following.theta0, limits, TAKE_UP_PERIODS * period)
     return Ahead(following, seconds, rate)
+
+
+def timed_segment(
+    segment: Segment,
+    planner: Planner | None,
+    basis: Basis,
+    progress: float,
+    limits: TimingLimits,
+    turn_rate: float,
+    period: float,
+) -> tuple[HeldSchedule, Ahead | None]:
+    """What a planned controller drives a new ``segment`` by on the time-optimal timing: its
+    schedule from ``turn_rate`` (rad/s), and, unless it is the last, the next segment planned
+    ahead by ``planner`` beyond ``progress`` (m) (:func:`plan_ahead`), whose take-up rate ends
+    the schedule; within ``limits`` at the control ``period`` (s), with
+    :data:`ACCELERATION_RESERVE`."""
+    ahead = None
+    if not segment.final and planner is not None:
+        ahead = plan_ahead(planner, segment, basis, progress, limits, period)
+    end_rate = None if ahead is None else ahead.end_rate
+    held = HeldSchedule(segment, limits, basis, turn_rate, ACCELERATION_RESERVE, end_rate)
+    return held, ahead
