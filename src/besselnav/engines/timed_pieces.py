@@ -33,7 +33,7 @@ from ..core.basis import FloatArray
 from ..core.timing import Schedule, TimingLimits, time_optimal
 from ..result import SwitchEvent
 from ..scenario import Scenario
-from .traced_result import Piece, Segment
+from .traced_pieces import Piece, Segment
 
 #: Headings (rad) to ``(u1, u2)`` (m/s, rad/s), or to goal-frame positions and headings.
 _Commands = Callable[[FloatArray], tuple[FloatArray, FloatArray]]

@@ -14,49 +14,16 @@ sampled engine's runs through the loop are assembled by :mod:`.sampled_result`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ..core.basis import FloatArray
-from ..core.frames import Goal
 from ..core.obstacles import RegionSet
 from ..result import SimulationResult, SwitchEvent
 from ..scenario import Scenario
-
-
-@dataclass(frozen=True, slots=True)
-class Segment:
-    """One trajectory piece with constant coefficients, from a start (or switch) to its end.
-
-    ``evaluate(t)`` gives goal-frame positions ``(n, 2)`` and headings ``(n,)`` at times in
-    ``[t_start, t_end]``; ``commands(theta)``, if given, the commands ``(u1, u2)`` (m/s, rad/s)
-    at those headings (a time-optimal timing's, :mod:`.timed_pieces`), else eq. (3) at the
-    controller's ``a``.
-    """
-
-    coefficients: FloatArray
-    t_start: float
-    t_end: float
-    end_position: FloatArray
-    end_theta: float
-    hit: bool
-    path_length: float
-    min_clearance: float
-    evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray]]
-    commands: Callable[[FloatArray], tuple[FloatArray, FloatArray]] | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class Piece:
-    """One traced piece: a segment's path in the frame ``frame`` (its coefficients' frame);
-    ``plan`` the index of the planned segment it belongs to (-1: none, the hybrid loop's)."""
-
-    traced: Segment
-    frame: Goal
-    plan: int = -1
+from .traced_pieces import Piece, Segment
 
 
 def sample_counts(segments: list[Segment], total: int) -> list[int]:
