@@ -16,11 +16,18 @@ from besselnav.bench.suites import random_circles
 from besselnav.bench.world import Limits
 from besselnav.controllers.planned import PlannedBessel
 from besselnav.controllers.sensed import SensedBessel
-from besselnav.controllers.timed import HeldSchedule, handover_rate, rate_on_path, takes_up
+from besselnav.controllers.timed import (
+    HeldSchedule,
+    exponential_scale,
+    handover_rate,
+    plan_ahead,
+    rate_on_path,
+    takes_up,
+)
 from besselnav.core.basis import get_basis
 from besselnav.core.controller import BesselController
 from besselnav.core.drive import DifferentialDrive, unicycle_arc
-from besselnav.core.timing import TimingLimits
+from besselnav.core.timing import TimingLimits, path_slope
 
 BENCH = TimingLimits(2.0, 3.0, 4.0, 8.0)
 DRIVE = DifferentialDrive(
@@ -67,7 +74,8 @@ def test_the_rate_on_the_path_is_the_nearest_that_keeps_every_limit(limits) -> N
         else:  # near the path: a command on it, disturbed
             r0 = float(-math.copysign(1.0, theta) * rng.uniform(0.0, 1.0))
             previous = (slope * r0 + float(rng.normal(0.0, 0.1)), r0 + float(rng.normal(0.0, 0.2)))
-        target = float(-math.copysign(1.0, theta) * rng.uniform(0.0, 3.0))
+        # Beyond the turn-rate limit too: a target the limits cut.
+        target = float(-math.copysign(1.0, theta) * rng.uniform(0.0, 4.0))
         rate = rate_on_path(slope, target, theta, previous, PERIOD, limits)
         assert rate * theta <= 0.0  # towards 0
         towards = grid[grid * theta <= 0.0]
@@ -195,6 +203,104 @@ def test_the_reserve_makes_the_schedule_slower_not_the_path_different() -> None:
     assert half.schedule.total_time > full.schedule.total_time
     assert half.schedule.limits.max_acceleration == 2.0
     assert half.limits.max_acceleration == 4.0  # the command may use the whole limit
+
+
+def test_a_schedule_starts_from_a_turn_rate_towards_its_via_and_ends_at_its_end_rate() -> None:
+    """A hand-over's schedule starts from the robot's turn rate if it turns towards the via
+    heading (from rest if it turns away), and ends at the end rate asked for."""
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+
+    class Handover:
+        theta0, coefficients, handover, final = PAPER[2], c, 0.5, False
+
+    basis = get_basis("bessel")
+    # At theta = 2 the speed limit allows |theta'| <= v_max / f = 0.0995 rad/s (faster is clipped).
+    moving = HeldSchedule(Handover(), BENCH, basis, -0.05, end_rate=0.7)
+    assert float(moving.schedule.rates[0]) == pytest.approx(-0.05, rel=1e-12)
+    clipped = HeldSchedule(Handover(), BENCH, basis, -1.0)
+    assert -0.1 < float(clipped.schedule.rates[0]) < -0.09
+    assert abs(float(moving.schedule.rates[-1])) <= 0.7 * (1 + 1e-12)
+    away = HeldSchedule(Handover(), BENCH, basis, +0.05)
+    assert float(away.schedule.rates[0]) == 0.0
+    assert abs(float(away.schedule.rates[-1])) > 0.7  # a free end: faster
+
+
+def test_the_next_segment_is_planned_from_the_predicted_handover_pose() -> None:
+    """plan_ahead plans from where the current segment's path reaches its hand-over heading:
+    the next segment starts there (eq. 1 at its theta0, in its via frame), with the heading
+    there, computed here from G(theta_h) C in the current segment's frame."""
+    limits = Limits()
+    case = random_circles(0, 1, limits)
+    controller = PlannedBessel(timing="exponential")
+    from besselnav.bench.loop import task_for
+
+    controller.reset(task_for(controller, case, limits))
+    segment, planner = controller.segment, controller.planner
+    assert segment is not None and planner is not None and not segment.final
+    basis = get_basis("bessel")
+    ahead = plan_ahead(planner, segment, basis, 0.0, BENCH, PERIOD)
+    assert ahead is not None
+    theta_h = math.copysign(segment.handover, segment.theta0)
+    qx, qy, psi = segment.via
+    local = basis.position_matrix(theta_h, 4) @ segment.coefficients
+    expected = (qx + math.cos(psi) * local[0] - math.sin(psi) * local[1],
+                qy + math.sin(psi) * local[0] + math.cos(psi) * local[1])  # fmt: skip
+    following = ahead.segment
+    fx, fy, fpsi = following.via
+    start = basis.position_matrix(following.theta0, 4) @ following.coefficients
+    world = (fx + math.cos(fpsi) * start[0] - math.sin(fpsi) * start[1],
+             fy + math.sin(fpsi) * start[0] + math.cos(fpsi) * start[1])  # fmt: skip
+    assert math.dist(world, expected) < 1e-9
+    assert fpsi + following.theta0 == pytest.approx(psi + theta_h, abs=1e-12)
+    assert ahead.end_rate == pytest.approx(
+        handover_rate(
+            float(path_slope(basis, 4, segment.coefficients, theta_h)),
+            theta_h,
+            float(path_slope(basis, 4, following.coefficients, following.theta0)),
+            following.theta0,
+            BENCH,
+            PERIOD,
+        ),
+        rel=1e-12,
+    )
+
+
+def test_the_exponential_scale_is_the_least_of_its_bounds() -> None:
+    """The paper's timing's a for a segment: each bound made to bind alone, against its value
+    computed here (max |w| on a fine grid of headings, w = (H/a) C of eq. 3)."""
+    from besselnav.loop.limits import MotionLimits
+
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+    theta = PAPER[2] * np.exp(-np.linspace(0.0, 7.0, 20_001))
+    w = np.abs(BesselController(a=-1.0, terms=3).forward_speed(theta, c))
+    speed = exponential_scale(PAPER[2], c, 3, MotionLimits(max_speed=2.0), 1e9)
+    assert speed == pytest.approx(-2.0 / w.max(), rel=1e-4)
+    share = exponential_scale(PAPER[2], c, 3, MotionLimits(max_speed=2.0), 1e9, speed_share=0.5)
+    assert share == pytest.approx(0.5 * speed, rel=1e-12)
+    turn = exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_rate=3.0), 1e9)
+    assert turn == pytest.approx(-3.0 / PAPER[2], rel=1e-12)
+    assert exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_rate=3.0), 2.0) == -1.0
+    turning = exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_acceleration=8.0), 1e9)
+    assert turning == pytest.approx(-math.sqrt(8.0 / PAPER[2]), rel=1e-12)
+
+
+def test_the_rest_to_the_via_pose_arrives_at_rest_from_the_heading_given() -> None:
+    c = BesselController(a=-1.0, terms=3).fit(*PAPER)
+
+    class Handover:
+        theta0, coefficients, handover, final = PAPER[2], c, 0.5, False
+
+    basis = get_basis("bessel")
+    held = HeldSchedule(Handover(), BENCH, basis, 0.0)
+    rest = held.to_via(0.4, c, -1.0)
+    assert rest is not None
+    assert rest.schedule.theta_start == 0.4 and rest.schedule.theta_end == 0.0
+    assert float(rest.schedule.rates[0]) == pytest.approx(-1.0, rel=1e-12)
+    assert float(rest.schedule.rates[-1]) == 0.0
+    assert rest.to_via(0.2, c, -1.0) is None  # it already ends at rest
+    assert held.to_via(-0.1, c, 0.0) is None  # past the via heading
+    assert rest.past_end(0.0) and rest.past_end(-0.01) and not rest.past_end(0.01)
+    assert not held.past_end(0.0)  # a hand-over's end is not the goal's
 
 
 def test_an_unknown_timing_names_the_parameter() -> None:
