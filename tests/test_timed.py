@@ -90,6 +90,8 @@ def test_the_rate_on_the_path_is_the_nearest_that_keeps_every_limit(limits) -> N
             infeasible_seen += 1
             assert mine <= worst.min() + 1e-9
     assert feasible_seen > 60 and infeasible_seen > 60  # both branches exercised
+    # The turn-rate limit cutting a target the accelerations would allow.
+    assert rate_on_path(0.1, -4.0, 1.0, (-0.29, -2.9), PERIOD, limits) == -3.0
 
 
 def test_the_handover_rate_is_the_fastest_a_brute_force_finds() -> None:
@@ -280,6 +282,11 @@ def test_the_exponential_scale_is_the_least_of_its_bounds() -> None:
     turn = exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_rate=3.0), 1e9)
     assert turn == pytest.approx(-3.0 / PAPER[2], rel=1e-12)
     assert exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_rate=3.0), 2.0) == -1.0
+    s = np.linspace(0.0, 7.0, 20_001)
+    slope = np.max(np.abs(np.gradient(w, s)))  # du1/dt = a^2 dw/ds, s = log|theta0 / theta|
+    forward = exponential_scale(PAPER[2], c, 3, MotionLimits(max_acceleration=4.0), 1e9)
+    # The scale's 400 headings see the slope's peak to 5 % (measured 2.5 % here).
+    assert forward == pytest.approx(-math.sqrt(4.0 / slope), rel=0.05)
     turning = exponential_scale(PAPER[2], c, 3, MotionLimits(max_turn_acceleration=8.0), 1e9)
     assert turning == pytest.approx(-math.sqrt(8.0 / PAPER[2]), rel=1e-12)
 
