@@ -220,10 +220,10 @@ class Schedule:
         travelled += end_u1 * beyond
         u1, u2 = travelled / period, turned / period
         if previous is not None:
-            u1, u2 = self.limited_change(previous, (u1, u2), period)
+            u1, u2 = self._limit_change(previous, (u1, u2), period)
         return u1, u2
 
-    def limited_change(
+    def _limit_change(
         self, previous: tuple[float, float], target: tuple[float, float], period: float
     ) -> tuple[float, float]:
         """``target`` ``(u1, u2)`` (m/s, rad/s) with its change from ``previous`` scaled down, one
