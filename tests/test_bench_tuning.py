@@ -5,16 +5,21 @@ from __future__ import annotations
 import math
 
 from besselnav.bench import tuning
+from besselnav.bench.controllers import CONTROLLERS
 from besselnav.bench.runner import BenchSettings, Task, build_case
-from besselnav.bench.suites import RANDOM_CIRCLE_DENSITIES
+from besselnav.bench.suites import COURSE_FILLS, RANDOM_CIRCLE_DENSITIES
 from besselnav.bench.world import Limits
 
 
-def test_the_tuning_cases_are_the_suites_own_at_a_held_out_seed() -> None:
-    settings = BenchSettings(("random-circles",), ("polar",), seed=tuning.TUNING_SEED)
+def test_the_tuning_cases_are_both_suites_own_at_a_held_out_seed() -> None:
+    suites = ("random-circles", "cylinder-course")
+    assert tuple(tuning.TUNING_SUITES) == suites
+    settings = BenchSettings(suites, ("polar",), seed=tuning.TUNING_SEED)
     cases = tuning.tuning_cases(count=3)
-    for index, case in enumerate(cases):
-        built = build_case(Task("random-circles", index), settings)
+    tasks = [Task(suite, index) for suite in suites for index in range(3)]
+    assert len(cases) == len(tasks) == 6
+    for task, case in zip(tasks, cases, strict=True):
+        built = build_case(task, settings)
         assert case.start == built.start and case.goal == built.goal
         assert case.shortest == built.shortest
         assert case.world.regions == built.world.regions
@@ -25,11 +30,22 @@ def test_the_tuning_cases_are_the_suites_own_at_a_held_out_seed() -> None:
     assert reported.start != cases[0].start
 
 
-def test_the_tuning_cases_span_the_densities_evenly() -> None:
-    densities = [RANDOM_CIRCLE_DENSITIES[i % 3] for i in range(tuning.TUNING_CASES)]
-    for density in RANDOM_CIRCLE_DENSITIES:
-        assert densities.count(density) == tuning.TUNING_CASES // 3
-    assert [c.density for c in tuning.tuning_cases(count=3)] == list(RANDOM_CIRCLE_DENSITIES)
+def test_the_tuning_cases_span_each_suites_densities_evenly() -> None:
+    assert tuning.TUNING_CASES % 3 == 0  # a third of each suite's cases at each density
+    densities = [c.density for c in tuning.tuning_cases(count=3)]
+    assert densities == [*RANDOM_CIRCLE_DENSITIES, *COURSE_FILLS]
+
+
+def test_every_controller_with_gains_has_a_grid() -> None:
+    # bessel-lidar takes bessel-planned's planner; the exponential variants are bessel-planned's
+    # and bessel-guarded's gains on the paper's timing.
+    untuned = {"bessel-lidar", "bessel-planned-exponential", "bessel-guarded-exponential"}
+    assert set(tuning.GRIDS) == set(CONTROLLERS) - untuned
+    for name, grid in tuning.GRIDS.items():
+        labels = [label for label, _ in grid]
+        assert len(set(labels)) == len(labels) >= 3, name
+        for _, factory in grid:
+            assert type(factory()) is type(CONTROLLERS[name]()), name
 
 
 def test_the_score_and_the_choice_follow_the_stated_rule() -> None:

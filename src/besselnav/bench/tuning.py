@@ -1,24 +1,29 @@
-"""How the controllers' gains were chosen: one small grid each, on held-out cases of the suite.
+"""How the controllers' gains were chosen: one protocol for every controller with gains.
 
-The procedure, run once (``python -m besselnav.bench.tuning``), never per case:
+The procedure, run once (``python -m besselnav.bench.tuning [NAME ...] > log``), never per case:
 
-1. **Cases.**  :func:`tuning_cases` builds cases ``0 .. TUNING_CASES - 1`` (60) of the
-   ``random-circles`` suite exactly as the runner builds them (:func:`.suites.random_circles`,
-   default :class:`Limits`), but with the tuning seed :data:`TUNING_SEED` (0), not the reporting
-   seed 1 of ``docs/benchmark.md``: the worlds the gains were chosen on are held out from the
-   reported results.  Case ``i`` takes density ``i mod 3``, so the 60 cases are 20 at each of the
-   suite's densities (5, 10 and 20 % of the area).
+1. **Cases.**  :func:`tuning_cases` builds cases ``0 .. TUNING_CASES - 1`` (30) of **each** suite
+   of :data:`TUNING_SUITES` (``random-circles`` and ``cylinder-course``: 60 cases) exactly as the
+   runner builds them (:mod:`.suites`, default :class:`Limits`), but with the tuning seed
+   :data:`TUNING_SEED` (0), not the reporting seed 1 of ``docs/benchmark.md``: the worlds the
+   gains were chosen on are held out from the reported results.  Case ``i`` of either suite takes
+   its density ``i mod 3``, so each suite gives 10 cases at each of its three densities.
 2. **Runs.**  Every candidate of :data:`GRIDS` runs every case through the benchmark's own loop
    (:func:`.loop.run_case`) under the default :class:`Limits` (the benchmark's defaults, time limit
-   100 s included), spread over ``workers`` processes (2).
-3. **Choice.**  The candidate with the highest share of ``success`` wins; ties go to the lower
-   median time of the successes, then to the lower mean time, then to the earlier candidate in the
-   grid's order (:func:`choose`).
+   100 s included) with the oracle's sensing, spread over ``workers`` processes (2).
+3. **Choice.**  The candidate with the highest share of ``success`` over the 60 cases wins; ties
+   go to the lower median time of the successes, then to the lower mean time, then to the earlier
+   candidate in the grid's order (:func:`choose`).
 
-Every controller is tuned by the same rule on the same cases, the paper's controller included
-(its goal-heading offset and contact margin); ``polar`` has no avoidance and keeps its textbook
-gains.  The chosen values are the defaults of the controllers' gain classes; the scores of every
-candidate are in their docstrings.
+Every controller with gains is tuned by the same rule on the same cases: the paper's controller
+(its goal-heading offset and contact margin), ``bessel-guarded`` (its detection range and contact
+margin), ``bessel-planned`` (its planner's margin and route margin), the pose law ``polar`` (its
+three gains, each triple meeting Astolfi's strong stability condition), ``polar-cbf``, ``dwa``,
+the two MPPI controllers, ``rpp`` and ``dwa-planned``, each on a small grid round its published or
+former values.  ``bessel-lidar`` plans with ``bessel-planned``'s planner settings and is not
+tuned on its own: its sensing is the laser scanner's, which this oracle protocol does not run.
+The chosen values are the defaults of the benchmark's controllers; every candidate's score is in
+``docs/benchmark.md``, and the run's log in ``docs/tuning/``.
 """
 
 from __future__ import annotations
@@ -30,6 +35,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from functools import cache, partial
 
+from ..controllers.planned import PlannedBessel
+from ..controllers.sensed import SensedBessel
+from ..planning.planner import PlannerSettings
 from .controllers import (
     BarrierGains,
     BesselNav,
@@ -39,20 +47,27 @@ from .controllers import (
     Mppi,
     MppiPlanned,
     MppiSettings,
+    Polar,
     PolarCBF,
+    PolarGains,
     RegulatedPurePursuit,
     RppSettings,
     WindowSettings,
 )
 from .controllers.mppi_critics import CriticSettings
 from .loop import run_case
-from .suites import random_circles
+from .suites import cylinder_course, random_circles
 from .world import Case, Limits
 
 #: The seed of the tuning cases: not the reporting seed (1), so they are held out from the results.
 TUNING_SEED = 0
-#: How many cases of ``random-circles`` (indices 0, 1, ...: a third at each density).
-TUNING_CASES = 60
+#: How many cases of each suite (indices 0, 1, ...: a third at each of its densities).
+TUNING_CASES = 30
+#: The suites the cases are drawn from, each with its case builder.
+TUNING_SUITES: dict[str, Callable[[int, int, Limits], Case]] = {
+    "random-circles": random_circles,
+    "cylinder-course": cylinder_course,
+}
 
 
 def _cbf(gamma: float, weight: float, ahead: float = 0.1) -> Controller:
@@ -66,6 +81,18 @@ def _dwa(alpha: float, beta: float, gamma: float, horizon: float) -> Controller:
 
 def _bessel(offset: float, margin: float) -> Controller:
     return BesselNav(offset=offset, contact_margin=margin)
+
+
+def _guarded(detect_range: float, contact_margin: float) -> Controller:
+    return SensedBessel(detect_range=detect_range, contact_margin=contact_margin)
+
+
+def _planned(margin: float, route_margin: float) -> Controller:
+    return PlannedBessel(settings=PlannerSettings(margin=margin, route_margin=route_margin))
+
+
+def _polar(k_rho: float, k_alpha: float, k_beta: float) -> Controller:
+    return Polar(PolarGains(k_rho=k_rho, k_alpha=k_alpha, k_beta=k_beta))
 
 
 def _mppi(planned: bool, temperature: float, cost_weight: float) -> Controller:
@@ -111,6 +138,24 @@ GRIDS: dict[str, Candidates] = {
         for o in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
         for m in (0.1, 0.3, 0.6)
     ],
+    # Round its former 2 m and a contact margin of a quarter of the planner's 0.04 m margin.
+    "bessel-guarded": [
+        (f"detect_range={d} contact_margin={m}", partial(_guarded, d, m))
+        for d in (1.0, 2.0, 3.0)
+        for m in (0.01, 0.02)
+    ],
+    # Round the planner's 0.04 m margin and 0.1 m route margin.
+    "bessel-planned": [
+        (f"margin={m} route_margin={r}", partial(_planned, m, r))
+        for m in (0.02, 0.04, 0.08)
+        for r in (0.1, 0.2)
+    ],
+    # The textbook triple first, then slower, faster and with a stronger final turn; each meets
+    # Astolfi's strong condition k_alpha + 5/3 k_beta - 2/pi k_rho > 0.
+    "polar": [
+        (f"k_rho={r} k_alpha={a} k_beta={b}", partial(_polar, r, a, b))
+        for r, a, b in ((3.0, 8.0, -1.5), (1.0, 3.0, -0.5), (5.0, 12.0, -2.0), (3.0, 8.0, -3.0))
+    ],
     "mppi": [
         (f"temperature={t} cost_weight={w}", partial(_mppi, False, t, w)) for t, w in _MPPI_POINTS
     ],
@@ -134,14 +179,19 @@ Score = tuple[float, float, float]
 
 
 @cache
-def _case(index: int, seed: int) -> Case:
-    return random_circles(index, seed, Limits())
+def _case(suite: str, index: int, seed: int) -> Case:
+    return TUNING_SUITES[suite](index, seed, Limits())
+
+
+def tuning_tasks(count: int = TUNING_CASES) -> list[tuple[str, int]]:
+    """``(suite, index)`` of every tuning case, suite by suite."""
+    return [(suite, i) for suite in TUNING_SUITES for i in range(count)]
 
 
 def tuning_cases(count: int = TUNING_CASES, seed: int = TUNING_SEED) -> list[Case]:
-    """Step 1 of the module's procedure: cases ``0`` to ``count - 1`` of ``random-circles`` at
-    ``seed``, as the runner builds them under the default limits."""
-    return [_case(i, seed) for i in range(count)]
+    """Step 1 of the module's procedure: cases ``0`` to ``count - 1`` of each suite of
+    :data:`TUNING_SUITES` at ``seed``, as the runner builds them under the default limits."""
+    return [_case(suite, i, seed) for suite, i in tuning_tasks(count)]
 
 
 def score_records(outcomes: Iterable[tuple[bool, float]]) -> Score:
@@ -167,8 +217,8 @@ def choose(scores: Sequence[Score]) -> int:
     return min(range(len(scores)), key=lambda i: (-scores[i][0], scores[i][1], scores[i][2], i))
 
 
-def _run_one(name: str, candidate: int, index: int, seed: int) -> tuple[bool, float]:
-    record = run_case(GRIDS[name][candidate][1](), _case(index, seed), Limits())
+def _run_one(name: str, candidate: int, task: tuple[str, int], seed: int) -> tuple[bool, float]:
+    record = run_case(GRIDS[name][candidate][1](), _case(*task, seed), Limits())
     return record.success, record.time
 
 
@@ -188,7 +238,8 @@ def tune(
     line ``name, candidate, success share, median time, mean time`` written for each."""
     out = out or _write
     chosen = list(names) or list(GRIDS)
-    jobs = [(name, k, i) for name in chosen for k in range(len(GRIDS[name])) for i in range(count)]
+    tasks = tuning_tasks(count)
+    jobs = [(name, k, t) for name in chosen for k in range(len(GRIDS[name])) for t in tasks]
     table: dict[str, list[tuple[str, Score]]] = {name: [] for name in chosen}
     with ProcessPoolExecutor(max_workers=workers) as pool:
         results = pool.map(
@@ -197,11 +248,11 @@ def tune(
             [j[1] for j in jobs],
             [j[2] for j in jobs],
             [seed] * len(jobs),
-            chunksize=max(1, count // 4),
+            chunksize=max(1, len(tasks) // 8),
         )
         for name in chosen:  # pool.map yields in the order of the jobs: one candidate at a time
             for label, _ in GRIDS[name]:
-                s = score_records(next(results) for _ in range(count))
+                s = score_records(next(results) for _ in tasks)
                 table[name].append((label, s))
                 out(f"{name}\t{label}\t{s[0]:.3f}\t{s[1]:.2f}\t{s[2]:.3f}\n")
             best = choose([s for _, s in table[name]])
