@@ -14,6 +14,7 @@ from besselnav import Circle
 from besselnav._validation import ParameterError
 from besselnav.bench.controllers import (
     CONTROLLERS,
+    BarrierGains,
     BesselNav,
     DynamicWindow,
     Polar,
@@ -104,7 +105,13 @@ def test_polar_cbf_avoids_the_circle_that_polar_drives_into() -> None:
     record = run_case(PolarCBF(), BLOCKED_CASE, Limits())
     assert record.status == "success"
     assert record.min_clearance > 0.0
-    assert record.qp_solves == record.steps and record.qp_infeasible == 0
+    assert record.qp_solves == record.steps
+    # With a faster barrier (gamma 2 /s, as before the two-suite tuning chose 1 /s) the box of
+    # the limits meets the constraint at every sample; at the default's gamma the robot comes
+    # nearer before it binds, and a few samples are infeasible (stops, counted).
+    faster = PolarCBF(barrier=BarrierGains(gamma=2.0, turn_weight=0.1))
+    record = run_case(faster, BLOCKED_CASE, Limits())
+    assert record.status == "success" and record.qp_infeasible == 0
 
 
 @pytest.mark.parametrize("world", ["open", "one circle"])
@@ -124,7 +131,9 @@ def test_polar_cbf_reaches_a_goal_behind_it_driving_backwards(world) -> None:
 def test_polar_cbf_commands_are_applied_as_solved() -> None:
     # Its box is the speed limits within what the acceleration limits reach: the loop's limits
     # leave every solution as it is, so the barrier holds for what the robot does.
-    controller = Recording(PolarCBF())
+    # Gains at which every sample's QP is feasible here (an infeasible one commands a stop,
+    # which the acceleration limits do not apply as sent): the box does not depend on them.
+    controller = Recording(PolarCBF(barrier=BarrierGains(gamma=2.0, turn_weight=0.1)))
     record = run_case(controller, BLOCKED_CASE, Limits())
     commands = np.array(controller.commands)
     assert record.qp_infeasible == 0

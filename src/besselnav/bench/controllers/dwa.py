@@ -65,9 +65,9 @@ class WindowSettings:
         ``dist`` of a velocity with no obstacle on its arc within the horizon, m.
     """
 
-    alpha: float = 0.8
-    beta: float = 0.1
-    gamma: float = 0.1
+    alpha: float = 0.6
+    beta: float = 0.2
+    gamma: float = 0.2
     horizon: float = 1.5
     step: float = 0.1
     speeds: int = 7

@@ -82,8 +82,8 @@ class BarrierGains:
 
     look_ahead: float = 0.1
     margin: float = 0.12
-    gamma: float = 2.0
-    turn_weight: float = 0.1
+    gamma: float = 1.0
+    turn_weight: float = 0.02
 
     def __post_init__(self) -> None:
         check.positive("look_ahead", self.look_ahead)
