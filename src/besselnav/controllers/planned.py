@@ -77,6 +77,14 @@ from .timed import (
 )
 
 
+#: The planner's settings of ``bessel-planned``: its defaults but the margin, 0.02 m, which the
+#: benchmark's tuning chose (:mod:`besselnav.bench.tuning`: margins 0.02, 0.04, 0.08 m x route
+#: margins 0.1, 0.2 m on 30 held-out cases of each suite; 0.02 and 0.04 m at 0.1 m both reached
+#: every goal, and the median time, 6.72 s against 6.85 s, chose 0.02 m).  The engines' planned
+#: mode keeps :class:`PlannerSettings`' own 0.04 m.
+TUNED_SETTINGS = PlannerSettings(margin=0.02)
+
+
 class Pieces:
     """What a planned controller drove, piece by piece: every segment it planned and every
     switch it made, in order (what the sampled engine's result lists).  ``index`` counts the
@@ -146,6 +154,7 @@ class PlannedBessel:
     beta : float
         eq. (6)'s factor at a contact fallback, < 0.
     settings : PlannerSettings or None
+        None: :data:`TUNED_SETTINGS` (the planner's defaults with the benchmark's tuned margin).
     contact_margin : float or None
         Reading (m) below which the fallback switches; None for a quarter of the margin.
     retry : int
@@ -182,7 +191,7 @@ class PlannedBessel:
         self.held: HeldSchedule | None = None
         self.fixed_gain = None if gain is None else check.negative("gain", gain)
         self.beta = check.negative("beta", beta)
-        self.settings = settings or PlannerSettings()
+        self.settings = settings or TUNED_SETTINGS
         margin = self.settings.margin / 4 if contact_margin is None else contact_margin
         self.contact_margin = check.positive("contact_margin", margin)
         self.retry = check.integer_at_least("retry", retry, 1)

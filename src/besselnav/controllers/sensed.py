@@ -150,7 +150,7 @@ class SensedBessel:
         terms: int = 4,
         beta: float = -5.0,
         settings: PlannerSettings | None = None,
-        detect_range: float = 2.0,
+        detect_range: float = 3.0,
         estimate_growth: float = 0.005,
         contact_margin: float | None = None,
         retry: int = 5,

@@ -105,6 +105,12 @@ def start_direction(case: _Goal) -> float:
     return 1.0 if -math.pi / 2 < alpha <= math.pi / 2 else -1.0
 
 
+#: ``polar``'s gains: the textbook triple with ``k_beta = -3`` (a stronger final turn), chosen by
+#: the benchmark's tuning (:mod:`besselnav.bench.tuning`).  :class:`PolarGains`' defaults stay
+#: the textbook's, which ``polar-cbf``'s nominal law keeps (its barrier was tuned on them).
+TUNED_GAINS = PolarGains(k_beta=-3.0)
+
+
 class Polar:
     """The polar pose-stabilising law, no avoidance (see the module docstring)."""
 
@@ -113,7 +119,7 @@ class Polar:
     map_given = False
 
     def __init__(self, gains: PolarGains | None = None) -> None:
-        self.gains = gains or PolarGains()
+        self.gains = gains or TUNED_GAINS
         self.ending: str | None = None
         self.goal = (0.0, 0.0, 0.0)
         self.direction = 1.0
