@@ -76,7 +76,6 @@ from .timed import (
     timing_limits,
 )
 
-
 #: The planner's settings of ``bessel-planned``: its defaults but the margin, 0.02 m, which the
 #: benchmark's tuning chose (:mod:`besselnav.bench.tuning`: margins 0.02, 0.04, 0.08 m x route
 #: margins 0.1, 0.2 m on 30 held-out cases of each suite; 0.02 and 0.04 m at 0.1 m both reached
