@@ -57,10 +57,15 @@ the robot on that same arc, so without slip the integrated position is the true 
   the path at a sample whose command would exceed the speed limit (the re-fit's corrections
   change the path's speed).
 
-Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``detect_range`` 2 m,
-``estimate_growth`` 0.005 m, ``contact_margin`` 0.01 m (a quarter of the planner's margin, as
-``bessel-planned``).  Chosen on the first 20 cases of each suite at seed 1 (the benchmark's
-seed), not on held-out cases.
+Gains: ``N = 4``, ``beta = -5`` (the paper's), the planner's defaults; ``estimate_growth``
+0.005 m; ``detect_range`` 3 m and ``contact_margin`` 0.01 m (a quarter of the planner's margin)
+chosen by the benchmark's procedure (:mod:`besselnav.bench.tuning`, 30 held-out cases of each
+suite at seed 0): ranges 1, 2, 3 m x margins 0.01, 0.02 m gave success shares 0.617 0.567 /
+0.617 0.600 / 0.617 0.600, the ties at 0.01 m split by the median time (16.80, 14.90, 14.90 s)
+and then the mean (17.466 s at 2 m, 17.458 s at 3 m): the range barely matters.  The module's
+other constants (:data:`SPEED_SHARE`, :data:`AHEAD_SHARE`, the retreat's) were chosen while the
+rule was developed on the first 20 cases of each suite at seed 1 (the reporting seed) and are
+not tuned by the procedure.
 """
 
 from __future__ import annotations

@@ -39,12 +39,12 @@ path.
 
 Gains: ``N = 3`` terms and ``beta = -5`` (the paper's example, not tuned).  ``offset = 1.5`` rad
 and ``contact_margin = max_speed T`` (0.1 m at the default limits) by the procedure of
-:mod:`besselnav.bench.tuning` (60 held-out cases of ``random-circles``, seed 0, success share
-first, then the median time of the successes), the same as the baselines': offsets 0.5, 1, 1.5,
-2, 2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
-0.000 0.000 0.000 / 0.033 0.000 0.000 / 0.067 0.017 0.000 / 0.033 0.017 0.000 /
-0.017 0.017 0.000 / 0.017 0.017 0.000: 4 of 60 at best (1.5 rad, 0.1 m; median time 9.4 s),
-none at a margin of 0.6 m.
+:mod:`besselnav.bench.tuning` (30 held-out cases of each suite, seed 0, success share first,
+then the median time of the successes), the same as the baselines': offsets 0.5, 1, 1.5, 2,
+2.5, 3 rad x margins 0.1, 0.3, 0.6 m gave success shares
+0.017 0.000 0.000 / 0.033 0.000 0.000 / 0.033 0.017 0.000 / 0.017 0.017 0.000 /
+0.017 0.017 0.000 / 0.017 0.017 0.000: 2 of 60 at best, at 1 and at 1.5 rad with 0.1 m, the
+median time choosing 1.5 rad (12.7 s against 18.4 s); none at a margin of 0.6 m.
 """
 
 from __future__ import annotations

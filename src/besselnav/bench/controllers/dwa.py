@@ -26,12 +26,15 @@ At every sample, with ``(v_0, omega_0)`` the command applied over the last perio
 
 DWA steers to a position: the goal heading is not used.
 
-Weights and horizon: ``alpha, beta, gamma = 0.8, 0.1, 0.1`` and a 1.5 s horizon (points every
+Weights and horizon: ``alpha, beta, gamma = 0.6, 0.2, 0.2`` and a 1.5 s horizon (points every
 0.1 s, a window of 7 x 15 velocities, ``dist_cap = 3`` m), chosen by the procedure of
-:mod:`besselnav.bench.tuning` (60 held-out cases of ``random-circles``, seed 0, success share
-first): weights (0.8, 0.1, 0.1), (0.6, 0.2, 0.2), (0.4, 0.3, 0.3) x horizons 1.5 s, 3 s gave
-success shares 0.683 0.533 / 0.600 0.417 / 0.450 0.350.  The winner lies at the grid's edge (the
-largest heading weight, the shorter horizon); beyond it was not tried.
+:mod:`besselnav.bench.tuning` (30 held-out cases of each suite, seed 0, success share first,
+then the median time of the successes): weights (0.8, 0.1, 0.1), (0.6, 0.2, 0.2),
+(0.4, 0.3, 0.3) x horizons 1.5 s, 3 s gave success shares 0.650 0.417 / 0.650 0.450 /
+0.483 0.383; the tie at 1.5 s went to the median time, 7.10 s against 7.25 s.  (On the
+procedure's former cases, 60 of ``random-circles`` alone, (0.8, 0.1, 0.1) had won, 0.683
+against 0.600.)  The winner lies at the grid's edge (the shorter horizon); shorter was not
+tried.
 """
 
 from __future__ import annotations

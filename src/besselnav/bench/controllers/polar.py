@@ -24,13 +24,17 @@ chatter at ``alpha = pm pi/2``.
 Goal heading.  ``case.goal_theta``, or if None the direction from the start to the goal: the pose
 a robot that starts facing the goal reaches by driving straight.
 
-Gains: ``k_rho = 3, k_alpha = 8, k_beta = -1.5``, the textbook example of this law (Siegwart
-and Nourbakhsh, *Introduction to Autonomous Mobile Robots*, whose presentation of Astolfi's law
-Corke's follows; the book's own figure may use another ``k_beta``, not checked here), and not
-tuned: ``polar`` has no avoidance, so a grid on worlds with regions would only choose which
-paths happen to miss them, and in an empty world every choice that meets the conditions
-converges (``tests/test_bench_controllers.py``).  They satisfy Corke's conditions and Astolfi's
-strong one, ``8 + 5/3 (-1.5) - 2/pi 3 = 3.59 > 0``.  Under the speed limit (2 m/s) the law
+Gains: ``k_rho = 3, k_alpha = 8, k_beta = -3`` (:data:`TUNED_GAINS`).  :class:`PolarGains`'
+defaults are ``3, 8, -1.5``, the textbook example of this law (Siegwart and Nourbakhsh,
+*Introduction to Autonomous Mobile Robots*, whose presentation of Astolfi's law Corke's follows;
+the book's own figure may use another ``k_beta``, not checked here).  ``polar`` has no
+avoidance, so a grid on worlds with regions only chooses which paths happen to miss them (in an
+empty world every choice that meets the conditions converges, ``tests/test_bench_controllers.py``);
+it is tuned all the same, by the procedure every controller is (:mod:`besselnav.bench.tuning`,
+30 held-out cases of each suite at seed 0): the textbook triple, ``(1, 3, -0.5)``,
+``(5, 12, -2)`` and ``(3, 8, -3)`` gave success shares 0.033, 0.033, 0.033 and 0.050.  Each
+satisfies Corke's conditions and Astolfi's strong one, ``k_alpha + 5/3 k_beta - 2/pi k_rho > 0``
+(the chosen: ``8 - 5 - 1.91 = 1.09``).  Under the speed limit (2 m/s) the law
 saturates beyond ``rho = 2/3`` m, where the loop scales ``v`` and ``omega`` together: the
 closed loop's path in ``(rho, alpha, beta)`` is unchanged, only travelled more slowly.
 """

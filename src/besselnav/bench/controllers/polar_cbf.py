@@ -36,13 +36,15 @@ so that the loop's limits (:meth:`besselnav.loop.MotionLimits.body`) leave the s
 stop, ``(0, 0)``, for that sample (the loop brakes at the acceleration limit) and is counted; a
 robot that stays stopped ends ``stuck``.
 
-Gains: the polar law's (3, 8, -1.5); ``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 2`` /s and
-``w = 0.1`` m^2, chosen by the procedure of :mod:`besselnav.bench.tuning` (60 held-out cases of
-``random-circles``, seed 0, success share first, then the median time of the successes), run
-again after the point was put on the side of motion (issue #31; the same choice):
-``gamma`` in {1, 2, 5} x ``w`` in {0.02, 0.1, 0.5} at ``l = 0.1`` gave success shares
-0.450 0.383 0.283 / 0.517 0.533 0.267 / 0.067 0.067 0.067, and ``l = 0.3`` with ``w = 0.02``
-gave 0.183, 0.200, 0.017 (with the point always ahead the best had been 0.250).  The failures
+Gains: the polar law's textbook triple (3, 8, -1.5: :class:`.polar.PolarGains`' defaults, not
+``polar``'s tuned ones, so that the barrier's grid was run on the nominal law it filters);
+``l = 0.1`` m, ``margin = l + 0.02`` m, ``gamma = 1`` /s and ``w = 0.02`` m^2, chosen by the
+procedure of :mod:`besselnav.bench.tuning` (30 held-out cases of each suite, seed 0, success
+share first, then the median time of the successes): ``gamma`` in {1, 2, 5} x ``w`` in
+{0.02, 0.1, 0.5} at ``l = 0.1`` gave success shares 0.550 0.450 0.267 / 0.433 0.517 0.283 /
+0.050 0.050 0.050, and ``l = 0.3`` with ``w = 0.02`` gave 0.083, 0.067, 0.017.  (On the
+procedure's former cases, 60 of ``random-circles`` alone, ``gamma = 2``, ``w = 0.1`` had won
+with 0.533; with the point always ahead the best had been 0.250.)  The failures
 are mostly ``stuck``: the filter slows the robot to a halt in front of a region (the known
 deadlock of CBF-QP filters).
 """
