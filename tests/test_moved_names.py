@@ -115,3 +115,40 @@ def test_an_old_module_path_leaves_the_new_modules_spec_as_it_was(old: str, new:
     spec = importlib.util.find_spec(new)
     assert spec is not None and spec.name == new
     sys.modules.pop(old, None)
+
+
+#: Names a module held before it was split for size, and the module that holds them now.
+_SPLIT = {
+    "besselnav.core.obstacles": {
+        "besselnav.core.region_protocol": (
+            "SHAPES",
+            "Bounds",
+            "ParameterKind",
+            "R",
+            "Region",
+            "Shape",
+            "register_shape",
+        ),
+        "besselnav.core.polygon": ("Polygon",),
+    },
+}
+
+
+@pytest.mark.parametrize(
+    ("old", "name", "new"),
+    [
+        (old, name, new)
+        for old, homes in _SPLIT.items()
+        for new, names in homes.items()
+        for name in names
+    ],
+)
+def test_a_module_split_for_size_still_gives_every_name_it_held(
+    old: str, name: str, new: str
+) -> None:
+    """The old module stays a home of the names it gave up (the package's own code imports
+    them from there): the very object of the new module, and no warning."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        value = getattr(importlib.import_module(old), name)
+    assert value is getattr(importlib.import_module(new), name)

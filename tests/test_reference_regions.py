@@ -14,7 +14,7 @@ import pytest
 from sympy import Point, Rational, Segment
 
 from besselnav import Circle, Goal, Polygon, Wall
-from besselnav.core import obstacles
+from besselnav.core import region_protocol
 from besselnav.core.obstacles import RegionSet, Shape, clearances, register_shape
 
 
@@ -320,10 +320,11 @@ def test_a_shape_of_ones_own_is_described_from_its_parameters() -> None:
 
 def test_a_shape_name_is_registered_once(monkeypatch) -> None:
     """The same class may be registered again; another class under a taken name may not."""
-    monkeypatch.setattr(obstacles, "SHAPES", dict(obstacles.SHAPES))
+    # The table register_shape writes to is its own module's (besselnav.core.obstacles gives it).
+    monkeypatch.setattr(region_protocol, "SHAPES", dict(region_protocol.SHAPES))
     assert register_shape(Blob) is Blob
     assert register_shape(Blob) is Blob
-    assert obstacles.SHAPES["blob"] is Blob
+    assert region_protocol.SHAPES["blob"] is Blob
 
     class Impostor(Blob):
         pass

@@ -6,7 +6,8 @@
 * :mod:`.controller`: :class:`~.controller.BesselController`, gains, fit, command, switch;
 * :mod:`.frames`: poses and the change to the goal's frame;
 * :mod:`.obstacles`: the avoidance regions of eq. (4) as signed clearances, and
-  :class:`~.obstacles.RegionSet` for many of them;
+  :class:`~.obstacles.RegionSet` for many of them; what every region provides in
+  :mod:`.region_protocol`, the polygon in :mod:`.polygon`;
 * :mod:`.hits`: the certified search for the first point where a path enters a region;
 * :mod:`.drive`, :mod:`.sensors`: the robot as hardware: the exact arc of eq. (2), the
   differential drive, and the sensors' noise models;

@@ -7,6 +7,12 @@ only ever needs this distance (the paper's point: a cheap range sensor suffices)
 The clearance must be a true signed distance, hence 1-Lipschitz in the position: the certified
 hit search (:mod:`besselnav.core.hits`) relies on ``|clearance(X1) - clearance(X2)| <= |X1 - X2|``.
 Circles, polygons grown by a margin and walls (half-planes) all are.
+
+Here are the circle and the wall, the table of the package's own shapes, :func:`shrunk` (the
+inverse of growing) and, for the loop, the sensors and the planner, the regions of a world packed
+for many points at once (:class:`RegionSet`).  What every region provides, and the table scenario
+files read, is :mod:`.region_protocol`; the polygon's geometry is :mod:`.polygon`.  Their names
+are given from here as well, where the package and its users import them.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal, Protocol, TypeVar, runtime_checkable
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,133 +28,18 @@ from numpy.typing import ArrayLike
 from .. import _validation as check
 from .basis import FloatArray
 from .frames import Goal
-from .polygon_checks import crosses_itself
-
-#: ``(x_min, x_max, y_min, y_max)``, m.
-Bounds = tuple[float, float, float, float]
-
-#: How a scenario file gives each parameter of a region's constructor: ``"number"`` (a float),
-#: ``"point"`` (an ``[x, y]`` pair) or ``"points"`` (a list of pairs).
-ParameterKind = Literal["number", "point", "points"]
-
-
-@runtime_checkable
-class Region(Protocol):
-    """An avoidance region, described by its signed clearance.
-
-    Everything the package asks of a region is here, so that a new shape is one class (see
-    ``docs/extending.md``): the engines need only :meth:`clearance` (1-Lipschitz) and
-    :meth:`in_goal_frame`; scenario files read ``SHAPE`` and ``PARAMETERS`` (register the class
-    with :func:`register_shape`); plots ask :meth:`bounds` and :meth:`outline`; ``check``
-    prints :meth:`describe`; the benchmark grows regions by the robot's radius
-    (:meth:`grown`).  :class:`Shape` gives the last four from ``SHAPE`` and ``PARAMETERS``.
-    """
-
-    #: The value of ``shape`` in scenario files and summaries.
-    SHAPE: ClassVar[str]
-    #: The constructor's parameters (all keyword arguments), as a scenario file gives them.
-    PARAMETERS: ClassVar[Mapping[str, ParameterKind]]
-
-    def clearance(self, points: ArrayLike) -> FloatArray:
-        """Signed distance (m) from points ``(..., 2)`` to the boundary; negative inside."""
-        ...
-
-    def in_goal_frame(self, goal: Goal) -> Region:
-        """The same region expressed in ``goal``'s frame."""
-        ...
-
-    def grown(self, by: float) -> Region:
-        """The region whose boundary lies ``by`` (m, ``>= 0``) farther out."""
-        ...
-
-    def bounds(self) -> Bounds | None:
-        """The box holding the region, or None for an unbounded one (a wall)."""
-        ...
-
-    def outline(self, reach: float) -> FloatArray | None:
-        """Points ``(n, 2)`` of the shape within its margin, for figures: closed (first point
-        repeated last) for a bounded shape, a line ``reach`` m long either way for a wall; None
-        when the clearance's zero level set is all there is to draw (a circle)."""
-        ...
-
-    def describe(self) -> str:
-        """One line for people (``besselnav check``)."""
-        ...
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"shape": SHAPE, parameter: value, ...}``: what a scenario file would hold."""
-        ...
+from .polygon import Polygon
+from .region_protocol import (
+    SHAPES,
+    Bounds,
+    ParameterKind,
+    R,
+    Region,
+    Shape,
+    register_shape,
+)
 
 
-class Shape:
-    """Defaults for a :class:`Region` from its ``SHAPE`` and ``PARAMETERS``: its dictionary, its
-    description, no outline and no bounds.  Subclass it (with the dataclass or not) and write
-    the geometry: ``clearance``, ``in_goal_frame``, ``grown`` and, if bounded, ``bounds``."""
-
-    __slots__ = ()
-    SHAPE: ClassVar[str]
-    PARAMETERS: ClassVar[Mapping[str, ParameterKind]]
-
-    def to_dict(self) -> dict[str, Any]:
-        """``{"shape": SHAPE, parameter: value, ...}`` for every name of ``PARAMETERS``, arrays
-        and tuples as lists: what a scenario file would hold."""
-        values = {name: getattr(self, name) for name in self.PARAMETERS}
-        return {"shape": self.SHAPE, **{k: _plain(v) for k, v in values.items()}}
-
-    def describe(self) -> str:
-        """One line for people: the shape's name and its parameters (``besselnav check``)."""
-        values = self.to_dict()
-        del values["shape"]
-        return f"{self.SHAPE} " + ", ".join(f"{k} {_short(v)}" for k, v in values.items())
-
-    def bounds(self) -> Bounds | None:
-        """None: unbounded unless a subclass says otherwise."""
-        return None
-
-    def outline(self, reach: float) -> FloatArray | None:
-        """None: nothing to draw but the clearance's zero level set unless a subclass says
-        otherwise."""
-        return None
-
-
-R = TypeVar("R", bound=Region)
-
-#: Region classes by their ``SHAPE``: what scenario files can name.
-SHAPES: dict[str, type[Region]] = {}
-
-
-def register_shape(cls: type[R]) -> type[R]:
-    """Make ``cls`` readable from scenario files under ``shape = cls.SHAPE`` (a decorator).
-
-    Its ``PARAMETERS`` say how the file gives each constructor argument; those with a default
-    in the constructor are optional in the file.
-    """
-    if not isinstance(getattr(cls, "SHAPE", None), str) or not cls.SHAPE:
-        raise TypeError(f"{cls.__name__}: a region class needs a SHAPE name")
-    if cls.SHAPE in SHAPES and SHAPES[cls.SHAPE] is not cls:
-        raise ValueError(f"shape {cls.SHAPE!r} is already {SHAPES[cls.SHAPE].__name__}")
-    SHAPES[cls.SHAPE] = cls
-    return cls
-
-
-def _plain(value: Any) -> Any:
-    """A value as JSON holds it: arrays and tuples become lists."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return list(value)
-    return value
-
-
-def _short(value: Any) -> str:
-    if isinstance(value, list) and value and isinstance(value[0], list):
-        return f"of {len(value)} points"
-    if isinstance(value, list):
-        return "(" + ", ".join(f"{v:.3g}" for v in value) + ")"
-    return f"{value:g}"
-
-
-@register_shape
 @dataclass(frozen=True, slots=True)
 class Circle(Shape):
     """A disc of radius ``radius`` (the paper's ``delta``, m) centred at ``(x, y)``.
@@ -212,112 +103,6 @@ class Circle(Shape):
         return f"circle centre ({self.x:g}, {self.y:g}) radius {self.radius:g} m"
 
 
-@register_shape
-@dataclass(frozen=True, slots=True, init=False)
-class Polygon(Shape):
-    """A simple polygon (convex or not) grown by ``margin`` (m).
-
-    Parameters
-    ----------
-    vertices : array_like, shape (n, 2)
-        At least 3 vertices, m, in either orientation; edges must not cross or touch except at
-        shared vertices of neighbouring edges.
-    margin : float
-        How far beyond the polygon the avoidance region extends, m, ``>= 0``.
-    """
-
-    SHAPE: ClassVar[str] = "polygon"
-    PARAMETERS: ClassVar[Mapping[str, ParameterKind]] = {"vertices": "points", "margin": "number"}
-
-    vertices: FloatArray
-    margin: float
-    _edges: FloatArray = field(repr=False, compare=False)
-
-    def __init__(self, vertices: ArrayLike, margin: float = 0.0) -> None:
-        self._set(_vertex_array(vertices), margin)
-
-    def _set(self, array: FloatArray, margin: float) -> None:
-        array.flags.writeable = False
-        object.__setattr__(self, "vertices", array)
-        object.__setattr__(self, "margin", check.non_negative("obstacle.margin", margin))
-        # Each edge walked from its lexicographically lesser end: the clearance is then the same
-        # to the bit for every writing of the polygon (either orientation, any first vertex).
-        ends = np.stack([array, np.roll(array, -1, 0)], 1)
-        forward = (ends[:, 0, 0] < ends[:, 1, 0]) | (
-            (ends[:, 0, 0] == ends[:, 1, 0]) & (ends[:, 0, 1] < ends[:, 1, 1])
-        )
-        object.__setattr__(self, "_edges", np.where(forward[:, None, None], ends, ends[:, ::-1]))
-
-    def __eq__(self, other: object) -> bool:
-        # The dataclass's own would compare the vertex arrays with ``==``: an array of booleans
-        # (ValueError in a test of truth), or a broadcasting error for another vertex count.
-        if not isinstance(other, Polygon):
-            return NotImplemented
-        return self.margin == other.margin and np.array_equal(self.vertices, other.vertices)
-
-    def __hash__(self) -> int:
-        return hash((self.vertices.shape, self.vertices.tobytes(), self.margin))
-
-    def clearance(self, points: ArrayLike) -> FloatArray:
-        """Signed distance (m) from points ``(..., 2)`` (m) to the polygon's edges, less
-        ``margin``, shape ``(...)``: negative inside by the even-odd rule, the same to the bit
-        for either orientation and any first vertex."""
-        pts = np.asarray(points, dtype=np.float64)
-        start, end = self._edges[:, 0], self._edges[:, 1]  # (E, 2) each
-        edge = end - start
-        offset = pts[..., None, :] - start  # (..., E, 2)
-        # An edge that rounding shrank to a point (a sliver moved into another frame) has its
-        # end as its nearest point, not 0 / 0.
-        length2 = np.einsum("ek,ek->e", edge, edge)
-        along = np.clip(
-            np.einsum("...ek,ek->...e", offset, edge) / np.where(length2 > 0.0, length2, 1.0), 0, 1
-        )
-        nearest = offset - along[..., None] * edge
-        distance = np.sqrt(np.min(np.einsum("...ek,...ek->...e", nearest, nearest), axis=-1))
-        # Even-odd rule: count edges crossed by a ray towards +x.
-        y = pts[..., None, 1]
-        straddles = (start[:, 1] > y) != (end[:, 1] > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_cross = start[:, 0] + (y - start[:, 1]) * edge[:, 0] / edge[:, 1]
-        inside = np.count_nonzero(straddles & (pts[..., None, 0] < x_cross), axis=-1) % 2 == 1
-        return np.asarray(np.where(inside, -distance, distance) - self.margin)
-
-    def in_goal_frame(self, goal: Goal) -> Polygon:
-        # A rigid motion keeps a simple polygon simple; only its rounding could make a sliver
-        # (a valid polygon of almost no area) fail the crossing test again, mid-run.
-        """The same polygon with its vertices in ``goal``'s frame (not checked for simplicity
-        again: a rigid motion keeps it simple)."""
-        moved = object.__new__(Polygon)
-        moved._set(np.array(goal.to_goal_frame(self.vertices), dtype=np.float64), self.margin)
-        return moved
-
-    def grown(self, by: float) -> Polygon:
-        """The same vertices with ``margin + by`` (``by`` m).
-
-        Raises
-        ------
-        ParameterError
-            If ``by`` is negative or not finite.
-        """
-        return Polygon(self.vertices, self.margin + check.non_negative("by", by))
-
-    def bounds(self) -> Bounds:
-        """``(xmin, xmax, ymin, ymax)`` of the vertices widened by ``margin``, m."""
-        low = self.vertices.min(axis=0) - self.margin
-        high = self.vertices.max(axis=0) + self.margin
-        return (float(low[0]), float(high[0]), float(low[1]), float(high[1]))
-
-    def outline(self, reach: float) -> FloatArray:
-        """The vertices, shape ``(n + 1, 2)``, the first repeated last (the margin is not drawn;
-        ``reach`` is not used)."""
-        return np.vstack([self.vertices, self.vertices[:1]])
-
-    def describe(self) -> str:
-        """One line for people: the vertex count and the margin."""
-        return f"polygon of {len(self.vertices)} vertices, margin {self.margin:g} m"
-
-
-@register_shape
 @dataclass(frozen=True, slots=True)
 class Wall(Shape):
     """The half-plane behind a line, grown by ``margin``: a wall of infinite extent.
@@ -393,24 +178,11 @@ class Wall(Shape):
         )
 
 
-def _vertex_array(vertices: ArrayLike) -> FloatArray:
-    try:
-        array = np.asarray(vertices, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise check.ParameterError("obstacle.vertices", "must be a list of [x, y] pairs") from None
-    if array.ndim != 2 or array.shape[1] != 2:
-        raise check.ParameterError("obstacle.vertices", "must be a list of [x, y] pairs")
-    if len(array) < 3:
-        raise check.ParameterError(
-            "obstacle.vertices", f"a polygon needs at least 3 vertices, got {len(array)}"
-        )
-    if not np.all(np.isfinite(array)):
-        raise check.ParameterError("obstacle.vertices", "must all be finite numbers")
-    if crosses_itself(array):
-        raise check.ParameterError(
-            "obstacle.vertices", "the polygon crosses itself (or repeats a vertex)"
-        )
-    return array
+# The package's own shapes, readable from scenario files, in the order the files' messages list
+# them (SHAPES keeps the order of registration).
+register_shape(Circle)
+register_shape(Polygon)
+register_shape(Wall)
 
 
 def shrunk(region: Region, by: float) -> Region:
@@ -561,3 +333,21 @@ def clearances(regions: tuple[Region, ...], points: ArrayLike) -> FloatArray:
     if not regions:
         return np.empty((0, *pts.shape[:-1]))
     return np.stack([region.clearance(pts) for region in regions])
+
+
+__all__ = [
+    "SHAPES",
+    "Bounds",
+    "Circle",
+    "ParameterKind",
+    "Polygon",
+    "R",
+    "Region",
+    "RegionSet",
+    "Shape",
+    "Wall",
+    "circle_clearance",
+    "clearances",
+    "register_shape",
+    "shrunk",
+]

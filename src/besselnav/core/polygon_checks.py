@@ -1,5 +1,5 @@
 """Whether a polygon's vertices make a simple polygon: the checks a
-:class:`besselnav.core.obstacles.Polygon` is refused by (exact orientation tests on the given
+:class:`besselnav.core.polygon.Polygon` is refused by (exact orientation tests on the given
 floats; tests/test_reference_regions.py holds them to sympy's rational geometry)."""
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Every obstacle is a vertical prism :data:`HEIGHT` tall standing on the ground, i
 else):
 
 * a :class:`~besselnav.core.obstacles.Circle` is a cylinder of its radius;
-* a :class:`~besselnav.core.obstacles.Polygon` grown by its margin ``m`` (the polygon's Minkowski
+* a :class:`~besselnav.core.polygon.Polygon` grown by its margin ``m`` (the polygon's Minkowski
   sum with a disc of radius ``m``: a rounded shape) is exact, as a union of convex pieces (MuJoCo
   collides a mesh as its convex hull): the polygon's triangles (ear clipping, :func:`triangles`)
   as prisms, and, when ``m > 0``, for each edge a box from the edge to ``m`` beyond it and for

@@ -1,4 +1,5 @@
-"""Compiled twin of :mod:`besselnav.core.obstacles` for the batch kernel: the signed clearance.
+"""Compiled twin of :mod:`besselnav.core.obstacles` (with the polygon of
+:mod:`besselnav.core.polygon`) for the batch kernel: the signed clearance.
 
 The regions come packed in one array (:data:`.layout.Geometry`, packed by
 :func:`besselnav.engines.batch.pack_regions`); the clearance is each region's
