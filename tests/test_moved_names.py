@@ -131,6 +131,16 @@ _SPLIT = {
         ),
         "besselnav.core.polygon": ("Polygon",),
     },
+    "besselnav.loop.run": {
+        "besselnav.loop.settings": (
+            "DELAY_ROUNDING",
+            "REPORT_TOLERANCE",
+            "Latency",
+            "LoopSettings",
+            "check_latency",
+            "delay_samples",
+        ),
+    },
 }
 
 

@@ -22,7 +22,7 @@ from .onboard import LidarReader
 from .plants import PLANTS, Actuation, Disturbed, KinematicPlant, Plant
 from .protocols import Controller, Notified, SpeedLimited, Task
 from .result import LoopResult
-from .run import Latency, LoopRun, LoopSettings, Schedule, check_latency, delay_samples, run, start
+from .run import LoopRun, Schedule, run, start
 from .sensors import (
     SENSORS,
     DistanceReader,
@@ -36,6 +36,7 @@ from .sensors import (
     Surroundings,
     SurroundingsReader,
 )
+from .settings import Latency, LoopSettings, check_latency, delay_samples
 
 __all__ = [
     "PLANTS",
