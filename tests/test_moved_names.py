@@ -141,6 +141,7 @@ _SPLIT = {
             "delay_samples",
         ),
     },
+    "besselnav.engines.stepped_run": {"besselnav.engines.sampled_bessel": ("SampledBessel",)},
 }
 
 

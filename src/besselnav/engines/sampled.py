@@ -59,6 +59,7 @@ from ..result import SimulationResult
 from ..scenario import Scenario
 from .hybrid import LocalProblem
 from .modes import AVOIDANCE
+from .sampled_bessel import SampledBessel
 from .sampled_parts import (
     SampleClock,
     goal_frame_plant,
@@ -67,7 +68,6 @@ from .sampled_parts import (
     scan_distance,
 )
 from .sampled_result import TIME_LIMIT_FACTOR, sampled_result
-from .stepped_run import SampledBessel
 from .stretches import ClosedFormStretches
 
 

@@ -25,7 +25,7 @@ in which nothing needs Python, the loop's step the others.
 
 The parts it computes for are the sampled engine's: the kinematic plant
 (:class:`besselnav.loop.KinematicPlant`), the heading, distance and position readers, and the
-controller :class:`.stepped_run.SampledBessel`; it reads and writes their state as the step
+controller :class:`.sampled_bessel.SampledBessel`; it reads and writes their state as the step
 would, through :class:`.stepped_run.SteppedRun`.
 """
 
