@@ -4,8 +4,8 @@ Its geometry is the one of the package's shapes with more to it than a formula: 
 checked once (finite, at least three, not crossing themselves: :mod:`.polygon_checks`), the
 edges each walked from their lesser end so that the clearance is the same to the bit for every
 writing of the polygon, the nearest edge and the even-odd rule for the sign.  Apart from the
-circle and the wall (:mod:`.obstacles`, which registers all three in one place and gives
-:class:`Polygon` from there as ever) so that this geometry reads as one piece.
+circle and the wall (:mod:`besselnav.core.obstacles`, which registers all three shapes in one
+place and gives :class:`Polygon` from there as ever) so that this geometry reads as one piece.
 """
 
 from __future__ import annotations

@@ -1,15 +1,15 @@
 """What the package asks of an avoidance region, and the table of shapes scenario files name.
 
 :class:`Region` is the protocol every region follows: its signed clearance (1-Lipschitz, see
-:mod:`.obstacles`), its frame change, its growth, and what figures, ``besselnav check`` and
-scenario files read of it.  :class:`Shape` gives a class the parts that follow from its ``SHAPE``
-and ``PARAMETERS`` alone; :data:`SHAPES` and :func:`register_shape` are the one table from a
-scenario file's ``shape`` to a class.
+:mod:`besselnav.core.obstacles`), its frame change, its growth, and what figures,
+``besselnav check`` and scenario files read of it.  :class:`Shape` gives a class the parts that
+follow from its ``SHAPE`` and ``PARAMETERS`` alone; :data:`SHAPES` and :func:`register_shape`
+are the one table from a scenario file's ``shape`` to a class.
 
-Apart from the shapes themselves (:mod:`.obstacles`, :mod:`.polygon`) so that a new shape
-(``docs/extending.md``) reads here all it must provide and nothing of the package's own shapes,
-and so that the shapes' modules import this one, not each other.  Every name here is importable
-from :mod:`.obstacles` too, its home before the split.
+Apart from the shapes themselves (:mod:`besselnav.core.obstacles`, :mod:`.polygon`) so that a
+new shape (``docs/extending.md``) reads here all it must provide and nothing of the package's own
+shapes, and so that the shapes' modules import this one, not each other.  Every name here is
+importable from :mod:`besselnav.core.obstacles` too, its home before the split.
 """
 
 from __future__ import annotations
