@@ -20,8 +20,8 @@ Every controller with gains is tuned by the same rule on the same cases: the pap
 margin), ``bessel-planned`` (its planner's margin and route margin), the pose law ``polar`` (its
 three gains, each triple meeting Astolfi's strong stability condition), ``polar-cbf``, ``dwa``,
 the two MPPI controllers, ``rpp`` and ``dwa-planned``, each on a small grid round its published or
-former values.  ``bessel-lidar`` plans with ``bessel-planned``'s planner settings and is not
-tuned on its own: its sensing is the laser scanner's, which this oracle protocol does not run.
+former values.  ``bessel-lidar`` is not tuned: it runs only on the laser scanner, which this
+protocol (the oracle's sensing) does not run, and its constants are stated in its module.
 The chosen values are the defaults of the benchmark's controllers; every candidate's score is in
 ``docs/benchmark.md``, and the run's log in ``docs/tuning/``.
 """

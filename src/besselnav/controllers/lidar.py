@@ -59,9 +59,9 @@ LOOK_BELOW = 0.05
 #: How far it turns to look, rad (what a 270-degree scanner leaves unseen behind, and as much
 #: again: the turn sweeps the rear into view).
 LOOK_ANGLE = math.pi
-#: The planner's margin, m: twice bessel-planned's, so that the lowest of a scan's noisy returns
-#: (some two sigma low, 2 cm with the benchmark's scanner) does not read as a contact where the
-#: certified path keeps its margin.
+#: The planner's margin, m: twice the planner's default (0.04 m), so that the lowest of a scan's
+#: noisy returns (some two sigma low, 2 cm with the benchmark's scanner) does not read as a contact
+#: where the certified path keeps its margin.
 LIDAR_MARGIN = 0.08
 
 
