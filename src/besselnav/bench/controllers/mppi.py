@@ -164,7 +164,7 @@ class MppiSettings:
     batch_size: int = 2000
     time_steps: int = 56
     iteration_count: int = 1
-    temperature: float = 0.6
+    temperature: float = 0.3
     gamma: float = 0.015
     vx_std_share: float = 0.4
     wz_std_share: float = 0.4 / 1.9
