@@ -56,6 +56,7 @@ from ..loop.run import NEAR, REPORT_TOLERANCE
 from ..loop.scan_map import ScanMapReader
 from ..physics import PLANTS as _PHYSICS  # noqa: F401  (registers the physics plant)
 from .controllers.base import Controller
+from .noise import noisy_oracle
 from .sensing import SensingSettings
 from .world import Case, Limits
 
@@ -105,12 +106,17 @@ def sensors_for(
     the odometry is its wheel encoders' (:class:`besselnav.physics.sensors.WheelOdometry`), not
     the integral of what was sent.  Lidar sensing (:mod:`.sensing`): whatever it names, the
     odometry (its estimate as the pose), the scanner of ``case``'s physical obstacles and the
-    readings built from them, seeded by the case.
+    readings built from them, seeded by the case.  Oracle sensing with noise
+    (``sensing.noise``, :mod:`.noise`): the sensors the noise touches replaced by the noisy ones
+    of :func:`.noise.noisy_oracle`, seeded by the case; with every noise zero, the exact ones.
     """
     if sensing is not None and sensing.mode == "lidar":
         if case is None:
             raise ValueError("lidar sensing scans a case's world: give the case")
         return lidar_sensors(sensing, limits, case)
+    noisy = sensing is not None and not sensing.noise.zero
+    if noisy and case is None:
+        raise ValueError("noisy readings are seeded by the case: give the case")
     from ..core.sensors import DistanceSensor, HeadingSensor
 
     built: dict[str, Callable[[], Sensor]] = {
@@ -124,6 +130,10 @@ def sensors_for(
         from ..physics.sensors import WheelOdometry
 
         built["odometry"] = lambda: WheelOdometry(plant)  # type: ignore[arg-type]
+    if noisy:
+        assert sensing is not None and case is not None
+        period, sensing_range = limits.period, limits.sensing_range
+        built.update(noisy_oracle(sensing.noise, sensing_range, period, case.index))
     sensors = []
     for name in controller.sensors:
         make = built.get(name) or SENSORS.get(name)

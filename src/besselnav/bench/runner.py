@@ -67,8 +67,8 @@ class BenchSettings:
     examples_dir : str
         Where the ``examples`` suite reads its scenario files.
     sensing : SensingSettings
-        What the controllers sense (:mod:`.sensing`): the oracle (default) or a laser scanner
-        and odometry.
+        What the controllers sense (:mod:`.sensing`): the oracle (default; exact, or noisy as
+        its ``noise`` says, :mod:`.noise`) or a laser scanner and odometry.
     plant : str
         The plant every run moves (:data:`besselnav.loop.PLANTS`): ``"kinematic"`` (the exact
         unicycle) or ``"mujoco"`` (:mod:`besselnav.physics`).
@@ -133,15 +133,22 @@ class BenchSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dictionary (what :meth:`fingerprint` hashes and the run
-        writes beside its chunks): every field, except the oracle's sensing and the kinematic
-        plant's point robot, which are left out so that the fingerprints of runs made before those
-        options existed are unchanged."""
+        writes beside its chunks): every field, except the oracle's exact sensing and the
+        kinematic plant's point robot, which are left out so that the fingerprints of runs made
+        before those options existed are unchanged."""
         data = asdict(self)
         data["suites"], data["controllers"] = list(self.suites), list(self.controllers)
         # The oracle's settings are written as before lidar sensing existed: their fingerprint,
-        # and so --resume into an older run's chunks, is unchanged.
-        if self.sensing.mode == "oracle":
+        # and so --resume into an older run's chunks, is unchanged.  Its noise, where there is
+        # one, is written (and so fingerprinted): chunks of another noise are never resumed.
+        if self.sensing.mode == "oracle" and self.sensing.noise.zero:
             del data["sensing"]
+        elif self.sensing.mode == "oracle":
+            data["sensing"] = {
+                "mode": "oracle",
+                "noise": self.sensing.noise.to_dict(),
+                "description": self.sensing.describe(),
+            }
         else:
             data["sensing"] = {
                 "mode": self.sensing.mode,

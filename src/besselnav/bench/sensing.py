@@ -12,6 +12,11 @@ oracle or from a laser scanner and odometry (``besselnav bench --sensing oracle|
   distance reading (``readings.distance``), the paper's one range sensor (``bessel-guarded`` also
   its odometry).
 
+Either may be made noisy (:class:`besselnav.bench.noise.NoiseSettings`, ``noise``; ``besselnav
+bench --noise``): a Gaussian error on the distance reading, a white one on the heading, and an
+odometry's drift in the pose, the pose-based controllers then seeing the regions placed by the
+pose they believe (:mod:`besselnav.bench.noise`).  All zero by default: exact.
+
 **Lidar** (:class:`SensingSettings` with ``mode = "lidar"``): every controller gets what a robot
 has, a 2D laser scan of the physical obstacles (the regions less the robot's radius) and the
 odometry's estimate of its pose, never the truth: ``readings.pose`` and ``readings.odometry``
@@ -33,6 +38,7 @@ from .._moved import moved
 from ..core.lidar import LaserScanner
 from ..core.odometry import Gyro, OdometryNoise
 from ..loop.sensors import Readings, Surroundings
+from .noise import NoiseSettings
 
 SensingMode = Literal["oracle", "lidar"]
 #: The modes of ``--sensing``.
@@ -55,11 +61,15 @@ class SensingSettings:
     odometry : {"fused", "wheels", "exact"}
         Lidar: the wheels' errors at :class:`OdometryNoise`'s defaults with the heading from a
         :class:`Gyro` at its defaults (``fused``), the wheels' alone (``wheels``), or none.
+    noise : NoiseSettings
+        Oracle: the readings' noise (default: none, every reading exact); the lidar sensing has
+        its own (the scanner's and the odometry's), and refuses this.
     """
 
     mode: SensingMode = "oracle"
     scanner: LaserScanner = field(default_factory=LaserScanner)
     odometry: str = "fused"
+    noise: NoiseSettings = field(default_factory=NoiseSettings)
 
     def __post_init__(self) -> None:
         if self.mode not in SENSING_MODES:
@@ -69,6 +79,12 @@ class SensingSettings:
         if self.odometry not in ODOMETRY_MODES:
             raise check.ParameterError(
                 "odometry", f"must be one of {', '.join(ODOMETRY_MODES)}, got {self.odometry!r}"
+            )
+        if self.mode == "lidar" and not self.noise.zero:
+            raise check.ParameterError(
+                "noise",
+                "applies to the oracle sensing; the lidar sensing has its own "
+                "(--lidar-noise, --odometry)",
             )
 
     @property
@@ -83,10 +99,16 @@ class SensingSettings:
 
     def describe(self) -> str:
         """One line for a table's caption: what every controller is given."""
-        if self.mode == "oracle":
+        if self.mode == "oracle" and self.noise.zero:
             return (
                 "oracle: the true pose; the baselines and bessel-planned every region within "
                 "the sensing range, Bessel's distance-only controllers the exact distance"
+            )
+        if self.mode == "oracle":
+            return (
+                "noisy oracle: the odometry's pose and the heading reading; the baselines and "
+                "bessel-planned every region within the sensing range placed by that pose, "
+                f"Bessel's distance-only controllers the distance reading ({self.noise.describe()})"
             )
         s = self.scanner
         return (
@@ -99,6 +121,7 @@ class SensingSettings:
 __all__ = [
     "ODOMETRY_MODES",
     "SENSING_MODES",
+    "NoiseSettings",
     "Readings",
     "SensingMode",
     "SensingSettings",

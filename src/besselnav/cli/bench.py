@@ -92,6 +92,17 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         bench.add_argument(f"--{name}", type=float, default=default, help=f"{unit} ({default})")
     bench.add_argument("--lidar-beams", type=int, default=720, help="beams of a scan (720)")
     bench.add_argument(
+        "--noise",
+        default="none",
+        metavar="KEY=VALUE[,...]",
+        help="oracle sensing: noisy readings, keys distance (the distance reading's Gaussian "
+        "error, sigma in m), odometry (the odometry's drift, sigma as a fraction of the distance "
+        "from the start, along and across it; the pose-based controllers then see the regions "
+        "placed by the pose they believe) and heading (the heading reading's Gaussian error, "
+        "white per sample, sigma in rad), e.g. distance=0.02,odometry=0.01,heading=0.01; keys "
+        "left out are zero (default: none, every reading exact; docs/benchmark.md)",
+    )
+    bench.add_argument(
         "--plant",
         choices=("kinematic", "mujoco"),
         default="kinematic",
@@ -160,6 +171,10 @@ OPTIONS = {
     "plant": "--plant",
     "robot": "--robot",
     "latency": "--latency",
+    "noise": "--noise",
+    "noise.distance": "--noise distance",
+    "noise.odometry": "--noise odometry",
+    "noise.heading": "--noise heading",
 }
 
 #: How the optional part of the benchmark is installed, from an index and from a checkout.
@@ -239,6 +254,7 @@ def run(args: argparse.Namespace) -> int:
     the exit codes 2 and 1.
     """
     from .. import _validation as check
+    from ..bench.noise import NoiseSettings
     from ..bench.report import bench_csv, bench_json, bench_md
     from ..bench.runner import BenchSettings, check_worlds, run_bench
     from ..bench.sensing import SensingSettings
@@ -272,6 +288,7 @@ def run(args: argparse.Namespace) -> int:
             noise=args.lidar_noise,
         ),
         args.odometry,
+        NoiseSettings.parse(args.noise),
     )
     settings = BenchSettings(
         sensing=sensing,

@@ -1,0 +1,264 @@
+"""Safety under noise: every controller's success and collision rates against the oracle's
+distance noise, odometry drift and heading noise (issue #32, item 3).
+
+    python benchmarks/noise_study.py --out DIR [--cases 100] [--suites random-circles]
+                                     [--controllers NAME,...] [--workers 2] [--seed 0]
+
+The grid (:data:`POINTS`): the exact oracle, then one noise at a time, the others zero, as
+``besselnav bench --noise`` sets it (:mod:`besselnav.bench.noise`, docs/benchmark.md):
+
+* the distance reading's error, sigma 1, 2 and 5 cm;
+* the odometry's drift, sigma 1, 2 and 5 % of the distance from the start (along and across it);
+* the heading reading's error, white per sample, sigma 0.01, 0.02 and 0.05 rad (0.6, 1.1 and 2.9
+  degrees: a good IMU's fused yaw to a magnetometer's).
+
+Every point runs the benchmark (:func:`besselnav.bench.runner.run_bench`) on ``cases`` cases of
+each suite (default 100 of ``random-circles``) with every controller (default
+:data:`besselnav.bench.names.CONTROLLER_NAMES`), into ``DIR/points/NAME``, resumably: run the
+command again and only the cases without a chunk run (a point whose chunks were made with other
+settings is refused, naming it).  Then it writes
+
+* ``DIR/noise-study.md``: one table, a row per controller and a column per point, each cell the
+  success and the collision rate (%) over the runs of every suite;
+* ``DIR/noise-study.png``: those rates against each noise, a panel per noise (success above,
+  collision below), a line per controller, the exact oracle at 0 on every axis;
+* ``DIR/noise-study.json``: the counts, per point, controller and suite.
+
+Cost: the benchmark's, ten times (about 22 s of a core per case with all eleven controllers:
+100 cases of one suite about 6 hours of a core, 3 hours on 2 cores).  matplotlib only here,
+never in the package's numerical core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from besselnav._validation import ParameterError
+from besselnav.bench.names import CONTROLLER_NAMES
+from besselnav.bench.noise import NoiseSettings
+from besselnav.bench.runner import BenchSettings, run_bench
+from besselnav.bench.sensing import SensingSettings
+from besselnav.bench.suites import SuiteError
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of the grid: its name (its directory), the noise it varies and how much."""
+
+    name: str
+    axis: str
+    level: float
+
+    @property
+    def noise(self) -> NoiseSettings:
+        """The oracle's noise at this point."""
+        return NoiseSettings() if self.axis == "none" else NoiseSettings(**{self.axis: self.level})
+
+    @property
+    def label(self) -> str:
+        """The point in a table's header."""
+        if self.axis == "none":
+            return "exact"
+        if self.axis == "distance":
+            return f"distance {100 * self.level:g} cm"
+        if self.axis == "odometry":
+            return f"odometry {100 * self.level:g} %"
+        return f"heading {self.level:g} rad"
+
+
+#: The noises of the grid, each at three levels (the module docstring).
+LEVELS = {
+    "distance": (0.01, 0.02, 0.05),
+    "odometry": (0.01, 0.02, 0.05),
+    "heading": (0.01, 0.02, 0.05),
+}
+#: The figure's x axis per noise: its unit and the factor from the setting's.
+AXES = {
+    "distance": ("distance reading's sigma, cm", 100.0),
+    "odometry": ("odometry drift's sigma, % of the distance", 100.0),
+    "heading": ("heading reading's sigma, rad", 1.0),
+}
+POINTS = (
+    Point("exact", "none", 0.0),
+    *(
+        Point(f"{axis}-{level:g}", axis, level)
+        for axis, levels in LEVELS.items()
+        for level in levels
+    ),
+)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, required=True, help="the study's directory")
+    parser.add_argument("--cases", type=int, default=100, help="cases per suite (100)")
+    parser.add_argument(
+        "--suites", default="random-circles", help="comma-separated (random-circles)"
+    )
+    parser.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLER_NAMES),
+        help="comma-separated (every controller of the benchmark)",
+    )
+    parser.add_argument("--workers", type=int, default=2, help="local processes (2)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")
+    return parser.parse_args(argv)
+
+
+def names(text: str) -> tuple[str, ...]:
+    """The items of a comma-separated list."""
+    return tuple(item.strip() for item in text.split(",") if item.strip())
+
+
+def run_point(point: Point, args: argparse.Namespace) -> dict[str, Any]:
+    """Run (or resume) ``point``; its counts: ``{controller: {suite: {runs, success,
+    collision}}}``."""
+    settings = BenchSettings(
+        suites=names(args.suites),
+        controllers=names(args.controllers),
+        cases=args.cases,
+        seed=args.seed,
+        sensing=SensingSettings(noise=point.noise),
+    )
+    out = args.out / "points" / point.name
+    try:
+        results = run_bench(settings, out, workers=args.workers, resume=True)
+    except ParameterError as error:
+        if error.parameter == "resume":
+            raise ParameterError(
+                "--out",
+                f"{out} holds this point with other settings (cases, suites, controllers or "
+                "seed): give another --out, or remove that directory",
+            ) from None
+        raise
+    counts: dict[str, Any] = {}
+    for run in results["runs"]:
+        mine = counts.setdefault(run["controller"], {}).setdefault(
+            run["suite"], {"runs": 0, "success": 0, "collision": 0}
+        )
+        mine["runs"] += 1
+        mine["success"] += run["status"] == "success"
+        mine["collision"] += run["status"] == "collision"
+    return counts
+
+
+def rates(counts: dict[str, Any], controller: str) -> tuple[float, float, int]:
+    """The success and collision rates (%) of ``controller`` over every suite, and its runs."""
+    suites = counts.get(controller, {}).values()
+    runs = sum(s["runs"] for s in suites)
+    if not runs:
+        return float("nan"), float("nan"), 0
+    success = sum(s["success"] for s in suites)
+    collision = sum(s["collision"] for s in suites)
+    return 100.0 * success / runs, 100.0 * collision / runs, runs
+
+
+def table(study: dict[str, Any], controllers: tuple[str, ...]) -> str:
+    """The markdown table: a row per controller, a column per point, ``success / collision``."""
+    points = [p for p in POINTS if p.name in study["points"]]
+    runs = {rates(study["points"][p.name], c)[2] for p in points for c in controllers}
+    lines = [
+        f"Success / collision (%) under the oracle's noise, one noise at a time; "
+        f"{study['cases']} cases of {', '.join(study['suites'])} (seed {study['seed']}), "
+        f"{', '.join(str(r) for r in sorted(runs))} runs per cell (`benchmarks/noise_study.py`).",
+        "",
+        "| controller | " + " | ".join(p.label for p in points) + " |",
+        "|---|" + "---|" * len(points),
+    ]
+    for controller in controllers:
+        cells = []
+        for p in points:
+            success, collision, _ = rates(study["points"][p.name], controller)
+            cells.append(f"{success:.0f} / {collision:.0f}")
+        lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> None:
+    """Success and collision rates against each noise: a column per noise, a line per
+    controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharey="row", constrained_layout=True)
+    colours = plt.get_cmap("tab20").colors
+    markers = "osD^vP*Xhp<>"
+    exact = study["points"].get("exact")
+    for column, (axis, (unit, factor)) in enumerate(AXES.items()):
+        points = [p for p in POINTS if p.axis == axis and p.name in study["points"]]
+        for i, controller in enumerate(controllers):
+            xs, success, collision = [], [], []
+            for p, counts in [(None, exact)] + [(p, study["points"][p.name]) for p in points]:
+                if counts is None:
+                    continue
+                s, c, runs = rates(counts, controller)
+                if runs:
+                    xs.append(0.0 if p is None else factor * p.level)
+                    success.append(s)
+                    collision.append(c)
+            style = {
+                "color": colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20],
+                "marker": markers[i % len(markers)],
+                "markersize": 4,
+                "linewidth": 1.4,
+                "label": controller,
+            }
+            axes[0, column].plot(xs, success, **style)
+            axes[1, column].plot(xs, collision, **style)
+        axes[1, column].set_xlabel(unit)
+        axes[0, column].set_title(f"{axis} noise")
+        for row in (0, 1):
+            axes[row, column].grid(True, alpha=0.3)
+            axes[row, column].set_ylim(-3, 103)
+    axes[0, 0].set_ylabel("success, % of runs")
+    axes[1, 0].set_ylabel("collision, % of runs")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right center", frameon=False)
+    suites = ", ".join(study["suites"])
+    fig.suptitle(
+        f"Safety under noise: {study['cases']} cases of {suites} per point, one noise at a time"
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the grid into ``--out`` and write the table, the figure and the counts."""
+    args = parse(argv)
+    try:
+        if args.workers < 1:
+            raise ParameterError("--workers", f"must be at least 1, got {args.workers}")
+        study: dict[str, Any] = {
+            "cases": args.cases,
+            "suites": list(names(args.suites)),
+            "seed": args.seed,
+            "controllers": list(names(args.controllers)),
+            "points": {},
+            "noise": {p.name: p.noise.to_dict() for p in POINTS},
+        }
+        for point in POINTS:
+            study["points"][point.name] = run_point(point, args)
+            print(f"{point.name}: done", file=sys.stderr, flush=True)
+    except (ParameterError, SuiteError) as error:
+        print(f"noise_study.py: error: {error}", file=sys.stderr)
+        return 2
+    controllers = names(args.controllers)
+    (args.out / "noise-study.json").write_text(json.dumps(study, indent=1) + "\n")
+    text = table(study, controllers)
+    (args.out / "noise-study.md").write_text(text)
+    figure(study, controllers, args.out / "noise-study.png")
+    print(text)
+    print(f"wrote {args.out / 'noise-study.md'}, {args.out / 'noise-study.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
