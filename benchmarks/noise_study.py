@@ -189,7 +189,8 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharey="row", constrained_layout=True)
-    colours = plt.get_cmap("tab20").colors
+    tab20 = plt.get_cmap("tab20")
+    colours = [tab20(i) for i in range(20)]
     markers = "osD^vP*Xhp<>"
     exact = study["points"].get("exact")
     for column, (axis, (unit, factor)) in enumerate(AXES.items()):

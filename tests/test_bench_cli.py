@@ -68,6 +68,10 @@ def test_an_sdf_world_runs_and_writes_every_file(tmp_path) -> None:
         (["random-circles", "--sensing", "lidar", "--odometry", "gps"], "--odometry: must be"),
         (["random-circles", "--latency", "soon"], "--latency: must be measured, none or a time"),
         (["random-circles", "--latency", "-0.01"], "--latency: must be a finite time >= 0 s"),
+        (["random-circles", "--noise", "distance=-0.01"], "--noise distance: must be >= 0"),
+        (["random-circles", "--noise", "heading=x"], "--noise heading: must be a number >= 0"),
+        (["random-circles", "--noise", "drift=0.1"], "--noise: unknown key 'drift'"),
+        (["random-circles", "--sensing", "lidar", "--noise", "odometry=0.01"], "--noise: applies"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, arguments, message) -> None:
