@@ -24,9 +24,9 @@ settings is refused, naming it).  Then it writes
   collision below), a line per controller, the exact oracle at 0 on every axis;
 * ``DIR/noise-study.json``: the counts, per point, controller and suite.
 
-Cost: the benchmark's, ten times (about 22 s of a core per case with all eleven controllers:
-100 cases of one suite about 6 hours of a core, 3 hours on 2 cores).  matplotlib only here,
-never in the package's numerical core.
+Cost: the benchmark's, ten times: 15 to 22 s of an idle core per case with all eleven
+controllers (``besselnav bench --help``), so 100 cases of one suite take 4 to 6 hours of a core,
+about 3 hours on 2 idle cores.  matplotlib only here, never in the package's numerical core.
 """
 
 from __future__ import annotations
@@ -215,7 +215,7 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
             axes[0, column].plot(xs, success, **style)
             axes[1, column].plot(xs, collision, **style)
         axes[1, column].set_xlabel(unit)
-        axes[0, column].set_title(f"{axis} noise")
+        axes[0, column].set_title("odometry drift" if axis == "odometry" else f"{axis} noise")
         for row in (0, 1):
             axes[row, column].grid(True, alpha=0.3)
             axes[row, column].set_ylim(-3, 103)

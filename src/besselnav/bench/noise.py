@@ -135,9 +135,9 @@ class NoiseSettings:
         if self.distance:
             parts.append(f"distance sigma {100 * self.distance:g} cm")
         if self.odometry:
-            parts.append(f"odometry drift {100 * self.odometry:g} % of the distance (1 sigma)")
+            parts.append(f"odometry drift sigma {100 * self.odometry:g} % of the distance")
         if self.heading:
-            parts.append(f"heading sigma {self.heading:g} rad (white)")
+            parts.append(f"heading sigma {self.heading:g} rad, white")
         return ", ".join(parts)
 
     def drift(self, seed: int) -> tuple[float, float]:

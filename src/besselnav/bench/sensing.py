@@ -105,10 +105,14 @@ class SensingSettings:
                 "the sensing range, Bessel's distance-only controllers the exact distance"
             )
         if self.mode == "oracle":
+            noise = self.noise
+            believed = noise.odometry or noise.heading
+            pose = "the pose they believe" if believed else "the true pose"
+            placed = " placed by that pose" if believed else ""
             return (
-                "noisy oracle: the odometry's pose and the heading reading; the baselines and "
-                "bessel-planned every region within the sensing range placed by that pose, "
-                f"Bessel's distance-only controllers the distance reading ({self.noise.describe()})"
+                f"noisy oracle ({noise.describe()}): the baselines and bessel-planned {pose} "
+                f"and every region within the sensing range{placed}, Bessel's distance-only "
+                "controllers the heading and distance readings"
             )
         s = self.scanner
         return (
