@@ -2,7 +2,8 @@
 distance noise, odometry drift and heading noise (issue #32, item 3).
 
     python benchmarks/noise_study.py --out DIR [--cases 100] [--suites random-circles]
-                                     [--controllers NAME,...] [--workers 2] [--seed 0]
+                                     [--controllers NAME,...] [--points NAME,...]
+                                     [--workers 2] [--seed 0]
 
 The grid (:data:`POINTS`): the exact oracle, then one noise at a time, the others zero, as
 ``besselnav bench --noise`` sets it (:mod:`besselnav.bench.noise`, docs/benchmark.md):
@@ -41,7 +42,7 @@ from typing import Any
 from besselnav._validation import ParameterError
 from besselnav.bench.names import CONTROLLER_NAMES
 from besselnav.bench.noise import NoiseSettings
-from besselnav.bench.runner import BenchSettings, run_bench
+from besselnav.bench.runner import BenchSettings, collect, run_bench
 from besselnav.bench.sensing import SensingSettings
 from besselnav.bench.suites import SuiteError
 
@@ -106,6 +107,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         default=",".join(CONTROLLER_NAMES),
         help="comma-separated (every controller of the benchmark)",
     )
+    parser.add_argument(
+        "--points",
+        default=",".join(p.name for p in POINTS),
+        help="comma-separated points of the grid to run (default: all); the table and the "
+        "figure also show what --out holds of the others",
+    )
     parser.add_argument("--workers", type=int, default=2, help="local processes (2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")
     return parser.parse_args(argv)
@@ -116,8 +123,11 @@ def names(text: str) -> tuple[str, ...]:
     return tuple(item.strip() for item in text.split(",") if item.strip())
 
 
-def run_point(point: Point, args: argparse.Namespace) -> dict[str, Any]:
-    """Run (or resume) ``point``; its counts: ``{controller: {suite: {runs, success,
+def run_point(
+    point: Point, args: argparse.Namespace, execute: bool = True
+) -> dict[str, Any] | None:
+    """Run (or resume) ``point``, or with ``execute`` False only read what it holds (None if it
+    holds nothing of these settings); its counts: ``{controller: {suite: {runs, success,
     collision}}}``."""
     settings = BenchSettings(
         suites=names(args.suites),
@@ -127,16 +137,24 @@ def run_point(point: Point, args: argparse.Namespace) -> dict[str, Any]:
         sensing=SensingSettings(noise=point.noise),
     )
     out = args.out / "points" / point.name
-    try:
-        results = run_bench(settings, out, workers=args.workers, resume=True)
-    except ParameterError as error:
-        if error.parameter == "resume":
-            raise ParameterError(
-                "--out",
-                f"{out} holds this point with other settings (cases, suites, controllers or "
-                "seed): give another --out, or remove that directory",
-            ) from None
-        raise
+    if not execute:
+        stamp = out / "chunks" / "settings.json"
+        if not stamp.exists():
+            return None
+        if json.loads(stamp.read_text()).get("fingerprint") != settings.fingerprint():
+            return None
+        results = collect(settings, out)
+    else:
+        try:
+            results = run_bench(settings, out, workers=args.workers, resume=True)
+        except ParameterError as error:
+            if error.parameter == "resume":
+                raise ParameterError(
+                    "--out",
+                    f"{out} holds this point with other settings (cases, suites, controllers or "
+                    "seed): give another --out, or remove that directory",
+                ) from None
+            raise
     counts: dict[str, Any] = {}
     for run in results["runs"]:
         mine = counts.setdefault(run["controller"], {}).setdefault(
@@ -245,9 +263,18 @@ def main(argv: list[str] | None = None) -> int:
             "points": {},
             "noise": {p.name: p.noise.to_dict() for p in POINTS},
         }
+        chosen = names(args.points)
+        unknown = sorted(set(chosen) - {p.name for p in POINTS})
+        if unknown:
+            known = ", ".join(p.name for p in POINTS)
+            raise ParameterError("--points", f"no point {unknown[0]!r} (known: {known})")
         for point in POINTS:
-            study["points"][point.name] = run_point(point, args)
-            print(f"{point.name}: done", file=sys.stderr, flush=True)
+            # A point not chosen is shown with what an earlier run of it holds, if anything.
+            counts = run_point(point, args, execute=point.name in chosen)
+            if counts is not None:
+                study["points"][point.name] = counts
+            if point.name in chosen:
+                print(f"{point.name}: done", file=sys.stderr, flush=True)
     except (ParameterError, SuiteError) as error:
         print(f"noise_study.py: error: {error}", file=sys.stderr)
         return 2
