@@ -25,9 +25,12 @@ settings is refused, naming it).  Then it writes
   collision below), a line per controller, the exact oracle at 0 on every axis;
 * ``DIR/noise-study.json``: the counts, per point, controller and suite.
 
-Cost: the benchmark's, ten times: 15 to 22 s of an idle core per case with all eleven
-controllers (``besselnav bench --help``), so 100 cases of one suite take 4 to 6 hours of a core,
-about 3 hours on 2 idle cores.  matplotlib only here, never in the package's numerical core.
+Cost: more than the benchmark's ten times, as the noise makes the planning controllers re-plan:
+2 cases per point with all eleven controllers took 24 minutes on 2 workers of a machine shared
+with other work, so 100 cases take most of a day.  The heading points cost most: ``bessel-lidar``
+keeps what it sees, and with the heading's jitter every circle seen again is a new one to plan
+around (one case at 0.05 rad: 618 s, its longest plan 10 s).  ``--points`` splits the grid over
+sessions.  matplotlib only here, never in the package's numerical core.
 """
 
 from __future__ import annotations
@@ -84,6 +87,8 @@ AXES = {
     "odometry": ("odometry drift's sigma, % of the distance", 100.0),
     "heading": ("heading reading's sigma, rad", 1.0),
 }
+#: The figure's largest vertical offset of a controller's line, percentage points.
+DODGE = 2.5
 POINTS = (
     Point("exact", "none", 0.0),
     *(
@@ -211,6 +216,8 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
     colours = [tab20(i) for i in range(20)]
     markers = "osD^vP*Xhp<>"
     exact = study["points"].get("exact")
+    middle = (len(controllers) - 1) / 2
+    dodge = DODGE / max(1.0, middle)
     for column, (axis, (unit, factor)) in enumerate(AXES.items()):
         points = [p for p in POINTS if p.axis == axis and p.name in study["points"]]
         for i, controller in enumerate(controllers):
@@ -221,8 +228,9 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
                 s, c, runs = rates(counts, controller)
                 if runs:
                     xs.append(0.0 if p is None else factor * p.level)
-                    success.append(s)
-                    collision.append(c)
+                    # Offset by controller, so that lines of equal rates stay visible side by side.
+                    success.append(s + dodge * (i - middle))
+                    collision.append(c + dodge * (i - middle))
             style = {
                 "color": colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20],
                 "marker": markers[i % len(markers)],
@@ -233,17 +241,23 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
             axes[0, column].plot(xs, success, **style)
             axes[1, column].plot(xs, collision, **style)
         axes[1, column].set_xlabel(unit)
+        ticks = [0.0, *(factor * p.level for p in points)]
+        for row in (0, 1):
+            axes[row, column].set_xticks(ticks, [f"{tick:g}" for tick in ticks])
         axes[0, column].set_title("odometry drift" if axis == "odometry" else f"{axis} noise")
         for row in (0, 1):
             axes[row, column].grid(True, alpha=0.3)
-            axes[row, column].set_ylim(-3, 103)
+            axes[row, column].set_ylim(-5, 105)
     axes[0, 0].set_ylabel("success, % of runs")
     axes[1, 0].set_ylabel("collision, % of runs")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside right center", frameon=False)
     suites = ", ".join(study["suites"])
     fig.suptitle(
-        f"Safety under noise: {study['cases']} cases of {suites} per point, one noise at a time"
+        f"Safety under noise: {study['cases']} cases of {suites} per point, one noise at a time\n"
+        f"(each controller's line offset by up to {DODGE:g} points, so that equal rates stay "
+        "visible; the table has the numbers)",
+        fontsize="medium",
     )
     fig.savefig(path, dpi=110)
     plt.close(fig)
