@@ -78,12 +78,13 @@ throughout (where the plugin's own default differs: batch 1000, see
 * *No goal heading*: where the case gives none the goal angle critic aims at the direction of the
   path's last piece (a planner's last pose faces along it).
 
-**Tuned** (:mod:`besselnav.bench.tuning`, the 60 held-out cases of ``random-circles`` at seed 0,
-success share first, then the median time): temperature 0.6 (nav2's 0.3) with nav2's cost critic
-weight 3.81, for both, from temperature 0.15, 0.3, 0.6 at weight 3.81 and weight 7.62 at 0.3.
-``mppi``'s success shares: 0.650 0.650 0.650 0.617 (median times of the three ties 9.35, 9.05,
-8.80 s); ``mppi-planned``'s: 1.000 1.000 1.000 0.983 (11.25, 11.03, 9.95 s).  The winner lies at
-the grid's edge (the highest temperature); beyond it was not tried.
+**Tuned** (:mod:`besselnav.bench.tuning`, 30 held-out cases of each suite at seed 0, success
+share first, then the median time), from temperature 0.15, 0.3, 0.6 at nav2's cost critic weight
+3.81 and weight 7.62 at 0.3: ``mppi`` nav2's own temperature 0.3 and weight 3.81 (success shares
+0.650 0.717 0.700 / 0.700); ``mppi-planned`` temperature 0.6 and weight 3.81
+(:data:`PLANNED_SETTINGS`; 0.983 1.000 1.000 / 1.000, the ties split by the median time, 9.07,
+8.57 and 8.98 s), at the grid's edge (the highest temperature; beyond it was not tried).  (On the
+procedure's former cases, 60 of ``random-circles`` alone, both had chosen 0.6.)
 
 Randomness: a :class:`numpy.random.Generator` seeded at reset from ``seed`` and the task's start
 and goal (:func:`task_generator`): a run depends on nothing else, so it is the same with any
@@ -465,11 +466,20 @@ class Mppi:
         return {"fallbacks": self.fallbacks, "failures": self.failures}
 
 
+#: ``mppi-planned``'s settings: :class:`MppiSettings`' but the temperature, 0.6, the tuning's
+#: winner for it (``mppi``'s is nav2's 0.3; module docstring).
+PLANNED_SETTINGS = MppiSettings(temperature=0.6)
+
+
 class MppiPlanned(Mppi):
-    """``mppi`` on the case's route (module docstring)."""
+    """``mppi`` on the case's route (module docstring); ``settings`` None:
+    :data:`PLANNED_SETTINGS`."""
 
     name = "mppi-planned"
     map_given = True
+
+    def __init__(self, settings: MppiSettings | None = None) -> None:
+        super().__init__(settings or PLANNED_SETTINGS)
 
     def _route(self, task: Task) -> Route:
         return route_for(task)
