@@ -3,7 +3,7 @@ distance noise, odometry drift and heading noise (issue #32, item 3).
 
     python benchmarks/noise_study.py --out DIR [--cases 100] [--suites random-circles]
                                      [--controllers NAME,...] [--points NAME,...]
-                                     [--workers 2] [--seed 0]
+                                     [--workers 2] [--seed 1]
 
 The grid (:data:`POINTS`): the exact oracle, then one noise at a time, the others zero, as
 ``besselnav bench --noise`` sets it (:mod:`besselnav.bench.noise`, docs/benchmark.md):
@@ -119,7 +119,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "figure also show what --out holds of the others",
     )
     parser.add_argument("--workers", type=int, default=2, help="local processes (2)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the suites (0)")
+    parser.add_argument(
+        "--seed", type=int, default=1, help="seed of the suites (1, the reporting seed; 0 tunes)"
+    )
     return parser.parse_args(argv)
 
 
