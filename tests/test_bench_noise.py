@@ -87,6 +87,21 @@ def test_zero_noise_gives_the_exact_oracles_run_to_the_bit(controller: str) -> N
         assert computed(once) == computed(again)
 
 
+def test_dwa_judges_its_arcs_by_the_regions_it_sees_not_by_the_distance_reading() -> None:
+    # The noise study found dwa colliding in 52 of 100 runs at 1 cm of distance noise, none
+    # exact: the first piece of every rollout started from the distance reading, and a reading a
+    # few millimetres high let an arc into a region it grazed.  Case 17 of random-circles
+    # (seed 1) was one such run (a collision 0.4 mm deep).  dwa reads the regions' clearance at
+    # its own position now: its run under distance noise is the exact one, to the bit.
+    settings = BenchSettings(("random-circles",), ("dwa",), cases=18, seed=1)
+    case, limits = build_case(tasks(settings)[17], settings), Limits()
+    exact = run_case(make_controller("dwa"), case, limits)
+    noisy = SensingSettings(noise=NoiseSettings(distance=0.01))
+    with_noise = run_case(make_controller("dwa"), case, limits, sensing=noisy)
+    assert exact.status == with_noise.status != "collision"
+    assert computed(with_noise) == computed(exact)
+
+
 def test_the_noise_replaces_only_the_sensors_it_touches() -> None:
     case, limits = first_case(), Limits()
     kinds = {

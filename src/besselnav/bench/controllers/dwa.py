@@ -8,7 +8,8 @@ At every sample, with ``(v_0, omega_0)`` the command applied over the last perio
    ``speeds x turns`` values (ends included).
 2. **Rollouts.**  Each ``(v, omega)`` held for ``horizon`` s, the arc sampled every ``step`` s
    (:func:`besselnav.core.drive.unicycle_arc`, exact) and the clearance of the sampled points to the
-   regions within sensing range computed at once.  ``dist(v, omega)``, the paper's distance to the
+   regions within sensing range computed at once (the robot's own position among them: the
+   distance reading is not read).  ``dist(v, omega)``, the paper's distance to the
    closest obstacle on the curvature, is the arc length to the first piece of the arc whose
    Lipschitz lower bound ``(d_j + d_(j+1) - v step) / 2`` is not positive (so no obstacle is
    missed between the points), or ``dist_cap`` if none; turning on the spot has ``dist_cap``.
@@ -164,7 +165,11 @@ class DynamicWindow:
         vm, wm = v[moving], w[moving]
         px, py, _ = unicycle_arc(x, y, theta, vm[:, None], wm[:, None], self._times[None, :])
         d = seen.clearance(np.stack([px, py], axis=-1))
-        d = np.concatenate([np.full((len(vm), 1), sensing.distance), d], axis=1)
+        # The first piece starts at the robot: its clearance from the same regions, never the
+        # distance reading, whose error (a reading a few millimetres high, --noise distance=)
+        # would let the first piece's bound pass an arc into a region within that error.
+        here = float(seen.clearance(np.array([[x, y]]))[0])
+        d = np.concatenate([np.full((len(vm), 1), here), d], axis=1)
         bound = 0.5 * (d[:, :-1] + d[:, 1:] - vm[:, None] * s.step)
         blocked = bound <= 0.0
         first = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), -1)
