@@ -51,6 +51,7 @@ from ..loop import (
     TimeLimit,
     run,
 )
+from ..loop.footprint import Rectangle
 from ..loop.onboard import LidarReader
 from ..loop.run import NEAR, REPORT_TOLERANCE
 from ..loop.scan_map import ScanMapReader
@@ -206,11 +207,14 @@ def run_case(
     robot: str = "point",
     sensing: SensingSettings | None = None,
     latency: Latency = None,
+    footprint: Rectangle | None = None,
 ) -> RunRecord:
     """Run ``controller`` on ``case`` under ``limits`` (see the module docstring), on the plant
     called ``plant`` (:data:`besselnav.loop.PLANTS`; made with the case's limits) moving
     ``robot`` (:func:`make_plant`), sensing as ``sensing`` says (None: the oracle), each command
-    acting after ``latency`` (:class:`besselnav.loop.LoopSettings`; None: at once)."""
+    acting after ``latency`` (:class:`besselnav.loop.LoopSettings`; None: at once), its
+    collisions judged by ``footprint`` (:mod:`besselnav.loop.footprint`; None: the disc of the
+    robot's radius)."""
     settings = LoopSettings(
         rate=limits.rate,
         endings=(
@@ -223,6 +227,7 @@ def run_case(
         report_tolerance=METRIC_TOLERANCE,
         stop_on_collision=True,
         latency=latency,
+        footprint=footprint,
     )
     moved = make_plant(plant, robot, case, limits)
     record = run(

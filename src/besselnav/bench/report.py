@@ -241,10 +241,19 @@ def bench_md(results: dict[str, Any]) -> str:
         if settings.get("plant", "kinematic") != "kinematic"
         else ""
     )
+    # A rectangular footprint is named (a disc's settings carry none).
+    footprint = settings.get("footprint")
+    body = (
+        f"; collisions judged by a rectangular footprint {footprint['length']:g} x "
+        f"{footprint['width']:g} m about the robot's centre (the regions, grown by the robot "
+        "radius for the controllers, are judged less it)"
+        if footprint
+        else ""
+    )
     caption = (
         f"Benchmark of {', '.join(settings['controllers'])} on {', '.join(settings['suites'])} "
-        f"({settings['cases']} cases per random suite, seed {settings['seed']}){physics}; robot "
-        "radius "
+        f"({settings['cases']} cases per random suite, seed {settings['seed']}){physics}{body}; "
+        "robot radius "
         f"{limits['robot_radius']} m, |v| <= {limits['max_speed']} m/s, "
         f"|omega| <= {limits['max_turn_rate']} rad/s, control at {limits['rate']} Hz, goal "
         f"tolerance {limits['goal_tolerance']} m, time limit {limits['time_limit']} s. Shares "

@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..loop import Latency, check_latency
+from ..loop.footprint import Rectangle
 from ..studies.parallel import run_in_processes
 from . import metrics
 from .controllers import CONTROLLERS, make_controller
@@ -78,6 +79,10 @@ class BenchSettings:
     latency : None, "measured" or float
         When each command acts (:class:`besselnav.loop.LoopSettings`): None (the default), at
         once; ``"measured"``, after the call's measured time; a float, after that many seconds.
+    footprint : Rectangle, optional
+        The robot's body the collisions are judged by (:mod:`besselnav.loop.footprint`): None
+        (the default), the disc of ``limits.robot_radius``; a rectangle on the kinematic plant
+        only (a physics robot's body is its own).
     """
 
     suites: tuple[str, ...]
@@ -92,10 +97,17 @@ class BenchSettings:
     plant: str = "kinematic"
     robot: str = "point"
     latency: Latency = None
+    footprint: Rectangle | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "latency", check_latency(self.latency))
         check_plant(self.plant, self.robot)
+        if self.footprint is not None and self.plant != "kinematic":
+            raise check.ParameterError(
+                "footprint",
+                f"the {self.plant} plant's robot touches the obstacles with its own body; a "
+                "footprint is judged on the kinematic plant",
+            )
         if self.sensing.mode == "lidar" and self.plant != "kinematic":
             # The physics plant has its own encoders and ray-cast laser (besselnav.physics),
             # which the lidar sensing does not read yet: a run would mix the two robots.
@@ -163,6 +175,11 @@ class BenchSettings:
         # Likewise commands that act at once (no latency): the settings of every run before it.
         if self.latency is None:
             del data["latency"]
+        # And the disc of the robot's radius (no footprint): the settings of every run before it.
+        if self.footprint is None:
+            del data["footprint"]
+        else:
+            data["footprint"] = self.footprint.to_dict()
         return data
 
     def fingerprint(self) -> str:
@@ -286,6 +303,7 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
             settings.robot,
             sensing=settings.sensing,
             latency=settings.latency,
+            footprint=settings.footprint,
         )
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have

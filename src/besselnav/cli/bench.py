@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ..loop import Latency
+    from ..loop.footprint import Rectangle
 
 
 def _controllers(text: str) -> tuple[str, ...]:
@@ -117,6 +118,15 @@ def add_parser(commands: Any, common: Callable[[argparse.ArgumentParser, str], N
         "jackal); a physics robot's footprint radius is the default --robot-radius",
     )
     bench.add_argument(
+        "--footprint",
+        default="disc",
+        metavar="disc|rectangle[:LxW]",
+        help="the robot's body the collisions are judged by: the disc of --robot-radius, or a "
+        "rectangle L x W m about the robot's centre, its length along the heading (rectangle: a "
+        "Jackal's 0.508 x 0.430); with a rectangle --robot-radius defaults to its half-diagonal, "
+        "the disc that holds it (default: disc)",
+    )
+    bench.add_argument(
         "--latency",
         default="none",
         metavar="measured|none|SECONDS",
@@ -171,6 +181,9 @@ OPTIONS = {
     "plant": "--plant",
     "robot": "--robot",
     "latency": "--latency",
+    "footprint": "--footprint",
+    "footprint.length": "--footprint",
+    "footprint.width": "--footprint",
     "noise": "--noise",
     "noise.distance": "--noise distance",
     "noise.odometry": "--noise odometry",
@@ -228,15 +241,18 @@ def latency_option(text: str) -> Latency:
     return check_latency(seconds)
 
 
-def _robot(args: argparse.Namespace) -> tuple[str, float]:
+def _robot(args: argparse.Namespace, footprint: Rectangle | None) -> tuple[str, float]:
     """The robot of ``--plant`` and ``--robot`` and the robot radius: ``--robot-radius`` if
-    given, else a physics robot's footprint radius (rounded up to the centimetre), else 0.2 m."""
+    given, else a physics robot's footprint radius or a rectangular footprint's half-diagonal
+    (rounded up to the centimetre), else 0.2 m."""
     import math
 
     robot = args.robot or ("point" if args.plant == "kinematic" else "jackal")
     if args.robot_radius is not None:
         return robot, args.robot_radius
     if robot == "point":
+        if footprint is not None:
+            return robot, math.ceil(footprint.reach * 100.0) / 100.0
         return robot, 0.2
     from ..physics import ROBOTS
 
@@ -261,6 +277,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bench.world import Limits
     from ..core.lidar import LaserScanner
     from ..io.output import output_directory
+    from ..loop.footprint import Rectangle
     from .commands import STATUSES_POINTER
     from .examples import examples_directory
     from .figures import write_drawings
@@ -270,7 +287,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise check.ParameterError("--workers", f"must be at least 1, got {args.workers}")
     check_dependencies(args)
-    robot, robot_radius = _robot(args)
+    footprint = Rectangle.parse(args.footprint)
+    robot, robot_radius = _robot(args, footprint)
     limits = Limits(
         robot_radius=robot_radius,
         max_speed=args.max_speed,
@@ -303,6 +321,7 @@ def run(args: argparse.Namespace) -> int:
         plant=args.plant,
         robot=robot,
         latency=latency_option(args.latency),
+        footprint=footprint,
     )
     check_worlds(settings)  # a start or goal inside a region, a broken SDF file: before computing
     progress = Progress.from_args(args)

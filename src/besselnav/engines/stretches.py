@@ -65,9 +65,11 @@ class ClosedFormStretches(SteppedRun):
         """Whether it takes ``run``: the run of its own plant and controller, a kinematic plant
         without body limits (the wheels' are the drive's, which the stretches know)."""
         # The stretches know the drive's limits, not the body's: with those, sample by sample.
-        # A physics plant moves the robot by its own steps: sample by sample.
+        # A physics plant moves the robot by its own steps: sample by sample.  A footprint is
+        # judged by the loop's step (the stretches check the point's clearance).
         return (
-            run.plant is self.plant
+            run.settings.footprint is None
+            and run.plant is self.plant
             and isinstance(self.plant, KinematicPlant)
             and run.controller is self.owner
             and not self.plant.limits.body_limited

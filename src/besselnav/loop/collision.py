@@ -1,10 +1,11 @@
 """The continuous collision check: the lowest clearance along the arcs a sampled robot drives,
 certified to a tolerance, between the samples as well as at them.
 
-The clearance is 1-Lipschitz, so an arc of length ``L = |v| T`` between clearances ``d_a`` and
-``d_b`` stays above ``(d_a + d_b - L) / 2``.  An arc whose bound could fall below what is looked
-for is bisected (:func:`lowest_on_arcs`) until the minimum is known to the tolerance.  Two ways to
-ask, for the two needs of a run:
+The clearance of a point is 1-Lipschitz, so an arc of length ``L = |v| T`` between clearances
+``d_a`` and ``d_b`` stays above ``(d_a + d_b - L) / 2``; a body's (:mod:`.footprint`), whose
+points move at most ``|v| + reach |omega|``, with ``L = (|v| + reach |omega|) T``.  An arc whose
+bound could fall below what is looked for is bisected (:func:`lowest_on_arcs`) until the minimum
+is known to the tolerance.  Two ways to ask, for the two needs of a run:
 
 * **deferred** (:class:`LowestClearance`): the arcs in doubt about the lowest clearance are kept
   and searched in batches; the lowest clearance is known at the end of the run (the sampled
@@ -31,21 +32,36 @@ _ARC_BUDGET = 256
 _DOUBT_BATCH = 4096
 
 
+#: The signed clearance (m) of the robot at positions ``(n, 2)`` (m) and headings ``(n,)`` (rad).
+Clearance = Callable[[FloatArray, FloatArray], FloatArray]
+
+
+def of_points(clearance: Callable[[FloatArray], FloatArray]) -> Clearance:
+    """The robot's clearance from a clearance of points (a point robot: the heading is not read)."""
+
+    def robot(points: FloatArray, headings: FloatArray) -> FloatArray:
+        return clearance(points)
+
+    return robot
+
+
 def lowest_on_arcs(
-    clearance: Callable[[FloatArray], FloatArray],
+    clearance: Clearance,
     start: tuple[FloatArray, FloatArray, FloatArray],
     speeds: tuple[FloatArray, FloatArray],
     period: float,
     ends: tuple[FloatArray, FloatArray],
     best: float,
     tolerance: float,
+    reach: float = 0.0,
 ) -> float:
     """Lowest clearance (m) along arcs, given at their ends, to within ``tolerance``.
 
     Parameters
     ----------
     clearance : callable
-        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+        Signed clearance of the robot at positions ``(n, 2)`` and headings ``(n,)``
+        (1-Lipschitz in the position; ``reach``-Lipschitz in the heading).
     start : (x, y, theta) of ndarray, shape (n,)
         The arcs' starting states.
     speeds : (v, omega) of ndarray, shape (n,)
@@ -56,18 +72,22 @@ def lowest_on_arcs(
         Clearance at both ends of each arc.
     best : float
         Lowest clearance known so far.
+    reach : float
+        m: how far the robot's body reaches from its reference point (0: a point).
 
     Sub-arcs ``[f0, f1]`` (fractions of the period) are bisected while
-    ``(d(f0) + d(f1) - |v| (f1 - f0) T) / 2``, a lower bound of their clearance, is below
-    ``best - tolerance``; at most :data:`_ARC_BUDGET` of the lowest bounds are kept per level.
+    ``(d(f0) + d(f1) - (|v| + reach |omega|) (f1 - f0) T) / 2``, a lower bound of their
+    clearance, is below ``best - tolerance``; at most :data:`_ARC_BUDGET` of the lowest bounds are
+    kept per level.
     """
     x0, y0, th0 = start
     v, omega = speeds
+    rate = np.abs(v) + reach * np.abs(omega)  # reach 0: |v|, to the bit
     d_lo, d_hi = ends
     lo, hi = np.zeros_like(d_lo), np.ones_like(d_lo)
     index = np.arange(len(d_lo))
     for _ in range(64):
-        bound = 0.5 * (d_lo + d_hi - np.abs(v[index]) * (hi - lo) * period)
+        bound = 0.5 * (d_lo + d_hi - rate[index] * (hi - lo) * period)
         keep = np.flatnonzero(bound < best - tolerance)
         if not keep.size:
             break
@@ -75,10 +95,10 @@ def lowest_on_arcs(
             keep = keep[np.argsort(bound[keep])[:_ARC_BUDGET]]
         lo, hi, d_lo, d_hi, index = lo[keep], hi[keep], d_lo[keep], d_hi[keep], index[keep]
         middle = 0.5 * (lo + hi)
-        xm, ym, _ = unicycle_arc(
+        xm, ym, thm = unicycle_arc(
             x0[index], y0[index], th0[index], v[index], omega[index], middle * period
         )
-        d_middle = clearance(np.stack([xm, ym], axis=-1))
+        d_middle = clearance(np.stack([xm, ym], axis=-1), thm)
         best = min(best, float(d_middle.min()))
         lo, hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
         d_lo, d_hi = np.concatenate([d_lo, d_middle]), np.concatenate([d_middle, d_hi])
@@ -96,17 +116,21 @@ class LowestClearance:
     Parameters
     ----------
     clearance : callable
-        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+        Signed clearance of the robot at positions ``(n, 2)`` and headings ``(n,)``
+        (:func:`lowest_on_arcs`; :func:`of_points` makes one of a clearance of points).
     period : float
         Duration of every arc, s.
     tolerance : float
         m: how closely the minimum between samples is resolved.
+    reach : float
+        m: how far the robot's body reaches from its reference point (0: a point).
     """
 
     def __init__(
-        self, clearance: Callable[[FloatArray], FloatArray], period: float, tolerance: float
+        self, clearance: Clearance, period: float, tolerance: float, reach: float = 0.0
     ) -> None:
         self.clearance, self.period, self.tolerance = clearance, period, tolerance
+        self.reach = reach
         self.sample_min = math.inf  # lowest clearance at the samples
         self.resolved_min = math.inf  # lowest clearance found between samples
         self.doubtful: list[tuple[FloatArray, ...]] = []  # arcs that may dip lower
@@ -121,7 +145,8 @@ class LowestClearance:
         """Note the arcs starting at ``start`` (x, y, theta) with inputs ``speeds`` (v, omega);
         ``d`` holds the clearance at their ends, shape ``(n + 1,)`` for ``n`` arcs."""
         self.sample_min = min(self.sample_min, float(d.min()))
-        bound = 0.5 * (d[:-1] + d[1:] - np.abs(speeds[0]) * self.period)
+        rate = np.abs(speeds[0]) + self.reach * np.abs(speeds[1])
+        bound = 0.5 * (d[:-1] + d[1:] - rate * self.period)
         doubtful = np.flatnonzero(bound < self.sample_min - self.tolerance)
         if doubtful.size:
             self.doubt(*(a[doubtful] for a in (*start, *speeds, d[:-1], d[1:])))
@@ -132,7 +157,8 @@ class LowestClearance:
         """Note one arc from ``(x, y, theta)`` with inputs ``(v, omega)`` and end clearances
         ``d0, d1`` (the per-sample form of :meth:`note_arcs`)."""
         self.sample_min = min(self.sample_min, d0, d1)
-        if 0.5 * (d0 + d1 - abs(v) * self.period) < self.sample_min - self.tolerance:
+        rate = abs(v) + self.reach * abs(omega)
+        if 0.5 * (d0 + d1 - rate * self.period) < self.sample_min - self.tolerance:
             self.doubt(*(np.array([c]) for c in (x, y, theta, v, omega, d0, d1)))
 
     def finish(self, final: float) -> None:
@@ -163,7 +189,14 @@ class LowestClearance:
         self.doubtful, self.doubtful_count = [], 0
         best = min(self.sample_min, self.resolved_min)
         self.resolved_min = lowest_on_arcs(
-            self.clearance, (x, y, theta), (v, omega), self.period, (d0, d1), best, self.tolerance
+            self.clearance,
+            (x, y, theta),
+            (v, omega),
+            self.period,
+            (d0, d1),
+            best,
+            self.tolerance,
+            self.reach,
         )
 
     @property
@@ -181,21 +214,25 @@ class ImmediateCheck:
     Parameters
     ----------
     clearance : callable
-        Signed clearance of points ``(n, 2)`` (1-Lipschitz).
+        Signed clearance of the robot at positions ``(n, 2)`` and headings ``(n,)``
+        (:func:`lowest_on_arcs`; :func:`of_points` makes one of a clearance of points).
     period : float
         Duration of every arc, s.
     report_tolerance, depth_tolerance : float
         m.
+    reach : float
+        m: how far the robot's body reaches from its reference point (0: a point).
     """
 
     def __init__(
         self,
-        clearance: Callable[[FloatArray], FloatArray],
+        clearance: Clearance,
         period: float,
         report_tolerance: float,
         depth_tolerance: float,
+        reach: float = 0.0,
     ) -> None:
-        self.clearance, self.period = clearance, period
+        self.clearance, self.period, self.reach = clearance, period, reach
         self.report_tolerance, self.depth_tolerance = report_tolerance, depth_tolerance
         self.value = math.inf
 
@@ -209,7 +246,7 @@ class ImmediateCheck:
         """Note one arc from ``(x, y, theta)`` with inputs ``(v, omega)`` and end clearances
         ``d0, d1``."""
         lowest = self.value
-        bound = 0.5 * (d0 + d1 - abs(v) * self.period)
+        bound = 0.5 * (d0 + d1 - (abs(v) + self.reach * abs(omega)) * self.period)
         # Searched where the arc may dip below the lowest so far (by more than the reporting
         # tolerance), and wherever it may enter a region deeper than the depth tolerance: an arc
         # ending within the reporting tolerance of a boundary could otherwise dip into a region
@@ -245,6 +282,7 @@ class ImmediateCheck:
                 (d_start, d_end),
                 best,
                 tolerance,
+                self.reach,
             )
 
         best = search(min(lowest, *ends), self.report_tolerance)

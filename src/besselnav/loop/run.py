@@ -43,8 +43,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..core.obstacles import RegionSet
-from .collision import ImmediateCheck, LowestClearance
+from ..core.obstacles import RegionSet, shrunk
+from .collision import ImmediateCheck, LowestClearance, of_points
 from .plants import Plant
 from .protocols import Controller, Task
 from .recorder import Rows
@@ -117,22 +117,34 @@ class LoopRun:
     #: the sample it acts at (None: the controller is free to be called).
     in_force: tuple[float, float] = (0.0, 0.0)
     pending: tuple[int, tuple[float, float]] | None = None
+    #: m: by how much the world's regions were grown (``task.robot_radius``); a footprint is
+    #: judged against the regions less this (:mod:`.footprint`).
+    robot_radius: float = 0.0
 
     def __post_init__(self) -> None:
         settings = self.settings
         self.period = settings.period
         self.has_regions = bool(self.world.regions)
+        # What the collision check judges: the point among the regions, or the footprint at the
+        # pose among the obstacles they were grown from.
+        footprint = settings.footprint
+        if footprint is None:
+            judged, reach = of_points(self.world.clearance), 0.0
+            self.obstacles = self.world
+        else:
+            regions = self.world.regions
+            self.obstacles = RegionSet(tuple(shrunk(r, self.robot_radius) for r in regions))
+
+            def judged(points: np.ndarray, headings: np.ndarray) -> np.ndarray:
+                return footprint.clearance(self.obstacles, points[:, 0], points[:, 1], headings)
+
+            reach = footprint.reach
         self.check: ImmediateCheck | LowestClearance
         if settings.collision == "deferred":
-            self.check = LowestClearance(
-                self.world.clearance, self.period, settings.depth_tolerance
-            )
+            self.check = LowestClearance(judged, self.period, settings.depth_tolerance, reach)
         else:
             self.check = ImmediateCheck(
-                self.world.clearance,
-                self.period,
-                settings.report_tolerance,
-                settings.depth_tolerance,
+                judged, self.period, settings.report_tolerance, settings.depth_tolerance, reach
             )
         # What the controller and the sensors ask of the loop, looked up once.
         self.notify = getattr(self.controller, "applied", None)
@@ -144,6 +156,7 @@ class LoopRun:
         # geometry) decides the collision: the first contact it reports.
         self.contacts = bool(getattr(self.plant, "reports_contact", False))
         self.clearance_here = self.clearance_at(self.plant.x, self.plant.y)
+        self._body_here = self.body_clearance()
         self.clock = settings.clock
         latency = settings.latency
         self.fixed_delay = (
@@ -151,13 +164,28 @@ class LoopRun:
         )
         self.in_force = self.plant.held
         if isinstance(self.check, ImmediateCheck):
-            self.check.start(self.clearance_here)
+            self.check.start(self.body_here)
 
     def clearance_at(self, x: float, y: float) -> float:
         """The true clearance at ``(x, y)``, m (+inf without regions)."""
         if not self.has_regions:
             return math.inf
         return self.world.clearance_at(x, y)
+
+    @property
+    def body_here(self) -> float:
+        """The robot's clearance at the current sample as the collision check judges it, m."""
+        return self.clearance_here if self.settings.footprint is None else self._body_here
+
+    def body_clearance(self) -> float:
+        """The robot's clearance as the collision check judges it at the plant's pose, m: the
+        clearance at its position (:attr:`clearance_here`), or its footprint's."""
+        footprint = self.settings.footprint
+        if footprint is None or not self.has_regions:
+            return self.clearance_here
+        plant = self.plant
+        pose = (np.array([plant.x]), np.array([plant.y]), np.array([plant.theta]))
+        return float(footprint.clearance(self.obstacles, *pose)[0])
 
     # -- one sample ------------------------------------------------------------------------------
 
@@ -169,6 +197,7 @@ class LoopRun:
         disturbed = plant.disturb(k, t)
         if disturbed:
             self.clearance_here = self.clearance_at(plant.x, plant.y)
+            self._body_here = self.body_clearance()
         here = self.clearance_here
         x, y, theta = plant.x, plant.y, plant.theta
         readings = Readings(k, t, period, plant.held)
@@ -239,7 +268,9 @@ class LoopRun:
         plant.move(actuation, period)
         after = self.clearance_at(plant.x, plant.y)
         if self.has_regions:
-            self.check.note_arc(x, y, theta, v, omega, here, after)
+            body_before, self.clearance_here = self.body_here, after
+            self._body_here = self.body_clearance()
+            self.check.note_arc(x, y, theta, v, omega, body_before, self.body_here)
         length = abs(v) * period
         self.path_length += length
         if here < NEAR:
@@ -327,7 +358,8 @@ class LoopRun:
         plant = self.plant
         here = self.clearance_at(plant.x, plant.y)
         if self.has_regions:
-            self.check.finish(here)
+            self.clearance_here = here
+            self.check.finish(self.body_clearance())
         sent = plant.sent
         self.rows.add(
             (self.k * self.period, plant.x, plant.y, plant.theta, plant.held[0], plant.held[1],
@@ -381,7 +413,9 @@ def start(
     for ending in settings.endings:
         ending.reset()
     controller.reset(task)
-    return LoopRun(plant, sensors, controller, world, settings, progress)
+    return LoopRun(
+        plant, sensors, controller, world, settings, progress, robot_radius=task.robot_radius
+    )
 
 
 def run(
@@ -415,7 +449,7 @@ def run(
     LoopResult
     """
     loop = start(plant, sensors, controller, world, settings, task, progress)
-    if loop.settings.stop_on_collision and not loop.contacts and loop.clearance_here < 0.0:
+    if loop.settings.stop_on_collision and not loop.contacts and loop.body_here < 0.0:
         return loop.finish("collision")
     schedule: Schedule | None = getattr(controller, "schedule", None)
     if schedule is not None and settings.latency is None and schedule.applies(loop):

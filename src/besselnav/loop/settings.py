@@ -30,6 +30,7 @@ from typing import Literal
 
 from .. import _validation as check
 from .endings import Ending
+from .footprint import Rectangle
 
 #: The lowest clearance of an immediate check is reported to this, m (the benchmark's).
 REPORT_TOLERANCE = 1e-4
@@ -96,6 +97,10 @@ class LoopSettings:
         measured time; a float, after that many seconds (>= 0) whatever the call took.
     clock : callable
         The clock that times the controller's calls, ns (an integer); a test injects its own.
+    footprint : Rectangle, optional
+        The robot's body (:mod:`.footprint`): the collision check judges it at the true pose
+        against the regions less ``task.robot_radius``.  None (the default): the robot is the
+        point among the regions as given (a disc of the radius they were grown by).
     """
 
     rate: float
@@ -109,6 +114,7 @@ class LoopSettings:
     guard_range: bool = False
     latency: Latency = None
     clock: Callable[[], int] = field(default=time.perf_counter_ns, repr=False, compare=False)
+    footprint: Rectangle | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "latency", check_latency(self.latency))
