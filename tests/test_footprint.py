@@ -97,6 +97,19 @@ def test_the_clearance_is_geos_distance_when_apart_and_negative_when_overlapping
         assert ours <= CLOSE
 
 
+@settings(max_examples=examples(100), deadline=None)
+@given(st.lists(regions, min_size=1, max_size=4), coordinate, coordinate, heading)
+def test_the_body_lies_between_its_inscribed_and_its_enclosing_disc(obstacles, x, y, theta) -> None:
+    # The rectangle holds the disc of its half-width and lies within the disc of its
+    # half-diagonal: a robot planned for the larger disc keeps the body clear.
+    world = RegionSet(tuple(obstacles))
+    ours = float(JACKAL.clearance(world, [x], [y], [theta])[0])
+    centre = float(world.clearance_at(x, y))
+    assert ours >= centre - JACKAL.reach - 1e-12
+    if centre - JACKAL.inscribed > 0.0:
+        assert ours <= centre - JACKAL.inscribed + 1e-12
+
+
 def test_hand_derived_clearances() -> None:
     # Heading along x: half-length 0.254 m ahead, half-width 0.215 m to the side.
     at = ([0.0], [0.0], [0.0])
