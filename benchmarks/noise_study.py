@@ -4,6 +4,7 @@ distance noise, odometry drift and heading noise (issue #32, item 3).
     python benchmarks/noise_study.py --out DIR [--cases 100] [--suites random-circles]
                                      [--controllers NAME,...] [--points NAME,...]
                                      [--workers 2] [--seed 1]
+    python benchmarks/noise_study.py --out DIR --merge DIR [DIR ...]
 
 The grid (:data:`POINTS`): the exact oracle, then one noise at a time, the others zero, as
 ``besselnav bench --noise`` sets it (:mod:`besselnav.bench.noise`, docs/benchmark.md):
@@ -30,7 +31,8 @@ Cost: more than the benchmark's ten times, as the noise makes the planning contr
 with other work, so 100 cases take most of a day.  The heading points cost most: ``bessel-lidar``
 keeps what it sees, and with the heading's jitter every circle seen again is a new one to plan
 around (one case at 0.05 rad: 618 s, its longest plan 10 s).  ``--points`` splits the grid over
-sessions.  matplotlib only here, never in the package's numerical core.
+sessions, and ``--merge`` puts studies of different controllers (each its own ``--out``) into
+one table and figure.  matplotlib only here, never in the package's numerical core.
 """
 
 from __future__ import annotations
@@ -119,6 +121,15 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "figure also show what --out holds of the others",
     )
     parser.add_argument("--workers", type=int, default=2, help="local processes (2)")
+    parser.add_argument(
+        "--merge",
+        type=Path,
+        nargs="+",
+        metavar="DIR",
+        help="run nothing: write the table and the figure into --out from the studies these "
+        "directories hold (each run with its own --controllers; a controller in more than one "
+        "is taken from the last), with the same cases, suites and seed",
+    )
     parser.add_argument(
         "--seed", type=int, default=1, help="seed of the suites (1, the reporting seed; 0 tunes)"
     )
@@ -265,9 +276,50 @@ def figure(study: dict[str, Any], controllers: tuple[str, ...], path: Path) -> N
     plt.close(fig)
 
 
+def merged(directories: list[Path]) -> dict[str, Any]:
+    """One study of the studies in ``directories`` (their ``noise-study.json``): every point's
+    counts of every controller, a controller in more than one taken from the last; the
+    controllers in the benchmark's order.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``--merge`` for a directory without a study, or studies of other cases, suites
+        or seeds.
+    """
+    study: dict[str, Any] | None = None
+    for directory in directories:
+        path = directory / "noise-study.json"
+        if not path.is_file():
+            raise ParameterError("--merge", f"{directory} holds no noise-study.json")
+        one = json.loads(path.read_text())
+        if study is None:
+            study = {**one, "points": {}, "controllers": []}
+        same = ("cases", "suites", "seed")
+        if any(one[key] != study[key] for key in same):
+            raise ParameterError(
+                "--merge", f"{directory} holds a study of other cases, suites or seed"
+            )
+        for point, counts in one["points"].items():
+            study["points"].setdefault(point, {}).update(counts)
+        study["controllers"] += [c for c in one["controllers"] if c not in study["controllers"]]
+    assert study is not None
+    order = {name: i for i, name in enumerate(CONTROLLER_NAMES)}
+    study["controllers"].sort(key=lambda name: order.get(name, len(order)))
+    return study
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the grid into ``--out`` and write the table, the figure and the counts."""
     args = parse(argv)
+    if args.merge:
+        try:
+            study = merged(args.merge)
+        except ParameterError as error:
+            print(f"noise_study.py: error: {error}", file=sys.stderr)
+            return 2
+        args.controllers = ",".join(study["controllers"])
+        return write(study, args)
     try:
         if args.workers < 1:
             raise ParameterError("--workers", f"must be at least 1, got {args.workers}")
@@ -294,7 +346,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ParameterError, SuiteError) as error:
         print(f"noise_study.py: error: {error}", file=sys.stderr)
         return 2
+    return write(study, args)
+
+
+def write(study: dict[str, Any], args: argparse.Namespace) -> int:
+    """Write ``study``'s counts, table and figure into ``--out``."""
     controllers = names(args.controllers)
+    args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "noise-study.json").write_text(json.dumps(study, indent=1) + "\n")
     text = table(study, controllers)
     (args.out / "noise-study.md").write_text(text)
