@@ -97,6 +97,18 @@ def test_the_clearance_is_geos_distance_when_apart_and_negative_when_overlapping
         assert ours <= CLOSE
 
 
+@settings(max_examples=examples(50), deadline=None)
+@given(st.lists(regions, min_size=1, max_size=4), st.lists(st.tuples(coordinate, coordinate,
+       heading), min_size=2, max_size=6))  # fmt: skip
+def test_many_poses_at_once_are_each_poses_own(obstacles, poses) -> None:
+    # The collision check's search asks for the clearance of many poses in one call.
+    world = RegionSet(tuple(obstacles))
+    x, y, theta = (np.array(column) for column in zip(*poses, strict=True))
+    together = JACKAL.clearance(world, x, y, theta)
+    alone = [JACKAL.clearance(world, [a], [b], [c])[0] for a, b, c in poses]
+    assert np.array_equal(together, alone)
+
+
 @settings(max_examples=examples(100), deadline=None)
 @given(st.lists(regions, min_size=1, max_size=4), coordinate, coordinate, heading)
 def test_the_body_lies_between_its_inscribed_and_its_enclosing_disc(obstacles, x, y, theta) -> None:

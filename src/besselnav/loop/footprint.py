@@ -151,7 +151,7 @@ class Rectangle:
         ParameterError
             Naming ``footprint`` for a region that is not a circle, a polygon or a wall.
         """
-        x, y, theta = (np.asarray(a, dtype=np.float64).reshape(-1) for a in (x, y, theta))
+        x, y, theta = (np.ravel(np.asarray(a, dtype=np.float64)) for a in (x, y, theta))
         best = np.full(x.shape, np.inf)
         circles = [r for r in obstacles.regions if isinstance(r, Circle)]
         if circles:
