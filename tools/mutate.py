@@ -122,6 +122,8 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_degenerate.py::test_a_start_on_the_goal_turns_there_and_converges",
         "tests/test_degenerate.py::test_a_world_with_no_free_route_ends_without_converging",
     ),
+    # The rectangular footprint's clearance, which the loop's collision check judges.
+    "loop/footprint.py": ("tests/test_footprint.py",),
     "planning/canonical.py": (
         "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
         "tests/test_invariance.py::test_a_map_has_the_same_clearance_to_the_bit_however_it_is_written",
