@@ -123,18 +123,54 @@ def test_the_handover_rate_is_the_fastest_a_brute_force_finds() -> None:
     assert handover_rate(0.3, 1.0, -2.0, -1.0, TimingLimits(2.0, 3.0), PERIOD) == 3.0
 
 
+def test_the_handover_rate_keeps_to_what_the_next_schedule_can_start_at() -> None:
+    """With the next segment's own schedule starting no faster than ``start_top``, the largest
+    |q| from which some |r| <= start_top hands over: against the grid of (q, r) pairs.  Without
+    the bound the soak's collisions came about (a take-up at 2.1 rad/s onto a schedule clipped
+    to 0.43 rad/s)."""
+    rng = np.random.default_rng(5)
+    q = np.linspace(0.0, 3.0, 1501)[:, None]
+    r = np.linspace(0.0, 3.0, 1501)[None, :]
+    for _ in range(40):
+        before, after = (float(rng.normal(0.0, 1.0)) for _ in range(2))
+        theta_b, theta_a = (
+            float(rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 2.0)) for _ in range(2)
+        )
+        top = float(rng.uniform(0.0, 3.0))
+        fastest = handover_rate(before, theta_b, after, theta_a, BENCH, PERIOD, top)
+        assert fastest <= handover_rate(before, theta_b, after, theta_a, BENCH, PERIOD) + 1e-12
+        sign_b, sign_a = -math.copysign(1.0, theta_b), -math.copysign(1.0, theta_a)
+        qs, rs = sign_b * q, sign_a * r
+        ok = (np.abs(after * rs - before * qs) <= 4.0 * PERIOD) & (np.abs(rs - qs) <= 8.0 * PERIOD)
+        ok &= r <= top
+        largest = float(np.max(np.where(ok.any(axis=1), q[:, 0], 0.0)))
+        assert largest <= fastest + 1e-9  # none faster
+        # ... and the rate it gives hands over: at q, each limit is an interval of |r|.
+        at = sign_b * fastest
+        lows, highs = [0.0], [top]
+        for centre, half in ((before * at / after, 4.0 * PERIOD / abs(after)), (at, 8.0 * PERIOD)):
+            lows.append(sign_a * centre - half)
+            highs.append(sign_a * centre + half)
+        assert max(lows) <= min(highs) + 1e-9, (before, after, theta_b, theta_a, top)
+    # Equal slopes (1 m/rad) and a next schedule that starts at 1 rad/s at most: the turn rate
+    # may fall by alpha_max T = 0.4 and the speed by a_max T = 0.2 in the period, so 1.2 rad/s.
+    assert handover_rate(1.0, 1.0, 1.0, 1.0, BENCH, PERIOD, 1.0) == pytest.approx(1.2)
+
+
 def test_a_segment_turning_the_other_way_is_not_taken_up_at_speed() -> None:
     """The robot on the paper's path, turning at 2 rad/s towards its via heading, takes up the
     same path (a re-plan of it) at once, but not its mirror image, which turns the other way."""
     c = BesselController(a=-1.0, terms=3).fit(*PAPER)
 
     class Replanned:
-        theta0, coefficients = 1.0, c
+        theta0, coefficients, handover, final = 1.0, c, 0.0, True
 
     class Mirrored:
-        theta0, coefficients = (
+        theta0, coefficients, handover, final = (
             -1.0,
             c * np.array([1.0, -1.0, 1.0]),
+            0.0,
+            True,
         )  # any path turning the other way
 
     basis = get_basis("bessel")

@@ -329,18 +329,21 @@ def handover_rate(
     theta_after: float,
     limits: TimingLimits,
     period: float,
+    start_top: float = math.inf,
 ) -> float:
     """The fastest turn rate (rad/s, magnitude) at which a robot on a path of slope
     ``slope_before`` (m/rad) at the hand-over heading ``theta_before`` (rad, its segment's via
     frame) can take up, within one period (s) and the whole acceleration limits, the next
-    segment's path of slope ``slope_after`` at its start heading ``theta_after``.
+    segment's path of slope ``slope_after`` at its start heading ``theta_after``, whose own
+    schedule starts no faster than ``start_top`` (rad/s; :func:`starting_rate`).
 
     With ``q`` the rate before (towards 0 in the first frame) and ``r`` after (towards 0 in the
     second), the commands ``(f q, q)`` and ``(f' r, r)`` must differ by at most ``a_max T`` and
-    ``alpha_max T``: a linear programme in ``(q, r)`` whose largest ``|q|`` is at a vertex of its
-    polygon, found among the crossings of its edges.  0 if only rest hands over (the forward
-    acceleration limit alone cannot take up a change of slope at speed).  The wheels' limits are
-    not imposed here (the held command still keeps them, :func:`rate_on_path`).
+    ``alpha_max T``, and ``|r| <= start_top``: a linear programme in ``(q, r)`` whose largest
+    ``|q|`` is at a vertex of its polygon, found among the crossings of its edges.  0 if only
+    rest hands over (the forward acceleration limit alone cannot take up a change of slope at
+    speed).  The wheels' limits are not imposed here (the held command still keeps them,
+    :func:`rate_on_path`).
     """
     a, b = limits.max_acceleration * period, limits.max_turn_acceleration * period
     if not (math.isfinite(a) and math.isfinite(b)):
@@ -357,7 +360,7 @@ def handover_rate(
         (-before, 0.0, 0.0),
         (0.0, -after, 0.0),
         (before, 0.0, top),  # the polygon closed (equal slopes leave q unbounded)
-        (0.0, after, top),
+        (0.0, after, min(top, start_top)),
     ]
     best = 0.0
     for i, (p1, r1, b1) in enumerate(rows):
@@ -397,12 +400,16 @@ def takes_up(
     """Whether a robot at heading ``theta`` (rad) on the path of ``coefficients``, turning at
     ``turn_rate`` (rad/s), can take up ``segment`` (planned from its pose) within
     :data:`TAKE_UP_PERIODS` periods of ``period`` s: ``|turn_rate|`` at most the
-    :func:`handover_rate` between the two paths' slopes.  A fresh plan at a hand-over that fails
+    :func:`handover_rate` between the two paths' slopes, up to what ``segment``'s own schedule
+    can start at (:func:`starting_rate`).  A fresh plan at a hand-over that fails
     this is left for the current segment's certified path, braking, until one passes."""
     terms = int(np.asarray(coefficients).size)
     before = float(path_slope(basis, terms, coefficients, theta))
     after = float(path_slope(basis, terms, segment.coefficients, segment.theta0))
-    fastest = handover_rate(before, theta, after, segment.theta0, limits, TAKE_UP_PERIODS * period)
+    top = starting_rate(segment, basis, limits)
+    fastest = handover_rate(
+        before, theta, after, segment.theta0, limits, TAKE_UP_PERIODS * period, top
+    )
     return abs(turn_rate) <= fastest * (1.0 + 1e-9)
 
 
@@ -441,8 +448,32 @@ def plan_ahead(
         return None
     before = float(path_slope(basis, terms, segment.coefficients, theta_h))
     after = float(path_slope(basis, terms, following.coefficients, following.theta0))
-    rate = handover_rate(before, theta_h, after, following.theta0, limits, TAKE_UP_PERIODS * period)
+    # The take-up's rate is bounded by what the next segment's own schedule can start at: its
+    # path may not allow the robot's turn rate there (a slope that the speed limit caps, a short
+    # segment that must slow for its own hand-over), and a schedule clipped below the robot's
+    # rate commands what the limits cannot reach in one period, off the certified path (the
+    # soak's collisions, docs/testing.md).
+    top = starting_rate(following, basis, limits)
+    rate = handover_rate(
+        before, theta_h, after, following.theta0, limits, TAKE_UP_PERIODS * period, top
+    )
     return Ahead(following, seconds, rate)
+
+
+def starting_rate(segment: Segment, basis: Basis, limits: TimingLimits) -> float:
+    """The fastest ``|theta'|`` (rad/s) at which ``segment``'s own time-optimal schedule can
+    start within ``limits``, whatever it ends at: the fastest start of the schedule that ends at
+    rest at its hand-over heading (or at its goal), the most demanding end; a schedule with a
+    faster end (its own planned-ahead take-up) can start at least as fast."""
+    schedule = segment_schedule(
+        segment,
+        limits,
+        basis=basis,
+        start_rate=-math.copysign(limits.max_turn_rate, segment.theta0),
+        clip_start_rate=True,
+        end_rate=0.0,
+    )
+    return abs(float(schedule.rates[0]))
 
 
 def timed_segment(
