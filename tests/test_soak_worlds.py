@@ -3,8 +3,8 @@ collision, kept as regression tests (issue #32, item 4: any failure is a defect,
 test).
 
 The soak of the time-optimal timing and the tuned planner margin of 0.02 m, 24 December 2026:
-4 of its first 2,992 worlds collided, all of random-circles at seed 1: cases 266, 665, 994 and
-1457, 3 to 10 mm deep.  The mechanism (case 266, docs/testing.md): at a hand-over the robot took
+5 of its first 6,371 worlds collided, all of random-circles at seed 1: cases 266, 665, 994, 1457
+and 2012, 3 to 16 mm deep.  The mechanism (case 266, docs/testing.md): at a hand-over the robot took
 up the segment planned ahead although that segment's own schedule could not start at the
 robot's turn rate (2.1 rad/s onto a schedule clipped to 0.43 rad/s); the first command was out of
 reach of the acceleration limits, the plant's scaling took the robot off the certified path, and
@@ -24,7 +24,7 @@ from besselnav.bench.world import Limits
 
 #: ``(suite, seed, case)`` of every world in which the soak found a collision.
 COLLIDED = [("random-circles", 1, 266), ("random-circles", 1, 665), ("random-circles", 1, 994),
-            ("random-circles", 1, 1457)]  # fmt: skip
+            ("random-circles", 1, 1457), ("random-circles", 1, 2012)]  # fmt: skip
 BUILDERS = {"random-circles": suites.random_circles, "cylinder-course": suites.cylinder_course}
 
 
