@@ -543,12 +543,14 @@ class Coverage:
 
     lines: dict[str, list[int]]  # "" holds the lines run on import
     seconds: dict[str, float]
+    compiled: frozenset[int] = frozenset()  # lines of compiled functions (see compiled_lines)
 
     def tests_for(self, mutant: Mutant) -> list[str] | None:
         """The tests that run the mutant's lines, fastest first; all of them for a line run on
-        import (its effect can reach any test); None when no test runs it."""
+        import (its effect can reach any test) or compiled by numba (the tracer cannot see it
+        run); None when no test runs it."""
         span = set(range(mutant.line, mutant.end_line + 1))
-        if span & set(self.lines.get("", [])):
+        if span & (set(self.lines.get("", [])) | self.compiled):
             return sorted(self.seconds, key=self.seconds.__getitem__)
         tests = [t for t, lines in self.lines.items() if t and span & set(lines)]
         return sorted(tests, key=self.seconds.__getitem__) or None
@@ -568,7 +570,24 @@ def baseline(module: str, args: list[str], workdir: Path | None = None) -> Cover
         if code != 0:
             raise SystemExit(f"{module}: the unmutated tests fail (exit {code}): {' '.join(args)}")
         data = json.loads(record.read_text())
-    return Coverage(data["lines"], data["seconds"])
+    return Coverage(data["lines"], data["seconds"], compiled_lines(module))
+
+
+def compiled_lines(module: str) -> frozenset[int]:
+    """The lines of ``module``'s functions that numba compiles (decorated with ``njit``, ``jit``,
+    ``vectorize`` or ``guvectorize``, bare or called): compiled code runs no Python line, so the
+    line tracer never sees them run and would call every mutant there untested."""
+    compilers = {"njit", "jit", "vectorize", "guvectorize"}
+    found: set[int] = set()
+    for node in ast.walk(ast.parse((PACKAGE / module).read_bytes())):
+        if not isinstance(node, ast.FunctionDef):
+            continue
+        for decorator in node.decorator_list:
+            target = decorator.func if isinstance(decorator, ast.Call) else decorator
+            name = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
+            if name in compilers:
+                found.update(range(node.lineno, (node.end_lineno or node.lineno) + 1))
+    return frozenset(found)
 
 
 def run(
