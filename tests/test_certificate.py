@@ -280,3 +280,86 @@ def test_a_point_like_region_on_the_path_late_in_it_is_refused() -> None:
     away = Circle(float(point[0]), float(point[1]) + 3e-8, 5e-9)
     assert _circle_clearance(away, _dense_path(c)).min() > 1e-8
     assert _certified(c, away, margin=5e-9)
+
+
+# -- the extent: which circles a certified path was screened against ----------------------------
+#
+# The planner screens a target's candidates against the circles that a path of extent
+# (|p - start| + |p - q| along it) at most ``longest`` can meet (PackedMap.within), so a
+# certified candidate's extent must bound that sum over its whole path, or the circles left out
+# could be met.
+
+
+def _world(local: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Points of the via-pose's frame (``(..., 2)``, m), scaled about the via point by
+    ``scale``, in the world, written out with cos and sin."""
+    qx, qy, psi = VIA
+    c, s = math.cos(psi), math.sin(psi)
+    x, y = scale * local[..., 0], scale * local[..., 1]
+    return np.stack([qx + c * x - s * y, qy + s * x + c * y], axis=-1)
+
+
+def _screen_one(
+    coefficients: np.ndarray,
+    circle: Circle,
+    scale: float = 1.0,
+    margin: float = -np.inf,
+    longest: float = np.inf,
+) -> tuple[list[float], int]:
+    """The compiled screening of one candidate whose start is its path's (in the world) against
+    one circle (in the world): its lowest clearance, bound, length, top speed and extent, and
+    the index found."""
+    start = _world(LATTICE.grids[GRID].position[0] @ coefficients, scale)
+    out = evaluate(
+        LATTICE, scale * coefficients[None, :], np.array([GRID]), np.full(1, VIA[2]),
+        np.array([VIA[:2]]), np.zeros(1, dtype=np.int64), start,
+        PackedMap.of(RegionSet((circle,))), np.ones((1, 1), dtype=bool), margin,
+        np.zeros(1, dtype=np.int64), np.full(1, longest),
+    )  # fmt: skip
+    return [float(v[0]) for v in out[:5]], int(out[5])
+
+
+FAR = Circle(40.0, 40.0, 1.0)
+
+
+@pytest.mark.parametrize("z", [(0.0, 0.0), (1.2, -0.7), (-1.0, 1.4)])
+def test_the_extent_bounds_the_ellipse_sum_along_the_whole_path(z: tuple[float, float]) -> None:
+    c = _coefficients(z)
+    grid = LATTICE.grids[GRID]
+    start, q = _world(grid.position[0] @ c), np.array(VIA[:2])
+    (*_, extent), found = _screen_one(c, FAR)
+    assert found == 0
+    dense = _world(_dense_path(c))
+    ellipse = np.hypot(*(dense - start).T) + np.hypot(*(dense - q).T)
+    assert extent >= ellipse.max()
+    # The kernel's documented bound written out: the samples' sums, each interval's plus twice
+    # its reach L_k |C| (|theta_k| - |theta_(k+1)|), the last plus twice L_M |C| |theta_M|.
+    samples = _world(grid.position @ c)
+    e = np.hypot(*(samples - start).T) + np.hypot(*(samples - q).T)
+    top, slope = np.abs(grid.theta), grid.slope @ np.abs(c)
+    reach = slope[:-1] * (top[:-1] - top[1:])
+    expected = max(float(np.max(e[:-1] + 2.0 * reach)), e[-1] + 2.0 * slope[-1] * top[-1])
+    assert extent == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_screening_scales_with_the_path() -> None:
+    # Every number the screening gives is a length (or a speed in m per unit of log theta): the
+    # path, its start and the circle shrunk 64 times about the via point give each of them 64
+    # times smaller, the top speed and the extent below 1 (no constant can hide in them).
+    small = 1.0 / 64.0
+    c = _coefficients((1.2, -0.7))
+    centre = np.array([-1.0, 0.9])  # beside the path, in the via-pose's frame
+    full, found = _screen_one(c, Circle(*_world(centre), 0.3))
+    shrunk, found_small = _screen_one(c, Circle(*_world(centre, small), 0.3 * small), small)
+    assert found == found_small == 0
+    for name, a, b in zip(("lowest", "bound", "length", "speed", "extent"), full, shrunk):
+        assert b == pytest.approx(small * a, rel=1e-9), name
+    assert shrunk[3] < 1.0 and shrunk[4] < 1.0
+
+
+def test_a_candidate_beyond_its_target_s_longest_extent_is_not_chosen() -> None:
+    c = _coefficients()
+    (*_, extent), found = _screen_one(c, FAR, margin=MARGIN)
+    assert found == 0  # certified, with no limit on its extent
+    assert _screen_one(c, FAR, margin=MARGIN, longest=extent)[1] == 0  # at most the longest
+    assert _screen_one(c, FAR, margin=MARGIN, longest=math.nextafter(extent, 0.0))[1] == -1

@@ -197,6 +197,10 @@ def test_the_lattice_gives_the_nearest_value_of_the_same_sign_in_log_theta() -> 
     # Beyond the lattice's range: its end of the same sign.
     assert lattice.nearest(0.001) == 0 and lattice.nearest(-0.001) == half
     assert lattice.nearest(10.0) == half - 1 and lattice.nearest(-10.0) == 2 * half - 1
+    # A heading of 0 (or a subnormal one) has no logarithm: still an end of the smallest values,
+    # without a math domain error.
+    assert lattice.nearest(0.0) in (0, half)
+    assert lattice.nearest(5e-324) == 0 and lattice.nearest(-5e-324) == half
 
 
 def _candidates(count: int, seed: int) -> tuple[Lattice, int, np.ndarray, np.ndarray, float]:
@@ -262,10 +266,15 @@ def test_the_screening_certifies_none_when_a_polygon_undoes_every_choice() -> No
     polygon = Polygon([(low[0], low[1]), (high[0], low[1]), (high[0], high[1]), (low[0], high[1])])
     twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet((polygon,)))
     assert np.all(twin.lowest < 0.04) and twin.lowest.max() > -np.inf
-    *_, found = _evaluate(
+    lowest, bound, length, _, _, found = _evaluate(
         lattice, g, coefficients, origins, psi, (Circle(40.0, 40.0, 1.0), polygon), 0.04
     )
     assert found == -1
+    # Each candidate still reported: its lowest sample against the polygon (computed here from
+    # the paths alone), no bound, no length.
+    paths = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(()))
+    np.testing.assert_allclose(lowest, polygon.clearance(paths.points).min(axis=0), atol=1e-12)
+    assert np.all(bound == -np.inf) and np.all(length == np.inf)
 
 
 def test_the_numpy_twin_and_the_kernel_agree_on_every_candidate() -> None:
@@ -344,6 +353,20 @@ def test_the_circles_a_short_path_can_meet_are_all_kept() -> None:
             if reach.min() <= length:
                 assert keep
         assert 0 < kept.sum() < len(kept)  # and some are left out
+
+
+def test_a_circle_is_left_out_exactly_when_its_ellipse_sum_exceeds_the_length() -> None:
+    # The documented rule by hand: start (0, 0), end (4, 0); a circle at (2, 3) of radius 0.5
+    # has |c - start| + |c - end| - 2 r = 2 sqrt(13) - 1 = 6.2111 m, one at (2, 0) of radius
+    # 0.5 (on the segment) 2 + 2 - 1 = 3 m, exactly in binary.
+    packed = PackedMap.of(RegionSet((Circle(2.0, 3.0, 0.5), Circle(2.0, 0.0, 0.5))))
+    start, end = np.array([0.0, 0.0]), np.array([4.0, 0.0])
+    far = 2.0 * math.sqrt(13.0) - 1.0
+    assert packed.within(start, end, far - 1e-9).tolist() == [False, True]
+    assert packed.within(start, end, far + 1e-9).tolist() == [True, True]
+    # At exactly its sum a circle is kept (a path of that length can touch it); below, not.
+    assert packed.within(start, end, 3.0).tolist() == [False, True]
+    assert packed.within(start, end, math.nextafter(3.0, 0.0)).tolist() == [False, False]
 
 
 def test_the_screening_over_two_grids_with_circles_and_a_polygon() -> None:
