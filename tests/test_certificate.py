@@ -35,6 +35,7 @@ from hypothesis import strategies as st
 
 from besselnav.core.basis import BESSEL
 from besselnav.core.obstacles import Circle, RegionSet
+from besselnav.planning.planner import Planner
 from besselnav.planning.segment import (
     REFINE_DEPTH,
     Lattice,
@@ -352,7 +353,9 @@ def test_the_screening_scales_with_the_path() -> None:
     full, found = _screen_one(c, Circle(*_world(centre), 0.3))
     shrunk, found_small = _screen_one(c, Circle(*_world(centre, small), 0.3 * small), small)
     assert found == found_small == 0
-    for name, a, b in zip(("lowest", "bound", "length", "speed", "extent"), full, shrunk):
+    for name, a, b in zip(
+        ("lowest", "bound", "length", "speed", "extent"), full, shrunk, strict=True
+    ):
         assert b == pytest.approx(small * a, rel=1e-9), name
     assert shrunk[3] < 1.0 and shrunk[4] < 1.0
 
@@ -363,3 +366,31 @@ def test_a_candidate_beyond_its_target_s_longest_extent_is_not_chosen() -> None:
     assert found == 0  # certified, with no limit on its extent
     assert _screen_one(c, FAR, margin=MARGIN, longest=extent)[1] == 0  # at most the longest
     assert _screen_one(c, FAR, margin=MARGIN, longest=math.nextafter(extent, 0.0))[1] == -1
+
+
+# -- the planner takes the certified search's answer ---------------------------------------------
+
+
+def test_a_segment_the_screening_cannot_certify_goes_by_the_certified_search() -> None:
+    # A circle 0.05 m above the start (r 0.3 at (0.1, 0.35)): the planner's margin is half the
+    # start's clearance, 0.032 m, and every candidate passes the circle closer than the grid
+    # bound can certify, so the candidates whose samples keep the margin go, in cost order, to
+    # ``certify`` (the module's docstring); the one it accepts is the plan, with the margin as
+    # its bound.  Its whole path, evaluated densely against the circle written out by hand,
+    # keeps that margin.
+    circle = Circle(0.1, 0.35, 0.3)
+    planner = Planner((circle,), (4.0, 0.0))
+    segment = planner.plan((0.0, 0.0, 0.0))
+    assert segment is not None
+    margin = 0.5 * (math.hypot(0.1, 0.35) - 0.3)
+    assert segment.bound == pytest.approx(margin, rel=1e-12)
+    theta = segment.theta0 * np.exp(-np.linspace(0.0, 10.0, 100_000))
+    local = BESSEL.position_matrix(theta, TERMS) @ segment.coefficients
+    qx, qy, psi = segment.via
+    c, s = math.cos(psi), math.sin(psi)
+    path = np.stack(
+        [qx + c * local[:, 0] - s * local[:, 1], qy + s * local[:, 0] + c * local[:, 1]], 1
+    )
+    path = np.vstack([path, [[qx, qy]]])
+    assert np.hypot(*(path[0] - (0.0, 0.0))) < 1e-9  # it starts at the robot
+    assert _circle_clearance(circle, path).min() >= margin - REFINE_DEPTH

@@ -9,9 +9,11 @@ import math
 import numpy as np
 import pytest
 
+from besselnav import _validation as check
 from besselnav.core.basis import BESSEL
 from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall
 from besselnav.planning.canonical import canonical_regions, polygon_key, wall_key
+from besselnav.planning.planner import Planner, PlannerSettings
 from besselnav.planning.segment import (
     SCREEN_SPAN,
     Lattice,
@@ -425,3 +427,38 @@ def test_the_screening_over_two_grids_with_circles_and_a_polygon() -> None:
         else:
             assert bound[k] == pytest.approx(twin_bound[k], abs=1e-9) and bound[k] < 0.04
     assert bound[found] == pytest.approx(twin_bound[found], abs=1e-9)
+
+
+# -- the planner's settings and its last segment (planning/planner.py) ---------------------------
+
+
+def test_planner_settings_refuse_a_theta0_grid_with_a_value_not_above_zero() -> None:
+    for grid in ((0.5, -0.1), (0.0, 1.0), ()):
+        with pytest.raises(check.ParameterError, match="theta0_grid"):
+            PlannerSettings(theta0_grid=grid)
+    # The documented floors are accepted: one target, and the exact goal heading off by default.
+    settings = PlannerSettings(targets=1)
+    assert settings.targets == 1 and settings.exact_goal_heading is False
+
+
+FAR_AWAY = (Circle(10.0, 10.0, 0.5),)
+
+
+def test_a_segment_to_the_goal_is_final_and_never_hands_over() -> None:
+    segment = Planner(FAR_AWAY, (1.0, 0.5)).plan((0.0, 0.0, 0.0))
+    assert segment is not None
+    assert segment.via[:2] == (1.0, 0.5)  # the goal, in reach: the target
+    assert segment.final and segment.handover == 0.0
+
+
+def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() -> None:
+    # Heading 0, goal heading -4 rad: the start heading less the goal's is 4 rad, which is
+    # 4 - 2 pi = -2.2832 rad the short way round; the via-pose is the goal at heading
+    # 0 - theta0 = 2 pi - 4 (the goal's heading, modulo 2 pi).
+    settings = PlannerSettings(exact_goal_heading=True)
+    planner = Planner(FAR_AWAY, (2.0, 0.5), goal_theta=-4.0, settings=settings)
+    segment = planner.plan((0.0, 0.0, 0.0))
+    assert segment is not None and segment.final
+    assert segment.theta0 == pytest.approx(4.0 - 2.0 * math.pi, abs=1e-12)
+    assert segment.via[:2] == (2.0, 0.5)
+    assert segment.via[2] == pytest.approx(2.0 * math.pi - 4.0, abs=1e-12)
