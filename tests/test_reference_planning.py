@@ -444,11 +444,36 @@ def test_planner_settings_refuse_a_theta0_grid_with_a_value_not_above_zero() -> 
 FAR_AWAY = (Circle(10.0, 10.0, 0.5),)
 
 
+def _local(segment, start):  # type: ignore[no-untyped-def]
+    """``start`` (world) in the frame of ``segment``'s via-pose."""
+    qx, qy, psi = segment.via
+    c, s = math.cos(psi), math.sin(psi)
+    rel = np.asarray(start) - (qx, qy)
+    return np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
+
+
 def test_a_segment_to_the_goal_is_final_and_never_hands_over() -> None:
     segment = Planner(FAR_AWAY, (1.0, 0.5)).plan((0.0, 0.0, 0.0))
     assert segment is not None
     assert segment.via[:2] == (1.0, 0.5)  # the goal, in reach: the target
     assert segment.final and segment.handover == 0.0
+    # Its C is the start fit plus the null space at its z, in units of the start's distance to
+    # the target (PlannerSettings.null_grid): sqrt(1 + 0.25) m, by hand.
+    assert any(segment.null)
+    lattice = Lattice.build(BESSEL, TERMS, 0.05, 64)  # the planner's (0.05 rad, 64 a sign)
+    grid = lattice.grids[int(np.flatnonzero(lattice.values == segment.theta0)[0])]
+    expected = grid.fit @ _local(segment, (0.0, 0.0)) + math.sqrt(1.25) * grid.null @ segment.null
+    np.testing.assert_allclose(segment.coefficients, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_progress_along_the_route_by_its_nearest_sample_ahead() -> None:
+    planner = Planner(FAR_AWAY, (3.0, 1.0))
+    assert planner.progress_at((1.0, 0.0), 0.0) == 0.0  # no route yet
+    route = planner.plan_route((0.0, 0.0))
+    assert route is not None and route.length == pytest.approx(math.sqrt(10.0), rel=1e-12)
+    # Only the last sample (at the goal, sqrt(10) m along) at or beyond the floor: its length.
+    assert planner.progress_at((3.0, 1.0), route.length - 0.1) == route.length
+    assert planner.progress_at((3.0, 1.0), route.length + 1.0) == route.length + 1.0  # none
 
 
 def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() -> None:
@@ -462,3 +487,11 @@ def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() 
     assert segment.theta0 == pytest.approx(4.0 - 2.0 * math.pi, abs=1e-12)
     assert segment.via[:2] == (2.0, 0.5)
     assert segment.via[2] == pytest.approx(2.0 * math.pi - 4.0, abs=1e-12)
+    # Its predicted length and top speed are its path's: a dense evaluation (100,000 headings),
+    # its polyline length and its largest |dX/ds| (s = log(theta0 / theta)); the prediction is a
+    # trapezoid rule on the 72 screening headings, 0.4 % long here.
+    s = np.linspace(0.0, 12.0, 100_001)
+    path = BESSEL.position_matrix(segment.theta0 * np.exp(-s), TERMS) @ segment.coefficients
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert segment.length == pytest.approx(steps.sum(), rel=1e-2)
+    assert segment.top_speed == pytest.approx((steps / np.diff(s)).max(), rel=2e-3)
