@@ -22,6 +22,7 @@ from besselnav.planning.segment import (
     evaluate_numpy,
     headings,
 )
+from besselnav.planning.visibility import RegionMap, segment_clearance
 
 # -- the map's one writing (planning/canonical.py) ---------------------------------------------
 
@@ -495,3 +496,32 @@ def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() 
     steps = np.hypot(*np.diff(path, axis=0).T)
     assert segment.length == pytest.approx(steps.sum(), rel=1e-2)
     assert segment.top_speed == pytest.approx((steps / np.diff(s)).max(), rel=2e-3)
+
+
+# -- a segment's clearance (planning/visibility.py) ----------------------------------------------
+
+
+def test_a_segment_s_clearance_is_its_lowest_over_dense_samples() -> None:
+    # Exact for circles and walls; for a polygon the distance between segments less its margin
+    # (the docstring): a segment into the polygon's body counts -margin, one with an end inside
+    # it -inf.  Against the regions' own clearance at 4,001 points of each segment (their lowest
+    # within half a step of the segment's), the polygon's held at -margin inside its body.
+    polygon = Polygon([(0.0, 0.0), (2.0, 0.0), (2.5, 1.5), (0.5, 1.0)], 0.1)
+    others = (Circle(-1.0, 2.0, 0.4), Circle(3.0, -1.0, 0.6), Wall((0.0, -3.0), (0.0, 1.0)))
+    world = RegionMap((*others, polygon))
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-2.5, 4.5, (60, 2))
+    b = a + rng.uniform(-3.0, 3.0, (60, 2))
+    a[0], b[0] = (1.0, 0.5), (5.0, 0.5)  # from inside the polygon out
+    a[1], b[1] = (-3.0, 0.5), (1.2, 0.6)  # from outside in
+    lowest = segment_clearance(world, a, b)
+    points = a[None] + np.linspace(0.0, 1.0, 4_001)[:, None, None] * (b - a)[None]
+    held = np.maximum(polygon.clearance(points), -polygon.margin)
+    dense = np.minimum(RegionSet(others).clearance(points), held).min(axis=0)
+    half_step = 0.5 * np.hypot(*(b - a).T) / 4_000
+    inside = (polygon.clearance(a) < -0.1) | (polygon.clearance(b) < -0.1)
+    assert inside[0] and inside[1] and inside.sum() < 10
+    assert np.all(lowest[inside] == -np.inf)
+    assert np.any(dense[~inside] == -0.1)  # some segments cross the body, ends outside
+    assert np.all(lowest[~inside] <= dense[~inside] + 1e-12)
+    assert np.all(lowest[~inside] >= dense[~inside] - half_step[~inside] - 1e-12)

@@ -116,6 +116,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     ),
     "planning/visibility.py": (
         "tests/test_bench_shortest.py",
+        "tests/test_reference_planning.py::test_a_segment_s_clearance_is_its_lowest_over_dense_samples",
         "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
         "tests/test_invariance.py::test_a_tie_between_two_routes_goes_to_the_one_passing_on_the_right",
         "tests/test_invariance.py::test_a_polygon_written_as_two_that_touch_is_the_same_region",
