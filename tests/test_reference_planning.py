@@ -512,16 +512,19 @@ def test_a_segment_s_clearance_is_its_lowest_over_dense_samples() -> None:
     rng = np.random.default_rng(11)
     a = rng.uniform(-2.5, 4.5, (60, 2))
     b = a + rng.uniform(-3.0, 3.0, (60, 2))
-    a[0], b[0] = (1.0, 0.5), (5.0, 0.5)  # from inside the polygon out
-    a[1], b[1] = (-3.0, 0.5), (1.2, 0.6)  # from outside in
+    a[0], b[0] = (-2.0, 2.0), (0.0, 2.2)  # through the first circle, nearer than the rest
+    a[1], b[1] = (1.0, 0.5), (5.0, 0.5)  # from inside the polygon out
+    a[2], b[2] = (-3.0, 0.5), (1.2, 0.6)  # from outside in
     lowest = segment_clearance(world, a, b)
     points = a[None] + np.linspace(0.0, 1.0, 4_001)[:, None, None] * (b - a)[None]
     held = np.maximum(polygon.clearance(points), -polygon.margin)
     dense = np.minimum(RegionSet(others).clearance(points), held).min(axis=0)
     half_step = 0.5 * np.hypot(*(b - a).T) / 4_000
     inside = (polygon.clearance(a) < -0.1) | (polygon.clearance(b) < -0.1)
-    assert inside[0] and inside[1] and inside.sum() < 10
+    assert inside[1] and inside[2] and inside.sum() < 10
     assert np.all(lowest[inside] == -np.inf)
     assert np.any(dense[~inside] == -0.1)  # some segments cross the body, ends outside
+    # The first passes 0.2 / |(2, 0.2)| m from the circle's centre, by hand.
+    assert lowest[0] == pytest.approx(0.2 / math.hypot(2.0, 0.2) - 0.4, abs=1e-12)
     assert np.all(lowest[~inside] <= dense[~inside] + 1e-12)
     assert np.all(lowest[~inside] >= dense[~inside] - half_step[~inside] - 1e-12)
