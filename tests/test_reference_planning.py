@@ -9,9 +9,11 @@ import math
 import numpy as np
 import pytest
 
+from besselnav import _validation as check
 from besselnav.core.basis import BESSEL
 from besselnav.core.obstacles import Circle, Polygon, RegionSet, Wall
 from besselnav.planning.canonical import canonical_regions, polygon_key, wall_key
+from besselnav.planning.planner import Planner, PlannerSettings
 from besselnav.planning.segment import (
     SCREEN_SPAN,
     Lattice,
@@ -20,6 +22,7 @@ from besselnav.planning.segment import (
     evaluate_numpy,
     headings,
 )
+from besselnav.planning.visibility import RegionMap, segment_clearance
 
 # -- the map's one writing (planning/canonical.py) ---------------------------------------------
 
@@ -197,6 +200,10 @@ def test_the_lattice_gives_the_nearest_value_of_the_same_sign_in_log_theta() -> 
     # Beyond the lattice's range: its end of the same sign.
     assert lattice.nearest(0.001) == 0 and lattice.nearest(-0.001) == half
     assert lattice.nearest(10.0) == half - 1 and lattice.nearest(-10.0) == 2 * half - 1
+    # A heading of 0 (or a subnormal one) has no logarithm: still an end of the smallest values,
+    # without a math domain error.
+    assert lattice.nearest(0.0) in (0, half)
+    assert lattice.nearest(5e-324) == 0 and lattice.nearest(-5e-324) == half
 
 
 def _candidates(count: int, seed: int) -> tuple[Lattice, int, np.ndarray, np.ndarray, float]:
@@ -262,10 +269,15 @@ def test_the_screening_certifies_none_when_a_polygon_undoes_every_choice() -> No
     polygon = Polygon([(low[0], low[1]), (high[0], low[1]), (high[0], high[1]), (low[0], high[1])])
     twin = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet((polygon,)))
     assert np.all(twin.lowest < 0.04) and twin.lowest.max() > -np.inf
-    *_, found = _evaluate(
+    lowest, bound, length, _, _, found = _evaluate(
         lattice, g, coefficients, origins, psi, (Circle(40.0, 40.0, 1.0), polygon), 0.04
     )
     assert found == -1
+    # Each candidate still reported: its lowest sample against the polygon (computed here from
+    # the paths alone), no bound, no length.
+    paths = evaluate_numpy(lattice.grids[g], coefficients, origins, psi, RegionSet(()))
+    np.testing.assert_allclose(lowest, polygon.clearance(paths.points).min(axis=0), atol=1e-12)
+    assert np.all(bound == -np.inf) and np.all(length == np.inf)
 
 
 def test_the_numpy_twin_and_the_kernel_agree_on_every_candidate() -> None:
@@ -346,6 +358,20 @@ def test_the_circles_a_short_path_can_meet_are_all_kept() -> None:
         assert 0 < kept.sum() < len(kept)  # and some are left out
 
 
+def test_a_circle_is_left_out_exactly_when_its_ellipse_sum_exceeds_the_length() -> None:
+    # The documented rule by hand: start (0, 0), end (4, 0); a circle at (2, 3) of radius 0.5
+    # has |c - start| + |c - end| - 2 r = 2 sqrt(13) - 1 = 6.2111 m, one at (2, 0) of radius
+    # 0.5 (on the segment) 2 + 2 - 1 = 3 m, exactly in binary.
+    packed = PackedMap.of(RegionSet((Circle(2.0, 3.0, 0.5), Circle(2.0, 0.0, 0.5))))
+    start, end = np.array([0.0, 0.0]), np.array([4.0, 0.0])
+    far = 2.0 * math.sqrt(13.0) - 1.0
+    assert packed.within(start, end, far - 1e-9).tolist() == [False, True]
+    assert packed.within(start, end, far + 1e-9).tolist() == [True, True]
+    # At exactly its sum a circle is kept (a path of that length can touch it); below, not.
+    assert packed.within(start, end, 3.0).tolist() == [False, True]
+    assert packed.within(start, end, math.nextafter(3.0, 0.0)).tolist() == [False, False]
+
+
 def test_the_screening_over_two_grids_with_circles_and_a_polygon() -> None:
     # Candidates of two lattice grids, interleaved in order; a circle on some of their paths
     # (the kernel drops those at the sample where they come within the margin) and a polygon
@@ -402,3 +428,103 @@ def test_the_screening_over_two_grids_with_circles_and_a_polygon() -> None:
         else:
             assert bound[k] == pytest.approx(twin_bound[k], abs=1e-9) and bound[k] < 0.04
     assert bound[found] == pytest.approx(twin_bound[found], abs=1e-9)
+
+
+# -- the planner's settings and its last segment (planning/planner.py) ---------------------------
+
+
+def test_planner_settings_refuse_a_theta0_grid_with_a_value_not_above_zero() -> None:
+    for grid in ((0.5, -0.1), (0.0, 1.0), ()):
+        with pytest.raises(check.ParameterError, match="theta0_grid"):
+            PlannerSettings(theta0_grid=grid)
+    # The documented floors are accepted: one target, and the exact goal heading off by default.
+    settings = PlannerSettings(targets=1)
+    assert settings.targets == 1 and settings.exact_goal_heading is False
+
+
+FAR_AWAY = (Circle(10.0, 10.0, 0.5),)
+
+
+def _local(segment, start):  # type: ignore[no-untyped-def]
+    """``start`` (world) in the frame of ``segment``'s via-pose."""
+    qx, qy, psi = segment.via
+    c, s = math.cos(psi), math.sin(psi)
+    rel = np.asarray(start) - (qx, qy)
+    return np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
+
+
+def test_a_segment_to_the_goal_is_final_and_never_hands_over() -> None:
+    segment = Planner(FAR_AWAY, (1.0, 0.5)).plan((0.0, 0.0, 0.0))
+    assert segment is not None
+    assert segment.via[:2] == (1.0, 0.5)  # the goal, in reach: the target
+    assert segment.final and segment.handover == 0.0
+    # Its C is the start fit plus the null space at its z, in units of the start's distance to
+    # the target (PlannerSettings.null_grid): sqrt(1 + 0.25) m, by hand.
+    assert any(segment.null)
+    lattice = Lattice.build(BESSEL, TERMS, 0.05, 64)  # the planner's (0.05 rad, 64 a sign)
+    grid = lattice.grids[int(np.flatnonzero(lattice.values == segment.theta0)[0])]
+    expected = grid.fit @ _local(segment, (0.0, 0.0)) + math.sqrt(1.25) * grid.null @ segment.null
+    np.testing.assert_allclose(segment.coefficients, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_progress_along_the_route_by_its_nearest_sample_ahead() -> None:
+    planner = Planner(FAR_AWAY, (3.0, 1.0))
+    assert planner.progress_at((1.0, 0.0), 0.0) == 0.0  # no route yet
+    route = planner.plan_route((0.0, 0.0))
+    assert route is not None and route.length == pytest.approx(math.sqrt(10.0), rel=1e-12)
+    # Only the last sample (at the goal, sqrt(10) m along) at or beyond the floor: its length.
+    assert planner.progress_at((3.0, 1.0), route.length - 0.1) == route.length
+    assert planner.progress_at((3.0, 1.0), route.length + 1.0) == route.length + 1.0  # none
+
+
+def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() -> None:
+    # Heading 0, goal heading -4 rad: the start heading less the goal's is 4 rad, which is
+    # 4 - 2 pi = -2.2832 rad the short way round; the via-pose is the goal at heading
+    # 0 - theta0 = 2 pi - 4 (the goal's heading, modulo 2 pi).
+    settings = PlannerSettings(exact_goal_heading=True)
+    planner = Planner(FAR_AWAY, (2.0, 0.5), goal_theta=-4.0, settings=settings)
+    segment = planner.plan((0.0, 0.0, 0.0))
+    assert segment is not None and segment.final
+    assert segment.theta0 == pytest.approx(4.0 - 2.0 * math.pi, abs=1e-12)
+    assert segment.via[:2] == (2.0, 0.5)
+    assert segment.via[2] == pytest.approx(2.0 * math.pi - 4.0, abs=1e-12)
+    # Its predicted length and top speed are its path's: a dense evaluation (100,000 headings),
+    # its polyline length and its largest |dX/ds| (s = log(theta0 / theta)); the prediction is a
+    # trapezoid rule on the 72 screening headings, 0.4 % long here.
+    s = np.linspace(0.0, 12.0, 100_001)
+    path = BESSEL.position_matrix(segment.theta0 * np.exp(-s), TERMS) @ segment.coefficients
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert segment.length == pytest.approx(steps.sum(), rel=1e-2)
+    assert segment.top_speed == pytest.approx((steps / np.diff(s)).max(), rel=2e-3)
+
+
+# -- a segment's clearance (planning/visibility.py) ----------------------------------------------
+
+
+def test_a_segment_s_clearance_is_its_lowest_over_dense_samples() -> None:
+    # Exact for circles and walls; for a polygon the distance between segments less its margin
+    # (the docstring): a segment into the polygon's body counts -margin, one with an end inside
+    # it -inf.  Against the regions' own clearance at 4,001 points of each segment (their lowest
+    # within half a step of the segment's), the polygon's held at -margin inside its body.
+    polygon = Polygon([(0.0, 0.0), (2.0, 0.0), (2.5, 1.5), (0.5, 1.0)], 0.1)
+    others = (Circle(-1.0, 2.0, 0.4), Circle(3.0, -1.0, 0.6), Wall((0.0, -3.0), (0.0, 1.0)))
+    world = RegionMap((*others, polygon))
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-2.5, 4.5, (60, 2))
+    b = a + rng.uniform(-3.0, 3.0, (60, 2))
+    a[0], b[0] = (-2.0, 2.0), (0.0, 2.2)  # through the first circle, nearer than the rest
+    a[1], b[1] = (1.0, 0.5), (5.0, 0.5)  # from inside the polygon out
+    a[2], b[2] = (-3.0, 0.5), (1.2, 0.6)  # from outside in
+    lowest = segment_clearance(world, a, b)
+    points = a[None] + np.linspace(0.0, 1.0, 4_001)[:, None, None] * (b - a)[None]
+    held = np.maximum(polygon.clearance(points), -polygon.margin)
+    dense = np.minimum(RegionSet(others).clearance(points), held).min(axis=0)
+    half_step = 0.5 * np.hypot(*(b - a).T) / 4_000
+    inside = (polygon.clearance(a) < -0.1) | (polygon.clearance(b) < -0.1)
+    assert inside[1] and inside[2] and inside.sum() < 10
+    assert np.all(lowest[inside] == -np.inf)
+    assert np.any(dense[~inside] == -0.1)  # some segments cross the body, ends outside
+    # The first passes 0.2 / |(2, 0.2)| m from the circle's centre, by hand.
+    assert lowest[0] == pytest.approx(0.2 / math.hypot(2.0, 0.2) - 0.4, abs=1e-12)
+    assert np.all(lowest[~inside] <= dense[~inside] + 1e-12)
+    assert np.all(lowest[~inside] >= dense[~inside] - half_step[~inside] - 1e-12)
