@@ -35,7 +35,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..core.basis import FloatArray
-from ..core.obstacles import Circle, Polygon, RegionSet, Wall
+from ..core.obstacles import Polygon, RegionSet, Wall
 
 
 @dataclass(frozen=True)
@@ -153,15 +153,12 @@ class Rectangle:
         """
         x, y, theta = (np.ravel(np.asarray(a, dtype=np.float64)) for a in (x, y, theta))
         best = np.full(x.shape, np.inf)
-        circles = [r for r in obstacles.regions if isinstance(r, Circle)]
-        if circles:
-            centres = np.array([(r.x, r.y) for r in circles])
-            radii = np.array([r.radius for r in circles])
-            best = np.min(self.signed_distance(centres, x, y, theta) - radii, axis=1)
+        # The set's circles come packed in arrays, the other shapes one by one.
+        if len(obstacles.radii):
+            distance = self.signed_distance(obstacles.centres, x, y, theta) - obstacles.radii
+            best = np.min(distance, axis=1)
         corners = None
-        for region in obstacles.regions:
-            if isinstance(region, Circle):
-                continue
+        for region in obstacles.others:
             if corners is None:
                 corners = self.corners(x, y, theta)
             if isinstance(region, Wall):
