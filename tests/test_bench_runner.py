@@ -130,3 +130,36 @@ def test_bad_settings_name_what_is_wrong(changes, message) -> None:
 
     with pytest.raises(ParameterError, match=message):
         dataclasses.replace(SMALL, **changes)
+
+
+def test_a_controller_is_warmed_up_once_per_process_and_the_warm_up_changes_no_run(
+    monkeypatch,
+) -> None:
+    # The warm-up keeps numba's compile out of the measured steps (runner._warm_up); it must
+    # leave every run as it would be without it, the measured times aside.
+    from besselnav.bench import runner
+
+    task = runner.Task("random-circles", 0)
+    settings = BenchSettings(("random-circles",), ("polar", "bessel-planned"), cases=1, seed=3)
+    called = []
+    real = runner.run_case
+
+    def counted(controller, case, limits, *args, **kwargs):
+        called.append(limits.time_limit)
+        return real(controller, case, limits, *args, **kwargs)
+
+    monkeypatch.setattr(runner, "run_case", counted)
+    monkeypatch.setattr(runner, "_WARMED", set())
+    warmed = runner.run_task(task, settings)
+    again = runner.run_task(task, settings)
+    assert called == [runner.WARM_UP_SECONDS, 100.0] * 2 + [100.0] * 2
+    monkeypatch.setattr(runner, "_warm_up", lambda *args: None)
+    cold = runner.run_task(task, settings)
+
+    def unmeasured(chunk: dict) -> list[dict]:
+        runs = [{k: v for k, v in run.items() if k not in MEASURED} for run in chunk["runs"]]
+        for run in runs:  # the planner's own timing (controllers/planned.py) is measured too
+            run["counters"] = {k: v for k, v in run["counters"].items() if "_us_" not in k}
+        return runs
+
+    assert unmeasured(warmed) == unmeasured(cold) == unmeasured(again)

@@ -17,7 +17,7 @@ import json
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -42,6 +42,8 @@ GALLERY_CASES = 3
 #: Points each gallery path is downsampled to.
 GALLERY_POINTS = 400
 #: Fields that are measured (time on this machine), not computed: they differ between runs.
+#: How long (simulated) each controller first runs in a process before its measured runs.
+WARM_UP_SECONDS = 2.0
 MEASURED = ("compute_us_median", "compute_us_p99", "compute_us_max", "deadline_misses")
 #: The summary's measured fields (per controller and suite).
 SUMMARY_MEASURED = ("compute_us_median", "compute_us_max", "deadline_misses", "runs_missing")
@@ -295,6 +297,7 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     runs = []
     keep_path = task.index < GALLERY_CASES
     for name in settings.controllers:
+        _warm_up(name, case, settings)
         record = run_case(
             make_controller(name),
             case,
@@ -334,6 +337,36 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     if keep_path:
         chunk["world"] = describe_world(case)
     return chunk
+
+
+#: The controllers :func:`_warm_up` has run in this process.
+_WARMED: set[str] = set()
+
+
+def _warm_up(name: str, case: Case, settings: BenchSettings) -> None:
+    """Run controller ``name`` once on ``case`` for :data:`WARM_UP_SECONDS`, unmeasured, if this
+    process has not run it yet.
+
+    Its first steps in a fresh process compile its numba kernels (tens of seconds for mppi's
+    rollouts when the on-disk cache is cold). Timed as a control step, that compile would be the
+    run's longest step and a string of deadline misses, and under ``--latency`` a command held
+    back by it; every later run in the process reuses the compiled code. The warm-up's record is
+    dropped: the measured run is made afresh, with a new controller, as if it were the first.
+    """
+    if name in _WARMED:
+        return
+    brief = replace(settings.limits, time_limit=WARM_UP_SECONDS)
+    run_case(
+        make_controller(name),
+        case,
+        brief,
+        settings.plant,
+        settings.robot,
+        sensing=settings.sensing,
+        latency=settings.latency,
+        footprint=settings.footprint,
+    )
+    _WARMED.add(name)
 
 
 def describe_world(case: Case) -> dict[str, Any]:
