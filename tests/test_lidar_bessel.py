@@ -15,7 +15,7 @@ from besselnav.bench.controllers import make_controller
 from besselnav.bench.loop import run_case
 from besselnav.bench.sensing import SensingSettings
 from besselnav.bench.world import Case, Limits, World
-from besselnav.controllers.lidar import SPACING, LidarBessel, _route_clear, sagitta
+from besselnav.controllers.lidar import SPACING, CentreGrid, LidarBessel, _route_clear, sagitta
 from besselnav.core.lidar import LaserScanner, Scan
 from besselnav.core.obstacles import Circle
 from besselnav.loop import Readings, Surroundings
@@ -203,3 +203,35 @@ def seen_everywhere() -> RollingCostmap:
     costmap.centre_on(0.0, 0.0)
     costmap.grid[:] = 0
     return costmap
+
+
+def test_the_centre_grid_passes_on_every_point_without_a_centre_within_the_spacing() -> None:
+    # CentreGrid.unmatched skips the points whose nearest centre is surely within the spacing;
+    # every point without one (by the grid's own hypot rule) must be passed on, whatever the
+    # tree's rounding, so that the map it builds is the one the point-by-point rule builds.
+    rng = np.random.default_rng(7)
+    grid = CentreGrid(0.07)
+    centres = rng.uniform(0.0, 1.0, (300, 2))
+    for x, y in centres.tolist():
+        grid.add((x, y))
+    direction = rng.normal(size=(2000, 2))
+    direction /= np.hypot(*direction.T)[:, None]
+    # Points within a few ulps of the spacing from a centre (where a tree's distance and
+    # hypot disagree about "< spacing" for some: they round differently), a few nearer and
+    # farther, and uniform ones.
+    step = 0.07 * (1.0 + rng.integers(-4, 5, 2000) * 1e-16)
+    step[:200] *= rng.choice([0.5, 1.5], 200)
+    points = np.concatenate(
+        [
+            centres[rng.integers(0, 300, 2000)] + step[:, None] * direction,
+            rng.uniform(0, 1, (400, 2)),
+        ]
+    )
+    passed = set(grid.unmatched(points).tolist())
+    for i, (x, y) in enumerate(points.tolist()):
+        if not grid.near((x, y), 0.07):
+            assert i in passed
+        nearest = min(math.hypot(x - cx, y - cy) for cx, cy in centres.tolist())
+        if nearest < 0.07 * (1.0 - 2.0 * CentreGrid.SURE):
+            assert i not in passed  # surely near: skipped, the point of the tree
+    assert CentreGrid(0.07).unmatched(points).tolist() == list(range(len(points)))

@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..core.obstacles import Circle, Region
 from ..loop.protocols import Task
@@ -178,7 +179,9 @@ class LidarBessel(PlannedBessel):
             return False
         spacing = self.spacing
         new: list[Region] = []
-        for (x, y), r in zip(centres.tolist(), radii.tolist(), strict=True):
+        # Most returns fall near a circle already on the map; only the rest are taken in turn.
+        fresh = self._centres.unmatched(centres)
+        for (x, y), r in zip(centres[fresh].tolist(), radii[fresh].tolist(), strict=True):
             if self._centres.near((x, y), spacing):
                 continue
             self._centres.add((x, y))
@@ -261,9 +264,15 @@ class CentreGrid:
     """The centres of the map's return circles, hashed by cells of the spacing's side, so that
     whether a centre stands within the spacing of a point is found among 9 cells."""
 
+    #: :meth:`unmatched` passes a point on whose nearest centre lies within the spacing less
+    #: this share of it: far beyond the rounding by which the tree's distance and ``hypot`` differ.
+    SURE = 1e-9
+
     def __init__(self, spacing: float) -> None:
         self.spacing = spacing
         self.cells: dict[tuple[int, int], list[tuple[float, float]]] = {}
+        self._added: list[tuple[float, float]] = []
+        self._tree: cKDTree | None = None
 
     def _cell(self, point: tuple[float, float]) -> tuple[int, int]:
         return math.floor(point[0] / self.spacing), math.floor(point[1] / self.spacing)
@@ -271,6 +280,19 @@ class CentreGrid:
     def add(self, point: tuple[float, float]) -> None:
         """Add the centre ``point`` ``(x, y)``, m, to its cell."""
         self.cells.setdefault(self._cell(point), []).append(point)
+        self._added.append(point)
+        self._tree = None
+
+    def unmatched(self, points: np.ndarray) -> np.ndarray:
+        """The indices of ``points (n, 2)`` (m) that :meth:`near` may find without a centre
+        within the spacing: all but those whose nearest centre is surely within it (a k-d tree's
+        distance below ``spacing (1 - SURE)``), in order; :meth:`near` decides the rest."""
+        if not self._added or not len(points):
+            return np.arange(len(points))
+        if self._tree is None:
+            self._tree = cKDTree(np.asarray(self._added))
+        nearest, _ = self._tree.query(points, distance_upper_bound=self.spacing)
+        return np.flatnonzero(nearest >= self.spacing * (1.0 - self.SURE))
 
     def near(self, point: tuple[float, float], distance: float) -> bool:
         """Whether a centre stands within ``distance`` (m, at most the spacing) of ``point``."""

@@ -60,23 +60,24 @@ def wall_key(wall: Wall) -> tuple[float, ...]:
     return (nx, ny, offset, wall.margin)
 
 
-def _outermost(circles: list[Circle]) -> list[Circle]:
-    """The circles of ``circles`` (no two equal) that lie inside no other one."""
-    if len(circles) < 2:
-        return circles
-    centres = np.array([(c.x, c.y) for c in circles], dtype=np.float64)
-    radii = np.array([c.radius for c in circles], dtype=np.float64)
-    inside = np.zeros(len(circles), dtype=bool)
-    for low in range(0, len(circles), _BLOCK):  # rows by blocks: no (n x n) array for big maps
-        rows = slice(low, low + _BLOCK)
+def _inside_any(
+    centres: np.ndarray, radii: np.ndarray, rows: np.ndarray, cols: np.ndarray
+) -> np.ndarray:
+    """For each circle of ``rows`` (indices into ``centres (n, 2)``, ``radii (n,)``), whether it
+    lies inside a circle of ``cols`` other than itself: ``|c_i - c_j| + r_i <= r_j``."""
+    inside = np.zeros(len(rows), dtype=bool)
+    if not len(rows) or not len(cols):
+        return inside
+    for low in range(0, len(rows), _BLOCK):  # rows by blocks: no (n x n) array for big maps
+        block = rows[low : low + _BLOCK]
         distance = np.hypot(
-            centres[rows, None, 0] - centres[None, :, 0],
-            centres[rows, None, 1] - centres[None, :, 1],
+            centres[block, None, 0] - centres[None, cols, 0],
+            centres[block, None, 1] - centres[None, cols, 1],
         )
-        within = distance + radii[rows, None] <= radii[None, :]
-        within[np.arange(within.shape[0]), np.arange(low, low + within.shape[0])] = False
-        inside[rows] = within.any(axis=1)
-    return [c for c, hidden in zip(circles, inside, strict=True) if not hidden]
+        within = distance + radii[block, None] <= radii[None, cols]
+        within &= block[:, None] != cols[None, :]
+        inside[low : low + len(block)] = within.any(axis=1)
+    return inside
 
 
 def _polygon_inside(polygon: Polygon, circle: Circle) -> bool:
@@ -89,22 +90,72 @@ def _polygon_inside(polygon: Polygon, circle: Circle) -> bool:
 def canonical_regions(regions: Iterable[Region]) -> tuple[Region, ...]:
     """The canonical writing of ``regions`` (see the module docstring): the same tuple for every
     writing of the same map, up to which of two exact duplicates is kept (the first given)."""
-    circles: dict[tuple[float, float, float], Circle] = {}
-    polygons: dict[tuple[float, ...], Polygon] = {}
-    walls: dict[tuple[float, ...], Wall] = {}
-    others: list[Region] = []
-    for region in regions:
-        if isinstance(region, Circle):
-            circles.setdefault((region.x, region.y, region.radius), region)
-        elif isinstance(region, Polygon):
-            polygons.setdefault(polygon_key(region), region)
-        elif isinstance(region, Wall):
-            walls.setdefault(wall_key(region), region)
-        elif not any(region is known for known in others):
-            others.append(region)
-    kept = _outermost(list(circles.values()))
-    kept.sort(key=lambda c: (c.x, c.y, c.radius))
-    shapes = [
-        p for key, p in sorted(polygons.items()) if not any(_polygon_inside(p, c) for c in kept)
-    ]
-    return (*kept, *shapes, *(w for _, w in sorted(walls.items())), *others)
+    return CanonicalMap(regions).regions
+
+
+class CanonicalMap:
+    """:func:`canonical_regions` of every region added so far, kept up to date as regions come.
+
+    A map that grows a few circles at a time (``bessel-lidar``'s, from its scans, hundreds of
+    circles) is made canonical from what each addition changes: the new circles are tested
+    against every circle, and only the circles still visible against the new ones.  A circle
+    once inside another stays inside (circles are only added), so the hidden ones are exactly
+    those the whole test would find, by the same comparisons.
+
+    Parameters
+    ----------
+    regions : iterable of Region
+        The first regions.
+    """
+
+    def __init__(self, regions: Iterable[Region] = ()) -> None:
+        self._keys: set[tuple[float, float, float]] = set()
+        self._circles: list[Circle] = []
+        self._centres = np.zeros((0, 2), dtype=np.float64)
+        self._radii = np.zeros(0, dtype=np.float64)
+        self._hidden = np.zeros(0, dtype=bool)
+        self._polygons: dict[tuple[float, ...], Polygon] = {}
+        self._walls: dict[tuple[float, ...], Wall] = {}
+        self._others: list[Region] = []
+        #: The canonical writing of every region added so far.
+        self.regions: tuple[Region, ...] = ()
+        self.add(regions)
+
+    def add(self, regions: Iterable[Region]) -> tuple[Region, ...]:
+        """Add ``regions`` and return the canonical writing of all of them (:attr:`regions`)."""
+        fresh: list[Circle] = []
+        for region in regions:
+            if isinstance(region, Circle):
+                key = (region.x, region.y, region.radius)
+                if key not in self._keys:
+                    self._keys.add(key)
+                    fresh.append(region)
+            elif isinstance(region, Polygon):
+                self._polygons.setdefault(polygon_key(region), region)
+            elif isinstance(region, Wall):
+                self._walls.setdefault(wall_key(region), region)
+            elif not any(region is known for known in self._others):
+                self._others.append(region)
+        if fresh:
+            old = len(self._circles)
+            self._circles.extend(fresh)
+            centres = np.concatenate([self._centres, [(c.x, c.y) for c in fresh]])
+            radii = np.concatenate([self._radii, [c.radius for c in fresh]])
+            hidden = np.concatenate([self._hidden, np.zeros(len(fresh), dtype=bool)])
+            every, new = np.arange(len(radii)), np.arange(old, len(radii))
+            hidden[old:] = _inside_any(centres, radii, new, every)
+            visible = np.flatnonzero(~hidden[:old])
+            hidden[visible] = _inside_any(centres, radii, visible, new)
+            self._centres, self._radii, self._hidden = centres, radii, hidden
+        kept = [
+            c for c, hidden in zip(self._circles, self._hidden.tolist(), strict=True) if not hidden
+        ]
+        kept.sort(key=lambda c: (c.x, c.y, c.radius))
+        shapes = [
+            p
+            for _, p in sorted(self._polygons.items())
+            if not any(_polygon_inside(p, c) for c in kept)
+        ]
+        walls = (w for _, w in sorted(self._walls.items()))
+        self.regions = (*kept, *shapes, *walls, *self._others)
+        return self.regions

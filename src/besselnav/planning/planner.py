@@ -44,7 +44,7 @@ from .. import _validation as check
 from ..core.basis import Basis, FloatArray, get_basis
 from ..core.obstacles import Region, RegionSet
 from ..core.switching import minimum_norm_solution
-from .canonical import canonical_regions
+from .canonical import CanonicalMap
 from .route import Route, resampled, route_path
 from .segment import Headings, Lattice, PackedMap, certify, evaluate, headings
 
@@ -182,6 +182,7 @@ class Planner:
     basis: Basis | str = "bessel"
     route: Route | None = field(default=None, init=False)
     _map: RegionSet = field(init=False, repr=False)
+    _canonical: CanonicalMap = field(init=False, repr=False)
     _packed: PackedMap = field(init=False, repr=False)
     _lattice: Lattice = field(init=False, repr=False)
 
@@ -196,7 +197,8 @@ class Planner:
         self.goal = check.finite_pair("goal", self.goal)
         # The map's one writing (.canonical): duplicates and nested circles dropped, the rest
         # in a fixed order, so that the plan does not depend on how the map was listed.
-        self._map = RegionSet(canonical_regions(self.regions))
+        self._canonical = CanonicalMap(self.regions)
+        self._map = RegionSet(self._canonical.regions)
         self._packed = PackedMap.of(self._map)
         self._lattice = Lattice.build(
             self.basis, self.terms, self.settings.smallest_theta0, LATTICE_PER_SIGN
@@ -216,7 +218,9 @@ class Planner:
         """Regions the map lacked: added, and the route dropped (the next plan routes again)."""
         assert self.regions is not None
         self.regions = (*self.regions, *regions)
-        self._map = RegionSet(canonical_regions(self.regions))
+        # Made canonical from what the new regions change (.canonical.CanonicalMap): the same
+        # writing as the whole map's, without testing hundreds of circles against each other.
+        self._map = RegionSet(self._canonical.add(regions))
         self._packed = PackedMap.of(self._map)
         self.route = None
 
