@@ -88,8 +88,9 @@ class LidarBessel(PlannedBessel):
     ) -> None:
         if "settings" not in options:
             options["settings"] = PlannerSettings(margin=margin)
-        # Its speed rule and margins were chosen on the paper's timing; the time-optimal one
-        # on a laser scan is not measured yet (docs/timing.md).
+        # On the time-optimal timing it reached the goal in fewer worlds (docs/timing.md, "What
+        # is not done yet": 7 and 11 of 15 against 13 and 14, stuck where its speed cap stopped
+        # it too close to what its scans then showed).
         options.setdefault("timing", "exponential")
         super().__init__(**options)  # type: ignore[arg-type]
         self.spacing = spacing
