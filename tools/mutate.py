@@ -132,6 +132,7 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_invariance.py::test_a_polygon_written_clockwise_is_the_same_polygon",
         "tests/test_degenerate.py::test_hundreds_of_regions_on_one_point_run_as_the_outermost_alone",
         "tests/test_reference_planning.py",
+        "tests/test_canonical_map.py",
     ),
 }
 
