@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from ..core.basis import FloatArray
 from ..core.obstacles import RegionSet, shrunk
 from ..core.statuses import BENCH_STATUSES
 from ..loop import (
@@ -114,7 +115,7 @@ def sensors_for(
     if sensing is not None and sensing.mode == "lidar":
         if case is None:
             raise ValueError("lidar sensing scans a case's world: give the case")
-        return lidar_sensors(sensing, limits, case)
+        return lidar_sensors(sensing, limits, case, plant)
     noisy = sensing is not None and not sensing.noise.zero
     if noisy and case is None:
         raise ValueError("noisy readings are seeded by the case: give the case")
@@ -145,14 +146,33 @@ def sensors_for(
     return sensors
 
 
-def lidar_sensors(sensing: SensingSettings, limits: Limits, case: Case) -> list[Sensor]:
+def lidar_sensors(
+    sensing: SensingSettings, limits: Limits, case: Case, plant: Plant | None = None
+) -> list[Sensor]:
     """The odometry, the scanner of the case's physical obstacles (its regions less the robot's
-    radius) and the readings built from them (:mod:`.sensing`), seeded by the case's index."""
+    radius) and the readings built from them (:mod:`.sensing`), seeded by the case's index.
+
+    On the physics ``plant`` the scan's exact ranges are MuJoCo's rays against the plant's own
+    geometry (:func:`besselnav.physics.laser.scanner_rays`) and the odometry's wheels are its
+    encoders (:class:`besselnav.physics.sensors.WheelIncrements`: the slip of the wheels drifts
+    it), under the same noises; the gyro still reads the true turn (the chassis's, slip included).
+    """
     scanner = sensing.scanner
+    rays: Callable[[float, float, float], FloatArray] | None = None
+    wheels = None
+    if plant is not None and getattr(plant, "name", "") == PHYSICS:
+        from ..physics.laser import scanner_rays
+        from ..physics.sensors import WheelIncrements
+
+        rays = scanner_rays(plant, scanner)  # type: ignore[arg-type]
+        wheels = WheelIncrements(plant)  # type: ignore[arg-type]
     physical = RegionSet(tuple(shrunk(r, limits.robot_radius) for r in case.world.regions))
+    odometry = OdometryReader(
+        sensing.odometry_noise, sensing.gyro, seed=case.index, as_pose=True, wheels=wheels
+    )
     return [
-        OdometryReader(sensing.odometry_noise, sensing.gyro, seed=case.index, as_pose=True),
-        LidarReader(scanner, seed=case.index, rate=limits.rate, world=physical),
+        odometry,
+        LidarReader(scanner, seed=case.index, rate=limits.rate, world=physical, rays=rays),
         ScanMapReader(scanner, limits.robot_radius, limits.sensing_range),
     ]
 

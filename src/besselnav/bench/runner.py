@@ -110,12 +110,6 @@ class BenchSettings:
                 f"the {self.plant} plant's robot touches the obstacles with its own body; a "
                 "footprint is judged on the kinematic plant",
             )
-        if self.sensing.mode == "lidar" and self.plant != "kinematic":
-            # The physics plant has its own encoders and ray-cast laser (besselnav.physics),
-            # which the lidar sensing does not read yet: a run would mix the two robots.
-            raise check.ParameterError(
-                "sensing", "lidar sensing runs on the kinematic plant only, for now"
-            )
         if not self.suites:
             raise check.ParameterError("suites", "name at least one suite")
         for name in self.controllers:

@@ -9,15 +9,22 @@
   robot has one; with ``as_pose`` it also writes the estimate as ``readings.pose``, so that a
   controller written for a known pose runs on the estimate, never the truth.
 
+On the physics plant both read the simulated hardware instead: the scan's exact ranges cast by
+MuJoCo against its geometry (``rays``), the wheels' travel from its encoders (``wheels``); the
+scanner's noise, the odometry's drift and the gyro's apply to them as to the kinematic ones.
+
 Their random numbers, like every sensor's, depend only on the seed and the sample.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
+from ..core.basis import FloatArray
 from ..core.lidar import LaserScanner, Scan
 from ..core.obstacles import RegionSet
 from ..core.odometry import (
@@ -29,6 +36,15 @@ from ..core.odometry import (
 )
 from ..core.sensors import SampleNoise
 from .readings import Pose3, Readings, Sample, arc
+
+
+class WheelSource(Protocol):
+    """The wheels' travel and turn since the last call, ``(ds, dtheta)`` (m, rad), counted from
+    :meth:`reset`: an :class:`OdometryReader`'s wheels other than what was sent."""
+
+    def reset(self) -> None: ...
+
+    def __call__(self) -> tuple[float, float]: ...
 
 
 def due(k: int, ratio: float) -> bool:
@@ -52,6 +68,11 @@ class LidarReader:
     world : RegionSet or None
         What it scans; None: the run's regions (``sample.world``).  The benchmark's regions are
         inflated by the robot's radius, so it gives the physical obstacles here.
+    rays : callable or None
+        ``rays(x, y, theta)``: the exact ranges (m, shape ``(beams,)``, ``inf`` beyond the
+        maximum range) from the robot's true pose, cast by something else than the scanner's own
+        geometry (the physics plant's: :func:`besselnav.physics.laser.scanner_rays`); ``world``
+        is then not read.  The scanner's noise, dropout and rate apply as they do to its own.
     """
 
     name = "scan"
@@ -62,10 +83,12 @@ class LidarReader:
         seed: int = 0,
         rate: float = 1.0,
         world: RegionSet | None = None,
+        rays: Callable[[float, float, float], FloatArray] | None = None,
     ) -> None:
         self.scanner = scanner or LaserScanner()
         self.seed = seed
         self.world = world
+        self.rays = rays
         self.ratio = 1.0 if self.scanner.rate is None else min(1.0, self.scanner.rate / rate)
         self.angles = self.scanner.angles()
         self.last: Scan | None = None
@@ -79,8 +102,11 @@ class LidarReader:
         samples (:func:`due`), else the last scan, which keeps the sample it was taken at."""
         if due(sample.k, self.ratio):
             scanner = self.scanner
-            world = sample.world if self.world is None else self.world
-            exact = scanner.true_ranges(world, sample.x, sample.y, sample.theta)
+            if self.rays is not None:
+                exact = self.rays(sample.x, sample.y, sample.theta)
+            else:
+                world = sample.world if self.world is None else self.world
+                exact = scanner.true_ranges(world, sample.x, sample.y, sample.theta)
             ranges = scanner.read(exact, *scanner.draws(self.seed, sample.k))
             self.last = Scan(sample.k, self.angles, ranges, scanner.offset, scanner.max_range)
         readings.scan = self.last
@@ -101,6 +127,11 @@ class OdometryReader:
     seed : int
     as_pose : bool
         Also write the estimate as ``readings.pose`` (the benchmark's robots without an oracle).
+    wheels : WheelSource or None
+        Where the wheels' travel and turn of each period come from: None, what was sent (the
+        kinematic plant's wheels turn as told); on the physics plant its encoders
+        (:class:`besselnav.physics.sensors.WheelIncrements`: a wheel that slips turns without
+        moving the robot).  ``noise`` and ``gyro`` apply to them as to the sent ones.
     """
 
     name = "odometry"
@@ -111,8 +142,10 @@ class OdometryReader:
         gyro: Gyro | None = None,
         seed: int = 0,
         as_pose: bool = False,
+        wheels: WheelSource | None = None,
     ) -> None:
         self.noise = None if noise is None or noise.ideal else noise
+        self.wheels = wheels
         self.gyro = gyro
         self.as_pose = as_pose
         self.translation = SampleNoise(seed, ODOMETRY_TRANSLATION_STREAM)
@@ -127,6 +160,8 @@ class OdometryReader:
         self.pose = start
         self._true_theta = start[2]
         self._first = True
+        if self.wheels is not None:
+            self.wheels.reset()
 
     def read(self, sample: Sample, readings: Readings) -> None:
         """Write the estimate (m, m, rad) as ``readings.odometry`` (and ``readings.pose`` with
@@ -144,8 +179,11 @@ class OdometryReader:
 
     def _advance(self, sample: Sample, period: float) -> Pose3:
         x, y, theta = self.pose
-        sent = sample.sent
-        ds, dtheta = sent.v * period, sent.omega * period
+        if self.wheels is not None:
+            ds, dtheta = self.wheels()
+        else:
+            sent = sample.sent
+            ds, dtheta = sent.v * period, sent.omega * period
         # The period that ended at sample k was driven after sample k - 1: its draws are k - 1's.
         k = sample.k - 1
         if self.noise is not None:
@@ -198,4 +236,11 @@ def nearest_return(scan: Scan, robot_radius: float) -> float:
     return float(np.min(np.hypot(mx + r * np.cos(a), my + r * np.sin(a)))) - robot_radius
 
 
-__all__ = ["LidarReader", "NearestReturnReader", "OdometryReader", "due", "nearest_return"]
+__all__ = [
+    "LidarReader",
+    "NearestReturnReader",
+    "OdometryReader",
+    "WheelSource",
+    "due",
+    "nearest_return",
+]

@@ -17,12 +17,14 @@ cylinder).  No noise of its own.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import _validation as check
-from ..core.lidar import Scan
+from ..core.lidar import LaserScanner, Scan
 from ..loop.sensors import Pose3, Readings, Sample
 from .plant import MujocoPlant
 from .world import OBSTACLE_GROUP
@@ -44,6 +46,10 @@ class RayLaser:
         The scanner's height above the ground, m (the Jackal's deck, the Burger's laser).
     offset : float
         How far ahead of the pose's point the scanner sits, m.
+    angles : array_like or None
+        The beams' angles in the robot's frame, rad, shape ``(beams,)``, instead of the even
+        spread over ``fov`` (a :class:`besselnav.core.lidar.LaserScanner`'s own, its mounting yaw
+        included: :func:`scanner_rays`).
     """
 
     name = "scan"
@@ -56,6 +62,7 @@ class RayLaser:
         max_range: float = 10.0,
         height: float = 0.25,
         offset: float = 0.0,
+        angles: ArrayLike | None = None,
     ) -> None:
         self.plant = plant
         self.beams = check.integer_at_least("beams", beams, 1)
@@ -68,6 +75,13 @@ class RayLaser:
         full = fov >= 2.0 * math.pi - 1e-12
         step = fov / self.beams if full else (fov / (self.beams - 1) if self.beams > 1 else 0.0)
         self.angles = -0.5 * fov + step * np.arange(self.beams, dtype=np.float64)
+        if angles is not None:
+            given = np.asarray(angles, dtype=np.float64)
+            if given.shape != (self.beams,) or not np.isfinite(given).all():
+                raise check.ParameterError(
+                    "angles", f"must be {self.beams} finite angles, got shape {given.shape}"
+                )
+            self.angles = given
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[OBSTACLE_GROUP] = 1
         self._ids = np.empty(self.beams, dtype=np.int32)
@@ -109,4 +123,26 @@ class RayLaser:
         readings.scan = Scan(sample.k, self.angles, ranges, (self.offset, 0.0), self.max_range)
 
 
-__all__ = ["RayLaser"]
+def scanner_rays(
+    plant: MujocoPlant, scanner: LaserScanner, height: float = 0.25
+) -> Callable[[float, float, float], np.ndarray[Any, np.dtype[np.float64]]]:
+    """The exact ranges of ``scanner``'s beams (its angles, mounting offset and yaw, maximum
+    range) from a robot at ``(x, y, theta)`` (m, m, rad), cast by MuJoCo against ``plant``'s
+    obstacles at ``height`` (m) above the ground: what a
+    :class:`besselnav.loop.onboard.LidarReader` on the physics plant reads before its noise."""
+    laser = RayLaser(
+        plant,
+        beams=scanner.beams,
+        max_range=scanner.max_range,
+        height=height,
+        angles=scanner.angles(),
+    )
+
+    def ranges(x: float, y: float, theta: float) -> np.ndarray[Any, np.dtype[np.float64]]:
+        ox, oy = scanner.origin(x, y, theta)
+        return laser.ranges((ox, oy, theta))
+
+    return ranges
+
+
+__all__ = ["RayLaser", "scanner_rays"]

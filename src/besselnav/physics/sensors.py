@@ -32,6 +32,29 @@ from ..loop.sensors import Pose3, PositionReader, Readings, Sample, arc
 from .plant import MujocoPlant
 
 
+class WheelIncrements:
+    """The travel and turn of ``plant``'s wheels since the last call, from its encoders: each
+    side's angle increment times the wheel radius, ``ds = r (dl + dr) / 2`` and
+    ``dtheta = r (dr - dl) / b`` on the robot's effective track ``b``."""
+
+    def __init__(self, plant: MujocoPlant) -> None:
+        self.plant = plant
+        self._angles = (0.0, 0.0)
+
+    def reset(self) -> None:
+        """Count from the encoders' angles now."""
+        self._angles = self.plant.encoders
+
+    def __call__(self) -> tuple[float, float]:
+        """``(ds, dtheta)``, m and rad, since the last call (or :meth:`reset`)."""
+        left, right = self.plant.encoders
+        d_left, d_right = left - self._angles[0], right - self._angles[1]
+        self._angles = (left, right)
+        robot = self.plant.robot
+        r, b = robot.wheel_radius, robot.effective_track
+        return r * 0.5 * (d_left + d_right), r * (d_right - d_left) / b
+
+
 class WheelOdometry:
     """The pose integrated from the wheel encoders of ``plant`` (module docstring)."""
 
@@ -40,25 +63,19 @@ class WheelOdometry:
     def __init__(self, plant: MujocoPlant) -> None:
         self.plant = plant
         self.pose: Pose3 = (0.0, 0.0, 0.0)
-        self._angles = (0.0, 0.0)
+        self._wheels = WheelIncrements(plant)
 
     def reset(self, start: Pose3) -> None:
         """Start the estimate at ``start`` (m, m, rad) and the encoders' count from their angles
         now."""
         self.pose = start
-        self._angles = self.plant.encoders
+        self._wheels.reset()
 
     def read(self, sample: Sample, readings: Readings) -> None:
         """Write ``readings.odometry`` (m, m, rad): the estimate moved along the arc of the
         encoders' increments since the last reading (the model's wheel radius and effective
         track)."""
-        left, right = self.plant.encoders
-        d_left, d_right = left - self._angles[0], right - self._angles[1]
-        self._angles = (left, right)
-        robot = self.plant.robot
-        r, b = robot.wheel_radius, robot.effective_track
-        distance = r * 0.5 * (d_left + d_right)
-        turn = r * (d_right - d_left) / b
+        distance, turn = self._wheels()
         x, y, theta = self.pose
         # The arc of the period's increments: speeds distance / T and turn / T over T.
         self.pose = arc(x, y, theta, distance, turn, 1.0)
@@ -124,4 +141,4 @@ class OdometryPosition(PositionReader):
             readings.position = (float(mx[0]), float(my[0]))
 
 
-__all__ = ["Gyro", "OdometryPosition", "WheelOdometry"]
+__all__ = ["Gyro", "OdometryPosition", "WheelIncrements", "WheelOdometry"]
