@@ -21,7 +21,9 @@ route).  :func:`canonical_regions` gives the one writing both use:
   given (nothing is known of its geometry).
 
 The regions returned are the objects given (none is rebuilt), so a caller can still ask whether
-a region it meets is on the map by identity.
+a region it meets is on the map by identity.  :class:`CanonicalMap` keeps the writing of a map
+that grows (the planner's, as ``bessel-lidar``'s scans add circles), from what each addition
+changes; :func:`canonical_regions` is its writing of one listing.
 """
 
 from __future__ import annotations
