@@ -109,6 +109,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     "planning/_kernel.py": _PLANNING,
     "planning/planner.py": (
         *_PLANNING,
+        "tests/test_reference_planner.py",
         "tests/test_degenerate.py::test_a_start_on_the_goal_turns_there_and_converges",
         "tests/test_invariance.py::test_the_clutter_example_is_planned_the_same_however_it_is_written",
         "tests/test_invariance.py::test_a_polygon_written_as_two_that_touch_is_the_same_region",

@@ -12,17 +12,25 @@ Given the map (regions already grown by the robot's radius), the goal and the co
    ``targets`` samples within ``lookahead`` m of the robot's place on it, the farthest first; the
    goal itself when in reach) with via heading ``psi = heading - theta0`` and every ``C`` of the
    fit's family ``C = P X0 + d Z z`` (:mod:`.segment`; ``d`` the distance to ``q``) for ``z`` on
-   ``null_grid``.  ``theta0`` comes first from the direct relation: a segment is direct when its
-   start, in the via-pose's frame, has ``y / x ~ (3/4) theta0`` (to leading order ``X ~ C1
-   [theta^3/2, 3 theta^4/8]``), i.e. when the heading is off the bearing of ``q`` by
-   ``theta0 / 4``: so ``theta0 = 4 (bearing offset)`` times each of ``direct_factors``; then
-   ``+-theta0_grid`` (turns).  Each is snapped to the planner's lattice of ``theta0`` values,
-   whose grids are computed once (:class:`.segment.Lattice`).  A goal with a heading fixes
-   ``psi`` for the last segment.  The cost is the predicted path length plus ``(1 + hop_cost /
-   lookahead) r(q)``; candidates are screened in cost order and the first certified by
-   ``margin`` is taken (if the screening's bound certifies none, up to ``refine`` whose samples
-   kept the margin go to the certified search, in cost order).  Ties go to the earlier candidate
-   in a fixed order, so the same inputs give the same plan.
+   ``null_grid`` (each of the ``N - 2`` coordinates; default -0.5, 0, 0.5).  ``theta0`` comes
+   first from the direct relation: a segment is direct when its start, in the via-pose's frame,
+   has ``y / x ~ (3/4) theta0`` (to leading order ``X ~ C1 [theta^3/2, 3 theta^4/8]``), i.e. when
+   the heading is off the bearing of ``q`` by ``theta0 / 4``: so ``theta0 = 4 (bearing offset)``
+   times each of ``direct_factors`` (default 1, 0.7, 1.4, 0.45, 2; a value beyond pi dropped,
+   one below ``smallest_theta0`` raised to it with its sign, and for an offset below
+   ``smallest_theta0``, the robot heading at ``q``, the first value's opposite too: it may turn
+   either way); then ``+-theta0_grid`` (turns; default 0.3, 0.7, 1.2, 1.8, 2.6 rad).  Each is
+   snapped to the planner's lattice of ``theta0`` values, whose grids are computed once
+   (:class:`.segment.Lattice`).  A goal with a heading fixes ``psi`` for the last segment.  The
+   cost is the predicted path length plus ``(1 + hop_cost / lookahead) r(q)``; candidates are
+   screened in cost order and the first certified by ``margin`` is taken (if the screening's
+   bound certifies none, up to ``refine`` whose samples kept the margin go to the certified
+   search, in cost order).  Ties go to the earlier candidate in a fixed order (targets farthest
+   first, then the lattice's order, then ``z``'s), so the same inputs give the same plan.  The
+   margin is at most half the start's clearance (no segment from a start on a region's
+   boundary); if no candidate beyond the robot's progress is certified, the route is planned
+   again from the robot's place (it has left the route: a fallback, a drift) and searched from
+   its start.
 3. **Hand-over.**  A segment to an intermediate target is left, and the next one planned from the
    robot's pose, once the path left to the via-pose is ``handover`` m (or half the segment, if
    shorter): at the heading ``theta_h`` where the predicted remaining length reaches it.  The last
@@ -81,16 +89,18 @@ class PlannerSettings:
     hop_cost : float
         Added to each segment's cost (m), so that one direct hop is preferred to several.
     detour : float
-        Candidates longer than this many times the distance to their target (plus
-        ``handover``) are not taken: the screening then needs only the circles within that
-        ellipse around start and target.
+        Candidates whose *extent* (the screening's upper bound of ``|p - start| + |p - q|``
+        along the path, at least that sum's largest value and, near a fast start, above the
+        path's length) exceeds this many times the distance to their target, plus ``handover``,
+        are not taken: the screening then needs only the circles within that ellipse, grown by
+        twice the margin, around start and target.
     refine : int
         Candidates in cost order given to the certified search when the screening bound alone
-        does not certify them.
+        does not certify them (default 24).
     smallest_theta0 : float
         Least ``|theta0|`` (rad): near 0 the fit's ``C`` grows like ``theta0^-3``.
     direct_factors : tuple of float
-        Multiples of the direct ``theta0`` tried first.
+        Multiples of the direct ``theta0`` tried first (each ``> 0``; none: the grid alone).
     null_grid : tuple of float
         Null-space coordinates tried per dimension (units of the start-to-target distance).
     theta0_grid : tuple of float
@@ -128,6 +138,10 @@ class PlannerSettings:
             raise check.ParameterError("theta0_grid", "must be a non-empty list of values > 0")
         if not self.null_grid:
             raise check.ParameterError("null_grid", "must be a non-empty list")
+        if any(f <= 0.0 for f in self.direct_factors):
+            raise check.ParameterError(
+                "direct_factors", "must be values > 0 (the list may be empty)"
+            )
 
 
 @dataclass(frozen=True)
@@ -138,7 +152,10 @@ class Segment:
     start, ``coefficients`` its ``C`` (in the via-pose's frame), ``null`` the null-space
     coordinates ``z`` it was chosen at, ``length`` its predicted path length to the via-pose,
     ``top_speed`` its largest ``|w| = |u1 / a|`` (m), ``handover`` the ``|theta|`` at which it
-    hands over (0: never, the last segment), ``bound`` the certified lowest clearance (m),
+    hands over (0: never, the last segment), ``bound`` the certified lowest clearance (m) from
+    the regions the screening read (the circles within the target's ellipse of
+    :attr:`PlannerSettings.detour` and every other region; ``inf`` if there were none), or the
+    margin when the certified search decided,
     ``final`` whether the via-pose is the goal, ``progress`` the route length up to the target
     and ``seconds`` the planning time.
     """
@@ -241,7 +258,9 @@ class Planner:
 
     def plan(self, pose: tuple[float, float, float], progress: float = 0.0) -> Segment | None:
         """The best certified segment from ``pose`` (m, m, rad) to a target beyond ``progress``
-        (route length already covered, m), or None if no candidate is certified."""
+        (route length already covered, m), or None if no candidate is certified (then, for
+        ``progress > 0``, none of a route planned again from ``pose`` either; see the module
+        docstring)."""
         started = time.perf_counter()
         if self.route is None and self.plan_route((pose[0], pose[1])) is None:
             return None
@@ -267,6 +286,8 @@ class Planner:
         index = np.flatnonzero(ahead)
         if index.size == 0:
             index = np.array([len(route.along) - 1])
+        if s.targets == 1:
+            index = index[-1:]  # the farthest alone (the spread below would keep the nearest)
         if index.size > s.targets:
             pick = np.unique(np.round(np.linspace(0, index.size - 1, s.targets)).astype(int))
             index = index[pick]
@@ -412,7 +433,7 @@ class Planner:
                 value = math.copysign(smallest, value if value else 1.0)
             if abs(value) <= math.pi:
                 out.append(value)
-        if abs(offset) < smallest:
+        if abs(offset) < smallest and out:  # none when every factor's value is beyond pi
             out.append(-out[0])
         out += [sign * t for t in self.settings.theta0_grid for sign in (1.0, -1.0)]
         return out
