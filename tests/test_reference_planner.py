@@ -37,6 +37,12 @@ def _wrap(angle: float) -> float:
     return math.remainder(angle, 2.0 * math.pi)
 
 
+def _values(theta0: list[float]) -> list[float]:
+    """The distinct values of ``theta0`` (to 1e-12 rad), sorted: what the planner makes of the
+    list (a set of lattice values)."""
+    return sorted({round(t, 12) for t in theta0})
+
+
 def _documented_theta0(
     heading: float, start: np.ndarray, target: np.ndarray, settings: PlannerSettings
 ) -> list[float]:
@@ -173,15 +179,15 @@ def test_the_theta0_tried_are_four_times_the_bearing_offset_by_each_factor_then_
     rel = -2.0 * np.array([math.cos(bearing), math.sin(bearing)])  # start less target
     for off, direct in expected.items():
         tried = planner._offsets(bearing + off, rel, final=False)
-        assert sorted(tried) == pytest.approx(sorted(direct + grid), abs=1e-12), off
+        assert _values(tried) == pytest.approx(_values(direct + grid), abs=1e-12), off
     # Exactly at the target's bearing (0 here, so that the offset is 0 to the bit): +0.05 and,
     # its opposite, -0.05.
     tried = planner._offsets(0.0, np.array([-2.0, 0.0]), final=False)
-    assert sorted(tried) == pytest.approx(sorted([0.05] * 5 + [-0.05] + grid), abs=1e-12)
+    assert _values(tried) == pytest.approx(_values([0.05, -0.05, *grid]), abs=1e-12)
     # Another relation's factors, not their own reciprocals: 4 off f, not 4 off / f.
     settings = PlannerSettings(direct_factors=(0.5, 3.0), theta0_grid=(1.0,))
     tried = Planner(FAR_AWAY, (5.0, 5.0), settings=settings)._offsets(bearing + 0.1, rel, False)
-    assert sorted(tried) == pytest.approx([-1.0, 0.2, 1.0, 1.2], abs=1e-12)
+    assert _values(tried) == pytest.approx([-1.0, 0.2, 1.0, 1.2], abs=1e-12)
 
 
 def test_the_search_s_other_documented_defaults() -> None:
@@ -332,22 +338,21 @@ def test_a_start_on_a_region_s_boundary_gets_no_segment() -> None:
 
 def test_a_robot_off_its_route_is_routed_again_from_where_it_is() -> None:
     # A barrier of circles across x = 1; the route was planned from (0, 2.5), round its top.  The
-    # robot is now at (0, 0), behind the barrier, and the progress it claims leaves only the
-    # route's last 0.6 m ahead, beyond the barrier: no segment reaches them.  The plan is then
-    # the one from a route planned afresh from its pose (progress 0), as a new planner's (x, y
-    # and heading all different, so that the route starts at the robot's x and y).
+    # robot is now at (0, -0.3), behind the barrier, 0.5 m along by the progress it claims: no
+    # target of that route (0.5 to 1.5 m along it, near its start) gives a certified segment.
+    # The plan is then the one from a route planned afresh from its pose (progress 0), as a new
+    # planner's (x, y and heading all different, so that the route starts at its x and y).
     barrier = tuple(Circle(1.0, y, 0.25) for y in (-1.2, -0.8, -0.4, 0.0, 0.4, 0.8, 1.2))
     settings = PlannerSettings(lookahead=1.0)
     planner = Planner(barrier, (2.5, 0.0), settings=settings)
-    route = planner.plan_route((0.0, 2.5))
-    assert route is not None
+    assert planner.plan_route((0.0, 2.5)) is not None
     pose = (0.0, -0.3, 0.2)
-    segment = planner.plan(pose, progress=route.length - 0.6)
+    segment = planner.plan(pose, progress=0.5)
     fresh = Planner(barrier, (2.5, 0.0), settings=settings).plan(pose)
     assert segment is not None and fresh is not None
     assert planner.route is not None and tuple(planner.route.points[0]) == (0.0, -0.3)
     assert (segment.via, segment.theta0, segment.null) == (fresh.via, fresh.theta0, fresh.null)
-    assert segment.progress == fresh.progress < 1.0  # a target of the new route's first metre
+    assert segment.progress == fresh.progress < 0.5  # of the new route, not beyond 0.5 m
 
 
 def test_one_target_a_plan_is_the_farthest_within_the_lookahead() -> None:
@@ -380,7 +385,7 @@ def test_heading_at_the_target_with_no_direct_value_tries_the_grid_alone() -> No
     for factors in ((), (100.0,)):
         settings = PlannerSettings(direct_factors=factors, theta0_grid=(0.7, 1.2))
         planner = Planner(FAR_AWAY, (2.0, 0.0), settings=settings)
-        assert sorted(planner._offsets(0.01, rel, final=False)) == [-1.2, -0.7, 0.7, 1.2]
+        assert _values(planner._offsets(0.01, rel, final=False)) == [-1.2, -0.7, 0.7, 1.2]
         assert planner.plan((0.0, 0.0, 0.01)) is not None
 
 
@@ -435,3 +440,14 @@ def test_a_hand_over_shorter_than_any_step_is_at_the_grid_s_last_heading() -> No
     segment = Planner(FAR_AWAY, (5.0, 0.0), settings=settings).plan((0.0, 0.0, 0.3))
     assert segment is not None and not segment.final
     assert segment.handover == pytest.approx(abs(segment.theta0) * math.exp(-SCREEN_SPAN))
+
+
+def test_a_target_where_the_robot_already_is_is_not_planned_to() -> None:
+    # The robot on the route's first sample (0.25 m along, one of its targets at progress 0): a
+    # segment to it would be no segment at all (C = 0, length 0) and make no progress.
+    planner = Planner(FAR_AWAY, (3.0, 0.0))
+    route = planner.plan_route((0.0, 0.0))
+    assert route is not None and tuple(route.points[1]) == (0.25, 0.0)
+    for heading in (0.0, 1.0, math.pi):
+        segment = planner.plan((0.25, 0.0, heading))
+        assert segment is not None and segment.via[:2] != (0.25, 0.0) and segment.length > 0.1
