@@ -503,9 +503,9 @@ def test_the_last_segment_arrives_at_the_goal_s_heading_turning_the_short_way() 
 
 def test_a_segment_s_clearance_is_its_lowest_over_dense_samples() -> None:
     # Exact for circles and walls; for a polygon the distance between segments less its margin
-    # (the docstring): a segment into the polygon's body counts -margin, one with an end inside
-    # it -inf.  Against the regions' own clearance at 4,001 points of each segment (their lowest
-    # within half a step of the segment's), the polygon's held at -margin inside its body.
+    # (the docstring); a segment into the polygon's body (an end inside it, or through it)
+    # counts -inf.  Against the regions' own clearance at 4,001 points of each segment (their
+    # lowest within half a step of the segment's).
     polygon = Polygon([(0.0, 0.0), (2.0, 0.0), (2.5, 1.5), (0.5, 1.0)], 0.1)
     others = (Circle(-1.0, 2.0, 0.4), Circle(3.0, -1.0, 0.6), Wall((0.0, -3.0), (0.0, 1.0)))
     world = RegionMap((*others, polygon))
@@ -517,13 +517,14 @@ def test_a_segment_s_clearance_is_its_lowest_over_dense_samples() -> None:
     a[2], b[2] = (-3.0, 0.5), (1.2, 0.6)  # from outside in
     lowest = segment_clearance(world, a, b)
     points = a[None] + np.linspace(0.0, 1.0, 4_001)[:, None, None] * (b - a)[None]
-    held = np.maximum(polygon.clearance(points), -polygon.margin)
-    dense = np.minimum(RegionSet(others).clearance(points), held).min(axis=0)
+    dense = np.minimum(RegionSet(others).clearance(points), polygon.clearance(points)).min(axis=0)
     half_step = 0.5 * np.hypot(*(b - a).T) / 4_000
-    inside = (polygon.clearance(a) < -0.1) | (polygon.clearance(b) < -0.1)
-    assert inside[1] and inside[2] and inside.sum() < 10
-    assert np.all(lowest[inside] == -np.inf)
-    assert np.any(dense[~inside] == -0.1)  # some segments cross the body, ends outside
+    ends_inside = (polygon.clearance(a) < -0.1) | (polygon.clearance(b) < -0.1)
+    inside = polygon.clearance(points).min(axis=0) < -0.1 - 1e-9
+    assert inside[1] and inside[2] and inside.sum() < 20
+    assert np.any(inside & ~ends_inside)  # some segments cross the body, ends outside
+    assert np.all((lowest == -np.inf) == inside)
+    assert np.any(dense[~inside] < -0.05)  # and some its margin only
     # The first passes 0.2 / |(2, 0.2)| m from the circle's centre, by hand.
     assert lowest[0] == pytest.approx(0.2 / math.hypot(2.0, 0.2) - 0.4, abs=1e-12)
     assert np.all(lowest[~inside] <= dense[~inside] + 1e-12)

@@ -115,6 +115,7 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_invariance.py::test_a_tie_between_two_routes_goes_to_the_one_passing_on_the_right",
     ),
     "planning/visibility.py": (
+        "tests/test_reference_visibility.py",
         "tests/test_bench_shortest.py",
         "tests/test_reference_planning.py::test_a_segment_s_clearance_is_its_lowest_over_dense_samples",
         "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",

@@ -10,9 +10,10 @@ graph gives the exact length (up to rounding); :func:`shortest_path` also says w
 are not connected.
 
 Free is decided exactly for circles (the distance from a circle's centre to a segment; the arcs of
-a circle's boundary covered by another circle are intervals of angle) and polygons (segment to
-segment distances), and for arcs against polygons and walls by sampling at 2 mm with the 1-Lipschitz
-bound of the clearance.  A tolerance of 1e-9 m lets paths touch boundaries.
+a disc's boundary covered by a circle are intervals of angle) and polygons (segment to segment
+distances, and whether a segment passes through the body, which alone decides for a polygon
+without a margin), and for arcs against polygons and walls by sampling at 2 mm with the
+1-Lipschitz bound of the clearance.  A tolerance of 1e-9 m lets paths touch boundaries.
 """
 
 from __future__ import annotations
@@ -170,6 +171,36 @@ def _segments_meet(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -
     return np.asarray((d1 * d2 < 0) & (d3 * d4 < 0))
 
 
+def _enters_body(polygon: Polygon, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
+    """Whether each segment ``[a_i, b_i]`` passes through the inside of ``polygon``'s body (not
+    its margin) deeper than :data:`TOLERANCE`.
+
+    Between two consecutive points where a segment meets the body's boundary it lies wholly
+    inside or wholly outside (or along an edge), so the middles of those pieces decide.  The
+    points are among the segment's ends, the vertices' projections on it and its crossings with
+    the edges' lines; a superset does no harm (more pieces, each still decided by its middle).
+    Needed without a margin: a segment from corner to corner across the body, or through it,
+    is at distance 0 from the edges, the clearance of a segment that touches them from outside.
+    """
+    v0 = np.asarray(polygon.vertices, dtype=float)
+    edge = np.roll(v0, -1, axis=0) - v0
+    ab = b - a
+    to_vertex = v0[None] - a[:, None, :]  # (m, k, 2)
+
+    def cross(p: FloatArray, q: FloatArray) -> FloatArray:
+        return np.asarray(p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0])
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        projection = np.einsum("mkc,mc->mk", to_vertex, ab) / np.einsum("mc,mc->m", ab, ab)[:, None]
+        crossing = cross(edge[None], to_vertex) / cross(edge[None], ab[:, None, :])
+    ends = np.broadcast_to(np.array([0.0, 1.0]), (len(a), 2))
+    t = np.concatenate([ends, projection, crossing], axis=1)
+    t = np.sort(np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0), axis=1)
+    middle = 0.5 * (t[:, 1:] + t[:, :-1])
+    points = a[:, None, :] + middle[..., None] * ab[:, None, :]
+    return np.asarray((polygon.clearance(points) < -polygon.margin - TOLERANCE).any(axis=1))
+
+
 def segments_free(world: Obstacles, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
     """Whether each segment ``[a_i, b_i]`` keeps clear of every region (to :data:`TOLERANCE`)."""
     # numba loads only when a segment is tested: the CLI's parser imports this module (through
@@ -189,8 +220,11 @@ def segments_free(world: Obstacles, a: FloatArray, b: FloatArray) -> NDArray[np.
 def segment_clearance(world: Obstacles, a: FloatArray, b: FloatArray) -> FloatArray:
     """Lowest clearance (m) along each segment ``[a_i, b_i]`` to the world's regions, shape (m,).
 
-    Exact for circles, polygons and walls (the clearance to a half-plane is linear along a
-    segment, to a polygon the distance between segments less the margin).
+    Exact for circles, walls and the polygons a segment keeps out of (the clearance to a
+    half-plane is linear along a segment, to a polygon the distance between segments less the
+    margin); ``-inf`` for a segment that enters a polygon's body (an end inside it, or a piece
+    between two of the points where it meets the edges deeper inside than :data:`TOLERANCE`),
+    whose clearance there is below ``-margin`` and not computed.
     """
     centres, radii = world.circles
     lowest = np.full(len(a), np.inf)
@@ -216,7 +250,7 @@ def segment_clearance(world: Obstacles, a: FloatArray, b: FloatArray) -> FloatAr
             crossing = _segments_meet(a[:, None, :], b[:, None, :], v0[None], v1[None]).any(axis=1)
             distance = np.where(crossing, 0.0, np.minimum(ends, corners))
             inside = (region.clearance(a) < -region.margin) | (region.clearance(b) < -region.margin)
-            distance = np.where(inside, -np.inf, distance)
+            distance = np.where(inside | _enters_body(region, a, b), -np.inf, distance)
             lowest = np.minimum(lowest, distance - region.margin)
     return lowest
 
@@ -224,7 +258,7 @@ def segment_clearance(world: Obstacles, a: FloatArray, b: FloatArray) -> FloatAr
 def _blocked_intervals(
     centres: FloatArray, radii: FloatArray, i: int
 ) -> tuple[FloatArray, FloatArray, bool]:
-    """Angles ``(middle, half_width)`` of circle ``i``'s boundary covered by the other circles,
+    """Angles ``(middle, half_width)`` of disc ``i``'s boundary covered by the other discs,
     and whether the whole boundary is covered."""
     d = centres - centres[i]
     distance = np.hypot(d[:, 0], d[:, 1])
@@ -345,18 +379,18 @@ def shortest_path(
         hi = np.append(angle[1:], angle[0] + 2 * math.pi)
         if disc < circle_count:
             middle, half, covered = _blocked_intervals(*world.circles, int(disc))
-            if covered:
-                continue
-            ok = _arc_free_of_circles(lo, hi, middle, half)
-        else:  # a polygon's corner: its own polygon bounds the arc, checked with the others
-            ok = np.ones(len(lo), dtype=bool)
+        else:
+            # A polygon's corner: the circles cover intervals of its boundary as they do a
+            # circle's (its own polygon bounds the arc, checked with the others below).
             centres_c, radii_c = world.circles
-            if len(radii_c):
-                for q in range(len(lo)):
-                    arc = np.linspace(lo[q], hi[q], 16)
-                    pts = points[disc] + sizes[disc] * np.stack([np.cos(arc), np.sin(arc)], 1)
-                    d = np.hypot(*(pts[:, None, :] - centres_c[None]).transpose(2, 0, 1))
-                    ok[q] = bool((d - radii_c).min() >= -TOLERANCE)
+            middle, half, covered = _blocked_intervals(
+                np.vstack([centres_c, points[disc][None]]),
+                np.append(radii_c, sizes[disc]),
+                len(radii_c),
+            )
+        if covered:
+            continue
+        ok = _arc_free_of_circles(lo, hi, middle, half)
         # Only the polygons and walls that reach into the disc can cover part of its boundary.
         near = [r for r in others if float(r.clearance(points[disc])) < sizes[disc] + TOLERANCE]
         for k in map(int, np.flatnonzero(ok)):

@@ -1,0 +1,232 @@
+"""The shortest route among overlapping regions (planning/visibility.py) against an independent
+reference: the exact shortest path among polygons that bracket the regions.
+
+Every region is written twice as polygons, one inside it and one containing it: a circle as the
+regular ``N``-gon inscribed in it and the one circumscribed about it; a polygon grown by a margin
+as the union over the triangles of its body of the convex hull of those ``N``-gons about the
+triangle's corners (the Minkowski sum of a triangle and a disc is the hull of the discs at its
+corners); a wall as its half-plane cut to a large box.  A path that avoids the outer polygons
+avoids the regions, and one that avoids the regions avoids the inner polygons, so the true
+shortest length lies between the two polygons' shortest lengths.  Those are exact: among
+polygons a shortest path bends only at obstacle corners that are convex, along lines that
+support the obstacle at both ends (Lozano-Perez and Wesley's visibility graph); GEOS (shapely)
+decides which of those lines keep out of the obstacles' interior, scipy's Dijkstra the rest.
+The bracket is ``O(r theta (pi / N)^2)`` wide for an arc of angle ``theta`` on a disc of radius
+``r``: about a millimetre here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from besselnav.core.obstacles import Circle, Polygon, Region, RegionSet, Wall
+from besselnav.planning.visibility import RegionMap, ShortestPath, shortest_path
+from helpers import random_cases
+
+#: Sides of the polygons that bracket each disc.
+N = 96
+#: Half-size (m) of the box the reference's free space is cut from (walls are half-planes).
+BOX = 40.0
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+
+
+def _ngon(x: float, y: float, radius: float) -> NDArray[np.float64]:
+    angles = 2 * math.pi * np.arange(N) / N
+    return np.stack([x + radius * np.cos(angles), y + radius * np.sin(angles)], axis=1)
+
+
+def _polygons(regions: tuple[Region, ...], outer: bool) -> shapely.Geometry:
+    """The union of polygons inside (``outer`` False) or containing (True) the regions."""
+    # The inscribed N-gon's sides lie at r cos(pi / N) from the centre: the circumscribed one's
+    # vertices are at r / cos(pi / N).
+    scale = 1.0 / math.cos(math.pi / N) if outer else 1.0
+    pieces = []
+    for region in regions:
+        if isinstance(region, Circle):
+            pieces.append(shapely.Polygon(_ngon(region.x, region.y, region.radius * scale)))
+        elif isinstance(region, Polygon):
+            body = shapely.Polygon(region.vertices)
+            pieces.append(body)
+            if region.margin > 0:
+                for triangle in shapely.constrained_delaunay_triangles(body).geoms:
+                    corners = np.asarray(triangle.exterior.coords)[:3]
+                    discs = [_ngon(x, y, region.margin * scale) for x, y in corners]
+                    pieces.append(shapely.MultiPoint(np.concatenate(discs)).convex_hull)
+        elif isinstance(region, Wall):
+            n = np.asarray(region.normal)
+            t = np.array([-n[1], n[0]])
+            p = np.asarray(region.point) + region.margin * n  # the grown line
+            far = 4 * BOX
+            pieces.append(
+                shapely.Polygon([p + far * t, p - far * t, p - far * (t + n), p + far * (t - n)])
+            )
+        else:
+            raise TypeError(region)
+    return shapely.union_all(pieces)
+
+
+def reference_length(
+    regions: tuple[Region, ...], start: tuple[float, float], goal: tuple[float, float], outer: bool
+) -> float:
+    """The exact shortest length from ``start`` to ``goal`` among the inner (or outer) polygons,
+    inside the box ``[-BOX, BOX]^2``; ``inf`` when not connected."""
+    obstacles = _polygons(regions, outer)
+    free = shapely.geometry.polygon.orient(
+        shapely.box(-BOX, -BOX, BOX, BOX).difference(obstacles), 1.0
+    )
+    # Every ring's vertices with their neighbours; free space lies left of each ring's edges
+    # (exterior counter-clockwise, holes clockwise), so a corner where the ring turns right is
+    # convex for the obstacle: the only corners a shortest path bends at.
+    vertices, before, after = [], [], []
+    for part in getattr(free, "geoms", [free]):
+        for ring in (part.exterior, *part.interiors):
+            xy = np.asarray(ring.coords)[:-1]
+            prev, nxt = np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0)
+            turn = _cross(xy - prev, nxt - xy)
+            keep = turn < 0
+            vertices.append(xy[keep])
+            before.append(prev[keep])
+            after.append(nxt[keep])
+    ends = np.array([start, goal], dtype=float)
+    xy = np.concatenate([ends, *vertices])
+    # The ends have no neighbours: every line through them supports "them".
+    prev = np.concatenate([ends, *before])
+    nxt = np.concatenate([ends, *after])
+    i, j = np.triu_indices(len(xy), k=1)
+
+    def supports(u: NDArray[np.intp], v: NDArray[np.intp]) -> NDArray[np.bool_]:
+        # The line u -> v leaves both of u's neighbours on one side (or on it).
+        d = xy[v] - xy[u]
+        s1 = _cross(d, prev[u] - xy[u])
+        s2 = _cross(d, nxt[u] - xy[u])
+        return np.asarray(s1 * s2 >= 0)
+
+    keep = supports(i, j) & supports(j, i)
+    i, j = i[keep], j[keep]
+    lines = shapely.linestrings(np.stack([xy[i], xy[j]], axis=1))
+    shapely.prepare(free)
+    seen = shapely.covers(free, lines)
+    i, j = i[seen], j[seen]
+    weight = np.hypot(*(xy[j] - xy[i]).T)
+    graph = coo_matrix((weight, (i, j)), shape=(len(xy), len(xy))).tocsr()
+    return float(dijkstra(graph, directed=False, indices=0)[1])
+
+
+def route_keeps_out(regions: tuple[Region, ...], path: ShortestPath) -> float:
+    """The length of ``path`` with its arcs drawn out (consecutive points on one disc's boundary
+    joined along it, the short way), after checking every segment and arc free at 1 mm."""
+    discs = [(r.x, r.y, r.radius) for r in regions if isinstance(r, Circle)]
+    discs += [
+        (float(x), float(y), r.margin)
+        for r in regions
+        if isinstance(r, Polygon) and r.margin > 0
+        for x, y in r.vertices
+    ]
+    packed = RegionSet(regions)
+    total = 0.0
+    for p, q in zip(path.points[:-1], path.points[1:], strict=True):
+        shared = [
+            (x, y, r)
+            for x, y, r in discs
+            if abs(math.hypot(*(p - (x, y))) - r) < 1e-9
+            and abs(math.hypot(*(q - (x, y))) - r) < 1e-9
+        ]
+        if shared:
+            x, y, r = shared[0]
+            a0 = math.atan2(p[1] - y, p[0] - x)
+            turn = math.remainder(math.atan2(q[1] - y, q[0] - x) - a0, 2 * math.pi)
+            angles = a0 + turn * np.linspace(0.0, 1.0, max(2, math.ceil(r * abs(turn) / 1e-3)))
+            points = np.stack([x + r * np.cos(angles), y + r * np.sin(angles)], axis=1)
+            total += r * abs(turn)
+        else:
+            length = math.hypot(*(q - p))
+            points = p + np.linspace(0.0, 1.0, max(2, math.ceil(length / 1e-3)))[:, None] * (q - p)
+            total += length
+        assert float(packed.clearance(points).min()) >= -1e-9, (p, q)
+    return total
+
+
+def check_route(
+    regions: tuple[Region, ...], start: tuple[float, float], goal: tuple[float, float]
+) -> ShortestPath:
+    """The module's route: between the two references' lengths, free, and as long as it says."""
+    path = shortest_path(RegionMap(regions), start, goal)
+    lower = reference_length(regions, start, goal, outer=False)
+    upper = reference_length(regions, start, goal, outer=True)
+    if not math.isfinite(lower):
+        assert not path.connected
+        return path
+    assert path.connected
+    assert lower - 1e-9 <= path.length <= upper + 1e-9, (lower, path.length, upper)
+    assert route_keeps_out(regions, path) == pytest.approx(path.length, rel=1e-12)
+    return path
+
+
+def random_world(seed: int) -> tuple[tuple[Region, ...], tuple[float, float], tuple[float, float]]:
+    """Overlapping circles, a polygon grown by a margin (sometimes none, sometimes not convex), a
+    wall every other seed; start and goal on either side, clear of every region."""
+    rng = np.random.default_rng(seed)
+    regions: list[Region] = [
+        Circle(*rng.uniform(-1.5, 1.5, 2), rng.uniform(0.2, 0.8)) for _ in range(rng.integers(3, 6))
+    ]
+    margin = float(rng.choice([0.0, rng.uniform(0.05, 0.3)], p=[0.25, 0.75]))
+    centre = rng.uniform(-1.0, 1.0, 2)
+    if seed % 3 == 2:  # an L
+        shape = np.array([(0, 0), (1, 0), (1, 0.3), (0.3, 0.3), (0.3, 1), (0, 1)], dtype=float)
+        angle = rng.uniform(0, 2 * math.pi)
+        rotation = np.array(
+            [[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]]
+        )
+        vertices = centre + shape @ rotation.T
+    else:
+        cloud = centre + rng.uniform(-0.7, 0.7, (4, 2))
+        vertices = np.asarray(shapely.MultiPoint(cloud).convex_hull.exterior.coords)[:-1]
+    regions.append(Polygon(vertices, margin=margin))
+    if seed % 2:
+        regions.append(Wall((0.0, rng.uniform(-2.0, -1.0)), (rng.uniform(-0.3, 0.3), 1.0), 0.1))
+    packed = RegionSet(tuple(regions))
+    while True:
+        bearing = rng.uniform(0, 2 * math.pi)
+        start = (3.5 * math.cos(bearing), 3.5 * math.sin(bearing))
+        turn = bearing + math.pi + rng.uniform(-0.8, 0.8)
+        goal = (rng.uniform(0.5, 3.5) * math.cos(turn), rng.uniform(0.5, 3.5) * math.sin(turn))
+        if float(packed.clearance(np.array([start, goal])).min()) > 0.05:
+            return tuple(regions), start, goal
+
+
+@pytest.mark.parametrize("seed", range(random_cases(12, 200)))
+def test_the_route_among_overlapping_regions_is_the_bracketed_shortest(seed: int) -> None:
+    regions, start, goal = random_world(seed)
+    check_route(regions, start, goal)
+
+
+def test_a_polygon_without_a_margin_is_gone_around() -> None:
+    """The square [-1, 1]^2 with no margin between start and goal: over its top by hand, whether
+    the way in would cross its edges or run along its diagonal from corner to corner."""
+    square = (Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)], 0.0),)
+    across = check_route(square, (-3.0, 0.0), (3.0, 0.0))
+    assert across.length == pytest.approx(2 * math.hypot(2.0, 1.0) + 2.0, rel=1e-12)
+    diagonal = check_route(square, (-3.0, -3.0), (3.0, 3.0))
+    assert diagonal.length == pytest.approx(2 * math.hypot(2.0, 4.0), rel=1e-12)
+
+
+@pytest.mark.parametrize("depth", [1e-4, 5e-4])
+def test_a_small_circle_on_a_corner_s_arc_is_gone_around(depth: float) -> None:
+    """A circle of radius 2 mm that reaches ``depth`` into the arc of the square's corner (1, 1)
+    the route follows (grown by 0.3): the route keeps out of it and stays in the bracket."""
+    angle = math.radians(73)
+    reach = 0.3 + 0.002 - depth
+    tiny = Circle(1 + reach * math.cos(angle), 1 + reach * math.sin(angle), 0.002)
+    regions = (Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)], 0.3), tiny)
+    path = check_route(regions, (-3.0, 0.0), (3.0, 0.05))
+    assert len(path.points) > 6  # around the circle, not along the corner's arc alone
