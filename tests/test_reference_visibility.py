@@ -27,7 +27,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from besselnav.core.obstacles import Circle, Polygon, Region, RegionSet, Wall
-from besselnav.planning.visibility import RegionMap, ShortestPath, shortest_path
+from besselnav.planning.visibility import RegionMap, ShortestPath, segment_clearance, shortest_path
 from helpers import random_cases
 
 #: Sides of the polygons that bracket each disc.
@@ -230,3 +230,69 @@ def test_a_small_circle_on_a_corner_s_arc_is_gone_around(depth: float) -> None:
     regions = (Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)], 0.3), tiny)
     path = check_route(regions, (-3.0, 0.0), (3.0, 0.05))
     assert len(path.points) > 6  # around the circle, not along the corner's arc alone
+
+
+def test_a_route_s_segment_clearance_is_geos_distance() -> None:
+    """``segment_clearance`` of short segments (a few cm to a metre) against a small polygon
+    with a margin and a circle: GEOS's distance between the segment and the polygon's body (or
+    the circle's centre), less the margin (or radius), for segments that keep out of the body."""
+    triangle = Polygon([(0.0, 0.0), (0.4, 0.1), (0.1, 0.5)], 0.05)
+    circle = Circle(1.0, 1.0, 0.2)
+    body = shapely.Polygon(triangle.vertices)
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-0.5, 1.5, (400, 2))
+    b = a + rng.uniform(-0.6, 0.6, (400, 2)) * rng.uniform(0.05, 1.0, (400, 1))
+    lines = shapely.linestrings(np.stack([a, b], axis=1))
+    expected = np.minimum(
+        shapely.distance(lines, body) - triangle.margin,
+        shapely.distance(lines, shapely.Point(circle.x, circle.y)) - circle.radius,
+    )
+    outside = ~shapely.intersects(lines, body)
+    assert outside.sum() > 300
+    lowest = segment_clearance(RegionMap((circle, triangle)), a, b)
+    assert np.allclose(lowest[outside], expected[outside], rtol=0.0, atol=1e-12)
+    assert np.all(lowest[~outside & ~shapely.touches(lines, body)] == -np.inf)
+
+
+def test_an_arc_is_kept_out_of_a_polygon_that_reaches_into_its_disc() -> None:
+    """A thin triangle pokes 5 cm into the top of a circle the route goes over (a wall closes
+    the way below): the route goes round its tip, not along the circle's arc through it (with
+    and without a margin)."""
+    circle = Circle(0.0, 0.0, 1.0)
+    wall = Wall((0.0, -0.6), (0.0, 1.0))
+    for margin in (0.0, 0.02):
+        tip = Polygon([(0.0, 0.95), (0.05, 1.3), (-0.05, 1.3)], margin)
+        path = check_route((circle, tip, wall), (-3.0, 0.0), (3.0, 0.05))
+        assert float(path.points[:, 1].max()) > 1.0  # over the top, round the tip
+
+
+def test_a_tie_goes_to_the_route_passing_on_the_right_in_every_frame() -> None:
+    """A circle centred on the line from start to goal: both ways round are equally short; in
+    every frame (rotated, shifted) the route passes the circle on its right (over the top,
+    seen from the start towards the goal in the first frame)."""
+    for angle in np.linspace(0.0, 2 * math.pi, 9)[:-1] + 0.1:
+        rotation = np.array(
+            [[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]]
+        )
+        shift = np.array([3.0 * math.cos(3 * angle), -2.0])
+        points = rotation @ np.array([(-3.0, 3.0, 0.0), (0.0, 0.0, 0.0)]) + shift[:, None]
+        start, goal, centre = points.T
+        path = shortest_path(
+            RegionMap((Circle(centre[0], centre[1], 1.0),)), tuple(start), tuple(goal)
+        )
+        back = (path.points - shift) @ rotation
+        assert back[:, 1].min() > -1e-9 and back[:, 1].max() > 0.9, angle
+
+
+def test_refusals_and_an_unreachable_goal() -> None:
+    """A start or goal inside a region is refused by its name (the start first when both are);
+    an unreachable goal has an infinite length and no points, shape (0, 2)."""
+    world = RegionMap((Circle(0.0, 0.0, 1.0), Circle(5.0, 0.0, 1.0)))
+    with pytest.raises(ValueError, match="goal"):
+        shortest_path(world, (2.5, 0.0), (5.0, 0.0))
+    with pytest.raises(ValueError, match="start"):
+        shortest_path(world, (0.0, 0.0), (5.0, 0.0))
+    # The goal in a pocket closed by three circles around it.
+    closed = RegionMap(tuple(Circle(math.cos(t), math.sin(t), 0.9) for t in (0.0, 2.1, 4.2)))
+    path = shortest_path(closed, (5.0, 0.0), (0.0, 0.0))
+    assert not path.connected and path.points.shape == (0, 2)
