@@ -266,6 +266,18 @@ def test_an_arc_is_kept_out_of_a_polygon_that_reaches_into_its_disc() -> None:
         assert float(path.points[:, 1].max()) > 1.0  # over the top, round the tip
 
 
+@pytest.mark.parametrize("depth", [5e-4, 8e-4])
+def test_an_arc_is_refused_where_a_sample_lies_inside_a_polygon(depth: float) -> None:
+    """The flat tip of a triangle without a margin reaches ``depth`` (less than half the arcs'
+    2 mm sampling) into the top of the circle the route goes over, over 2.5 mm or more of the
+    arc: a sample lies inside it, the route goes round the triangle."""
+    y = 1.0 - depth
+    tip = Polygon([(0.0, y), (0.05, y + 0.02), (-0.05, y + 0.02)])
+    regions = (Circle(0.0, 0.0, 1.0), tip, Wall((0.0, -0.6), (0.0, 1.0)))
+    path = check_route(regions, (-3.0, 0.0), (3.0, 0.05))
+    assert float(path.points[:, 1].max()) == pytest.approx(y + 0.02, abs=1e-12)  # its top
+
+
 def test_a_tie_goes_to_the_route_passing_on_the_right_in_every_frame() -> None:
     """A circle centred on the line from start to goal: both ways round are equally short; in
     every frame (rotated, shifted) the route passes the circle on its right (over the top,

@@ -12,8 +12,10 @@ are not connected.
 Free is decided exactly for circles (the distance from a circle's centre to a segment; the arcs of
 a disc's boundary covered by a circle are intervals of angle) and polygons (segment to segment
 distances, and whether a segment passes through the body, which alone decides for a polygon
-without a margin), and for arcs against polygons and walls by sampling at 2 mm with the
-1-Lipschitz bound of the clearance.  A tolerance of 1e-9 m lets paths touch boundaries.
+without a margin), and for arcs against polygons and walls by samples 2 mm apart: an arc with a
+sample inside one is refused, and one kept may pass between two samples into a polygon's or a
+wall's region by 1 mm at most (the clearance is 1-Lipschitz), as a sharp corner of a polygon
+without a margin reaching into a disc can.  A tolerance of 1e-9 m lets paths touch boundaries.
 """
 
 from __future__ import annotations
@@ -297,8 +299,10 @@ def _arc_free_of_others(
     count = max(2, math.ceil(radius * (hi - lo) / ARC_SAMPLING) + 1)
     angles = np.linspace(lo, hi, count)
     points = centre + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    step = radius * (hi - lo) / (count - 1)
-    return all(float(r.clearance(points).min()) >= -TOLERANCE - 0.5 * step for r in others)
+    # A sample inside a region refuses the arc (it was let 1 mm in before: a route crossed the
+    # tip of a polygon without a margin reaching 0.8 mm into a circle's arc); between samples
+    # an arc can still dip into a region by half a step at most (the clearance is 1-Lipschitz).
+    return all(float(r.clearance(points).min()) >= -TOLERANCE for r in others)
 
 
 def shortest_path(
