@@ -169,6 +169,9 @@ def check_route(
     assert path.connected
     assert lower - 1e-9 <= path.length <= upper + 1e-9, (lower, path.length, upper)
     assert route_keeps_out(regions, path) == pytest.approx(path.length, rel=1e-12)
+    # No vertex twice in a row: with the ends clear of the regions and no two discs touching,
+    # a hop of length 0 (to rounding) is between two nodes at one point, a node counted twice.
+    assert np.all(np.hypot(*np.diff(path.points, axis=0).T) > 1e-9)
     return path
 
 
@@ -233,25 +236,35 @@ def test_a_small_circle_on_a_corner_s_arc_is_gone_around(depth: float) -> None:
 
 
 def test_a_route_s_segment_clearance_is_geos_distance() -> None:
-    """``segment_clearance`` of short segments (a few cm to a metre) against a small polygon
-    with a margin and a circle: GEOS's distance between the segment and the polygon's body (or
-    the circle's centre), less the margin (or radius), for segments that keep out of the body."""
+    """``segment_clearance`` of short segments (a few cm to a metre, many cutting a corner)
+    against a small polygon with a margin, one without (not convex) and a circle: GEOS's distance
+    between the segment and the polygon's body (or the circle's centre), less the margin (or
+    radius), for segments that keep out of the bodies; ``-inf`` for those that enter one."""
     triangle = Polygon([(0.0, 0.0), (0.4, 0.1), (0.1, 0.5)], 0.05)
+    notch = Polygon([(1.0, 0.0), (1.6, 0.0), (1.6, 0.6), (1.3, 0.2), (1.0, 0.6)])
     circle = Circle(1.0, 1.0, 0.2)
-    body = shapely.Polygon(triangle.vertices)
+    bodies = [shapely.Polygon(p.vertices) for p in (triangle, notch)]
     rng = np.random.default_rng(5)
-    a = rng.uniform(-0.5, 1.5, (400, 2))
-    b = a + rng.uniform(-0.6, 0.6, (400, 2)) * rng.uniform(0.05, 1.0, (400, 1))
+    corners = np.concatenate([triangle.vertices, notch.vertices])
+    a = np.concatenate([rng.uniform(-0.5, 2.0, (300, 2)), corners[rng.integers(0, 8, 300)]])
+    a[300:] += rng.normal(0.0, 0.03, (300, 2))  # near a corner
+    b = a + rng.uniform(-0.6, 0.6, (600, 2)) * rng.uniform(0.05, 1.0, (600, 1))
     lines = shapely.linestrings(np.stack([a, b], axis=1))
-    expected = np.minimum(
-        shapely.distance(lines, body) - triangle.margin,
-        shapely.distance(lines, shapely.Point(circle.x, circle.y)) - circle.radius,
+    expected = np.minimum.reduce(
+        [
+            shapely.distance(lines, bodies[0]) - triangle.margin,
+            shapely.distance(lines, bodies[1]),
+            shapely.distance(lines, shapely.Point(circle.x, circle.y)) - circle.radius,
+        ]
     )
-    outside = ~shapely.intersects(lines, body)
-    assert outside.sum() > 300
-    lowest = segment_clearance(RegionMap((circle, triangle)), a, b)
-    assert np.allclose(lowest[outside], expected[outside], rtol=0.0, atol=1e-12)
-    assert np.all(lowest[~outside & ~shapely.touches(lines, body)] == -np.inf)
+    # A line enters a body when it meets the body's inside (GEOS's relate: interior-interior).
+    enters = shapely.relate_pattern(bodies[0], lines, "T********") | shapely.relate_pattern(
+        bodies[1], lines, "T********"
+    )
+    assert 100 < enters.sum() < 500
+    lowest = segment_clearance(RegionMap((circle, triangle, notch)), a, b)
+    assert np.all(lowest[enters] == -np.inf)
+    assert np.allclose(lowest[~enters], expected[~enters], rtol=0.0, atol=1e-12)
 
 
 def test_an_arc_is_kept_out_of_a_polygon_that_reaches_into_its_disc() -> None:
@@ -264,6 +277,25 @@ def test_an_arc_is_kept_out_of_a_polygon_that_reaches_into_its_disc() -> None:
         tip = Polygon([(0.0, 0.95), (0.05, 1.3), (-0.05, 1.3)], margin)
         path = check_route((circle, tip, wall), (-3.0, 0.0), (3.0, 0.05))
         assert float(path.points[:, 1].max()) > 1.0  # over the top, round the tip
+
+
+def test_an_arc_is_kept_out_of_each_circle_that_covers_part_of_it() -> None:
+    """A small circle sits on the top of the circle the route goes over, another on its side
+    out of the way: the route goes round the first, not along the arc through it."""
+    big = Circle(0.0, 0.0, 1.0)
+    top, side = Circle(0.2, 1.05, 0.1), Circle(1.05, -0.3, 0.1)
+    path = check_route((big, top, side, Wall((0.0, -0.6), (0.0, 1.0))), (-3.0, 0.0), (3.0, 0.05))
+    assert float(path.points[:, 1].max()) > 1.1  # over the small circle
+
+
+def test_a_route_along_an_arc_lists_each_point_it_passes_once() -> None:
+    """The route goes over a circle past the feet of the tangents from a small triangle's
+    corners (no margin): each is a vertex of the route once (the inner tangents of a point and
+    a disc are its outer ones, not nodes of their own)."""
+    triangle = Polygon([(2.5, 1.05), (2.7, 1.05), (2.6, 1.25)])
+    regions = (Circle(0.0, 0.0, 1.0), triangle, Wall((0.0, -0.6), (0.0, 1.0)))
+    path = check_route(regions, (-3.0, 0.0), (3.0, 0.05))
+    assert len(path.points) > 4  # feet of the triangle's tangents on the way
 
 
 @pytest.mark.parametrize("depth", [5e-4, 8e-4])
@@ -286,7 +318,7 @@ def test_a_tie_goes_to_the_route_passing_on_the_right_in_every_frame() -> None:
         rotation = np.array(
             [[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]]
         )
-        shift = np.array([3.0 * math.cos(3 * angle), -2.0])
+        shift = 30.0 * np.array([math.cos(3 * angle), math.sin(2 * angle - 1.0)])
         points = rotation @ np.array([(-3.0, 3.0, 0.0), (0.0, 0.0, 0.0)]) + shift[:, None]
         start, goal, centre = points.T
         path = shortest_path(

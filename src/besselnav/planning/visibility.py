@@ -179,8 +179,9 @@ def _enters_body(polygon: Polygon, a: FloatArray, b: FloatArray) -> NDArray[np.b
 
     Between two consecutive points where a segment meets the body's boundary it lies wholly
     inside or wholly outside (or along an edge), so the middles of those pieces decide.  The
-    points are among the segment's ends, the vertices' projections on it and its crossings with
-    the edges' lines; a superset does no harm (more pieces, each still decided by its middle).
+    points are among the segment's ends and its crossings with the edges' lines (a vertex lies
+    on the lines of its two edges, and one of a run of edges along the segment's line ends it);
+    a superset does no harm (more pieces, each still decided by its middle).
     Needed without a margin: a segment from corner to corner across the body, or through it,
     is at distance 0 from the edges, the clearance of a segment that touches them from outside.
     """
@@ -193,10 +194,9 @@ def _enters_body(polygon: Polygon, a: FloatArray, b: FloatArray) -> NDArray[np.b
         return np.asarray(p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0])
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        projection = np.einsum("mkc,mc->mk", to_vertex, ab) / np.einsum("mc,mc->m", ab, ab)[:, None]
         crossing = cross(edge[None], to_vertex) / cross(edge[None], ab[:, None, :])
     ends = np.broadcast_to(np.array([0.0, 1.0]), (len(a), 2))
-    t = np.concatenate([ends, projection, crossing], axis=1)
+    t = np.concatenate([ends, crossing], axis=1)
     t = np.sort(np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0), axis=1)
     middle = 0.5 * (t[:, 1:] + t[:, :-1])
     points = a[:, None, :] + middle[..., None] * ab[:, None, :]
