@@ -213,6 +213,44 @@ def test_the_route_among_overlapping_regions_is_the_bracketed_shortest(seed: int
     check_route(regions, start, goal)
 
 
+@pytest.mark.parametrize("seed", range(100, 100 + random_cases(4, 50)))
+def test_the_same_at_four_times_the_size(seed: int) -> None:
+    """Radii and distances of several metres (the arithmetic of a circle's covered arcs has
+    squares and products of them, which metre-sized worlds hide)."""
+    regions, start, goal = random_world(seed)
+    grown: list[Region] = []
+    for r in regions:
+        if isinstance(r, Circle):
+            grown.append(Circle(4 * r.x, 4 * r.y, 4 * r.radius))
+        elif isinstance(r, Polygon):
+            grown.append(Polygon(4 * r.vertices, 4 * r.margin))
+        elif isinstance(r, Wall):
+            grown.append(Wall((4 * r.point[0], 4 * r.point[1]), r.normal, 4 * r.margin))
+    check_route(tuple(grown), (4 * start[0], 4 * start[1]), (4 * goal[0], 4 * goal[1]))
+
+
+def test_a_route_from_a_circle_s_boundary_follows_it() -> None:
+    """The start on the unit circle at (-1, 0), the goal at (3, 0), a square far away: along
+    the circle from angle pi to the foot of the goal's tangent, then the tangent (by hand)."""
+    square = Polygon([(9, 9), (10, 9), (10, 10), (9, 10)], 0.1)
+    path = shortest_path(RegionMap((Circle(0.0, 0.0, 1.0), square)), (-1.0, 0.0), (3.0, 0.0))
+    expected = math.pi - math.acos(1 / 3) + math.sqrt(8.0)
+    assert path.length == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_route_squeezes_through_the_point_where_two_circles_touch() -> None:
+    """Unit circles at (0, 0) and (0, 2) touch at (0, 1); from (-0.5, 0.9) to (0.5, 0.9) the
+    route goes over the first through that point (by hand: two tangents and the arc between)."""
+    regions = (Circle(0.0, 0.0, 1.0), Circle(0.0, 2.0, 1.0))
+    path = shortest_path(RegionMap(regions), (-0.5, 0.9), (0.5, 0.9))
+    # (The touching point is a vertex twice, a foot on each circle.)
+    assert route_keeps_out(regions, path) == pytest.approx(path.length, rel=1e-12)
+    d = math.hypot(0.5, 0.9)
+    foot = math.atan2(0.9, 0.5) + math.acos(1 / d)  # the right-hand tangent's foot, from +x
+    expected = 2 * math.sqrt(d * d - 1) + (math.pi - 2 * foot)
+    assert path.length == pytest.approx(expected, rel=1e-12)
+
+
 def test_a_polygon_without_a_margin_is_gone_around() -> None:
     """The square [-1, 1]^2 with no margin between start and goal: over its top by hand, whether
     the way in would cross its edges or run along its diagonal from corner to corner."""
