@@ -27,7 +27,14 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from besselnav.core.obstacles import Circle, Polygon, Region, RegionSet, Wall
-from besselnav.planning.visibility import RegionMap, ShortestPath, segment_clearance, shortest_path
+from besselnav.planning.visibility import (
+    RegionMap,
+    ShortestPath,
+    _arc_free_of_circles,
+    _blocked_intervals,
+    segment_clearance,
+    shortest_path,
+)
 from helpers import random_cases
 
 #: Sides of the polygons that bracket each disc.
@@ -378,3 +385,46 @@ def test_refusals_and_an_unreachable_goal() -> None:
     closed = RegionMap(tuple(Circle(math.cos(t), math.sin(t), 0.9) for t in (0.0, 2.1, 4.2)))
     path = shortest_path(closed, (5.0, 0.0), (0.0, 0.0))
     assert not path.connected and path.points.shape == (0, 2)
+
+
+def test_a_circle_covers_the_arc_between_the_points_where_the_boundaries_meet() -> None:
+    """``_blocked_intervals``: each interval of a disc's boundary that another circle covers ends
+    where the two boundaries cross (on both circles, to rounding), at sizes from centimetres to
+    tens of metres; ``_arc_free_of_circles``: an arc that starts or ends just past an interval
+    is free, one that reaches into it is not."""
+    rng = np.random.default_rng(2)
+    for scale in (0.05, 1.0, 30.0):
+        for _ in range(20):
+            ri, rj = scale * rng.uniform(0.2, 2.0, 2)
+            d = abs(ri - rj) + (ri + rj - abs(ri - rj)) * rng.uniform(0.02, 0.98)
+            angle = rng.uniform(-math.pi, math.pi)
+            centres = np.array(
+                [[1.0, -2.0], [1.0 + d * math.cos(angle), -2.0 + d * math.sin(angle)]]
+            )
+            middle, half, covered = _blocked_intervals(centres, np.array([ri, rj]), 0)
+            assert not covered and len(middle) == 1
+            for end in (middle[0] - half[0], middle[0] + half[0]):
+                p = centres[0] + ri * np.array([math.cos(end), math.sin(end)])
+                assert math.hypot(*(p - centres[1])) == pytest.approx(rj, abs=1e-12 * scale)
+            gap = (2 * math.pi - 2 * half[0]) / 3  # uncovered arcs shorter than this
+            lo, hi = middle[0] + half[0] + 1e-6, middle[0] + half[0] + gap
+            before = (middle[0] - half[0] - gap, middle[0] - half[0] - 1e-6)
+            arcs = np.array([lo, before[0], lo - 2e-6]), np.array([hi, before[1], hi])
+            free = _arc_free_of_circles(*arcs, middle, half)
+            assert free.tolist() == [True, True, False]
+
+
+def test_a_segment_that_cuts_a_corner_by_a_hair_is_inside_the_margin() -> None:
+    """A segment through a triangle's corner 1e-12 m inside it: inside the margin (0.05 m)."""
+    triangle = Polygon([(0.0, 0.0), (0.4, 0.1), (0.1, 0.5)], 0.05)
+    v = np.array([0.4, 0.1])
+    inward = (np.array([0.0, 0.0]) - v) / math.hypot(0.4, 0.1) + (
+        np.array([0.1, 0.5]) - v
+    ) / math.hypot(0.3, 0.4)
+    inward /= math.hypot(*inward)
+    across = np.array([-inward[1], inward[0]])
+    p = v + 1e-12 * inward
+    lowest = segment_clearance(
+        RegionMap((triangle,)), (p - 0.3 * across)[None], (p + 0.3 * across)[None]
+    )
+    assert lowest[0] <= -0.05 + 1e-9
