@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from besselnav.core.obstacles import Circle, Polygon, Region, RegionSet, Wall
 from besselnav.planning.visibility import (
+    TIE_BREAK,
     RegionMap,
     ShortestPath,
     _arc_free_of_circles,
@@ -428,3 +429,26 @@ def test_a_segment_that_cuts_a_corner_by_a_hair_is_inside_the_margin() -> None:
         RegionMap((triangle,)), (p - 0.3 * across)[None], (p + 0.3 * across)[None]
     )
     assert lowest[0] <= -0.05 + 1e-9
+
+
+def test_a_near_tie_goes_to_the_shorter_route_beyond_the_tie_break_s_reach() -> None:
+    """The unit circle 1.1e-9 m above the line from (-3, 0) to (3, 0): under it is shorter by
+    1.5e-9 m (by hand, two tangents and the arc between, each way).  The tie break may prefer
+    a route longer by at most TIE_BREAK times the area between the two (under 12 m^2 here, the
+    box [-3, 3] x [-1, 1]): 1.2e-9 m, so the route must go under."""
+
+    def around(e: float, top: bool) -> float:
+        total, feet = 0.0, []
+        for x in (-3.0, 3.0):
+            dist = math.hypot(x, e)
+            total += math.sqrt(dist * dist - 1)
+            off = math.acos(1 / dist)
+            phi = math.atan2(-e, x)
+            feet.append(phi - off if top == (x < 0) else phi + off)
+        return total + abs(math.remainder(feet[1] - feet[0], 2 * math.pi))
+
+    e = 1.125e-9
+    shorter = around(e, top=False)
+    assert around(e, top=True) - shorter > TIE_BREAK * 12.0 + 2e-10
+    path = shortest_path(RegionMap((Circle(0.0, e, 1.0),)), (-3.0, 0.0), (3.0, 0.0))
+    assert path.points[:, 1].max() <= 0.0 and path.length == pytest.approx(shorter, abs=1e-14)
