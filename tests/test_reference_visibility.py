@@ -32,6 +32,7 @@ from besselnav.planning.visibility import (
     RegionMap,
     ShortestPath,
     _arc_free_of_circles,
+    _arc_free_of_others,
     _blocked_intervals,
     segment_clearance,
     shortest_path,
@@ -410,9 +411,14 @@ def test_a_circle_covers_the_arc_between_the_points_where_the_boundaries_meet() 
             gap = (2 * math.pi - 2 * half[0]) / 3  # uncovered arcs shorter than this
             lo, hi = middle[0] + half[0] + 1e-6, middle[0] + half[0] + gap
             before = (middle[0] - half[0] - gap, middle[0] - half[0] - 1e-6)
-            arcs = np.array([lo, before[0], lo - 2e-6]), np.array([hi, before[1], hi])
+            # The last arc holds the whole interval, its start written a turn later.
+            around = middle[0] - half[0] - 0.1 + 2 * math.pi
+            arcs = (
+                np.array([lo, before[0], lo - 2e-6, around]),
+                np.array([hi, before[1], hi, around + 2 * half[0] + 0.2]),
+            )
             free = _arc_free_of_circles(*arcs, middle, half)
-            assert free.tolist() == [True, True, False]
+            assert free.tolist() == [True, True, False, False]
 
 
 def test_a_segment_that_cuts_a_corner_by_a_hair_is_inside_the_margin() -> None:
@@ -452,3 +458,14 @@ def test_a_near_tie_goes_to_the_shorter_route_beyond_the_tie_break_s_reach() -> 
     assert around(e, top=True) - shorter > TIE_BREAK * 12.0 + 2e-10
     path = shortest_path(RegionMap((Circle(0.0, e, 1.0),)), (-3.0, 0.0), (3.0, 0.0))
     assert path.points[:, 1].max() <= 0.0 and path.length == pytest.approx(shorter, abs=1e-14)
+
+
+def test_an_arc_is_sampled_at_most_2_mm_apart() -> None:
+    """An arc 3 mm long across the top of the unit circle, the sharp tip of a triangle without
+    a margin 10 micrometres into its middle: the sample there (samples at most ARC_SAMPLING,
+    2 mm, apart: three of them) refuses it."""
+    tip = Polygon([(0.0, 1.0 - 1e-5), (0.01, 1.02), (-0.01, 1.02)])
+    half = 0.0015
+    centre = np.zeros(2)
+    assert not _arc_free_of_others([tip], centre, 1.0, math.pi / 2 - half, math.pi / 2 + half)
+    assert _arc_free_of_others([tip], centre, 1.0, math.pi / 2 + 1e-4, math.pi / 2 + 0.1)
