@@ -461,11 +461,14 @@ def test_a_near_tie_goes_to_the_shorter_route_beyond_the_tie_break_s_reach() -> 
 
 
 def test_an_arc_is_sampled_at_most_2_mm_apart() -> None:
-    """An arc 3 mm long across the top of the unit circle, the sharp tip of a triangle without
-    a margin 10 micrometres into its middle: the sample there (samples at most ARC_SAMPLING,
-    2 mm, apart: three of them) refuses it."""
+    """An arc 3 mm long across the top (or the right) of the unit circle, the sharp tip of a
+    triangle without a margin 10 micrometres into its middle: the sample there (samples at most
+    ARC_SAMPLING, 2 mm, apart: three of them) refuses it."""
     tip = Polygon([(0.0, 1.0 - 1e-5), (0.01, 1.02), (-0.01, 1.02)])
     half = 0.0015
     centre = np.zeros(2)
     assert not _arc_free_of_others([tip], centre, 1.0, math.pi / 2 - half, math.pi / 2 + half)
     assert _arc_free_of_others([tip], centre, 1.0, math.pi / 2 + 1e-4, math.pi / 2 + 0.1)
+    # The same across the angle 0 (the rightmost point).
+    right = Polygon([(1.0 - 1e-5, 0.0), (1.02, 0.01), (1.02, -0.01)])
+    assert not _arc_free_of_others([right], centre, 1.0, -half, half)
