@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from besselnav import Circle, Wall
+from besselnav.bench import runner
 from besselnav.bench.controllers import DwaPlanned, Mppi, MppiPlanned, RegulatedPurePursuit
 from besselnav.bench.controllers.dwa_planned import path_terms
 from besselnav.bench.loop import run_case, task_for
@@ -55,6 +56,9 @@ def test_the_runner_gives_every_controller_of_a_case_one_route(monkeypatch) -> N
             seen.append((len(seen) // 3, self.route))
 
         monkeypatch.setattr(cls, "reset", spy)
+    # The measured runs only: a fresh process's first case also warms each controller up
+    # (runner._warm_up), which resets it on the same case once more.
+    monkeypatch.setattr(runner, "_warm_up", lambda *args: None)
     names = ("mppi-planned", "rpp", "dwa-planned")
     settings = BenchSettings(("random-circles",), names, cases=2, limits=Limits(time_limit=0.5))
     for index in (0, 1):

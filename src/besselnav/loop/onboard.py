@@ -42,9 +42,13 @@ class WheelSource(Protocol):
     """The wheels' travel and turn since the last call, ``(ds, dtheta)`` (m, rad), counted from
     :meth:`reset`: an :class:`OdometryReader`'s wheels other than what was sent."""
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Count from the wheels' state now."""
+        ...
 
-    def __call__(self) -> tuple[float, float]: ...
+    def __call__(self) -> tuple[float, float]:
+        """``(ds, dtheta)``, m and rad, since the last call or :meth:`reset`."""
+        ...
 
 
 def due(k: int, ratio: float) -> bool:
