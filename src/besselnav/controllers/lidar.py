@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy import spatial
 
 from ..core.obstacles import Circle, Region
 from ..loop.protocols import Task
@@ -273,7 +273,7 @@ class CentreGrid:
         self.spacing = spacing
         self.cells: dict[tuple[int, int], list[tuple[float, float]]] = {}
         self._added: list[tuple[float, float]] = []
-        self._tree: cKDTree | None = None
+        self._tree: spatial.cKDTree | None = None
 
     def _cell(self, point: tuple[float, float]) -> tuple[int, int]:
         return math.floor(point[0] / self.spacing), math.floor(point[1] / self.spacing)
@@ -291,7 +291,7 @@ class CentreGrid:
         if not self._added or not len(points):
             return np.arange(len(points))
         if self._tree is None:
-            self._tree = cKDTree(np.asarray(self._added))
+            self._tree = spatial.cKDTree(np.asarray(self._added))
         nearest, _ = self._tree.query(points, distance_upper_bound=self.spacing)
         return np.flatnonzero(nearest >= self.spacing * (1.0 - self.SURE))
 
