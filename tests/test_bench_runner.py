@@ -149,12 +149,17 @@ def test_a_controller_is_warmed_up_once_per_process_and_the_warm_up_changes_no_r
         return real(controller, case, limits, *args, **kwargs)
 
     monkeypatch.setattr(runner, "run_case", counted)
+    # The run without a warm-up first, so that nothing the warm-up leaves in the process (a
+    # cache, a random stream) is there yet when it runs.
     monkeypatch.setattr(runner, "_WARMED", set())
+    real_warm_up = runner._warm_up
+    monkeypatch.setattr(runner, "_warm_up", lambda *args: None)
+    cold = runner.run_task(task, settings)
+    monkeypatch.setattr(runner, "_warm_up", real_warm_up)
+    called.clear()
     warmed = runner.run_task(task, settings)
     again = runner.run_task(task, settings)
     assert called == [runner.WARM_UP_SECONDS, 100.0] * 2 + [100.0] * 2
-    monkeypatch.setattr(runner, "_warm_up", lambda *args: None)
-    cold = runner.run_task(task, settings)
 
     def unmeasured(chunk: dict) -> list[dict]:
         runs = [{k: v for k, v in run.items() if k not in MEASURED} for run in chunk["runs"]]

@@ -41,9 +41,9 @@ from .world import Case, Limits, World, inflate
 GALLERY_CASES = 3
 #: Points each gallery path is downsampled to.
 GALLERY_POINTS = 400
-#: Fields that are measured (time on this machine), not computed: they differ between runs.
 #: How long (simulated) each controller first runs in a process before its measured runs.
 WARM_UP_SECONDS = 2.0
+#: Fields that are measured (time on this machine), not computed: they differ between runs.
 MEASURED = ("compute_us_median", "compute_us_p99", "compute_us_max", "deadline_misses")
 #: The summary's measured fields (per controller and suite).
 SUMMARY_MEASURED = ("compute_us_median", "compute_us_max", "deadline_misses", "runs_missing")
@@ -333,8 +333,8 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     return chunk
 
 
-#: The controllers :func:`_warm_up` has run in this process.
-_WARMED: set[str] = set()
+#: What :func:`_warm_up` has run in this process: controller, plant, robot, sensing.
+_WARMED: set[tuple[str, str, str, str]] = set()
 
 
 def _warm_up(name: str, case: Case, settings: BenchSettings) -> None:
@@ -344,10 +344,13 @@ def _warm_up(name: str, case: Case, settings: BenchSettings) -> None:
     Its first steps in a fresh process compile its numba kernels (tens of seconds for mppi's
     rollouts when the on-disk cache is cold). Timed as a control step, that compile would be the
     run's longest step and a string of deadline misses, and under ``--latency`` a command held
-    back by it; every later run in the process reuses the compiled code. The warm-up's record is
-    dropped: the measured run is made afresh, with a new controller, as if it were the first.
+    back by it. The warm-up compiles what its first 2 s reach (the first plan, the rollouts, the
+    scan's casting and costmap); a kernel first needed later in a run (a re-route, a contact)
+    still compiles inside it. The warm-up's record is dropped: the measured run is made afresh,
+    with a new controller, as if it were the first.
     """
-    if name in _WARMED:
+    key = (name, settings.plant, settings.robot, settings.sensing.mode)
+    if key in _WARMED:
         return
     brief = replace(settings.limits, time_limit=WARM_UP_SECONDS)
     run_case(
@@ -360,7 +363,7 @@ def _warm_up(name: str, case: Case, settings: BenchSettings) -> None:
         latency=settings.latency,
         footprint=settings.footprint,
     )
-    _WARMED.add(name)
+    _WARMED.add(key)
 
 
 def describe_world(case: Case) -> dict[str, Any]:

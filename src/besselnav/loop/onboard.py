@@ -4,10 +4,11 @@
   scan of the world from the robot's true pose, at the scanner's rate (between scans the last
   one stays, with the sample it was taken at);
 * :class:`OdometryReader` writes ``readings.odometry``: the pose integrated from what was sent to
-  the wheels, exact (the default) or with the drift of :class:`besselnav.core.odometry.
-  OdometryNoise`, its heading increments from a :class:`besselnav.core.odometry.Gyro` where the
-  robot has one; with ``as_pose`` it also writes the estimate as ``readings.pose``, so that a
-  controller written for a known pose runs on the estimate, never the truth.
+  the wheels (or what its ``wheels`` source says they turned), exact (the default) or with the
+  drift of :class:`besselnav.core.odometry.OdometryNoise`, its heading increments from a
+  :class:`besselnav.core.odometry.Gyro` where the robot has one; with ``as_pose`` it also writes
+  the estimate as ``readings.pose``, so that a controller written for a known pose runs on the
+  estimate, never the truth.
 
 On the physics plant both read the simulated hardware instead: the scan's exact ranges cast by
 MuJoCo against its geometry (``rays``), the wheels' travel from its encoders (``wheels``); the
@@ -117,9 +118,10 @@ class LidarReader:
 
 
 class OdometryReader:
-    """The pose integrated from what was sent to the wheels, on the exact arc of eq. (2) of each
-    period's travel and turn, from the start pose: exact while the wheels do not slip and
-    ``noise`` is None, drifting as :class:`OdometryNoise` says otherwise.
+    """The pose integrated from what was sent to the wheels (or, with ``wheels``, from what they
+    turned), on the exact arc of eq. (2) of each period's travel and turn, from the start pose:
+    exact while the wheels do not slip and ``noise`` is None, drifting as :class:`OdometryNoise`
+    says otherwise.
 
     Parameters
     ----------
@@ -170,8 +172,8 @@ class OdometryReader:
     def read(self, sample: Sample, readings: Readings) -> None:
         """Write the estimate (m, m, rad) as ``readings.odometry`` (and ``readings.pose`` with
         ``as_pose``): the start pose at the first sample, then the last estimate moved by the arc of
-        what was sent over the period that ended at this sample, with the wheels' drift and the
-        gyro's heading where there are."""
+        what was sent (or the ``wheels`` turned) over the period that ended at this sample, with
+        the wheels' drift and the gyro's heading where there are."""
         if self._first:
             self._first = False
         else:

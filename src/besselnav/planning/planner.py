@@ -234,6 +234,7 @@ class Planner:
     def add_regions(self, regions: tuple[Region, ...]) -> None:
         """Regions the map lacked: added, and the route dropped (the next plan routes again)."""
         assert self.regions is not None
+        regions = tuple(regions)  # read twice below
         self.regions = (*self.regions, *regions)
         # Made canonical from what the new regions change (.canonical.CanonicalMap): the same
         # writing as the whole map's, without testing hundreds of circles against each other.
