@@ -46,14 +46,16 @@ def test_the_scanner_s_rays_on_the_physics_plant_are_its_exact_ranges() -> None:
     np.testing.assert_allclose(got[finite], expected[finite], atol=1e-9)
 
 
-def test_the_scanner_reads_the_physics_rays_with_its_noise() -> None:
+@pytest.mark.parametrize("no_return", ["inf", "range"])
+def test_the_scanner_reads_the_physics_rays_with_its_noise(no_return: str) -> None:
     """The lidar reader on the physics rays: its noise and dropout drawn as on the kinematic
-    plant (the same seed and sample give the same draws), added to MuJoCo's ranges."""
+    plant (the same seed and sample give the same draws), added to MuJoCo's ranges; a beam
+    without a return reads as the scanner says (``inf`` or its maximum range)."""
     circles = (Circle(2.0, 0.5, 0.4),)
     plant = MujocoPlant(MotionLimits(), "turtlebot3", list(circles))
     pose = (0.0, 0.0, 0.0)
     plant.reset(pose)
-    scanner = LaserScanner(beams=90, max_range=6.0, noise=0.01, dropout=0.1)
+    scanner = LaserScanner(beams=90, max_range=6.0, noise=0.01, dropout=0.1, no_return=no_return)
     physics = LidarReader(scanner, seed=3, rays=scanner_rays(plant, scanner))
     kinematic = LidarReader(scanner, seed=3, world=RegionSet(circles))
     scans = []
@@ -62,8 +64,9 @@ def test_the_scanner_reads_the_physics_rays_with_its_noise() -> None:
         reader.read(Sample(0, 0.0, *pose, math.inf, None, None), readings)  # type: ignore[arg-type]
         scans.append(readings.scan.ranges)
     np.testing.assert_array_equal(np.isinf(scans[0]), np.isinf(scans[1]))
+    assert np.isinf(scans[0]).any() == (no_return == "inf")
     finite = np.isfinite(scans[1])
-    assert finite.sum() > 5
+    assert finite.sum() > 5 and (scans[1][finite] == 6.0).any() == (no_return == "range")
     np.testing.assert_allclose(scans[0][finite], scans[1][finite], atol=1e-9)
 
 
