@@ -30,7 +30,7 @@ from ..loop.footprint import Rectangle
 from ..studies.parallel import run_in_processes
 from . import metrics
 from .controllers import CONTROLLERS, make_controller
-from .loop import check_plant, run_case
+from .loop import RunRecord, check_plant, run_case
 from .sdf import SdfError, load_sdf
 from .sensing import SensingSettings
 from .shortest import shortest_path
@@ -292,16 +292,7 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
     keep_path = task.index < GALLERY_CASES
     for name in settings.controllers:
         _warm_up(name, case, settings)
-        record = run_case(
-            make_controller(name),
-            case,
-            settings.limits,
-            settings.plant,
-            settings.robot,
-            sensing=settings.sensing,
-            latency=settings.latency,
-            footprint=settings.footprint,
-        )
+        record = _run(name, case, settings, settings.limits)
         run = record.to_dict()
         # A success ends anywhere within the goal tolerance, so the shortest path it could have
         # taken is at least the shortest path to the goal less the tolerance (triangle inequality),
@@ -352,18 +343,22 @@ def _warm_up(name: str, case: Case, settings: BenchSettings) -> None:
     key = (name, settings.plant, settings.robot, settings.sensing.mode)
     if key in _WARMED:
         return
-    brief = replace(settings.limits, time_limit=WARM_UP_SECONDS)
-    run_case(
+    _run(name, case, settings, replace(settings.limits, time_limit=WARM_UP_SECONDS))
+    _WARMED.add(key)
+
+
+def _run(name: str, case: Case, settings: BenchSettings, limits: Limits) -> RunRecord:
+    """A new controller ``name`` run on ``case`` under ``limits`` and the rest of ``settings``."""
+    return run_case(
         make_controller(name),
         case,
-        brief,
+        limits,
         settings.plant,
         settings.robot,
         sensing=settings.sensing,
         latency=settings.latency,
         footprint=settings.footprint,
     )
-    _WARMED.add(key)
 
 
 def describe_world(case: Case) -> dict[str, Any]:
