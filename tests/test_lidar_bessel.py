@@ -141,6 +141,62 @@ def test_a_new_circle_on_the_path_ahead_breaks_the_certificate_one_aside_does_no
         assert not controller._breaks_certificate([aside], readings)
 
 
+def test_a_new_circle_on_the_segment_beyond_the_path_ahead_breaks_the_certificate() -> None:
+    # A circle that joins the map 2 m along the segment, far beyond the predicted path's first
+    # metre: it must break the certificate when it joins, since it is never new again. (Before,
+    # only the first metre was checked: in the oracle's random-circles case 2 at seed 1 the robot
+    # drove its first segment, planned over an empty map, into a circle it had mapped 1.8 m
+    # away at its first sample.)  The segment's own path, evaluated densely, says where it runs.
+    from besselnav.loop import MotionLimits, Task
+
+    controller = LidarBessel()
+    controller.reset(
+        Task((0.0, 0.0, 0.3), (5.0, 0.0), None, MotionLimits(2.0, 3.0, 4.0, 8.0), 20.0)
+    )
+    segment = controller.segment
+    assert segment is not None
+    theta = 0.3 - controller.psi
+    basis = controller.controller.basis
+    headings = theta * np.exp(-np.linspace(0.0, 12.0, 20001))
+    local = basis.position_matrix(headings, controller.terms) @ controller.coefficients
+    qx, qy, psi = segment.via
+    path = np.column_stack(
+        [
+            qx + math.cos(psi) * local[:, 0] - math.sin(psi) * local[:, 1],
+            qy + math.sin(psi) * local[:, 0] + math.cos(psi) * local[:, 1],
+        ]
+    )
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    at = int(np.searchsorted(along, 2.0))
+    assert along[-1] > 2.5  # the segment runs on past the circle
+    readings = readings_with(np.zeros((0, 2)), 0.22, pose=(0.0, 0.0, 0.3))
+    on_path = Circle(float(path[at, 0]), float(path[at, 1]), 0.02)
+    assert controller._breaks_certificate([on_path], readings)
+    # Moved off the path by the margin and a centimetre more, it keeps the certificate.
+    gap = controller.settings.margin + 0.02 + 0.01
+    normal = np.array([-(path[at + 1, 1] - path[at - 1, 1]), path[at + 1, 0] - path[at - 1, 0]])
+    normal /= np.hypot(*normal)
+    for side in (1.0, -1.0):
+        aside = path[at] + side * gap * normal
+        clearance = np.hypot(path[:, 0] - aside[0], path[:, 1] - aside[1]).min() - 0.02
+        assert clearance > controller.settings.margin  # by the dense path, not the code
+        assert not controller._breaks_certificate(
+            [Circle(float(aside[0]), float(aside[1]), 0.02)], readings
+        )
+
+
+def test_without_scans_the_speed_still_stops_short_of_a_mapped_circle() -> None:
+    # The oracle gives no costmap; the map's circles still cap the speed (before, no costmap
+    # meant no cap at all).
+    controller = fresh_controller()
+    theta = -controller.psi
+    ahead, along = controller._ahead(theta)
+    cx, cy = ahead[len(along) // 2]
+    controller.planner.add_regions((Circle(float(cx), float(cy), 0.02),))
+    controller._costmap = None
+    assert controller._safe_speed(theta) < 2.0
+
+
 def test_the_route_stands_only_while_it_keeps_its_margin() -> None:
     route = np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
     assert _route_clear(route, [Circle(3.0, 0.5, 0.3)], 0.1)

@@ -43,11 +43,12 @@ import math
 import numpy as np
 from scipy import spatial
 
-from ..core.obstacles import Circle, Region
+from ..core.obstacles import Circle, Region, RegionSet
 from ..loop.protocols import Task
 from ..loop.sensors import Readings
 from ..mapping.costmap import RollingCostmap
 from ..planning.planner import PlannerSettings
+from ..planning.segment import certify
 from .free_space import path_ahead, run_until, stopping_speed
 from .planned import PlannedBessel
 
@@ -201,18 +202,33 @@ class LidarBessel(PlannedBessel):
         return self._breaks_certificate(new, sensing)
 
     def _breaks_certificate(self, new: list[Region], sensing: Readings) -> bool:
+        """Whether the rest of the current segment, from the heading now to its via-pose, comes
+        within the planner's margin of a circle that has just joined the map (the planner's own
+        certified search, :func:`besselnav.planning.segment.certify`).  The whole rest, not the
+        predicted path's first metre: a circle joins once, when it is first seen, and a circle
+        first seen 2 m ahead is no longer new when the robot comes within a metre of it."""
         if self.segment is None or sensing.pose is None:
             return True
         theta = sensing.pose[2] - self.psi
         if theta == 0.0:
             return True
-        ahead, _ = self._ahead(theta)
-        centres = np.array([(c.x, c.y) for c in new if isinstance(c, Circle)])
-        radii = np.array([c.radius for c in new if isinstance(c, Circle)])
-        gap = np.hypot(
-            ahead[:, None, 0] - centres[None, :, 0], ahead[:, None, 1] - centres[None, :, 1]
+        basis = self.controller.basis
+        # Every point of the rest lies within its length of the robot, which the slope's bound
+        # over the headings left bounds: circles farther than that (and the margin) cannot meet it.
+        reach = float(basis.slope_bound(self.coefficients, abs(theta))) * abs(theta)
+        x, y = sensing.pose[0], sensing.pose[1]
+        margin = self.settings.margin
+        within = reach + margin
+        near = tuple(
+            c
+            for c in new
+            if not isinstance(c, Circle) or math.hypot(c.x - x, c.y - y) - c.radius <= within
         )
-        return bool((gap - radii[None, :]).min() < self.settings.margin)
+        if not near:
+            return False
+        return not certify(
+            basis, self.terms, theta, self.coefficients, self.segment.via, RegionSet(near), margin
+        )
 
     def _ahead(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The predicted path ahead (:func:`.free_space.path_ahead`, 1 cm apart over its first
@@ -236,11 +252,14 @@ class LidarBessel(PlannedBessel):
         """The largest speed (m/s) from which the robot stops within the seen-free length of its
         predicted path (module docstring)."""
         costmap = self._costmap
-        if costmap is None or theta == 0.0 or self.segment is None:
+        if theta == 0.0 or self.segment is None:
             return math.inf
         assert self.planner is not None
         ahead, along = self._ahead(theta)
-        unseen = costmap.unseen_within(ahead, costmap.settings.robot_radius, self._start)
+        if costmap is None:  # no scans (the oracle's regions): the map's circles still count
+            unseen = np.zeros(len(ahead), dtype=bool)
+        else:
+            unseen = costmap.unseen_within(ahead, costmap.settings.robot_radius, self._start)
         blocked = unseen.copy()
         if self.planner.regions:
             blocked |= self.planner.known_map.clearance(ahead) < 0.5 * self.settings.margin
