@@ -22,7 +22,9 @@ At every sample, with ``(v_0, omega_0)`` the command applied over the last perio
    one period at ``(v, omega)`` and then brakes at the acceleration limit along the same
    curvature (the paper's definition), ``dist`` is capped at ``dist_cap`` and ``velocity = v``.
    The paper's smoothing of ``G`` over the window is left out.
-5. If no velocity is admissible, brake: ``v = max(0, v_0 - a T)`` with the curvature kept, and
+5. The best ``G`` wins; scores within :data:`SCORE_TIE` of it are a tie, which goes to the first
+   velocity of the grid (the slowest, then the most clockwise), so that rounding does not choose.
+6. If no velocity is admissible, brake: ``v = max(0, v_0 - a T)`` with the curvature kept, and
    count it (``no_admissible``).
 
 DWA steers to a position: the goal heading is not used.
@@ -49,6 +51,12 @@ from ... import _validation as check
 from ...core.drive import unicycle_arc
 from ...loop.limits import MotionLimits
 from .base import POSE_AND_REGIONS, Pose3, Readings, Task
+
+#: Scores (each term in [0, 1]) closer than this to the best are a tie.  Turning in place at rest,
+#: every rollout ends where the robot stands, and scores equal in exact arithmetic differ by
+#: rounding (1e-13 seen), which no two frames of one world share: the same world rotated chose
+#: another turn rate (issue #32, the world moved).
+SCORE_TIE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -144,7 +152,7 @@ class DynamicWindow:
             if weight and top > 0.0:
                 scores += weight * term / top
         scores[~admissible] = -np.inf
-        best = int(np.argmax(scores))
+        best = int(np.flatnonzero(scores >= scores.max() - SCORE_TIE)[0])
         return float(v[best]), float(w[best])
 
     def _distances(
