@@ -14,9 +14,10 @@ margin), the **paper's** reflex (eq. 6) at a contact, and:
   closer: 3.3 cm at 5 m), and the union of their discs holds the inflated obstacle between two of
   them once each radius is grown by the sagitta of a chord of twice ``spacing``
   (:func:`sagitta`: 1.1 cm with the default spacing, 7 cm, and the benchmark's radius).  A circle
-  that joins re-plans the segment only if it breaks the current certificate: it comes within the
-  planner's margin of the predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the
-  current heading).  The route is kept while the new circles keep the route margin from it.
+  that joins re-plans the segment only if it breaks the current certificate: the rest of the
+  segment (its ``X(theta) = G(theta) C`` from the current heading to the via-pose) comes within
+  the planner's margin of it, by the planner's own certified search.  The route is kept while
+  the new circles keep the route margin from it.
 * **Unseen space is not free for the speed.**  The command of eq. (3) is scaled down (``u1`` and
   ``u2`` by one factor: the same path, travelled more slowly) so that the robot can stop, after
   one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
