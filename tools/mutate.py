@@ -125,6 +125,25 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/test_degenerate.py::test_a_start_on_the_goal_turns_there_and_converges",
         "tests/test_degenerate.py::test_a_world_with_no_free_route_ends_without_converging",
     ),
+    # Its compiled test of segments against circles: the visibility graph's tests.
+    "planning/_visibility_kernel.py": (
+        "tests/test_reference_visibility.py",
+        "tests/test_bench_shortest.py",
+        "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
+        "tests/test_invariance.py::test_a_tie_between_two_routes_goes_to_the_one_passing_on_the_right",
+        "tests/test_degenerate.py::test_a_world_with_no_free_route_ends_without_converging",
+    ),
+    # The route the planner follows (its growth, corners and samples), which the planner, the
+    # benchmark's route-following controllers and the nav2 plugin read.
+    "planning/route.py": (
+        "tests/test_reference_route.py",
+        "tests/test_reference_planner.py",
+        "tests/test_invariance.py::test_a_polygon_written_as_two_that_touch_is_the_same_region",
+        "tests/test_invariance.py::test_the_route_of_every_writing_of_the_clutter_example_is_the_same",
+        "tests/test_bench_routes.py",
+        "tests/test_ros_nav2.py",
+        "tests/test_degenerate.py::test_a_world_with_no_free_route_ends_without_converging",
+    ),
     # The rectangular footprint's clearance, which the loop's collision check judges.
     "loop/footprint.py": ("tests/test_footprint.py",),
     "planning/canonical.py": (
