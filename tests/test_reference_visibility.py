@@ -472,3 +472,31 @@ def test_an_arc_is_sampled_at_most_2_mm_apart() -> None:
     # The same across the angle 0 (the rightmost point).
     right = Polygon([(1.0 - 1e-5, 0.0), (1.02, 0.01), (1.02, -0.01)])
     assert not _arc_free_of_others([right], centre, 1.0, -half, half)
+
+
+def test_a_route_along_a_corner_s_arc_lists_the_foot_of_a_corner_s_tangent_once() -> None:
+    """As above on a polygon's corner disc (margin 0.5 m) with the triangle's corner (no margin)
+    listed before it (the discs' order is by ``x``): the route from (1, 3) to (3, 1) goes round
+    the corner (2, 2), past the foot of the triangle corner's tangent at 45 degrees, once.  By
+    hand: two tangents of ``sqrt(2 - 0.25)`` m and an arc of ``pi - 2 arccos(0.5 / sqrt 2)`` rad
+    on a radius of 0.5 m."""
+    square = Polygon([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)], margin=0.5)
+    # A corner on the tangent to the corner disc at 45 degrees, 1.5 sqrt 2 m from its foot.
+    foot = 2.0 + 0.5 * math.sqrt(0.5)
+    triangle = Polygon([(foot - 1.5, foot + 1.5), (0.5, 4.5), (0.3, 4.0)])
+    path = check_route((square, triangle), (1.0, 3.0), (3.0, 1.0))
+    by_hand = 2 * math.sqrt(2.0 - 0.25) + 0.5 * (math.pi - 2 * math.acos(0.5 / math.sqrt(2.0)))
+    assert path.length == pytest.approx(by_hand, rel=1e-12)
+    assert np.any(np.all(np.abs(path.points - foot) < 1e-9, axis=1))  # the foot is on the way
+
+
+def test_csgraph_reads_a_zero_stored_in_a_sparse_graph_as_an_edge() -> None:
+    """What the search's comment on its weights (and the equivalence of a floor of ``-1e-300``
+    for ``1e-300``) rests on: scipy's Dijkstra takes a zero stored in a CSR matrix, as the
+    search builds it (``coo_matrix(...).tocsr()``), for an edge of weight 0, and a zero of a
+    dense array for no edge."""
+    weights, rows, cols = np.array([0.0, 1.0]), np.array([0, 1]), np.array([1, 2])
+    sparse = coo_matrix((weights, (rows, cols)), shape=(3, 3)).tocsr()
+    assert sparse.nnz == 2
+    assert dijkstra(sparse, indices=0).tolist() == [0.0, 0.0, 1.0]
+    assert dijkstra(sparse.toarray(), indices=0).tolist() == [0.0, math.inf, math.inf]

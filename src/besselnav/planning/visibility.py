@@ -406,8 +406,10 @@ def shortest_path(
             cols += [nodes[m : m + 1], nodes[k : k + 1]]
             weights += [np.array([length]), np.array([length])]
 
-    # One edge per pair of nodes, the shortest (a sparse matrix would add duplicates up); no
-    # zero weights (a sparse graph's stored zero is no edge).
+    # One edge per pair of nodes, the shortest (a sparse matrix would add duplicates up).  An
+    # edge of length 0 (two nodes at one point) stays an edge either way: csgraph reads a zero
+    # stored in a sparse matrix as an edge of weight 0 (only a dense array's zeros are no
+    # edges), and the weights below are floored at 1e-300 all the same.
     row, col, weight = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
     order = np.lexsort((weight, col, row))
     row, col, weight = row[order], col[order], weight[order]
