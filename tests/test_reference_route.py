@@ -120,6 +120,19 @@ def test_a_vertex_is_a_corner_when_it_turns_by_more_than_straight(length: float)
         [0.0, 0.0],
         [0.5, 0.0],
     ]
+    # Away from the origin, each turn measured from the last corner kept.
+    offset = np.array([5.0, 3.0])
+    assert len(corners(offset + turned(2 * STRAIGHT, length))) == 3
+    assert len(corners(offset + turned(0.5 * STRAIGHT, length))) == 2
+    bend = offset + length * np.array([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (1.0, 2.0)])
+    assert corners(bend).tolist() == bend[[0, 1, 3]].tolist()
+
+
+def test_a_turn_of_exactly_straight_is_no_corner() -> None:
+    """Pieces (1, 0) and (1, 1e-9): the cross product is 1e-9 and the product of the lengths
+    1 (``hypot(1, 1e-9)`` rounds to 1), a turn of exactly :data:`STRAIGHT`: no corner."""
+    points = np.array([(0.0, 0.0), (1.0, 0.0), (2.0, 1e-9)])
+    assert corners(points).tolist() == [[0.0, 0.0], [2.0, 1e-9]]
 
 
 def test_points_within_same_point_of_the_last_one_kept_are_dropped() -> None:
@@ -132,6 +145,8 @@ def test_points_within_same_point_of_the_last_one_kept_are_dropped() -> None:
     assert corners(points).tolist() == points.tolist()
     points = np.array([(0.0, 0.0), (0.0, 0.5e-9), (2.0, 1.0)])
     assert corners(points).tolist() == [[0.0, 0.0], [2.0, 1.0]]
+    points = np.array([(4.0, -1.0), (4.0, -1.0), (4.0 + 0.5e-9, -1.0), (6.0, 0.0)])
+    assert corners(points).tolist() == [[4.0, -1.0], [6.0, 0.0]]
 
 
 @pytest.mark.parametrize(
@@ -141,6 +156,7 @@ def test_points_within_same_point_of_the_last_one_kept_are_dropped() -> None:
         # The goal where the route was before (a plan that comes back, as nav2's can).
         [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (1.0, 5e-10), (1.0, 0.0)],
         [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 5e-10), (0.0, 0.0)],
+        [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 0.0), (5e-10, 0.0)],
         [(0.0, 1.0), (3e-10, 0.0), (-3e-10, 0.0)],
     ],
 )
@@ -160,3 +176,13 @@ def test_a_polyline_shorter_than_same_point_is_its_first_point() -> None:
     assert route.points.tolist() == [[1.0, 2.0]]
     assert route.along.tolist() == [0.0]
     assert route.length == 0.0
+
+
+def test_a_piece_is_one_step_at_least_however_short_against_the_spacing() -> None:
+    """A last piece of 2e-16 m (the goal 1e-9 m short of a point 1.0000001e-9 m from the start)
+    at a spacing of 1e308 m: ``2e-16 / 1e308`` rounds to 0, and the piece is still one step,
+    the goal its sample."""
+    points = np.array([(0.0, 0.0), (1.0000001e-9, 0.0), (2e-16, 0.0)])
+    route = resampled(points, 1e308)
+    assert route.points.tolist() == [[0.0, 0.0], [2e-16, 0.0]]
+    assert route.along.tolist() == [0.0, 2e-16]

@@ -16,9 +16,9 @@ from .visibility import RegionMap, ShortestPath, shortest_path
 
 __all__ = ["SAME_POINT", "STRAIGHT", "Route", "corners", "resampled", "route_path"]
 
-#: A route vertex whose turn is below this (rad) is no corner: the route goes straight on.
+#: A route vertex whose turn is at most this (rad) is no corner: the route goes straight on.
 STRAIGHT = 1e-9
-#: Route vertices closer than this (m) to the previous one are the same point.
+#: Route vertices at most this far (m) from the previous one kept are the same point.
 SAME_POINT = 1e-9
 
 
@@ -83,7 +83,7 @@ def resampled(points: FloatArray, spacing: float) -> Route:
 def corners(points: FloatArray) -> FloatArray:
     """``points (n, 2)`` less repeated points (within :data:`SAME_POINT` m of the last one
     kept: the feet of two tangents on one disc can be a rounding apart) and the vertices where
-    the polyline goes straight on (a turn below :data:`STRAIGHT` rad)."""
+    the polyline goes straight on (a turn of at most :data:`STRAIGHT` rad)."""
     kept = [points[0]]
     for p in points[1:]:
         if float(np.hypot(*(p - kept[-1]))) > SAME_POINT:
