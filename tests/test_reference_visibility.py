@@ -29,6 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 from besselnav.core.obstacles import Circle, Polygon, Region, RegionSet, Wall
 from besselnav.planning.visibility import (
     TIE_BREAK,
+    TOLERANCE,
     RegionMap,
     ShortestPath,
     _arc_free_of_circles,
@@ -500,3 +501,43 @@ def test_csgraph_reads_a_zero_stored_in_a_sparse_graph_as_an_edge() -> None:
     assert sparse.nnz == 2
     assert dijkstra(sparse, indices=0).tolist() == [0.0, 0.0, 1.0]
     assert dijkstra(sparse.toarray(), indices=0).tolist() == [0.0, math.inf, math.inf]
+
+
+def test_the_compiled_segment_test_is_geos_distance_to_each_circle() -> None:
+    """``segments_free_of_circles`` (the compiled test behind ``segments_free``) against GEOS's
+    distance from each segment to each circle's centre, less its radius: a segment is blocked
+    when that is below ``-TOLERANCE`` for some circle.  Segments of every length from 0 to
+    5 m (many below 1 m, a tenth of length 0, inside a circle or not), near and far from twenty
+    circles; cases within 1e-7 m of the tolerance are left out (a tie), and the tie itself is
+    checked exactly: a circle of radius ``TOLERANCE`` through whose centre a segment passes
+    (clearance exactly ``-TOLERANCE``: free)."""
+    from besselnav.planning._visibility_kernel import segments_free_of_circles
+
+    rng = np.random.default_rng(11)
+    centres = rng.uniform(-2.0, 2.0, (20, 2))
+    radii = rng.uniform(0.05, 0.5, 20)
+    a = rng.uniform(-2.5, 2.5, (2000, 2))
+    b = a + rng.normal(0.0, 1.0, (2000, 2)) * rng.uniform(0.0, 1.5, (2000, 1))
+    b[:200] = a[:200]  # length 0
+    lines = shapely.linestrings(np.stack([a, b], axis=1))
+    lines[:200] = shapely.points(a[:200])
+    gap = np.stack(
+        [
+            shapely.distance(lines, shapely.Point(*c)) - r
+            for c, r in zip(centres, radii, strict=True)
+        ],
+        axis=1,
+    ).min(axis=1)
+    clear = np.abs(gap + TOLERANCE) > 1e-7
+    free = segments_free_of_circles(a, b, centres, radii, TOLERANCE)
+    assert 300 < int((~free[clear]).sum()) < 1700
+    assert int((~free[:200]).sum()) > 10  # points inside a circle
+    assert np.array_equal(free[clear], gap[clear] >= -TOLERANCE)
+    tie = segments_free_of_circles(
+        np.array([[-1.0, 0.0]]),
+        np.array([[1.0, 0.0]]),
+        np.zeros((1, 2)),
+        np.array([TOLERANCE]),
+        TOLERANCE,
+    )
+    assert tie.tolist() == [True]
