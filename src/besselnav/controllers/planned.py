@@ -15,7 +15,20 @@ the planner's margin.  Its parts (``docs/avoidance.md``): the map **given**, seg
   2. the segment's ``C`` is corrected to the measured position with the least change
      (``G(theta) dC = X_measured - G(theta) C``, minimum norm): the drift of zero-order hold and
      of the acceleration limits (which change ``v`` and ``omega`` by one factor, and so the
-     path's curvature) is taken out as it arises; a correction beyond half the margin re-plans;
+     path's curvature) is taken out as it arises; a drift beyond half the margin re-plans.  The
+     drift is the sum of the corrections since the segment began, on a robot that moves as a
+     unicycle; on a robot seen to **slide** sideways (the pose's chord over a period across
+     its middle heading by more than :data:`SLIDE_DETECTED`, 1 um: a unicycle's is zero to
+     rounding, a skid-steer's pose point slides by millimetres in every turn) it is the largest
+     distance of the corrected path's rest from the certified path (:func:`path_offset`), the
+     quantity the certificate needs: the corrected path clears every region by the margin less
+     it.  The sum also counts the corrections along the path (a robot that lags its turn rate
+     reaches its position at another heading than the path's), which a sliding robot makes at
+     every sample: summed, they re-planned a MuJoCo Jackal every two or three samples, each new
+     segment taken up off the robot's motion (docs/physics.md).  On the exact unicycle the sum is
+     kept: the distance there changed every recorded benchmark run and slowed some (the
+     fixtures' random-circles case 3: 117 samples to the goal against 78), the sum's re-plans
+     renewing the schedule from the measured state;
   3. **hand-over**: once ``|theta|`` falls to the segment's hand-over heading (the predicted
      path left to the via-pose is the planner's ``handover``), the next segment is planned from
      the measured pose; the last segment, to the goal, runs until the loop's goal tolerance;
@@ -56,7 +69,7 @@ import numpy as np
 
 from .. import _validation as check
 from ..avoidance.boundary import BoundaryRule
-from ..core.basis import FloatArray
+from ..core.basis import Basis, FloatArray
 from ..core.controller import BesselController
 from ..core.obstacles import Circle, Region
 from ..core.switching import SingularSystemError, minimum_norm_solution
@@ -82,6 +95,10 @@ from .timed import (
 #: every goal, and the median time, 6.72 s against 6.85 s, chose 0.02 m).  The engines' planned
 #: mode keeps :class:`PlannerSettings`' own 0.04 m.
 TUNED_SETTINGS = PlannerSettings(margin=0.02)
+#: Sideways displacement over one period (m) beyond which the robot is taken to slide
+#: (:func:`slid`): a unicycle moves on the arc of its heading, so that its sideways displacement
+#: is zero to rounding (1e-16 m); a skid-steer's pose point slides by millimetres.
+SLIDE_DETECTED = 1e-6
 
 
 class Pieces:
@@ -220,6 +237,9 @@ class PlannedBessel:
         self._wait = 0
         self._u1 = 0.0
         self._drift = 0.0
+        #: Whether the robot was seen to slide sideways (:func:`slid`) in this run.
+        self._slides = False
+        self._pose: Pose3 = (0.0, 0.0, 0.0)
         self._progress = 0.0
         self._turn_rate = 0.0
         self._timing_limits: TimingLimits | None = None
@@ -246,6 +266,7 @@ class PlannedBessel:
         self.pieces.clear()
         self._recovering, self._wait, self._u1 = False, 0, 0.0
         self._drift, self._progress = 0.0, 0.0
+        self._slides, self._pose = False, task.start
         self._turn_rate = 0.0
         self.held, self._next = None, None
         self._timing_limits = timing_limits(task.limits) if self.timing == "time-optimal" else None
@@ -260,6 +281,13 @@ class PlannedBessel:
     def segment_index(self) -> int:
         """The pieces driven less one (a new segment or a switch starts the next)."""
         return self.pieces.index
+
+    @property
+    def slides(self) -> bool:
+        """Whether the robot was seen to slide sideways in this run (:func:`slid` beyond
+        :data:`SLIDE_DETECTED` over a period): from then on the drift is the corrected path's
+        distance from the certified one (module docstring)."""
+        return self._slides
 
     @property
     def final(self) -> bool:
@@ -291,6 +319,8 @@ class PlannedBessel:
         pose = sensing.pose
         assert pose is not None and sensing.distance is not None
         self._turn_rate = sensing.applied[1]
+        self._slides = self._slides or slid(self._pose, pose) > SLIDE_DETECTED
+        self._pose = pose
         if sensing.surroundings is not None and self._new_regions(sensing):
             self._progress = 0.0
             self._plan(pose, 0.0)
@@ -325,7 +355,19 @@ class PlannedBessel:
             if reading > self.settings.margin and self._plan(pose, None):
                 self._recovering = False
         else:
-            self._drift += self._refit(theta, pose)
+            size = self._refit(theta, pose)
+            if self._slides:
+                # The robot slides sideways: the corrected path's distance from the certified one.
+                self._drift = path_offset(
+                    self.controller.basis,
+                    self.terms,
+                    self.coefficients,
+                    segment.coefficients,
+                    theta,
+                    segment.theta0,
+                )
+            else:
+                self._drift += size
             if self._drift > 0.5 * self.settings.margin:
                 # Within the margin the corrected path is still clear: a new segment the robot
                 # cannot take up at its speed waits, the robot braking along this one.
@@ -484,3 +526,36 @@ def corrected_to(
         except SingularSystemError:
             return coefficients, math.inf
     return coefficients, size
+
+
+def slid(before: Pose3, after: Pose3) -> float:
+    """The sideways part (m) of the displacement from pose ``before`` to pose ``after`` (m, m,
+    rad): the chord's component across the heading halfway between the two.  A unicycle moves
+    along the arc of its heading, whose chord lies along that middle heading: zero to rounding."""
+    middle = 0.5 * (before[2] + after[2])
+    dx, dy = after[0] - before[0], after[1] - before[1]
+    return abs(-dx * math.sin(middle) + dy * math.cos(middle))
+
+
+def path_offset(
+    basis: Basis,
+    terms: int,
+    corrected: FloatArray,
+    certified: FloatArray,
+    theta: float,
+    theta0: float,
+    points: int = 64,
+) -> float:
+    """How far (m) the rest of the corrected path strays from the certified one: the largest
+    distance from a point of ``corrected``'s path between the heading ``theta`` and the via
+    heading to the path of ``certified`` from ``theta0`` to the via heading (rad, both in the via
+    frame), each as a polyline of ``points`` and ``2 points`` headings.  The certified path clears
+    every region by the margin, so the corrected one clears them by the margin less this."""
+    ahead = basis.position_matrix(np.linspace(theta, 0.0, points), terms) @ corrected
+    curve = basis.position_matrix(np.linspace(theta0, 0.0, 2 * points), terms) @ certified
+    start, step = curve[:-1], np.diff(curve, axis=0)
+    length2 = np.maximum(np.einsum("ij,ij->i", step, step), 1e-300)
+    along = np.einsum("pij,ij->pi", ahead[:, None, :] - start[None], step) / length2
+    nearest = start[None] + np.clip(along, 0.0, 1.0)[..., None] * step[None]
+    gaps = np.linalg.norm(ahead[:, None, :] - nearest, axis=-1)
+    return float(gaps.min(axis=1).max())
