@@ -14,8 +14,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.collections import EllipseCollection, PatchCollection
+from matplotlib.collections import EllipseCollection, PatchCollection, PolyCollection
 from matplotlib.patches import Polygon as PolygonPatch
+
+from ..bench.runner import GALLERY_POINTS
 
 #: One colour per controller, the same in every figure.
 COLOURS = {
@@ -190,11 +192,19 @@ def _half_plane(wall: dict[str, Any], bounds: list[float]) -> np.ndarray:
     return np.array(out)
 
 
-def _draw_regions(ax: Any, regions: list[dict[str, Any]], bounds: list[float]) -> None:
+#: The grown regions' colours, and the obstacles' within them (where the footprints are drawn).
+GROWN = ("#d9d9d9", "#999999")
+OBSTACLE = ("#a6a6a6", "#737373")
+
+
+def _draw_regions(
+    ax: Any, regions: list[dict[str, Any]], bounds: list[float], colours: tuple[str, str] = GROWN
+) -> None:
+    face, edge = colours
     walls = [r for r in regions if r["shape"] == "wall"]
     patches = [PolygonPatch(_half_plane(w, bounds), closed=True) for w in walls]
     if patches:
-        ax.add_collection(PatchCollection(patches, facecolor="#d9d9d9", edgecolor="#999999"))
+        ax.add_collection(PatchCollection(patches, facecolor=face, edgecolor=edge))
     circles = [r for r in regions if r["shape"] == "circle"]
     if circles:
         xy = np.array([[c["x"], c["y"]] for c in circles])
@@ -207,8 +217,8 @@ def _draw_regions(ax: Any, regions: list[dict[str, Any]], bounds: list[float]) -
                 units="xy",
                 offsets=xy,
                 offset_transform=ax.transData,
-                facecolor="#d9d9d9",
-                edgecolor="#999999",
+                facecolor=face,
+                edgecolor=edge,
                 lw=0.3,
             )
         )
@@ -218,12 +228,106 @@ def _draw_regions(ax: Any, regions: list[dict[str, Any]], bounds: list[float]) -
         if r["shape"] == "polygon"
     ]
     if polygons:
-        ax.add_collection(PatchCollection(polygons, facecolor="#d9d9d9", edgecolor="#999999"))
+        ax.add_collection(PatchCollection(polygons, facecolor=face, edgecolor=edge))
+
+
+def _obstacles(regions: list[dict[str, Any]], radius: float) -> list[dict[str, Any]]:
+    """The obstacles the grown regions came from: circles and walls shrunk by the robot's
+    ``radius`` (m; :func:`besselnav.core.obstacles.shrunk`), polygons as their vertices (the
+    gallery draws a polygon's vertices whatever its margin)."""
+    out = []
+    for region in regions:
+        if region["shape"] == "circle" and region["radius"] > radius:
+            out.append({**region, "radius": region["radius"] - radius})
+        elif region["shape"] == "wall" and region["margin"] >= radius:
+            out.append({**region, "margin": region["margin"] - radius})
+        elif region["shape"] == "polygon":
+            out.append(region)
+    return out
+
+
+#: Time between two footprints drawn along a gallery path, s (the first at the start).
+FOOTPRINT_EVERY = 1.0
+#: Points of a disc footprint's outline.
+DISC_POINTS = 40
+
+
+def footprint_outline(
+    x: float,
+    y: float,
+    theta: float | None,
+    radius: float,
+    rectangle: tuple[float, float] | None = None,
+) -> np.ndarray:
+    """The outline of the robot's footprint at the pose ``(x, y, theta)`` (m, m, rad), shape
+    ``(n, 2)``: the rectangle ``(length, width)`` (m) about ``(x, y)``, its length along the
+    heading ``theta`` (corners front-left, rear-left, rear-right, front-right), or the disc of
+    ``radius`` (m; :data:`DISC_POINTS` points) without a rectangle or without a heading."""
+    if rectangle is None or theta is None:
+        angles = np.linspace(0.0, 2.0 * math.pi, DISC_POINTS, endpoint=False)
+        return np.column_stack([x + radius * np.cos(angles), y + radius * np.sin(angles)])
+    half_length, half_width = 0.5 * rectangle[0], 0.5 * rectangle[1]
+    body = np.array(
+        [
+            [half_length, half_width],
+            [-half_length, half_width],
+            [-half_length, -half_width],
+            [half_length, -half_width],
+        ]
+    )
+    c, s = math.cos(theta), math.sin(theta)
+    turned: np.ndarray = body @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+    return turned
+
+
+def footprint_poses(run: dict[str, Any], rate: float) -> list[tuple[float, float, float | None]]:
+    """The poses along a gallery path at which its footprint is drawn: every
+    :data:`FOOTPRINT_EVERY` s of the run from its start, at the path's kept sample nearest each
+    (the runner keeps every ``path_step``-th sample, or every ``max(1, (steps + 1) //``
+    :data:`besselnav.bench.runner.GALLERY_POINTS` ``)``-th where the run does not say), with its
+    heading where the path has one (a third row); none for a run that gives no sample count."""
+    path = run["path"]
+    kept = len(path[0])
+    step = run.get("path_step")
+    if step is None:
+        if "steps" not in run:
+            return []
+        step = max(1, (run["steps"] + 1) // GALLERY_POINTS)
+    duration = (kept - 1) * step / rate
+    headings = path[2] if len(path) > 2 else None
+    poses = []
+    for count in range(math.floor(duration / FOOTPRINT_EVERY + 1e-9) + 1):
+        index = min(kept - 1, round(count * FOOTPRINT_EVERY * rate / step))
+        theta = None if headings is None else headings[index]
+        poses.append((path[0][index], path[1][index], theta))
+    return poses
+
+
+def _draw_footprints(ax: Any, run: dict[str, Any], settings: dict[str, Any], colour: str) -> None:
+    limits = settings.get("limits", {})
+    rate, radius = limits.get("rate"), limits.get("robot_radius")
+    if rate is None or radius is None:
+        return
+    shape = settings.get("footprint")
+    rectangle = None if shape is None else (shape["length"], shape["width"])
+    outlines = [
+        footprint_outline(x, y, theta, radius, rectangle)
+        for x, y, theta in footprint_poses(run, rate)
+    ]
+    if outlines:
+        ax.add_collection(
+            # Outlines only, half transparent: where the robot slows they pile up, and a
+            # filled disc would hide the path and the obstacles under it.
+            PolyCollection(outlines, facecolor="none", edgecolor=colour, alpha=0.5, lw=0.6)
+        )
 
 
 def gallery_figure(results: dict[str, Any]) -> Any:
-    """The first worlds of every suite with every controller's path (regions grown by the
-    robot's radius: the robot is the point at the path's head), in metres; each panel's legend
+    """The first worlds of every suite with every controller's path, in metres: the regions
+    grown by the robot's radius (the robot is the point at the path's head) and, darker within
+    them, the obstacles they came from; along each path, light in its colour, the robot's
+    footprint every :data:`FOOTPRINT_EVERY` s (:func:`footprint_poses`: the disc of the robot's
+    radius, or the settings' rectangle turned by the path's heading); each panel's legend
     (controller: status) under it, where it covers nothing."""
     worlds = results["_gallery"]["worlds"]
     paths = results["_gallery"]["paths"]
@@ -242,11 +346,16 @@ def gallery_figure(results: dict[str, Any]) -> Any:
     )
     for ax in axes.ravel()[len(worlds) :]:
         ax.axis("off")
+    settings = results["settings"]
+    radius = settings.get("limits", {}).get("robot_radius")
     for ax, world in zip(axes.ravel(), worlds, strict=False):
         _draw_regions(ax, world["regions"], world["bounds"])
+        if radius is not None:  # the obstacles themselves, which the footprints meet
+            _draw_regions(ax, _obstacles(world["regions"], radius), world["bounds"], OBSTACLE)
         for run in paths:
             if run["suite"] == world["suite"] and run["case"] == world["case"]:
-                x, y = run["path"]
+                _draw_footprints(ax, run, settings, _colour(run["controller"]))
+                x, y = run["path"][:2]
                 ax.plot(
                     x,
                     y,
@@ -275,12 +384,23 @@ def gallery_figure(results: dict[str, Any]) -> Any:
             handlelength=1.5,
             columnspacing=1.0,
         )
-    settings = results["settings"]
-    title = "Regions grown by the robot's radius (the robot is a point); ^ start, * goal"
+    every = f"{FOOTPRINT_EVERY:g} s"
+    shape = settings.get("footprint")
+    turned = any(len(run["path"]) > 2 for run in paths)  # the paths give their headings
+    body = (
+        f"its {shape['length']:g} x {shape['width']:g} m footprint"
+        if shape is not None and turned
+        else "the disc of its radius"
+    )
+    title = (
+        "Obstacles (dark) and the regions grown by the robot's radius (light); ^ start, * goal\n"
+        f"the robot's path, and {body} every {every}"
+    )
     if settings.get("plant", "kinematic") != "kinematic":  # a physics robot (docs/physics.md)
         title = (
-            "Regions grown by the robot's radius; ^ start, * goal\n"
-            f"the paths of the {settings['robot']}'s centre (its body collides)"
+            "Obstacles (dark) and the regions grown by the robot's radius (light); ^ start, "
+            f"* goal\nthe paths of the {settings['robot']}'s centre, the disc of the robot's "
+            f"radius every {every} (its body collides)"
         )
     figure.suptitle(title, fontsize=9)
     return figure
