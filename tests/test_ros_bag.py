@@ -251,7 +251,7 @@ def test_bench_bags_are_the_benchmarks_runs(tmp_path: Path) -> None:
         final = pose_of(topics["/ground_truth"][-1][2])
         # The gallery keeps the path of the first cases, every STEP-th sample from the first:
         # the bag's poses at those samples.
-        xs, ys = paths[run["controller"]]
+        xs, ys = paths[run["controller"]][:2]
         step = max(1, len(topics["/ground_truth"]) // 400)
         kept = np.array([pose_of(m[2])[:2] for m in topics["/ground_truth"][::step]])
         np.testing.assert_array_equal(kept, np.column_stack([xs, ys]))

@@ -316,7 +316,12 @@ def run_task(task: Task, settings: BenchSettings) -> dict[str, Any]:
         )
         if keep_path:
             step = max(1, len(record.x) // GALLERY_POINTS)
-            run["path"] = [record.x[::step].tolist(), record.y[::step].tolist()]
+            # The heading too: the gallery turns a rectangular footprint with it.
+            run["path"] = [
+                record.x[::step].tolist(),
+                record.y[::step].tolist(),
+                record.theta[::step].tolist(),
+            ]
         runs.append(run)
     chunk: dict[str, Any] = {"task": asdict(task), "runs": runs}
     if keep_path:
