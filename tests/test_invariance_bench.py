@@ -49,15 +49,18 @@ def assert_same_record(a: RunRecord, b: RunRecord) -> None:
     assert a.switches == b.switches
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[n]))
-        if n in NOT_YET
+def controllers_but(not_held: dict[str, str], left_out: tuple[str, ...] = ()) -> list[object]:
+    """Every controller, those of ``not_held`` as strict xfails with their reason."""
+    return [
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=not_held[n]))
+        if n in not_held
         else n
         for n in CONTROLLERS
-    ],
-)
+        if n not in left_out
+    ]
+
+
+@pytest.mark.parametrize("name", controllers_but(NOT_YET))
 def test_a_controller_runs_the_same_on_another_writing_of_its_world(name: str) -> None:
     case = suites.random_circles(1, 1, LIMITS)
     a = run_case(make_controller(name), case, LIMITS)
@@ -110,16 +113,7 @@ def moved(case: Case, angle: float = 0.73, shift: tuple[float, float] = (3.0, -2
     )
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=MOVED_NOT_HELD[n]))
-        if n in MOVED_NOT_HELD
-        else n
-        for n in CONTROLLERS
-        if n not in MOVED_OTHER_NOISE
-    ],
-)
+@pytest.mark.parametrize("name", controllers_but(MOVED_NOT_HELD, MOVED_OTHER_NOISE))
 def test_a_controller_runs_the_same_in_the_world_moved(name: str) -> None:
     # dwa-planned did not: turning in place at its start, every rollout ends where it stands,
     # and its scores, equal in exact arithmetic, were told apart by each frame's rounding.
