@@ -34,9 +34,7 @@ from numpy.typing import ArrayLike
 from .. import _validation as check
 from ..core.basis import FloatArray
 from ..core.obstacles import Circle, Region, Wall
-
-#: Gauss-Newton iterations after the algebraic fit (it converges quadratically from there).
-_NEWTON_STEPS = 8
+from ..mapping.fits import refine_circle
 
 
 @dataclass(frozen=True)
@@ -148,28 +146,14 @@ def _refine(
     noise: float,
 ) -> CircleEstimate | None:
     """Gauss-Newton on ``|q_i - c| - R - r_i`` from ``(centre, radius)`` (``q`` the points
-    less ``origin``); the estimate in world coordinates, or None."""
-    jacobian = np.empty((len(r), 3))
-    for _ in range(_NEWTON_STEPS):
-        offset = q - centre
-        distance = np.hypot(offset[:, 0], offset[:, 1])
-        if not np.all(distance > 0.0):
-            return None
-        residual = distance - radius - r
-        jacobian[:, :2] = -offset / distance[:, None]
-        jacobian[:, 2] = -1.0
-        step, *_ = np.linalg.lstsq(jacobian, -residual, rcond=None)
-        centre += step[:2]
-        radius += float(step[2])
-        if float(np.max(np.abs(step))) < 1e-14 * (1.0 + abs(radius)):
-            break
-    offset = q - centre
-    distance = np.hypot(offset[:, 0], offset[:, 1])
-    residual = distance - radius - r
-    if not (radius > 0.0 and np.all(np.isfinite(residual))):
+    less ``origin``; :func:`besselnav.mapping.fits.refine_circle`); the estimate in world
+    coordinates, or None."""
+    found = refine_circle(q, r, centre, radius)
+    if found is None:
         return None
-    jacobian[:, :2] = -offset / distance[:, None]
-    jacobian[:, 2] = -1.0
+    centre, radius, residual, jacobian = found
+    if not radius > 0.0:
+        return None
     spread = _spread(jacobian, noise)
     x, y = (float(v) for v in centre + origin)
     rms = float(np.sqrt(np.mean(residual * residual)))

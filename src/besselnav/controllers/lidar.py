@@ -39,14 +39,25 @@ Gains: :class:`.planned.PlannedBessel`'s (``N = 4``, ``beta = -5``, the planner'
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy import spatial
 
-from ..core.obstacles import Circle, Region
+from .. import _validation as check
+from ..core.obstacles import Circle, Region, RegionSet
 from ..loop.protocols import Task
+from ..loop.scan_map import NOISE_SIGMAS
 from ..loop.sensors import Readings
 from ..mapping.costmap import RollingCostmap
+from ..mapping.features import (
+    FeatureCover,
+    FeatureSettings,
+    SegmentChains,
+    scan_features,
+    scan_points,
+)
+from ..mapping.fits import LineFit
 from ..planning.planner import PlannerSettings
 from .free_space import path_ahead, run_until, stopping_speed
 from .planned import PlannedBessel
@@ -64,6 +75,9 @@ LOOK_ANGLE = math.pi
 #: noisy returns (some two sigma low, 2 cm with the benchmark's scanner) does not read as a contact
 #: where the certified path keeps its margin.
 LIDAR_MARGIN = 0.08
+#: What the map is built from: every return's circle, or the features fitted to the scan's
+#: clusters (:mod:`besselnav.mapping.features`), return circles where none explains a return.
+MAP_FROM = ("returns", "features")
 
 
 class LidarBessel(PlannedBessel):
@@ -76,6 +90,12 @@ class LidarBessel(PlannedBessel):
         centre lies within this of a circle's centre of the map adds nothing.
     margin : float
         The planner's margin, m (:data:`LIDAR_MARGIN`), when ``options`` gives no ``settings``.
+    map_from : {"returns", "features"}
+        What the map is built from (:data:`MAP_FROM`, module docstring).
+    features : FeatureSettings or None
+        The fits' settings for ``map_from="features"``; by default :class:`FeatureSettings`'s,
+        with the robot's radius and the range noise read off the readings (the costmap's robot
+        radius; the return circles' radius is that plus two sigma of the noise).
     **options
         :class:`.planned.PlannedBessel`'s.
     """
@@ -84,8 +104,17 @@ class LidarBessel(PlannedBessel):
     map_given = False
 
     def __init__(
-        self, spacing: float = SPACING, margin: float = LIDAR_MARGIN, **options: object
+        self,
+        spacing: float = SPACING,
+        margin: float = LIDAR_MARGIN,
+        map_from: str = "returns",
+        features: FeatureSettings | None = None,
+        **options: object,
     ) -> None:
+        if map_from not in MAP_FROM:
+            raise check.ParameterError(
+                "map_from", f"must be one of {', '.join(MAP_FROM)}, got {map_from!r}"
+            )
         if "settings" not in options:
             options["settings"] = PlannerSettings(margin=margin)
         # On the time-optimal timing it reached the goal in fewer worlds (docs/timing.md, "What
@@ -94,8 +123,15 @@ class LidarBessel(PlannedBessel):
         options.setdefault("timing", "exponential")
         super().__init__(**options)  # type: ignore[arg-type]
         self.spacing = spacing
+        self.map_from = map_from
+        self.feature_settings = features
         self.speed_capped = 0
         self._centres = CentreGrid(spacing)
+        self._cover = FeatureCover()
+        self._covers: list[Circle] = []
+        self._chains: SegmentChains | None = None
+        self._scan_k = -1
+        self.fitted = {"circle": 0, "segment": 0, "cover": 0, "return": 0}
         self.looks = 0
         self._start = (0.0, 0.0)
         self._costmap: RollingCostmap | None = None
@@ -117,6 +153,11 @@ class LidarBessel(PlannedBessel):
         """
         self._start = (task.start[0], task.start[1])
         self._centres = CentreGrid(self.spacing)
+        self._cover = FeatureCover()
+        self._covers = []
+        self._chains = None
+        self._scan_k = -1
+        self.fitted = {"circle": 0, "segment": 0, "cover": 0, "return": 0}
         self.speed_capped = self.looks = 0
         self._look_left = 0.0
         super().reset(task)
@@ -173,6 +214,8 @@ class LidarBessel(PlannedBessel):
     def _new_regions(self, sensing: Readings) -> bool:
         """Add the return circles the map lacks (module docstring); True when one breaks the
         current segment's certificate (or there is no segment), so that it is re-planned."""
+        if self.map_from == "features" and sensing.scan is not None and sensing.pose is not None:
+            return self._new_features(sensing)
         seen = sensing.surroundings
         assert seen is not None and self.planner is not None
         centres, radii = seen.centres, seen.radii
@@ -189,8 +232,14 @@ class LidarBessel(PlannedBessel):
             # Neighbouring centres stand at most the spacing plus the returns' own spacing apart,
             # below twice the spacing: the union of their discs dips by that chord's sagitta.
             new.append(Circle(x, y, r + sagitta(r, 2.0 * spacing)))
+        return self._add(new, sensing)
+
+    def _add(self, new: list[Region], sensing: Readings) -> bool:
+        """Add ``new`` to the planner's map, keeping the route where they keep the route margin
+        from it; whether they break the current certificate."""
         if not new:
             return False
+        assert self.planner is not None
         self.appeared += len(new)
         route = self.planner.route
         self.planner.add_regions(tuple(new))
@@ -200,6 +249,116 @@ class LidarBessel(PlannedBessel):
             self.planner.route = route
         return self._breaks_certificate(new, sensing)
 
+    def _new_features(self, sensing: Readings) -> bool:
+        """``map_from="features"``: at a new scan, the features (module docstring) of its
+        clusters holding a return the map does not yet cover, and return circles for the
+        returns no feature explains; True when one breaks the current certificate."""
+        scan, pose = sensing.scan, sensing.pose
+        assert scan is not None and pose is not None
+        if scan.k == self._scan_k:
+            return False
+        self._scan_k = scan.k
+        costmap = sensing.costmap
+        within = costmap.settings.obstacle_range if costmap is not None else math.inf
+        settings = self.feature_settings or self._feature_settings(sensing)
+        points = scan_points(scan, pose, within)[0]
+        if not len(points):
+            return False
+        # A return is covered when a region of the map holds the robot's disc about it (no
+        # robot outside the map touches it).
+        covered = self._cover.covered(points, settings.robot_radius)
+        # And held as the return circles hold them: a centre of a return or cover circle
+        # within the spacing (what would add nothing anyway).
+        near = np.ones(len(points), dtype=bool)
+        near[self._centres.unmatched(points)] = False
+        covered |= near
+        if self._chains is not None:
+            covered[~covered] = self._chains.holds(points[~covered], settings.robot_radius)
+        if covered.all():
+            return False
+        found = scan_features(scan, pose, settings, within, skip=covered)
+        new: list[Region] = []
+        grow = settings.return_grow
+        radius = grow + sagitta(grow, 2.0 * self.spacing)
+        for feature in found.features:
+            if feature.kind == "cover":
+                # Held as the return circles are (module docstring): skipped where a circle of
+                # the map is centred within the spacing of each of its returns, and at least a
+                # return circle's size, so that its centre holds later returns as theirs do.
+                run = points[feature.explains].tolist()
+                if all(self._centres.near((x, y), self.spacing) for x, y in run):
+                    continue
+                # On a wall's line (a glimpse of it, or its end coming into range): its chain.
+                on_chain = self._chains.extend(points[feature.explains]) if self._chains else None
+                if on_chain is not None:
+                    new.extend(on_chain)
+                    self.fitted["segment"] += 1
+                    continue
+                (circle,) = feature.regions
+                assert isinstance(circle, Circle)
+                circle = self._merged_cover(
+                    Circle(circle.x, circle.y, max(circle.radius, radius)),
+                    radius + 2.0 * settings.cover_radius,
+                )
+                self._centres.add((circle.x, circle.y))
+                feature = replace(feature, regions=(circle,))
+            elif feature.kind == "segment":
+                assert isinstance(feature.fit, LineFit)
+                if self._chains is None:
+                    self._chains = SegmentChains(settings)
+                chained = self._chains.add(points[feature.explains], feature.fit)
+                feature = replace(feature, regions=tuple(chained))
+            new.extend(feature.regions)
+            self.fitted[feature.kind] += 1
+        for i in found.unexplained[~covered[found.unexplained]].tolist():
+            x, y = (float(v) for v in points[i])
+            if self._centres.near((x, y), self.spacing):
+                continue
+            self._centres.add((x, y))
+            new.append(Circle(x, y, radius))
+            self.fitted["return"] += 1
+        self._cover.add(new)
+        return self._add(new, sensing)
+
+    def _merged_cover(self, circle: Circle, largest: float) -> Circle:
+        """``circle``, a new cover circle, or the least circle holding it and the nearest cover
+        circle of the map centred within twice the spacing of it, if that is no larger than
+        ``largest`` (m): the map's canonical writing then drops the old one, nested in the new
+        (a thin cylinder seen from a new side is one circle still, not two)."""
+        covers = self._covers
+        if covers:
+            centres = np.asarray([(c.x, c.y) for c in covers])
+            gaps = np.hypot(centres[:, 0] - circle.x, centres[:, 1] - circle.y)
+            j = int(np.argmin(gaps))
+            old, gap = covers[j], float(gaps[j])
+            if gap <= 2.0 * self.spacing:
+                radius = 0.5 * (gap + circle.radius + old.radius)
+                if radius <= max(circle.radius, old.radius):
+                    bigger = circle if circle.radius >= old.radius else old
+                    if gap + min(circle.radius, old.radius) <= bigger.radius:
+                        covers[j] = bigger
+                        return bigger
+                elif radius <= largest:
+                    # The least circle holding both: on the line of their centres.
+                    t = (radius - old.radius) / gap
+                    x, y = old.x + t * (circle.x - old.x), old.y + t * (circle.y - old.y)
+                    covers[j] = Circle(x, y, radius)
+                    return covers[j]
+        covers.append(circle)
+        return circle
+
+    def _feature_settings(self, sensing: Readings) -> FeatureSettings:
+        """The fits' settings read off the readings: the costmap's robot radius, and the range
+        noise from the return circles' radius (the robot's radius plus ``NOISE_SIGMAS`` sigma,
+        :mod:`besselnav.loop.scan_map`)."""
+        costmap, seen = sensing.costmap, sensing.surroundings
+        robot = costmap.settings.robot_radius if costmap is not None else 0.0
+        noise = 0.0
+        if seen is not None and len(seen.radii):
+            noise = max(float(seen.radii[0]) - robot, 0.0) / NOISE_SIGMAS
+        self.feature_settings = FeatureSettings(noise=noise, robot_radius=robot)
+        return self.feature_settings
+
     def _breaks_certificate(self, new: list[Region], sensing: Readings) -> bool:
         if self.segment is None or sensing.pose is None:
             return True
@@ -207,12 +366,7 @@ class LidarBessel(PlannedBessel):
         if theta == 0.0:
             return True
         ahead, _ = self._ahead(theta)
-        centres = np.array([(c.x, c.y) for c in new if isinstance(c, Circle)])
-        radii = np.array([c.radius for c in new if isinstance(c, Circle)])
-        gap = np.hypot(
-            ahead[:, None, 0] - centres[None, :, 0], ahead[:, None, 1] - centres[None, :, 1]
-        )
-        return bool((gap - radii[None, :]).min() < self.settings.margin)
+        return bool(_nearest(ahead, new) < self.settings.margin)
 
     def _ahead(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
         """The predicted path ahead (:func:`.free_space.path_ahead`, 1 cm apart over its first
@@ -250,9 +404,15 @@ class LidarBessel(PlannedBessel):
         return stopping_speed(reach, self.limits.max_acceleration, 1.0 / self.rate)
 
     def counters(self) -> dict[str, int]:
-        """:meth:`besselnav.controllers.planned.PlannedBessel.counters`, and the samples whose speed
-        was capped by the space seen (``speed_capped``)."""
-        return {**super().counters(), "speed_capped": self.speed_capped}
+        """:meth:`besselnav.controllers.planned.PlannedBessel.counters`, the samples whose speed
+        was capped by the space seen (``speed_capped``), the regions of the planner's map
+        (``map_regions``) and, on features, the features added by kind (``fitted_circles``,
+        ``fitted_segments``, ``fitted_returns``: return circles)."""
+        out = {**super().counters(), "speed_capped": self.speed_capped}
+        out["map_regions"] = len(self.planner.known_map.regions) if self.planner else 0
+        if self.map_from == "features":
+            out.update({f"fitted_{kind}s": count for kind, count in self.fitted.items()})
+        return out
 
 
 def sagitta(radius: float, chord: float) -> float:
@@ -308,10 +468,9 @@ class CentreGrid:
 
 
 def _route_clear(points: np.ndarray, new: list[Region], margin: float) -> bool:
-    """Whether the route's polyline ``points (n, 2)`` keeps ``margin`` (m) from the new circles
+    """Whether the route's polyline ``points (n, 2)`` keeps ``margin`` (m) from the new regions
     (checked on samples 1 cm apart)."""
-    circles = [c for c in new if isinstance(c, Circle)]
-    if not circles:
+    if not new:
         return True
     steps = np.hypot(*np.diff(points, axis=0).T)
     along = np.concatenate([[0.0], np.cumsum(steps)])
@@ -319,10 +478,25 @@ def _route_clear(points: np.ndarray, new: list[Region], margin: float) -> bool:
     path = np.column_stack(
         [np.interp(fine, along, points[:, 0]), np.interp(fine, along, points[:, 1])]
     )
-    centres = np.array([(c.x, c.y) for c in circles])
-    radii = np.array([c.radius for c in circles])
-    near = np.hypot(path[:, None, 0] - centres[None, :, 0], path[:, None, 1] - centres[None, :, 1])
-    return bool((near - radii[None, :]).min() >= margin)
+    return bool(_nearest(path, new) >= margin)
 
 
-__all__ = ["CentreGrid", "LidarBessel", "sagitta"]
+def _nearest(points: np.ndarray, regions: list[Region]) -> float:
+    """The least clearance (m) of ``points (n, 2)`` from ``regions`` (``inf`` without any):
+    the circles in one array expression, the rest by their own clearance."""
+    circles = [c for c in regions if isinstance(c, Circle)]
+    others = [r for r in regions if not isinstance(r, Circle)]
+    nearest = math.inf
+    if circles:
+        centres = np.array([(c.x, c.y) for c in circles])
+        radii = np.array([c.radius for c in circles])
+        near = np.hypot(
+            points[:, None, 0] - centres[None, :, 0], points[:, None, 1] - centres[None, :, 1]
+        )
+        nearest = float((near - radii[None, :]).min())
+    if others:
+        nearest = min(nearest, float(RegionSet(tuple(others)).clearance(points).min()))
+    return nearest
+
+
+__all__ = ["MAP_FROM", "CentreGrid", "LidarBessel", "sagitta"]
