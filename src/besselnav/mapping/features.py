@@ -474,16 +474,14 @@ class SegmentChains:
     lie ``return_sigmas`` sigma inside the chain's band (its ``width``) about the chain's line;
     else it starts a chain (through its own fit, the grid's spacing set by the ``bulge``:
     :func:`chain`).  Either way the grid's circles from the cell of the new returns' least
-    coordinate along the line to that of their greatest are made at least
-    ``sqrt(h^2 + spacing^2 / 4)`` in
-    radius, ``h = robot_radius + w`` with ``w`` at least the chain's ``width``, the fit's
-    ``sigmas`` standard deviations across the line at the returns' farthest and
-    ``return_sigmas sigma`` beyond the farthest return from it: two neighbours then hold the band
-    ``|across| <= h`` between them.  At an end where the chain's circles stop within
-    ``return_grow`` of the returns, a cap of radius ``h`` centred on the line at the end
-    return's foot holds what the discs about the returns reach past it (a point of such a disc
-    beyond the foot lies within ``w - return_sigmas sigma + return_grow = h`` of it).  So the
-    disc of ``return_grow`` about every new return lies in the chain.
+    coordinate along the line to that of their greatest are made at least ``sqrt(h^2 +
+    spacing^2 / 4)`` in radius, ``h = robot_radius + w`` with ``w`` at least the chain's
+    ``width``, the fit's ``sigmas`` standard deviations across the line at the returns' farthest
+    and ``return_sigmas sigma`` beyond the farthest return from it.  Two neighbours then hold
+    the band ``|across| <= h`` between them, and the end circles (centred at or beyond the
+    returns' extremes) hold what the discs about the returns reach past them: a point of such a
+    disc beyond the end circle's centre lies within ``w - return_sigmas sigma + return_grow = h``
+    of it.  So the disc of ``return_grow`` about every new return lies in the chain.
     """
 
     def __init__(self, settings: FeatureSettings) -> None:
@@ -511,9 +509,9 @@ class SegmentChains:
         return self._place(chain, along, fit.residual)
 
     def extend(self, points: FloatArray) -> list[Circle] | None:
-        """The circles (new or larger) of the first chain whose band holds ``points (n, 2)``
-        (m; class docstring), within one grid step more than the ends' extension of its
-        circles along it, that hold them; None if no chain does."""
+        """The circles (new or larger) that hold ``points (n, 2)`` (m) on the first chain whose
+        band holds them (class docstring) within ``ceil(return_grow / spacing) + 1`` grid steps
+        of its circles along it; None if no chain does."""
         s = self.settings
         for chain in self.chains:
             u = chain.direction
@@ -583,15 +581,9 @@ class SegmentChains:
                 continue
             chain.radii[k] = radius
             out.append(self._circle(chain, k * d, radius))
-        # Beyond the band's ends the discs about the returns reach ``return_grow`` further: a
-        # cap of the band's half-width centred at the farthest return's foot holds them (every
-        # point of those discs past the foot lies within ``w - return_sigmas sigma +
-        # return_grow`` of it), unless the chain's circles already reach past them there.
-        reach = math.ceil(s.return_grow / d)
-        if any(chain.radii.get(k, 0.0) < radius for k in range(first - reach, first)):
-            out.append(self._circle(chain, lo, half))
-        if any(chain.radii.get(k, 0.0) < radius for k in range(last + 1, last + reach + 1)):
-            out.append(self._circle(chain, hi, half))
+        # Past the band's ends, the end circles hold what the discs about the returns reach
+        # beyond them: a point q of the disc about a return p, with p before the end circle's
+        # centre c and q past it along the line, has |q - c| <= |p_across| + return_grow <= h.
         return out
 
     @staticmethod
