@@ -235,3 +235,63 @@ def test_the_centre_grid_passes_on_every_point_without_a_centre_within_the_spaci
         if nearest < 0.07 * (1.0 - 2.0 * CentreGrid.SURE):
             assert i not in passed  # surely near: skipped, the point of the tree
     assert CentreGrid(0.07).unmatched(points).tolist() == list(range(len(points)))
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=examples(2), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_on_features_it_never_enters_a_region(seed: int) -> None:
+    # The map from fitted features (besselnav.mapping.features), on the same random worlds.
+    case = random_case(seed)
+    record = run_case(
+        LidarBessel(map_from="features"), case, LIMITS, sensing=SensingSettings("lidar")
+    )
+    assert record.status != "collision"
+    assert record.min_clearance > 0.0
+
+
+def test_features_seen_again_add_no_copies() -> None:
+    # A cylinder and a wall, scanned from one pose 12 times with fresh noise, then from 0.5 m
+    # further on: the first scan's features hold most of what the others return; a cylinder
+    # and a wall re-seen do not pile up (at most a few circles more, for the noisiest returns).
+    from besselnav.core.obstacles import RegionSet, Wall
+    from besselnav.mapping.features import FeatureSettings
+
+    scanner = LaserScanner()
+    world = RegionSet((Circle(1.5, -0.4, 0.3), Wall((0.0, 1.2), (0.0, -1.0))))
+    controller = LidarBessel(
+        map_from="features", features=FeatureSettings(noise=scanner.noise, robot_radius=0.2)
+    )
+    from besselnav.loop import MotionLimits, Task
+
+    controller.reset(
+        Task((0.0, 0.0, 0.0), (5.0, 0.0), None, MotionLimits(2.0, 3.0, 4.0, 8.0), 20.0)
+    )
+    counts = []
+    for k, x in enumerate([0.0] * 12 + [0.5]):
+        exact = scanner.true_ranges(world, x, 0.0, 0.0)
+        ranges = scanner.read(exact, *scanner.draws(3, k))
+        readings = readings_with(np.zeros((0, 2)), 0.22, pose=(x, 0.0, 0.0))
+        readings.k = k
+        readings.scan = Scan(k, scanner.angles(), ranges, scanner.offset, scanner.max_range)
+        controller._new_regions(readings)
+        counts.append(len(controller.planner.known_map.regions))
+    kinds = controller.fitted
+    assert kinds["circle"] >= 1 and kinds["segment"] >= 1
+    # Twelve scans from one place: at most 20 % more regions than the first gave.
+    assert counts[11] <= 1.2 * counts[0] + 2, counts
+    # And every return of the last scan is held: its disc of the robot's radius inside the map,
+    # or (the return circles' rule, module docstring) a circle of the map centred within the
+    # spacing of it.
+    points = readings.scan.points(0.5, 0.0, 0.0)
+    points = points[np.hypot(points[:, 0] - 0.5, points[:, 1]) <= 5.0]
+    deep = controller.planner.known_map.clearance(points) <= -0.2 + 1e-9
+    circles = [c for c in controller.planner.known_map.regions if isinstance(c, Circle)]
+    centres = np.array([(c.x, c.y) for c in circles])
+    near = np.hypot(*(points[:, None] - centres[None]).transpose(2, 0, 1)).min(axis=1) < SPACING
+    # Held by a chain of circles: the robot's disc about it inside their union (72 points of
+    # its boundary, each inside one).
+    ring = 0.2 * np.stack([np.cos(np.arange(72) * np.pi / 36), np.sin(np.arange(72) * np.pi / 36)])
+    union = np.array(
+        [bool(np.all(controller.planner.known_map.clearance(p + ring.T) <= 1e-9)) for p in points]
+    )
+    assert np.all(deep | near | union), (counts, np.flatnonzero(~(deep | near | union)))
