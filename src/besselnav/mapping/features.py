@@ -20,7 +20,8 @@ Each cluster is explained by **features**, tried in this order on a run of conse
 2. else, for a run whose returns all lie within ``cover_radius`` of their mean (a thin
    cylinder's few returns), one **cover** circle about the mean (:func:`cover_circle`);
 3. else a **segment** (:func:`.fits.line_through`, total least squares) when its residuals pass
-   the test with ``n - 2`` degrees of freedom;
+   the test with ``n - 2`` degrees of freedom and its uncertainty across the line at its ends,
+   ``sigmas`` standard deviations, is at most ``max_growth``;
 4. else the run is **split** (each part sharing the split return, tried again): at the deepest
    concave corner, an interior maximum of the range (smoothed over 5 returns), where two convex
    bodies meet, else at the return farthest from the chord of its ends (split-and-merge's
@@ -102,7 +103,8 @@ class FeatureSettings:
     max_radius : float
         m: a fitted circle larger than this is not taken as one (a wall's gentle curve).
     max_growth : float
-        m: a circle whose ``sigmas * spread`` exceeds this is not taken (too short an arc).
+        m: a circle whose ``sigmas * spread`` exceeds this is not taken (too short an arc), nor
+        a segment, nor a chain continued, whose line is that uncertain across at its ends.
     false_alarm : float
         In ``(0, 1)``: the chance that the residuals' chi-square test refuses a true fit.
     segment_shape : {"circles", "polygon"}
@@ -253,6 +255,8 @@ def segment_feature(
         return None
     lo, hi = float(fit.along.min()), float(fit.along.max())
     uncertainty = settings.sigmas * max(fit.across_sd(lo), fit.across_sd(hi))
+    if uncertainty > settings.max_growth:
+        return None  # too short a stretch to tell its line
     width = max(
         uncertainty, settings.return_sigmas * settings.noise + float(np.abs(residual).max())
     )
@@ -471,7 +475,9 @@ class SegmentChains:
     no copies pile up.
 
     A new segment (its returns and :class:`.fits.LineFit`) continues a chain when its returns
-    lie ``return_sigmas`` sigma inside the chain's band (its ``width``) about the chain's line;
+    lie ``return_sigmas`` sigma inside the chain's band (its ``width``) about the chain's line,
+    within ``ceil(return_grow / spacing) + 1`` grid steps of its circles, where the chain's
+    line is known to ``max_growth`` (its first fit's ``sigmas`` standard deviations across);
     else it starts a chain (through its own fit, the grid's spacing set by the ``bulge``:
     :func:`chain`).  Either way the grid's circles from the cell of the new returns' least
     coordinate along the line to that of their greatest are made at least ``sqrt(h^2 +
@@ -520,6 +526,9 @@ class SegmentChains:
             if float(np.abs(across).max()) + s.return_sigmas * s.noise > chain.width:
                 continue
             along = rel @ u
+            far = float(np.abs(along).max())
+            if s.sigmas * math.hypot(chain.offset_sd, far * chain.angle_sd) > s.max_growth:
+                continue  # its line is not known well enough that far out
             # Continued only next to its circles: a line through a row of cylinders is no wall
             # beyond what was fitted.
             reach = (math.ceil(s.return_grow / chain.spacing) + 1) * chain.spacing
