@@ -102,9 +102,11 @@ def main(argv: list[str] | None = None) -> int:
             for map_from in MAP_FROM:
                 out = run_one(map_from, case, limits)
                 results[suite][map_from].append(out)
+                ratio = out["time_ratio"]
                 print(
                     f"{suite} {i} {map_from}: {out['status']}, {out['map_regions']} regions, "
-                    f"step median {1e3 * statistics.median(out['steps']):.2f} ms",
+                    f"step median {1e3 * statistics.median(out['steps']):.2f} ms, "
+                    f"time ratio {ratio if ratio is None else round(ratio, 3)}",
                     file=sys.stderr,
                 )
     print(f"{args.cases} cases per suite (seed {args.seed}), lidar sensing, "

@@ -49,12 +49,13 @@ def scan_of(world: tuple[Region, ...], pose: tuple[float, float, float], k: int)
 
 
 def disc_inside(regions: tuple[Region, ...], centre: np.ndarray, radius: float) -> bool:
-    """Whether the disc of ``radius`` about ``centre`` lies in the union of ``regions``: its
-    centre and 72 points of its boundary each inside one (sampled: the regions are circles and
-    convex, so a boundary sampled this finely stands for the disc to well under a millimetre)."""
+    """Whether the disc of ``radius`` about ``centre`` (or each of ``centres (n, 2)``) lies in the
+    union of ``regions``: its centre and 72 points of its boundary each inside one (sampled: the
+    regions are circles and convex, so a boundary sampled this finely stands for the disc to
+    well under a millimetre)."""
     angle = np.linspace(0.0, 2.0 * math.pi, 72, endpoint=False)
-    ring = centre + radius * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
-    points = np.vstack([centre[None, :], ring])
+    ring = np.vstack([[0.0, 0.0], radius * np.stack([np.cos(angle), np.sin(angle)], axis=-1)])
+    points = np.atleast_2d(centre)[:, None, :] + ring[None, :, :]
     return bool(np.all(RegionSet(regions).clearance(points) <= 1e-9))
 
 
@@ -140,8 +141,7 @@ def test_two_touching_cylinders_give_two_circles_or_a_safe_cover() -> None:
     true_points = np.stack([exact[hit] * np.cos(angles), exact[hit] * np.sin(angles)], -1)
     regions = tuple(r for f in found.features for r in f.regions)
     assert not len(found.unexplained)
-    for point in true_points:
-        assert disc_inside(regions, point, SETTINGS.robot_radius)
+    assert disc_inside(regions, true_points, SETTINGS.robot_radius)
 
 
 @pytest.mark.parametrize(
@@ -168,8 +168,7 @@ def test_features_of_a_near_cylinder_and_a_board_hold_their_returns(
             regions = feature.regions
             if feature.kind == "segment":
                 regions = tuple(chains.add(found.points[feature.explains], feature.fit))  # type: ignore[arg-type]
-            for i in feature.explains.tolist():
-                assert disc_inside(regions, found.points[i], grow), feature.kind
+            assert disc_inside(regions, found.points[feature.explains], grow), feature.kind
 
 
 def world_strategy() -> st.SearchStrategy[tuple[tuple[Region, ...], float]]:
@@ -201,8 +200,7 @@ def test_every_feature_holds_the_inflated_disc_of_every_return_it_explains(
     chains = SegmentChains(SETTINGS)
     chained: list[Circle] = []
     for feature in found.features:
-        for i in feature.explains.tolist():
-            assert disc_inside(feature.regions, found.points[i], grow), feature.kind
+        assert disc_inside(feature.regions, found.points[feature.explains], grow), feature.kind
         if feature.kind == "segment":
             chained += chains.add(found.points[feature.explains], feature.fit)  # type: ignore[arg-type]
     # The chains, and a second scan from 0.3 m along continuing them: every segment's returns
@@ -215,8 +213,7 @@ def test_every_feature_holds_the_inflated_disc_of_every_return_it_explains(
         points = (found if feature in found.features else again).points[feature.explains]
         if feature in again.features:
             chained += chains.add(points, feature.fit)  # type: ignore[arg-type]
-        for point in points:
-            assert disc_inside(tuple(chained), point, grow)
+        assert disc_inside(tuple(chained), points, grow)
 
 
 def test_chains_hold_what_they_say_they_hold() -> None:
@@ -232,8 +229,7 @@ def test_chains_hold_what_they_say_they_hold() -> None:
     points = np.column_stack([rng.uniform(-3, 3, 400), rng.uniform(0.9, 1.1, 400)])
     held = chains.holds(points, SETTINGS.robot_radius)
     assert held.sum() > 50  # the test has something to check
-    for point in points[held]:
-        assert disc_inside(tuple(circles), point, SETTINGS.robot_radius)
+    assert disc_inside(tuple(circles), points[held], SETTINGS.robot_radius)
 
 
 def test_bad_settings_name_the_parameter() -> None:
