@@ -17,8 +17,8 @@ margin), the **paper's** reflex (eq. 6) at a contact, and:
   that joins re-plans the segment only if it breaks the current certificate: it comes within the
   planner's margin of the predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the
   current heading).  The route is kept while the new circles keep the route margin from it.
-* **Or the map, from features** (``map_from="features"``, not the default: ``docs/avoidance.md``
-  has its measurements).  At each new scan the returns the map does not yet hold (no region
+* **Or the map, from features** (``map_from="features"``, not the default: as safe, but fewer
+  goals reached and dearer steps on the benchmark's suites, ``docs/avoidance.md``).  At each new scan the returns the map does not yet hold (no region
   holds the robot's disc about them, no return or cover circle is centred within ``spacing``
   of them, no chain's band holds them) are clustered and fitted (:mod:`besselnav.mapping
   .features`): circles grown by three sigma of their fit, a cover circle about a thin
