@@ -18,15 +18,15 @@ margin), the **paper's** reflex (eq. 6) at a contact, and:
   planner's margin of the predicted path ahead (the segment's ``X(theta) = G(theta) C`` from the
   current heading).  The route is kept while the new circles keep the route margin from it.
 * **Or the map, from features** (``map_from="features"``, not the default: as safe, but fewer
-  goals reached and dearer steps on the benchmark's suites, ``docs/avoidance.md``).  At each new scan the returns the map does not yet hold (no region
-  holds the robot's disc about them, no return or cover circle is centred within ``spacing``
-  of them, no chain's band holds them) are clustered and fitted (:mod:`besselnav.mapping
-  .features`): circles grown by three sigma of their fit, a cover circle about a thin
-  cylinder's few returns, segments as chains of circles on grids along their lines, each
-  holding the inflated disc about every return it explains; the returns no feature explains
-  get return circles as above.  A wall seen again continues its chain's grid (no copies), a
-  cover seen again is merged with the nearest cover into the least circle holding both (the
-  planner's canonical map drops the one nested in it).
+  goals reached and dearer steps on the benchmark's suites, ``docs/avoidance.md``).  At each
+  new scan the returns the map does not yet hold (no region holds the robot's disc about them,
+  no return or cover circle is centred within ``spacing`` of them, no chain's band holds them)
+  are clustered and fitted (:mod:`besselnav.mapping.features`): circles grown by three sigma
+  of their fit, a cover circle about a thin cylinder's few returns, segments as chains of
+  circles on grids along their lines, each holding the inflated disc about every return it
+  explains; the returns no feature explains get return circles as above.  A wall seen again
+  continues its chain's grid (no copies), a cover seen again is merged with the nearest cover
+  into the least circle holding both (the planner's canonical map drops the one nested in it).
 * **Unseen space is not free for the speed.**  The command of eq. (3) is scaled down (``u1`` and
   ``u2`` by one factor: the same path, travelled more slowly) so that the robot can stop, after
   one period and braking at ``max_acceleration``, within the length ``l`` of its predicted path
