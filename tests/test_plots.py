@@ -521,11 +521,13 @@ def test_the_gallery_has_axes_in_metres_and_legends_off_the_worlds() -> None:
 
 
 def test_every_benchmark_controller_has_its_own_colour_and_style() -> None:
-    from besselnav.bench.names import CONTROLLER_NAMES
+    from besselnav.bench.controllers import CONTROLLERS
     from besselnav.plots.bench import COLOURS, STYLES
 
-    assert set(CONTROLLER_NAMES) <= set(COLOURS) and set(CONTROLLER_NAMES) <= set(STYLES)
-    assert len({COLOURS[name] for name in CONTROLLER_NAMES}) == len(CONTROLLER_NAMES)
+    # Every registered one, the variants too (before, two variants fell to one black).
+    names = list(CONTROLLERS)
+    assert set(names) <= set(COLOURS) and set(names) <= set(STYLES)
+    assert len({COLOURS[name] for name in names}) == len(names)
 
 
 def synthetic_study(kinds: tuple[str, ...]):

@@ -32,6 +32,9 @@ COLOURS = {
     "mppi-planned": "#8c564b",
     "rpp": "#e377c2",
     "dwa-planned": "#bcbd22",
+    # The paper's timing variants: their controller's colour, lighter.
+    "bessel-planned-exponential": "#c5b0d5",
+    "bessel-guarded-exponential": "#9edae5",
 }
 
 
@@ -49,6 +52,8 @@ STYLES = {
     "mppi-planned": ("X", "--"),
     "rpp": ("<", "-"),
     "dwa-planned": (">", "--"),
+    "bessel-planned-exponential": ("D", ":"),
+    "bessel-guarded-exponential": ("s", ":"),
 }
 
 
