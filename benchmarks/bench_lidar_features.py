@@ -22,14 +22,12 @@ import json
 import platform
 import statistics
 import sys
-import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_lidar_step import timed_run  # the same timing of a step
 
-from besselnav.bench import loop as bench_loop
 from besselnav.bench import metrics
 from besselnav.bench.runner import BenchSettings, build_case, tasks
 from besselnav.bench.sensing import SensingSettings
@@ -39,39 +37,9 @@ from besselnav.controllers.lidar import MAP_FROM, LidarBessel
 
 def run_one(map_from: str, case: Any, limits: Limits) -> dict[str, Any]:
     """One run of ``case``: its outcome, its steps' times (s) and its map's size."""
-    spent: dict[int, float] = defaultdict(float)
-    original = bench_loop.sensors_for
-
-    def timed_sensors(*args: Any) -> list[Any]:
-        made = original(*args)
-        for sensor in made:
-            if type(sensor).__name__ == "LidarReader":
-                continue  # the scanner's hardware
-            read = sensor.read
-
-            def wrapped(sample: Any, readings: Any, read: Any = read) -> None:
-                start = time.perf_counter()
-                read(sample, readings)
-                spent[readings.k] += time.perf_counter() - start
-
-            sensor.read = wrapped
-        return made
-
-    controller = LidarBessel(map_from=map_from)
-    compute = controller.compute_command
-
-    def timed_compute(readings: Any) -> Any:
-        start = time.perf_counter()
-        out = compute(readings)
-        spent[readings.k] += time.perf_counter() - start
-        return out
-
-    controller.compute_command = timed_compute  # type: ignore[method-assign]
-    bench_loop.sensors_for = timed_sensors  # type: ignore[assignment]
-    try:
-        record = bench_loop.run_case(controller, case, limits, sensing=SensingSettings("lidar"))
-    finally:
-        bench_loop.sensors_for = original
+    record, spent, _ = timed_run(
+        LidarBessel(map_from=map_from), case, limits, SensingSettings("lidar")
+    )
     ratio = metrics.time_ratio(record.time, case.shortest, limits.max_speed)
     return {
         "status": record.status,

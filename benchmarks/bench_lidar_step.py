@@ -35,44 +35,53 @@ from besselnav.bench.sensing import SensingSettings
 from besselnav.bench.world import Limits
 
 
+def timed_run(
+    controller: Any, case: Any, limits: Limits, sensing: SensingSettings | None
+) -> tuple[Any, dict[int, float], dict[int, float]]:
+    """One run of ``case`` by ``controller`` through the benchmark's loop, every step timed: its
+    record, the step's time (s) per sample (the sensors' reads but the scan's casting, and
+    ``compute_command``) and the scan's casting per sample."""
+    spent: dict[int, float] = defaultdict(float)
+    cast: dict[int, float] = defaultdict(float)
+    original = bench_loop.sensors_for
+
+    def timed_sensors(*args: Any) -> list[Any]:
+        made = original(*args)
+        for sensor in made:
+            read = sensor.read
+            into = cast if type(sensor).__name__ == "LidarReader" else spent
+
+            def wrapped(sample: Any, readings: Any, read: Any = read, into: Any = into) -> None:
+                start = time.perf_counter()
+                read(sample, readings)
+                into[readings.k] += time.perf_counter() - start
+
+            sensor.read = wrapped
+        return made
+
+    compute = controller.compute_command
+
+    def timed_compute(readings: Any) -> Any:
+        start = time.perf_counter()
+        out = compute(readings)
+        spent[readings.k] += time.perf_counter() - start
+        return out
+
+    controller.compute_command = timed_compute
+    bench_loop.sensors_for = timed_sensors  # type: ignore[assignment]
+    try:
+        record = bench_loop.run_case(controller, case, limits, sensing=sensing)
+    finally:
+        bench_loop.sensors_for = original
+    return record, spent, cast
+
+
 def steps(name: str, sensing: SensingSettings | None, cases: list[Any]) -> dict[str, list[float]]:
     """Per-step times (s) of ``name`` on ``cases``: the whole step, and the scan's casting."""
     whole: list[float] = []
     casting: list[float] = []
-    original = bench_loop.sensors_for
     for case in cases:
-        spent: dict[int, float] = defaultdict(float)
-        cast: dict[int, float] = defaultdict(float)
-
-        def timed_sensors(*args: Any, spent: Any = spent, cast: Any = cast) -> list[Any]:
-            made = original(*args)
-            for sensor in made:
-                read = sensor.read
-                into = cast if type(sensor).__name__ == "LidarReader" else spent
-
-                def wrapped(sample: Any, readings: Any, read: Any = read, into: Any = into) -> None:
-                    start = time.perf_counter()
-                    read(sample, readings)
-                    into[readings.k] += time.perf_counter() - start
-
-                sensor.read = wrapped
-            return made
-
-        controller = make_controller(name)
-        compute = controller.compute_command
-
-        def timed_compute(readings: Any, compute: Any = compute, spent: Any = spent) -> Any:
-            start = time.perf_counter()
-            out = compute(readings)
-            spent[readings.k] += time.perf_counter() - start
-            return out
-
-        controller.compute_command = timed_compute  # type: ignore[method-assign]
-        bench_loop.sensors_for = timed_sensors  # type: ignore[assignment]
-        try:
-            bench_loop.run_case(controller, case, Limits(), sensing=sensing)
-        finally:
-            bench_loop.sensors_for = original
+        _, spent, cast = timed_run(make_controller(name), case, Limits(), sensing)
         whole += list(spent.values())
         casting += [cast[k] for k in spent]
     return {"step": whole, "cast": casting}
