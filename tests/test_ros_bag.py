@@ -251,10 +251,13 @@ def test_bench_bags_are_the_benchmarks_runs(tmp_path: Path) -> None:
         final = pose_of(topics["/ground_truth"][-1][2])
         # The gallery keeps the path of the first cases, every STEP-th sample from the first:
         # the bag's poses at those samples.
-        xs, ys = paths[run["controller"]][:2]
+        xs, ys, headings = paths[run["controller"]]
         step = max(1, len(topics["/ground_truth"]) // 400)
-        kept = np.array([pose_of(m[2])[:2] for m in topics["/ground_truth"][::step]])
-        np.testing.assert_array_equal(kept, np.column_stack([xs, ys]))
+        kept = np.array([pose_of(m[2]) for m in topics["/ground_truth"][::step]])
+        np.testing.assert_array_equal(kept[:, :2], np.column_stack([xs, ys]))
+        # And its heading (the gallery turns a rectangular footprint with it), as the bag's yaw.
+        turned = np.remainder(np.asarray(headings) - kept[:, 2] + math.pi, 2 * math.pi) - math.pi
+        np.testing.assert_allclose(turned, 0.0, atol=1e-12)
         # The distance to the goal from the bag's last pose is the benchmark's.
         goal = topics["/goal_point"][0][2].point
         assert math.hypot(goal.x - final[0], goal.y - final[1]) == pytest.approx(
